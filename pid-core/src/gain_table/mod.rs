@@ -1,0 +1,280 @@
+//! Gain tables: the trainer's output that the firmware reads (SPEC §7).
+//!
+//! The binary layout is documented in `docs/gain-table.md`. Decoding copies
+//! the table into a fixed-capacity [`GainTable<N>`] with no allocation and
+//! refuses it unless every check passes: magic, version, entry count within
+//! `N`, length, CRC-32, finite values, gains within the declared ranges, and
+//! a strictly increasing schedule.
+
+mod error;
+mod layout;
+mod read;
+#[cfg(feature = "encode")]
+mod write;
+
+pub use error::TableError;
+
+use crate::{Gains, OutputLimits, PidConfig};
+
+/// The four bytes every table starts with.
+pub const MAGIC: [u8; 4] = layout::MAGIC;
+/// The format version this crate reads and writes.
+pub const FORMAT_VERSION: u16 = layout::VERSION;
+
+/// Size in bytes of an encoded table with `entries` entries (`None` on
+/// overflow).
+///
+/// ```
+/// assert_eq!(pid_core::encoded_len(1), Some(92));
+/// ```
+pub const fn encoded_len(entries: usize) -> Option<usize> {
+    layout::table_len(entries)
+}
+
+/// A closed interval `[min, max]` of one tuning parameter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamRange {
+    /// Lower bound.
+    pub min: f32,
+    /// Upper bound.
+    pub max: f32,
+}
+
+impl ParamRange {
+    /// Whether `value` lies in the interval.
+    ///
+    /// ```
+    /// # use pid_core::ParamRange;
+    /// assert!(ParamRange { min: 0.0, max: 10.0 }.contains(10.0));
+    /// ```
+    pub fn contains(&self, value: f32) -> bool {
+        value >= self.min && value <= self.max
+    }
+
+    fn is_valid(&self) -> bool {
+        self.min.is_finite() && self.max.is_finite() && self.min >= 0.0 && self.min <= self.max
+    }
+}
+
+/// The parameter ranges a table was trained for (the agent's action space).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamRanges {
+    /// Range of `Kp`.
+    pub kp: ParamRange,
+    /// Range of `τI` in seconds.
+    pub ti: ParamRange,
+    /// Range of `τD` in seconds.
+    pub td: ParamRange,
+}
+
+impl ParamRanges {
+    /// The paper's ranges: `Kp ∈ [0, 10]`, `τI ∈ [0, 15]`, `τD ∈ [0, 10]`.
+    pub const PAPER: Self = Self {
+        kp: ParamRange {
+            min: 0.0,
+            max: 10.0,
+        },
+        ti: ParamRange {
+            min: 0.0,
+            max: 15.0,
+        },
+        td: ParamRange {
+            min: 0.0,
+            max: 10.0,
+        },
+    };
+
+    /// Whether all three gains lie within their ranges.
+    ///
+    /// ```
+    /// # use pid_core::{Gains, ParamRanges};
+    /// assert!(ParamRanges::PAPER.contains(&Gains::new(4.56, 8.85, 5.90)?));
+    /// assert!(!ParamRanges::PAPER.contains(&Gains::new(11.0, 8.85, 5.90)?));
+    /// # Ok::<(), pid_core::ConfigError>(())
+    /// ```
+    pub fn contains(&self, gains: &Gains) -> bool {
+        self.kp.contains(gains.kp()) && self.ti.contains(gains.ti()) && self.td.contains(gains.td())
+    }
+}
+
+/// Supervisor settings the table was trained with (SPEC §5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SupervisorSettings {
+    /// Benchmark `R_bmk` on the mean-squared-error scale.
+    pub benchmark_mse: f32,
+    /// Scale `λ ≥ 1` of the threshold `λ·R_bmk`.
+    pub lambda: f32,
+    /// Episode length `T` in samples (the `1/T` of the running reward).
+    pub episode_len: u32,
+}
+
+impl SupervisorSettings {
+    fn is_valid(&self) -> bool {
+        self.benchmark_mse.is_finite()
+            && self.benchmark_mse > 0.0
+            && self.lambda.is_finite()
+            && self.lambda >= 1.0
+            && self.episode_len > 0
+    }
+}
+
+/// One row of a table: gains to use at scheduling value `schedule`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TableEntry {
+    /// Scheduling variable (e.g. plant gain, operating point).
+    pub schedule: f32,
+    /// Gains at that point.
+    pub gains: Gains,
+}
+
+/// A validated gain table holding up to `N` entries, without allocation.
+///
+/// ```
+/// use pid_core::{GainTable, Gains, OutputLimits, ParamRanges, SupervisorSettings, TableEntry};
+/// let table = GainTable::<4>::new(
+///     1.0,
+///     OutputLimits::new(0.0, 100.0)?,
+///     ParamRanges::PAPER,
+///     Gains::new(4.56, 8.85, 5.90)?,
+///     SupervisorSettings { benchmark_mse: 15.0, lambda: 1.0, episode_len: 200 },
+///     &[
+///         TableEntry { schedule: 0.3, gains: Gains::new(2.87, 12.92, 3.99)? },
+///         TableEntry { schedule: 0.6, gains: Gains::new(1.44, 12.92, 3.99)? },
+///     ],
+/// )?;
+/// let mid = table.gains_at(0.45)?;
+/// assert!((mid.kp() - 2.155).abs() < 1e-5);
+/// assert_eq!(table.gains_at(9.0)?, table.entries()[1].gains); // clamped at the ends
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct GainTable<const N: usize> {
+    sample_time: f32,
+    limits: OutputLimits,
+    ranges: ParamRanges,
+    baseline: Gains,
+    supervisor: SupervisorSettings,
+    entries: heapless::Vec<TableEntry, N>,
+}
+
+impl<const N: usize> GainTable<N> {
+    /// Builds a table from its parts, with the same checks as decoding.
+    ///
+    /// # Errors
+    /// The [`TableError`] of the first failed check.
+    pub fn new(
+        sample_time: f32,
+        limits: OutputLimits,
+        ranges: ParamRanges,
+        baseline: Gains,
+        supervisor: SupervisorSettings,
+        entries: &[TableEntry],
+    ) -> Result<Self, TableError> {
+        if entries.is_empty() {
+            return Err(TableError::NoEntries);
+        }
+        let entries =
+            heapless::Vec::from_slice(entries).map_err(|_| TableError::TooManyEntries {
+                count: entries.len(),
+                capacity: N,
+            })?;
+        let table = Self {
+            sample_time,
+            limits,
+            ranges,
+            baseline,
+            supervisor,
+            entries,
+        };
+        table.validate()?;
+        Ok(table)
+    }
+
+    fn validate(&self) -> Result<(), TableError> {
+        // PidConfig::new checks the sample time.
+        PidConfig::new(self.baseline, self.limits, self.sample_time)?;
+        let ParamRanges { kp, ti, td } = self.ranges;
+        if !(kp.is_valid() && ti.is_valid() && td.is_valid()) {
+            return Err(TableError::EmptyRange);
+        }
+        if !self.ranges.contains(&self.baseline) {
+            return Err(TableError::OutOfRange(None));
+        }
+        if !self.supervisor.is_valid() {
+            return Err(TableError::InvalidSupervisor);
+        }
+        let mut previous = f32::NEG_INFINITY;
+        for (i, entry) in self.entries.iter().enumerate() {
+            if !self.ranges.contains(&entry.gains) {
+                return Err(TableError::OutOfRange(Some(i)));
+            }
+            if !(entry.schedule.is_finite() && entry.schedule > previous) {
+                return Err(TableError::UnsortedSchedule(i));
+            }
+            previous = entry.schedule;
+        }
+        Ok(())
+    }
+
+    /// Gains at scheduling value `schedule`: linear interpolation between the
+    /// neighbouring entries, clamped to the first and last entry outside.
+    ///
+    /// # Errors
+    /// [`TableError::NonFiniteSchedule`] for NaN or ±∞.
+    pub fn gains_at(&self, schedule: f32) -> Result<Gains, TableError> {
+        if !schedule.is_finite() {
+            return Err(TableError::NonFiniteSchedule);
+        }
+        let (Some(first), Some(last)) = (self.entries.first(), self.entries.last()) else {
+            return Err(TableError::NoEntries);
+        };
+        if schedule <= first.schedule {
+            return Ok(first.gains);
+        }
+        for pair in self.entries.windows(2) {
+            if let [below, above] = pair {
+                if schedule <= above.schedule {
+                    let t = (schedule - below.schedule) / (above.schedule - below.schedule);
+                    let lerp = |a: f32, b: f32| a + t * (b - a);
+                    let (a, b) = (below.gains, above.gains);
+                    return Ok(Gains::new(
+                        lerp(a.kp(), b.kp()),
+                        lerp(a.ti(), b.ti()),
+                        lerp(a.td(), b.td()),
+                    )?);
+                }
+            }
+        }
+        Ok(last.gains)
+    }
+
+    /// Sample time `Δt` the table was trained at, in seconds.
+    pub const fn sample_time(&self) -> f32 {
+        self.sample_time
+    }
+
+    /// Output limits the table was trained with.
+    pub const fn limits(&self) -> OutputLimits {
+        self.limits
+    }
+
+    /// Parameter ranges of the training.
+    pub const fn ranges(&self) -> ParamRanges {
+        self.ranges
+    }
+
+    /// Baseline gains of the training's supervisor.
+    pub const fn baseline(&self) -> Gains {
+        self.baseline
+    }
+
+    /// Supervisor settings of the training.
+    pub const fn supervisor(&self) -> SupervisorSettings {
+        self.supervisor
+    }
+
+    /// The entries, sorted by schedule.
+    pub fn entries(&self) -> &[TableEntry] {
+        &self.entries
+    }
+}

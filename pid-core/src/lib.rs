@@ -1,0 +1,54 @@
+//! `no_std`, allocation-free f32 PID core for the stability-preserving
+//! RL auto-tuner.
+//!
+//! - [`Pid`]: the position-form law of SPEC §3 with sign-aware conditional
+//!   integration, derivative on measurement, integral in output units.
+//! - [`PidConfig`], [`Gains`], [`OutputLimits`]: validated configuration,
+//!   kept apart from the evolving state.
+//! - [`GainTable`]: the trainer's output, decoded and checked without
+//!   allocation, interpolated on a scheduling variable.
+//!
+//! ```
+//! use pid_core::{Gains, OutputLimits, Pid, PidConfig};
+//! let config = PidConfig::new(
+//!     Gains::new(4.56, 8.85, 5.90)?,
+//!     OutputLimits::new(0.0, 100.0)?,
+//!     1.0,
+//! )?;
+//! let mut pid = Pid::new(config)?;
+//! let u = pid.update(7.5, 0.0).unwrap_or_else(|fault| fault.output);
+//! assert!(u > 0.0 && u <= 100.0);
+//! # Ok::<(), pid_core::ConfigError>(())
+//! ```
+#![no_std]
+#![deny(missing_docs)]
+#![cfg_attr(
+    not(test),
+    deny(
+        clippy::unwrap_used,
+        clippy::expect_used,
+        clippy::panic,
+        clippy::indexing_slicing,
+        clippy::unreachable,
+        clippy::todo,
+        clippy::unimplemented,
+        clippy::arithmetic_side_effects
+    )
+)]
+
+mod config;
+mod error;
+mod gain_table;
+mod gains;
+mod limits;
+mod pid;
+
+pub use config::PidConfig;
+pub use error::{ConfigError, Param};
+pub use gain_table::{
+    FORMAT_VERSION, GainTable, MAGIC, ParamRange, ParamRanges, SupervisorSettings, TableEntry,
+    TableError, encoded_len,
+};
+pub use gains::Gains;
+pub use limits::OutputLimits;
+pub use pid::{MeasurementFault, Mode, Pid};

@@ -1,0 +1,68 @@
+//! Errors of the supervisor and of table loading.
+
+use core::fmt;
+use pid_core::{ConfigError, TableError};
+
+/// Invalid supervisor settings.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SupervisorError {
+    /// The benchmark `R_bmk` is not a finite number above zero.
+    InvalidBenchmark,
+    /// `λ` is not a finite number `≥ 1`.
+    InvalidLambda,
+    /// The episode length `T` is zero.
+    ZeroEpisodeLength,
+    /// The baseline gains do not fit the PID configuration.
+    Baseline(ConfigError),
+}
+
+impl fmt::Display for SupervisorError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::InvalidBenchmark => f.write_str("benchmark R_bmk must be finite and > 0"),
+            Self::InvalidLambda => f.write_str("lambda must be finite and >= 1"),
+            Self::ZeroEpisodeLength => f.write_str("episode length must be >= 1 sample"),
+            Self::Baseline(e) => write!(f, "baseline gains: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for SupervisorError {}
+
+impl From<ConfigError> for SupervisorError {
+    fn from(e: ConfigError) -> Self {
+        Self::Baseline(e)
+    }
+}
+
+/// A gain table that could not be put into service; the controller runs on
+/// its baseline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LoadError {
+    /// The table failed a check.
+    Table(TableError),
+    /// The table was trained at another sample time than the controller's.
+    SampleTimeMismatch,
+    /// The table's gains do not fit this controller's configuration.
+    Gains(ConfigError),
+}
+
+impl fmt::Display for LoadError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Table(e) => write!(f, "gain table refused: {e}"),
+            Self::SampleTimeMismatch => {
+                f.write_str("gain table refused: trained at another sample time")
+            }
+            Self::Gains(e) => write!(f, "gain table refused: {e}"),
+        }
+    }
+}
+
+impl core::error::Error for LoadError {}
+
+impl From<TableError> for LoadError {
+    fn from(e: TableError) -> Self {
+        Self::Table(e)
+    }
+}

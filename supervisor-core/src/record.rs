@@ -1,0 +1,24 @@
+//! What happened in one episode.
+
+use pid_core::Gains;
+
+/// The supervisor's account of an episode (SPEC §5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeRecord {
+    /// Gains the episode started with (the agent's proposal).
+    pub explored: Gains,
+    /// Gains running now: the baseline once switched, else the explored.
+    pub implemented: Gains,
+    /// Sample at which the loop switched to the baseline, if it did.
+    pub switched_at: Option<u32>,
+    /// `RR_{n−1}` that triggered the switch.
+    pub reward_at_switch: Option<f32>,
+    /// `RR` so far: `Σ e²/T` over the samples seen. After `T` samples it is
+    /// the episode's MSE, and the RL reward is its negative.
+    pub running_reward: f32,
+    /// Samples seen in this episode, faulted ones included.
+    pub samples: u32,
+    /// Samples whose measurement or setpoint was not finite; they add
+    /// nothing to `RR`.
+    pub faults: u32,
+}

@@ -311,3 +311,200 @@ impl Pid {
         self.mode
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::OutputLimits;
+
+    fn pid(kp: f32, ti: f32, td: f32, min: f32, max: f32) -> Pid {
+        let config = PidConfig::new(
+            Gains::new(kp, ti, td).unwrap(),
+            OutputLimits::new(min, max).unwrap(),
+            1.0,
+        )
+        .unwrap();
+        Pid::new(config).unwrap()
+    }
+
+    #[test]
+    fn hand_computed_sequence() {
+        // Kp = 2, τI = 4 → Ki = 0.5; τD = 1 → Kd = 2; u ∈ [0, 10]; r = 5.
+        let mut c = pid(2.0, 4.0, 1.0, 0.0, 10.0);
+        // n0: e=5, P=10, D=0, inc=2.5, v=12.5 > 10 with inc > 0 → hold I.
+        assert_eq!(c.update(5.0, 0.0), Ok(10.0));
+        assert_eq!(c.integral(), 0.0);
+        // n1: e=4, P=8, D=2·(0−1)=−2, inc=2, v=8 → I=2.
+        assert_eq!(c.update(5.0, 1.0), Ok(8.0));
+        assert_eq!(c.integral(), 2.0);
+        // n2: e=2, P=4, D=2·(1−3)=−4, inc=1, v=3 → I=3.
+        assert_eq!(c.update(5.0, 3.0), Ok(3.0));
+        assert_eq!(c.integral(), 3.0);
+    }
+
+    #[test]
+    fn zero_integral_time_means_no_integral() {
+        let mut c = pid(2.0, 0.0, 0.0, -100.0, 100.0);
+        for _ in 0..10 {
+            assert_eq!(c.update(1.0, 0.0), Ok(2.0));
+        }
+        assert_eq!(c.integral(), 0.0);
+    }
+
+    #[test]
+    fn saturated_integral_moves_back_out() {
+        // A fast rise (large negative D) lets I wind past the upper limit.
+        let mut c = pid(1.0, 1.0, 10.0, 0.0, 10.0);
+        for y in [0.0, 2.0, 4.0, 6.0, 6.0, 10.5] {
+            c.update(10.0, y).unwrap();
+        }
+        assert_eq!(c.integral(), 18.0);
+        // e = −0.5: v = −0.5 + (18 − 0.5) = 17 > u_max, but inc < 0. The
+        // plain "never integrate while saturated" rule would freeze I here.
+        assert_eq!(c.update(10.0, 10.5), Ok(10.0));
+        assert_eq!(c.integral(), 17.5);
+    }
+
+    #[test]
+    fn integral_frozen_while_pushing_further_into_saturation() {
+        let mut c = pid(10.0, 1.0, 0.0, 0.0, 10.0);
+        c.update(5.0, 0.0).unwrap();
+        let i = c.integral();
+        for _ in 0..5 {
+            assert_eq!(c.update(5.0, 0.0), Ok(10.0));
+            assert_eq!(c.integral(), i);
+        }
+    }
+
+    #[test]
+    fn non_finite_measurement_holds_and_recovers() {
+        let mut c = pid(2.0, 4.0, 1.0, 0.0, 10.0);
+        let u = c.update(5.0, 1.0).unwrap();
+        let integral = c.integral();
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            assert_eq!(c.update(5.0, bad), Err(MeasurementFault { output: u }));
+            assert_eq!(c.update(bad, 1.0), Err(MeasurementFault { output: u }));
+        }
+        assert_eq!(c.integral(), integral);
+        // Derivative restarts: D = 0 at the first finite sample.
+        // e = 3: P = 6, inc = 1.5, I = I + 1.5.
+        let expected = 6.0 + (integral + 1.5);
+        assert_eq!(c.update(5.0, 2.0), Ok(expected));
+    }
+
+    #[test]
+    fn overflowing_measurement_is_a_fault() {
+        let mut c = pid(10.0, 1.0, 10.0, 0.0, 10.0);
+        c.update(0.0, 0.0).unwrap();
+        assert!(c.update(f32::MAX, -f32::MAX).is_err());
+        assert!(c.integral().is_finite());
+    }
+
+    #[test]
+    fn safe_output_then_bumpless_recovery() {
+        let config = PidConfig::new(
+            Gains::new(2.0, 4.0, 0.0).unwrap(),
+            OutputLimits::new(0.0, 10.0).unwrap(),
+            1.0,
+        )
+        .unwrap()
+        .with_fault_output(Some(1.0))
+        .unwrap();
+        let mut c = Pid::new(config).unwrap();
+        c.update(5.0, 3.0).unwrap();
+        assert_eq!(
+            c.update(5.0, f32::NAN),
+            Err(MeasurementFault { output: 1.0 })
+        );
+        assert_eq!(c.update(5.0, 3.0), Ok(1.0));
+    }
+
+    #[test]
+    fn gain_change_keeps_integral_term() {
+        let mut c = pid(2.0, 4.0, 0.0, -100.0, 100.0);
+        c.update(5.0, 0.0).unwrap();
+        c.update(5.0, 1.0).unwrap();
+        let before = c.integral();
+        c.set_gains(Gains::new(7.0, 0.0, 3.0).unwrap()).unwrap();
+        assert_eq!(c.integral(), before);
+        // τI = 0 now: the integral contribution stays, it does not grow.
+        c.update(5.0, 1.0).unwrap();
+        assert_eq!(c.integral(), before);
+    }
+
+    #[test]
+    fn bumpless_gain_change_keeps_output() {
+        let config = PidConfig::new(
+            Gains::new(2.0, 4.0, 1.0).unwrap(),
+            OutputLimits::new(-100.0, 100.0).unwrap(),
+            1.0,
+        )
+        .unwrap()
+        .with_bumpless_gain_change(true);
+        let mut c = Pid::new(config).unwrap();
+        c.update(5.0, 0.0).unwrap();
+        let u = c.update(5.0, 1.0).unwrap();
+        c.set_gains(Gains::new(9.0, 2.0, 4.0).unwrap()).unwrap();
+        assert_eq!(c.update(5.0, 1.0), Ok(u));
+        // and the law runs with the new gains afterwards
+        assert_ne!(c.update(5.0, 2.0), Ok(u));
+    }
+
+    #[test]
+    fn derivative_filter_smooths_a_step() {
+        let config = PidConfig::new(
+            Gains::new(1.0, 0.0, 1.0).unwrap(),
+            OutputLimits::new(-100.0, 100.0).unwrap(),
+            1.0,
+        )
+        .unwrap()
+        .with_derivative_filter(1.0)
+        .unwrap();
+        let mut c = Pid::new(config).unwrap();
+        c.update(0.0, 0.0).unwrap();
+        // Unfiltered D of the step would be −1; the pole 0.5 halves it.
+        // P = −1, D = 0.5·0 + 0.5·(−1) = −0.5.
+        assert_eq!(c.update(0.0, 1.0), Ok(-1.5));
+        // D decays: 0.5·(−0.5) + 0.5·0 = −0.25.
+        assert_eq!(c.update(0.0, 1.0), Ok(-1.25));
+    }
+
+    #[test]
+    fn manual_mode_is_bumpless_both_ways() {
+        let mut c = pid(2.0, 4.0, 1.0, 0.0, 100.0);
+        c.update(5.0, 0.0).unwrap();
+        assert!(c.set_manual(f32::NAN).is_err());
+        assert!(c.set_manual(200.0).is_err());
+        assert_eq!(c.mode(), Mode::Automatic);
+        c.set_manual(42.0).unwrap();
+        assert_eq!(c.update(5.0, 3.0), Ok(42.0));
+        c.set_automatic();
+        assert_eq!(c.update(5.0, 3.0), Ok(42.0));
+    }
+
+    #[test]
+    fn overflowing_coefficients_are_refused() {
+        let config = PidConfig::new(
+            Gains::new(1e30, 1e-30, 0.0).unwrap(),
+            OutputLimits::new(0.0, 1.0).unwrap(),
+            1.0,
+        )
+        .unwrap();
+        assert_eq!(
+            Pid::new(config).err(),
+            Some(ConfigError::NonFinite(Param::Ti))
+        );
+        let mut c = pid(1.0, 1.0, 1.0, 0.0, 1.0);
+        assert!(c.set_gains(Gains::new(1e30, 0.0, 1e30).unwrap()).is_err());
+        assert_eq!(c.gains(), Gains::new(1.0, 1.0, 1.0).unwrap());
+    }
+
+    #[test]
+    fn reset_returns_to_rest() {
+        let mut c = pid(2.0, 4.0, 1.0, 1.0, 100.0);
+        c.update(5.0, 0.0).unwrap();
+        c.reset();
+        assert_eq!(c.integral(), 0.0);
+        assert_eq!(c.output(), 1.0); // 0 saturated into [1, 100]
+    }
+}

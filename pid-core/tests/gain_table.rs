@@ -1,0 +1,205 @@
+//! Gain-table layout, checks and interpolation through the public API.
+
+use pid_core::{
+    ConfigError, FORMAT_VERSION, GainTable, Gains, OutputLimits, Param, ParamRanges,
+    SupervisorSettings, TableEntry, TableError, encoded_len,
+};
+
+const CRC: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+
+fn gains(kp: f32, ti: f32, td: f32) -> Gains {
+    Gains::new(kp, ti, td).unwrap()
+}
+
+fn table() -> GainTable<4> {
+    GainTable::new(
+        1.0,
+        OutputLimits::new(-20.0, 100.0).unwrap(),
+        ParamRanges::PAPER,
+        gains(4.56, 8.85, 5.90),
+        SupervisorSettings {
+            benchmark_mse: 15.0,
+            lambda: 1.0,
+            episode_len: 200,
+        },
+        &[
+            TableEntry {
+                schedule: 0.3,
+                gains: gains(2.87, 12.92, 3.99),
+            },
+            TableEntry {
+                schedule: 0.6,
+                gains: gains(1.44, 12.92, 3.99),
+            },
+        ],
+    )
+    .unwrap()
+}
+
+fn bytes() -> Vec<u8> {
+    let t = table();
+    let mut buffer = vec![0; t.encoded_len()];
+    assert_eq!(t.encode(&mut buffer), Ok(buffer.len()));
+    buffer
+}
+
+/// Rewrites the CRC so that a deliberate change reaches the value checks.
+fn reseal(bytes: &mut [u8]) {
+    let body = bytes.len() - 4;
+    let crc = CRC.checksum(&bytes[..body]);
+    bytes[body..].copy_from_slice(&crc.to_le_bytes());
+}
+
+fn put_f32(bytes: &mut [u8], at: usize, value: f32) {
+    bytes[at..at + 4].copy_from_slice(&value.to_le_bytes());
+    reseal(bytes);
+}
+
+#[test]
+fn layout_matches_the_documented_offsets() {
+    let b = bytes();
+    assert_eq!(b.len(), encoded_len(2).unwrap());
+    assert_eq!(b.len(), 72 + 2 * 16 + 4);
+    assert_eq!(&b[0..4], b"PIDG");
+    assert_eq!(u16::from_le_bytes([b[4], b[5]]), FORMAT_VERSION);
+    assert_eq!(u16::from_le_bytes([b[6], b[7]]), 2);
+    assert_eq!(u32::from_le_bytes(b[8..12].try_into().unwrap()), 108);
+    let f = |at: usize| f32::from_le_bytes(b[at..at + 4].try_into().unwrap());
+    assert_eq!(f(12), 1.0);
+    assert_eq!((f(16), f(20)), (-20.0, 100.0));
+    assert_eq!(
+        [f(24), f(28), f(32), f(36), f(40), f(44)],
+        [0.0, 10.0, 0.0, 15.0, 0.0, 10.0]
+    );
+    assert_eq!([f(48), f(52), f(56)], [4.56, 8.85, 5.90]);
+    assert_eq!((f(60), f(64)), (15.0, 1.0));
+    assert_eq!(u32::from_le_bytes(b[68..72].try_into().unwrap()), 200);
+    assert_eq!([f(72), f(76), f(80), f(84)], [0.3, 2.87, 12.92, 3.99]);
+    assert_eq!([f(88), f(92), f(96), f(100)], [0.6, 1.44, 12.92, 3.99]);
+    assert_eq!(
+        u32::from_le_bytes(b[104..108].try_into().unwrap()),
+        CRC.checksum(&b[..104])
+    );
+}
+
+#[test]
+fn round_trip() {
+    assert_eq!(GainTable::<4>::decode(&bytes()), Ok(table()));
+    assert_eq!(
+        GainTable::<2>::decode(&bytes()).unwrap().entries(),
+        table().entries()
+    );
+}
+
+#[test]
+fn header_errors() {
+    let mut b = bytes();
+    b[0] = b'X';
+    assert_eq!(GainTable::<4>::decode(&b), Err(TableError::BadMagic));
+
+    let mut b = bytes();
+    b[4] = 2;
+    assert_eq!(
+        GainTable::<4>::decode(&b),
+        Err(TableError::UnsupportedVersion(2))
+    );
+
+    let mut b = bytes();
+    b[6] = 0;
+    assert_eq!(GainTable::<4>::decode(&b), Err(TableError::NoEntries));
+
+    assert_eq!(
+        GainTable::<1>::decode(&bytes()),
+        Err(TableError::TooManyEntries {
+            count: 2,
+            capacity: 1
+        })
+    );
+
+    let b = bytes();
+    assert_eq!(
+        GainTable::<4>::decode(&b[..b.len() - 1]),
+        Err(TableError::LengthMismatch {
+            expected: 108,
+            actual: 107
+        })
+    );
+    let mut padded = bytes();
+    padded.push(0);
+    assert!(matches!(
+        GainTable::<4>::decode(&padded),
+        Err(TableError::LengthMismatch { .. })
+    ));
+
+    let mut b = bytes();
+    b[80] ^= 1;
+    assert!(matches!(
+        GainTable::<4>::decode(&b),
+        Err(TableError::ChecksumMismatch { .. })
+    ));
+}
+
+#[test]
+fn value_errors_behind_a_valid_checksum() {
+    let cases: [(usize, f32, TableError); 8] = [
+        (
+            12,
+            0.0,
+            TableError::InvalidParameter(ConfigError::ZeroSampleTime),
+        ),
+        (
+            16,
+            f32::NAN,
+            TableError::InvalidParameter(ConfigError::NonFinite(Param::OutputMin)),
+        ),
+        (
+            20,
+            -30.0,
+            TableError::InvalidParameter(ConfigError::EmptyOutputRange),
+        ),
+        (28, -1.0, TableError::EmptyRange),
+        (48, 11.0, TableError::OutOfRange(None)),
+        (64, 0.5, TableError::InvalidSupervisor),
+        (92, 10.5, TableError::OutOfRange(Some(1))),
+        (88, 0.3, TableError::UnsortedSchedule(1)),
+    ];
+    for (at, value, expected) in cases {
+        let mut b = bytes();
+        put_f32(&mut b, at, value);
+        assert_eq!(
+            GainTable::<4>::decode(&b),
+            Err(expected),
+            "offset {at} = {value}"
+        );
+    }
+    let mut b = bytes();
+    put_f32(&mut b, 76, f32::INFINITY);
+    assert_eq!(
+        GainTable::<4>::decode(&b),
+        Err(TableError::InvalidParameter(ConfigError::NonFinite(
+            Param::Kp
+        )))
+    );
+}
+
+#[test]
+fn interpolation_is_linear_and_clamped() {
+    let t = table();
+    assert_eq!(t.gains_at(0.0), Ok(gains(2.87, 12.92, 3.99)));
+    assert_eq!(t.gains_at(0.3), Ok(gains(2.87, 12.92, 3.99)));
+    assert_eq!(t.gains_at(0.6), Ok(gains(1.44, 12.92, 3.99)));
+    assert_eq!(t.gains_at(5.0), Ok(gains(1.44, 12.92, 3.99)));
+    let mid = t.gains_at(0.4).unwrap();
+    assert!((mid.kp() - (2.87 - (2.87 - 1.44) / 3.0)).abs() < 1e-6);
+    assert_eq!(mid.ti(), 12.92);
+    assert_eq!(t.gains_at(f32::NAN), Err(TableError::NonFiniteSchedule));
+}
+
+#[test]
+fn encoder_refuses_a_short_buffer() {
+    let mut small = [0u8; 50];
+    assert_eq!(
+        table().encode(&mut small),
+        Err(TableError::BufferTooSmall { needed: 108 })
+    );
+}

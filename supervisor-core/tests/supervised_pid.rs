@@ -1,0 +1,169 @@
+//! SupervisedPid end to end, and the switch property of SPEC §5.
+
+use pid_core::{
+    GainTable, Gains, OutputLimits, ParamRanges, PidConfig, SupervisorSettings, TableEntry,
+    TableError,
+};
+use proptest::prelude::*;
+use supervisor_core::{LoadError, SupervisedPid, SupervisorConfig, SupervisorError};
+
+fn baseline() -> Gains {
+    Gains::new(4.56, 8.85, 5.90).unwrap()
+}
+
+fn controller(benchmark: f32, lambda: f32, len: u32) -> SupervisedPid {
+    let pid = PidConfig::new(baseline(), OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap();
+    SupervisedPid::new(
+        pid,
+        SupervisorConfig::new(baseline(), benchmark, lambda, len).unwrap(),
+    )
+    .unwrap()
+}
+
+fn table_bytes(sample_time: f32) -> Vec<u8> {
+    let table = GainTable::<2>::new(
+        sample_time,
+        OutputLimits::new(-20.0, 100.0).unwrap(),
+        ParamRanges::PAPER,
+        baseline(),
+        SupervisorSettings {
+            benchmark_mse: 15.0,
+            lambda: 1.0,
+            episode_len: 200,
+        },
+        &[TableEntry {
+            schedule: 0.3,
+            gains: Gains::new(3.0, 10.0, 4.0).unwrap(),
+        }],
+    )
+    .unwrap();
+    let mut bytes = vec![0; table.encoded_len()];
+    table.encode(&mut bytes).unwrap();
+    bytes
+}
+
+#[test]
+fn table_gains_go_into_service() {
+    let mut c = controller(15.0, 1.0, 200);
+    let gains = c.load_table::<2>(&table_bytes(1.0), 0.3).unwrap();
+    assert_eq!(gains, Gains::new(3.0, 10.0, 4.0).unwrap());
+    assert_eq!(c.record().explored, gains);
+    assert_eq!(c.record().implemented, gains);
+}
+
+#[test]
+fn refused_table_leaves_the_baseline_running() {
+    let mut c = controller(15.0, 1.0, 200);
+    c.start_episode(Gains::new(9.0, 1.0, 0.0).unwrap()).unwrap();
+    let mut bytes = table_bytes(1.0);
+    bytes[80] ^= 0x10;
+    let refused = c.load_table::<2>(&bytes, 0.3);
+    assert!(matches!(
+        refused,
+        Err(LoadError::Table(TableError::ChecksumMismatch { .. }))
+    ));
+    assert_eq!(c.record().implemented, baseline());
+    assert!(c.update(7.5, 0.0).is_ok());
+
+    let mismatch = c.load_table::<2>(&table_bytes(0.5), 0.3);
+    assert_eq!(mismatch, Err(LoadError::SampleTimeMismatch));
+    assert_eq!(c.record().implemented, baseline());
+}
+
+#[test]
+fn faulted_samples_add_nothing_to_the_running_reward() {
+    let mut c = controller(15.0, 1.0, 200);
+    c.update(7.5, 0.0).unwrap();
+    let rr = c.record().running_reward;
+    assert!(c.update(7.5, f32::NAN).is_err());
+    let record = c.record();
+    assert_eq!(record.running_reward, rr);
+    assert_eq!((record.samples, record.faults), (2, 1));
+}
+
+#[test]
+fn without_supervision_the_loop_never_switches() {
+    let mut c = controller(0.001, 1.0, 200);
+    c.set_supervision(false);
+    c.start_episode(Gains::new(10.0, 1.0, 0.0).unwrap())
+        .unwrap();
+    for _ in 0..200 {
+        c.update(7.5, 0.0).unwrap();
+    }
+    assert_eq!(c.record().switched_at, None);
+    assert_ne!(c.record().implemented, baseline());
+}
+
+#[test]
+fn measured_benchmark_replaces_the_given_one() {
+    let mut c = controller(15.0, 1.0, 4);
+    assert_eq!(
+        c.set_benchmark(f32::NAN),
+        Err(SupervisorError::InvalidBenchmark)
+    );
+    c.set_benchmark(0.5).unwrap();
+    c.start_episode(Gains::new(1.0, 0.0, 0.0).unwrap()).unwrap();
+    // e = 1: RR grows by 1/4; RR_1 = 0.5 is not > 0.5, RR_2 = 0.75 is.
+    for _ in 0..3 {
+        c.update(1.0, 0.0).unwrap();
+    }
+    assert_eq!(c.record().switched_at, None);
+    c.update(1.0, 0.0).unwrap();
+    assert_eq!(c.record().switched_at, Some(3));
+    assert_eq!(c.record().reward_at_switch, Some(0.75));
+}
+
+#[test]
+fn a_new_episode_clears_the_latch() {
+    let mut c = controller(0.01, 1.0, 200);
+    let explored = Gains::new(2.0, 5.0, 1.0).unwrap();
+    c.start_episode(explored).unwrap();
+    for _ in 0..5 {
+        c.update(7.5, 0.0).unwrap();
+    }
+    assert!(c.record().switched_at.is_some());
+    c.start_episode(explored).unwrap();
+    let record = c.record();
+    assert_eq!(
+        (record.switched_at, record.samples, record.running_reward),
+        (None, 0, 0.0)
+    );
+    assert_eq!(record.implemented, explored);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(3000))]
+
+    /// The switch happens at the first sample `n` with `RR_{n−1} > λ·R_bmk`,
+    /// never before, and then the baseline runs to the end.
+    #[test]
+    fn switch_at_exactly_the_first_sample_past_the_threshold(
+        errors in proptest::collection::vec(-10f32..10.0, 1..200),
+        benchmark in 0.01f32..30.0,
+        lambda in 1f32..3.0,
+        len in 1u32..300,
+        (kp, ti, td) in (0f32..10.0, 0f32..15.0, 0f32..10.0),
+    ) {
+        let explored = Gains::new(kp, ti, td).unwrap();
+        let mut c = controller(benchmark, lambda, len);
+        c.start_episode(explored).unwrap();
+        let threshold = lambda * benchmark;
+        let inverse_len = 1.0 / len as f32;
+        let mut rr = 0.0f32;
+        let mut expected = None;
+        for (n, &e) in errors.iter().enumerate() {
+            if expected.is_none() && rr > threshold {
+                expected = Some(n as u32);
+            }
+            // r = 0, y = −e gives the supervisor exactly e.
+            c.update(0.0, -e).unwrap();
+            rr += e * e * inverse_len;
+            let record = c.record();
+            prop_assert_eq!(record.switched_at, expected);
+            let active = if expected.is_some() { baseline() } else { explored };
+            prop_assert_eq!(record.implemented, active);
+            prop_assert_eq!(record.explored, explored);
+            prop_assert_eq!(record.running_reward, rr);
+        }
+    }
+}

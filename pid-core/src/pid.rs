@@ -90,6 +90,8 @@ pub struct Pid {
     coefficients: Coefficients,
     /// `τf/(τf+Δt)`: weight of the previous derivative term (0 = no filter).
     filter_pole: f32,
+    /// `(1 − filter_pole)·kd`.
+    filtered_kd: f32,
     integral: f32,
     previous_measurement: f32,
     previous_derivative: f32,
@@ -110,10 +112,12 @@ impl Pid {
     pub fn new(config: PidConfig) -> Result<Self, ConfigError> {
         let coefficients = Coefficients::new(config.gains(), config.sample_time())?;
         let filter = config.derivative_filter();
+        let filter_pole = filter / (filter + config.sample_time());
         Ok(Self {
             config,
             coefficients,
-            filter_pole: filter / (filter + config.sample_time()),
+            filter_pole,
+            filtered_kd: (1.0 - filter_pole) * coefficients.kd,
             integral: 0.0,
             previous_measurement: 0.0,
             previous_derivative: 0.0,
@@ -143,21 +147,21 @@ impl Pid {
     /// ```
     #[inline]
     pub fn update(&mut self, setpoint: f32, measurement: f32) -> Result<f32, MeasurementFault> {
-        if !(setpoint.is_finite() && measurement.is_finite()) {
+        let error = setpoint - measurement;
+        // One test covers both inputs: the difference is finite only when
+        // both are (and their difference does not overflow).
+        if !error.is_finite() {
             return Err(self.fault());
         }
-        let Coefficients { kp, ki, kd } = self.coefficients;
-        let error = setpoint - measurement;
+        let Coefficients { kp, ki, .. } = self.coefficients;
         let change = if self.derivative_fresh {
             0.0
         } else {
             self.previous_measurement - measurement
         };
-        let derivative = if self.filter_pole == 0.0 {
-            kd * change
-        } else {
-            self.filter_pole * self.previous_derivative + (1.0 - self.filter_pole) * kd * change
-        };
+        // Without a filter the pole is 0 and `filtered_kd` is `kd`, so this is
+        // exactly `kd·change`, with no branch.
+        let derivative = self.filter_pole * self.previous_derivative + self.filtered_kd * change;
         let proportional = kp * error;
         let (integral, output) = match self.mode {
             Mode::Manual => (self.integral, self.output),
@@ -220,6 +224,7 @@ impl Pid {
     /// ```
     pub fn set_gains(&mut self, gains: Gains) -> Result<(), ConfigError> {
         self.coefficients = Coefficients::new(gains, self.config.sample_time())?;
+        self.filtered_kd = (1.0 - self.filter_pole) * self.coefficients.kd;
         self.config = self.config.with_gains(gains);
         if self.config.bumpless_gain_change() {
             self.rebase_integral = true;

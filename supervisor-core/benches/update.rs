@@ -36,7 +36,7 @@ fn benches(c: &mut Criterion) {
     let mut group = c.benchmark_group("update");
     group.throughput(Throughput::Elements(SAMPLES as u64));
 
-    group.bench_function("pid_core::Pid", |b| {
+    group.bench_function("pid_core_bare", |b| {
         b.iter_batched_ref(
             || Pid::new(config()).expect("valid"),
             |pid| {
@@ -48,7 +48,7 @@ fn benches(c: &mut Criterion) {
         );
     });
 
-    group.bench_function("supervisor_core::SupervisedPid", |b| {
+    group.bench_function("supervised_pid", |b| {
         let baseline = config().gains();
         let supervisor = SupervisorConfig::new(baseline, 15.0, 1.0, 200).expect("valid");
         b.iter_batched_ref(
@@ -62,7 +62,7 @@ fn benches(c: &mut Criterion) {
         );
     });
 
-    group.bench_function("pid crate 4 (braincore)", |b| {
+    group.bench_function("pid_crate_4", |b| {
         // Same law in the crate's parallel form: Ki = Kp/τI·Δt, Kd = Kp·τD/Δt.
         let (kp, ti, td) = (4.56f32, 8.85f32, 5.90f32);
         b.iter_batched_ref(

@@ -45,3 +45,8 @@ pub use error::{LoadError, SupervisorError};
 pub use record::EpisodeRecord;
 pub use supervised_pid::SupervisedPid;
 pub use supervisor::{Supervisor, SupervisorConfig};
+
+/// The examples of the repository's README, compiled and run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../../README.md")]
+struct ReadmeDoctests;

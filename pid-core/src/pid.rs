@@ -145,7 +145,9 @@ impl Pid {
     /// assert_eq!(held, u);
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
-    #[inline]
+    // Always inlined: one call site per loop, and the caller's loop keeps
+    // the state in registers (measured: docs/BENCHMARKS.md, stability map).
+    #[inline(always)]
     pub fn update(&mut self, setpoint: f32, measurement: f32) -> Result<f32, MeasurementFault> {
         let error = setpoint - measurement;
         // One test covers both inputs: the difference is finite only when
@@ -171,17 +173,25 @@ impl Pid {
             Mode::Automatic => {
                 let increment = ki * error;
                 let limits = self.config.limits();
-                let unsaturated = proportional + (self.integral + increment) + derivative;
-                if (unsaturated > limits.max() && increment > 0.0)
-                    || (unsaturated < limits.min() && increment < 0.0)
-                {
-                    (self.integral, proportional + self.integral + derivative)
-                } else {
-                    (self.integral + increment, unsaturated)
-                }
+                let integrated = self.integral + increment;
+                let unsaturated = proportional + integrated + derivative;
+                // The integral holds when the output saturates in the direction
+                // it would move: (v > u_max and inc > 0) or (v < u_min and
+                // inc < 0), i.e. the excess over the limits has the sign of the
+                // increment. One compare and a select instead of four compares
+                // and branches, which a loop banging between the limits would
+                // mispredict every sample. The product is taken in f64, where a
+                // product of two f32 values cannot underflow to zero.
+                let excess = unsaturated - limits.clamp_finite(unsaturated);
+                let winds_up = f64::from(excess) * f64::from(increment) > 0.0;
+                let integral = if winds_up { self.integral } else { integrated };
+                // = P + (I + inc) + D, or P + I + D when the integral holds.
+                (integral, proportional + integral + derivative)
             }
         };
-        if !(integral.is_finite() && output.is_finite() && derivative.is_finite()) {
+        // NaN or ±∞ in any term makes the sum non-finite. (A sum of finite
+        // terms that overflows is reported as a fault too: the safe side.)
+        if !(integral + derivative + output).is_finite() {
             return Err(self.fault());
         }
         self.integral = integral;
@@ -191,10 +201,12 @@ impl Pid {
         if self.mode == Mode::Automatic {
             self.rebase_integral = false;
         }
-        self.output = self.config.limits().clamp(output);
+        self.output = self.config.limits().clamp_finite(output);
         Ok(self.output)
     }
 
+    #[cold]
+    #[inline(never)]
     fn fault(&mut self) -> MeasurementFault {
         self.derivative_fresh = true;
         if let Some(safe) = self.config.fault_output() {

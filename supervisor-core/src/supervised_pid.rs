@@ -88,11 +88,12 @@ impl SupervisedPid {
     /// # Errors
     /// [`MeasurementFault`] for a non-finite setpoint or measurement: the
     /// output holds, and the sample adds nothing to `RR`.
-    #[inline]
+    // Always inlined: one call site per loop, and the caller's loop keeps
+    // the state in registers (measured: docs/BENCHMARKS.md, stability map).
+    #[inline(always)]
     pub fn update(&mut self, setpoint: f32, measurement: f32) -> Result<f32, MeasurementFault> {
         if self.supervisor.check_before_control() {
-            // Cannot fail: the baseline's coefficients were checked in `new`.
-            self.pid.set_gains(self.baseline_gains()).ok();
+            self.switch_to_baseline();
         }
         match self.pid.update(setpoint, measurement) {
             Ok(output) => {
@@ -195,6 +196,15 @@ impl SupervisedPid {
     /// The supervisor inside.
     pub const fn supervisor(&self) -> &Supervisor {
         &self.supervisor
+    }
+
+    /// Out of line: it runs at most once an episode, and keeping it out of
+    /// [`SupervisedPid::update`] lets the caller's loop inline the update.
+    #[cold]
+    #[inline(never)]
+    fn switch_to_baseline(&mut self) {
+        // Cannot fail: the baseline's coefficients were checked in `new`.
+        self.pid.set_gains(self.baseline_gains()).ok();
     }
 
     fn baseline_gains(&self) -> Gains {

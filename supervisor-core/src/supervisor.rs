@@ -116,7 +116,9 @@ impl SupervisorConfig {
 #[derive(Clone, Debug)]
 pub struct Supervisor {
     config: SupervisorConfig,
-    threshold: f32,
+    /// `λ·R_bmk` while the check can fire; `+∞` once switched or disabled,
+    /// so that the per-sample check is one compare.
+    active_threshold: f32,
     inverse_len: f32,
     running_reward: f32,
     sample: u32,
@@ -132,7 +134,7 @@ impl Supervisor {
         let inverse_len = 1.0 / config.episode_len as f32;
         Self {
             config,
-            threshold: config.threshold(),
+            active_threshold: config.threshold(),
             inverse_len,
             running_reward: 0.0,
             sample: 0,
@@ -144,11 +146,14 @@ impl Supervisor {
 
     /// Step 2 of SPEC §4, before sample `n`'s control: returns `true` exactly
     /// once per episode, at the first sample whose `RR_{n−1} > λ·R_bmk`.
-    #[inline]
+    // Always inlined: one call site per loop, and the caller's loop keeps
+    // the state in registers (measured: docs/BENCHMARKS.md, stability map).
+    #[inline(always)]
     pub fn check_before_control(&mut self) -> bool {
-        if self.enabled && self.switched_at.is_none() && self.running_reward > self.threshold {
+        if self.running_reward > self.active_threshold {
             self.switched_at = Some(self.sample);
             self.reward_at_switch = Some(self.running_reward);
+            self.active_threshold = f32::INFINITY;
             true
         } else {
             false
@@ -157,14 +162,18 @@ impl Supervisor {
 
     /// Step 4 of SPEC §4: `RR_n = RR_{n−1} + e_n²/T`, and the sample count
     /// moves on.
-    #[inline]
+    // Always inlined: one call site per loop, and the caller's loop keeps
+    // the state in registers (measured: docs/BENCHMARKS.md, stability map).
+    #[inline(always)]
     pub fn record_error(&mut self, error: f32) {
         self.running_reward += error * error * self.inverse_len;
         self.skip_sample();
     }
 
     /// Counts a sample that adds nothing to `RR` (a faulted measurement).
-    #[inline]
+    // Always inlined: one call site per loop, and the caller's loop keeps
+    // the state in registers (measured: docs/BENCHMARKS.md, stability map).
+    #[inline(always)]
     pub fn skip_sample(&mut self) {
         self.sample = self.sample.saturating_add(1);
     }
@@ -175,12 +184,22 @@ impl Supervisor {
         self.sample = 0;
         self.switched_at = None;
         self.reward_at_switch = None;
+        self.arm();
+    }
+
+    fn arm(&mut self) {
+        self.active_threshold = if self.enabled && self.switched_at.is_none() {
+            self.config.threshold()
+        } else {
+            f32::INFINITY
+        };
     }
 
     /// Disables (`false`) or enables the check: the paper's "without
     /// supervisor" runs the same loop with the check off.
     pub fn set_enabled(&mut self, enabled: bool) {
         self.enabled = enabled;
+        self.arm();
     }
 
     /// Replaces the benchmark `R_bmk`.
@@ -189,7 +208,7 @@ impl Supervisor {
     /// [`SupervisorError::InvalidBenchmark`]; the old benchmark stays.
     pub fn set_benchmark(&mut self, benchmark_mse: f32) -> Result<(), SupervisorError> {
         self.config = self.config.with_benchmark(benchmark_mse)?;
-        self.threshold = self.config.threshold();
+        self.arm();
         Ok(())
     }
 

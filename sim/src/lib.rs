@@ -1,0 +1,51 @@
+//! The simulated side of the tuner: plants, closed-loop step tests that
+//! drive the real `pid-core` / `supervisor-core` code, metrics, stability
+//! maps, the global optimum and classical tuning rules.
+//!
+//! Without the default `std` feature the crate is `no_std` and holds only
+//! what firmware runs: [`DiscretePlant`] stepping and [`run_step_test`].
+//!
+//! ```
+//! # #[cfg(feature = "std")] {
+//! use sim::{Case, LoopSetup, Simulator};
+//! let mut sim = Simulator::new(LoopSetup::paper(Case::Two))?;
+//! let episode = sim.episode(sim::paper_baseline());
+//! assert!(episode.metrics.mse < 15.0);
+//! assert_eq!(episode.record.switched_at, None);
+//! # }
+//! # Ok::<(), Box<dyn core::error::Error>>(())
+//! ```
+#![cfg_attr(not(feature = "std"), no_std)]
+#![deny(missing_docs)]
+
+mod plant;
+mod step_test;
+
+pub use plant::{DiscretePlant, PlantError};
+pub use step_test::{LoadDisturbance, StepTest, run_step_test};
+
+#[cfg(feature = "std")]
+mod episode;
+#[cfg(feature = "std")]
+mod optimum;
+#[cfg(feature = "std")]
+mod rules;
+#[cfg(feature = "std")]
+mod setup;
+#[cfg(feature = "std")]
+mod simulator;
+#[cfg(feature = "std")]
+pub mod stability;
+
+#[cfg(feature = "std")]
+pub use episode::{Episode, Metrics, STATE_LEN, STATE_SAMPLES};
+#[cfg(feature = "std")]
+pub use optimum::{Optimum, refine_optimum};
+#[cfg(feature = "std")]
+pub use plant::{DiscreteModel, ModelError, PlantModel};
+#[cfg(feature = "std")]
+pub use rules::{RULE_NAMES, Sopdt, classical_rules, gain_schedule};
+#[cfg(feature = "std")]
+pub use setup::{Case, PAPER_BASELINE, PAPER_BENCHMARK, PAPER_RANGES, paper_baseline};
+#[cfg(feature = "std")]
+pub use simulator::{Benchmark, HostPlant, LoopSetup, Noise, Outcome, SetupError, Simulator};

@@ -1,0 +1,109 @@
+//! The global optimum within the ranges: the best grid point, refined by
+//! Nelder–Mead (argmin) on the episode's MSE.
+
+use crate::{Case, PAPER_RANGES, Simulator};
+use argmin::core::{CostFunction, Error, Executor};
+use argmin::solver::neldermead::NelderMead;
+use pid_core::Gains;
+use std::cell::RefCell;
+
+/// A gain set and its episode MSE (supervisor off).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Optimum {
+    /// The gains.
+    pub gains: Gains,
+    /// Their episode's MSE.
+    pub mse: f32,
+}
+
+struct Problem {
+    sim: RefCell<Simulator>,
+    case: Case,
+}
+
+impl Problem {
+    /// Projects a parameter vector into the ranges, so that the simplex may
+    /// step outside and still be scored by a real episode.
+    fn gains(&self, p: &[f64]) -> Gains {
+        let r = PAPER_RANGES;
+        let clamp = |i: usize, lo: f32, hi: f32| p.get(i).map_or(lo, |&v| (v as f32).clamp(lo, hi));
+        let (kp, ti, td) = (
+            clamp(0, r.kp.min, r.kp.max),
+            clamp(1, r.ti.min, r.ti.max),
+            clamp(2, r.td.min, r.td.max),
+        );
+        self.case
+            .gains(kp, ti, td)
+            .unwrap_or_else(|_| unreachable!("clamped into valid ranges"))
+    }
+
+    fn mse(&self, gains: Gains) -> f32 {
+        self.sim.borrow_mut().unsupervised_outcome(gains).mse()
+    }
+}
+
+impl CostFunction for Problem {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, p: &Self::Param) -> Result<f64, Error> {
+        Ok(f64::from(self.mse(self.gains(p))))
+    }
+}
+
+/// Refines `start` (e.g. the best grid point) to the local optimum of MSE
+/// within the ranges; returns `start` itself if nothing better is found.
+///
+/// ```
+/// use sim::{Case, LoopSetup, Simulator, refine_optimum};
+/// let sim = Simulator::new(LoopSetup::paper(Case::Two))?;
+/// let start = pid_core::Gains::new(3.0, 12.0, 4.0)?;
+/// let best = refine_optimum(&sim, Case::Two, start);
+/// let mut check = sim.clone();
+/// assert!(best.mse <= check.unsupervised_outcome(start).mse());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn refine_optimum(sim: &Simulator, case: Case, start: Gains) -> Optimum {
+    let problem = Problem {
+        sim: RefCell::new(sim.clone()),
+        case,
+    };
+    let start_mse = problem.mse(start);
+    let x0: Vec<f64> = [start.kp(), start.ti(), start.td()]
+        .iter()
+        .take(case.dims())
+        .map(|&v| f64::from(v))
+        .collect();
+    // Initial simplex: the start and one grid step along each axis, inwards.
+    let mut simplex = vec![x0.clone()];
+    for i in 0..x0.len() {
+        let mut vertex = x0.clone();
+        vertex[i] += if vertex[i] > 5.0 { -0.2 } else { 0.2 };
+        simplex.push(vertex);
+    }
+    let refined = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-10)
+        .ok()
+        .and_then(|solver| {
+            Executor::new(problem, solver)
+                .configure(|state| state.max_iters(400))
+                .run()
+                .ok()
+        })
+        .and_then(|result| {
+            let problem = result.problem.problem.as_ref()?;
+            let best = result.state.best_param.as_ref()?;
+            let gains = problem.gains(best);
+            Some(Optimum {
+                gains,
+                mse: problem.mse(gains),
+            })
+        });
+    match refined {
+        Some(o) if o.mse < start_mse => o,
+        _ => Optimum {
+            gains: start,
+            mse: start_mse,
+        },
+    }
+}

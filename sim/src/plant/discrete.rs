@@ -1,0 +1,162 @@
+//! Stepping a discretised plant: `no_std`, no allocation.
+
+use core::fmt;
+
+/// A plant's discrete state-space model could not be built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PlantError {
+    /// A matrix or vector entry is NaN or infinite.
+    NonFinite,
+    /// The delay exceeds the plant's capacity `D`.
+    DelayTooLong {
+        /// Delay asked for, in samples.
+        delay: usize,
+        /// Capacity of the delay line.
+        capacity: usize,
+    },
+    /// The model's order exceeds the plant's capacity `N`.
+    OrderTooHigh {
+        /// Order of the model.
+        order: usize,
+        /// Capacity `N`.
+        capacity: usize,
+    },
+}
+
+impl fmt::Display for PlantError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::NonFinite => f.write_str("plant matrices must be finite"),
+            Self::DelayTooLong { delay, capacity } => {
+                write!(
+                    f,
+                    "delay of {delay} samples exceeds the delay line's {capacity}"
+                )
+            }
+            Self::OrderTooHigh { order, capacity } => {
+                write!(f, "plant order {order} exceeds the supported {capacity}")
+            }
+        }
+    }
+}
+
+impl core::error::Error for PlantError {}
+
+/// `x_{n+1} = A x_n + B u_{n−d}`, `y_n = C x_n`: a strictly proper plant of
+/// order up to `N` with an input delay of `d ≤ D` whole samples, in f32.
+///
+/// A model of lower order than `N` is padded with states that have zero
+/// rows and columns, which stay at zero and change nothing. The delay line's
+/// capacity `D` is a power of two (checked at compile time) so that the ring
+/// index wraps with a mask: no branch on the hot path, and a delay of 0 needs
+/// no special case. Delays up to `D − 1` fit.
+///
+/// ```
+/// use sim::DiscretePlant;
+/// // y_{n+1} = 0.5 y_n + 0.5 u_{n-2}
+/// let mut plant = DiscretePlant::<1, 4>::new([[0.5]], [0.5], [1.0], 2)?;
+/// for _ in 0..3 { plant.step(1.0); }
+/// assert_eq!(plant.output(), 0.5); // the first input arrived after 2 samples
+/// # Ok::<(), sim::PlantError>(())
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct DiscretePlant<const N: usize, const D: usize> {
+    a: [[f32; N]; N],
+    b: [f32; N],
+    c: [f32; N],
+    state: [f32; N],
+    delay_line: [f32; D],
+    delay: usize,
+    head: usize,
+}
+
+impl<const N: usize, const D: usize> DiscretePlant<N, D> {
+    const MASK: usize = {
+        assert!(
+            D.is_power_of_two(),
+            "delay-line capacity must be a power of two"
+        );
+        D - 1
+    };
+}
+
+impl<const N: usize, const D: usize> DiscretePlant<N, D> {
+    /// A plant at rest (state 0, delay line full of `u = 0`).
+    ///
+    /// # Errors
+    /// [`PlantError::NonFinite`] or [`PlantError::DelayTooLong`].
+    pub fn new(
+        a: [[f32; N]; N],
+        b: [f32; N],
+        c: [f32; N],
+        delay: usize,
+    ) -> Result<Self, PlantError> {
+        let finite = a
+            .iter()
+            .flatten()
+            .chain(&b)
+            .chain(&c)
+            .all(|v| v.is_finite());
+        if !finite {
+            return Err(PlantError::NonFinite);
+        }
+        if delay > Self::MASK {
+            return Err(PlantError::DelayTooLong {
+                delay,
+                capacity: Self::MASK,
+            });
+        }
+        Ok(Self {
+            a,
+            b,
+            c,
+            state: [0.0; N],
+            delay_line: [0.0; D],
+            delay,
+            head: 0,
+        })
+    }
+
+    /// Output `y_n = C x_n`.
+    #[inline]
+    pub fn output(&self) -> f32 {
+        self.c
+            .iter()
+            .zip(&self.state)
+            .fold(0.0, |acc, (c, x)| acc + c * x)
+    }
+
+    /// Advances one sample with input `u_n`; the state moves with `u_{n−d}`.
+    #[inline]
+    pub fn step(&mut self, input: f32) {
+        // Write u_n at the head, read u_{n−d} d slots behind it (u_n itself
+        // when d = 0). Both indices are masked, so they are always in bounds.
+        let mask = Self::MASK;
+        if let Some(slot) = self.delay_line.get_mut(self.head & mask) {
+            *slot = input;
+        }
+        let behind = self.head.wrapping_sub(self.delay) & mask;
+        let delayed = self.delay_line.get(behind).copied().unwrap_or(input);
+        self.head = self.head.wrapping_add(1) & mask;
+        let mut next = [0.0; N];
+        for ((row, b), out) in self.a.iter().zip(&self.b).zip(&mut next) {
+            *out = row
+                .iter()
+                .zip(&self.state)
+                .fold(b * delayed, |acc, (a, x)| acc + a * x);
+        }
+        self.state = next;
+    }
+
+    /// Back to rest.
+    pub fn reset(&mut self) {
+        self.state = [0.0; N];
+        self.delay_line = [0.0; D];
+        self.head = 0;
+    }
+
+    /// Input delay `d` in samples.
+    pub const fn delay(&self) -> usize {
+        self.delay
+    }
+}

@@ -1,0 +1,316 @@
+//! The host-side closed loop: a discretised model, the real `SupervisedPid`,
+//! and the step test, with measurement noise and load disturbances.
+
+use crate::{
+    Case, DiscreteModel, DiscretePlant, Episode, LoadDisturbance, Metrics, ModelError,
+    PAPER_BENCHMARK, PlantModel, StepTest, paper_baseline, run_step_test,
+};
+use pid_core::{ConfigError, Gains, OutputLimits, PidConfig};
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use rand_pcg::Pcg64Mcg;
+use std::fmt;
+use supervisor_core::{EpisodeRecord, SupervisedPid, SupervisorConfig, SupervisorError};
+
+/// The plant the host simulator steps: order ≤ 2 (SOPDT, FOPDT, any
+/// strictly proper second-order rational), delay ≤ 128 samples. Higher
+/// orders can use [`DiscretePlant`] and [`run_step_test`] directly.
+pub type HostPlant = DiscretePlant<2, 128>;
+
+/// Where the supervisor's benchmark `R_bmk` comes from (SPEC §5).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Benchmark {
+    /// A given MSE (the paper: 15).
+    Fixed(f32),
+    /// The MSE of one baseline episode without supervision.
+    Auto,
+}
+
+/// Gaussian measurement noise, seeded.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Noise {
+    /// Standard deviation, in the units of `y`.
+    pub std_dev: f32,
+    /// Seed of the generator (PCG-64 MCG).
+    pub seed: u64,
+}
+
+/// Everything that defines a simulated closed loop.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopSetup {
+    /// Continuous plant.
+    pub model: PlantModel,
+    /// Sample time `Δt` (s).
+    pub sample_time: f64,
+    /// Setpoint and length of the step test.
+    pub test: StepTest,
+    /// Actuator limits.
+    pub limits: OutputLimits,
+    /// Baseline gains of the supervisor.
+    pub baseline: Gains,
+    /// `R_bmk`.
+    pub benchmark: Benchmark,
+    /// `λ`.
+    pub lambda: f32,
+    /// Whether the supervisor's check runs.
+    pub supervised: bool,
+    /// Measurement noise, if any.
+    pub noise: Option<Noise>,
+    /// Load disturbance, if any.
+    pub disturbance: Option<LoadDisturbance>,
+}
+
+impl LoopSetup {
+    /// The paper's loop for `case`: its plant, `Δt = 1 s`, `r = 7.5`,
+    /// `T = 200`, the case's limits, its baseline, `R_bmk = 15`, `λ = 1`,
+    /// supervisor on, no noise, no disturbance.
+    pub fn paper(case: Case) -> Self {
+        Self {
+            model: PlantModel::paper(),
+            sample_time: 1.0,
+            test: StepTest::PAPER,
+            limits: case.limits(),
+            baseline: paper_baseline(),
+            benchmark: Benchmark::Fixed(PAPER_BENCHMARK),
+            lambda: 1.0,
+            supervised: true,
+            noise: None,
+            disturbance: None,
+        }
+    }
+}
+
+/// A loop that cannot be built.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SetupError {
+    /// The plant model.
+    Model(ModelError),
+    /// The PID configuration.
+    Pid(ConfigError),
+    /// The supervisor settings.
+    Supervisor(SupervisorError),
+    /// Noise standard deviation not finite or negative.
+    Noise,
+}
+
+impl fmt::Display for SetupError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Model(e) => write!(f, "plant: {e}"),
+            Self::Pid(e) => write!(f, "controller: {e}"),
+            Self::Supervisor(e) => write!(f, "supervisor: {e}"),
+            Self::Noise => f.write_str("noise standard deviation must be finite and >= 0"),
+        }
+    }
+}
+
+impl std::error::Error for SetupError {}
+
+impl From<ModelError> for SetupError {
+    fn from(e: ModelError) -> Self {
+        Self::Model(e)
+    }
+}
+impl From<ConfigError> for SetupError {
+    fn from(e: ConfigError) -> Self {
+        Self::Pid(e)
+    }
+}
+impl From<SupervisorError> for SetupError {
+    fn from(e: SupervisorError) -> Self {
+        Self::Supervisor(e)
+    }
+}
+
+/// The outcome of an episode without trajectories (the fast path of maps
+/// and training).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outcome {
+    /// The supervisor's record.
+    pub record: EpisodeRecord,
+    /// `max y`.
+    pub max_y: f32,
+}
+
+impl Outcome {
+    /// The episode's MSE.
+    pub fn mse(&self) -> f32 {
+        self.record.running_reward
+    }
+}
+
+/// A simulated closed loop, reused episode after episode.
+///
+/// ```
+/// use sim::{Case, LoopSetup, Simulator};
+/// let mut sim = Simulator::new(LoopSetup::paper(Case::One))?;
+/// let baseline = sim.episode(sim::paper_baseline());
+/// assert_eq!(baseline.y.len(), 200);
+/// assert!(baseline.metrics.mse < 15.0);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct Simulator {
+    setup: LoopSetup,
+    discrete: DiscreteModel,
+    plant: HostPlant,
+    controller: SupervisedPid,
+    benchmark_mse: f32,
+    noise: Option<(Pcg64Mcg, Normal<f32>)>,
+}
+
+impl Simulator {
+    /// Discretises the plant, builds the controller, and for
+    /// [`Benchmark::Auto`] runs the baseline episode that sets `R_bmk`.
+    ///
+    /// # Errors
+    /// [`SetupError`] naming the part that is wrong.
+    pub fn new(setup: LoopSetup) -> Result<Self, SetupError> {
+        let discrete = setup.model.discretize(setup.sample_time)?;
+        let plant = discrete.plant().map_err(ModelError::from)?;
+        let pid = PidConfig::new(setup.baseline, setup.limits, setup.sample_time as f32)?;
+        let placeholder_benchmark = match setup.benchmark {
+            Benchmark::Fixed(value) => value,
+            Benchmark::Auto => 1.0,
+        };
+        let supervisor = SupervisorConfig::new(
+            setup.baseline,
+            placeholder_benchmark,
+            setup.lambda,
+            setup.test.samples,
+        )?;
+        let noise = match setup.noise {
+            None => None,
+            Some(n) => {
+                let normal = Normal::new(0.0, n.std_dev).map_err(|_| SetupError::Noise)?;
+                Some((Pcg64Mcg::seed_from_u64(n.seed), normal))
+            }
+        };
+        let mut sim = Self {
+            controller: SupervisedPid::new(pid, supervisor)?,
+            benchmark_mse: placeholder_benchmark,
+            setup,
+            discrete,
+            plant,
+            noise,
+        };
+        if sim.setup.benchmark == Benchmark::Auto {
+            let mse = sim
+                .run(sim.setup.baseline, false, |_, _, _| {})
+                .record
+                .running_reward;
+            sim.controller.set_benchmark(mse)?;
+            sim.benchmark_mse = mse;
+        }
+        Ok(sim)
+    }
+
+    fn run(
+        &mut self,
+        gains: Gains,
+        supervised: bool,
+        observe: impl FnMut(u32, f32, f32),
+    ) -> Outcome {
+        self.controller.set_supervision(supervised);
+        // Gains that overflow the discrete law run as the baseline, which the
+        // record shows (explored = implemented = baseline).
+        self.controller.start_episode(gains).ok();
+        let mut max_y = f32::NEG_INFINITY;
+        let mut observe = observe;
+        let record = match &mut self.noise {
+            None => run_step_test(
+                &mut self.plant,
+                &mut self.controller,
+                self.setup.test,
+                self.setup.disturbance,
+                || 0.0,
+                |n, y, u| {
+                    if y > max_y {
+                        max_y = y;
+                    }
+                    observe(n, y, u);
+                },
+            ),
+            Some((rng, normal)) => run_step_test(
+                &mut self.plant,
+                &mut self.controller,
+                self.setup.test,
+                self.setup.disturbance,
+                || normal.sample(rng),
+                |n, y, u| {
+                    if y > max_y {
+                        max_y = y;
+                    }
+                    observe(n, y, u);
+                },
+            ),
+        };
+        Outcome { record, max_y }
+    }
+
+    /// One episode with `gains`, trajectories and metrics recorded.
+    pub fn episode(&mut self, gains: Gains) -> Episode {
+        let len = self.setup.test.samples as usize;
+        let (mut y, mut u) = (Vec::with_capacity(len), Vec::with_capacity(len));
+        let outcome = self.run(gains, self.setup.supervised, |_, yn, un| {
+            y.push(yn);
+            u.push(un);
+        });
+        let metrics = Metrics::compute(
+            &y,
+            &u,
+            self.setup.test.setpoint,
+            self.setup.sample_time,
+            outcome.mse(),
+        );
+        Episode {
+            setpoint: self.setup.test.setpoint,
+            sample_time: self.setup.sample_time,
+            y,
+            u,
+            record: outcome.record,
+            metrics,
+        }
+    }
+
+    /// One episode without recording trajectories.
+    pub fn outcome(&mut self, gains: Gains) -> Outcome {
+        self.run(gains, self.setup.supervised, |_, _, _| {})
+    }
+
+    /// One episode with the supervisor off, whatever the setup says (the
+    /// stability map's and the optimiser's episodes).
+    pub fn unsupervised_outcome(&mut self, gains: Gains) -> Outcome {
+        self.run(gains, false, |_, _, _| {})
+    }
+
+    /// Changes the plant gain to `factor ×` the setup model's, by
+    /// discretising the scaled model again; the plant is at rest after it.
+    ///
+    /// # Errors
+    /// A non-finite factor.
+    pub fn set_gain_factor(&mut self, factor: f64) -> Result<(), SetupError> {
+        self.discrete = self
+            .setup
+            .model
+            .with_gain_factor(factor)?
+            .discretize(self.setup.sample_time)?;
+        self.plant = self.discrete.plant().map_err(ModelError::from)?;
+        Ok(())
+    }
+
+    /// `R_bmk` in force.
+    pub fn benchmark_mse(&self) -> f32 {
+        self.benchmark_mse
+    }
+
+    /// The setup.
+    pub fn setup(&self) -> &LoopSetup {
+        &self.setup
+    }
+
+    /// The discretised plant in force.
+    pub fn discrete_model(&self) -> &DiscreteModel {
+        &self.discrete
+    }
+}

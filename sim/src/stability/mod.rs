@@ -1,0 +1,227 @@
+//! Stability of a PID loop on the discretised plant: the paper's heuristic
+//! and the exact linear criterion (SPEC §8.3).
+//!
+//! Without saturation the loop is linear. With `r = 0` the law of SPEC §3 is
+//! `U = −C(z) Y`, `C(z) = Kp + Ki·z/(z−1) + Kd·(z−1)/z`, and the plant is
+//! `Y = z^(−d) B(z)/A(z) U`. The closed loop's characteristic polynomial
+//!
+//! `z(z−1)·z^d·A(z) + B(z)·[Kp z(z−1) + Ki z² + Kd (z−1)²]`
+//!
+//! has degree `n + d + 2`: one root per state of the loop (plant, delay
+//! line, integral, previous measurement). Its roots are the eigenvalues of
+//! the closed-loop matrix, so the spectral radius is their largest modulus.
+//! With `τI = 0` the integral state is constant and unobservable: the common
+//! factor `(z−1)` is cancelled rather than reported as a marginal mode.
+
+mod map;
+
+pub use map::{GridPoint, MapSummary, PointResult, StabilityMap, grid};
+
+use crate::DiscreteModel;
+use nalgebra::DMatrix;
+use pid_core::Gains;
+
+/// The paper's rule: unstable when the episode's MSE exceeds 15 **and** the
+/// output overshoots the setpoint.
+///
+/// ```
+/// assert!(sim::stability::heuristic_unstable(20.0, 8.0, 7.5));
+/// assert!(!sim::stability::heuristic_unstable(20.0, 7.0, 7.5)); // sluggish, not unstable
+/// ```
+pub fn heuristic_unstable(mse: f32, max_y: f32, setpoint: f32) -> bool {
+    mse > crate::PAPER_BENCHMARK && max_y > setpoint
+}
+
+/// The closed loop around a plant, with the parts of its characteristic
+/// polynomial that do not depend on the gains computed once.
+///
+/// The polynomial is linear in `(Kp, Ki, Kd)`:
+/// `z^d A(z)·z(z−1) + Kp·B(z) z(z−1) + Ki·B(z) z² + Kd·B(z)(z−1)²`, so a
+/// grid point costs three scaled additions and a Schur–Cohn test, with no
+/// allocation beyond two scratch vectors.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosedLoop {
+    /// `z^d A(z)·z(z−1)` and the three gain terms, ascending powers of `z`.
+    base: Vec<f64>,
+    proportional: Vec<f64>,
+    integral: Vec<f64>,
+    derivative: Vec<f64>,
+    /// The same four with `(z−1)` cancelled, for `Ki = 0`.
+    base_no_integral: Vec<f64>,
+    proportional_no_integral: Vec<f64>,
+    derivative_no_integral: Vec<f64>,
+    sample_time: f64,
+}
+
+impl ClosedLoop {
+    /// The loop around `plant`.
+    pub fn new(plant: &DiscreteModel) -> Self {
+        let (num, den) = plant.pulse_transfer();
+        let mut delayed_den = vec![0.0; plant.delay()];
+        delayed_den.extend_from_slice(&den);
+        let degree = delayed_den.len() + 1;
+        let padded = |mut p: Vec<f64>, len: usize| {
+            p.resize(len, 0.0);
+            p
+        };
+        Self {
+            base: padded(multiply(&delayed_den, &[0.0, -1.0, 1.0]), degree + 1),
+            proportional: padded(multiply(&num, &[0.0, -1.0, 1.0]), degree + 1),
+            integral: padded(multiply(&num, &[0.0, 0.0, 1.0]), degree + 1),
+            derivative: padded(multiply(&num, &[1.0, -2.0, 1.0]), degree + 1),
+            base_no_integral: padded(multiply(&delayed_den, &[0.0, 1.0]), degree),
+            proportional_no_integral: padded(multiply(&num, &[0.0, 1.0]), degree),
+            derivative_no_integral: padded(multiply(&num, &[-1.0, 1.0]), degree),
+            sample_time: plant.sample_time(),
+        }
+    }
+
+    /// The characteristic polynomial with `gains`, ascending powers of `z`.
+    pub fn characteristic_polynomial(&self, gains: Gains) -> Vec<f64> {
+        let mut out = Vec::new();
+        self.characteristic_into(gains, &mut out);
+        out
+    }
+
+    fn characteristic_into(&self, gains: Gains, out: &mut Vec<f64>) {
+        let dt = self.sample_time;
+        let kp = f64::from(gains.kp());
+        let kd = kp * f64::from(gains.td()) / dt;
+        let ki = if gains.ti() == 0.0 {
+            0.0
+        } else {
+            kp * dt / f64::from(gains.ti())
+        };
+        out.clear();
+        // Ki = 0 also when Kp = 0: the integral state is then constant.
+        if ki == 0.0 {
+            out.extend(
+                self.base_no_integral
+                    .iter()
+                    .zip(&self.proportional_no_integral)
+                    .zip(&self.derivative_no_integral)
+                    .map(|((b, p), d)| b + kp * p + kd * d),
+            );
+        } else {
+            out.extend(
+                self.base
+                    .iter()
+                    .zip(&self.proportional)
+                    .zip(&self.integral)
+                    .zip(&self.derivative)
+                    .map(|(((b, p), i), d)| b + kp * p + ki * i + kd * d),
+            );
+        }
+    }
+
+    /// Exact criterion: unstable when the spectral radius is ≥ 1.
+    ///
+    /// ```
+    /// use sim::{PlantModel, stability::ClosedLoop};
+    /// let lp = ClosedLoop::new(&PlantModel::paper().discretize(1.0)?);
+    /// assert!(!lp.is_unstable(sim::paper_baseline()));
+    /// assert!(lp.is_unstable(pid_core::Gains::new(10.0, 1.0, 0.0)?));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn is_unstable(&self, gains: Gains) -> bool {
+        let mut scratch = Scratch::default();
+        self.is_unstable_with(gains, &mut scratch)
+    }
+
+    /// [`ClosedLoop::is_unstable`] reusing `scratch` (no allocation after
+    /// the first call).
+    pub fn is_unstable_with(&self, gains: Gains, scratch: &mut Scratch) -> bool {
+        self.characteristic_into(gains, &mut scratch.poly);
+        !schur_stable_in_place(&mut scratch.poly, &mut scratch.next)
+    }
+
+    /// Spectral radius of the closed-loop matrix with `gains`.
+    pub fn spectral_radius(&self, gains: Gains) -> f64 {
+        spectral_radius(&self.characteristic_polynomial(gains))
+    }
+}
+
+/// Reusable buffers of the Schur–Cohn test.
+#[derive(Clone, Debug, Default)]
+pub struct Scratch {
+    poly: Vec<f64>,
+    next: Vec<f64>,
+}
+
+/// Schur–Cohn test: whether every root of `poly` (ascending powers) lies
+/// strictly inside the unit circle, i.e. spectral radius < 1. `O(n²)`, so a
+/// map of 195 075 points costs milliseconds, where eigenvalues would cost
+/// seconds. Agrees with [`spectral_radius`] (tested).
+///
+/// ```
+/// use sim::stability::is_schur_stable;
+/// assert!(is_schur_stable(&[0.25, -1.0, 1.0]));  // (z − 0.5)²
+/// assert!(!is_schur_stable(&[-1.0, 0.0, 1.0]));  // z² − 1: roots ±1
+/// ```
+pub fn is_schur_stable(poly: &[f64]) -> bool {
+    schur_stable_in_place(&mut poly.to_vec(), &mut Vec::new())
+}
+
+fn schur_stable_in_place(p: &mut Vec<f64>, next: &mut Vec<f64>) -> bool {
+    while p.last() == Some(&0.0) {
+        p.pop();
+    }
+    while p.len() > 1 {
+        let (Some(&lead), Some(&constant)) = (p.last(), p.first()) else {
+            return false;
+        };
+        // NaN coefficients fail this too: not stable.
+        let inside = constant.abs() < lead.abs();
+        if !inside {
+            return false;
+        }
+        // p_{n−1}(z) = (c_n p(z) − c_0 p*(z)) / (z c_n)
+        let n = p.len() - 1;
+        let k = constant / lead;
+        next.clear();
+        next.extend((0..n).map(|j| p[j + 1] - k * p[n - j - 1]));
+        std::mem::swap(p, next);
+    }
+    true
+}
+
+/// Largest modulus of the roots of `poly` (ascending powers), from the
+/// eigenvalues of its companion matrix.
+///
+/// ```
+/// let rho = sim::stability::spectral_radius(&[0.25, -1.0, 1.0]);
+/// assert!((rho - 0.5).abs() < 1e-6);
+/// ```
+pub fn spectral_radius(poly: &[f64]) -> f64 {
+    let mut p: Vec<f64> = poly.to_vec();
+    while p.last() == Some(&0.0) {
+        p.pop();
+    }
+    let n = p.len().saturating_sub(1);
+    if n == 0 {
+        return 0.0;
+    }
+    let lead = p[n];
+    let mut companion = DMatrix::<f64>::zeros(n, n);
+    for i in 1..n {
+        companion[(i, i - 1)] = 1.0;
+    }
+    for i in 0..n {
+        companion[(i, n - 1)] = -p[i] / lead;
+    }
+    companion
+        .complex_eigenvalues()
+        .iter()
+        .map(|z| z.norm())
+        .fold(0.0, f64::max)
+}
+
+fn multiply(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
+}

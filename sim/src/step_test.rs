@@ -1,0 +1,79 @@
+//! One episode of SPEC §4 — a closed-loop step test — driving the real
+//! `SupervisedPid`. `no_std`: firmware runs this same loop.
+
+use crate::DiscretePlant;
+use supervisor_core::{EpisodeRecord, SupervisedPid};
+
+/// The step test: constant setpoint for `samples` samples.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepTest {
+    /// Setpoint `r` (the paper: 7.5).
+    pub setpoint: f32,
+    /// Episode length `T` (the paper: 200).
+    pub samples: u32,
+}
+
+impl StepTest {
+    /// The paper's step test: `r = 7.5`, `T = 200`.
+    pub const PAPER: Self = Self {
+        setpoint: 7.5,
+        samples: 200,
+    };
+}
+
+/// A step of `magnitude` added to the plant input from sample `start` on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoadDisturbance {
+    /// First sample with the disturbance.
+    pub start: u32,
+    /// Size, in the units of `u`.
+    pub magnitude: f32,
+}
+
+/// Runs one step test from rest. The controller must be at the start of its
+/// episode ([`SupervisedPid::start_episode`]); the plant is reset here.
+///
+/// Per sample `n` (SPEC §4): `y_n` is measured (plus `noise()`); the
+/// controller's supervisor check, control law and running reward run in
+/// [`SupervisedPid::update`]; `observe(n, y_n, u_n)` sees the sample; the
+/// plant advances with `u_n` (plus the disturbance) entering its delay line.
+///
+/// ```
+/// use pid_core::{Gains, OutputLimits, PidConfig};
+/// use sim::{DiscretePlant, StepTest, run_step_test};
+/// use supervisor_core::{SupervisedPid, SupervisorConfig};
+/// let mut plant = DiscretePlant::<1, 4>::new([[0.5]], [0.5], [1.0], 2)?;
+/// let gains = Gains::new(0.5, 2.0, 0.0)?;
+/// let pid = PidConfig::new(gains, OutputLimits::new(0.0, 10.0)?, 1.0)?;
+/// let mut c = SupervisedPid::new(pid, SupervisorConfig::new(gains, 1.0, 1.0, 50)?)?;
+/// let mut last = 0.0;
+/// let record = run_step_test(&mut plant, &mut c, StepTest { setpoint: 1.0, samples: 50 },
+///     None, || 0.0, |_, y, _| last = y);
+/// assert!((last - 1.0).abs() < 0.05);
+/// assert_eq!(record.samples, 50);
+/// # Ok::<(), Box<dyn core::error::Error>>(())
+/// ```
+#[inline]
+pub fn run_step_test<const N: usize, const D: usize>(
+    plant: &mut DiscretePlant<N, D>,
+    controller: &mut SupervisedPid,
+    test: StepTest,
+    disturbance: Option<LoadDisturbance>,
+    mut noise: impl FnMut() -> f32,
+    mut observe: impl FnMut(u32, f32, f32),
+) -> EpisodeRecord {
+    plant.reset();
+    for n in 0..test.samples {
+        let measured = plant.output() + noise();
+        let u = controller
+            .update(test.setpoint, measured)
+            .unwrap_or_else(|fault| fault.output);
+        observe(n, measured, u);
+        let load = match disturbance {
+            Some(d) if n >= d.start => d.magnitude,
+            _ => 0.0,
+        };
+        plant.step(u + load);
+    }
+    controller.record()
+}

@@ -1,0 +1,149 @@
+//! Stability criteria, maps, the optimum, and the classical rules against
+//! the paper's digits.
+
+use pid_core::Gains;
+use sim::stability::{ClosedLoop, StabilityMap, grid, is_schur_stable, spectral_radius};
+use sim::{
+    Case, LoopSetup, Simulator, Sopdt, classical_rules, gain_schedule, paper_baseline,
+    refine_optimum,
+};
+
+fn paper_loop() -> ClosedLoop {
+    ClosedLoop::new(sim::PlantModel::paper().discretize(1.0).as_ref().unwrap())
+}
+
+#[test]
+fn schur_cohn_agrees_with_the_eigenvalues() {
+    let lp = paper_loop();
+    let case1 = grid(Case::One, 0.2);
+    let case2: Vec<Gains> = grid(Case::Two, 0.2).into_iter().step_by(97).collect();
+    let mut unstable = 0;
+    for gains in case1.iter().chain(&case2) {
+        let poly = lp.characteristic_polynomial(*gains);
+        let rho = spectral_radius(&poly);
+        assert_eq!(is_schur_stable(&poly), rho < 1.0, "{gains:?}: ρ = {rho}");
+        unstable += usize::from(rho >= 1.0);
+    }
+    assert!(
+        unstable > 1000 && unstable < 5000,
+        "both kinds present: {unstable}"
+    );
+}
+
+#[test]
+fn baseline_is_only_just_stable() {
+    let rho = paper_loop().spectral_radius(paper_baseline());
+    assert!(rho > 0.985 && rho < 1.0, "ρ = {rho}");
+}
+
+#[test]
+fn zero_integral_cancels_the_unobservable_mode() {
+    // Pure P with a small gain is stable; with τI = 0 the constant integral
+    // state is not reported as a marginal root at z = 1.
+    let lp = paper_loop();
+    assert!(!lp.is_unstable(Gains::new(1.0, 0.0, 0.0).unwrap()));
+    assert!(!lp.is_unstable(Gains::new(0.0, 5.0, 0.0).unwrap()));
+    assert!(lp.spectral_radius(Gains::new(1.0, 0.0, 0.0).unwrap()) < 1.0);
+}
+
+#[test]
+fn case_one_map_reproduces_the_paper_picture() {
+    let sim = Simulator::new(LoopSetup::paper(Case::One)).unwrap();
+    let map = StabilityMap::compute(&sim, Case::One, 0.2);
+    assert_eq!(map.points.len(), 3825);
+    let summary = map.summary().unwrap();
+    assert!(summary.heuristic_unstable_fraction > 0.3 && summary.heuristic_unstable_fraction < 0.9);
+    assert!(summary.exact_unstable_fraction > 0.3 && summary.exact_unstable_fraction < 0.9);
+    let best = summary.grid_best;
+    assert!(!best.exact_unstable && !best.heuristic_unstable);
+
+    // The optimum lies inside the stable region: it and all its grid
+    // neighbours are stable by both criteria.
+    let optimum = refine_optimum(&sim, Case::One, best.gains);
+    assert!(optimum.mse <= best.mse);
+    let lp = ClosedLoop::new(sim.discrete_model());
+    let rho = lp.spectral_radius(optimum.gains);
+    let baseline_rho = lp.spectral_radius(Case::One.gains(4.56, 8.85, 0.0).unwrap());
+    assert!(
+        rho < baseline_rho,
+        "optimum further inside than the baseline: ρ = {rho}, {optimum:?}"
+    );
+    let near = |p: &sim::stability::PointResult| {
+        (p.gains.kp() - best.gains.kp()).abs() < 0.21
+            && (p.gains.ti() - best.gains.ti()).abs() < 0.21
+    };
+    assert!(
+        map.points
+            .iter()
+            .filter(|p| near(p))
+            .all(|p| !p.exact_unstable && !p.heuristic_unstable)
+    );
+
+    // The baseline lies near the edge: stable (ρ ≈ 0.990), but Kp 14 % higher
+    // (τI fixed; Case 1 couples τD = 2τI/3 ≈ 5.90) is unstable (ρ ≈ 1.004).
+    let baseline = Case::One.gains(4.56, 8.85, 0.0).unwrap();
+    assert!(!lp.is_unstable(baseline));
+    assert!(lp.is_unstable(Case::One.gains(5.2, 8.85, 0.0).unwrap()));
+}
+
+#[test]
+fn rules_reproduce_the_paper_gains() {
+    let round =
+        |v: f32, digits: i32| (f64::from(v) * 10f64.powi(digits)).round() / 10f64.powi(digits);
+    let rules = classical_rules(&Sopdt::PAPER).unwrap();
+    let get = |name: &str| rules.iter().find(|(n, _)| *n == name).unwrap().1;
+    let g = get("imc_pid");
+    assert_eq!(
+        [round(g.kp(), 2), round(g.ti(), 2), round(g.td(), 2)],
+        [3.08, 14.47, 3.55]
+    );
+    let g = get("imc_mac");
+    assert_eq!(
+        [round(g.kp(), 2), round(g.ti(), 2), round(g.td(), 2)],
+        [2.87, 12.92, 3.99]
+    );
+    let g = get("closed_loop_specified");
+    assert_eq!(
+        [round(g.kp(), 3), round(g.ti(), 3), round(g.td(), 3)],
+        [0.833, 5.0, 5.0]
+    );
+    // SIMC (τc = θ) in ideal form: Kc = 5/(0.3·20) = 0.833 series → 1.667, 10, 2.5.
+    let g = get("simc");
+    assert_eq!(
+        [round(g.kp(), 3), round(g.ti(), 3), round(g.td(), 3)],
+        [1.667, 10.0, 2.5]
+    );
+    // Ziegler–Nichols: the ultimate point satisfies the phase condition.
+    let zn = get("ziegler_nichols");
+    let pu = 8.0 * f64::from(zn.td());
+    let w = 2.0 * std::f64::consts::PI / pu;
+    assert!((w * 10.0 + 2.0 * (w * 5.0).atan() - std::f64::consts::PI).abs() < 1e-4);
+    assert_eq!(
+        Sopdt::from_model(&sim::PlantModel::paper()),
+        Some(Sopdt::PAPER)
+    );
+}
+
+#[test]
+fn gain_schedule_interpolates_between_the_two_designs() {
+    let table = gain_schedule(&Sopdt::PAPER, Case::Two.limits()).unwrap();
+    let round2 = |v: f32| (f64::from(v) * 100.0).round() / 100.0;
+    let at = |k| table.gains_at(k).unwrap();
+    assert_eq!(
+        [
+            round2(at(0.3).kp()),
+            round2(at(0.3).ti()),
+            round2(at(0.3).td())
+        ],
+        [2.87, 12.92, 3.99]
+    );
+    assert_eq!(
+        [
+            round2(at(0.6).kp()),
+            round2(at(0.6).ti()),
+            round2(at(0.6).td())
+        ],
+        [1.44, 12.92, 3.99]
+    );
+    assert!((at(0.5).kp() - (2.8704 + 2.0 / 3.0 * (1.4352 - 2.8704))).abs() < 1e-3);
+}

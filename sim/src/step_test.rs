@@ -63,17 +63,14 @@ pub fn run_step_test<const N: usize, const D: usize>(
     mut observe: impl FnMut(u32, f32, f32),
 ) -> EpisodeRecord {
     plant.reset();
+    let (load_from, load) = disturbance.map_or((u32::MAX, 0.0), |d| (d.start, d.magnitude));
     for n in 0..test.samples {
         let measured = plant.output() + noise();
         let u = controller
             .update(test.setpoint, measured)
             .unwrap_or_else(|fault| fault.output);
         observe(n, measured, u);
-        let load = match disturbance {
-            Some(d) if n >= d.start => d.magnitude,
-            _ => 0.0,
-        };
-        plant.step(u + load);
+        plant.step(if n >= load_from { u + load } else { u });
     }
     controller.record()
 }

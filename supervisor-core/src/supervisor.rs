@@ -175,7 +175,10 @@ impl Supervisor {
     // the state in registers (measured: docs/BENCHMARKS.md, stability map).
     #[inline(always)]
     pub fn skip_sample(&mut self) {
-        self.sample = self.sample.saturating_add(1);
+        // Wraps after 2³² samples (50 days at 1 kHz) instead of saturating:
+        // one instruction instead of five on the per-sample path, and an
+        // episode is far shorter than that.
+        self.sample = self.sample.wrapping_add(1);
     }
 
     /// Clears `RR`, the sample count and the latch.

@@ -1,0 +1,195 @@
+//! Stability maps: the paper's Fig. 5 (top right) region plot for Case 1,
+//! slices at fixed `τD` for Case 2.
+
+use super::{FONT, plot_error, register_font};
+use pid_core::Gains;
+use plotters::prelude::*;
+use sim::Case;
+use sim::stability::PointResult;
+use std::path::Path;
+
+/// Unstable by both criteria.
+const BOTH: RGBColor = RGBColor(214, 39, 40);
+/// Unstable by the paper's rule only.
+const HEURISTIC_ONLY: RGBColor = RGBColor(255, 152, 150);
+/// Unstable by the spectral radius only (growth too slow for the rule).
+const EXACT_ONLY: RGBColor = RGBColor(255, 187, 120);
+
+/// What to draw over the map.
+#[derive(Clone, Debug)]
+pub struct MapFigure<'a> {
+    /// Figure title.
+    pub title: String,
+    /// Case of the map.
+    pub case: Case,
+    /// Grid step.
+    pub step: f32,
+    /// Every grid point.
+    pub points: &'a [PointResult],
+    /// Single marked gain sets: label, gains, colour.
+    pub markers: Vec<(String, Gains, RGBColor)>,
+    /// Clouds of gain sets (explored, implemented): label, gains, colour.
+    pub clouds: Vec<(String, Vec<Gains>, RGBColor)>,
+}
+
+/// Slices of τD drawn for Case 2.
+const SLICES: [f32; 6] = [0.0, 2.0, 4.0, 6.0, 8.0, 10.0];
+
+/// Draws the map into `path`.
+///
+/// # Errors
+/// The file cannot be written.
+pub fn map_figure(path: &Path, figure: &MapFigure<'_>) -> Result<(), String> {
+    register_font();
+    let size = match figure.case {
+        Case::One => (1000, 800),
+        Case::Two => (1500, 1000),
+    };
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_error)?;
+    let root = root
+        .titled(&figure.title, (FONT, 26).into_font())
+        .map_err(plot_error)?;
+    let (body, legend) = root.split_vertically(size.1 - 120);
+    match figure.case {
+        Case::One => panel(&body, figure, None)?,
+        Case::Two => {
+            for (area, &td) in body.split_evenly((2, 3)).iter().zip(&SLICES) {
+                panel(area, figure, Some(td))?;
+            }
+        }
+    }
+    draw_legend(&legend, figure)?;
+    root.present().map_err(plot_error)
+}
+
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    figure: &MapFigure<'_>,
+    slice: Option<f32>,
+) -> Result<(), String> {
+    let half = f64::from(figure.step) / 2.0;
+    let on_slice = |g: &Gains| slice.is_none_or(|td| (g.td() - td).abs() < figure.step / 2.0);
+    let caption = match slice {
+        None => "Kp, τI (τD = 2τI/3)".to_string(),
+        Some(td) => format!("τD = {td:.0} s"),
+    };
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FONT, 18))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(50)
+        .build_cartesian_2d(-half..10.0 + half, 0.0..15.0 + half)
+        .map_err(plot_error)?;
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc("Kp")
+        .y_desc("τI (s)")
+        .label_style((FONT, 14))
+        .draw()
+        .map_err(plot_error)?;
+    chart
+        .draw_series(
+            figure
+                .points
+                .iter()
+                .filter(|p| on_slice(&p.gains))
+                .filter_map(|p| {
+                    let color = match (p.heuristic_unstable, p.exact_unstable) {
+                        (true, true) => BOTH,
+                        (true, false) => HEURISTIC_ONLY,
+                        (false, true) => EXACT_ONLY,
+                        (false, false) => return None,
+                    };
+                    let (x, y) = (f64::from(p.gains.kp()), f64::from(p.gains.ti()));
+                    Some(Rectangle::new(
+                        [(x - half, y - half), (x + half, y + half)],
+                        color.filled(),
+                    ))
+                }),
+        )
+        .map_err(plot_error)?;
+    for (_, cloud, color) in &figure.clouds {
+        chart
+            .draw_series(
+                cloud
+                    .iter()
+                    .filter(|g| slice.is_none() || nearest_slice(g.td()) == slice)
+                    .map(|g| {
+                        Circle::new((f64::from(g.kp()), f64::from(g.ti())), 2, color.filled())
+                    }),
+            )
+            .map_err(plot_error)?;
+    }
+    for (_, gains, color) in &figure.markers {
+        if slice.is_none() || nearest_slice(gains.td()) == slice {
+            let at = (f64::from(gains.kp()), f64::from(gains.ti()));
+            chart
+                .draw_series([Cross::new(at, 9, color.stroke_width(3))])
+                .map_err(plot_error)?;
+            chart
+                .draw_series([Circle::new(at, 9, color.stroke_width(2))])
+                .map_err(plot_error)?;
+        }
+    }
+    Ok(())
+}
+
+fn nearest_slice(td: f32) -> Option<f32> {
+    SLICES
+        .iter()
+        .copied()
+        .min_by(|a, b| (a - td).abs().total_cmp(&(b - td).abs()))
+}
+
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    figure: &MapFigure<'_>,
+) -> Result<(), String> {
+    let mut entries: Vec<(String, RGBColor, bool)> = vec![
+        ("unstable: both criteria".into(), BOTH, true),
+        (
+            "unstable: paper's rule only (MSE > 15 and overshoot)".into(),
+            HEURISTIC_ONLY,
+            true,
+        ),
+        (
+            "unstable: spectral radius ≥ 1 only".into(),
+            EXACT_ONLY,
+            true,
+        ),
+        ("stable (white)".into(), RGBColor(200, 200, 200), false),
+    ];
+    for (label, _, color) in &figure.markers {
+        let where_ = if figure.case == Case::Two {
+            " (on nearest slice)"
+        } else {
+            ""
+        };
+        entries.push((format!("{label}{where_}"), *color, false));
+    }
+    for (label, _, color) in &figure.clouds {
+        entries.push((label.clone(), *color, true));
+    }
+    let columns = 2;
+    let width = i32::try_from(area.dim_in_pixel().0).unwrap_or(1000) / columns;
+    for (i, (label, color, filled)) in entries.iter().enumerate() {
+        let i = i32::try_from(i).unwrap_or(0);
+        let (x, y) = (20 + (i % columns) * width, 10 + (i / columns) * 22);
+        let style = if *filled {
+            color.filled()
+        } else {
+            color.stroke_width(3)
+        };
+        area.draw(&Rectangle::new([(x, y), (x + 16, y + 14)], style))
+            .map_err(plot_error)?;
+        area.draw(&Text::new(
+            label.clone(),
+            (x + 24, y),
+            (FONT, 15).into_font(),
+        ))
+        .map_err(plot_error)?;
+    }
+    Ok(())
+}

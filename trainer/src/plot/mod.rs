@@ -1,0 +1,41 @@
+//! PNG figures. Text is drawn with DejaVu Sans embedded in the binary, so
+//! figures render the same on a machine with no system fonts.
+
+mod map;
+mod response;
+
+pub use map::{MapFigure, map_figure};
+pub use response::{Trace, response_figure};
+
+use std::sync::Once;
+
+/// Figure size in pixels.
+pub const SIZE: (u32, u32) = (1000, 700);
+
+/// The font family name every figure uses.
+pub const FONT: &str = "sans-serif";
+
+static FONT_REGISTERED: Once = Once::new();
+
+/// Registers the embedded font with plotters (once per process).
+pub fn register_font() {
+    FONT_REGISTERED.call_once(|| {
+        // Cannot fail for the bundled, valid TTF; a failure would only leave
+        // text undrawn, which the figure tests would catch.
+        let _ = plotters::style::register_font(
+            FONT,
+            plotters::style::FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+        let _ = plotters::style::register_font(
+            FONT,
+            plotters::style::FontStyle::Bold,
+            dejavu::sans::bold(),
+        );
+    });
+}
+
+/// A plotting failure as a message.
+pub fn plot_error(e: impl std::fmt::Display) -> String {
+    format!("cannot draw figure: {e}")
+}

@@ -1,6 +1,7 @@
 //! Step responses: `y` against the setpoint above, `u` below.
 
 use super::{FONT, SIZE, plot_error, register_font};
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -17,7 +18,14 @@ pub struct Trace<'a> {
     pub color: RGBColor,
 }
 
-/// Draws `traces` against `setpoint` with sample time `dt` (s) into `path`.
+/// A horizontal or vertical reference line of a panel.
+enum Guide {
+    Level(f32, &'static str),
+    Time(f64, String, RGBColor),
+}
+
+/// Draws `traces` against `setpoint` with sample time `dt` (s) into `path`;
+/// `switch_marks` are samples (and colours) where a supervisor switched.
 ///
 /// # Errors
 /// The file cannot be written.
@@ -38,105 +46,96 @@ pub fn response_figure(
     let (top, bottom) = root.split_vertically(SIZE.1 * 55 / 100);
     let len = traces.iter().map(|t| t.y.len()).max().unwrap_or(1).max(1);
     let t_end = len as f64 * dt;
-    let bounds = |values: &mut dyn Iterator<Item = f32>| {
-        let (lo, hi) = values.fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+
+    let mut guides = vec![Guide::Level(setpoint, "setpoint r")];
+    guides.extend(switch_marks.iter().map(|&(at, color)| {
+        let t = at as f64 * dt;
+        Guide::Time(t, format!("switch to baseline at t = {t:.0} s"), color)
+    }));
+    let outputs: Vec<(String, &[f32], RGBColor)> = traces
+        .iter()
+        .map(|t| (format!("y: {}", t.label), t.y, t.color))
+        .collect();
+    panel(&top, "output y", t_end, dt, &outputs, &guides, setpoint)?;
+    let inputs: Vec<(String, &[f32], RGBColor)> = traces
+        .iter()
+        .map(|t| (format!("u: {}", t.label), t.u, t.color))
+        .collect();
+    panel(&bottom, "controller output u", t_end, dt, &inputs, &[], 0.0)?;
+    root.present().map_err(plot_error)
+}
+
+fn panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    y_desc: &str,
+    t_end: f64,
+    dt: f64,
+    series: &[(String, &[f32], RGBColor)],
+    guides: &[Guide],
+    include: f32,
+) -> Result<(), String> {
+    let (lo, hi) = series
+        .iter()
+        .flat_map(|(_, values, _)| values.iter().copied())
+        .chain([0.0, include])
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
             (lo.min(v), hi.max(v))
         });
-        let pad = ((hi - lo) * 0.05).max(0.1);
-        (f64::from(lo - pad), f64::from(hi + pad))
-    };
-    let (y_lo, y_hi) = bounds(
-        &mut traces
-            .iter()
-            .flat_map(|t| t.y.iter().copied())
-            .chain([0.0, setpoint]),
-    );
-    let (u_lo, u_hi) = bounds(&mut traces.iter().flat_map(|t| t.u.iter().copied()).chain([0.0]));
-
-    let mut chart = ChartBuilder::on(&top)
+    let pad = ((hi - lo) * 0.05).max(0.1);
+    let (lo, hi) = (f64::from(lo - pad), f64::from(hi + pad));
+    let mut chart = ChartBuilder::on(area)
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, y_lo..y_hi)
+        .build_cartesian_2d(0.0..t_end, lo..hi)
         .map_err(plot_error)?;
     chart
         .configure_mesh()
         .x_desc("time (s)")
-        .y_desc("output y")
+        .y_desc(y_desc)
         .label_style((FONT, 16))
         .draw()
         .map_err(plot_error)?;
-    chart
-        .draw_series(LineSeries::new(
-            [(0.0, f64::from(setpoint)), (t_end, f64::from(setpoint))],
-            BLACK.stroke_width(1),
-        ))
-        .map_err(plot_error)?
-        .label("setpoint r")
-        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
-    for trace in traces {
-        let color = trace.color;
+    for guide in guides {
+        match guide {
+            Guide::Level(level, label) => {
+                let level = f64::from(*level);
+                chart
+                    .draw_series(LineSeries::new(
+                        [(0.0, level), (t_end, level)],
+                        BLACK.stroke_width(1),
+                    ))
+                    .map_err(plot_error)?
+                    .label(*label)
+                    .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
+            }
+            Guide::Time(t, label, color) => {
+                let color = *color;
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        [(*t, lo), (*t, hi)],
+                        6,
+                        4,
+                        color.stroke_width(1),
+                    ))
+                    .map_err(plot_error)?
+                    .label(label.clone())
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
+            }
+        }
+    }
+    for (label, values, color) in series {
+        let color = *color;
         chart
             .draw_series(LineSeries::new(
-                trace
-                    .y
+                values
                     .iter()
                     .enumerate()
                     .map(|(n, &v)| (n as f64 * dt, f64::from(v))),
                 color.stroke_width(2),
             ))
             .map_err(plot_error)?
-            .label(format!("y: {}", trace.label))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
-    }
-    for &(at, color) in switch_marks {
-        let t = at as f64 * dt;
-        chart
-            .draw_series(DashedLineSeries::new(
-                [(t, y_lo), (t, y_hi)],
-                6,
-                4,
-                color.stroke_width(1),
-            ))
-            .map_err(plot_error)?
-            .label(format!("switch to baseline at t = {t:.0} s"))
-            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color));
-    }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 15))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(plot_error)?;
-
-    let mut chart = ChartBuilder::on(&bottom)
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, u_lo..u_hi)
-        .map_err(plot_error)?;
-    chart
-        .configure_mesh()
-        .x_desc("time (s)")
-        .y_desc("controller output u")
-        .label_style((FONT, 16))
-        .draw()
-        .map_err(plot_error)?;
-    for trace in traces {
-        let color = trace.color;
-        chart
-            .draw_series(LineSeries::new(
-                trace
-                    .u
-                    .iter()
-                    .enumerate()
-                    .map(|(n, &v)| (n as f64 * dt, f64::from(v))),
-                color.stroke_width(2),
-            ))
-            .map_err(plot_error)?
-            .label(format!("u: {}", trace.label))
+            .label(label.clone())
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
     }
     chart
@@ -146,6 +145,5 @@ pub fn response_figure(
         .label_font((FONT, 15))
         .position(SeriesLabelPosition::UpperRight)
         .draw()
-        .map_err(plot_error)?;
-    root.present().map_err(plot_error)
+        .map_err(plot_error)
 }

@@ -3,6 +3,8 @@
 pub mod map;
 pub mod rules;
 pub mod simulate;
+pub mod table_commands;
+pub mod tune;
 
 use clap::{Parser, Subcommand};
 use sim::{Case, LoopSetup, PlantModel};
@@ -54,6 +56,12 @@ enum Command {
     /// Stability map over the paper's grid: both criteria, the best grid
     /// point and the refined optimum.
     Map(map::Args),
+    /// Train the stability-preserving DDPG tuner and write its gain table.
+    Tune(tune::Args),
+    /// Print a gain table as Rust or C source, or JSON.
+    Export(table_commands::ExportArgs),
+    /// Print a gain table's contents, or the precise reason it is refused.
+    Inspect(table_commands::InspectArgs),
 }
 
 /// Parses the command line and runs the subcommand; exit code 2 for any
@@ -82,6 +90,9 @@ pub fn main() -> ExitCode {
         Command::Simulate(args) => simulate::run(&args),
         Command::Rules(args) => rules::run(&args),
         Command::Map(args) => map::run(&args),
+        Command::Tune(args) => tune::run(&args),
+        Command::Export(args) => table_commands::export(&args),
+        Command::Inspect(args) => table_commands::inspect(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

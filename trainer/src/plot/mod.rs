@@ -3,9 +3,11 @@
 
 mod map;
 mod response;
+mod training;
 
 pub use map::{MapFigure, map_figure};
 pub use response::{Trace, response_figure};
+pub use training::{Curve, GainSeries, gains_over_episodes, learning_curve, moving_average};
 
 use std::sync::Once;
 

@@ -1,0 +1,62 @@
+//! Adam on a flat parameter vector.
+
+/// Adam's moment estimates for one parameter vector.
+#[derive(Clone, Debug)]
+pub struct Adam {
+    learning_rate: f64,
+    first: Vec<f64>,
+    second: Vec<f64>,
+    steps: i32,
+}
+
+impl Adam {
+    const BETA1: f64 = 0.9;
+    const BETA2: f64 = 0.999;
+    const EPSILON: f64 = 1e-8;
+
+    /// Zero moments for `len` parameters.
+    pub fn new(len: usize, learning_rate: f64) -> Self {
+        Self {
+            learning_rate,
+            first: vec![0.0; len],
+            second: vec![0.0; len],
+            steps: 0,
+        }
+    }
+
+    /// One descent step along `grads`, with bias correction.
+    pub fn step(&mut self, params: &mut [f64], grads: &[f64]) {
+        self.steps = self.steps.saturating_add(1);
+        let c1 = 1.0 - Self::BETA1.powi(self.steps);
+        let c2 = 1.0 - Self::BETA2.powi(self.steps);
+        for (((p, g), m), v) in params
+            .iter_mut()
+            .zip(grads)
+            .zip(&mut self.first)
+            .zip(&mut self.second)
+        {
+            *m = Self::BETA1 * *m + (1.0 - Self::BETA1) * g;
+            *v = Self::BETA2 * *v + (1.0 - Self::BETA2) * g * g;
+            *p -= self.learning_rate * (*m / c1) / ((*v / c2).sqrt() + Self::EPSILON);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn minimises_a_quadratic() {
+        let mut x = vec![3.0, -2.0];
+        let mut adam = Adam::new(2, 0.05);
+        for _ in 0..2000 {
+            let grads = [2.0 * (x[0] - 1.0), 2.0 * (x[1] + 0.5)];
+            adam.step(&mut x, &grads);
+        }
+        assert!(
+            (x[0] - 1.0).abs() < 1e-3 && (x[1] + 0.5).abs() < 1e-3,
+            "{x:?}"
+        );
+    }
+}

@@ -1,0 +1,206 @@
+//! The episodic tuning loop of the paper's Algorithm 1: propose gains, run
+//! one supervised step test, learn from its reward, repeat.
+
+use crate::config::{RewardScale, TrainConfig};
+use crate::ddpg::{Agent, Transition};
+use pid_core::{Gains, ParamRanges};
+use serde::Serialize;
+use sim::stability::{ClosedLoop, Scratch, heuristic_unstable};
+use sim::{Case, Episode, Simulator};
+use std::time::Instant;
+
+/// One row of `episodes.csv`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EpisodeRow {
+    /// Episode number from 0.
+    pub episode: usize,
+    /// Explored `Kp`.
+    pub explored_kp: f32,
+    /// Explored `τI`.
+    pub explored_ti: f32,
+    /// Explored `τD`.
+    pub explored_td: f32,
+    /// Implemented `Kp` (the baseline's once switched).
+    pub implemented_kp: f32,
+    /// Implemented `τI`.
+    pub implemented_ti: f32,
+    /// Implemented `τD`.
+    pub implemented_td: f32,
+    /// Reward the agent learnt from.
+    pub reward: f64,
+    /// The episode's MSE.
+    pub mse: f32,
+    /// Whether the supervisor switched.
+    pub switched: bool,
+    /// Sample of the switch.
+    pub switch_sample: Option<u32>,
+    /// Standard deviation of the exploration noise.
+    pub noise_std: f64,
+}
+
+/// The outcome of a run.
+#[derive(Clone, Debug)]
+pub struct Training {
+    /// Every episode.
+    pub rows: Vec<EpisodeRow>,
+    /// The deterministic actor's gains at the end.
+    pub final_gains: Gains,
+    /// Their noise-free episode (supervised as in training).
+    pub final_episode: Episode,
+    /// MSE of the final gains without supervisor (comparable with the optimum).
+    pub final_mse: f32,
+    /// The episode of highest reward: its explored gains and MSE.
+    pub best: (Gains, f32),
+    /// The episode of lowest reward, simulated again.
+    pub worst_episode: Episode,
+    /// The last training episode, simulated again without noise.
+    pub last_episode: Episode,
+    /// MSE of the baseline's episode.
+    pub baseline_mse: f32,
+    /// `R_bmk` in force (given, or measured for `r_bmk_auto`).
+    pub benchmark_mse: f32,
+    /// Episodes whose implemented gains are unstable by the paper's rule.
+    pub implemented_unstable_heuristic: usize,
+    /// ... and by the spectral radius.
+    pub implemented_unstable_exact: usize,
+    /// Wall time of the training loop.
+    pub wall_s: f64,
+}
+
+/// Maps an action in `[−1, 1]^d` onto the case's gains within `ranges`.
+pub fn action_to_gains(case: Case, ranges: &ParamRanges, action: &[f64]) -> Gains {
+    let scale = |i: usize, r: pid_core::ParamRange| {
+        let a = action.get(i).copied().unwrap_or(0.0).clamp(-1.0, 1.0) as f32;
+        (r.min + (a + 1.0) / 2.0 * (r.max - r.min)).clamp(r.min, r.max)
+    };
+    let (kp, ti, td) = (
+        scale(0, ranges.kp),
+        scale(1, ranges.ti),
+        scale(2, ranges.td),
+    );
+    case.gains(kp, ti, td)
+        .unwrap_or_else(|_| unreachable!("ranges are validated: finite and ≥ 0"))
+}
+
+/// The RL state of an episode, scaled when asked.
+fn state(episode: &Episode, scaled: bool, u_max: f32) -> Vec<f64> {
+    let raw = episode.rl_state();
+    let n = sim::STATE_SAMPLES;
+    let r = episode.setpoint.abs().max(f32::EPSILON);
+    let u = u_max.abs().max(f32::EPSILON);
+    raw.iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let v = if !scaled {
+                v
+            } else if i < n || i >= 2 * n {
+                v / r
+            } else {
+                v / u
+            };
+            f64::from(v)
+        })
+        .collect()
+}
+
+/// Runs the training of `config`; `on_episode` sees every row as it is made.
+pub fn train(
+    config: &TrainConfig,
+    mut on_episode: impl FnMut(&EpisodeRow),
+) -> Result<Training, String> {
+    let case = config.case()?;
+    let setup = config.loop_setup()?;
+    let ranges = config.param_ranges();
+    let u_max = setup.limits.max();
+    let mut sim = Simulator::new(setup).map_err(|e| e.to_string())?;
+    let baseline = sim.setup().baseline;
+    let baseline_episode = sim.episode(baseline);
+    let baseline_mse = sim.unsupervised_outcome(baseline).mse();
+    let reward_of = |mse: f32| match config.reward {
+        RewardScale::Mse => -f64::from(mse),
+        RewardScale::MseOverBaseline => -f64::from(mse) / f64::from(baseline_mse.max(f32::EPSILON)),
+        RewardScale::LogMseOverBaseline => -(f64::from(mse.max(f32::MIN_POSITIVE))
+            / f64::from(baseline_mse.max(f32::EPSILON)))
+        .ln(),
+    };
+    let mut agent = Agent::new(
+        sim::STATE_LEN,
+        case.dims(),
+        config.agent.clone(),
+        config.seed,
+    );
+    let closed_loop = ClosedLoop::new(sim.discrete_model());
+    let mut scratch = Scratch::default();
+
+    let started = Instant::now();
+    let mut current = state(&baseline_episode, config.state_scaling, u_max);
+    let mut rows = Vec::with_capacity(config.episodes);
+    let (mut unstable_heuristic, mut unstable_exact) = (0, 0);
+    for k in 0..config.episodes {
+        let noise_std = agent.noise_std();
+        let action = agent.explore(&current);
+        let gains = action_to_gains(case, &ranges, &action);
+        let episode = sim.episode(gains);
+        let record = episode.record;
+        let next = state(&episode, config.state_scaling, u_max);
+        let reward = reward_of(record.running_reward);
+        agent.learn(Transition {
+            state: std::mem::replace(&mut current, next.clone()),
+            action,
+            reward,
+            next_state: next,
+        });
+        let implemented = record.implemented;
+        let own = if record.switched_at.is_none() && sim.setup().supervised {
+            (episode.metrics.mse, episode.metrics.max_y)
+        } else {
+            let o = sim.unsupervised_outcome(implemented);
+            (o.mse(), o.max_y)
+        };
+        unstable_heuristic += usize::from(heuristic_unstable(own.0, own.1, episode.setpoint));
+        unstable_exact += usize::from(closed_loop.is_unstable_with(implemented, &mut scratch));
+        let row = EpisodeRow {
+            episode: k,
+            explored_kp: gains.kp(),
+            explored_ti: gains.ti(),
+            explored_td: gains.td(),
+            implemented_kp: implemented.kp(),
+            implemented_ti: implemented.ti(),
+            implemented_td: implemented.td(),
+            reward,
+            mse: record.running_reward,
+            switched: record.switched_at.is_some(),
+            switch_sample: record.switched_at,
+            noise_std,
+        };
+        on_episode(&row);
+        rows.push(row);
+    }
+    let wall_s = started.elapsed().as_secs_f64();
+
+    let final_gains = action_to_gains(case, &ranges, &agent.act(&current));
+    let final_episode = sim.episode(final_gains);
+    let final_mse = sim.unsupervised_outcome(final_gains).mse();
+    let by_reward = |a: &&EpisodeRow, b: &&EpisodeRow| a.reward.total_cmp(&b.reward);
+    let explored = |r: &EpisodeRow| Gains::new(r.explored_kp, r.explored_ti, r.explored_td);
+    let best = rows.iter().max_by(by_reward).ok_or("no episode ran")?;
+    let worst = rows.iter().min_by(by_reward).ok_or("no episode ran")?;
+    let last = rows.last().ok_or("no episode ran")?;
+    let best = (explored(best).map_err(|e| e.to_string())?, best.mse);
+    let worst_episode = sim.episode(explored(worst).map_err(|e| e.to_string())?);
+    let last_episode = sim.episode(explored(last).map_err(|e| e.to_string())?);
+    Ok(Training {
+        rows,
+        final_gains,
+        final_episode,
+        final_mse,
+        best,
+        worst_episode,
+        last_episode,
+        baseline_mse,
+        benchmark_mse: sim.benchmark_mse(),
+        implemented_unstable_heuristic: unstable_heuristic,
+        implemented_unstable_exact: unstable_exact,
+        wall_s,
+    })
+}

@@ -308,15 +308,14 @@ mod tests {
         let mut grads = vec![0.0; net.params.len()];
         let dx = net.backward(&cache, &c, Some(&mut grads));
         let h = 1e-6;
-        for i in 0..net.params.len() {
+        for (i, analytic) in grads.iter().enumerate() {
             let (mut plus, mut minus) = (net.clone(), net.clone());
             plus.params[i] += h;
             minus.params[i] -= h;
             let numeric = (loss(&plus, x, &c) - loss(&minus, x, &c)) / (2.0 * h);
             assert!(
-                (numeric - grads[i]).abs() < 1e-6 * (1.0 + numeric.abs()),
-                "param {i}: {numeric} vs {}",
-                grads[i]
+                (numeric - analytic).abs() < 1e-6 * (1.0 + numeric.abs()),
+                "param {i}: {numeric} vs {analytic}"
             );
         }
         for k in 0..x.len() {

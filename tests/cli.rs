@@ -170,3 +170,156 @@ fn bad_arguments_are_one_line_and_exit_2() {
         assert!(stderr.starts_with("error"), "{args:?}: {stderr}");
     }
 }
+
+#[test]
+fn tune_writes_a_run_that_the_core_reads_back() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let out_s = out.to_str().unwrap();
+    let v = json(&[
+        "tune",
+        "--episodes",
+        "150",
+        "--seed",
+        "4",
+        "--out",
+        out_s,
+        "--json",
+    ]);
+    for key in [
+        "case",
+        "preset",
+        "seed",
+        "episodes",
+        "final",
+        "best",
+        "switches",
+        "implemented_unstable_heuristic",
+        "implemented_unstable_exact",
+        "min_reward",
+        "wall_s",
+        "optimum",
+    ] {
+        assert!(v.get(key).is_some(), "summary lacks {key}");
+    }
+    assert_eq!(
+        (v["case"].as_u64(), v["preset"].as_str(), v["seed"].as_u64()),
+        (Some(2), Some("default"), Some(4))
+    );
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary, v);
+
+    // The gain table decodes in the core and holds the final gains.
+    let bytes = std::fs::read(out.join("gains.bin")).unwrap();
+    let table = pid_core::GainTable::<4>::decode(&bytes).expect("table accepted by pid-core");
+    let gains = table.gains_at(0.3).unwrap();
+    assert_eq!(gains.kp(), v["final"]["kp"].as_f64().unwrap() as f32);
+    assert_eq!(gains.ti(), v["final"]["ti"].as_f64().unwrap() as f32);
+    assert_eq!(gains.td(), v["final"]["td"].as_f64().unwrap() as f32);
+    assert_eq!(table.baseline(), sim::paper_baseline());
+
+    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 151);
+    assert!(csv.starts_with("episode,explored_kp,explored_ti,explored_td,implemented_kp,implemented_ti,implemented_td,reward,mse,switched,switch_sample,noise_std"));
+    for figure in ["learning_curve.png", "gains.png", "map.png", "episodes.png"] {
+        assert!(is_png(&out.join(figure)), "{figure}");
+    }
+    let rust = std::fs::read_to_string(out.join("gains.rs")).unwrap();
+    assert!(rust.contains(&format!("pub const GAIN_TABLE: [u8; {}]", bytes.len())));
+    let header = std::fs::read_to_string(out.join("gains.h")).unwrap();
+    assert!(header.contains(&format!("#define PIDTUNE_GAIN_TABLE_LEN {}", bytes.len())));
+
+    // Same seed, same episodes.csv byte for byte.
+    let again = dir.path().join("again");
+    json(&[
+        "tune",
+        "--episodes",
+        "150",
+        "--seed",
+        "4",
+        "--out",
+        again.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        std::fs::read(out.join("episodes.csv")).unwrap(),
+        std::fs::read(again.join("episodes.csv")).unwrap()
+    );
+
+    // export and inspect
+    let table_path = out.join("gains.bin");
+    let table_s = table_path.to_str().unwrap();
+    let exported = json(&["export", "--table", table_s, "--format", "json"]);
+    assert_eq!(exported["entries"][0]["kp"], v["final"]["kp"]);
+    let rust_out = pidtune(&["export", "--table", table_s, "--format", "rust"]);
+    assert_eq!(String::from_utf8(rust_out.stdout).unwrap(), rust);
+    let c_out = pidtune(&["export", "--table", table_s, "--format", "c"]);
+    assert_eq!(String::from_utf8(c_out.stdout).unwrap(), header);
+    let inspected = pidtune(&["inspect", table_s]);
+    assert!(inspected.status.success());
+    assert!(String::from_utf8_lossy(&inspected.stdout).contains("checksum valid"));
+
+    let mut corrupted = bytes.clone();
+    corrupted[80] ^= 0x40;
+    let bad = dir.path().join("bad.bin");
+    std::fs::write(&bad, corrupted).unwrap();
+    let refused = pidtune(&["inspect", bad.to_str().unwrap()]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("checksum mismatch"));
+}
+
+#[test]
+fn tune_with_several_seeds_reports_the_distribution() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("seeds");
+    let v = json(&[
+        "tune",
+        "--case",
+        "1",
+        "--episodes",
+        "40",
+        "--seeds",
+        "1..3",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["seeds"].as_array().unwrap().len(), 3);
+    for key in ["final_mse", "gap_to_optimum_pct", "switches"] {
+        for stat in ["median", "min", "max"] {
+            assert!(v[key][stat].as_f64().is_some(), "{key}.{stat}");
+        }
+    }
+    for seed in 1..=3 {
+        assert!(out.join(format!("seed-{seed}/gains.bin")).exists());
+    }
+}
+
+#[test]
+fn tune_refuses_bad_configs_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("bad.toml");
+    for (text, key) in [
+        ("[agent]\nlearing_rate = 1\n", "learing_rate"),
+        ("[agent]\nbatch = 0\n", "agent.batch"),
+        ("[loop]\nlambda = \"x\"\n", "loop.lambda"),
+    ] {
+        std::fs::write(&config, text).unwrap();
+        let out = pidtune(&[
+            "tune",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            dir.path().join("r").to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(2));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+        assert!(stderr.contains(key), "{stderr}");
+    }
+    let missing = pidtune(&["tune", "--config", "/nonexistent.toml"]);
+    assert_eq!(missing.status.code(), Some(2));
+    let preset = pidtune(&["tune", "--preset", "fastest"]);
+    assert_eq!(preset.status.code(), Some(2));
+}

@@ -202,9 +202,18 @@ impl TrainConfig {
         };
         let base = toml::Table::try_from(Self::preset(preset, case)?).map_err(|e| e.to_string())?;
         let merged = overlay(base, file);
-        let config: Self = toml::Value::Table(merged)
-            .try_into()
-            .map_err(|e: toml::de::Error| format!("config {}: {}", path.display(), e.message()))?;
+        // serde_path_to_error names the key of a type error, which toml's
+        // own error loses once the file is merged into a value.
+        let config: Self =
+            serde_path_to_error::deserialize(toml::Value::Table(merged)).map_err(|e| {
+                let key = e.path().to_string();
+                let inner = e.into_inner().message().to_string();
+                if key == "." {
+                    format!("config {}: {inner}", path.display())
+                } else {
+                    format!("config {}: key '{key}': {inner}", path.display())
+                }
+            })?;
         config
             .validate()
             .map_err(|e| format!("config {}: {e}", path.display()))?;
@@ -358,4 +367,73 @@ fn overlay(mut base: toml::Table, over: toml::Table) -> toml::Table {
         base.insert(key, merged);
     }
     base
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn file(text: &str) -> tempfile::NamedTempFile {
+        let f = tempfile::NamedTempFile::new().unwrap();
+        std::fs::write(f.path(), text).unwrap();
+        f
+    }
+
+    #[test]
+    fn presets_are_valid_and_differ() {
+        let paper = TrainConfig::preset("paper", Case::Two).unwrap();
+        let default = TrainConfig::preset("default", Case::Two).unwrap();
+        paper.validate().unwrap();
+        default.validate().unwrap();
+        assert_eq!(
+            (paper.agent.actor_lr, paper.agent.gamma, paper.agent.polyak),
+            (2e-4, 0.99, 0.999)
+        );
+        assert_eq!(
+            (
+                paper.agent.buffer,
+                paper.agent.batch,
+                paper.agent.hidden.clone()
+            ),
+            (1000, 32, vec![40, 30])
+        );
+        assert_ne!(paper.agent, default.agent);
+        assert!(TrainConfig::preset("fast", Case::Two).is_err());
+    }
+
+    #[test]
+    fn a_file_overrides_keys_of_its_preset() {
+        let f = file(
+            "preset = \"paper\"\ncase = 1\nepisodes = 30\n[agent]\nbatch = 8\n[loop]\nlambda = 1.5\n",
+        );
+        let c = TrainConfig::from_file(f.path(), "default", Case::Two).unwrap();
+        assert_eq!((c.preset.as_str(), c.case, c.episodes), ("paper", 1, 30));
+        assert_eq!((c.agent.batch, c.agent.actor_lr), (8, 2e-4));
+        assert_eq!(c.control.lambda, 1.5);
+        assert_eq!(c.limits().unwrap(), Case::One.limits());
+    }
+
+    #[test]
+    fn bad_files_name_the_key() {
+        let err = |text: &str| {
+            TrainConfig::from_file(file(text).path(), "default", Case::Two).unwrap_err()
+        };
+        assert!(err("[agent]\nlearning_rate = 1\n").contains("learning_rate"));
+        assert!(err("episodez = 3\n").contains("episodez"));
+        assert!(err("[agent]\nbatch = 0\n").contains("agent.batch"));
+        assert!(err("[agent]\ngamma = 2.0\n").contains("agent.gamma"));
+        assert!(err("[loop]\nlambda = 0.5\n").contains("loop.lambda"));
+        assert!(err("[ranges]\nkp = [5.0, 1.0]\n").contains("ranges.kp"));
+        assert!(err("[plant]\ndead_time = 2.5\n").contains("plant"));
+        assert!(err("case = 3\n").contains("case"));
+        assert!(err("[agent]\nbatch = \"many\"\n").contains("agent.batch"));
+        assert!(err("this is not toml").contains("config"));
+        let missing =
+            TrainConfig::from_file(Path::new("/nonexistent/x.toml"), "default", Case::Two)
+                .unwrap_err();
+        assert!(missing.contains("/nonexistent/x.toml"));
+        for e in [err("[agent]\nlearning_rate = 1\n"), missing] {
+            assert_eq!(e.lines().count(), 1, "{e}");
+        }
+    }
 }

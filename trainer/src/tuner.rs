@@ -204,3 +204,74 @@ pub fn train(
         wall_s,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn short(preset: &str, episodes: usize, seed: u64) -> TrainConfig {
+        let mut c = TrainConfig::preset(preset, Case::Two).unwrap();
+        c.episodes = episodes;
+        c.seed = seed;
+        c
+    }
+
+    #[test]
+    fn a_short_run_improves_on_the_baseline() {
+        let t = train(&short("default", 400, 5), |_| {}).unwrap();
+        assert!(
+            t.final_mse < 0.7 * t.baseline_mse,
+            "final {} vs baseline {}",
+            t.final_mse,
+            t.baseline_mse
+        );
+        assert_eq!(t.rows.len(), 400);
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_run() {
+        let a = train(&short("default", 60, 9), |_| {}).unwrap();
+        let b = train(&short("default", 60, 9), |_| {}).unwrap();
+        let c = train(&short("default", 60, 10), |_| {}).unwrap();
+        assert_eq!(a.rows, b.rows);
+        assert_ne!(a.rows, c.rows);
+    }
+
+    #[test]
+    fn the_supervisor_switches_unstable_explorations() {
+        let t = train(&short("paper", 50, 2), |_| {}).unwrap();
+        for row in &t.rows {
+            if row.switched {
+                assert_eq!(
+                    [row.implemented_kp, row.implemented_ti, row.implemented_td],
+                    sim::PAPER_BASELINE
+                );
+            } else {
+                assert_eq!(
+                    [row.implemented_kp, row.implemented_ti, row.implemented_td],
+                    [row.explored_kp, row.explored_ti, row.explored_td]
+                );
+            }
+        }
+        let mut free = short("paper", 50, 2);
+        free.supervised = false;
+        assert!(
+            train(&free, |_| {})
+                .unwrap()
+                .rows
+                .iter()
+                .all(|r| !r.switched)
+        );
+    }
+
+    #[test]
+    fn actions_map_onto_the_ranges() {
+        let ranges = pid_core::ParamRanges::PAPER;
+        let low = action_to_gains(Case::Two, &ranges, &[-1.0, -1.0, -1.0]);
+        let high = action_to_gains(Case::Two, &ranges, &[1.0, 1.0, 1.0]);
+        assert_eq!((low.kp(), low.ti(), low.td()), (0.0, 0.0, 0.0));
+        assert_eq!((high.kp(), high.ti(), high.td()), (10.0, 15.0, 10.0));
+        let coupled = action_to_gains(Case::One, &ranges, &[0.0, 0.2]);
+        assert_eq!(coupled.td(), 2.0 * coupled.ti() / 3.0);
+    }
+}

@@ -103,64 +103,91 @@ fn state(episode: &Episode, scaled: bool, u_max: f32) -> Vec<f64> {
         .collect()
 }
 
-/// Runs the training of `config`; `on_episode` sees every row as it is made.
-pub fn train(
-    config: &TrainConfig,
-    mut on_episode: impl FnMut(&EpisodeRow),
-) -> Result<Training, String> {
-    let case = config.case()?;
-    let setup = config.loop_setup()?;
-    let ranges = config.param_ranges();
-    let u_max = setup.limits.max();
-    let mut sim = Simulator::new(setup).map_err(|e| e.to_string())?;
-    let baseline = sim.setup().baseline;
-    let baseline_episode = sim.episode(baseline);
-    let baseline_mse = sim.unsupervised_outcome(baseline).mse();
-    let reward_of = |mse: f32| match config.reward {
-        RewardScale::Mse => -f64::from(mse),
-        RewardScale::MseOverBaseline => -f64::from(mse) / f64::from(baseline_mse.max(f32::EPSILON)),
-        RewardScale::LogMseOverBaseline => -(f64::from(mse.max(f32::MIN_POSITIVE))
-            / f64::from(baseline_mse.max(f32::EPSILON)))
-        .ln(),
-    };
-    let mut agent = Agent::new(
-        sim::STATE_LEN,
-        case.dims(),
-        config.agent.clone(),
-        config.seed,
-    );
-    let closed_loop = ClosedLoop::new(sim.discrete_model());
-    let mut scratch = Scratch::default();
+/// A training in progress: the agent, the simulated loop, and the account
+/// of the episodes so far. [`train`] runs one to the end; the adaptivity
+/// experiment keeps stepping one while the plant changes.
+#[derive(Debug)]
+pub struct Tuner {
+    config: TrainConfig,
+    case: Case,
+    ranges: ParamRanges,
+    u_max: f32,
+    sim: Simulator,
+    agent: Agent,
+    closed_loop: ClosedLoop,
+    scratch: Scratch,
+    current: Vec<f64>,
+    baseline_mse: f32,
+    rows: Vec<EpisodeRow>,
+    unstable_heuristic: usize,
+    unstable_exact: usize,
+    started: Instant,
+}
 
-    let started = Instant::now();
-    let mut current = state(&baseline_episode, config.state_scaling, u_max);
-    let mut rows = Vec::with_capacity(config.episodes);
-    let (mut unstable_heuristic, mut unstable_exact) = (0, 0);
-    for k in 0..config.episodes {
-        let noise_std = agent.noise_std();
-        let action = agent.explore(&current);
-        let gains = action_to_gains(case, &ranges, &action);
-        let episode = sim.episode(gains);
+impl Tuner {
+    /// The loop and a fresh agent; runs the baseline episode whose
+    /// trajectories are the first state.
+    pub fn new(config: &TrainConfig) -> Result<Self, String> {
+        let case = config.case()?;
+        let setup = config.loop_setup()?;
+        let u_max = setup.limits.max();
+        let mut sim = Simulator::new(setup).map_err(|e| e.to_string())?;
+        let baseline = sim.setup().baseline;
+        let baseline_episode = sim.episode(baseline);
+        let baseline_mse = sim.unsupervised_outcome(baseline).mse();
+        Ok(Self {
+            agent: Agent::new(sim::STATE_LEN, case.dims(), config.agent.clone(), config.seed),
+            closed_loop: ClosedLoop::new(sim.discrete_model()),
+            scratch: Scratch::default(),
+            current: state(&baseline_episode, config.state_scaling, u_max),
+            ranges: config.param_ranges(),
+            config: config.clone(),
+            case,
+            u_max,
+            sim,
+            baseline_mse,
+            rows: Vec::with_capacity(config.episodes),
+            unstable_heuristic: 0,
+            unstable_exact: 0,
+            started: Instant::now(),
+        })
+    }
+
+    fn reward(&self, mse: f32) -> f64 {
+        let baseline = f64::from(self.baseline_mse.max(f32::EPSILON));
+        match self.config.reward {
+            RewardScale::Mse => -f64::from(mse),
+            RewardScale::MseOverBaseline => -f64::from(mse) / baseline,
+            RewardScale::LogMseOverBaseline => -(f64::from(mse.max(f32::MIN_POSITIVE)) / baseline).ln(),
+        }
+    }
+
+    /// One training episode: explore, run the supervised step test, learn.
+    pub fn episode(&mut self) -> &EpisodeRow {
+        let noise_std = self.agent.noise_std();
+        let action = self.agent.explore(&self.current);
+        let gains = action_to_gains(self.case, &self.ranges, &action);
+        let episode = self.sim.episode(gains);
         let record = episode.record;
-        let next = state(&episode, config.state_scaling, u_max);
-        let reward = reward_of(record.running_reward);
-        agent.learn(Transition {
-            state: std::mem::replace(&mut current, next.clone()),
+        let next = state(&episode, self.config.state_scaling, self.u_max);
+        let reward = self.reward(record.running_reward);
+        self.agent.learn(Transition {
+            state: std::mem::replace(&mut self.current, next.clone()),
             action,
             reward,
             next_state: next,
         });
         let implemented = record.implemented;
-        let own = if record.switched_at.is_none() && sim.setup().supervised {
+        let (mse, max_y) = if record.switched_at.is_none() && self.sim.setup().supervised {
             (episode.metrics.mse, episode.metrics.max_y)
         } else {
-            let o = sim.unsupervised_outcome(implemented);
-            (o.mse(), o.max_y)
+            let own = self.sim.unsupervised_outcome(implemented);
+            (own.mse(), own.max_y)
         };
-        unstable_heuristic += usize::from(heuristic_unstable(own.0, own.1, episode.setpoint));
-        unstable_exact += usize::from(closed_loop.is_unstable_with(implemented, &mut scratch));
-        let row = EpisodeRow {
-            episode: k,
+        self.unstable_heuristic += usize::from(heuristic_unstable(mse, max_y, episode.setpoint));
+        self.unstable_exact += usize::from(self.closed_loop.is_unstable_with(implemented, &mut self.scratch));
+        self.rows.push(EpisodeRow {
+            episode: self.rows.len(),
             explored_kp: gains.kp(),
             explored_ti: gains.ti(),
             explored_td: gains.td(),
@@ -172,37 +199,74 @@ pub fn train(
             switched: record.switched_at.is_some(),
             switch_sample: record.switched_at,
             noise_std,
-        };
-        on_episode(&row);
-        rows.push(row);
+        });
+        let last = self.rows.len() - 1;
+        &self.rows[last]
     }
-    let wall_s = started.elapsed().as_secs_f64();
 
-    let final_gains = action_to_gains(case, &ranges, &agent.act(&current));
-    let final_episode = sim.episode(final_gains);
-    let final_mse = sim.unsupervised_outcome(final_gains).mse();
-    let by_reward = |a: &&EpisodeRow, b: &&EpisodeRow| a.reward.total_cmp(&b.reward);
-    let explored = |r: &EpisodeRow| Gains::new(r.explored_kp, r.explored_ti, r.explored_td);
-    let best = rows.iter().max_by(by_reward).ok_or("no episode ran")?;
-    let worst = rows.iter().min_by(by_reward).ok_or("no episode ran")?;
-    let last = rows.last().ok_or("no episode ran")?;
-    let best = (explored(best).map_err(|e| e.to_string())?, best.mse);
-    let worst_episode = sim.episode(explored(worst).map_err(|e| e.to_string())?);
-    let last_episode = sim.episode(explored(last).map_err(|e| e.to_string())?);
-    Ok(Training {
-        rows,
-        final_gains,
-        final_episode,
-        final_mse,
-        best,
-        worst_episode,
-        last_episode,
-        baseline_mse,
-        benchmark_mse: sim.benchmark_mse(),
-        implemented_unstable_heuristic: unstable_heuristic,
-        implemented_unstable_exact: unstable_exact,
-        wall_s,
-    })
+    /// Changes the plant gain `K` (SPEC §8.5 changes `K` only).
+    pub fn set_plant_gain(&mut self, gain: f64) -> Result<(), String> {
+        self.sim
+            .set_gain_factor(gain / self.config.plant.gain)
+            .map_err(|e| e.to_string())?;
+        self.closed_loop = ClosedLoop::new(self.sim.discrete_model());
+        Ok(())
+    }
+
+    /// The deterministic actor's gains for the current state.
+    pub fn policy_gains(&self) -> Gains {
+        action_to_gains(self.case, &self.ranges, &self.agent.act(&self.current))
+    }
+
+    /// The loop, for evaluation episodes.
+    pub fn simulator(&mut self) -> &mut Simulator {
+        &mut self.sim
+    }
+
+    /// The rows so far.
+    pub fn rows(&self) -> &[EpisodeRow] {
+        &self.rows
+    }
+
+    /// Ends the training: the final gains, best and worst episodes.
+    pub fn finish(mut self) -> Result<Training, String> {
+        let wall_s = self.started.elapsed().as_secs_f64();
+        let final_gains = self.policy_gains();
+        let final_episode = self.sim.episode(final_gains);
+        let final_mse = self.sim.unsupervised_outcome(final_gains).mse();
+        let by_reward = |a: &&EpisodeRow, b: &&EpisodeRow| a.reward.total_cmp(&b.reward);
+        let explored = |r: &EpisodeRow| Gains::new(r.explored_kp, r.explored_ti, r.explored_td).map_err(|e| e.to_string());
+        let best = self.rows.iter().max_by(by_reward).ok_or("no episode ran")?;
+        let worst = self.rows.iter().min_by(by_reward).ok_or("no episode ran")?;
+        let last = self.rows.last().ok_or("no episode ran")?;
+        let best = (explored(best)?, best.mse);
+        let (worst, last) = (explored(worst)?, explored(last)?);
+        let worst_episode = self.sim.episode(worst);
+        let last_episode = self.sim.episode(last);
+        Ok(Training {
+            benchmark_mse: self.sim.benchmark_mse(),
+            rows: self.rows,
+            final_gains,
+            final_episode,
+            final_mse,
+            best,
+            worst_episode,
+            last_episode,
+            baseline_mse: self.baseline_mse,
+            implemented_unstable_heuristic: self.unstable_heuristic,
+            implemented_unstable_exact: self.unstable_exact,
+            wall_s,
+        })
+    }
+}
+
+/// Runs the training of `config`; `on_episode` sees every row as it is made.
+pub fn train(config: &TrainConfig, mut on_episode: impl FnMut(&EpisodeRow)) -> Result<Training, String> {
+    let mut tuner = Tuner::new(config)?;
+    for _ in 0..config.episodes {
+        on_episode(tuner.episode());
+    }
+    tuner.finish()
 }
 
 #[cfg(test)]

@@ -323,3 +323,87 @@ fn tune_refuses_bad_configs_in_one_line() {
     let preset = pidtune(&["tune", "--preset", "fastest"]);
     assert_eq!(preset.status.code(), Some(2));
 }
+
+#[test]
+fn a_reduced_reproduce_writes_every_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("results");
+    let report = dir.path().join("REPRODUCTION.md");
+    let run = pidtune(&[
+        "reproduce",
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--seeds",
+        "1",
+        "--episodes",
+        "40",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let progress = String::from_utf8_lossy(&run.stderr);
+    for step in [
+        "case 1",
+        "case 2",
+        "classical tuning rules",
+        "adaptivity",
+        "report",
+    ] {
+        assert!(
+            progress.contains(step),
+            "no progress line for {step}: {progress}"
+        );
+    }
+    let figures = [
+        "case1/learning_curve.png",
+        "case1/map.png",
+        "case1/gains.png",
+        "case1/episodes.png",
+        "case2/learning_curves.png",
+        "case2/implemented_map.png",
+        "case2/worst_episodes.png",
+        "case2/last_episodes.png",
+        "rules/responses.png",
+        "rules/mse.png",
+        "adaptivity/rewards.png",
+        "adaptivity/rewards_zoom.png",
+        "adaptivity/final_responses.png",
+        "adaptivity/evolution.png",
+    ];
+    for figure in figures {
+        assert!(is_png(&out.join(figure)), "{figure}");
+    }
+    for data in [
+        "case1/summary.json",
+        "case2-supervised/summary.json",
+        "case2-unsupervised/summary.json",
+        "rules/rules.json",
+        "adaptivity/adaptivity.json",
+    ] {
+        let text = std::fs::read_to_string(out.join(data)).unwrap();
+        serde_json::from_str::<Value>(&text).unwrap_or_else(|e| panic!("{data}: {e}"));
+    }
+    for data in [
+        "case1/episodes-seed1.csv",
+        "case2-supervised/episodes-seed1.csv",
+        "adaptivity/adaptivity-seed1.csv",
+    ] {
+        let text = std::fs::read_to_string(out.join(data)).unwrap();
+        let mut reader = csv::Reader::from_reader(text.as_bytes());
+        assert!(reader.records().all(|r| r.is_ok()), "{data}");
+        assert!(text.lines().count() > 10, "{data}");
+    }
+    let markdown = std::fs::read_to_string(&report).unwrap();
+    assert!(markdown.contains("pidtune reproduce"));
+    assert!(markdown.contains("| claim (paper) |"));
+    for figure in figures {
+        assert!(
+            markdown.contains(&format!("results/{figure}")),
+            "report does not show {figure}"
+        );
+    }
+}

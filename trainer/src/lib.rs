@@ -9,6 +9,7 @@
 pub mod cli;
 pub mod config;
 pub mod ddpg;
+pub mod experiments;
 pub mod json;
 pub mod plot;
 pub mod table;

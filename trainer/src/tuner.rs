@@ -136,7 +136,12 @@ impl Tuner {
         let baseline_episode = sim.episode(baseline);
         let baseline_mse = sim.unsupervised_outcome(baseline).mse();
         Ok(Self {
-            agent: Agent::new(sim::STATE_LEN, case.dims(), config.agent.clone(), config.seed),
+            agent: Agent::new(
+                sim::STATE_LEN,
+                case.dims(),
+                config.agent.clone(),
+                config.seed,
+            ),
             closed_loop: ClosedLoop::new(sim.discrete_model()),
             scratch: Scratch::default(),
             current: state(&baseline_episode, config.state_scaling, u_max),
@@ -158,7 +163,9 @@ impl Tuner {
         match self.config.reward {
             RewardScale::Mse => -f64::from(mse),
             RewardScale::MseOverBaseline => -f64::from(mse) / baseline,
-            RewardScale::LogMseOverBaseline => -(f64::from(mse.max(f32::MIN_POSITIVE)) / baseline).ln(),
+            RewardScale::LogMseOverBaseline => {
+                -(f64::from(mse.max(f32::MIN_POSITIVE)) / baseline).ln()
+            }
         }
     }
 
@@ -185,7 +192,10 @@ impl Tuner {
             (own.mse(), own.max_y)
         };
         self.unstable_heuristic += usize::from(heuristic_unstable(mse, max_y, episode.setpoint));
-        self.unstable_exact += usize::from(self.closed_loop.is_unstable_with(implemented, &mut self.scratch));
+        self.unstable_exact += usize::from(
+            self.closed_loop
+                .is_unstable_with(implemented, &mut self.scratch),
+        );
         self.rows.push(EpisodeRow {
             episode: self.rows.len(),
             explored_kp: gains.kp(),
@@ -235,7 +245,9 @@ impl Tuner {
         let final_episode = self.sim.episode(final_gains);
         let final_mse = self.sim.unsupervised_outcome(final_gains).mse();
         let by_reward = |a: &&EpisodeRow, b: &&EpisodeRow| a.reward.total_cmp(&b.reward);
-        let explored = |r: &EpisodeRow| Gains::new(r.explored_kp, r.explored_ti, r.explored_td).map_err(|e| e.to_string());
+        let explored = |r: &EpisodeRow| {
+            Gains::new(r.explored_kp, r.explored_ti, r.explored_td).map_err(|e| e.to_string())
+        };
         let best = self.rows.iter().max_by(by_reward).ok_or("no episode ran")?;
         let worst = self.rows.iter().min_by(by_reward).ok_or("no episode ran")?;
         let last = self.rows.last().ok_or("no episode ran")?;
@@ -261,7 +273,10 @@ impl Tuner {
 }
 
 /// Runs the training of `config`; `on_episode` sees every row as it is made.
-pub fn train(config: &TrainConfig, mut on_episode: impl FnMut(&EpisodeRow)) -> Result<Training, String> {
+pub fn train(
+    config: &TrainConfig,
+    mut on_episode: impl FnMut(&EpisodeRow),
+) -> Result<Training, String> {
     let mut tuner = Tuner::new(config)?;
     for _ in 0..config.episodes {
         on_episode(tuner.episode());

@@ -1,6 +1,7 @@
 //! The `pidtune` command line: one module per subcommand.
 
 pub mod map;
+pub mod reproduce;
 pub mod rules;
 pub mod simulate;
 pub mod table_commands;
@@ -62,6 +63,9 @@ enum Command {
     Export(table_commands::ExportArgs),
     /// Print a gain table's contents, or the precise reason it is refused.
     Inspect(table_commands::InspectArgs),
+    /// Run every experiment of the paper's Section 4 and write
+    /// docs/REPRODUCTION.md with the figures and data behind it.
+    Reproduce(reproduce::Args),
 }
 
 /// Parses the command line and runs the subcommand; exit code 2 for any
@@ -93,6 +97,7 @@ pub fn main() -> ExitCode {
         Command::Tune(args) => tune::run(&args),
         Command::Export(args) => table_commands::export(&args),
         Command::Inspect(args) => table_commands::inspect(&args),
+        Command::Reproduce(args) => reproduce::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

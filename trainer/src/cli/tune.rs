@@ -106,31 +106,31 @@ fn config(args: &Args) -> Result<TrainConfig, String> {
 }
 
 #[derive(Serialize, Clone)]
-struct Summary {
-    case: u8,
-    preset: String,
-    seed: u64,
-    episodes: usize,
-    supervised: bool,
+pub(crate) struct Summary {
+    pub(crate) case: u8,
+    pub(crate) preset: String,
+    pub(crate) seed: u64,
+    pub(crate) episodes: usize,
+    pub(crate) supervised: bool,
     #[serde(rename = "final")]
-    final_: ScoredGains,
-    final_switched: bool,
-    best: ScoredGains,
-    optimum: ScoredGains,
-    gap_to_optimum_pct: f64,
-    switches: usize,
-    implemented_unstable_heuristic: usize,
-    implemented_unstable_exact: usize,
+    pub(crate) final_: ScoredGains,
+    pub(crate) final_switched: bool,
+    pub(crate) best: ScoredGains,
+    pub(crate) optimum: ScoredGains,
+    pub(crate) gap_to_optimum_pct: f64,
+    pub(crate) switches: usize,
+    pub(crate) implemented_unstable_heuristic: usize,
+    pub(crate) implemented_unstable_exact: usize,
     /// Lowest episode reward on the paper's scale, −MSE.
-    min_reward: f64,
+    pub(crate) min_reward: f64,
     /// Lowest reward the agent learnt from (the preset's reward scale).
-    min_agent_reward: f64,
-    max_mse: f32,
-    baseline_mse: f32,
+    pub(crate) min_agent_reward: f64,
+    pub(crate) max_mse: f32,
+    pub(crate) baseline_mse: f32,
     /// First episode from which the moving average (50) of the MSE stays within 2 % of the optimum.
-    episodes_to_2pct: Option<usize>,
-    wall_s: f64,
-    config: TrainConfig,
+    pub(crate) episodes_to_2pct: Option<usize>,
+    pub(crate) wall_s: f64,
+    pub(crate) config: TrainConfig,
 }
 
 #[derive(Serialize)]
@@ -147,14 +147,14 @@ struct Distribution {
 }
 
 #[derive(Serialize)]
-struct Stats {
-    median: f64,
-    min: f64,
-    max: f64,
+pub(crate) struct Stats {
+    pub(crate) median: f64,
+    pub(crate) min: f64,
+    pub(crate) max: f64,
 }
 
 impl Stats {
-    fn of(values: impl IntoIterator<Item = f64>) -> Self {
+    pub(crate) fn of(values: impl IntoIterator<Item = f64>) -> Self {
         let mut v: Vec<f64> = values.into_iter().collect();
         v.sort_by(f64::total_cmp);
         let n = v.len();
@@ -280,7 +280,7 @@ pub fn run(args: &Args) -> Result<(), String> {
     Ok(())
 }
 
-fn progress_bar(len: u64, unit: &str) -> ProgressBar {
+pub(crate) fn progress_bar(len: u64, unit: &str) -> ProgressBar {
     let bar = ProgressBar::new(len);
     if std::io::stderr().is_terminal() {
         bar.set_draw_target(ProgressDrawTarget::stderr());
@@ -296,13 +296,13 @@ fn progress_bar(len: u64, unit: &str) -> ProgressBar {
 }
 
 /// The stability map and the global optimum of the run's loop.
-struct Reference {
-    map: StabilityMap,
-    optimum: Optimum,
+pub(crate) struct Reference {
+    pub(crate) map: StabilityMap,
+    pub(crate) optimum: Optimum,
 }
 
 impl Reference {
-    fn new(config: &TrainConfig, case: Case) -> Result<Self, String> {
+    pub(crate) fn new(config: &TrainConfig, case: Case) -> Result<Self, String> {
         let setup = sim::LoopSetup {
             supervised: false,
             ..config.loop_setup()?
@@ -315,7 +315,7 @@ impl Reference {
     }
 }
 
-fn run_one(
+pub(crate) fn run_one(
     config: &TrainConfig,
     out: &Path,
     reference: &Reference,
@@ -346,7 +346,7 @@ fn run_one(
     Ok(summary)
 }
 
-fn summarise(config: &TrainConfig, t: &Training, reference: &Reference) -> Summary {
+pub(crate) fn summarise(config: &TrainConfig, t: &Training, reference: &Reference) -> Summary {
     let optimum = reference.optimum;
     let mse: Vec<f64> = t.rows.iter().map(|r| f64::from(r.mse)).collect();
     let averaged = crate::plot::moving_average(&mse, 50);
@@ -385,7 +385,7 @@ fn summarise(config: &TrainConfig, t: &Training, reference: &Reference) -> Summa
     }
 }
 
-fn write_table(config: &TrainConfig, t: &Training, out: &Path) -> Result<(), String> {
+pub(crate) fn write_table(config: &TrainConfig, t: &Training, out: &Path) -> Result<(), String> {
     let setup = config.loop_setup()?;
     let supervisor = SupervisorSettings {
         benchmark_mse: t.benchmark_mse,
@@ -419,7 +419,7 @@ fn as_array(g: Gains) -> [f32; 3] {
     [g.kp(), g.ti(), g.td()]
 }
 
-fn write_figures(
+pub(crate) fn write_figures(
     config: &TrainConfig,
     t: &Training,
     reference: &Reference,

@@ -1,10 +1,12 @@
 //! PNG figures. Text is drawn with DejaVu Sans embedded in the binary, so
 //! figures render the same on a machine with no system fonts.
 
+mod bars;
 mod map;
 mod response;
 mod training;
 
+pub use bars::bar_chart;
 pub use map::{MapFigure, map_figure};
 pub use response::{Trace, response_figure};
 pub use training::{Curve, GainSeries, gains_over_episodes, learning_curve, moving_average};

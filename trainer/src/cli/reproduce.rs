@@ -1,0 +1,47 @@
+//! `pidtune reproduce`: the paper's Section 4, end to end.
+
+use crate::experiments::{Settings, reproduce};
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Directory of the figures and data.
+    #[arg(long, default_value = "docs/results")]
+    out: PathBuf,
+    /// The Markdown report.
+    #[arg(long, default_value = "docs/REPRODUCTION.md")]
+    report: PathBuf,
+    /// Number of seeds (1..=N).
+    #[arg(long, default_value_t = 10)]
+    seeds: u64,
+    /// Training episodes per run (the paper: 2000).
+    #[arg(long, default_value_t = 2000)]
+    episodes: usize,
+}
+
+pub fn run(args: &Args) -> Result<(), String> {
+    if args.seeds == 0 || args.seeds > 100 {
+        return Err("--seeds must lie in 1..=100".into());
+    }
+    if args.episodes < 8 {
+        return Err("--episodes must be at least 8".into());
+    }
+    let settings = Settings {
+        out: args.out.clone(),
+        report: args.report.clone(),
+        seeds: args.seeds,
+        episodes: args.episodes,
+    };
+    let started = Instant::now();
+    reproduce(&settings, |step| {
+        eprintln!("[{:6.1} s] {step}", started.elapsed().as_secs_f64())
+    })?;
+    eprintln!(
+        "[{:6.1} s] wrote {} and {}",
+        started.elapsed().as_secs_f64(),
+        args.report.display(),
+        args.out.display()
+    );
+    Ok(())
+}

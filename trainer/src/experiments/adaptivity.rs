@@ -1,0 +1,112 @@
+//! SPEC §8.5: after Case 2's training the plant gain ramps 0.3 → 0.5 over
+//! `ramp` episodes, then holds; the learning agent, the gain-scheduled PID
+//! and the fixed baseline run on the same plant each episode.
+
+use crate::config::TrainConfig;
+use crate::tuner::Tuner;
+use pid_core::Gains;
+use serde::Serialize;
+use sim::{Case, Simulator, Sopdt, gain_schedule};
+
+/// Per episode after training.
+#[derive(Clone, Debug, Serialize)]
+pub struct AdaptRow {
+    /// Episode number, counting the training episodes.
+    pub episode: usize,
+    /// Plant gain `K` of the episode.
+    pub plant_gain: f64,
+    /// MSE of the learning agent's (explored, supervised) episode.
+    pub agent_mse: f32,
+    /// MSE of the gain-scheduled PID (true `K` given to it).
+    pub scheduled_mse: f32,
+    /// MSE of the fixed baseline.
+    pub baseline_mse: f32,
+}
+
+/// A deterministic-policy response at one episode.
+#[derive(Clone, Debug)]
+pub struct Snapshot {
+    /// Episode.
+    pub episode: usize,
+    /// Plant gain then.
+    pub plant_gain: f64,
+    /// The policy's gains then.
+    pub gains: Gains,
+    /// Its response.
+    pub y: Vec<f32>,
+}
+
+/// The outcome of one seed.
+#[derive(Clone, Debug)]
+pub struct Adaptation {
+    /// Every episode after training.
+    pub rows: Vec<AdaptRow>,
+    /// Policy responses before, during and after the change.
+    pub snapshots: Vec<Snapshot>,
+    /// Final responses at `K = 0.5`: agent's deterministic gains, scheduled, baseline.
+    pub final_responses: [(Gains, f32, Vec<f32>, Vec<f32>); 3],
+}
+
+/// Trains `config` (Case 2), then runs `ramp + hold` more episodes.
+pub fn run(config: &TrainConfig, ramp: usize, hold: usize) -> Result<Adaptation, String> {
+    let (k0, k1) = (config.plant.gain, 0.5);
+    let mut tuner = Tuner::new(config)?;
+    for _ in 0..config.episodes {
+        tuner.episode();
+    }
+    let plant = Sopdt::from_model(&tuner.simulator().setup().model)
+        .ok_or("adaptivity needs an SOPDT plant")?;
+    let schedule = gain_schedule(&plant, Case::Two.limits()).map_err(|e| e.to_string())?;
+    let baseline = tuner.simulator().setup().baseline;
+    let setup = sim::LoopSetup {
+        supervised: false,
+        ..config.loop_setup()?
+    };
+    let mut comparator = Simulator::new(setup).map_err(|e| e.to_string())?;
+    let total = ramp + hold;
+    let marks = [0, ramp / 2, ramp, total.saturating_sub(1)];
+    let mut rows = Vec::with_capacity(total);
+    let mut snapshots = Vec::new();
+    for i in 0..total {
+        let k = k0 + (k1 - k0) * (i as f64 / ramp.max(1) as f64).min(1.0);
+        tuner.set_plant_gain(k)?;
+        comparator
+            .set_gain_factor(k / k0)
+            .map_err(|e| e.to_string())?;
+        if marks.contains(&i) {
+            let gains = tuner.policy_gains();
+            let y = comparator.episode(gains).y;
+            snapshots.push(Snapshot {
+                episode: config.episodes + i,
+                plant_gain: k,
+                gains,
+                y,
+            });
+        }
+        let agent_mse = tuner.episode().mse;
+        let scheduled = schedule.gains_at(k as f32).map_err(|e| e.to_string())?;
+        rows.push(AdaptRow {
+            episode: config.episodes + i,
+            plant_gain: k,
+            agent_mse,
+            scheduled_mse: comparator.unsupervised_outcome(scheduled).mse(),
+            baseline_mse: comparator.unsupervised_outcome(baseline).mse(),
+        });
+    }
+    let agent_gains = tuner.policy_gains();
+    let scheduled = schedule.gains_at(k1 as f32).map_err(|e| e.to_string())?;
+    let response = |sim: &mut Simulator, g: Gains| {
+        let e = sim.episode(g);
+        (g, e.metrics.mse, e.y, e.u)
+    };
+    let final_responses = [
+        response(&mut comparator, agent_gains),
+        response(&mut comparator, scheduled),
+        response(&mut comparator, baseline),
+    ];
+    Ok(Adaptation {
+        rows,
+        snapshots,
+        final_responses,
+    })
+}

@@ -1,0 +1,571 @@
+//! `pidtune reproduce`: every experiment of the paper's Section 4 on the
+//! default plant (SPEC §8), the figures and data behind them, and the
+//! claims table of `docs/REPRODUCTION.md`.
+
+pub mod adaptivity;
+mod report;
+
+use crate::cli::tune::{Reference, Stats, Summary, summarise, write_figures};
+use crate::cli::{create_dir, write};
+use crate::config::TrainConfig;
+use crate::json;
+use crate::plot::{
+    Curve, MapFigure, Trace, bar_chart, learning_curve, map_figure, response_figure,
+};
+use crate::tuner::{Training, train};
+use pid_core::Gains;
+use plotters::style::RGBColor;
+use rayon::prelude::*;
+use serde::Serialize;
+use sim::{Case, Simulator, Sopdt, classical_rules};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+const RED: RGBColor = RGBColor(214, 39, 40);
+const GREEN: RGBColor = RGBColor(44, 160, 44);
+const BLUE: RGBColor = RGBColor(31, 119, 180);
+const PURPLE: RGBColor = RGBColor(148, 103, 189);
+const ORANGE: RGBColor = RGBColor(255, 127, 14);
+const GREY: RGBColor = RGBColor(127, 127, 127);
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct Settings {
+    /// Directory of figures and data.
+    pub out: PathBuf,
+    /// The Markdown report.
+    pub report: PathBuf,
+    /// Seeds `1..=seeds`.
+    pub seeds: u64,
+    /// Training episodes per run (the paper: 2000); the gain ramp takes
+    /// half as many, the hold after it a quarter.
+    pub episodes: usize,
+}
+
+/// One experiment's runs over all seeds.
+struct Runs {
+    summaries: Vec<Summary>,
+    trainings: Vec<Training>,
+    wall_s: f64,
+}
+
+#[derive(Serialize)]
+struct RunsJson<'a> {
+    wall_s: f64,
+    final_mse: Stats,
+    gap_to_optimum_pct: Stats,
+    min_reward: Stats,
+    switches: Stats,
+    runs: &'a [Summary],
+}
+
+fn config(case: Case, supervised: bool, episodes: usize) -> Result<TrainConfig, String> {
+    let mut c = TrainConfig::preset("default", case)?;
+    c.episodes = episodes;
+    c.supervised = supervised;
+    Ok(c)
+}
+
+fn run_seeds(
+    config: &TrainConfig,
+    seeds: u64,
+    reference: &Reference,
+    dir: &Path,
+) -> Result<Runs, String> {
+    let started = Instant::now();
+    let trainings: Vec<Training> = (1..=seeds)
+        .into_par_iter()
+        .map(|seed| {
+            train(
+                &TrainConfig {
+                    seed,
+                    ..config.clone()
+                },
+                |_| {},
+            )
+        })
+        .collect::<Result<_, _>>()?;
+    let wall_s = started.elapsed().as_secs_f64();
+    let summaries: Vec<Summary> = trainings
+        .iter()
+        .zip(1..)
+        .map(|(t, seed)| {
+            summarise(
+                &TrainConfig {
+                    seed,
+                    ..config.clone()
+                },
+                t,
+                reference,
+            )
+        })
+        .collect();
+    create_dir(dir)?;
+    let stats = |f: fn(&Summary) -> f64| Stats::of(summaries.iter().map(f));
+    let data = RunsJson {
+        wall_s,
+        final_mse: stats(|s| f64::from(s.final_.mse)),
+        gap_to_optimum_pct: stats(|s| s.gap_to_optimum_pct),
+        min_reward: stats(|s| s.min_reward),
+        switches: stats(|s| s.switches as f64),
+        runs: &summaries,
+    };
+    write(&dir.join("summary.json"), &json::to_string(&data)?)?;
+    let first = trainings.first().ok_or("no seed ran")?;
+    let mut csv =
+        csv::Writer::from_path(dir.join("episodes-seed1.csv")).map_err(|e| e.to_string())?;
+    for row in &first.rows {
+        csv.serialize(row).map_err(|e| e.to_string())?;
+    }
+    csv.flush().map_err(|e| e.to_string())?;
+    write_figures(
+        &TrainConfig {
+            seed: 1,
+            ..config.clone()
+        },
+        first,
+        reference,
+        dir,
+    )?;
+    Ok(Runs {
+        summaries,
+        trainings,
+        wall_s,
+    })
+}
+
+fn implemented(t: &Training) -> Vec<Gains> {
+    t.rows
+        .iter()
+        .filter_map(|r| Gains::new(r.implemented_kp, r.implemented_ti, r.implemented_td).ok())
+        .collect()
+}
+
+/// Runs everything and writes the report.
+pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<(), String> {
+    let out = &settings.out;
+    create_dir(out)?;
+    let n = settings.seeds;
+    let episodes = settings.episodes;
+
+    progress(&format!(
+        "case 1: {n} seeds × {episodes} episodes, supervisor on"
+    ));
+    let case1_config = config(Case::One, true, episodes)?;
+    let reference1 = Reference::new(&case1_config, Case::One)?;
+    let case1 = run_seeds(&case1_config, n, &reference1, &out.join("case1"))?;
+
+    progress(&format!(
+        "case 2: {n} seeds × {episodes} episodes, with and without the supervisor"
+    ));
+    let sup_config = config(Case::Two, true, episodes)?;
+    let free_config = config(Case::Two, false, episodes)?;
+    let reference2 = Reference::new(&sup_config, Case::Two)?;
+    let supervised = run_seeds(&sup_config, n, &reference2, &out.join("case2-supervised"))?;
+    let free = run_seeds(
+        &free_config,
+        n,
+        &reference2,
+        &out.join("case2-unsupervised"),
+    )?;
+    case2_figures(&out.join("case2"), &supervised, &free, &reference2)?;
+
+    progress("comparison with the classical tuning rules");
+    let started = Instant::now();
+    let rules = compare_rules(&out.join("rules"), &supervised)?;
+    let rules_wall = started.elapsed().as_secs_f64();
+
+    progress(&format!(
+        "adaptivity: {n} seeds, plant gain 0.3 → 0.5 over {} episodes, then {} held",
+        episodes / 2,
+        episodes / 4
+    ));
+    let started = Instant::now();
+    let adaptations: Vec<adaptivity::Adaptation> = (1..=n)
+        .into_par_iter()
+        .map(|seed| {
+            adaptivity::run(
+                &TrainConfig {
+                    seed,
+                    ..sup_config.clone()
+                },
+                episodes / 2,
+                episodes / 4,
+            )
+        })
+        .collect::<Result<_, _>>()?;
+    let adapt_wall = started.elapsed().as_secs_f64();
+    adaptivity_outputs(&out.join("adaptivity"), &adaptations)?;
+
+    progress("report");
+    let report = report::Report {
+        settings,
+        case1: report::Experiment {
+            summaries: &case1.summaries,
+            wall_s: case1.wall_s,
+        },
+        supervised: report::Experiment {
+            summaries: &supervised.summaries,
+            wall_s: supervised.wall_s,
+        },
+        free: report::Experiment {
+            summaries: &free.summaries,
+            wall_s: free.wall_s,
+        },
+        rules: &rules,
+        rules_wall_s: rules_wall,
+        adaptations: &adaptations,
+        adapt_wall_s: adapt_wall,
+        optimum1: reference1.optimum,
+        optimum2: reference2.optimum,
+    };
+    write(&settings.report, &report.markdown())?;
+    Ok(())
+}
+
+fn case2_figures(
+    dir: &Path,
+    supervised: &Runs,
+    free: &Runs,
+    reference: &Reference,
+) -> Result<(), String> {
+    create_dir(dir)?;
+    let (s, f) = match (supervised.trainings.first(), free.trainings.first()) {
+        (Some(s), Some(f)) => (s, f),
+        _ => return Err("no seed ran".into()),
+    };
+    let rewards = |t: &Training| -> Vec<f64> { t.rows.iter().map(|r| -f64::from(r.mse)).collect() };
+    let (rs, rf) = (rewards(s), rewards(f));
+    learning_curve(
+        &dir.join("learning_curves.png"),
+        "Case 2 learning curves, seed 1: with (red) and without (green) the supervisor",
+        "episode reward −MSE",
+        &[
+            Curve {
+                label: "without supervisor".into(),
+                rewards: &rf,
+                color: GREEN,
+            },
+            Curve {
+                label: "with supervisor".into(),
+                rewards: &rs,
+                color: RED,
+            },
+        ],
+        50,
+    )?;
+    map_figure(
+        &dir.join("implemented_map.png"),
+        &MapFigure {
+            title:
+                "Case 2, seed 1: implemented gains with (purple) and without (green) the supervisor"
+                    .into(),
+            case: Case::Two,
+            step: 0.2,
+            points: &reference.map.points,
+            markers: vec![(
+                format!("global optimum, MSE {:.3}", reference.optimum.mse),
+                reference.optimum.gains,
+                RGBColor(0, 0, 0),
+            )],
+            clouds: vec![
+                (
+                    "implemented, without supervisor".into(),
+                    implemented(f),
+                    GREEN,
+                ),
+                (
+                    "implemented, with supervisor".into(),
+                    implemented(s),
+                    PURPLE,
+                ),
+            ],
+        },
+    )?;
+    let pair = |a: &sim::Episode, b: &sim::Episode, path: &Path, what: &str| {
+        let mut marks = Vec::new();
+        if let Some(n) = a.record.switched_at {
+            marks.push((n as usize, RED));
+        }
+        response_figure(
+            path,
+            &format!(
+                "Case 2 {what} episodes, seed 1 (MSE {:.2} with, {:.2} without the supervisor)",
+                a.metrics.mse, b.metrics.mse
+            ),
+            &[
+                Trace {
+                    label: "with supervisor".into(),
+                    y: &a.y,
+                    u: &a.u,
+                    color: RED,
+                },
+                Trace {
+                    label: "without supervisor".into(),
+                    y: &b.y,
+                    u: &b.u,
+                    color: GREEN,
+                },
+            ],
+            a.setpoint,
+            a.sample_time,
+            &marks,
+        )
+    };
+    pair(
+        &s.worst_episode,
+        &f.worst_episode,
+        &dir.join("worst_episodes.png"),
+        "worst",
+    )?;
+    pair(
+        &s.last_episode,
+        &f.last_episode,
+        &dir.join("last_episodes.png"),
+        "last",
+    )
+}
+
+/// MSE of the rules and of each seed's learned gains, Case 2 limits, no supervisor.
+#[derive(Serialize)]
+struct RulesJson {
+    rules: Vec<(String, [f32; 3], f32)>,
+    learned: Vec<(u64, [f32; 3], f32)>,
+}
+
+/// The rules' MSE (IMC-PID, IMC-MAC, closed-loop specified), and per seed
+/// whether the learned gains beat all three.
+pub(crate) struct RulesComparison {
+    pub(crate) rules: Vec<(String, f32)>,
+    pub(crate) learned: Vec<f32>,
+}
+
+fn compare_rules(dir: &Path, supervised: &Runs) -> Result<RulesComparison, String> {
+    create_dir(dir)?;
+    let setup = sim::LoopSetup {
+        supervised: false,
+        ..sim::LoopSetup::paper(Case::Two)
+    };
+    let mut sim = Simulator::new(setup).map_err(|e| e.to_string())?;
+    let all = classical_rules(&Sopdt::PAPER).map_err(|e| e.to_string())?;
+    let paper_rules: Vec<(&str, Gains)> = all
+        .into_iter()
+        .filter(|(name, _)| ["imc_pid", "imc_mac", "closed_loop_specified"].contains(name))
+        .collect();
+    let learned: Vec<f32> = supervised.trainings.iter().map(|t| t.final_mse).collect();
+    let rl = supervised
+        .trainings
+        .first()
+        .ok_or("no seed ran")?
+        .final_gains;
+    let rl_episode = sim.episode(rl);
+    let episodes: Vec<(String, sim::Episode)> = paper_rules
+        .iter()
+        .map(|(name, g)| ((*name).to_string(), sim.episode(*g)))
+        .collect();
+    let colors = [ORANGE, GREEN, GREY];
+    let mut traces = vec![Trace {
+        label: format!("RL, seed 1 (MSE {:.3})", rl_episode.metrics.mse),
+        y: &rl_episode.y,
+        u: &rl_episode.u,
+        color: RED,
+    }];
+    for ((name, e), color) in episodes.iter().zip(colors) {
+        traces.push(Trace {
+            label: format!("{name} (MSE {:.3})", e.metrics.mse),
+            y: &e.y,
+            u: &e.u,
+            color,
+        });
+    }
+    response_figure(
+        &dir.join("responses.png"),
+        "Step responses: RL-tuned PID against classical rules (case 2 limits)",
+        &traces,
+        7.5,
+        1.0,
+        &[],
+    )?;
+    let mut bars = vec![(
+        "RL (seed 1)".to_string(),
+        f64::from(rl_episode.metrics.mse),
+        RED,
+    )];
+    for ((name, e), color) in episodes.iter().zip(colors) {
+        bars.push((name.clone(), f64::from(e.metrics.mse), color));
+    }
+    bar_chart(
+        &dir.join("mse.png"),
+        "Tracking MSE of the step test",
+        "MSE",
+        &bars,
+    )?;
+    let rules: Vec<(String, f32)> = episodes
+        .iter()
+        .map(|(n, e)| (n.clone(), e.metrics.mse))
+        .collect();
+    let data = RulesJson {
+        rules: paper_rules
+            .iter()
+            .zip(&rules)
+            .map(|((n, g), (_, mse))| ((*n).to_string(), [g.kp(), g.ti(), g.td()], *mse))
+            .collect(),
+        learned: supervised
+            .trainings
+            .iter()
+            .zip(1..)
+            .map(|(t, seed)| {
+                (
+                    seed,
+                    [t.final_gains.kp(), t.final_gains.ti(), t.final_gains.td()],
+                    t.final_mse,
+                )
+            })
+            .collect(),
+    };
+    write(&dir.join("rules.json"), &json::to_string(&data)?)?;
+    Ok(RulesComparison { rules, learned })
+}
+
+fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Result<(), String> {
+    create_dir(dir)?;
+    let first = adaptations.first().ok_or("no seed ran")?;
+    let mut csv =
+        csv::Writer::from_path(dir.join("adaptivity-seed1.csv")).map_err(|e| e.to_string())?;
+    for row in &first.rows {
+        csv.serialize(row).map_err(|e| e.to_string())?;
+    }
+    csv.flush().map_err(|e| e.to_string())?;
+    let series = |f: fn(&adaptivity::AdaptRow) -> f32| -> Vec<f64> {
+        first.rows.iter().map(|r| -f64::from(f(r))).collect()
+    };
+    let (agent, scheduled, baseline) = (
+        series(|r| r.agent_mse),
+        series(|r| r.scheduled_mse),
+        series(|r| r.baseline_mse),
+    );
+    let start = first.rows.first().map_or(0, |r| r.episode);
+    learning_curve(
+        &dir.join("rewards.png"),
+        &format!(
+            "Adaptivity, seed 1: plant gain ramps 0.3 → 0.5 from episode {start} (x: episodes after training)"
+        ),
+        "episode reward −MSE",
+        &[
+            Curve {
+                label: "fixed baseline".into(),
+                rewards: &baseline,
+                color: GREEN,
+            },
+            Curve {
+                label: "gain-scheduled PID".into(),
+                rewards: &scheduled,
+                color: ORANGE,
+            },
+            Curve {
+                label: "RL agent, learning".into(),
+                rewards: &agent,
+                color: BLUE,
+            },
+        ],
+        50,
+    )?;
+    learning_curve(
+        &dir.join("rewards_zoom.png"),
+        "Adaptivity, seed 1: the agent against gain scheduling (x: episodes after training)",
+        "episode reward −MSE",
+        &[
+            Curve {
+                label: "gain-scheduled PID".into(),
+                rewards: &scheduled,
+                color: ORANGE,
+            },
+            Curve {
+                label: "RL agent, learning".into(),
+                rewards: &agent,
+                color: BLUE,
+            },
+        ],
+        50,
+    )?;
+    let [(ga, ma, ya, ua), (gs, ms, ys, us), (gb, mb, yb, ub)] = &first.final_responses;
+    let label = |name: &str, g: &Gains, m: f32| {
+        format!(
+            "{name} [{:.2}, {:.2}, {:.2}] MSE {m:.3}",
+            g.kp(),
+            g.ti(),
+            g.td()
+        )
+    };
+    response_figure(
+        &dir.join("final_responses.png"),
+        "Final responses at plant gain 0.5, seed 1",
+        &[
+            Trace {
+                label: label("RL", ga, *ma),
+                y: ya,
+                u: ua,
+                color: BLUE,
+            },
+            Trace {
+                label: label("gain scheduled", gs, *ms),
+                y: ys,
+                u: us,
+                color: ORANGE,
+            },
+            Trace {
+                label: label("baseline", gb, *mb),
+                y: yb,
+                u: ub,
+                color: GREEN,
+            },
+        ],
+        7.5,
+        1.0,
+        &[],
+    )?;
+    let colors = [GREY, PURPLE, RED, BLUE];
+    let traces: Vec<Trace<'_>> = first
+        .snapshots
+        .iter()
+        .zip(colors)
+        .map(|(s, color)| Trace {
+            label: format!("episode {} (K = {:.2})", s.episode, s.plant_gain),
+            y: &s.y,
+            u: &[],
+            color,
+        })
+        .collect();
+    response_figure(
+        &dir.join("evolution.png"),
+        "The agent's (deterministic) responses as the plant changes, seed 1",
+        &traces,
+        7.5,
+        1.0,
+        &[],
+    )?;
+    #[derive(Serialize)]
+    struct SeedJson {
+        seed: usize,
+        agent_final_mse: f32,
+        scheduled_final_mse: f32,
+        baseline_final_mse: f32,
+        agent_gains: [f32; 3],
+    }
+    let data: Vec<SeedJson> = adaptations
+        .iter()
+        .enumerate()
+        .map(|(i, a)| SeedJson {
+            seed: i + 1,
+            agent_final_mse: a.final_responses[0].1,
+            scheduled_final_mse: a.final_responses[1].1,
+            baseline_final_mse: a.final_responses[2].1,
+            agent_gains: [
+                a.final_responses[0].0.kp(),
+                a.final_responses[0].0.ti(),
+                a.final_responses[0].0.td(),
+            ],
+        })
+        .collect();
+    write(&dir.join("adaptivity.json"), &json::to_string(&data)?)
+}

@@ -43,7 +43,6 @@ pub fn response_figure(
     let root = root
         .titled(title, (FONT, 26).into_font())
         .map_err(plot_error)?;
-    let (top, bottom) = root.split_vertically(SIZE.1 * 55 / 100);
     let len = traces.iter().map(|t| t.y.len()).max().unwrap_or(1).max(1);
     let t_end = len as f64 * dt;
 
@@ -56,12 +55,19 @@ pub fn response_figure(
         .iter()
         .map(|t| (format!("y: {}", t.label), t.y, t.color))
         .collect();
-    panel(&top, "output y", t_end, dt, &outputs, &guides, setpoint)?;
+    // Traces without u (output-only comparisons) get the whole figure.
     let inputs: Vec<(String, &[f32], RGBColor)> = traces
         .iter()
+        .filter(|t| !t.u.is_empty())
         .map(|t| (format!("u: {}", t.label), t.u, t.color))
         .collect();
-    panel(&bottom, "controller output u", t_end, dt, &inputs, &[], 0.0)?;
+    if inputs.is_empty() {
+        panel(&root, "output y", t_end, dt, &outputs, &guides, setpoint)?;
+    } else {
+        let (top, bottom) = root.split_vertically(SIZE.1 * 55 / 100);
+        panel(&top, "output y", t_end, dt, &outputs, &guides, setpoint)?;
+        panel(&bottom, "controller output u", t_end, dt, &inputs, &[], 0.0)?;
+    }
     root.present().map_err(plot_error)
 }
 

@@ -177,13 +177,14 @@ impl Pid {
                 let unsaturated = proportional + integrated + derivative;
                 // The integral holds when the output saturates in the direction
                 // it would move: (v > u_max and inc > 0) or (v < u_min and
-                // inc < 0), i.e. the excess over the limits has the sign of the
-                // increment. One compare and a select instead of four compares
-                // and branches, which a loop banging between the limits would
-                // mispredict every sample. The product is taken in f64, where a
-                // product of two f32 values cannot underflow to zero.
+                // inc < 0), i.e. the excess over the limits is non-zero and has
+                // the sign of the increment. Sign bits and two compares, no
+                // branch (a loop banging between the limits would mispredict
+                // every sample), and no f64: Cortex-M4 has a single-precision
+                // FPU only, where an f64 product is a library call.
                 let excess = unsaturated - limits.clamp_finite(unsaturated);
-                let winds_up = f64::from(excess) * f64::from(increment) > 0.0;
+                let same_sign = (excess.to_bits() ^ increment.to_bits()) >> 31 == 0;
+                let winds_up = same_sign & (excess != 0.0) & (increment != 0.0);
                 let integral = if winds_up { self.integral } else { integrated };
                 // = P + (I + inc) + D, or P + I + D when the integral holds.
                 (integral, proportional + integral + derivative)

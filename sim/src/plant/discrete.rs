@@ -155,6 +155,12 @@ impl<const N: usize, const D: usize> DiscretePlant<N, D> {
         self.head = 0;
     }
 
+    /// `A`, `B` and `C`, e.g. to embed a host-discretised plant in firmware
+    /// as constants.
+    pub const fn matrices(&self) -> (&[[f32; N]; N], &[f32; N], &[f32; N]) {
+        (&self.a, &self.b, &self.c)
+    }
+
     /// Input delay `d` in samples.
     pub const fn delay(&self) -> usize {
         self.delay

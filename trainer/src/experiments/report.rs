@@ -230,9 +230,12 @@ impl Report<'_> {
             stats(baseline.iter().copied(), 3),
             stats(ratios.iter().copied(), 3),
             if median_ratio < 1.0 && stats_all_above(&baseline, baseline_before) {
-                format!("**holds** at the median: better than gain scheduling in {better}/{n} seeds; the baseline degrades")
+                format!(
+                    "**holds** at the median: better than gain scheduling in {better}/{n} seeds; the baseline degrades"
+                )
             } else if median_ratio < 1.05 {
-                "**holds in part**: the agent recovers and ends close to gain scheduling".to_string()
+                "**holds in part**: the agent recovers and ends close to gain scheduling"
+                    .to_string()
             } else {
                 "**does not hold**: the agent ends worse than gain scheduling".to_string()
             }

@@ -1,0 +1,229 @@
+//! Firmware in the loop: builds `tests/firmware` for thumbv7em-none-eabihf,
+//! runs it on QEMU's mps2-an386 (Cortex-M4) and compares every run with the
+//! host simulation of the same case, bit for bit.
+//!
+//! Exact equality is expected, not a tolerance: both sides execute the same
+//! Rust source with IEEE-754 binary32 arithmetic in the same order (Rust
+//! never contracts `a*b + c` into a fused multiply-add, the Cortex-M4F FPU
+//! runs with flush-to-zero and default-NaN off after reset), and the plant
+//! matrices are the same constants (`src/plant.rs`, generated from `sim`).
+//!
+//! Skipped, loudly, only when `qemu-system-arm` is absent; CI installs it.
+//! `PIDTUNE_REGENERATE=1` rewrites `tests/firmware/src/plant.rs`.
+
+use pid_core::{GainTable, Gains, OutputLimits, PidConfig};
+use sim::{DiscretePlant, PlantModel, StepTest, run_step_test};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use supervisor_core::{SupervisedPid, SupervisorConfig};
+
+fn firmware_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/firmware")
+}
+
+fn plant() -> DiscretePlant<2, 16> {
+    PlantModel::paper()
+        .discretize(1.0)
+        .unwrap()
+        .plant()
+        .unwrap()
+}
+
+fn plant_source() -> String {
+    let p = plant();
+    let (a, b, c) = p.matrices();
+    let bits = |v: &[f32]| {
+        v.iter()
+            .map(|x| format!("{:#010x}", x.to_bits()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    format!(
+        "//! The paper's plant 0.3 e^(-10s)/(25s^2 + 10s + 1), discretised by exact ZOH at 1 s on the\n\
+         //! host (`sim`), as f32 bit patterns. Generated: `PIDTUNE_REGENERATE=1 cargo test -p trainer\n\
+         //! --test firmware`; that test fails if this file and `sim` disagree.\n\n\
+         use sim::DiscretePlant;\n\n\
+         const A: [[u32; 2]; 2] = [[{}], [{}]];\n\
+         const B: [u32; 2] = [{}];\n\
+         const C: [u32; 2] = [{}];\n\
+         const DELAY: usize = {};\n\n\
+         /// The plant at rest.\n\
+         pub fn paper() -> DiscretePlant<2, 16> {{\n    \
+             let f = f32::from_bits;\n    \
+             let a = [[f(A[0][0]), f(A[0][1])], [f(A[1][0]), f(A[1][1])]];\n    \
+             match DiscretePlant::new(a, B.map(f), C.map(f), DELAY) {{\n        \
+                 Ok(plant) => plant,\n        \
+                 Err(_) => panic!(\"generated plant constants are finite\"),\n    \
+             }}\n\
+         }}\n",
+        bits(&a[0]),
+        bits(&a[1]),
+        bits(b),
+        bits(c),
+        p.delay()
+    )
+}
+
+fn controller() -> SupervisedPid {
+    let baseline = sim::paper_baseline();
+    let pid = PidConfig::new(baseline, OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap();
+    SupervisedPid::new(
+        pid,
+        SupervisorConfig::new(baseline, 15.0, 1.0, 200).unwrap(),
+    )
+    .unwrap()
+}
+
+/// The line the firmware prints for one run.
+fn host_run(name: &str, c: &mut SupervisedPid, extra: &str) -> String {
+    let mut plant = plant();
+    let mut digest = 0x811c_9dc5u32;
+    let mut add = |v: f32| {
+        for byte in v.to_bits().to_le_bytes() {
+            digest ^= u32::from(byte);
+            digest = digest.wrapping_mul(0x0100_0193);
+        }
+    };
+    let record = run_step_test(
+        &mut plant,
+        c,
+        StepTest::PAPER,
+        None,
+        || 0.0,
+        |_, y, u| {
+            add(y);
+            add(u);
+        },
+    );
+    let g = record.implemented;
+    let mut line = format!(
+        "run={name} mse={:#010x} switched=",
+        record.running_reward.to_bits()
+    );
+    match record.switched_at {
+        Some(n) => write!(line, "{n}").unwrap(),
+        None => line.push('-'),
+    }
+    write!(
+        line,
+        " digest={digest:#010x} implemented={:#010x},{:#010x},{:#010x}{extra}",
+        g.kp().to_bits(),
+        g.ti().to_bits(),
+        g.td().to_bits()
+    )
+    .unwrap();
+    line
+}
+
+fn host_lines(table: &[u8]) -> Vec<String> {
+    let mut c = controller();
+    let baseline = sim::paper_baseline();
+    c.start_episode(baseline).unwrap();
+    let mut lines = vec![host_run("baseline", &mut c, "")];
+    c.load_table::<4>(table, 0.3)
+        .expect("the embedded table is accepted");
+    lines.push(host_run("table", &mut c, ""));
+    c.start_episode(Gains::new(9.0, 3.0, 1.0).unwrap()).unwrap();
+    lines.push(host_run("unstable", &mut c, ""));
+    let mut corrupted = table.to_vec();
+    corrupted[80] ^= 0x10;
+    let reason = c
+        .load_table::<4>(&corrupted, 0.3)
+        .expect_err("a corrupted table is refused");
+    lines.push(host_run(
+        "corrupted",
+        &mut c,
+        &format!(" refused=\"{reason}\""),
+    ));
+    lines
+}
+
+#[test]
+fn plant_constants_match_the_host_discretisation() {
+    let path = firmware_dir().join("src/plant.rs");
+    let expected = plant_source();
+    if std::env::var_os("PIDTUNE_REGENERATE").is_some() {
+        std::fs::write(&path, &expected).unwrap();
+    }
+    let committed = std::fs::read_to_string(&path).unwrap_or_default();
+    assert_eq!(
+        committed, expected,
+        "tests/firmware/src/plant.rs is stale: run PIDTUNE_REGENERATE=1 cargo test -p trainer --test firmware"
+    );
+}
+
+#[test]
+fn embedded_table_is_valid() {
+    let table = std::fs::read(firmware_dir().join("table.bin")).unwrap();
+    let decoded = GainTable::<4>::decode(&table).expect("table.bin decodes");
+    assert_eq!(decoded.baseline(), sim::paper_baseline());
+    assert_eq!(decoded.sample_time(), 1.0);
+}
+
+fn have(tool: &str) -> bool {
+    Command::new(tool)
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+#[test]
+fn firmware_matches_the_host_bit_for_bit() {
+    if !have("qemu-system-arm") {
+        eprintln!(
+            "\n!!! SKIPPED firmware_matches_the_host_bit_for_bit: qemu-system-arm is not installed !!!\n"
+        );
+        return;
+    }
+    let dir = firmware_dir();
+    let build = Command::new(env!("CARGO"))
+        .args(["build", "--release", "--quiet"])
+        .current_dir(&dir)
+        .env_remove("RUSTFLAGS")
+        .env_remove("CARGO_TARGET_DIR")
+        .env_remove("CARGO_BUILD_TARGET")
+        .output()
+        .expect("cargo runs");
+    assert!(
+        build.status.success(),
+        "firmware build failed:\n{}",
+        String::from_utf8_lossy(&build.stderr)
+    );
+    let elf = dir.join("target/thumbv7em-none-eabihf/release/firmware");
+    let run = Command::new("qemu-system-arm")
+        .args([
+            "-cpu",
+            "cortex-m4",
+            "-machine",
+            "mps2-an386",
+            "-nographic",
+            "-semihosting-config",
+            "enable=on,target=native",
+            "-kernel",
+        ])
+        .arg(&elf)
+        .output()
+        .expect("qemu runs");
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "firmware exited with {:?}:\n{stdout}\n{}",
+        run.status,
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let device: Vec<&str> = stdout.lines().filter(|l| l.starts_with("run=")).collect();
+    let table = std::fs::read(dir.join("table.bin")).unwrap();
+    let host = host_lines(&table);
+    assert_eq!(device, host, "device (left) and host (right) differ");
+    assert!(
+        device[2].contains("switched=") && !device[2].contains("switched=-"),
+        "the unstable proposal must switch"
+    );
+    assert!(
+        device[3].contains("refused=\"gain table refused: checksum mismatch"),
+        "{}",
+        device[3]
+    );
+    assert!(stdout.contains("size SupervisedPid="));
+}

@@ -1,0 +1,151 @@
+//! The paper's step test on an emulated Cortex-M4: the real `pid-core`,
+//! `supervisor-core` and `sim`'s `no_std` plant stepping, a gain table from
+//! the trainer embedded with `include_bytes!`. Prints one line per run; the
+//! host test `tests/firmware.rs` runs the same cases on the host and expects
+//! the same bits.
+#![no_std]
+#![no_main]
+
+mod plant;
+
+use core::fmt::Write as _;
+use cortex_m_rt::entry;
+use cortex_m_semihosting::{debug, hio};
+use panic_semihosting as _;
+use pid_core::{Gains, OutputLimits, PidConfig};
+use sim::{DiscretePlant, StepTest, run_step_test};
+use supervisor_core::{SupervisedPid, SupervisorConfig};
+
+/// A table written by `pidtune tune --seed 1` (docs/gain-table.md).
+static TABLE: &[u8] = include_bytes!("../table.bin");
+
+/// Calls of the update in the instruction-count loop.
+const COUNTED_CALLS: u32 = 1000;
+
+/// FNV-1a over the bits of every `y` and `u`.
+struct Digest(u32);
+
+impl Digest {
+    fn add(&mut self, value: f32) {
+        for byte in value.to_bits().to_le_bytes() {
+            self.0 ^= u32::from(byte);
+            self.0 = self.0.wrapping_mul(0x0100_0193);
+        }
+    }
+}
+
+fn controller() -> SupervisedPid {
+    let baseline = Gains::new(4.56, 8.85, 5.90).unwrap_or_else(|_| panic!("baseline"));
+    let limits = OutputLimits::new(-20.0, 100.0).unwrap_or_else(|_| panic!("limits"));
+    let pid = PidConfig::new(baseline, limits, 1.0).unwrap_or_else(|_| panic!("config"));
+    let supervisor =
+        SupervisorConfig::new(baseline, 15.0, 1.0, 200).unwrap_or_else(|_| panic!("supervisor"));
+    SupervisedPid::new(pid, supervisor).unwrap_or_else(|_| panic!("controller"))
+}
+
+fn step_test(
+    out: &mut hio::HostStream,
+    name: &str,
+    c: &mut SupervisedPid,
+    extra: core::fmt::Arguments<'_>,
+) {
+    let mut plant: DiscretePlant<2, 16> = plant::paper();
+    let mut digest = Digest(0x811c_9dc5);
+    let record = run_step_test(
+        &mut plant,
+        c,
+        StepTest::PAPER,
+        None,
+        || 0.0,
+        |_, y, u| {
+            digest.add(y);
+            digest.add(u);
+        },
+    );
+    let g = record.implemented;
+    let _ = write!(
+        out,
+        "run={name} mse={:#010x} switched=",
+        record.running_reward.to_bits()
+    );
+    match record.switched_at {
+        Some(n) => {
+            let _ = write!(out, "{n}");
+        }
+        None => {
+            let _ = write!(out, "-");
+        }
+    }
+    let _ = writeln!(
+        out,
+        " digest={:#010x} implemented={:#010x},{:#010x},{:#010x}{extra}",
+        digest.0,
+        g.kp().to_bits(),
+        g.ti().to_bits(),
+        g.td().to_bits()
+    );
+}
+
+/// One supervised update, kept out of line so that the host test can count
+/// the instructions executed inside it under QEMU.
+#[inline(never)]
+#[unsafe(no_mangle)]
+fn counted_update(c: &mut SupervisedPid, setpoint: f32, measurement: f32) -> f32 {
+    c.update(setpoint, measurement)
+        .unwrap_or_else(|fault| fault.output)
+}
+
+#[entry]
+fn main() -> ! {
+    let Ok(mut out) = hio::hstdout() else {
+        debug::exit(debug::EXIT_FAILURE);
+        loop {
+            cortex_m::asm::wfi();
+        }
+    };
+
+    let mut c = controller();
+    let baseline = c.record().explored;
+    let _ = c.start_episode(baseline);
+    step_test(&mut out, "baseline", &mut c, format_args!(""));
+
+    match c.load_table::<4>(TABLE, 0.3) {
+        Ok(_) => step_test(&mut out, "table", &mut c, format_args!("")),
+        Err(e) => step_test(&mut out, "table", &mut c, format_args!(" refused=\"{e}\"")),
+    }
+
+    let unstable = Gains::new(9.0, 3.0, 1.0).unwrap_or_else(|_| panic!("gains"));
+    let _ = c.start_episode(unstable);
+    step_test(&mut out, "unstable", &mut c, format_args!(""));
+
+    let mut corrupted = [0u8; 128];
+    let len = TABLE.len().min(corrupted.len());
+    corrupted[..len].copy_from_slice(&TABLE[..len]);
+    corrupted[80] ^= 0x10;
+    match c.load_table::<4>(&corrupted[..len], 0.3) {
+        Ok(_) => step_test(&mut out, "corrupted", &mut c, format_args!(" accepted")),
+        Err(e) => step_test(
+            &mut out,
+            "corrupted",
+            &mut c,
+            format_args!(" refused=\"{e}\""),
+        ),
+    }
+
+    let _ = writeln!(
+        out,
+        "size SupervisedPid={}",
+        core::mem::size_of::<SupervisedPid>()
+    );
+    let _ = c.start_episode(baseline);
+    let mut y = 0.0f32;
+    for _ in 0..COUNTED_CALLS {
+        let u = counted_update(&mut c, 7.5, y);
+        y = 0.9 * y + 0.01 * u;
+    }
+    let _ = writeln!(out, "counted calls={COUNTED_CALLS} y={:#010x}", y.to_bits());
+    debug::exit(debug::EXIT_SUCCESS);
+    loop {
+        cortex_m::asm::wfi();
+    }
+}

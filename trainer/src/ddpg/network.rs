@@ -109,7 +109,7 @@ impl Network {
     pub fn forward(&self, x: &DMatrix<f64>) -> DMatrix<f64> {
         let mut value = x.clone();
         for layer in &self.layers {
-            value = self.apply(layer, value, None);
+            value = self.apply(layer, &value, None);
         }
         value
     }
@@ -120,9 +120,9 @@ impl Network {
         let mut norms = Vec::with_capacity(self.layers.len());
         let mut value = x.clone();
         for layer in &self.layers {
-            inputs.push(value.clone());
             let mut norm = None;
-            value = self.apply(layer, value, Some(&mut norm));
+            let next = self.apply(layer, &value, Some(&mut norm));
+            inputs.push(std::mem::replace(&mut value, next));
             norms.push(norm);
         }
         Cache {
@@ -135,7 +135,7 @@ impl Network {
     fn apply(
         &self,
         layer: &Layer,
-        x: DMatrix<f64>,
+        x: &DMatrix<f64>,
         cache: Option<&mut Option<(DMatrix<f64>, DVector<f64>)>>,
     ) -> DMatrix<f64> {
         match *layer {
@@ -144,7 +144,7 @@ impl Network {
                 // each sample is one slice and the loops vectorise.
                 let gamma = &self.params[at..at + dim];
                 let beta = &self.params[at + dim..at + 2 * dim];
-                let mut normalised = x;
+                let mut normalised = x.clone();
                 let mut inverse_std = DVector::zeros(normalised.ncols());
                 let mut y = DMatrix::zeros(dim, normalised.ncols());
                 for ((column, out), inv_slot) in normalised

@@ -175,16 +175,14 @@ impl Pid {
                 let limits = self.config.limits();
                 let integrated = self.integral + increment;
                 let unsaturated = proportional + integrated + derivative;
-                // The integral holds when the output saturates in the direction
-                // it would move: (v > u_max and inc > 0) or (v < u_min and
-                // inc < 0), i.e. the excess over the limits is non-zero and has
-                // the sign of the increment. Sign bits and two compares, no
-                // branch (a loop banging between the limits would mispredict
-                // every sample), and no f64: Cortex-M4 has a single-precision
-                // FPU only, where an f64 product is a library call.
-                let excess = unsaturated - limits.clamp_finite(unsaturated);
-                let same_sign = (excess.to_bits() ^ increment.to_bits()) >> 31 == 0;
-                let winds_up = same_sign & (excess != 0.0) & (increment != 0.0);
+                // SPEC §3's sign-aware conditional integration, written as the
+                // spec reads: short-circuit tests compile to branches, which
+                // the host predicts (a loop rarely changes saturation state),
+                // so the integral's loop-carried chain does not wait for the
+                // compare. A branch-free select made that chain ~40 cycles and
+                // the update 2.6× slower (measured, docs/BENCHMARKS.md).
+                let winds_up = (unsaturated > limits.max() && increment > 0.0)
+                    || (unsaturated < limits.min() && increment < 0.0);
                 let integral = if winds_up { self.integral } else { integrated };
                 // = P + (I + inc) + D, or P + I + D when the integral holds.
                 (integral, proportional + integral + derivative)

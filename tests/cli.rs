@@ -407,3 +407,44 @@ fn a_reduced_reproduce_writes_every_output() {
         );
     }
 }
+
+#[test]
+fn an_interrupted_tune_leaves_a_readable_episodes_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("interrupted");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args([
+            "tune",
+            "--episodes",
+            "1000000",
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("pidtune starts");
+    let csv_path = out.join("episodes.csv");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while std::fs::read_to_string(&csv_path).map_or(0, |t| t.lines().count()) < 50 {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "no episodes written in 60 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let text = std::fs::read_to_string(&csv_path).unwrap();
+    let mut reader = csv::Reader::from_reader(text.as_bytes());
+    let rows: Vec<csv::StringRecord> = reader
+        .records()
+        .collect::<Result<_, _>>()
+        .expect("every row parses");
+    assert!(rows.len() >= 49);
+    assert!(text.ends_with('\n'), "the last row is complete");
+    for (k, row) in rows.iter().enumerate() {
+        assert_eq!(row[0].parse::<usize>().unwrap(), k);
+        assert_eq!(row.len(), 12);
+    }
+}

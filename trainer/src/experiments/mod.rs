@@ -445,47 +445,35 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
         series(|r| r.baseline_mse),
     );
     let start = first.rows.first().map_or(0, |r| r.episode);
+    let scheduled_curve = Curve {
+        label: "gain-scheduled PID".into(),
+        rewards: &scheduled,
+        color: ORANGE,
+    };
+    let agent_curve = Curve {
+        label: "RL agent, learning".into(),
+        rewards: &agent,
+        color: BLUE,
+    };
+    let baseline_curve = Curve {
+        label: "fixed baseline".into(),
+        rewards: &baseline,
+        color: GREEN,
+    };
     learning_curve(
         &dir.join("rewards.png"),
         &format!(
             "Adaptivity, seed 1: plant gain ramps 0.3 → 0.5 from episode {start} (x: episodes after training)"
         ),
         "episode reward −MSE",
-        &[
-            Curve {
-                label: "fixed baseline".into(),
-                rewards: &baseline,
-                color: GREEN,
-            },
-            Curve {
-                label: "gain-scheduled PID".into(),
-                rewards: &scheduled,
-                color: ORANGE,
-            },
-            Curve {
-                label: "RL agent, learning".into(),
-                rewards: &agent,
-                color: BLUE,
-            },
-        ],
+        &[baseline_curve, scheduled_curve.clone(), agent_curve.clone()],
         50,
     )?;
     learning_curve(
         &dir.join("rewards_zoom.png"),
         "Adaptivity, seed 1: the agent against gain scheduling (x: episodes after training)",
         "episode reward −MSE",
-        &[
-            Curve {
-                label: "gain-scheduled PID".into(),
-                rewards: &scheduled,
-                color: ORANGE,
-            },
-            Curve {
-                label: "RL agent, learning".into(),
-                rewards: &agent,
-                color: BLUE,
-            },
-        ],
+        &[scheduled_curve, agent_curve],
         50,
     )?;
     let [(ga, ma, ya, ua), (gs, ms, ys, us), (gb, mb, yb, ub)] = &first.final_responses;

@@ -1,6 +1,6 @@
 //! A bar chart of one value per labelled item (e.g. MSE per tuning rule).
 
-use super::{FONT, plot_error, register_font};
+use super::{FONT, legend, plot_error, register_font};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -65,13 +65,6 @@ pub fn bar_chart(
             )])
             .map_err(plot_error)?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 15))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(plot_error)?;
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
     root.present().map_err(plot_error)
 }

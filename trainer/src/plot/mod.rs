@@ -39,6 +39,30 @@ pub fn register_font() {
     });
 }
 
+/// Draws a chart's series labels in the style every figure shares.
+pub fn legend<'a, DB: plotters::prelude::DrawingBackend + 'a>(
+    chart: &mut plotters::prelude::ChartContext<
+        'a,
+        DB,
+        plotters::prelude::Cartesian2d<
+            plotters::coord::types::RangedCoordf64,
+            plotters::coord::types::RangedCoordf64,
+        >,
+    >,
+    position: plotters::chart::SeriesLabelPosition,
+    font_size: u32,
+) -> Result<(), String> {
+    use plotters::style::{BLACK, Color, WHITE};
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font((FONT, font_size))
+        .position(position)
+        .draw()
+        .map_err(plot_error)
+}
+
 /// A plotting failure as a message.
 pub fn plot_error(e: impl std::fmt::Display) -> String {
     format!("cannot draw figure: {e}")

@@ -1,6 +1,6 @@
 //! Step responses: `y` against the setpoint above, `u` below.
 
-use super::{FONT, SIZE, plot_error, register_font};
+use super::{FONT, SIZE, legend, plot_error, register_font};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -144,12 +144,5 @@ fn panel<DB: DrawingBackend>(
             .label(label.clone())
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 15))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(plot_error)
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 15)
 }

@@ -1,6 +1,6 @@
 //! Figures of a training run: learning curves, gains over episodes.
 
-use super::{FONT, plot_error, register_font};
+use super::{FONT, legend, plot_error, register_font};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -103,14 +103,7 @@ pub fn learning_curve(
             .label(format!("{} (moving average of {window})", curve.label))
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(3)));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 15))
-        .position(SeriesLabelPosition::LowerRight)
-        .draw()
-        .map_err(plot_error)?;
+    legend(&mut chart, SeriesLabelPosition::LowerRight, 15)?;
     root.present().map_err(plot_error)
 }
 
@@ -210,12 +203,5 @@ fn gain_panel<DB: DrawingBackend>(
         .map_err(plot_error)?
         .label("global optimum")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(2)));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .label_font((FONT, 13))
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(plot_error)
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 13)
 }

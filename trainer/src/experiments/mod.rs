@@ -143,6 +143,8 @@ fn implemented(t: &Training) -> Vec<Gains> {
 
 /// Runs everything and writes the report.
 pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<(), String> {
+    // Before the outputs are rewritten: they are tracked files themselves.
+    let commit = report::commit();
     let out = &settings.out;
     create_dir(out)?;
     let n = settings.seeds;
@@ -200,6 +202,7 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<(), Str
     progress("report");
     let report = report::Report {
         settings,
+        commit,
         case1: report::Experiment {
             summaries: &case1.summaries,
             wall_s: case1.wall_s,

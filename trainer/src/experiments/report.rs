@@ -14,6 +14,8 @@ pub(super) struct Experiment<'a> {
 
 pub(super) struct Report<'a> {
     pub(super) settings: &'a Settings,
+    /// The commit, read before anything was written.
+    pub(super) commit: String,
     pub(super) case1: Experiment<'a>,
     pub(super) supervised: Experiment<'a>,
     pub(super) free: Experiment<'a>,
@@ -36,7 +38,8 @@ fn stats(values: impl IntoIterator<Item = f64>, digits: usize) -> String {
     )
 }
 
-fn commit() -> String {
+/// The checkout's commit, and whether tracked files differ from it.
+pub(super) fn commit() -> String {
     let run = |args: &[&str]| {
         std::process::Command::new("git")
             .args(args)
@@ -88,7 +91,7 @@ impl Report<'_> {
             s.out.display(),
             s.report.display(),
             s.episodes,
-            commit(),
+            self.commit,
             s.out.display()
         );
         self.claims(&mut out);

@@ -55,17 +55,18 @@ impl SupervisedPid {
         self.pid.reset();
         self.supervisor.start_episode();
         self.faults = 0;
-        let result = self.pid.set_gains(explored);
-        self.explored = if result.is_ok() {
-            explored
-        } else {
-            self.baseline_gains()
-        };
-        if result.is_err() {
-            // The baseline was accepted by `new`, so this cannot fail.
-            self.pid.set_gains(self.explored)?;
+        match self.pid.set_gains(explored) {
+            Ok(()) => {
+                self.explored = explored;
+                Ok(())
+            }
+            Err(e) => {
+                // The baseline was accepted by `new`, so this cannot fail.
+                self.explored = self.baseline_gains();
+                self.pid.set_gains(self.explored)?;
+                Err(e)
+            }
         }
-        result
     }
 
     /// Changes the explored gains in the middle of an episode, with the

@@ -185,7 +185,8 @@ impl Tuner {
             next_state: next,
         });
         let implemented = record.implemented;
-        let (mse, max_y) = if record.switched_at.is_none() && self.sim.setup().supervised {
+        // An episode the supervisor did not switch is its gains' own episode.
+        let (mse, max_y) = if record.switched_at.is_none() {
             (episode.metrics.mse, episode.metrics.max_y)
         } else {
             let own = self.sim.unsupervised_outcome(implemented);

@@ -67,12 +67,17 @@ pub fn run(config: &TrainConfig, ramp: usize, hold: usize) -> Result<Adaptation,
     let marks = [0, ramp / 2, ramp, total.saturating_sub(1)];
     let mut rows = Vec::with_capacity(total);
     let mut snapshots = Vec::new();
+    let mut plant_gain = k0;
     for i in 0..total {
         let k = k0 + (k1 - k0) * (i as f64 / ramp.max(1) as f64).min(1.0);
-        tuner.set_plant_gain(k)?;
-        comparator
-            .set_gain_factor(k / k0)
-            .map_err(|e| e.to_string())?;
+        // Discretise again only while the gain moves, not through the hold.
+        if k != plant_gain {
+            tuner.set_plant_gain(k)?;
+            comparator
+                .set_gain_factor(k / k0)
+                .map_err(|e| e.to_string())?;
+            plant_gain = k;
+        }
         if marks.contains(&i) {
             let gains = tuner.policy_gains();
             let y = comparator.episode(gains).y;

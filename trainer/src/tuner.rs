@@ -234,11 +234,6 @@ impl Tuner {
         &mut self.sim
     }
 
-    /// The rows so far.
-    pub fn rows(&self) -> &[EpisodeRow] {
-        &self.rows
-    }
-
     /// Ends the training: the final gains, best and worst episodes.
     pub fn finish(mut self) -> Result<Training, String> {
         let wall_s = self.started.elapsed().as_secs_f64();

@@ -205,9 +205,4 @@ impl Agent {
             }
         }
     }
-
-    /// Number of inputs the actor takes.
-    pub fn state_dim(&self) -> usize {
-        self.actor.inputs()
-    }
 }

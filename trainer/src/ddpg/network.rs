@@ -96,13 +96,11 @@ impl Network {
         Self { layers, params }
     }
 
-    /// Number of inputs.
-    pub fn inputs(&self) -> usize {
-        match self.layers.first() {
-            Some(Layer::Norm { dim, .. }) => *dim,
-            Some(Layer::Dense { inputs, .. }) => *inputs,
-            _ => 0,
-        }
+    /// The weights `W` (`outputs × inputs`, column-major) and biases of the
+    /// dense layer whose parameters start at `at`.
+    fn dense(&self, at: usize, inputs: usize, outputs: usize) -> (DMatrixView<'_, f64>, &[f64]) {
+        let (w, rest) = self.params[at..at + inputs * outputs + outputs].split_at(inputs * outputs);
+        (DMatrixView::from_slice(w, outputs, inputs), rest)
     }
 
     /// Output for inputs `x` (one sample per column).
@@ -175,12 +173,7 @@ impl Network {
                 outputs,
                 at,
             } => {
-                let w = DMatrixView::from_slice(
-                    &self.params[at..at + inputs * outputs],
-                    outputs,
-                    inputs,
-                );
-                let b = &self.params[at + inputs * outputs..at + inputs * outputs + outputs];
+                let (w, b) = self.dense(at, inputs, outputs);
                 let mut y = w * x;
                 for column in y.as_mut_slice().chunks_exact_mut(outputs) {
                     column.iter_mut().zip(b).for_each(|(v, bias)| *v += bias);
@@ -218,11 +211,7 @@ impl Network {
                     outputs,
                     at,
                 } => {
-                    let w = DMatrixView::from_slice(
-                        &self.params[at..at + inputs * outputs],
-                        outputs,
-                        inputs,
-                    );
+                    let (w, _) = self.dense(at, inputs, outputs);
                     if let Some(grads) = grads.as_deref_mut() {
                         let mut gw = DMatrixViewMut::from_slice(
                             &mut grads[at..at + inputs * outputs],

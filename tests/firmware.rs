@@ -65,18 +65,8 @@ fn plant_source() -> String {
     )
 }
 
-fn controller() -> SupervisedPid {
-    let baseline = sim::paper_baseline();
-    let pid = PidConfig::new(baseline, OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap();
-    SupervisedPid::new(
-        pid,
-        SupervisorConfig::new(baseline, 15.0, 1.0, 200).unwrap(),
-    )
-    .unwrap()
-}
-
 /// The line the firmware prints for one run.
-fn host_run(name: &str, c: &mut SupervisedPid, extra: &str) -> String {
+fn host_run(name: &str, c: &mut SupervisedPid<'_>, explored: Gains, extra: &str) -> String {
     let mut plant = plant();
     let mut digest = 0x811c_9dc5u32;
     let mut add = |v: f32| {
@@ -96,7 +86,11 @@ fn host_run(name: &str, c: &mut SupervisedPid, extra: &str) -> String {
             add(u);
         },
     );
-    let g = record.implemented;
+    let g = if record.switched_at.is_some() {
+        sim::paper_baseline()
+    } else {
+        explored
+    };
     let mut line = format!(
         "run={name} mse={:#010x} switched=",
         record.running_reward.to_bits()
@@ -117,23 +111,28 @@ fn host_run(name: &str, c: &mut SupervisedPid, extra: &str) -> String {
 }
 
 fn host_lines(table: &[u8]) -> Vec<String> {
-    let mut c = controller();
     let baseline = sim::paper_baseline();
+    let pid = PidConfig::new(OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap();
+    let supervisor = SupervisorConfig::new(baseline, 15.0, 1.0, 200).unwrap();
+    let mut c = SupervisedPid::new(&pid, &supervisor).unwrap();
     c.start_episode(baseline).unwrap();
-    let mut lines = vec![host_run("baseline", &mut c, "")];
-    c.load_table::<4>(table, 0.3)
+    let mut lines = vec![host_run("baseline", &mut c, baseline, "")];
+    let gains = c
+        .load_table(table, 0.3)
         .expect("the embedded table is accepted");
-    lines.push(host_run("table", &mut c, ""));
-    c.start_episode(Gains::new(9.0, 3.0, 1.0).unwrap()).unwrap();
-    lines.push(host_run("unstable", &mut c, ""));
+    lines.push(host_run("table", &mut c, gains, ""));
+    let unstable = Gains::new(9.0, 3.0, 1.0).unwrap();
+    c.start_episode(unstable).unwrap();
+    lines.push(host_run("unstable", &mut c, unstable, ""));
     let mut corrupted = table.to_vec();
     corrupted[80] ^= 0x10;
     let reason = c
-        .load_table::<4>(&corrupted, 0.3)
+        .load_table(&corrupted, 0.3)
         .expect_err("a corrupted table is refused");
     lines.push(host_run(
         "corrupted",
         &mut c,
+        baseline,
         &format!(" refused=\"{reason}\""),
     ));
     lines

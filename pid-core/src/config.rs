@@ -1,31 +1,38 @@
 //! Everything about a PID loop that is fixed by the engineer, separate from
 //! the state that evolves sample by sample ([`crate::Pid`]).
 
+use crate::OutputLimits;
 use crate::error::{ConfigError, Param, non_negative};
-use crate::{Gains, OutputLimits};
 
-/// Configuration of one PID loop: gains, output limits, sample time and the
-/// optional refinements of SPEC §3 (all off by default).
+/// Configuration of one PID loop: output limits, sample time and the
+/// optional refinements of SPEC §3 (all off by default). The gains are not
+/// part of it: they are what the tuner changes, episode after episode, and
+/// live in the controller ([`crate::Pid::set_gains`]).
+///
+/// A [`crate::Pid`] borrows its configuration, so one configuration serves
+/// any number of loops, and every constructor is `const`: a `static`
+/// configuration is validated by the compiler and lives in flash.
 ///
 /// ```
-/// use pid_core::{Gains, OutputLimits, PidConfig};
-/// let config = PidConfig::new(
-///     Gains::new(4.56, 8.85, 5.90)?,
-///     OutputLimits::new(0.0, 100.0)?,
-///     1.0,
-/// )?
-/// .with_derivative_filter(0.5)?
-/// .with_bumpless_gain_change(true);
-/// assert_eq!(config.sample_time(), 1.0);
-/// assert!(PidConfig::new(config.gains(), config.limits(), 0.0).is_err());
-/// # Ok::<(), pid_core::ConfigError>(())
+/// use pid_core::{OutputLimits, PidConfig};
+/// // Evaluated by the compiler: an invalid value is a compile error.
+/// static CONFIG: PidConfig = match OutputLimits::new(0.0, 100.0) {
+///     Ok(limits) => match PidConfig::new(limits, 1.0) {
+///         Ok(config) => config.with_bumpless_gain_change(true),
+///         Err(_) => panic!("invalid sample time"),
+///     },
+///     Err(_) => panic!("invalid output limits"),
+/// };
+/// assert_eq!(CONFIG.sample_time(), 1.0);
+/// assert!(PidConfig::new(CONFIG.limits(), 0.0).is_err());
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PidConfig {
-    gains: Gains,
     limits: OutputLimits,
     sample_time: f32,
     derivative_filter: f32,
+    /// `τf/(τf+Δt)`: weight of the previous derivative term (0 = no filter).
+    filter_pole: f32,
     bumpless_gain_change: bool,
     fault_output: Option<f32>,
 }
@@ -36,18 +43,19 @@ impl PidConfig {
     ///
     /// # Errors
     /// [`ConfigError::ZeroSampleTime`], or a non-finite / negative sample time.
-    pub fn new(gains: Gains, limits: OutputLimits, sample_time: f32) -> Result<Self, ConfigError> {
-        if non_negative(sample_time, Param::SampleTime)? == 0.0 {
-            return Err(ConfigError::ZeroSampleTime);
+    pub const fn new(limits: OutputLimits, sample_time: f32) -> Result<Self, ConfigError> {
+        match non_negative(sample_time, Param::SampleTime) {
+            Err(e) => Err(e),
+            Ok(0.0) => Err(ConfigError::ZeroSampleTime),
+            Ok(_) => Ok(Self {
+                limits,
+                sample_time,
+                derivative_filter: 0.0,
+                filter_pole: 0.0,
+                bumpless_gain_change: false,
+                fault_output: None,
+            }),
         }
-        Ok(Self {
-            gains,
-            limits,
-            sample_time,
-            derivative_filter: 0.0,
-            bumpless_gain_change: false,
-            fault_output: None,
-        })
     }
 
     /// First-order low-pass on the derivative term with time constant
@@ -57,14 +65,23 @@ impl PidConfig {
     /// A non-finite or negative time constant.
     ///
     /// ```
-    /// # use pid_core::{Gains, OutputLimits, PidConfig};
-    /// let c = PidConfig::new(Gains::new(1.0, 0.0, 1.0)?, OutputLimits::new(0.0, 1.0)?, 1.0)?;
+    /// # use pid_core::{OutputLimits, PidConfig};
+    /// let c = PidConfig::new(OutputLimits::new(0.0, 1.0)?, 1.0)?;
     /// assert!(c.with_derivative_filter(-1.0).is_err());
     /// assert_eq!(c.with_derivative_filter(2.0)?.derivative_filter(), 2.0);
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
-    pub fn with_derivative_filter(mut self, time_constant: f32) -> Result<Self, ConfigError> {
-        self.derivative_filter = non_negative(time_constant, Param::DerivativeFilter)?;
+    pub const fn with_derivative_filter(mut self, time_constant: f32) -> Result<Self, ConfigError> {
+        if let Err(e) = non_negative(time_constant, Param::DerivativeFilter) {
+            return Err(e);
+        }
+        let pole = time_constant / (time_constant + self.sample_time);
+        // τf = 1e38 with Δt = 1e38 overflows the sum: ∞/∞.
+        if !pole.is_finite() {
+            return Err(ConfigError::NonFinite(Param::DerivativeFilter));
+        }
+        self.derivative_filter = time_constant;
+        self.filter_pole = pole;
         Ok(self)
     }
 
@@ -74,8 +91,8 @@ impl PidConfig {
     /// the integral term carries over in output units.
     ///
     /// ```
-    /// # use pid_core::{Gains, OutputLimits, PidConfig};
-    /// let c = PidConfig::new(Gains::new(1.0, 0.0, 1.0)?, OutputLimits::new(0.0, 1.0)?, 1.0)?;
+    /// # use pid_core::{OutputLimits, PidConfig};
+    /// let c = PidConfig::new(OutputLimits::new(0.0, 1.0)?, 1.0)?;
     /// assert!(c.with_bumpless_gain_change(true).bumpless_gain_change());
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
@@ -93,13 +110,13 @@ impl PidConfig {
     /// [`ConfigError::NonFinite`] or [`ConfigError::OutsideLimits`].
     ///
     /// ```
-    /// # use pid_core::{Gains, OutputLimits, PidConfig};
-    /// let c = PidConfig::new(Gains::new(1.0, 0.0, 1.0)?, OutputLimits::new(0.0, 1.0)?, 1.0)?;
+    /// # use pid_core::{OutputLimits, PidConfig};
+    /// let c = PidConfig::new(OutputLimits::new(0.0, 1.0)?, 1.0)?;
     /// assert!(c.with_fault_output(Some(2.0)).is_err());
     /// assert_eq!(c.with_fault_output(Some(0.0))?.fault_output(), Some(0.0));
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
-    pub fn with_fault_output(mut self, output: Option<f32>) -> Result<Self, ConfigError> {
+    pub const fn with_fault_output(mut self, output: Option<f32>) -> Result<Self, ConfigError> {
         if let Some(value) = output {
             if !value.is_finite() {
                 return Err(ConfigError::NonFinite(Param::Output));
@@ -110,26 +127,6 @@ impl PidConfig {
         }
         self.fault_output = output;
         Ok(self)
-    }
-
-    /// Replaces the gains, keeping everything else.
-    ///
-    /// ```
-    /// # use pid_core::{Gains, OutputLimits, PidConfig};
-    /// let c = PidConfig::new(Gains::new(1.0, 0.0, 1.0)?, OutputLimits::new(0.0, 1.0)?, 1.0)?;
-    /// let g = Gains::new(2.0, 3.0, 0.0)?;
-    /// assert_eq!(c.with_gains(g).gains(), g);
-    /// # Ok::<(), pid_core::ConfigError>(())
-    /// ```
-    #[must_use]
-    pub const fn with_gains(mut self, gains: Gains) -> Self {
-        self.gains = gains;
-        self
-    }
-
-    /// The gains.
-    pub const fn gains(&self) -> Gains {
-        self.gains
     }
 
     /// The output limits.
@@ -145,6 +142,11 @@ impl PidConfig {
     /// Derivative filter time constant in seconds (`0` = off).
     pub const fn derivative_filter(&self) -> f32 {
         self.derivative_filter
+    }
+
+    /// `τf/(τf+Δt)`, the derivative filter's pole (`0` = no filter).
+    pub(crate) const fn filter_pole(&self) -> f32 {
+        self.filter_pole
     }
 
     /// Whether a gain change is bumpless.

@@ -55,7 +55,7 @@ impl fmt::Display for ConfigError {
 impl core::error::Error for ConfigError {}
 
 /// Checks that `value` is finite and not negative.
-pub(crate) fn non_negative(value: f32, param: Param) -> Result<f32, ConfigError> {
+pub(crate) const fn non_negative(value: f32, param: Param) -> Result<f32, ConfigError> {
     if !value.is_finite() {
         Err(ConfigError::NonFinite(param))
     } else if value < 0.0 {

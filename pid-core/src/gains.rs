@@ -30,12 +30,21 @@ impl Gains {
     /// # Errors
     /// [`ConfigError::NonFinite`] or [`ConfigError::Negative`] naming the
     /// first bad parameter.
-    pub fn new(kp: f32, ti: f32, td: f32) -> Result<Self, ConfigError> {
-        Ok(Self {
-            kp: non_negative(kp, Param::Kp)?,
-            ti: non_negative(ti, Param::Ti)?,
-            td: non_negative(td, Param::Td)?,
-        })
+    ///
+    /// `const`, so that gains written into firmware are checked at compile
+    /// time (`static` items evaluate it in the compiler).
+    pub const fn new(kp: f32, ti: f32, td: f32) -> Result<Self, ConfigError> {
+        // `?` is not available in a `const fn`.
+        if let Err(e) = non_negative(kp, Param::Kp) {
+            return Err(e);
+        }
+        if let Err(e) = non_negative(ti, Param::Ti) {
+            return Err(e);
+        }
+        if let Err(e) = non_negative(td, Param::Td) {
+            return Err(e);
+        }
+        Ok(Self { kp, ti, td })
     }
 
     /// Proportional gain `Kp`.

@@ -3,19 +3,16 @@
 //!
 //! - [`Pid`]: the position-form law of SPEC §3 with sign-aware conditional
 //!   integration, derivative on measurement, integral in output units.
-//! - [`PidConfig`], [`Gains`], [`OutputLimits`]: validated configuration,
-//!   kept apart from the evolving state.
-//! - [`GainTable`]: the trainer's output, decoded and checked without
-//!   allocation, interpolated on a scheduling variable.
+//! - [`PidConfig`], [`OutputLimits`]: validated configuration, `const`
+//!   (a `static` one lives in flash), borrowed by the controllers that use it;
+//!   [`Gains`]: the tuning, which the controller turns into coefficients.
+//! - [`GainTableView`], [`GainTable`]: the trainer's output, checked in place
+//!   or copied without allocation, interpolated on a scheduling variable.
 //!
 //! ```
 //! use pid_core::{Gains, OutputLimits, Pid, PidConfig};
-//! let config = PidConfig::new(
-//!     Gains::new(4.56, 8.85, 5.90)?,
-//!     OutputLimits::new(0.0, 100.0)?,
-//!     1.0,
-//! )?;
-//! let mut pid = Pid::new(config)?;
+//! let config = PidConfig::new(OutputLimits::new(0.0, 100.0)?, 1.0)?;
+//! let mut pid = Pid::new(&config, Gains::new(4.56, 8.85, 5.90)?)?;
 //! let u = pid.update(7.5, 0.0).unwrap_or_else(|fault| fault.output);
 //! assert!(u > 0.0 && u <= 100.0);
 //! # Ok::<(), pid_core::ConfigError>(())
@@ -46,9 +43,13 @@ mod pid;
 pub use config::PidConfig;
 pub use error::{ConfigError, Param};
 pub use gain_table::{
-    FORMAT_VERSION, GainTable, MAGIC, ParamRange, ParamRanges, SupervisorSettings, TableEntry,
-    TableError, encoded_len,
+    FORMAT_VERSION, GainTable, GainTableView, MAGIC, ParamRange, ParamRanges, SupervisorSettings,
+    TableEntry, TableError, encoded_len,
 };
 pub use gains::Gains;
 pub use limits::OutputLimits;
 pub use pid::{MeasurementFault, Mode, Pid};
+
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+struct ReadmeDoctests;

@@ -23,7 +23,7 @@ impl OutputLimits {
     /// # Errors
     /// [`ConfigError::NonFinite`] for a NaN or infinite bound,
     /// [`ConfigError::EmptyOutputRange`] when `min >= max`.
-    pub fn new(min: f32, max: f32) -> Result<Self, ConfigError> {
+    pub const fn new(min: f32, max: f32) -> Result<Self, ConfigError> {
         if !min.is_finite() {
             return Err(ConfigError::NonFinite(Param::OutputMin));
         }
@@ -92,7 +92,7 @@ impl OutputLimits {
     /// assert!(OutputLimits::new(0.0, 1.0)?.contains(0.5));
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
-    pub fn contains(&self, value: f32) -> bool {
+    pub const fn contains(&self, value: f32) -> bool {
         value >= self.min && value <= self.max
     }
 }

@@ -31,34 +31,66 @@ impl core::fmt::Display for MeasurementFault {
 
 impl core::error::Error for MeasurementFault {}
 
-/// Coefficients of the discrete law derived from [`Gains`] and `Δt`, kept so
-/// that an update costs multiplications only.
+/// Coefficients of the discrete law derived from [`Gains`] and the
+/// configuration, kept so that an update costs multiplications only.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Coefficients {
     kp: f32,
     /// `Kp·Δt/τI`, 0 when `τI = 0`.
     ki: f32,
-    /// `Kp·τD/Δt`.
+    /// `(1 − pole)·Kp·τD/Δt`: the weight of the measurement change in `D`
+    /// (`Kp·τD/Δt` without a filter).
     kd: f32,
 }
 
 impl Coefficients {
-    fn new(gains: Gains, sample_time: f32) -> Result<Self, ConfigError> {
+    fn new(gains: Gains, config: &PidConfig) -> Result<Self, ConfigError> {
+        let sample_time = config.sample_time();
         let kp = gains.kp();
         let ki = if gains.ti() == 0.0 {
             0.0
         } else {
             kp * sample_time / gains.ti()
         };
-        let kd = kp * gains.td() / sample_time;
+        let unfiltered_kd = kp * gains.td() / sample_time;
         // Valid gains can still overflow here (τI = 1e-40, τD = 1e38).
         if !ki.is_finite() {
             return Err(ConfigError::NonFinite(Param::Ti));
         }
-        if !kd.is_finite() {
+        if !unfiltered_kd.is_finite() {
             return Err(ConfigError::NonFinite(Param::Td));
         }
-        Ok(Self { kp, ki, kd })
+        Ok(Self {
+            kp,
+            ki,
+            kd: (1.0 - config.filter_pole()) * unfiltered_kd,
+        })
+    }
+}
+
+/// The conditions that take an update off its common path, one bit each,
+/// so that the common path tests them all with one load and one branch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Conditions(u8);
+
+impl Conditions {
+    /// [`Mode::Manual`].
+    const MANUAL: u8 = 1;
+    /// No previous measurement to differentiate against (start, reset, fault).
+    const FRESH_DERIVATIVE: u8 = 2;
+    /// The next automatic sample sets `I` so that the output is unchanged.
+    const REBASE_INTEGRAL: u8 = 4;
+
+    const fn has(self, bit: u8) -> bool {
+        self.0 & bit != 0
+    }
+
+    const fn set(&mut self, bit: u8) {
+        self.0 |= bit;
+    }
+
+    const fn clear(&mut self, bit: u8) {
+        self.0 &= !bit;
     }
 }
 
@@ -71,60 +103,45 @@ impl Coefficients {
 ///   the integral does not move further into saturation but may move out;
 /// - NaN / ±∞ never enter the state ([`MeasurementFault`]).
 ///
+/// The controller borrows its [`PidConfig`] and keeps only what changes:
+/// the gains' discrete coefficients and four state variables (36 bytes on a
+/// 32-bit target).
+///
 /// ```
 /// use pid_core::{Gains, OutputLimits, Pid, PidConfig};
-/// let config = PidConfig::new(
-///     Gains::new(2.0, 4.0, 0.0)?,
-///     OutputLimits::new(0.0, 100.0)?,
-///     1.0,
-/// )?;
-/// let mut pid = Pid::new(config)?;
+/// let config = PidConfig::new(OutputLimits::new(0.0, 100.0)?, 1.0)?;
+/// let mut pid = Pid::new(&config, Gains::new(2.0, 4.0, 0.0)?)?;
 /// // e = 1: P = 2, I = Kp·Δt/τI·e = 0.5
 /// assert_eq!(pid.update(1.0, 0.0), Ok(2.5));
 /// assert_eq!(pid.integral(), 0.5);
 /// # Ok::<(), pid_core::ConfigError>(())
 /// ```
 #[derive(Clone, Debug)]
-pub struct Pid {
-    config: PidConfig,
+pub struct Pid<'a> {
+    config: &'a PidConfig,
     coefficients: Coefficients,
-    /// `τf/(τf+Δt)`: weight of the previous derivative term (0 = no filter).
-    filter_pole: f32,
-    /// `(1 − filter_pole)·kd`.
-    filtered_kd: f32,
     integral: f32,
     previous_measurement: f32,
     previous_derivative: f32,
     output: f32,
-    mode: Mode,
-    /// No previous measurement to differentiate against (start, reset, fault).
-    derivative_fresh: bool,
-    /// The next automatic sample sets `I` so that the output is unchanged.
-    rebase_integral: bool,
+    conditions: Conditions,
 }
 
-impl Pid {
-    /// A controller at rest: zero integral, output `0` saturated into the
-    /// limits, automatic mode.
+impl<'a> Pid<'a> {
+    /// A controller at rest with `gains`: zero integral, output `0`
+    /// saturated into the limits, automatic mode.
     ///
     /// # Errors
     /// The gains overflow the discrete coefficients at this sample time.
-    pub fn new(config: PidConfig) -> Result<Self, ConfigError> {
-        let coefficients = Coefficients::new(config.gains(), config.sample_time())?;
-        let filter = config.derivative_filter();
-        let filter_pole = filter / (filter + config.sample_time());
+    pub fn new(config: &'a PidConfig, gains: Gains) -> Result<Self, ConfigError> {
         Ok(Self {
             config,
-            coefficients,
-            filter_pole,
-            filtered_kd: (1.0 - filter_pole) * coefficients.kd,
+            coefficients: Coefficients::new(gains, config)?,
             integral: 0.0,
             previous_measurement: 0.0,
             previous_derivative: 0.0,
             output: config.limits().clamp(0.0),
-            mode: Mode::Automatic,
-            derivative_fresh: true,
-            rebase_integral: false,
+            conditions: Conditions(Conditions::FRESH_DERIVATIVE),
         })
     }
 
@@ -138,8 +155,8 @@ impl Pid {
     ///
     /// ```
     /// # use pid_core::{Gains, OutputLimits, Pid, PidConfig};
-    /// # let config = PidConfig::new(Gains::new(2.0, 4.0, 0.0)?, OutputLimits::new(0.0, 100.0)?, 1.0)?;
-    /// let mut pid = Pid::new(config)?;
+    /// # let config = PidConfig::new(OutputLimits::new(0.0, 100.0)?, 1.0)?;
+    /// let mut pid = Pid::new(&config, Gains::new(2.0, 4.0, 0.0)?)?;
     /// let u = pid.update(1.0, 0.0).unwrap_or_else(|fault| fault.output);
     /// let held = pid.update(1.0, f32::NAN).unwrap_err().output;
     /// assert_eq!(held, u);
@@ -149,44 +166,73 @@ impl Pid {
     // the state in registers (measured: docs/BENCHMARKS.md, stability map).
     #[inline(always)]
     pub fn update(&mut self, setpoint: f32, measurement: f32) -> Result<f32, MeasurementFault> {
+        // The common sample — automatic, a previous measurement, no rebase,
+        // output inside the limits — in straight-line code; everything else
+        // in `update_general`. Same law, same order of operations, so both
+        // give the same bits.
+        if self.conditions.0 == 0 {
+            let Coefficients { kp, ki, kd } = self.coefficients;
+            let error = setpoint - measurement;
+            let derivative = self.config.filter_pole() * self.previous_derivative
+                + kd * (self.previous_measurement - measurement);
+            let integrated = self.integral + ki * error;
+            let output = kp * error + integrated + derivative;
+            let limits = self.config.limits();
+            // Inside the limits means unsaturated, so SPEC §3 integrates and
+            // nothing is clamped. It also means finite: NaN or ±∞ in any
+            // input or term makes the sum NaN or ±∞, which fails both tests.
+            if output >= limits.min() && output <= limits.max() {
+                self.integral = integrated;
+                self.previous_measurement = measurement;
+                self.previous_derivative = derivative;
+                self.output = output;
+                return Ok(output);
+            }
+        }
+        self.update_general(setpoint, measurement)
+    }
+
+    /// Every case of the law: saturation, manual mode, a rebase of the
+    /// integral, the first sample, non-finite inputs.
+    #[inline(never)]
+    fn update_general(&mut self, setpoint: f32, measurement: f32) -> Result<f32, MeasurementFault> {
         let error = setpoint - measurement;
         // One test covers both inputs: the difference is finite only when
         // both are (and their difference does not overflow).
         if !error.is_finite() {
             return Err(self.fault());
         }
-        let Coefficients { kp, ki, .. } = self.coefficients;
-        let change = if self.derivative_fresh {
+        let Coefficients { kp, ki, kd } = self.coefficients;
+        let change = if self.conditions.has(Conditions::FRESH_DERIVATIVE) {
             0.0
         } else {
             self.previous_measurement - measurement
         };
-        // Without a filter the pole is 0 and `filtered_kd` is `kd`, so this is
+        // Without a filter the pole is 0 and `kd` is `Kp·τD/Δt`, so this is
         // exactly `kd·change`, with no branch.
-        let derivative = self.filter_pole * self.previous_derivative + self.filtered_kd * change;
+        let derivative = self.config.filter_pole() * self.previous_derivative + kd * change;
         let proportional = kp * error;
-        let (integral, output) = match self.mode {
-            Mode::Manual => (self.integral, self.output),
-            Mode::Automatic if self.rebase_integral => {
-                (self.output - proportional - derivative, self.output)
-            }
-            Mode::Automatic => {
-                let increment = ki * error;
-                let limits = self.config.limits();
-                let integrated = self.integral + increment;
-                let unsaturated = proportional + integrated + derivative;
-                // SPEC §3's sign-aware conditional integration, written as the
-                // spec reads: short-circuit tests compile to branches, which
-                // the host predicts (a loop rarely changes saturation state),
-                // so the integral's loop-carried chain does not wait for the
-                // compare. A branch-free select made that chain ~40 cycles and
-                // the update 2.6× slower (measured, docs/BENCHMARKS.md).
-                let winds_up = (unsaturated > limits.max() && increment > 0.0)
-                    || (unsaturated < limits.min() && increment < 0.0);
-                let integral = if winds_up { self.integral } else { integrated };
-                // = P + (I + inc) + D, or P + I + D when the integral holds.
-                (integral, proportional + integral + derivative)
-            }
+        let limits = self.config.limits();
+        let manual = self.conditions.has(Conditions::MANUAL);
+        let (integral, output) = if manual {
+            (self.integral, self.output)
+        } else if self.conditions.has(Conditions::REBASE_INTEGRAL) {
+            (self.output - proportional - derivative, self.output)
+        } else {
+            let increment = ki * error;
+            let integrated = self.integral + increment;
+            let unsaturated = proportional + integrated + derivative;
+            // SPEC §3's sign-aware conditional integration, written as the
+            // spec reads: short-circuit tests compile to branches, which
+            // the host predicts (a loop rarely changes saturation state),
+            // so the integral's loop-carried chain does not wait for the
+            // compare. A branch-free select made that chain ~40 cycles and
+            // the update 2.6× slower (measured, docs/BENCHMARKS.md).
+            let winds_up = (unsaturated > limits.max() && increment > 0.0)
+                || (unsaturated < limits.min() && increment < 0.0);
+            let integral = if winds_up { self.integral } else { integrated };
+            // = P + (I + inc) + D, or P + I + D when the integral holds.
+            (integral, proportional + integral + derivative)
         };
         // NaN or ±∞ in any term makes the sum non-finite. (A sum of finite
         // terms that overflows is reported as a fault too: the safe side.)
@@ -196,21 +242,21 @@ impl Pid {
         self.integral = integral;
         self.previous_measurement = measurement;
         self.previous_derivative = derivative;
-        self.derivative_fresh = false;
-        if self.mode == Mode::Automatic {
-            self.rebase_integral = false;
+        self.conditions.clear(Conditions::FRESH_DERIVATIVE);
+        if !manual {
+            self.conditions.clear(Conditions::REBASE_INTEGRAL);
         }
-        self.output = self.config.limits().clamp_finite(output);
+        self.output = limits.clamp_finite(output);
         Ok(self.output)
     }
 
     #[cold]
     #[inline(never)]
     fn fault(&mut self) -> MeasurementFault {
-        self.derivative_fresh = true;
+        self.conditions.set(Conditions::FRESH_DERIVATIVE);
         if let Some(safe) = self.config.fault_output() {
             self.output = safe;
-            self.rebase_integral = true;
+            self.conditions.set(Conditions::REBASE_INTEGRAL);
         }
         MeasurementFault {
             output: self.output,
@@ -225,8 +271,8 @@ impl Pid {
     ///
     /// ```
     /// # use pid_core::{Gains, OutputLimits, Pid, PidConfig};
-    /// # let config = PidConfig::new(Gains::new(2.0, 4.0, 0.0)?, OutputLimits::new(0.0, 100.0)?, 1.0)?;
-    /// let mut pid = Pid::new(config)?;
+    /// # let config = PidConfig::new(OutputLimits::new(0.0, 100.0)?, 1.0)?;
+    /// let mut pid = Pid::new(&config, Gains::new(2.0, 4.0, 0.0)?)?;
     /// pid.update(1.0, 0.0);
     /// let before = pid.integral();
     /// pid.set_gains(Gains::new(5.0, 0.0, 1.0)?)?;
@@ -234,11 +280,9 @@ impl Pid {
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
     pub fn set_gains(&mut self, gains: Gains) -> Result<(), ConfigError> {
-        self.coefficients = Coefficients::new(gains, self.config.sample_time())?;
-        self.filtered_kd = (1.0 - self.filter_pole) * self.coefficients.kd;
-        self.config = self.config.with_gains(gains);
+        self.coefficients = Coefficients::new(gains, self.config)?;
         if self.config.bumpless_gain_change() {
-            self.rebase_integral = true;
+            self.conditions.set(Conditions::REBASE_INTEGRAL);
         }
         Ok(())
     }
@@ -251,8 +295,8 @@ impl Pid {
     ///
     /// ```
     /// # use pid_core::{Gains, OutputLimits, Pid, PidConfig, Mode};
-    /// # let config = PidConfig::new(Gains::new(2.0, 4.0, 0.0)?, OutputLimits::new(0.0, 100.0)?, 1.0)?;
-    /// let mut pid = Pid::new(config)?;
+    /// # let config = PidConfig::new(OutputLimits::new(0.0, 100.0)?, 1.0)?;
+    /// let mut pid = Pid::new(&config, Gains::new(2.0, 4.0, 0.0)?)?;
     /// pid.set_manual(40.0)?;
     /// assert_eq!(pid.update(1.0, 0.0), Ok(40.0));
     /// pid.set_automatic();
@@ -268,25 +312,25 @@ impl Pid {
             return Err(ConfigError::OutsideLimits(Param::Output));
         }
         self.output = output;
-        self.mode = Mode::Manual;
+        self.conditions.set(Conditions::MANUAL);
         Ok(())
     }
 
     /// Returns control to the law; the first automatic sample re-initialises
     /// the integral so that the output continues from the manual value.
     pub fn set_automatic(&mut self) {
-        if self.mode == Mode::Manual {
-            self.mode = Mode::Automatic;
-            self.rebase_integral = true;
+        if self.conditions.has(Conditions::MANUAL) {
+            self.conditions.clear(Conditions::MANUAL);
+            self.conditions.set(Conditions::REBASE_INTEGRAL);
         }
     }
 
-    /// Back to rest (as [`Pid::new`]), keeping the configuration.
+    /// Back to rest (as [`Pid::new`]), keeping the configuration and gains.
     ///
     /// ```
     /// # use pid_core::{Gains, OutputLimits, Pid, PidConfig};
-    /// # let config = PidConfig::new(Gains::new(2.0, 4.0, 0.0)?, OutputLimits::new(0.0, 100.0)?, 1.0)?;
-    /// let mut pid = Pid::new(config)?;
+    /// # let config = PidConfig::new(OutputLimits::new(0.0, 100.0)?, 1.0)?;
+    /// let mut pid = Pid::new(&config, Gains::new(2.0, 4.0, 0.0)?)?;
     /// pid.update(1.0, 0.0);
     /// pid.reset();
     /// assert_eq!(pid.integral(), 0.0);
@@ -297,9 +341,7 @@ impl Pid {
         self.previous_measurement = 0.0;
         self.previous_derivative = 0.0;
         self.output = self.config.limits().clamp(0.0);
-        self.mode = Mode::Automatic;
-        self.derivative_fresh = true;
-        self.rebase_integral = false;
+        self.conditions = Conditions(Conditions::FRESH_DERIVATIVE);
     }
 
     /// The integral term `I`, in output units.
@@ -312,35 +354,56 @@ impl Pid {
         self.output
     }
 
-    /// The active gains.
-    pub const fn gains(&self) -> Gains {
-        self.config.gains()
+    /// Whether `gains` are the ones in force (the same discrete
+    /// coefficients). The controller keeps coefficients, not gains: it
+    /// answers this question instead of returning them.
+    ///
+    /// ```
+    /// # use pid_core::{Gains, OutputLimits, Pid, PidConfig};
+    /// # let config = PidConfig::new(OutputLimits::new(0.0, 100.0)?, 1.0)?;
+    /// let gains = Gains::new(2.0, 4.0, 0.0)?;
+    /// let pid = Pid::new(&config, gains)?;
+    /// assert!(pid.runs(gains));
+    /// assert!(!pid.runs(Gains::new(2.0, 4.0, 1.0)?));
+    /// # Ok::<(), pid_core::ConfigError>(())
+    /// ```
+    pub fn runs(&self, gains: Gains) -> bool {
+        Coefficients::new(gains, self.config) == Ok(self.coefficients)
     }
 
     /// The configuration.
-    pub const fn config(&self) -> &PidConfig {
-        &self.config
+    pub const fn config(&self) -> &'a PidConfig {
+        self.config
     }
 
     /// Automatic or manual.
     pub const fn mode(&self) -> Mode {
-        self.mode
+        if self.conditions.has(Conditions::MANUAL) {
+            Mode::Manual
+        } else {
+            Mode::Automatic
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
+    extern crate std;
     use super::*;
     use crate::OutputLimits;
+    use std::boxed::Box;
 
-    fn pid(kp: f32, ti: f32, td: f32, min: f32, max: f32) -> Pid {
-        let config = PidConfig::new(
-            Gains::new(kp, ti, td).unwrap(),
-            OutputLimits::new(min, max).unwrap(),
-            1.0,
-        )
-        .unwrap();
-        Pid::new(config).unwrap()
+    /// A configuration that outlives the test's controller.
+    fn leak(config: PidConfig) -> &'static PidConfig {
+        Box::leak(Box::new(config))
+    }
+
+    fn config(min: f32, max: f32) -> PidConfig {
+        PidConfig::new(OutputLimits::new(min, max).unwrap(), 1.0).unwrap()
+    }
+
+    fn pid(kp: f32, ti: f32, td: f32, min: f32, max: f32) -> Pid<'static> {
+        Pid::new(leak(config(min, max)), Gains::new(kp, ti, td).unwrap()).unwrap()
     }
 
     #[test]
@@ -418,15 +481,12 @@ mod tests {
 
     #[test]
     fn safe_output_then_bumpless_recovery() {
-        let config = PidConfig::new(
-            Gains::new(2.0, 4.0, 0.0).unwrap(),
-            OutputLimits::new(0.0, 10.0).unwrap(),
-            1.0,
-        )
-        .unwrap()
-        .with_fault_output(Some(1.0))
-        .unwrap();
-        let mut c = Pid::new(config).unwrap();
+        let gains = Gains::new(2.0, 4.0, 0.0).unwrap();
+        let config = PidConfig::new(OutputLimits::new(0.0, 10.0).unwrap(), 1.0)
+            .unwrap()
+            .with_fault_output(Some(1.0))
+            .unwrap();
+        let mut c = Pid::new(&config, gains).unwrap();
         c.update(5.0, 3.0).unwrap();
         assert_eq!(
             c.update(5.0, f32::NAN),
@@ -450,14 +510,11 @@ mod tests {
 
     #[test]
     fn bumpless_gain_change_keeps_output() {
-        let config = PidConfig::new(
-            Gains::new(2.0, 4.0, 1.0).unwrap(),
-            OutputLimits::new(-100.0, 100.0).unwrap(),
-            1.0,
-        )
-        .unwrap()
-        .with_bumpless_gain_change(true);
-        let mut c = Pid::new(config).unwrap();
+        let gains = Gains::new(2.0, 4.0, 1.0).unwrap();
+        let config = PidConfig::new(OutputLimits::new(-100.0, 100.0).unwrap(), 1.0)
+            .unwrap()
+            .with_bumpless_gain_change(true);
+        let mut c = Pid::new(&config, gains).unwrap();
         c.update(5.0, 0.0).unwrap();
         let u = c.update(5.0, 1.0).unwrap();
         c.set_gains(Gains::new(9.0, 2.0, 4.0).unwrap()).unwrap();
@@ -468,15 +525,12 @@ mod tests {
 
     #[test]
     fn derivative_filter_smooths_a_step() {
-        let config = PidConfig::new(
-            Gains::new(1.0, 0.0, 1.0).unwrap(),
-            OutputLimits::new(-100.0, 100.0).unwrap(),
-            1.0,
-        )
-        .unwrap()
-        .with_derivative_filter(1.0)
-        .unwrap();
-        let mut c = Pid::new(config).unwrap();
+        let gains = Gains::new(1.0, 0.0, 1.0).unwrap();
+        let config = PidConfig::new(OutputLimits::new(-100.0, 100.0).unwrap(), 1.0)
+            .unwrap()
+            .with_derivative_filter(1.0)
+            .unwrap();
+        let mut c = Pid::new(&config, gains).unwrap();
         c.update(0.0, 0.0).unwrap();
         // Unfiltered D of the step would be −1; the pole 0.5 halves it.
         // P = −1, D = 0.5·0 + 0.5·(−1) = −0.5.
@@ -500,19 +554,31 @@ mod tests {
 
     #[test]
     fn overflowing_coefficients_are_refused() {
-        let config = PidConfig::new(
-            Gains::new(1e30, 1e-30, 0.0).unwrap(),
-            OutputLimits::new(0.0, 1.0).unwrap(),
-            1.0,
-        )
-        .unwrap();
+        let gains = Gains::new(1e30, 1e-30, 0.0).unwrap();
+        let config = PidConfig::new(OutputLimits::new(0.0, 1.0).unwrap(), 1.0).unwrap();
         assert_eq!(
-            Pid::new(config).err(),
+            Pid::new(&config, gains).err(),
             Some(ConfigError::NonFinite(Param::Ti))
         );
         let mut c = pid(1.0, 1.0, 1.0, 0.0, 1.0);
+        let before = c.coefficients;
         assert!(c.set_gains(Gains::new(1e30, 0.0, 1e30).unwrap()).is_err());
-        assert_eq!(c.gains(), Gains::new(1.0, 1.0, 1.0).unwrap());
+        assert_eq!(c.coefficients, before);
+    }
+
+    #[test]
+    fn common_path_and_general_law_agree() {
+        // The same sample through both paths of `update`: same bits.
+        let mut fast = pid(2.0, 4.0, 1.0, -100.0, 100.0);
+        fast.update(5.0, 1.0).unwrap();
+        let mut general = fast.clone();
+        for y in [1.5, 2.25, 3.0, 2.5, 4.75] {
+            assert_eq!(fast.conditions.0, 0);
+            let u = fast.update(5.0, y).unwrap();
+            assert_eq!(general.update_general(5.0, y), Ok(u));
+            assert_eq!(fast.integral().to_bits(), general.integral().to_bits());
+            assert_eq!(fast.previous_derivative, general.previous_derivative);
+        }
     }
 
     #[test]

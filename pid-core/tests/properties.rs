@@ -18,22 +18,19 @@ fn any_sample() -> impl Strategy<Value = f32> {
     ]
 }
 
-fn any_config() -> impl Strategy<Value = PidConfig> {
+fn any_config() -> impl Strategy<Value = (PidConfig, Gains)> {
     (
         (0f32..20.0, 0f32..20.0, 0f32..20.0),
         (-100f32..100.0, 0.01f32..200.0),
         (0.01f32..2.0, 0f32..3.0, any::<bool>()),
     )
         .prop_map(|((kp, ti, td), (min, width), (dt, filter, bumpless))| {
-            PidConfig::new(
-                Gains::new(kp, ti, td).unwrap(),
-                OutputLimits::new(min, min + width).unwrap(),
-                dt,
-            )
-            .unwrap()
-            .with_derivative_filter(filter)
-            .unwrap()
-            .with_bumpless_gain_change(bumpless)
+            let config = PidConfig::new(OutputLimits::new(min, min + width).unwrap(), dt)
+                .unwrap()
+                .with_derivative_filter(filter)
+                .unwrap()
+                .with_bumpless_gain_change(bumpless);
+            (config, Gains::new(kp, ti, td).unwrap())
         })
 }
 
@@ -46,10 +43,10 @@ proptest! {
 
     #[test]
     fn output_always_finite_and_within_limits(
-        config in any_config(),
+        (config, gains) in any_config(),
         samples in proptest::collection::vec((any_sample(), any_sample()), 1..64),
     ) {
-        let mut pid = Pid::new(config).unwrap();
+        let mut pid = Pid::new(&config, gains).unwrap();
         let limits = config.limits();
         for (setpoint, measurement) in samples {
             let u = pid.update(setpoint, measurement).unwrap_or_else(|f| f.output);
@@ -64,12 +61,12 @@ proptest! {
     /// D = Kp·τD/Δt·(y_{n−1} − y_n)) in the law's own order of operations.
     #[test]
     fn integral_never_moves_further_into_saturation(
-        config in any_config(),
+        (config, gains) in any_config(),
         samples in finite_trace(64),
     ) {
         let config = config.with_derivative_filter(0.0).unwrap().with_bumpless_gain_change(false);
-        let mut pid = Pid::new(config).unwrap();
-        let (limits, gains) = (config.limits(), config.gains());
+        let mut pid = Pid::new(&config, gains).unwrap();
+        let limits = config.limits();
         let kd = gains.kp() * gains.td() / config.sample_time();
         let mut previous = None;
         for (setpoint, measurement) in samples {
@@ -88,13 +85,47 @@ proptest! {
         }
     }
 
+    /// The controller against SPEC §3 written out plainly (no filter, no
+    /// rebase): the same values, sample after sample, saturated or not, so the
+    /// common path and the general one implement the same law.
+    #[test]
+    fn matches_the_spec_law_bit_for_bit(
+        (config, gains) in any_config(),
+        samples in finite_trace(64),
+    ) {
+        let config = config.with_derivative_filter(0.0).unwrap().with_bumpless_gain_change(false);
+        let mut pid = Pid::new(&config, gains).unwrap();
+        let (limits, dt) = (config.limits(), config.sample_time());
+        let kp = gains.kp();
+        let ki = if gains.ti() == 0.0 { 0.0 } else { kp * dt / gains.ti() };
+        let kd = kp * gains.td() / dt;
+        let (mut integral, mut previous) = (0.0f32, None::<f32>);
+        for (r, y) in samples {
+            let e = r - y;
+            let d = kd * previous.map_or(0.0, |p| p - y);
+            let increment = ki * e;
+            let v = kp * e + (integral + increment) + d;
+            let winds_up = (v > limits.max() && increment > 0.0) || (v < limits.min() && increment < 0.0);
+            if !winds_up {
+                integral += increment;
+            }
+            let u = limits.clamp(kp * e + integral + d);
+            previous = Some(y);
+            // `==`, not bits: the controller adds `0·D_{n−1}` (the filter
+            // pole), which can turn a −0 into +0 and nothing else.
+            prop_assert_eq!(pid.update(r, y).unwrap(), u);
+            prop_assert_eq!(pid.integral().to_bits(), integral.to_bits());
+        }
+    }
+
     #[test]
     fn gain_change_keeps_integral_continuous(
-        config in any_config(),
+        (config, gains) in any_config(),
         warmup in finite_trace(32),
         (kp, ti, td) in (0f32..20.0, 0f32..20.0, 0f32..20.0),
     ) {
-        let mut pid = Pid::new(config.with_bumpless_gain_change(false)).unwrap();
+        let config = config.with_bumpless_gain_change(false);
+        let mut pid = Pid::new(&config, gains).unwrap();
         for (setpoint, measurement) in warmup {
             pid.update(setpoint, measurement).unwrap();
         }
@@ -105,11 +136,12 @@ proptest! {
 
     #[test]
     fn bumpless_gain_change_keeps_the_output(
-        config in any_config(),
+        (config, gains) in any_config(),
         warmup in finite_trace(32),
         (kp, ti, td) in (0f32..20.0, 0f32..20.0, 0f32..20.0),
     ) {
-        let mut pid = Pid::new(config.with_bumpless_gain_change(true)).unwrap();
+        let config = config.with_bumpless_gain_change(true);
+        let mut pid = Pid::new(&config, gains).unwrap();
         let mut last = (0.0, 0.0);
         for (setpoint, measurement) in warmup {
             pid.update(setpoint, measurement).unwrap();

@@ -1,5 +1,6 @@
 //! A recorded episode: trajectories, the RL state, and the metrics of SPEC §4.
 
+use pid_core::Gains;
 use supervisor_core::EpisodeRecord;
 
 /// Number of samples of each signal in the RL state (`T/i` with `i = T/10`).
@@ -116,8 +117,12 @@ pub struct Episode {
     pub y: Vec<f32>,
     /// Controller output per sample.
     pub u: Vec<f32>,
-    /// The supervisor's record: explored / implemented gains, switch.
+    /// The supervisor's record: switch sample, running reward.
     pub record: EpisodeRecord,
+    /// Gains the episode started with (see [`crate::Outcome::explored`]).
+    pub explored: Gains,
+    /// Gains in force at the end: the baseline once switched.
+    pub implemented: Gains,
     /// SPEC §4 metrics.
     pub metrics: Metrics,
 }

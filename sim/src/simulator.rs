@@ -128,6 +128,11 @@ impl From<SupervisorError> for SetupError {
 pub struct Outcome {
     /// The supervisor's record.
     pub record: EpisodeRecord,
+    /// Gains the episode started with: the proposal, or the baseline when
+    /// the proposal overflows the discrete law.
+    pub explored: Gains,
+    /// Gains in force at the end: the baseline once switched.
+    pub implemented: Gains,
     /// `max y`.
     pub max_y: f32,
 }
@@ -154,7 +159,8 @@ pub struct Simulator {
     setup: LoopSetup,
     discrete: DiscreteModel,
     plant: HostPlant,
-    controller: SupervisedPid,
+    pid: PidConfig,
+    supervisor: SupervisorConfig,
     benchmark_mse: f32,
     noise: Option<(Pcg64Mcg, Normal<f32>)>,
 }
@@ -168,7 +174,7 @@ impl Simulator {
     pub fn new(setup: LoopSetup) -> Result<Self, SetupError> {
         let discrete = setup.model.discretize(setup.sample_time)?;
         let plant = discrete.plant().map_err(ModelError::from)?;
-        let pid = PidConfig::new(setup.baseline, setup.limits, setup.sample_time as f32)?;
+        let pid = PidConfig::new(setup.limits, setup.sample_time as f32)?;
         let placeholder_benchmark = match setup.benchmark {
             Benchmark::Fixed(value) => value,
             Benchmark::Auto => 1.0,
@@ -186,8 +192,11 @@ impl Simulator {
                 Some((Pcg64Mcg::seed_from_u64(n.seed), normal))
             }
         };
+        // The baseline's coefficients, checked once: `run` relies on it.
+        SupervisedPid::new(&pid, &supervisor)?;
         let mut sim = Self {
-            controller: SupervisedPid::new(pid, supervisor)?,
+            pid,
+            supervisor,
             benchmark_mse: placeholder_benchmark,
             setup,
             discrete,
@@ -199,7 +208,7 @@ impl Simulator {
                 .run(sim.setup.baseline, false, |_, _, _| {})
                 .record
                 .running_reward;
-            sim.controller.set_benchmark(mse)?;
+            sim.supervisor = sim.supervisor.with_benchmark(mse)?;
             sim.benchmark_mse = mse;
         }
         Ok(sim)
@@ -211,16 +220,22 @@ impl Simulator {
         supervised: bool,
         observe: impl FnMut(u32, f32, f32),
     ) -> Outcome {
-        self.controller.set_supervision(supervised);
+        let Ok(mut controller) = SupervisedPid::new(&self.pid, &self.supervisor) else {
+            unreachable!("the baseline was checked in Simulator::new");
+        };
+        controller.set_supervision(supervised);
         // Gains that overflow the discrete law run as the baseline, which the
-        // record shows (explored = implemented = baseline).
-        self.controller.start_episode(gains).ok();
+        // outcome shows (explored = implemented = baseline).
+        let explored = match controller.start_episode(gains) {
+            Ok(()) => gains,
+            Err(_) => self.setup.baseline,
+        };
         let mut max_y = f32::NEG_INFINITY;
         let mut observe = observe;
         let record = match &mut self.noise {
             None => run_step_test(
                 &mut self.plant,
-                &mut self.controller,
+                &mut controller,
                 self.setup.test,
                 self.setup.disturbance,
                 || 0.0,
@@ -233,7 +248,7 @@ impl Simulator {
             ),
             Some((rng, normal)) => run_step_test(
                 &mut self.plant,
-                &mut self.controller,
+                &mut controller,
                 self.setup.test,
                 self.setup.disturbance,
                 || normal.sample(rng),
@@ -245,7 +260,17 @@ impl Simulator {
                 },
             ),
         };
-        Outcome { record, max_y }
+        let implemented = if record.switched_at.is_some() {
+            self.setup.baseline
+        } else {
+            explored
+        };
+        Outcome {
+            record,
+            explored,
+            implemented,
+            max_y,
+        }
     }
 
     /// One episode with `gains`, trajectories and metrics recorded.
@@ -269,6 +294,8 @@ impl Simulator {
             y,
             u,
             record: outcome.record,
+            explored: outcome.explored,
+            implemented: outcome.implemented,
             metrics,
         }
     }

@@ -44,8 +44,9 @@ pub struct LoadDisturbance {
 /// use supervisor_core::{SupervisedPid, SupervisorConfig};
 /// let mut plant = DiscretePlant::<1, 4>::new([[0.5]], [0.5], [1.0], 2)?;
 /// let gains = Gains::new(0.5, 2.0, 0.0)?;
-/// let pid = PidConfig::new(gains, OutputLimits::new(0.0, 10.0)?, 1.0)?;
-/// let mut c = SupervisedPid::new(pid, SupervisorConfig::new(gains, 1.0, 1.0, 50)?)?;
+/// let pid = PidConfig::new(OutputLimits::new(0.0, 10.0)?, 1.0)?;
+/// let supervisor = SupervisorConfig::new(gains, 1.0, 1.0, 50)?;
+/// let mut c = SupervisedPid::new(&pid, &supervisor)?;
 /// let mut last = 0.0;
 /// let record = run_step_test(&mut plant, &mut c, StepTest { setpoint: 1.0, samples: 50 },
 ///     None, || 0.0, |_, y, _| last = y);
@@ -56,7 +57,7 @@ pub struct LoadDisturbance {
 #[inline]
 pub fn run_step_test<const N: usize, const D: usize>(
     plant: &mut DiscretePlant<N, D>,
-    controller: &mut SupervisedPid,
+    controller: &mut SupervisedPid<'_>,
     test: StepTest,
     disturbance: Option<LoadDisturbance>,
     mut noise: impl FnMut() -> f32,

@@ -14,9 +14,9 @@ use supervisor_core::{SupervisedPid, SupervisorConfig};
 fn metrics_of_a_hand_computed_loop() {
     let mut plant = DiscretePlant::<1, 1>::new([[0.0]], [1.0], [1.0], 0).unwrap();
     let gains = Gains::new(0.5, 0.0, 0.0).unwrap();
-    let pid = PidConfig::new(gains, OutputLimits::new(-10.0, 10.0).unwrap(), 1.0).unwrap();
-    let mut c =
-        SupervisedPid::new(pid, SupervisorConfig::new(gains, 100.0, 1.0, 4).unwrap()).unwrap();
+    let pid = PidConfig::new(OutputLimits::new(-10.0, 10.0).unwrap(), 1.0).unwrap();
+    let supervisor = SupervisorConfig::new(gains, 100.0, 1.0, 4).unwrap();
+    let mut c = SupervisedPid::new(&pid, &supervisor).unwrap();
     let (mut y, mut u) = (Vec::new(), Vec::new());
     let test = StepTest {
         setpoint: 1.0,
@@ -59,7 +59,7 @@ fn paper_baseline_episode() {
         "the baseline is only just stable"
     );
     assert_eq!(e.record.switched_at, None);
-    assert_eq!(e.record.implemented, paper_baseline());
+    assert_eq!(e.implemented, paper_baseline());
     assert_eq!(e.u[0], 4.56 * 7.5 + 4.56 / 8.85 * 7.5);
 }
 
@@ -75,8 +75,8 @@ fn the_supervisor_catches_an_unstable_proposal() {
     let caught = supervised.episode(unstable);
     let wild = free.episode(unstable);
     let at = caught.record.switched_at.expect("switches");
-    assert_eq!(caught.record.implemented, paper_baseline());
-    assert_eq!(caught.record.explored, unstable);
+    assert_eq!(caught.implemented, paper_baseline());
+    assert_eq!(caught.explored, unstable);
     assert!(caught.record.reward_at_switch.unwrap() > 15.0);
     assert_eq!(wild.record.switched_at, None);
     // Same loop until the switch, then the baseline takes over.

@@ -22,13 +22,12 @@ fn trace() -> [f32; SAMPLES] {
 }
 
 fn config() -> PidConfig {
-    let gains = Gains::new(4.56, 8.85, 5.90).expect("valid gains");
-    PidConfig::new(
-        gains,
-        OutputLimits::new(-100.0, 100.0).expect("valid limits"),
-        1.0,
-    )
-    .expect("valid config")
+    PidConfig::new(OutputLimits::new(-100.0, 100.0).expect("valid limits"), 1.0)
+        .expect("valid config")
+}
+
+fn baseline() -> Gains {
+    Gains::new(4.56, 8.85, 5.90).expect("valid gains")
 }
 
 fn benches(c: &mut Criterion) {
@@ -36,9 +35,10 @@ fn benches(c: &mut Criterion) {
     let mut group = c.benchmark_group("update");
     group.throughput(Throughput::Elements(SAMPLES as u64));
 
+    let pid_config = config();
     group.bench_function("pid_core_bare", |b| {
         b.iter_batched_ref(
-            || Pid::new(config()).expect("valid"),
+            || Pid::new(&pid_config, baseline()).expect("valid"),
             |pid| {
                 for &m in &y {
                     black_box(pid.update(SETPOINT, black_box(m)).unwrap_or(0.0));
@@ -49,10 +49,9 @@ fn benches(c: &mut Criterion) {
     });
 
     group.bench_function("supervised_pid", |b| {
-        let baseline = config().gains();
-        let supervisor = SupervisorConfig::new(baseline, 15.0, 1.0, 200).expect("valid");
+        let supervisor = SupervisorConfig::new(baseline(), 15.0, 1.0, 200).expect("valid");
         b.iter_batched_ref(
-            || SupervisedPid::new(config(), supervisor).expect("valid"),
+            || SupervisedPid::new(&pid_config, &supervisor).expect("valid"),
             |pid| {
                 for &m in &y {
                     black_box(pid.update(SETPOINT, black_box(m)).unwrap_or(0.0));

@@ -11,9 +11,9 @@
 //! use pid_core::{Gains, OutputLimits, PidConfig};
 //! use supervisor_core::{SupervisedPid, SupervisorConfig};
 //! let baseline = Gains::new(4.56, 8.85, 5.90)?;
-//! let pid = PidConfig::new(baseline, OutputLimits::new(0.0, 100.0)?, 1.0)?;
+//! let pid = PidConfig::new(OutputLimits::new(0.0, 100.0)?, 1.0)?;
 //! let supervisor = SupervisorConfig::new(baseline, 15.0, 1.0, 200)?;
-//! let mut loop_ = SupervisedPid::new(pid, supervisor)?;
+//! let mut loop_ = SupervisedPid::new(&pid, &supervisor)?;
 //! loop_.start_episode(Gains::new(9.0, 2.0, 0.0)?)?;
 //! let u = loop_.update(7.5, 0.0).unwrap_or_else(|fault| fault.output);
 //! assert!(u >= 0.0 && u <= 100.0);

@@ -1,14 +1,10 @@
 //! What happened in one episode.
 
-use pid_core::Gains;
-
-/// The supervisor's account of an episode (SPEC §5).
+/// The supervisor's account of an episode (SPEC §5). The explored gains are
+/// the caller's own (it proposed them); the implemented ones are the
+/// baseline when `switched_at` is set.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EpisodeRecord {
-    /// Gains the episode started with (the agent's proposal).
-    pub explored: Gains,
-    /// Gains running now: the baseline once switched, else the explored.
-    pub implemented: Gains,
     /// Sample at which the loop switched to the baseline, if it did.
     pub switched_at: Option<u32>,
     /// `RR_{n−1}` that triggered the switch.
@@ -18,7 +14,7 @@ pub struct EpisodeRecord {
     pub running_reward: f32,
     /// Samples seen in this episode, faulted ones included.
     pub samples: u32,
-    /// Samples whose measurement or setpoint was not finite; they add
-    /// nothing to `RR`.
-    pub faults: u32,
+    /// Samples whose measurement or setpoint was not finite (saturating at
+    /// 65 535); they add nothing to `RR`.
+    pub faults: u16,
 }

@@ -1,47 +1,50 @@
 //! The firmware-facing controller: PID + supervisor, one call per sample.
 
 use crate::{EpisodeRecord, LoadError, Supervisor, SupervisorConfig, SupervisorError};
-use pid_core::{ConfigError, GainTable, Gains, MeasurementFault, Pid, PidConfig};
+use pid_core::{ConfigError, GainTableView, Gains, MeasurementFault, Pid, PidConfig};
 
 /// A PID whose gains a [`Supervisor`] replaces by the baseline when the
 /// running reward of the episode passes `λ·R_bmk`.
+///
+/// It borrows both configurations (shareable, `const`-constructible, in
+/// flash when `static`) and holds only what changes: the active gains'
+/// coefficients, the PID state and the supervisor's — 64 bytes on a 32-bit
+/// MCU. The proposal of an episode is the caller's: the controller does not
+/// keep a copy of it.
 ///
 /// ```
 /// use pid_core::{Gains, OutputLimits, PidConfig};
 /// use supervisor_core::{SupervisedPid, SupervisorConfig};
 /// let baseline = Gains::new(4.56, 8.85, 5.90)?;
-/// let pid = PidConfig::new(baseline, OutputLimits::new(-20.0, 100.0)?, 1.0)?;
-/// let mut c = SupervisedPid::new(pid, SupervisorConfig::new(baseline, 15.0, 1.0, 200)?)?;
+/// let pid = PidConfig::new(OutputLimits::new(-20.0, 100.0)?, 1.0)?;
+/// let supervisor = SupervisorConfig::new(baseline, 15.0, 1.0, 200)?;
+/// let mut c = SupervisedPid::new(&pid, &supervisor)?;
 /// c.start_episode(Gains::new(10.0, 1.0, 0.0)?)?;
 /// // A loop that never responds: e = 7.5 each sample, RR grows by 7.5²/200.
 /// while c.record().switched_at.is_none() {
 ///     c.update(7.5, 0.0).ok();
 /// }
 /// assert_eq!(c.record().switched_at, Some(54)); // RR_53 = 54·0.28125 = 15.19 > 15
-/// assert_eq!(c.record().implemented, baseline);
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
 #[derive(Clone, Debug)]
-pub struct SupervisedPid {
-    pid: Pid,
-    supervisor: Supervisor,
-    explored: Gains,
-    faults: u32,
+pub struct SupervisedPid<'a> {
+    pid: Pid<'a>,
+    supervisor: Supervisor<'a>,
 }
 
-impl SupervisedPid {
+impl<'a> SupervisedPid<'a> {
     /// A controller on the baseline gains, at the start of an episode.
-    /// `pid`'s own gains are replaced by the supervisor's baseline.
     ///
     /// # Errors
     /// The baseline gains overflow the PID's discrete coefficients.
-    pub fn new(pid: PidConfig, supervisor: SupervisorConfig) -> Result<Self, SupervisorError> {
-        let baseline = supervisor.baseline();
+    pub fn new(
+        pid: &'a PidConfig,
+        supervisor: &'a SupervisorConfig,
+    ) -> Result<Self, SupervisorError> {
         Ok(Self {
-            pid: Pid::new(pid.with_gains(baseline))?,
+            pid: Pid::new(pid, supervisor.baseline())?,
             supervisor: Supervisor::new(supervisor),
-            explored: baseline,
-            faults: 0,
         })
     }
 
@@ -54,19 +57,11 @@ impl SupervisedPid {
     pub fn start_episode(&mut self, explored: Gains) -> Result<(), ConfigError> {
         self.pid.reset();
         self.supervisor.start_episode();
-        self.faults = 0;
-        match self.pid.set_gains(explored) {
-            Ok(()) => {
-                self.explored = explored;
-                Ok(())
-            }
-            Err(e) => {
-                // The baseline was accepted by `new`, so this cannot fail.
-                self.explored = self.baseline_gains();
-                self.pid.set_gains(self.explored)?;
-                Err(e)
-            }
+        if let Err(e) = self.pid.set_gains(explored) {
+            self.switch_to_baseline();
+            return Err(e);
         }
+        Ok(())
     }
 
     /// Changes the explored gains in the middle of an episode, with the
@@ -79,7 +74,6 @@ impl SupervisedPid {
         if self.supervisor.switched_at().is_none() {
             self.pid.set_gains(gains)?;
         }
-        self.explored = gains;
         Ok(())
     }
 
@@ -102,15 +96,14 @@ impl SupervisedPid {
                 Ok(output)
             }
             Err(fault) => {
-                self.supervisor.skip_sample();
-                self.faults = self.faults.saturating_add(1);
+                self.supervisor.record_fault();
                 Err(fault)
             }
         }
     }
 
-    /// Decodes a gain table, and starts an episode with its gains at
-    /// scheduling value `schedule`.
+    /// Checks a gain table in place ([`GainTableView`]) and starts an
+    /// episode with its gains at scheduling value `schedule`; returns them.
     ///
     /// # Errors
     /// [`LoadError`] when the table is refused, was trained at another sample
@@ -121,33 +114,26 @@ impl SupervisedPid {
     /// use pid_core::{Gains, OutputLimits, PidConfig, TableError};
     /// use supervisor_core::{LoadError, SupervisedPid, SupervisorConfig};
     /// let baseline = Gains::new(4.56, 8.85, 5.90)?;
-    /// let pid = PidConfig::new(baseline, OutputLimits::new(0.0, 100.0)?, 1.0)?;
-    /// let mut c = SupervisedPid::new(pid, SupervisorConfig::new(baseline, 15.0, 1.0, 200)?)?;
-    /// let refused = c.load_table::<4>(b"not a table", 0.3);
+    /// let pid = PidConfig::new(OutputLimits::new(0.0, 100.0)?, 1.0)?;
+    /// let supervisor = SupervisorConfig::new(baseline, 15.0, 1.0, 200)?;
+    /// let mut c = SupervisedPid::new(&pid, &supervisor)?;
+    /// let refused = c.load_table(b"not a table", 0.3);
     /// assert!(matches!(refused, Err(LoadError::Table(TableError::TooShort { .. }))));
-    /// assert_eq!(c.record().implemented, baseline);
+    /// assert!(c.update(7.5, 0.0).is_ok()); // on the baseline
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
-    pub fn load_table<const N: usize>(
-        &mut self,
-        bytes: &[u8],
-        schedule: f32,
-    ) -> Result<Gains, LoadError> {
-        match self.table_gains::<N>(bytes, schedule) {
-            Ok(gains) => match self.start_episode(gains) {
-                Ok(()) => Ok(gains),
-                Err(e) => Err(LoadError::Gains(e)),
-            },
-            Err(e) => {
-                self.start_episode(self.baseline_gains())
-                    .map_err(LoadError::Gains)?;
-                Err(e)
-            }
-        }
+    pub fn load_table(&mut self, bytes: &[u8], schedule: f32) -> Result<Gains, LoadError> {
+        let loaded = self.table_gains(bytes, schedule);
+        let gains = match loaded {
+            Ok(gains) => gains,
+            Err(_) => self.baseline_gains(),
+        };
+        self.start_episode(gains).map_err(LoadError::Gains)?;
+        loaded
     }
 
-    fn table_gains<const N: usize>(&self, bytes: &[u8], schedule: f32) -> Result<Gains, LoadError> {
-        let table = GainTable::<N>::decode(bytes)?;
+    fn table_gains(&self, bytes: &[u8], schedule: f32) -> Result<Gains, LoadError> {
+        let table = GainTableView::new(bytes)?;
         if table.sample_time() != self.pid.config().sample_time() {
             return Err(LoadError::SampleTimeMismatch);
         }
@@ -160,42 +146,29 @@ impl SupervisedPid {
         self.supervisor.set_enabled(enabled);
     }
 
-    /// Replaces `R_bmk`, e.g. by the MSE of a baseline episode (SPEC §5
-    /// `auto`: run [`SupervisedPid::start_episode`] with the baseline and
-    /// supervision off for `T` samples, then pass
-    /// `record().running_reward`).
-    ///
-    /// # Errors
-    /// [`SupervisorError::InvalidBenchmark`]; the old benchmark stays.
-    pub fn set_benchmark(&mut self, benchmark_mse: f32) -> Result<(), SupervisorError> {
-        self.supervisor.set_benchmark(benchmark_mse)
-    }
-
     /// The account of the episode so far.
-    pub fn record(&self) -> EpisodeRecord {
+    pub const fn record(&self) -> EpisodeRecord {
         EpisodeRecord {
-            explored: self.explored,
-            implemented: self.pid.gains(),
             switched_at: self.supervisor.switched_at(),
             reward_at_switch: self.supervisor.reward_at_switch(),
             running_reward: self.supervisor.running_reward(),
             samples: self.supervisor.sample(),
-            faults: self.faults,
+            faults: self.supervisor.faults(),
         }
     }
 
     /// The PID inside (integral, mode, configuration).
-    pub const fn pid(&self) -> &Pid {
+    pub const fn pid(&self) -> &Pid<'a> {
         &self.pid
     }
 
     /// Manual / automatic mode and the other PID operations.
-    pub fn pid_mut(&mut self) -> &mut Pid {
+    pub const fn pid_mut(&mut self) -> &mut Pid<'a> {
         &mut self.pid
     }
 
     /// The supervisor inside.
-    pub const fn supervisor(&self) -> &Supervisor {
+    pub const fn supervisor(&self) -> &Supervisor<'a> {
         &self.supervisor
     }
 

@@ -1,9 +1,11 @@
 //! The running-reward supervisor on its own, without the PID.
 
 use crate::SupervisorError;
-use pid_core::{GainTable, Gains};
+use core::num::NonZeroU32;
+use pid_core::{GainTableView, Gains};
 
-/// Fixed settings of the supervisor (SPEC §5).
+/// Fixed settings of the supervisor (SPEC §5). Like [`pid_core::PidConfig`]
+/// it is borrowed by the controllers that use it and `const`-constructible.
 ///
 /// ```
 /// use pid_core::Gains;
@@ -20,6 +22,10 @@ pub struct SupervisorConfig {
     benchmark_mse: f32,
     lambda: f32,
     episode_len: u32,
+    /// `λ·R_bmk`.
+    threshold: f32,
+    /// `1/T`: the running reward adds `e²·(1/T)`, a multiplication.
+    inverse_len: f32,
 }
 
 impl SupervisorConfig {
@@ -28,7 +34,7 @@ impl SupervisorConfig {
     ///
     /// # Errors
     /// [`SupervisorError`] naming the bad setting.
-    pub fn new(
+    pub const fn new(
         baseline: Gains,
         benchmark_mse: f32,
         lambda: f32,
@@ -43,20 +49,28 @@ impl SupervisorConfig {
         if episode_len == 0 {
             return Err(SupervisorError::ZeroEpisodeLength);
         }
+        let threshold = lambda * benchmark_mse;
+        if !threshold.is_finite() {
+            return Err(SupervisorError::InvalidBenchmark);
+        }
+        #[allow(clippy::cast_precision_loss)] // T ≤ 2^24 in any real episode
+        let inverse_len = 1.0 / episode_len as f32;
         Ok(Self {
             baseline,
             benchmark_mse,
             lambda,
             episode_len,
+            threshold,
+            inverse_len,
         })
     }
 
     /// The settings a gain table was trained with.
     ///
     /// # Errors
-    /// Cannot fail for a decoded table (it was validated); kept fallible so
-    /// that no invariant is assumed.
-    pub fn from_table<const N: usize>(table: &GainTable<N>) -> Result<Self, SupervisorError> {
+    /// Cannot fail for a checked table; kept fallible so that no invariant
+    /// is assumed.
+    pub const fn from_table(table: &GainTableView<'_>) -> Result<Self, SupervisorError> {
         let s = table.supervisor();
         Self::new(table.baseline(), s.benchmark_mse, s.lambda, s.episode_len)
     }
@@ -66,7 +80,7 @@ impl SupervisorConfig {
     ///
     /// # Errors
     /// [`SupervisorError::InvalidBenchmark`].
-    pub fn with_benchmark(self, benchmark_mse: f32) -> Result<Self, SupervisorError> {
+    pub const fn with_benchmark(self, benchmark_mse: f32) -> Result<Self, SupervisorError> {
         Self::new(self.baseline, benchmark_mse, self.lambda, self.episode_len)
     }
 
@@ -91,18 +105,19 @@ impl SupervisorConfig {
     }
 
     /// Switch threshold `λ·R_bmk`.
-    pub fn threshold(&self) -> f32 {
-        self.lambda * self.benchmark_mse
+    pub const fn threshold(&self) -> f32 {
+        self.threshold
     }
 }
 
-/// Running reward and latched switch of one episode.
+/// Running reward and latched switch of one episode. Borrows its
+/// [`SupervisorConfig`]; 28 bytes on a 32-bit MCU.
 ///
 /// ```
 /// use pid_core::Gains;
 /// use supervisor_core::{Supervisor, SupervisorConfig};
 /// let config = SupervisorConfig::new(Gains::new(1.0, 0.0, 0.0)?, 1.0, 1.0, 4)?;
-/// let mut s = Supervisor::new(config);
+/// let mut s = Supervisor::new(&config);
 /// // errors of 2 add 2²/4 = 1 each
 /// assert!(!s.check_before_control()); // sample 0 sees RR_-1 = 0
 /// s.record_error(2.0);                 // RR_0 = 1
@@ -110,36 +125,40 @@ impl SupervisorConfig {
 /// s.record_error(2.0);                 // RR_1 = 2
 /// assert!(s.check_before_control());  // sample 2 sees 2 > 1: switch
 /// assert_eq!(s.switched_at(), Some(2));
+/// assert_eq!(s.reward_at_switch(), Some(2.0));
 /// assert!(!s.check_before_control()); // latched: reported once
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
 #[derive(Clone, Debug)]
-pub struct Supervisor {
-    config: SupervisorConfig,
+pub struct Supervisor<'a> {
+    config: &'a SupervisorConfig,
+    running_reward: f32,
     /// `λ·R_bmk` while the check can fire; `+∞` once switched or disabled,
     /// so that the per-sample check is one compare.
     active_threshold: f32,
-    inverse_len: f32,
-    running_reward: f32,
     sample: u32,
-    switched_at: Option<u32>,
-    reward_at_switch: Option<f32>,
+    /// Never 0: sample 0 sees `RR_{−1} = 0`, which no threshold is below.
+    switched_at: Option<NonZeroU32>,
+    /// Meaningful only when `switched_at` is set (an `Option<f32>` would
+    /// take 8 bytes).
+    reward_at_switch: f32,
+    /// Faulted samples of the episode; `u16` so that it shares a word with
+    /// `enabled`.
+    faults: u16,
     enabled: bool,
 }
 
-impl Supervisor {
+impl<'a> Supervisor<'a> {
     /// A supervisor at the start of an episode, enabled.
-    pub fn new(config: SupervisorConfig) -> Self {
-        #[allow(clippy::cast_precision_loss)] // T ≤ 2^24 in any real episode
-        let inverse_len = 1.0 / config.episode_len as f32;
+    pub const fn new(config: &'a SupervisorConfig) -> Self {
         Self {
             config,
-            active_threshold: config.threshold(),
-            inverse_len,
             running_reward: 0.0,
+            active_threshold: config.threshold,
             sample: 0,
             switched_at: None,
-            reward_at_switch: None,
+            reward_at_switch: 0.0,
+            faults: 0,
             enabled: true,
         }
     }
@@ -151,13 +170,21 @@ impl Supervisor {
     #[inline(always)]
     pub fn check_before_control(&mut self) -> bool {
         if self.running_reward > self.active_threshold {
-            self.switched_at = Some(self.sample);
-            self.reward_at_switch = Some(self.running_reward);
-            self.active_threshold = f32::INFINITY;
+            self.latch();
             true
         } else {
             false
         }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn latch(&mut self) {
+        // After 2³² samples the counter wraps (see `skip_sample`); a switch
+        // exactly then is reported at the last sample number instead of 0.
+        self.switched_at = Some(NonZeroU32::new(self.sample).unwrap_or(NonZeroU32::MAX));
+        self.reward_at_switch = self.running_reward;
+        self.active_threshold = f32::INFINITY;
     }
 
     /// Step 4 of SPEC §4: `RR_n = RR_{n−1} + e_n²/T`, and the sample count
@@ -166,15 +193,19 @@ impl Supervisor {
     // the state in registers (measured: docs/BENCHMARKS.md, stability map).
     #[inline(always)]
     pub fn record_error(&mut self, error: f32) {
-        self.running_reward += error * error * self.inverse_len;
+        self.running_reward += error * error * self.config.inverse_len;
         self.skip_sample();
     }
 
-    /// Counts a sample that adds nothing to `RR` (a faulted measurement).
-    // Always inlined: one call site per loop, and the caller's loop keeps
-    // the state in registers (measured: docs/BENCHMARKS.md, stability map).
+    /// Counts a faulted sample (non-finite measurement): it adds nothing to
+    /// `RR`.
+    pub fn record_fault(&mut self) {
+        self.faults = self.faults.saturating_add(1);
+        self.skip_sample();
+    }
+
     #[inline(always)]
-    pub fn skip_sample(&mut self) {
+    fn skip_sample(&mut self) {
         // Wraps after 2³² samples (50 days at 1 kHz) instead of saturating:
         // one instruction instead of five on the per-sample path, and an
         // episode is far shorter than that.
@@ -186,13 +217,13 @@ impl Supervisor {
         self.running_reward = 0.0;
         self.sample = 0;
         self.switched_at = None;
-        self.reward_at_switch = None;
+        self.faults = 0;
         self.arm();
     }
 
     fn arm(&mut self) {
         self.active_threshold = if self.enabled && self.switched_at.is_none() {
-            self.config.threshold()
+            self.config.threshold
         } else {
             f32::INFINITY
         };
@@ -203,16 +234,6 @@ impl Supervisor {
     pub fn set_enabled(&mut self, enabled: bool) {
         self.enabled = enabled;
         self.arm();
-    }
-
-    /// Replaces the benchmark `R_bmk`.
-    ///
-    /// # Errors
-    /// [`SupervisorError::InvalidBenchmark`]; the old benchmark stays.
-    pub fn set_benchmark(&mut self, benchmark_mse: f32) -> Result<(), SupervisorError> {
-        self.config = self.config.with_benchmark(benchmark_mse)?;
-        self.arm();
-        Ok(())
     }
 
     /// Whether the check is enabled.
@@ -230,18 +251,29 @@ impl Supervisor {
         self.sample
     }
 
+    /// Faulted samples of this episode (saturating).
+    pub const fn faults(&self) -> u16 {
+        self.faults
+    }
+
     /// Sample of the switch, if any.
     pub const fn switched_at(&self) -> Option<u32> {
-        self.switched_at
+        match self.switched_at {
+            Some(sample) => Some(sample.get()),
+            None => None,
+        }
     }
 
     /// `RR` that triggered the switch, if any.
     pub const fn reward_at_switch(&self) -> Option<f32> {
-        self.reward_at_switch
+        match self.switched_at {
+            Some(_) => Some(self.reward_at_switch),
+            None => None,
+        }
     }
 
     /// The settings.
-    pub const fn config(&self) -> &SupervisorConfig {
-        &self.config
+    pub const fn config(&self) -> &'a SupervisorConfig {
+        self.config
     }
 }

@@ -11,13 +11,11 @@ fn baseline() -> Gains {
     Gains::new(4.56, 8.85, 5.90).unwrap()
 }
 
-fn controller(benchmark: f32, lambda: f32, len: u32) -> SupervisedPid {
-    let pid = PidConfig::new(baseline(), OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap();
-    SupervisedPid::new(
-        pid,
-        SupervisorConfig::new(baseline(), benchmark, lambda, len).unwrap(),
-    )
-    .unwrap()
+/// Configurations that outlive the test's controller.
+fn controller(benchmark: f32, lambda: f32, len: u32) -> SupervisedPid<'static> {
+    let pid = PidConfig::new(OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap();
+    let supervisor = SupervisorConfig::new(baseline(), benchmark, lambda, len).unwrap();
+    SupervisedPid::new(Box::leak(Box::new(pid)), Box::leak(Box::new(supervisor))).unwrap()
 }
 
 fn table_bytes(sample_time: f32) -> Vec<u8> {
@@ -45,10 +43,9 @@ fn table_bytes(sample_time: f32) -> Vec<u8> {
 #[test]
 fn table_gains_go_into_service() {
     let mut c = controller(15.0, 1.0, 200);
-    let gains = c.load_table::<2>(&table_bytes(1.0), 0.3).unwrap();
+    let gains = c.load_table(&table_bytes(1.0), 0.3).unwrap();
     assert_eq!(gains, Gains::new(3.0, 10.0, 4.0).unwrap());
-    assert_eq!(c.record().explored, gains);
-    assert_eq!(c.record().implemented, gains);
+    assert!(c.pid().runs(gains));
 }
 
 #[test]
@@ -57,17 +54,17 @@ fn refused_table_leaves_the_baseline_running() {
     c.start_episode(Gains::new(9.0, 1.0, 0.0).unwrap()).unwrap();
     let mut bytes = table_bytes(1.0);
     bytes[80] ^= 0x10;
-    let refused = c.load_table::<2>(&bytes, 0.3);
+    let refused = c.load_table(&bytes, 0.3);
     assert!(matches!(
         refused,
         Err(LoadError::Table(TableError::ChecksumMismatch { .. }))
     ));
-    assert_eq!(c.record().implemented, baseline());
+    assert!(c.pid().runs(baseline()));
     assert!(c.update(7.5, 0.0).is_ok());
 
-    let mismatch = c.load_table::<2>(&table_bytes(0.5), 0.3);
+    let mismatch = c.load_table(&table_bytes(0.5), 0.3);
     assert_eq!(mismatch, Err(LoadError::SampleTimeMismatch));
-    assert_eq!(c.record().implemented, baseline());
+    assert!(c.pid().runs(baseline()));
 }
 
 #[test]
@@ -91,17 +88,19 @@ fn without_supervision_the_loop_never_switches() {
         c.update(7.5, 0.0).unwrap();
     }
     assert_eq!(c.record().switched_at, None);
-    assert_ne!(c.record().implemented, baseline());
+    assert!(!c.pid().runs(baseline()));
 }
 
 #[test]
 fn measured_benchmark_replaces_the_given_one() {
-    let mut c = controller(15.0, 1.0, 4);
+    let config = SupervisorConfig::new(baseline(), 15.0, 1.0, 4).unwrap();
     assert_eq!(
-        c.set_benchmark(f32::NAN),
+        config.with_benchmark(f32::NAN),
         Err(SupervisorError::InvalidBenchmark)
     );
-    c.set_benchmark(0.5).unwrap();
+    let measured = config.with_benchmark(0.5).unwrap();
+    let pid = PidConfig::new(OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap();
+    let mut c = SupervisedPid::new(&pid, &measured).unwrap();
     c.start_episode(Gains::new(1.0, 0.0, 0.0).unwrap()).unwrap();
     // e = 1: RR grows by 1/4; RR_1 = 0.5 is not > 0.5, RR_2 = 0.75 is.
     for _ in 0..3 {
@@ -128,7 +127,7 @@ fn a_new_episode_clears_the_latch() {
         (record.switched_at, record.samples, record.running_reward),
         (None, 0, 0.0)
     );
-    assert_eq!(record.implemented, explored);
+    assert!(c.pid().runs(explored));
 }
 
 proptest! {
@@ -161,8 +160,7 @@ proptest! {
             let record = c.record();
             prop_assert_eq!(record.switched_at, expected);
             let active = if expected.is_some() { baseline() } else { explored };
-            prop_assert_eq!(record.implemented, active);
-            prop_assert_eq!(record.explored, explored);
+            prop_assert!(c.pid().runs(active));
             prop_assert_eq!(record.running_reward, rr);
         }
     }

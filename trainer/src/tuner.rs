@@ -184,7 +184,7 @@ impl Tuner {
             reward,
             next_state: next,
         });
-        let implemented = record.implemented;
+        let implemented = episode.implemented;
         // An episode the supervisor did not switch is its gains' own episode.
         let (mse, max_y) = if record.switched_at.is_none() {
             (episode.metrics.mse, episode.metrics.max_y)

@@ -1,10 +1,11 @@
 //! Gain tables: the trainer's output that the firmware reads (SPEC §7).
 //!
-//! The binary layout is documented in `docs/gain-table.md`. Decoding copies
-//! the table into a fixed-capacity [`GainTable<N>`] with no allocation and
-//! refuses it unless every check passes: magic, version, entry count within
-//! `N`, length, CRC-32, finite values, gains within the declared ranges, and
-//! a strictly increasing schedule.
+//! The binary layout is documented in `docs/gain-table.md`. A table is
+//! refused unless every check passes: magic, version, length, CRC-32, finite
+//! values, gains within the declared ranges, and a strictly increasing
+//! schedule. [`GainTableView`] checks it in place (firmware reads it from
+//! flash, nothing copied); [`GainTable<N>`] holds a copy in a fixed capacity
+//! with no allocation, and is what the encoder writes.
 
 mod error;
 mod layout;
@@ -13,6 +14,7 @@ mod read;
 mod write;
 
 pub use error::TableError;
+pub use read::GainTableView;
 
 use crate::{Gains, OutputLimits, PidConfig};
 
@@ -191,29 +193,15 @@ impl<const N: usize> GainTable<N> {
     }
 
     fn validate(&self) -> Result<(), TableError> {
-        // PidConfig::new checks the sample time.
-        PidConfig::new(self.baseline, self.limits, self.sample_time)?;
-        let ParamRanges { kp, ti, td } = self.ranges;
-        if !(kp.is_valid() && ti.is_valid() && td.is_valid()) {
-            return Err(TableError::EmptyRange);
-        }
-        if !self.ranges.contains(&self.baseline) {
-            return Err(TableError::OutOfRange(None));
-        }
-        if !self.supervisor.is_valid() {
-            return Err(TableError::InvalidSupervisor);
-        }
-        let mut previous = f32::NEG_INFINITY;
-        for (i, entry) in self.entries.iter().enumerate() {
-            if !self.ranges.contains(&entry.gains) {
-                return Err(TableError::OutOfRange(Some(i)));
-            }
-            if !(entry.schedule.is_finite() && entry.schedule > previous) {
-                return Err(TableError::UnsortedSchedule(i));
-            }
-            previous = entry.schedule;
-        }
-        Ok(())
+        validate_header(
+            self.sample_time,
+            self.limits,
+            &self.ranges,
+            self.baseline,
+            self.supervisor,
+        )?;
+        let mut check = EntryCheck::new(self.ranges);
+        self.entries.iter().try_for_each(|entry| check.next(*entry))
     }
 
     /// Gains at scheduling value `schedule`: linear interpolation between the
@@ -222,30 +210,7 @@ impl<const N: usize> GainTable<N> {
     /// # Errors
     /// [`TableError::NonFiniteSchedule`] for NaN or ±∞.
     pub fn gains_at(&self, schedule: f32) -> Result<Gains, TableError> {
-        if !schedule.is_finite() {
-            return Err(TableError::NonFiniteSchedule);
-        }
-        let (Some(first), Some(last)) = (self.entries.first(), self.entries.last()) else {
-            return Err(TableError::NoEntries);
-        };
-        if schedule <= first.schedule {
-            return Ok(first.gains);
-        }
-        for pair in self.entries.windows(2) {
-            if let [below, above] = pair {
-                if schedule <= above.schedule {
-                    let t = (schedule - below.schedule) / (above.schedule - below.schedule);
-                    let lerp = |a: f32, b: f32| a + t * (b - a);
-                    let (a, b) = (below.gains, above.gains);
-                    return Ok(Gains::new(
-                        lerp(a.kp(), b.kp()),
-                        lerp(a.ti(), b.ti()),
-                        lerp(a.td(), b.td()),
-                    )?);
-                }
-            }
-        }
-        Ok(last.gains)
+        interpolate(self.entries.iter().copied(), schedule)
     }
 
     /// Sample time `Δt` the table was trained at, in seconds.
@@ -277,4 +242,85 @@ impl<const N: usize> GainTable<N> {
     pub fn entries(&self) -> &[TableEntry] {
         &self.entries
     }
+}
+
+/// The checks of everything but the entries.
+fn validate_header(
+    sample_time: f32,
+    limits: OutputLimits,
+    ranges: &ParamRanges,
+    baseline: Gains,
+    supervisor: SupervisorSettings,
+) -> Result<(), TableError> {
+    // PidConfig::new checks the sample time.
+    PidConfig::new(limits, sample_time)?;
+    let ParamRanges { kp, ti, td } = *ranges;
+    if !(kp.is_valid() && ti.is_valid() && td.is_valid()) {
+        return Err(TableError::EmptyRange);
+    }
+    if !ranges.contains(&baseline) {
+        return Err(TableError::OutOfRange(None));
+    }
+    if !supervisor.is_valid() {
+        return Err(TableError::InvalidSupervisor);
+    }
+    Ok(())
+}
+
+/// The checks of the entries, one at a time, in order.
+struct EntryCheck {
+    ranges: ParamRanges,
+    index: usize,
+    previous: f32,
+}
+
+impl EntryCheck {
+    const fn new(ranges: ParamRanges) -> Self {
+        Self {
+            ranges,
+            index: 0,
+            previous: f32::NEG_INFINITY,
+        }
+    }
+
+    fn next(&mut self, entry: TableEntry) -> Result<(), TableError> {
+        if !self.ranges.contains(&entry.gains) {
+            return Err(TableError::OutOfRange(Some(self.index)));
+        }
+        if !(entry.schedule.is_finite() && entry.schedule > self.previous) {
+            return Err(TableError::UnsortedSchedule(self.index));
+        }
+        self.previous = entry.schedule;
+        self.index = self.index.saturating_add(1);
+        Ok(())
+    }
+}
+
+/// Linear interpolation over entries sorted by schedule, clamped to the
+/// first and last entry.
+fn interpolate(
+    entries: impl Iterator<Item = TableEntry>,
+    schedule: f32,
+) -> Result<Gains, TableError> {
+    if !schedule.is_finite() {
+        return Err(TableError::NonFiniteSchedule);
+    }
+    let mut below: Option<TableEntry> = None;
+    for above in entries {
+        if schedule <= above.schedule {
+            let Some(below) = below else {
+                return Ok(above.gains);
+            };
+            let t = (schedule - below.schedule) / (above.schedule - below.schedule);
+            let lerp = |a: f32, b: f32| a + t * (b - a);
+            let (a, b) = (below.gains, above.gains);
+            return Ok(Gains::new(
+                lerp(a.kp(), b.kp()),
+                lerp(a.ti(), b.ti()),
+                lerp(a.td(), b.td()),
+            )?);
+        }
+        below = Some(above);
+    }
+    below.map(|last| last.gains).ok_or(TableError::NoEntries)
 }

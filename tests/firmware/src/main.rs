@@ -34,19 +34,28 @@ impl Digest {
     }
 }
 
-fn controller() -> SupervisedPid {
-    let baseline = Gains::new(4.56, 8.85, 5.90).unwrap_or_else(|_| panic!("baseline"));
-    let limits = OutputLimits::new(-20.0, 100.0).unwrap_or_else(|_| panic!("limits"));
-    let pid = PidConfig::new(baseline, limits, 1.0).unwrap_or_else(|_| panic!("config"));
-    let supervisor =
-        SupervisorConfig::new(baseline, 15.0, 1.0, 200).unwrap_or_else(|_| panic!("supervisor"));
-    SupervisedPid::new(pid, supervisor).unwrap_or_else(|_| panic!("controller"))
+/// Unwraps in the compiler: an invalid constant does not build (the
+/// README's firmware example uses the same pattern).
+const fn checked<T: Copy, E: Copy>(result: Result<T, E>) -> T {
+    match result {
+        Ok(value) => value,
+        Err(_) => panic!("invalid controller configuration"),
+    }
 }
+
+const BASELINE: Gains = checked(Gains::new(4.56, 8.85, 5.90));
+/// Case 2 limits, `Δt = 1 s`: in flash, checked at compile time.
+static PID: PidConfig = checked(PidConfig::new(
+    checked(OutputLimits::new(-20.0, 100.0)),
+    1.0,
+));
+static SUPERVISOR: SupervisorConfig = checked(SupervisorConfig::new(BASELINE, 15.0, 1.0, 200));
 
 fn step_test(
     out: &mut hio::HostStream,
     name: &str,
-    c: &mut SupervisedPid,
+    c: &mut SupervisedPid<'_>,
+    explored: Gains,
     extra: core::fmt::Arguments<'_>,
 ) {
     let mut plant: DiscretePlant<2, 16> = plant::paper();
@@ -62,7 +71,11 @@ fn step_test(
             digest.add(u);
         },
     );
-    let g = record.implemented;
+    let g = if record.switched_at.is_some() {
+        BASELINE
+    } else {
+        explored
+    };
     let _ = write!(
         out,
         "run={name} mse={:#010x} switched=",
@@ -90,7 +103,7 @@ fn step_test(
 /// the instructions executed inside it under QEMU.
 #[inline(never)]
 #[unsafe(no_mangle)]
-fn counted_update(c: &mut SupervisedPid, setpoint: f32, measurement: f32) -> f32 {
+fn counted_update(c: &mut SupervisedPid<'_>, setpoint: f32, measurement: f32) -> f32 {
     c.update(setpoint, measurement)
         .unwrap_or_else(|fault| fault.output)
 }
@@ -104,30 +117,44 @@ fn main() -> ! {
         }
     };
 
-    let mut c = controller();
-    let baseline = c.record().explored;
-    let _ = c.start_episode(baseline);
-    step_test(&mut out, "baseline", &mut c, format_args!(""));
+    let Ok(mut c) = SupervisedPid::new(&PID, &SUPERVISOR) else {
+        panic!("the baseline overflows the discrete law");
+    };
+    let _ = c.start_episode(BASELINE);
+    step_test(&mut out, "baseline", &mut c, BASELINE, format_args!(""));
 
-    match c.load_table::<4>(TABLE, 0.3) {
-        Ok(_) => step_test(&mut out, "table", &mut c, format_args!("")),
-        Err(e) => step_test(&mut out, "table", &mut c, format_args!(" refused=\"{e}\"")),
+    match c.load_table(TABLE, 0.3) {
+        Ok(gains) => step_test(&mut out, "table", &mut c, gains, format_args!("")),
+        Err(e) => step_test(
+            &mut out,
+            "table",
+            &mut c,
+            BASELINE,
+            format_args!(" refused=\"{e}\""),
+        ),
     }
 
-    let unstable = Gains::new(9.0, 3.0, 1.0).unwrap_or_else(|_| panic!("gains"));
+    let unstable = checked(Gains::new(9.0, 3.0, 1.0));
     let _ = c.start_episode(unstable);
-    step_test(&mut out, "unstable", &mut c, format_args!(""));
+    step_test(&mut out, "unstable", &mut c, unstable, format_args!(""));
 
     let mut corrupted = [0u8; 128];
     let len = TABLE.len().min(corrupted.len());
     corrupted[..len].copy_from_slice(&TABLE[..len]);
     corrupted[80] ^= 0x10;
-    match c.load_table::<4>(&corrupted[..len], 0.3) {
-        Ok(_) => step_test(&mut out, "corrupted", &mut c, format_args!(" accepted")),
+    match c.load_table(&corrupted[..len], 0.3) {
+        Ok(gains) => step_test(
+            &mut out,
+            "corrupted",
+            &mut c,
+            gains,
+            format_args!(" accepted"),
+        ),
         Err(e) => step_test(
             &mut out,
             "corrupted",
             &mut c,
+            BASELINE,
             format_args!(" refused=\"{e}\""),
         ),
     }
@@ -137,7 +164,7 @@ fn main() -> ! {
         "size SupervisedPid={}",
         core::mem::size_of::<SupervisedPid>()
     );
-    let _ = c.start_episode(baseline);
+    let _ = c.start_episode(BASELINE);
     let mut y = 0.0f32;
     for _ in 0..COUNTED_CALLS {
         let u = counted_update(&mut c, 7.5, y);

@@ -47,6 +47,13 @@ impl Gains {
         Ok(Self { kp, ti, td })
     }
 
+    /// Builds gains the caller has already proven finite and not negative
+    /// (a checked table's values, or a convex combination of valid gains):
+    /// the table reader would otherwise carry a second copy of the checks.
+    pub(crate) const fn from_checked(kp: f32, ti: f32, td: f32) -> Self {
+        Self { kp, ti, td }
+    }
+
     /// Proportional gain `Kp`.
     ///
     /// ```

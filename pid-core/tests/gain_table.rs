@@ -1,8 +1,8 @@
 //! Gain-table layout, checks and interpolation through the public API.
 
 use pid_core::{
-    ConfigError, FORMAT_VERSION, GainTable, Gains, OutputLimits, Param, ParamRanges,
-    SupervisorSettings, TableEntry, TableError, encoded_len,
+    ConfigError, FORMAT_VERSION, GainTable, Gains, OutputLimits, ParamRanges, SupervisorSettings,
+    TableEntry, TableError, encoded_len,
 };
 
 const CRC: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
@@ -147,11 +147,7 @@ fn value_errors_behind_a_valid_checksum() {
             0.0,
             TableError::InvalidParameter(ConfigError::ZeroSampleTime),
         ),
-        (
-            16,
-            f32::NAN,
-            TableError::InvalidParameter(ConfigError::NonFinite(Param::OutputMin)),
-        ),
+        (16, f32::NAN, TableError::NonFinite { offset: 16 }),
         (
             20,
             -30.0,
@@ -172,14 +168,42 @@ fn value_errors_behind_a_valid_checksum() {
             "offset {at} = {value}"
         );
     }
-    let mut b = bytes();
-    put_f32(&mut b, 76, f32::INFINITY);
-    assert_eq!(
-        GainTable::<4>::decode(&b),
-        Err(TableError::InvalidParameter(ConfigError::NonFinite(
-            Param::Kp
-        )))
-    );
+    for at in [16, 24, 48, 60, 76, 88] {
+        let mut b = bytes();
+        put_f32(&mut b, at, f32::INFINITY);
+        assert_eq!(
+            GainTable::<4>::decode(&b),
+            Err(TableError::NonFinite { offset: at })
+        );
+    }
+}
+
+#[test]
+fn interpolation_between_entries_further_apart_than_f32_max() {
+    let t = GainTable::<2>::new(
+        1.0,
+        OutputLimits::new(0.0, 100.0).unwrap(),
+        ParamRanges::PAPER,
+        gains(2.87, 12.92, 3.99),
+        SupervisorSettings {
+            benchmark_mse: 15.0,
+            lambda: 1.0,
+            episode_len: 200,
+        },
+        &[
+            TableEntry {
+                schedule: -3e38,
+                gains: gains(0.0, 10.0, 0.0),
+            },
+            TableEntry {
+                schedule: 3e38,
+                gains: gains(6.0, 10.0, 0.0),
+            },
+        ],
+    )
+    .unwrap();
+    let mid = t.gains_at(0.0).unwrap();
+    assert_eq!((mid.kp(), mid.ti(), mid.td()), (3.0, 10.0, 0.0));
 }
 
 #[test]

@@ -70,7 +70,7 @@ impl SupervisorConfig {
     /// # Errors
     /// Cannot fail for a checked table; kept fallible so that no invariant
     /// is assumed.
-    pub const fn from_table(table: &GainTableView<'_>) -> Result<Self, SupervisorError> {
+    pub fn from_table(table: &GainTableView<'_>) -> Result<Self, SupervisorError> {
         let s = table.supervisor();
         Self::new(table.baseline(), s.benchmark_mse, s.lambda, s.episode_len)
     }

@@ -40,7 +40,12 @@ pub enum TableError {
     },
     /// A parameter (sample time, limit, range, gain) is invalid.
     InvalidParameter(ConfigError),
-    /// A range has `min > max`.
+    /// The number at byte `offset` is NaN or infinite.
+    NonFinite {
+        /// Byte offset of the value in the table.
+        offset: usize,
+    },
+    /// A parameter range is not finite, starts below 0, or has `min > max`.
     EmptyRange,
     /// A gain set lies outside the ranges the table declares
     /// (`None`: the baseline, `Some(i)`: entry `i`).
@@ -79,6 +84,7 @@ impl fmt::Display for TableError {
                 )
             }
             Self::InvalidParameter(e) => write!(f, "invalid parameter: {e}"),
+            Self::NonFinite { offset } => write!(f, "value at byte {offset} is not finite"),
             Self::EmptyRange => f.write_str("a parameter range has min > max"),
             Self::OutOfRange(None) => f.write_str("baseline gains lie outside the declared ranges"),
             Self::OutOfRange(Some(i)) => write!(f, "entry {i} lies outside the declared ranges"),

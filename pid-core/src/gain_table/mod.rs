@@ -16,7 +16,7 @@ mod write;
 pub use error::TableError;
 pub use read::GainTableView;
 
-use crate::{Gains, OutputLimits, PidConfig};
+use crate::{ConfigError, Gains, OutputLimits, Param, PidConfig};
 
 /// The four bytes every table starts with.
 pub const MAGIC: [u8; 4] = layout::MAGIC;
@@ -53,8 +53,13 @@ impl ParamRange {
         value >= self.min && value <= self.max
     }
 
+    /// For finite bounds.
     fn is_valid(&self) -> bool {
-        self.min.is_finite() && self.max.is_finite() && self.min >= 0.0 && self.min <= self.max
+        self.min >= 0.0 && self.min <= self.max
+    }
+
+    fn is_finite(&self) -> bool {
+        self.min.is_finite() && self.max.is_finite()
     }
 }
 
@@ -111,12 +116,9 @@ pub struct SupervisorSettings {
 }
 
 impl SupervisorSettings {
+    /// For finite values.
     fn is_valid(&self) -> bool {
-        self.benchmark_mse.is_finite()
-            && self.benchmark_mse > 0.0
-            && self.lambda.is_finite()
-            && self.lambda >= 1.0
-            && self.episode_len > 0
+        self.benchmark_mse > 0.0 && self.lambda >= 1.0 && self.episode_len > 0
     }
 }
 
@@ -193,9 +195,18 @@ impl<const N: usize> GainTable<N> {
     }
 
     fn validate(&self) -> Result<(), TableError> {
+        // What the reader checks for every number at once (finite), here
+        // for the fields whose type does not guarantee it.
+        PidConfig::new(self.limits, self.sample_time)?;
+        let ParamRanges { kp, ti, td } = self.ranges;
+        if !(kp.is_finite() && ti.is_finite() && td.is_finite()) {
+            return Err(TableError::EmptyRange);
+        }
+        if !(self.supervisor.benchmark_mse.is_finite() && self.supervisor.lambda.is_finite()) {
+            return Err(TableError::InvalidSupervisor);
+        }
         validate_header(
             self.sample_time,
-            self.limits,
             &self.ranges,
             self.baseline,
             self.supervisor,
@@ -244,16 +255,21 @@ impl<const N: usize> GainTable<N> {
     }
 }
 
-/// The checks of everything but the entries.
+/// The checks of everything but the entries, for finite values (and
+/// limits that are valid by type).
 fn validate_header(
     sample_time: f32,
-    limits: OutputLimits,
     ranges: &ParamRanges,
     baseline: Gains,
     supervisor: SupervisorSettings,
 ) -> Result<(), TableError> {
-    // PidConfig::new checks the sample time.
-    PidConfig::new(limits, sample_time)?;
+    if sample_time <= 0.0 {
+        return Err(TableError::InvalidParameter(if sample_time == 0.0 {
+            ConfigError::ZeroSampleTime
+        } else {
+            ConfigError::Negative(Param::SampleTime)
+        }));
+    }
     let ParamRanges { kp, ti, td } = *ranges;
     if !(kp.is_valid() && ti.is_valid() && td.is_valid()) {
         return Err(TableError::EmptyRange);
@@ -311,14 +327,26 @@ fn interpolate(
             let Some(below) = below else {
                 return Ok(above.gains);
             };
-            let t = (schedule - below.schedule) / (above.schedule - below.schedule);
+            let span = above.schedule - below.schedule;
+            let t = if span.is_finite() {
+                (schedule - below.schedule) / span
+            } else {
+                // Entries more than f32::MAX apart: the same ratio from
+                // halves, which cannot overflow.
+                (schedule * 0.5 - below.schedule * 0.5)
+                    / (above.schedule * 0.5 - below.schedule * 0.5)
+            };
+            // With 0 < t ≤ 1 (the schedule strictly increases), a + t·(b − a)
+            // of finite a, b ≥ 0 lies between them even in f32: rounding is
+            // monotonic, so t·fl(b − a) ≥ fl(b − a) ≥ −a when b < a. Valid
+            // gains in, valid gains out; nothing to check again.
             let lerp = |a: f32, b: f32| a + t * (b - a);
             let (a, b) = (below.gains, above.gains);
-            return Ok(Gains::new(
+            return Ok(Gains::from_checked(
                 lerp(a.kp(), b.kp()),
                 lerp(a.ti(), b.ti()),
                 lerp(a.td(), b.td()),
-            )?);
+            ));
         }
         below = Some(above);
     }

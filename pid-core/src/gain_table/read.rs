@@ -13,10 +13,11 @@ use super::{
 };
 use crate::{Gains, OutputLimits};
 
-// Past the length check every read is in bounds; a read that were not would
-// give NaN (or 0 for integers), which every later check refuses. So a read
-// needs no error path of its own — the table reader is half the core's
-// flash on a Cortex-M4 (docs/BENCHMARKS.md).
+/// Little-endian bytes at `at`. The reader keeps the header and every
+/// entry as fixed-size arrays, so that at the constant offsets below the
+/// compiler sees the read in bounds and drops the check: the table reader is
+/// the largest part of the core's flash on a Cortex-M4 (docs/BENCHMARKS.md).
+/// A read out of bounds would give NaN (or 0), which every check refuses.
 fn le_bytes<const L: usize>(bytes: &[u8], at: usize) -> Option<[u8; L]> {
     bytes.get(at..)?.first_chunk::<L>().copied()
 }
@@ -33,9 +34,13 @@ fn u16_at(bytes: &[u8], at: usize) -> u16 {
     le_bytes(bytes, at).map_or(0, u16::from_le_bytes)
 }
 
-fn gains_at(bytes: &[u8], at: usize) -> Result<Gains, TableError> {
-    let [kp, ti, td] = [0, 4, 8].map(|by| f32_at(bytes, at.saturating_add(by)));
-    Ok(Gains::new(kp, ti, td)?)
+/// Gains from three checked words.
+fn gains_at(bytes: &[u8], at: usize) -> Gains {
+    Gains::from_checked(
+        f32_at(bytes, at),
+        f32_at(bytes, at.saturating_add(4)),
+        f32_at(bytes, at.saturating_add(8)),
+    )
 }
 
 fn range_at(bytes: &[u8], at: usize) -> ParamRange {
@@ -45,11 +50,12 @@ fn range_at(bytes: &[u8], at: usize) -> ParamRange {
     }
 }
 
-fn entry(bytes: &[u8]) -> Result<TableEntry, TableError> {
-    Ok(TableEntry {
+/// An entry of a checked table.
+fn entry(bytes: &[u8; ENTRY_LEN]) -> TableEntry {
+    TableEntry {
         schedule: f32_at(bytes, 0),
-        gains: gains_at(bytes, 4)?,
-    })
+        gains: gains_at(bytes, 4),
+    }
 }
 
 /// A gain table checked in place: every check of [`GainTable::decode`]
@@ -76,13 +82,10 @@ fn entry(bytes: &[u8]) -> Result<TableEntry, TableError> {
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GainTableView<'a> {
-    sample_time: f32,
+    // Every check passed: every read below is of a finite, valid value.
+    header: &'a [u8; HEADER_LEN],
+    entries: &'a [[u8; ENTRY_LEN]],
     limits: OutputLimits,
-    ranges: ParamRanges,
-    baseline: Gains,
-    supervisor: SupervisorSettings,
-    /// The entries' bytes, `count × ENTRY_LEN`, already checked.
-    entries: &'a [u8],
 }
 
 impl<'a> GainTableView<'a> {
@@ -120,34 +123,35 @@ impl<'a> GainTableView<'a> {
         if stored != computed {
             return Err(TableError::ChecksumMismatch { stored, computed });
         }
-
-        let view = Self {
-            sample_time: f32_at(bytes, SAMPLE_TIME_AT),
-            limits: OutputLimits::new(f32_at(bytes, U_MIN_AT), f32_at(bytes, U_MAX_AT))?,
-            ranges: ParamRanges {
-                kp: range_at(bytes, RANGES_AT),
-                ti: range_at(bytes, RANGES_AT + 8),
-                td: range_at(bytes, RANGES_AT + 16),
-            },
-            baseline: gains_at(bytes, BASELINE_AT)?,
-            supervisor: SupervisorSettings {
-                benchmark_mse: f32_at(bytes, BENCHMARK_AT),
-                lambda: f32_at(bytes, LAMBDA_AT),
-                episode_len: u32_at(bytes, EPISODE_LEN_AT),
-            },
-            entries: body.get(HEADER_LEN..).unwrap_or_default(),
+        let (Some(header), Some(body)) = (body.first_chunk::<HEADER_LEN>(), body.get(HEADER_LEN..))
+        else {
+            return Err(TableError::TooShort { len: bytes.len() });
         };
-        validate_header(
-            view.sample_time,
-            view.limits,
-            &view.ranges,
-            view.baseline,
-            view.supervisor,
-        )?;
-        let mut check = EntryCheck::new(view.ranges);
-        for bytes in view.entries.chunks_exact(ENTRY_LEN) {
-            check.next(entry(bytes)?)?;
+        // Every number from the sample time on is an f32 but the episode
+        // length: one loop checks them all finite, so that no later check
+        // (nor a reader of a value) has to.
+        let (entries, _) = body.as_chunks::<ENTRY_LEN>();
+        let header_numbers = header.get(SAMPLE_TIME_AT..).unwrap_or_default();
+        let numbers = header_numbers.chunks_exact(4).chain(body.chunks_exact(4));
+        for (offset, word) in (SAMPLE_TIME_AT..).step_by(4).zip(numbers) {
+            if offset != EPISODE_LEN_AT && !f32_at(word, 0).is_finite() {
+                return Err(TableError::NonFinite { offset });
+            }
         }
+        let view = Self {
+            header,
+            entries,
+            limits: OutputLimits::new(f32_at(header, U_MIN_AT), f32_at(header, U_MAX_AT))?,
+        };
+        let ranges = view.ranges();
+        validate_header(
+            view.sample_time(),
+            &ranges,
+            view.baseline(),
+            view.supervisor(),
+        )?;
+        let mut check = EntryCheck::new(ranges);
+        view.entries().try_for_each(|entry| check.next(entry))?;
         Ok(view)
     }
 
@@ -162,15 +166,12 @@ impl<'a> GainTableView<'a> {
 
     /// The entries, sorted by schedule.
     pub fn entries(&self) -> impl Iterator<Item = TableEntry> + use<'a> {
-        // Every entry parsed in `new`, so none is dropped here.
-        self.entries
-            .chunks_exact(ENTRY_LEN)
-            .filter_map(|bytes| entry(bytes).ok())
+        self.entries.iter().map(entry)
     }
 
     /// Number of entries.
     pub const fn len(&self) -> usize {
-        self.entries.len() / ENTRY_LEN
+        self.entries.len()
     }
 
     /// Always `false`: a table has at least one entry.
@@ -179,8 +180,8 @@ impl<'a> GainTableView<'a> {
     }
 
     /// Sample time `Δt` the table was trained at, in seconds.
-    pub const fn sample_time(&self) -> f32 {
-        self.sample_time
+    pub fn sample_time(&self) -> f32 {
+        f32_at(self.header, SAMPLE_TIME_AT)
     }
 
     /// Output limits the table was trained with.
@@ -189,18 +190,26 @@ impl<'a> GainTableView<'a> {
     }
 
     /// Parameter ranges of the training.
-    pub const fn ranges(&self) -> ParamRanges {
-        self.ranges
+    pub fn ranges(&self) -> ParamRanges {
+        ParamRanges {
+            kp: range_at(self.header, RANGES_AT),
+            ti: range_at(self.header, RANGES_AT + 8),
+            td: range_at(self.header, RANGES_AT + 16),
+        }
     }
 
     /// Baseline gains of the training's supervisor.
-    pub const fn baseline(&self) -> Gains {
-        self.baseline
+    pub fn baseline(&self) -> Gains {
+        gains_at(self.header, BASELINE_AT)
     }
 
     /// Supervisor settings of the training.
-    pub const fn supervisor(&self) -> SupervisorSettings {
-        self.supervisor
+    pub fn supervisor(&self) -> SupervisorSettings {
+        SupervisorSettings {
+            benchmark_mse: f32_at(self.header, BENCHMARK_AT),
+            lambda: f32_at(self.header, LAMBDA_AT),
+            episode_len: u32_at(self.header, EPISODE_LEN_AT),
+        }
     }
 }
 
@@ -223,11 +232,11 @@ impl<const N: usize> GainTable<N> {
                 })?;
         }
         Ok(Self {
-            sample_time: view.sample_time,
-            limits: view.limits,
-            ranges: view.ranges,
-            baseline: view.baseline,
-            supervisor: view.supervisor,
+            sample_time: view.sample_time(),
+            limits: view.limits(),
+            ranges: view.ranges(),
+            baseline: view.baseline(),
+            supervisor: view.supervisor(),
             entries,
         })
     }

@@ -161,8 +161,10 @@ fn main() -> ! {
 
     let _ = writeln!(
         out,
-        "size SupervisedPid={}",
-        core::mem::size_of::<SupervisedPid>()
+        "size SupervisedPid={} PidConfig={} SupervisorConfig={}",
+        core::mem::size_of::<SupervisedPid>(),
+        core::mem::size_of::<PidConfig>(),
+        core::mem::size_of::<SupervisorConfig>()
     );
     let _ = c.start_episode(BASELINE);
     let mut y = 0.0f32;

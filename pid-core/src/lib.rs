@@ -37,8 +37,11 @@ mod config;
 mod error;
 mod gain_table;
 mod gains;
+mod lane;
+mod law;
 mod limits;
 mod pid;
+mod pid_lanes;
 
 pub use config::PidConfig;
 pub use error::{ConfigError, Param};
@@ -47,8 +50,10 @@ pub use gain_table::{
     TableEntry, TableError, encoded_len,
 };
 pub use gains::Gains;
+pub use lane::Lane;
 pub use limits::OutputLimits;
 pub use pid::{MeasurementFault, Mode, Pid};
+pub use pid_lanes::{LaneUpdate, PidLanes};
 
 #[cfg(doctest)]
 #[doc = include_str!("../README.md")]

@@ -72,16 +72,16 @@ impl OutputLimits {
         value.max(self.min).min(self.max)
     }
 
-    /// Saturates a finite `value`: two compare-selects (`minss`/`maxss` on
-    /// x86, `vminnm`-free VCMP/VMOV on Cortex-M) where [`OutputLimits::clamp`]
-    /// also handles NaN. NaN passes through.
-    #[inline]
-    pub(crate) fn clamp_finite(&self, value: f32) -> f32 {
-        let below_max = if value > self.max { self.max } else { value };
-        if below_max < self.min {
+    /// Saturates a finite `value` with two compares, where
+    /// [`OutputLimits::clamp`] also handles NaN (and on a Cortex-M4 calls
+    /// `fmaxf`/`fminf`).
+    pub(crate) const fn saturate(&self, value: f32) -> f32 {
+        if value > self.max {
+            self.max
+        } else if value < self.min {
             self.min
         } else {
-            below_max
+            value
         }
     }
 

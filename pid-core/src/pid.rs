@@ -1,6 +1,7 @@
 //! The PID state machine: one call per sample.
 
 use crate::error::{ConfigError, Param};
+use crate::law::{self, Coefficients, State};
 use crate::{Gains, PidConfig};
 
 /// Who sets the output.
@@ -30,43 +31,6 @@ impl core::fmt::Display for MeasurementFault {
 }
 
 impl core::error::Error for MeasurementFault {}
-
-/// Coefficients of the discrete law derived from [`Gains`] and the
-/// configuration, kept so that an update costs multiplications only.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct Coefficients {
-    kp: f32,
-    /// `Kp·Δt/τI`, 0 when `τI = 0`.
-    ki: f32,
-    /// `(1 − pole)·Kp·τD/Δt`: the weight of the measurement change in `D`
-    /// (`Kp·τD/Δt` without a filter).
-    kd: f32,
-}
-
-impl Coefficients {
-    fn new(gains: Gains, config: &PidConfig) -> Result<Self, ConfigError> {
-        let sample_time = config.sample_time();
-        let kp = gains.kp();
-        let ki = if gains.ti() == 0.0 {
-            0.0
-        } else {
-            kp * sample_time / gains.ti()
-        };
-        let unfiltered_kd = kp * gains.td() / sample_time;
-        // Valid gains can still overflow here (τI = 1e-40, τD = 1e38).
-        if !ki.is_finite() {
-            return Err(ConfigError::NonFinite(Param::Ti));
-        }
-        if !unfiltered_kd.is_finite() {
-            return Err(ConfigError::NonFinite(Param::Td));
-        }
-        Ok(Self {
-            kp,
-            ki,
-            kd: (1.0 - config.filter_pole()) * unfiltered_kd,
-        })
-    }
-}
 
 /// The conditions that take an update off its common path, one bit each,
 /// so that the common path tests them all with one load and one branch.
@@ -119,11 +83,8 @@ impl Conditions {
 #[derive(Clone, Debug)]
 pub struct Pid<'a> {
     config: &'a PidConfig,
-    coefficients: Coefficients,
-    integral: f32,
-    previous_measurement: f32,
-    previous_derivative: f32,
-    output: f32,
+    coefficients: Coefficients<f32>,
+    state: State<f32>,
     conditions: Conditions,
 }
 
@@ -137,10 +98,7 @@ impl<'a> Pid<'a> {
         Ok(Self {
             config,
             coefficients: Coefficients::new(gains, config)?,
-            integral: 0.0,
-            previous_measurement: 0.0,
-            previous_derivative: 0.0,
-            output: config.limits().clamp(0.0),
+            state: State::rest(config.limits()),
             conditions: Conditions(Conditions::FRESH_DERIVATIVE),
         })
     }
@@ -172,82 +130,59 @@ impl<'a> Pid<'a> {
         // give the same bits.
         if self.conditions.0 == 0 {
             let Coefficients { kp, ki, kd } = self.coefficients;
+            let state = &mut self.state;
             let error = setpoint - measurement;
-            let derivative = self.config.filter_pole() * self.previous_derivative
-                + kd * (self.previous_measurement - measurement);
-            let integrated = self.integral + ki * error;
+            let derivative = self.config.filter_pole() * state.previous_derivative
+                + kd * (state.previous_measurement - measurement);
+            let integrated = state.integral + ki * error;
             let output = kp * error + integrated + derivative;
             let limits = self.config.limits();
             // Inside the limits means unsaturated, so SPEC §3 integrates and
             // nothing is clamped. It also means finite: NaN or ±∞ in any
             // input or term makes the sum NaN or ±∞, which fails both tests.
             if output >= limits.min() && output <= limits.max() {
-                self.integral = integrated;
-                self.previous_measurement = measurement;
-                self.previous_derivative = derivative;
-                self.output = output;
+                state.integral = integrated;
+                state.previous_measurement = measurement;
+                state.previous_derivative = derivative;
+                state.output = output;
                 return Ok(output);
             }
         }
         self.update_general(setpoint, measurement)
     }
 
-    /// Every case of the law: saturation, manual mode, a rebase of the
-    /// integral, the first sample, non-finite inputs.
+    /// Every case of the law ([`law::step`]): saturation, manual mode, a
+    /// rebase of the integral, the first sample, non-finite inputs.
     #[inline(never)]
     fn update_general(&mut self, setpoint: f32, measurement: f32) -> Result<f32, MeasurementFault> {
-        let error = setpoint - measurement;
-        // One test covers both inputs: the difference is finite only when
-        // both are (and their difference does not overflow).
-        if !error.is_finite() {
-            return Err(self.fault());
-        }
-        let Coefficients { kp, ki, kd } = self.coefficients;
-        let change = if self.conditions.has(Conditions::FRESH_DERIVATIVE) {
-            0.0
-        } else {
-            self.previous_measurement - measurement
-        };
-        // Without a filter the pole is 0 and `kd` is `Kp·τD/Δt`, so this is
-        // exactly `kd·change`, with no branch.
-        let derivative = self.config.filter_pole() * self.previous_derivative + kd * change;
-        let proportional = kp * error;
-        let limits = self.config.limits();
         let manual = self.conditions.has(Conditions::MANUAL);
-        let (integral, output) = if manual {
-            (self.integral, self.output)
-        } else if self.conditions.has(Conditions::REBASE_INTEGRAL) {
-            (self.output - proportional - derivative, self.output)
-        } else {
-            let increment = ki * error;
-            let integrated = self.integral + increment;
-            let unsaturated = proportional + integrated + derivative;
-            // SPEC §3's sign-aware conditional integration, written as the
-            // spec reads: short-circuit tests compile to branches, which
-            // the host predicts (a loop rarely changes saturation state),
-            // so the integral's loop-carried chain does not wait for the
-            // compare. A branch-free select made that chain ~40 cycles and
-            // the update 2.6× slower (measured, docs/BENCHMARKS.md).
-            let winds_up = (unsaturated > limits.max() && increment > 0.0)
-                || (unsaturated < limits.min() && increment < 0.0);
-            let integral = if winds_up { self.integral } else { integrated };
-            // = P + (I + inc) + D, or P + I + D when the integral holds.
-            (integral, proportional + integral + derivative)
+        let conditions = law::Conditions {
+            fresh: self.conditions.has(Conditions::FRESH_DERIVATIVE),
+            rebase: self.conditions.has(Conditions::REBASE_INTEGRAL),
+            manual,
         };
-        // NaN or ±∞ in any term makes the sum non-finite. (A sum of finite
-        // terms that overflows is reported as a fault too: the safe side.)
-        if !(integral + derivative + output).is_finite() {
+        let step = law::step(
+            &self.coefficients,
+            &self.state,
+            self.config,
+            &conditions,
+            setpoint,
+            measurement,
+        );
+        if !step.finite {
             return Err(self.fault());
         }
-        self.integral = integral;
-        self.previous_measurement = measurement;
-        self.previous_derivative = derivative;
+        self.state = State {
+            integral: step.integral,
+            previous_measurement: measurement,
+            previous_derivative: step.derivative,
+            output: step.output,
+        };
         self.conditions.clear(Conditions::FRESH_DERIVATIVE);
         if !manual {
             self.conditions.clear(Conditions::REBASE_INTEGRAL);
         }
-        self.output = limits.clamp_finite(output);
-        Ok(self.output)
+        Ok(step.output)
     }
 
     #[cold]
@@ -255,11 +190,11 @@ impl<'a> Pid<'a> {
     fn fault(&mut self) -> MeasurementFault {
         self.conditions.set(Conditions::FRESH_DERIVATIVE);
         if let Some(safe) = self.config.fault_output() {
-            self.output = safe;
+            self.state.output = safe;
             self.conditions.set(Conditions::REBASE_INTEGRAL);
         }
         MeasurementFault {
-            output: self.output,
+            output: self.state.output,
         }
     }
 
@@ -311,7 +246,7 @@ impl<'a> Pid<'a> {
         if !self.config.limits().contains(output) {
             return Err(ConfigError::OutsideLimits(Param::Output));
         }
-        self.output = output;
+        self.state.output = output;
         self.conditions.set(Conditions::MANUAL);
         Ok(())
     }
@@ -337,21 +272,18 @@ impl<'a> Pid<'a> {
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
     pub fn reset(&mut self) {
-        self.integral = 0.0;
-        self.previous_measurement = 0.0;
-        self.previous_derivative = 0.0;
-        self.output = self.config.limits().clamp(0.0);
+        self.state = State::rest(self.config.limits());
         self.conditions = Conditions(Conditions::FRESH_DERIVATIVE);
     }
 
     /// The integral term `I`, in output units.
     pub const fn integral(&self) -> f32 {
-        self.integral
+        self.state.integral
     }
 
     /// The last output `u_{n−1}`.
     pub const fn output(&self) -> f32 {
-        self.output
+        self.state.output
     }
 
     /// Whether `gains` are the ones in force (the same discrete
@@ -577,7 +509,7 @@ mod tests {
             let u = fast.update(5.0, y).unwrap();
             assert_eq!(general.update_general(5.0, y), Ok(u));
             assert_eq!(fast.integral().to_bits(), general.integral().to_bits());
-            assert_eq!(fast.previous_derivative, general.previous_derivative);
+            assert_eq!(fast.state, general.state);
         }
     }
 

@@ -1,7 +1,8 @@
 //! Property tests of the invariants of SPEC §3 and §7.
 
 use pid_core::{
-    GainTable, Gains, OutputLimits, ParamRanges, Pid, PidConfig, SupervisorSettings, TableEntry,
+    GainTable, Gains, OutputLimits, ParamRanges, Pid, PidConfig, PidLanes, SupervisorSettings,
+    TableEntry,
 };
 use proptest::prelude::*;
 
@@ -115,6 +116,31 @@ proptest! {
             // pole), which can turn a −0 into +0 and nothing else.
             prop_assert_eq!(pid.update(r, y).unwrap(), u);
             prop_assert_eq!(pid.integral().to_bits(), integral.to_bits());
+        }
+    }
+
+    /// `PidLanes` runs `Pid`'s law: one lane gives `Pid`'s bits, faults
+    /// and safe outputs included.
+    #[test]
+    fn a_lane_is_a_pid(
+        (config, gains) in any_config(),
+        samples in proptest::collection::vec((any_sample(), any_sample()), 1..64),
+        safe_output in any::<bool>(),
+    ) {
+        let config = if safe_output {
+            config.with_fault_output(Some(config.limits().min())).unwrap()
+        } else {
+            config
+        };
+        let mut pid = Pid::new(&config, gains).unwrap();
+        let mut lane = PidLanes::<f32>::new(&config, |_| gains).unwrap();
+        for (setpoint, measurement) in samples {
+            let expected = pid.update(setpoint, measurement);
+            let got = lane.update(setpoint, measurement);
+            prop_assert_eq!(got.faulted, expected.is_err());
+            let u = expected.unwrap_or_else(|f| f.output);
+            prop_assert_eq!(got.output.to_bits(), u.to_bits());
+            prop_assert_eq!(lane.integral().to_bits(), pid.integral().to_bits());
         }
     }
 

@@ -100,7 +100,15 @@ impl ParamRanges {
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
     pub fn contains(&self, gains: &Gains) -> bool {
-        self.kp.contains(gains.kp()) && self.ti.contains(gains.ti()) && self.td.contains(gains.td())
+        // A loop, not three inlined tests: the reader calls this for the
+        // baseline and every entry, and flash is the budget (docs/BENCHMARKS.md).
+        [
+            (self.kp, gains.kp()),
+            (self.ti, gains.ti()),
+            (self.td, gains.td()),
+        ]
+        .iter()
+        .all(|(range, value)| range.contains(*value))
     }
 }
 

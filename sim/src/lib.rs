@@ -27,6 +27,8 @@ pub use step_test::{LoadDisturbance, StepTest, run_step_test};
 #[cfg(feature = "std")]
 mod episode;
 #[cfg(feature = "std")]
+mod lanes;
+#[cfg(feature = "std")]
 mod optimum;
 #[cfg(feature = "std")]
 mod rules;
@@ -39,6 +41,8 @@ pub mod stability;
 
 #[cfg(feature = "std")]
 pub use episode::{Episode, Metrics, STATE_LEN, STATE_SAMPLES};
+#[cfg(feature = "std")]
+pub use lanes::{F32x8, LaneOutcome};
 #[cfg(feature = "std")]
 pub use optimum::{Optimum, refine_optimum};
 #[cfg(feature = "std")]

@@ -1,11 +1,12 @@
 //! The host-side closed loop: a discretised model, the real `SupervisedPid`,
 //! and the step test, with measurement noise and load disturbances.
 
+use crate::lanes::{LaneOutcome, run_step_tests};
 use crate::{
     Case, DiscreteModel, DiscretePlant, Episode, LoadDisturbance, Metrics, ModelError,
     PAPER_BENCHMARK, PlantModel, StepTest, paper_baseline, run_step_test,
 };
-use pid_core::{ConfigError, Gains, OutputLimits, PidConfig};
+use pid_core::{ConfigError, Gains, Lane, OutputLimits, PidConfig, PidLanes};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
@@ -309,6 +310,36 @@ impl Simulator {
     /// stability map's and the optimiser's episodes).
     pub fn unsupervised_outcome(&mut self, gains: Gains) -> Outcome {
         self.run(gains, false, |_, _, _| {})
+    }
+
+    /// [`Simulator::unsupervised_outcome`] for up to `L::LANES` gain sets
+    /// at once, one per SIMD lane ([`crate::F32x8`]): the same bits per lane,
+    /// several times faster. `None` when the setup has measurement noise
+    /// (one noise stream per loop, drawn in its own order) or a gain set
+    /// overflows the discrete law: run those one at a time.
+    pub fn unsupervised_lanes<L: Lane>(&self, gains: &[Gains]) -> Option<Vec<LaneOutcome>> {
+        let first = *gains.first()?;
+        if self.noise.is_some() || gains.len() > L::LANES {
+            return None;
+        }
+        let lane_gains = |i: usize| gains.get(i).copied().unwrap_or(first);
+        let mut controller = PidLanes::<L>::new(&self.pid, lane_gains).ok()?;
+        let (a, b, c) = self.plant.matrices();
+        let mut plant = DiscretePlant::<2, 128, L>::new(*a, *b, *c, self.plant.delay()).ok()?;
+        let (mse, max_y) = run_step_tests(
+            &mut plant,
+            &mut controller,
+            self.setup.test,
+            self.setup.disturbance,
+        );
+        Some(
+            (0..gains.len())
+                .map(|i| LaneOutcome {
+                    mse: mse.lane(i),
+                    max_y: max_y.lane(i),
+                })
+                .collect(),
+        )
     }
 
     /// Changes the plant gain to `factor ×` the setup model's, by

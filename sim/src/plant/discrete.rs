@@ -1,6 +1,7 @@
 //! Stepping a discretised plant: `no_std`, no allocation.
 
 use core::fmt;
+use pid_core::Lane;
 
 /// A plant's discrete state-space model could not be built.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -51,6 +52,11 @@ impl core::error::Error for PlantError {}
 /// index wraps with a mask: no branch on the hot path, and a delay of 0 needs
 /// no special case. Delays up to `D − 1` fit.
 ///
+/// The signals are of type `L` ([`Lane`]): `f32` for one plant, or SIMD
+/// lanes for as many copies of it in lockstep, each fed its own input (the
+/// stability map's batches). The matrices are shared, and each lane computes
+/// what the `f32` plant computes, operation for operation.
+///
 /// ```
 /// use sim::DiscretePlant;
 /// // y_{n+1} = 0.5 y_n + 0.5 u_{n-2}
@@ -60,17 +66,17 @@ impl core::error::Error for PlantError {}
 /// # Ok::<(), sim::PlantError>(())
 /// ```
 #[derive(Clone, Debug, PartialEq)]
-pub struct DiscretePlant<const N: usize, const D: usize> {
+pub struct DiscretePlant<const N: usize, const D: usize, L = f32> {
     a: [[f32; N]; N],
     b: [f32; N],
     c: [f32; N],
-    state: [f32; N],
-    delay_line: [f32; D],
+    state: [L; N],
+    delay_line: [L; D],
     delay: usize,
     head: usize,
 }
 
-impl<const N: usize, const D: usize> DiscretePlant<N, D> {
+impl<const N: usize, const D: usize, L: Lane> DiscretePlant<N, D, L> {
     const MASK: usize = {
         assert!(
             D.is_power_of_two(),
@@ -80,7 +86,7 @@ impl<const N: usize, const D: usize> DiscretePlant<N, D> {
     };
 }
 
-impl<const N: usize, const D: usize> DiscretePlant<N, D> {
+impl<const N: usize, const D: usize, L: Lane> DiscretePlant<N, D, L> {
     /// A plant at rest (state 0, delay line full of `u = 0`).
     ///
     /// # Errors
@@ -110,8 +116,8 @@ impl<const N: usize, const D: usize> DiscretePlant<N, D> {
             a,
             b,
             c,
-            state: [0.0; N],
-            delay_line: [0.0; D],
+            state: [L::splat(0.0); N],
+            delay_line: [L::splat(0.0); D],
             delay,
             head: 0,
         })
@@ -119,16 +125,16 @@ impl<const N: usize, const D: usize> DiscretePlant<N, D> {
 
     /// Output `y_n = C x_n`.
     #[inline]
-    pub fn output(&self) -> f32 {
+    pub fn output(&self) -> L {
         self.c
             .iter()
             .zip(&self.state)
-            .fold(0.0, |acc, (c, x)| acc + c * x)
+            .fold(L::splat(0.0), |acc, (&c, &x)| acc + L::splat(c) * x)
     }
 
     /// Advances one sample with input `u_n`; the state moves with `u_{n−d}`.
     #[inline]
-    pub fn step(&mut self, input: f32) {
+    pub fn step(&mut self, input: L) {
         // Write u_n at the head, read u_{n−d} d slots behind it (u_n itself
         // when d = 0). Both indices are masked, so they are always in bounds.
         let mask = Self::MASK;
@@ -138,20 +144,20 @@ impl<const N: usize, const D: usize> DiscretePlant<N, D> {
         let behind = self.head.wrapping_sub(self.delay) & mask;
         let delayed = self.delay_line.get(behind).copied().unwrap_or(input);
         self.head = self.head.wrapping_add(1) & mask;
-        let mut next = [0.0; N];
-        for ((row, b), out) in self.a.iter().zip(&self.b).zip(&mut next) {
+        let mut next = [L::splat(0.0); N];
+        for ((row, &b), out) in self.a.iter().zip(&self.b).zip(&mut next) {
             *out = row
                 .iter()
                 .zip(&self.state)
-                .fold(b * delayed, |acc, (a, x)| acc + a * x);
+                .fold(L::splat(b) * delayed, |acc, (&a, &x)| acc + L::splat(a) * x);
         }
         self.state = next;
     }
 
     /// Back to rest.
     pub fn reset(&mut self) {
-        self.state = [0.0; N];
-        self.delay_line = [0.0; D];
+        self.state = [L::splat(0.0); N];
+        self.delay_line = [L::splat(0.0); D];
         self.head = 0;
     }
 

@@ -1,8 +1,9 @@
 //! Stability maps over the paper's grids (SPEC §8.3), computed in parallel.
 
 use super::{ClosedLoop, Scratch, heuristic_unstable};
-use crate::{Case, PAPER_RANGES, Simulator};
+use crate::{Case, F32x8, LaneOutcome, PAPER_RANGES, Simulator};
 use pid_core::Gains;
+use pid_core::Lane;
 use rayon::prelude::*;
 
 /// A grid point: the gains of one episode.
@@ -89,24 +90,42 @@ impl StabilityMap {
         let closed_loop = ClosedLoop::new(sim.discrete_model());
         let setpoint = sim.setup().test.setpoint;
         let points = grid(case, step)
-            .into_par_iter()
+            .par_chunks(F32x8::LANES)
             .map_init(
                 || (sim.clone(), Scratch::default()),
-                |(sim, scratch), gains| {
-                    let outcome = sim.unsupervised_outcome(gains);
-                    PointResult {
-                        gains,
-                        mse: outcome.mse(),
-                        max_y: outcome.max_y,
-                        heuristic_unstable: heuristic_unstable(
-                            outcome.mse(),
-                            outcome.max_y,
-                            setpoint,
-                        ),
-                        exact_unstable: closed_loop.is_unstable_with(gains, scratch),
-                    }
+                |(sim, scratch), chunk| {
+                    // Eight grid points per SIMD batch; one at a time when the
+                    // setup cannot batch (noise, a gain set that overflows).
+                    let outcomes = sim.unsupervised_lanes::<F32x8>(chunk).unwrap_or_else(|| {
+                        chunk
+                            .iter()
+                            .map(|&gains| {
+                                let outcome = sim.unsupervised_outcome(gains);
+                                LaneOutcome {
+                                    mse: outcome.mse(),
+                                    max_y: outcome.max_y,
+                                }
+                            })
+                            .collect()
+                    });
+                    chunk
+                        .iter()
+                        .zip(outcomes)
+                        .map(|(&gains, outcome)| PointResult {
+                            gains,
+                            mse: outcome.mse,
+                            max_y: outcome.max_y,
+                            heuristic_unstable: heuristic_unstable(
+                                outcome.mse,
+                                outcome.max_y,
+                                setpoint,
+                            ),
+                            exact_unstable: closed_loop.is_unstable_with(gains, scratch),
+                        })
+                        .collect::<Vec<_>>()
                 },
             )
+            .flatten()
             .collect();
         Self { case, step, points }
     }

@@ -1,8 +1,10 @@
-//! One 200-sample episode of the paper's loop, and the full Case 2 map.
+//! One 200-sample episode of the paper's loop; eight of them one at a time
+//! against one SIMD batch of eight (the map's unit of work); the full Case 2
+//! map.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use sim::stability::StabilityMap;
-use sim::{Case, LoopSetup, Simulator, paper_baseline};
+use sim::stability::{StabilityMap, grid};
+use sim::{Case, F32x8, LoopSetup, Simulator, paper_baseline};
 use std::hint::black_box;
 
 fn episode(c: &mut Criterion) {
@@ -13,6 +15,18 @@ fn episode(c: &mut Criterion) {
     });
     group.bench_function("recorded_200_samples", |b| {
         b.iter(|| black_box(sim.episode(black_box(paper_baseline()))));
+    });
+    // Eight neighbouring Case 2 grid points, as the map batches them.
+    let eight: Vec<_> = grid(Case::Two, 0.2).into_iter().skip(80_000).take(8).collect();
+    group.bench_function("eight_one_at_a_time", |b| {
+        b.iter(|| {
+            for &gains in &eight {
+                black_box(sim.unsupervised_outcome(black_box(gains)));
+            }
+        });
+    });
+    group.bench_function("eight_in_simd_lanes", |b| {
+        b.iter(|| black_box(sim.unsupervised_lanes::<F32x8>(black_box(&eight))));
     });
     group.finish();
 }

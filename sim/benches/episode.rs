@@ -17,7 +17,11 @@ fn episode(c: &mut Criterion) {
         b.iter(|| black_box(sim.episode(black_box(paper_baseline()))));
     });
     // Eight neighbouring Case 2 grid points, as the map batches them.
-    let eight: Vec<_> = grid(Case::Two, 0.2).into_iter().skip(80_000).take(8).collect();
+    let eight: Vec<_> = grid(Case::Two, 0.2)
+        .into_iter()
+        .skip(80_000)
+        .take(8)
+        .collect();
     group.bench_function("eight_one_at_a_time", |b| {
         b.iter(|| {
             for &gains in &eight {

@@ -85,7 +85,7 @@ pub(crate) struct Step<L: Lane> {
 /// The conditions a sample runs under. `fresh` and `rebase` are per lane (a
 /// fault restarts one lane's derivative); manual mode is the operator's, for
 /// every lane at once.
-pub(crate) struct Conditions<L: Lane> {
+pub(crate) struct SampleConditions<L: Lane> {
     /// No previous measurement: `D` takes no difference (start, reset, fault).
     pub(crate) fresh: L::Mask,
     /// Set `I` so that the output is unchanged (`I = u_{n−1} − P − D`).
@@ -100,7 +100,7 @@ pub(crate) fn step<L: Lane>(
     coefficients: &Coefficients<L>,
     state: &State<L>,
     config: &PidConfig,
-    conditions: &Conditions<L>,
+    conditions: &SampleConditions<L>,
     setpoint: L,
     measurement: L,
 ) -> Step<L> {

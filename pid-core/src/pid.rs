@@ -120,8 +120,8 @@ impl<'a> Pid<'a> {
     /// assert_eq!(held, u);
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
-    // Always inlined: one call site per loop, and the caller's loop keeps
-    // the state in registers (measured: docs/BENCHMARKS.md, stability map).
+    // Always inlined: the common path is a dozen operations, and a call
+    // would cost as much again.
     #[inline(always)]
     pub fn update(&mut self, setpoint: f32, measurement: f32) -> Result<f32, MeasurementFault> {
         // The common sample — automatic, a previous measurement, no rebase,
@@ -152,11 +152,13 @@ impl<'a> Pid<'a> {
     }
 
     /// Every case of the law ([`law::step`]): saturation, manual mode, a
-    /// rebase of the integral, the first sample, non-finite inputs.
+    /// rebase of the integral, the first sample, non-finite inputs. Out of
+    /// line, so that every caller inlines only the common path (57
+    /// instructions per supervised update on a Cortex-M4, docs/BENCHMARKS.md).
     #[inline(never)]
     fn update_general(&mut self, setpoint: f32, measurement: f32) -> Result<f32, MeasurementFault> {
         let manual = self.conditions.has(Conditions::MANUAL);
-        let conditions = law::Conditions {
+        let conditions = law::SampleConditions {
             fresh: self.conditions.has(Conditions::FRESH_DERIVATIVE),
             rebase: self.conditions.has(Conditions::REBASE_INTEGRAL),
             manual,

@@ -75,7 +75,7 @@ impl<'a, L: Lane> PidLanes<'a, L> {
     /// One sample of every lane.
     #[inline]
     pub fn update(&mut self, setpoint: L, measurement: L) -> LaneUpdate<L> {
-        let conditions = law::Conditions {
+        let conditions = law::SampleConditions {
             fresh: self.fresh,
             rebase: self.rebase,
             manual: false,

@@ -83,8 +83,8 @@ impl<'a> SupervisedPid<'a> {
     /// # Errors
     /// [`MeasurementFault`] for a non-finite setpoint or measurement: the
     /// output holds, and the sample adds nothing to `RR`.
-    // Always inlined: one call site per loop, and the caller's loop keeps
-    // the state in registers (measured: docs/BENCHMARKS.md, stability map).
+    // Always inlined: a few operations on every sample, where a call would
+    // cost as much again (instructions per update: docs/BENCHMARKS.md).
     #[inline(always)]
     pub fn update(&mut self, setpoint: f32, measurement: f32) -> Result<f32, MeasurementFault> {
         if self.supervisor.check_before_control() {

@@ -165,8 +165,8 @@ impl<'a> Supervisor<'a> {
 
     /// Step 2 of SPEC §4, before sample `n`'s control: returns `true` exactly
     /// once per episode, at the first sample whose `RR_{n−1} > λ·R_bmk`.
-    // Always inlined: one call site per loop, and the caller's loop keeps
-    // the state in registers (measured: docs/BENCHMARKS.md, stability map).
+    // Always inlined: a few operations on every sample, where a call would
+    // cost as much again (instructions per update: docs/BENCHMARKS.md).
     #[inline(always)]
     pub fn check_before_control(&mut self) -> bool {
         if self.running_reward > self.active_threshold {
@@ -189,8 +189,8 @@ impl<'a> Supervisor<'a> {
 
     /// Step 4 of SPEC §4: `RR_n = RR_{n−1} + e_n²/T`, and the sample count
     /// moves on.
-    // Always inlined: one call site per loop, and the caller's loop keeps
-    // the state in registers (measured: docs/BENCHMARKS.md, stability map).
+    // Always inlined: a few operations on every sample, where a call would
+    // cost as much again (instructions per update: docs/BENCHMARKS.md).
     #[inline(always)]
     pub fn record_error(&mut self, error: f32) {
         self.running_reward += error * error * self.config.inverse_len;

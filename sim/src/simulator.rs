@@ -315,8 +315,9 @@ impl Simulator {
     /// [`Simulator::unsupervised_outcome`] for up to `L::LANES` gain sets
     /// at once, one per SIMD lane ([`crate::F32x8`]): the same bits per lane,
     /// several times faster. `None` when the setup has measurement noise
-    /// (one noise stream per loop, drawn in its own order) or a gain set
-    /// overflows the discrete law: run those one at a time.
+    /// (one noise stream per loop, drawn in its own order), a gain set
+    /// overflows the discrete law, or `gains` is empty or longer than
+    /// `L::LANES`: run those one at a time.
     pub fn unsupervised_lanes<L: Lane>(&self, gains: &[Gains]) -> Option<Vec<LaneOutcome>> {
         let first = *gains.first()?;
         if self.noise.is_some() || gains.len() > L::LANES {

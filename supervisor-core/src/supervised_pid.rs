@@ -119,7 +119,7 @@ impl<'a> SupervisedPid<'a> {
     /// let mut c = SupervisedPid::new(&pid, &supervisor)?;
     /// let refused = c.load_table(b"not a table", 0.3);
     /// assert!(matches!(refused, Err(LoadError::Table(TableError::TooShort { .. }))));
-    /// assert!(c.update(7.5, 0.0).is_ok()); // on the baseline
+    /// assert!(c.pid().runs(baseline)); // the baseline keeps the loop running
     /// # Ok::<(), Box<dyn core::error::Error>>(())
     /// ```
     pub fn load_table(&mut self, bytes: &[u8], schedule: f32) -> Result<Gains, LoadError> {

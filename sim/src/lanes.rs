@@ -57,11 +57,7 @@ impl Lane for F32x8 {
 
     #[inline(always)]
     fn splat_mask(value: bool) -> f32x8 {
-        if value {
-            f32x8::splat(0.0).simd_eq(f32x8::splat(0.0))
-        } else {
-            f32x8::splat(0.0)
-        }
+        if value { !f32x8::ZERO } else { f32x8::ZERO }
     }
 
     #[inline(always)]

@@ -271,6 +271,9 @@ fn validate_header(
     baseline: Gains,
     supervisor: SupervisorSettings,
 ) -> Result<(), TableError> {
+    // `PidConfig::new`'s test without its finiteness half, which the
+    // callers have done: calling it here costs 18 bytes of a 6-byte flash
+    // margin (measured, docs/BENCHMARKS.md).
     if sample_time <= 0.0 {
         return Err(TableError::InvalidParameter(if sample_time == 0.0 {
             ConfigError::ZeroSampleTime

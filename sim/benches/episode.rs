@@ -3,7 +3,7 @@
 //! map.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use sim::stability::{StabilityMap, grid};
+use sim::stability::{GridSpec, StabilityMap};
 use sim::{Case, F32x8, LoopSetup, Simulator, paper_baseline};
 use std::hint::black_box;
 
@@ -17,7 +17,7 @@ fn episode(c: &mut Criterion) {
         b.iter(|| black_box(sim.episode(black_box(paper_baseline()))));
     });
     // Eight neighbouring Case 2 grid points, as the map batches them.
-    let eight: Vec<_> = grid(Case::Two, 0.2)
+    let eight: Vec<_> = GridSpec::paper().points(Case::Two)
         .into_iter()
         .skip(80_000)
         .take(8)
@@ -40,7 +40,7 @@ fn map(c: &mut Criterion) {
     let mut group = c.benchmark_group("stability_map");
     group.sample_size(10);
     group.bench_function("case2_step_0.2_195075_points", |b| {
-        b.iter(|| black_box(StabilityMap::compute(&sim, Case::Two, 0.2)));
+        b.iter(|| black_box(StabilityMap::compute(&sim, Case::Two, &GridSpec::paper())));
     });
     group.finish();
 }

@@ -19,7 +19,8 @@ pub struct Metrics {
     pub ise: f64,
     /// `Σ|e|`.
     pub iae: f64,
-    /// `max y` above the setpoint, in % of the step; 0 without overshoot.
+    /// How far `y` goes past the setpoint in the step's direction, in % of
+    /// the step; 0 without overshoot.
     pub overshoot_pct: f64,
     /// First time (s) after which `y` stays within 2 % of the step around
     /// the setpoint; `None` when it is outside at the end.
@@ -31,6 +32,8 @@ pub struct Metrics {
     pub peak_abs_u: f32,
     /// `max y`.
     pub max_y: f32,
+    /// `min y`.
+    pub min_y: f32,
 }
 
 impl Metrics {
@@ -56,14 +59,21 @@ impl Metrics {
         let mut ise = 0.0;
         let mut iae = 0.0;
         let mut max_y = f32::NEG_INFINITY;
+        let mut min_y = f32::INFINITY;
         for &v in y {
             let e = r - f64::from(v);
             ise += e * e;
             iae += e.abs();
             max_y = max_y.max(v);
+            min_y = min_y.min(v);
         }
         let overshoot_pct = if step > 0.0 {
-            (100.0 * (f64::from(max_y) - r) / step).max(0.0)
+            let past = if r >= start {
+                f64::from(max_y) - r
+            } else {
+                r - f64::from(min_y)
+            };
+            (100.0 * past / step).max(0.0)
         } else {
             0.0
         };
@@ -96,13 +106,20 @@ impl Metrics {
             rise_time,
             peak_abs_u: u.iter().fold(0.0f32, |m, v| m.max(v.abs())),
             max_y,
+            min_y,
         }
     }
 
-    /// The paper's stability heuristic (SPEC §8.3): unstable when
-    /// `MSE > 15` and the response overshoots.
-    pub fn heuristic_unstable(&self, setpoint: f32) -> bool {
-        crate::stability::heuristic_unstable(self.mse, self.max_y, setpoint)
+    /// The peak of `y` in the direction of `setpoint` (from rest at 0):
+    /// `max y` for a positive setpoint, `−min y` for a negative one.
+    pub fn peak(&self, setpoint: f32) -> f32 {
+        if setpoint < 0.0 { -self.min_y } else { self.max_y }
+    }
+
+    /// The stability heuristic ([`crate::stability::heuristic_unstable`])
+    /// with `threshold` as its cost bound.
+    pub fn heuristic_unstable(&self, setpoint: f32, threshold: f32) -> bool {
+        crate::stability::heuristic_unstable(self.mse, self.peak(setpoint), setpoint, threshold)
     }
 }
 

@@ -4,7 +4,7 @@
 //! [`crate::Simulator`] episode, so a lane's MSE and `max y` are the bits
 //! the scalar episode gives (tested in `tests/lanes.rs`).
 
-use crate::{DiscretePlant, LoadDisturbance, StepTest};
+use crate::{LoadDisturbance, Plant, StepTest};
 use core::ops::{Add, Mul, Sub};
 use pid_core::{Lane, PidLanes};
 use wide::f32x8;
@@ -102,15 +102,15 @@ pub struct LaneOutcome {
     /// The episode's MSE: `RR` accumulated as the supervisor does,
     /// `Σ e²·(1/T)` over the finite samples.
     pub mse: f32,
-    /// `max y`.
-    pub max_y: f32,
+    /// The peak of `y` in the step's direction ([`crate::Outcome::peak`]).
+    pub peak: f32,
 }
 
 /// [`crate::run_step_test`] for `L::LANES` loops at once, supervisor off:
-/// per sample `y_n` is measured, the law runs, `RR` and `max y` move on, the
+/// per sample `y_n` is measured, the law runs, `RR` and the peak move on, the
 /// plant advances with `u_n` (plus the disturbance).
-pub(crate) fn run_step_tests<L: Lane, const N: usize, const D: usize>(
-    plant: &mut DiscretePlant<N, D, L>,
+pub(crate) fn run_step_tests<L: Lane, P: Plant<L>>(
+    plant: &mut P,
     controller: &mut PidLanes<'_, L>,
     test: StepTest,
     disturbance: Option<LoadDisturbance>,
@@ -121,7 +121,8 @@ pub(crate) fn run_step_tests<L: Lane, const N: usize, const D: usize>(
     #[allow(clippy::cast_precision_loss)] // T ≤ 2^24 in any real episode
     let inverse_len = L::splat(1.0 / test.samples as f32);
     let mut running_reward = L::splat(0.0);
-    let mut max_y = L::splat(f32::NEG_INFINITY);
+    let toward = L::splat(if test.setpoint < 0.0 { -1.0 } else { 1.0 });
+    let mut peak = L::splat(f32::NEG_INFINITY);
     for n in 0..test.samples {
         // `+ 0`: the scalar loop adds its (zero) noise; the same operation
         // keeps a −0 measurement's bits the same here.
@@ -133,7 +134,8 @@ pub(crate) fn run_step_tests<L: Lane, const N: usize, const D: usize>(
             running_reward,
             running_reward + error * error * inverse_len,
         );
-        max_y = L::select(measured.gt(max_y), measured, max_y);
+        let toward_y = toward * measured;
+        peak = L::select(toward_y.gt(peak), toward_y, peak);
         let u = update.output;
         plant.step(if n >= load_from {
             u + L::splat(load)
@@ -141,5 +143,5 @@ pub(crate) fn run_step_tests<L: Lane, const N: usize, const D: usize>(
             u
         });
     }
-    (running_reward, max_y)
+    (running_reward, peak)
 }

@@ -21,9 +21,15 @@
 mod plant;
 mod step_test;
 
-pub use plant::{DiscretePlant, PlantError};
+pub mod paper;
+
+pub use plant::{DiscretePlant, Plant, PlantError};
 pub use step_test::{LoadDisturbance, StepTest, run_step_test};
 
+#[cfg(feature = "std")]
+mod case;
+#[cfg(feature = "std")]
+mod design;
 #[cfg(feature = "std")]
 mod episode;
 #[cfg(feature = "std")]
@@ -32,8 +38,6 @@ mod lanes;
 mod optimum;
 #[cfg(feature = "std")]
 mod rules;
-#[cfg(feature = "std")]
-mod setup;
 #[cfg(feature = "std")]
 mod simulator;
 #[cfg(feature = "std")]
@@ -46,10 +50,17 @@ pub use lanes::{F32x8, LaneOutcome};
 #[cfg(feature = "std")]
 pub use optimum::{Optimum, refine_optimum};
 #[cfg(feature = "std")]
-pub use plant::{DiscreteModel, ModelError, PlantModel};
+pub use case::Case;
 #[cfg(feature = "std")]
-pub use rules::{RULE_NAMES, Sopdt, classical_rules, gain_schedule};
+pub use design::{DesignError, Derivation, Reduction, derive_baseline};
 #[cfg(feature = "std")]
-pub use setup::{Case, PAPER_BASELINE, PAPER_BENCHMARK, PAPER_RANGES, paper_baseline};
+pub use paper::{PAPER_RANGES, gain_schedule, paper_baseline, paper_limits};
+pub use paper::{PAPER_BASELINE, PAPER_BENCHMARK};
 #[cfg(feature = "std")]
-pub use simulator::{Benchmark, HostPlant, LoopSetup, Noise, Outcome, SetupError, Simulator};
+pub use plant::{
+    DiscreteModel, DynamicPlant, MAX_DELAY_SAMPLES, MAX_ORDER, ModelError, PlantModel,
+};
+#[cfg(feature = "std")]
+pub use rules::{RULE_NAMES, Sopdt, classical_rules};
+#[cfg(feature = "std")]
+pub use simulator::{Benchmark, Direction, LoopSetup, Noise, Outcome, SetupError, Simulator};

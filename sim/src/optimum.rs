@@ -1,7 +1,8 @@
 //! The global optimum within the ranges: the best grid point, refined by
 //! Nelder–Mead (argmin) on the episode's MSE.
 
-use crate::{Case, PAPER_RANGES, Simulator};
+use crate::stability::GridSpec;
+use crate::{Case, Simulator};
 use argmin::core::{CostFunction, Error, Executor};
 use argmin::solver::neldermead::NelderMead;
 use pid_core::Gains;
@@ -19,13 +20,14 @@ pub struct Optimum {
 struct Problem {
     sim: RefCell<Simulator>,
     case: Case,
+    grid: GridSpec,
 }
 
 impl Problem {
     /// Projects a parameter vector into the ranges, so that the simplex may
     /// step outside and still be scored by a real episode.
     fn gains(&self, p: &[f64]) -> Gains {
-        let r = PAPER_RANGES;
+        let r = self.grid.ranges;
         let clamp = |i: usize, lo: f32, hi: f32| p.get(i).map_or(lo, |&v| (v as f32).clamp(lo, hi));
         let (kp, ti, td) = (
             clamp(0, r.kp.min, r.kp.max),
@@ -52,21 +54,24 @@ impl CostFunction for Problem {
 }
 
 /// Refines `start` (e.g. the best grid point) to the local optimum of MSE
-/// within the ranges; returns `start` itself if nothing better is found.
+/// within the grid's ranges; returns `start` itself if nothing better is
+/// found. The first simplex steps one grid step along each axis, towards
+/// the middle of its range.
 ///
 /// ```
-/// use sim::{Case, LoopSetup, Simulator, refine_optimum};
+/// use sim::{Case, LoopSetup, Simulator, refine_optimum, stability::GridSpec};
 /// let sim = Simulator::new(LoopSetup::paper(Case::Two))?;
 /// let start = pid_core::Gains::new(3.0, 12.0, 4.0)?;
-/// let best = refine_optimum(&sim, Case::Two, start);
+/// let best = refine_optimum(&sim, Case::Two, &GridSpec::paper(), start);
 /// let mut check = sim.clone();
 /// assert!(best.mse <= check.unsupervised_outcome(start).mse());
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-pub fn refine_optimum(sim: &Simulator, case: Case, start: Gains) -> Optimum {
+pub fn refine_optimum(sim: &Simulator, case: Case, grid: &GridSpec, start: Gains) -> Optimum {
     let problem = Problem {
         sim: RefCell::new(sim.clone()),
         case,
+        grid: *grid,
     };
     let start_mse = problem.mse(start);
     let x0: Vec<f64> = [start.kp(), start.ti(), start.td()]
@@ -74,11 +79,15 @@ pub fn refine_optimum(sim: &Simulator, case: Case, start: Gains) -> Optimum {
         .take(case.dims())
         .map(|&v| f64::from(v))
         .collect();
-    // Initial simplex: the start and one grid step along each axis, inwards.
+    let r = grid.ranges;
+    let middles = [r.kp, r.ti, r.td].map(|a| f64::from(a.min + (a.max - a.min) / 2.0));
     let mut simplex = vec![x0.clone()];
-    for i in 0..x0.len() {
+    for (i, (&step, middle)) in grid.steps.iter().zip(middles).enumerate().take(x0.len()) {
         let mut vertex = x0.clone();
-        vertex[i] += if vertex[i] > 5.0 { -0.2 } else { 0.2 };
+        // The step as written (0.2, not f32's 0.2000000030): its shortest
+        // decimal form read as f64.
+        let step: f64 = step.to_string().parse().unwrap_or(f64::from(step));
+        vertex[i] += if vertex[i] > middle { -step } else { step };
         simplex.push(vertex);
     }
     let refined = NelderMead::new(simplex)

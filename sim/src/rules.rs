@@ -1,10 +1,8 @@
-//! Classical PID tuning rules for SOPDT plants (SPEC §8.4) and the
-//! gain-scheduled comparator of SPEC §8.5.
+//! Classical PID tuning rules for SOPDT plants (the paper's Table 3, plus
+//! Ziegler–Nichols and SIMC).
 
-use crate::{PAPER_BENCHMARK, PAPER_RANGES, PlantModel, paper_baseline};
-use pid_core::{
-    ConfigError, GainTable, Gains, OutputLimits, SupervisorSettings, TableEntry, TableError,
-};
+use crate::PlantModel;
+use pid_core::{ConfigError, Gains};
 
 /// `K e^(−θ s)/(τ s + 1)²`: the critically damped SOPDT the rules take.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -18,13 +16,6 @@ pub struct Sopdt {
 }
 
 impl Sopdt {
-    /// The paper's plant: `K = 0.3`, `τ = 5`, `θ = 10`.
-    pub const PAPER: Self = Self {
-        gain: 0.3,
-        tau: 5.0,
-        dead_time: 10.0,
-    };
-
     /// From a second-order model `K/(a2 s² + a1 s + 1)`, with `τ = √a2`.
     /// The rules assume a double pole (`a1 = 2√a2`); for another damping
     /// `τ = √a2` is the natural time scale they are applied with.
@@ -136,39 +127,4 @@ pub fn classical_rules(plant: &Sopdt) -> Result<Vec<(&'static str, Gains)>, Conf
         .zip(all)
         .map(|(&name, [kp, ti, td])| Ok((name, Gains::new(kp as f32, ti as f32, td as f32)?)))
         .collect()
-}
-
-/// The gain-scheduled comparator of SPEC §8.5: IMC-MAC designs at `K = 0.3`
-/// and `K = 0.6` (`[2.87, 12.92, 3.99]` and `[1.44, 12.92, 3.99]`),
-/// interpolated linearly in the true `K` by the core's own [`GainTable`].
-///
-/// ```
-/// let table = sim::gain_schedule(&sim::Sopdt::PAPER, sim::Case::Two.limits())?;
-/// let g = table.gains_at(0.45)?;
-/// assert!((g.kp() - (2.870 + 1.435) / 2.0).abs() < 1e-3);
-/// # Ok::<(), Box<dyn std::error::Error>>(())
-/// ```
-///
-/// # Errors
-/// The designs fall outside the paper's ranges.
-pub fn gain_schedule(plant: &Sopdt, limits: OutputLimits) -> Result<GainTable<2>, TableError> {
-    let design = |gain: f64| -> Result<TableEntry, TableError> {
-        let [kp, ti, td] = Sopdt { gain, ..*plant }.imc_mac();
-        Ok(TableEntry {
-            schedule: gain as f32,
-            gains: Gains::new(kp as f32, ti as f32, td as f32)?,
-        })
-    };
-    GainTable::new(
-        1.0,
-        limits,
-        PAPER_RANGES,
-        paper_baseline(),
-        SupervisorSettings {
-            benchmark_mse: PAPER_BENCHMARK,
-            lambda: 1.0,
-            episode_len: 200,
-        },
-        &[design(0.3)?, design(0.6)?],
-    )
 }

@@ -3,8 +3,8 @@
 
 use crate::lanes::{LaneOutcome, run_step_tests};
 use crate::{
-    Case, DiscreteModel, DiscretePlant, Episode, LoadDisturbance, Metrics, ModelError,
-    PAPER_BENCHMARK, PlantModel, StepTest, paper_baseline, run_step_test,
+    DiscreteModel, DynamicPlant, Episode, LoadDisturbance, Metrics, ModelError, PlantModel,
+    StepTest, run_step_test,
 };
 use pid_core::{ConfigError, Gains, Lane, OutputLimits, PidConfig, PidLanes};
 use rand::SeedableRng;
@@ -13,18 +13,35 @@ use rand_pcg::Pcg64Mcg;
 use std::fmt;
 use supervisor_core::{EpisodeRecord, SupervisedPid, SupervisorConfig, SupervisorError};
 
-/// The plant the host simulator steps: order ≤ 2 (SOPDT, FOPDT, any
-/// strictly proper second-order rational), delay ≤ 128 samples. Higher
-/// orders can use [`DiscretePlant`] and [`run_step_test`] directly.
-pub type HostPlant = DiscretePlant<2, 128>;
-
-/// Where the supervisor's benchmark `R_bmk` comes from (SPEC §5).
+/// Where the supervisor's benchmark `R_bmk` comes from (docs/SEMANTICS.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Benchmark {
     /// A given MSE (the paper: 15).
     Fixed(f32),
-    /// The MSE of one baseline episode without supervision.
-    Auto,
+    /// This multiple of the MSE of one baseline episode without
+    /// supervision (1: the episode's own MSE).
+    BaselineTimes(f32),
+}
+
+/// Which way the controller acts (docs/SEMANTICS.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Direction {
+    /// `u` rises when `y` is below the setpoint: plants of positive gain.
+    Direct,
+    /// `u` rises when `y` is above the setpoint: plants of negative gain.
+    /// The controller sees `−r` and `−y`, so its gains stay `≥ 0`.
+    Reverse,
+}
+
+impl Direction {
+    /// `+1` or `−1`: what the controller's view of `r` and `y` is
+    /// multiplied by.
+    pub fn sign(self) -> f32 {
+        match self {
+            Self::Direct => 1.0,
+            Self::Reverse => -1.0,
+        }
+    }
 }
 
 /// Gaussian measurement noise, seeded.
@@ -47,6 +64,8 @@ pub struct LoopSetup {
     pub test: StepTest,
     /// Actuator limits.
     pub limits: OutputLimits,
+    /// Controller action.
+    pub direction: Direction,
     /// Baseline gains of the supervisor.
     pub baseline: Gains,
     /// `R_bmk`.
@@ -59,26 +78,6 @@ pub struct LoopSetup {
     pub noise: Option<Noise>,
     /// Load disturbance, if any.
     pub disturbance: Option<LoadDisturbance>,
-}
-
-impl LoopSetup {
-    /// The paper's loop for `case`: its plant, `Δt = 1 s`, `r = 7.5`,
-    /// `T = 200`, the case's limits, its baseline, `R_bmk = 15`, `λ = 1`,
-    /// supervisor on, no noise, no disturbance.
-    pub fn paper(case: Case) -> Self {
-        Self {
-            model: PlantModel::paper(),
-            sample_time: 1.0,
-            test: StepTest::PAPER,
-            limits: case.limits(),
-            baseline: paper_baseline(),
-            benchmark: Benchmark::Fixed(PAPER_BENCHMARK),
-            lambda: 1.0,
-            supervised: true,
-            noise: None,
-            disturbance: None,
-        }
-    }
 }
 
 /// A loop that cannot be built.
@@ -134,8 +133,9 @@ pub struct Outcome {
     pub explored: Gains,
     /// Gains in force at the end: the baseline once switched.
     pub implemented: Gains,
-    /// `max y`.
-    pub max_y: f32,
+    /// The peak of `y` in the step's direction: `max y` for a positive
+    /// setpoint, `−min y` for a negative one.
+    pub peak: f32,
 }
 
 impl Outcome {
@@ -158,8 +158,11 @@ impl Outcome {
 #[derive(Clone, Debug)]
 pub struct Simulator {
     setup: LoopSetup,
+    /// The plant as the controller sees it (negated for reverse action).
     discrete: DiscreteModel,
-    plant: HostPlant,
+    plant: DynamicPlant,
+    /// The step test as the controller sees it.
+    test: StepTest,
     pid: PidConfig,
     supervisor: SupervisorConfig,
     benchmark_mse: f32,
@@ -173,12 +176,12 @@ impl Simulator {
     /// # Errors
     /// [`SetupError`] naming the part that is wrong.
     pub fn new(setup: LoopSetup) -> Result<Self, SetupError> {
-        let discrete = setup.model.discretize(setup.sample_time)?;
-        let plant = discrete.plant().map_err(ModelError::from)?;
+        let discrete = seen_model(&setup)?;
+        let plant = discrete.dynamic_plant().map_err(ModelError::from)?;
         let pid = PidConfig::new(setup.limits, setup.sample_time as f32)?;
         let placeholder_benchmark = match setup.benchmark {
             Benchmark::Fixed(value) => value,
-            Benchmark::Auto => 1.0,
+            Benchmark::BaselineTimes(_) => 1.0,
         };
         let supervisor = SupervisorConfig::new(
             setup.baseline,
@@ -195,6 +198,10 @@ impl Simulator {
         };
         // The baseline's coefficients, checked once: `run` relies on it.
         SupervisedPid::new(&pid, &supervisor)?;
+        let test = StepTest {
+            setpoint: setup.direction.sign() * setup.test.setpoint,
+            ..setup.test
+        };
         let mut sim = Self {
             pid,
             supervisor,
@@ -202,15 +209,17 @@ impl Simulator {
             setup,
             discrete,
             plant,
+            test,
             noise,
         };
-        if sim.setup.benchmark == Benchmark::Auto {
+        if let Benchmark::BaselineTimes(factor) = sim.setup.benchmark {
             let mse = sim
                 .run(sim.setup.baseline, false, |_, _, _| {})
                 .record
                 .running_reward;
-            sim.supervisor = sim.supervisor.with_benchmark(mse)?;
-            sim.benchmark_mse = mse;
+            let benchmark = factor * mse;
+            sim.supervisor = sim.supervisor.with_benchmark(benchmark)?;
+            sim.benchmark_mse = benchmark;
         }
         Ok(sim)
     }
@@ -219,7 +228,7 @@ impl Simulator {
         &mut self,
         gains: Gains,
         supervised: bool,
-        observe: impl FnMut(u32, f32, f32),
+        mut observe: impl FnMut(u32, f32, f32),
     ) -> Outcome {
         let Ok(mut controller) = SupervisedPid::new(&self.pid, &self.supervisor) else {
             unreachable!("the baseline was checked in Simulator::new");
@@ -231,34 +240,34 @@ impl Simulator {
             Ok(()) => gains,
             Err(_) => self.setup.baseline,
         };
-        let mut max_y = f32::NEG_INFINITY;
-        let mut observe = observe;
+        // The loop sees σ·y against σ·r; what is observed and the peak are
+        // in the user's units (σ² = 1 exactly).
+        let sign = self.setup.direction.sign();
+        let toward = if self.test.setpoint < 0.0 { -1.0 } else { 1.0 };
+        let mut peak = f32::NEG_INFINITY;
+        let mut observe = |n: u32, seen_y: f32, u: f32| {
+            let toward_y = toward * seen_y;
+            if toward_y > peak {
+                peak = toward_y;
+            }
+            observe(n, sign * seen_y, u);
+        };
         let record = match &mut self.noise {
             None => run_step_test(
                 &mut self.plant,
                 &mut controller,
-                self.setup.test,
+                self.test,
                 self.setup.disturbance,
                 || 0.0,
-                |n, y, u| {
-                    if y > max_y {
-                        max_y = y;
-                    }
-                    observe(n, y, u);
-                },
+                &mut observe,
             ),
             Some((rng, normal)) => run_step_test(
                 &mut self.plant,
                 &mut controller,
-                self.setup.test,
+                self.test,
                 self.setup.disturbance,
                 || normal.sample(rng),
-                |n, y, u| {
-                    if y > max_y {
-                        max_y = y;
-                    }
-                    observe(n, y, u);
-                },
+                &mut observe,
             ),
         };
         let implemented = if record.switched_at.is_some() {
@@ -270,7 +279,7 @@ impl Simulator {
             record,
             explored,
             implemented,
-            max_y,
+            peak,
         }
     }
 
@@ -325,19 +334,14 @@ impl Simulator {
         }
         let lane_gains = |i: usize| gains.get(i).copied().unwrap_or(first);
         let mut controller = PidLanes::<L>::new(&self.pid, lane_gains).ok()?;
-        let (a, b, c) = self.plant.matrices();
-        let mut plant = DiscretePlant::<2, 128, L>::new(*a, *b, *c, self.plant.delay()).ok()?;
-        let (mse, max_y) = run_step_tests(
-            &mut plant,
-            &mut controller,
-            self.setup.test,
-            self.setup.disturbance,
-        );
+        let mut plant = self.plant.with_lanes::<L>();
+        let (mse, peak) =
+            run_step_tests(&mut plant, &mut controller, self.test, self.setup.disturbance);
         Some(
             (0..gains.len())
                 .map(|i| LaneOutcome {
                     mse: mse.lane(i),
-                    max_y: max_y.lane(i),
+                    peak: peak.lane(i),
                 })
                 .collect(),
         )
@@ -349,12 +353,12 @@ impl Simulator {
     /// # Errors
     /// A non-finite factor.
     pub fn set_gain_factor(&mut self, factor: f64) -> Result<(), SetupError> {
-        self.discrete = self
-            .setup
-            .model
-            .with_gain_factor(factor)?
-            .discretize(self.setup.sample_time)?;
-        self.plant = self.discrete.plant().map_err(ModelError::from)?;
+        let scaled = LoopSetup {
+            model: self.setup.model.with_gain_factor(factor)?,
+            ..self.setup.clone()
+        };
+        self.discrete = seen_model(&scaled)?;
+        self.plant = self.discrete.dynamic_plant().map_err(ModelError::from)?;
         Ok(())
     }
 
@@ -368,8 +372,17 @@ impl Simulator {
         &self.setup
     }
 
-    /// The discretised plant in force.
+    /// The discretised plant in force, as the controller sees it: negated
+    /// for reverse action, so that its closed loop is the one that runs.
     pub fn discrete_model(&self) -> &DiscreteModel {
         &self.discrete
     }
+}
+
+fn seen_model(setup: &LoopSetup) -> Result<DiscreteModel, ModelError> {
+    let discrete = setup.model.discretize(setup.sample_time)?;
+    Ok(match setup.direction {
+        Direction::Direct => discrete,
+        Direction::Reverse => discrete.negated(),
+    })
 }

@@ -1,7 +1,7 @@
 //! One episode of SPEC §4 — a closed-loop step test — driving the real
 //! `SupervisedPid`. `no_std`: firmware runs this same loop.
 
-use crate::DiscretePlant;
+use crate::Plant;
 use supervisor_core::{EpisodeRecord, SupervisedPid};
 
 /// The step test: constant setpoint for `samples` samples.
@@ -11,14 +11,6 @@ pub struct StepTest {
     pub setpoint: f32,
     /// Episode length `T` (the paper: 200).
     pub samples: u32,
-}
-
-impl StepTest {
-    /// The paper's step test: `r = 7.5`, `T = 200`.
-    pub const PAPER: Self = Self {
-        setpoint: 7.5,
-        samples: 200,
-    };
 }
 
 /// A step of `magnitude` added to the plant input from sample `start` on.
@@ -55,8 +47,8 @@ pub struct LoadDisturbance {
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
 #[inline]
-pub fn run_step_test<const N: usize, const D: usize>(
-    plant: &mut DiscretePlant<N, D>,
+pub fn run_step_test<P: Plant>(
+    plant: &mut P,
     controller: &mut SupervisedPid<'_>,
     test: StepTest,
     disturbance: Option<LoadDisturbance>,

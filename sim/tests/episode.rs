@@ -82,13 +82,13 @@ fn the_supervisor_catches_an_unstable_proposal() {
     // Same loop until the switch, then the baseline takes over.
     assert_eq!(caught.y[..=at as usize], wild.y[..=at as usize]);
     assert!(caught.metrics.mse < wild.metrics.mse);
-    assert!(wild.metrics.heuristic_unstable(7.5));
+    assert!(wild.metrics.heuristic_unstable(7.5, 15.0));
 }
 
 #[test]
 fn auto_benchmark_is_the_baseline_mse() {
     let sim = Simulator::new(LoopSetup {
-        benchmark: Benchmark::Auto,
+        benchmark: Benchmark::BaselineTimes(1.0),
         ..LoopSetup::paper(Case::One)
     })
     .unwrap();

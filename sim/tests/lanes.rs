@@ -2,7 +2,7 @@
 //! the same bits, lane by lane.
 
 use pid_core::Gains;
-use sim::stability::grid;
+use sim::stability::GridSpec;
 use sim::{Case, F32x8, LoadDisturbance, LoopSetup, Noise, Simulator};
 
 fn assert_lanes_match(sim: &mut Simulator, points: &[Gains]) {
@@ -12,8 +12,8 @@ fn assert_lanes_match(sim: &mut Simulator, points: &[Gains]) {
         for (&gains, lane) in chunk.iter().zip(lanes) {
             let one = sim.unsupervised_outcome(gains);
             assert_eq!(
-                (lane.mse.to_bits(), lane.max_y.to_bits()),
-                (one.mse().to_bits(), one.max_y.to_bits()),
+                (lane.mse.to_bits(), lane.peak.to_bits()),
+                (one.mse().to_bits(), one.peak.to_bits()),
                 "{gains:?}"
             );
         }
@@ -23,13 +23,13 @@ fn assert_lanes_match(sim: &mut Simulator, points: &[Gains]) {
 #[test]
 fn case_one_grid_batches_give_the_scalar_bits() {
     let mut sim = Simulator::new(LoopSetup::paper(Case::One)).unwrap();
-    assert_lanes_match(&mut sim, &grid(Case::One, 0.2));
+    assert_lanes_match(&mut sim, &GridSpec::paper().points(Case::One));
 }
 
 #[test]
 fn case_two_grid_batches_give_the_scalar_bits() {
     let mut sim = Simulator::new(LoopSetup::paper(Case::Two)).unwrap();
-    let points = grid(Case::Two, 0.2);
+    let points = GridSpec::paper().points(Case::Two);
     assert_eq!(points.len(), 195_075);
     assert_lanes_match(&mut sim, &points);
 }
@@ -42,7 +42,7 @@ fn a_load_disturbance_batches_too() {
         magnitude: -5.0,
     });
     let mut sim = Simulator::new(setup).unwrap();
-    let points: Vec<Gains> = grid(Case::Two, 0.2).into_iter().step_by(1009).collect();
+    let points: Vec<Gains> = GridSpec::paper().points(Case::Two).into_iter().step_by(1009).collect();
     assert_lanes_match(&mut sim, &points);
 }
 

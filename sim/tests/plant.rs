@@ -1,6 +1,6 @@
 //! Discretisation against closed-form values, and model validation.
 
-use sim::{DiscretePlant, ModelError, PlantError, PlantModel};
+use sim::{DiscretePlant, DynamicPlant, ModelError, Plant, PlantError, PlantModel};
 
 #[test]
 fn first_order_zoh_is_exact() {
@@ -97,10 +97,6 @@ fn bad_models_are_refused_with_a_reason() {
         Err(ModelError::Negative("dead time"))
     );
     let m = PlantModel::fopdt(1.0, 1.0, 2.5).unwrap();
-    assert_eq!(
-        m.discretize(1.0),
-        Err(ModelError::FractionalDelay { samples: 2.5 })
-    );
     assert_eq!(m.discretize(0.0), Err(ModelError::NonPositiveSampleTime));
     assert_eq!(m.discretize(-1.0), Err(ModelError::NonPositiveSampleTime));
     assert!(m.discretize(0.5).is_ok());
@@ -128,4 +124,100 @@ fn bad_models_are_refused_with_a_reason() {
             capacity: 2
         })
     ));
+}
+
+/// `K(1 − e^{−(t−θ)/τ})` for `t > θ`: the exact FOPDT step response.
+fn fopdt_step(k: f64, tau: f64, theta: f64, t: f64) -> f64 {
+    if t <= theta {
+        0.0
+    } else {
+        k * (1.0 - (-(t - theta) / tau).exp())
+    }
+}
+
+#[test]
+fn a_fractional_dead_time_is_exact_at_the_samples() {
+    // A step held by the ZOH is a true step, so the sampled response of the
+    // discretised model must equal the continuous one at every sample.
+    for (theta, dt) in [(3.2, 0.5), (2.5, 1.0), (0.3, 1.0), (10.75, 0.5)] {
+        let d = PlantModel::fopdt(2.0, 10.0, theta)
+            .unwrap()
+            .discretize(dt)
+            .unwrap();
+        assert_eq!(d.order(), 2, "θ = {theta}: one state for the early input");
+        let (a, b, c) = (d.a(), d.b(), d.c());
+        let mut x = nalgebra::DVector::<f64>::zeros(2);
+        let mut line = vec![0.0; d.delay()];
+        for n in 0..200 {
+            let y = c.dot(&x);
+            let t = n as f64 * dt;
+            assert!(
+                (y - fopdt_step(2.0, 10.0, theta, t)).abs() < 1e-12,
+                "θ {theta}, Δt {dt}, n {n}: {y}"
+            );
+            line.push(1.0);
+            let delayed = line.remove(0);
+            x = a * &x + b * delayed;
+        }
+    }
+}
+
+#[test]
+fn the_dynamic_plant_gives_the_fixed_plants_bits() {
+    for model in [
+        PlantModel::paper(),
+        PlantModel::fopdt(2.0, 10.0, 3.2).unwrap(),
+        PlantModel::integrating(1.0, 2.0, 1.0).unwrap(),
+    ] {
+        let d = model.discretize(1.0).unwrap();
+        let mut fixed: DiscretePlant<2, 16> = d.plant().unwrap();
+        let mut dynamic: DynamicPlant = d.dynamic_plant().unwrap();
+        for n in 0..300 {
+            assert_eq!(fixed.output().to_bits(), dynamic.output().to_bits(), "n {n}");
+            let u = ((n % 17) as f32 - 8.0) * 0.37;
+            fixed.step(u);
+            dynamic.step(u);
+        }
+    }
+}
+
+#[test]
+fn long_delays_and_high_orders_run_on_the_host() {
+    // (1 − s)/(s + 1)^8 with 1500 samples of dead time.
+    let den = [1.0, 8.0, 28.0, 56.0, 70.0, 56.0, 28.0, 8.0, 1.0];
+    let model = PlantModel::rational(&[-1.0, 1.0], &den, 1500.0).unwrap();
+    let mut plant = model.discretize(1.0).unwrap().dynamic_plant().unwrap();
+    let mut y = Vec::new();
+    for _ in 0..1600 {
+        y.push(plant.output());
+        plant.step(1.0);
+    }
+    assert!(y[..1501].iter().all(|&v| v == 0.0));
+    // The non-minimum-phase zero: the response starts the wrong way.
+    assert!(y[1503] < 0.0);
+    assert!((y[1599] - 1.0).abs() < 0.1, "{}", y[1599]);
+    assert_eq!(
+        PlantModel::rational(&[1.0], &[1.0; 18], 0.0),
+        Err(ModelError::OrderTooHigh { order: 17 })
+    );
+}
+
+#[test]
+fn plant_kinds_build_the_expected_polynomials() {
+    let s = PlantModel::oscillatory(2.0, 0.5, 0.2, 1.0).unwrap();
+    assert_eq!(s.denominator(), &[4.0, 0.8, 1.0]);
+    assert_eq!(s.static_gain(), 2.0);
+    let i = PlantModel::integrating(1.0, 2.0, 1.0).unwrap();
+    assert_eq!((i.denominator(), i.integrators()), (&[2.0, 1.0, 0.0][..], 1));
+    assert_eq!(PlantModel::integrating(1.0, 0.0, 0.0).unwrap().denominator(), &[1.0, 0.0]);
+    assert_eq!(PlantModel::fopdt(-2.0, 1.0, 0.0).unwrap().low_frequency_sign(), -1.0);
+    assert!(PlantModel::rational(&[1.0], &[1.0, -1.0], 0.0).unwrap().poles()[0].re > 0.0);
+    assert_eq!(
+        PlantModel::rational(&[0.0], &[1.0, 1.0], 0.0),
+        Err(ModelError::ZeroGain)
+    );
+    assert_eq!(
+        PlantModel::sopdt(1.0, 0.0, 1.0, 0.0),
+        Err(ModelError::Negative("time constant"))
+    );
 }

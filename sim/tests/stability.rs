@@ -2,7 +2,7 @@
 //! the paper's digits.
 
 use pid_core::Gains;
-use sim::stability::{ClosedLoop, StabilityMap, grid, is_schur_stable, spectral_radius};
+use sim::stability::{ClosedLoop, GridSpec, StabilityMap, is_schur_stable, spectral_radius};
 use sim::{
     Case, LoopSetup, Simulator, Sopdt, classical_rules, gain_schedule, paper_baseline,
     refine_optimum,
@@ -15,8 +15,8 @@ fn paper_loop() -> ClosedLoop {
 #[test]
 fn schur_cohn_agrees_with_the_eigenvalues() {
     let lp = paper_loop();
-    let case1 = grid(Case::One, 0.2);
-    let case2: Vec<Gains> = grid(Case::Two, 0.2).into_iter().step_by(97).collect();
+    let case1 = GridSpec::paper().points(Case::One);
+    let case2: Vec<Gains> = GridSpec::paper().points(Case::Two).into_iter().step_by(97).collect();
     let mut unstable = 0;
     for gains in case1.iter().chain(&case2) {
         let poly = lp.characteristic_polynomial(*gains);
@@ -49,7 +49,7 @@ fn zero_integral_cancels_the_unobservable_mode() {
 #[test]
 fn case_one_map_reproduces_the_paper_picture() {
     let sim = Simulator::new(LoopSetup::paper(Case::One)).unwrap();
-    let map = StabilityMap::compute(&sim, Case::One, 0.2);
+    let map = StabilityMap::compute(&sim, Case::One, &GridSpec::paper());
     assert_eq!(map.points.len(), 3825);
     let summary = map.summary().unwrap();
     assert!(summary.heuristic_unstable_fraction > 0.3 && summary.heuristic_unstable_fraction < 0.9);
@@ -59,7 +59,7 @@ fn case_one_map_reproduces_the_paper_picture() {
 
     // The optimum lies inside the stable region: it and all its grid
     // neighbours are stable by both criteria.
-    let optimum = refine_optimum(&sim, Case::One, best.gains);
+    let optimum = refine_optimum(&sim, Case::One, &GridSpec::paper(), best.gains);
     assert!(optimum.mse <= best.mse);
     let lp = ClosedLoop::new(sim.discrete_model());
     let rho = lp.spectral_radius(optimum.gains);
@@ -126,7 +126,7 @@ fn rules_reproduce_the_paper_gains() {
 
 #[test]
 fn gain_schedule_interpolates_between_the_two_designs() {
-    let table = gain_schedule(&Sopdt::PAPER, Case::Two.limits()).unwrap();
+    let table = gain_schedule(&Sopdt::PAPER, sim::paper_limits(Case::Two)).unwrap();
     let round2 = |v: f32| (f64::from(v) * 100.0).round() / 100.0;
     let at = |k| table.gains_at(k).unwrap();
     assert_eq!(

@@ -43,6 +43,18 @@ impl fmt::Display for PlantError {
 
 impl core::error::Error for PlantError {}
 
+/// What the step-test loop drives: a plant that shows an output each sample
+/// and advances one sample with an input. Signals are of type `L` ([`Lane`]):
+/// `f32` for one plant, SIMD lanes for several in lockstep.
+pub trait Plant<L: Lane = f32> {
+    /// Output `y_n` at the current sample.
+    fn output(&self) -> L;
+    /// Advances one sample with input `u_n`.
+    fn step(&mut self, input: L);
+    /// Back to rest: state 0, delay line full of `u = 0`.
+    fn reset(&mut self);
+}
+
 /// `x_{n+1} = A x_n + B u_{n−d}`, `y_n = C x_n`: a strictly proper plant of
 /// order up to `N` with an input delay of `d ≤ D` whole samples, in f32.
 ///
@@ -58,7 +70,7 @@ impl core::error::Error for PlantError {}
 /// what the `f32` plant computes, operation for operation.
 ///
 /// ```
-/// use sim::DiscretePlant;
+/// use sim::{DiscretePlant, Plant};
 /// // y_{n+1} = 0.5 y_n + 0.5 u_{n-2}
 /// let mut plant = DiscretePlant::<1, 4>::new([[0.5]], [0.5], [1.0], 2)?;
 /// for _ in 0..3 { plant.step(1.0); }
@@ -123,18 +135,31 @@ impl<const N: usize, const D: usize, L: Lane> DiscretePlant<N, D, L> {
         })
     }
 
-    /// Output `y_n = C x_n`.
+    /// `A`, `B` and `C`, e.g. to embed a host-discretised plant in firmware
+    /// as constants.
+    pub const fn matrices(&self) -> (&[[f32; N]; N], &[f32; N], &[f32; N]) {
+        (&self.a, &self.b, &self.c)
+    }
+
+    /// Input delay `d` in samples.
+    pub const fn delay(&self) -> usize {
+        self.delay
+    }
+}
+
+impl<const N: usize, const D: usize, L: Lane> Plant<L> for DiscretePlant<N, D, L> {
+    /// `y_n = C x_n`.
     #[inline]
-    pub fn output(&self) -> L {
+    fn output(&self) -> L {
         self.c
             .iter()
             .zip(&self.state)
             .fold(L::splat(0.0), |acc, (&c, &x)| acc + L::splat(c) * x)
     }
 
-    /// Advances one sample with input `u_n`; the state moves with `u_{n−d}`.
+    /// The state moves with `u_{n−d}`.
     #[inline]
-    pub fn step(&mut self, input: L) {
+    fn step(&mut self, input: L) {
         // Write u_n at the head, read u_{n−d} d slots behind it (u_n itself
         // when d = 0). Both indices are masked, so they are always in bounds.
         let mask = Self::MASK;
@@ -154,21 +179,9 @@ impl<const N: usize, const D: usize, L: Lane> DiscretePlant<N, D, L> {
         self.state = next;
     }
 
-    /// Back to rest.
-    pub fn reset(&mut self) {
+    fn reset(&mut self) {
         self.state = [L::splat(0.0); N];
         self.delay_line = [L::splat(0.0); D];
         self.head = 0;
-    }
-
-    /// `A`, `B` and `C`, e.g. to embed a host-discretised plant in firmware
-    /// as constants.
-    pub const fn matrices(&self) -> (&[[f32; N]; N], &[f32; N], &[f32; N]) {
-        (&self.a, &self.b, &self.c)
-    }
-
-    /// Input delay `d` in samples.
-    pub const fn delay(&self) -> usize {
-        self.delay
     }
 }

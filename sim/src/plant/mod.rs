@@ -3,8 +3,12 @@
 
 mod discrete;
 #[cfg(feature = "std")]
+mod dynamic;
+#[cfg(feature = "std")]
 mod model;
 
-pub use discrete::{DiscretePlant, PlantError};
+pub use discrete::{DiscretePlant, Plant, PlantError};
 #[cfg(feature = "std")]
-pub use model::{DiscreteModel, ModelError, PlantModel};
+pub use dynamic::DynamicPlant;
+#[cfg(feature = "std")]
+pub use model::{DiscreteModel, MAX_DELAY_SAMPLES, MAX_ORDER, ModelError, PlantModel};

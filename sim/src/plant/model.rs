@@ -1,7 +1,7 @@
 //! Continuous plant models with dead time, and their exact ZOH
 //! discretisation.
 
-use super::{DiscretePlant, PlantError};
+use super::{DiscretePlant, DynamicPlant, PlantError};
 use nalgebra::{DMatrix, DVector};
 use std::fmt;
 
@@ -12,6 +12,8 @@ pub enum ModelError {
     NonFinite(&'static str),
     /// The leading coefficient of the denominator is zero.
     ZeroLeadingCoefficient,
+    /// The numerator is zero: no input reaches the output.
+    ZeroGain,
     /// The numerator's degree is not below the denominator's. A biproper
     /// plant has a direct feedthrough, which sampled control with no delay
     /// turns into an algebraic loop.
@@ -20,8 +22,13 @@ pub enum ModelError {
     Negative(&'static str),
     /// `Δt ≤ 0`.
     NonPositiveSampleTime,
-    /// `θ/Δt` is not a whole number of samples.
-    FractionalDelay {
+    /// More poles than the host discretises accurately.
+    OrderTooHigh {
+        /// The model's order.
+        order: usize,
+    },
+    /// The dead time is more samples than the host simulates.
+    DelayTooLong {
         /// `θ/Δt`.
         samples: f64,
     },
@@ -36,15 +43,19 @@ impl fmt::Display for ModelError {
             Self::ZeroLeadingCoefficient => {
                 f.write_str("the denominator's leading coefficient is zero")
             }
+            Self::ZeroGain => f.write_str("the numerator is zero: the input never reaches y"),
             Self::NotStrictlyProper => {
                 f.write_str("the model must be strictly proper (deg num < deg den)")
             }
             Self::Negative(what) => write!(f, "{what} must not be negative"),
             Self::NonPositiveSampleTime => f.write_str("sample time must be > 0"),
-            Self::FractionalDelay { samples } => write!(
+            Self::OrderTooHigh { order } => write!(
                 f,
-                "dead time is {samples} samples; it must be a whole number of samples \
-                 (fractional delays are not modelled)"
+                "order {order} is above the {MAX_ORDER} the discretisation supports"
+            ),
+            Self::DelayTooLong { samples } => write!(
+                f,
+                "dead time of {samples} samples is above the {MAX_DELAY_SAMPLES} simulated"
             ),
             Self::Plant(e) => write!(f, "{e}"),
         }
@@ -53,19 +64,36 @@ impl fmt::Display for ModelError {
 
 impl std::error::Error for ModelError {}
 
+fn positive(value: f64, what: &'static str) -> Result<(), ModelError> {
+    if !value.is_finite() {
+        return Err(ModelError::NonFinite(what));
+    }
+    if value <= 0.0 {
+        return Err(ModelError::Negative(what));
+    }
+    Ok(())
+}
+
 impl From<PlantError> for ModelError {
     fn from(e: PlantError) -> Self {
         Self::Plant(e)
     }
 }
 
+/// Highest order [`PlantModel::rational`] accepts: the controllable
+/// canonical form loses accuracy beyond it.
+pub const MAX_ORDER: usize = 16;
+
+/// Longest dead time the host simulates, in samples (a 2²⁰-slot ring).
+pub const MAX_DELAY_SAMPLES: usize = 1 << 20;
+
 /// `G(s) = num(s)/den(s) · e^(−θ s)`, coefficients in descending powers of
 /// `s`.
 ///
 /// ```
 /// use sim::PlantModel;
-/// let paper = PlantModel::paper();
-/// assert_eq!(paper, PlantModel::sopdt(0.3, 25.0, 10.0, 10.0)?);
+/// let lag = PlantModel::rational(&[2.0], &[10.0, 1.0], 3.2)?;
+/// assert_eq!(lag, PlantModel::fopdt(2.0, 10.0, 3.2)?);
 /// assert!(PlantModel::rational(&[1.0, 0.0], &[1.0, 1.0], 0.0).is_err()); // biproper
 /// # Ok::<(), sim::ModelError>(())
 /// ```
@@ -77,32 +105,65 @@ pub struct PlantModel {
 }
 
 impl PlantModel {
-    /// The paper's plant: `0.3 e^(−10 s) / (25 s² + 10 s + 1)`.
-    pub fn paper() -> Self {
-        Self {
-            num: vec![0.3],
-            den: vec![25.0, 10.0, 1.0],
-            dead_time: 10.0,
-        }
-    }
-
-    /// SOPDT `K e^(−θ s) / (a2 s² + a1 s + 1)`.
-    ///
-    /// # Errors
-    /// Non-finite values, `a2 = 0`, `θ < 0`.
-    pub fn sopdt(gain: f64, a2: f64, a1: f64, dead_time: f64) -> Result<Self, ModelError> {
-        Self::rational(&[gain], &[a2, a1, 1.0], dead_time)
-    }
-
     /// FOPDT `K e^(−θ s) / (τ s + 1)`.
     ///
     /// # Errors
     /// Non-finite values, `τ ≤ 0`, `θ < 0`.
-    pub fn fopdt(gain: f64, tau: f64, dead_time: f64) -> Result<Self, ModelError> {
-        if tau < 0.0 {
-            return Err(ModelError::Negative("time constant"));
+    pub fn fopdt(gain: f64, time_constant: f64, dead_time: f64) -> Result<Self, ModelError> {
+        positive(time_constant, "time constant")?;
+        Self::rational(&[gain], &[time_constant, 1.0], dead_time)
+    }
+
+    /// SOPDT with two real lags, `K e^(−θ s) / ((τ1 s + 1)(τ2 s + 1))`.
+    ///
+    /// ```
+    /// let m = sim::PlantModel::sopdt(0.3, 5.0, 5.0, 10.0)?;
+    /// assert_eq!(m.denominator(), &[25.0, 10.0, 1.0]);
+    /// # Ok::<(), sim::ModelError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// Non-finite values, a time constant ≤ 0, `θ < 0`.
+    pub fn sopdt(gain: f64, tau1: f64, tau2: f64, dead_time: f64) -> Result<Self, ModelError> {
+        positive(tau1, "time constant")?;
+        positive(tau2, "time constant")?;
+        Self::rational(&[gain], &[tau1 * tau2, tau1 + tau2, 1.0], dead_time)
+    }
+
+    /// SOPDT from its natural frequency and damping,
+    /// `K ω² e^(−θ s) / (s² + 2ζω s + ω²)`, as `K/(s²/ω² + 2ζ s/ω + 1)`.
+    ///
+    /// # Errors
+    /// Non-finite values, `ω ≤ 0`, `ζ < 0`, `θ < 0`.
+    pub fn oscillatory(gain: f64, omega: f64, zeta: f64, dead_time: f64) -> Result<Self, ModelError> {
+        positive(omega, "natural frequency")?;
+        if !(zeta.is_finite() && zeta >= 0.0) {
+            return Err(ModelError::Negative("damping"));
         }
-        Self::rational(&[gain], &[tau, 1.0], dead_time)
+        Self::rational(
+            &[gain],
+            &[1.0 / (omega * omega), 2.0 * zeta / omega, 1.0],
+            dead_time,
+        )
+    }
+
+    /// Integrating with a lag, `K e^(−θ s) / (s (τ s + 1))`; `τ = 0` is the
+    /// pure integrator `K e^(−θ s)/s`.
+    ///
+    /// # Errors
+    /// Non-finite values, `τ < 0`, `θ < 0`.
+    pub fn integrating(gain: f64, lag: f64, dead_time: f64) -> Result<Self, ModelError> {
+        if !lag.is_finite() {
+            return Err(ModelError::NonFinite("lag"));
+        }
+        if lag < 0.0 {
+            return Err(ModelError::Negative("lag"));
+        }
+        if lag == 0.0 {
+            Self::rational(&[gain], &[1.0, 0.0], dead_time)
+        } else {
+            Self::rational(&[gain], &[lag, 1.0, 0.0], dead_time)
+        }
     }
 
     /// A general strictly proper rational model with dead time. An unstable
@@ -131,6 +192,14 @@ impl PlantModel {
         let num = num[first_nonzero..].to_vec();
         if num.len() >= den.len() {
             return Err(ModelError::NotStrictlyProper);
+        }
+        if num.is_empty() || num.iter().all(|&v| v == 0.0) {
+            return Err(ModelError::ZeroGain);
+        }
+        if den.len() - 1 > MAX_ORDER {
+            return Err(ModelError::OrderTooHigh {
+                order: den.len() - 1,
+            });
         }
         Ok(Self {
             num,
@@ -178,12 +247,73 @@ impl PlantModel {
         self.num.last().copied().unwrap_or(0.0) / self.den.last().copied().unwrap_or(0.0)
     }
 
+    /// Poles at `s = 0` (trailing zeros of the denominator).
+    pub fn integrators(&self) -> usize {
+        self.den.iter().rev().take_while(|&&v| v == 0.0).count()
+    }
+
+    /// The model without its poles at `s = 0`: `s^k·G(s)`, whose static gain
+    /// is the integrating plant's velocity gain.
+    pub fn without_integrators(&self) -> Self {
+        let k = self.integrators();
+        Self {
+            den: self.den[..self.den.len() - k].to_vec(),
+            ..self.clone()
+        }
+    }
+
+    /// Sign of the low-frequency gain: of `G(0)`, or of `s^k G(s)` at
+    /// `s = 0` for a plant with `k` integrators. `+1` or `−1`.
+    pub fn low_frequency_sign(&self) -> f64 {
+        let lowest_den = self.den.iter().rev().find(|&&v| v != 0.0).copied();
+        let lowest_num = self.num.iter().rev().find(|&&v| v != 0.0).copied();
+        match (lowest_num, lowest_den) {
+            (Some(n), Some(d)) if n * d < 0.0 => -1.0,
+            _ => 1.0,
+        }
+    }
+
+    /// Poles (roots of the denominator), from its companion matrix.
+    pub fn poles(&self) -> Vec<nalgebra::Complex<f64>> {
+        let lead = self.den[0];
+        let n = self.order();
+        if n == 0 {
+            return Vec::new();
+        }
+        let mut companion = DMatrix::<f64>::zeros(n, n);
+        for i in 1..n {
+            companion[(i, i - 1)] = 1.0;
+        }
+        for i in 0..n {
+            // den[n − i] is the coefficient of s^i.
+            companion[(i, n - 1)] = -self.den[n - i] / lead;
+        }
+        companion.complex_eigenvalues().iter().copied().collect()
+    }
+
+    /// Whether every pole lies in the open left half-plane, apart from
+    /// poles at exactly `s = 0` (integrators).
+    pub fn is_open_loop_stable(&self) -> bool {
+        self.without_integrators()
+            .poles()
+            .iter()
+            .all(|p| p.re < 0.0)
+    }
+
     /// Exact zero-order-hold discretisation at `Δt`: the matrix exponential
     /// of the augmented `[[A, B], [0, 0]]·Δt` of the controllable canonical
-    /// realisation, and `d = θ/Δt` samples of input delay.
+    /// realisation, and the dead time as input delay.
+    ///
+    /// A dead time `θ = (d + f)·Δt` with `0 < f < 1` is exact too (the
+    /// modified z-transform): within a sample the held input switches from
+    /// `u_{n−d−1}` to `u_{n−d}` at `f·Δt`, so `x_{n+1} = Φ x_n + Γ₁ u_{n−d−1}
+    /// + Γ₀ u_{n−d}` with `Γ₀ = ∫₀^{(1−f)Δt} e^{As} ds B` and
+    /// `Γ₁ = e^{A(1−f)Δt} ∫₀^{fΔt} e^{As} ds B`. The earlier input is kept as
+    /// one more state, so the result is again `x⁺ = A x + B u_{n−d}`,
+    /// `y = C x`, one order higher.
     ///
     /// # Errors
-    /// [`ModelError::NonPositiveSampleTime`], [`ModelError::FractionalDelay`].
+    /// [`ModelError::NonPositiveSampleTime`], [`ModelError::DelayTooLong`].
     ///
     /// ```
     /// use sim::PlantModel;
@@ -193,6 +323,9 @@ impl PlantModel {
     /// assert!((d.a()[(0, 0)] - a).abs() < 1e-12);
     /// assert!((d.b()[0] * d.c()[0] - 2.0 * (1.0 - a)).abs() < 1e-12);
     /// assert_eq!(d.delay(), 3);
+    /// // 2.5 samples of dead time: two samples of delay and one more state.
+    /// let half = PlantModel::fopdt(2.0, 5.0, 2.5)?.discretize(1.0)?;
+    /// assert_eq!((half.delay(), half.order()), (2, 2));
     /// # Ok::<(), sim::ModelError>(())
     /// ```
     pub fn discretize(&self, sample_time: f64) -> Result<DiscreteModel, ModelError> {
@@ -200,10 +333,16 @@ impl PlantModel {
             return Err(ModelError::NonPositiveSampleTime);
         }
         let samples = self.dead_time / sample_time;
-        let delay = samples.round();
-        if (samples - delay).abs() > 1e-9 * samples.max(1.0) {
-            return Err(ModelError::FractionalDelay { samples });
+        if samples > MAX_DELAY_SAMPLES as f64 {
+            return Err(ModelError::DelayTooLong { samples });
         }
+        // A delay within rounding of a whole number of samples is whole.
+        let whole = samples.round();
+        let (delay, fraction) = if (samples - whole).abs() <= 1e-9 * samples.max(1.0) {
+            (whole, 0.0)
+        } else {
+            (samples.floor(), samples - samples.floor())
+        };
         let n = self.order();
         let lead = self.den[0];
         // Monic denominator s^n + d_{n−1} s^{n−1} + … + d_0.
@@ -216,15 +355,38 @@ impl PlantModel {
             augmented[(n - 1, j)] = -den[n - j];
         }
         augmented[(n - 1, n)] = 1.0;
-        let m = (augmented * sample_time).exp();
         // C of the canonical form: numerator coefficients, ascending powers.
         let mut c = DVector::<f64>::zeros(n);
         for (k, value) in self.num.iter().rev().enumerate() {
             c[k] = value / lead;
         }
+        let hold = |h: f64| {
+            let m = (&augmented * h).exp();
+            let phi = m.view((0, 0), (n, n)).into_owned();
+            let gamma: DVector<f64> = m.view((0, n), (n, 1)).column(0).into_owned();
+            (phi, gamma)
+        };
+        let (a, b, c) = if fraction == 0.0 {
+            let (phi, gamma) = hold(sample_time);
+            (phi, gamma, c)
+        } else {
+            let (phi_late, gamma_late) = hold((1.0 - fraction) * sample_time);
+            let (_, gamma_early) = hold(fraction * sample_time);
+            let (phi, _) = hold(sample_time);
+            let gamma_old = &phi_late * gamma_early;
+            let mut a = DMatrix::<f64>::zeros(n + 1, n + 1);
+            a.view_mut((0, 0), (n, n)).copy_from(&phi);
+            a.view_mut((0, n), (n, 1)).copy_from(&gamma_old);
+            let mut b = DVector::<f64>::zeros(n + 1);
+            b.rows_mut(0, n).copy_from(&gamma_late);
+            b[n] = 1.0;
+            let mut c_extended = DVector::<f64>::zeros(n + 1);
+            c_extended.rows_mut(0, n).copy_from(&c);
+            (a, b, c_extended)
+        };
         Ok(DiscreteModel {
-            a: m.view((0, 0), (n, n)).into_owned(),
-            b: m.view((0, n), (n, 1)).column(0).into_owned(),
+            a,
+            b,
             c,
             delay: delay as usize,
             sample_time,
@@ -271,6 +433,29 @@ impl DiscreteModel {
     /// Order of the discrete model.
     pub fn order(&self) -> usize {
         self.b.len()
+    }
+
+    /// The model of `−G`: what a reverse-acting controller, which sees
+    /// `−y`, controls.
+    pub fn negated(&self) -> Self {
+        Self {
+            c: -&self.c,
+            ..self.clone()
+        }
+    }
+
+    /// The host's f32 stepping plant: any order, any delay.
+    ///
+    /// # Errors
+    /// [`PlantError::NonFinite`] when a coefficient overflows f32.
+    pub fn dynamic_plant(&self) -> Result<DynamicPlant, PlantError> {
+        let n = self.order();
+        let a = (0..n)
+            .flat_map(|i| (0..n).map(move |j| (i, j)))
+            .map(|(i, j)| self.a[(i, j)] as f32)
+            .collect();
+        let to_f32 = |v: &DVector<f64>| v.iter().map(|&x| x as f32).collect();
+        DynamicPlant::new(a, to_f32(&self.b), to_f32(&self.c), self.delay)
     }
 
     /// The f32 stepping plant, padded to order `N`.

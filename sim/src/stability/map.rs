@@ -1,49 +1,75 @@
-//! Stability maps over the paper's grids (SPEC §8.3), computed in parallel.
+//! Stability maps over a grid of the tuning ranges, computed in parallel.
 
 use super::{ClosedLoop, Scratch, heuristic_unstable};
-use crate::{Case, F32x8, LaneOutcome, PAPER_RANGES, Simulator};
-use pid_core::Gains;
-use pid_core::Lane;
+use crate::{Case, F32x8, LaneOutcome, Simulator};
+use pid_core::{Gains, Lane, ParamRanges};
 use rayon::prelude::*;
 
-/// A grid point: the gains of one episode.
-pub type GridPoint = Gains;
+/// A grid over the tuning ranges: the map's and the optimum's search space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GridSpec {
+    /// The ranges the grid spans.
+    pub ranges: ParamRanges,
+    /// Step of the `Kp`, `τI` and `τD` axes.
+    pub steps: [f32; 3],
+}
 
-/// The grid of `case` at `step`: `Kp` from 0 to 10, `τI` from `step` to 15,
-/// `τD` from 0 to 10 (Case 2) or `2τI/3` (Case 1). Values are `i·step`, not
-/// sums, so the grid does not drift.
-///
-/// ```
-/// use sim::{Case, stability::grid};
-/// assert_eq!(grid(Case::One, 0.2).len(), 51 * 75);
-/// assert_eq!(grid(Case::Two, 0.2).len(), 195_075);
-/// ```
-pub fn grid(case: Case, step: f32) -> Vec<GridPoint> {
-    let ranges = PAPER_RANGES;
-    let axis = |from: f32, to: f32| -> Vec<f32> {
-        let first = (f64::from(from) / f64::from(step)).round() as i64;
-        let last = (f64::from(to) / f64::from(step) + 1e-4).floor() as i64;
-        (first.max(0)..=last)
-            .map(|i| (i as f64 * f64::from(step)) as f32)
-            .collect()
-    };
-    let kps = axis(ranges.kp.min, ranges.kp.max);
-    let tis = axis(ranges.ti.min.max(step), ranges.ti.max);
-    let tds = match case {
-        Case::One => vec![0.0],
-        Case::Two => axis(ranges.td.min, ranges.td.max),
-    };
-    let mut points = Vec::with_capacity(kps.len() * tis.len() * tds.len());
-    for &kp in &kps {
-        for &ti in &tis {
-            for &td in &tds {
-                if let Ok(gains) = case.gains(kp, ti, td) {
-                    points.push(gains);
+impl GridSpec {
+    /// The same step on every axis.
+    pub fn uniform(ranges: ParamRanges, step: f32) -> Self {
+        Self {
+            ranges,
+            steps: [step; 3],
+        }
+    }
+
+    /// `divisions` intervals along every axis.
+    pub fn divided(ranges: ParamRanges, divisions: u32) -> Self {
+        let step = |r: pid_core::ParamRange| (r.max - r.min) / divisions as f32;
+        Self {
+            ranges,
+            steps: [step(ranges.kp), step(ranges.ti), step(ranges.td)],
+        }
+    }
+
+    /// The grid of `case`: `Kp`, `τI` and `τD` (Case 2) or `2τI/3` (Case 1)
+    /// at `min + i·step` up to `max`, without `τI = 0` (no integral action
+    /// is no tuning of it). Values are `min + i·step`, not sums, so the grid
+    /// does not drift.
+    ///
+    /// ```
+    /// use sim::{Case, stability::GridSpec};
+    /// assert_eq!(GridSpec::paper().points(Case::One).len(), 51 * 75);
+    /// assert_eq!(GridSpec::paper().points(Case::Two).len(), 195_075);
+    /// ```
+    pub fn points(&self, case: Case) -> Vec<Gains> {
+        let axis = |r: pid_core::ParamRange, step: f32, skip_zero: bool| -> Vec<f32> {
+            let (lo, step) = (f64::from(r.min), f64::from(step));
+            let last = ((f64::from(r.max) - lo) / step + 1e-4).floor() as i64;
+            (0..=last.max(0))
+                .map(|i| (lo + i as f64 * step) as f32)
+                .filter(|&v| !(skip_zero && v == 0.0))
+                .collect()
+        };
+        let [kp_step, ti_step, td_step] = self.steps;
+        let kps = axis(self.ranges.kp, kp_step, false);
+        let tis = axis(self.ranges.ti, ti_step, true);
+        let tds = match case {
+            Case::One => vec![0.0],
+            Case::Two => axis(self.ranges.td, td_step, false),
+        };
+        let mut points = Vec::with_capacity(kps.len() * tis.len() * tds.len());
+        for &kp in &kps {
+            for &ti in &tis {
+                for &td in &tds {
+                    if let Ok(gains) = case.gains(kp, ti, td) {
+                        points.push(gains);
+                    }
                 }
             }
         }
+        points
     }
-    points
 }
 
 /// The outcome of one grid point.
@@ -53,9 +79,9 @@ pub struct PointResult {
     pub gains: Gains,
     /// MSE of its own episode, supervisor off.
     pub mse: f32,
-    /// `max y` of that episode.
-    pub max_y: f32,
-    /// Unstable by the paper's rule.
+    /// The peak of `y` in that episode ([`crate::Outcome::peak`]).
+    pub peak: f32,
+    /// Unstable by the paper's rule (cost above `R_bmk` with overshoot).
     pub heuristic_unstable: bool,
     /// Unstable by the spectral radius (≥ 1).
     pub exact_unstable: bool,
@@ -77,19 +103,22 @@ pub struct MapSummary {
 pub struct StabilityMap {
     /// The case.
     pub case: Case,
-    /// Grid step.
-    pub step: f32,
-    /// One result per grid point, in the order of [`grid`].
+    /// The grid.
+    pub grid: GridSpec,
+    /// One result per grid point, in the order of [`GridSpec::points`].
     pub points: Vec<PointResult>,
 }
 
 impl StabilityMap {
     /// Runs every grid point's episode (supervisor off, `sim`'s limits) and
-    /// the exact test, in parallel on rayon's pool.
-    pub fn compute(sim: &Simulator, case: Case, step: f32) -> Self {
+    /// the exact test, in parallel on rayon's pool. The paper's rule uses
+    /// `sim`'s `R_bmk` as its cost bound.
+    pub fn compute(sim: &Simulator, case: Case, grid: &GridSpec) -> Self {
         let closed_loop = ClosedLoop::new(sim.discrete_model());
         let setpoint = sim.setup().test.setpoint;
-        let points = grid(case, step)
+        let threshold = sim.benchmark_mse();
+        let points = grid
+            .points(case)
             .par_chunks(F32x8::LANES)
             .map_init(
                 || (sim.clone(), Scratch::default()),
@@ -103,7 +132,7 @@ impl StabilityMap {
                                 let outcome = sim.unsupervised_outcome(gains);
                                 LaneOutcome {
                                     mse: outcome.mse(),
-                                    max_y: outcome.max_y,
+                                    peak: outcome.peak,
                                 }
                             })
                             .collect()
@@ -114,11 +143,12 @@ impl StabilityMap {
                         .map(|(&gains, outcome)| PointResult {
                             gains,
                             mse: outcome.mse,
-                            max_y: outcome.max_y,
+                            peak: outcome.peak,
                             heuristic_unstable: heuristic_unstable(
                                 outcome.mse,
-                                outcome.max_y,
+                                outcome.peak,
                                 setpoint,
+                                threshold,
                             ),
                             exact_unstable: closed_loop.is_unstable_with(gains, scratch),
                         })
@@ -127,7 +157,11 @@ impl StabilityMap {
             )
             .flatten()
             .collect();
-        Self { case, step, points }
+        Self {
+            case,
+            grid: *grid,
+            points,
+        }
     }
 
     /// Fractions of unstable points and the best point; `None` for an

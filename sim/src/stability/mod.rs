@@ -15,21 +15,24 @@
 
 mod map;
 
-pub use map::{GridPoint, MapSummary, PointResult, StabilityMap, grid};
+pub use map::{GridSpec, MapSummary, PointResult, StabilityMap};
 
 use crate::DiscreteModel;
 use nalgebra::DMatrix;
 use pid_core::Gains;
 
-/// The paper's rule: unstable when the episode's MSE exceeds 15 **and** the
-/// output overshoots the setpoint.
+/// The paper's rule, for any loop: unstable when the episode's cost exceeds
+/// `threshold` (the loop's `R_bmk`; the paper's 15) **and** the output
+/// overshoots the setpoint (`peak`, the peak of `y` in the step's direction,
+/// passes `|setpoint|`).
 ///
 /// ```
-/// assert!(sim::stability::heuristic_unstable(20.0, 8.0, 7.5));
-/// assert!(!sim::stability::heuristic_unstable(20.0, 7.0, 7.5)); // sluggish, not unstable
+/// assert!(sim::stability::heuristic_unstable(20.0, 8.0, 7.5, 15.0));
+/// assert!(!sim::stability::heuristic_unstable(20.0, 7.0, 7.5, 15.0)); // sluggish, not unstable
+/// assert!(!sim::stability::heuristic_unstable(20.0, 8.0, 7.5, 25.0));
 /// ```
-pub fn heuristic_unstable(mse: f32, max_y: f32, setpoint: f32) -> bool {
-    mse > crate::PAPER_BENCHMARK && max_y > setpoint
+pub fn heuristic_unstable(mse: f32, peak: f32, setpoint: f32, threshold: f32) -> bool {
+    mse > threshold && peak > setpoint.abs()
 }
 
 /// The closed loop around a plant, with the parts of its characteristic

@@ -1,14 +1,17 @@
 //! Training configuration: the two presets, and TOML files that override
-//! any of their keys.
+//! any of their keys and define the loop.
 //!
 //! A file is laid over the chosen preset key by key, then read back into
 //! [`TrainConfig`] with unknown keys refused, then every value is checked
 //! against its range; each failure names the key.
 
 use crate::ddpg::Hyperparameters;
-use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
+use crate::error::{Error, Result};
+use crate::loop_file::{
+    BaselineKeys, LoopDefinition, LoopFile, LoopKeys, PlantSpec, RangesKeys, SupervisorKeys,
+};
 use serde::{Deserialize, Serialize};
-use sim::{Benchmark, Case, LoopSetup, PlantModel, StepTest};
+use sim::Case;
 use std::path::Path;
 
 /// How the episode's MSE becomes the reward.
@@ -25,90 +28,70 @@ pub enum RewardScale {
     LogMseOverBaseline,
 }
 
-/// The plant `K e^(−θ s)/(a2 s² + a1 s + 1)` and the sample time.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PlantConfig {
-    /// Static gain `K`.
-    pub gain: f64,
-    /// `a2` (s²); 0 makes the plant first order.
-    pub a2: f64,
-    /// `a1` (s).
-    pub a1: f64,
-    /// Dead time `θ` (s), a whole number of samples.
-    pub dead_time: f64,
-    /// Sample time `Δt` (s).
-    pub sample_time: f64,
-}
-
-/// The step test, the limits and the supervisor.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LoopConfig {
-    /// Setpoint `r`.
-    pub setpoint: f32,
-    /// Episode length `T`.
-    pub samples: u32,
-    /// Benchmark `R_bmk` (ignored when `r_bmk_auto`).
-    pub r_bmk: f32,
-    /// Measure `R_bmk` from a baseline episode.
-    pub r_bmk_auto: bool,
-    /// `λ ≥ 1`.
-    pub lambda: f32,
-    /// Baseline gains `[Kp0, τI0, τD0]`.
-    pub baseline: [f32; 3],
-    /// Output limits `[u_min, u_max]`; absent: the case's.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub u_limits: Option<[f32; 2]>,
-}
-
-/// Ranges of the tuned parameters.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RangesConfig {
-    /// `[min, max]` of `Kp`.
-    pub kp: [f32; 2],
-    /// `[min, max]` of `τI` (s).
-    pub ti: [f32; 2],
-    /// `[min, max]` of `τD` (s).
-    pub td: [f32; 2],
-}
-
-/// Everything a training run depends on.
+/// Everything a training run depends on: the preset's training keys and
+/// the loop file's tables (docs/TRAINING.md, docs/LOOP.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainConfig {
     /// Name of the preset the run started from.
     pub preset: String,
     /// 1 (`Kp, τI`, `τD = 2τI/3`) or 2 (three gains).
-    pub case: u8,
+    #[serde(with = "case_number")]
+    pub case: Case,
     /// Training episodes.
     pub episodes: usize,
     /// Seed of the networks, the replay sampling and the exploration.
     pub seed: u64,
-    /// Whether the supervisor runs.
-    pub supervised: bool,
     /// Reward scale.
     pub reward: RewardScale,
     /// Divide `y` by `r` and `u` by `u_max` in the RL state.
     pub state_scaling: bool,
     /// The agent.
     pub agent: Hyperparameters,
-    /// The plant.
-    pub plant: PlantConfig,
-    /// The loop.
-    #[serde(rename = "loop")]
-    pub control: LoopConfig,
-    /// Parameter ranges.
-    pub ranges: RangesConfig,
+    /// `[plant]`; absent: the paper's loop.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub plant: Option<PlantSpec>,
+    /// `[loop]`.
+    #[serde(rename = "loop", default)]
+    pub control: LoopKeys,
+    /// `[baseline]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub baseline: Option<BaselineKeys>,
+    /// `[ranges]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ranges: Option<RangesKeys>,
+    /// `[supervisor]`.
+    #[serde(default)]
+    pub supervisor: SupervisorKeys,
+}
+
+/// `case = 1 | 2` in TOML and JSON.
+mod case_number {
+    use serde::{Deserialize, Deserializer, Serializer, de::Error as _};
+    use sim::Case;
+
+    pub(super) fn serialize<S: Serializer>(case: &Case, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_u8(case.number())
+    }
+
+    pub(super) fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Case, D::Error> {
+        let n = i64::deserialize(d)?;
+        u8::try_from(n)
+            .ok()
+            .and_then(Case::from_number)
+            .ok_or_else(|| D::Error::custom(format!("{n} must be 1 or 2")))
+    }
 }
 
 /// Names of the presets.
 pub const PRESETS: [&str; 2] = ["default", "paper"];
 
 impl TrainConfig {
-    /// A preset by name, for `case`.
-    pub fn preset(name: &str, case: Case) -> Result<Self, String> {
+    /// A preset by name, for `case`, on the paper's loop.
+    ///
+    /// # Errors
+    /// An unknown name.
+    pub fn preset(name: &str, case: Case) -> Result<Self> {
         let paper_agent = Hyperparameters {
             actor_lr: 2e-4,
             critic_lr: 2e-4,
@@ -140,67 +123,48 @@ impl TrainConfig {
                 true,
             ),
             other => {
-                return Err(format!(
+                return Err(Error::invalid(format!(
                     "unknown preset '{other}': use one of {}",
                     PRESETS.join(", ")
-                ));
+                )));
             }
         };
         Ok(Self {
             preset: name.to_string(),
-            case: case.number(),
+            case,
             episodes: 2000,
             seed: 1,
-            supervised: true,
             reward,
             state_scaling,
             agent,
-            plant: PlantConfig {
-                gain: 0.3,
-                a2: 25.0,
-                a1: 10.0,
-                dead_time: 10.0,
-                sample_time: 1.0,
-            },
-            control: LoopConfig {
-                setpoint: 7.5,
-                samples: 200,
-                r_bmk: 15.0,
-                r_bmk_auto: false,
-                lambda: 1.0,
-                baseline: sim::PAPER_BASELINE,
-                u_limits: None,
-            },
-            ranges: RangesConfig {
-                kp: [0.0, 10.0],
-                ti: [0.0, 15.0],
-                td: [0.0, 10.0],
-            },
+            plant: None,
+            control: LoopKeys::default(),
+            baseline: None,
+            ranges: None,
+            supervisor: SupervisorKeys::default(),
         })
     }
 
     /// The preset named in `path` (or `preset`), with the file's keys laid
-    /// over it.
-    pub fn from_file(path: &Path, preset: &str, case: Case) -> Result<Self, String> {
-        let text =
-            std::fs::read_to_string(path).map_err(|e| format!("config {}: {e}", path.display()))?;
+    /// over it; the loop is checked too.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming the file and the key.
+    pub fn from_file(path: &Path, preset: &str, case: Case) -> Result<Self> {
+        let fail = |message: String| Error::Config {
+            path: path.to_path_buf(),
+            message,
+        };
+        let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
         let file: toml::Table = text
             .parse()
-            .map_err(|e: toml::de::Error| format!("config {}: {}", path.display(), e.message()))?;
+            .map_err(|e: toml::de::Error| fail(e.message().to_string()))?;
         let preset = file
             .get("preset")
             .and_then(|v| v.as_str())
             .unwrap_or(preset);
-        let case = match file.get("case").and_then(toml::Value::as_integer) {
-            Some(n) => u8::try_from(n)
-                .ok()
-                .and_then(Case::from_number)
-                .ok_or_else(|| {
-                    format!("config {}: key 'case' = {n} must be 1 or 2", path.display())
-                })?,
-            None => case,
-        };
-        let base = toml::Table::try_from(Self::preset(preset, case)?).map_err(|e| e.to_string())?;
+        let base = toml::Table::try_from(Self::preset(preset, case).map_err(|e| fail(e.to_string()))?)
+            .map_err(|e| fail(e.to_string()))?;
         let merged = overlay(base, file);
         // serde_path_to_error names the key of a type error, which toml's
         // own error loses once the file is merged into a value.
@@ -209,27 +173,43 @@ impl TrainConfig {
                 let key = e.path().to_string();
                 let inner = e.into_inner().message().to_string();
                 if key == "." {
-                    format!("config {}: {inner}", path.display())
+                    fail(inner)
                 } else {
-                    format!("config {}: key '{key}': {inner}", path.display())
+                    fail(format!("key '{key}': {inner}"))
                 }
             })?;
-        config
-            .validate()
-            .map_err(|e| format!("config {}: {e}", path.display()))?;
+        config.validate().map_err(|e| fail(e.to_string()))?;
+        config.loop_definition().map_err(|e| fail(e.to_string()))?;
         Ok(config)
     }
 
-    /// The case.
-    pub fn case(&self) -> Result<Case, String> {
-        Case::from_number(self.case)
-            .ok_or_else(|| format!("key 'case' = {} must be 1 or 2", self.case))
+    /// The loop tables of the config.
+    pub fn loop_file(&self) -> LoopFile {
+        LoopFile {
+            plant: self.plant.clone(),
+            control: self.control.clone(),
+            baseline: self.baseline,
+            ranges: self.ranges,
+            supervisor: self.supervisor.clone(),
+            plant_gain: None,
+        }
     }
 
-    /// Checks every value against its range, naming the first bad key.
-    pub fn validate(&self) -> Result<(), String> {
-        let bad = |key: &str, why: &str| Err(format!("key '{key}' {why}"));
-        self.case()?;
+    /// The loop, resolved and checked, for the config's case.
+    ///
+    /// # Errors
+    /// [`Error`] naming the key.
+    pub fn loop_definition(&self) -> Result<LoopDefinition> {
+        self.loop_file().resolve(self.case)
+    }
+
+    /// Checks every training value against its range, naming the first bad
+    /// key (the loop is checked by [`TrainConfig::loop_definition`]).
+    ///
+    /// # Errors
+    /// [`Error::Invalid`].
+    pub fn validate(&self) -> Result<()> {
+        let bad = |key: &str, why: &str| Err(Error::invalid(format!("key '{key}' {why}")));
         let a = &self.agent;
         let positive = |v: f64| v.is_finite() && v > 0.0;
         if !positive(a.actor_lr) {
@@ -262,96 +242,7 @@ impl TrainConfig {
         if self.episodes == 0 {
             return bad("episodes", "must be ≥ 1");
         }
-        let c = &self.control;
-        if !c.setpoint.is_finite() || c.setpoint == 0.0 {
-            return bad("loop.setpoint", "must be finite and not 0");
-        }
-        if c.samples < 10 {
-            return bad(
-                "loop.samples",
-                "must be ≥ 10 (the RL state samples every T/10)",
-            );
-        }
-        for (key, range) in [
-            ("ranges.kp", self.ranges.kp),
-            ("ranges.ti", self.ranges.ti),
-            ("ranges.td", self.ranges.td),
-        ] {
-            if !(range[0].is_finite()
-                && range[1].is_finite()
-                && 0.0 <= range[0]
-                && range[0] < range[1])
-            {
-                return bad(key, "must be [min, max] with 0 ≤ min < max");
-            }
-        }
-        self.loop_setup().map(|_| ())
-    }
-
-    /// The parameter ranges.
-    pub fn param_ranges(&self) -> ParamRanges {
-        let r = |v: [f32; 2]| ParamRange {
-            min: v[0],
-            max: v[1],
-        };
-        ParamRanges {
-            kp: r(self.ranges.kp),
-            ti: r(self.ranges.ti),
-            td: r(self.ranges.td),
-        }
-    }
-
-    /// The output limits (the case's unless given).
-    pub fn limits(&self) -> Result<OutputLimits, String> {
-        match self.control.u_limits {
-            Some([lo, hi]) => {
-                OutputLimits::new(lo, hi).map_err(|e| format!("key 'loop.u_limits': {e}"))
-            }
-            None => Ok(self.case()?.limits()),
-        }
-    }
-
-    /// The simulated loop.
-    pub fn loop_setup(&self) -> Result<LoopSetup, String> {
-        let p = &self.plant;
-        let model = if p.a2 == 0.0 {
-            PlantModel::rational(&[p.gain], &[p.a1, 1.0], p.dead_time)
-        } else {
-            PlantModel::rational(&[p.gain], &[p.a2, p.a1, 1.0], p.dead_time)
-        }
-        .map_err(|e| format!("key 'plant': {e}"))?;
-        model
-            .discretize(p.sample_time)
-            .map_err(|e| format!("key 'plant': {e}"))?;
-        let c = &self.control;
-        let [kp, ti, td] = c.baseline;
-        let baseline = Gains::new(kp, ti, td).map_err(|e| format!("key 'loop.baseline': {e}"))?;
-        if !(c.lambda.is_finite() && c.lambda >= 1.0) {
-            return Err("key 'loop.lambda' must be ≥ 1".into());
-        }
-        let given = c.r_bmk.is_finite() && c.r_bmk > 0.0;
-        if !(c.r_bmk_auto || given) {
-            return Err("key 'loop.r_bmk' must be > 0".into());
-        }
-        Ok(LoopSetup {
-            model,
-            sample_time: p.sample_time,
-            test: StepTest {
-                setpoint: c.setpoint,
-                samples: c.samples,
-            },
-            limits: self.limits()?,
-            baseline,
-            benchmark: if c.r_bmk_auto {
-                Benchmark::Auto
-            } else {
-                Benchmark::Fixed(c.r_bmk)
-            },
-            lambda: c.lambda,
-            supervised: self.supervised,
-            noise: None,
-            disturbance: None,
-        })
+        Ok(())
     }
 }
 
@@ -399,38 +290,63 @@ mod tests {
         );
         assert_ne!(paper.agent, default.agent);
         assert!(TrainConfig::preset("fast", Case::Two).is_err());
+        assert!(default.loop_definition().unwrap().paper);
     }
 
     #[test]
     fn a_file_overrides_keys_of_its_preset() {
         let f = file(
-            "preset = \"paper\"\ncase = 1\nepisodes = 30\n[agent]\nbatch = 8\n[loop]\nlambda = 1.5\n",
+            "preset = \"paper\"\ncase = 1\nepisodes = 30\n[agent]\nbatch = 8\n[supervisor]\nlambda = 1.5\n",
         );
         let c = TrainConfig::from_file(f.path(), "default", Case::Two).unwrap();
-        assert_eq!((c.preset.as_str(), c.case, c.episodes), ("paper", 1, 30));
+        assert_eq!((c.preset.as_str(), c.case, c.episodes), ("paper", Case::One, 30));
         assert_eq!((c.agent.batch, c.agent.actor_lr), (8, 2e-4));
-        assert_eq!(c.control.lambda, 1.5);
-        assert_eq!(c.limits().unwrap(), Case::One.limits());
+        let definition = c.loop_definition().unwrap();
+        assert_eq!(definition.setup.lambda, 1.5);
+        assert_eq!(definition.setup.limits, sim::paper_limits(Case::One));
+    }
+
+    #[test]
+    fn a_file_with_a_plant_derives_the_rest() {
+        let f = file(
+            "[plant]\nkind = \"fopdt\"\ngain = 2.0\ntime_constant = 10.0\ndead_time = 3.2\n\
+             [loop]\nsample_time = 0.5\nsamples = 200\nsetpoint = 50.0\nu_limits = [0.0, 100.0]\n",
+        );
+        let c = TrainConfig::from_file(f.path(), "default", Case::Two).unwrap();
+        let d = c.loop_definition().unwrap();
+        assert!(!d.paper);
+        assert!(matches!(
+            d.baseline_origin,
+            crate::loop_file::BaselineOrigin::Derived(_)
+        ));
+        assert_ne!(d.setup.baseline, sim::paper_baseline());
+        let expected = crate::loop_file::DEFAULT_R_BMK_FACTOR * d.baseline_mse;
+        assert_eq!(d.benchmark_mse(), expected);
     }
 
     #[test]
     fn bad_files_name_the_key() {
         let err = |text: &str| {
-            TrainConfig::from_file(file(text).path(), "default", Case::Two).unwrap_err()
+            TrainConfig::from_file(file(text).path(), "default", Case::Two)
+                .unwrap_err()
+                .to_string()
         };
         assert!(err("[agent]\nlearning_rate = 1\n").contains("learning_rate"));
         assert!(err("episodez = 3\n").contains("episodez"));
         assert!(err("[agent]\nbatch = 0\n").contains("agent.batch"));
         assert!(err("[agent]\ngamma = 2.0\n").contains("agent.gamma"));
-        assert!(err("[loop]\nlambda = 0.5\n").contains("loop.lambda"));
-        assert!(err("[ranges]\nkp = [5.0, 1.0]\n").contains("ranges.kp"));
+        assert!(err("[supervisor]\nlambda = 0.5\n").contains("supervisor.lambda"));
+        assert!(err("[ranges]\nkp = [5.0, 1.0]\nti = [0.0, 15.0]\ntd = [0.0, 10.0]\n").contains("ranges.kp"));
         assert!(err("[plant]\ndead_time = 2.5\n").contains("plant"));
+        assert!(err("[plant]\nkind = \"fopdt\"\ngain = 1.0\ntime_constant = 1.0\n").contains("loop.sample_time"));
         assert!(err("case = 3\n").contains("case"));
         assert!(err("[agent]\nbatch = \"many\"\n").contains("agent.batch"));
         assert!(err("this is not toml").contains("config"));
+        assert!(err("[baseline]\nkp = 9.0\nti = 3.0\ntd = 1.0\n").contains("unstable"));
         let missing =
             TrainConfig::from_file(Path::new("/nonexistent/x.toml"), "default", Case::Two)
-                .unwrap_err();
+                .unwrap_err()
+                .to_string();
         assert!(missing.contains("/nonexistent/x.toml"));
         for e in [err("[agent]\nlearning_rate = 1\n"), missing] {
             assert_eq!(e.lines().count(), 1, "{e}");

@@ -41,7 +41,11 @@ impl ScoredGains {
     }
 }
 
-/// Pretty JSON, or the reason it failed.
-pub fn to_string<T: Serialize>(value: &T) -> Result<String, String> {
-    serde_json::to_string_pretty(value).map_err(|e| format!("cannot encode JSON: {e}"))
+/// Pretty JSON.
+///
+/// # Errors
+/// [`crate::Error::Json`] (a map with non-string keys, a failing
+/// `Serialize`).
+pub fn to_string<T: Serialize>(value: &T) -> crate::Result<String> {
+    Ok(serde_json::to_string_pretty(value)?)
 }

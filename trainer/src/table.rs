@@ -131,7 +131,10 @@ struct TableJson {
 }
 
 /// JSON with every field of the table.
-pub fn to_json(table: &Table) -> Result<String, String> {
+///
+/// # Errors
+/// [`crate::Error::Json`].
+pub fn to_json(table: &Table) -> crate::Result<String> {
     let r = table.ranges();
     let s = table.supervisor();
     let value = TableJson {

@@ -222,6 +222,33 @@ impl PlantModel {
         Ok(scaled)
     }
 
+    /// The same model with its low-frequency gain (`G(0)`, or the velocity
+    /// gain `s^k G(s)|₀` of a plant with `k` integrators) set to `gain`.
+    ///
+    /// ```
+    /// let m = sim::PlantModel::paper().with_gain(0.5)?;
+    /// assert_eq!(m.numerator(), &[0.5]);
+    /// # Ok::<(), sim::ModelError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// A non-finite or zero gain, or a plant with a zero at `s = 0`.
+    pub fn with_gain(&self, gain: f64) -> Result<Self, ModelError> {
+        if !gain.is_finite() {
+            return Err(ModelError::NonFinite("plant gain"));
+        }
+        if gain == 0.0 {
+            return Err(ModelError::ZeroGain);
+        }
+        let current = self.without_integrators().static_gain();
+        if !(current.is_finite() && current != 0.0) {
+            return Err(ModelError::ZeroGain);
+        }
+        let mut scaled = self.clone();
+        scaled.num.iter_mut().for_each(|v| *v = *v / current * gain);
+        Ok(scaled)
+    }
+
     /// Numerator coefficients, descending powers of `s`.
     pub fn numerator(&self) -> &[f64] {
         &self.num

@@ -105,6 +105,8 @@ pub struct StabilityMap {
     pub case: Case,
     /// The grid.
     pub grid: GridSpec,
+    /// The cost bound of the paper's rule (the loop's `R_bmk`).
+    pub threshold: f32,
     /// One result per grid point, in the order of [`GridSpec::points`].
     pub points: Vec<PointResult>,
 }
@@ -160,6 +162,7 @@ impl StabilityMap {
         Self {
             case,
             grid: *grid,
+            threshold,
             points,
         }
     }

@@ -1,43 +1,95 @@
-//! The `pidtune` command line: one module per subcommand.
+//! The `pidtune` command line: one module per subcommand, each parsing its
+//! flags into a loop and a request for [`crate::app`], and printing what
+//! comes back.
 
-pub mod map;
-pub mod reproduce;
-pub mod rules;
-pub mod simulate;
-pub mod table_commands;
-pub mod tune;
+mod map;
+mod reproduce;
+mod rules;
+mod simulate;
+mod table_commands;
+mod tune;
 
+use crate::config::TrainConfig;
+use crate::error::{Error, Result};
+use crate::loop_file::LoopDefinition;
 use clap::{Parser, Subcommand};
-use sim::{Case, LoopSetup, PlantModel};
-use std::path::Path;
+use sim::Case;
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// The paper's loop for `case`, with the plant gain `K` replaced.
-pub fn paper_setup(case: Case, plant_gain: f64) -> Result<LoopSetup, String> {
-    let model =
-        PlantModel::sopdt(plant_gain, 25.0, 10.0, 10.0).map_err(|e| format!("plant: {e}"))?;
-    Ok(LoopSetup {
-        model,
-        ..LoopSetup::paper(case)
-    })
+/// The flags that pick the loop, shared by every loop command.
+#[derive(clap::Args, Debug, Clone)]
+struct LoopArgs {
+    /// Loop file: [plant], [loop], [baseline], [ranges], [supervisor] (docs/LOOP.md),
+    /// and for `tune` any training key (docs/TRAINING.md). Without it: the paper's loop.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// 1: (Kp, τI) with τD = 2τI/3; 2: (Kp, τI, τD). In the paper's loop it also picks the
+    /// output limits: [0, 100] and [−20, 100].
+    #[arg(long, value_parser = parse_case)]
+    case: Option<Case>,
+    /// The plant's low-frequency gain K (G(0), or the velocity gain of an integrating
+    /// plant), replacing the file's or the paper's.
+    #[arg(long, allow_hyphen_values = true)]
+    plant_gain: Option<f64>,
+}
+
+impl LoopArgs {
+    /// The config of `preset` (or the file's), for the flag's case or
+    /// `default_case`.
+    fn config(&self, preset: &str, default_case: Case) -> Result<TrainConfig> {
+        let case = self.case.unwrap_or(default_case);
+        let mut config = match &self.config {
+            Some(path) => TrainConfig::from_file(path, preset, case)?,
+            None => TrainConfig::preset(preset, case)?,
+        };
+        if let Some(case) = self.case {
+            config.case = case;
+        }
+        Ok(config)
+    }
+
+    /// `config`'s loop with the plant-gain flag applied.
+    fn resolve(&self, config: &TrainConfig) -> Result<LoopDefinition> {
+        let mut file = config.loop_file();
+        file.plant_gain = self.plant_gain;
+        file.resolve(config.case)
+    }
 }
 
 /// `1` or `2` from the command line.
-pub fn parse_case(s: &str) -> Result<Case, String> {
+fn parse_case(s: &str) -> std::result::Result<Case, String> {
     s.parse::<u8>()
         .ok()
         .and_then(Case::from_number)
         .ok_or_else(|| format!("'{s}' is not a case: use 1 or 2"))
 }
 
-/// Creates `dir` and its parents.
-pub fn create_dir(dir: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))
-}
-
-/// Writes `contents` to `path`.
-pub fn write(path: &Path, contents: &str) -> Result<(), String> {
-    std::fs::write(path, contents).map_err(|e| format!("cannot write {}: {e}", path.display()))
+/// `--u-min` / `--u-max` laid over the config's limits (the paper's case
+/// limits when the loop is the paper's).
+fn override_limits(config: &mut TrainConfig, min: Option<f32>, max: Option<f32>) -> Result<()> {
+    if min.is_none() && max.is_none() {
+        return Ok(());
+    }
+    let base = config.control.u_limits.or_else(|| {
+        let limits = sim::paper_limits(config.case);
+        config
+            .plant
+            .is_none()
+            .then_some([limits.min(), limits.max()])
+    });
+    let [lo, hi] = match (base, min, max) {
+        (_, Some(lo), Some(hi)) => [lo, hi],
+        (Some([_, hi]), Some(lo), None) => [lo, hi],
+        (Some([lo, _]), None, Some(hi)) => [lo, hi],
+        _ => {
+            return Err(Error::invalid(
+                "give both --u-min and --u-max, or loop.u_limits in the loop file",
+            ));
+        }
+    };
+    config.control.u_limits = Some([lo, hi]);
+    Ok(())
 }
 
 #[derive(Parser, Debug)]
@@ -51,11 +103,12 @@ struct Cli {
 enum Command {
     /// Run one closed-loop step test and report its metrics.
     Simulate(simulate::Args),
-    /// Classical tuning rules (IMC-PID, IMC-MAC, closed-loop specified,
-    /// Ziegler–Nichols, SIMC) with each one's episode MSE.
+    /// Tuning rules for the loop's plant (AMIGO, SIMC; for second-order plants also the
+    /// paper's IMC-PID, IMC-MAC, closed-loop specified, Ziegler–Nichols, SIMC PID), each with
+    /// its episode MSE.
     Rules(rules::Args),
-    /// Stability map over the paper's grid: both criteria, the best grid
-    /// point and the refined optimum.
+    /// Stability map over the loop's grid: both criteria, the best grid point and the refined
+    /// optimum.
     Map(map::Args),
     /// Train the stability-preserving DDPG tuner and write its gain table.
     Tune(tune::Args),
@@ -101,8 +154,9 @@ pub fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("error: {message}");
+        Err(error) => {
+            let message = error.to_string();
+            eprintln!("error: {}", message.lines().next().unwrap_or("failed"));
             ExitCode::from(2)
         }
     }

@@ -1,11 +1,12 @@
 //! `pidtune reproduce`: the paper's Section 4, end to end.
 
+use crate::error::{Error, Result};
 use crate::experiments::{Settings, reproduce};
 use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
-pub struct Args {
+pub(super) struct Args {
     /// Directory of the figures and data.
     #[arg(long, default_value = "docs/results")]
     out: PathBuf,
@@ -20,12 +21,12 @@ pub struct Args {
     episodes: usize,
 }
 
-pub fn run(args: &Args) -> Result<(), String> {
+pub(super) fn run(args: &Args) -> Result<()> {
     if args.seeds == 0 || args.seeds > 100 {
-        return Err("--seeds must lie in 1..=100".into());
+        return Err(Error::invalid("--seeds must lie in 1..=100"));
     }
     if args.episodes < 8 {
-        return Err("--episodes must be at least 8".into());
+        return Err(Error::invalid("--episodes must be at least 8"));
     }
     let settings = Settings {
         out: args.out.clone(),

@@ -1,50 +1,47 @@
 //! `pidtune simulate`: one step test.
 
-use super::paper_setup;
-use crate::json::{self, GainsJson};
-use crate::plot::{Trace, response_figure};
-use pid_core::{Gains, OutputLimits};
-use plotters::style::RGBColor;
-use serde::Serialize;
-use sim::stability::ClosedLoop;
-use sim::{Benchmark, Case, Simulator, StepTest};
+use super::{LoopArgs, override_limits};
+use crate::app::simulate::{SimulateReport, simulate};
+use crate::error::{Error, Result};
+use crate::json;
+use pid_core::Gains;
+use sim::Case;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
-pub struct Args {
-    /// Proportional gain Kp.
+pub(super) struct Args {
+    #[command(flatten)]
+    lp: LoopArgs,
+    /// Proportional gain Kp (default: the loop's baseline).
     #[arg(long, allow_hyphen_values = true)]
-    kp: f32,
+    kp: Option<f32>,
     /// Integral time τI in seconds (0 = no integral action).
     #[arg(long, allow_hyphen_values = true)]
-    ti: f32,
+    ti: Option<f32>,
     /// Derivative time τD in seconds.
     #[arg(long, allow_hyphen_values = true)]
-    td: f32,
+    td: Option<f32>,
     /// Lower output limit.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
-    u_min: f32,
+    #[arg(long, allow_hyphen_values = true)]
+    u_min: Option<f32>,
     /// Upper output limit.
-    #[arg(long, default_value_t = 100.0, allow_hyphen_values = true)]
-    u_max: f32,
-    /// Plant gain K of 0.3·e^(−10s)/(25s²+10s+1).
-    #[arg(long, default_value_t = 0.3, allow_hyphen_values = true)]
-    plant_gain: f64,
+    #[arg(long, allow_hyphen_values = true)]
+    u_max: Option<f32>,
     /// Setpoint of the step test.
-    #[arg(long, default_value_t = 7.5, allow_hyphen_values = true)]
-    setpoint: f32,
+    #[arg(long, allow_hyphen_values = true)]
+    setpoint: Option<f32>,
     /// Episode length T in samples.
-    #[arg(long, default_value_t = 200)]
-    samples: u32,
-    /// Run the paper's supervisor (switch to the baseline when RR > λ·R_bmk).
+    #[arg(long)]
+    samples: Option<u32>,
+    /// Run the supervisor (switch to the baseline when RR > λ·R_bmk); off without this flag.
     #[arg(long)]
     supervisor: bool,
     /// Benchmark R_bmk (MSE scale), or "auto" for the baseline episode's MSE.
-    #[arg(long, default_value = "15")]
-    r_bmk: String,
+    #[arg(long, allow_hyphen_values = true)]
+    r_bmk: Option<String>,
     /// Scale λ ≥ 1 of the switch threshold.
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
-    lambda: f32,
+    #[arg(long, allow_hyphen_values = true)]
+    lambda: Option<f32>,
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     json: bool,
@@ -53,118 +50,48 @@ pub struct Args {
     plot: Option<PathBuf>,
 }
 
-#[derive(Serialize)]
-struct Report {
-    mse: f32,
-    ise: f64,
-    iae: f64,
-    overshoot_pct: f64,
-    settling_time: Option<f64>,
-    rise_time: Option<f64>,
-    peak_abs_u: f32,
-    max_y: f32,
-    supervised: bool,
-    r_bmk: f32,
-    switched_at: Option<u32>,
-    reward_at_switch: Option<f32>,
-    explored: GainsJson,
-    implemented: GainsJson,
-    spectral_radius: f64,
-    exact_unstable: bool,
-    heuristic_unstable: bool,
-    y: Vec<f32>,
-    u: Vec<f32>,
-}
-
-pub fn run(args: &Args) -> Result<(), String> {
-    let gains = Gains::new(args.kp, args.ti, args.td).map_err(|e| format!("gains: {e}"))?;
-    let limits = OutputLimits::new(args.u_min, args.u_max).map_err(|e| format!("limits: {e}"))?;
-    let benchmark = match args.r_bmk.as_str() {
-        "auto" => Benchmark::Auto,
-        text => Benchmark::Fixed(
-            text.parse()
-                .map_err(|_| format!("--r-bmk: '{text}' is neither a number nor 'auto'"))?,
-        ),
-    };
-    let setup = sim::LoopSetup {
-        limits,
-        test: StepTest {
-            setpoint: args.setpoint,
-            samples: args.samples,
-        },
-        benchmark,
-        lambda: args.lambda,
-        supervised: args.supervisor,
-        ..paper_setup(Case::Two, args.plant_gain)?
-    };
-    if !args.setpoint.is_finite() {
-        return Err("--setpoint must be a finite number".into());
+pub(super) fn run(args: &Args) -> Result<()> {
+    let mut config = args.lp.config("default", Case::One)?;
+    override_limits(&mut config, args.u_min, args.u_max)?;
+    let keys = &mut config.control;
+    keys.setpoint = args.setpoint.or(keys.setpoint);
+    keys.samples = args.samples.or(keys.samples);
+    let supervisor = &mut config.supervisor;
+    supervisor.enabled = Some(args.supervisor);
+    supervisor.lambda = args.lambda.or(supervisor.lambda);
+    match args.r_bmk.as_deref() {
+        None => {}
+        Some("auto") => {
+            supervisor.r_bmk = None;
+            supervisor.r_bmk_factor = Some(1.0);
+        }
+        Some(text) => {
+            supervisor.r_bmk_factor = None;
+            supervisor.r_bmk = Some(text.parse().map_err(|_| {
+                Error::invalid(format!("--r-bmk: '{text}' is neither a number nor 'auto'"))
+            })?);
+        }
     }
-    if args.samples == 0 {
-        return Err("--samples must be at least 1".into());
-    }
-    let mut sim = Simulator::new(setup).map_err(|e| e.to_string())?;
-    let episode = sim.episode(gains);
-    let closed_loop = ClosedLoop::new(sim.discrete_model());
-    let spectral_radius = closed_loop.spectral_radius(gains);
-    let m = episode.metrics;
-    let report = Report {
-        mse: m.mse,
-        ise: m.ise,
-        iae: m.iae,
-        overshoot_pct: m.overshoot_pct,
-        settling_time: m.settling_time,
-        rise_time: m.rise_time,
-        peak_abs_u: m.peak_abs_u,
-        max_y: m.max_y,
-        supervised: args.supervisor,
-        r_bmk: sim.benchmark_mse(),
-        switched_at: episode.record.switched_at,
-        reward_at_switch: episode.record.reward_at_switch,
-        explored: episode.explored.into(),
-        implemented: episode.implemented.into(),
-        spectral_radius,
-        exact_unstable: spectral_radius >= 1.0,
-        heuristic_unstable: m.heuristic_unstable(args.setpoint),
-        y: episode.y.clone(),
-        u: episode.u.clone(),
-    };
-    if let Some(path) = &args.plot {
-        let marks: Vec<(usize, RGBColor)> = episode
-            .record
-            .switched_at
-            .map(|n| (n as usize, RGBColor(148, 103, 189)))
-            .into_iter()
-            .collect();
-        let title = format!(
-            "Step response, Kp = {}, τI = {} s, τD = {} s (MSE {:.3})",
-            args.kp, args.ti, args.td, m.mse
-        );
-        let trace = Trace {
-            label: "PID".into(),
-            y: &episode.y,
-            u: &episode.u,
-            color: RGBColor(31, 119, 180),
-        };
-        response_figure(
-            path,
-            &title,
-            &[trace],
-            args.setpoint,
-            sim.setup().sample_time,
-            &marks,
-        )?;
-    }
+    let definition = args.lp.resolve(&config)?;
+    let baseline = definition.setup.baseline;
+    let gains = Gains::new(
+        args.kp.unwrap_or(baseline.kp()),
+        args.ti.unwrap_or(baseline.ti()),
+        args.td.unwrap_or(baseline.td()),
+    )?;
+    let report = simulate(&definition, gains, args.plot.as_deref())?;
     if args.json {
         println!("{}", json::to_string(&report)?);
     } else {
+        println!("{}", definition.describe());
         print_summary(&report);
     }
     Ok(())
 }
 
-fn print_summary(r: &Report) {
-    let opt = |v: Option<f64>| v.map_or("—".to_string(), |t| format!("{t:.0} s"));
+fn print_summary(r: &SimulateReport) {
+    let opt = |v: Option<f64>| v.map_or("—".to_string(), |t| format!("{t:.1} s"));
+    let verdict = |unstable: bool| if unstable { "unstable" } else { "stable" };
     println!(
         "gains Kp {} τI {} τD {}  →  MSE {:.4} (reward {:.4}), ISE {:.2}, IAE {:.2}",
         r.explored.kp, r.explored.ti, r.explored.td, r.mse, -r.mse, r.ise, r.iae
@@ -177,18 +104,11 @@ fn print_summary(r: &Report) {
         r.peak_abs_u
     );
     println!(
-        "spectral radius {:.4} ({}), paper's rule: {}",
+        "spectral radius {:.4} ({}), paper's rule (MSE > {} with overshoot): {}",
         r.spectral_radius,
-        if r.exact_unstable {
-            "unstable"
-        } else {
-            "stable"
-        },
-        if r.heuristic_unstable {
-            "unstable"
-        } else {
-            "stable"
-        }
+        verdict(r.exact_unstable),
+        r.r_bmk,
+        verdict(r.heuristic_unstable)
     );
     match r.switched_at {
         Some(n) => println!(

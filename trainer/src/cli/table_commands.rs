@@ -1,37 +1,38 @@
 //! `pidtune export` and `pidtune inspect`: gain tables as source, JSON, or
 //! a report of why they are refused.
 
-use crate::table::{self, Table};
-use std::path::{Path, PathBuf};
+use super::LoopArgs;
+use crate::app::table::{FORMATS, check_against, export as render, read_table};
+use crate::error::Result;
+use sim::Case;
+use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
-pub struct ExportArgs {
+pub(super) struct ExportArgs {
     /// The gain table (gains.bin).
     #[arg(long)]
     table: PathBuf,
     /// rust, c or json.
-    #[arg(long, value_parser = ["rust", "c", "json"])]
+    #[arg(long, value_parser = FORMATS)]
     format: String,
+    /// With --config (or --case): check that the table was made for this loop first.
+    #[command(flatten)]
+    lp: LoopArgs,
 }
 
 #[derive(clap::Args, Debug)]
-pub struct InspectArgs {
+pub(super) struct InspectArgs {
     /// The gain table (gains.bin).
     table: PathBuf,
 }
 
-fn read(path: &Path) -> Result<Table, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    Table::decode(&bytes).map_err(|e| format!("{} refused: {e}", path.display()))
-}
-
-pub fn export(args: &ExportArgs) -> Result<(), String> {
-    let table = read(&args.table)?;
-    let text = match args.format.as_str() {
-        "rust" => table::to_rust(&table).map_err(|e| e.to_string())?,
-        "c" => table::to_c(&table).map_err(|e| e.to_string())?,
-        _ => table::to_json(&table)?,
-    };
+pub(super) fn export(args: &ExportArgs) -> Result<()> {
+    let table = read_table(&args.table)?;
+    if args.lp.config.is_some() || args.lp.case.is_some() || args.lp.plant_gain.is_some() {
+        let config = args.lp.config("default", Case::Two)?;
+        check_against(&table, &args.lp.resolve(&config)?)?;
+    }
+    let text = render(&table, &args.format)?;
     print!("{text}");
     if !text.ends_with('\n') {
         println!();
@@ -39,8 +40,8 @@ pub fn export(args: &ExportArgs) -> Result<(), String> {
     Ok(())
 }
 
-pub fn inspect(args: &InspectArgs) -> Result<(), String> {
-    let t = read(&args.table)?;
+pub(super) fn inspect(args: &InspectArgs) -> Result<()> {
+    let t = read_table(&args.table)?;
     let r = t.ranges();
     let s = t.supervisor();
     println!(

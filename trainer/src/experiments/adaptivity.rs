@@ -3,10 +3,14 @@
 //! and the fixed baseline run on the same plant each episode.
 
 use crate::config::TrainConfig;
-use crate::tuner::Tuner;
+use crate::error::{Error, Result};
+use crate::loop_file::LoopDefinition;
+use crate::runner::{EpisodeRunner, SimulatedLoop};
+use crate::session::Session;
+use crate::tuner::DdpgTuner;
 use pid_core::Gains;
 use serde::Serialize;
-use sim::{Case, Simulator, Sopdt, gain_schedule};
+use sim::{Case, Simulator, Sopdt, gain_schedule, paper_limits};
 
 /// Per episode after training.
 #[derive(Clone, Debug, Serialize)]
@@ -47,22 +51,31 @@ pub struct Adaptation {
     pub final_responses: [(Gains, f32, Vec<f32>, Vec<f32>); 3],
 }
 
-/// Trains `config` (Case 2), then runs `ramp + hold` more episodes.
-pub fn run(config: &TrainConfig, ramp: usize, hold: usize) -> Result<Adaptation, String> {
-    let (k0, k1) = (config.plant.gain, 0.5);
-    let mut tuner = Tuner::new(config)?;
+/// Trains `config` (Case 2) on `definition`, then runs `ramp + hold` more
+/// episodes.
+///
+/// # Errors
+/// A plant that is not second order, or a failed episode.
+pub fn run(
+    config: &TrainConfig,
+    definition: &LoopDefinition,
+    ramp: usize,
+    hold: usize,
+) -> Result<Adaptation> {
+    let model = &definition.setup.model;
+    let (k0, k1) = (model.static_gain(), 0.5);
+    let plant =
+        Sopdt::from_model(model).ok_or_else(|| Error::invalid("adaptivity needs an SOPDT plant"))?;
+    let mut runner = SimulatedLoop::new(definition)?;
+    let baseline_episode = runner.run_episode(definition.setup.baseline)?;
+    let tuner = DdpgTuner::new(config, definition, &baseline_episode);
+    let mut session = Session::new(definition, runner, tuner)?;
     for _ in 0..config.episodes {
-        tuner.episode();
+        session.episode()?;
     }
-    let plant = Sopdt::from_model(&tuner.simulator().setup().model)
-        .ok_or("adaptivity needs an SOPDT plant")?;
-    let schedule = gain_schedule(&plant, Case::Two.limits()).map_err(|e| e.to_string())?;
-    let baseline = tuner.simulator().setup().baseline;
-    let setup = sim::LoopSetup {
-        supervised: false,
-        ..config.loop_setup()?
-    };
-    let mut comparator = Simulator::new(setup).map_err(|e| e.to_string())?;
+    let schedule = gain_schedule(&plant, paper_limits(Case::Two))?;
+    let baseline = definition.setup.baseline;
+    let mut comparator = definition.unsupervised().simulator()?;
     let total = ramp + hold;
     let marks = [0, ramp / 2, ramp, total.saturating_sub(1)];
     let mut rows = Vec::with_capacity(total);
@@ -72,14 +85,12 @@ pub fn run(config: &TrainConfig, ramp: usize, hold: usize) -> Result<Adaptation,
         let k = k0 + (k1 - k0) * (i as f64 / ramp.max(1) as f64).min(1.0);
         // Discretise again only while the gain moves, not through the hold.
         if k != plant_gain {
-            tuner.set_plant_gain(k)?;
-            comparator
-                .set_gain_factor(k / k0)
-                .map_err(|e| e.to_string())?;
+            session.set_gain_factor(k / k0)?;
+            comparator.set_gain_factor(k / k0)?;
             plant_gain = k;
         }
         if marks.contains(&i) {
-            let gains = tuner.policy_gains();
+            let gains = session.deploy()?;
             let y = comparator.episode(gains).y;
             snapshots.push(Snapshot {
                 episode: config.episodes + i,
@@ -88,8 +99,8 @@ pub fn run(config: &TrainConfig, ramp: usize, hold: usize) -> Result<Adaptation,
                 y,
             });
         }
-        let agent_mse = tuner.episode().mse;
-        let scheduled = schedule.gains_at(k as f32).map_err(|e| e.to_string())?;
+        let agent_mse = session.episode()?.mse;
+        let scheduled = schedule.gains_at(k as f32)?;
         rows.push(AdaptRow {
             episode: config.episodes + i,
             plant_gain: k,
@@ -98,8 +109,8 @@ pub fn run(config: &TrainConfig, ramp: usize, hold: usize) -> Result<Adaptation,
             baseline_mse: comparator.unsupervised_outcome(baseline).mse(),
         });
     }
-    let agent_gains = tuner.policy_gains();
-    let scheduled = schedule.gains_at(k1 as f32).map_err(|e| e.to_string())?;
+    let agent_gains = session.deploy()?;
+    let scheduled = schedule.gains_at(k1 as f32)?;
     let response = |sim: &mut Simulator, g: Gains| {
         let e = sim.episode(g);
         (g, e.metrics.mse, e.y, e.u)

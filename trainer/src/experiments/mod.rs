@@ -5,14 +5,16 @@
 pub mod adaptivity;
 mod report;
 
-use crate::cli::tune::{Reference, Stats, Summary, summarise, write_figures};
-use crate::cli::{create_dir, write};
+use crate::app::tune::{Stats, Summary, summarise, train_simulated, write_figures};
+use crate::app::{Reference, atomically, create_dir, write_file};
 use crate::config::TrainConfig;
+use crate::error::{Error, Result};
 use crate::json;
+use crate::loop_file::LoopDefinition;
 use crate::plot::{
     Curve, MapFigure, Trace, bar_chart, learning_curve, map_figure, response_figure,
 };
-use crate::tuner::{Training, train};
+use crate::session::Training;
 use pid_core::Gains;
 use plotters::style::RGBColor;
 use rayon::prelude::*;
@@ -59,32 +61,48 @@ struct RunsJson<'a> {
     runs: &'a [Summary],
 }
 
-fn config(case: Case, supervised: bool, episodes: usize) -> Result<TrainConfig, String> {
+fn config(case: Case, supervised: bool, episodes: usize) -> Result<(TrainConfig, LoopDefinition)> {
     let mut c = TrainConfig::preset("default", case)?;
     c.episodes = episodes;
-    c.supervised = supervised;
-    Ok(c)
+    c.supervisor.enabled = Some(supervised);
+    let definition = c.loop_definition()?;
+    Ok((c, definition))
+}
+
+fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<()> {
+    let fail = |e: csv::Error| Error::Csv {
+        path: path.to_path_buf(),
+        source: e,
+    };
+    atomically(path, |temporary| {
+        let mut csv = csv::Writer::from_path(temporary).map_err(fail)?;
+        for row in rows {
+            csv.serialize(row).map_err(fail)?;
+        }
+        csv.flush().map_err(|e| fail(e.into()))
+    })
 }
 
 fn run_seeds(
-    config: &TrainConfig,
+    (config, definition): &(TrainConfig, LoopDefinition),
     seeds: u64,
     reference: &Reference,
     dir: &Path,
-) -> Result<Runs, String> {
+) -> Result<Runs> {
     let started = Instant::now();
     let trainings: Vec<Training> = (1..=seeds)
         .into_par_iter()
         .map(|seed| {
-            train(
+            train_simulated(
                 &TrainConfig {
                     seed,
                     ..config.clone()
                 },
+                definition,
                 |_| {},
             )
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<_>>()?;
     let wall_s = started.elapsed().as_secs_f64();
     let summaries: Vec<Summary> = trainings
         .iter()
@@ -95,8 +113,10 @@ fn run_seeds(
                     seed,
                     ..config.clone()
                 },
+                definition,
                 t,
                 reference,
+                None,
             )
         })
         .collect();
@@ -110,19 +130,15 @@ fn run_seeds(
         switches: stats(|s| s.switches as f64),
         runs: &summaries,
     };
-    write(&dir.join("summary.json"), &json::to_string(&data)?)?;
-    let first = trainings.first().ok_or("no seed ran")?;
-    let mut csv =
-        csv::Writer::from_path(dir.join("episodes-seed1.csv")).map_err(|e| e.to_string())?;
-    for row in &first.rows {
-        csv.serialize(row).map_err(|e| e.to_string())?;
-    }
-    csv.flush().map_err(|e| e.to_string())?;
+    write_file(&dir.join("summary.json"), json::to_string(&data)?.as_bytes())?;
+    let first = trainings.first().ok_or_else(no_seed)?;
+    write_csv(&dir.join("episodes-seed1.csv"), &first.rows)?;
     write_figures(
         &TrainConfig {
             seed: 1,
             ..config.clone()
         },
+        definition,
         first,
         reference,
         dir,
@@ -141,8 +157,15 @@ fn implemented(t: &Training) -> Vec<Gains> {
         .collect()
 }
 
+fn no_seed() -> Error {
+    Error::invalid("no seed ran")
+}
+
 /// Runs everything and writes the report.
-pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<(), String> {
+///
+/// # Errors
+/// A run or a write failed.
+pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<()> {
     // Before the outputs are rewritten: they are tracked files themselves.
     let commit = report::commit();
     let out = &settings.out;
@@ -154,7 +177,7 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<(), Str
         "case 1: {n} seeds × {episodes} episodes, supervisor on"
     ));
     let case1_config = config(Case::One, true, episodes)?;
-    let reference1 = Reference::new(&case1_config, Case::One)?;
+    let reference1 = Reference::new(&case1_config.1)?;
     let case1 = run_seeds(&case1_config, n, &reference1, &out.join("case1"))?;
 
     progress(&format!(
@@ -162,7 +185,7 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<(), Str
     ));
     let sup_config = config(Case::Two, true, episodes)?;
     let free_config = config(Case::Two, false, episodes)?;
-    let reference2 = Reference::new(&sup_config, Case::Two)?;
+    let reference2 = Reference::new(&sup_config.1)?;
     let supervised = run_seeds(&sup_config, n, &reference2, &out.join("case2-supervised"))?;
     let free = run_seeds(
         &free_config,
@@ -189,13 +212,14 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<(), Str
             adaptivity::run(
                 &TrainConfig {
                     seed,
-                    ..sup_config.clone()
+                    ..sup_config.0.clone()
                 },
+                &sup_config.1,
                 episodes / 2,
                 episodes / 4,
             )
         })
-        .collect::<Result<_, _>>()?;
+        .collect::<Result<_>>()?;
     let adapt_wall = started.elapsed().as_secs_f64();
     adaptivity_outputs(&out.join("adaptivity"), &adaptations)?;
 
@@ -222,8 +246,7 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<(), Str
         optimum1: reference1.optimum,
         optimum2: reference2.optimum,
     };
-    write(&settings.report, &report.markdown())?;
-    Ok(())
+    write_file(&settings.report, report.markdown().as_bytes())
 }
 
 fn case2_figures(
@@ -231,11 +254,11 @@ fn case2_figures(
     supervised: &Runs,
     free: &Runs,
     reference: &Reference,
-) -> Result<(), String> {
+) -> Result<()> {
     create_dir(dir)?;
     let (s, f) = match (supervised.trainings.first(), free.trainings.first()) {
         (Some(s), Some(f)) => (s, f),
-        _ => return Err("no seed ran".into()),
+        _ => return Err(no_seed()),
     };
     let rewards = |t: &Training| -> Vec<f64> { t.rows.iter().map(|r| -f64::from(r.mse)).collect() };
     let (rs, rf) = (rewards(s), rewards(f));
@@ -264,7 +287,8 @@ fn case2_figures(
                 "Case 2, seed 1: implemented gains with (purple) and without (green) the supervisor"
                     .into(),
             case: Case::Two,
-            step: 0.2,
+            grid: reference.map.grid,
+            heuristic_threshold: reference.map.threshold,
             points: &reference.map.points,
             markers: vec![(
                 format!("global optimum, MSE {:.3}", reference.optimum.mse),
@@ -321,12 +345,12 @@ fn case2_figures(
         &dir.join("worst_episodes.png"),
         "worst",
     )?;
-    pair(
+    Ok(pair(
         &s.last_episode,
         &f.last_episode,
         &dir.join("last_episodes.png"),
         "last",
-    )
+    )?)
 }
 
 /// MSE of the rules and of each seed's learned gains, Case 2 limits, no supervisor.
@@ -343,14 +367,14 @@ pub(crate) struct RulesComparison {
     pub(crate) learned: Vec<f32>,
 }
 
-fn compare_rules(dir: &Path, supervised: &Runs) -> Result<RulesComparison, String> {
+fn compare_rules(dir: &Path, supervised: &Runs) -> Result<RulesComparison> {
     create_dir(dir)?;
     let setup = sim::LoopSetup {
         supervised: false,
         ..sim::LoopSetup::paper(Case::Two)
     };
-    let mut sim = Simulator::new(setup).map_err(|e| e.to_string())?;
-    let all = classical_rules(&Sopdt::PAPER).map_err(|e| e.to_string())?;
+    let mut sim = Simulator::new(setup)?;
+    let all = classical_rules(&Sopdt::PAPER)?;
     let paper_rules: Vec<(&str, Gains)> = all
         .into_iter()
         .filter(|(name, _)| ["imc_pid", "imc_mac", "closed_loop_specified"].contains(name))
@@ -359,7 +383,7 @@ fn compare_rules(dir: &Path, supervised: &Runs) -> Result<RulesComparison, Strin
     let rl = supervised
         .trainings
         .first()
-        .ok_or("no seed ran")?
+        .ok_or_else(no_seed)?
         .final_gains;
     let rl_episode = sim.episode(rl);
     let episodes: Vec<(String, sim::Episode)> = paper_rules
@@ -426,19 +450,14 @@ fn compare_rules(dir: &Path, supervised: &Runs) -> Result<RulesComparison, Strin
             })
             .collect(),
     };
-    write(&dir.join("rules.json"), &json::to_string(&data)?)?;
+    write_file(&dir.join("rules.json"), json::to_string(&data)?.as_bytes())?;
     Ok(RulesComparison { rules, learned })
 }
 
-fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Result<(), String> {
+fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Result<()> {
     create_dir(dir)?;
-    let first = adaptations.first().ok_or("no seed ran")?;
-    let mut csv =
-        csv::Writer::from_path(dir.join("adaptivity-seed1.csv")).map_err(|e| e.to_string())?;
-    for row in &first.rows {
-        csv.serialize(row).map_err(|e| e.to_string())?;
-    }
-    csv.flush().map_err(|e| e.to_string())?;
+    let first = adaptations.first().ok_or_else(no_seed)?;
+    write_csv(&dir.join("adaptivity-seed1.csv"), &first.rows)?;
     let series = |f: fn(&adaptivity::AdaptRow) -> f32| -> Vec<f64> {
         first.rows.iter().map(|r| -f64::from(f(r))).collect()
     };
@@ -558,5 +577,5 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
             ],
         })
         .collect();
-    write(&dir.join("adaptivity.json"), &json::to_string(&data)?)
+    write_file(&dir.join("adaptivity.json"), json::to_string(&data)?.as_bytes())
 }

@@ -2,7 +2,7 @@
 
 use super::adaptivity::Adaptation;
 use super::{RulesComparison, Settings};
-use crate::cli::tune::{Stats, Summary};
+use crate::app::tune::{Stats, Summary};
 use sim::Optimum;
 use std::fmt::Write as _;
 use std::path::Path;

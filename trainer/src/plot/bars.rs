@@ -1,6 +1,6 @@
 //! A bar chart of one value per labelled item (e.g. MSE per tuning rule).
 
-use super::{FONT, legend, plot_error, register_font};
+use super::{FONT, legend, plot_error, register_font, FigureError};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -13,7 +13,7 @@ pub fn bar_chart(
     title: &str,
     y_desc: &str,
     bars: &[(String, f64, RGBColor)],
-) -> Result<(), String> {
+) -> Result<(), FigureError> {
     register_font();
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_error)?;

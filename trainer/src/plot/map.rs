@@ -1,11 +1,11 @@
 //! Stability maps: the paper's Fig. 5 (top right) region plot for Case 1,
 //! slices at fixed `τD` for Case 2.
 
-use super::{FONT, plot_error, register_font};
+use super::{FONT, plot_error, register_font, FigureError};
 use pid_core::Gains;
 use plotters::prelude::*;
 use sim::Case;
-use sim::stability::PointResult;
+use sim::stability::{GridSpec, PointResult};
 use std::path::Path;
 
 /// Unstable by both criteria.
@@ -22,8 +22,10 @@ pub struct MapFigure<'a> {
     pub title: String,
     /// Case of the map.
     pub case: Case,
-    /// Grid step.
-    pub step: f32,
+    /// The map's grid.
+    pub grid: GridSpec,
+    /// Cost bound of the paper's rule (`R_bmk`), for the legend.
+    pub heuristic_threshold: f32,
     /// Every grid point.
     pub points: &'a [PointResult],
     /// Single marked gain sets: label, gains, colour.
@@ -32,14 +34,32 @@ pub struct MapFigure<'a> {
     pub clouds: Vec<(String, Vec<Gains>, RGBColor)>,
 }
 
-/// Slices of τD drawn for Case 2.
-const SLICES: [f32; 6] = [0.0, 2.0, 4.0, 6.0, 8.0, 10.0];
+/// Slices of τD drawn for Case 2: six, evenly over the range (the paper's
+/// 0, 2, …, 10), each on its nearest grid value.
+fn slices(grid: &GridSpec) -> [f32; 6] {
+    let r = grid.ranges.td;
+    let step = grid.steps[2];
+    core::array::from_fn(|k| {
+        let wanted = r.min + k as f32 * (r.max - r.min) / 5.0;
+        let i = ((wanted - r.min) / step).round();
+        (f64::from(r.min) + f64::from(i) * f64::from(step)) as f32
+    })
+}
+
+/// A slice's value as a caption: whole numbers without decimals.
+fn seconds(td: f32) -> String {
+    if td.fract() == 0.0 {
+        format!("{td:.0}")
+    } else {
+        format!("{td:.2}")
+    }
+}
 
 /// Draws the map into `path`.
 ///
 /// # Errors
 /// The file cannot be written.
-pub fn map_figure(path: &Path, figure: &MapFigure<'_>) -> Result<(), String> {
+pub fn map_figure(path: &Path, figure: &MapFigure<'_>) -> Result<(), FigureError> {
     register_font();
     let size = match figure.case {
         Case::One => (1000, 800),
@@ -54,7 +74,7 @@ pub fn map_figure(path: &Path, figure: &MapFigure<'_>) -> Result<(), String> {
     match figure.case {
         Case::One => panel(&body, figure, None)?,
         Case::Two => {
-            for (area, &td) in body.split_evenly((2, 3)).iter().zip(&SLICES) {
+            for (area, &td) in body.split_evenly((2, 3)).iter().zip(&slices(&figure.grid)) {
                 panel(area, figure, Some(td))?;
             }
         }
@@ -67,19 +87,30 @@ fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     figure: &MapFigure<'_>,
     slice: Option<f32>,
-) -> Result<(), String> {
-    let half = f64::from(figure.step) / 2.0;
-    let on_slice = |g: &Gains| slice.is_none_or(|td| (g.td() - td).abs() < figure.step / 2.0);
+) -> Result<(), FigureError> {
+    let grid = &figure.grid;
+    let [kp_step, ti_step, td_step] = grid.steps;
+    let (half_x, half_y) = (f64::from(kp_step) / 2.0, f64::from(ti_step) / 2.0);
+    let on_slice = |g: &Gains| slice.is_none_or(|td| (g.td() - td).abs() < td_step / 2.0);
+    let nearest = |td: f32| {
+        slices(grid)
+            .into_iter()
+            .min_by(|a, b| (a - td).abs().total_cmp(&(b - td).abs()))
+    };
     let caption = match slice {
         None => "Kp, τI (τD = 2τI/3)".to_string(),
-        Some(td) => format!("τD = {td:.0} s"),
+        Some(td) => format!("τD = {} s", seconds(td)),
     };
+    let (kp, ti) = (grid.ranges.kp, grid.ranges.ti);
     let mut chart = ChartBuilder::on(area)
         .caption(caption, (FONT, 18))
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(50)
-        .build_cartesian_2d(-half..10.0 + half, 0.0..15.0 + half)
+        .build_cartesian_2d(
+            f64::from(kp.min) - half_x..f64::from(kp.max) + half_x,
+            f64::from(ti.min)..f64::from(ti.max) + half_y,
+        )
         .map_err(plot_error)?;
     chart
         .configure_mesh()
@@ -104,7 +135,7 @@ fn panel<DB: DrawingBackend>(
                     };
                     let (x, y) = (f64::from(p.gains.kp()), f64::from(p.gains.ti()));
                     Some(Rectangle::new(
-                        [(x - half, y - half), (x + half, y + half)],
+                        [(x - half_x, y - half_y), (x + half_x, y + half_y)],
                         color.filled(),
                     ))
                 }),
@@ -115,7 +146,7 @@ fn panel<DB: DrawingBackend>(
             .draw_series(
                 cloud
                     .iter()
-                    .filter(|g| slice.is_none() || nearest_slice(g.td()) == slice)
+                    .filter(|g| slice.is_none() || nearest(g.td()) == slice)
                     .map(|g| {
                         Circle::new((f64::from(g.kp()), f64::from(g.ti())), 2, color.filled())
                     }),
@@ -123,7 +154,7 @@ fn panel<DB: DrawingBackend>(
             .map_err(plot_error)?;
     }
     for (_, gains, color) in &figure.markers {
-        if slice.is_none() || nearest_slice(gains.td()) == slice {
+        if slice.is_none() || nearest(gains.td()) == slice {
             let at = (f64::from(gains.kp()), f64::from(gains.ti()));
             chart
                 .draw_series([Cross::new(at, 9, color.stroke_width(3))])
@@ -136,21 +167,17 @@ fn panel<DB: DrawingBackend>(
     Ok(())
 }
 
-fn nearest_slice(td: f32) -> Option<f32> {
-    SLICES
-        .iter()
-        .copied()
-        .min_by(|a, b| (a - td).abs().total_cmp(&(b - td).abs()))
-}
-
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     figure: &MapFigure<'_>,
-) -> Result<(), String> {
+) -> Result<(), FigureError> {
     let mut entries: Vec<(String, RGBColor, bool)> = vec![
         ("unstable: both criteria".into(), BOTH, true),
         (
-            "unstable: paper's rule only (MSE > 15 and overshoot)".into(),
+            format!(
+                "unstable: paper's rule only (MSE > {} and overshoot)",
+                figure.heuristic_threshold
+            ),
             HEURISTIC_ONLY,
             true,
         ),

@@ -51,7 +51,7 @@ pub fn legend<'a, DB: plotters::prelude::DrawingBackend + 'a>(
     >,
     position: plotters::chart::SeriesLabelPosition,
     font_size: u32,
-) -> Result<(), String> {
+) -> Result<(), FigureError> {
     use plotters::style::{BLACK, Color, WHITE};
     chart
         .configure_series_labels()
@@ -63,7 +63,12 @@ pub fn legend<'a, DB: plotters::prelude::DrawingBackend + 'a>(
         .map_err(plot_error)
 }
 
-/// A plotting failure as a message.
-pub fn plot_error(e: impl std::fmt::Display) -> String {
-    format!("cannot draw figure: {e}")
+/// A figure that could not be drawn or written.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot draw figure: {0}")]
+pub struct FigureError(String);
+
+/// A plotting failure as a [`FigureError`].
+pub fn plot_error(e: impl std::fmt::Display) -> FigureError {
+    FigureError(e.to_string())
 }

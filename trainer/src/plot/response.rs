@@ -1,6 +1,6 @@
 //! Step responses: `y` against the setpoint above, `u` below.
 
-use super::{FONT, SIZE, legend, plot_error, register_font};
+use super::{FONT, SIZE, legend, plot_error, register_font, FigureError};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -36,7 +36,7 @@ pub fn response_figure(
     setpoint: f32,
     dt: f64,
     switch_marks: &[(usize, RGBColor)],
-) -> Result<(), String> {
+) -> Result<(), FigureError> {
     register_font();
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(plot_error)?;
@@ -79,7 +79,7 @@ fn panel<DB: DrawingBackend>(
     series: &[(String, &[f32], RGBColor)],
     guides: &[Guide],
     include: f32,
-) -> Result<(), String> {
+) -> Result<(), FigureError> {
     let (lo, hi) = series
         .iter()
         .flat_map(|(_, values, _)| values.iter().copied())

@@ -1,6 +1,6 @@
 //! Figures of a training run: learning curves, gains over episodes.
 
-use super::{FONT, legend, plot_error, register_font};
+use super::{FONT, legend, plot_error, register_font, FigureError};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -43,7 +43,7 @@ pub fn learning_curve(
     y_desc: &str,
     curves: &[Curve<'_>],
     window: usize,
-) -> Result<(), String> {
+) -> Result<(), FigureError> {
     register_font();
     let root = BitMapBackend::new(path, (1000, 600)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_error)?;
@@ -127,7 +127,7 @@ pub fn gains_over_episodes(
     path: &Path,
     title: &str,
     series: &GainSeries<'_>,
-) -> Result<(), String> {
+) -> Result<(), FigureError> {
     register_font();
     let root = BitMapBackend::new(path, (1000, 900)).into_drawing_area();
     root.fill(&WHITE).map_err(plot_error)?;
@@ -147,7 +147,7 @@ fn gain_panel<DB: DrawingBackend>(
     name: &str,
     i: usize,
     s: &GainSeries<'_>,
-) -> Result<(), String> {
+) -> Result<(), FigureError> {
     const EXPLORED: RGBColor = RGBColor(44, 160, 44);
     const IMPLEMENTED: RGBColor = RGBColor(148, 103, 189);
     let episodes = s.explored.len().max(1) as f64;

@@ -1,0 +1,15 @@
+//! The application layer between the CLI and the libraries: each command's
+//! work from a resolved loop to its outputs. The CLI only parses flags and
+//! prints what these return; the experiments call them too.
+
+mod output;
+mod reference;
+
+pub mod map;
+pub mod rules;
+pub mod simulate;
+pub mod table;
+pub mod tune;
+
+pub use output::{atomically, create_dir, new_run_dir, write_file};
+pub use reference::Reference;

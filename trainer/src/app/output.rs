@@ -1,0 +1,119 @@
+//! Writing results: atomically (a temporary file in the same directory,
+//! flushed, then renamed), into run directories that no two runs share.
+
+use crate::error::{Error, Result};
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Creates `dir` and its parents.
+///
+/// # Errors
+/// [`Error::Io`].
+pub fn create_dir(dir: &Path) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))
+}
+
+/// `path`'s temporary sibling: hidden, named by the process, and with the
+/// same extension (the figure writer picks its format by it).
+fn temporary(path: &Path) -> PathBuf {
+    let name = path.file_name().map_or_else(
+        || "output".into(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let extension = path
+        .extension()
+        .map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
+    path.with_file_name(format!(".{name}.{}.tmp{extension}", std::process::id()))
+}
+
+/// Produces `path` through `make`, which writes a temporary sibling; the
+/// sibling is renamed onto `path` only when `make` succeeded, so `path`
+/// holds a complete result or what it held before.
+///
+/// # Errors
+/// `make`'s error, or [`Error::Io`] of the rename.
+pub fn atomically(path: &Path, make: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let temporary = temporary(path);
+    let outcome = make(&temporary).and_then(|()| {
+        std::fs::rename(&temporary, path).map_err(|e| Error::io(path, e))
+    });
+    if outcome.is_err() {
+        // Best effort: the temporary name is the only trace left.
+        let _ = std::fs::remove_file(&temporary);
+    }
+    outcome
+}
+
+/// Writes `contents` to `path` atomically.
+///
+/// ```
+/// let dir = tempfile::tempdir()?;
+/// let path = dir.path().join("summary.json");
+/// trainer::app::write_file(&path, b"{}")?;
+/// assert_eq!(std::fs::read(&path)?, b"{}");
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
+/// # Errors
+/// [`Error::Io`]: `path` is then untouched.
+pub fn write_file(path: &Path, contents: &[u8]) -> Result<()> {
+    atomically(path, |temporary| {
+        let mut file = std::fs::File::create(temporary).map_err(|e| Error::io(path, e))?;
+        file.write_all(contents)
+            .and_then(|()| file.sync_all())
+            .map_err(|e| Error::io(path, e))
+    })
+}
+
+/// A new directory `base/<unix time>-<seed>-<n>` with the least `n` not
+/// taken: created with `create_dir`, which fails when it exists, so two
+/// runs never share one, even when they start in the same second.
+///
+/// # Errors
+/// [`Error::Io`].
+pub fn new_run_dir(base: &Path, seed: u64) -> Result<PathBuf> {
+    create_dir(base)?;
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    for n in 0u32.. {
+        let dir = base.join(format!("{now}-{seed}-{n}"));
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok(dir),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+            Err(e) => return Err(Error::io(dir, e)),
+        }
+    }
+    Err(Error::invalid(format!(
+        "no free run directory under {}",
+        base.display()
+    )))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_dirs_are_never_shared() {
+        let base = tempfile::tempdir().unwrap();
+        let a = new_run_dir(base.path(), 7).unwrap();
+        let b = new_run_dir(base.path(), 7).unwrap();
+        assert_ne!(a, b);
+        assert!(a.is_dir() && b.is_dir());
+    }
+
+    #[test]
+    fn a_failed_write_leaves_the_old_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("gains.h");
+        write_file(&path, b"old").unwrap();
+        let failed = atomically(&path, |t| {
+            std::fs::write(t, b"partial").unwrap();
+            Err(Error::invalid("disk full"))
+        });
+        assert!(failed.is_err());
+        assert_eq!(std::fs::read(&path).unwrap(), b"old");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+}

@@ -1,0 +1,124 @@
+//! One step test of a loop, with its metrics and stability verdicts.
+
+use super::output::atomically;
+use crate::error::Result;
+use crate::json::GainsJson;
+use crate::loop_file::LoopDefinition;
+use crate::plot::{Trace, response_figure};
+use pid_core::Gains;
+use plotters::style::RGBColor;
+use serde::Serialize;
+use std::path::Path;
+
+/// What `simulate` reports (and prints as JSON).
+#[derive(Serialize, Debug)]
+pub struct SimulateReport {
+    /// `Σe²/T`.
+    pub mse: f32,
+    /// `Σe²`.
+    pub ise: f64,
+    /// `Σ|e|`.
+    pub iae: f64,
+    /// Overshoot in % of the step.
+    pub overshoot_pct: f64,
+    /// Settling time (2 %), s.
+    pub settling_time: Option<f64>,
+    /// Rise time (10–90 %), s.
+    pub rise_time: Option<f64>,
+    /// `max |u|`.
+    pub peak_abs_u: f32,
+    /// `max y`.
+    pub max_y: f32,
+    /// Whether the supervisor ran.
+    pub supervised: bool,
+    /// `R_bmk` in force.
+    pub r_bmk: f32,
+    /// Sample of the switch.
+    pub switched_at: Option<u32>,
+    /// `RR` at the switch.
+    pub reward_at_switch: Option<f32>,
+    /// The gains the episode started with.
+    pub explored: GainsJson,
+    /// The gains in force at its end.
+    pub implemented: GainsJson,
+    /// Spectral radius of the explored gains' sampled closed loop.
+    pub spectral_radius: f64,
+    /// `ρ ≥ 1`.
+    pub exact_unstable: bool,
+    /// Cost above `R_bmk` with overshoot.
+    pub heuristic_unstable: bool,
+    /// Measured `y` per sample.
+    pub y: Vec<f32>,
+    /// `u` per sample.
+    pub u: Vec<f32>,
+}
+
+/// Runs one episode of `definition` with `gains`; draws it into `plot`
+/// when given.
+///
+/// # Errors
+/// The loop cannot be built or the figure written.
+pub fn simulate(
+    definition: &LoopDefinition,
+    gains: Gains,
+    plot: Option<&Path>,
+) -> Result<SimulateReport> {
+    let mut sim = definition.simulator()?;
+    let episode = sim.episode(gains);
+    let closed_loop = definition.closed_loop()?;
+    let spectral_radius = closed_loop.spectral_radius(episode.explored);
+    let m = episode.metrics;
+    let setpoint = definition.setup.test.setpoint;
+    if let Some(path) = plot {
+        let marks: Vec<(usize, RGBColor)> = episode
+            .record
+            .switched_at
+            .map(|n| (n as usize, RGBColor(148, 103, 189)))
+            .into_iter()
+            .collect();
+        let title = format!(
+            "Step response, Kp = {}, τI = {} s, τD = {} s (MSE {:.3})",
+            gains.kp(),
+            gains.ti(),
+            gains.td(),
+            m.mse
+        );
+        let trace = Trace {
+            label: "PID".into(),
+            y: &episode.y,
+            u: &episode.u,
+            color: RGBColor(31, 119, 180),
+        };
+        atomically(path, |temporary| {
+            Ok(response_figure(
+                temporary,
+                &title,
+                &[trace],
+                setpoint,
+                definition.setup.sample_time,
+                &marks,
+            )?)
+        })?;
+    }
+    Ok(SimulateReport {
+        mse: m.mse,
+        ise: m.ise,
+        iae: m.iae,
+        overshoot_pct: m.overshoot_pct,
+        settling_time: m.settling_time,
+        rise_time: m.rise_time,
+        peak_abs_u: m.peak_abs_u,
+        max_y: m.max_y,
+        supervised: definition.setup.supervised,
+        r_bmk: sim.benchmark_mse(),
+        switched_at: episode.record.switched_at,
+        reward_at_switch: episode.record.reward_at_switch,
+        explored: episode.explored.into(),
+        implemented: episode.implemented.into(),
+        spectral_radius,
+        exact_unstable: spectral_radius >= 1.0,
+        heuristic_unstable: m.heuristic_unstable(setpoint, sim.benchmark_mse()),
+        y: episode.y,
+        u: episode.u,
+    })
+}

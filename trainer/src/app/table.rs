@@ -1,0 +1,90 @@
+//! Gain tables read back: checked by the core's own reader, and against
+//! the loop they are meant for.
+
+use crate::error::{Error, Result};
+use crate::loop_file::LoopDefinition;
+use crate::table::{self, Table};
+use std::io::Read as _;
+use std::path::Path;
+
+/// Output formats of `export`.
+pub const FORMATS: [&str; 3] = ["rust", "c", "json"];
+
+/// Reads and checks the table at `path`: a regular file no larger than the
+/// largest table of [`table::CAPACITY`] entries, that the core accepts.
+///
+/// # Errors
+/// [`Error::Io`], [`Error::Invalid`] for a file that is not a regular one
+/// or too large, [`Error::Table`] with the core's reason.
+pub fn read_table(path: &Path) -> Result<Table> {
+    let limit = pid_core::encoded_len(table::CAPACITY).unwrap_or(usize::MAX);
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let metadata = file.metadata().map_err(|e| Error::io(path, e))?;
+    if !metadata.is_file() {
+        return Err(Error::invalid(format!(
+            "{} is not a regular file",
+            path.display()
+        )));
+    }
+    let mut bytes = Vec::new();
+    file.take(limit as u64 + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    if bytes.len() > limit {
+        return Err(Error::invalid(format!(
+            "{} is larger than the {limit} bytes of a {}-entry table",
+            path.display(),
+            table::CAPACITY
+        )));
+    }
+    Table::decode(&bytes)
+        .map_err(|e| Error::invalid(format!("{} refused: {e}", path.display())))
+}
+
+/// Checks that `table` was made for `definition`'s loop: the same sample
+/// time, output limits and baseline.
+///
+/// # Errors
+/// [`Error::Invalid`] naming the first difference.
+pub fn check_against(table: &Table, definition: &LoopDefinition) -> Result<()> {
+    let setup = &definition.setup;
+    let differ = |what: &str, table: String, lp: String| {
+        Err(Error::invalid(format!(
+            "the table's {what} is {table}, the loop's {lp}: it was trained for another loop"
+        )))
+    };
+    if table.sample_time() != setup.sample_time as f32 {
+        return differ(
+            "sample time",
+            format!("{} s", table.sample_time()),
+            format!("{} s", setup.sample_time),
+        );
+    }
+    if table.limits() != setup.limits {
+        let show = |l: pid_core::OutputLimits| format!("[{}, {}]", l.min(), l.max());
+        return differ("output range", show(table.limits()), show(setup.limits));
+    }
+    if table.baseline() != setup.baseline {
+        let show = |g: pid_core::Gains| format!("[{}, {}, {}]", g.kp(), g.ti(), g.td());
+        return differ("baseline", show(table.baseline()), show(setup.baseline));
+    }
+    Ok(())
+}
+
+/// The table as `format` (one of [`FORMATS`]).
+///
+/// # Errors
+/// An unknown format, or an encoding failure.
+pub fn export(table: &Table, format: &str) -> Result<String> {
+    Ok(match format {
+        "rust" => table::to_rust(table)?,
+        "c" => table::to_c(table)?,
+        "json" => table::to_json(table)?,
+        other => {
+            return Err(Error::invalid(format!(
+                "unknown format '{other}': use one of {}",
+                FORMATS.join(", ")
+            )));
+        }
+    })
+}

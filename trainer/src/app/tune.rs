@@ -1,0 +1,508 @@
+//! Training runs: the loop and the tuner built from a config, episodes
+//! streamed to `episodes.csv`, then the summary, the gain table (only for
+//! gains that are safe to deploy) and the figures.
+
+use super::output::{atomically, create_dir, write_file};
+use super::reference::Reference;
+use crate::config::TrainConfig;
+use crate::error::{Error, Result};
+use crate::json::{self, ScoredGains};
+use crate::loop_file::LoopDefinition;
+use crate::plot::{
+    Curve, GainSeries, MapFigure, Trace, gains_over_episodes, learning_curve, map_figure,
+    response_figure,
+};
+use crate::runner::{EpisodeRunner, SimulatedLoop};
+use crate::session::{EpisodeRow, Session, Training, train};
+use crate::table;
+use crate::tuner::DdpgTuner;
+use pid_core::{Gains, SupervisorSettings};
+use plotters::style::RGBColor;
+use serde::Serialize;
+use std::path::Path;
+
+/// `summary.json` of one run.
+#[derive(Serialize, Clone, Debug)]
+pub struct Summary {
+    /// 1 or 2.
+    pub case: u8,
+    /// The preset.
+    pub preset: String,
+    /// The seed.
+    pub seed: u64,
+    /// Training episodes.
+    pub episodes: usize,
+    /// Whether the supervisor ran.
+    pub supervised: bool,
+    /// The deployed gains and their unsupervised MSE.
+    #[serde(rename = "final")]
+    pub final_: ScoredGains,
+    /// Whether the final gains' own supervised episode switched.
+    pub final_switched: bool,
+    /// Spectral radius of the final gains' sampled closed loop.
+    pub final_spectral_radius: f64,
+    /// Whether `gains.bin` (and its sources) were written.
+    pub exported: bool,
+    /// Why not, when not.
+    pub not_exported: Option<String>,
+    /// The episode of highest reward.
+    pub best: ScoredGains,
+    /// The optimum within the ranges under the same settings.
+    pub optimum: ScoredGains,
+    /// `100 (final / optimum − 1)`.
+    pub gap_to_optimum_pct: f64,
+    /// Episodes the supervisor switched.
+    pub switches: usize,
+    /// Episodes whose implemented gains are unstable by the paper's rule.
+    pub implemented_unstable_heuristic: usize,
+    /// ... by the spectral radius.
+    pub implemented_unstable_exact: usize,
+    /// Lowest episode reward on the paper's scale, −MSE.
+    pub min_reward: f64,
+    /// Lowest reward the agent learnt from (the preset's reward scale).
+    pub min_agent_reward: f64,
+    /// Largest episode MSE.
+    pub max_mse: f32,
+    /// MSE of the baseline's episode.
+    pub baseline_mse: f32,
+    /// `R_bmk` in force.
+    pub r_bmk: f32,
+    /// First episode from which the moving average (50) of the MSE stays
+    /// within 2 % of the optimum.
+    pub episodes_to_2pct: Option<usize>,
+    /// Wall time of the training loop.
+    pub wall_s: f64,
+    /// The loop as run.
+    #[serde(rename = "loop")]
+    pub control: LoopJson,
+    /// The config.
+    pub config: TrainConfig,
+}
+
+/// The resolved loop in `summary.json`.
+#[derive(Serialize, Clone, Debug)]
+pub struct LoopJson {
+    /// One line describing plant and loop.
+    pub description: String,
+    /// The baseline gains.
+    pub baseline: crate::json::GainsJson,
+    /// `paper`, `given` or `derived`.
+    pub baseline_origin: &'static str,
+    /// Its spectral radius.
+    pub baseline_spectral_radius: f64,
+    /// `[[kp lo, hi], [ti lo, hi], [td lo, hi]]`.
+    pub ranges: [[f32; 2]; 3],
+}
+
+impl LoopJson {
+    /// The JSON view of `definition`.
+    pub fn of(definition: &LoopDefinition) -> Self {
+        let r = definition.ranges;
+        Self {
+            description: definition.describe(),
+            baseline: definition.setup.baseline.into(),
+            baseline_origin: match definition.baseline_origin {
+                crate::loop_file::BaselineOrigin::Paper => "paper",
+                crate::loop_file::BaselineOrigin::Given => "given",
+                crate::loop_file::BaselineOrigin::Derived(_) => "derived",
+            },
+            baseline_spectral_radius: definition.baseline_spectral_radius,
+            ranges: [r.kp, r.ti, r.td].map(|a| [a.min, a.max]),
+        }
+    }
+}
+
+/// Median, least and largest of a set of values.
+#[derive(Serialize, Clone, Copy, Debug)]
+pub struct Stats {
+    /// Median.
+    pub median: f64,
+    /// Least.
+    pub min: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+impl Stats {
+    /// The statistics of `values` (NaN for none).
+    pub fn of(values: impl IntoIterator<Item = f64>) -> Self {
+        let mut v: Vec<f64> = values.into_iter().collect();
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let median = match n {
+            0 => f64::NAN,
+            _ if n % 2 == 1 => v[n / 2],
+            _ => (v[n / 2 - 1] + v[n / 2]) / 2.0,
+        };
+        Self {
+            median,
+            min: v.first().copied().unwrap_or(f64::NAN),
+            max: v.last().copied().unwrap_or(f64::NAN),
+        }
+    }
+}
+
+/// `summary.json` of several seeds.
+#[derive(Serialize, Debug)]
+pub struct Distribution {
+    /// The seeds.
+    pub seeds: Vec<u64>,
+    /// Final MSE over the seeds.
+    pub final_mse: Stats,
+    /// Gap to the optimum over the seeds.
+    pub gap_to_optimum_pct: Stats,
+    /// Switches over the seeds.
+    pub switches: Stats,
+    /// Seeds whose final gains are within 2 % of the optimum.
+    pub within_2pct_of_optimum: usize,
+    /// Sum over the seeds.
+    pub implemented_unstable_heuristic_total: usize,
+    /// Sum over the seeds.
+    pub implemented_unstable_exact_total: usize,
+    /// Wall time over the seeds.
+    pub wall_s: Stats,
+    /// Every seed's summary.
+    pub runs: Vec<Summary>,
+}
+
+impl Distribution {
+    /// The distribution of `runs` (sorted by seed).
+    pub fn of(seeds: Vec<u64>, runs: Vec<Summary>) -> Self {
+        Self {
+            seeds,
+            final_mse: Stats::of(runs.iter().map(|r| f64::from(r.final_.mse))),
+            gap_to_optimum_pct: Stats::of(runs.iter().map(|r| r.gap_to_optimum_pct)),
+            switches: Stats::of(runs.iter().map(|r| r.switches as f64)),
+            within_2pct_of_optimum: runs.iter().filter(|r| r.gap_to_optimum_pct <= 2.0).count(),
+            implemented_unstable_heuristic_total: runs
+                .iter()
+                .map(|r| r.implemented_unstable_heuristic)
+                .sum(),
+            implemented_unstable_exact_total: runs
+                .iter()
+                .map(|r| r.implemented_unstable_exact)
+                .sum(),
+            wall_s: Stats::of(runs.iter().map(|r| r.wall_s)),
+            runs,
+        }
+    }
+}
+
+/// Checks that `definition` can be trained on: its baseline must be stable
+/// on the model and its episode finite.
+///
+/// # Errors
+/// [`Error::Invalid`] saying why.
+pub fn check_trainable(definition: &LoopDefinition) -> Result<()> {
+    let b = definition.setup.baseline;
+    if definition.baseline_spectral_radius >= 1.0 {
+        return Err(Error::invalid(format!(
+            "the baseline [{}, {}, {}] is unstable on the model (spectral radius {:.4}): \
+             it cannot serve as the supervisor's fallback",
+            b.kp(),
+            b.ti(),
+            b.td(),
+            definition.baseline_spectral_radius
+        )));
+    }
+    if !definition.baseline_mse.is_finite() {
+        return Err(Error::invalid(
+            "the baseline's episode cost overflows: the setpoint or the plant gain is too large",
+        ));
+    }
+    Ok(())
+}
+
+/// Trains `config` on the simulated loop of `definition`.
+///
+/// # Errors
+/// As [`Session::episode`].
+pub fn train_simulated(
+    config: &TrainConfig,
+    definition: &LoopDefinition,
+    on_episode: impl FnMut(&EpisodeRow),
+) -> Result<Training> {
+    check_trainable(definition)?;
+    let mut runner = SimulatedLoop::new(definition)?;
+    let baseline = runner.run_episode(definition.setup.baseline)?;
+    let tuner = DdpgTuner::new(config, definition, &baseline);
+    let session = Session::new(definition, runner, tuner)?;
+    train(session, config.episodes, on_episode)
+}
+
+/// Whether a run's final gains may be written as a gain table.
+fn export_refusal(t: &Training) -> Option<String> {
+    if t.final_spectral_radius >= 1.0 {
+        Some(format!(
+            "the final gains are unstable on the model (spectral radius {:.4})",
+            t.final_spectral_radius
+        ))
+    } else if t.final_episode.record.switched_at.is_some() {
+        Some("the supervisor switched the final gains' own episode to the baseline".into())
+    } else {
+        None
+    }
+}
+
+/// One run into `out`: `episodes.csv` row by row, then `summary.json`,
+/// the gain table (unless the final gains are unsafe and `force` is off)
+/// and the figures.
+///
+/// # Errors
+/// Training or writing failed.
+pub fn run_one(
+    config: &TrainConfig,
+    definition: &LoopDefinition,
+    out: &Path,
+    reference: &Reference,
+    force: bool,
+    tick: impl Fn(&EpisodeRow),
+) -> Result<Summary> {
+    create_dir(out)?;
+    let csv_path = out.join("episodes.csv");
+    let csv_error = |e: csv::Error| Error::Csv {
+        path: csv_path.clone(),
+        source: e,
+    };
+    let mut csv = csv::Writer::from_path(&csv_path).map_err(csv_error)?;
+    let mut failure = None;
+    let training = train_simulated(config, definition, |row| {
+        // Flushed row by row: an interrupted run leaves what it finished.
+        if let Err(e) = csv
+            .serialize(row)
+            .and_then(|()| csv.flush().map_err(csv::Error::from))
+        {
+            failure.get_or_insert(e);
+        }
+        tick(row);
+    })?;
+    if let Some(e) = failure {
+        return Err(csv_error(e));
+    }
+    let refusal = export_refusal(&training).filter(|_| !force);
+    if refusal.is_none() {
+        write_table(definition, &training, out)?;
+    } else {
+        // A table from an earlier run in this directory must not pass as
+        // this run's.
+        for name in ["gains.bin", "gains.rs", "gains.h"] {
+            let _ = std::fs::remove_file(out.join(name));
+        }
+    }
+    let summary = summarise(config, definition, &training, reference, refusal);
+    write_figures(config, definition, &training, reference, out)?;
+    write_file(&out.join("summary.json"), json::to_string(&summary)?.as_bytes())?;
+    Ok(summary)
+}
+
+/// The summary of a training.
+pub fn summarise(
+    config: &TrainConfig,
+    definition: &LoopDefinition,
+    t: &Training,
+    reference: &Reference,
+    not_exported: Option<String>,
+) -> Summary {
+    let optimum = reference.optimum;
+    let mse: Vec<f64> = t.rows.iter().map(|r| f64::from(r.mse)).collect();
+    let averaged = crate::plot::moving_average(&mse, 50);
+    let limit = 1.02 * f64::from(optimum.mse);
+    let episodes_to_2pct = averaged
+        .iter()
+        .rposition(|&m| m > limit)
+        .map_or(Some(0), |last| {
+            (last + 1 < averaged.len()).then_some(last + 1)
+        });
+    Summary {
+        case: config.case.number(),
+        preset: config.preset.clone(),
+        seed: config.seed,
+        episodes: config.episodes,
+        supervised: definition.setup.supervised,
+        final_: ScoredGains::new(t.final_gains, t.final_mse),
+        final_switched: t.final_episode.record.switched_at.is_some(),
+        final_spectral_radius: t.final_spectral_radius,
+        exported: not_exported.is_none(),
+        not_exported,
+        best: ScoredGains::new(t.best.0, t.best.1),
+        optimum: ScoredGains::new(optimum.gains, optimum.mse),
+        gap_to_optimum_pct: 100.0 * (f64::from(t.final_mse) / f64::from(optimum.mse) - 1.0),
+        switches: t.rows.iter().filter(|r| r.switched).count(),
+        implemented_unstable_heuristic: t.implemented_unstable_heuristic,
+        implemented_unstable_exact: t.implemented_unstable_exact,
+        min_reward: -t.rows.iter().map(|r| f64::from(r.mse)).fold(0.0, f64::max),
+        min_agent_reward: t
+            .rows
+            .iter()
+            .map(|r| r.reward)
+            .fold(f64::INFINITY, f64::min),
+        max_mse: t.rows.iter().map(|r| r.mse).fold(0.0, f32::max),
+        baseline_mse: t.baseline_mse,
+        r_bmk: t.benchmark_mse,
+        episodes_to_2pct,
+        wall_s: t.wall_s,
+        control: LoopJson::of(definition),
+        config: config.clone(),
+    }
+}
+
+/// `gains.bin`, `gains.rs` and `gains.h` of the final gains.
+///
+/// # Errors
+/// The table cannot be built (gains outside the ranges) or written.
+pub fn write_table(definition: &LoopDefinition, t: &Training, out: &Path) -> Result<()> {
+    let setup = &definition.setup;
+    let supervisor = SupervisorSettings {
+        benchmark_mse: t.benchmark_mse,
+        lambda: setup.lambda,
+        episode_len: setup.test.samples,
+    };
+    let gains_table = table::single(
+        setup.sample_time as f32,
+        setup.limits,
+        definition.ranges,
+        setup.baseline,
+        supervisor,
+        setup.model.without_integrators().static_gain() as f32,
+        t.final_gains,
+    )?;
+    write_file(&out.join("gains.bin"), &table::encode(&gains_table)?)?;
+    write_file(&out.join("gains.rs"), table::to_rust(&gains_table)?.as_bytes())?;
+    write_file(&out.join("gains.h"), table::to_c(&gains_table)?.as_bytes())
+}
+
+fn as_array(g: Gains) -> [f32; 3] {
+    [g.kp(), g.ti(), g.td()]
+}
+
+/// The run's figures: learning curve, gains over episodes, the map with the
+/// explored and implemented gains, the worst and last episodes.
+///
+/// # Errors
+/// A figure cannot be written.
+pub fn write_figures(
+    config: &TrainConfig,
+    definition: &LoopDefinition,
+    t: &Training,
+    reference: &Reference,
+    out: &Path,
+) -> Result<()> {
+    let label = if definition.setup.supervised {
+        "with supervisor"
+    } else {
+        "without supervisor"
+    };
+    let case = config.case.number();
+    let rewards: Vec<f64> = t.rows.iter().map(|r| -f64::from(r.mse)).collect();
+    atomically(&out.join("learning_curve.png"), |path| {
+        Ok(learning_curve(
+            path,
+            &format!(
+                "Learning curve, case {case}, preset {}, seed {} ({label})",
+                config.preset, config.seed
+            ),
+            "episode reward −MSE",
+            &[Curve {
+                label: label.into(),
+                rewards: &rewards,
+                color: RGBColor(214, 39, 40),
+            }],
+            50,
+        )?)
+    })?;
+    let explored: Vec<[f32; 3]> = t
+        .rows
+        .iter()
+        .map(|r| [r.explored_kp, r.explored_ti, r.explored_td])
+        .collect();
+    let implemented: Vec<[f32; 3]> = t
+        .rows
+        .iter()
+        .map(|r| [r.implemented_kp, r.implemented_ti, r.implemented_td])
+        .collect();
+    atomically(&out.join("gains.png"), |path| {
+        Ok(gains_over_episodes(
+            path,
+            &format!(
+                "Explored and implemented gains, case {case}, seed {}",
+                config.seed
+            ),
+            &GainSeries {
+                explored: &explored,
+                implemented: &implemented,
+                optimum: as_array(reference.optimum.gains),
+            },
+        )?)
+    })?;
+    let cloud = |v: &[[f32; 3]]| -> Vec<Gains> {
+        v.iter()
+            .filter_map(|g| Gains::new(g[0], g[1], g[2]).ok())
+            .collect()
+    };
+    atomically(&out.join("map.png"), |path| {
+        Ok(map_figure(
+            path,
+            &MapFigure {
+                title: format!(
+                    "Explored (green) and implemented (purple) gains over the case {case} stability map"
+                ),
+                case: config.case,
+                grid: reference.map.grid,
+                heuristic_threshold: reference.map.threshold,
+                points: &reference.map.points,
+                markers: vec![
+                    (
+                        format!("global optimum, MSE {:.3}", reference.optimum.mse),
+                        reference.optimum.gains,
+                        RGBColor(0, 0, 0),
+                    ),
+                    (
+                        format!("final gains, MSE {:.3}", t.final_mse),
+                        t.final_gains,
+                        RGBColor(31, 119, 180),
+                    ),
+                ],
+                clouds: vec![
+                    ("explored".into(), cloud(&explored), RGBColor(44, 160, 44)),
+                    (
+                        "implemented".into(),
+                        cloud(&implemented),
+                        RGBColor(148, 103, 189),
+                    ),
+                ],
+            },
+        )?)
+    })?;
+    let worst = &t.worst_episode;
+    let last = &t.last_episode;
+    let mut marks = Vec::new();
+    if let Some(n) = worst.record.switched_at {
+        marks.push((n as usize, RGBColor(214, 39, 40)));
+    }
+    atomically(&out.join("episodes.png"), |path| {
+        Ok(response_figure(
+            path,
+            &format!(
+                "Worst (MSE {:.2}) and last (MSE {:.2}) training episodes",
+                worst.metrics.mse, last.metrics.mse
+            ),
+            &[
+                Trace {
+                    label: "worst episode".into(),
+                    y: &worst.y,
+                    u: &worst.u,
+                    color: RGBColor(214, 39, 40),
+                },
+                Trace {
+                    label: "last episode".into(),
+                    y: &last.y,
+                    u: &last.u,
+                    color: RGBColor(31, 119, 180),
+                },
+            ],
+            worst.setpoint,
+            worst.sample_time,
+            &marks,
+        )?)
+    })
+}

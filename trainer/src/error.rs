@@ -1,0 +1,84 @@
+//! The library's error: every failure below the CLI is one of these, and
+//! the CLI prints it as one line.
+
+use std::path::PathBuf;
+
+/// Why a command could not do its work.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A loop or training setting is missing, malformed or out of range,
+    /// or two settings disagree; the message names the key or flag.
+    #[error("{0}")]
+    Invalid(String),
+    /// A config file could not be read or parsed.
+    #[error("config {path}: {message}")]
+    Config {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, naming the key.
+        message: String,
+    },
+    /// The plant model.
+    #[error("plant: {0}")]
+    Model(#[from] sim::ModelError),
+    /// No safe baseline for the plant.
+    #[error("baseline: {0}")]
+    Design(#[from] sim::DesignError),
+    /// The simulated loop cannot be built.
+    #[error("{0}")]
+    Setup(#[from] sim::SetupError),
+    /// Gains that the core refuses.
+    #[error("gains: {0}")]
+    Gains(#[from] pid_core::ConfigError),
+    /// A gain table that cannot be built, or a file that is not one.
+    #[error("gain table: {0}")]
+    Table(#[from] pid_core::TableError),
+    /// A file could not be read or written.
+    #[error("{}: {source}", path.display())]
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// A CSV file could not be written.
+    #[error("{}: {source}", path.display())]
+    Csv {
+        /// The file.
+        path: PathBuf,
+        /// The writer's reason.
+        source: csv::Error,
+    },
+    /// JSON could not be encoded.
+    #[error("cannot encode JSON: {0}")]
+    Json(#[from] serde_json::Error),
+    /// A figure could not be drawn.
+    #[error("{0}")]
+    Figure(#[from] crate::plot::FigureError),
+    /// The learning loop produced a non-finite number.
+    #[error("episode {episode}: {what} is not finite; the run stops here")]
+    NonFinite {
+        /// The episode that produced it.
+        episode: usize,
+        /// What it was.
+        what: &'static str,
+    },
+}
+
+impl Error {
+    /// An [`Error::Invalid`] from any message.
+    pub fn invalid(message: impl Into<String>) -> Self {
+        Self::Invalid(message.into())
+    }
+
+    /// An [`Error::Io`] about `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Self::Io {
+            path: path.into(),
+            source,
+        }
+    }
+}
+
+/// The library's result.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

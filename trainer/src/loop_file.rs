@@ -1,0 +1,627 @@
+//! The loop file: `[plant]`, `[loop]`, `[baseline]`, `[ranges]` and
+//! `[supervisor]`, read by every subcommand, and their resolution into a
+//! [`LoopDefinition`] with every setting the file leaves out derived from the
+//! plant (docs/LOOP.md).
+//!
+//! Without `[plant]` the loop is the paper's (its plant and every setting of
+//! it), and the other tables override its keys. With `[plant]` nothing of the
+//! paper is used: the baseline, `R_bmk`, the ranges and the episode length
+//! follow from the plant.
+
+use crate::error::{Error, Result};
+use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
+use serde::{Deserialize, Serialize};
+use sim::stability::{ClosedLoop, GridSpec};
+use sim::{
+    Benchmark, Case, Derivation, Direction, LoopSetup, PlantModel, Reduction, Simulator, StepTest,
+    derive_baseline,
+};
+
+/// `[plant]`: the process model, by kind.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PlantSpec {
+    /// `K e^(−θs)/(τs + 1)`.
+    Fopdt {
+        /// `K`.
+        gain: f64,
+        /// `τ` (s).
+        time_constant: f64,
+        /// `θ` (s), any real number ≥ 0.
+        #[serde(default)]
+        dead_time: f64,
+    },
+    /// `K e^(−θs)/((τ1 s + 1)(τ2 s + 1))`, or with `omega`, `zeta`:
+    /// `K e^(−θs)/(s²/ω² + 2ζs/ω + 1)`.
+    Sopdt {
+        /// `K`.
+        gain: f64,
+        /// `[τ1, τ2]` (s).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        time_constants: Option<[f64; 2]>,
+        /// `ω` (rad/s).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        omega: Option<f64>,
+        /// `ζ`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        zeta: Option<f64>,
+        /// `θ` (s).
+        #[serde(default)]
+        dead_time: f64,
+    },
+    /// `K e^(−θs)/(s(τs + 1))`.
+    Integrating {
+        /// Velocity gain `K`.
+        gain: f64,
+        /// Lag `τ` (s); 0 for a pure integrator.
+        #[serde(default)]
+        lag: f64,
+        /// `θ` (s).
+        #[serde(default)]
+        dead_time: f64,
+    },
+    /// `num(s)/den(s) e^(−θs)`, coefficients highest power first.
+    Tf {
+        /// Numerator.
+        num: Vec<f64>,
+        /// Denominator.
+        den: Vec<f64>,
+        /// `θ` (s).
+        #[serde(default)]
+        dead_time: f64,
+    },
+}
+
+impl PlantSpec {
+    /// The continuous model.
+    ///
+    /// # Errors
+    /// [`Error::Model`], or [`Error::Invalid`] for an SOPDT given neither or
+    /// both of its forms.
+    pub fn model(&self) -> Result<PlantModel> {
+        Ok(match self {
+            Self::Fopdt {
+                gain,
+                time_constant,
+                dead_time,
+            } => PlantModel::fopdt(*gain, *time_constant, *dead_time)?,
+            Self::Sopdt {
+                gain,
+                time_constants,
+                omega,
+                zeta,
+                dead_time,
+            } => match (time_constants, omega, zeta) {
+                (Some([t1, t2]), None, None) => PlantModel::sopdt(*gain, *t1, *t2, *dead_time)?,
+                (None, Some(w), Some(z)) => PlantModel::oscillatory(*gain, *w, *z, *dead_time)?,
+                _ => {
+                    return Err(Error::invalid(
+                        "key 'plant': an sopdt takes time_constants = [τ1, τ2], or omega and zeta",
+                    ));
+                }
+            },
+            Self::Integrating {
+                gain,
+                lag,
+                dead_time,
+            } => PlantModel::integrating(*gain, *lag, *dead_time)?,
+            Self::Tf {
+                num,
+                den,
+                dead_time,
+            } => PlantModel::rational(num, den, *dead_time)?,
+        })
+    }
+}
+
+/// `direction` in `[loop]`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DirectionSpec {
+    /// From the sign of the plant's low-frequency gain.
+    #[default]
+    Auto,
+    /// `u` up when `y` is below `r`.
+    Direct,
+    /// `u` up when `y` is above `r`.
+    Reverse,
+}
+
+/// `[loop]`: the step test and the actuator.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LoopKeys {
+    /// `Δt` (s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sample_time: Option<f64>,
+    /// Episode length `T` in samples.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<u32>,
+    /// Setpoint `r` of the step from rest.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub setpoint: Option<f32>,
+    /// `[u_min, u_max]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_limits: Option<[f32; 2]>,
+    /// Controller action.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction: Option<DirectionSpec>,
+}
+
+/// `[baseline]`: the supervisor's fallback gains.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BaselineKeys {
+    /// `Kp0`.
+    pub kp: f32,
+    /// `τI0` (s).
+    pub ti: f32,
+    /// `τD0` (s).
+    pub td: f32,
+}
+
+/// `[ranges]`: the tuned parameters' bounds.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RangesKeys {
+    /// `[min, max]` of `Kp`.
+    pub kp: [f32; 2],
+    /// `[min, max]` of `τI` (s).
+    pub ti: [f32; 2],
+    /// `[min, max]` of `τD` (s).
+    pub td: [f32; 2],
+}
+
+/// `[supervisor]`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SupervisorKeys {
+    /// Whether the supervisor's check runs.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub enabled: Option<bool>,
+    /// `R_bmk` on the MSE scale; absent: `r_bmk_factor` × the baseline's
+    /// episode MSE.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub r_bmk: Option<f32>,
+    /// The multiple of the baseline's MSE that `R_bmk` defaults to.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub r_bmk_factor: Option<f32>,
+    /// `λ ≥ 1`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lambda: Option<f32>,
+}
+
+/// Every table of a loop file.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LoopFile {
+    /// `[plant]`; `None`: the paper's.
+    pub plant: Option<PlantSpec>,
+    /// `[loop]`.
+    pub control: LoopKeys,
+    /// `[baseline]`.
+    pub baseline: Option<BaselineKeys>,
+    /// `[ranges]`.
+    pub ranges: Option<RangesKeys>,
+    /// `[supervisor]`.
+    pub supervisor: SupervisorKeys,
+    /// A command-line override of the plant's low-frequency gain
+    /// ([`PlantModel::with_gain`]).
+    pub plant_gain: Option<f64>,
+}
+
+/// `R_bmk` as a multiple of the baseline's own episode MSE, when neither
+/// the file nor a flag gives it: the paper's 15 is 1.41× its Case 2 and
+/// 1.59× its Case 1 baseline, and 1.5 sits between.
+pub const DEFAULT_R_BMK_FACTOR: f32 = 1.5;
+
+/// Derived ranges span `[0, RANGE_FACTOR × baseline]` on each axis.
+pub const RANGE_FACTOR: f32 = 3.0;
+
+/// Grid intervals per axis of a derived loop's map (the paper's grid is
+/// its step of 0.2).
+pub const GRID_DIVISIONS: u32 = 40;
+
+/// Episode length of a derived loop: this many residence times `T + L` of
+/// the plant's reduction, within [`MIN_DERIVED_SAMPLES`, `MAX_DERIVED_SAMPLES`].
+pub const EPISODE_RESIDENCE_TIMES: f64 = 10.0;
+/// Fewest samples of an episode.
+pub const MIN_SAMPLES: u32 = 10;
+/// Fewest samples a derived episode length takes.
+pub const MIN_DERIVED_SAMPLES: u32 = 100;
+/// Most samples a derived episode length takes.
+pub const MAX_DERIVED_SAMPLES: u32 = 20_000;
+
+/// Where the baseline came from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BaselineOrigin {
+    /// The paper's.
+    Paper,
+    /// `[baseline]` of the file.
+    Given,
+    /// Derived from the plant.
+    Derived(Derivation),
+}
+
+/// A loop with every setting resolved and checked: what every subcommand
+/// runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoopDefinition {
+    /// Whether this is the paper's loop (no `[plant]`).
+    pub paper: bool,
+    /// The tuned parameters.
+    pub case: Case,
+    /// The simulated loop; its benchmark is resolved to a number.
+    pub setup: LoopSetup,
+    /// The tuning ranges.
+    pub ranges: ParamRanges,
+    /// The map's and the optimum's grid.
+    pub grid: GridSpec,
+    /// Where the baseline came from.
+    pub baseline_origin: BaselineOrigin,
+    /// Spectral radius of the baseline's sampled closed loop.
+    pub baseline_spectral_radius: f64,
+    /// The baseline's own episode MSE (supervisor off).
+    pub baseline_mse: f32,
+}
+
+impl LoopDefinition {
+    /// `R_bmk` in force.
+    pub fn benchmark_mse(&self) -> f32 {
+        match self.setup.benchmark {
+            Benchmark::Fixed(value) => value,
+            Benchmark::BaselineTimes(factor) => factor * self.baseline_mse,
+        }
+    }
+
+    /// The simulator of this loop.
+    ///
+    /// # Errors
+    /// [`Error::Setup`] (not for a resolved loop, whose setup was built once).
+    pub fn simulator(&self) -> Result<Simulator> {
+        Ok(Simulator::new(self.setup.clone())?)
+    }
+
+    /// The loop with the supervisor off.
+    pub fn unsupervised(&self) -> Self {
+        Self {
+            setup: LoopSetup {
+                supervised: false,
+                ..self.setup.clone()
+            },
+            ..self.clone()
+        }
+    }
+
+    /// The exact closed loop the controller runs.
+    ///
+    /// # Errors
+    /// [`Error::Setup`].
+    pub fn closed_loop(&self) -> Result<ClosedLoop> {
+        Ok(ClosedLoop::new(self.simulator()?.discrete_model()))
+    }
+
+    /// One line naming the plant and the loop's settings.
+    pub fn describe(&self) -> String {
+        let s = &self.setup;
+        format!(
+            "plant {}, Δt = {} s, r = {}, T = {}, u ∈ [{}, {}]{}",
+            describe_model(&s.model),
+            s.sample_time,
+            s.test.setpoint,
+            s.test.samples,
+            s.limits.min(),
+            s.limits.max(),
+            if s.direction == Direction::Reverse {
+                ", reverse acting"
+            } else {
+                ""
+            }
+        )
+    }
+}
+
+/// `num/den e^(−θs)` as text.
+pub fn describe_model(model: &PlantModel) -> String {
+    let poly = |c: &[f64]| {
+        c.iter()
+            .map(|v| format!("{v}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    format!(
+        "[{}]/[{}] e^(−{}s)",
+        poly(model.numerator()),
+        poly(model.denominator()),
+        model.dead_time()
+    )
+}
+
+impl LoopFile {
+    /// Resolves the file for `case`, filling in what it leaves out: the
+    /// paper's settings without `[plant]`, settings derived from the plant
+    /// with it. Every check runs here, before any episode.
+    ///
+    /// ```
+    /// use trainer::loop_file::{LoopFile, PlantSpec, LoopKeys};
+    /// let file = LoopFile {
+    ///     plant: Some(PlantSpec::Fopdt { gain: 2.0, time_constant: 10.0, dead_time: 3.0 }),
+    ///     control: LoopKeys { sample_time: Some(0.5), setpoint: Some(50.0),
+    ///         u_limits: Some([0.0, 100.0]), ..LoopKeys::default() },
+    ///     ..LoopFile::default()
+    /// };
+    /// let resolved = file.resolve(sim::Case::Two)?;
+    /// assert!(resolved.baseline_spectral_radius < 1.0);
+    /// assert!(resolved.ranges.contains(&resolved.setup.baseline));
+    /// # Ok::<(), trainer::Error>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`Error`] naming the key that is wrong.
+    pub fn resolve(&self, case: Case) -> Result<LoopDefinition> {
+        let with_gain = |model: PlantModel| match self.plant_gain {
+            Some(gain) => model.with_gain(gain),
+            None => Ok(model),
+        };
+        match &self.plant {
+            None => self.resolve_paper(case, with_gain(PlantModel::paper())?),
+            Some(spec) => self.resolve_derived(case, with_gain(spec.model()?)?),
+        }
+    }
+
+    fn resolve_paper(&self, case: Case, model: PlantModel) -> Result<LoopDefinition> {
+        let paper = LoopSetup {
+            model,
+            ..LoopSetup::paper(case)
+        };
+        let baseline = match self.baseline {
+            Some(b) => Gains::new(b.kp, b.ti, b.td)
+                .map_err(|e| Error::invalid(format!("key 'baseline': {e}")))?,
+            None => paper.baseline,
+        };
+        let origin = if self.baseline.is_some() {
+            BaselineOrigin::Given
+        } else {
+            BaselineOrigin::Paper
+        };
+        let test = StepTest {
+            setpoint: self.control.setpoint.unwrap_or(paper.test.setpoint),
+            samples: self.control.samples.unwrap_or(paper.test.samples),
+        };
+        let ranges = match self.ranges {
+            Some(r) => ranges_from(r)?,
+            None => sim::PAPER_RANGES,
+        };
+        let grid = if self.ranges.is_some() {
+            GridSpec::divided(ranges, GRID_DIVISIONS)
+        } else {
+            GridSpec::paper()
+        };
+        let setup = LoopSetup {
+            sample_time: self.control.sample_time.unwrap_or(paper.sample_time),
+            test,
+            limits: self.limits()?.unwrap_or(paper.limits),
+            direction: self.direction(&paper.model)?.unwrap_or(Direction::Direct),
+            baseline,
+            ..paper
+        };
+        self.finish(case, setup, ranges, grid, origin, true)
+    }
+
+    fn resolve_derived(&self, case: Case, model: PlantModel) -> Result<LoopDefinition> {
+        let sample_time = self
+            .control
+            .sample_time
+            .ok_or_else(|| Error::invalid("key 'loop.sample_time' is required with [plant]"))?;
+        let setpoint = self
+            .control
+            .setpoint
+            .ok_or_else(|| Error::invalid("key 'loop.setpoint' is required with [plant]"))?;
+        let limits = self
+            .limits()?
+            .ok_or_else(|| Error::invalid("key 'loop.u_limits' is required with [plant]"))?;
+        // Discretise first: a bad Δt or dead time is named before anything runs.
+        model.discretize(sample_time)?;
+        let direction = self.direction(&model)?;
+        let (baseline, origin, direction) = match self.baseline {
+            Some(b) => {
+                let gains = Gains::new(b.kp, b.ti, b.td)
+                    .map_err(|e| Error::invalid(format!("key 'baseline': {e}")))?;
+                let direction = direction.unwrap_or(auto_direction(&model));
+                (gains, BaselineOrigin::Given, direction)
+            }
+            None => {
+                let derivation = derive_baseline(&model, sample_time, direction)?;
+                (
+                    derivation.gains,
+                    BaselineOrigin::Derived(derivation),
+                    derivation.direction,
+                )
+            }
+        };
+        let ranges = match self.ranges {
+            Some(r) => ranges_from(r)?,
+            None => derived_ranges(baseline),
+        };
+        let samples = match self.control.samples {
+            Some(n) => n,
+            None => derived_samples(&model, sample_time),
+        };
+        let setup = LoopSetup {
+            model,
+            sample_time,
+            test: StepTest { setpoint, samples },
+            limits,
+            direction,
+            baseline,
+            benchmark: Benchmark::BaselineTimes(DEFAULT_R_BMK_FACTOR),
+            lambda: 1.0,
+            supervised: true,
+            noise: None,
+            disturbance: None,
+        };
+        let grid = GridSpec::divided(ranges, GRID_DIVISIONS);
+        self.finish(case, setup, ranges, grid, origin, false)
+    }
+
+    /// The checks and settings both kinds of loop share.
+    fn finish(
+        &self,
+        case: Case,
+        mut setup: LoopSetup,
+        ranges: ParamRanges,
+        grid: GridSpec,
+        baseline_origin: BaselineOrigin,
+        paper: bool,
+    ) -> Result<LoopDefinition> {
+        let t = setup.test;
+        if !(t.setpoint.is_finite() && t.setpoint != 0.0) {
+            return Err(Error::invalid("key 'loop.setpoint' must be finite and not 0"));
+        }
+        if t.samples < MIN_SAMPLES {
+            return Err(Error::invalid(format!(
+                "key 'loop.samples' must be ≥ {MIN_SAMPLES} (the RL state samples every T/10)"
+            )));
+        }
+        if !ranges.contains(&setup.baseline) {
+            return Err(Error::invalid(format!(
+                "the baseline [{}, {}, {}] lies outside [ranges]",
+                setup.baseline.kp(),
+                setup.baseline.ti(),
+                setup.baseline.td()
+            )));
+        }
+        if case == Case::One {
+            let coupled = |ti: f32| 2.0 * ti / 3.0;
+            if !(ranges.td.contains(coupled(ranges.ti.min))
+                && ranges.td.contains(coupled(ranges.ti.max)))
+            {
+                return Err(Error::invalid(
+                    "key 'ranges.td' must hold 2τI/3 for every τI of ranges.ti (case 1 couples them)",
+                ));
+            }
+        }
+        let s = &self.supervisor;
+        if let Some(lambda) = s.lambda {
+            setup.lambda = lambda;
+        }
+        if !(setup.lambda.is_finite() && setup.lambda >= 1.0) {
+            return Err(Error::invalid("key 'supervisor.lambda' must be ≥ 1"));
+        }
+        if let Some(enabled) = s.enabled {
+            setup.supervised = enabled;
+        }
+        let given = |v: f32| v.is_finite() && v > 0.0;
+        match (s.r_bmk, s.r_bmk_factor) {
+            (Some(_), Some(_)) => {
+                return Err(Error::invalid(
+                    "keys 'supervisor.r_bmk' and 'supervisor.r_bmk_factor' exclude each other",
+                ));
+            }
+            (Some(v), None) if !given(v) => {
+                return Err(Error::invalid("key 'supervisor.r_bmk' must be > 0"));
+            }
+            (None, Some(f)) if !(f.is_finite() && f >= 1.0) => {
+                return Err(Error::invalid("key 'supervisor.r_bmk_factor' must be ≥ 1"));
+            }
+            (Some(v), None) => setup.benchmark = Benchmark::Fixed(v),
+            (None, Some(f)) => setup.benchmark = Benchmark::BaselineTimes(f),
+            (None, None) => {}
+        }
+        let mut sim = Simulator::new(setup.clone())?;
+        let spectral_radius = ClosedLoop::new(sim.discrete_model()).spectral_radius(setup.baseline);
+        if spectral_radius >= 1.0 {
+            return Err(Error::invalid(format!(
+                "the baseline [{}, {}, {}] is unstable on the model (spectral radius {spectral_radius:.4})",
+                setup.baseline.kp(),
+                setup.baseline.ti(),
+                setup.baseline.td()
+            )));
+        }
+        let baseline_mse = sim.unsupervised_outcome(setup.baseline).mse();
+        if !baseline_mse.is_finite() {
+            return Err(Error::invalid(
+                "the baseline's episode cost overflows: the setpoint or the plant gain is too large",
+            ));
+        }
+        Ok(LoopDefinition {
+            paper,
+            case,
+            setup,
+            ranges,
+            grid,
+            baseline_origin,
+            baseline_spectral_radius: spectral_radius,
+            baseline_mse,
+        })
+    }
+
+    fn limits(&self) -> Result<Option<OutputLimits>> {
+        self.control
+            .u_limits
+            .map(|[lo, hi]| {
+                OutputLimits::new(lo, hi).map_err(|e| Error::invalid(format!("key 'loop.u_limits': {e}")))
+            })
+            .transpose()
+    }
+
+    fn direction(&self, model: &PlantModel) -> Result<Option<Direction>> {
+        Ok(match self.control.direction.unwrap_or_default() {
+            DirectionSpec::Auto if model.is_open_loop_stable() => Some(auto_direction(model)),
+            // An unstable plant's static gain does not say which action
+            // stabilises it: the baseline search tries both.
+            DirectionSpec::Auto => None,
+            DirectionSpec::Direct => Some(Direction::Direct),
+            DirectionSpec::Reverse => Some(Direction::Reverse),
+        })
+    }
+}
+
+fn auto_direction(model: &PlantModel) -> Direction {
+    if model.low_frequency_sign() < 0.0 {
+        Direction::Reverse
+    } else {
+        Direction::Direct
+    }
+}
+
+fn ranges_from(r: RangesKeys) -> Result<ParamRanges> {
+    let range = |key: &str, [min, max]: [f32; 2]| {
+        if min.is_finite() && max.is_finite() && 0.0 <= min && min < max {
+            Ok(ParamRange { min, max })
+        } else {
+            Err(Error::invalid(format!(
+                "key 'ranges.{key}' must be [min, max] with 0 ≤ min < max"
+            )))
+        }
+    };
+    Ok(ParamRanges {
+        kp: range("kp", r.kp)?,
+        ti: range("ti", r.ti)?,
+        td: range("td", r.td)?,
+    })
+}
+
+/// `[0, 3×]` the baseline on each axis; `τD` at least up to `2/3` of the
+/// `τI` range (Case 1 couples them) and, for a PI baseline, up to its `τI`.
+fn derived_ranges(baseline: Gains) -> ParamRanges {
+    let upto = |v: f32| ParamRange {
+        min: 0.0,
+        max: RANGE_FACTOR * v,
+    };
+    let ti = upto(baseline.ti());
+    let td_max = (RANGE_FACTOR * baseline.td()).max(2.0 * ti.max / 3.0);
+    ParamRanges {
+        kp: upto(baseline.kp()),
+        ti,
+        td: ParamRange {
+            min: 0.0,
+            max: td_max,
+        },
+    }
+}
+
+fn derived_samples(model: &PlantModel, sample_time: f64) -> u32 {
+    let time_scale = Reduction::of(model).map_or(model.dead_time(), |r| r.time_scale());
+    let samples = (EPISODE_RESIDENCE_TIMES * time_scale / sample_time).ceil();
+    (samples as u32).clamp(MIN_DERIVED_SAMPLES, MAX_DERIVED_SAMPLES)
+}

@@ -1,0 +1,240 @@
+//! The episodic tuning loop of the paper's Algorithm 1, generic over where
+//! episodes run ([`EpisodeRunner`]) and who proposes the gains ([`Tuner`]):
+//! propose, run one supervised step test, learn, account, repeat.
+
+use crate::error::{Error, Result};
+use crate::loop_file::LoopDefinition;
+use crate::runner::{EpisodeRunner, SimulatedLoop};
+use crate::tuner::Tuner;
+use pid_core::Gains;
+use serde::Serialize;
+use sim::stability::{ClosedLoop, Scratch, heuristic_unstable};
+use sim::{Episode, Simulator};
+use std::time::Instant;
+
+/// One row of `episodes.csv`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct EpisodeRow {
+    /// Episode number from 0.
+    pub episode: usize,
+    /// Explored `Kp`.
+    pub explored_kp: f32,
+    /// Explored `τI`.
+    pub explored_ti: f32,
+    /// Explored `τD`.
+    pub explored_td: f32,
+    /// Implemented `Kp` (the baseline's once switched).
+    pub implemented_kp: f32,
+    /// Implemented `τI`.
+    pub implemented_ti: f32,
+    /// Implemented `τD`.
+    pub implemented_td: f32,
+    /// The score the tuner learnt from (DDPG: its reward).
+    pub reward: f64,
+    /// The episode's MSE.
+    pub mse: f32,
+    /// Whether the supervisor switched.
+    pub switched: bool,
+    /// Sample of the switch.
+    pub switch_sample: Option<u32>,
+    /// The tuner's exploration ([`crate::tuner::Proposal::exploration`]).
+    pub noise_std: f64,
+}
+
+/// The outcome of a run.
+#[derive(Clone, Debug)]
+pub struct Training {
+    /// Every episode.
+    pub rows: Vec<EpisodeRow>,
+    /// The gains the tuner deploys at the end.
+    pub final_gains: Gains,
+    /// Their noise-free episode (supervised as in training).
+    pub final_episode: Episode,
+    /// MSE of the final gains without supervisor (comparable with the optimum).
+    pub final_mse: f32,
+    /// Spectral radius of the final gains' sampled closed loop.
+    pub final_spectral_radius: f64,
+    /// The episode of highest reward: its explored gains and MSE.
+    pub best: (Gains, f32),
+    /// The episode of lowest reward, simulated again.
+    pub worst_episode: Episode,
+    /// The last training episode, simulated again without noise.
+    pub last_episode: Episode,
+    /// MSE of the baseline's episode.
+    pub baseline_mse: f32,
+    /// `R_bmk` in force.
+    pub benchmark_mse: f32,
+    /// Episodes whose implemented gains are unstable by the paper's rule.
+    pub implemented_unstable_heuristic: usize,
+    /// ... and by the spectral radius.
+    pub implemented_unstable_exact: usize,
+    /// Wall time of the training loop.
+    pub wall_s: f64,
+}
+
+/// A training in progress: where episodes run, the tuner, and the account
+/// of the episodes so far, judged on the loop's model.
+#[derive(Debug)]
+pub struct Session<R, T> {
+    runner: R,
+    tuner: T,
+    /// The loop's model: the unsupervised episodes of the accounting and
+    /// the evaluation episodes at the end.
+    model: Simulator,
+    closed_loop: ClosedLoop,
+    scratch: Scratch,
+    baseline_mse: f32,
+    rows: Vec<EpisodeRow>,
+    unstable_heuristic: usize,
+    unstable_exact: usize,
+    started: Instant,
+}
+
+impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
+    /// A session of `definition`'s loop.
+    ///
+    /// # Errors
+    /// [`Error::Setup`].
+    pub fn new(definition: &LoopDefinition, runner: R, tuner: T) -> Result<Self> {
+        let model = definition.simulator()?;
+        Ok(Self {
+            closed_loop: ClosedLoop::new(model.discrete_model()),
+            model,
+            runner,
+            tuner,
+            scratch: Scratch::default(),
+            baseline_mse: definition.baseline_mse,
+            rows: Vec::new(),
+            unstable_heuristic: 0,
+            unstable_exact: 0,
+            started: Instant::now(),
+        })
+    }
+
+    /// One episode: propose, run, learn, account.
+    ///
+    /// # Errors
+    /// The runner or the tuner failed; nothing of this episode is recorded.
+    pub fn episode(&mut self) -> Result<&EpisodeRow> {
+        let proposal = self.tuner.propose()?;
+        let episode = self.runner.run_episode(proposal.gains)?;
+        let reward = self.tuner.observe(&episode)?;
+        let record = episode.record;
+        let implemented = episode.implemented;
+        // An episode the supervisor did not switch is its gains' own episode.
+        let (mse, peak) = if record.switched_at.is_none() {
+            (episode.metrics.mse, episode.metrics.peak(episode.setpoint))
+        } else {
+            let own = self.model.unsupervised_outcome(implemented);
+            (own.mse(), own.peak)
+        };
+        self.unstable_heuristic += usize::from(heuristic_unstable(
+            mse,
+            peak,
+            episode.setpoint,
+            self.model.benchmark_mse(),
+        ));
+        self.unstable_exact += usize::from(
+            self.closed_loop
+                .is_unstable_with(implemented, &mut self.scratch),
+        );
+        let gains = proposal.gains;
+        self.rows.push(EpisodeRow {
+            episode: self.rows.len(),
+            explored_kp: gains.kp(),
+            explored_ti: gains.ti(),
+            explored_td: gains.td(),
+            implemented_kp: implemented.kp(),
+            implemented_ti: implemented.ti(),
+            implemented_td: implemented.td(),
+            reward,
+            mse: record.running_reward,
+            switched: record.switched_at.is_some(),
+            switch_sample: record.switched_at,
+            noise_std: proposal.exploration,
+        });
+        self.rows
+            .last()
+            .ok_or_else(|| Error::invalid("no episode recorded"))
+    }
+
+    /// The gains the tuner would deploy now.
+    ///
+    /// # Errors
+    /// The tuner has diverged.
+    pub fn deploy(&self) -> Result<Gains> {
+        self.tuner.deploy()
+    }
+
+    /// The loop's model, for evaluation episodes.
+    pub fn model(&mut self) -> &mut Simulator {
+        &mut self.model
+    }
+
+    /// Ends the training: the final gains, best and worst episodes.
+    ///
+    /// # Errors
+    /// No episode ran, or the tuner has diverged.
+    pub fn finish(mut self) -> Result<Training> {
+        let wall_s = self.started.elapsed().as_secs_f64();
+        let final_gains = self.tuner.deploy()?;
+        let final_episode = self.model.episode(final_gains);
+        let final_mse = self.model.unsupervised_outcome(final_gains).mse();
+        let by_reward = |a: &&EpisodeRow, b: &&EpisodeRow| a.reward.total_cmp(&b.reward);
+        let explored = |r: &EpisodeRow| Gains::new(r.explored_kp, r.explored_ti, r.explored_td);
+        let none = || Error::invalid("no episode ran");
+        let best = self.rows.iter().max_by(by_reward).ok_or_else(none)?;
+        let worst = self.rows.iter().min_by(by_reward).ok_or_else(none)?;
+        let last = self.rows.last().ok_or_else(none)?;
+        let best = (explored(best)?, best.mse);
+        let (worst, last) = (explored(worst)?, explored(last)?);
+        let worst_episode = self.model.episode(worst);
+        let last_episode = self.model.episode(last);
+        Ok(Training {
+            benchmark_mse: self.model.benchmark_mse(),
+            final_spectral_radius: self.closed_loop.spectral_radius(final_gains),
+            rows: self.rows,
+            final_gains,
+            final_episode,
+            final_mse,
+            best,
+            worst_episode,
+            last_episode,
+            baseline_mse: self.baseline_mse,
+            implemented_unstable_heuristic: self.unstable_heuristic,
+            implemented_unstable_exact: self.unstable_exact,
+            wall_s,
+        })
+    }
+}
+
+impl<T: Tuner> Session<SimulatedLoop, T> {
+    /// Scales the simulated plant's gain by `factor` (the paper's
+    /// adaptivity experiment changes `K` only), in the runner and in the
+    /// model the session judges by.
+    ///
+    /// # Errors
+    /// A non-finite factor.
+    pub fn set_gain_factor(&mut self, factor: f64) -> Result<()> {
+        self.runner.simulator_mut().set_gain_factor(factor)?;
+        self.model.set_gain_factor(factor)?;
+        self.closed_loop = ClosedLoop::new(self.model.discrete_model());
+        Ok(())
+    }
+}
+
+/// Runs `episodes` episodes of a session; `on_episode` sees every row as
+/// it is made.
+///
+/// # Errors
+/// As [`Session::episode`] and [`Session::finish`].
+pub fn train<R: EpisodeRunner, T: Tuner>(
+    mut session: Session<R, T>,
+    episodes: usize,
+    mut on_episode: impl FnMut(&EpisodeRow),
+) -> Result<Training> {
+    for _ in 0..episodes {
+        on_episode(session.episode()?);
+    }
+    session.finish()
+}

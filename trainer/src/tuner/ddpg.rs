@@ -1,0 +1,171 @@
+//! DDPG on the tuner seam: the paper's agent, its RL state and reward
+//! (docs/SEMANTICS.md, "Learning").
+
+use super::{Proposal, Tuner};
+use crate::config::{RewardScale, TrainConfig};
+use crate::ddpg::{Agent, Transition};
+use crate::error::{Error, Result};
+use crate::loop_file::LoopDefinition;
+use pid_core::{Gains, ParamRange, ParamRanges};
+use sim::{Case, Episode};
+
+/// The DDPG agent proposing gains within the loop's ranges.
+#[derive(Clone, Debug)]
+pub struct DdpgTuner {
+    agent: Agent,
+    case: Case,
+    ranges: ParamRanges,
+    reward: RewardScale,
+    state_scaling: bool,
+    u_max: f32,
+    baseline_mse: f32,
+    /// The state the next proposal acts on: the last episode's.
+    current: Vec<f64>,
+    /// The action of the proposal in flight, in `[−1, 1]`.
+    pending: Option<Vec<f64>>,
+    episodes: usize,
+}
+
+impl DdpgTuner {
+    /// A fresh agent seeded from `config`; `baseline` is the baseline's
+    /// episode, the first state.
+    pub fn new(config: &TrainConfig, definition: &LoopDefinition, baseline: &Episode) -> Self {
+        let u_max = definition.setup.limits.max();
+        Self {
+            agent: Agent::new(
+                sim::STATE_LEN,
+                config.case.dims(),
+                config.agent.clone(),
+                config.seed,
+            ),
+            case: config.case,
+            ranges: definition.ranges,
+            reward: config.reward,
+            state_scaling: config.state_scaling,
+            u_max,
+            baseline_mse: definition.baseline_mse,
+            current: state(baseline, config.state_scaling, u_max),
+            pending: None,
+            episodes: 0,
+        }
+    }
+
+    fn reward(&self, mse: f32) -> f64 {
+        let baseline = f64::from(self.baseline_mse.max(f32::EPSILON));
+        match self.reward {
+            RewardScale::Mse => -f64::from(mse),
+            RewardScale::MseOverBaseline => -f64::from(mse) / baseline,
+            RewardScale::LogMseOverBaseline => {
+                -(f64::from(mse.max(f32::MIN_POSITIVE)) / baseline).ln()
+            }
+        }
+    }
+
+    fn gains(&self, action: &[f64], what: &'static str) -> Result<Gains> {
+        action_to_gains(self.case, &self.ranges, action).ok_or(Error::NonFinite {
+            episode: self.episodes,
+            what,
+        })
+    }
+}
+
+impl Tuner for DdpgTuner {
+    fn propose(&mut self) -> Result<Proposal> {
+        let exploration = self.agent.noise_std();
+        let action = self.agent.explore(&self.current);
+        let gains = self.gains(&action, "the agent's action")?;
+        self.pending = Some(action);
+        Ok(Proposal { gains, exploration })
+    }
+
+    fn observe(&mut self, episode: &Episode) -> Result<f64> {
+        let action = self
+            .pending
+            .take()
+            .ok_or_else(|| Error::invalid("DDPG observed an episode it did not propose"))?;
+        let next = state(episode, self.state_scaling, self.u_max);
+        let reward = self.reward(episode.record.running_reward);
+        if !reward.is_finite() {
+            return Err(Error::NonFinite {
+                episode: self.episodes,
+                what: "the reward",
+            });
+        }
+        self.agent.learn(Transition {
+            state: std::mem::replace(&mut self.current, next.clone()),
+            action,
+            reward,
+            next_state: next,
+        });
+        self.episodes += 1;
+        Ok(reward)
+    }
+
+    fn deploy(&self) -> Result<Gains> {
+        self.gains(&self.agent.act(&self.current), "the actor's output")
+    }
+}
+
+/// Maps an action in `[−1, 1]^d` onto the case's gains within `ranges`;
+/// `None` for a non-finite action.
+///
+/// ```
+/// use trainer::tuner::action_to_gains;
+/// let r = sim::PAPER_RANGES;
+/// let g = action_to_gains(sim::Case::Two, &r, &[1.0, -1.0, 0.0]).unwrap();
+/// assert_eq!((g.kp(), g.ti(), g.td()), (10.0, 0.0, 5.0));
+/// assert!(action_to_gains(sim::Case::Two, &r, &[f64::NAN, 0.0, 0.0]).is_none());
+/// ```
+pub fn action_to_gains(case: Case, ranges: &ParamRanges, action: &[f64]) -> Option<Gains> {
+    if !action.iter().all(|a| a.is_finite()) {
+        return None;
+    }
+    let scale = |i: usize, r: ParamRange| {
+        let a = action.get(i).copied().unwrap_or(0.0).clamp(-1.0, 1.0) as f32;
+        (r.min + (a + 1.0) / 2.0 * (r.max - r.min)).clamp(r.min, r.max)
+    };
+    let (kp, ti, td) = (
+        scale(0, ranges.kp),
+        scale(1, ranges.ti),
+        scale(2, ranges.td),
+    );
+    case.gains(kp, ti, td).ok()
+}
+
+/// The RL state of an episode, scaled when asked: `y` and `r` by `|r|`,
+/// `u` by `|u_max|`.
+fn state(episode: &Episode, scaled: bool, u_max: f32) -> Vec<f64> {
+    let raw = episode.rl_state();
+    let n = sim::STATE_SAMPLES;
+    let r = episode.setpoint.abs().max(f32::EPSILON);
+    let u = u_max.abs().max(f32::EPSILON);
+    raw.iter()
+        .enumerate()
+        .map(|(i, &v)| {
+            let v = if !scaled {
+                v
+            } else if i < n || i >= 2 * n {
+                v / r
+            } else {
+                v / u
+            };
+            f64::from(v)
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn actions_map_onto_the_ranges() {
+        let ranges = sim::PAPER_RANGES;
+        let low = action_to_gains(Case::Two, &ranges, &[-1.0, -1.0, -1.0]).unwrap();
+        let high = action_to_gains(Case::Two, &ranges, &[1.0, 1.0, 1.0]).unwrap();
+        assert_eq!((low.kp(), low.ti(), low.td()), (0.0, 0.0, 0.0));
+        assert_eq!((high.kp(), high.ti(), high.td()), (10.0, 15.0, 10.0));
+        let coupled = action_to_gains(Case::One, &ranges, &[0.0, 0.2]).unwrap();
+        assert_eq!(coupled.td(), 2.0 * coupled.ti() / 3.0);
+    }
+}

@@ -1,0 +1,43 @@
+//! The seam between the training loop and a learner: "propose the next
+//! gains from the history". DDPG is one tuner; each other is one file here.
+
+mod ddpg;
+
+pub use ddpg::{DdpgTuner, action_to_gains};
+
+use crate::error::Result;
+use pid_core::Gains;
+use sim::Episode;
+
+/// The gains of the next episode, and how far they stray from the tuner's
+/// own recommendation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Proposal {
+    /// The gains to run.
+    pub gains: Gains,
+    /// Size of the exploration (DDPG: the noise's standard deviation in the
+    /// actor's `[−1, 1]` space).
+    pub exploration: f64,
+}
+
+/// A learner that proposes gains, one episode at a time.
+pub trait Tuner {
+    /// The gains of the next episode.
+    ///
+    /// # Errors
+    /// The learner has diverged (a non-finite proposal).
+    fn propose(&mut self) -> Result<Proposal>;
+
+    /// Learns from the episode that ran the last proposal; returns the
+    /// score it learnt from (DDPG: its reward).
+    ///
+    /// # Errors
+    /// A non-finite score.
+    fn observe(&mut self, episode: &Episode) -> Result<f64>;
+
+    /// The gains it would deploy if stopped now.
+    ///
+    /// # Errors
+    /// The learner has diverged.
+    fn deploy(&self) -> Result<Gains>;
+}

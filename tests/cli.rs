@@ -112,7 +112,7 @@ fn map_case_one_writes_csv_png_json_and_reproduces_the_picture() {
     assert_eq!(v["points"], 3825);
     let csv = std::fs::read_to_string(out.join("map.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3826);
-    assert!(csv.starts_with("kp,ti,td,mse,max_y,heuristic_unstable,exact_unstable"));
+    assert!(csv.starts_with("kp,ti,td,mse,peak,heuristic_unstable,exact_unstable"));
     assert!(is_png(&out.join("map.png")));
     let file: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("map.json")).unwrap()).unwrap();
@@ -158,7 +158,9 @@ fn bad_arguments_are_one_line_and_exit_2() {
             "0.5",
             "--supervisor",
         ],
-        &["simulate", "--kp", "1", "--ti", "1"],
+        &["simulate", "--config", "/nonexistent/loop.toml"],
+        &["simulate", "--r-bmk", "-1", "--supervisor"],
+        &["simulate", "--plant-gain", "0"],
         &["map", "--case", "3"],
         &["map", "--step", "0"],
         &["nonsense"],
@@ -303,7 +305,7 @@ fn tune_refuses_bad_configs_in_one_line() {
     for (text, key) in [
         ("[agent]\nlearing_rate = 1\n", "learing_rate"),
         ("[agent]\nbatch = 0\n", "agent.batch"),
-        ("[loop]\nlambda = \"x\"\n", "loop.lambda"),
+        ("[supervisor]\nlambda = \"x\"\n", "supervisor.lambda"),
     ] {
         std::fs::write(&config, text).unwrap();
         let out = pidtune(&[

@@ -36,7 +36,8 @@ pub enum Reduction {
 pub enum DesignError {
     /// The plant model is unusable.
     Model(ModelError),
-    /// No PID gain set makes the sampled loop stable.
+    /// The search found no PID gain set that makes the sampled loop stable
+    /// with margin.
     NotStabilisable {
         /// The smallest spectral radius the search found.
         spectral_radius: f64,
@@ -55,8 +56,9 @@ impl fmt::Display for DesignError {
             Self::Model(e) => write!(f, "{e}"),
             Self::NotStabilisable { spectral_radius } => write!(
                 f,
-                "no PID stabilises this plant at this sample time \
-                 (the most stable gain set found has spectral radius {spectral_radius:.4} ≥ 1)"
+                "no stabilising PID found for this plant at this sample time: the most stable \
+                 gain set a search over Kp, τI, τD found has spectral radius {spectral_radius:.4}; \
+                 give a [baseline] that stabilises it"
             ),
             Self::TooLongToSearch { degree } => write!(
                 f,
@@ -289,13 +291,21 @@ fn seen_loop(discrete: &crate::DiscreteModel, direction: Direction) -> ClosedLoo
     }
 }
 
+/// The search's objective: the spectral radius over `ln Kp, ln τI, ln τD`,
+/// each clamped into a box around the plant's scales so that the search
+/// cannot drift to degenerate gains (a vanishing `Kp` with a huge `τD`).
 struct Radius<'a> {
     closed_loop: &'a ClosedLoop,
+    /// `[lo, hi]` of each logarithm.
+    bounds: [[f64; 2]; 3],
 }
 
 impl Radius<'_> {
-    fn gains(p: &[f64]) -> Option<Gains> {
-        let value = |i: usize| p.get(i).map_or(0.0, |v| v.clamp(-30.0, 30.0).exp()) as f32;
+    fn gains(&self, p: &[f64]) -> Option<Gains> {
+        let value = |i: usize| {
+            let [lo, hi] = self.bounds[i];
+            p.get(i).map_or(lo, |v| v.clamp(lo, hi)).exp() as f32
+        };
         Gains::new(value(0), value(1), value(2)).ok()
     }
 }
@@ -305,11 +315,15 @@ impl CostFunction for Radius<'_> {
     type Output = f64;
 
     fn cost(&self, p: &Self::Param) -> Result<f64, Error> {
-        Ok(Self::gains(p).map_or(f64::INFINITY, |g| {
-            self.closed_loop.spectral_radius(g)
-        }))
+        Ok(self
+            .gains(p)
+            .map_or(f64::INFINITY, |g| self.closed_loop.spectral_radius(g)))
     }
 }
+
+/// A searched baseline must have `ρ ≤ 1 − SEARCH_MARGIN`: a loop that only
+/// just decays is no fallback.
+const SEARCH_MARGIN: f64 = 1e-3;
 
 fn search(
     model: &PlantModel,
@@ -332,6 +346,11 @@ fn search(
             .filter(|p| p.norm() > 1e-12)
             .map(|p| 1.0 / p.norm())
             .sum::<f64>();
+    let bounds = [
+        [(1e-3 * gain_scale).ln(), (1e3 * gain_scale).ln()],
+        [sample_time.ln(), (100.0 * time_scale).ln()],
+        [(sample_time / 100.0).ln(), (10.0 * time_scale).ln()],
+    ];
     let directions: &[Direction] = match direction {
         Some(d) => &[d][..],
         None => &[Direction::Direct, Direction::Reverse],
@@ -339,6 +358,10 @@ fn search(
     let mut best: Option<(f64, Gains, Direction)> = None;
     for &dir in directions {
         let closed_loop = seen_loop(discrete, dir);
+        let objective = Radius {
+            closed_loop: &closed_loop,
+            bounds,
+        };
         for kp in [0.1, 1.0, 10.0] {
             for ti in [1.0, 4.0] {
                 let x0 = vec![
@@ -346,7 +369,7 @@ fn search(
                     (ti * time_scale).ln(),
                     (0.25 * time_scale).ln(),
                 ];
-                let Some((radius, gains)) = minimise(&closed_loop, x0) else {
+                let Some((radius, gains)) = minimise(&objective, x0) else {
                     continue;
                 };
                 if best.is_none_or(|(r, _, _)| radius < r) {
@@ -356,20 +379,22 @@ fn search(
         }
     }
     match best {
-        Some((spectral_radius, gains, direction)) if spectral_radius < 1.0 => Ok(Derivation {
-            gains,
-            direction,
-            spectral_radius,
-            reduction: None,
-            detuned: 0,
-        }),
+        Some((spectral_radius, gains, direction)) if spectral_radius <= 1.0 - SEARCH_MARGIN => {
+            Ok(Derivation {
+                gains,
+                direction,
+                spectral_radius,
+                reduction: None,
+                detuned: 0,
+            })
+        }
         other => Err(DesignError::NotStabilisable {
             spectral_radius: other.map_or(f64::INFINITY, |(r, _, _)| r),
         }),
     }
 }
 
-fn minimise(closed_loop: &ClosedLoop, x0: Vec<f64>) -> Option<(f64, Gains)> {
+fn minimise(objective: &Radius<'_>, x0: Vec<f64>) -> Option<(f64, Gains)> {
     let mut simplex = vec![x0.clone()];
     for i in 0..x0.len() {
         let mut vertex = x0.clone();
@@ -377,13 +402,17 @@ fn minimise(closed_loop: &ClosedLoop, x0: Vec<f64>) -> Option<(f64, Gains)> {
         simplex.push(vertex);
     }
     let solver = NelderMead::new(simplex).with_sd_tolerance(1e-8).ok()?;
-    let result = Executor::new(Radius { closed_loop }, solver)
+    let problem = Radius {
+        closed_loop: objective.closed_loop,
+        bounds: objective.bounds,
+    };
+    let result = Executor::new(problem, solver)
         .configure(|state| state.max_iters(300))
         .run()
         .ok()?;
     let best = result.state.best_param.as_ref()?;
-    let gains = Radius::gains(best)?;
-    Some((closed_loop.spectral_radius(gains), gains))
+    let gains = objective.gains(best)?;
+    Some((objective.closed_loop.spectral_radius(gains), gains))
 }
 
 #[cfg(test)]

@@ -44,7 +44,7 @@ pub struct TrainConfig {
     pub seed: u64,
     /// Reward scale.
     pub reward: RewardScale,
-    /// Divide `y` by `r` and `u` by `u_max` in the RL state.
+    /// Divide `y` by `|r|` and `u` by `max(|u_min|, |u_max|)` in the RL state.
     pub state_scaling: bool,
     /// The agent.
     pub agent: Hyperparameters,

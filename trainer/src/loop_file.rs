@@ -214,8 +214,8 @@ pub struct LoopFile {
 /// 1.59× its Case 1 baseline, and 1.5 sits between.
 pub const DEFAULT_R_BMK_FACTOR: f32 = 1.5;
 
-/// Derived ranges span `[0, RANGE_FACTOR × baseline]` on each axis.
-pub const RANGE_FACTOR: f32 = 3.0;
+/// Derived ranges span `[0, RANGE_FACTOR × baseline]` on each axis: the AMIGO baseline aims at robustness (Ms ≈ 1.4), and the MSE optimum of the loops tried lies at 1.5–4× its gains.
+pub const RANGE_FACTOR: f32 = 5.0;
 
 /// Grid intervals per axis of a derived loop's map (the paper's grid is
 /// its step of 0.2).
@@ -440,7 +440,7 @@ impl LoopFile {
         };
         let ranges = match self.ranges {
             Some(r) => ranges_from(r)?,
-            None => derived_ranges(baseline),
+            None => derived_ranges(baseline, case),
         };
         let samples = match self.control.samples {
             Some(n) => n,
@@ -601,15 +601,20 @@ fn ranges_from(r: RangesKeys) -> Result<ParamRanges> {
     })
 }
 
-/// `[0, 3×]` the baseline on each axis; `τD` at least up to `2/3` of the
-/// `τI` range (Case 1 couples them) and, for a PI baseline, up to its `τI`.
-fn derived_ranges(baseline: Gains) -> ParamRanges {
+/// `[0, RANGE_FACTOR ×]` the baseline on each axis; in Case 1, which
+/// couples `τD = 2τI/3`, `τD` up to `2/3` of the `τI` range; for a PI
+/// baseline (`τD0 = 0`) up to its `τI`.
+fn derived_ranges(baseline: Gains, case: Case) -> ParamRanges {
     let upto = |v: f32| ParamRange {
         min: 0.0,
         max: RANGE_FACTOR * v,
     };
     let ti = upto(baseline.ti());
-    let td_max = (RANGE_FACTOR * baseline.td()).max(2.0 * ti.max / 3.0);
+    let td_max = match case {
+        Case::One => (RANGE_FACTOR * baseline.td()).max(2.0 * ti.max / 3.0),
+        Case::Two if baseline.td() == 0.0 => baseline.ti(),
+        Case::Two => RANGE_FACTOR * baseline.td(),
+    };
     ParamRanges {
         kp: upto(baseline.kp()),
         ti,

@@ -17,7 +17,8 @@ pub struct DdpgTuner {
     ranges: ParamRanges,
     reward: RewardScale,
     state_scaling: bool,
-    u_max: f32,
+    /// `max(|u_min|, |u_max|)`: the scale of `u` in the state.
+    u_scale: f32,
     baseline_mse: f32,
     /// The state the next proposal acts on: the last episode's.
     current: Vec<f64>,
@@ -30,7 +31,8 @@ impl DdpgTuner {
     /// A fresh agent seeded from `config`; `baseline` is the baseline's
     /// episode, the first state.
     pub fn new(config: &TrainConfig, definition: &LoopDefinition, baseline: &Episode) -> Self {
-        let u_max = definition.setup.limits.max();
+        let limits = definition.setup.limits;
+        let u_scale = limits.min().abs().max(limits.max().abs());
         Self {
             agent: Agent::new(
                 sim::STATE_LEN,
@@ -42,9 +44,9 @@ impl DdpgTuner {
             ranges: definition.ranges,
             reward: config.reward,
             state_scaling: config.state_scaling,
-            u_max,
+            u_scale,
             baseline_mse: definition.baseline_mse,
-            current: state(baseline, config.state_scaling, u_max),
+            current: state(baseline, config.state_scaling, u_scale),
             pending: None,
             episodes: 0,
         }
@@ -83,7 +85,7 @@ impl Tuner for DdpgTuner {
             .pending
             .take()
             .ok_or_else(|| Error::invalid("DDPG observed an episode it did not propose"))?;
-        let next = state(episode, self.state_scaling, self.u_max);
+        let next = state(episode, self.state_scaling, self.u_scale);
         let reward = self.reward(episode.record.running_reward);
         if !reward.is_finite() {
             return Err(Error::NonFinite {
@@ -133,12 +135,12 @@ pub fn action_to_gains(case: Case, ranges: &ParamRanges, action: &[f64]) -> Opti
 }
 
 /// The RL state of an episode, scaled when asked: `y` and `r` by `|r|`,
-/// `u` by `|u_max|`.
-fn state(episode: &Episode, scaled: bool, u_max: f32) -> Vec<f64> {
+/// `u` by `u_scale` (the paper's loop: `u_max`).
+fn state(episode: &Episode, scaled: bool, u_scale: f32) -> Vec<f64> {
     let raw = episode.rl_state();
     let n = sim::STATE_SAMPLES;
     let r = episode.setpoint.abs().max(f32::EPSILON);
-    let u = u_max.abs().max(f32::EPSILON);
+    let u = u_scale.max(f32::EPSILON);
     raw.iter()
         .enumerate()
         .map(|(i, &v)| {

@@ -450,3 +450,255 @@ fn an_interrupted_tune_leaves_a_readable_episodes_csv() {
         assert_eq!(row.len(), 12);
     }
 }
+
+/// The example loops of `examples/loops/`: each file holds only `[plant]`
+/// and `[loop]`.
+const EXAMPLE_LOOPS: [&str; 5] = [
+    "fopdt",
+    "sopdt",
+    "nonminimum-phase",
+    "integrating",
+    "fractional-delay",
+];
+
+fn example(name: &str) -> String {
+    format!(
+        "{}/../examples/loops/{name}.toml",
+        env!("CARGO_MANIFEST_DIR")
+    )
+}
+
+#[test]
+fn every_command_runs_any_plant_from_one_loop_file() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in EXAMPLE_LOOPS {
+        let file = example(name);
+        let text = std::fs::read_to_string(&file).unwrap();
+        let tables: Vec<&str> = text.lines().filter(|l| l.starts_with('[')).collect();
+        assert_eq!(tables, ["[plant]", "[loop]"], "{name}");
+
+        // The derived baseline is stable on the model, and simulate runs it.
+        let sim = json(&["simulate", "--config", &file, "--json"]);
+        assert!(sim["spectral_radius"].as_f64().unwrap() < 1.0, "{name}");
+        let baseline_mse = sim["mse"].as_f64().unwrap();
+
+        let rules = json(&["rules", "--config", &file, "--json"]);
+        assert_eq!(rules["baseline"]["mse"], sim["mse"], "{name}");
+        assert!(rules["amigo"]["mse"].as_f64().is_some(), "{name}");
+
+        let out = dir.path().join(format!("map-{name}"));
+        let map = json(&[
+            "map",
+            "--config",
+            &file,
+            "--case",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        assert_eq!(
+            map["baseline_spectral_radius"].as_f64().unwrap() < 1.0,
+            true
+        );
+        // The paper's rule is "cost > R_bmk with overshoot", R_bmk 1.5× the baseline's cost.
+        let r_bmk = map["heuristic_threshold"].as_f64().unwrap();
+        assert!((r_bmk / baseline_mse - 1.5).abs() < 1e-5, "{name}: {r_bmk}");
+        assert!(
+            map["optimum_spectral_radius"].as_f64().unwrap() < 1.0,
+            "{name}"
+        );
+
+        let run = dir.path().join(format!("tune-{name}"));
+        let tune = json(&[
+            "tune",
+            "--config",
+            &file,
+            "--out",
+            run.to_str().unwrap(),
+            "--json",
+        ]);
+        assert_eq!(tune["optimum"], map["optimum"], "{name}: the same settings");
+        assert_eq!(tune["loop"]["baseline_origin"], "derived");
+        let gap = tune["gap_to_optimum_pct"].as_f64().unwrap();
+        assert!(gap <= 2.0, "{name}: {gap} % from the optimum");
+        assert_eq!(tune["exported"], true, "{name}");
+
+        let table = run.join("gains.bin");
+        let exported = json(&[
+            "export",
+            "--table",
+            table.to_str().unwrap(),
+            "--format",
+            "json",
+            "--config",
+            &file,
+        ]);
+        assert_eq!(exported["entries"][0]["kp"], tune["final"]["kp"], "{name}");
+    }
+    // A table is checked against the loop it is exported for.
+    let fopdt_table = dir.path().join("tune-fopdt/gains.bin");
+    let other = pidtune(&[
+        "export",
+        "--table",
+        fopdt_table.to_str().unwrap(),
+        "--format",
+        "c",
+        "--config",
+        &example("sopdt"),
+    ]);
+    assert_eq!(other.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&other.stderr).contains("another loop"));
+}
+
+#[test]
+fn tune_does_not_export_unsafe_gains_without_force() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = example("fopdt");
+    let run = dir.path().join("short");
+    let out = pidtune(&[
+        "tune",
+        "--config",
+        &file,
+        "--episodes",
+        "10",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("NOT EXPORTED"), "{stdout}");
+    assert!(!run.join("gains.bin").exists());
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["exported"], false);
+    assert!(summary["final_spectral_radius"].as_f64().unwrap() >= 1.0);
+    let forced = pidtune(&[
+        "tune",
+        "--config",
+        &file,
+        "--episodes",
+        "10",
+        "--out",
+        run.to_str().unwrap(),
+        "--force",
+    ]);
+    assert!(forced.status.success());
+    assert!(run.join("gains.bin").exists());
+}
+
+#[test]
+fn loops_the_tool_cannot_run_are_refused_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let loop_file = |name: &str, text: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let lp =
+        "[loop]\nsample_time = 1.0\nsamples = 200\nsetpoint = 7.5\nu_limits = [-20.0, 100.0]\n";
+    for (name, plant, says) in [
+        // The paper's plant with a1 = −1: open-loop unstable, and no PID found.
+        (
+            "unstable.toml",
+            "[plant]\nkind = \"tf\"\nnum = [0.3]\nden = [25.0, -1.0, 1.0]\ndead_time = 10.0\n",
+            "no stabilising PID",
+        ),
+        (
+            "biproper.toml",
+            "[plant]\nkind = \"tf\"\nnum = [1.0, 1.0]\nden = [1.0, 2.0]\n",
+            "strictly proper",
+        ),
+        (
+            "unstable-baseline.toml",
+            "[plant]\nkind = \"fopdt\"\ngain = 2.0\ntime_constant = 10.0\ndead_time = 3.0\n\
+             [baseline]\nkp = 9.0\nti = 1.0\ntd = 0.0\n",
+            "unstable on the model",
+        ),
+        (
+            "outside.toml",
+            "[plant]\nkind = \"fopdt\"\ngain = 2.0\ntime_constant = 10.0\ndead_time = 3.0\n\
+             [ranges]\nkp = [0.0, 0.1]\nti = [0.0, 20.0]\ntd = [0.0, 5.0]\n",
+            "outside [ranges]",
+        ),
+    ] {
+        let path = loop_file(name, &format!("{plant}{lp}"));
+        let out = pidtune(&[
+            "tune",
+            "--config",
+            &path,
+            "--out",
+            dir.path().join("r").to_str().unwrap(),
+        ]);
+        assert_eq!(out.status.code(), Some(2), "{name}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{name}: {stderr}");
+        assert!(stderr.contains(says), "{name}: {stderr}");
+        assert!(
+            !dir.path().join("r/episodes.csv").exists(),
+            "{name}: refused before work"
+        );
+    }
+    // 1/(s − 1) is open-loop unstable, yet a PID stabilises it: accepted.
+    let path = loop_file(
+        "stabilisable.toml",
+        "[plant]\nkind = \"tf\"\nnum = [1.0]\nden = [1.0, -1.0]\ndead_time = 0.2\n\
+         [loop]\nsample_time = 0.05\nsamples = 200\nsetpoint = 1.0\nu_limits = [-20.0, 20.0]\n",
+    );
+    let v = json(&["simulate", "--config", &path, "--json"]);
+    assert!(v["spectral_radius"].as_f64().unwrap() < 1.0);
+}
+
+#[test]
+fn a_negative_plant_gain_acts_in_reverse() {
+    let dir = tempfile::tempdir().unwrap();
+    let mirror = |gain: f64, limits: &str| {
+        let path = dir.path().join(format!("k{gain}.toml"));
+        std::fs::write(
+            &path,
+            format!(
+                "[plant]\nkind = \"fopdt\"\ngain = {gain:?}\ntime_constant = 10.0\ndead_time = 3.0\n\
+                 [loop]\nsample_time = 0.5\nsamples = 200\nsetpoint = 50.0\nu_limits = {limits}\n"
+            ),
+        )
+        .unwrap();
+        json(&["simulate", "--config", path.to_str().unwrap(), "--json"])
+    };
+    let direct = mirror(2.0, "[0.0, 100.0]");
+    let reverse = mirror(-2.0, "[-100.0, 0.0]");
+    // The same loop mirrored: the same cost and y, the opposite u.
+    assert_eq!(direct["mse"], reverse["mse"]);
+    assert_eq!(direct["y"], reverse["y"]);
+    let (du, ru) = (
+        direct["u"].as_array().unwrap(),
+        reverse["u"].as_array().unwrap(),
+    );
+    assert!(
+        du.iter()
+            .zip(ru)
+            .all(|(a, b)| a.as_f64().unwrap() == -b.as_f64().unwrap())
+    );
+    assert!(direct["mse"].as_f64().unwrap() < 200.0);
+}
+
+#[test]
+fn runs_started_together_get_their_own_folders() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = || {
+        Command::new(env!("CARGO_BIN_EXE_pidtune"))
+            .args(["tune", "--episodes", "5", "--seed", "3"])
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let (a, b) = std::thread::scope(|s| {
+        let a = s.spawn(run);
+        let b = s.spawn(run);
+        (a.join().unwrap(), b.join().unwrap())
+    });
+    assert!(a.status.success() && b.status.success());
+    let runs: Vec<_> = std::fs::read_dir(dir.path().join("runs"))
+        .unwrap()
+        .collect();
+    assert_eq!(runs.len(), 2);
+}

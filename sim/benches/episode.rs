@@ -17,7 +17,8 @@ fn episode(c: &mut Criterion) {
         b.iter(|| black_box(sim.episode(black_box(paper_baseline()))));
     });
     // Eight neighbouring Case 2 grid points, as the map batches them.
-    let eight: Vec<_> = GridSpec::paper().points(Case::Two)
+    let eight: Vec<_> = GridSpec::paper()
+        .points(Case::Two)
         .into_iter()
         .skip(80_000)
         .take(8)

@@ -113,7 +113,11 @@ impl Metrics {
     /// The peak of `y` in the direction of `setpoint` (from rest at 0):
     /// `max y` for a positive setpoint, `−min y` for a negative one.
     pub fn peak(&self, setpoint: f32) -> f32 {
-        if setpoint < 0.0 { -self.min_y } else { self.max_y }
+        if setpoint < 0.0 {
+            -self.min_y
+        } else {
+            self.max_y
+        }
     }
 
     /// The stability heuristic ([`crate::stability::heuristic_unstable`])

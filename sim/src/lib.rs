@@ -44,18 +44,18 @@ mod simulator;
 pub mod stability;
 
 #[cfg(feature = "std")]
+pub use case::Case;
+#[cfg(feature = "std")]
+pub use design::{Derivation, DesignError, Reduction, derive_baseline};
+#[cfg(feature = "std")]
 pub use episode::{Episode, Metrics, STATE_LEN, STATE_SAMPLES};
 #[cfg(feature = "std")]
 pub use lanes::{F32x8, LaneOutcome};
 #[cfg(feature = "std")]
 pub use optimum::{Optimum, refine_optimum};
-#[cfg(feature = "std")]
-pub use case::Case;
-#[cfg(feature = "std")]
-pub use design::{DesignError, Derivation, Reduction, derive_baseline};
+pub use paper::{PAPER_BASELINE, PAPER_BENCHMARK};
 #[cfg(feature = "std")]
 pub use paper::{PAPER_RANGES, gain_schedule, paper_baseline, paper_limits};
-pub use paper::{PAPER_BASELINE, PAPER_BENCHMARK};
 #[cfg(feature = "std")]
 pub use plant::{
     DiscreteModel, DynamicPlant, MAX_DELAY_SAMPLES, MAX_ORDER, ModelError, PlantModel,

@@ -16,12 +16,14 @@ pub struct Sopdt {
 }
 
 impl Sopdt {
-    /// From a second-order model `K/(a2 s² + a1 s + 1)`, with `τ = √a2`.
+    /// From a stable second-order model without zeros, `K/(a2 s² + a1 s + a0)`,
+    /// with `τ = √(a2/a0)`; `None` for any other model.
     /// The rules assume a double pole (`a1 = 2√a2`); for another damping
     /// `τ = √a2` is the natural time scale they are applied with.
     pub fn from_model(model: &PlantModel) -> Option<Self> {
         let den = model.denominator();
-        if den.len() != 3 || model.numerator().len() != 1 {
+        // Second order, no zeros, both poles stable and away from s = 0.
+        if den.len() != 3 || model.numerator().len() != 1 || !den.iter().all(|&c| c > 0.0) {
             return None;
         }
         let tau = (den[0] / den[2]).sqrt();

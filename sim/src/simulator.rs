@@ -335,8 +335,12 @@ impl Simulator {
         let lane_gains = |i: usize| gains.get(i).copied().unwrap_or(first);
         let mut controller = PidLanes::<L>::new(&self.pid, lane_gains).ok()?;
         let mut plant = self.plant.with_lanes::<L>();
-        let (mse, peak) =
-            run_step_tests(&mut plant, &mut controller, self.test, self.setup.disturbance);
+        let (mse, peak) = run_step_tests(
+            &mut plant,
+            &mut controller,
+            self.test,
+            self.setup.disturbance,
+        );
         Some(
             (0..gains.len())
                 .map(|i| LaneOutcome {

@@ -42,7 +42,11 @@ fn a_load_disturbance_batches_too() {
         magnitude: -5.0,
     });
     let mut sim = Simulator::new(setup).unwrap();
-    let points: Vec<Gains> = GridSpec::paper().points(Case::Two).into_iter().step_by(1009).collect();
+    let points: Vec<Gains> = GridSpec::paper()
+        .points(Case::Two)
+        .into_iter()
+        .step_by(1009)
+        .collect();
     assert_lanes_match(&mut sim, &points);
 }
 

@@ -173,7 +173,11 @@ fn the_dynamic_plant_gives_the_fixed_plants_bits() {
         let mut fixed: DiscretePlant<2, 16> = d.plant().unwrap();
         let mut dynamic: DynamicPlant = d.dynamic_plant().unwrap();
         for n in 0..300 {
-            assert_eq!(fixed.output().to_bits(), dynamic.output().to_bits(), "n {n}");
+            assert_eq!(
+                fixed.output().to_bits(),
+                dynamic.output().to_bits(),
+                "n {n}"
+            );
             let u = ((n % 17) as f32 - 8.0) * 0.37;
             fixed.step(u);
             dynamic.step(u);
@@ -208,10 +212,29 @@ fn plant_kinds_build_the_expected_polynomials() {
     assert_eq!(s.denominator(), &[4.0, 0.8, 1.0]);
     assert_eq!(s.static_gain(), 2.0);
     let i = PlantModel::integrating(1.0, 2.0, 1.0).unwrap();
-    assert_eq!((i.denominator(), i.integrators()), (&[2.0, 1.0, 0.0][..], 1));
-    assert_eq!(PlantModel::integrating(1.0, 0.0, 0.0).unwrap().denominator(), &[1.0, 0.0]);
-    assert_eq!(PlantModel::fopdt(-2.0, 1.0, 0.0).unwrap().low_frequency_sign(), -1.0);
-    assert!(PlantModel::rational(&[1.0], &[1.0, -1.0], 0.0).unwrap().poles()[0].re > 0.0);
+    assert_eq!(
+        (i.denominator(), i.integrators()),
+        (&[2.0, 1.0, 0.0][..], 1)
+    );
+    assert_eq!(
+        PlantModel::integrating(1.0, 0.0, 0.0)
+            .unwrap()
+            .denominator(),
+        &[1.0, 0.0]
+    );
+    assert_eq!(
+        PlantModel::fopdt(-2.0, 1.0, 0.0)
+            .unwrap()
+            .low_frequency_sign(),
+        -1.0
+    );
+    assert!(
+        PlantModel::rational(&[1.0], &[1.0, -1.0], 0.0)
+            .unwrap()
+            .poles()[0]
+            .re
+            > 0.0
+    );
     assert_eq!(
         PlantModel::rational(&[0.0], &[1.0, 1.0], 0.0),
         Err(ModelError::ZeroGain)

@@ -16,7 +16,11 @@ fn paper_loop() -> ClosedLoop {
 fn schur_cohn_agrees_with_the_eigenvalues() {
     let lp = paper_loop();
     let case1 = GridSpec::paper().points(Case::One);
-    let case2: Vec<Gains> = GridSpec::paper().points(Case::Two).into_iter().step_by(97).collect();
+    let case2: Vec<Gains> = GridSpec::paper()
+        .points(Case::Two)
+        .into_iter()
+        .step_by(97)
+        .collect();
     let mut unstable = 0;
     for gains in case1.iter().chain(&case2) {
         let poly = lp.characteristic_polynomial(*gains);
@@ -52,8 +56,12 @@ fn case_one_map_reproduces_the_paper_picture() {
     let map = StabilityMap::compute(&sim, Case::One, &GridSpec::paper());
     assert_eq!(map.points.len(), 3825);
     let summary = map.summary().unwrap();
-    assert!(summary.heuristic_unstable_fraction > 0.3 && summary.heuristic_unstable_fraction < 0.9);
-    assert!(summary.exact_unstable_fraction > 0.3 && summary.exact_unstable_fraction < 0.9);
+    // The reference counts of docs/REPRODUCTION.md's maps, exactly.
+    let count =
+        |f: fn(&sim::stability::PointResult) -> bool| map.points.iter().filter(|p| f(p)).count();
+    assert_eq!(count(|p| p.heuristic_unstable), 2535);
+    assert_eq!(count(|p| p.exact_unstable), 2609);
+    assert_eq!(summary.heuristic_unstable_fraction, 2535.0 / 3825.0);
     let best = summary.grid_best;
     assert!(!best.exact_unstable && !best.heuristic_unstable);
 
@@ -146,4 +154,24 @@ fn gain_schedule_interpolates_between_the_two_designs() {
         [1.44, 12.92, 3.99]
     );
     assert!((at(0.5).kp() - (2.8704 + 2.0 / 3.0 * (1.4352 - 2.8704))).abs() < 1e-3);
+}
+
+#[test]
+fn reference_values_of_the_paper_loop() {
+    // The numbers docs/REPRODUCTION.md rests on, to 1e-4.
+    let close = |a: f32, b: f32| assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+    for (case, mse) in [(Case::One, 9.4058), (Case::Two, 10.6271)] {
+        let mut sim = Simulator::new(LoopSetup::paper(case)).unwrap();
+        close(sim.unsupervised_outcome(paper_baseline()).mse(), mse);
+    }
+    let mut sim = Simulator::new(LoopSetup::paper(Case::Two)).unwrap();
+    let rules = classical_rules(&Sopdt::PAPER).unwrap();
+    for (name, mse) in [
+        ("imc_pid", 4.6709),
+        ("imc_mac", 4.6971),
+        ("closed_loop_specified", 6.1716),
+    ] {
+        let gains = rules.iter().find(|(n, _)| *n == name).unwrap().1;
+        close(sim.unsupervised_outcome(gains).mse(), mse);
+    }
 }

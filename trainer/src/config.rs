@@ -163,8 +163,9 @@ impl TrainConfig {
             .get("preset")
             .and_then(|v| v.as_str())
             .unwrap_or(preset);
-        let base = toml::Table::try_from(Self::preset(preset, case).map_err(|e| fail(e.to_string()))?)
-            .map_err(|e| fail(e.to_string()))?;
+        let base =
+            toml::Table::try_from(Self::preset(preset, case).map_err(|e| fail(e.to_string()))?)
+                .map_err(|e| fail(e.to_string()))?;
         let merged = overlay(base, file);
         // serde_path_to_error names the key of a type error, which toml's
         // own error loses once the file is merged into a value.
@@ -299,7 +300,10 @@ mod tests {
             "preset = \"paper\"\ncase = 1\nepisodes = 30\n[agent]\nbatch = 8\n[supervisor]\nlambda = 1.5\n",
         );
         let c = TrainConfig::from_file(f.path(), "default", Case::Two).unwrap();
-        assert_eq!((c.preset.as_str(), c.case, c.episodes), ("paper", Case::One, 30));
+        assert_eq!(
+            (c.preset.as_str(), c.case, c.episodes),
+            ("paper", Case::One, 30)
+        );
         assert_eq!((c.agent.batch, c.agent.actor_lr), (8, 2e-4));
         let definition = c.loop_definition().unwrap();
         assert_eq!(definition.setup.lambda, 1.5);
@@ -336,9 +340,15 @@ mod tests {
         assert!(err("[agent]\nbatch = 0\n").contains("agent.batch"));
         assert!(err("[agent]\ngamma = 2.0\n").contains("agent.gamma"));
         assert!(err("[supervisor]\nlambda = 0.5\n").contains("supervisor.lambda"));
-        assert!(err("[ranges]\nkp = [5.0, 1.0]\nti = [0.0, 15.0]\ntd = [0.0, 10.0]\n").contains("ranges.kp"));
+        assert!(
+            err("[ranges]\nkp = [5.0, 1.0]\nti = [0.0, 15.0]\ntd = [0.0, 10.0]\n")
+                .contains("ranges.kp")
+        );
         assert!(err("[plant]\ndead_time = 2.5\n").contains("plant"));
-        assert!(err("[plant]\nkind = \"fopdt\"\ngain = 1.0\ntime_constant = 1.0\n").contains("loop.sample_time"));
+        assert!(
+            err("[plant]\nkind = \"fopdt\"\ngain = 1.0\ntime_constant = 1.0\n")
+                .contains("loop.sample_time")
+        );
         assert!(err("case = 3\n").contains("case"));
         assert!(err("[agent]\nbatch = \"many\"\n").contains("agent.batch"));
         assert!(err("this is not toml").contains("config"));

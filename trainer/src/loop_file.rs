@@ -475,7 +475,9 @@ impl LoopFile {
     ) -> Result<LoopDefinition> {
         let t = setup.test;
         if !(t.setpoint.is_finite() && t.setpoint != 0.0) {
-            return Err(Error::invalid("key 'loop.setpoint' must be finite and not 0"));
+            return Err(Error::invalid(
+                "key 'loop.setpoint' must be finite and not 0",
+            ));
         }
         if t.samples < MIN_SAMPLES {
             return Err(Error::invalid(format!(
@@ -559,7 +561,8 @@ impl LoopFile {
         self.control
             .u_limits
             .map(|[lo, hi]| {
-                OutputLimits::new(lo, hi).map_err(|e| Error::invalid(format!("key 'loop.u_limits': {e}")))
+                OutputLimits::new(lo, hi)
+                    .map_err(|e| Error::invalid(format!("key 'loop.u_limits': {e}")))
             })
             .transpose()
     }

@@ -135,7 +135,12 @@ impl PlantModel {
     ///
     /// # Errors
     /// Non-finite values, `ω ≤ 0`, `ζ < 0`, `θ < 0`.
-    pub fn oscillatory(gain: f64, omega: f64, zeta: f64, dead_time: f64) -> Result<Self, ModelError> {
+    pub fn oscillatory(
+        gain: f64,
+        omega: f64,
+        zeta: f64,
+        dead_time: f64,
+    ) -> Result<Self, ModelError> {
         positive(omega, "natural frequency")?;
         if !(zeta.is_finite() && zeta >= 0.0) {
             return Err(ModelError::Negative("damping"));

@@ -8,8 +8,8 @@ use crate::loop_file::LoopDefinition;
 use crate::plot::{MapFigure, map_figure};
 use plotters::style::RGBColor;
 use serde::Serialize;
-use sim::stability::{ClosedLoop, GridSpec, StabilityMap};
 use sim::refine_optimum;
+use sim::stability::{ClosedLoop, GridSpec, StabilityMap};
 use std::path::Path;
 use std::time::Instant;
 

@@ -16,10 +16,9 @@ pub fn create_dir(dir: &Path) -> Result<()> {
 /// `path`'s temporary sibling: hidden, named by the process, and with the
 /// same extension (the figure writer picks its format by it).
 fn temporary(path: &Path) -> PathBuf {
-    let name = path.file_name().map_or_else(
-        || "output".into(),
-        |n| n.to_string_lossy().into_owned(),
-    );
+    let name = path
+        .file_name()
+        .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned());
     let extension = path
         .extension()
         .map_or(String::new(), |e| format!(".{}", e.to_string_lossy()));
@@ -34,9 +33,8 @@ fn temporary(path: &Path) -> PathBuf {
 /// `make`'s error, or [`Error::Io`] of the rename.
 pub fn atomically(path: &Path, make: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     let temporary = temporary(path);
-    let outcome = make(&temporary).and_then(|()| {
-        std::fs::rename(&temporary, path).map_err(|e| Error::io(path, e))
-    });
+    let outcome = make(&temporary)
+        .and_then(|()| std::fs::rename(&temporary, path).map_err(|e| Error::io(path, e)));
     if outcome.is_err() {
         // Best effort: the temporary name is the only trace left.
         let _ = std::fs::remove_file(&temporary);

@@ -37,8 +37,7 @@ pub fn read_table(path: &Path) -> Result<Table> {
             table::CAPACITY
         )));
     }
-    Table::decode(&bytes)
-        .map_err(|e| Error::invalid(format!("{} refused: {e}", path.display())))
+    Table::decode(&bytes).map_err(|e| Error::invalid(format!("{} refused: {e}", path.display())))
 }
 
 /// Checks that `table` was made for `definition`'s loop: the same sample

@@ -291,7 +291,10 @@ pub fn run_one(
     }
     let summary = summarise(config, definition, &training, reference, refusal);
     write_figures(config, definition, &training, reference, out)?;
-    write_file(&out.join("summary.json"), json::to_string(&summary)?.as_bytes())?;
+    write_file(
+        &out.join("summary.json"),
+        json::to_string(&summary)?.as_bytes(),
+    )?;
     Ok(summary)
 }
 
@@ -367,7 +370,10 @@ pub fn write_table(definition: &LoopDefinition, t: &Training, out: &Path) -> Res
         t.final_gains,
     )?;
     write_file(&out.join("gains.bin"), &table::encode(&gains_table)?)?;
-    write_file(&out.join("gains.rs"), table::to_rust(&gains_table)?.as_bytes())?;
+    write_file(
+        &out.join("gains.rs"),
+        table::to_rust(&gains_table)?.as_bytes(),
+    )?;
     write_file(&out.join("gains.h"), table::to_c(&gains_table)?.as_bytes())
 }
 

@@ -33,10 +33,14 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let grid = match args.step {
         None => None,
         Some(step) => {
-            let widest = [definition.ranges.kp, definition.ranges.ti, definition.ranges.td]
-                .iter()
-                .map(|r| r.max - r.min)
-                .fold(0.0, f32::max);
+            let widest = [
+                definition.ranges.kp,
+                definition.ranges.ti,
+                definition.ranges.td,
+            ]
+            .iter()
+            .map(|r| r.max - r.min)
+            .fold(0.0, f32::max);
             if !(step.is_finite() && step > 0.0 && step <= widest) {
                 return Err(Error::invalid(format!(
                     "--step {step} must lie in (0, {widest}], the widest range"
@@ -45,15 +49,19 @@ pub(super) fn run(args: &Args) -> Result<()> {
             Some(GridSpec::uniform(definition.ranges, step))
         }
     };
-    let points = grid.unwrap_or(definition.grid).points(definition.case).len();
+    let points = grid
+        .unwrap_or(definition.grid)
+        .points(definition.case)
+        .len();
     if points > MAX_POINTS {
         return Err(Error::invalid(format!(
             "--step gives {points} grid points, more than the {MAX_POINTS} a map runs"
         )));
     }
-    let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from(format!("runs/map-case{}", definition.case.number()))
-    });
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("runs/map-case{}", definition.case.number())));
     let report = map(&definition, grid, &out)?;
     if args.json {
         println!("{}", json::to_string(&report)?);

@@ -64,8 +64,8 @@ pub fn run(
 ) -> Result<Adaptation> {
     let model = &definition.setup.model;
     let (k0, k1) = (model.static_gain(), 0.5);
-    let plant =
-        Sopdt::from_model(model).ok_or_else(|| Error::invalid("adaptivity needs an SOPDT plant"))?;
+    let plant = Sopdt::from_model(model)
+        .ok_or_else(|| Error::invalid("adaptivity needs an SOPDT plant"))?;
     let mut runner = SimulatedLoop::new(definition)?;
     let baseline_episode = runner.run_episode(definition.setup.baseline)?;
     let tuner = DdpgTuner::new(config, definition, &baseline_episode);

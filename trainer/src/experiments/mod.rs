@@ -130,7 +130,10 @@ fn run_seeds(
         switches: stats(|s| s.switches as f64),
         runs: &summaries,
     };
-    write_file(&dir.join("summary.json"), json::to_string(&data)?.as_bytes())?;
+    write_file(
+        &dir.join("summary.json"),
+        json::to_string(&data)?.as_bytes(),
+    )?;
     let first = trainings.first().ok_or_else(no_seed)?;
     write_csv(&dir.join("episodes-seed1.csv"), &first.rows)?;
     write_figures(
@@ -249,12 +252,7 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<()> {
     write_file(&settings.report, report.markdown().as_bytes())
 }
 
-fn case2_figures(
-    dir: &Path,
-    supervised: &Runs,
-    free: &Runs,
-    reference: &Reference,
-) -> Result<()> {
+fn case2_figures(dir: &Path, supervised: &Runs, free: &Runs, reference: &Reference) -> Result<()> {
     create_dir(dir)?;
     let (s, f) = match (supervised.trainings.first(), free.trainings.first()) {
         (Some(s), Some(f)) => (s, f),
@@ -577,5 +575,8 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
             ],
         })
         .collect();
-    write_file(&dir.join("adaptivity.json"), json::to_string(&data)?.as_bytes())
+    write_file(
+        &dir.join("adaptivity.json"),
+        json::to_string(&data)?.as_bytes(),
+    )
 }

@@ -1,6 +1,6 @@
 //! A bar chart of one value per labelled item (e.g. MSE per tuning rule).
 
-use super::{FONT, legend, plot_error, register_font, FigureError};
+use super::{FONT, FigureError, legend, plot_error, register_font};
 use plotters::prelude::*;
 use std::path::Path;
 

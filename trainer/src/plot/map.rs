@@ -1,7 +1,7 @@
 //! Stability maps: the paper's Fig. 5 (top right) region plot for Case 1,
 //! slices at fixed `τD` for Case 2.
 
-use super::{FONT, plot_error, register_font, FigureError};
+use super::{FONT, FigureError, plot_error, register_font};
 use pid_core::Gains;
 use plotters::prelude::*;
 use sim::Case;

@@ -1,6 +1,6 @@
 //! Step responses: `y` against the setpoint above, `u` below.
 
-use super::{FONT, SIZE, legend, plot_error, register_font, FigureError};
+use super::{FONT, FigureError, SIZE, legend, plot_error, register_font};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;

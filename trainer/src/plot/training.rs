@@ -1,6 +1,6 @@
 //! Figures of a training run: learning curves, gains over episodes.
 
-use super::{FONT, legend, plot_error, register_font, FigureError};
+use super::{FONT, FigureError, legend, plot_error, register_font};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;

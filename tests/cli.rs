@@ -497,10 +497,7 @@ fn every_command_runs_any_plant_from_one_loop_file() {
             out.to_str().unwrap(),
             "--json",
         ]);
-        assert_eq!(
-            map["baseline_spectral_radius"].as_f64().unwrap() < 1.0,
-            true
-        );
+        assert!(map["baseline_spectral_radius"].as_f64().unwrap() < 1.0, "{name}");
         // The paper's rule is "cost > R_bmk with overshoot", R_bmk 1.5× the baseline's cost.
         let r_bmk = map["heuristic_threshold"].as_f64().unwrap();
         assert!((r_bmk / baseline_mse - 1.5).abs() < 1e-5, "{name}: {r_bmk}");

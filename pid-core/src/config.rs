@@ -5,7 +5,7 @@ use crate::OutputLimits;
 use crate::error::{ConfigError, Param, non_negative};
 
 /// Configuration of one PID loop: output limits, sample time and the
-/// optional refinements of SPEC §3 (all off by default). The gains are not
+/// optional refinements of SEMANTICS §3 (all off by default). The gains are not
 /// part of it: they are what the tuner changes, episode after episode, and
 /// live in the controller ([`crate::Pid::set_gains`]).
 ///
@@ -38,7 +38,7 @@ pub struct PidConfig {
 }
 
 impl PidConfig {
-    /// Builds a configuration with the plain law of SPEC §3: no derivative
+    /// Builds a configuration with the plain law of SEMANTICS §3: no derivative
     /// filter and an integral that carries over unchanged at a gain change.
     ///
     /// # Errors
@@ -87,7 +87,7 @@ impl PidConfig {
 
     /// When `true`, a gain change re-initialises the integral so that the
     /// output at the switch instant equals the previous output
-    /// (`I = u_{n−1} − P_new − D_new`). When `false` (the default, SPEC §3)
+    /// (`I = u_{n−1} − P_new − D_new`). When `false` (the default, SEMANTICS §3)
     /// the integral term carries over in output units.
     ///
     /// ```

@@ -1,4 +1,4 @@
-//! The arithmetic of SPEC §3 for one sample, generic over [`Lane`]: the
+//! The arithmetic of SEMANTICS §3 for one sample, generic over [`Lane`]: the
 //! general law that [`crate::Pid`] runs on `f32` (saturation, manual mode,
 //! rebase, the first sample) and [`crate::PidLanes`] on SIMD lanes. Written
 //! once, so every lane computes what `Pid` computes, operation for operation.
@@ -124,7 +124,7 @@ pub(crate) fn step<L: Lane>(
         let increment = ki * error;
         let integrated = state.integral + increment;
         let unsaturated = proportional + integrated + derivative;
-        // SPEC §3's sign-aware conditional integration: while the output
+        // SEMANTICS §3's sign-aware conditional integration: while the output
         // would saturate, the integral does not move further into
         // saturation, but may move out.
         let winds_up =

@@ -1,7 +1,7 @@
 //! `no_std`, allocation-free f32 PID core for the stability-preserving
 //! RL auto-tuner.
 //!
-//! - [`Pid`]: the position-form law of SPEC §3 with sign-aware conditional
+//! - [`Pid`]: the position-form law of SEMANTICS §3 with sign-aware conditional
 //!   integration, derivative on measurement, integral in output units.
 //! - [`PidConfig`], [`OutputLimits`]: validated configuration, `const`
 //!   (a `static` one lives in flash), borrowed by the controllers that use it;

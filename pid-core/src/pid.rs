@@ -58,7 +58,7 @@ impl Conditions {
     }
 }
 
-/// Discrete position-form PID of SPEC §3 (paper eq. 1–3).
+/// Discrete position-form PID of SEMANTICS §3 (paper eq. 1–3).
 ///
 /// - derivative on measurement, `y_{−1} = y_0` (no kick, first `D = 0`);
 /// - the integral `I` kept in output units, so a gain change leaves the
@@ -137,7 +137,7 @@ impl<'a> Pid<'a> {
             let integrated = state.integral + ki * error;
             let output = kp * error + integrated + derivative;
             let limits = self.config.limits();
-            // Inside the limits means unsaturated, so SPEC §3 integrates and
+            // Inside the limits means unsaturated, so SEMANTICS §3 integrates and
             // nothing is clamped. It also means finite: NaN or ±∞ in any
             // input or term makes the sum NaN or ±∞, which fails both tests.
             if output >= limits.min() && output <= limits.max() {
@@ -153,8 +153,8 @@ impl<'a> Pid<'a> {
 
     /// Every case of the law ([`law::step`]): saturation, manual mode, a
     /// rebase of the integral, the first sample, non-finite inputs. Out of
-    /// line, so that every caller inlines only the common path (57
-    /// instructions per supervised update on a Cortex-M4, docs/BENCHMARKS.md).
+    /// line, so that every caller inlines only the common path (its
+    /// instruction count on a Cortex-M4: docs/BENCHMARKS.md).
     #[inline(never)]
     fn update_general(&mut self, setpoint: f32, measurement: f32) -> Result<f32, MeasurementFault> {
         let manual = self.conditions.has(Conditions::MANUAL);

@@ -1,4 +1,4 @@
-//! Property tests of the invariants of SPEC §3 and §7.
+//! Property tests of the invariants of SEMANTICS §3 and §7.
 
 use pid_core::{
     GainTable, Gains, OutputLimits, ParamRanges, Pid, PidConfig, PidLanes, SupervisorSettings,
@@ -86,7 +86,7 @@ proptest! {
         }
     }
 
-    /// The controller against SPEC §3 written out plainly (no filter, no
+    /// The controller against SEMANTICS §3 written out plainly (no filter, no
     /// rebase): the same values, sample after sample, saturated or not, so the
     /// common path and the general one implement the same law.
     #[test]

@@ -1,4 +1,4 @@
-//! A recorded episode: trajectories, the RL state, and the metrics of SPEC §4.
+//! A recorded episode: trajectories, the RL state, and the metrics of SEMANTICS §4.
 
 use pid_core::Gains;
 use supervisor_core::EpisodeRecord;
@@ -8,8 +8,8 @@ pub const STATE_SAMPLES: usize = 10;
 /// Length of the RL state: 10 samples each of `y`, `u` and `r` (`n_s = 30`).
 pub const STATE_LEN: usize = 3 * STATE_SAMPLES;
 
-/// Performance figures of one step test (SPEC §4). Sums are plain sums over
-/// samples, as SPEC's `ISE = T·MSE`; multiply by `Δt` for time integrals.
+/// Performance figures of one step test (SEMANTICS §4). Sums are plain sums over
+/// samples, as SEMANTICS §4 defines `ISE = T·MSE`; multiply by `Δt` for time integrals.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Metrics {
     /// Mean squared error `Σe²/T`: the running reward at the end; the RL
@@ -144,12 +144,12 @@ pub struct Episode {
     pub explored: Gains,
     /// Gains in force at the end: the baseline once switched.
     pub implemented: Gains,
-    /// SPEC §4 metrics.
+    /// SEMANTICS §4 metrics.
     pub metrics: Metrics,
 }
 
 impl Episode {
-    /// The RL state (SPEC §4): `y`, `u` and `r` at samples `0, i, 2i, …`
+    /// The RL state (SEMANTICS §4): `y`, `u` and `r` at samples `0, i, 2i, …`
     /// with `i = T/10`, concatenated (`n_s = 30`).
     ///
     /// ```

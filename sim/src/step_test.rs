@@ -1,4 +1,4 @@
-//! One episode of SPEC §4 — a closed-loop step test — driving the real
+//! One episode of SEMANTICS §4 — a closed-loop step test — driving the real
 //! `SupervisedPid`. `no_std`: firmware runs this same loop.
 
 use crate::Plant;
@@ -25,7 +25,7 @@ pub struct LoadDisturbance {
 /// Runs one step test from rest. The controller must be at the start of its
 /// episode ([`SupervisedPid::start_episode`]); the plant is reset here.
 ///
-/// Per sample `n` (SPEC §4): `y_n` is measured (plus `noise()`); the
+/// Per sample `n` (SEMANTICS §4): `y_n` is measured (plus `noise()`); the
 /// controller's supervisor check, control law and running reward run in
 /// [`SupervisedPid::update`]; `observe(n, y_n, u_n)` sees the sample; the
 /// plant advances with `u_n` (plus the disturbance) entering its delay line.

@@ -1,5 +1,5 @@
 //! `no_std`, allocation-free running-reward supervisor of the paper's §3.2
-//! (SPEC §5), and [`SupervisedPid`], the one-call-per-sample controller that
+//! (SEMANTICS §5), and [`SupervisedPid`], the one-call-per-sample controller that
 //! firmware links.
 //!
 //! During an episode the supervisor accumulates the running reward

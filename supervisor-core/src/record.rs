@@ -1,6 +1,6 @@
 //! What happened in one episode.
 
-/// The supervisor's account of an episode (SPEC §5). The explored gains are
+/// The supervisor's account of an episode (SEMANTICS §5). The explored gains are
 /// the caller's own (it proposed them); the implemented ones are the
 /// baseline when `switched_at` is set.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -65,7 +65,7 @@ impl<'a> SupervisedPid<'a> {
     }
 
     /// Changes the explored gains in the middle of an episode, with the
-    /// supervisor's state kept (the integral carries over, SPEC §3). Once the
+    /// supervisor's state kept (the integral carries over, SEMANTICS §3). Once the
     /// loop has switched, the baseline stays in force until the next episode.
     ///
     /// # Errors
@@ -77,7 +77,7 @@ impl<'a> SupervisedPid<'a> {
         Ok(())
     }
 
-    /// One sample (SPEC §4 steps 2–4): the supervisor's check, the control
+    /// One sample (SEMANTICS §4 steps 2–4): the supervisor's check, the control
     /// law with the active gains, the running reward.
     ///
     /// # Errors

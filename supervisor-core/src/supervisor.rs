@@ -4,7 +4,7 @@ use crate::SupervisorError;
 use core::num::NonZeroU32;
 use pid_core::{GainTableView, Gains};
 
-/// Fixed settings of the supervisor (SPEC §5). Like [`pid_core::PidConfig`]
+/// Fixed settings of the supervisor (SEMANTICS §5). Like [`pid_core::PidConfig`]
 /// it is borrowed by the controllers that use it and `const`-constructible.
 ///
 /// ```
@@ -76,7 +76,7 @@ impl SupervisorConfig {
     }
 
     /// The same settings with another benchmark (e.g. measured from a
-    /// baseline episode: SPEC §5 `auto`).
+    /// baseline episode: SEMANTICS §5 `auto`).
     ///
     /// # Errors
     /// [`SupervisorError::InvalidBenchmark`].
@@ -163,7 +163,7 @@ impl<'a> Supervisor<'a> {
         }
     }
 
-    /// Step 2 of SPEC §4, before sample `n`'s control: returns `true` exactly
+    /// Step 2 of SEMANTICS §4, before sample `n`'s control: returns `true` exactly
     /// once per episode, at the first sample whose `RR_{n−1} > λ·R_bmk`.
     // Always inlined: a few operations on every sample, where a call would
     // cost as much again (instructions per update: docs/BENCHMARKS.md).
@@ -187,7 +187,7 @@ impl<'a> Supervisor<'a> {
         self.active_threshold = f32::INFINITY;
     }
 
-    /// Step 4 of SPEC §4: `RR_n = RR_{n−1} + e_n²/T`, and the sample count
+    /// Step 4 of SEMANTICS §4: `RR_n = RR_{n−1} + e_n²/T`, and the sample count
     /// moves on.
     // Always inlined: a few operations on every sample, where a call would
     // cost as much again (instructions per update: docs/BENCHMARKS.md).

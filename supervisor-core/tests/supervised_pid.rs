@@ -1,4 +1,4 @@
-//! SupervisedPid end to end, and the switch property of SPEC §5.
+//! SupervisedPid end to end, and the switch property of SEMANTICS §5.
 
 use pid_core::{
     GainTable, Gains, OutputLimits, ParamRanges, PidConfig, SupervisorSettings, TableEntry,

@@ -210,11 +210,13 @@ pub struct LoopFile {
 }
 
 /// `R_bmk` as a multiple of the baseline's own episode MSE, when neither
-/// the file nor a flag gives it: the paper's 15 is 1.41× its Case 2 and
-/// 1.59× its Case 1 baseline, and 1.5 sits between.
+/// the file nor a flag gives it: between the multiples the paper's fixed
+/// benchmark is of its two cases' baselines (docs/LOOP.md).
 pub const DEFAULT_R_BMK_FACTOR: f32 = 1.5;
 
-/// Derived ranges span `[0, RANGE_FACTOR × baseline]` on each axis: the AMIGO baseline aims at robustness (Ms ≈ 1.4), and the MSE optimum of the loops tried lies at 1.5–4× its gains.
+/// Derived ranges span `[0, RANGE_FACTOR × baseline]` on each axis: the
+/// AMIGO baseline aims at robustness, and the MSE optimum lies well above
+/// its gains (docs/LOOP.md).
 pub const RANGE_FACTOR: f32 = 5.0;
 
 /// Grid intervals per axis of a derived loop's map (the paper's grid is

@@ -1,4 +1,4 @@
-//! Gain tables: the trainer's output that the firmware reads (SPEC §7).
+//! Gain tables: the trainer's output that the firmware reads (SEMANTICS §7).
 //!
 //! The binary layout is documented in `docs/gain-table.md`. A table is
 //! refused unless every check passes: magic, version, length, CRC-32, finite
@@ -112,7 +112,7 @@ impl ParamRanges {
     }
 }
 
-/// Supervisor settings the table was trained with (SPEC §5).
+/// Supervisor settings the table was trained with (SEMANTICS §5).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SupervisorSettings {
     /// Benchmark `R_bmk` on the mean-squared-error scale.
@@ -272,8 +272,8 @@ fn validate_header(
     supervisor: SupervisorSettings,
 ) -> Result<(), TableError> {
     // `PidConfig::new`'s test without its finiteness half, which the
-    // callers have done: calling it here costs 18 bytes of a 6-byte flash
-    // margin (measured, docs/BENCHMARKS.md).
+    // callers have done: calling it here instead puts the image over its
+    // flash budget (docs/BENCHMARKS.md, firmware footprint).
     if sample_time <= 0.0 {
         return Err(TableError::InvalidParameter(if sample_time == 0.0 {
             ConfigError::ZeroSampleTime

@@ -214,7 +214,7 @@ impl PlantModel {
     }
 
     /// The same model with its numerator scaled so that the static gain is
-    /// multiplied by `factor` (SPEC §8.5 changes `K` only).
+    /// multiplied by `factor` (SEMANTICS §8 changes `K` only).
     ///
     /// # Errors
     /// A non-finite factor.

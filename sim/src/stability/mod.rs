@@ -1,7 +1,7 @@
 //! Stability of a PID loop on the discretised plant: the paper's heuristic
-//! and the exact linear criterion (SPEC §8.3).
+//! and the exact linear criterion (SEMANTICS §7).
 //!
-//! Without saturation the loop is linear. With `r = 0` the law of SPEC §3 is
+//! Without saturation the loop is linear. With `r = 0` the law of SEMANTICS §3 is
 //! `U = −C(z) Y`, `C(z) = Kp + Ki·z/(z−1) + Kd·(z−1)/z`, and the plant is
 //! `Y = z^(−d) B(z)/A(z) U`. The closed loop's characteristic polynomial
 //!

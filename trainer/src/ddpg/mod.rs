@@ -1,5 +1,5 @@
 //! Deep deterministic policy gradient (Silver et al. 2014, Lillicrap et al.
-//! 2015) as the paper's §2.2.2 and SPEC §6 use it: one transition per
+//! 2015) as the paper's §2.2.2 and SEMANTICS §6 use it: one transition per
 //! episode, actor and critic with layer normalisation, target networks with
 //! Polyak averaging, a replay buffer, Adam, and decaying Gaussian
 //! exploration added after the actor's `tanh`.

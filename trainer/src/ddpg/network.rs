@@ -225,7 +225,7 @@ impl Network {
                         }
                     }
                     // `transpose() *` reaches matrixmultiply's SIMD kernels; `tr_mul`
-                    // runs nalgebra's dot products, 3× slower here (measured).
+                    // runs nalgebra's dot products, measurably slower here.
                     w.transpose() * &d
                 }
                 Layer::Norm { dim, at } => {

@@ -1,4 +1,4 @@
-//! SPEC §8.5: after Case 2's training the plant gain ramps 0.3 → 0.5 over
+//! SEMANTICS §8: after Case 2's training the plant gain ramps 0.3 → 0.5 over
 //! `ramp` episodes, then holds; the learning agent, the gain-scheduled PID
 //! and the fixed baseline run on the same plant each episode.
 

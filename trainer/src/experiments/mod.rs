@@ -1,5 +1,5 @@
 //! `pidtune reproduce`: every experiment of the paper's Section 4 on the
-//! default plant (SPEC §8), the figures and data behind them, and the
+//! default plant (SEMANTICS §8), the figures and data behind them, and the
 //! claims table of `docs/REPRODUCTION.md`.
 
 pub mod adaptivity;
@@ -19,7 +19,8 @@ use pid_core::Gains;
 use plotters::style::RGBColor;
 use rayon::prelude::*;
 use serde::Serialize;
-use sim::{Case, Simulator, Sopdt, classical_rules};
+use sim::paper::PAPER_SAMPLE_TIME;
+use sim::{Case, Simulator, Sopdt, StepTest, classical_rules};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -407,8 +408,8 @@ fn compare_rules(dir: &Path, supervised: &Runs) -> Result<RulesComparison> {
         &dir.join("responses.png"),
         "Step responses: RL-tuned PID against classical rules (case 2 limits)",
         &traces,
-        7.5,
-        1.0,
+        StepTest::PAPER.setpoint,
+        PAPER_SAMPLE_TIME,
         &[],
     )?;
     let mut bars = vec![(
@@ -528,8 +529,8 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
                 color: GREEN,
             },
         ],
-        7.5,
-        1.0,
+        StepTest::PAPER.setpoint,
+        PAPER_SAMPLE_TIME,
         &[],
     )?;
     let colors = [GREY, PURPLE, RED, BLUE];
@@ -548,8 +549,8 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
         &dir.join("evolution.png"),
         "The agent's (deterministic) responses as the plant changes, seed 1",
         &traces,
-        7.5,
-        1.0,
+        StepTest::PAPER.setpoint,
+        PAPER_SAMPLE_TIME,
         &[],
     )?;
     #[derive(Serialize)]

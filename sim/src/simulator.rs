@@ -3,8 +3,8 @@
 
 use crate::lanes::{LaneOutcome, run_step_tests};
 use crate::{
-    DiscreteModel, DynamicPlant, Episode, LoadDisturbance, Metrics, ModelError, PlantModel,
-    StepTest, run_step_test,
+    DiscreteModel, DiscretePlant, DynamicPlant, Episode, LoadDisturbance, Metrics, ModelError,
+    Plant, PlantModel, StepTest, run_step_test,
 };
 use pid_core::{ConfigError, Gains, Lane, OutputLimits, PidConfig, PidLanes};
 use rand::SeedableRng;
@@ -160,7 +160,7 @@ pub struct Simulator {
     setup: LoopSetup,
     /// The plant as the controller sees it (negated for reverse action).
     discrete: DiscreteModel,
-    plant: DynamicPlant,
+    plant: HostPlant,
     /// The step test as the controller sees it.
     test: StepTest,
     pid: PidConfig,
@@ -177,7 +177,7 @@ impl Simulator {
     /// [`SetupError`] naming the part that is wrong.
     pub fn new(setup: LoopSetup) -> Result<Self, SetupError> {
         let discrete = seen_model(&setup)?;
-        let plant = discrete.dynamic_plant().map_err(ModelError::from)?;
+        let plant = HostPlant::new(&discrete)?;
         let pid = PidConfig::new(setup.limits, setup.sample_time as f32)?;
         let placeholder_benchmark = match setup.benchmark {
             Benchmark::Fixed(value) => value,
@@ -252,23 +252,14 @@ impl Simulator {
             }
             observe(n, sign * seen_y, u);
         };
-        let record = match &mut self.noise {
-            None => run_step_test(
-                &mut self.plant,
-                &mut controller,
-                self.test,
-                self.setup.disturbance,
-                || 0.0,
-                &mut observe,
-            ),
-            Some((rng, normal)) => run_step_test(
-                &mut self.plant,
-                &mut controller,
-                self.test,
-                self.setup.disturbance,
-                || normal.sample(rng),
-                &mut observe,
-            ),
+        let (test, disturbance, noise) = (self.test, self.setup.disturbance, &mut self.noise);
+        let record = match &mut self.plant {
+            HostPlant::Small(plant) => {
+                step_test(plant, &mut controller, test, disturbance, noise, &mut observe)
+            }
+            HostPlant::Any(plant) => {
+                step_test(plant, &mut controller, test, disturbance, noise, &mut observe)
+            }
         };
         let implemented = if record.switched_at.is_some() {
             self.setup.baseline
@@ -334,13 +325,18 @@ impl Simulator {
         }
         let lane_gains = |i: usize| gains.get(i).copied().unwrap_or(first);
         let mut controller = PidLanes::<L>::new(&self.pid, lane_gains).ok()?;
-        let mut plant = self.plant.with_lanes::<L>();
-        let (mse, peak) = run_step_tests(
-            &mut plant,
-            &mut controller,
-            self.test,
-            self.setup.disturbance,
-        );
+        let (test, disturbance) = (self.test, self.setup.disturbance);
+        let (mse, peak) = match &self.plant {
+            HostPlant::Small(plant) => {
+                let (a, b, c) = plant.matrices();
+                let mut lanes = DiscretePlant::<2, 128, L>::new(*a, *b, *c, plant.delay()).ok()?;
+                run_step_tests(&mut lanes, &mut controller, test, disturbance)
+            }
+            HostPlant::Any(plant) => {
+                let mut lanes = plant.with_lanes::<L>();
+                run_step_tests(&mut lanes, &mut controller, test, disturbance)
+            }
+        };
         Some(
             (0..gains.len())
                 .map(|i| LaneOutcome {
@@ -362,7 +358,7 @@ impl Simulator {
             ..self.setup.clone()
         };
         self.discrete = seen_model(&scaled)?;
-        self.plant = self.discrete.dynamic_plant().map_err(ModelError::from)?;
+        self.plant = HostPlant::new(&self.discrete)?;
         Ok(())
     }
 
@@ -380,6 +376,47 @@ impl Simulator {
     /// for reverse action, so that its closed loop is the one that runs.
     pub fn discrete_model(&self) -> &DiscreteModel {
         &self.discrete
+    }
+}
+
+/// The plant the host steps: the fixed-size one where the model fits it
+/// (order ≤ 2, delay < 128 samples: the paper's loop and most process
+/// loops), whose stepping the compiler unrolls; the run-time-sized one
+/// otherwise. Both compute the same bits (`tests/plant.rs`).
+#[derive(Clone, Debug)]
+enum HostPlant {
+    Small(DiscretePlant<2, 128>),
+    Any(DynamicPlant),
+}
+
+impl HostPlant {
+    fn new(discrete: &DiscreteModel) -> Result<Self, ModelError> {
+        Ok(match discrete.plant() {
+            Ok(small) => Self::Small(small),
+            Err(_) => Self::Any(discrete.dynamic_plant()?),
+        })
+    }
+}
+
+/// [`run_step_test`] with the simulator's noise, if any.
+fn step_test<P: Plant>(
+    plant: &mut P,
+    controller: &mut SupervisedPid<'_>,
+    test: StepTest,
+    disturbance: Option<LoadDisturbance>,
+    noise: &mut Option<(Pcg64Mcg, Normal<f32>)>,
+    observe: impl FnMut(u32, f32, f32),
+) -> EpisodeRecord {
+    match noise {
+        None => run_step_test(plant, controller, test, disturbance, || 0.0, observe),
+        Some((rng, normal)) => run_step_test(
+            plant,
+            controller,
+            test,
+            disturbance,
+            || normal.sample(rng),
+            observe,
+        ),
     }
 }
 

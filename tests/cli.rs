@@ -497,7 +497,10 @@ fn every_command_runs_any_plant_from_one_loop_file() {
             out.to_str().unwrap(),
             "--json",
         ]);
-        assert!(map["baseline_spectral_radius"].as_f64().unwrap() < 1.0, "{name}");
+        assert!(
+            map["baseline_spectral_radius"].as_f64().unwrap() < 1.0,
+            "{name}"
+        );
         // The paper's rule is "cost > R_bmk with overshoot", R_bmk 1.5× the baseline's cost.
         let r_bmk = map["heuristic_threshold"].as_f64().unwrap();
         assert!((r_bmk / baseline_mse - 1.5).abs() < 1e-5, "{name}: {r_bmk}");
@@ -698,4 +701,52 @@ fn runs_started_together_get_their_own_folders() {
         .unwrap()
         .collect();
     assert_eq!(runs.len(), 2);
+}
+
+#[test]
+fn the_map_and_the_optimum_follow_the_ranges() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("narrow.toml");
+    std::fs::write(
+        &config,
+        "[ranges]\nkp = [0.0, 2.5]\nti = [5.0, 15.0]\ntd = [0.0, 10.0]\n[baseline]\nkp = 2.0\nti = 8.85\ntd = 5.9\n",
+    )
+    .unwrap();
+    let config = config.to_str().unwrap();
+    let out = dir.path().join("map");
+    let map = json(&[
+        "map",
+        "--config",
+        config,
+        "--case",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(map["points"], 41 * 41 * 41);
+    assert!(map["optimum"]["kp"].as_f64().unwrap() <= 2.5);
+    assert!(map["optimum"]["ti"].as_f64().unwrap() >= 5.0);
+    let csv = std::fs::read_to_string(out.join("map.csv")).unwrap();
+    let kps: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(kps.iter().copied().fold(0.0, f64::max), 2.5);
+    let run = dir.path().join("run");
+    let tune = json(&[
+        "tune",
+        "--config",
+        config,
+        "--episodes",
+        "50",
+        "--out",
+        run.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        tune["optimum"], map["optimum"],
+        "scored against the optimum of its own ranges"
+    );
 }

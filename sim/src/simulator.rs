@@ -254,12 +254,22 @@ impl Simulator {
         };
         let (test, disturbance, noise) = (self.test, self.setup.disturbance, &mut self.noise);
         let record = match &mut self.plant {
-            HostPlant::Small(plant) => {
-                step_test(plant, &mut controller, test, disturbance, noise, &mut observe)
-            }
-            HostPlant::Any(plant) => {
-                step_test(plant, &mut controller, test, disturbance, noise, &mut observe)
-            }
+            HostPlant::Small(plant) => step_test(
+                plant,
+                &mut controller,
+                test,
+                disturbance,
+                noise,
+                &mut observe,
+            ),
+            HostPlant::Any(plant) => step_test(
+                plant,
+                &mut controller,
+                test,
+                disturbance,
+                noise,
+                &mut observe,
+            ),
         };
         let implemented = if record.switched_at.is_some() {
             self.setup.baseline
@@ -384,6 +394,10 @@ impl Simulator {
 /// loops), whose stepping the compiler unrolls; the run-time-sized one
 /// otherwise. Both compute the same bits (`tests/plant.rs`).
 #[derive(Clone, Debug)]
+#[expect(
+    clippy::large_enum_variant,
+    reason = "one per simulator; inline, the stepping loop reads it without an indirection"
+)]
 enum HostPlant {
     Small(DiscretePlant<2, 128>),
     Any(DynamicPlant),

@@ -14,8 +14,10 @@
 //! factor `(z−1)` is cancelled rather than reported as a marginal mode.
 
 mod map;
+mod margins;
 
 pub use map::{GridSpec, MapSummary, PointResult, StabilityMap};
+pub use margins::Margins;
 
 use crate::DiscreteModel;
 use nalgebra::DMatrix;
@@ -53,6 +55,9 @@ pub struct ClosedLoop {
     base_no_integral: Vec<f64>,
     proportional_no_integral: Vec<f64>,
     derivative_no_integral: Vec<f64>,
+    /// The plant's pulse transfer `B(z)/(z^d A(z))`, ascending powers.
+    plant_num: Vec<f64>,
+    plant_den: Vec<f64>,
     sample_time: f64,
 }
 
@@ -75,6 +80,8 @@ impl ClosedLoop {
             base_no_integral: padded(multiply(&delayed_den, &[0.0, 1.0]), degree),
             proportional_no_integral: padded(multiply(&num, &[0.0, 1.0]), degree),
             derivative_no_integral: padded(multiply(&num, &[-1.0, 1.0]), degree),
+            plant_num: num,
+            plant_den: delayed_den,
             sample_time: plant.sample_time(),
         }
     }

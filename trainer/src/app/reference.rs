@@ -3,7 +3,7 @@
 
 use crate::error::Result;
 use crate::loop_file::LoopDefinition;
-use sim::stability::StabilityMap;
+use sim::stability::{ClosedLoop, StabilityMap};
 use sim::{Optimum, refine_optimum};
 
 /// The stability map and the optimum of a loop (supervisor off).
@@ -13,6 +13,8 @@ pub struct Reference {
     pub map: StabilityMap,
     /// The best grid point refined by Nelder–Mead.
     pub optimum: Optimum,
+    /// The exact sampled loop, for spectral radii and margins.
+    pub closed_loop: ClosedLoop,
 }
 
 impl Reference {
@@ -28,6 +30,10 @@ impl Reference {
             .ok_or_else(|| crate::Error::invalid("the stability map's grid is empty"))?
             .grid_best;
         let optimum = refine_optimum(&sim, definition.case, &definition.grid, best.gains);
-        Ok(Self { map, optimum })
+        Ok(Self {
+            map,
+            optimum,
+            closed_loop: ClosedLoop::new(sim.discrete_model()),
+        })
     }
 }

@@ -6,8 +6,8 @@ use crate::loop_file::LoopDefinition;
 use pid_core::Gains;
 use sim::{Reduction, Sopdt, classical_rules};
 
-/// Every rule that applies to the loop's plant, with its gains and episode
-/// MSE (supervisor off): the baseline; AMIGO and SIMC PI on the area-method
+/// Every rule that applies to the loop's plant, with its gains, episode
+/// MSE (supervisor off) and margins: the baseline; AMIGO and SIMC PI on the area-method
 /// reduction; and, for a second-order plant `K/(a2 s² + a1 s + 1)`, the
 /// paper's Table 3, Ziegler–Nichols and SIMC PID.
 ///
@@ -31,13 +31,12 @@ pub fn rules(definition: &LoopDefinition) -> Result<Vec<(&'static str, ScoredGai
         })?);
     }
     let mut sim = definition.unsupervised().simulator()?;
+    let closed_loop = definition.closed_loop()?;
     Ok(named
         .into_iter()
         .map(|(name, gains)| {
-            (
-                name,
-                ScoredGains::new(gains, sim.unsupervised_outcome(gains).mse()),
-            )
+            let mse = sim.unsupervised_outcome(gains).mse();
+            (name, ScoredGains::rated(gains, mse, &closed_loop))
         })
         .collect())
 }

@@ -2,9 +2,9 @@
 
 use super::output::atomically;
 use crate::error::Result;
-use crate::json::GainsJson;
+use crate::json::{GainsJson, MarginsJson};
 use crate::loop_file::LoopDefinition;
-use crate::plot::{Trace, response_figure};
+use crate::plot::{FrequencyFigure, Trace, frequency_figure, response_figure};
 use pid_core::Gains;
 use plotters::style::RGBColor;
 use serde::Serialize;
@@ -47,6 +47,8 @@ pub struct SimulateReport {
     pub exact_unstable: bool,
     /// Cost above `R_bmk` with overshoot.
     pub heuristic_unstable: bool,
+    /// Margins and `Ms` of the explored gains on the exact sampled loop.
+    pub margins: MarginsJson,
     /// Measured `y` per sample.
     pub y: Vec<f32>,
     /// `u` per sample.
@@ -54,7 +56,8 @@ pub struct SimulateReport {
 }
 
 /// Runs one episode of `definition` with `gains`; draws it into `plot`
-/// when given.
+/// when given, and the loop's frequency response beside it
+/// ([`frequency_path`]).
 ///
 /// # Errors
 /// The loop cannot be built or the figure written.
@@ -67,6 +70,7 @@ pub fn simulate(
     let episode = sim.episode(gains);
     let closed_loop = definition.closed_loop()?;
     let spectral_radius = closed_loop.spectral_radius(episode.explored);
+    let margins = MarginsJson::of(&closed_loop, episode.explored);
     let m = episode.metrics;
     let setpoint = definition.setup.test.setpoint;
     if let Some(path) = plot {
@@ -99,6 +103,29 @@ pub fn simulate(
                 &marks,
             )?)
         })?;
+        let nyquist = std::f64::consts::PI / definition.setup.sample_time;
+        let omegas: Vec<f64> = (0..=800)
+            .map(|i| nyquist * 1e-4f64.powf(1.0 - f64::from(i) / 800.0))
+            .collect();
+        let response: Vec<_> = omegas
+            .iter()
+            .map(|&w| closed_loop.loop_response(episode.explored, w))
+            .collect();
+        let figure = FrequencyFigure {
+            title: format!(
+                "Loop frequency response, Kp = {}, τI = {} s, τD = {} s: {}",
+                episode.explored.kp(),
+                episode.explored.ti(),
+                episode.explored.td(),
+                margins.describe()
+            ),
+            omegas: &omegas,
+            response: &response,
+            max_sensitivity: margins.max_sensitivity,
+        };
+        atomically(&frequency_path(path), |temporary| {
+            Ok(frequency_figure(temporary, &figure)?)
+        })?;
     }
     Ok(SimulateReport {
         mse: m.mse,
@@ -118,7 +145,23 @@ pub fn simulate(
         spectral_radius,
         exact_unstable: spectral_radius >= 1.0,
         heuristic_unstable: m.heuristic_unstable(setpoint, sim.benchmark_mse()),
+        margins,
         y: episode.y,
         u: episode.u,
     })
+}
+
+/// Where `simulate --plot PATH` draws the frequency response:
+/// `PATH` with `-frequency` before its extension.
+///
+/// ```
+/// use std::path::Path;
+/// let p = trainer::app::simulate::frequency_path(Path::new("runs/step.png"));
+/// assert_eq!(p, Path::new("runs/step-frequency.png"));
+/// ```
+pub fn frequency_path(path: &Path) -> std::path::PathBuf {
+    let stem = path
+        .file_stem()
+        .map_or_else(|| "plot".into(), |s| s.to_string_lossy().into_owned());
+    path.with_file_name(format!("{stem}-frequency.png"))
 }

@@ -34,7 +34,7 @@ pub struct Summary {
     pub episodes: usize,
     /// Whether the supervisor ran.
     pub supervised: bool,
-    /// The deployed gains and their unsupervised MSE.
+    /// The deployed gains, their unsupervised MSE and their margins.
     #[serde(rename = "final")]
     pub final_: ScoredGains,
     /// Whether the final gains' own supervised episode switched.
@@ -322,13 +322,13 @@ pub fn summarise(
         seed: config.seed,
         episodes: config.episodes,
         supervised: definition.setup.supervised,
-        final_: ScoredGains::new(t.final_gains, t.final_mse),
+        final_: ScoredGains::rated(t.final_gains, t.final_mse, &reference.closed_loop),
         final_switched: t.final_episode.record.switched_at.is_some(),
         final_spectral_radius: t.final_spectral_radius,
         exported: not_exported.is_none(),
         not_exported,
-        best: ScoredGains::new(t.best.0, t.best.1),
-        optimum: ScoredGains::new(optimum.gains, optimum.mse),
+        best: ScoredGains::rated(t.best.0, t.best.1, &reference.closed_loop),
+        optimum: ScoredGains::rated(optimum.gains, optimum.mse, &reference.closed_loop),
         gap_to_optimum_pct: 100.0 * (f64::from(t.final_mse) / f64::from(optimum.mse) - 1.0),
         switches: t.rows.iter().filter(|r| r.switched).count(),
         implemented_unstable_heuristic: t.implemented_unstable_heuristic,

@@ -81,15 +81,27 @@ pub(super) fn run(args: &Args) -> Result<()> {
         "grid best  Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}",
         g.kp, g.ti, g.td, g.mse
     );
+    let robustness =
+        |s: &crate::json::ScoredGains| s.margins.map_or(String::new(), |m| m.describe());
     let o = report.optimum;
     println!(
-        "optimum    Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}  (ρ {:.4})",
-        o.kp, o.ti, o.td, o.mse, report.optimum_spectral_radius
+        "optimum    Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}  (ρ {:.4}; {})",
+        o.kp,
+        o.ti,
+        o.td,
+        o.mse,
+        report.optimum_spectral_radius,
+        robustness(&o)
     );
     let b = report.baseline;
     println!(
-        "baseline   Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}  (ρ {:.4})",
-        b.kp, b.ti, b.td, b.mse, report.baseline_spectral_radius
+        "baseline   Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}  (ρ {:.4}; {})",
+        b.kp,
+        b.ti,
+        b.td,
+        b.mse,
+        report.baseline_spectral_radius,
+        robustness(&b)
     );
     println!("wrote {}/map.csv, map.png, map.json", out.display());
     Ok(())

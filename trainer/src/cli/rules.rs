@@ -31,12 +31,13 @@ pub(super) fn run(args: &Args) -> Result<()> {
         definition.case.number()
     );
     println!(
-        "{:<24} {:>10} {:>10} {:>10} {:>10}",
+        "{:<24} {:>10} {:>10} {:>10} {:>10}  robustness",
         "rule", "Kp", "τI (s)", "τD (s)", "MSE"
     );
     for (name, s) in &scored {
+        let robustness = s.margins.map_or(String::new(), |m| m.describe());
         println!(
-            "{name:<24} {:>10.4} {:>10.3} {:>10.3} {:>10.4}",
+            "{name:<24} {:>10.4} {:>10.3} {:>10.3} {:>10.4}  {robustness}",
             s.kp, s.ti, s.td, s.mse
         );
     }

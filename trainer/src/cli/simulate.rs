@@ -45,7 +45,8 @@ pub(super) struct Args {
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     json: bool,
-    /// Also draw y and u into this PNG file.
+    /// Also draw y and u into this PNG file, and the loop's Bode and Nyquist plots into
+    /// its sibling <name>-frequency.png.
     #[arg(long)]
     plot: Option<PathBuf>,
 }
@@ -110,6 +111,7 @@ fn print_summary(r: &SimulateReport) {
         r.r_bmk,
         verdict(r.heuristic_unstable)
     );
+    println!("robustness: {}", r.margins.describe());
     match r.switched_at {
         Some(n) => println!(
             "supervisor switched to the baseline at sample {n} (RR {:.3} > {:.3})",

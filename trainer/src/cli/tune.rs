@@ -224,6 +224,13 @@ fn print_summary(s: &Summary, out: &Path) {
         s.optimum.ti,
         s.optimum.td
     );
+    let robustness =
+        |s: &crate::json::ScoredGains| s.margins.map_or(String::new(), |m| m.describe());
+    println!(
+        "robustness: final {}; optimum {}",
+        robustness(&s.final_),
+        robustness(&s.optimum)
+    );
     println!(
         "baseline ({}) MSE {:.4}, R_bmk {:.4}; switches {}, implemented gains unstable: {} by the paper's rule, {} by ρ ≥ 1; lowest reward (−MSE) {:.2}",
         s.control.baseline_origin,

@@ -2,11 +2,13 @@
 //! figures render the same on a machine with no system fonts.
 
 mod bars;
+mod frequency;
 mod map;
 mod response;
 mod training;
 
 pub use bars::bar_chart;
+pub use frequency::{FrequencyFigure, frequency_figure};
 pub use map::{MapFigure, map_figure};
 pub use response::{Trace, response_figure};
 pub use training::{Curve, GainSeries, gains_over_episodes, learning_curve, moving_average};
@@ -40,18 +42,15 @@ pub fn register_font() {
 }
 
 /// Draws a chart's series labels in the style every figure shares.
-pub fn legend<'a, DB: plotters::prelude::DrawingBackend + 'a>(
-    chart: &mut plotters::prelude::ChartContext<
-        'a,
-        DB,
-        plotters::prelude::Cartesian2d<
-            plotters::coord::types::RangedCoordf64,
-            plotters::coord::types::RangedCoordf64,
-        >,
-    >,
+pub fn legend<'a, DB, CT>(
+    chart: &mut plotters::prelude::ChartContext<'a, DB, CT>,
     position: plotters::chart::SeriesLabelPosition,
     font_size: u32,
-) -> Result<(), FigureError> {
+) -> Result<(), FigureError>
+where
+    DB: plotters::prelude::DrawingBackend + 'a,
+    CT: plotters::coord::CoordTranslate,
+{
     use plotters::style::{BLACK, Color, WHITE};
     chart
         .configure_series_labels()

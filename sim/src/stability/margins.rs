@@ -1,0 +1,241 @@
+//! Robustness of a loop from its exact sampled frequency response: gain,
+//! phase and delay margins, and the maximum sensitivity (SEMANTICS §7).
+//!
+//! The loop transfer is `L(z) = C(z)·B(z)/(z^d A(z))` on the unit circle
+//! `z = e^{jωΔt}`, `0 < ω ≤ π/Δt`, with the law's own controller
+//! `C(z) = Kp + Ki·z/(z−1) + Kd·(z−1)/z` (no saturation) and the exact delay
+//! — nothing is approximated by a Padé term.
+
+use super::ClosedLoop;
+use nalgebra::Complex;
+use pid_core::Gains;
+
+/// Points of the logarithmic frequency grid the search starts from.
+const GRID: usize = 4000;
+/// Lowest frequency of the grid, as a fraction of the Nyquist frequency.
+const LOWEST: f64 = 1e-6;
+
+/// The robustness figures of one gain set.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Margins {
+    /// Gain margin: the factor on the gains (all three) that brings the
+    /// loop to its stability limit at the phase crossover; `None` when the
+    /// Nyquist curve never crosses the negative real axis.
+    pub gain_margin: Option<f64>,
+    /// Frequency (rad/s) of that phase crossover.
+    pub phase_crossover: Option<f64>,
+    /// Phase margin (degrees) at the gain crossover of least margin;
+    /// `None` when `|L|` never passes 1.
+    pub phase_margin_deg: Option<f64>,
+    /// Frequency (rad/s) of that gain crossover.
+    pub gain_crossover: Option<f64>,
+    /// The extra dead time (s) the loop tolerates before it is unstable:
+    /// the least phase margin over frequency at the gain crossovers.
+    pub delay_margin: Option<f64>,
+    /// Maximum sensitivity `Ms = max |1/(1 + L)|`: the inverse of the
+    /// Nyquist curve's closest distance to −1.
+    pub max_sensitivity: f64,
+    /// Frequency (rad/s) of `Ms`.
+    pub max_sensitivity_frequency: f64,
+}
+
+impl Margins {
+    /// The gain margin in dB.
+    pub fn gain_margin_db(&self) -> Option<f64> {
+        self.gain_margin.map(|g| 20.0 * g.log10())
+    }
+}
+
+/// `Σ c_k z^k` (ascending coefficients) at `z`.
+fn evaluate(coefficients: &[f64], z: Complex<f64>) -> Complex<f64> {
+    coefficients
+        .iter()
+        .rev()
+        .fold(Complex::new(0.0, 0.0), |acc, &c| acc * z + c)
+}
+
+impl ClosedLoop {
+    /// `L(e^{jωΔt})` with `gains`.
+    ///
+    /// ```
+    /// use sim::stability::ClosedLoop;
+    /// let lp = ClosedLoop::new(&sim::PlantModel::paper().discretize(1.0)?);
+    /// let l = lp.loop_response(sim::paper_baseline(), 1e-3);
+    /// assert!(l.norm() > 100.0); // the integrator at low frequency
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn loop_response(&self, gains: Gains, omega: f64) -> Complex<f64> {
+        let dt = self.sample_time;
+        let kp = f64::from(gains.kp());
+        let kd = kp * f64::from(gains.td()) / dt;
+        let ki = if gains.ti() == 0.0 {
+            0.0
+        } else {
+            kp * dt / f64::from(gains.ti())
+        };
+        let z = Complex::from_polar(1.0, omega * dt);
+        let one = Complex::new(1.0, 0.0);
+        let controller = kp + ki * z / (z - one) + kd * (z - one) / z;
+        controller * evaluate(&self.plant_num, z) / evaluate(&self.plant_den, z)
+    }
+
+    /// Gain, phase and delay margins and `Ms` of `gains`, from a
+    /// logarithmic grid of [`GRID`] frequencies up to Nyquist, each
+    /// crossover and the peak of `|S|` refined by bisection.
+    ///
+    /// ```
+    /// use sim::stability::ClosedLoop;
+    /// let lp = ClosedLoop::new(&sim::PlantModel::paper().discretize(1.0)?);
+    /// let m = lp.margins(sim::paper_baseline());
+    /// // The paper's baseline: only just stable, and fragile.
+    /// assert!(m.gain_margin.unwrap() > 1.0 && m.gain_margin.unwrap() < 1.2);
+    /// assert!(m.max_sensitivity > 5.0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn margins(&self, gains: Gains) -> Margins {
+        let nyquist = std::f64::consts::PI / self.sample_time;
+        let omegas: Vec<f64> = (0..GRID)
+            .map(|i| nyquist * LOWEST.powf(1.0 - i as f64 / (GRID - 1) as f64))
+            .collect();
+        let response = |w: f64| self.loop_response(gains, w);
+        let values: Vec<Complex<f64>> = omegas.iter().map(|&w| response(w)).collect();
+
+        let mut phase_crossover: Option<(f64, f64)> = None; // (ω, |L|)
+        let mut gain_crossover: Option<(f64, f64, f64)> = None; // (ω, PM°, delay)
+        let mut consider_gain = |w: f64| {
+            let l = response(w);
+            let pm = (l.arg() + std::f64::consts::PI).to_degrees();
+            let pm = if pm > 180.0 { pm - 360.0 } else { pm };
+            let delay = pm.to_radians().max(0.0) / w;
+            if gain_crossover.is_none_or(|(_, p, _)| pm < p) {
+                gain_crossover = Some((w, pm, delay));
+            }
+        };
+        for (pair, w) in values.windows(2).zip(omegas.windows(2)) {
+            let (a, b) = (pair[0], pair[1]);
+            // |L| passes 1.
+            if (a.norm() - 1.0) * (b.norm() - 1.0) <= 0.0 && a.norm() != b.norm() {
+                consider_gain(bisect(w[0], w[1], |x| response(x).norm() - 1.0));
+            }
+            // The curve crosses the negative real axis.
+            if a.im * b.im <= 0.0 && a.im != b.im && (a.re < 0.0 || b.re < 0.0) {
+                let x = bisect(w[0], w[1], |x| response(x).im);
+                let l = response(x);
+                if l.re < 0.0 && phase_crossover.is_none_or(|(_, m)| l.norm() > m) {
+                    phase_crossover = Some((x, l.norm()));
+                }
+            }
+        }
+        // At Nyquist, z = −1, L is real: a crossing there is no sign change
+        // on the grid.
+        let at_nyquist = response(nyquist);
+        if at_nyquist.re < 0.0 && phase_crossover.is_none_or(|(_, m)| at_nyquist.re.abs() > m) {
+            phase_crossover = Some((nyquist, at_nyquist.re.abs()));
+        }
+        let sensitivity = |w: f64| 1.0 / (Complex::new(1.0, 0.0) + response(w)).norm();
+        let (peak_at, _) = values.iter().enumerate().fold((0, 0.0), |best, (i, l)| {
+            let s = 1.0 / (Complex::new(1.0, 0.0) + l).norm();
+            if s > best.1 { (i, s) } else { best }
+        });
+        let low = omegas[peak_at.saturating_sub(1)];
+        let high = omegas[(peak_at + 1).min(GRID - 1)];
+        let peak = golden_max(low, high, sensitivity);
+        Margins {
+            gain_margin: phase_crossover.map(|(_, magnitude)| 1.0 / magnitude),
+            phase_crossover: phase_crossover.map(|(w, _)| w),
+            phase_margin_deg: gain_crossover.map(|(_, pm, _)| pm),
+            gain_crossover: gain_crossover.map(|(w, _, _)| w),
+            delay_margin: gain_crossover.map(|(_, _, d)| d),
+            max_sensitivity: sensitivity(peak),
+            max_sensitivity_frequency: peak,
+        }
+    }
+}
+
+/// A root of `f` between `lo` and `hi`, where `f` changes sign.
+fn bisect(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let sign_lo = f(lo).signum();
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid).signum() == sign_lo {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The maximiser of `f` on `[lo, hi]` by golden-section search.
+fn golden_max(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let ratio = (5f64.sqrt() - 1.0) / 2.0;
+    for _ in 0..80 {
+        let a = hi - ratio * (hi - lo);
+        let b = lo + ratio * (hi - lo);
+        if f(a) > f(b) {
+            hi = b;
+        } else {
+            lo = a;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::PlantModel;
+
+    /// `y_{n+1} = a y_n + b u_n` under P control `Kp`: `L = Kp b/(z − a)`.
+    fn first_order(a: f64, kp: f32) -> (ClosedLoop, Gains) {
+        // K/(τs + 1) at Δt = 1 has a = e^{−1/τ}, b = K(1 − a).
+        let tau = -1.0 / a.ln();
+        let gain = 0.2 / (1.0 - a);
+        let model = PlantModel::fopdt(gain, tau, 0.0).unwrap();
+        let lp = ClosedLoop::new(&model.discretize(1.0).unwrap());
+        (lp, Gains::new(kp, 0.0, 0.0).unwrap())
+    }
+
+    #[test]
+    fn a_first_order_loop_matches_its_hand_derived_margins() {
+        // a = 0.8, b = 0.2, Kp = 2 (Kp b = 0.4), derived by hand:
+        // phase crossover at z = −1: |L| = 0.4/1.8, GM = 4.5;
+        // |L| = 1 where cos ω = (1 + a² − (Kp b)²)/(2a) = 0.925,
+        // PM = 180° − arg(e^{jω} − a), delay margin = PM/ω;
+        // Ms at z = −1: (1 + a)/(1 + a − Kp b) = 1.8/1.4.
+        let (lp, gains) = first_order(0.8, 2.0);
+        let m = lp.margins(gains);
+        let close = |a: f64, b: f64, tol: f64| assert!((a - b).abs() < tol, "{a} vs {b}");
+        close(m.gain_margin.unwrap(), 4.5, 1e-6);
+        close(m.phase_crossover.unwrap(), std::f64::consts::PI, 1e-6);
+        let w = 0.925f64.acos();
+        let pm = 180.0 - (w.sin()).atan2(w.cos() - 0.8).to_degrees();
+        close(m.gain_crossover.unwrap(), w, 1e-6);
+        close(m.phase_margin_deg.unwrap(), pm, 1e-6);
+        close(m.delay_margin.unwrap(), pm.to_radians() / w, 1e-6);
+        close(m.max_sensitivity, 1.8 / 1.4, 1e-6);
+    }
+
+    #[test]
+    fn the_gain_margin_takes_the_exact_loop_to_its_stability_limit() {
+        // Scaling every gain by GM puts a closed-loop root on the unit circle.
+        let lp = ClosedLoop::new(&PlantModel::paper().discretize(1.0).unwrap());
+        for gains in [
+            crate::paper_baseline(),
+            Gains::new(2.0, 12.0, 3.0).unwrap(),
+            Gains::new(1.0, 0.0, 0.0).unwrap(),
+        ] {
+            let m = lp.margins(gains);
+            let gm = m.gain_margin.unwrap() as f32;
+            let scaled = Gains::new(gains.kp() * gm, gains.ti(), gains.td()).unwrap();
+            let rho = lp.spectral_radius(scaled);
+            assert!((rho - 1.0).abs() < 1e-4, "{gains:?}: ρ at GM = {rho}");
+            // Ms agrees with a dense direct evaluation of |1/(1 + L)|.
+            let dense = (1..200_000)
+                .map(|i| lp.loop_response(gains, std::f64::consts::PI * i as f64 / 200_000.0))
+                .map(|l| 1.0 / (Complex::new(1.0, 0.0) + l).norm())
+                .fold(0.0, f64::max);
+            assert!(m.max_sensitivity >= dense - 1e-9 && m.max_sensitivity < dense * 1.0001);
+        }
+    }
+}

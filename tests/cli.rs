@@ -483,7 +483,10 @@ fn every_command_runs_any_plant_from_one_loop_file() {
         // Conservative: a maximum sensitivity near AMIGO's design value 1.4.
         let ms = sim["margins"]["max_sensitivity"].as_f64().unwrap();
         assert!(ms < 1.6, "{name}: Ms {ms}");
-        assert!(sim["margins"]["gain_margin_db"].as_f64().unwrap() > 6.0, "{name}");
+        assert!(
+            sim["margins"]["gain_margin_db"].as_f64().unwrap() > 6.0,
+            "{name}"
+        );
         let baseline_mse = sim["mse"].as_f64().unwrap();
 
         let rules = json(&["rules", "--config", &file, "--json"]);

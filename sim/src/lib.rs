@@ -33,6 +33,8 @@ mod design;
 #[cfg(feature = "std")]
 mod episode;
 #[cfg(feature = "std")]
+pub mod identify;
+#[cfg(feature = "std")]
 mod lanes;
 #[cfg(feature = "std")]
 mod optimum;

@@ -1,0 +1,375 @@
+//! Plant models fitted to a record of `u` and `y`: FOPDT, SOPDT and
+//! integrating (with lag), dead time included and fractional, by least
+//! squares on the simulated response (the output-error method).
+//!
+//! For a candidate model the record's input drives the model's exact
+//! sampled response ([`PlantModel::discretize`], so a fractional dead time
+//! is exact and the cost is smooth in it); the gain enters linearly and is
+//! solved for in closed form, and Nelder–Mead searches the time constants
+//! and the dead time on a logarithmic scale from a two-point start.
+
+use crate::PlantModel;
+use argmin::core::{CostFunction, Error, Executor};
+use argmin::solver::neldermead::NelderMead;
+use nalgebra::{DMatrix, DVector};
+use std::fmt;
+
+/// A record of a process at rest at its first sample: evenly spaced
+/// samples of the input and the output, in deviation from that rest.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Record {
+    /// Sample time `Δt` (s).
+    pub sample_time: f64,
+    /// Input change from rest per sample.
+    pub u: Vec<f64>,
+    /// Output change from rest per sample.
+    pub y: Vec<f64>,
+}
+
+/// The structure of a fitted model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Structure {
+    /// `K e^(−θs)/(τs + 1)`.
+    Fopdt,
+    /// `K e^(−θs)/((τ1 s + 1)(τ2 s + 1))`.
+    Sopdt,
+    /// `K e^(−θs)/(s(τs + 1))`.
+    Integrating,
+}
+
+impl Structure {
+    /// Every structure, in the order they are reported.
+    pub const ALL: [Self; 3] = [Self::Fopdt, Self::Sopdt, Self::Integrating];
+
+    /// `fopdt`, `sopdt`, `integrating`: the loop file's `kind`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Fopdt => "fopdt",
+            Self::Sopdt => "sopdt",
+            Self::Integrating => "integrating",
+        }
+    }
+
+    /// Number of fitted parameters, the gain included.
+    pub fn parameters(self) -> usize {
+        match self {
+            Self::Fopdt | Self::Integrating => 3,
+            Self::Sopdt => 4,
+        }
+    }
+
+    /// The model of gain `gain` and the searched parameters `p` (time
+    /// constants, then the dead time).
+    fn model(self, gain: f64, p: &[f64]) -> Option<PlantModel> {
+        match (self, p) {
+            (Self::Fopdt, &[tau, theta]) => PlantModel::fopdt(gain, tau, theta).ok(),
+            (Self::Sopdt, &[t1, t2, theta]) => PlantModel::sopdt(gain, t1, t2, theta).ok(),
+            (Self::Integrating, &[lag, theta]) => PlantModel::integrating(gain, lag, theta).ok(),
+            _ => None,
+        }
+    }
+}
+
+/// One fitted model.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Fit {
+    /// Its structure.
+    pub structure: Structure,
+    /// Gain `K` (the velocity gain for the integrating model).
+    pub gain: f64,
+    /// Time constants (s): `[τ]`, `[τ1, τ2]` (the larger first), or `[lag]`.
+    pub time_constants: Vec<f64>,
+    /// Dead time `θ` (s).
+    pub dead_time: f64,
+    /// `‖y − ŷ‖ / ‖y − ȳ‖`: 0 for a perfect fit, 1 for no better than the
+    /// mean.
+    pub nrmse: f64,
+    /// Akaike's criterion `N ln(SSR/N) + 2p`, by which the best is chosen.
+    pub aic: f64,
+    /// Relative standard errors of `[K, time constants…, θ]` from the
+    /// Gauss–Newton covariance `σ²(JᵀJ)⁻¹`: the confidence of each.
+    pub relative_std_errors: Vec<f64>,
+    /// The model's response to the record's input.
+    pub response: Vec<f64>,
+}
+
+impl Fit {
+    /// The fitted model.
+    ///
+    /// # Errors
+    /// None for a fit this module made (its parameters are valid).
+    pub fn model(&self) -> Result<PlantModel, crate::ModelError> {
+        let mut p = self.time_constants.clone();
+        p.push(self.dead_time);
+        self.structure
+            .model(self.gain, &p)
+            .ok_or(crate::ModelError::NonFinite("fitted parameter"))
+    }
+}
+
+/// A record that cannot be fitted.
+#[derive(Clone, Debug, PartialEq)]
+pub enum IdentifyError {
+    /// Fewer samples than the fit needs.
+    TooShort {
+        /// Samples given.
+        samples: usize,
+    },
+    /// The input never changes: nothing excites the plant.
+    ConstantInput,
+    /// The output never changes.
+    ConstantOutput,
+    /// No structure could be fitted.
+    NoFit,
+}
+
+impl fmt::Display for IdentifyError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::TooShort { samples } => write!(
+                f,
+                "{samples} samples are too few to fit a model: give at least {MIN_SAMPLES}"
+            ),
+            Self::ConstantInput => f.write_str(
+                "u never changes: there is no step or other input that excites the plant",
+            ),
+            Self::ConstantOutput => f.write_str("y never changes: the record shows no response"),
+            Self::NoFit => f.write_str("no model structure could be fitted to the record"),
+        }
+    }
+}
+
+impl std::error::Error for IdentifyError {}
+
+/// Fewest samples [`identify`] takes.
+pub const MIN_SAMPLES: usize = 10;
+
+/// The model's output for the record's input, from rest, in f64.
+fn respond(model: &PlantModel, record: &Record) -> Option<Vec<f64>> {
+    let discrete = model.discretize(record.sample_time).ok()?;
+    let (a, b, c) = (discrete.a(), discrete.b(), discrete.c());
+    let delay = discrete.delay();
+    let mut x = DVector::<f64>::zeros(b.len());
+    let mut y = Vec::with_capacity(record.u.len());
+    for n in 0..record.u.len() {
+        y.push(c.dot(&x));
+        let input = n.checked_sub(delay).map_or(0.0, |k| record.u[k]);
+        x = a * &x + b * input;
+    }
+    y.iter().all(|v| v.is_finite()).then_some(y)
+}
+
+/// The least-squares gain for `p` (the response is linear in it) and the
+/// residual sum of squares.
+fn solve(structure: Structure, p: &[f64], record: &Record) -> Option<(f64, f64, Vec<f64>)> {
+    let unit = respond(&structure.model(1.0, p)?, record)?;
+    let (num, den) = unit
+        .iter()
+        .zip(&record.y)
+        .fold((0.0, 0.0), |(n, d), (m, y)| (n + m * y, d + m * m));
+    if den <= 0.0 {
+        return None;
+    }
+    let gain = num / den;
+    let response: Vec<f64> = unit.iter().map(|m| gain * m).collect();
+    let ssr = response
+        .iter()
+        .zip(&record.y)
+        .map(|(m, y)| (y - m).powi(2))
+        .sum();
+    Some((gain, ssr, response))
+}
+
+struct Problem<'a> {
+    structure: Structure,
+    record: &'a Record,
+}
+
+/// Parameters from the search's logarithms, each within `[Δt/100, 10 × span]`.
+fn parameters(log: &[f64], record: &Record) -> Vec<f64> {
+    let span = record.sample_time * record.u.len() as f64;
+    let (lo, hi) = ((record.sample_time / 100.0).ln(), (10.0 * span).ln());
+    log.iter().map(|v| v.clamp(lo, hi).exp()).collect()
+}
+
+impl CostFunction for Problem<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+
+    fn cost(&self, log: &Self::Param) -> Result<f64, Error> {
+        let p = parameters(log, self.record);
+        Ok(solve(self.structure, &p, self.record).map_or(f64::INFINITY, |(_, ssr, _)| ssr))
+    }
+}
+
+/// Start values: the two-point method on the step-like response — `t28`,
+/// `t63` where `y` first passes 28.3 % and 63.2 % of its final change,
+/// `τ = 1.5 (t63 − t28)`, `θ = t63 − τ` (for the integrating model the lag
+/// a tenth of the record and `θ` where `y` leaves 5 % of its span) — and a
+/// small grid over the record's time scales, for inputs that are no single
+/// step. An SOPDT starts with unequal lags: the cost is symmetric in them.
+fn starts(structure: Structure, record: &Record) -> Vec<Vec<f64>> {
+    let dt = record.sample_time;
+    let span = dt * record.y.len() as f64;
+    let last = record.y.last().copied().unwrap_or(0.0);
+    let first_past = |fraction: f64| {
+        record
+            .y
+            .iter()
+            .position(|&v| v.abs() >= fraction * last.abs())
+            .map_or(span / 2.0, |n| n as f64 * dt)
+    };
+    let (t28, t63) = (first_past(0.283), first_past(0.632));
+    let floor = |v: f64| v.max(dt / 10.0);
+    let tau = floor(1.5 * (t63 - t28));
+    let theta = floor(t63 - tau);
+    let two_point = match structure {
+        Structure::Fopdt => vec![tau, theta],
+        Structure::Sopdt => vec![floor(tau / 1.5), floor(tau / 4.0), theta],
+        Structure::Integrating => vec![floor(span / 10.0), floor(first_past(0.05))],
+    };
+    let mut all = vec![two_point];
+    for scale in [span / 50.0, span / 15.0, span / 5.0] {
+        for theta in [dt, span / 30.0] {
+            match structure {
+                Structure::Fopdt | Structure::Integrating => all.push(vec![scale, theta]),
+                Structure::Sopdt => {
+                    for ratio in [0.2, 0.5] {
+                        all.push(vec![scale, floor(ratio * scale), theta]);
+                    }
+                }
+            }
+        }
+    }
+    all
+}
+
+/// Fits `structure` to `record`.
+fn fit(structure: Structure, record: &Record) -> Option<Fit> {
+    let mut best: Option<(f64, Vec<f64>)> = None;
+    for start in starts(structure, record) {
+        let origin: Vec<f64> = start.iter().map(|v| v.ln()).collect();
+        let mut simplex = vec![origin.clone()];
+        for i in 0..origin.len() {
+            let mut vertex = origin.clone();
+            vertex[i] += 0.7;
+            simplex.push(vertex);
+        }
+        let Ok(solver) = NelderMead::new(simplex).with_sd_tolerance(1e-12) else {
+            continue;
+        };
+        let problem = Problem { structure, record };
+        let Ok(result) = Executor::new(problem, solver)
+            .configure(|state| state.max_iters(600))
+            .run()
+        else {
+            continue;
+        };
+        if let Some(p) = result.state.best_param.clone() {
+            let cost = result.state.best_cost;
+            if best.as_ref().is_none_or(|(c, _)| cost < *c) {
+                best = Some((cost, p));
+            }
+        }
+    }
+    let (_, log) = best?;
+    let mut p = parameters(&log, record);
+    let (gain, ssr, response) = solve(structure, &p, record)?;
+    if structure == Structure::Sopdt && p[1] > p[0] {
+        p.swap(0, 1);
+    }
+    let n = record.y.len() as f64;
+    let mean = record.y.iter().sum::<f64>() / n;
+    let spread: f64 = record.y.iter().map(|y| (y - mean).powi(2)).sum();
+    let dead_time = p.pop()?;
+    let mut all = vec![gain];
+    all.extend(&p);
+    all.push(dead_time);
+    Some(Fit {
+        structure,
+        gain,
+        time_constants: p,
+        dead_time,
+        nrmse: (ssr / spread).sqrt(),
+        // Fits closer than 0.1 % of the output's spread count as equal, so
+        // that rounding does not pick the larger model on clean data.
+        aic: n * (ssr.max(1e-6 * spread) / n).ln() + 2.0 * structure.parameters() as f64,
+        relative_std_errors: std_errors(structure, &all, ssr, record),
+        response,
+    })
+}
+
+/// `σ (JᵀJ)⁻¹` on the diagonal, relative to each parameter, from a
+/// central-difference Jacobian of the response in `[K, …, θ]`.
+fn std_errors(structure: Structure, all: &[f64], ssr: f64, record: &Record) -> Vec<f64> {
+    let n = record.y.len();
+    let k = all.len();
+    let respond_at =
+        |q: &[f64]| -> Option<Vec<f64>> { respond(&structure.model(q[0], &q[1..])?, record) };
+    let mut jacobian = DMatrix::<f64>::zeros(n, k);
+    for j in 0..k {
+        let h = 1e-6 * all[j].abs().max(record.sample_time * 1e-3);
+        let (mut up, mut down) = (all.to_vec(), all.to_vec());
+        up[j] += h;
+        down[j] = (down[j] - h).max(0.0);
+        let (Some(a), Some(b)) = (respond_at(&up), respond_at(&down)) else {
+            return vec![f64::INFINITY; k];
+        };
+        let step = up[j] - down[j];
+        for i in 0..n {
+            jacobian[(i, j)] = (a[i] - b[i]) / step;
+        }
+    }
+    let sigma2 = ssr / (n.saturating_sub(k).max(1)) as f64;
+    match (jacobian.transpose() * &jacobian).try_inverse() {
+        Some(inverse) => (0..k)
+            .map(|j| {
+                (sigma2 * inverse[(j, j)]).max(0.0).sqrt() / all[j].abs().max(f64::MIN_POSITIVE)
+            })
+            .collect(),
+        None => vec![f64::INFINITY; k],
+    }
+}
+
+/// Every structure fitted to `record`, best (least AIC) first.
+///
+/// ```
+/// use sim::{PlantModel, identify::{Record, Structure, identify}};
+/// // The step response of 2 e^(−3.2s)/(10s + 1), sampled at 0.5 s.
+/// let dt = 0.5;
+/// let y: Vec<f64> = (0..200).map(|n| {
+///     let t = n as f64 * dt - 3.2;
+///     if t > 0.0 { 2.0 * (1.0 - (-t / 10.0).exp()) } else { 0.0 }
+/// }).collect();
+/// let record = Record { sample_time: dt, u: vec![1.0; 200], y };
+/// let fits = identify(&record)?;
+/// let best = &fits[0];
+/// assert!((best.gain - 2.0).abs() < 0.02 && (best.dead_time - 3.2).abs() < 0.03);
+/// # Ok::<(), sim::identify::IdentifyError>(())
+/// ```
+///
+/// # Errors
+/// [`IdentifyError`]: too few samples, a constant input or output, or no
+/// structure fits.
+pub fn identify(record: &Record) -> Result<Vec<Fit>, IdentifyError> {
+    if record.y.len() < MIN_SAMPLES || record.u.len() != record.y.len() {
+        return Err(IdentifyError::TooShort {
+            samples: record.y.len().min(record.u.len()),
+        });
+    }
+    if record.u.iter().all(|&u| u == 0.0) {
+        return Err(IdentifyError::ConstantInput);
+    }
+    if record.y.iter().all(|&y| y == record.y[0]) {
+        return Err(IdentifyError::ConstantOutput);
+    }
+    let mut fits: Vec<Fit> = Structure::ALL
+        .iter()
+        .filter_map(|&s| fit(s, record))
+        .collect();
+    if fits.is_empty() {
+        return Err(IdentifyError::NoFit);
+    }
+    fits.sort_by(|a, b| a.aic.total_cmp(&b.aic));
+    Ok(fits)
+}

@@ -1,0 +1,167 @@
+//! Identification from step tests: parameters recovered from clean and from
+//! noisy records, for each structure, fractional dead times included.
+
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+use sim::PlantModel;
+use sim::identify::{Fit, Record, Structure, identify};
+
+/// A unit step at sample 5.
+fn step(samples: usize) -> Vec<f64> {
+    (0..samples)
+        .map(|n| if n >= 5 { 1.0 } else { 0.0 })
+        .collect()
+}
+
+/// Steps between 0 and 1 held 5 to 20 s each (seeded): a multi-step test.
+fn steps(samples: usize, dt: f64, seed: u64) -> Vec<f64> {
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
+    let hold = rand_distr::Uniform::new(5.0 / dt, 20.0 / dt).unwrap();
+    let mut u = Vec::with_capacity(samples);
+    let mut level = 1.0;
+    while u.len() < samples {
+        let n = hold.sample(&mut rng) as usize;
+        u.extend(std::iter::repeat_n(level, n));
+        level = 1.0 - level;
+    }
+    u.truncate(samples);
+    u
+}
+
+fn step_record(model: &PlantModel, dt: f64, samples: usize, noise: f64, seed: u64) -> Record {
+    record(model, dt, step(samples), noise, seed)
+}
+
+/// The exact sampled response of `model` to `u`, with Gaussian noise of
+/// `noise` × the output's largest change.
+fn record(model: &PlantModel, dt: f64, u: Vec<f64>, noise: f64, seed: u64) -> Record {
+    let samples = u.len();
+    let d = model.discretize(dt).unwrap();
+    let mut x = nalgebra::DVector::<f64>::zeros(d.b().len());
+    let mut y = Vec::new();
+    for n in 0..samples {
+        y.push(d.c().dot(&x));
+        let input = n.checked_sub(d.delay()).map_or(0.0, |k| u[k]);
+        x = d.a() * &x + d.b() * input;
+    }
+    let change = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let normal = Normal::new(0.0, noise * change).unwrap();
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);
+    let y = y.iter().map(|v| v + normal.sample(&mut rng)).collect();
+    Record {
+        sample_time: dt,
+        u,
+        y,
+    }
+}
+
+fn of(fits: &[Fit], structure: Structure) -> &Fit {
+    fits.iter().find(|f| f.structure == structure).unwrap()
+}
+
+fn within(fit: &Fit, gain: f64, taus: &[f64], dead_time: f64, tolerance: f64) {
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    assert!(rel(fit.gain, gain) < tolerance, "K {} vs {gain}", fit.gain);
+    for (a, b) in fit.time_constants.iter().zip(taus) {
+        assert!(
+            rel(*a, *b) < tolerance,
+            "τ {:?} vs {taus:?}",
+            fit.time_constants
+        );
+    }
+    assert!(
+        rel(fit.dead_time, dead_time) < tolerance,
+        "θ {} vs {dead_time}",
+        fit.dead_time
+    );
+}
+
+#[test]
+fn clean_records_give_the_parameters_within_2_percent() {
+    let cases = [
+        (
+            Structure::Fopdt,
+            PlantModel::fopdt(2.0, 10.0, 3.2).unwrap(),
+            0.5,
+            2.0,
+            vec![10.0],
+            3.2,
+        ),
+        (
+            Structure::Sopdt,
+            PlantModel::sopdt(1.5, 8.0, 3.0, 2.0).unwrap(),
+            0.5,
+            1.5,
+            vec![8.0, 3.0],
+            2.0,
+        ),
+        (
+            Structure::Integrating,
+            PlantModel::integrating(0.5, 2.0, 1.3).unwrap(),
+            0.2,
+            0.5,
+            vec![2.0],
+            1.3,
+        ),
+    ];
+    for (structure, model, dt, gain, taus, theta) in cases {
+        let fits = identify(&step_record(&model, dt, 300, 0.0, 1)).unwrap();
+        assert_eq!(
+            fits[0].structure, structure,
+            "{structure:?} chosen as the best"
+        );
+        within(of(&fits, structure), gain, &taus, theta, 0.02);
+        assert!(of(&fits, structure).nrmse < 1e-3);
+    }
+}
+
+#[test]
+fn noisy_records_give_the_parameters_within_10_percent() {
+    // σ = 5 % of the output's change on every sample, logged at 0.1 s. A
+    // single step leaves an SOPDT's second lag, and an integrating
+    // process's lag, with standard errors of 15–20 % at this noise (the fit
+    // reports them): their records are multi-step tests (±1 for the
+    // integrator, so that its output stays bounded).
+    let (dt, n) = (0.1, 1500);
+    let cases = [
+        (
+            Structure::Fopdt,
+            PlantModel::fopdt(2.0, 10.0, 3.2).unwrap(),
+            2.0,
+            vec![10.0],
+            3.2,
+        ),
+        (
+            Structure::Sopdt,
+            PlantModel::sopdt(1.5, 8.0, 3.0, 2.0).unwrap(),
+            1.5,
+            vec![8.0, 3.0],
+            2.0,
+        ),
+        (
+            Structure::Integrating,
+            PlantModel::integrating(0.5, 2.0, 1.3).unwrap(),
+            0.5,
+            vec![2.0],
+            1.3,
+        ),
+    ];
+    for seed in 1..=3 {
+        for (structure, model, gain, taus, theta) in &cases {
+            let u = match structure {
+                Structure::Fopdt => step(n),
+                Structure::Sopdt => steps(n, dt, seed),
+                Structure::Integrating => {
+                    steps(n, dt, seed).iter().map(|v| 2.0 * v - 1.0).collect()
+                }
+            };
+            let fits = identify(&record(model, dt, u, 0.05, seed)).unwrap();
+            within(of(&fits, *structure), *gain, taus, *theta, 0.10);
+            let errors = &of(&fits, *structure).relative_std_errors;
+            assert!(
+                errors.iter().all(|e| e.is_finite() && *e < 0.2),
+                "{errors:?}"
+            );
+        }
+    }
+}

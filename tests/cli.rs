@@ -757,3 +757,196 @@ fn the_map_and_the_optimum_follow_the_ranges() {
         "scored against the optimum of its own ranges"
     );
 }
+
+/// An open-loop record of `model`: rest for 5 samples, then a unit step,
+/// with Gaussian noise of `noise` × the output's change (seeded).
+fn open_loop_record(model: &sim::PlantModel, dt: f64, samples: usize, noise: f64) -> String {
+    use rand::SeedableRng;
+    use rand_distr::Distribution;
+    let d = model.discretize(dt).unwrap();
+    let u: Vec<f64> = (0..samples)
+        .map(|n| if n >= 5 { 1.0 } else { 0.0 })
+        .collect();
+    let mut x = nalgebra::DVector::<f64>::zeros(d.b().len());
+    let mut y = Vec::new();
+    for n in 0..samples {
+        y.push(d.c().dot(&x));
+        let input = n.checked_sub(d.delay()).map_or(0.0, |k| u[k]);
+        x = d.a() * &x + d.b() * input;
+    }
+    let change = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let normal = rand_distr::Normal::new(0.0, noise * change).unwrap();
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(11);
+    let mut csv = String::from("t,u,y\n");
+    for n in 0..samples {
+        let noisy = y[n] + normal.sample(&mut rng);
+        csv.push_str(&format!("{},{},{}\n", n as f64 * dt, u[n], noisy));
+    }
+    csv
+}
+
+#[test]
+fn identify_recovers_a_plant_from_a_simulate_record() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, gain, tau, theta) in [
+        ("fopdt", 2.0, 10.0, 3.0),
+        ("fractional-delay", 1.0, 5.0, 2.3),
+    ] {
+        let record = dir.path().join(format!("{name}.csv"));
+        let out = pidtune(&[
+            "simulate",
+            "--config",
+            &example(name),
+            "--record",
+            record.to_str().unwrap(),
+        ]);
+        assert!(out.status.success());
+        let fitted = dir.path().join(format!("{name}.loop.toml"));
+        let v = json(&[
+            "identify",
+            record.to_str().unwrap(),
+            "--out",
+            fitted.to_str().unwrap(),
+            "--json",
+        ]);
+        let best = &v["fits"][0];
+        assert_eq!(best["kind"], "fopdt", "{name}");
+        let rel = |key: &Value, truth: f64| (key.as_f64().unwrap() - truth).abs() / truth;
+        assert!(rel(&best["gain"], gain) < 0.02, "{name}: {best}");
+        assert!(
+            rel(&best["time_constants"][0], tau) < 0.02,
+            "{name}: {best}"
+        );
+        assert!(rel(&best["dead_time"], theta) < 0.02, "{name}: {best}");
+        // The loop file it wrote is one every command reads.
+        let sim = json(&["simulate", "--config", fitted.to_str().unwrap(), "--json"]);
+        assert!(sim["spectral_radius"].as_f64().unwrap() < 1.0);
+    }
+}
+
+#[test]
+fn identify_refuses_bad_records_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows = |f: &dyn Fn(usize) -> String| {
+        let mut text = String::from("t,u,y\n");
+        for n in 0..30 {
+            text.push_str(&f(n));
+        }
+        text
+    };
+    let cases: [(&str, String, &str); 7] = [
+        (
+            "constant",
+            rows(&|n| format!("{n},1,{}\n", n % 3)),
+            "u never changes",
+        ),
+        (
+            "nan",
+            rows(&|n| {
+                if n == 7 {
+                    "7,1,nan\n".into()
+                } else {
+                    format!("{n},1,{n}\n")
+                }
+            }),
+            "line 9",
+        ),
+        (
+            "unsorted",
+            rows(&|n| format!("{},1,{n}\n", if n == 4 { 2 } else { n })),
+            "does not increase",
+        ),
+        (
+            "duplicated",
+            rows(&|n| format!("{},1,{n}\n", if n == 4 { 3 } else { n })),
+            "does not increase",
+        ),
+        (
+            "uneven",
+            rows(&|n| format!("{},1,{n}\n", if n < 10 { n as f64 } else { n as f64 * 1.5 })),
+            "resample",
+        ),
+        ("short", "t,u,y\n0,0,0\n1,1,0\n2,1,1\n".into(), "too few"),
+        ("header", "time,u,y\n0,0,0\n".into(), "no column 't'"),
+    ];
+    for (name, text, says) in cases {
+        let path = dir.path().join(format!("{name}.csv"));
+        std::fs::write(&path, text).unwrap();
+        let out = pidtune(&["identify", path.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2), "{name}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{name}: {stderr}");
+        assert!(stderr.contains(says), "{name}: {stderr}");
+        assert!(
+            !dir.path().join(format!("{name}.loop.toml")).exists(),
+            "{name}"
+        );
+    }
+}
+
+#[test]
+fn gains_tuned_on_an_identified_model_are_near_the_true_optimum() {
+    // A noisy open-loop step of the SOPDT example plant (σ = 5 % of the step).
+    let dir = tempfile::tempdir().unwrap();
+    let truth = sim::PlantModel::sopdt(1.5, 8.0, 3.0, 2.0).unwrap();
+    let record = dir.path().join("step.csv");
+    std::fs::write(&record, open_loop_record(&truth, 0.5, 300, 0.05)).unwrap();
+    let fitted = dir.path().join("fitted.toml");
+    let identified = json(&[
+        "identify",
+        record.to_str().unwrap(),
+        "--out",
+        fitted.to_str().unwrap(),
+        "--setpoint",
+        "10",
+        "--u-limits",
+        "-20,40",
+        "--samples",
+        "240",
+        "--json",
+    ]);
+    let run = dir.path().join("run");
+    let tuned = json(&[
+        "tune",
+        "--config",
+        fitted.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--json",
+    ]);
+    let f = &tuned["final"];
+    let text = |v: &Value| v.as_f64().unwrap().to_string();
+    let on_truth = json(&[
+        "simulate",
+        "--config",
+        &example("sopdt"),
+        "--kp",
+        &text(&f["kp"]),
+        "--ti",
+        &text(&f["ti"]),
+        "--td",
+        &text(&f["td"]),
+        "--json",
+    ]);
+    let map = dir.path().join("map");
+    let optimum = json(&[
+        "map",
+        "--config",
+        &example("sopdt"),
+        "--case",
+        "2",
+        "--out",
+        map.to_str().unwrap(),
+        "--json",
+    ]);
+    let (cost, best) = (
+        on_truth["mse"].as_f64().unwrap(),
+        optimum["optimum"]["mse"].as_f64().unwrap(),
+    );
+    assert!(
+        cost <= 1.05 * best,
+        "on the true plant: {cost} vs its optimum {best}; identified {}; tuned {}",
+        identified["fits"][0],
+        tuned["final"]
+    );
+}

@@ -4,9 +4,10 @@
 //!
 //! For a candidate model the record's input drives the model's exact
 //! sampled response ([`PlantModel::discretize`], so a fractional dead time
-//! is exact and the cost is smooth in it); the gain enters linearly and is
-//! solved for in closed form, and Nelder–Mead searches the time constants
-//! and the dead time on a logarithmic scale from a two-point start.
+//! is exact and the cost is smooth in it); the gain and the output's rest
+//! level enter linearly and are solved for in closed form, and Nelder–Mead
+//! searches the time constants and the dead time on a logarithmic scale
+//! from a two-point start and a small grid.
 
 use crate::PlantModel;
 use argmin::core::{CostFunction, Error, Executor};
@@ -81,6 +82,8 @@ pub struct Fit {
     pub time_constants: Vec<f64>,
     /// Dead time `θ` (s).
     pub dead_time: f64,
+    /// The output's rest level, relative to the record's first sample.
+    pub offset: f64,
     /// `‖y − ŷ‖ / ‖y − ȳ‖`: 0 for a perfect fit, 1 for no better than the
     /// mean.
     pub nrmse: f64,
@@ -89,7 +92,7 @@ pub struct Fit {
     /// Relative standard errors of `[K, time constants…, θ]` from the
     /// Gauss–Newton covariance `σ²(JᵀJ)⁻¹`: the confidence of each.
     pub relative_std_errors: Vec<f64>,
-    /// The model's response to the record's input.
+    /// The model's response to the record's input, offset included.
     pub response: Vec<f64>,
 }
 
@@ -159,25 +162,30 @@ fn respond(model: &PlantModel, record: &Record) -> Option<Vec<f64>> {
     y.iter().all(|v| v.is_finite()).then_some(y)
 }
 
-/// The least-squares gain for `p` (the response is linear in it) and the
-/// residual sum of squares.
-fn solve(structure: Structure, p: &[f64], record: &Record) -> Option<(f64, f64, Vec<f64>)> {
+/// The least-squares gain and output offset for `p` (the response is
+/// linear in both: `y ≈ K·m + c`), and the residual sum of squares. The
+/// offset absorbs the noise of the rest level the record is measured from.
+fn solve(structure: Structure, p: &[f64], record: &Record) -> Option<(f64, f64, f64, Vec<f64>)> {
     let unit = respond(&structure.model(1.0, p)?, record)?;
-    let (num, den) = unit
+    let n = unit.len() as f64;
+    let (sm, sy) = (unit.iter().sum::<f64>(), record.y.iter().sum::<f64>());
+    let (smm, smy) = unit
         .iter()
         .zip(&record.y)
-        .fold((0.0, 0.0), |(n, d), (m, y)| (n + m * y, d + m * m));
-    if den <= 0.0 {
+        .fold((0.0, 0.0), |(mm, my), (m, y)| (mm + m * m, my + m * y));
+    let det = n * smm - sm * sm;
+    if det <= f64::EPSILON * n * smm {
         return None;
     }
-    let gain = num / den;
-    let response: Vec<f64> = unit.iter().map(|m| gain * m).collect();
+    let gain = (n * smy - sm * sy) / det;
+    let offset = (sy - gain * sm) / n;
+    let response: Vec<f64> = unit.iter().map(|m| gain * m + offset).collect();
     let ssr = response
         .iter()
         .zip(&record.y)
         .map(|(m, y)| (y - m).powi(2))
         .sum();
-    Some((gain, ssr, response))
+    Some((gain, offset, ssr, response))
 }
 
 struct Problem<'a> {
@@ -198,7 +206,7 @@ impl CostFunction for Problem<'_> {
 
     fn cost(&self, log: &Self::Param) -> Result<f64, Error> {
         let p = parameters(log, self.record);
-        Ok(solve(self.structure, &p, self.record).map_or(f64::INFINITY, |(_, ssr, _)| ssr))
+        Ok(solve(self.structure, &p, self.record).map_or(f64::INFINITY, |(_, _, ssr, _)| ssr))
     }
 }
 
@@ -274,7 +282,7 @@ fn fit(structure: Structure, record: &Record) -> Option<Fit> {
     }
     let (_, log) = best?;
     let mut p = parameters(&log, record);
-    let (gain, ssr, response) = solve(structure, &p, record)?;
+    let (gain, offset, ssr, response) = solve(structure, &p, record)?;
     if structure == Structure::Sopdt && p[1] > p[0] {
         p.swap(0, 1);
     }
@@ -290,6 +298,7 @@ fn fit(structure: Structure, record: &Record) -> Option<Fit> {
         gain,
         time_constants: p,
         dead_time,
+        offset,
         nrmse: (ssr / spread).sqrt(),
         // Fits closer than 0.1 % of the output's spread count as equal, so
         // that rounding does not pick the larger model on clean data.

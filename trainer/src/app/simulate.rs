@@ -98,7 +98,7 @@ pub fn simulate(
                 temporary,
                 &title,
                 &[trace],
-                setpoint,
+                Some(setpoint),
                 definition.setup.sample_time,
                 &marks,
             )?)
@@ -164,4 +164,25 @@ pub fn frequency_path(path: &Path) -> std::path::PathBuf {
         .file_stem()
         .map_or_else(|| "plot".into(), |s| s.to_string_lossy().into_owned());
     path.with_file_name(format!("{stem}-frequency.png"))
+}
+
+/// Writes an episode as CSV `t,u,y`, one row per sample.
+///
+/// # Errors
+/// [`crate::Error::Csv`].
+pub fn write_record(path: &Path, report: &SimulateReport, sample_time: f64) -> Result<()> {
+    let fail = |e: csv::Error| crate::Error::Csv {
+        path: path.to_path_buf(),
+        source: e,
+    };
+    atomically(path, |temporary| {
+        let mut csv = csv::Writer::from_path(temporary).map_err(fail)?;
+        csv.write_record(["t", "u", "y"]).map_err(fail)?;
+        for (n, (u, y)) in report.u.iter().zip(&report.y).enumerate() {
+            let t = n as f64 * sample_time;
+            csv.write_record([t.to_string(), u.to_string(), y.to_string()])
+                .map_err(fail)?;
+        }
+        csv.flush().map_err(|e| fail(e.into()))
+    })
 }

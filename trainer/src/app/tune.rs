@@ -506,7 +506,7 @@ pub fn write_figures(
                     color: RGBColor(31, 119, 180),
                 },
             ],
-            worst.setpoint,
+            Some(worst.setpoint),
             worst.sample_time,
             &marks,
         )?)

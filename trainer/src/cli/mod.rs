@@ -2,6 +2,7 @@
 //! flags into a loop and a request for [`crate::app`], and printing what
 //! comes back.
 
+mod identify;
 mod map;
 mod reproduce;
 mod rules;
@@ -116,6 +117,9 @@ enum Command {
     Export(table_commands::ExportArgs),
     /// Print a gain table's contents, or the precise reason it is refused.
     Inspect(table_commands::InspectArgs),
+    /// Fit FOPDT, SOPDT and integrating models to a step-test record (CSV t,u,y) and write
+    /// the loop file of the best.
+    Identify(identify::Args),
     /// Run every experiment of the paper's Section 4 and write
     /// docs/REPRODUCTION.md with the figures and data behind it.
     Reproduce(reproduce::Args),
@@ -150,6 +154,7 @@ pub fn main() -> ExitCode {
         Command::Tune(args) => tune::run(&args),
         Command::Export(args) => table_commands::export(&args),
         Command::Inspect(args) => table_commands::inspect(&args),
+        Command::Identify(args) => identify::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
     };
     match result {

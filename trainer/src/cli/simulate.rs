@@ -45,6 +45,9 @@ pub(super) struct Args {
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     json: bool,
+    /// Write the episode as CSV t,u,y (what `pidtune identify` reads).
+    #[arg(long)]
+    record: Option<PathBuf>,
     /// Also draw y and u into this PNG file, and the loop's Bode and Nyquist plots into
     /// its sibling <name>-frequency.png.
     #[arg(long)]
@@ -81,6 +84,9 @@ pub(super) fn run(args: &Args) -> Result<()> {
         args.td.unwrap_or(baseline.td()),
     )?;
     let report = simulate(&definition, gains, args.plot.as_deref())?;
+    if let Some(path) = &args.record {
+        crate::app::simulate::write_record(path, &report, definition.setup.sample_time)?;
+    }
     if args.json {
         println!("{}", json::to_string(&report)?);
     } else {

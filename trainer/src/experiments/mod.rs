@@ -333,7 +333,7 @@ fn case2_figures(dir: &Path, supervised: &Runs, free: &Runs, reference: &Referen
                     color: GREEN,
                 },
             ],
-            a.setpoint,
+            Some(a.setpoint),
             a.sample_time,
             &marks,
         )
@@ -408,7 +408,7 @@ fn compare_rules(dir: &Path, supervised: &Runs) -> Result<RulesComparison> {
         &dir.join("responses.png"),
         "Step responses: RL-tuned PID against classical rules (case 2 limits)",
         &traces,
-        StepTest::PAPER.setpoint,
+        Some(StepTest::PAPER.setpoint),
         PAPER_SAMPLE_TIME,
         &[],
     )?;
@@ -529,7 +529,7 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
                 color: GREEN,
             },
         ],
-        StepTest::PAPER.setpoint,
+        Some(StepTest::PAPER.setpoint),
         PAPER_SAMPLE_TIME,
         &[],
     )?;
@@ -549,7 +549,7 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
         &dir.join("evolution.png"),
         "The agent's (deterministic) responses as the plant changes, seed 1",
         &traces,
-        StepTest::PAPER.setpoint,
+        Some(StepTest::PAPER.setpoint),
         PAPER_SAMPLE_TIME,
         &[],
     )?;

@@ -24,7 +24,8 @@ enum Guide {
     Time(f64, String, RGBColor),
 }
 
-/// Draws `traces` against `setpoint` with sample time `dt` (s) into `path`;
+/// Draws `traces` against `setpoint` (when there is one) with sample time
+/// `dt` (s) into `path`;
 /// `switch_marks` are samples (and colours) where a supervisor switched.
 ///
 /// # Errors
@@ -33,7 +34,7 @@ pub fn response_figure(
     path: &Path,
     title: &str,
     traces: &[Trace<'_>],
-    setpoint: f32,
+    setpoint: Option<f32>,
     dt: f64,
     switch_marks: &[(usize, RGBColor)],
 ) -> Result<(), FigureError> {
@@ -46,7 +47,11 @@ pub fn response_figure(
     let len = traces.iter().map(|t| t.y.len()).max().unwrap_or(1).max(1);
     let t_end = len as f64 * dt;
 
-    let mut guides = vec![Guide::Level(setpoint, "setpoint r")];
+    let mut guides: Vec<Guide> = setpoint
+        .map(|r| Guide::Level(r, "setpoint r"))
+        .into_iter()
+        .collect();
+    let setpoint = setpoint.unwrap_or(0.0);
     guides.extend(switch_marks.iter().map(|&(at, color)| {
         let t = at as f64 * dt;
         Guide::Time(t, format!("switch to baseline at t = {t:.0} s"), color)

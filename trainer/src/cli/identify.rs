@@ -1,0 +1,105 @@
+//! `pidtune identify`: fit plant models to a step-test record and write the
+//! loop file of the best.
+
+use crate::app::identify::{IdentifyReport, IdentifyRequest, identify};
+use crate::error::{Error, Result};
+use crate::json;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub(super) struct Args {
+    /// The record: CSV with a header and columns t, u, y (evenly spaced t).
+    record: PathBuf,
+    /// The loop file to write (default: the record's name with .loop.toml).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Also draw the record against every fit into this PNG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// The input before the record (default: u of the first row when the record starts
+    /// steady, else 0).
+    #[arg(long, allow_hyphen_values = true)]
+    u_rest: Option<f64>,
+    /// [loop] setpoint of the written file (default: the record's largest output change).
+    #[arg(long, allow_hyphen_values = true)]
+    setpoint: Option<f64>,
+    /// [loop] u_limits as LO,HI in deviation from the rest (default: ± twice the record's
+    /// largest input change).
+    #[arg(long, value_parser = parse_limits, allow_hyphen_values = true)]
+    u_limits: Option<[f64; 2]>,
+    /// [loop] samples of the written file (default: derived from the fitted plant).
+    #[arg(long)]
+    samples: Option<u32>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_limits(s: &str) -> std::result::Result<[f64; 2], String> {
+    let (lo, hi) = s
+        .split_once(',')
+        .ok_or_else(|| format!("'{s}' is not LO,HI"))?;
+    let parse = |v: &str| {
+        v.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("'{v}' in '{s}' is not a number"))
+    };
+    Ok([parse(lo)?, parse(hi)?])
+}
+
+pub(super) fn run(args: &Args) -> Result<()> {
+    if let Some(s) = args.setpoint.filter(|s| !(s.is_finite() && *s != 0.0)) {
+        return Err(Error::invalid(format!(
+            "--setpoint {s} must be finite and not 0"
+        )));
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.record.with_extension("loop.toml"));
+    let request = IdentifyRequest {
+        u_rest: args.u_rest,
+        setpoint: args.setpoint,
+        u_limits: args.u_limits,
+        samples: args.samples,
+    };
+    let report = identify(&args.record, &request, &out, args.plot.as_deref())?;
+    if args.json {
+        println!("{}", json::to_string(&report)?);
+    } else {
+        print_report(&report, &out);
+    }
+    Ok(())
+}
+
+fn print_report(r: &IdentifyReport, out: &std::path::Path) {
+    println!(
+        "{} samples at Δt = {} s, from rest at u = {}, y = {}",
+        r.samples, r.sample_time, r.u_rest, r.y_rest
+    );
+    println!(
+        "{:<12} {:>10} {:>22} {:>10} {:>8} {:>10}  ± (relative std errors of K, τ…, θ)",
+        "model", "K", "τ (s)", "θ (s)", "NRMSE", "AIC"
+    );
+    for f in &r.fits {
+        let taus: Vec<String> = f.time_constants.iter().map(|t| format!("{t:.4}")).collect();
+        let errors: Vec<String> = f
+            .relative_std_errors
+            .iter()
+            .map(|e| format!("{:.1} %", 100.0 * e))
+            .collect();
+        println!(
+            "{:<12} {:>10.4} {:>22} {:>10.4} {:>8.4} {:>10.1}  {}",
+            f.kind,
+            f.gain,
+            taus.join(", "),
+            f.dead_time,
+            f.nrmse,
+            f.aic,
+            errors.join(", ")
+        );
+    }
+    if let Some(best) = r.fits.first() {
+        println!("best: {} (least AIC); wrote {}", best.kind, out.display());
+    }
+}

@@ -208,6 +208,9 @@ fn tune_writes_a_run_that_the_core_reads_back() {
         (v["case"].as_u64(), v["preset"].as_str(), v["seed"].as_u64()),
         (Some(2), Some("default"), Some(4))
     );
+    // The paper's loop keeps the paper's unconstrained objective.
+    assert!(v["max_ms"].is_null());
+    assert_eq!(v["refused"], 0);
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary, v);
@@ -447,7 +450,7 @@ fn an_interrupted_tune_leaves_a_readable_episodes_csv() {
     assert!(text.ends_with('\n'), "the last row is complete");
     for (k, row) in rows.iter().enumerate() {
         assert_eq!(row[0].parse::<usize>().unwrap(), k);
-        assert_eq!(row.len(), 12);
+        assert_eq!(row.len(), 13);
     }
 }
 
@@ -530,6 +533,34 @@ fn every_command_runs_any_plant_from_one_loop_file() {
         let gap = tune["gap_to_optimum_pct"].as_f64().unwrap();
         assert!(gap <= 2.0, "{name}: {gap} % from the optimum");
         assert_eq!(tune["exported"], true, "{name}");
+        // Tuned under the default robustness constraint Ms ≤ 2, and scored
+        // against the optimum under it.
+        assert_eq!(tune["max_ms"], 2.0, "{name}");
+        for key in ["final", "optimum"] {
+            let ms = tune[key]["margins"]["max_sensitivity"].as_f64().unwrap();
+            assert!(ms <= 2.0 + 1e-3, "{name}: {key} Ms {ms}");
+        }
+        assert_eq!(tune["implemented_unstable_exact"], 0, "{name}");
+        // Refused proposals never ran: their episode ran admissible gains.
+        let csv = std::fs::read_to_string(run.join("episodes.csv")).unwrap();
+        let mut reader = csv::Reader::from_reader(csv.as_bytes());
+        let refused: Vec<csv::StringRecord> = reader
+            .records()
+            .map(Result::unwrap)
+            .filter(|r| &r[12] == "true")
+            .collect();
+        assert_eq!(
+            refused.len() as u64,
+            tune["refused"].as_u64().unwrap(),
+            "{name}"
+        );
+        assert!(!refused.is_empty(), "{name}");
+        assert!(
+            refused
+                .iter()
+                .all(|r| r[1] != r[4] || r[2] != r[5] || r[3] != r[6]),
+            "{name}"
+        );
 
         let table = run.join("gains.bin");
         let exported = json(&[
@@ -561,7 +592,10 @@ fn every_command_runs_any_plant_from_one_loop_file() {
 #[test]
 fn tune_does_not_export_unsafe_gains_without_force() {
     let dir = tempfile::tempdir().unwrap();
-    let file = example("fopdt");
+    // Without a robustness constraint a short run ends on unstable gains.
+    let file = dir.path().join("free.toml").to_str().unwrap().to_string();
+    let text = std::fs::read_to_string(example("fopdt")).unwrap();
+    std::fs::write(&file, format!("{text}\n[tuning]\nmax_ms = inf\n")).unwrap();
     let run = dir.path().join("short");
     let out = pidtune(&[
         "tune",

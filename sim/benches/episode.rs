@@ -41,7 +41,14 @@ fn map(c: &mut Criterion) {
     let mut group = c.benchmark_group("stability_map");
     group.sample_size(10);
     group.bench_function("case2_step_0.2_195075_points", |b| {
-        b.iter(|| black_box(StabilityMap::compute(&sim, Case::Two, &GridSpec::paper())));
+        b.iter(|| {
+            black_box(StabilityMap::compute(
+                &sim,
+                Case::Two,
+                &GridSpec::paper(),
+                &Default::default(),
+            ))
+        });
     });
     group.finish();
 }

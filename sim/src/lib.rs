@@ -54,7 +54,7 @@ pub use episode::{Episode, Metrics, STATE_LEN, STATE_SAMPLES};
 #[cfg(feature = "std")]
 pub use lanes::{F32x8, LaneOutcome};
 #[cfg(feature = "std")]
-pub use optimum::{Optimum, refine_optimum};
+pub use optimum::{Optimum, refine_optimum, refine_optimum_from};
 pub use paper::{PAPER_BASELINE, PAPER_BENCHMARK};
 #[cfg(feature = "std")]
 pub use paper::{PAPER_RANGES, gain_schedule, paper_baseline, paper_limits};

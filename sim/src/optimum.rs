@@ -1,7 +1,7 @@
 //! The global optimum within the ranges: the best grid point, refined by
 //! Nelder–Mead (argmin) on the episode's MSE.
 
-use crate::stability::GridSpec;
+use crate::stability::{ClosedLoop, GridSpec, Robustness};
 use crate::{Case, Simulator};
 use argmin::core::{CostFunction, Error, Executor};
 use argmin::solver::neldermead::NelderMead;
@@ -21,6 +21,10 @@ struct Problem {
     sim: RefCell<Simulator>,
     case: Case,
     grid: GridSpec,
+    robustness: Robustness,
+    closed_loop: ClosedLoop,
+    /// An admissible gain set that outside points are projected towards.
+    anchor: Gains,
 }
 
 impl Problem {
@@ -49,29 +53,68 @@ impl CostFunction for Problem {
     type Output = f64;
 
     fn cost(&self, p: &Self::Param) -> Result<f64, Error> {
-        Ok(f64::from(self.mse(self.gains(p))))
+        let gains = self.gains(p);
+        // Outside the constraint: the cost of the admissible point nearest
+        // it, times how far outside it is — continuous at the edge, where
+        // a constrained optimum lies, so the simplex can settle on it.
+        let excess = self.robustness.excess(&self.closed_loop, gains);
+        if excess > 1.0 {
+            let inside = self
+                .robustness
+                .project(&self.closed_loop, self.anchor, gains);
+            return Ok(f64::from(self.mse(inside)) * excess);
+        }
+        Ok(f64::from(self.mse(gains)))
     }
+}
+
+/// The best of [`refine_optimum`] from each of `starts` (e.g. a map's
+/// best grid points); `None` without a start. One start is the paper's
+/// reference; under a robustness constraint the optimum lies on its edge,
+/// where local searches from different grid points end at different
+/// points.
+pub fn refine_optimum_from(
+    sim: &Simulator,
+    case: Case,
+    grid: &GridSpec,
+    robustness: &Robustness,
+    starts: &[Gains],
+) -> Option<Optimum> {
+    starts
+        .iter()
+        .map(|&start| refine_optimum(sim, case, grid, robustness, start))
+        .min_by(|a, b| a.mse.total_cmp(&b.mse))
 }
 
 /// Refines `start` (e.g. the best grid point) to the local optimum of MSE
 /// within the grid's ranges; returns `start` itself if nothing better is
-/// found. The first simplex steps one grid step along each axis, towards
-/// the middle of its range.
+/// found, and only through gain sets `robustness` admits. The first simplex
+/// steps one grid step along each axis, towards the middle of its range.
 ///
 /// ```
-/// use sim::{Case, LoopSetup, Simulator, refine_optimum, stability::GridSpec};
+/// use sim::{Case, LoopSetup, Simulator, refine_optimum};
+/// use sim::stability::{GridSpec, Robustness};
 /// let sim = Simulator::new(LoopSetup::paper(Case::Two))?;
 /// let start = pid_core::Gains::new(3.0, 12.0, 4.0)?;
-/// let best = refine_optimum(&sim, Case::Two, &GridSpec::paper(), start);
+/// let best = refine_optimum(&sim, Case::Two, &GridSpec::paper(), &Robustness::default(), start);
 /// let mut check = sim.clone();
 /// assert!(best.mse <= check.unsupervised_outcome(start).mse());
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-pub fn refine_optimum(sim: &Simulator, case: Case, grid: &GridSpec, start: Gains) -> Optimum {
+pub fn refine_optimum(
+    sim: &Simulator,
+    case: Case,
+    grid: &GridSpec,
+    robustness: &Robustness,
+    start: Gains,
+) -> Optimum {
     let problem = Problem {
         sim: RefCell::new(sim.clone()),
         case,
         grid: *grid,
+        robustness: *robustness,
+        closed_loop: ClosedLoop::new(sim.discrete_model()),
+        anchor: start,
     };
     let start_mse = problem.mse(start);
     let x0: Vec<f64> = [start.kp(), start.ti(), start.td()]
@@ -102,7 +145,11 @@ pub fn refine_optimum(sim: &Simulator, case: Case, grid: &GridSpec, start: Gains
         .and_then(|result| {
             let problem = result.problem.problem.as_ref()?;
             let best = result.state.best_param.as_ref()?;
-            let gains = problem.gains(best);
+            let gains = problem.robustness.project(
+                &problem.closed_loop,
+                problem.anchor,
+                problem.gains(best),
+            );
             Some(Optimum {
                 gains,
                 mse: problem.mse(gains),

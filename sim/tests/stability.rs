@@ -53,7 +53,7 @@ fn zero_integral_cancels_the_unobservable_mode() {
 #[test]
 fn case_one_map_reproduces_the_paper_picture() {
     let sim = Simulator::new(LoopSetup::paper(Case::One)).unwrap();
-    let map = StabilityMap::compute(&sim, Case::One, &GridSpec::paper());
+    let map = StabilityMap::compute(&sim, Case::One, &GridSpec::paper(), &Default::default());
     assert_eq!(map.points.len(), 3825);
     let summary = map.summary().unwrap();
     // The reference counts of docs/REPRODUCTION.md's maps, exactly.
@@ -67,7 +67,13 @@ fn case_one_map_reproduces_the_paper_picture() {
 
     // The optimum lies inside the stable region: it and all its grid
     // neighbours are stable by both criteria.
-    let optimum = refine_optimum(&sim, Case::One, &GridSpec::paper(), best.gains);
+    let optimum = refine_optimum(
+        &sim,
+        Case::One,
+        &GridSpec::paper(),
+        &Default::default(),
+        best.gains,
+    );
     assert!(optimum.mse <= best.mse);
     let lp = ClosedLoop::new(sim.discrete_model());
     let rho = lp.spectral_radius(optimum.gains);

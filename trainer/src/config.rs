@@ -9,6 +9,7 @@ use crate::ddpg::Hyperparameters;
 use crate::error::{Error, Result};
 use crate::loop_file::{
     BaselineKeys, LoopDefinition, LoopFile, LoopKeys, PlantSpec, RangesKeys, SupervisorKeys,
+    TuningKeys,
 };
 use serde::{Deserialize, Serialize};
 use sim::Case;
@@ -63,6 +64,9 @@ pub struct TrainConfig {
     /// `[supervisor]`.
     #[serde(default)]
     pub supervisor: SupervisorKeys,
+    /// `[tuning]`: the robustness constraint.
+    #[serde(default)]
+    pub tuning: TuningKeys,
 }
 
 /// `case = 1 | 2` in TOML and JSON.
@@ -142,6 +146,7 @@ impl TrainConfig {
             baseline: None,
             ranges: None,
             supervisor: SupervisorKeys::default(),
+            tuning: TuningKeys::default(),
         })
     }
 
@@ -192,6 +197,7 @@ impl TrainConfig {
             baseline: self.baseline,
             ranges: self.ranges,
             supervisor: self.supervisor.clone(),
+            tuning: self.tuning,
             plant_gain: None,
         }
     }
@@ -350,9 +356,19 @@ mod tests {
                 .contains("loop.sample_time")
         );
         assert!(err("case = 3\n").contains("case"));
+        assert!(err("[tuning]\nmax_ms = 0.5\n").contains("tuning.max_ms"));
+        assert!(err("[tuning]\nmin_phase_margin = 200.0\n").contains("tuning.min_phase_margin"));
         assert!(err("[agent]\nbatch = \"many\"\n").contains("agent.batch"));
         assert!(err("this is not toml").contains("config"));
-        assert!(err("[baseline]\nkp = 9.0\nti = 3.0\ntd = 1.0\n").contains("unstable"));
+        // An unstable given baseline: every command can look at it, tune refuses it.
+        let unstable = TrainConfig::from_file(
+            file("[baseline]\nkp = 9.0\nti = 3.0\ntd = 1.0\n").path(),
+            "default",
+            Case::Two,
+        )
+        .unwrap();
+        let refused = crate::app::tune::check_trainable(&unstable.loop_definition().unwrap());
+        assert!(refused.unwrap_err().to_string().contains("unstable"));
         let missing =
             TrainConfig::from_file(Path::new("/nonexistent/x.toml"), "default", Case::Two)
                 .unwrap_err()

@@ -11,7 +11,7 @@
 use crate::error::{Error, Result};
 use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
 use serde::{Deserialize, Serialize};
-use sim::stability::{ClosedLoop, GridSpec};
+use sim::stability::{ClosedLoop, GridSpec, Robustness};
 use sim::{
     Benchmark, Case, Derivation, Direction, LoopSetup, PlantModel, Reduction, Simulator, StepTest,
     derive_baseline,
@@ -191,6 +191,27 @@ pub struct SupervisorKeys {
     pub lambda: Option<f32>,
 }
 
+/// `[tuning]`: the robustness every gain set a tuner runs must have.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TuningKeys {
+    /// Largest maximum sensitivity `Ms` (`inf`: none).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_ms: Option<f64>,
+    /// Least phase margin (degrees).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_phase_margin: Option<f64>,
+    /// Least gain margin (dB).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min_gain_margin: Option<f64>,
+}
+
+/// `Ms` bound of a loop with `[plant]` when `[tuning] max_ms` is not given:
+/// `Ms ≤ 2` guarantees a gain margin of at least 6 dB and a phase margin of
+/// at least 29°, the classical robustness bound; the MSE optimum alone has
+/// `Ms` near 4 on typical loops (docs/LOOP.md).
+pub const DEFAULT_MAX_MS: f64 = 2.0;
+
 /// Every table of a loop file.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct LoopFile {
@@ -204,6 +225,8 @@ pub struct LoopFile {
     pub ranges: Option<RangesKeys>,
     /// `[supervisor]`.
     pub supervisor: SupervisorKeys,
+    /// `[tuning]`.
+    pub tuning: TuningKeys,
     /// A command-line override of the plant's low-frequency gain
     /// ([`PlantModel::with_gain`]).
     pub plant_gain: Option<f64>,
@@ -258,6 +281,9 @@ pub struct LoopDefinition {
     pub ranges: ParamRanges,
     /// The map's and the optimum's grid.
     pub grid: GridSpec,
+    /// What every gain set a tuner runs must meet; inactive for the paper's
+    /// loop unless `[tuning]` asks.
+    pub robustness: Robustness,
     /// Where the baseline came from.
     pub baseline_origin: BaselineOrigin,
     /// Spectral radius of the baseline's sampled closed loop.
@@ -532,30 +558,56 @@ impl LoopFile {
             (None, None) => {}
         }
         let mut sim = Simulator::new(setup.clone())?;
+        // A baseline unstable on the model, or with an overflowing episode,
+        // is still a loop to simulate and map; `tune` refuses it
+        // (`app::tune::check_trainable`).
         let spectral_radius = ClosedLoop::new(sim.discrete_model()).spectral_radius(setup.baseline);
-        if spectral_radius >= 1.0 {
-            return Err(Error::invalid(format!(
-                "the baseline [{}, {}, {}] is unstable on the model (spectral radius {spectral_radius:.4})",
-                setup.baseline.kp(),
-                setup.baseline.ti(),
-                setup.baseline.td()
-            )));
-        }
         let baseline_mse = sim.unsupervised_outcome(setup.baseline).mse();
-        if !baseline_mse.is_finite() {
-            return Err(Error::invalid(
-                "the baseline's episode cost overflows: the setpoint or the plant gain is too large",
-            ));
-        }
+        let robustness = self.robustness(paper)?;
         Ok(LoopDefinition {
             paper,
             case,
             setup,
             ranges,
             grid,
+            robustness,
             baseline_origin,
             baseline_spectral_radius: spectral_radius,
             baseline_mse,
+        })
+    }
+
+    fn robustness(&self, paper: bool) -> Result<Robustness> {
+        let t = &self.tuning;
+        let max_ms = match t.max_ms {
+            Some(v) if v.is_infinite() && v > 0.0 => None,
+            Some(v) if v.is_finite() && v > 1.0 => Some(v),
+            Some(_) => {
+                return Err(Error::invalid(
+                    "key 'tuning.max_ms' must be > 1 (or inf for none)",
+                ));
+            }
+            None if paper => None,
+            None => Some(DEFAULT_MAX_MS),
+        };
+        if t.min_phase_margin
+            .is_some_and(|v| !(v.is_finite() && (0.0..180.0).contains(&v)))
+        {
+            return Err(Error::invalid(
+                "key 'tuning.min_phase_margin' must lie in [0, 180) degrees",
+            ));
+        }
+        if t.min_gain_margin
+            .is_some_and(|v| !(v.is_finite() && v >= 0.0))
+        {
+            return Err(Error::invalid(
+                "key 'tuning.min_gain_margin' must be ≥ 0 dB",
+            ));
+        }
+        Ok(Robustness {
+            max_ms,
+            min_phase_margin_deg: t.min_phase_margin,
+            min_gain_margin_db: t.min_gain_margin,
         })
     }
 

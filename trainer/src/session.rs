@@ -5,10 +5,10 @@
 use crate::error::{Error, Result};
 use crate::loop_file::LoopDefinition;
 use crate::runner::{EpisodeRunner, SimulatedLoop};
-use crate::tuner::Tuner;
+use crate::tuner::{Proposal, Tuner};
 use pid_core::Gains;
 use serde::Serialize;
-use sim::stability::{ClosedLoop, Scratch, heuristic_unstable};
+use sim::stability::{ClosedLoop, Robustness, Scratch, heuristic_unstable};
 use sim::{Episode, Simulator};
 use std::time::Instant;
 
@@ -39,6 +39,10 @@ pub struct EpisodeRow {
     pub switch_sample: Option<u32>,
     /// The tuner's exploration ([`crate::tuner::Proposal::exploration`]).
     pub noise_std: f64,
+    /// The explored gains were refused before they ran (outside the loop's
+    /// robustness constraint): the episode ran their projection onto it,
+    /// the implemented gains.
+    pub refused: bool,
 }
 
 /// The outcome of a run.
@@ -54,7 +58,7 @@ pub struct Training {
     pub final_mse: f32,
     /// Spectral radius of the final gains' sampled closed loop.
     pub final_spectral_radius: f64,
-    /// The episode of highest reward: its explored gains and MSE.
+    /// The episode of highest reward: the gains it ran and its MSE.
     pub best: (Gains, f32),
     /// The episode of lowest reward, simulated again.
     pub worst_episode: Episode,
@@ -68,6 +72,10 @@ pub struct Training {
     pub implemented_unstable_heuristic: usize,
     /// ... and by the spectral radius.
     pub implemented_unstable_exact: usize,
+    /// Proposals refused before they ran (robustness constraint).
+    pub refused: usize,
+    /// Whether the final gains meet the robustness constraint.
+    pub final_robust: bool,
     /// Wall time of the training loop.
     pub wall_s: f64,
 }
@@ -83,10 +91,17 @@ pub struct Session<R, T> {
     model: Simulator,
     closed_loop: ClosedLoop,
     scratch: Scratch,
+    robustness: Robustness,
+    /// Where refused proposals are projected from: the baseline in the
+    /// case's parameterisation (Case 1's `τD = 2τI/3`), its `Kp` lowered
+    /// until admissible, so that projections stay gains the tuner could
+    /// propose; the baseline itself when no such point is admissible.
+    anchor: Gains,
     baseline_mse: f32,
     rows: Vec<EpisodeRow>,
     unstable_heuristic: usize,
     unstable_exact: usize,
+    refused: usize,
     started: Instant,
 }
 
@@ -97,16 +112,29 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// [`Error::Setup`].
     pub fn new(definition: &LoopDefinition, runner: R, tuner: T) -> Result<Self> {
         let model = definition.simulator()?;
+        let closed_loop = ClosedLoop::new(model.discrete_model());
+        let b = definition.setup.baseline;
+        // Lower Kp until the case's version of the baseline is admissible.
+        let anchor = (0..12)
+            .filter_map(|k| {
+                let kp = b.kp() * 0.7f32.powi(k);
+                definition.case.gains(kp, b.ti(), b.td()).ok()
+            })
+            .find(|&g| definition.robustness.admits(&closed_loop, g))
+            .unwrap_or(b);
         Ok(Self {
-            closed_loop: ClosedLoop::new(model.discrete_model()),
+            anchor,
+            closed_loop,
             model,
             runner,
             tuner,
             scratch: Scratch::default(),
+            robustness: definition.robustness,
             baseline_mse: definition.baseline_mse,
             rows: Vec::new(),
             unstable_heuristic: 0,
             unstable_exact: 0,
+            refused: 0,
             started: Instant::now(),
         })
     }
@@ -117,12 +145,80 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// The runner or the tuner failed; nothing of this episode is recorded.
     pub fn episode(&mut self) -> Result<&EpisodeRow> {
         let proposal = self.tuner.propose()?;
+        let excess = self.robustness.excess(&self.closed_loop, proposal.gains);
+        if excess > 1.0 {
+            return self.refuse(proposal, excess);
+        }
         let episode = self.runner.run_episode(proposal.gains)?;
         let reward = self.tuner.observe(&episode)?;
-        let record = episode.record;
+        self.account(&episode);
+        let (record, implemented) = (episode.record, episode.implemented);
+        let gains = proposal.gains;
+        self.rows.push(EpisodeRow {
+            episode: self.rows.len(),
+            explored_kp: gains.kp(),
+            explored_ti: gains.ti(),
+            explored_td: gains.td(),
+            implemented_kp: implemented.kp(),
+            implemented_ti: implemented.ti(),
+            implemented_td: implemented.td(),
+            reward,
+            mse: record.running_reward,
+            switched: record.switched_at.is_some(),
+            switch_sample: record.switched_at,
+            noise_std: proposal.exploration,
+            refused: false,
+        });
+        self.last_row()
+    }
+
+    /// A proposal outside the robustness constraint: its gains never run.
+    /// The episode runs the admissible gain set nearest it on the segment
+    /// from the baseline ([`Session::project`]) instead, and the tuner
+    /// learns that episode's cost times how far the proposal was outside
+    /// ([`Robustness::excess`]): continuous at the constraint's edge, and
+    /// rising beyond it, so that the tuner is led back rather than walled
+    /// off.
+    fn refuse(&mut self, proposal: Proposal, excess: f64) -> Result<&EpisodeRow> {
+        self.refused += 1;
+        let gains = proposal.gains;
+        let projected = self.project(gains);
+        let episode = self.runner.run_episode(projected)?;
+        let penalty = episode.record.running_reward * excess as f32;
+        let reward = self.tuner.refused(penalty, &episode)?;
+        self.account(&episode);
+        let implemented = episode.implemented;
+        self.rows.push(EpisodeRow {
+            episode: self.rows.len(),
+            explored_kp: gains.kp(),
+            explored_ti: gains.ti(),
+            explored_td: gains.td(),
+            implemented_kp: implemented.kp(),
+            implemented_ti: implemented.ti(),
+            implemented_td: implemented.td(),
+            reward,
+            mse: episode.record.running_reward,
+            switched: episode.record.switched_at.is_some(),
+            switch_sample: episode.record.switched_at,
+            noise_std: proposal.exploration,
+            refused: true,
+        });
+        self.last_row()
+    }
+
+    /// The admissible gain set nearest `gains` on the segment from the
+    /// anchor ([`Robustness::project`]).
+    fn project(&self, gains: Gains) -> Gains {
+        self.robustness
+            .project(&self.closed_loop, self.anchor, gains)
+    }
+
+    /// Counts the episode's implemented gains if they are unstable, by the
+    /// paper's rule and by the spectral radius.
+    fn account(&mut self, episode: &Episode) {
         let implemented = episode.implemented;
         // An episode the supervisor did not switch is its gains' own episode.
-        let (mse, peak) = if record.switched_at.is_none() {
+        let (mse, peak) = if episode.record.switched_at.is_none() {
             (episode.metrics.mse, episode.metrics.peak(episode.setpoint))
         } else {
             let own = self.model.unsupervised_outcome(implemented);
@@ -138,21 +234,9 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             self.closed_loop
                 .is_unstable_with(implemented, &mut self.scratch),
         );
-        let gains = proposal.gains;
-        self.rows.push(EpisodeRow {
-            episode: self.rows.len(),
-            explored_kp: gains.kp(),
-            explored_ti: gains.ti(),
-            explored_td: gains.td(),
-            implemented_kp: implemented.kp(),
-            implemented_ti: implemented.ti(),
-            implemented_td: implemented.td(),
-            reward,
-            mse: record.running_reward,
-            switched: record.switched_at.is_some(),
-            switch_sample: record.switched_at,
-            noise_std: proposal.exploration,
-        });
+    }
+
+    fn last_row(&self) -> Result<&EpisodeRow> {
         self.rows
             .last()
             .ok_or_else(|| Error::invalid("no episode recorded"))
@@ -177,17 +261,26 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// No episode ran, or the tuner has diverged.
     pub fn finish(mut self) -> Result<Training> {
         let wall_s = self.started.elapsed().as_secs_f64();
-        let final_gains = self.tuner.deploy()?;
+        // Never adopted outside the constraint: the deployed gains are the
+        // tuner's, projected like every refused proposal.
+        let final_gains = self.project(self.tuner.deploy()?);
         let final_episode = self.model.episode(final_gains);
         let final_mse = self.model.unsupervised_outcome(final_gains).mse();
         let by_reward = |a: &&EpisodeRow, b: &&EpisodeRow| a.reward.total_cmp(&b.reward);
-        let explored = |r: &EpisodeRow| Gains::new(r.explored_kp, r.explored_ti, r.explored_td);
+        // The gains an episode ran: a refused proposal's projection.
+        let ran = |r: &EpisodeRow| {
+            if r.refused {
+                Gains::new(r.implemented_kp, r.implemented_ti, r.implemented_td)
+            } else {
+                Gains::new(r.explored_kp, r.explored_ti, r.explored_td)
+            }
+        };
         let none = || Error::invalid("no episode ran");
         let best = self.rows.iter().max_by(by_reward).ok_or_else(none)?;
         let worst = self.rows.iter().min_by(by_reward).ok_or_else(none)?;
         let last = self.rows.last().ok_or_else(none)?;
-        let best = (explored(best)?, best.mse);
-        let (worst, last) = (explored(worst)?, explored(last)?);
+        let best = (ran(best)?, best.mse);
+        let (worst, last) = (ran(worst)?, ran(last)?);
         let worst_episode = self.model.episode(worst);
         let last_episode = self.model.episode(last);
         Ok(Training {
@@ -203,6 +296,8 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             baseline_mse: self.baseline_mse,
             implemented_unstable_heuristic: self.unstable_heuristic,
             implemented_unstable_exact: self.unstable_exact,
+            refused: self.refused,
+            final_robust: self.robustness.admits(&self.closed_loop, final_gains),
             wall_s,
         })
     }

@@ -1,6 +1,6 @@
 //! Stability maps over a grid of the tuning ranges, computed in parallel.
 
-use super::{ClosedLoop, Scratch, heuristic_unstable};
+use super::{ClosedLoop, Robustness, Scratch, heuristic_unstable};
 use crate::{Case, F32x8, LaneOutcome, Simulator};
 use pid_core::{Gains, Lane, ParamRanges};
 use rayon::prelude::*;
@@ -85,6 +85,8 @@ pub struct PointResult {
     pub heuristic_unstable: bool,
     /// Unstable by the spectral radius (≥ 1).
     pub exact_unstable: bool,
+    /// Outside the map's robustness constraint (unstable included).
+    pub violates_robustness: bool,
 }
 
 /// The fractions and the best point of a map.
@@ -94,7 +96,9 @@ pub struct MapSummary {
     pub heuristic_unstable_fraction: f64,
     /// Fraction of points unstable by the spectral radius.
     pub exact_unstable_fraction: f64,
-    /// The point of least MSE.
+    /// Fraction of points outside the robustness constraint.
+    pub robustness_violation_fraction: f64,
+    /// The point of least MSE that meets the robustness constraint.
     pub grid_best: PointResult,
 }
 
@@ -107,6 +111,8 @@ pub struct StabilityMap {
     pub grid: GridSpec,
     /// The cost bound of the paper's rule (the loop's `R_bmk`).
     pub threshold: f32,
+    /// The robustness constraint the points were checked against.
+    pub robustness: Robustness,
     /// One result per grid point, in the order of [`GridSpec::points`].
     pub points: Vec<PointResult>,
 }
@@ -114,8 +120,9 @@ pub struct StabilityMap {
 impl StabilityMap {
     /// Runs every grid point's episode (supervisor off, `sim`'s limits) and
     /// the exact test, in parallel on rayon's pool. The paper's rule uses
-    /// `sim`'s `R_bmk` as its cost bound.
-    pub fn compute(sim: &Simulator, case: Case, grid: &GridSpec) -> Self {
+    /// `sim`'s `R_bmk` as its cost bound; each point is checked against
+    /// `robustness` (nothing to check when it is inactive).
+    pub fn compute(sim: &Simulator, case: Case, grid: &GridSpec, robustness: &Robustness) -> Self {
         let closed_loop = ClosedLoop::new(sim.discrete_model());
         let setpoint = sim.setup().test.setpoint;
         let threshold = sim.benchmark_mse();
@@ -153,6 +160,8 @@ impl StabilityMap {
                                 threshold,
                             ),
                             exact_unstable: closed_loop.is_unstable_with(gains, scratch),
+                            violates_robustness: robustness.is_active()
+                                && !robustness.admits(&closed_loop, gains),
                         })
                         .collect::<Vec<_>>()
                 },
@@ -163,12 +172,27 @@ impl StabilityMap {
             case,
             grid: *grid,
             threshold,
+            robustness: *robustness,
             points,
         }
     }
 
-    /// Fractions of unstable points and the best point; `None` for an
-    /// empty map.
+    /// The `k` points of least MSE that meet the robustness constraint,
+    /// best first: starts for the optimum's refinement.
+    pub fn best_points(&self, k: usize) -> Vec<PointResult> {
+        let mut admitted: Vec<PointResult> = self
+            .points
+            .iter()
+            .filter(|p| p.mse.is_finite() && !p.violates_robustness)
+            .copied()
+            .collect();
+        admitted.sort_by(|a, b| a.mse.total_cmp(&b.mse));
+        admitted.truncate(k);
+        admitted
+    }
+
+    /// Fractions of unstable points and the best point; `None` for a map
+    /// with no point that meets the robustness constraint.
     pub fn summary(&self) -> Option<MapSummary> {
         let total = self.points.len() as f64;
         let count = |f: fn(&PointResult) -> bool| {
@@ -177,11 +201,12 @@ impl StabilityMap {
         let grid_best = *self
             .points
             .iter()
-            .filter(|p| p.mse.is_finite())
+            .filter(|p| p.mse.is_finite() && !p.violates_robustness)
             .min_by(|a, b| a.mse.total_cmp(&b.mse))?;
         Some(MapSummary {
             heuristic_unstable_fraction: count(|p| p.heuristic_unstable),
             exact_unstable_fraction: count(|p| p.exact_unstable),
+            robustness_violation_fraction: count(|p| p.violates_robustness),
             grid_best,
         })
     }

@@ -12,6 +12,9 @@ use pid_core::Gains;
 
 /// Points of the logarithmic frequency grid the search starts from.
 const GRID: usize = 4000;
+/// Points of the grid [`Robustness::admits`] checks on: the maps check
+/// every grid point, and the peak is refined between grid points anyway.
+const COARSE_GRID: usize = 400;
 /// Lowest frequency of the grid, as a fraction of the Nyquist frequency.
 const LOWEST: f64 = 1e-6;
 
@@ -43,6 +46,116 @@ impl Margins {
     /// The gain margin in dB.
     pub fn gain_margin_db(&self) -> Option<f64> {
         self.gain_margin.map(|g| 20.0 * g.log10())
+    }
+}
+
+/// A robustness constraint on the gains a tuner may run: any of a largest
+/// `Ms`, a least phase margin and a least gain margin. A gain set whose
+/// sampled loop is unstable never satisfies it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Robustness {
+    /// Largest maximum sensitivity.
+    pub max_ms: Option<f64>,
+    /// Least phase margin (degrees).
+    pub min_phase_margin_deg: Option<f64>,
+    /// Least gain margin (dB).
+    pub min_gain_margin_db: Option<f64>,
+}
+
+impl Robustness {
+    /// Whether the constraint asks for anything.
+    pub fn is_active(&self) -> bool {
+        self.max_ms.is_some()
+            || self.min_phase_margin_deg.is_some()
+            || self.min_gain_margin_db.is_some()
+    }
+
+    /// Whether `gains` satisfy the constraint on `closed_loop`: stable, and
+    /// every bound met (a margin the loop does not have — no crossover — is
+    /// met).
+    ///
+    /// ```
+    /// use sim::stability::{ClosedLoop, Robustness};
+    /// let lp = ClosedLoop::new(&sim::PlantModel::paper().discretize(1.0)?);
+    /// let ms2 = Robustness { max_ms: Some(2.0), ..Robustness::default() };
+    /// assert!(!ms2.admits(&lp, sim::paper_baseline())); // Ms ≈ 11
+    /// assert!(ms2.admits(&lp, pid_core::Gains::new(1.0, 12.0, 3.0)?));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn admits(&self, closed_loop: &ClosedLoop, gains: Gains) -> bool {
+        self.excess(closed_loop, gains) <= 1.0
+    }
+
+    /// How far `gains` are outside the constraint, as a ratio that is at
+    /// most 1 inside it: the largest of `Ms/max_ms`, `min_pm/PM` and the
+    /// gain-margin shortfall as a factor; an unstable loop scores
+    /// `2 + 10 (ρ − 1)`, beyond any stable one the bounds refuse by little.
+    /// A tuner refused a proposal learns more from how far it was off than
+    /// from a flat penalty.
+    pub fn excess(&self, closed_loop: &ClosedLoop, gains: Gains) -> f64 {
+        if !self.is_active() {
+            return 0.0;
+        }
+        let rho = closed_loop.spectral_radius(gains);
+        // NaN (a degenerate polynomial) counts as unstable.
+        if rho.is_nan() || rho >= 1.0 {
+            return 2.0 + 10.0 * (rho - 1.0).min(10.0);
+        }
+        let m = closed_loop.margins_on(gains, COARSE_GRID);
+        let ms = self.max_ms.map_or(0.0, |limit| m.max_sensitivity / limit);
+        let pm = self.min_phase_margin_deg.map_or(0.0, |limit| {
+            m.phase_margin_deg
+                .map_or(0.0, |pm| if pm > 0.0 { limit / pm } else { 2.0 })
+        });
+        let gm = self.min_gain_margin_db.map_or(0.0, |limit| {
+            m.gain_margin_db()
+                .map_or(0.0, |gm| 10f64.powf((limit - gm) / 20.0))
+        });
+        ms.max(pm).max(gm).min(2.0)
+    }
+}
+
+impl Robustness {
+    /// The admissible gain set nearest `gains` on the segment from `anchor`
+    /// (an admissible one), by bisection on the segment; `anchor` when it is
+    /// not admissible either.
+    ///
+    /// ```
+    /// use sim::stability::{ClosedLoop, Robustness};
+    /// use pid_core::Gains;
+    /// let lp = ClosedLoop::new(&sim::PlantModel::paper().discretize(1.0)?);
+    /// let ms2 = Robustness { max_ms: Some(2.0), ..Robustness::default() };
+    /// let safe = Gains::new(1.0, 12.0, 3.0)?;
+    /// let p = ms2.project(&lp, safe, sim::paper_baseline());
+    /// assert!(ms2.admits(&lp, p) && p.kp() > safe.kp());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn project(&self, closed_loop: &ClosedLoop, anchor: Gains, gains: Gains) -> Gains {
+        let at = |t: f32| {
+            Gains::new(
+                anchor.kp() + t * (gains.kp() - anchor.kp()),
+                anchor.ti() + t * (gains.ti() - anchor.ti()),
+                anchor.td() + t * (gains.td() - anchor.td()),
+            )
+            .unwrap_or(anchor)
+        };
+        if self.admits(closed_loop, gains) || !self.admits(closed_loop, anchor) {
+            return if self.admits(closed_loop, gains) {
+                gains
+            } else {
+                anchor
+            };
+        }
+        let (mut inside, mut outside) = (0.0f32, 1.0f32);
+        for _ in 0..12 {
+            let mid = 0.5 * (inside + outside);
+            if self.admits(closed_loop, at(mid)) {
+                inside = mid;
+            } else {
+                outside = mid;
+            }
+        }
+        at(inside)
     }
 }
 
@@ -93,9 +206,14 @@ impl ClosedLoop {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn margins(&self, gains: Gains) -> Margins {
+        self.margins_on(gains, GRID)
+    }
+
+    /// [`ClosedLoop::margins`] from a grid of `points` frequencies.
+    fn margins_on(&self, gains: Gains, points: usize) -> Margins {
         let nyquist = std::f64::consts::PI / self.sample_time;
-        let omegas: Vec<f64> = (0..GRID)
-            .map(|i| nyquist * LOWEST.powf(1.0 - i as f64 / (GRID - 1) as f64))
+        let omegas: Vec<f64> = (0..points)
+            .map(|i| nyquist * LOWEST.powf(1.0 - i as f64 / (points - 1) as f64))
             .collect();
         let response = |w: f64| self.loop_response(gains, w);
         let values: Vec<Complex<f64>> = omegas.iter().map(|&w| response(w)).collect();
@@ -138,7 +256,7 @@ impl ClosedLoop {
             if s > best.1 { (i, s) } else { best }
         });
         let low = omegas[peak_at.saturating_sub(1)];
-        let high = omegas[(peak_at + 1).min(GRID - 1)];
+        let high = omegas[(peak_at + 1).min(points - 1)];
         let peak = golden_max(low, high, sensitivity);
         Margins {
             gain_margin: phase_crossover.map(|(_, magnitude)| 1.0 / magnitude),

@@ -17,7 +17,7 @@ mod map;
 mod margins;
 
 pub use map::{GridSpec, MapSummary, PointResult, StabilityMap};
-pub use margins::Margins;
+pub use margins::{Margins, Robustness};
 
 use crate::DiscreteModel;
 use nalgebra::DMatrix;

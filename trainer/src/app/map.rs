@@ -8,7 +8,6 @@ use crate::loop_file::LoopDefinition;
 use crate::plot::{MapFigure, map_figure};
 use plotters::style::RGBColor;
 use serde::Serialize;
-use sim::refine_optimum;
 use sim::stability::{ClosedLoop, GridSpec, StabilityMap};
 use std::path::Path;
 use std::time::Instant;
@@ -28,6 +27,10 @@ pub struct MapReport {
     pub heuristic_unstable_fraction: f64,
     /// Fraction unstable by the spectral radius.
     pub exact_unstable_fraction: f64,
+    /// `Ms` bound of the robustness constraint, if any.
+    pub max_ms: Option<f64>,
+    /// Fraction outside the robustness constraint (unstable included).
+    pub robustness_violation_fraction: f64,
     /// The grid point of least MSE.
     pub grid_best: ScoredGains,
     /// It, refined.
@@ -53,6 +56,7 @@ struct Row {
     peak: f32,
     heuristic_unstable: bool,
     exact_unstable: bool,
+    violates_robustness: bool,
 }
 
 /// Maps `definition` on `grid` (its own grid unless given), writes
@@ -66,13 +70,15 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
     let case = definition.case;
     let sim = definition.unsupervised().simulator()?;
     let started = Instant::now();
-    let map = StabilityMap::compute(&sim, case, &grid);
+    let map = StabilityMap::compute(&sim, case, &grid, &definition.robustness);
     let wall_s = started.elapsed().as_secs_f64();
-    let summary = map
-        .summary()
-        .ok_or_else(|| Error::invalid("the grid is empty"))?;
+    let summary = map.summary().ok_or_else(|| {
+        Error::invalid(
+            "no grid point meets the robustness constraint ([tuning]): widen [ranges] or relax it",
+        )
+    })?;
     let started = Instant::now();
-    let optimum = refine_optimum(&sim, case, &grid, summary.grid_best.gains);
+    let optimum = super::optimum(&sim, definition, &map)?;
     let optimum_wall_s = started.elapsed().as_secs_f64();
     let closed_loop = ClosedLoop::new(sim.discrete_model());
     let baseline = definition.setup.baseline;
@@ -83,6 +89,8 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
         heuristic_threshold: sim.benchmark_mse(),
         heuristic_unstable_fraction: summary.heuristic_unstable_fraction,
         exact_unstable_fraction: summary.exact_unstable_fraction,
+        max_ms: definition.robustness.max_ms,
+        robustness_violation_fraction: summary.robustness_violation_fraction,
         grid_best: ScoredGains::rated(summary.grid_best.gains, summary.grid_best.mse, &closed_loop),
         optimum: ScoredGains::rated(optimum.gains, optimum.mse, &closed_loop),
         optimum_spectral_radius: closed_loop.spectral_radius(optimum.gains),
@@ -150,6 +158,7 @@ fn write_csv(map: &StabilityMap, path: &Path) -> Result<()> {
                 peak: p.peak,
                 heuristic_unstable: p.heuristic_unstable,
                 exact_unstable: p.exact_unstable,
+                violates_robustness: p.violates_robustness,
             })
             .map_err(fail)?;
         }

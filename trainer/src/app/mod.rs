@@ -13,4 +13,4 @@ pub mod table;
 pub mod tune;
 
 pub use output::{atomically, create_dir, new_run_dir, write_file};
-pub use reference::Reference;
+pub use reference::{Reference, optimum};

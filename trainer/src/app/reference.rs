@@ -4,7 +4,7 @@
 use crate::error::Result;
 use crate::loop_file::LoopDefinition;
 use sim::stability::{ClosedLoop, StabilityMap};
-use sim::{Optimum, refine_optimum};
+use sim::{Optimum, refine_optimum_from};
 
 /// The stability map and the optimum of a loop (supervisor off).
 #[derive(Clone, Debug)]
@@ -17,6 +17,40 @@ pub struct Reference {
     pub closed_loop: ClosedLoop,
 }
 
+/// Grid points the optimum is refined from: one for an unconstrained loop
+/// (the paper's reference), the best few under a robustness constraint.
+const STARTS_UNDER_CONSTRAINT: usize = 5;
+
+/// The optimum of `definition` within its ranges and constraint, refined
+/// from the best of `map`'s points.
+///
+/// # Errors
+/// No grid point meets the constraint.
+pub fn optimum(
+    sim: &sim::Simulator,
+    definition: &LoopDefinition,
+    map: &StabilityMap,
+) -> Result<Optimum> {
+    let starts = if definition.robustness.is_active() {
+        STARTS_UNDER_CONSTRAINT
+    } else {
+        1
+    };
+    let starts: Vec<_> = map.best_points(starts).iter().map(|p| p.gains).collect();
+    refine_optimum_from(
+        sim,
+        definition.case,
+        &map.grid,
+        &definition.robustness,
+        &starts,
+    )
+    .ok_or_else(|| {
+        crate::Error::invalid(
+            "no grid point meets the robustness constraint ([tuning]): widen [ranges] or relax it",
+        )
+    })
+}
+
 impl Reference {
     /// Maps `definition`'s grid and refines its best point.
     ///
@@ -24,12 +58,13 @@ impl Reference {
     /// [`crate::Error::Setup`], or an empty grid.
     pub fn new(definition: &LoopDefinition) -> Result<Self> {
         let sim = definition.unsupervised().simulator()?;
-        let map = StabilityMap::compute(&sim, definition.case, &definition.grid);
-        let best = map
-            .summary()
-            .ok_or_else(|| crate::Error::invalid("the stability map's grid is empty"))?
-            .grid_best;
-        let optimum = refine_optimum(&sim, definition.case, &definition.grid, best.gains);
+        let map = StabilityMap::compute(
+            &sim,
+            definition.case,
+            &definition.grid,
+            &definition.robustness,
+        );
+        let optimum = optimum(&sim, definition, &map)?;
         Ok(Self {
             map,
             optimum,

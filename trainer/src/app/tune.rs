@@ -45,7 +45,7 @@ pub struct Summary {
     pub exported: bool,
     /// Why not, when not.
     pub not_exported: Option<String>,
-    /// The episode of highest reward.
+    /// The episode of highest reward: the gains it ran.
     pub best: ScoredGains,
     /// The optimum within the ranges under the same settings.
     pub optimum: ScoredGains,
@@ -53,6 +53,12 @@ pub struct Summary {
     pub gap_to_optimum_pct: f64,
     /// Episodes the supervisor switched.
     pub switches: usize,
+    /// Proposals refused before they ran (outside `[tuning]`'s robustness
+    /// constraint): never run, never adopted; their episodes ran their
+    /// projection onto the constraint.
+    pub refused: usize,
+    /// The robustness constraint's `Ms` bound, if any.
+    pub max_ms: Option<f64>,
     /// Episodes whose implemented gains are unstable by the paper's rule.
     pub implemented_unstable_heuristic: usize,
     /// ... by the spectral radius.
@@ -232,7 +238,9 @@ pub fn train_simulated(
 
 /// Whether a run's final gains may be written as a gain table.
 fn export_refusal(t: &Training) -> Option<String> {
-    if t.final_spectral_radius >= 1.0 {
+    if !t.final_robust && t.final_spectral_radius < 1.0 {
+        Some("the final gains violate the robustness constraint ([tuning])".into())
+    } else if t.final_spectral_radius >= 1.0 {
         Some(format!(
             "the final gains are unstable on the model (spectral radius {:.4})",
             t.final_spectral_radius
@@ -331,6 +339,8 @@ pub fn summarise(
         optimum: ScoredGains::rated(optimum.gains, optimum.mse, &reference.closed_loop),
         gap_to_optimum_pct: 100.0 * (f64::from(t.final_mse) / f64::from(optimum.mse) - 1.0),
         switches: t.rows.iter().filter(|r| r.switched).count(),
+        refused: t.refused,
+        max_ms: definition.robustness.max_ms,
         implemented_unstable_heuristic: t.implemented_unstable_heuristic,
         implemented_unstable_exact: t.implemented_unstable_exact,
         min_reward: -t.rows.iter().map(|r| f64::from(r.mse)).fold(0.0, f64::max),

@@ -14,6 +14,8 @@ const BOTH: RGBColor = RGBColor(214, 39, 40);
 const HEURISTIC_ONLY: RGBColor = RGBColor(255, 152, 150);
 /// Unstable by the spectral radius only (growth too slow for the rule).
 const EXACT_ONLY: RGBColor = RGBColor(255, 187, 120);
+/// Stable, but outside the robustness constraint.
+const NOT_ROBUST: RGBColor = RGBColor(199, 215, 232);
 
 /// What to draw over the map.
 #[derive(Clone, Debug)]
@@ -131,6 +133,7 @@ fn panel<DB: DrawingBackend>(
                         (true, true) => BOTH,
                         (true, false) => HEURISTIC_ONLY,
                         (false, true) => EXACT_ONLY,
+                        (false, false) if p.violates_robustness => NOT_ROBUST,
                         (false, false) => return None,
                     };
                     let (x, y) = (f64::from(p.gains.kp()), f64::from(p.gains.ti()));
@@ -188,6 +191,13 @@ fn draw_legend<DB: DrawingBackend>(
         ),
         ("stable (white)".into(), RGBColor(200, 200, 200), false),
     ];
+    if figure.points.iter().any(|p| p.violates_robustness) {
+        entries.push((
+            "stable, outside the robustness constraint ([tuning])".into(),
+            NOT_ROBUST,
+            true,
+        ));
+    }
     for (label, _, color) in &figure.markers {
         let where_ = if figure.case == Case::Two {
             " (on nearest slice)"

@@ -103,6 +103,31 @@ impl Tuner for DdpgTuner {
         Ok(reward)
     }
 
+    fn refused(&mut self, penalty: f32, episode: &Episode) -> Result<f64> {
+        let action = self
+            .pending
+            .take()
+            .ok_or_else(|| Error::invalid("DDPG was refused a proposal it did not make"))?;
+        let reward = self.reward(penalty);
+        if !reward.is_finite() {
+            return Err(Error::NonFinite {
+                episode: self.episodes,
+                what: "the penalty reward",
+            });
+        }
+        // The refused gains never ran; the episode in their place is the
+        // next state.
+        let next = state(episode, self.state_scaling, self.u_scale);
+        self.agent.learn(Transition {
+            state: std::mem::replace(&mut self.current, next.clone()),
+            action,
+            reward,
+            next_state: next,
+        });
+        self.episodes += 1;
+        Ok(reward)
+    }
+
     fn deploy(&self) -> Result<Gains> {
         self.gains(&self.agent.act(&self.current), "the actor's output")
     }

@@ -35,6 +35,15 @@ pub trait Tuner {
     /// A non-finite score.
     fn observe(&mut self, episode: &Episode) -> Result<f64>;
 
+    /// Learns that the last proposal was refused before it ran (outside the
+    /// loop's robustness constraint): `episode` ran admissible gains in its
+    /// place, and the proposal is scored as an episode of cost `penalty`.
+    /// Returns the score it learnt from.
+    ///
+    /// # Errors
+    /// A non-finite score.
+    fn refused(&mut self, penalty: f32, episode: &Episode) -> Result<f64>;
+
     /// The gains it would deploy if stopped now.
     ///
     /// # Errors

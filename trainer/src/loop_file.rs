@@ -247,7 +247,8 @@ pub const RANGE_FACTOR: f32 = 5.0;
 pub const GRID_DIVISIONS: u32 = 40;
 
 /// Episode length of a derived loop: this many residence times `T + L` of
-/// the plant's reduction, within [`MIN_DERIVED_SAMPLES`, `MAX_DERIVED_SAMPLES`].
+/// the plant's reduction (or dead time plus slowest decay time, if longer),
+/// within [`MIN_DERIVED_SAMPLES`, `MAX_DERIVED_SAMPLES`].
 pub const EPISODE_RESIDENCE_TIMES: f64 = 10.0;
 /// Fewest samples of an episode.
 pub const MIN_SAMPLES: u32 = 10;
@@ -683,7 +684,18 @@ fn derived_ranges(baseline: Gains, case: Case) -> ParamRanges {
 }
 
 fn derived_samples(model: &PlantModel, sample_time: f64) -> u32 {
-    let time_scale = Reduction::of(model).map_or(model.dead_time(), |r| r.time_scale());
+    // The residence time, or for a lightly damped plant (whose residence
+    // time is short though it rings long) the dead time plus its slowest
+    // pole's decay time, whichever is longer.
+    let reduction = Reduction::of(model).map_or(model.dead_time(), |r| r.time_scale());
+    let slowest = model
+        .without_integrators()
+        .poles()
+        .iter()
+        .filter(|p| p.re < 0.0)
+        .map(|p| -1.0 / p.re)
+        .fold(0.0, f64::max);
+    let time_scale = reduction.max(model.dead_time() + slowest);
     let samples = (EPISODE_RESIDENCE_TIMES * time_scale / sample_time).ceil();
     (samples as u32).clamp(MIN_DERIVED_SAMPLES, MAX_DERIVED_SAMPLES)
 }

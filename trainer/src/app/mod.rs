@@ -9,6 +9,7 @@ pub mod identify;
 pub mod map;
 pub mod rules;
 pub mod simulate;
+pub mod suite;
 pub mod table;
 pub mod tune;
 

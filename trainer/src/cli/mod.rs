@@ -7,6 +7,7 @@ mod map;
 mod reproduce;
 mod rules;
 mod simulate;
+mod suite;
 mod table_commands;
 mod tune;
 
@@ -117,6 +118,9 @@ enum Command {
     Export(table_commands::ExportArgs),
     /// Print a gain table's contents, or the precise reason it is refused.
     Inspect(table_commands::InspectArgs),
+    /// Tune a batch of standard PID benchmark processes with and without the robustness
+    /// constraint, against the baseline, AMIGO and SIMC: suite.json, SUITE.md, a figure.
+    Suite(suite::Args),
     /// Fit FOPDT, SOPDT and integrating models to a step-test record (CSV t,u,y) and write
     /// the loop file of the best.
     Identify(identify::Args),
@@ -155,6 +159,7 @@ pub fn main() -> ExitCode {
         Command::Export(args) => table_commands::export(&args),
         Command::Inspect(args) => table_commands::inspect(&args),
         Command::Identify(args) => identify::run(&args),
+        Command::Suite(args) => suite::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
     };
     match result {

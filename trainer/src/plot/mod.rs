@@ -5,12 +5,14 @@ mod bars;
 mod frequency;
 mod map;
 mod response;
+mod suite;
 mod training;
 
 pub use bars::bar_chart;
 pub use frequency::{FrequencyFigure, frequency_figure};
 pub use map::{MapFigure, map_figure};
 pub use response::{Trace, response_figure};
+pub use suite::{SuitePanel, suite_figure};
 pub use training::{Curve, GainSeries, gains_over_episodes, learning_curve, moving_average};
 
 use std::sync::Once;

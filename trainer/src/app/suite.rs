@@ -1,0 +1,522 @@
+//! `suite`: a batch of standard PID benchmark processes (after Åström &
+//! Hägglund's test batch), each tuned with and without the robustness
+//! constraint and compared with the derived baseline, AMIGO and SIMC.
+
+use super::output::{atomically, create_dir, write_file};
+use super::reference::Reference;
+use super::rules::rules;
+use super::tune::{summarise, train_simulated};
+use crate::config::TrainConfig;
+use crate::error::{Error, Result};
+use crate::json::{self, MarginsJson, ScoredGains};
+use crate::loop_file::{LoopFile, LoopKeys, PlantSpec, TuningKeys};
+use crate::plot::{SuitePanel, suite_figure};
+use rayon::prelude::*;
+use serde::Serialize;
+use sim::Case;
+use std::path::Path;
+use std::time::Instant;
+
+/// One process of the batch: its model and its loop's sample time.
+#[derive(Clone, Debug)]
+pub struct Process {
+    /// Short name.
+    pub name: &'static str,
+    /// What it stands for.
+    pub description: &'static str,
+    /// The plant.
+    pub plant: PlantSpec,
+    /// `Δt` (s).
+    pub sample_time: f64,
+}
+
+fn tf(num: &[f64], den: &[f64], dead_time: f64) -> PlantSpec {
+    PlantSpec::Tf {
+        num: num.to_vec(),
+        den: den.to_vec(),
+        dead_time,
+    }
+}
+
+/// `(s + 1)^n`, highest power first.
+fn lag_power(n: usize) -> Vec<f64> {
+    (0..n).fold(vec![1.0], |p, _| {
+        let mut next = vec![0.0; p.len() + 1];
+        for (i, c) in p.iter().enumerate() {
+            next[i] += c;
+            next[i + 1] += c;
+        }
+        next
+    })
+}
+
+/// `Π (α^k s + 1)` for `k = 0..4`.
+fn alpha_lags(alpha: f64) -> Vec<f64> {
+    (0..4).fold(vec![1.0], |p, k| {
+        let a = alpha.powi(k);
+        let mut next = vec![0.0; p.len() + 1];
+        for (i, c) in p.iter().enumerate() {
+            next[i] += a * c;
+            next[i + 1] += c;
+        }
+        next
+    })
+}
+
+/// The batch: from lag- to delay-dominant first order, second order,
+/// high-order lags, the four-pole α-lag, a non-minimum-phase zero, an
+/// integrator with lag and delay, a lightly damped plant, a fractional
+/// delay. Every process has unit gain, a unit setpoint and `u ∈ [−5, 5]`;
+/// its episode length is derived (docs/LOOP.md).
+pub fn batch() -> Vec<Process> {
+    let fopdt = |time_constant, dead_time| PlantSpec::Fopdt {
+        gain: 1.0,
+        time_constant,
+        dead_time,
+    };
+    vec![
+        Process {
+            name: "fopdt-lag",
+            description: "e^(−s)/(10s + 1): lag-dominant",
+            plant: fopdt(10.0, 1.0),
+            sample_time: 0.2,
+        },
+        Process {
+            name: "fopdt-balanced",
+            description: "e^(−s)/(s + 1): balanced",
+            plant: fopdt(1.0, 1.0),
+            sample_time: 0.1,
+        },
+        Process {
+            name: "fopdt-delay",
+            description: "e^(−5s)/(s + 1): delay-dominant",
+            plant: fopdt(1.0, 5.0),
+            sample_time: 0.25,
+        },
+        Process {
+            name: "sopdt",
+            description: "e^(−s)/((2s + 1)(0.5s + 1))",
+            plant: PlantSpec::Sopdt {
+                gain: 1.0,
+                time_constants: Some([2.0, 0.5]),
+                omega: None,
+                zeta: None,
+                dead_time: 1.0,
+            },
+            sample_time: 0.1,
+        },
+        Process {
+            name: "lag3",
+            description: "1/(s + 1)³",
+            plant: tf(&[1.0], &lag_power(3), 0.0),
+            sample_time: 0.1,
+        },
+        Process {
+            name: "lag8",
+            description: "1/(s + 1)⁸",
+            plant: tf(&[1.0], &lag_power(8), 0.0),
+            sample_time: 0.25,
+        },
+        Process {
+            name: "alpha-lag",
+            description: "1/((s + 1)(0.5s + 1)(0.25s + 1)(0.125s + 1))",
+            plant: tf(&[1.0], &alpha_lags(0.5), 0.0),
+            sample_time: 0.05,
+        },
+        Process {
+            name: "nonminimum-phase",
+            description: "(1 − 0.5s)/(s + 1)³",
+            plant: tf(&[-0.5, 1.0], &lag_power(3), 0.0),
+            sample_time: 0.1,
+        },
+        Process {
+            name: "integrating",
+            description: "e^(−s)/(s(s + 1))",
+            plant: PlantSpec::Integrating {
+                gain: 1.0,
+                lag: 1.0,
+                dead_time: 1.0,
+            },
+            sample_time: 0.1,
+        },
+        Process {
+            name: "oscillatory",
+            description: "e^(−0.5s)/(s² + 0.4s + 1): ζ = 0.2",
+            plant: PlantSpec::Sopdt {
+                gain: 1.0,
+                time_constants: None,
+                omega: Some(1.0),
+                zeta: Some(0.2),
+                dead_time: 0.5,
+            },
+            sample_time: 0.1,
+        },
+        Process {
+            name: "fractional-delay",
+            description: "e^(−2.3s)/(5s + 1) at Δt = 0.5 s: 4.6 samples",
+            plant: fopdt(5.0, 2.3),
+            sample_time: 0.5,
+        },
+    ]
+}
+
+/// One tuning of a process: the run's figures and its reference.
+#[derive(Serialize, Clone, Debug)]
+pub struct Tuned {
+    /// The `Ms` bound, if any.
+    pub max_ms: Option<f64>,
+    /// The final gains, MSE and margins.
+    #[serde(rename = "final")]
+    pub final_: ScoredGains,
+    /// The same-settings optimum.
+    pub optimum: ScoredGains,
+    /// `100 (final / optimum − 1)`.
+    pub gap_to_optimum_pct: f64,
+    /// IAE of the final gains' episode.
+    pub iae: f64,
+    /// Overshoot (%).
+    pub overshoot_pct: f64,
+    /// Settling time (s).
+    pub settling_time: Option<f64>,
+    /// First episode from which the moving average stays within 2 %.
+    pub episodes_to_2pct: Option<usize>,
+    /// Supervisor switches.
+    pub switches: usize,
+    /// Refused proposals.
+    pub refused: usize,
+    /// Episodes whose implemented gains had `ρ ≥ 1`.
+    pub implemented_unstable_exact: usize,
+    /// Wall time of the training (s).
+    pub wall_s: f64,
+}
+
+/// A process's line of the suite.
+#[derive(Serialize, Clone, Debug)]
+pub struct ProcessResult {
+    /// Name.
+    pub name: &'static str,
+    /// Model.
+    pub description: &'static str,
+    /// Episode length of its loop.
+    pub samples: u32,
+    /// `Δt`.
+    pub sample_time: f64,
+    /// Baseline, AMIGO, SIMC PI (and for second-order plants the paper's
+    /// rules), with MSE and margins.
+    pub rules: Vec<(&'static str, ScoredGains)>,
+    /// Tuned under `Ms ≤ 2`.
+    pub constrained: Tuned,
+    /// Tuned without a constraint.
+    pub unconstrained: Tuned,
+    /// Wall time of the process (s).
+    pub wall_s: f64,
+    /// Step responses: baseline, tuned (constrained), tuned (free).
+    #[serde(skip)]
+    pub responses: [Vec<f32>; 3],
+}
+
+/// The suite.
+#[derive(Serialize, Clone, Debug)]
+pub struct SuiteReport {
+    /// The tuner.
+    pub tuner: &'static str,
+    /// Episodes per run.
+    pub episodes: usize,
+    /// Seed of every run.
+    pub seed: u64,
+    /// Processes within 2 % of their optimum, constrained.
+    pub within_2pct_constrained: usize,
+    /// ... and unconstrained.
+    pub within_2pct_unconstrained: usize,
+    /// Sum over the constrained runs.
+    pub implemented_unstable_exact_constrained: usize,
+    /// Sum over the unconstrained runs.
+    pub implemented_unstable_exact_unconstrained: usize,
+    /// Wall time of the whole suite (s).
+    pub wall_s: f64,
+    /// Every process.
+    pub processes: Vec<ProcessResult>,
+}
+
+fn config_for(
+    process: &Process,
+    episodes: usize,
+    seed: u64,
+    max_ms: Option<f64>,
+) -> Result<TrainConfig> {
+    let mut config = TrainConfig::preset("default", Case::Two)?;
+    config.episodes = episodes;
+    config.seed = seed;
+    config.plant = Some(process.plant.clone());
+    config.control = LoopKeys {
+        sample_time: Some(process.sample_time),
+        setpoint: Some(1.0),
+        u_limits: Some([-5.0, 5.0]),
+        ..LoopKeys::default()
+    };
+    config.tuning = TuningKeys {
+        max_ms: Some(max_ms.unwrap_or(f64::INFINITY)),
+        ..TuningKeys::default()
+    };
+    Ok(config)
+}
+
+fn tune(
+    process: &Process,
+    episodes: usize,
+    seed: u64,
+    max_ms: Option<f64>,
+) -> Result<(Tuned, Vec<f32>)> {
+    let config = config_for(process, episodes, seed, max_ms)?;
+    let definition = LoopFile::resolve(&config.loop_file(), Case::Two)
+        .map_err(|e| Error::invalid(format!("{}: {e}", process.name)))?;
+    let reference = Reference::new(&definition)?;
+    let training = train_simulated(&config, &definition, |_| {})?;
+    let summary = summarise(&config, &definition, &training, &reference, None);
+    let m = training.final_episode.metrics;
+    let mut sim = definition.unsupervised().simulator()?;
+    let response = sim.episode(training.final_gains).y;
+    Ok((
+        Tuned {
+            max_ms,
+            final_: summary.final_,
+            optimum: summary.optimum,
+            gap_to_optimum_pct: summary.gap_to_optimum_pct,
+            iae: m.iae,
+            overshoot_pct: m.overshoot_pct,
+            settling_time: m.settling_time,
+            episodes_to_2pct: summary.episodes_to_2pct,
+            switches: summary.switches,
+            refused: summary.refused,
+            implemented_unstable_exact: summary.implemented_unstable_exact,
+            wall_s: summary.wall_s,
+        },
+        response,
+    ))
+}
+
+fn run_process(process: &Process, episodes: usize, seed: u64) -> Result<ProcessResult> {
+    let started = Instant::now();
+    let config = config_for(
+        process,
+        episodes,
+        seed,
+        Some(crate::loop_file::DEFAULT_MAX_MS),
+    )?;
+    let definition = config.loop_definition()?;
+    let rules = rules(&definition)?;
+    let mut sim = definition.unsupervised().simulator()?;
+    let baseline = sim.episode(definition.setup.baseline).y;
+    let (constrained, tuned_robust) = tune(
+        process,
+        episodes,
+        seed,
+        Some(crate::loop_file::DEFAULT_MAX_MS),
+    )?;
+    let (unconstrained, tuned_free) = tune(process, episodes, seed, None)?;
+    Ok(ProcessResult {
+        name: process.name,
+        description: process.description,
+        samples: definition.setup.test.samples,
+        sample_time: process.sample_time,
+        rules,
+        constrained,
+        unconstrained,
+        wall_s: started.elapsed().as_secs_f64(),
+        responses: [baseline, tuned_robust, tuned_free],
+    })
+}
+
+/// Runs `processes` (e.g. the [`batch`]) in parallel and writes `suite.json` and
+/// `responses.png` into `out`, and the Markdown report to `report`.
+///
+/// # Errors
+/// A process cannot be tuned, or a file written.
+pub fn suite(
+    processes: &[Process],
+    episodes: usize,
+    seed: u64,
+    out: &Path,
+    report_path: &Path,
+    tick: impl Fn(&str) + Sync,
+) -> Result<SuiteReport> {
+    create_dir(out)?;
+    let started = Instant::now();
+    let processes: Vec<ProcessResult> = processes
+        .par_iter()
+        .map(|p| {
+            let result = run_process(p, episodes, seed);
+            tick(p.name);
+            result
+        })
+        .collect::<Result<_>>()?;
+    let within = |f: fn(&ProcessResult) -> &Tuned| {
+        processes
+            .iter()
+            .filter(|p| f(p).gap_to_optimum_pct <= 2.0)
+            .count()
+    };
+    let unstable = |f: fn(&ProcessResult) -> &Tuned| {
+        processes
+            .iter()
+            .map(|p| f(p).implemented_unstable_exact)
+            .sum()
+    };
+    let report = SuiteReport {
+        tuner: "ddpg",
+        episodes,
+        seed,
+        within_2pct_constrained: within(|p| &p.constrained),
+        within_2pct_unconstrained: within(|p| &p.unconstrained),
+        implemented_unstable_exact_constrained: unstable(|p| &p.constrained),
+        implemented_unstable_exact_unconstrained: unstable(|p| &p.unconstrained),
+        wall_s: started.elapsed().as_secs_f64(),
+        processes,
+    };
+    write_file(
+        &out.join("suite.json"),
+        json::to_string(&report)?.as_bytes(),
+    )?;
+    // The figure and data as the report's reader finds them.
+    let folder = report_path
+        .parent()
+        .and_then(|parent| out.strip_prefix(parent).ok())
+        .unwrap_or(out);
+    write_file(report_path, markdown(&report, folder).as_bytes())?;
+    let panels: Vec<SuitePanel<'_>> = report
+        .processes
+        .iter()
+        .map(|p| SuitePanel {
+            title: format!("{}: {}", p.name, p.description),
+            sample_time: p.sample_time,
+            responses: &p.responses,
+        })
+        .collect();
+    atomically(&out.join("responses.png"), |path| {
+        Ok(suite_figure(
+            path,
+            "Step responses: derived baseline (grey), tuned with Ms ≤ 2 (blue), tuned without (red)",
+            &panels,
+        )?)
+    })?;
+    Ok(report)
+}
+
+fn margins(m: Option<MarginsJson>) -> String {
+    m.map_or("—".into(), |m| {
+        format!(
+            "{:.2} / {} / {}",
+            m.max_sensitivity,
+            m.gain_margin_db.map_or("—".into(), |g| format!("{g:.1}")),
+            m.phase_margin_deg.map_or("—".into(), |p| format!("{p:.0}"))
+        )
+    })
+}
+
+fn gains(g: &ScoredGains) -> String {
+    format!("[{:.3}, {:.3}, {:.3}]", g.kp, g.ti, g.td)
+}
+
+/// The suite as the Markdown of `docs/SUITE.md`; `folder` is where the
+/// figure and data are, relative to the report.
+pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
+    let mut out = format!(
+        "# The benchmark suite\n\n\
+         Generated by `pidtune suite --episodes {} --seed {}` ({} tuner, Case 2, \
+         each process tuned with `Ms ≤ 2` and without a constraint; {:.1} s on 2 cores). Every \
+         process has unit gain, a unit setpoint, `u ∈ [−5, 5]`, and the baseline, ranges, `R_bmk` \
+         and episode length derived from it (docs/LOOP.md). Margins are `Ms / GM (dB) / PM (°)` \
+         on the exact sampled loop.\n\n\
+         Within 2 % of the same-settings optimum: **{}/{} with `Ms ≤ 2`, {}/{} without**. \
+         Episodes whose implemented gains had `ρ ≥ 1`: {} with the constraint, {} without \
+         (the supervisor cannot see slow divergence; the constraint never runs such gains).\n\n",
+        r.episodes,
+        r.seed,
+        r.tuner,
+        r.wall_s,
+        r.within_2pct_constrained,
+        r.processes.len(),
+        r.within_2pct_unconstrained,
+        r.processes.len(),
+        r.implemented_unstable_exact_constrained,
+        r.implemented_unstable_exact_unconstrained,
+    );
+    out.push_str(
+        "| process | Δt, T | baseline MSE (margins) | AMIGO MSE | SIMC PI MSE | tuned, Ms ≤ 2: gains, MSE, gap, margins | optimum, Ms ≤ 2 | tuned, free: MSE, gap, margins | optimum, free | IAE, overshoot, settling (Ms ≤ 2) | episodes to 2 %, switches, refused | ρ ≥ 1 implemented (Ms ≤ 2 / free) | wall |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---:|\n",
+    );
+    for p in &r.processes {
+        let rule = |name: &str| {
+            p.rules
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map_or("—".into(), |(_, s)| format!("{:.4}", s.mse))
+        };
+        let baseline = p
+            .rules
+            .iter()
+            .find(|(n, _)| *n == "baseline")
+            .map_or("—".into(), |(_, s)| {
+                format!("{:.4} ({})", s.mse, margins(s.margins))
+            });
+        let (c, f) = (&p.constrained, &p.unconstrained);
+        out.push_str(&format!(
+            "| {} — {} | {} s, {} | {} | {} | {} | {} {:.4}, {:.2} %, {} | {:.4} | {:.4}, {:.2} %, {} | {:.4} | {:.3}, {:.1} %, {} | {}, {}, {} | {} / {} | {:.1} s |\n",
+            p.name,
+            p.description,
+            p.sample_time,
+            p.samples,
+            baseline,
+            rule("amigo"),
+            rule("simc_pi"),
+            gains(&c.final_),
+            c.final_.mse,
+            c.gap_to_optimum_pct,
+            margins(c.final_.margins),
+            c.optimum.mse,
+            f.final_.mse,
+            f.gap_to_optimum_pct,
+            margins(f.final_.margins),
+            f.optimum.mse,
+            c.iae,
+            c.overshoot_pct,
+            c.settling_time.map_or("—".into(), |t| format!("{t:.1} s")),
+            c.episodes_to_2pct.map_or("—".into(), |e| e.to_string()),
+            c.switches,
+            c.refused,
+            c.implemented_unstable_exact,
+            f.implemented_unstable_exact,
+            p.wall_s,
+        ));
+    }
+    let at = |file: &str| {
+        if folder.as_os_str().is_empty() {
+            file.to_string()
+        } else {
+            format!("{}/{file}", folder.display())
+        }
+    };
+    out.push_str(&format!(
+        "\n![step responses]({})\n\nData: `{}`.\n",
+        at("responses.png"),
+        at("suite.json")
+    ));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_batch_builds_the_polynomials_it_names() {
+        assert_eq!(lag_power(3), vec![1.0, 3.0, 3.0, 1.0]);
+        let a = alpha_lags(0.5);
+        assert_eq!(a.len(), 5);
+        assert_eq!(a.last(), Some(&1.0));
+        assert!((a[0] - 0.5f64 * 0.25 * 0.125).abs() < 1e-15);
+        for p in batch() {
+            p.plant.model().unwrap();
+        }
+    }
+}

@@ -1,0 +1,103 @@
+//! `pidtune suite`: the benchmark batch of PID processes.
+
+use crate::app::suite::suite;
+use crate::error::{Error, Result};
+use crate::json;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub(super) struct Args {
+    /// The tuner (the one on the tuner seam today: ddpg).
+    #[arg(long, default_value = "ddpg", value_parser = ["ddpg"])]
+    tuner: String,
+    /// Training episodes per run.
+    #[arg(long, default_value_t = 2000)]
+    episodes: usize,
+    /// Seed of every run.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Directory of suite.json and responses.png.
+    #[arg(long, default_value = "runs/suite")]
+    out: PathBuf,
+    /// The Markdown report (default: SUITE.md in --out; the repository's is docs/SUITE.md).
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Only these processes of the batch (comma-separated names; default: all).
+    #[arg(long, value_delimiter = ',')]
+    only: Vec<String>,
+    /// Print suite.json on stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+pub(super) fn run(args: &Args) -> Result<()> {
+    if args.episodes == 0 || args.episodes > 100_000 {
+        return Err(Error::invalid("--episodes must lie in 1..=100000"));
+    }
+    let batch = crate::app::suite::batch();
+    if let Some(unknown) = args
+        .only
+        .iter()
+        .find(|n| !batch.iter().any(|p| p.name == n.as_str()))
+    {
+        let names: Vec<&str> = batch.iter().map(|p| p.name).collect();
+        return Err(Error::invalid(format!(
+            "--only: no process '{unknown}' in the batch: {}",
+            names.join(", ")
+        )));
+    }
+    let chosen: Vec<_> = batch
+        .into_iter()
+        .filter(|p| args.only.is_empty() || args.only.iter().any(|n| n == p.name))
+        .collect();
+    let progress = super::tune::progress_bar(chosen.len() as u64, "processes");
+    let report_path = args
+        .report
+        .clone()
+        .unwrap_or_else(|| args.out.join("SUITE.md"));
+    let report = suite(
+        &chosen,
+        args.episodes,
+        args.seed,
+        &args.out,
+        &report_path,
+        |_| progress.inc(1),
+    )?;
+    progress.finish_and_clear();
+    if args.json {
+        println!("{}", json::to_string(&report)?);
+        return Ok(());
+    }
+    println!(
+        "{} processes, {} episodes each, in {:.1} s: within 2 % of the optimum {}/{} with Ms ≤ 2, {}/{} without; \
+         implemented ρ ≥ 1: {} with, {} without",
+        report.processes.len(),
+        report.episodes,
+        report.wall_s,
+        report.within_2pct_constrained,
+        report.processes.len(),
+        report.within_2pct_unconstrained,
+        report.processes.len(),
+        report.implemented_unstable_exact_constrained,
+        report.implemented_unstable_exact_unconstrained
+    );
+    for p in &report.processes {
+        println!(
+            "{:<18} gap {:>6.2} % (Ms ≤ 2), {:>6.2} % (free); final Ms {:.2}",
+            p.name,
+            p.constrained.gap_to_optimum_pct,
+            p.unconstrained.gap_to_optimum_pct,
+            p.constrained
+                .final_
+                .margins
+                .map_or(f64::NAN, |m| m.max_sensitivity)
+        );
+    }
+    println!(
+        "wrote {}/suite.json, {}/responses.png, {}",
+        args.out.display(),
+        args.out.display(),
+        report_path.display()
+    );
+    Ok(())
+}

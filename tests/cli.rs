@@ -595,7 +595,11 @@ fn tune_does_not_export_unsafe_gains_without_force() {
     // Without a robustness constraint a short run ends on unstable gains.
     let file = dir.path().join("free.toml").to_str().unwrap().to_string();
     let text = std::fs::read_to_string(example("fopdt")).unwrap();
-    std::fs::write(&file, format!("{text}\n[tuning]\nmax_ms = inf\n")).unwrap();
+    std::fs::write(
+        &file,
+        format!("{text}\n[tuning]\nmax_ms = inf\nrequire_stability = false\n"),
+    )
+    .unwrap();
     let run = dir.path().join("short");
     let out = pidtune(&[
         "tune",

@@ -204,6 +204,10 @@ pub struct TuningKeys {
     /// Least gain margin (dB).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub min_gain_margin: Option<f64>,
+    /// Refuse gains whose sampled loop is unstable, whatever the bounds
+    /// (default: true with `[plant]`, false in the paper's loop).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub require_stability: Option<bool>,
 }
 
 /// `Ms` bound of a loop with `[plant]` when `[tuning] max_ms` is not given:
@@ -606,6 +610,7 @@ impl LoopFile {
             ));
         }
         Ok(Robustness {
+            require_stability: t.require_stability.unwrap_or(!paper),
             max_ms,
             min_phase_margin_deg: t.min_phase_margin,
             min_gain_margin_db: t.min_gain_margin,

@@ -49,11 +49,14 @@ impl Margins {
     }
 }
 
-/// A robustness constraint on the gains a tuner may run: any of a largest
-/// `Ms`, a least phase margin and a least gain margin. A gain set whose
-/// sampled loop is unstable never satisfies it.
+/// A robustness constraint on the gains a tuner may run: a stable sampled
+/// loop, and any of a largest `Ms`, a least phase margin and a least gain
+/// margin. A gain set whose sampled loop is unstable never satisfies an
+/// active constraint.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Robustness {
+    /// Stability alone (`ρ < 1`), when no bound is set.
+    pub require_stability: bool,
     /// Largest maximum sensitivity.
     pub max_ms: Option<f64>,
     /// Least phase margin (degrees).
@@ -65,7 +68,8 @@ pub struct Robustness {
 impl Robustness {
     /// Whether the constraint asks for anything.
     pub fn is_active(&self) -> bool {
-        self.max_ms.is_some()
+        self.require_stability
+            || self.max_ms.is_some()
             || self.min_phase_margin_deg.is_some()
             || self.min_gain_margin_db.is_some()
     }
@@ -88,18 +92,28 @@ impl Robustness {
 
     /// How far `gains` are outside the constraint, as a ratio that is at
     /// most 1 inside it: the largest of `Ms/max_ms`, `min_pm/PM` and the
-    /// gain-margin shortfall as a factor; an unstable loop scores
-    /// `2 + 10 (ρ − 1)`, beyond any stable one the bounds refuse by little.
-    /// A tuner refused a proposal learns more from how far it was off than
-    /// from a flat penalty.
+    /// gain-margin shortfall as a factor, capped at 2; an unstable loop
+    /// scores `2 + 10 (ρ − 1)` (`1 + 10 (ρ − 1)` when only stability is
+    /// required). A tuner refused a proposal learns more from how far it was
+    /// off than from a flat penalty.
     pub fn excess(&self, closed_loop: &ClosedLoop, gains: Gains) -> f64 {
         if !self.is_active() {
             return 0.0;
         }
+        let bounded = self.max_ms.is_some()
+            || self.min_phase_margin_deg.is_some()
+            || self.min_gain_margin_db.is_some();
         let rho = closed_loop.spectral_radius(gains);
-        // NaN (a degenerate polynomial) counts as unstable.
+        // NaN (a degenerate polynomial) counts as unstable. The score starts
+        // where the stable side ends — 2, the cap of the bounds' ratios
+        // (which grow without limit towards instability), or 1 for
+        // stability alone — so it is continuous at the edge.
         if rho.is_nan() || rho >= 1.0 {
-            return 2.0 + 10.0 * (rho - 1.0).min(10.0);
+            let edge = if bounded { 2.0 } else { 1.0 };
+            return edge + 10.0 * (rho - 1.0).min(10.0);
+        }
+        if !bounded {
+            return 0.0;
         }
         let m = closed_loop.margins_on(gains, COARSE_GRID);
         let ms = self.max_ms.map_or(0.0, |limit| m.max_sensitivity / limit);

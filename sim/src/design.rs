@@ -144,23 +144,18 @@ impl Reduction {
     /// with `L` lengthened by `Δt/2`, the average delay of the hold. The
     /// rules aim at a maximum sensitivity of about 1.4: a conservative loop.
     pub fn amigo(&self, sample_time: f64) -> [f64; 3] {
+        let l = self.sampled_dead_time(sample_time);
         match *self {
             Self::FirstOrder {
                 gain,
                 time_constant: t,
-                dead_time,
-            } => {
-                let l = dead_time + sample_time / 2.0;
-                [
-                    (0.2 + 0.45 * t / l) / gain.abs(),
-                    (0.4 * l + 0.8 * t) / (l + 0.1 * t) * l,
-                    0.5 * l * t / (0.3 * l + t),
-                ]
-            }
-            Self::Integrating { gain, dead_time } => {
-                let l = dead_time + sample_time / 2.0;
-                [0.45 / (gain.abs() * l), 8.0 * l, 0.5 * l]
-            }
+                ..
+            } => [
+                (0.2 + 0.45 * t / l) / gain.abs(),
+                (0.4 * l + 0.8 * t) / (l + 0.1 * t) * l,
+                0.5 * l * t / (0.3 * l + t),
+            ],
+            Self::Integrating { gain, .. } => [0.45 / (gain.abs() * l), 8.0 * l, 0.5 * l],
         }
     }
 
@@ -168,20 +163,23 @@ impl Reduction {
     /// `Kc = T/(K·2L)`, `τI = min(T, 8L)`; for the integrating reduction
     /// `Kc = 1/(k·2L)`, `τI = 8L`.
     pub fn simc_pi(&self, sample_time: f64) -> [f64; 3] {
+        let l = self.sampled_dead_time(sample_time);
         match *self {
             Self::FirstOrder {
                 gain,
                 time_constant: t,
-                dead_time,
-            } => {
-                let l = dead_time + sample_time / 2.0;
-                [t / (gain.abs() * 2.0 * l), t.min(8.0 * l), 0.0]
-            }
-            Self::Integrating { gain, dead_time } => {
-                let l = dead_time + sample_time / 2.0;
-                [1.0 / (gain.abs() * 2.0 * l), 8.0 * l, 0.0]
-            }
+                ..
+            } => [t / (gain.abs() * 2.0 * l), t.min(8.0 * l), 0.0],
+            Self::Integrating { gain, .. } => [1.0 / (gain.abs() * 2.0 * l), 8.0 * l, 0.0],
         }
+    }
+
+    /// `L + Δt/2`: the apparent dead time with the hold's average delay.
+    fn sampled_dead_time(&self, sample_time: f64) -> f64 {
+        let dead_time = match *self {
+            Self::FirstOrder { dead_time, .. } | Self::Integrating { dead_time, .. } => dead_time,
+        };
+        dead_time + sample_time / 2.0
     }
 
     /// A time scale of the plant: `T + L`, or `L` for the integrating one.

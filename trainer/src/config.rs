@@ -87,6 +87,9 @@ mod case_number {
     }
 }
 
+/// Largest config file read.
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
 /// Names of the presets.
 pub const PRESETS: [&str; 2] = ["default", "paper"];
 
@@ -160,7 +163,9 @@ impl TrainConfig {
             path: path.to_path_buf(),
             message,
         };
-        let text = std::fs::read_to_string(path).map_err(|e| fail(e.to_string()))?;
+        let bytes = crate::app::read_capped(path, MAX_CONFIG_BYTES, "a config file")
+            .map_err(|e| fail(e.to_string()))?;
+        let text = String::from_utf8(bytes).map_err(|_| fail("not UTF-8 text".into()))?;
         let file: toml::Table = text
             .parse()
             .map_err(|e: toml::de::Error| fail(e.message().to_string()))?;

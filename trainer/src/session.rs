@@ -5,7 +5,7 @@
 use crate::error::{Error, Result};
 use crate::loop_file::LoopDefinition;
 use crate::runner::{EpisodeRunner, SimulatedLoop};
-use crate::tuner::{Proposal, Tuner};
+use crate::tuner::Tuner;
 use pid_core::Gains;
 use serde::Serialize;
 use sim::stability::{ClosedLoop, Robustness, Scratch, heuristic_unstable};
@@ -141,19 +141,36 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
 
     /// One episode: propose, run, learn, account.
     ///
+    /// A proposal outside the robustness constraint is refused: its gains
+    /// never run. The episode runs the admissible gain set nearest it on the
+    /// segment from the anchor ([`Session::project`]) instead, and the tuner
+    /// learns that episode's cost times how far the proposal was outside
+    /// ([`Robustness::excess`]): continuous at the constraint's edge and
+    /// rising beyond it, so that the tuner is led back rather than walled
+    /// off.
+    ///
     /// # Errors
     /// The runner or the tuner failed; nothing of this episode is recorded.
     pub fn episode(&mut self) -> Result<&EpisodeRow> {
         let proposal = self.tuner.propose()?;
         let excess = self.robustness.excess(&self.closed_loop, proposal.gains);
-        if excess > 1.0 {
-            return self.refuse(proposal, excess);
-        }
-        let episode = self.runner.run_episode(proposal.gains)?;
-        let reward = self.tuner.observe(&episode)?;
+        let refused = excess > 1.0;
+        let runs = if refused {
+            self.project(proposal.gains)
+        } else {
+            proposal.gains
+        };
+        let episode = self.runner.run_episode(runs)?;
+        let record = episode.record;
+        let reward = if refused {
+            self.tuner
+                .refused(record.running_reward * excess as f32, &episode)?
+        } else {
+            self.tuner.observe(&episode)?
+        };
         self.account(&episode);
-        let (record, implemented) = (episode.record, episode.implemented);
-        let gains = proposal.gains;
+        self.refused += usize::from(refused);
+        let (gains, implemented) = (proposal.gains, episode.implemented);
         self.rows.push(EpisodeRow {
             episode: self.rows.len(),
             explored_kp: gains.kp(),
@@ -167,43 +184,11 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             switched: record.switched_at.is_some(),
             switch_sample: record.switched_at,
             noise_std: proposal.exploration,
-            refused: false,
+            refused,
         });
-        self.last_row()
-    }
-
-    /// A proposal outside the robustness constraint: its gains never run.
-    /// The episode runs the admissible gain set nearest it on the segment
-    /// from the baseline ([`Session::project`]) instead, and the tuner
-    /// learns that episode's cost times how far the proposal was outside
-    /// ([`Robustness::excess`]): continuous at the constraint's edge, and
-    /// rising beyond it, so that the tuner is led back rather than walled
-    /// off.
-    fn refuse(&mut self, proposal: Proposal, excess: f64) -> Result<&EpisodeRow> {
-        self.refused += 1;
-        let gains = proposal.gains;
-        let projected = self.project(gains);
-        let episode = self.runner.run_episode(projected)?;
-        let penalty = episode.record.running_reward * excess as f32;
-        let reward = self.tuner.refused(penalty, &episode)?;
-        self.account(&episode);
-        let implemented = episode.implemented;
-        self.rows.push(EpisodeRow {
-            episode: self.rows.len(),
-            explored_kp: gains.kp(),
-            explored_ti: gains.ti(),
-            explored_td: gains.td(),
-            implemented_kp: implemented.kp(),
-            implemented_ti: implemented.ti(),
-            implemented_td: implemented.td(),
-            reward,
-            mse: episode.record.running_reward,
-            switched: episode.record.switched_at.is_some(),
-            switch_sample: episode.record.switched_at,
-            noise_std: proposal.exploration,
-            refused: true,
-        });
-        self.last_row()
+        self.rows
+            .last()
+            .ok_or_else(|| Error::invalid("no episode recorded"))
     }
 
     /// The admissible gain set nearest `gains` on the segment from the
@@ -234,12 +219,6 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             self.closed_loop
                 .is_unstable_with(implemented, &mut self.scratch),
         );
-    }
-
-    fn last_row(&self) -> Result<&EpisodeRow> {
-        self.rows
-            .last()
-            .ok_or_else(|| Error::invalid("no episode recorded"))
     }
 
     /// The gains the tuner would deploy now.

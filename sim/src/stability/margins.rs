@@ -192,15 +192,8 @@ impl ClosedLoop {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn loop_response(&self, gains: Gains, omega: f64) -> Complex<f64> {
-        let dt = self.sample_time;
-        let kp = f64::from(gains.kp());
-        let kd = kp * f64::from(gains.td()) / dt;
-        let ki = if gains.ti() == 0.0 {
-            0.0
-        } else {
-            kp * dt / f64::from(gains.ti())
-        };
-        let z = Complex::from_polar(1.0, omega * dt);
+        let (kp, ki, kd) = self.coefficients(gains);
+        let z = Complex::from_polar(1.0, omega * self.sample_time);
         let one = Complex::new(1.0, 0.0);
         let controller = kp + ki * z / (z - one) + kd * (z - one) / z;
         controller * evaluate(&self.plant_num, z) / evaluate(&self.plant_den, z)

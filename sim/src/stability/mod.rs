@@ -93,7 +93,8 @@ impl ClosedLoop {
         out
     }
 
-    fn characteristic_into(&self, gains: Gains, out: &mut Vec<f64>) {
+    /// `(Kp, Ki, Kd)` of the law at this sample time (SEMANTICS §3).
+    fn coefficients(&self, gains: Gains) -> (f64, f64, f64) {
         let dt = self.sample_time;
         let kp = f64::from(gains.kp());
         let kd = kp * f64::from(gains.td()) / dt;
@@ -102,6 +103,11 @@ impl ClosedLoop {
         } else {
             kp * dt / f64::from(gains.ti())
         };
+        (kp, ki, kd)
+    }
+
+    fn characteristic_into(&self, gains: Gains, out: &mut Vec<f64>) {
+        let (kp, ki, kd) = self.coefficients(gains);
         out.clear();
         // Ki = 0 also when Kp = 0: the integral state is then constant.
         if ki == 0.0 {

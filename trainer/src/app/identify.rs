@@ -6,7 +6,6 @@ use crate::plot::{Trace, response_figure};
 use plotters::style::RGBColor;
 use serde::Serialize;
 use sim::identify::{Fit, Record, Structure, identify as fit_all};
-use std::io::Read as _;
 use std::path::Path;
 
 /// Largest record `identify` reads.
@@ -29,24 +28,9 @@ pub struct RawRecord {
 /// # Errors
 /// [`Error::Invalid`] naming the row and what is wrong, [`Error::Io`].
 pub fn read_record(path: &Path) -> Result<RawRecord> {
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let metadata = file.metadata().map_err(|e| Error::io(path, e))?;
-    if !metadata.is_file() {
-        return Err(Error::invalid(format!(
-            "{} is not a regular file",
-            path.display()
-        )));
-    }
-    let mut text = String::new();
-    file.take(MAX_RECORD_BYTES + 1)
-        .read_to_string(&mut text)
-        .map_err(|e| Error::io(path, e))?;
-    if text.len() as u64 > MAX_RECORD_BYTES {
-        return Err(Error::invalid(format!(
-            "{} is larger than the {MAX_RECORD_BYTES} bytes a record may have",
-            path.display()
-        )));
-    }
+    let bytes = super::read_capped(path, MAX_RECORD_BYTES, "a record")?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| Error::invalid(format!("{} is not UTF-8 text", path.display())))?;
     let bad =
         |line: usize, why: String| Error::invalid(format!("{} line {line}: {why}", path.display()));
     let mut reader = csv::ReaderBuilder::new()

@@ -1,9 +1,39 @@
-//! Writing results: atomically (a temporary file in the same directory,
-//! flushed, then renamed), into run directories that no two runs share.
+//! Reading inputs with a size cap, and writing results atomically (a
+//! temporary file in the same directory, flushed, then renamed) into run
+//! directories that no two runs share.
 
 use crate::error::{Error, Result};
-use std::io::Write as _;
+use std::io::{Read as _, Write as _};
 use std::path::{Path, PathBuf};
+
+/// The bytes of `path`, a regular file of at most `limit` bytes (`what`
+/// names it in the refusal). A FIFO or `/dev/zero` is refused, not read
+/// forever.
+///
+/// # Errors
+/// [`Error::Io`], or [`Error::Invalid`] for a file that is not regular or
+/// too large.
+pub fn read_capped(path: &Path, limit: u64, what: &str) -> Result<Vec<u8>> {
+    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
+    let metadata = file.metadata().map_err(|e| Error::io(path, e))?;
+    if !metadata.is_file() {
+        return Err(Error::invalid(format!(
+            "{} is not a regular file",
+            path.display()
+        )));
+    }
+    let mut bytes = Vec::new();
+    file.take(limit + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| Error::io(path, e))?;
+    if bytes.len() as u64 > limit {
+        return Err(Error::invalid(format!(
+            "{} is larger than the {limit} bytes {what} may have",
+            path.display()
+        )));
+    }
+    Ok(bytes)
+}
 
 /// Creates `dir` and its parents.
 ///

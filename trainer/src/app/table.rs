@@ -4,7 +4,6 @@
 use crate::error::{Error, Result};
 use crate::loop_file::LoopDefinition;
 use crate::table::{self, Table};
-use std::io::Read as _;
 use std::path::Path;
 
 /// Output formats of `export`.
@@ -18,25 +17,8 @@ pub const FORMATS: [&str; 3] = ["rust", "c", "json"];
 /// or too large, [`Error::Table`] with the core's reason.
 pub fn read_table(path: &Path) -> Result<Table> {
     let limit = pid_core::encoded_len(table::CAPACITY).unwrap_or(usize::MAX);
-    let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let metadata = file.metadata().map_err(|e| Error::io(path, e))?;
-    if !metadata.is_file() {
-        return Err(Error::invalid(format!(
-            "{} is not a regular file",
-            path.display()
-        )));
-    }
-    let mut bytes = Vec::new();
-    file.take(limit as u64 + 1)
-        .read_to_end(&mut bytes)
-        .map_err(|e| Error::io(path, e))?;
-    if bytes.len() > limit {
-        return Err(Error::invalid(format!(
-            "{} is larger than the {limit} bytes of a {}-entry table",
-            path.display(),
-            table::CAPACITY
-        )));
-    }
+    let what = format!("a {}-entry table", table::CAPACITY);
+    let bytes = super::read_capped(path, limit as u64, &what)?;
     Table::decode(&bytes).map_err(|e| Error::invalid(format!("{} refused: {e}", path.display())))
 }
 

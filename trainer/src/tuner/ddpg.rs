@@ -63,6 +63,31 @@ impl DdpgTuner {
         }
     }
 
+    /// Stores the transition of the proposal in flight with the reward of
+    /// `cost` and `episode` as the next state, and learns from it.
+    fn learn(&mut self, cost: f32, episode: &Episode) -> Result<f64> {
+        let action = self
+            .pending
+            .take()
+            .ok_or_else(|| Error::invalid("DDPG learnt from an episode it did not propose"))?;
+        let reward = self.reward(cost);
+        if !reward.is_finite() {
+            return Err(Error::NonFinite {
+                episode: self.episodes,
+                what: "the reward",
+            });
+        }
+        let next = state(episode, self.state_scaling, self.u_scale);
+        self.agent.learn(Transition {
+            state: std::mem::replace(&mut self.current, next.clone()),
+            action,
+            reward,
+            next_state: next,
+        });
+        self.episodes += 1;
+        Ok(reward)
+    }
+
     fn gains(&self, action: &[f64], what: &'static str) -> Result<Gains> {
         action_to_gains(self.case, &self.ranges, action).ok_or(Error::NonFinite {
             episode: self.episodes,
@@ -81,51 +106,13 @@ impl Tuner for DdpgTuner {
     }
 
     fn observe(&mut self, episode: &Episode) -> Result<f64> {
-        let action = self
-            .pending
-            .take()
-            .ok_or_else(|| Error::invalid("DDPG observed an episode it did not propose"))?;
-        let next = state(episode, self.state_scaling, self.u_scale);
-        let reward = self.reward(episode.record.running_reward);
-        if !reward.is_finite() {
-            return Err(Error::NonFinite {
-                episode: self.episodes,
-                what: "the reward",
-            });
-        }
-        self.agent.learn(Transition {
-            state: std::mem::replace(&mut self.current, next.clone()),
-            action,
-            reward,
-            next_state: next,
-        });
-        self.episodes += 1;
-        Ok(reward)
+        self.learn(episode.record.running_reward, episode)
     }
 
     fn refused(&mut self, penalty: f32, episode: &Episode) -> Result<f64> {
-        let action = self
-            .pending
-            .take()
-            .ok_or_else(|| Error::invalid("DDPG was refused a proposal it did not make"))?;
-        let reward = self.reward(penalty);
-        if !reward.is_finite() {
-            return Err(Error::NonFinite {
-                episode: self.episodes,
-                what: "the penalty reward",
-            });
-        }
         // The refused gains never ran; the episode in their place is the
-        // next state.
-        let next = state(episode, self.state_scaling, self.u_scale);
-        self.agent.learn(Transition {
-            state: std::mem::replace(&mut self.current, next.clone()),
-            action,
-            reward,
-            next_state: next,
-        });
-        self.episodes += 1;
-        Ok(reward)
+        // next state, and the penalty the cost of the proposal.
+        self.learn(penalty, episode)
     }
 
     fn deploy(&self) -> Result<Gains> {

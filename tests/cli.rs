@@ -211,6 +211,21 @@ fn tune_writes_a_run_that_the_core_reads_back() {
     // The paper's loop keeps the paper's unconstrained objective.
     assert!(v["max_ms"].is_null());
     assert_eq!(v["refused"], 0);
+    // One measure for every tuner: from episodes_to_2pct on, every
+    // deployable gain set costs within 2 % of the optimum.
+    assert_eq!(v["plant_time_s"], 150.0 * 200.0 * 1.0);
+    let limit = 1.02 * v["optimum"]["mse"].as_f64().unwrap();
+    let deployed: Vec<f64> = csv::Reader::from_path(out.join("episodes.csv"))
+        .unwrap()
+        .records()
+        .map(|r| r.unwrap()[16].parse().unwrap())
+        .collect();
+    let expected = match deployed.iter().rposition(|&m| m > limit) {
+        None => Some(0),
+        Some(last) if last + 1 < deployed.len() => Some(last + 1),
+        Some(_) => None,
+    };
+    assert_eq!(v["episodes_to_2pct"].as_u64().map(|k| k as usize), expected);
     let summary: Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary, v);
@@ -450,7 +465,7 @@ fn an_interrupted_tune_leaves_a_readable_episodes_csv() {
     assert!(text.ends_with('\n'), "the last row is complete");
     for (k, row) in rows.iter().enumerate() {
         assert_eq!(row[0].parse::<usize>().unwrap(), k);
-        assert_eq!(row.len(), 13);
+        assert_eq!(row.len(), 17);
     }
 }
 

@@ -43,6 +43,16 @@ pub struct EpisodeRow {
     /// robustness constraint): the episode ran their projection onto it,
     /// the implemented gains.
     pub refused: bool,
+    /// `Kp` the tuner would deploy if stopped after this episode (DDPG: the
+    /// deterministic actor's output), projected onto the constraint.
+    pub deploy_kp: f32,
+    /// Its `τI`.
+    pub deploy_ti: f32,
+    /// Its `τD`.
+    pub deploy_td: f32,
+    /// The deployable gains' noise-free, unsupervised cost on the model:
+    /// never shown to the tuner; what `episodes_to_2pct` is judged by.
+    pub deploy_mse: f32,
 }
 
 /// The outcome of a run.
@@ -170,6 +180,8 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         };
         self.account(&episode);
         self.refused += usize::from(refused);
+        let deploy = self.project(self.tuner.deploy()?);
+        let deploy_mse = self.model.unsupervised_outcome(deploy).mse();
         let (gains, implemented) = (proposal.gains, episode.implemented);
         self.rows.push(EpisodeRow {
             episode: self.rows.len(),
@@ -185,6 +197,10 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             switch_sample: record.switched_at,
             noise_std: proposal.exploration,
             refused,
+            deploy_kp: deploy.kp(),
+            deploy_ti: deploy.ti(),
+            deploy_td: deploy.td(),
+            deploy_mse,
         });
         self.rows
             .last()

@@ -73,9 +73,12 @@ pub struct Summary {
     pub baseline_mse: f32,
     /// `R_bmk` in force.
     pub r_bmk: f32,
-    /// First episode from which the moving average (50) of the MSE stays
-    /// within 2 % of the optimum.
+    /// The first episode `k` from which every later deployable gain set's
+    /// noise-free, unsupervised cost is within 2 % of the optimum (the same
+    /// measure for every tuner); `null` if the last is not.
     pub episodes_to_2pct: Option<usize>,
+    /// Plant time the run's episodes took: episodes × samples × `Δt` (s).
+    pub plant_time_s: f64,
     /// Wall time of the training loop.
     pub wall_s: f64,
     /// The loop as run.
@@ -315,15 +318,16 @@ pub fn summarise(
     not_exported: Option<String>,
 ) -> Summary {
     let optimum = reference.optimum;
-    let mse: Vec<f64> = t.rows.iter().map(|r| f64::from(r.mse)).collect();
-    let averaged = crate::plot::moving_average(&mse, 50);
-    let limit = 1.02 * f64::from(optimum.mse);
-    let episodes_to_2pct = averaged
+    let limit = 1.02 * optimum.mse;
+    let episodes_to_2pct = t
+        .rows
         .iter()
-        .rposition(|&m| m > limit)
+        .rposition(|r| r.deploy_mse.is_nan() || r.deploy_mse > limit)
         .map_or(Some(0), |last| {
-            (last + 1 < averaged.len()).then_some(last + 1)
+            (last + 1 < t.rows.len()).then_some(last + 1)
         });
+    let setup = &definition.setup;
+    let plant_time_s = t.rows.len() as f64 * f64::from(setup.test.samples) * setup.sample_time;
     Summary {
         case: config.case.number(),
         preset: config.preset.clone(),
@@ -353,6 +357,7 @@ pub fn summarise(
         baseline_mse: t.baseline_mse,
         r_bmk: t.benchmark_mse,
         episodes_to_2pct,
+        plant_time_s,
         wall_s: t.wall_s,
         control: LoopJson::of(definition),
         config: config.clone(),

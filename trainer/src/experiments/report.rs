@@ -256,8 +256,9 @@ impl Report<'_> {
         };
         let _ = writeln!(
             out,
-            "| (how fast) episodes until within 2 % of the optimum | first episode from which the moving average (50) \
-             of the episode MSE stays within 2 % of the optimum — case 1 (optimum {:.4}): {}; case 2 (optimum {:.4}): {} \
+            "| (how fast) episodes until within 2 % of the optimum | first episode from which the gains the agent would \
+             deploy (the deterministic actor's) stay within 2 % of the optimum's cost — case 1 (optimum {:.4}): {}; \
+             case 2 (optimum {:.4}): {} \
              | per seed; final gains within 2 %: case 1 {}/{n}, case 2 {}/{n} |",
             self.optimum1.mse,
             to2(self.case1.summaries),

@@ -816,17 +816,10 @@ fn the_map_and_the_optimum_follow_the_ranges() {
 fn open_loop_record(model: &sim::PlantModel, dt: f64, samples: usize, noise: f64) -> String {
     use rand::SeedableRng;
     use rand_distr::Distribution;
-    let d = model.discretize(dt).unwrap();
     let u: Vec<f64> = (0..samples)
         .map(|n| if n >= 5 { 1.0 } else { 0.0 })
         .collect();
-    let mut x = nalgebra::DVector::<f64>::zeros(d.b().len());
-    let mut y = Vec::new();
-    for n in 0..samples {
-        y.push(d.c().dot(&x));
-        let input = n.checked_sub(d.delay()).map_or(0.0, |k| u[k]);
-        x = d.a() * &x + d.b() * input;
-    }
+    let y = sim::identify::response(model, dt, &u).unwrap();
     let change = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let normal = rand_distr::Normal::new(0.0, noise * change).unwrap();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(11);

@@ -147,19 +147,33 @@ impl std::error::Error for IdentifyError {}
 /// Fewest samples [`identify`] takes.
 pub const MIN_SAMPLES: usize = 10;
 
-/// The model's output for the record's input, from rest, in f64.
-fn respond(model: &PlantModel, record: &Record) -> Option<Vec<f64>> {
-    let discrete = model.discretize(record.sample_time).ok()?;
+/// The output of `model` from rest for the input `u` held over samples of
+/// `sample_time`, by its exact sampled response in f64; `None` when the
+/// model cannot be discretised or the response overflows.
+///
+/// ```
+/// let m = sim::PlantModel::fopdt(2.0, 5.0, 1.0)?;
+/// let y = sim::identify::response(&m, 1.0, &[1.0; 50]).unwrap();
+/// assert_eq!(y[1], 0.0); // one sample of dead time
+/// assert!((y[49] - 2.0).abs() < 1e-3);
+/// # Ok::<(), sim::ModelError>(())
+/// ```
+pub fn response(model: &PlantModel, sample_time: f64, u: &[f64]) -> Option<Vec<f64>> {
+    let discrete = model.discretize(sample_time).ok()?;
     let (a, b, c) = (discrete.a(), discrete.b(), discrete.c());
     let delay = discrete.delay();
     let mut x = DVector::<f64>::zeros(b.len());
-    let mut y = Vec::with_capacity(record.u.len());
-    for n in 0..record.u.len() {
+    let mut y = Vec::with_capacity(u.len());
+    for n in 0..u.len() {
         y.push(c.dot(&x));
-        let input = n.checked_sub(delay).map_or(0.0, |k| record.u[k]);
+        let input = n.checked_sub(delay).map_or(0.0, |k| u[k]);
         x = a * &x + b * input;
     }
     y.iter().all(|v| v.is_finite()).then_some(y)
+}
+
+fn respond(model: &PlantModel, record: &Record) -> Option<Vec<f64>> {
+    response(model, record.sample_time, &record.u)
 }
 
 /// The least-squares gain and output offset for `p` (the response is

@@ -35,15 +35,7 @@ fn step_record(model: &PlantModel, dt: f64, samples: usize, noise: f64, seed: u6
 /// The exact sampled response of `model` to `u`, with Gaussian noise of
 /// `noise` × the output's largest change.
 fn record(model: &PlantModel, dt: f64, u: Vec<f64>, noise: f64, seed: u64) -> Record {
-    let samples = u.len();
-    let d = model.discretize(dt).unwrap();
-    let mut x = nalgebra::DVector::<f64>::zeros(d.b().len());
-    let mut y = Vec::new();
-    for n in 0..samples {
-        y.push(d.c().dot(&x));
-        let input = n.checked_sub(d.delay()).map_or(0.0, |k| u[k]);
-        x = d.a() * &x + d.b() * input;
-    }
+    let y = sim::identify::response(model, dt, &u).unwrap();
     let change = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let normal = Normal::new(0.0, noise * change).unwrap();
     let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed);

@@ -1035,3 +1035,45 @@ fn the_suite_writes_its_table_data_and_figure() {
     let unknown = pidtune(&["suite", "--only", "lag99"]);
     assert_eq!(unknown.status.code(), Some(2));
 }
+
+#[test]
+fn measurement_noise_is_seeded_and_evaluations_stay_noise_free() {
+    let dir = tempfile::tempdir().unwrap();
+    let noisy = dir.path().join("noisy.toml");
+    let text = std::fs::read_to_string(example("fopdt")).unwrap();
+    std::fs::write(&noisy, format!("{text}noise_std = 1.0\n")).unwrap();
+    let noisy = noisy.to_str().unwrap();
+    let clean = json(&["simulate", "--config", &example("fopdt"), "--json"]);
+    let a = json(&["simulate", "--config", noisy, "--json"]);
+    let b = json(&["simulate", "--config", noisy, "--json"]);
+    assert_eq!(a["y"], b["y"], "seeded");
+    assert_ne!(a["y"], clean["y"]);
+    // R_bmk and the baseline's cost are the noise-free loop's.
+    assert_eq!(a["r_bmk"], clean["r_bmk"]);
+    let run = |seed: &str, name: &str| {
+        let out = dir.path().join(name);
+        let v = json(&[
+            "tune",
+            "--config",
+            noisy,
+            "--seed",
+            seed,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        (v, std::fs::read(out.join("episodes.csv")).unwrap())
+    };
+    let (first, csv1) = run("1", "one");
+    let (_, csv2) = run("1", "again");
+    let (_, csv3) = run("2", "other");
+    assert_eq!(csv1, csv2);
+    assert_ne!(csv1, csv3);
+    // σ = 2 % of the setpoint: the tuned gains are still within 2 % of the
+    // noise-free optimum.
+    assert!(
+        first["gap_to_optimum_pct"].as_f64().unwrap() <= 2.0,
+        "{}",
+        first["gap_to_optimum_pct"]
+    );
+}

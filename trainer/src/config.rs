@@ -204,6 +204,7 @@ impl TrainConfig {
             supervisor: self.supervisor.clone(),
             tuning: self.tuning,
             plant_gain: None,
+            noise_seed: self.seed,
         }
     }
 

@@ -13,8 +13,8 @@ use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
 use serde::{Deserialize, Serialize};
 use sim::stability::{ClosedLoop, GridSpec, Robustness};
 use sim::{
-    Benchmark, Case, Derivation, Direction, LoopSetup, PlantModel, Reduction, Simulator, StepTest,
-    derive_baseline,
+    Benchmark, Case, Derivation, Direction, LoopSetup, Noise, PlantModel, Reduction, Simulator,
+    StepTest, derive_baseline,
 };
 
 /// `[plant]`: the process model, by kind.
@@ -146,6 +146,10 @@ pub struct LoopKeys {
     /// Controller action.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub direction: Option<DirectionSpec>,
+    /// Standard deviation of Gaussian measurement noise on `y` (its units);
+    /// 0 or absent: none. Evaluations, maps and optima stay noise-free.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise_std: Option<f32>,
 }
 
 /// `[baseline]`: the supervisor's fallback gains.
@@ -234,6 +238,8 @@ pub struct LoopFile {
     /// A command-line override of the plant's low-frequency gain
     /// ([`PlantModel::with_gain`]).
     pub plant_gain: Option<f64>,
+    /// Seed of the measurement noise (the run's seed in `tune`).
+    pub noise_seed: u64,
 }
 
 /// `R_bmk` as a multiple of the baseline's own episode MSE, when neither
@@ -314,11 +320,25 @@ impl LoopDefinition {
         Ok(Simulator::new(self.setup.clone())?)
     }
 
-    /// The loop with the supervisor off.
-    pub fn unsupervised(&self) -> Self {
+    /// The loop without measurement noise: what maps, optima and
+    /// evaluations run.
+    pub fn noise_free(&self) -> Self {
+        Self {
+            setup: LoopSetup {
+                noise: None,
+                ..self.setup.clone()
+            },
+            ..self.clone()
+        }
+    }
+
+    /// The loop as evaluations run it — maps, optima, rules, comparators:
+    /// supervisor off, no measurement noise.
+    pub fn evaluation(&self) -> Self {
         Self {
             setup: LoopSetup {
                 supervised: false,
+                noise: None,
                 ..self.setup.clone()
             },
             ..self.clone()
@@ -562,12 +582,19 @@ impl LoopFile {
             (None, Some(f)) => setup.benchmark = Benchmark::BaselineTimes(f),
             (None, None) => {}
         }
+        // Everything the loop is judged by is noise-free: the baseline's
+        // cost, R_bmk as a multiple of it (fixed here, so that a noisy
+        // simulator does not measure it again), the spectral radius.
         let mut sim = Simulator::new(setup.clone())?;
         // A baseline unstable on the model, or with an overflowing episode,
         // is still a loop to simulate and map; `tune` refuses it
         // (`app::tune::check_trainable`).
         let spectral_radius = ClosedLoop::new(sim.discrete_model()).spectral_radius(setup.baseline);
         let baseline_mse = sim.unsupervised_outcome(setup.baseline).mse();
+        if let Benchmark::BaselineTimes(factor) = setup.benchmark {
+            setup.benchmark = Benchmark::Fixed(factor * baseline_mse);
+        }
+        setup.noise = self.noise()?;
         let robustness = self.robustness(paper)?;
         Ok(LoopDefinition {
             paper,
@@ -580,6 +607,19 @@ impl LoopFile {
             baseline_spectral_radius: spectral_radius,
             baseline_mse,
         })
+    }
+
+    fn noise(&self) -> Result<Option<Noise>> {
+        match self.control.noise_std {
+            None => Ok(None),
+            Some(v) if v.is_finite() && v >= 0.0 => Ok((v > 0.0).then_some(Noise {
+                std_dev: v,
+                seed: self.noise_seed,
+            })),
+            Some(_) => Err(Error::invalid(
+                "key 'loop.noise_std' must be finite and ≥ 0",
+            )),
+        }
     }
 
     fn robustness(&self, paper: bool) -> Result<Robustness> {

@@ -96,8 +96,9 @@ pub struct Training {
 pub struct Session<R, T> {
     runner: R,
     tuner: T,
-    /// The loop's model: the unsupervised episodes of the accounting and
-    /// the evaluation episodes at the end.
+    /// The loop's model, noise-free: the unsupervised episodes of the
+    /// accounting, the deployable gains' costs, the evaluation episodes at
+    /// the end.
     model: Simulator,
     closed_loop: ClosedLoop,
     scratch: Scratch,
@@ -121,7 +122,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// # Errors
     /// [`Error::Setup`].
     pub fn new(definition: &LoopDefinition, runner: R, tuner: T) -> Result<Self> {
-        let model = definition.simulator()?;
+        let model = definition.noise_free().simulator()?;
         let closed_loop = ClosedLoop::new(model.discrete_model());
         let b = definition.setup.baseline;
         // Lower Kp until the case's version of the baseline is admissible.

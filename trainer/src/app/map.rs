@@ -68,7 +68,7 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
     create_dir(out)?;
     let grid = grid.unwrap_or(definition.grid);
     let case = definition.case;
-    let sim = definition.unsupervised().simulator()?;
+    let sim = definition.evaluation().simulator()?;
     let started = Instant::now();
     let map = StabilityMap::compute(&sim, case, &grid, &definition.robustness);
     let wall_s = started.elapsed().as_secs_f64();

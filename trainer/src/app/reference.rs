@@ -57,7 +57,7 @@ impl Reference {
     /// # Errors
     /// [`crate::Error::Setup`], or an empty grid.
     pub fn new(definition: &LoopDefinition) -> Result<Self> {
-        let sim = definition.unsupervised().simulator()?;
+        let sim = definition.evaluation().simulator()?;
         let map = StabilityMap::compute(
             &sim,
             definition.case,

@@ -30,7 +30,7 @@ pub fn rules(definition: &LoopDefinition) -> Result<Vec<(&'static str, ScoredGai
             ..sopdt
         })?);
     }
-    let mut sim = definition.unsupervised().simulator()?;
+    let mut sim = definition.evaluation().simulator()?;
     let closed_loop = definition.closed_loop()?;
     Ok(named
         .into_iter()

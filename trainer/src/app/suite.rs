@@ -274,7 +274,7 @@ fn tune(
     let training = train_simulated(&config, &definition, |_| {})?;
     let summary = summarise(&config, &definition, &training, &reference, None);
     let m = training.final_episode.metrics;
-    let mut sim = definition.unsupervised().simulator()?;
+    let mut sim = definition.evaluation().simulator()?;
     let response = sim.episode(training.final_gains).y;
     Ok((
         Tuned {
@@ -305,7 +305,7 @@ fn run_process(process: &Process, episodes: usize, seed: u64) -> Result<ProcessR
     )?;
     let definition = config.loop_definition()?;
     let rules = rules(&definition)?;
-    let mut sim = definition.unsupervised().simulator()?;
+    let mut sim = definition.evaluation().simulator()?;
     let baseline = sim.episode(definition.setup.baseline).y;
     let (constrained, tuned_robust) = tune(
         process,

@@ -75,7 +75,7 @@ pub fn run(
     }
     let schedule = gain_schedule(&plant, paper_limits(Case::Two))?;
     let baseline = definition.setup.baseline;
-    let mut comparator = definition.unsupervised().simulator()?;
+    let mut comparator = definition.evaluation().simulator()?;
     let total = ramp + hold;
     let marks = [0, ramp / 2, ramp, total.saturating_sub(1)];
     let mut rows = Vec::with_capacity(total);

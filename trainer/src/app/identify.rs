@@ -110,8 +110,8 @@ pub struct IdentifyRequest {
     /// record starts steady (`u₀ = u₁`), else 0 (a record that starts with
     /// its step, as `simulate --record` writes).
     pub u_rest: Option<f64>,
-    /// `[loop] setpoint` of the written loop; `None`: the record's largest
-    /// output change.
+    /// `[loop] setpoint` of the written loop; `None`: the output's change at
+    /// the end of the record (its largest change if it ends near rest).
     pub setpoint: Option<f64>,
     /// `[loop] u_limits`, in deviation from `u_rest`; `None`: ± twice the
     /// record's largest input change.
@@ -219,7 +219,14 @@ fn loop_toml(
     source: &Path,
 ) -> String {
     let largest = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let setpoint = request.setpoint.unwrap_or_else(|| largest(&record.y));
+    // The output's change at the end of the record (a step test's settled
+    // change, a closed-loop episode's setpoint), unless the record ends
+    // near rest (a pulse test): then its largest change.
+    let end = record.y.last().copied().unwrap_or(0.0).abs();
+    let setpoint = request.setpoint.unwrap_or_else(|| {
+        let peak = largest(&record.y);
+        if end > 0.1 * peak { end } else { peak }
+    });
     let u_span = 2.0 * largest(&record.u);
     let [lo, hi] = request.u_limits.unwrap_or([-u_span, u_span]);
     let plant = match best.structure {

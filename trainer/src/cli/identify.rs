@@ -20,7 +20,8 @@ pub(super) struct Args {
     /// steady, else 0).
     #[arg(long, allow_hyphen_values = true)]
     u_rest: Option<f64>,
-    /// [loop] setpoint of the written file (default: the record's largest output change).
+    /// [loop] setpoint of the written file (default: the output's change at the end of the
+    /// record, or its largest change if it ends near rest).
     #[arg(long, allow_hyphen_values = true)]
     setpoint: Option<f64>,
     /// [loop] u_limits as LO,HI in deviation from the rest (default: ± twice the record's

@@ -90,6 +90,20 @@ mod case_number {
 /// Largest config file read.
 pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
 
+/// Most training episodes of one run.
+pub const MAX_EPISODES: usize = 10_000_000;
+/// Largest replay buffer (transitions of 30-number states).
+pub const MAX_BUFFER: usize = 1_000_000;
+/// Largest minibatch.
+pub const MAX_BATCH: usize = 65_536;
+/// Most hidden layers of a network.
+pub const MAX_LAYERS: usize = 8;
+/// Most parameters of a network: about 400 MB for the actor, the critic,
+/// their targets and Adam's moments in f64.
+pub const MAX_PARAMETERS: usize = 5_000_000;
+/// Most gradient updates per episode.
+pub const MAX_UPDATES: usize = 10_000;
+
 /// Names of the presets.
 pub const PRESETS: [&str; 2] = ["default", "paper"];
 
@@ -231,11 +245,17 @@ impl TrainConfig {
         if !positive(a.critic_lr) {
             return bad("agent.critic_lr", "must be > 0");
         }
-        if a.buffer == 0 {
-            return bad("agent.buffer", "must be ≥ 1");
+        if !(1..=MAX_BUFFER).contains(&a.buffer) {
+            return bad("agent.buffer", &format!("must lie in 1..={MAX_BUFFER}"));
         }
-        if a.batch == 0 {
-            return bad("agent.batch", "must be ≥ 1");
+        if !(1..=MAX_BATCH).contains(&a.batch) {
+            return bad("agent.batch", &format!("must lie in 1..={MAX_BATCH}"));
+        }
+        if !(1..=MAX_UPDATES).contains(&a.updates_per_episode) {
+            return bad(
+                "agent.updates_per_episode",
+                &format!("must lie in 1..={MAX_UPDATES} (0 would train nothing)"),
+            );
         }
         if !(0.0..=1.0).contains(&a.gamma) {
             return bad("agent.gamma", "must lie in [0, 1]");
@@ -243,8 +263,26 @@ impl TrainConfig {
         if !(0.0..=1.0).contains(&a.polyak) {
             return bad("agent.polyak", "must lie in [0, 1]");
         }
-        if a.hidden.is_empty() || a.hidden.iter().any(|&h| h == 0 || h > 4096) {
-            return bad("agent.hidden", "must list 1 to 4096 units per layer");
+        if a.hidden.is_empty()
+            || a.hidden.len() > MAX_LAYERS
+            || a.hidden.iter().any(|&h| h == 0 || h > 4096)
+        {
+            return bad(
+                "agent.hidden",
+                &format!("must list 1 to {MAX_LAYERS} layers of 1 to 4096 units"),
+            );
+        }
+        // Dense weights and biases of the larger network, the critic.
+        let widths: Vec<usize> = std::iter::once(sim::STATE_LEN + self.case.dims())
+            .chain(a.hidden.iter().copied())
+            .chain(std::iter::once(1))
+            .collect();
+        let parameters: usize = widths.windows(2).map(|w| w[0] * w[1] + w[1]).sum();
+        if parameters > MAX_PARAMETERS {
+            return bad(
+                "agent.hidden",
+                &format!("gives {parameters} parameters per network, more than {MAX_PARAMETERS}"),
+            );
         }
         if !(a.noise_variance.is_finite() && a.noise_variance >= 0.0) {
             return bad("agent.noise_variance", "must be ≥ 0");
@@ -252,8 +290,8 @@ impl TrainConfig {
         if !(0.0..1.0).contains(&a.noise_decay) {
             return bad("agent.noise_decay", "must lie in [0, 1)");
         }
-        if self.episodes == 0 {
-            return bad("episodes", "must be ≥ 1");
+        if !(1..=MAX_EPISODES).contains(&self.episodes) {
+            return bad("episodes", &format!("must lie in 1..={MAX_EPISODES}"));
         }
         Ok(())
     }
@@ -363,6 +401,11 @@ mod tests {
         );
         assert!(err("case = 3\n").contains("case"));
         assert!(err("[tuning]\nmax_ms = 0.5\n").contains("tuning.max_ms"));
+        assert!(err("[agent]\nbuffer = 10000000000\n").contains("agent.buffer"));
+        assert!(err("[agent]\nbatch = 100000000000\n").contains("agent.batch"));
+        assert!(err("[agent]\nupdates_per_episode = 0\n").contains("updates_per_episode"));
+        assert!(err("[agent]\nhidden = [4096, 4096, 4096]\n").contains("parameters"));
+        assert!(err("episodes = 100000000000\n").contains("episodes"));
         assert!(err("[tuning]\nmin_phase_margin = 200.0\n").contains("tuning.min_phase_margin"));
         assert!(err("[agent]\nbatch = \"many\"\n").contains("agent.batch"));
         assert!(err("this is not toml").contains("config"));

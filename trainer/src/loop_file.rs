@@ -262,6 +262,8 @@ pub const GRID_DIVISIONS: u32 = 40;
 pub const EPISODE_RESIDENCE_TIMES: f64 = 10.0;
 /// Fewest samples of an episode.
 pub const MIN_SAMPLES: u32 = 10;
+/// Most samples of an episode.
+pub const MAX_SAMPLES: u32 = 10_000_000;
 /// Fewest samples a derived episode length takes.
 pub const MIN_DERIVED_SAMPLES: u32 = 100;
 /// Most samples a derived episode length takes.
@@ -532,9 +534,9 @@ impl LoopFile {
                 "key 'loop.setpoint' must be finite and not 0",
             ));
         }
-        if t.samples < MIN_SAMPLES {
+        if !(MIN_SAMPLES..=MAX_SAMPLES).contains(&t.samples) {
             return Err(Error::invalid(format!(
-                "key 'loop.samples' must be ≥ {MIN_SAMPLES} (the RL state samples every T/10)"
+                "key 'loop.samples' must lie in {MIN_SAMPLES}..={MAX_SAMPLES} (the RL state samples every T/10)"
             )));
         }
         if !ranges.contains(&setup.baseline) {

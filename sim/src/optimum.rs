@@ -32,7 +32,12 @@ impl Problem {
     /// step outside and still be scored by a real episode.
     fn gains(&self, p: &[f64]) -> Gains {
         let r = self.grid.ranges;
-        let clamp = |i: usize, lo: f32, hi: f32| p.get(i).map_or(lo, |&v| (v as f32).clamp(lo, hi));
+        // A non-finite coordinate (a simplex gone astray) counts as the bound.
+        let clamp = |i: usize, lo: f32, hi: f32| {
+            p.get(i)
+                .filter(|v| v.is_finite())
+                .map_or(lo, |&v| (v as f32).clamp(lo, hi))
+        };
         let (kp, ti, td) = (
             clamp(0, r.kp.min, r.kp.max),
             clamp(1, r.ti.min, r.ti.max),

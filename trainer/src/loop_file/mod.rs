@@ -8,217 +8,25 @@
 //! paper is used: the baseline, `R_bmk`, the ranges and the episode length
 //! follow from the plant.
 
-use crate::error::{Error, Result};
-use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
-use serde::{Deserialize, Serialize};
-use sim::stability::{ClosedLoop, GridSpec, Robustness};
-use sim::{
-    Benchmark, Case, Derivation, Direction, LoopSetup, Noise, PlantModel, Reduction, Simulator,
-    StepTest, derive_baseline,
+mod derived;
+mod keys;
+
+pub use derived::{
+    DEFAULT_MAX_MS, DEFAULT_R_BMK_FACTOR, EPISODE_RESIDENCE_TIMES, GRID_DIVISIONS,
+    MAX_DERIVED_SAMPLES, MIN_DERIVED_SAMPLES, RANGE_FACTOR,
+};
+pub use keys::{
+    BaselineKeys, DirectionSpec, LoopKeys, PlantSpec, RangesKeys, SupervisorKeys, TuningKeys,
 };
 
-/// `[plant]`: the process model, by kind.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-pub enum PlantSpec {
-    /// `K e^(−θs)/(τs + 1)`.
-    Fopdt {
-        /// `K`.
-        gain: f64,
-        /// `τ` (s).
-        time_constant: f64,
-        /// `θ` (s), any real number ≥ 0.
-        #[serde(default)]
-        dead_time: f64,
-    },
-    /// `K e^(−θs)/((τ1 s + 1)(τ2 s + 1))`, or with `omega`, `zeta`:
-    /// `K e^(−θs)/(s²/ω² + 2ζs/ω + 1)`.
-    Sopdt {
-        /// `K`.
-        gain: f64,
-        /// `[τ1, τ2]` (s).
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        time_constants: Option<[f64; 2]>,
-        /// `ω` (rad/s).
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        omega: Option<f64>,
-        /// `ζ`.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
-        zeta: Option<f64>,
-        /// `θ` (s).
-        #[serde(default)]
-        dead_time: f64,
-    },
-    /// `K e^(−θs)/(s(τs + 1))`.
-    Integrating {
-        /// Velocity gain `K`.
-        gain: f64,
-        /// Lag `τ` (s); 0 for a pure integrator.
-        #[serde(default)]
-        lag: f64,
-        /// `θ` (s).
-        #[serde(default)]
-        dead_time: f64,
-    },
-    /// `num(s)/den(s) e^(−θs)`, coefficients highest power first.
-    Tf {
-        /// Numerator.
-        num: Vec<f64>,
-        /// Denominator.
-        den: Vec<f64>,
-        /// `θ` (s).
-        #[serde(default)]
-        dead_time: f64,
-    },
-}
-
-impl PlantSpec {
-    /// The continuous model.
-    ///
-    /// # Errors
-    /// [`Error::Model`], or [`Error::Invalid`] for an SOPDT given neither or
-    /// both of its forms.
-    pub fn model(&self) -> Result<PlantModel> {
-        Ok(match self {
-            Self::Fopdt {
-                gain,
-                time_constant,
-                dead_time,
-            } => PlantModel::fopdt(*gain, *time_constant, *dead_time)?,
-            Self::Sopdt {
-                gain,
-                time_constants,
-                omega,
-                zeta,
-                dead_time,
-            } => match (time_constants, omega, zeta) {
-                (Some([t1, t2]), None, None) => PlantModel::sopdt(*gain, *t1, *t2, *dead_time)?,
-                (None, Some(w), Some(z)) => PlantModel::oscillatory(*gain, *w, *z, *dead_time)?,
-                _ => {
-                    return Err(Error::invalid(
-                        "key 'plant': an sopdt takes time_constants = [τ1, τ2], or omega and zeta",
-                    ));
-                }
-            },
-            Self::Integrating {
-                gain,
-                lag,
-                dead_time,
-            } => PlantModel::integrating(*gain, *lag, *dead_time)?,
-            Self::Tf {
-                num,
-                den,
-                dead_time,
-            } => PlantModel::rational(num, den, *dead_time)?,
-        })
-    }
-}
-
-/// `direction` in `[loop]`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum DirectionSpec {
-    /// From the sign of the plant's low-frequency gain.
-    #[default]
-    Auto,
-    /// `u` up when `y` is below `r`.
-    Direct,
-    /// `u` up when `y` is above `r`.
-    Reverse,
-}
-
-/// `[loop]`: the step test and the actuator.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct LoopKeys {
-    /// `Δt` (s).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub sample_time: Option<f64>,
-    /// Episode length `T` in samples.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub samples: Option<u32>,
-    /// Setpoint `r` of the step from rest.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub setpoint: Option<f32>,
-    /// `[u_min, u_max]`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub u_limits: Option<[f32; 2]>,
-    /// Controller action.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub direction: Option<DirectionSpec>,
-    /// Standard deviation of Gaussian measurement noise on `y` (its units);
-    /// 0 or absent: none. Evaluations, maps and optima stay noise-free.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub noise_std: Option<f32>,
-}
-
-/// `[baseline]`: the supervisor's fallback gains.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BaselineKeys {
-    /// `Kp0`.
-    pub kp: f32,
-    /// `τI0` (s).
-    pub ti: f32,
-    /// `τD0` (s).
-    pub td: f32,
-}
-
-/// `[ranges]`: the tuned parameters' bounds.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RangesKeys {
-    /// `[min, max]` of `Kp`.
-    pub kp: [f32; 2],
-    /// `[min, max]` of `τI` (s).
-    pub ti: [f32; 2],
-    /// `[min, max]` of `τD` (s).
-    pub td: [f32; 2],
-}
-
-/// `[supervisor]`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SupervisorKeys {
-    /// Whether the supervisor's check runs.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub enabled: Option<bool>,
-    /// `R_bmk` on the MSE scale; absent: `r_bmk_factor` × the baseline's
-    /// episode MSE.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r_bmk: Option<f32>,
-    /// The multiple of the baseline's MSE that `R_bmk` defaults to.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r_bmk_factor: Option<f32>,
-    /// `λ ≥ 1`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub lambda: Option<f32>,
-}
-
-/// `[tuning]`: the robustness every gain set a tuner runs must have.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct TuningKeys {
-    /// Largest maximum sensitivity `Ms` (`inf`: none).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub max_ms: Option<f64>,
-    /// Least phase margin (degrees).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub min_phase_margin: Option<f64>,
-    /// Least gain margin (dB).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub min_gain_margin: Option<f64>,
-    /// Refuse gains whose sampled loop is unstable, whatever the bounds
-    /// (default: true with `[plant]`, false in the paper's loop).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub require_stability: Option<bool>,
-}
-
-/// `Ms` bound of a loop with `[plant]` when `[tuning] max_ms` is not given:
-/// `Ms ≤ 2` guarantees a gain margin of at least 6 dB and a phase margin of
-/// at least 29°, the classical robustness bound; the MSE optimum alone has
-/// `Ms` near 4 on typical loops (docs/LOOP.md).
-pub const DEFAULT_MAX_MS: f64 = 2.0;
+use crate::error::{Error, Result};
+use derived::{auto_direction, derived_ranges, derived_samples};
+use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
+use sim::stability::{ClosedLoop, GridSpec, Robustness};
+use sim::{
+    Benchmark, Case, Derivation, Direction, LoopSetup, Noise, PlantModel, Simulator, StepTest,
+    derive_baseline,
+};
 
 /// Every table of a loop file.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -242,32 +50,10 @@ pub struct LoopFile {
     pub noise_seed: u64,
 }
 
-/// `R_bmk` as a multiple of the baseline's own episode MSE, when neither
-/// the file nor a flag gives it: between the multiples the paper's fixed
-/// benchmark is of its two cases' baselines (docs/LOOP.md).
-pub const DEFAULT_R_BMK_FACTOR: f32 = 1.5;
-
-/// Derived ranges span `[0, RANGE_FACTOR × baseline]` on each axis: the
-/// AMIGO baseline aims at robustness, and the MSE optimum lies well above
-/// its gains (docs/LOOP.md).
-pub const RANGE_FACTOR: f32 = 5.0;
-
-/// Grid intervals per axis of a derived loop's map (the paper's grid is
-/// its step of 0.2).
-pub const GRID_DIVISIONS: u32 = 40;
-
-/// Episode length of a derived loop: this many residence times `T + L` of
-/// the plant's reduction (or dead time plus slowest decay time, if longer),
-/// within [`MIN_DERIVED_SAMPLES`, `MAX_DERIVED_SAMPLES`].
-pub const EPISODE_RESIDENCE_TIMES: f64 = 10.0;
 /// Fewest samples of an episode.
 pub const MIN_SAMPLES: u32 = 10;
 /// Most samples of an episode.
 pub const MAX_SAMPLES: u32 = 10_000_000;
-/// Fewest samples a derived episode length takes.
-pub const MIN_DERIVED_SAMPLES: u32 = 100;
-/// Most samples a derived episode length takes.
-pub const MAX_DERIVED_SAMPLES: u32 = 20_000;
 
 /// Where the baseline came from.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -681,14 +467,6 @@ impl LoopFile {
     }
 }
 
-fn auto_direction(model: &PlantModel) -> Direction {
-    if model.low_frequency_sign() < 0.0 {
-        Direction::Reverse
-    } else {
-        Direction::Direct
-    }
-}
-
 fn ranges_from(r: RangesKeys) -> Result<ParamRanges> {
     let range = |key: &str, [min, max]: [f32; 2]| {
         if min.is_finite() && max.is_finite() && 0.0 <= min && min < max {
@@ -704,45 +482,4 @@ fn ranges_from(r: RangesKeys) -> Result<ParamRanges> {
         ti: range("ti", r.ti)?,
         td: range("td", r.td)?,
     })
-}
-
-/// `[0, RANGE_FACTOR ×]` the baseline on each axis; in Case 1, which
-/// couples `τD = 2τI/3`, `τD` up to `2/3` of the `τI` range; for a PI
-/// baseline (`τD0 = 0`) up to its `τI`.
-fn derived_ranges(baseline: Gains, case: Case) -> ParamRanges {
-    let upto = |v: f32| ParamRange {
-        min: 0.0,
-        max: RANGE_FACTOR * v,
-    };
-    let ti = upto(baseline.ti());
-    let td_max = match case {
-        Case::One => (RANGE_FACTOR * baseline.td()).max(2.0 * ti.max / 3.0),
-        Case::Two if baseline.td() == 0.0 => baseline.ti(),
-        Case::Two => RANGE_FACTOR * baseline.td(),
-    };
-    ParamRanges {
-        kp: upto(baseline.kp()),
-        ti,
-        td: ParamRange {
-            min: 0.0,
-            max: td_max,
-        },
-    }
-}
-
-fn derived_samples(model: &PlantModel, sample_time: f64) -> u32 {
-    // The residence time, or for a lightly damped plant (whose residence
-    // time is short though it rings long) the dead time plus its slowest
-    // pole's decay time, whichever is longer.
-    let reduction = Reduction::of(model).map_or(model.dead_time(), |r| r.time_scale());
-    let slowest = model
-        .without_integrators()
-        .poles()
-        .iter()
-        .filter(|p| p.re < 0.0)
-        .map(|p| -1.0 / p.re)
-        .fold(0.0, f64::max);
-    let time_scale = reduction.max(model.dead_time() + slowest);
-    let samples = (EPISODE_RESIDENCE_TIMES * time_scale / sample_time).ceil();
-    (samples as u32).clamp(MIN_DERIVED_SAMPLES, MAX_DERIVED_SAMPLES)
 }

@@ -292,6 +292,7 @@ fn seen_loop(discrete: &crate::DiscreteModel, direction: Direction) -> ClosedLoo
 /// The search's objective: the spectral radius over `ln Kp, ln τI, ln τD`,
 /// each clamped into a box around the plant's scales so that the search
 /// cannot drift to degenerate gains (a vanishing `Kp` with a huge `τD`).
+#[derive(Clone, Copy)]
 struct Radius<'a> {
     closed_loop: &'a ClosedLoop,
     /// `[lo, hi]` of each logarithm.
@@ -400,11 +401,7 @@ fn minimise(objective: &Radius<'_>, x0: Vec<f64>) -> Option<(f64, Gains)> {
         simplex.push(vertex);
     }
     let solver = NelderMead::new(simplex).with_sd_tolerance(1e-8).ok()?;
-    let problem = Radius {
-        closed_loop: objective.closed_loop,
-        bounds: objective.bounds,
-    };
-    let result = Executor::new(problem, solver)
+    let result = Executor::new(*objective, solver)
         .configure(|state| state.max_iters(300))
         .run()
         .ok()?;

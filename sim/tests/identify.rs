@@ -68,13 +68,12 @@ fn within(fit: &Fit, gain: f64, taus: &[f64], dead_time: f64, tolerance: f64) {
     );
 }
 
-#[test]
-fn clean_records_give_the_parameters_within_2_percent() {
-    let cases = [
+/// The plants fitted: structure, model, and its gain, lags and dead time.
+fn truths() -> [(Structure, PlantModel, f64, Vec<f64>, f64); 3] {
+    [
         (
             Structure::Fopdt,
             PlantModel::fopdt(2.0, 10.0, 3.2).unwrap(),
-            0.5,
             2.0,
             vec![10.0],
             3.2,
@@ -82,7 +81,6 @@ fn clean_records_give_the_parameters_within_2_percent() {
         (
             Structure::Sopdt,
             PlantModel::sopdt(1.5, 8.0, 3.0, 2.0).unwrap(),
-            0.5,
             1.5,
             vec![8.0, 3.0],
             2.0,
@@ -90,13 +88,21 @@ fn clean_records_give_the_parameters_within_2_percent() {
         (
             Structure::Integrating,
             PlantModel::integrating(0.5, 2.0, 1.3).unwrap(),
-            0.2,
             0.5,
             vec![2.0],
             1.3,
         ),
-    ];
-    for (structure, model, dt, gain, taus, theta) in cases {
+    ]
+}
+
+#[test]
+fn clean_records_give_the_parameters_within_2_percent() {
+    for (structure, model, gain, taus, theta) in truths() {
+        let dt = if structure == Structure::Integrating {
+            0.2
+        } else {
+            0.5
+        };
         let fits = identify(&step_record(&model, dt, 300, 0.0, 1)).unwrap();
         assert_eq!(
             fits[0].structure, structure,
@@ -115,29 +121,7 @@ fn noisy_records_give_the_parameters_within_10_percent() {
     // reports them): their records are multi-step tests (±1 for the
     // integrator, so that its output stays bounded).
     let (dt, n) = (0.1, 1500);
-    let cases = [
-        (
-            Structure::Fopdt,
-            PlantModel::fopdt(2.0, 10.0, 3.2).unwrap(),
-            2.0,
-            vec![10.0],
-            3.2,
-        ),
-        (
-            Structure::Sopdt,
-            PlantModel::sopdt(1.5, 8.0, 3.0, 2.0).unwrap(),
-            1.5,
-            vec![8.0, 3.0],
-            2.0,
-        ),
-        (
-            Structure::Integrating,
-            PlantModel::integrating(0.5, 2.0, 1.3).unwrap(),
-            0.5,
-            vec![2.0],
-            1.3,
-        ),
-    ];
+    let cases = truths();
     for seed in 1..=3 {
         for (structure, model, gain, taus, theta) in &cases {
             let u = match structure {

@@ -153,12 +153,11 @@ impl Robustness {
             )
             .unwrap_or(anchor)
         };
-        if self.admits(closed_loop, gains) || !self.admits(closed_loop, anchor) {
-            return if self.admits(closed_loop, gains) {
-                gains
-            } else {
-                anchor
-            };
+        if self.admits(closed_loop, gains) {
+            return gains;
+        }
+        if !self.admits(closed_loop, anchor) {
+            return anchor;
         }
         let (mut inside, mut outside) = (0.0f32, 1.0f32);
         for _ in 0..12 {

@@ -29,6 +29,58 @@ pub enum RewardScale {
     LogMseOverBaseline,
 }
 
+/// Which tuner proposes the gains (docs/TUNERS.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TunerKind {
+    /// The paper's DDPG agent (`[agent]`).
+    Ddpg,
+    /// Safe Bayesian optimisation (`[safe_bo]`).
+    SafeBo,
+}
+
+impl TunerKind {
+    /// `ddpg` or `safe-bo`, as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Ddpg => "ddpg",
+            Self::SafeBo => "safe-bo",
+        }
+    }
+}
+
+/// The safe Bayesian-optimisation tuner's settings (`[safe_bo]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafeBoSettings {
+    /// Confidence multiplier of the safety test: a proposal's predicted log
+    /// cost plus `beta` standard deviations must stay below the safe level.
+    pub beta: f64,
+    /// Exploration weight: among safe points, the least predicted log cost
+    /// minus `explore` standard deviations is proposed.
+    pub explore: f64,
+    /// The safe level as a fraction of the supervisor's switching level
+    /// `λ·R_bmk`.
+    pub safe_fraction: f64,
+    /// Identify a plant model from the baseline episode and use it as the
+    /// prior mean (and its optimum as the first proposal).
+    pub identify_model: bool,
+    /// Quasi-random candidate points over the normalised gains.
+    pub candidates: usize,
+}
+
+impl Default for SafeBoSettings {
+    fn default() -> Self {
+        Self {
+            beta: 2.0,
+            explore: 1.0,
+            safe_fraction: 1.0,
+            identify_model: true,
+            candidates: 1024,
+        }
+    }
+}
+
 /// Everything a training run depends on: the preset's training keys and
 /// the loop file's tables (docs/TRAINING.md, docs/LOOP.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -39,6 +91,9 @@ pub struct TrainConfig {
     /// 1 (`Kp, τI`, `τD = 2τI/3`) or 2 (three gains).
     #[serde(with = "case_number")]
     pub case: Case,
+    /// The tuner: `ddpg` or `safe-bo`.
+    #[serde(default = "ddpg")]
+    pub tuner: TunerKind,
     /// Training episodes.
     pub episodes: usize,
     /// Seed of the networks, the replay sampling and the exploration.
@@ -47,8 +102,11 @@ pub struct TrainConfig {
     pub reward: RewardScale,
     /// Divide `y` by `|r|` and `u` by `max(|u_min|, |u_max|)` in the RL state.
     pub state_scaling: bool,
-    /// The agent.
+    /// The DDPG agent.
     pub agent: Hyperparameters,
+    /// `[safe_bo]`: the safe Bayesian-optimisation tuner.
+    #[serde(default)]
+    pub safe_bo: SafeBoSettings,
     /// `[plant]`; absent: the paper's loop.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plant: Option<PlantSpec>,
@@ -67,6 +125,10 @@ pub struct TrainConfig {
     /// `[tuning]`: the robustness constraint.
     #[serde(default)]
     pub tuning: TuningKeys,
+}
+
+fn ddpg() -> TunerKind {
+    TunerKind::Ddpg
 }
 
 /// `case = 1 | 2` in TOML and JSON.
@@ -104,8 +166,14 @@ pub const MAX_PARAMETERS: usize = 5_000_000;
 /// Most gradient updates per episode.
 pub const MAX_UPDATES: usize = 10_000;
 
-/// Names of the presets.
-pub const PRESETS: [&str; 2] = ["default", "paper"];
+/// Most episodes of a safe-bo run: its process conditions on every one.
+pub const MAX_SAFE_BO_EPISODES: usize = 1000;
+
+/// Most candidate points of the safe Bayesian-optimisation tuner.
+pub const MAX_CANDIDATES: usize = 100_000;
+
+/// Names of the presets: two of DDPG, one of safe Bayesian optimisation.
+pub const PRESETS: [&str; 3] = ["default", "paper", "safe-bo"];
 
 impl TrainConfig {
     /// A preset by name, for `case`, on the paper's loop.
@@ -126,20 +194,31 @@ impl TrainConfig {
             updates_per_episode: 1,
             inverting_gradients: false,
         };
-        let (agent, reward, state_scaling) = match name {
-            "paper" => (paper_agent, RewardScale::Mse, false),
+        let default_agent = || Hyperparameters {
+            actor_lr: 1e-3,
+            critic_lr: 3e-3,
+            gamma: 0.0,
+            polyak: 0.995,
+            noise_decay: 0.002,
+            updates_per_episode: 1,
+            inverting_gradients: true,
+            ..paper_agent.clone()
+        };
+        let (tuner, episodes, agent, reward, state_scaling) = match name {
+            "paper" => (TunerKind::Ddpg, 2000, paper_agent, RewardScale::Mse, false),
             // Why each differs from the paper: docs/TRAINING.md.
             "default" => (
-                Hyperparameters {
-                    actor_lr: 1e-3,
-                    critic_lr: 3e-3,
-                    gamma: 0.0,
-                    polyak: 0.995,
-                    noise_decay: 0.002,
-                    updates_per_episode: 1,
-                    inverting_gradients: true,
-                    ..paper_agent
-                },
+                TunerKind::Ddpg,
+                2000,
+                default_agent(),
+                RewardScale::LogMseOverBaseline,
+                true,
+            ),
+            // Tens of episodes: docs/TUNERS.md.
+            "safe-bo" => (
+                TunerKind::SafeBo,
+                50,
+                default_agent(),
                 RewardScale::LogMseOverBaseline,
                 true,
             ),
@@ -153,11 +232,13 @@ impl TrainConfig {
         Ok(Self {
             preset: name.to_string(),
             case,
-            episodes: 2000,
+            tuner,
+            episodes,
             seed: 1,
             reward,
             state_scaling,
             agent,
+            safe_bo: SafeBoSettings::default(),
             plant: None,
             control: LoopKeys::default(),
             baseline: None,
@@ -289,6 +370,30 @@ impl TrainConfig {
         }
         if !(0.0..1.0).contains(&a.noise_decay) {
             return bad("agent.noise_decay", "must lie in [0, 1)");
+        }
+        let b = &self.safe_bo;
+        if !(b.beta.is_finite() && b.beta >= 0.0) {
+            return bad("safe_bo.beta", "must be ≥ 0");
+        }
+        if !(b.explore.is_finite() && b.explore >= 0.0) {
+            return bad("safe_bo.explore", "must be ≥ 0");
+        }
+        if !(b.safe_fraction.is_finite() && b.safe_fraction > 0.0 && b.safe_fraction <= 1.0) {
+            return bad("safe_bo.safe_fraction", "must lie in (0, 1]");
+        }
+        if !(1..=MAX_CANDIDATES).contains(&b.candidates) {
+            return bad(
+                "safe_bo.candidates",
+                &format!("must lie in 1..={MAX_CANDIDATES}"),
+            );
+        }
+        if self.tuner == TunerKind::SafeBo && !(1..=MAX_SAFE_BO_EPISODES).contains(&self.episodes) {
+            return bad(
+                "episodes",
+                &format!(
+                    "must lie in 1..={MAX_SAFE_BO_EPISODES} for the safe-bo tuner (its Gaussian process grows with every episode)"
+                ),
+            );
         }
         if !(1..=MAX_EPISODES).contains(&self.episodes) {
             return bad("episodes", &format!("must lie in 1..={MAX_EPISODES}"));

@@ -6,6 +6,7 @@
 //! work — a [`session`] drives a [`tuner::Tuner`] (DDPG, [`ddpg`]) against
 //! an [`runner::EpisodeRunner`] (the simulator) — and writes the outputs
 //! ([`table`], [`plot`], [`json`]); [`cli`] parses flags and prints.
+//! The safe Bayesian-optimisation tuner learns a [`gp`].
 //! [`experiments`] reproduces the paper on top of [`app`].
 
 pub mod app;
@@ -14,6 +15,7 @@ pub mod config;
 pub mod ddpg;
 mod error;
 pub mod experiments;
+pub mod gp;
 pub mod json;
 pub mod loop_file;
 pub mod plot;

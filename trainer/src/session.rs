@@ -103,7 +103,8 @@ pub struct Session<R, T> {
     closed_loop: ClosedLoop,
     scratch: Scratch,
     robustness: Robustness,
-    /// Where refused proposals are projected from: the baseline in the
+    /// Where refused proposals are projected from unless the tuner names
+    /// an admissible anchor ([`Tuner::anchor`]): the baseline in the
     /// case's parameterisation (Case 1's `τD = 2τI/3`), its `Kp` lowered
     /// until admissible, so that projections stay gains the tuner could
     /// propose; the baseline itself when no such point is admissible.
@@ -209,10 +210,15 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     }
 
     /// The admissible gain set nearest `gains` on the segment from the
-    /// anchor ([`Robustness::project`]).
+    /// tuner's anchor when admissible, else the session's
+    /// ([`Robustness::project`]).
     fn project(&self, gains: Gains) -> Gains {
-        self.robustness
-            .project(&self.closed_loop, self.anchor, gains)
+        let anchor = self
+            .tuner
+            .anchor()
+            .filter(|&a| self.robustness.admits(&self.closed_loop, a))
+            .unwrap_or(self.anchor);
+        self.robustness.project(&self.closed_loop, anchor, gains)
     }
 
     /// Counts the episode's implemented gains if they are unstable, by the

@@ -4,7 +4,7 @@
 
 use super::output::{atomically, create_dir, write_file};
 use super::reference::Reference;
-use crate::config::TrainConfig;
+use crate::config::{TrainConfig, TunerKind};
 use crate::error::{Error, Result};
 use crate::json::{self, ScoredGains};
 use crate::loop_file::LoopDefinition;
@@ -15,7 +15,7 @@ use crate::plot::{
 use crate::runner::{EpisodeRunner, SimulatedLoop};
 use crate::session::{EpisodeRow, Session, Training, train};
 use crate::table;
-use crate::tuner::DdpgTuner;
+use crate::tuner::{DdpgTuner, SafeBoTuner};
 use pid_core::{Gains, SupervisorSettings};
 use plotters::style::RGBColor;
 use serde::Serialize;
@@ -234,9 +234,30 @@ pub fn train_simulated(
     check_trainable(definition)?;
     let mut runner = SimulatedLoop::new(definition)?;
     let baseline = runner.run_episode(definition.setup.baseline)?;
-    let tuner = DdpgTuner::new(config, definition, &baseline);
-    let session = Session::new(definition, runner, tuner)?;
-    train(session, config.episodes, on_episode)
+    match config.tuner {
+        TunerKind::Ddpg => {
+            let tuner = DdpgTuner::new(config, definition, &baseline);
+            train(
+                Session::new(definition, runner, tuner)?,
+                config.episodes,
+                on_episode,
+            )
+        }
+        TunerKind::SafeBo => {
+            let tuner = SafeBoTuner::new(
+                &config.safe_bo,
+                config.seed,
+                config.case,
+                definition,
+                &baseline,
+            )?;
+            train(
+                Session::new(definition, runner, tuner)?,
+                config.episodes,
+                on_episode,
+            )
+        }
+    }
 }
 
 /// Whether a run's final gains may be written as a gain table.

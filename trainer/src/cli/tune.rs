@@ -17,7 +17,11 @@ use std::sync::Mutex;
 pub(super) struct Args {
     #[command(flatten)]
     lp: LoopArgs,
-    /// Hyperparameter preset: default (the project's) or paper (Table 2).
+    /// The tuner: ddpg (the paper's agent; --preset picks its hyperparameters) or safe-bo
+    /// (safe Bayesian optimisation, tens of episodes; the safe-bo preset).
+    #[arg(long, value_parser = ["ddpg", "safe-bo"])]
+    tuner: Option<String>,
+    /// Preset: default (DDPG, the project's), paper (DDPG, Table 2) or safe-bo.
     #[arg(long)]
     preset: Option<String>,
     /// Training episodes.
@@ -64,7 +68,20 @@ fn parse_seeds(s: &str) -> std::result::Result<(u64, u64), String> {
 
 /// The run's configuration: preset or file, then the command-line flags.
 fn config(args: &Args) -> Result<TrainConfig> {
-    let preset = args.preset.as_deref().unwrap_or("default");
+    let preset = match (args.tuner.as_deref(), args.preset.as_deref()) {
+        (Some("safe-bo"), None) => "safe-bo",
+        (Some("safe-bo"), Some(p)) if p != "safe-bo" => {
+            return Err(Error::invalid(format!(
+                "--tuner safe-bo disagrees with --preset {p} (a DDPG preset)"
+            )));
+        }
+        (Some("ddpg"), Some("safe-bo")) => {
+            return Err(Error::invalid(
+                "--tuner ddpg disagrees with --preset safe-bo",
+            ));
+        }
+        (_, p) => p.unwrap_or("default"),
+    };
     if !PRESETS.contains(&preset) {
         return Err(Error::invalid(format!(
             "unknown preset '{preset}': use one of {}",
@@ -76,6 +93,14 @@ fn config(args: &Args) -> Result<TrainConfig> {
         return Err(Error::invalid(format!(
             "--preset {preset} disagrees with the config's preset '{}'",
             config.preset
+        )));
+    }
+    if let Some(tuner) = args.tuner.as_deref()
+        && config.tuner.name() != tuner
+    {
+        return Err(Error::invalid(format!(
+            "--tuner {tuner} disagrees with the config's tuner '{}'",
+            config.tuner.name()
         )));
     }
     if let Some(n) = args.episodes {

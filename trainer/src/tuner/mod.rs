@@ -2,8 +2,10 @@
 //! gains from the history". DDPG is one tuner; each other is one file here.
 
 mod ddpg;
+mod safe_bo;
 
 pub use ddpg::{DdpgTuner, action_to_gains};
+pub use safe_bo::SafeBoTuner;
 
 use crate::error::Result;
 use pid_core::Gains;
@@ -49,4 +51,13 @@ pub trait Tuner {
     /// # Errors
     /// The learner has diverged.
     fn deploy(&self) -> Result<Gains>;
+
+    /// Gains that ran well and that a refused proposal may be projected
+    /// towards the constraint from instead of the baseline (the session
+    /// uses them only when the constraint admits them); `None` (the
+    /// default): the baseline. DDPG's recommendation moves too much early
+    /// on to serve; safe-bo's best observed gains do.
+    fn anchor(&self) -> Option<Gains> {
+        None
+    }
 }

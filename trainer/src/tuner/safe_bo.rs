@@ -1,0 +1,512 @@
+//! Safe Bayesian optimisation on the tuner seam: a Gaussian process of the
+//! episode's log cost over the normalised gains, proposals only where its
+//! upper confidence bound stays below the supervisor's switching level
+//! (SafeOpt's rule on the cost itself), and a plant model identified from
+//! the baseline episode as the process's prior mean (docs/TUNERS.md).
+
+use super::{Proposal, Tuner, action_to_gains};
+use crate::config::SafeBoSettings;
+use crate::error::{Error, Result};
+use crate::gp::{GaussianProcess, Hyperparameters, Prior, Priors};
+use crate::loop_file::LoopDefinition;
+use pid_core::{Gains, ParamRanges};
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+use rand_pcg::Pcg64Mcg;
+use sim::identify::{Record, identify};
+use sim::stability::{ClosedLoop, Robustness};
+use sim::{Benchmark, Case, Episode, LoopSetup, PlantModel, Simulator, refine_optimum_from};
+
+/// The model's predicted cost is capped this many times the safe level
+/// above it: beyond, the model says only "unsafe", and an unstable loop's
+/// enormous cost would dominate the process's fit.
+const PRIOR_CAP: f64 = 4.0;
+
+/// The gain factor a start proposal must leave on the identified model
+/// before its loop is unstable: the model may be wrong in gain by this much.
+const START_GAIN_MARGIN: f64 = 1.5;
+
+/// How much the start proposal's robustness constraint is tightened:
+/// bounds on `Ms` divided by it, on the margins multiplied by it.
+const START_TIGHTENING: f64 = 1.1;
+
+/// Points around the incumbent searched each episode, at each scale.
+const LOCAL_CANDIDATES: usize = 96;
+
+/// Steps (unit-cube units) of the local search around the incumbent.
+const LOCAL_SCALES: [f64; 3] = [0.01, 0.04, 0.15];
+
+/// Nelder–Mead iterations of each hyperparameter fit.
+const FIT_ITERATIONS: u64 = 80;
+
+/// The prior on the hyperparameters, in unit-cube and log-cost units.
+const PRIORS: Priors = Priors {
+    lengthscale: Prior {
+        median: 0.3,
+        log_std: 1.0,
+        min: 0.02,
+        max: 5.0,
+    },
+    signal: Prior {
+        median: 0.5,
+        log_std: 1.0,
+        min: 0.01,
+        max: 5.0,
+    },
+    noise: Prior {
+        median: 0.01,
+        log_std: 1.5,
+        min: 1e-4,
+        max: 1.0,
+    },
+    mean_std: 0.5,
+};
+
+/// The plant model identified from the baseline episode, simulated in the
+/// loop's own setup: the process's prior mean.
+#[derive(Clone, Debug)]
+struct ModelPrior {
+    sim: Simulator,
+    closed_loop: ClosedLoop,
+}
+
+impl ModelPrior {
+    /// The best fit (by AIC) to the baseline episode's `u` and `y`; `None`
+    /// when nothing fits or the model's loop cannot be built.
+    fn identify(
+        definition: &LoopDefinition,
+        baseline: &Episode,
+        benchmark_mse: f32,
+    ) -> Option<Self> {
+        let record = Record {
+            sample_time: baseline.sample_time,
+            u: baseline.u.iter().map(|&v| f64::from(v)).collect(),
+            y: baseline.y.iter().map(|&v| f64::from(v)).collect(),
+        };
+        let fit = identify(&record).ok()?.into_iter().next()?;
+        Self::of(definition, fit.model().ok()?, benchmark_mse)
+    }
+
+    /// `model` in the loop's setup, noise-free, with the loop's `R_bmk`.
+    fn of(definition: &LoopDefinition, model: PlantModel, benchmark_mse: f32) -> Option<Self> {
+        let setup = LoopSetup {
+            model,
+            noise: None,
+            benchmark: Benchmark::Fixed(benchmark_mse),
+            ..definition.setup.clone()
+        };
+        let sim = Simulator::new(setup).ok()?;
+        let closed_loop = ClosedLoop::new(sim.discrete_model());
+        Some(Self { sim, closed_loop })
+    }
+
+    /// The model's supervised episode cost of `gains`.
+    fn cost(&mut self, gains: Gains) -> f64 {
+        f64::from(self.sim.outcome(gains).mse())
+    }
+}
+
+/// The safe Bayesian-optimisation tuner.
+#[derive(Debug)]
+pub struct SafeBoTuner {
+    case: Case,
+    ranges: ParamRanges,
+    settings: SafeBoSettings,
+    prior: Option<ModelPrior>,
+    /// Costs are learnt as `ln(cost / scale)`, `scale` the baseline's.
+    scale: f64,
+    /// `ln` of the supervisor's switching level `λ·R_bmk` over `scale`:
+    /// proposals keep their upper confidence bound below it.
+    safe_level: f64,
+    /// Observed points, their log costs and the prior mean there.
+    inputs: Vec<Vec<f64>>,
+    targets: Vec<f64>,
+    priors_at_inputs: Vec<f64>,
+    /// Which observations ran (not a refused proposal's penalty).
+    ran: Vec<bool>,
+    /// The process of the residual `log cost − prior mean`; `None` before
+    /// the first observation.
+    gp: Option<GaussianProcess>,
+    /// Quasi-random points over the cube and the prior mean at each.
+    global: Vec<(Vec<f64>, f64)>,
+    /// The first proposal: the model's optimum, when it is safe to run.
+    start: Option<Vec<f64>>,
+    pending: Option<Vec<f64>>,
+    rng: Pcg64Mcg,
+    episodes: usize,
+}
+
+impl SafeBoTuner {
+    /// A tuner that starts from `baseline`, the baseline's episode, on the
+    /// loop of `definition`.
+    ///
+    /// # Errors
+    /// The loop cannot be simulated, or the baseline's episode cost is not
+    /// a positive finite number.
+    pub fn new(
+        settings: &SafeBoSettings,
+        seed: u64,
+        case: Case,
+        definition: &LoopDefinition,
+        baseline: &Episode,
+    ) -> Result<Self> {
+        let cost = f64::from(baseline.record.running_reward);
+        if !(cost.is_finite() && cost > 0.0) {
+            return Err(Error::invalid(format!(
+                "the baseline's episode cost {cost} is not a positive number: nothing to scale the costs by"
+            )));
+        }
+        let benchmark_mse = definition.noise_free().simulator()?.benchmark_mse();
+        let safe_cost =
+            settings.safe_fraction * f64::from(definition.setup.lambda) * f64::from(benchmark_mse);
+        let mut prior = settings
+            .identify_model
+            .then(|| ModelPrior::identify(definition, baseline, benchmark_mse))
+            .flatten();
+        let dims = case.dims();
+        // τI = 0 is no integral action, not the limit of a short integral
+        // time: the cost jumps there, and the reference map leaves it out
+        // (SEMANTICS §7); the tuner's τI starts one grid step up instead.
+        let mut ranges = definition.ranges;
+        if ranges.ti.min == 0.0 {
+            ranges.ti.min = definition.grid.steps[1].min(ranges.ti.max);
+        }
+        let mut tuner = Self {
+            case,
+            ranges,
+            settings: *settings,
+            prior: None,
+            scale: cost,
+            safe_level: (safe_cost / cost).ln(),
+            inputs: Vec::new(),
+            targets: Vec::new(),
+            priors_at_inputs: Vec::new(),
+            ran: Vec::new(),
+            gp: None,
+            global: Vec::new(),
+            start: None,
+            pending: None,
+            rng: Pcg64Mcg::seed_from_u64(seed),
+            episodes: 0,
+        };
+        let global: Vec<Vec<f64>> = (1..=settings.candidates).map(|i| halton(i, dims)).collect();
+        tuner.global = global
+            .into_iter()
+            .map(|x| {
+                let m = tuner.prior_mean_with(prior.as_mut(), &x);
+                (x, m)
+            })
+            .collect();
+        if let Some(model) = prior.as_mut() {
+            tuner.start = tuner.model_start(model, definition);
+        }
+        tuner.prior = prior;
+        // The baseline's episode is an observation where the case can
+        // express its gains; Case 1 cannot express a baseline whose
+        // `τD ≠ 2τI/3`, and its cost at the nearest point would mislead.
+        let b = definition.setup.baseline;
+        let x = tuner.unit(b);
+        if tuner.gains(&x) == Some(b) {
+            tuner.record(x, 0.0, true)?;
+        }
+        Ok(tuner)
+    }
+
+    /// The identified model's optimum under the loop's robustness
+    /// constraint tightened by [`START_TIGHTENING`] (the model is not the
+    /// plant: an optimum on the constraint's edge of the model can lie
+    /// outside it on the plant), its `Kp` lowered until the model's loop
+    /// keeps [`START_GAIN_MARGIN`]; `None` when none is found or it is not
+    /// below the safe level on the model.
+    fn model_start(&self, model: &mut ModelPrior, definition: &LoopDefinition) -> Option<Vec<f64>> {
+        let constraint = tightened(definition.robustness);
+        let mut ranked: Vec<&(Vec<f64>, f64)> = self.global.iter().collect();
+        ranked.sort_by(|a, b| a.1.total_cmp(&b.1));
+        // Nelder–Mead projects onto the constraint from its start: the
+        // starts must be admissible.
+        let starts: Vec<Gains> = ranked
+            .iter()
+            .filter_map(|(x, _)| self.gains(x))
+            .filter(|&g| constraint.admits(&model.closed_loop, g))
+            .take(3)
+            .collect();
+        let optimum = refine_optimum_from(
+            &model.sim,
+            self.case,
+            &definition.grid,
+            &constraint,
+            &starts,
+        )?;
+        let g = optimum.gains;
+        (0..20)
+            .filter_map(|k| {
+                self.case
+                    .gains(g.kp() * 0.9f32.powi(k), g.ti(), g.td())
+                    .ok()
+            })
+            .find(|&gains| {
+                constraint.admits(&model.closed_loop, gains)
+                    && !model.closed_loop.is_unstable(gains)
+                    && model
+                        .closed_loop
+                        .margins(gains)
+                        .gain_margin
+                        .is_none_or(|m| m >= START_GAIN_MARGIN)
+            })
+            .filter(|&gains| (model.cost(gains) / self.scale).ln() < self.safe_level)
+            .map(|gains| self.unit(gains))
+    }
+
+    /// The prior mean at `x`: the model's capped log cost, or 0 (the
+    /// process's constant mean does the rest) without a model.
+    fn prior_mean_with(&self, model: Option<&mut ModelPrior>, x: &[f64]) -> f64 {
+        let (Some(model), Some(gains)) = (model, self.gains(x)) else {
+            return 0.0;
+        };
+        let cap = self.safe_level + PRIOR_CAP.ln();
+        let cost = model.cost(gains);
+        if cost.is_finite() && cost > 0.0 {
+            ((cost / self.scale).ln()).min(cap)
+        } else {
+            cap
+        }
+    }
+
+    fn prior_mean(&mut self, x: &[f64]) -> f64 {
+        let mut model = self.prior.take();
+        let m = self.prior_mean_with(model.as_mut(), x);
+        self.prior = model;
+        m
+    }
+
+    /// The gains of a point of the unit cube.
+    fn gains(&self, x: &[f64]) -> Option<Gains> {
+        let action: Vec<f64> = x.iter().map(|v| 2.0 * v - 1.0).collect();
+        action_to_gains(self.case, &self.ranges, &action)
+    }
+
+    /// The point of the unit cube of `gains` (clamped to the ranges).
+    fn unit(&self, gains: Gains) -> Vec<f64> {
+        let r = self.ranges;
+        [(gains.kp(), r.kp), (gains.ti(), r.ti), (gains.td(), r.td)]
+            .iter()
+            .take(self.case.dims())
+            .map(|&(v, range)| {
+                let width = range.max - range.min;
+                if width > 0.0 {
+                    f64::from(((v - range.min) / width).clamp(0.0, 1.0))
+                } else {
+                    0.5
+                }
+            })
+            .collect()
+    }
+
+    /// Adds an observation and refits the process.
+    fn record(&mut self, x: Vec<f64>, target: f64, ran: bool) -> Result<()> {
+        if !target.is_finite() {
+            return Err(Error::NonFinite {
+                episode: self.episodes,
+                what: "the episode's log cost",
+            });
+        }
+        let m = self.prior_mean(&x);
+        self.inputs.push(x);
+        self.targets.push(target);
+        self.priors_at_inputs.push(m);
+        self.ran.push(ran);
+        let residuals: Vec<f64> = self
+            .targets
+            .iter()
+            .zip(&self.priors_at_inputs)
+            .map(|(t, m)| t - m)
+            .collect();
+        let start = self.gp.as_ref().map_or_else(
+            || Hyperparameters::medians(&PRIORS, self.case.dims()),
+            |gp| gp.hyperparameters().clone(),
+        );
+        let gp = GaussianProcess::optimise(
+            self.inputs.clone(),
+            &residuals,
+            &PRIORS,
+            start,
+            FIT_ITERATIONS,
+        )
+        .ok_or_else(|| Error::invalid("the Gaussian process could not be fitted"))?;
+        self.gp = Some(gp);
+        Ok(())
+    }
+
+    /// Points around `centre` at each local scale, inside the cube.
+    fn local_points(&mut self, centre: &[f64]) -> Vec<Vec<f64>> {
+        let mut points = Vec::with_capacity(LOCAL_CANDIDATES * LOCAL_SCALES.len());
+        for scale in LOCAL_SCALES {
+            for _ in 0..LOCAL_CANDIDATES {
+                points.push(
+                    centre
+                        .iter()
+                        .map(|&c| {
+                            let step: f64 = self.rng.sample(StandardNormal);
+                            (c + scale * step).clamp(0.0, 1.0)
+                        })
+                        .collect(),
+                );
+            }
+        }
+        points
+    }
+
+    /// The process's mean and standard deviation at each of `points`.
+    fn predict(&self, points: &[Vec<f64>]) -> Vec<(f64, f64)> {
+        match &self.gp {
+            Some(gp) => gp.predict_many(points),
+            None => vec![(0.0, PRIORS.signal.median); points.len()],
+        }
+    }
+
+    /// The process's standard deviation at `x`.
+    fn uncertainty(&self, x: &[f64]) -> f64 {
+        self.gp
+            .as_ref()
+            .map_or(PRIORS.signal.median, |gp| gp.predict(x).1)
+    }
+
+    /// The observed point that ran with the least posterior mean.
+    fn incumbent(&self) -> Option<usize> {
+        let predictions = self.predict(&self.inputs);
+        (0..self.inputs.len())
+            .filter(|&i| self.ran[i])
+            .min_by(|&a, &b| {
+                let mean = |i: usize| self.priors_at_inputs[i] + predictions[i].0;
+                mean(a).total_cmp(&mean(b))
+            })
+    }
+
+    /// The safe point of least lower confidence bound among the global and
+    /// local candidates; when none is safe, the point of least upper bound
+    /// (the one most likely to be).
+    fn acquire(&mut self) -> (Vec<f64>, f64) {
+        let incumbent = self
+            .incumbent()
+            .and_then(|i| self.inputs.get(i).cloned())
+            .unwrap_or_else(|| vec![0.5; self.case.dims()]);
+        let local = self.local_points(&incumbent);
+        let mut points: Vec<(Vec<f64>, f64)> = self.global.clone();
+        for x in local {
+            let m = self.prior_mean(&x);
+            points.push((x, m));
+        }
+        let xs: Vec<Vec<f64>> = points.iter().map(|(x, _)| x.clone()).collect();
+        let predictions = self.predict(&xs);
+        let s = self.settings;
+        let scored: Vec<(usize, f64, f64, f64)> = predictions
+            .iter()
+            .zip(&points)
+            .enumerate()
+            .map(|(i, (&(mean, sd), (_, m)))| {
+                (i, m + mean + s.beta * sd, m + mean - s.explore * sd, sd)
+            })
+            .collect();
+        let safe = scored
+            .iter()
+            .filter(|c| c.1 <= self.safe_level)
+            .min_by(|a, b| a.2.total_cmp(&b.2));
+        let least_risk = || scored.iter().min_by(|a, b| a.1.total_cmp(&b.1));
+        match safe.or_else(least_risk) {
+            Some(&(i, _, _, sd)) => (xs[i].clone(), sd),
+            None => {
+                let sd = self.uncertainty(&incumbent);
+                (incumbent, sd)
+            }
+        }
+    }
+}
+
+impl Tuner for SafeBoTuner {
+    fn propose(&mut self) -> Result<Proposal> {
+        let (x, exploration) = match self.start.take() {
+            Some(x) => {
+                let sd = self.uncertainty(&x);
+                (x, sd)
+            }
+            None => self.acquire(),
+        };
+        let gains = self.gains(&x).ok_or(Error::NonFinite {
+            episode: self.episodes,
+            what: "the proposal",
+        })?;
+        self.pending = Some(x);
+        Ok(Proposal { gains, exploration })
+    }
+
+    fn observe(&mut self, episode: &Episode) -> Result<f64> {
+        let x = self
+            .pending
+            .take()
+            .ok_or_else(|| Error::invalid("safe-bo learnt from an episode it did not propose"))?;
+        let target = (f64::from(episode.record.running_reward) / self.scale).ln();
+        self.record(x, target, true)?;
+        self.episodes += 1;
+        Ok(-target)
+    }
+
+    fn refused(&mut self, penalty: f32, episode: &Episode) -> Result<f64> {
+        let x = self
+            .pending
+            .take()
+            .ok_or_else(|| Error::invalid("safe-bo learnt from an episode it did not propose"))?;
+        // The episode that ran in the proposal's place is an observation
+        // too; the proposal itself is learnt at its penalty.
+        let ran = (f64::from(episode.record.running_reward) / self.scale).ln();
+        self.record(self.unit(episode.explored), ran, true)?;
+        let target = (f64::from(penalty) / self.scale).ln();
+        self.record(x, target, false)?;
+        self.episodes += 1;
+        Ok(-target)
+    }
+
+    fn anchor(&self) -> Option<Gains> {
+        self.deploy().ok()
+    }
+
+    fn deploy(&self) -> Result<Gains> {
+        self.incumbent()
+            .and_then(|i| self.inputs.get(i))
+            .and_then(|x| self.gains(x))
+            .ok_or(Error::NonFinite {
+                episode: self.episodes,
+                what: "the recommendation",
+            })
+    }
+}
+
+/// `robustness` tightened by [`START_TIGHTENING`].
+fn tightened(robustness: Robustness) -> Robustness {
+    Robustness {
+        require_stability: robustness.require_stability,
+        max_ms: robustness
+            .max_ms
+            .map(|m| 1.0 + (m - 1.0) / START_TIGHTENING),
+        min_phase_margin_deg: robustness
+            .min_phase_margin_deg
+            .map(|p| p * START_TIGHTENING),
+        min_gain_margin_db: robustness.min_gain_margin_db.map(|g| g * START_TIGHTENING),
+    }
+}
+
+/// Point `index` of the Halton sequence in `dims` ≤ 3 dimensions.
+fn halton(index: usize, dims: usize) -> Vec<f64> {
+    [2usize, 3, 5]
+        .iter()
+        .take(dims)
+        .map(|&base| {
+            let (mut f, mut r, mut i) = (1.0, 0.0, index);
+            while i > 0 {
+                f /= base as f64;
+                r += f * (i % base) as f64;
+                i /= base;
+            }
+            r
+        })
+        .collect()
+}

@@ -3,11 +3,12 @@
 //! noise, and hyperparameters fitted by maximum a posteriori (marginal
 //! likelihood under log-normal priors) with Nelder–Mead.
 //!
-//! Written here rather than taken from a crate: the maintained Rust GP
-//! crates measured against it fit one length scale for all inputs or pull
-//! in a second linear-algebra stack, and are slower at the sizes a tuner
-//! sees (a few to a few hundred points); the measurement is in
-//! docs/BENCHMARKS.md ("Gaussian process").
+//! Written here rather than taken from `friedrich` (the maintained Rust GP
+//! crate on nalgebra): its kernels have one length scale for all inputs,
+//! and on the surface the tuner learns that predicts measurably worse; it
+//! also brings a second nalgebra version. The comparison (fit time,
+//! prediction time, held-out error) is `cargo bench -p trainer --bench gp`,
+//! its figures in docs/BENCHMARKS.md ("Gaussian process").
 
 use argmin::core::{CostFunction, Error as ArgminError, Executor};
 use argmin::solver::neldermead::NelderMead;

@@ -88,6 +88,9 @@ pub struct Training {
     pub final_robust: bool,
     /// Wall time of the training loop.
     pub wall_s: f64,
+    /// Time in the tuner's calls (propose, learn, recommend) per episode:
+    /// the host's share of an episode, beside the plant's.
+    pub tuner_s: Vec<f64>,
 }
 
 /// A training in progress: where episodes run, the tuner, and the account
@@ -114,6 +117,8 @@ pub struct Session<R, T> {
     unstable_heuristic: usize,
     unstable_exact: usize,
     refused: usize,
+    /// Time in the tuner's calls, per episode (s).
+    tuner_s: Vec<f64>,
     started: Instant,
 }
 
@@ -147,6 +152,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             unstable_heuristic: 0,
             unstable_exact: 0,
             refused: 0,
+            tuner_s: Vec::new(),
             started: Instant::now(),
         })
     }
@@ -164,7 +170,9 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// # Errors
     /// The runner or the tuner failed; nothing of this episode is recorded.
     pub fn episode(&mut self) -> Result<&EpisodeRow> {
+        let thinking = Instant::now();
         let proposal = self.tuner.propose()?;
+        let mut tuner_s = thinking.elapsed().as_secs_f64();
         let excess = self.robustness.excess(&self.closed_loop, proposal.gains);
         let refused = excess > 1.0;
         let runs = if refused {
@@ -174,15 +182,19 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         };
         let episode = self.runner.run_episode(runs)?;
         let record = episode.record;
+        let thinking = Instant::now();
         let reward = if refused {
             self.tuner
                 .refused(record.running_reward * excess as f32, &episode)?
         } else {
             self.tuner.observe(&episode)?
         };
+        let recommended = self.tuner.deploy()?;
+        tuner_s += thinking.elapsed().as_secs_f64();
+        self.tuner_s.push(tuner_s);
         self.account(&episode);
         self.refused += usize::from(refused);
-        let deploy = self.project(self.tuner.deploy()?);
+        let deploy = self.project(recommended);
         let deploy_mse = self.model.unsupervised_outcome(deploy).mse();
         let (gains, implemented) = (proposal.gains, episode.implemented);
         self.rows.push(EpisodeRow {
@@ -301,6 +313,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             refused: self.refused,
             final_robust: self.robustness.admits(&self.closed_loop, final_gains),
             wall_s,
+            tuner_s: self.tuner_s,
         })
     }
 }

@@ -81,11 +81,36 @@ pub struct Summary {
     pub plant_time_s: f64,
     /// Wall time of the training loop.
     pub wall_s: f64,
+    /// The tuner's computation per episode (ms): over the run, and the
+    /// median of its last ten episodes (its cost once it has learnt from
+    /// all but those).
+    pub tuner_ms: TunerTime,
     /// The loop as run.
     #[serde(rename = "loop")]
     pub control: LoopJson,
     /// The config.
     pub config: TrainConfig,
+}
+
+/// The tuner's computation per episode (ms).
+#[derive(Serialize, Clone, Copy, Debug)]
+pub struct TunerTime {
+    /// Over every episode.
+    pub per_episode: Stats,
+    /// Median over the last ten episodes.
+    pub last_10_median: f64,
+}
+
+impl TunerTime {
+    /// The statistics of `seconds`, one per episode.
+    pub fn of(seconds: &[f64]) -> Self {
+        let ms = seconds.iter().map(|s| s * 1e3);
+        let tail = seconds.len().saturating_sub(10);
+        Self {
+            per_episode: Stats::of(ms.clone()),
+            last_10_median: Stats::of(ms.skip(tail)).median,
+        }
+    }
 }
 
 /// The resolved loop in `summary.json`.
@@ -380,6 +405,7 @@ pub fn summarise(
         episodes_to_2pct,
         plant_time_s,
         wall_s: t.wall_s,
+        tuner_ms: TunerTime::of(&t.tuner_s),
         control: LoopJson::of(definition),
         config: config.clone(),
     }

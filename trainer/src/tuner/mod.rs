@@ -5,7 +5,7 @@ mod ddpg;
 mod safe_bo;
 
 pub use ddpg::{DdpgTuner, action_to_gains};
-pub use safe_bo::SafeBoTuner;
+pub use safe_bo::{PRIORS as SAFE_BO_PRIORS, SafeBoTuner};
 
 use crate::error::Result;
 use pid_core::Gains;

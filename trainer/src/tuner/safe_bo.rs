@@ -40,7 +40,7 @@ const LOCAL_SCALES: [f64; 3] = [0.01, 0.04, 0.15];
 const FIT_ITERATIONS: u64 = 80;
 
 /// The prior on the hyperparameters, in unit-cube and log-cost units.
-const PRIORS: Priors = Priors {
+pub const PRIORS: Priors = Priors {
     lengthscale: Prior {
         median: 0.3,
         log_std: 1.0,

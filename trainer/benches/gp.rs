@@ -35,14 +35,20 @@ fn sample(sim: &mut Simulator, rng: &mut Pcg64Mcg, n: usize) -> (Vec<Vec<f64>>, 
         .map(|x| {
             let action: Vec<f64> = x.iter().map(|v| 2.0 * v - 1.0).collect();
             let gains = action_to_gains(Case::Two, &sim::PAPER_RANGES, &action).unwrap();
-            (f64::from(sim.outcome(gains).mse()) / baseline).ln().min(3.0)
+            (f64::from(sim.outcome(gains).mse()) / baseline)
+                .ln()
+                .min(3.0)
         })
         .collect();
     (xs, ys)
 }
 
 fn rmse(predicted: &[f64], truth: &[f64]) -> f64 {
-    let sum: f64 = predicted.iter().zip(truth).map(|(p, t)| (p - t).powi(2)).sum();
+    let sum: f64 = predicted
+        .iter()
+        .zip(truth)
+        .map(|(p, t)| (p - t).powi(2))
+        .sum();
     (sum / truth.len() as f64).sqrt()
 }
 
@@ -86,7 +92,10 @@ fn main() {
                 .collect(),
         );
         let own_rmse = rmse(
-            &own.predict_many(&test_x).iter().map(|p| p.0).collect::<Vec<_>>(),
+            &own.predict_many(&test_x)
+                .iter()
+                .map(|p| p.0)
+                .collect::<Vec<_>>(),
             &test_y,
         );
         let mut their_fit = Vec::new();

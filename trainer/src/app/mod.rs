@@ -5,6 +5,7 @@
 mod output;
 mod reference;
 
+pub mod compare;
 pub mod identify;
 pub mod map;
 pub mod rules;

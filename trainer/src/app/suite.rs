@@ -178,7 +178,8 @@ pub struct Tuned {
     pub overshoot_pct: f64,
     /// Settling time (s).
     pub settling_time: Option<f64>,
-    /// First episode from which the moving average stays within 2 %.
+    /// First episode from which every later deployable gain set is within
+    /// 2 % of the optimum (`summary.json`'s `episodes_to_2pct`).
     pub episodes_to_2pct: Option<usize>,
     /// Supervisor switches.
     pub switches: usize,
@@ -218,8 +219,10 @@ pub struct ProcessResult {
 /// The suite.
 #[derive(Serialize, Clone, Debug)]
 pub struct SuiteReport {
-    /// The tuner.
+    /// The tuner: `ddpg` or `safe-bo`.
     pub tuner: &'static str,
+    /// Its preset.
+    pub preset: String,
     /// Episodes per run.
     pub episodes: usize,
     /// Seed of every run.
@@ -238,13 +241,21 @@ pub struct SuiteReport {
     pub processes: Vec<ProcessResult>,
 }
 
-fn config_for(
-    process: &Process,
-    episodes: usize,
-    seed: u64,
-    max_ms: Option<f64>,
-) -> Result<TrainConfig> {
-    let mut config = TrainConfig::preset("default", Case::Two)?;
+/// What every run of a suite shares: the tuner's preset, the episodes,
+/// the seed.
+#[derive(Clone, Copy, Debug)]
+pub struct SuiteRuns<'a> {
+    /// A preset of [`crate::config::PRESETS`]: `default` (DDPG) or `safe-bo`.
+    pub preset: &'a str,
+    /// Training episodes per run.
+    pub episodes: usize,
+    /// Seed of every run.
+    pub seed: u64,
+}
+
+fn config_for(process: &Process, runs: SuiteRuns<'_>, max_ms: Option<f64>) -> Result<TrainConfig> {
+    let (episodes, seed) = (runs.episodes, runs.seed);
+    let mut config = TrainConfig::preset(runs.preset, Case::Two)?;
     config.episodes = episodes;
     config.seed = seed;
     config.plant = Some(process.plant.clone());
@@ -261,13 +272,8 @@ fn config_for(
     Ok(config)
 }
 
-fn tune(
-    process: &Process,
-    episodes: usize,
-    seed: u64,
-    max_ms: Option<f64>,
-) -> Result<(Tuned, Vec<f32>)> {
-    let config = config_for(process, episodes, seed, max_ms)?;
+fn tune(process: &Process, runs: SuiteRuns<'_>, max_ms: Option<f64>) -> Result<(Tuned, Vec<f32>)> {
+    let config = config_for(process, runs, max_ms)?;
     let definition = LoopFile::resolve(&config.loop_file(), Case::Two)
         .map_err(|e| Error::invalid(format!("{}: {e}", process.name)))?;
     let reference = Reference::new(&definition)?;
@@ -295,25 +301,15 @@ fn tune(
     ))
 }
 
-fn run_process(process: &Process, episodes: usize, seed: u64) -> Result<ProcessResult> {
+fn run_process(process: &Process, runs: SuiteRuns<'_>) -> Result<ProcessResult> {
     let started = Instant::now();
-    let config = config_for(
-        process,
-        episodes,
-        seed,
-        Some(crate::loop_file::DEFAULT_MAX_MS),
-    )?;
+    let config = config_for(process, runs, Some(crate::loop_file::DEFAULT_MAX_MS))?;
     let definition = config.loop_definition()?;
     let rules = rules(&definition)?;
     let mut sim = definition.evaluation().simulator()?;
     let baseline = sim.episode(definition.setup.baseline).y;
-    let (constrained, tuned_robust) = tune(
-        process,
-        episodes,
-        seed,
-        Some(crate::loop_file::DEFAULT_MAX_MS),
-    )?;
-    let (unconstrained, tuned_free) = tune(process, episodes, seed, None)?;
+    let (constrained, tuned_robust) = tune(process, runs, Some(crate::loop_file::DEFAULT_MAX_MS))?;
+    let (unconstrained, tuned_free) = tune(process, runs, None)?;
     Ok(ProcessResult {
         name: process.name,
         description: process.description,
@@ -327,6 +323,10 @@ fn run_process(process: &Process, episodes: usize, seed: u64) -> Result<ProcessR
     })
 }
 
+fn config_for_tuner(preset: &str) -> Result<&'static str> {
+    Ok(TrainConfig::preset(preset, Case::Two)?.tuner.name())
+}
+
 /// Runs `processes` (e.g. the [`batch`]) in parallel and writes `suite.json` and
 /// `responses.png` into `out`, and the Markdown report to `report`.
 ///
@@ -334,8 +334,7 @@ fn run_process(process: &Process, episodes: usize, seed: u64) -> Result<ProcessR
 /// A process cannot be tuned, or a file written.
 pub fn suite(
     processes: &[Process],
-    episodes: usize,
-    seed: u64,
+    runs: SuiteRuns<'_>,
     out: &Path,
     report_path: &Path,
     tick: impl Fn(&str) + Sync,
@@ -345,7 +344,7 @@ pub fn suite(
     let processes: Vec<ProcessResult> = processes
         .par_iter()
         .map(|p| {
-            let result = run_process(p, episodes, seed);
+            let result = run_process(p, runs);
             tick(p.name);
             result
         })
@@ -363,9 +362,10 @@ pub fn suite(
             .sum()
     };
     let report = SuiteReport {
-        tuner: "ddpg",
-        episodes,
-        seed,
+        tuner: config_for_tuner(runs.preset)?,
+        preset: runs.preset.to_string(),
+        episodes: runs.episodes,
+        seed: runs.seed,
         within_2pct_constrained: within(|p| &p.constrained),
         within_2pct_unconstrained: within(|p| &p.unconstrained),
         implemented_unstable_exact_constrained: unstable(|p| &p.constrained),
@@ -422,7 +422,7 @@ fn gains(g: &ScoredGains) -> String {
 pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
     let mut out = format!(
         "# The benchmark suite\n\n\
-         Generated by `pidtune suite --episodes {} --seed {}` ({} tuner, Case 2, \
+         Generated by `pidtune suite --tuner {} --episodes {} --seed {}` (Case 2, \
          each process tuned with `Ms ≤ 2` and without an `Ms` bound — stability still required; {:.1} s on 2 cores). Every \
          process has unit gain, a unit setpoint, `u ∈ [−5, 5]`, and the baseline, ranges, `R_bmk` \
          and episode length derived from it (docs/LOOP.md). Margins are `Ms / GM (dB) / PM (°)` \
@@ -430,9 +430,9 @@ pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
          Within 2 % of the same-settings optimum: **{}/{} with `Ms ≤ 2`, {}/{} without**. \
          Episodes whose implemented gains had `ρ ≥ 1`: {} with the `Ms` bound, {} without \
          (both refuse gains that are unstable on the model before they run).\n\n",
+        r.tuner,
         r.episodes,
         r.seed,
-        r.tuner,
         r.wall_s,
         r.within_2pct_constrained,
         r.processes.len(),

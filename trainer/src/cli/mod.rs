@@ -2,6 +2,7 @@
 //! flags into a loop and a request for [`crate::app`], and printing what
 //! comes back.
 
+mod compare;
 mod identify;
 mod map;
 mod reproduce;
@@ -112,8 +113,11 @@ enum Command {
     /// Stability map over the loop's grid: both criteria, the best grid point and the refined
     /// optimum.
     Map(map::Args),
-    /// Train the stability-preserving DDPG tuner and write its gain table.
+    /// Tune the loop (DDPG or safe Bayesian optimisation) and write its gain table.
     Tune(tune::Args),
+    /// Run several tuners (presets) on the loop over the same seeds: the cost of their
+    /// deployable gains against episodes (tuners.png), compare.json and compare.csv.
+    Compare(compare::Args),
     /// Print a gain table as Rust or C source, or JSON.
     Export(table_commands::ExportArgs),
     /// Print a gain table's contents, or the precise reason it is refused.
@@ -156,6 +160,7 @@ pub fn main() -> ExitCode {
         Command::Rules(args) => rules::run(&args),
         Command::Map(args) => map::run(&args),
         Command::Tune(args) => tune::run(&args),
+        Command::Compare(args) => compare::run(&args),
         Command::Export(args) => table_commands::export(&args),
         Command::Inspect(args) => table_commands::inspect(&args),
         Command::Identify(args) => identify::run(&args),

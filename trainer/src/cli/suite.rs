@@ -7,12 +7,12 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub(super) struct Args {
-    /// The tuner (the one on the tuner seam today: ddpg).
-    #[arg(long, default_value = "ddpg", value_parser = ["ddpg"])]
+    /// The tuner: ddpg (its `default` preset) or safe-bo.
+    #[arg(long, default_value = "ddpg", value_parser = ["ddpg", "safe-bo"])]
     tuner: String,
-    /// Training episodes per run.
-    #[arg(long, default_value_t = 2000)]
-    episodes: usize,
+    /// Training episodes per run (default: the tuner's preset's, 2000 or 50).
+    #[arg(long)]
+    episodes: Option<usize>,
     /// Seed of every run.
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -31,8 +31,25 @@ pub(super) struct Args {
 }
 
 pub(super) fn run(args: &Args) -> Result<()> {
-    if args.episodes == 0 || args.episodes > 100_000 {
-        return Err(Error::invalid("--episodes must lie in 1..=100000"));
+    let preset = if args.tuner == "safe-bo" {
+        "safe-bo"
+    } else {
+        "default"
+    };
+    let episodes = match args.episodes {
+        Some(n) => n,
+        None => crate::TrainConfig::preset(preset, sim::Case::Two)?.episodes,
+    };
+    let limit = if preset == "safe-bo" {
+        crate::config::MAX_SAFE_BO_EPISODES
+    } else {
+        100_000
+    };
+    if episodes == 0 || episodes > limit {
+        return Err(Error::invalid(format!(
+            "--episodes must lie in 1..={limit} for {}",
+            args.tuner
+        )));
     }
     let batch = crate::app::suite::batch();
     if let Some(unknown) = args
@@ -55,14 +72,12 @@ pub(super) fn run(args: &Args) -> Result<()> {
         .report
         .clone()
         .unwrap_or_else(|| args.out.join("SUITE.md"));
-    let report = suite(
-        &chosen,
-        args.episodes,
-        args.seed,
-        &args.out,
-        &report_path,
-        |_| progress.inc(1),
-    )?;
+    let runs = crate::app::suite::SuiteRuns {
+        preset,
+        episodes,
+        seed: args.seed,
+    };
+    let report = suite(&chosen, runs, &args.out, &report_path, |_| progress.inc(1))?;
     progress.finish_and_clear();
     if args.json {
         println!("{}", json::to_string(&report)?);

@@ -48,7 +48,7 @@ pub(super) struct Args {
     json: bool,
 }
 
-fn parse_seeds(s: &str) -> std::result::Result<(u64, u64), String> {
+pub(super) fn parse_seeds(s: &str) -> std::result::Result<(u64, u64), String> {
     let (a, b) = s
         .split_once("..")
         .ok_or_else(|| format!("'{s}' is not a range A..B"))?;

@@ -7,6 +7,7 @@ mod map;
 mod response;
 mod suite;
 mod training;
+mod tuners;
 
 pub use bars::bar_chart;
 pub use frequency::{FrequencyFigure, frequency_figure};
@@ -14,6 +15,7 @@ pub use map::{MapFigure, map_figure};
 pub use response::{Trace, response_figure};
 pub use suite::{SuitePanel, suite_figure};
 pub use training::{Curve, GainSeries, gains_over_episodes, learning_curve, moving_average};
+pub use tuners::{TunerRuns, tuner_comparison};
 
 use std::sync::Once;
 

@@ -1,0 +1,138 @@
+//! The figure a user chooses a tuner by: the cost of each tuner's
+//! deployable gains against episodes, every seed, with the optimum and its
+//! 2 % band.
+
+use super::{FONT, FigureError, legend, plot_error, register_font};
+use plotters::coord::combinators::IntoLogRange;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// One tuner's runs: per seed, the deployable gains' cost after each
+/// episode.
+#[derive(Clone, Debug)]
+pub struct TunerRuns<'a> {
+    /// Legend label.
+    pub label: String,
+    /// Per seed, the cost after each episode.
+    pub runs: &'a [Vec<f64>],
+    /// Colour.
+    pub color: RGBColor,
+}
+
+/// The median over the runs at each episode (over the runs that reach it).
+fn median_curve(runs: &[Vec<f64>]) -> Vec<f64> {
+    let longest = runs.iter().map(Vec::len).max().unwrap_or(0);
+    (0..longest)
+        .map(|k| {
+            let mut at: Vec<f64> = runs.iter().filter_map(|r| r.get(k).copied()).collect();
+            at.sort_by(f64::total_cmp);
+            at.get(at.len() / 2).copied().unwrap_or(f64::NAN)
+        })
+        .collect()
+}
+
+/// Deployable gains' cost above the optimum (%, log) against episodes
+/// (log), thin per seed and thick for the median, the 2 % band shaded.
+///
+/// # Errors
+/// The file cannot be written.
+pub fn tuner_comparison(
+    path: &Path,
+    title: &str,
+    tuners: &[TunerRuns<'_>],
+    optimum: f64,
+) -> Result<(), FigureError> {
+    register_font();
+    let root = BitMapBackend::new(path, (1000, 650)).into_drawing_area();
+    root.fill(&WHITE).map_err(plot_error)?;
+    let episodes = tuners
+        .iter()
+        .flat_map(|t| t.runs.iter().map(Vec::len))
+        .max()
+        .unwrap_or(1)
+        .max(2);
+    // The gap to the optimum in %, on a log scale from 0.01 % (the
+    // optimum itself, and anything within a hundredth of a percent of it)
+    // to 1000 % (beyond, a curve says only "far off").
+    let (floor, ceiling) = (0.01, 1000.0);
+    let gap = |c: f64| (100.0 * (c / optimum - 1.0)).clamp(floor, ceiling);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, (FONT, 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d(
+            (1.0..episodes as f64).log_scale(),
+            (floor..ceiling).log_scale(),
+        )
+        .map_err(plot_error)?;
+    chart
+        .configure_mesh()
+        .x_desc("episodes run (log)")
+        .y_desc(format!(
+            "deployable gains' cost above the optimum MSE {optimum:.4} (%, log)"
+        ))
+        .label_style((FONT, 15))
+        .draw()
+        .map_err(plot_error)?;
+    let band = RGBColor(120, 120, 120);
+    chart
+        .draw_series(std::iter::once(Rectangle::new(
+            [(1.0, floor), (episodes as f64, 2.0)],
+            band.mix(0.2).filled(),
+        )))
+        .map_err(plot_error)?
+        .label("within 2 % of the optimum")
+        .legend(move |(x, y)| {
+            Rectangle::new([(x, y - 5), (x + 20, y + 5)], band.mix(0.3).filled())
+        });
+    chart
+        .draw_series(DashedLineSeries::new(
+            [(1.0, 2.0), (episodes as f64, 2.0)],
+            8,
+            5,
+            BLACK.stroke_width(2),
+        ))
+        .map_err(plot_error)?;
+    for tuner in tuners {
+        let color = tuner.color;
+        // Episode k (from 0) is drawn at k + 1 episodes run.
+        let points = |run: &[f64]| -> Vec<(f64, f64)> {
+            run.iter()
+                .enumerate()
+                .filter(|(_, c)| c.is_finite())
+                .map(|(k, &c)| ((k + 1) as f64, gap(c)))
+                .collect()
+        };
+        for run in tuner.runs {
+            chart
+                .draw_series(LineSeries::new(points(run), color.mix(0.3).stroke_width(1)))
+                .map_err(plot_error)?;
+        }
+        chart
+            .draw_series(LineSeries::new(
+                points(&median_curve(tuner.runs)),
+                color.stroke_width(3),
+            ))
+            .map_err(plot_error)?
+            .label(format!(
+                "{} (median of {} seeds)",
+                tuner.label,
+                tuner.runs.len()
+            ))
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(3)));
+    }
+    legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;
+    root.present().map_err(plot_error)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_median_covers_the_longest_run() {
+        let runs = vec![vec![3.0, 2.0], vec![1.0, 1.0, 1.0], vec![2.0, 3.0]];
+        assert_eq!(median_curve(&runs), vec![2.0, 2.0, 1.0]);
+    }
+}

@@ -1077,3 +1077,127 @@ fn measurement_noise_is_seeded_and_evaluations_stay_noise_free() {
         first["gap_to_optimum_pct"]
     );
 }
+
+#[test]
+fn safe_bo_tunes_in_tens_of_episodes_without_an_unsafe_episode() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |seed: &str, name: &str| {
+        let out = dir.path().join(name);
+        let v = json(&[
+            "tune",
+            "--tuner",
+            "safe-bo",
+            "--episodes",
+            "20",
+            "--seed",
+            seed,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        (v, std::fs::read(out.join("episodes.csv")).unwrap(), out)
+    };
+    let (v, csv, out) = run("3", "one");
+    assert_eq!(v["config"]["tuner"], "safe-bo");
+    assert_eq!(v["exported"], true, "{}", v["not_exported"]);
+    assert!(out.join("gains.bin").exists());
+    assert!(v["gap_to_optimum_pct"].as_f64().unwrap() <= 1.0);
+    assert!(v["episodes_to_2pct"].as_u64().unwrap() <= 20);
+    assert!(v["switches"].as_u64().unwrap() <= 2);
+    assert_eq!(v["implemented_unstable_exact"], 0);
+    assert!(v["tuner_ms"]["last_10_median"].as_f64().unwrap() > 0.0);
+    let (_, again, _) = run("3", "again");
+    assert_eq!(csv, again, "the same seed gives the same episodes");
+    // A loop from a file, Case 1, and the model-free variant.
+    let free = dir.path().join("free.toml");
+    let text = std::fs::read_to_string(example("sopdt")).unwrap();
+    std::fs::write(
+        &free,
+        format!("{text}\n[safe_bo]\nidentify_model = false\n"),
+    )
+    .unwrap();
+    let v = json(&[
+        "tune",
+        "--config",
+        free.to_str().unwrap(),
+        "--case",
+        "1",
+        "--tuner",
+        "safe-bo",
+        "--episodes",
+        "30",
+        "--out",
+        dir.path().join("free").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["config"]["safe_bo"]["identify_model"], false);
+    assert!(
+        v["gap_to_optimum_pct"].as_f64().unwrap() <= 3.0,
+        "{}",
+        v["gap_to_optimum_pct"]
+    );
+    assert_eq!(v["implemented_unstable_exact"], 0);
+}
+
+#[test]
+fn tuner_flags_that_disagree_are_refused_before_a_run() {
+    for (args, says) in [
+        (
+            &["tune", "--tuner", "safe-bo", "--preset", "paper"][..],
+            "disagrees",
+        ),
+        (
+            &["tune", "--tuner", "ddpg", "--preset", "safe-bo"][..],
+            "disagrees",
+        ),
+        (
+            &["tune", "--tuner", "safe-bo", "--episodes", "5000"][..],
+            "1..=1000",
+        ),
+        (&["tune", "--tuner", "bayes"][..], "invalid value"),
+        (
+            &["compare", "--tuners", "safe-bo,nope"][..],
+            "unknown preset",
+        ),
+        (
+            &["suite", "--tuner", "safe-bo", "--episodes", "5000"][..],
+            "1..=1000",
+        ),
+    ] {
+        let out = pidtune(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(says), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn compare_runs_every_preset_over_the_same_seeds() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("cmp");
+    let v = json(&[
+        "compare",
+        "--tuners",
+        "safe-bo,default",
+        "--episodes",
+        "15",
+        "--seeds",
+        "1..2",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    let tuners = v["tuners"].as_array().unwrap();
+    assert_eq!(tuners.len(), 2);
+    assert_eq!(tuners[0]["tuner"], "safe-bo");
+    assert_eq!(tuners[1]["tuner"], "ddpg");
+    assert_eq!(v["seeds"], serde_json::json!([1, 2]));
+    // Fifteen DDPG episodes do not tune the loop; safe-bo's do.
+    assert!(tuners[0]["gap_to_optimum_pct"]["max"].as_f64().unwrap() <= 2.0);
+    assert!(tuners[1]["gap_to_optimum_pct"]["median"].as_f64().unwrap() > 10.0);
+    let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 2 * 2 * 15);
+    assert!(csv.lines().any(|l| l.starts_with("safe-bo,2,14,")));
+    assert!(is_png(&out.join("tuners.png")));
+    assert!(out.join("default/seed-2/summary.json").exists());
+}

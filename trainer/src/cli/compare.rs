@@ -14,7 +14,7 @@ pub(super) struct Args {
     #[command(flatten)]
     lp: LoopArgs,
     /// The presets to compare, comma-separated: safe-bo, default (DDPG), paper (DDPG).
-    /// The loop file gives the loop; each preset its own training keys.
+    /// The loop file gives the loop (and [safe_bo]); each preset its other training keys.
     #[arg(long, value_delimiter = ',', default_value = "safe-bo,default")]
     tuners: Vec<String>,
     /// Seeds A..B (both included).
@@ -50,6 +50,7 @@ fn configs(args: &Args) -> Result<Vec<TrainConfig>> {
             config.ranges = file.ranges;
             config.supervisor = file.supervisor.clone();
             config.tuning = file.tuning;
+            config.safe_bo = file.safe_bo;
             if let Some(n) = args.episodes {
                 config.episodes = n;
             }

@@ -206,7 +206,11 @@ impl SafeBoTuner {
         // `τD ≠ 2τI/3`, and its cost at the nearest point would mislead.
         let b = definition.setup.baseline;
         let x = tuner.unit(b);
-        if tuner.gains(&x) == Some(b) {
+        let expressible = tuner.gains(&x).is_some_and(|g| {
+            let close = |a: f32, b: f32| (a - b).abs() <= 1e-4 * b.abs().max(1.0);
+            close(g.kp(), b.kp()) && close(g.ti(), b.ti()) && close(g.td(), b.td())
+        });
+        if expressible {
             tuner.record(x, 0.0, true)?;
         }
         Ok(tuner)
@@ -509,4 +513,73 @@ fn halton(index: usize, dims: usize) -> Vec<f64> {
             r
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::TrainConfig;
+    use crate::runner::{EpisodeRunner, SimulatedLoop};
+
+    /// A safe-bo tuner after `episodes` episodes on the paper loop with
+    /// measurement noise `noise_std`, and the loop.
+    fn tuned(noise_std: Option<f32>, episodes: usize) -> (SafeBoTuner, LoopDefinition) {
+        let mut config = TrainConfig::preset("safe-bo", Case::Two).unwrap();
+        config.control.noise_std = noise_std;
+        let definition = config.loop_definition().unwrap();
+        let mut runner = SimulatedLoop::new(&definition).unwrap();
+        let baseline = runner.run_episode(definition.setup.baseline).unwrap();
+        let mut tuner =
+            SafeBoTuner::new(&config.safe_bo, 5, Case::Two, &definition, &baseline).unwrap();
+        for _ in 0..episodes {
+            let proposal = tuner.propose().unwrap();
+            let episode = runner.run_episode(proposal.gains).unwrap();
+            assert!(
+                episode.record.switched_at.is_none(),
+                "a safe proposal switched"
+            );
+            tuner.observe(&episode).unwrap();
+        }
+        (tuner, definition)
+    }
+
+    #[test]
+    fn the_first_proposal_is_the_identified_models_optimum() {
+        let (mut tuner, definition) = tuned(None, 0);
+        let first = tuner.propose().unwrap().gains;
+        let reference = crate::app::Reference::new(&definition).unwrap();
+        let mut sim = definition.evaluation().simulator().unwrap();
+        let cost = sim.unsupervised_outcome(first).mse();
+        // The paper's plant is second order with dead time: the model the
+        // baseline episode identifies is all but exact.
+        assert!(cost <= 1.01 * reference.optimum.mse, "{cost}");
+    }
+
+    #[test]
+    fn the_noise_level_is_learnt_from_the_episodes() {
+        let (noisy, definition) = tuned(Some(0.15), 30);
+        let (clean, _) = tuned(None, 30);
+        let noise = |t: &SafeBoTuner| t.gp.as_ref().unwrap().hyperparameters().noise;
+        assert!(
+            noise(&noisy) > 3.0 * noise(&clean),
+            "noisy {} clean {}",
+            noise(&noisy),
+            noise(&clean)
+        );
+        let reference = crate::app::Reference::new(&definition).unwrap();
+        let mut sim = definition.evaluation().simulator().unwrap();
+        let cost = sim.unsupervised_outcome(noisy.deploy().unwrap()).mse();
+        assert!(cost <= 1.03 * reference.optimum.mse, "{cost}");
+    }
+
+    #[test]
+    fn halton_points_fill_the_cube() {
+        let points: Vec<Vec<f64>> = (1..=64).map(|i| halton(i, 3)).collect();
+        assert!(points.iter().flatten().all(|v| (0.0..1.0).contains(v)));
+        // Every octant holds some.
+        for octant in 0..8 {
+            let inside = |p: &Vec<f64>| (0..3).all(|d| (p[d] >= 0.5) == ((octant >> d) & 1 == 1));
+            assert!(points.iter().any(inside), "octant {octant}");
+        }
+    }
 }

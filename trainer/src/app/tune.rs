@@ -269,13 +269,7 @@ pub fn train_simulated(
             )
         }
         TunerKind::SafeBo => {
-            let tuner = SafeBoTuner::new(
-                &config.safe_bo,
-                config.seed,
-                config.case,
-                definition,
-                &baseline,
-            )?;
+            let tuner = SafeBoTuner::new(config, definition, &baseline)?;
             train(
                 Session::new(definition, runner, tuner)?,
                 config.episodes,

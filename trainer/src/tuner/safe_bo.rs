@@ -5,7 +5,7 @@
 //! the baseline episode as the process's prior mean (docs/TUNERS.md).
 
 use super::{Proposal, Tuner, action_to_gains};
-use crate::config::SafeBoSettings;
+use crate::config::{SafeBoSettings, TrainConfig};
 use crate::error::{Error, Result};
 use crate::gp::{GaussianProcess, Hyperparameters, Prior, Priors};
 use crate::loop_file::LoopDefinition;
@@ -137,19 +137,19 @@ pub struct SafeBoTuner {
 }
 
 impl SafeBoTuner {
-    /// A tuner that starts from `baseline`, the baseline's episode, on the
-    /// loop of `definition`.
+    /// A tuner with `config`'s `[safe_bo]` settings, seed and case that
+    /// starts from `baseline`, the baseline's episode, on the loop of
+    /// `definition`.
     ///
     /// # Errors
     /// The loop cannot be simulated, or the baseline's episode cost is not
     /// a positive finite number.
     pub fn new(
-        settings: &SafeBoSettings,
-        seed: u64,
-        case: Case,
+        config: &TrainConfig,
         definition: &LoopDefinition,
         baseline: &Episode,
     ) -> Result<Self> {
+        let (settings, case) = (&config.safe_bo, config.case);
         let cost = f64::from(baseline.record.running_reward);
         if !(cost.is_finite() && cost > 0.0) {
             return Err(Error::invalid(format!(
@@ -186,7 +186,7 @@ impl SafeBoTuner {
             global: Vec::new(),
             start: None,
             pending: None,
-            rng: Pcg64Mcg::seed_from_u64(seed),
+            rng: Pcg64Mcg::seed_from_u64(config.seed),
             episodes: 0,
         };
         let global: Vec<Vec<f64>> = (1..=settings.candidates).map(|i| halton(i, dims)).collect();
@@ -529,8 +529,8 @@ mod tests {
         let definition = config.loop_definition().unwrap();
         let mut runner = SimulatedLoop::new(&definition).unwrap();
         let baseline = runner.run_episode(definition.setup.baseline).unwrap();
-        let mut tuner =
-            SafeBoTuner::new(&config.safe_bo, 5, Case::Two, &definition, &baseline).unwrap();
+        config.seed = 5;
+        let mut tuner = SafeBoTuner::new(&config, &definition, &baseline).unwrap();
         for _ in 0..episodes {
             let proposal = tuner.propose().unwrap();
             let episode = runner.run_episode(proposal.gains).unwrap();

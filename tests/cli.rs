@@ -1111,11 +1111,7 @@ fn safe_bo_tunes_in_tens_of_episodes_without_an_unsafe_episode() {
     // A loop from a file, Case 1, and the model-free variant.
     let free = dir.path().join("free.toml");
     let text = std::fs::read_to_string(example("sopdt")).unwrap();
-    std::fs::write(
-        &free,
-        format!("{text}\n[safe_bo]\nidentify_model = false\n"),
-    )
-    .unwrap();
+    std::fs::write(&free, format!("{text}\n[safe_bo]\nmodel = \"none\"\n")).unwrap();
     let v = json(&[
         "tune",
         "--config",
@@ -1130,7 +1126,7 @@ fn safe_bo_tunes_in_tens_of_episodes_without_an_unsafe_episode() {
         dir.path().join("free").to_str().unwrap(),
         "--json",
     ]);
-    assert_eq!(v["config"]["safe_bo"]["identify_model"], false);
+    assert_eq!(v["config"]["safe_bo"]["model"], "none");
     assert!(
         v["gap_to_optimum_pct"].as_f64().unwrap() <= 3.0,
         "{}",

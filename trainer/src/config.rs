@@ -49,6 +49,20 @@ impl TunerKind {
     }
 }
 
+/// Where the safe-bo tuner's plant model comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PriorModel {
+    /// Fitted to the baseline episode's own `u` and `y` (what a device
+    /// loop has).
+    Identified,
+    /// The loop file's `[plant]` (the paper's plant without one): in the
+    /// simulator this is the plant itself.
+    Given,
+    /// None: the process learns the cost alone.
+    None,
+}
+
 /// The safe Bayesian-optimisation tuner's settings (`[safe_bo]`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -62,9 +76,9 @@ pub struct SafeBoSettings {
     /// The safe level as a fraction of the supervisor's switching level
     /// `λ·R_bmk`.
     pub safe_fraction: f64,
-    /// Identify a plant model from the baseline episode and use it as the
-    /// prior mean (and its optimum as the first proposal).
-    pub identify_model: bool,
+    /// The plant model of the prior mean (and whose optimum is the first
+    /// proposal).
+    pub model: PriorModel,
     /// Quasi-random candidate points over the normalised gains.
     pub candidates: usize,
 }
@@ -75,7 +89,7 @@ impl Default for SafeBoSettings {
             beta: 2.0,
             explore: 1.0,
             safe_fraction: 1.0,
-            identify_model: true,
+            model: PriorModel::Identified,
             candidates: 1024,
         }
     }

@@ -5,7 +5,7 @@
 //! the baseline episode as the process's prior mean (docs/TUNERS.md).
 
 use super::{Proposal, Tuner, action_to_gains};
-use crate::config::{SafeBoSettings, TrainConfig};
+use crate::config::{PriorModel, SafeBoSettings, TrainConfig};
 use crate::error::{Error, Result};
 use crate::gp::{GaussianProcess, Hyperparameters, Prior, Priors};
 use crate::loop_file::LoopDefinition;
@@ -159,10 +159,13 @@ impl SafeBoTuner {
         let benchmark_mse = definition.noise_free().simulator()?.benchmark_mse();
         let safe_cost =
             settings.safe_fraction * f64::from(definition.setup.lambda) * f64::from(benchmark_mse);
-        let mut prior = settings
-            .identify_model
-            .then(|| ModelPrior::identify(definition, baseline, benchmark_mse))
-            .flatten();
+        let mut prior = match settings.model {
+            PriorModel::Identified => ModelPrior::identify(definition, baseline, benchmark_mse),
+            PriorModel::Given => {
+                ModelPrior::of(definition, definition.setup.model.clone(), benchmark_mse)
+            }
+            PriorModel::None => None,
+        };
         let dims = case.dims();
         // τI = 0 is no integral action, not the limit of a short integral
         // time: the cost jumps there, and the reference map leaves it out
@@ -522,10 +525,15 @@ mod tests {
     use crate::runner::{EpisodeRunner, SimulatedLoop};
 
     /// A safe-bo tuner after `episodes` episodes on the paper loop with
-    /// measurement noise `noise_std`, and the loop.
-    fn tuned(noise_std: Option<f32>, episodes: usize) -> (SafeBoTuner, LoopDefinition) {
+    /// measurement noise `noise_std` and the prior `model`, and the loop.
+    fn tuned(
+        noise_std: Option<f32>,
+        model: PriorModel,
+        episodes: usize,
+    ) -> (SafeBoTuner, LoopDefinition) {
         let mut config = TrainConfig::preset("safe-bo", Case::Two).unwrap();
         config.control.noise_std = noise_std;
+        config.safe_bo.model = model;
         let definition = config.loop_definition().unwrap();
         let mut runner = SimulatedLoop::new(&definition).unwrap();
         let baseline = runner.run_episode(definition.setup.baseline).unwrap();
@@ -544,21 +552,23 @@ mod tests {
     }
 
     #[test]
-    fn the_first_proposal_is_the_identified_models_optimum() {
-        let (mut tuner, definition) = tuned(None, 0);
-        let first = tuner.propose().unwrap().gains;
-        let reference = crate::app::Reference::new(&definition).unwrap();
-        let mut sim = definition.evaluation().simulator().unwrap();
-        let cost = sim.unsupervised_outcome(first).mse();
-        // The paper's plant is second order with dead time: the model the
-        // baseline episode identifies is all but exact.
-        assert!(cost <= 1.01 * reference.optimum.mse, "{cost}");
+    fn the_first_proposal_is_the_models_optimum() {
+        for model in [PriorModel::Identified, PriorModel::Given] {
+            let (mut tuner, definition) = tuned(None, model, 0);
+            let first = tuner.propose().unwrap().gains;
+            let reference = crate::app::Reference::new(&definition).unwrap();
+            let mut sim = definition.evaluation().simulator().unwrap();
+            let cost = sim.unsupervised_outcome(first).mse();
+            // The paper's plant is second order with dead time: the model
+            // the baseline episode identifies is all but exact.
+            assert!(cost <= 1.01 * reference.optimum.mse, "{model:?}: {cost}");
+        }
     }
 
     #[test]
     fn the_noise_level_is_learnt_from_the_episodes() {
-        let (noisy, definition) = tuned(Some(0.15), 30);
-        let (clean, _) = tuned(None, 30);
+        let (noisy, definition) = tuned(Some(0.15), PriorModel::Identified, 30);
+        let (clean, _) = tuned(None, PriorModel::Identified, 30);
         let noise = |t: &SafeBoTuner| t.gp.as_ref().unwrap().hyperparameters().noise;
         assert!(
             noise(&noisy) > 3.0 * noise(&clean),

@@ -104,6 +104,17 @@ impl ModelPrior {
     fn cost(&mut self, gains: Gains) -> f64 {
         f64::from(self.sim.outcome(gains).mse())
     }
+
+    /// `ln(cost / scale)` of `gains` on the model, at most `cap` (and `cap`
+    /// for a cost that is not a positive number).
+    fn log_cost(&mut self, gains: Gains, scale: f64, cap: f64) -> f64 {
+        let cost = self.cost(gains);
+        if cost.is_finite() && cost > 0.0 {
+            (cost / scale).ln().min(cap)
+        } else {
+            cap
+        }
+    }
 }
 
 /// The safe Bayesian-optimisation tuner.
@@ -127,8 +138,9 @@ pub struct SafeBoTuner {
     /// The process of the residual `log cost − prior mean`; `None` before
     /// the first observation.
     gp: Option<GaussianProcess>,
-    /// Quasi-random points over the cube and the prior mean at each.
-    global: Vec<(Vec<f64>, f64)>,
+    /// Quasi-random points over the cube, and the prior mean at each.
+    global: Vec<Vec<f64>>,
+    global_priors: Vec<f64>,
     /// The first proposal: the model's optimum, when it is safe to run.
     start: Option<Vec<f64>>,
     pending: Option<Vec<f64>>,
@@ -156,10 +168,10 @@ impl SafeBoTuner {
                 "the baseline's episode cost {cost} is not a positive number: nothing to scale the costs by"
             )));
         }
-        let benchmark_mse = definition.noise_free().simulator()?.benchmark_mse();
+        let benchmark_mse = definition.benchmark_mse();
         let safe_cost =
             settings.safe_fraction * f64::from(definition.setup.lambda) * f64::from(benchmark_mse);
-        let mut prior = match settings.model {
+        let prior = match settings.model {
             PriorModel::Identified => ModelPrior::identify(definition, baseline, benchmark_mse),
             PriorModel::Given => {
                 ModelPrior::of(definition, definition.setup.model.clone(), benchmark_mse)
@@ -178,7 +190,7 @@ impl SafeBoTuner {
             case,
             ranges,
             settings: *settings,
-            prior: None,
+            prior,
             scale: cost,
             safe_level: (safe_cost / cost).ln(),
             inputs: Vec::new(),
@@ -187,23 +199,23 @@ impl SafeBoTuner {
             ran: Vec::new(),
             gp: None,
             global: Vec::new(),
+            global_priors: Vec::new(),
             start: None,
             pending: None,
             rng: Pcg64Mcg::seed_from_u64(config.seed),
             episodes: 0,
         };
-        let global: Vec<Vec<f64>> = (1..=settings.candidates).map(|i| halton(i, dims)).collect();
-        tuner.global = global
-            .into_iter()
-            .map(|x| {
-                let m = tuner.prior_mean_with(prior.as_mut(), &x);
+        (tuner.global, tuner.global_priors) = (1..=settings.candidates)
+            .map(|i| {
+                let x = halton(i, dims);
+                let m = tuner.prior_mean(&x);
                 (x, m)
             })
-            .collect();
-        if let Some(model) = prior.as_mut() {
-            tuner.start = tuner.model_start(model, definition);
+            .unzip();
+        if let Some(mut model) = tuner.prior.take() {
+            tuner.start = tuner.model_start(&mut model, definition);
+            tuner.prior = Some(model);
         }
-        tuner.prior = prior;
         // The baseline's episode is an observation where the case can
         // express its gains; Case 1 cannot express a baseline whose
         // `τD ≠ 2τI/3`, and its cost at the nearest point would mislead.
@@ -227,13 +239,13 @@ impl SafeBoTuner {
     /// below the safe level on the model.
     fn model_start(&self, model: &mut ModelPrior, definition: &LoopDefinition) -> Option<Vec<f64>> {
         let constraint = tightened(definition.robustness);
-        let mut ranked: Vec<&(Vec<f64>, f64)> = self.global.iter().collect();
-        ranked.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let mut ranked: Vec<usize> = (0..self.global.len()).collect();
+        ranked.sort_by(|&a, &b| self.global_priors[a].total_cmp(&self.global_priors[b]));
         // Nelder–Mead projects onto the constraint from its start: the
         // starts must be admissible.
         let starts: Vec<Gains> = ranked
             .iter()
-            .filter_map(|(x, _)| self.gains(x))
+            .filter_map(|&i| self.gains(&self.global[i]))
             .filter(|&g| constraint.admits(&model.closed_loop, g))
             .take(3)
             .collect();
@@ -266,24 +278,12 @@ impl SafeBoTuner {
 
     /// The prior mean at `x`: the model's capped log cost, or 0 (the
     /// process's constant mean does the rest) without a model.
-    fn prior_mean_with(&self, model: Option<&mut ModelPrior>, x: &[f64]) -> f64 {
-        let (Some(model), Some(gains)) = (model, self.gains(x)) else {
-            return 0.0;
-        };
-        let cap = self.safe_level + PRIOR_CAP.ln();
-        let cost = model.cost(gains);
-        if cost.is_finite() && cost > 0.0 {
-            ((cost / self.scale).ln()).min(cap)
-        } else {
-            cap
-        }
-    }
-
     fn prior_mean(&mut self, x: &[f64]) -> f64 {
-        let mut model = self.prior.take();
-        let m = self.prior_mean_with(model.as_mut(), x);
-        self.prior = model;
-        m
+        let cap = self.safe_level + PRIOR_CAP.ln();
+        match (self.gains(x), self.prior.as_mut()) {
+            (Some(gains), Some(model)) => model.log_cost(gains, self.scale, cap),
+            _ => 0.0,
+        }
     }
 
     /// The gains of a point of the unit cube.
@@ -398,20 +398,23 @@ impl SafeBoTuner {
             .and_then(|i| self.inputs.get(i).cloned())
             .unwrap_or_else(|| vec![0.5; self.case.dims()]);
         let local = self.local_points(&incumbent);
-        let mut points: Vec<(Vec<f64>, f64)> = self.global.clone();
-        for x in local {
-            let m = self.prior_mean(&x);
-            points.push((x, m));
-        }
-        let xs: Vec<Vec<f64>> = points.iter().map(|(x, _)| x.clone()).collect();
-        let predictions = self.predict(&xs);
-        let s = self.settings;
-        let scored: Vec<(usize, f64, f64, f64)> = predictions
+        let local_priors: Vec<f64> = local.iter().map(|x| self.prior_mean(x)).collect();
+        let points = self
+            .global
             .iter()
-            .zip(&points)
-            .enumerate()
-            .map(|(i, (&(mean, sd), (_, m)))| {
-                (i, m + mean + s.beta * sd, m + mean - s.explore * sd, sd)
+            .zip(&self.global_priors)
+            .chain(local.iter().zip(&local_priors));
+        let predictions = self
+            .predict(&self.global)
+            .into_iter()
+            .chain(self.predict(&local));
+        let s = self.settings;
+        // Each candidate with its upper and lower confidence bounds.
+        let scored: Vec<(&Vec<f64>, f64, f64, f64)> = points
+            .zip(predictions)
+            .map(|((x, m), (mean, sd))| {
+                let mu = m + mean;
+                (x, mu + s.beta * sd, mu - s.explore * sd, sd)
             })
             .collect();
         let safe = scored
@@ -420,7 +423,7 @@ impl SafeBoTuner {
             .min_by(|a, b| a.2.total_cmp(&b.2));
         let least_risk = || scored.iter().min_by(|a, b| a.1.total_cmp(&b.1));
         match safe.or_else(least_risk) {
-            Some(&(i, _, _, sd)) => (xs[i].clone(), sd),
+            Some(&(x, _, _, sd)) => (x.clone(), sd),
             None => {
                 let sd = self.uncertainty(&incumbent);
                 (incumbent, sd)

@@ -112,6 +112,9 @@ pub struct Session<R, T> {
     /// until admissible, so that projections stay gains the tuner could
     /// propose; the baseline itself when no such point is admissible.
     anchor: Gains,
+    /// The tuner's anchor ([`Tuner::anchor`]) once the constraint admits
+    /// it, asked once per episode after it learnt.
+    tuner_anchor: Option<Gains>,
     baseline_mse: f32,
     rows: Vec<EpisodeRow>,
     unstable_heuristic: usize,
@@ -141,6 +144,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             .unwrap_or(b);
         Ok(Self {
             anchor,
+            tuner_anchor: None,
             closed_loop,
             model,
             runner,
@@ -192,6 +196,10 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         let recommended = self.tuner.deploy()?;
         tuner_s += thinking.elapsed().as_secs_f64();
         self.tuner_s.push(tuner_s);
+        self.tuner_anchor = self
+            .tuner
+            .anchor()
+            .filter(|&a| self.robustness.admits(&self.closed_loop, a));
         self.account(&episode);
         self.refused += usize::from(refused);
         let deploy = self.project(recommended);
@@ -225,11 +233,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// tuner's anchor when admissible, else the session's
     /// ([`Robustness::project`]).
     fn project(&self, gains: Gains) -> Gains {
-        let anchor = self
-            .tuner
-            .anchor()
-            .filter(|&a| self.robustness.admits(&self.closed_loop, a))
-            .unwrap_or(self.anchor);
+        let anchor = self.tuner_anchor.unwrap_or(self.anchor);
         self.robustness.project(&self.closed_loop, anchor, gains)
     }
 
@@ -329,6 +333,10 @@ impl<T: Tuner> Session<SimulatedLoop, T> {
         self.runner.simulator_mut().set_gain_factor(factor)?;
         self.model.set_gain_factor(factor)?;
         self.closed_loop = ClosedLoop::new(self.model.discrete_model());
+        // Admitted on the old plant is not admitted on this one.
+        self.tuner_anchor = self
+            .tuner_anchor
+            .filter(|&a| self.robustness.admits(&self.closed_loop, a));
         Ok(())
     }
 }

@@ -30,10 +30,11 @@ pub enum RewardScale {
 }
 
 /// Which tuner proposes the gains (docs/TUNERS.md).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TunerKind {
     /// The paper's DDPG agent (`[agent]`).
+    #[default]
     Ddpg,
     /// Safe Bayesian optimisation (`[safe_bo]`).
     SafeBo,
@@ -106,7 +107,7 @@ pub struct TrainConfig {
     #[serde(with = "case_number")]
     pub case: Case,
     /// The tuner: `ddpg` or `safe-bo`.
-    #[serde(default = "ddpg")]
+    #[serde(default)]
     pub tuner: TunerKind,
     /// Training episodes.
     pub episodes: usize,
@@ -139,10 +140,6 @@ pub struct TrainConfig {
     /// `[tuning]`: the robustness constraint.
     #[serde(default)]
     pub tuning: TuningKeys,
-}
-
-fn ddpg() -> TunerKind {
-    TunerKind::Ddpg
 }
 
 /// `case = 1 | 2` in TOML and JSON.

@@ -323,10 +323,6 @@ fn run_process(process: &Process, runs: SuiteRuns<'_>) -> Result<ProcessResult> 
     })
 }
 
-fn config_for_tuner(preset: &str) -> Result<&'static str> {
-    Ok(TrainConfig::preset(preset, Case::Two)?.tuner.name())
-}
-
 /// Runs `processes` (e.g. the [`batch`]) in parallel and writes `suite.json` and
 /// `responses.png` into `out`, and the Markdown report to `report`.
 ///
@@ -362,7 +358,7 @@ pub fn suite(
             .sum()
     };
     let report = SuiteReport {
-        tuner: config_for_tuner(runs.preset)?,
+        tuner: TrainConfig::preset(runs.preset, Case::Two)?.tuner.name(),
         preset: runs.preset.to_string(),
         episodes: runs.episodes,
         seed: runs.seed,

@@ -36,21 +36,15 @@ pub(super) fn run(args: &Args) -> Result<()> {
     } else {
         "default"
     };
-    let episodes = match args.episodes {
-        Some(n) => n,
-        None => crate::TrainConfig::preset(preset, sim::Case::Two)?.episodes,
-    };
-    let limit = if preset == "safe-bo" {
-        crate::config::MAX_SAFE_BO_EPISODES
-    } else {
-        100_000
-    };
-    if episodes == 0 || episodes > limit {
-        return Err(Error::invalid(format!(
-            "--episodes must lie in 1..={limit} for {}",
-            args.tuner
-        )));
+    let mut config = crate::TrainConfig::preset(preset, sim::Case::Two)?;
+    if let Some(n) = args.episodes {
+        if !(1..=100_000).contains(&n) {
+            return Err(Error::invalid("--episodes must lie in 1..=100000"));
+        }
+        config.episodes = n;
     }
+    // The preset's own bounds too: safe-bo's cap.
+    config.validate()?;
     let batch = crate::app::suite::batch();
     if let Some(unknown) = args
         .only
@@ -74,7 +68,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         .unwrap_or_else(|| args.out.join("SUITE.md"));
     let runs = crate::app::suite::SuiteRuns {
         preset,
-        episodes,
+        episodes: config.episodes,
         seed: args.seed,
     };
     let report = suite(&chosen, runs, &args.out, &report_path, |_| progress.inc(1))?;

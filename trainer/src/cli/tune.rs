@@ -68,19 +68,12 @@ pub(super) fn parse_seeds(s: &str) -> std::result::Result<(u64, u64), String> {
 
 /// The run's configuration: preset or file, then the command-line flags.
 fn config(args: &Args) -> Result<TrainConfig> {
-    let preset = match (args.tuner.as_deref(), args.preset.as_deref()) {
-        (Some("safe-bo"), None) => "safe-bo",
-        (Some("safe-bo"), Some(p)) if p != "safe-bo" => {
-            return Err(Error::invalid(format!(
-                "--tuner safe-bo disagrees with --preset {p} (a DDPG preset)"
-            )));
-        }
-        (Some("ddpg"), Some("safe-bo")) => {
-            return Err(Error::invalid(
-                "--tuner ddpg disagrees with --preset safe-bo",
-            ));
-        }
-        (_, p) => p.unwrap_or("default"),
+    // --tuner safe-bo picks its preset; a preset or file that names the
+    // other tuner is refused below.
+    let preset = match (args.preset.as_deref(), args.tuner.as_deref()) {
+        (Some(p), _) => p,
+        (None, Some("safe-bo")) => "safe-bo",
+        (None, _) => "default",
     };
     if !PRESETS.contains(&preset) {
         return Err(Error::invalid(format!(
@@ -99,7 +92,8 @@ fn config(args: &Args) -> Result<TrainConfig> {
         && config.tuner.name() != tuner
     {
         return Err(Error::invalid(format!(
-            "--tuner {tuner} disagrees with the config's tuner '{}'",
+            "--tuner {tuner} disagrees with preset '{}', whose tuner is {}",
+            config.preset,
             config.tuner.name()
         )));
     }

@@ -18,9 +18,17 @@ const HELD_OUT: usize = 500;
 const CANDIDATES: usize = 1312;
 const REPEATS: usize = 7;
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+/// The median time (ms) of `REPEATS` calls of `f`, and its last result.
+fn timed<T>(mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut times = Vec::with_capacity(REPEATS);
+    let mut last = None;
+    for _ in 0..REPEATS {
+        let start = Instant::now();
+        last = Some(std::hint::black_box(f()));
+        times.push(start.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    (times[REPEATS / 2], last.unwrap())
 }
 
 /// Points of the cube and the loop's log cost there (ln of the MSE over the
@@ -65,11 +73,8 @@ fn main() {
     println!("|---:|---:|---:|---:|---:|---:|---:|");
     for n in [25, 50, 100, 200] {
         let (xs, ys) = sample(&mut sim, &mut rng, n);
-        let mut own_fit = Vec::new();
-        let mut own = None;
-        for _ in 0..REPEATS {
-            let start = Instant::now();
-            let gp = GaussianProcess::optimise(
+        let (own_fit, own) = timed(|| {
+            GaussianProcess::optimise(
                 xs.clone(),
                 &ys,
                 &SAFE_BO_PRIORS,
@@ -77,55 +82,23 @@ fn main() {
                 // The tuner warm-starts and stops at 80; from cold, more.
                 300,
             )
-            .unwrap();
-            own_fit.push(start.elapsed().as_secs_f64() * 1e3);
-            own = Some(gp);
-        }
-        let own = own.unwrap();
-        let own_predict = median(
-            (0..REPEATS)
-                .map(|_| {
-                    let start = Instant::now();
-                    std::hint::black_box(own.predict_many(&candidates));
-                    start.elapsed().as_secs_f64() * 1e3
-                })
-                .collect(),
-        );
-        let own_rmse = rmse(
-            &own.predict_many(&test_x)
-                .iter()
-                .map(|p| p.0)
-                .collect::<Vec<_>>(),
-            &test_y,
-        );
-        let mut their_fit = Vec::new();
-        let mut theirs = None;
-        for _ in 0..REPEATS {
-            let start = Instant::now();
-            let gp = friedrich::gaussian_process::GaussianProcess::builder(xs.clone(), ys.clone())
+            .unwrap()
+        });
+        let (own_predict, _) = timed(|| own.predict_many(&candidates));
+        let own_means: Vec<f64> = own.predict_many(&test_x).iter().map(|p| p.0).collect();
+        let own_rmse = rmse(&own_means, &test_y);
+        let (their_fit, theirs) = timed(|| {
+            friedrich::gaussian_process::GaussianProcess::builder(xs.clone(), ys.clone())
                 .set_kernel(friedrich::kernel::Matern2::default())
                 .set_prior(friedrich::prior::ConstantPrior::new(0.0))
                 .fit_kernel()
                 .fit_prior()
-                .train();
-            their_fit.push(start.elapsed().as_secs_f64() * 1e3);
-            theirs = Some(gp);
-        }
-        let theirs = theirs.unwrap();
-        let their_predict = median(
-            (0..REPEATS)
-                .map(|_| {
-                    let start = Instant::now();
-                    std::hint::black_box(theirs.predict_mean_variance(&candidates));
-                    start.elapsed().as_secs_f64() * 1e3
-                })
-                .collect(),
-        );
+                .train()
+        });
+        let (their_predict, _) = timed(|| theirs.predict_mean_variance(&candidates));
         let their_rmse = rmse(&theirs.predict(&test_x), &test_y);
         println!(
-            "| {n} | {:.2} | {own_predict:.2} | {own_rmse:.3} | {:.2} | {their_predict:.2} | {their_rmse:.3} |",
-            median(own_fit),
-            median(their_fit)
+            "| {n} | {own_fit:.2} | {own_predict:.2} | {own_rmse:.3} | {their_fit:.2} | {their_predict:.2} | {their_rmse:.3} |"
         );
     }
 }

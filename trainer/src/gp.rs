@@ -115,12 +115,12 @@ fn matern52(r: f64) -> f64 {
 #[derive(Clone, Debug)]
 pub struct GaussianProcess {
     inputs: Vec<Vec<f64>>,
-    targets: DVector<f64>,
     hyper: Hyperparameters,
     cholesky: Cholesky<f64, Dyn>,
     /// `K⁻¹ (y − m)`.
     weights: DVector<f64>,
-    /// The constant mean, estimated by generalised least squares.
+    /// The constant mean: its posterior mode under its normal prior
+    /// (generalised least squares when that prior is flat).
     mean: f64,
     log_likelihood: f64,
 }
@@ -177,7 +177,6 @@ impl GaussianProcess {
             - 0.5 * n as f64 * (2.0 * std::f64::consts::PI).ln();
         log_likelihood.is_finite().then_some(Self {
             inputs,
-            targets: y,
             hyper,
             cholesky,
             weights,
@@ -287,27 +286,6 @@ impl GaussianProcess {
     pub fn hyperparameters(&self) -> &Hyperparameters {
         &self.hyper
     }
-
-    /// The observations' count.
-    pub fn len(&self) -> usize {
-        self.inputs.len()
-    }
-
-    /// Whether it has no observations (never: [`GaussianProcess::fit`]
-    /// needs one).
-    pub fn is_empty(&self) -> bool {
-        self.inputs.is_empty()
-    }
-
-    /// The observed targets.
-    pub fn targets(&self) -> &[f64] {
-        self.targets.as_slice()
-    }
-
-    /// The observed inputs.
-    pub fn inputs(&self) -> &[Vec<f64>] {
-        &self.inputs
-    }
 }
 
 fn covariance(hyper: &Hyperparameters, a: &[f64], b: &[f64]) -> f64 {
@@ -415,20 +393,14 @@ mod tests {
             .collect();
         let p = priors();
         let gp =
-            GaussianProcess::optimise(xs, &ys, &p, Hyperparameters::medians(&p, 1), 300).unwrap();
+            GaussianProcess::optimise(xs.clone(), &ys, &p, Hyperparameters::medians(&p, 1), 300)
+                .unwrap();
         let noise = gp.hyperparameters().noise;
         assert!((0.06..0.16).contains(&noise), "learnt noise {noise}");
-        let clean = GaussianProcess::optimise(
-            gp.inputs().to_vec(),
-            &gp.inputs()
-                .iter()
-                .map(|x| (6.0 * x[0]).sin())
-                .collect::<Vec<_>>(),
-            &p,
-            Hyperparameters::medians(&p, 1),
-            300,
-        )
-        .unwrap();
+        let clean_ys: Vec<f64> = xs.iter().map(|x| (6.0 * x[0]).sin()).collect();
+        let clean =
+            GaussianProcess::optimise(xs, &clean_ys, &p, Hyperparameters::medians(&p, 1), 300)
+                .unwrap();
         assert!(clean.hyperparameters().noise < 0.01);
     }
 

@@ -151,30 +151,22 @@ impl<const N: usize, const D: usize, L: Lane> Plant<L> for DiscretePlant<N, D, L
     /// `y_n = C x_n`.
     #[inline]
     fn output(&self) -> L {
-        self.c
-            .iter()
-            .zip(&self.state)
-            .fold(L::splat(0.0), |acc, (&c, &x)| acc + L::splat(c) * x)
+        weighted_sum(L::splat(0.0), &self.c, &self.state)
     }
 
     /// The state moves with `u_{n−d}`.
     #[inline]
     fn step(&mut self, input: L) {
-        // Write u_n at the head, read u_{n−d} d slots behind it (u_n itself
-        // when d = 0). Both indices are masked, so they are always in bounds.
-        let mask = Self::MASK;
-        if let Some(slot) = self.delay_line.get_mut(self.head & mask) {
-            *slot = input;
-        }
-        let behind = self.head.wrapping_sub(self.delay) & mask;
-        let delayed = self.delay_line.get(behind).copied().unwrap_or(input);
-        self.head = self.head.wrapping_add(1) & mask;
+        let delayed = delay_line_push(
+            &mut self.delay_line,
+            &mut self.head,
+            Self::MASK,
+            self.delay,
+            input,
+        );
         let mut next = [L::splat(0.0); N];
         for ((row, &b), out) in self.a.iter().zip(&self.b).zip(&mut next) {
-            *out = row
-                .iter()
-                .zip(&self.state)
-                .fold(L::splat(b) * delayed, |acc, (&a, &x)| acc + L::splat(a) * x);
+            *out = weighted_sum(L::splat(b) * delayed, row, &self.state);
         }
         self.state = next;
     }
@@ -184,4 +176,36 @@ impl<const N: usize, const D: usize, L: Lane> Plant<L> for DiscretePlant<N, D, L
         self.delay_line = [L::splat(0.0); D];
         self.head = 0;
     }
+}
+
+/// `start + Σ wᵢ·xᵢ`: a plant's output (`start` 0, `w` = `C`), or one row of
+/// its state update (`start` = `bᵢ·u`, `w` = a row of `A`). Shared by every
+/// plant so that they agree to the bit.
+#[inline]
+pub(super) fn weighted_sum<L: Lane>(start: L, weights: &[f32], values: &[L]) -> L {
+    weights
+        .iter()
+        .zip(values)
+        .fold(start, |acc, (&w, &x)| acc + L::splat(w) * x)
+}
+
+/// Writes `input` at `head` of the ring `line` (`mask` = its length − 1, a
+/// power of two), advances `head`, and returns the input `delay` samples
+/// before (`input` itself when `delay` = 0). Both indices are masked, so
+/// they are in bounds whenever `line.len() = mask + 1`.
+#[inline]
+pub(super) fn delay_line_push<L: Lane>(
+    line: &mut [L],
+    head: &mut usize,
+    mask: usize,
+    delay: usize,
+    input: L,
+) -> L {
+    if let Some(slot) = line.get_mut(*head & mask) {
+        *slot = input;
+    }
+    let behind = head.wrapping_sub(delay) & mask;
+    let delayed = line.get(behind).copied().unwrap_or(input);
+    *head = head.wrapping_add(1) & mask;
+    delayed
 }

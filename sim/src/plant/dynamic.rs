@@ -1,5 +1,6 @@
 //! The host's plant: any order, any delay, sized at run time.
 
+use super::discrete::{delay_line_push, weighted_sum};
 use super::{Plant, PlantError};
 use pid_core::Lane;
 
@@ -92,27 +93,21 @@ impl<L: Lane> DynamicPlant<L> {
 impl<L: Lane> Plant<L> for DynamicPlant<L> {
     #[inline]
     fn output(&self) -> L {
-        self.c
-            .iter()
-            .zip(&self.state)
-            .fold(L::splat(0.0), |acc, (&c, &x)| acc + L::splat(c) * x)
+        weighted_sum(L::splat(0.0), &self.c, &self.state)
     }
 
     #[inline]
     fn step(&mut self, input: L) {
-        let mask = self.mask;
-        if let Some(slot) = self.delay_line.get_mut(self.head & mask) {
-            *slot = input;
-        }
-        let behind = self.head.wrapping_sub(self.delay) & mask;
-        let delayed = self.delay_line.get(behind).copied().unwrap_or(input);
-        self.head = self.head.wrapping_add(1) & mask;
+        let delayed = delay_line_push(
+            &mut self.delay_line,
+            &mut self.head,
+            self.mask,
+            self.delay,
+            input,
+        );
         let n = self.b.len();
         for ((row, &b), out) in self.a.chunks_exact(n).zip(&self.b).zip(&mut self.next) {
-            *out = row
-                .iter()
-                .zip(&self.state)
-                .fold(L::splat(b) * delayed, |acc, (&a, &x)| acc + L::splat(a) * x);
+            *out = weighted_sum(L::splat(b) * delayed, row, &self.state);
         }
         std::mem::swap(&mut self.state, &mut self.next);
     }

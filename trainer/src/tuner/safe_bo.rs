@@ -138,6 +138,9 @@ pub struct SafeBoTuner {
     /// The process of the residual `log cost − prior mean`; `None` before
     /// the first observation.
     gp: Option<GaussianProcess>,
+    /// The observation the tuner deploys: of those that ran, the one of
+    /// least posterior mean (found at each refit).
+    incumbent: Option<usize>,
     /// Quasi-random points over the cube, and the prior mean at each.
     global: Vec<Vec<f64>>,
     global_priors: Vec<f64>,
@@ -198,6 +201,7 @@ impl SafeBoTuner {
             priors_at_inputs: Vec::new(),
             ran: Vec::new(),
             gp: None,
+            incumbent: None,
             global: Vec::new(),
             global_priors: Vec::new(),
             start: None,
@@ -226,7 +230,8 @@ impl SafeBoTuner {
             close(g.kp(), b.kp()) && close(g.ti(), b.ti()) && close(g.td(), b.td())
         });
         if expressible {
-            tuner.record(x, 0.0, true)?;
+            tuner.push(x, 0.0, true)?;
+            tuner.refit()?;
         }
         Ok(tuner)
     }
@@ -309,8 +314,8 @@ impl SafeBoTuner {
             .collect()
     }
 
-    /// Adds an observation and refits the process.
-    fn record(&mut self, x: Vec<f64>, target: f64, ran: bool) -> Result<()> {
+    /// Adds an observation; [`SafeBoTuner::refit`] then learns from it.
+    fn push(&mut self, x: Vec<f64>, target: f64, ran: bool) -> Result<()> {
         if !target.is_finite() {
             return Err(Error::NonFinite {
                 episode: self.episodes,
@@ -322,6 +327,11 @@ impl SafeBoTuner {
         self.targets.push(target);
         self.priors_at_inputs.push(m);
         self.ran.push(ran);
+        Ok(())
+    }
+
+    /// Refits the process to every observation and finds the incumbent.
+    fn refit(&mut self) -> Result<()> {
         let residuals: Vec<f64> = self
             .targets
             .iter()
@@ -341,7 +351,20 @@ impl SafeBoTuner {
         )
         .ok_or_else(|| Error::invalid("the Gaussian process could not be fitted"))?;
         self.gp = Some(gp);
+        self.incumbent = self.best_observed();
         Ok(())
+    }
+
+    /// The proposal in flight, which the episode being learnt ran.
+    fn take_pending(&mut self) -> Result<Vec<f64>> {
+        self.pending
+            .take()
+            .ok_or_else(|| Error::invalid("safe-bo learnt from an episode it did not propose"))
+    }
+
+    /// `ln(cost / scale)`: what the process learns.
+    fn log_cost(&self, cost: f32) -> f64 {
+        (f64::from(cost) / self.scale).ln()
     }
 
     /// Points around `centre` at each local scale, inside the cube.
@@ -379,7 +402,7 @@ impl SafeBoTuner {
     }
 
     /// The observed point that ran with the least posterior mean.
-    fn incumbent(&self) -> Option<usize> {
+    fn best_observed(&self) -> Option<usize> {
         let predictions = self.predict(&self.inputs);
         (0..self.inputs.len())
             .filter(|&i| self.ran[i])
@@ -394,7 +417,7 @@ impl SafeBoTuner {
     /// (the one most likely to be).
     fn acquire(&mut self) -> (Vec<f64>, f64) {
         let incumbent = self
-            .incumbent()
+            .incumbent
             .and_then(|i| self.inputs.get(i).cloned())
             .unwrap_or_else(|| vec![0.5; self.case.dims()]);
         let local = self.local_points(&incumbent);
@@ -450,27 +473,23 @@ impl Tuner for SafeBoTuner {
     }
 
     fn observe(&mut self, episode: &Episode) -> Result<f64> {
-        let x = self
-            .pending
-            .take()
-            .ok_or_else(|| Error::invalid("safe-bo learnt from an episode it did not propose"))?;
-        let target = (f64::from(episode.record.running_reward) / self.scale).ln();
-        self.record(x, target, true)?;
+        let x = self.take_pending()?;
+        let target = self.log_cost(episode.record.running_reward);
+        self.push(x, target, true)?;
+        self.refit()?;
         self.episodes += 1;
         Ok(-target)
     }
 
     fn refused(&mut self, penalty: f32, episode: &Episode) -> Result<f64> {
-        let x = self
-            .pending
-            .take()
-            .ok_or_else(|| Error::invalid("safe-bo learnt from an episode it did not propose"))?;
+        let x = self.take_pending()?;
         // The episode that ran in the proposal's place is an observation
         // too; the proposal itself is learnt at its penalty.
-        let ran = (f64::from(episode.record.running_reward) / self.scale).ln();
-        self.record(self.unit(episode.explored), ran, true)?;
-        let target = (f64::from(penalty) / self.scale).ln();
-        self.record(x, target, false)?;
+        let ran = self.log_cost(episode.record.running_reward);
+        self.push(self.unit(episode.explored), ran, true)?;
+        let target = self.log_cost(penalty);
+        self.push(x, target, false)?;
+        self.refit()?;
         self.episodes += 1;
         Ok(-target)
     }
@@ -480,7 +499,7 @@ impl Tuner for SafeBoTuner {
     }
 
     fn deploy(&self) -> Result<Gains> {
-        self.incumbent()
+        self.incumbent
             .and_then(|i| self.inputs.get(i))
             .and_then(|x| self.gains(x))
             .ok_or(Error::NonFinite {

@@ -616,10 +616,13 @@ fn tune_does_not_export_unsafe_gains_without_force() {
     )
     .unwrap();
     let run = dir.path().join("short");
+    // From scratch: the warm start of `default` would begin at safe gains.
     let out = pidtune(&[
         "tune",
         "--config",
         &file,
+        "--preset",
+        "model-free",
         "--episodes",
         "10",
         "--out",
@@ -637,6 +640,8 @@ fn tune_does_not_export_unsafe_gains_without_force() {
         "tune",
         "--config",
         &file,
+        "--preset",
+        "model-free",
         "--episodes",
         "10",
         "--out",
@@ -1174,7 +1179,7 @@ fn compare_runs_every_preset_over_the_same_seeds() {
     let v = json(&[
         "compare",
         "--tuners",
-        "safe-bo,default",
+        "safe-bo,default,model-free",
         "--episodes",
         "15",
         "--seeds",
@@ -1184,16 +1189,102 @@ fn compare_runs_every_preset_over_the_same_seeds() {
         "--json",
     ]);
     let tuners = v["tuners"].as_array().unwrap();
-    assert_eq!(tuners.len(), 2);
+    assert_eq!(tuners.len(), 3);
     assert_eq!(tuners[0]["tuner"], "safe-bo");
     assert_eq!(tuners[1]["tuner"], "ddpg");
     assert_eq!(v["seeds"], serde_json::json!([1, 2]));
-    // Fifteen DDPG episodes do not tune the loop; safe-bo's do.
-    assert!(tuners[0]["gap_to_optimum_pct"]["max"].as_f64().unwrap() <= 2.0);
-    assert!(tuners[1]["gap_to_optimum_pct"]["median"].as_f64().unwrap() > 10.0);
+    // Fifteen episodes tune the loop for safe-bo and for DDPG warm-started
+    // on the identified model; DDPG from scratch is far from it.
+    let gap = |i: usize, stat: &str| tuners[i]["gap_to_optimum_pct"][stat].as_f64().unwrap();
+    assert!(gap(0, "max") <= 2.0);
+    assert!(gap(1, "max") <= 2.0);
+    assert!(gap(2, "median") > 10.0);
     let csv = std::fs::read_to_string(out.join("compare.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 2 * 2 * 15);
+    assert_eq!(csv.lines().count(), 1 + 3 * 2 * 15);
     assert!(csv.lines().any(|l| l.starts_with("safe-bo,2,14,")));
     assert!(is_png(&out.join("tuners.png")));
-    assert!(out.join("default/seed-2/summary.json").exists());
+    assert!(out.join("model-free/seed-2/summary.json").exists());
+}
+
+#[test]
+fn default_ddpg_is_warm_started_on_the_identified_model_when_it_fits() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = json(&[
+        "tune",
+        "--episodes",
+        "30",
+        "--out",
+        dir.path().join("paper").to_str().unwrap(),
+        "--json",
+    ]);
+    let p = &v["pretraining"];
+    assert_eq!(p["status"], "ran", "{p}");
+    assert!(p["model"].as_str().unwrap().starts_with("sopdt"), "{p}");
+    assert!(p["nrmse"].as_f64().unwrap() <= 0.05);
+    assert_eq!(p["episodes"], 1500);
+    assert_eq!(v["config"]["agent"]["deploy"], "target");
+    // Thirty plant episodes: within 2 % from the first, none switched.
+    assert!(v["gap_to_optimum_pct"].as_f64().unwrap() <= 2.0);
+    assert_eq!(v["episodes_to_2pct"], 0);
+    assert_eq!(v["switches"], 0);
+    assert_eq!(v["implemented_unstable_exact"], 0);
+
+    // An underdamped plant is outside the fitted structures: no warm start.
+    let file = dir.path().join("oscillatory.toml");
+    std::fs::write(
+        &file,
+        "[plant]\nkind = \"sopdt\"\ngain = 1.0\nomega = 1.0\nzeta = 0.2\ndead_time = 0.5\n\
+         [loop]\nsample_time = 0.1\nsamples = 550\nsetpoint = 1.0\nu_limits = [-5.0, 5.0]\n",
+    )
+    .unwrap();
+    let v = json(&[
+        "tune",
+        "--config",
+        file.to_str().unwrap(),
+        "--episodes",
+        "3",
+        "--out",
+        dir.path().join("osc").to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["pretraining"]["status"], "skipped");
+    assert!(
+        v["pretraining"]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("NRMSE"),
+        "{}",
+        v["pretraining"]
+    );
+
+    // Asked for none: none.
+    let none = dir.path().join("none.toml");
+    std::fs::write(&none, "[agent]\npretrain_episodes = 0\n").unwrap();
+    let v = json(&[
+        "tune",
+        "--config",
+        none.to_str().unwrap(),
+        "--episodes",
+        "3",
+        "--out",
+        dir.path().join("none").to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(v["pretraining"].is_null());
+
+    // Bad values are refused before a run, naming the key.
+    for (text, says) in [
+        (
+            "[agent]\npretrain_episodes = 100000000\n",
+            "agent.pretrain_episodes",
+        ),
+        ("[agent]\ndeploy = \"best\"\n", "agent.deploy"),
+    ] {
+        let bad = dir.path().join("bad.toml");
+        std::fs::write(&bad, text).unwrap();
+        let out = pidtune(&["tune", "--config", bad.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2), "{text}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(says), "{text}: {stderr}");
+    }
 }

@@ -27,6 +27,19 @@ pub struct Record {
     pub y: Vec<f64>,
 }
 
+/// A closed-loop episode from rest is a record of its plant: the
+/// controller's output `u` and the measurement `y` (the identification
+/// of a plant from its baseline episode).
+impl From<&crate::Episode> for Record {
+    fn from(episode: &crate::Episode) -> Self {
+        Self {
+            sample_time: episode.sample_time,
+            u: episode.u.iter().map(|&v| f64::from(v)).collect(),
+            y: episode.y.iter().map(|&v| f64::from(v)).collect(),
+        }
+    }
+}
+
 /// The structure of a fitted model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Structure {

@@ -5,7 +5,7 @@
 //! [`TrainConfig`] with unknown keys refused, then every value is checked
 //! against its range; each failure names the key.
 
-use crate::ddpg::Hyperparameters;
+use crate::ddpg::{Deployment, Hyperparameters};
 use crate::error::{Error, Result};
 use crate::loop_file::{
     BaselineKeys, LoopDefinition, LoopFile, LoopKeys, PlantSpec, RangesKeys, SupervisorKeys,
@@ -183,8 +183,8 @@ pub const MAX_SAFE_BO_EPISODES: usize = 1000;
 /// Most candidate points of the safe Bayesian-optimisation tuner.
 pub const MAX_CANDIDATES: usize = 100_000;
 
-/// Names of the presets: two of DDPG, one of safe Bayesian optimisation.
-pub const PRESETS: [&str; 3] = ["default", "paper", "safe-bo"];
+/// Names of the presets: three of DDPG, one of safe Bayesian optimisation.
+pub const PRESETS: [&str; 4] = ["default", "model-free", "paper", "safe-bo"];
 
 impl TrainConfig {
     /// A preset by name, for `case`, on the paper's loop.
@@ -204,8 +204,10 @@ impl TrainConfig {
             noise_decay: 0.001,
             updates_per_episode: 1,
             inverting_gradients: false,
+            deploy: Deployment::Actor,
+            pretrain_episodes: 0,
         };
-        let default_agent = || Hyperparameters {
+        let model_free_agent = || Hyperparameters {
             actor_lr: 1e-3,
             critic_lr: 3e-3,
             gamma: 0.0,
@@ -221,7 +223,19 @@ impl TrainConfig {
             "default" => (
                 TunerKind::Ddpg,
                 2000,
-                default_agent(),
+                Hyperparameters {
+                    deploy: Deployment::Target,
+                    pretrain_episodes: 1500,
+                    ..model_free_agent()
+                },
+                RewardScale::LogMseOverBaseline,
+                true,
+            ),
+            // From scratch, as the paper's experiments learn (`reproduce`).
+            "model-free" => (
+                TunerKind::Ddpg,
+                2000,
+                model_free_agent(),
                 RewardScale::LogMseOverBaseline,
                 true,
             ),
@@ -229,7 +243,7 @@ impl TrainConfig {
             "safe-bo" => (
                 TunerKind::SafeBo,
                 50,
-                default_agent(),
+                model_free_agent(),
                 RewardScale::LogMseOverBaseline,
                 true,
             ),
@@ -381,6 +395,12 @@ impl TrainConfig {
         }
         if !(0.0..1.0).contains(&a.noise_decay) {
             return bad("agent.noise_decay", "must lie in [0, 1)");
+        }
+        if a.pretrain_episodes > MAX_EPISODES {
+            return bad(
+                "agent.pretrain_episodes",
+                &format!("must lie in 0..={MAX_EPISODES}"),
+            );
         }
         let b = &self.safe_bo;
         if !(b.beta.is_finite() && b.beta >= 0.0) {

@@ -91,6 +91,32 @@ pub struct Training {
     /// Time in the tuner's calls (propose, learn, recommend) per episode:
     /// the host's share of an episode, beside the plant's.
     pub tuner_s: Vec<f64>,
+    /// The tuner's training on a model before the first episode, if asked.
+    pub pretraining: Option<Pretraining>,
+}
+
+/// Episodes a tuner ran on a model of the plant before the plant's first:
+/// host time, no plant time.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "status", rename_all = "kebab-case")]
+pub enum Pretraining {
+    /// It ran.
+    Ran {
+        /// The model.
+        model: String,
+        /// Its fit's error on the episode it was identified from, relative
+        /// to the output's range.
+        nrmse: f64,
+        /// Episodes on the model.
+        episodes: usize,
+        /// Wall time.
+        wall_s: f64,
+    },
+    /// It was asked for and left out.
+    Skipped {
+        /// Why.
+        reason: String,
+    },
 }
 
 /// A training in progress: where episodes run, the tuner, and the account
@@ -318,6 +344,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             final_robust: self.robustness.admits(&self.closed_loop, final_gains),
             wall_s,
             tuner_s: self.tuner_s,
+            pretraining: None,
         })
     }
 }
@@ -339,6 +366,24 @@ impl<T: Tuner> Session<SimulatedLoop, T> {
             .filter(|&a| self.robustness.admits(&self.closed_loop, a));
         Ok(())
     }
+}
+
+/// Trains `tuner` for `episodes` episodes of a session of `model_loop`,
+/// nothing recorded, and hands it back: the warm start of a tuner on a
+/// model of the plant. Returns the wall time too.
+///
+/// # Errors
+/// As [`Session::episode`].
+pub fn pretrain<T: Tuner>(
+    tuner: T,
+    model_loop: &LoopDefinition,
+    episodes: usize,
+) -> Result<(T, f64)> {
+    let mut session = Session::new(model_loop, SimulatedLoop::new(model_loop)?, tuner)?;
+    for _ in 0..episodes {
+        session.episode()?;
+    }
+    Ok((session.tuner, session.started.elapsed().as_secs_f64()))
 }
 
 /// Runs `episodes` episodes of a session; `on_episode` sees every row as

@@ -8,6 +8,7 @@ mod reference;
 pub mod compare;
 pub mod identify;
 pub mod map;
+pub mod pretrain;
 pub mod rules;
 pub mod simulate;
 pub mod suite;

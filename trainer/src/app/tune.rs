@@ -3,6 +3,7 @@
 //! gains that are safe to deploy) and the figures.
 
 use super::output::{atomically, create_dir, write_file};
+use super::pretrain;
 use super::reference::Reference;
 use crate::config::{TrainConfig, TunerKind};
 use crate::error::{Error, Result};
@@ -13,7 +14,7 @@ use crate::plot::{
     response_figure,
 };
 use crate::runner::{EpisodeRunner, SimulatedLoop};
-use crate::session::{EpisodeRow, Session, Training, train};
+use crate::session::{EpisodeRow, Pretraining, Session, Training, train};
 use crate::table;
 use crate::tuner::{DdpgTuner, SafeBoTuner};
 use pid_core::{Gains, SupervisorSettings};
@@ -85,6 +86,8 @@ pub struct Summary {
     /// median of its last ten episodes (its cost once it has learnt from
     /// all but those).
     pub tuner_ms: TunerTime,
+    /// The tuner's warm start on the identified model, if asked for.
+    pub pretraining: Option<Pretraining>,
     /// The loop as run.
     #[serde(rename = "loop")]
     pub control: LoopJson,
@@ -262,11 +265,19 @@ pub fn train_simulated(
     match config.tuner {
         TunerKind::Ddpg => {
             let tuner = DdpgTuner::new(config, definition, &baseline);
-            train(
+            let (tuner, pretraining) = pretrain::on_identified_model(
+                tuner,
+                config.agent.pretrain_episodes,
+                definition,
+                &baseline,
+            )?;
+            let mut training = train(
                 Session::new(definition, runner, tuner)?,
                 config.episodes,
                 on_episode,
-            )
+            )?;
+            training.pretraining = pretraining;
+            Ok(training)
         }
         TunerKind::SafeBo => {
             let tuner = SafeBoTuner::new(config, definition, &baseline)?;
@@ -400,6 +411,7 @@ pub fn summarise(
         plant_time_s,
         wall_s: t.wall_s,
         tuner_ms: TunerTime::of(&t.tuner_s),
+        pretraining: t.pretraining.clone(),
         control: LoopJson::of(definition),
         config: config.clone(),
     }

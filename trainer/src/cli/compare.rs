@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 pub(super) struct Args {
     #[command(flatten)]
     lp: LoopArgs,
-    /// The presets to compare, comma-separated: safe-bo, default (DDPG), paper (DDPG).
+    /// The presets to compare, comma-separated: safe-bo, default (DDPG warm-started on the identified model), model-free (DDPG from scratch), paper (DDPG).
     /// The loop file gives the loop (and [safe_bo]); each preset its other training keys.
     #[arg(long, value_delimiter = ',', default_value = "safe-bo,default")]
     tuners: Vec<String>,

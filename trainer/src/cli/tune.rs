@@ -21,7 +21,7 @@ pub(super) struct Args {
     /// (safe Bayesian optimisation, tens of episodes; the safe-bo preset).
     #[arg(long, value_parser = ["ddpg", "safe-bo"])]
     tuner: Option<String>,
-    /// Preset: default (DDPG, the project's), paper (DDPG, Table 2) or safe-bo.
+    /// Preset: default (DDPG, the project's, warm-started on a model identified from the baseline episode), model-free (the same DDPG from scratch, as `reproduce` runs it), paper (DDPG, Table 2) or safe-bo.
     #[arg(long)]
     preset: Option<String>,
     /// Training episodes.

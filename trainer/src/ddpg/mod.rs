@@ -46,6 +46,26 @@ pub struct Hyperparameters {
     /// Scale the actor's gradient towards a bound by the distance to it
     /// (inverting gradients, Hausknecht & Stone 2016).
     pub inverting_gradients: bool,
+    /// Which actor names the gains to deploy.
+    #[serde(default)]
+    pub deploy: Deployment,
+    /// Episodes on a plant model identified from the baseline episode
+    /// before the first episode on the plant (0: none; docs/TRAINING.md).
+    #[serde(default)]
+    pub pretrain_episodes: usize,
+}
+
+/// The policy whose action is deployed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Deployment {
+    /// The actor itself (the paper).
+    #[default]
+    Actor,
+    /// The target actor, the actor's weights Polyak-averaged with
+    /// coefficient `polyak`: it follows the actor's trend without its
+    /// update-to-update jitter.
+    Target,
 }
 
 /// A DDPG agent on `state_dim` inputs and `action_dim` actions in `[−1, 1]`.
@@ -98,6 +118,23 @@ impl Agent {
     pub fn act(&self, state: &[f64]) -> Vec<f64> {
         let x = DMatrix::from_column_slice(self.state_dim, 1, state);
         self.actor.forward(&x).iter().copied().collect()
+    }
+
+    /// The deterministic action of the deployed policy
+    /// ([`Hyperparameters::deploy`]).
+    pub fn deployed(&self, state: &[f64]) -> Vec<f64> {
+        let actor = match self.hyper.deploy {
+            Deployment::Actor => &self.actor,
+            Deployment::Target => &self.actor_target,
+        };
+        let x = DMatrix::from_column_slice(self.state_dim, 1, state);
+        actor.forward(&x).iter().copied().collect()
+    }
+
+    /// Empties the replay buffer; networks, optimiser state and the noise
+    /// schedule stay.
+    pub fn forget_transitions(&mut self) {
+        self.buffer = ReplayBuffer::new(self.hyper.buffer);
     }
 
     /// Standard deviation of the exploration noise now.

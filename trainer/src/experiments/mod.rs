@@ -62,8 +62,11 @@ struct RunsJson<'a> {
     runs: &'a [Summary],
 }
 
+/// The preset every experiment trains with.
+pub const PRESET: &str = "model-free";
+
 fn config(case: Case, supervised: bool, episodes: usize) -> Result<(TrainConfig, LoopDefinition)> {
-    let mut c = TrainConfig::preset("default", case)?;
+    let mut c = TrainConfig::preset(PRESET, case)?;
     c.episodes = episodes;
     c.supervisor.enabled = Some(supervised);
     let definition = c.loop_definition()?;

@@ -120,6 +120,21 @@ impl LoopDefinition {
         }
     }
 
+    /// This loop around another plant `model` (e.g. one identified from
+    /// an episode), noise-free and with this loop's `R_bmk`: the loop a
+    /// tuner simulates in place of the plant.
+    pub fn with_plant(&self, model: PlantModel) -> Self {
+        Self {
+            setup: LoopSetup {
+                model,
+                noise: None,
+                benchmark: Benchmark::Fixed(self.benchmark_mse()),
+                ..self.setup.clone()
+            },
+            ..self.clone()
+        }
+    }
+
     /// The loop as evaluations run it — maps, optima, rules, comparators:
     /// supervisor off, no measurement noise.
     pub fn evaluation(&self) -> Self {

@@ -116,7 +116,15 @@ impl Tuner for DdpgTuner {
     }
 
     fn deploy(&self) -> Result<Gains> {
-        self.gains(&self.agent.act(&self.current), "the actor's output")
+        self.gains(&self.agent.deployed(&self.current), "the actor's output")
+    }
+
+    fn end_pretraining(&mut self, baseline: &Episode) {
+        // The networks keep what the model taught; the critic's data
+        // becomes the plant's alone, or the model's transitions would hold
+        // it to the model's optimum for a whole buffer's worth of episodes.
+        self.agent.forget_transitions();
+        self.current = state(baseline, self.state_scaling, self.u_scale);
     }
 }
 

@@ -60,4 +60,12 @@ pub trait Tuner {
     fn anchor(&self) -> Option<Gains> {
         None
     }
+
+    /// Its episodes so far ran on a model of the plant
+    /// ([`crate::session::pretrain`]); the plant's next, its first, follows
+    /// `baseline`, the plant's baseline episode. The default keeps every
+    /// observation as it is.
+    fn end_pretraining(&mut self, baseline: &Episode) {
+        let _ = baseline;
+    }
 }

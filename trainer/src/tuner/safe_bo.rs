@@ -15,7 +15,7 @@ use rand_distr::StandardNormal;
 use rand_pcg::Pcg64Mcg;
 use sim::identify::{Record, identify};
 use sim::stability::{ClosedLoop, Robustness};
-use sim::{Benchmark, Case, Episode, LoopSetup, PlantModel, Simulator, refine_optimum_from};
+use sim::{Case, Episode, PlantModel, Simulator, refine_optimum_from};
 
 /// The model's predicted cost is capped this many times the safe level
 /// above it: beyond, the model says only "unsafe", and an unstable loop's
@@ -71,31 +71,16 @@ struct ModelPrior {
 }
 
 impl ModelPrior {
-    /// The best fit (by AIC) to the baseline episode's `u` and `y`; `None`
-    /// when nothing fits or the model's loop cannot be built.
-    fn identify(
-        definition: &LoopDefinition,
-        baseline: &Episode,
-        benchmark_mse: f32,
-    ) -> Option<Self> {
-        let record = Record {
-            sample_time: baseline.sample_time,
-            u: baseline.u.iter().map(|&v| f64::from(v)).collect(),
-            y: baseline.y.iter().map(|&v| f64::from(v)).collect(),
-        };
-        let fit = identify(&record).ok()?.into_iter().next()?;
-        Self::of(definition, fit.model().ok()?, benchmark_mse)
+    /// The best fit (by AIC) to the baseline episode's `u` and `y`;
+    /// `None` when nothing fits or the model's loop cannot be built.
+    fn identify(definition: &LoopDefinition, baseline: &Episode) -> Option<Self> {
+        let fit = identify(&Record::from(baseline)).ok()?.into_iter().next()?;
+        Self::of(definition, fit.model().ok()?)
     }
 
-    /// `model` in the loop's setup, noise-free, with the loop's `R_bmk`.
-    fn of(definition: &LoopDefinition, model: PlantModel, benchmark_mse: f32) -> Option<Self> {
-        let setup = LoopSetup {
-            model,
-            noise: None,
-            benchmark: Benchmark::Fixed(benchmark_mse),
-            ..definition.setup.clone()
-        };
-        let sim = Simulator::new(setup).ok()?;
+    /// The loop of `definition` around `model` ([`LoopDefinition::with_plant`]).
+    fn of(definition: &LoopDefinition, model: PlantModel) -> Option<Self> {
+        let sim = definition.with_plant(model).simulator().ok()?;
         let closed_loop = ClosedLoop::new(sim.discrete_model());
         Some(Self { sim, closed_loop })
     }
@@ -175,10 +160,8 @@ impl SafeBoTuner {
         let safe_cost =
             settings.safe_fraction * f64::from(definition.setup.lambda) * f64::from(benchmark_mse);
         let prior = match settings.model {
-            PriorModel::Identified => ModelPrior::identify(definition, baseline, benchmark_mse),
-            PriorModel::Given => {
-                ModelPrior::of(definition, definition.setup.model.clone(), benchmark_mse)
-            }
+            PriorModel::Identified => ModelPrior::identify(definition, baseline),
+            PriorModel::Given => ModelPrior::of(definition, definition.setup.model.clone()),
             PriorModel::None => None,
         };
         let dims = case.dims();

@@ -104,9 +104,12 @@ pub enum Pretraining {
     Ran {
         /// The model.
         model: String,
-        /// Its fit's error on the episode it was identified from, relative
-        /// to the output's range.
+        /// Its fit's error on the episode it was identified from
+        /// ([`sim::identify::Fit::nrmse`]).
         nrmse: f64,
+        /// The part of that error that is not white noise
+        /// ([`crate::app::pretrain::systematic_nrmse`]).
+        systematic_nrmse: f64,
         /// Episodes on the model.
         episodes: usize,
         /// Wall time.

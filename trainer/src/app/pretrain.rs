@@ -9,10 +9,11 @@ use crate::tuner::Tuner;
 use sim::Episode;
 use sim::identify::{Record, identify};
 
-/// The largest error (NRMSE, relative to the output's range) with which the
+/// The largest systematic error ([`systematic_nrmse`]) with which the
 /// identified model may reproduce the baseline episode and still be trained
 /// on: a model that misses the episode by more puts the tuner's start where
-/// the plant's optimum is not (the suite's underdamped process: 0.32).
+/// the plant's optimum is not (the suite's underdamped process: about 0.3;
+/// the processes inside the fitted structures: below 0.02).
 pub const MAX_NRMSE: f64 = 0.05;
 
 /// `tuner` after `episodes` episodes on the model identified from
@@ -41,11 +42,18 @@ pub fn on_identified_model<T: Tuner>(
             ));
         }
     };
-    let Some(fit) = fit.filter(|f| f.nrmse <= MAX_NRMSE) else {
+    let record = Record::from(baseline);
+    let Some((fit, systematic)) = fit
+        .map(|f| {
+            let e = systematic_nrmse(&record.y, &f.response);
+            (f, e)
+        })
+        .filter(|&(_, e)| e <= MAX_NRMSE)
+    else {
         return Ok((
             tuner,
             skipped(format!(
-                "no model reproduces the baseline episode within NRMSE {MAX_NRMSE}"
+                "no model reproduces the baseline episode within a systematic NRMSE of {MAX_NRMSE}"
             )),
         ));
     };
@@ -58,8 +66,42 @@ pub fn on_identified_model<T: Tuner>(
         Some(Pretraining::Ran {
             model: format!("{}: {}", fit.structure.name(), describe_model(&model)),
             nrmse: fit.nrmse,
+            systematic_nrmse: systematic,
             episodes,
             wall_s,
         }),
     ))
+}
+
+/// The part of a fit's error `y − response` that is not white measurement
+/// noise, relative to `y`'s spread like [`sim::identify::Fit::nrmse`]: the
+/// residual's lag-one autocovariance estimates the variance of its smooth
+/// part, to which white noise contributes nothing and a structural misfit
+/// nearly all of its own. So a noisy episode of a well-fitted plant passes,
+/// and an underdamped plant fitted by an overdamped model does not.
+///
+/// ```
+/// use trainer::app::pretrain::systematic_nrmse;
+/// let y: Vec<f64> = (0..200).map(|k| 1.0 - (-(k as f64) / 20.0).exp()).collect();
+/// // Alternating ±0.02: white-like noise, no systematic error.
+/// let noisy: Vec<f64> = y.iter().enumerate().map(|(k, v)| v + 0.02 * (-1f64).powi(k as i32)).collect();
+/// assert_eq!(systematic_nrmse(&noisy, &y), 0.0);
+/// // A gain 10 % off is systematic.
+/// let off: Vec<f64> = y.iter().map(|v| 0.9 * v).collect();
+/// assert!(systematic_nrmse(&y, &off) > 0.2);
+/// ```
+pub fn systematic_nrmse(y: &[f64], response: &[f64]) -> f64 {
+    let n = y.len().min(response.len());
+    if n < 2 {
+        return f64::INFINITY;
+    }
+    let residual: Vec<f64> = y.iter().zip(response).map(|(a, b)| a - b).collect();
+    let lag_one: f64 = residual.windows(2).map(|w| w[0] * w[1]).sum();
+    let mean = y[..n].iter().sum::<f64>() / n as f64;
+    let spread: f64 = y[..n].iter().map(|v| (v - mean).powi(2)).sum();
+    if spread > 0.0 {
+        (lag_one.max(0.0) / spread).sqrt()
+    } else {
+        f64::INFINITY
+    }
 }

@@ -227,3 +227,202 @@ fn encoder_refuses_a_short_buffer() {
         Err(TableError::BufferTooSmall { needed: 108 })
     );
 }
+
+fn two_entry_table(ranges: ParamRanges, first: TableEntry, last: TableEntry) -> GainTable<2> {
+    GainTable::new(
+        1.0,
+        OutputLimits::new(0.0, 100.0).unwrap(),
+        ranges,
+        first.gains,
+        SupervisorSettings {
+            benchmark_mse: 15.0,
+            lambda: 1.0,
+            episode_len: 200,
+        },
+        &[first, last],
+    )
+    .unwrap()
+}
+
+#[test]
+fn interpolation_is_exact_at_the_entries_and_stays_within_them() {
+    use pid_core::ParamRange;
+    let wide = ParamRange {
+        min: 0.0,
+        max: f32::MAX,
+    };
+    let ranges = ParamRanges {
+        kp: ParamRange {
+            min: 0.7,
+            max: 10.0,
+        },
+        ti: wide,
+        td: wide,
+    };
+    // The adversarial cases of the hardening issue: 10 → 0.7 ended at
+    // 0.6999998 (outside the Kp range), τI 1.4171574e38 → f32::MAX at ∞.
+    let first = TableEntry {
+        schedule: 0.1,
+        gains: gains(10.0, 1.417_157_4e38, 0.0),
+    };
+    let last = TableEntry {
+        schedule: 0.7,
+        gains: gains(0.7, f32::MAX, 3.0),
+    };
+    let t = two_entry_table(ranges, first, last);
+    assert_eq!(t.gains_at(0.7), Ok(last.gains));
+    assert_eq!(t.gains_at(0.1), Ok(first.gains));
+    for k in 0..=1000u16 {
+        let g = t.gains_at(0.1 + 0.6 * f32::from(k) / 1000.0).unwrap();
+        assert!((0.7..=10.0).contains(&g.kp()), "{g:?}");
+        assert!(g.ti().is_finite() && g.ti() >= 1.417_157_4e38, "{g:?}");
+        assert!((0.0..=3.0).contains(&g.td()), "{g:?}");
+    }
+}
+
+/// A generator the test can seed (SplitMix64): no dependency, the same
+/// tables every run.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// A finite f32 ≥ 0 from a random bit pattern, or an ordinary value.
+    fn gain(&mut self) -> f32 {
+        let bits = self.next();
+        let value = if bits & 1 == 0 {
+            f32::from_bits((bits >> 32) as u32 & 0x7fff_ffff)
+        } else {
+            (bits >> 40) as f32 / (1u64 << 20) as f32
+        };
+        if value.is_finite() { value } else { f32::MAX }
+    }
+
+    fn schedule(&mut self) -> f32 {
+        let value = f32::from_bits((self.next() >> 32) as u32);
+        if value.is_finite() { value } else { 0.0 }
+    }
+}
+
+/// The issue's goal: 10⁶ random interpolations over random valid tables,
+/// none outside the entries' hull (so none outside the ranges, which hold
+/// the entries), each exact at the entries and monotone between them.
+#[test]
+fn a_million_random_interpolations_stay_within_the_entries() {
+    let mut rng = SplitMix(2026);
+    let hull = |a: f32, b: f32, v: f32| v.is_finite() && a.min(b) <= v && v <= a.max(b);
+    for _ in 0..10_000 {
+        let (s0, s1) = (rng.schedule(), rng.schedule());
+        if s0 == s1 {
+            continue;
+        }
+        let entry = |schedule, rng: &mut SplitMix| TableEntry {
+            schedule,
+            gains: gains(rng.gain(), rng.gain(), rng.gain()),
+        };
+        let (first, last) = (entry(s0.min(s1), &mut rng), entry(s0.max(s1), &mut rng));
+        let hull_ranges = {
+            let range = |f: fn(&Gains) -> f32| pid_core::ParamRange {
+                min: f(&first.gains).min(f(&last.gains)),
+                max: f(&first.gains).max(f(&last.gains)),
+            };
+            ParamRanges {
+                kp: range(Gains::kp),
+                ti: range(Gains::ti),
+                td: range(Gains::td),
+            }
+        };
+        let t = two_entry_table(hull_ranges, first, last);
+        assert_eq!(t.gains_at(first.schedule), Ok(first.gains));
+        assert_eq!(t.gains_at(last.schedule), Ok(last.gains));
+        let mut previous = first.gains;
+        let mut schedules: Vec<f32> = (0..98)
+            .map(|_| {
+                let u = (rng.next() >> 40) as f32 / (1u64 << 24) as f32;
+                first.schedule + u * (last.schedule - first.schedule)
+            })
+            .filter(|s| s.is_finite())
+            .collect();
+        schedules.sort_by(f32::total_cmp);
+        for s in schedules {
+            let g = t.gains_at(s).unwrap();
+            let (a, b) = (first.gains, last.gains);
+            assert!(
+                hull(a.kp(), b.kp(), g.kp()),
+                "{first:?} {last:?} at {s}: {g:?}"
+            );
+            assert!(
+                hull(a.ti(), b.ti(), g.ti()),
+                "{first:?} {last:?} at {s}: {g:?}"
+            );
+            assert!(
+                hull(a.td(), b.td(), g.td()),
+                "{first:?} {last:?} at {s}: {g:?}"
+            );
+            assert!(hull_ranges.contains(&g));
+            // Monotone: never back towards the first entry.
+            let towards = |p: f32, v: f32, a: f32, b: f32| (v - p) * (b - a) >= 0.0 || v == p;
+            assert!(
+                towards(previous.kp(), g.kp(), a.kp(), b.kp()),
+                "{first:?} {last:?} at {s}"
+            );
+            assert!(
+                towards(previous.ti(), g.ti(), a.ti(), b.ti()),
+                "{first:?} {last:?} at {s}"
+            );
+            assert!(
+                towards(previous.td(), g.td(), a.td(), b.td()),
+                "{first:?} {last:?} at {s}"
+            );
+            previous = g;
+        }
+    }
+}
+
+#[test]
+fn a_switching_level_that_overflows_is_refused() {
+    // λ·R_bmk = 6e38 is ∞ in f32: the supervisor could not be built from
+    // the table, so the table is refused, written or read.
+    let settings = SupervisorSettings {
+        benchmark_mse: 3e38,
+        lambda: 2.0,
+        episode_len: 200,
+    };
+    let make = |supervisor| {
+        GainTable::<1>::new(
+            1.0,
+            OutputLimits::new(0.0, 100.0).unwrap(),
+            ParamRanges::PAPER,
+            gains(4.56, 8.85, 5.9),
+            supervisor,
+            &[TableEntry {
+                schedule: 0.0,
+                gains: gains(4.56, 8.85, 5.9),
+            }],
+        )
+    };
+    assert_eq!(make(settings).err(), Some(TableError::InvalidSupervisor));
+    let fine = make(SupervisorSettings {
+        lambda: 1.0,
+        ..settings
+    })
+    .unwrap();
+    let mut bytes = vec![0; fine.encoded_len()];
+    fine.encode(&mut bytes).unwrap();
+    let lambda_at = 64;
+    assert_eq!(
+        f32::from_le_bytes(bytes[lambda_at..lambda_at + 4].try_into().unwrap()),
+        1.0
+    );
+    put_f32(&mut bytes, lambda_at, 2.0);
+    assert_eq!(
+        GainTable::<1>::decode(&bytes).err(),
+        Some(TableError::InvalidSupervisor)
+    );
+}

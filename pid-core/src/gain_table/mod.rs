@@ -124,9 +124,14 @@ pub struct SupervisorSettings {
 }
 
 impl SupervisorSettings {
-    /// For finite values.
+    /// For finite values. The switching level `λ·R_bmk` must be finite
+    /// too: the supervisor compares against it, and a checked table must
+    /// build one.
     fn is_valid(&self) -> bool {
-        self.benchmark_mse > 0.0 && self.lambda >= 1.0 && self.episode_len > 0
+        self.benchmark_mse > 0.0
+            && self.lambda >= 1.0
+            && self.episode_len > 0
+            && (self.lambda * self.benchmark_mse).is_finite()
     }
 }
 
@@ -347,11 +352,22 @@ fn interpolate(
                 (schedule * 0.5 - below.schedule * 0.5)
                     / (above.schedule * 0.5 - below.schedule * 0.5)
             };
-            // With 0 < t ≤ 1 (the schedule strictly increases), a + t·(b − a)
-            // of finite a, b ≥ 0 lies between them even in f32: rounding is
-            // monotonic, so t·fl(b − a) ≥ fl(b − a) ≥ −a when b < a. Valid
-            // gains in, valid gains out; nothing to check again.
-            let lerp = |a: f32, b: f32| a + t * (b - a);
+            // At an entry (`t = 1` exactly), its gains exactly: `a + t·(b − a)`
+            // need not give `b` there in f32.
+            if t >= 1.0 {
+                return Ok(above.gains);
+            }
+            // `a + t·(b − a)` is monotone in `t` (so in the schedule) and
+            // never passes `a`, but rounding can carry it a little past `b`,
+            // or to ∞ near f32::MAX: then `b − r` and `b − a` have opposite
+            // signs, and `b` it is. So it stays between the two entries,
+            // within the ranges they passed and finite — valid gains,
+            // nothing to check again. (`(1 − t)·a + t·b` is exact at both
+            // ends but not monotone; `clamp` costs the image more flash.)
+            let lerp = |a: f32, b: f32| {
+                let r = a + t * (b - a);
+                if (b - r) * (b - a) < 0.0 { b } else { r }
+            };
             let (a, b) = (below.gains, above.gains);
             return Ok(Gains::from_checked(
                 lerp(a.kp(), b.kp()),

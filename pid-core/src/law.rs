@@ -144,9 +144,16 @@ pub(crate) fn step<L: Lane>(
             (integral, automatic)
         }
     };
-    // NaN or ±∞ in any term makes the sum non-finite. (A sum of finite
-    // terms that overflows is reported as a fault too: the safe side.)
-    let finite = error.is_finite() & (integral + derivative + output).is_finite();
+    // A fault is a non-finite input or state term: NaN or ±∞ in `e` (so in
+    // `r` or `y`), the integral or the derivative, an overflow of either
+    // included — what must not enter the state. `P` and the sum are not
+    // state: finite terms whose sum overflows, or a `Kp·e` that does, make
+    // `±∞`, which saturates like any output beyond the limits (the common
+    // path of `Pid::update` sends it here, and the clamp below agrees).
+    // Faulting on such a sum instead would repeat at every later sample
+    // from the same state: a fault that sticks. (NaN in the sum needs a
+    // non-finite term, so it is a fault.)
+    let finite = error.is_finite() & integral.is_finite() & derivative.is_finite();
     let below_max = L::select(output.gt(max), max, output);
     Step {
         integral,

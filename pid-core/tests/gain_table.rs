@@ -1,5 +1,7 @@
 //! Gain-table layout, checks and interpolation through the public API.
 
+mod common;
+
 use pid_core::{
     ConfigError, FORMAT_VERSION, GainTable, Gains, OutputLimits, ParamRanges, SupervisorSettings,
     TableEntry, TableError, encoded_len,
@@ -280,49 +282,19 @@ fn interpolation_is_exact_at_the_entries_and_stays_within_them() {
     }
 }
 
-/// A generator the test can seed (SplitMix64): no dependency, the same
-/// tables every run.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-
-    /// A finite f32 ≥ 0 from a random bit pattern, or an ordinary value.
-    fn gain(&mut self) -> f32 {
-        let bits = self.next();
-        let value = if bits & 1 == 0 {
-            f32::from_bits((bits >> 32) as u32 & 0x7fff_ffff)
-        } else {
-            (bits >> 40) as f32 / (1u64 << 20) as f32
-        };
-        if value.is_finite() { value } else { f32::MAX }
-    }
-
-    fn schedule(&mut self) -> f32 {
-        let value = f32::from_bits((self.next() >> 32) as u32);
-        if value.is_finite() { value } else { 0.0 }
-    }
-}
-
 /// The goal: 10⁶ random interpolations over random valid tables,
 /// none outside the entries' hull (so none outside the ranges, which hold
 /// the entries), each exact at the entries and monotone between them.
 #[test]
 fn a_million_random_interpolations_stay_within_the_entries() {
-    let mut rng = SplitMix(2026);
+    let mut rng = common::SplitMix(2026);
     let hull = |a: f32, b: f32, v: f32| v.is_finite() && a.min(b) <= v && v <= a.max(b);
     for _ in 0..10_000 {
-        let (s0, s1) = (rng.schedule(), rng.schedule());
+        let (s0, s1) = (rng.finite(), rng.finite());
         if s0 == s1 {
             continue;
         }
-        let entry = |schedule, rng: &mut SplitMix| TableEntry {
+        let entry = |schedule, rng: &mut common::SplitMix| TableEntry {
             schedule,
             gains: gains(rng.gain(), rng.gain(), rng.gain()),
         };

@@ -5,7 +5,7 @@
 mod common;
 
 use common::SplitMix;
-use pid_core::{Gains, Lane, OutputLimits, Pid, PidConfig, PidLanes};
+use pid_core::{Gains, OutputLimits, Pid, PidConfig, PidLanes};
 
 #[test]
 fn a_fault_does_not_stick() {
@@ -95,7 +95,7 @@ fn scalar_and_lane_laws_agree_on_ten_million_arbitrary_samples() {
             // Ordinary values a third of the time, so that the state grows
             // from finite samples too.
             let mut sample = || {
-                if rng.next() % 3 == 0 {
+                if rng.next().is_multiple_of(3) {
                     rng.unit() * 200.0 - 100.0
                 } else {
                     rng.bits()

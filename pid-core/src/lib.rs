@@ -46,8 +46,8 @@ mod pid_lanes;
 pub use config::PidConfig;
 pub use error::{ConfigError, Param};
 pub use gain_table::{
-    FORMAT_VERSION, GainTable, GainTableView, MAGIC, ParamRange, ParamRanges, SupervisorSettings,
-    TableEntry, TableError, encoded_len,
+    FORMAT_VERSION, GainTable, GainTableView, MAGIC, MAX_EPISODE_LEN, ParamRange, ParamRanges,
+    SupervisorSettings, TableEntry, TableError, encoded_len,
 };
 pub use gains::Gains;
 pub use lane::Lane;

@@ -10,8 +10,8 @@ pub enum SupervisorError {
     InvalidBenchmark,
     /// `λ` is not a finite number `≥ 1`.
     InvalidLambda,
-    /// The episode length `T` is zero.
-    ZeroEpisodeLength,
+    /// The episode length `T` is zero or above [`pid_core::MAX_EPISODE_LEN`].
+    InvalidEpisodeLength,
     /// The baseline gains do not fit the PID configuration.
     Baseline(ConfigError),
 }
@@ -21,7 +21,9 @@ impl fmt::Display for SupervisorError {
         match self {
             Self::InvalidBenchmark => f.write_str("benchmark R_bmk must be finite and > 0"),
             Self::InvalidLambda => f.write_str("lambda must be finite and >= 1"),
-            Self::ZeroEpisodeLength => f.write_str("episode length must be >= 1 sample"),
+            Self::InvalidEpisodeLength => {
+                f.write_str("episode length must lie in 1..=2^24 samples")
+            }
             Self::Baseline(e) => write!(f, "baseline gains: {e}"),
         }
     }

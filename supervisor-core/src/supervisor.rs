@@ -2,7 +2,7 @@
 
 use crate::SupervisorError;
 use core::num::NonZeroU32;
-use pid_core::{GainTableView, Gains};
+use pid_core::{GainTableView, Gains, MAX_EPISODE_LEN};
 
 /// Fixed settings of the supervisor (SEMANTICS §5). Like [`pid_core::PidConfig`]
 /// it is borrowed by the controllers that use it and `const`-constructible.
@@ -46,14 +46,14 @@ impl SupervisorConfig {
         if !(lambda.is_finite() && lambda >= 1.0) {
             return Err(SupervisorError::InvalidLambda);
         }
-        if episode_len == 0 {
-            return Err(SupervisorError::ZeroEpisodeLength);
+        if episode_len == 0 || episode_len > MAX_EPISODE_LEN {
+            return Err(SupervisorError::InvalidEpisodeLength);
         }
         let threshold = lambda * benchmark_mse;
         if !threshold.is_finite() {
             return Err(SupervisorError::InvalidBenchmark);
         }
-        #[allow(clippy::cast_precision_loss)] // T ≤ 2^24 in any real episode
+        #[allow(clippy::cast_precision_loss)] // T ≤ 2^24: exact in f32
         let inverse_len = 1.0 / episode_len as f32;
         Ok(Self {
             baseline,
@@ -197,10 +197,18 @@ impl<'a> Supervisor<'a> {
         self.skip_sample();
     }
 
-    /// Counts a faulted sample (non-finite measurement): it adds nothing to
-    /// `RR`.
+    /// Counts a faulted sample (a non-finite measurement or term): it adds
+    /// nothing to `RR`, which has no error to add, and, when the check is
+    /// armed, switches to the baseline before the next sample (SEMANTICS §5):
+    /// gains on trial whose output was held or safe say nothing about the
+    /// loop, and a loop that faults every sample would otherwise never be
+    /// switched.
     pub fn record_fault(&mut self) {
         self.faults = self.faults.saturating_add(1);
+        if self.active_threshold < f32::INFINITY {
+            // Below any `RR`: the next check latches.
+            self.active_threshold = f32::NEG_INFINITY;
+        }
         self.skip_sample();
     }
 

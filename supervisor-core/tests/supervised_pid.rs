@@ -130,8 +130,89 @@ fn a_new_episode_clears_the_latch() {
     assert!(c.pid().runs(explored));
 }
 
+#[test]
+fn a_fault_switches_to_the_baseline_before_the_next_sample() {
+    let explored = Gains::new(2.0, 5.0, 1.0).unwrap();
+    let mut c = controller(15.0, 1.0, 200);
+    c.start_episode(explored).unwrap();
+    c.update(7.5, 1.0).unwrap();
+    assert!(c.update(7.5, f32::NAN).is_err());
+    assert!(
+        c.pid().runs(explored),
+        "the switch comes before the next control"
+    );
+    c.update(7.5, 1.0).unwrap();
+    let record = c.record();
+    assert_eq!((record.switched_at, record.faults), (Some(2), 1));
+    assert!(c.pid().runs(baseline()));
+    // Without supervision a fault switches nothing.
+    c.set_supervision(false);
+    c.start_episode(explored).unwrap();
+    assert!(c.update(7.5, f32::INFINITY).is_err());
+    c.update(7.5, 1.0).unwrap();
+    assert_eq!(c.record().switched_at, None);
+    assert!(c.pid().runs(explored));
+}
+
+#[test]
+fn a_loop_that_faults_every_sample_is_switched() {
+    // Before: the running reward stayed 0, the episode reported MSE 0 and
+    // the gains on trial ran it to the end.
+    let mut c = controller(15.0, 1.0, 200);
+    c.start_episode(Gains::new(9.0, 1.0, 0.0).unwrap()).unwrap();
+    for _ in 0..200 {
+        let _ = c.update(7.5, f32::NAN);
+    }
+    let record = c.record();
+    assert_eq!((record.switched_at, record.faults), (Some(1), 200));
+    assert!(c.pid().runs(baseline()));
+}
+
+#[test]
+fn episodes_too_long_for_an_f32_running_reward_are_refused() {
+    // T = 1e8 with e = 5: RR stalled at 8 (< λ·R_bmk = 15) where the true
+    // value reaches 25.
+    for len in [100_000_000, pid_core::MAX_EPISODE_LEN + 1] {
+        assert_eq!(
+            SupervisorConfig::new(baseline(), 15.0, 1.0, len).err(),
+            Some(SupervisorError::InvalidEpisodeLength)
+        );
+    }
+    let longest = SupervisorConfig::new(baseline(), 15.0, 1.0, pid_core::MAX_EPISODE_LEN);
+    assert!(longest.is_ok());
+    assert_eq!(
+        SupervisorConfig::new(baseline(), 15.0, 1.0, 0).err(),
+        Some(SupervisorError::InvalidEpisodeLength)
+    );
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(3000))]
+
+    /// A table that passes its checks always gives a supervisor: the checks
+    /// include every condition of `SupervisorConfig::new`.
+    #[test]
+    fn a_checked_table_always_builds_its_supervisor(
+        benchmark_mse in prop_oneof![any::<f32>(), 0f32..1e3, Just(3e38f32)],
+        lambda in prop_oneof![any::<f32>(), 1f32..4.0, Just(2.0f32)],
+        episode_len in prop_oneof![any::<u32>(), 1u32..1000, Just(pid_core::MAX_EPISODE_LEN + 1)],
+    ) {
+        let settings = SupervisorSettings { benchmark_mse, lambda, episode_len };
+        let table = GainTable::<1>::new(
+            1.0,
+            OutputLimits::new(-20.0, 100.0).unwrap(),
+            ParamRanges::PAPER,
+            baseline(),
+            settings,
+            &[TableEntry { schedule: 0.0, gains: baseline() }],
+        );
+        if let Ok(table) = table {
+            let mut bytes = vec![0; table.encoded_len()];
+            table.encode(&mut bytes).unwrap();
+            let view = pid_core::GainTableView::new(&bytes).unwrap();
+            prop_assert!(SupervisorConfig::from_table(&view).is_ok(), "{settings:?}");
+        }
+    }
 
     /// The switch happens at the first sample `n` with `RR_{n−1} > λ·R_bmk`,
     /// never before, and then the baseline runs to the end.

@@ -112,6 +112,12 @@ impl ParamRanges {
     }
 }
 
+/// The longest episode a supervisor accepts, `2^24` samples: its running
+/// reward is an f32 sum of `e²/T`, and beyond this length even a constant
+/// error's increments round away before the sum reaches the threshold
+/// (SEMANTICS §5 gives the bound below it).
+pub const MAX_EPISODE_LEN: u32 = 1 << 24;
+
 /// Supervisor settings the table was trained with (SEMANTICS §5).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SupervisorSettings {
@@ -119,7 +125,8 @@ pub struct SupervisorSettings {
     pub benchmark_mse: f32,
     /// Scale `λ ≥ 1` of the threshold `λ·R_bmk`.
     pub lambda: f32,
-    /// Episode length `T` in samples (the `1/T` of the running reward).
+    /// Episode length `T` in samples (the `1/T` of the running reward),
+    /// at most [`MAX_EPISODE_LEN`].
     pub episode_len: u32,
 }
 
@@ -131,6 +138,7 @@ impl SupervisorSettings {
         self.benchmark_mse > 0.0
             && self.lambda >= 1.0
             && self.episode_len > 0
+            && self.episode_len <= MAX_EPISODE_LEN
             && (self.lambda * self.benchmark_mse).is_finite()
     }
 }

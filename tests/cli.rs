@@ -1288,3 +1288,30 @@ fn default_ddpg_is_warm_started_on_the_identified_model_when_it_fits() {
         assert!(stderr.contains(says), "{text}: {stderr}");
     }
 }
+
+#[test]
+fn inputs_that_are_not_regular_files_are_refused_without_blocking() {
+    // A FIFO blocked `inspect` and `--config` until a writer came;
+    // /dev/zero read until memory ran out.
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("fifo");
+    let made = std::process::Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap();
+    assert!(made.success());
+    let fifo = fifo.to_str().unwrap();
+    for args in [
+        &["inspect", fifo][..],
+        &["tune", "--config", fifo][..],
+        &["inspect", "/dev/zero"][..],
+    ] {
+        let out = pidtune(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("is not a regular file"),
+            "{args:?}: {stderr}"
+        );
+    }
+}

@@ -14,13 +14,19 @@ use std::path::{Path, PathBuf};
 /// [`Error::Io`], or [`Error::Invalid`] for a file that is not regular or
 /// too large.
 pub fn read_capped(path: &Path, limit: u64, what: &str) -> Result<Vec<u8>> {
+    let not_regular = || Error::invalid(format!("{} is not a regular file", path.display()));
+    // Checked before opening too: opening a FIFO blocks until a writer
+    // comes; checked again on the open file, which is what is read.
+    if !std::fs::metadata(path)
+        .map_err(|e| Error::io(path, e))?
+        .is_file()
+    {
+        return Err(not_regular());
+    }
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let metadata = file.metadata().map_err(|e| Error::io(path, e))?;
     if !metadata.is_file() {
-        return Err(Error::invalid(format!(
-            "{} is not a regular file",
-            path.display()
-        )));
+        return Err(not_regular());
     }
     let mut bytes = Vec::new();
     file.take(limit + 1)

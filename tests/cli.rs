@@ -1315,3 +1315,32 @@ fn inputs_that_are_not_regular_files_are_refused_without_blocking() {
         );
     }
 }
+
+#[test]
+fn a_full_stdout_is_an_error_not_a_panic() {
+    // `pidtune export > gains.h` on a full disk exited 101 with a panic.
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let out = pidtune(&["tune", "--episodes", "2", "--out", run.to_str().unwrap()]);
+    assert!(out.status.success());
+    let table = run.join("gains.bin");
+    let table = table.to_str().unwrap();
+    for args in [
+        &["export", "--table", table, "--format", "c"][..],
+        &["inspect", table][..],
+        &["rules"][..],
+    ] {
+        let full = std::fs::File::create("/dev/full").unwrap();
+        let out = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+            .args(args)
+            .stdout(full)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("<stdout>") && !stderr.contains("panicked"),
+            "{args:?}: {stderr}"
+        );
+    }
+}

@@ -77,19 +77,21 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let comparison = compare(&configs, &definition, &seeds, &out, || progress.inc(1))?;
     progress.finish_and_clear();
     if args.json {
-        println!("{}", json::to_string(&comparison)?);
+        out!("{}", json::to_string(&comparison)?);
     } else {
-        print_table(&comparison, &out);
+        print_table(&comparison, &out)?;
     }
     Ok(())
 }
 
-fn print_table(c: &Comparison, out: &Path) {
-    println!(
+fn print_table(c: &Comparison, out: &Path) -> Result<()> {
+    out!(
         "{}, case {}: optimum MSE {:.4}",
-        c.description, c.case, c.optimum_mse
+        c.description,
+        c.case,
+        c.optimum_mse
     );
-    println!(
+    out!(
         "{:<8} {:>8}  {:>22}  {:>6}  {:>20}  {:>12}  {:>8}  {:>7}  {:>10}",
         "preset",
         "episodes",
@@ -102,7 +104,7 @@ fn print_table(c: &Comparison, out: &Path) {
         "tuner ms"
     );
     for t in &c.tuners {
-        println!(
+        out!(
             "{:<8} {:>8}  {:>22}  {:>6}  {:>20}  {:>12}  {:>8}  {:>7}  {:>10.2}",
             t.preset,
             t.episodes,
@@ -127,8 +129,9 @@ fn print_table(c: &Comparison, out: &Path) {
             t.tuner_ms_last_10.median,
         );
     }
-    println!(
+    out!(
         "wrote {}: compare.json compare.csv tuners.png and every run's folder",
         out.display()
     );
+    Ok(())
 }

@@ -66,21 +66,29 @@ pub(super) fn run(args: &Args) -> Result<()> {
     };
     let report = identify(&args.record, &request, &out, args.plot.as_deref())?;
     if args.json {
-        println!("{}", json::to_string(&report)?);
+        out!("{}", json::to_string(&report)?);
     } else {
-        print_report(&report, &out);
+        print_report(&report, &out)?;
     }
     Ok(())
 }
 
-fn print_report(r: &IdentifyReport, out: &std::path::Path) {
-    println!(
+fn print_report(r: &IdentifyReport, out: &std::path::Path) -> Result<()> {
+    out!(
         "{} samples at Δt = {} s, from rest at u = {}, y = {}",
-        r.samples, r.sample_time, r.u_rest, r.y_rest
+        r.samples,
+        r.sample_time,
+        r.u_rest,
+        r.y_rest
     );
-    println!(
+    out!(
         "{:<12} {:>10} {:>22} {:>10} {:>8} {:>10}  ± (relative std errors of K, τ…, θ)",
-        "model", "K", "τ (s)", "θ (s)", "NRMSE", "AIC"
+        "model",
+        "K",
+        "τ (s)",
+        "θ (s)",
+        "NRMSE",
+        "AIC"
     );
     for f in &r.fits {
         let taus: Vec<String> = f.time_constants.iter().map(|t| format!("{t:.4}")).collect();
@@ -89,7 +97,7 @@ fn print_report(r: &IdentifyReport, out: &std::path::Path) {
             .iter()
             .map(|e| format!("{:.1} %", 100.0 * e))
             .collect();
-        println!(
+        out!(
             "{:<12} {:>10.4} {:>22} {:>10.4} {:>8.4} {:>10.1}  {}",
             f.kind,
             f.gain,
@@ -101,6 +109,7 @@ fn print_report(r: &IdentifyReport, out: &std::path::Path) {
         );
     }
     if let Some(best) = r.fits.first() {
-        println!("best: {} (least AIC); wrote {}", best.kind, out.display());
+        out!("best: {} (least AIC); wrote {}", best.kind, out.display());
     }
+    Ok(())
 }

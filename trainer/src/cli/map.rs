@@ -64,10 +64,10 @@ pub(super) fn run(args: &Args) -> Result<()> {
         .unwrap_or_else(|| PathBuf::from(format!("runs/map-case{}", definition.case.number())));
     let report = map(&definition, grid, &out)?;
     if args.json {
-        println!("{}", json::to_string(&report)?);
+        out!("{}", json::to_string(&report)?);
         return Ok(());
     }
-    println!(
+    out!(
         "case {}: {} points in {:.3} s; unstable {:.1} % (paper's rule, MSE > {}), {:.1} % (spectral radius)",
         report.case,
         report.points,
@@ -77,14 +77,17 @@ pub(super) fn run(args: &Args) -> Result<()> {
         100.0 * report.exact_unstable_fraction
     );
     let g = report.grid_best;
-    println!(
+    out!(
         "grid best  Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}",
-        g.kp, g.ti, g.td, g.mse
+        g.kp,
+        g.ti,
+        g.td,
+        g.mse
     );
     let robustness =
         |s: &crate::json::ScoredGains| s.margins.map_or(String::new(), |m| m.describe());
     let o = report.optimum;
-    println!(
+    out!(
         "optimum    Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}  (ρ {:.4}; {})",
         o.kp,
         o.ti,
@@ -94,7 +97,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         robustness(&o)
     );
     let b = report.baseline;
-    println!(
+    out!(
         "baseline   Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}  (ρ {:.4}; {})",
         b.kp,
         b.ti,
@@ -103,6 +106,6 @@ pub(super) fn run(args: &Args) -> Result<()> {
         report.baseline_spectral_radius,
         robustness(&b)
     );
-    println!("wrote {}/map.csv, map.png, map.json", out.display());
+    out!("wrote {}/map.csv, map.png, map.json", out.display());
     Ok(())
 }

@@ -2,6 +2,16 @@
 //! flags into a loop and a request for [`crate::app`], and printing what
 //! comes back.
 
+/// `println!` that returns an error instead of panicking when stdout is
+/// closed or full (`pidtune export > gains.h` on a full disk, `| head`).
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)
+            .map_err(|e| $crate::error::Error::io("<stdout>", e))?;
+    }};
+}
+
 mod compare;
 mod identify;
 mod map;

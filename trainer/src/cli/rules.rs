@@ -22,23 +22,30 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let scored = rules(&definition)?;
     if args.json {
         let by_name: BTreeMap<&str, ScoredGains> = scored.into_iter().collect();
-        println!("{}", json::to_string(&by_name)?);
+        out!("{}", json::to_string(&by_name)?);
         return Ok(());
     }
-    println!(
+    out!(
         "tuning rules for {} (episode MSE, case {} limits, no supervisor)",
         definition.describe(),
         definition.case.number()
     );
-    println!(
+    out!(
         "{:<24} {:>10} {:>10} {:>10} {:>10}  robustness",
-        "rule", "Kp", "τI (s)", "τD (s)", "MSE"
+        "rule",
+        "Kp",
+        "τI (s)",
+        "τD (s)",
+        "MSE"
     );
     for (name, s) in &scored {
         let robustness = s.margins.map_or(String::new(), |m| m.describe());
-        println!(
+        out!(
             "{name:<24} {:>10.4} {:>10.3} {:>10.3} {:>10.4}  {robustness}",
-            s.kp, s.ti, s.td, s.mse
+            s.kp,
+            s.ti,
+            s.td,
+            s.mse
         );
     }
     Ok(())

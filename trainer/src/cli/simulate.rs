@@ -88,43 +88,50 @@ pub(super) fn run(args: &Args) -> Result<()> {
         crate::app::simulate::write_record(path, &report, definition.setup.sample_time)?;
     }
     if args.json {
-        println!("{}", json::to_string(&report)?);
+        out!("{}", json::to_string(&report)?);
     } else {
-        println!("{}", definition.describe());
-        print_summary(&report);
+        out!("{}", definition.describe());
+        print_summary(&report)?;
     }
     Ok(())
 }
 
-fn print_summary(r: &SimulateReport) {
+fn print_summary(r: &SimulateReport) -> Result<()> {
     let opt = |v: Option<f64>| v.map_or("—".to_string(), |t| format!("{t:.1} s"));
     let verdict = |unstable: bool| if unstable { "unstable" } else { "stable" };
-    println!(
+    out!(
         "gains Kp {} τI {} τD {}  →  MSE {:.4} (reward {:.4}), ISE {:.2}, IAE {:.2}",
-        r.explored.kp, r.explored.ti, r.explored.td, r.mse, -r.mse, r.ise, r.iae
+        r.explored.kp,
+        r.explored.ti,
+        r.explored.td,
+        r.mse,
+        -r.mse,
+        r.ise,
+        r.iae
     );
-    println!(
+    out!(
         "overshoot {:.1} %, rise time {}, settling time (2 %) {}, peak |u| {:.2}",
         r.overshoot_pct,
         opt(r.rise_time),
         opt(r.settling_time),
         r.peak_abs_u
     );
-    println!(
+    out!(
         "spectral radius {:.4} ({}), paper's rule (MSE > {} with overshoot): {}",
         r.spectral_radius,
         verdict(r.exact_unstable),
         r.r_bmk,
         verdict(r.heuristic_unstable)
     );
-    println!("robustness: {}", r.margins.describe());
+    out!("robustness: {}", r.margins.describe());
     match r.switched_at {
-        Some(n) => println!(
+        Some(n) => out!(
             "supervisor switched to the baseline at sample {n} (RR {:.3} > {:.3})",
             r.reward_at_switch.unwrap_or(f32::NAN),
             r.r_bmk
         ),
-        None if r.supervised => println!("supervisor: no switch (R_bmk {:.3})", r.r_bmk),
-        None => println!("supervisor: off"),
+        None if r.supervised => out!("supervisor: no switch (R_bmk {:.3})", r.r_bmk),
+        None => out!("supervisor: off"),
     }
+    Ok(())
 }

@@ -74,10 +74,10 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let report = suite(&chosen, runs, &args.out, &report_path, |_| progress.inc(1))?;
     progress.finish_and_clear();
     if args.json {
-        println!("{}", json::to_string(&report)?);
+        out!("{}", json::to_string(&report)?);
         return Ok(());
     }
-    println!(
+    out!(
         "{} processes, {} episodes each, in {:.1} s: within 2 % of the optimum {}/{} with Ms ≤ 2, {}/{} without; \
          implemented ρ ≥ 1: {} with, {} without",
         report.processes.len(),
@@ -91,7 +91,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         report.implemented_unstable_exact_unconstrained
     );
     for p in &report.processes {
-        println!(
+        out!(
             "{:<18} gap {:>6.2} % (Ms ≤ 2), {:>6.2} % (free); final Ms {:.2}",
             p.name,
             p.constrained.gap_to_optimum_pct,
@@ -102,7 +102,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
                 .map_or(f64::NAN, |m| m.max_sensitivity)
         );
     }
-    println!(
+    out!(
         "wrote {}/suite.json, {}/responses.png, {}",
         args.out.display(),
         args.out.display(),

@@ -33,9 +33,16 @@ pub(super) fn export(args: &ExportArgs) -> Result<()> {
         check_against(&table, &args.lp.resolve(&config)?)?;
     }
     let text = render(&table, &args.format)?;
-    print!("{text}");
+    {
+        use std::io::Write as _;
+        std::io::stdout()
+            .lock()
+            .write_all(text.as_bytes())
+            .and_then(|()| std::io::stdout().lock().flush())
+            .map_err(|e| crate::error::Error::io("<stdout>", e))?;
+    }
     if !text.ends_with('\n') {
-        println!();
+        out!();
     }
     Ok(())
 }
@@ -44,24 +51,29 @@ pub(super) fn inspect(args: &InspectArgs) -> Result<()> {
     let t = read_table(&args.table)?;
     let r = t.ranges();
     let s = t.supervisor();
-    println!(
+    out!(
         "{}: gain table v{}, {} bytes, checksum valid",
         args.table.display(),
         pid_core::FORMAT_VERSION,
         t.encoded_len()
     );
-    println!(
+    out!(
         "sample time {} s, output limits [{}, {}]",
         t.sample_time(),
         t.limits().min(),
         t.limits().max()
     );
-    println!(
+    out!(
         "ranges Kp [{}, {}], τI [{}, {}] s, τD [{}, {}] s",
-        r.kp.min, r.kp.max, r.ti.min, r.ti.max, r.td.min, r.td.max
+        r.kp.min,
+        r.kp.max,
+        r.ti.min,
+        r.ti.max,
+        r.td.min,
+        r.td.max
     );
     let b = t.baseline();
-    println!(
+    out!(
         "baseline Kp {} τI {} τD {}; supervisor R_bmk {}, λ {}, T {}",
         b.kp(),
         b.ti(),
@@ -71,7 +83,7 @@ pub(super) fn inspect(args: &InspectArgs) -> Result<()> {
         s.episode_len
     );
     for (i, e) in t.entries().iter().enumerate() {
-        println!(
+        out!(
             "entry {i}: schedule {} → Kp {} τI {} τD {}",
             e.schedule,
             e.gains.kp(),

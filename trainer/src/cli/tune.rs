@@ -126,10 +126,10 @@ pub(super) fn run(args: &Args) -> Result<()> {
         })?;
         progress.finish_and_clear();
         if args.json {
-            println!("{}", json::to_string(&summary)?);
+            out!("{}", json::to_string(&summary)?);
         } else {
-            println!("{}", definition.describe());
-            print_summary(&summary, &out);
+            out!("{}", definition.describe());
+            print_summary(&summary, &out)?;
         }
         return Ok(());
     };
@@ -164,10 +164,10 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let text = json::to_string(&d)?;
     write_file(&out.join("summary.json"), text.as_bytes())?;
     if args.json {
-        println!("{text}");
+        out!("{text}");
         return Ok(());
     }
-    println!(
+    out!(
         "{} seeds, case {}, preset {}: final MSE median {:.4} [{:.4}, {:.4}], gap to optimum median {:.2} % [{:.2}, {:.2}], within 2 %: {}/{}",
         d.seeds.len(),
         config.case.number(),
@@ -181,7 +181,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         d.within_2pct_of_optimum,
         d.seeds.len()
     );
-    println!(
+    out!(
         "switches median {:.0} [{:.0}, {:.0}]; implemented unstable: {} by the paper's rule, {} by ρ ≥ 1; wrote {}/summary.json",
         d.switches.median,
         d.switches.min,
@@ -192,7 +192,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     );
     let refused = d.runs.iter().filter(|r| !r.exported).count();
     if refused > 0 {
-        println!(
+        out!(
             "NOT EXPORTED for {refused} of {} seeds (see not_exported in their summary.json); --force writes them anyway",
             d.runs.len()
         );
@@ -216,8 +216,8 @@ pub(super) fn progress_bar(len: u64, unit: &str) -> ProgressBar {
     bar
 }
 
-fn print_summary(s: &Summary, out: &Path) {
-    println!(
+fn print_summary(s: &Summary, out: &Path) -> Result<()> {
+    out!(
         "case {}, preset {}, seed {}, {} episodes in {:.3} s ({})",
         s.case,
         s.preset,
@@ -230,7 +230,7 @@ fn print_summary(s: &Summary, out: &Path) {
             "no supervisor"
         }
     );
-    println!(
+    out!(
         "final gains Kp {:.4} τI {:.4} τD {:.4}: MSE {:.4} (ρ {:.4}), {:.2} % from the optimum MSE {:.4} (Kp {:.4} τI {:.4} τD {:.4})",
         s.final_.kp,
         s.final_.ti,
@@ -245,12 +245,12 @@ fn print_summary(s: &Summary, out: &Path) {
     );
     let robustness =
         |s: &crate::json::ScoredGains| s.margins.map_or(String::new(), |m| m.describe());
-    println!(
+    out!(
         "robustness: final {}; optimum {}",
         robustness(&s.final_),
         robustness(&s.optimum)
     );
-    println!(
+    out!(
         "baseline ({}) MSE {:.4}, R_bmk {:.4}; switches {}, implemented gains unstable: {} by the paper's rule, {} by ρ ≥ 1; lowest reward (−MSE) {:.2}",
         s.control.baseline_origin,
         s.baseline_mse,
@@ -261,13 +261,14 @@ fn print_summary(s: &Summary, out: &Path) {
         s.min_reward
     );
     match &s.not_exported {
-        None => println!(
+        None => out!(
             "wrote {}: episodes.csv summary.json gains.bin gains.rs gains.h and figures",
             out.display()
         ),
-        Some(why) => println!(
+        Some(why) => out!(
             "NOT EXPORTED: {why}; no gains.bin written (--force writes it anyway). Wrote {}: episodes.csv summary.json and figures",
             out.display()
         ),
     }
+    Ok(())
 }

@@ -636,18 +636,27 @@ fn tune_does_not_export_unsafe_gains_without_force() {
         serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["exported"], false);
     assert!(summary["final_spectral_radius"].as_f64().unwrap() >= 1.0);
-    let forced = pidtune(&[
-        "tune",
-        "--config",
-        &file,
-        "--preset",
-        "model-free",
-        "--episodes",
-        "10",
-        "--out",
-        run.to_str().unwrap(),
-        "--force",
-    ]);
+    let again = |extra: &[&str]| {
+        let mut args = vec![
+            "tune",
+            "--config",
+            &file,
+            "--preset",
+            "model-free",
+            "--episodes",
+            "10",
+            "--out",
+            run.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        pidtune(&args)
+    };
+    // The directory holds that run: a second run is refused, and leaves it.
+    let refused = again(&["--force"]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("earlier run"));
+    assert!(run.join("summary.json").exists() && !run.join("gains.bin").exists());
+    let forced = again(&["--force", "--replace"]);
     assert!(forced.status.success());
     assert!(run.join("gains.bin").exists());
 }
@@ -1343,4 +1352,31 @@ fn a_full_stdout_is_an_error_not_a_panic() {
             "{args:?}: {stderr}"
         );
     }
+}
+
+#[test]
+fn reproduce_into_another_directory_leaves_the_repository_report_alone() {
+    // `reproduce --out DIR` rewrote docs/REPRODUCTION.md of the current
+    // directory.
+    let cwd = tempfile::tempdir().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args([
+            "reproduce",
+            "--out",
+            "elsewhere",
+            "--seeds",
+            "1",
+            "--episodes",
+            "20",
+        ])
+        .current_dir(cwd.path())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(cwd.path().join("elsewhere/REPRODUCTION.md").exists());
+    assert!(!cwd.path().join("docs").exists());
 }

@@ -15,5 +15,5 @@ pub mod suite;
 pub mod table;
 pub mod tune;
 
-pub use output::{atomically, create_dir, new_run_dir, read_capped, write_file};
+pub use output::{RunDir, atomically, create_dir, new_run_dir, read_capped, write_file};
 pub use reference::{Reference, optimum};

@@ -124,9 +124,107 @@ pub fn new_run_dir(base: &Path, seed: u64) -> Result<PathBuf> {
     )))
 }
 
+/// The lock file of a run directory in use.
+const LOCK: &str = ".pidtune-lock";
+
+/// An output directory held by one run: created if missing, refused while
+/// another run holds it (its lock file) or when it holds files of an
+/// earlier run — whose `summary.json` and `gains.bin` would otherwise pass
+/// for this run's — unless `replace` asks to empty it first. The lock goes
+/// when the run ends (when this is dropped).
+#[derive(Debug)]
+pub struct RunDir {
+    path: PathBuf,
+}
+
+impl RunDir {
+    /// Claims `path` for one run.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] for a directory in use or holding files (without
+    /// `replace`), [`Error::Io`].
+    pub fn claim(path: &Path, replace: bool) -> Result<Self> {
+        create_dir(path)?;
+        let lock = path.join(LOCK);
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&lock)
+        {
+            Ok(_) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                return Err(Error::invalid(format!(
+                    "{} is in use by another run (remove {} if none is writing there)",
+                    path.display(),
+                    lock.display()
+                )));
+            }
+            Err(e) => return Err(Error::io(lock, e)),
+        }
+        let held = Self {
+            path: path.to_path_buf(),
+        };
+        held.empty_unless_new(replace)?;
+        Ok(held)
+    }
+
+    fn empty_unless_new(&self, replace: bool) -> Result<()> {
+        let entries = std::fs::read_dir(&self.path).map_err(|e| Error::io(&self.path, e))?;
+        for entry in entries {
+            let entry = entry.map_err(|e| Error::io(&self.path, e))?;
+            if entry.file_name() == LOCK {
+                continue;
+            }
+            if !replace {
+                return Err(Error::invalid(format!(
+                    "{} holds files of an earlier run: choose a new --out, or --replace to empty it first",
+                    self.path.display()
+                )));
+            }
+            let item = entry.path();
+            let removed = if entry.file_type().is_ok_and(|t| t.is_dir()) {
+                std::fs::remove_dir_all(&item)
+            } else {
+                std::fs::remove_file(&item)
+            };
+            removed.map_err(|e| Error::io(item, e))?;
+        }
+        Ok(())
+    }
+
+    /// The directory.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for RunDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(self.path.join(LOCK));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_run_dir_holds_one_run() {
+        let base = tempfile::tempdir().unwrap();
+        let dir = base.path().join("run");
+        let held = RunDir::claim(&dir, false).unwrap();
+        assert!(RunDir::claim(&dir, true).is_err(), "in use");
+        std::fs::write(dir.join("summary.json"), b"{}").unwrap();
+        drop(held);
+        let refused = RunDir::claim(&dir, false).unwrap_err().to_string();
+        assert!(refused.contains("earlier run"), "{refused}");
+        std::fs::create_dir(dir.join("seed-1")).unwrap();
+        let replaced = RunDir::claim(&dir, true).unwrap();
+        let left: Vec<_> = std::fs::read_dir(replaced.path()).unwrap().collect();
+        assert_eq!(left.len(), 1, "only the lock");
+        drop(replaced);
+        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+    }
 
     #[test]
     fn run_dirs_are_never_shared() {

@@ -3,7 +3,7 @@
 use super::LoopArgs;
 use super::tune::{parse_seeds, progress_bar};
 use crate::app::compare::{Comparison, compare};
-use crate::app::new_run_dir;
+use crate::app::{RunDir, new_run_dir};
 use crate::config::{PRESETS, TrainConfig};
 use crate::error::{Error, Result};
 use crate::json;
@@ -23,9 +23,13 @@ pub(super) struct Args {
     /// Episodes of every run (default: each preset's, 50 for safe-bo and 2000 for DDPG).
     #[arg(long)]
     episodes: Option<usize>,
-    /// Output directory (default: a new runs/<unix time>-<seed>-<n>).
+    /// Output directory (default: a new runs/<unix time>-<seed>-<n>); one run's: refused
+    /// while another run writes there or when it holds an earlier run's files.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Empty --out first when it holds an earlier run's files.
+    #[arg(long)]
+    replace: bool,
     /// Print compare.json on stdout instead of the table.
     #[arg(long)]
     json: bool,
@@ -69,10 +73,14 @@ pub(super) fn run(args: &Args) -> Result<()> {
     crate::app::tune::check_trainable(&definition)?;
     let (a, b) = args.seeds;
     let seeds: Vec<u64> = (a..=b).collect();
-    let out = match &args.out {
-        Some(dir) => dir.clone(),
-        None => new_run_dir(Path::new("runs"), a)?,
-    };
+    let run_dir = RunDir::claim(
+        &match &args.out {
+            Some(dir) => dir.clone(),
+            None => new_run_dir(Path::new("runs"), a)?,
+        },
+        args.replace,
+    )?;
+    let out = run_dir.path().to_path_buf();
     let progress = progress_bar((seeds.len() * configs.len()) as u64, "runs");
     let comparison = compare(&configs, &definition, &seeds, &out, || progress.inc(1))?;
     progress.finish_and_clear();

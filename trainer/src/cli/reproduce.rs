@@ -7,12 +7,13 @@ use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
 pub(super) struct Args {
-    /// Directory of the figures and data.
-    #[arg(long, default_value = "docs/results")]
-    out: PathBuf,
-    /// The Markdown report.
-    #[arg(long, default_value = "docs/REPRODUCTION.md")]
-    report: PathBuf,
+    /// Directory of the figures and data [default: docs/results].
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// The Markdown report [default: REPRODUCTION.md in --out when it is given, else
+    /// docs/REPRODUCTION.md].
+    #[arg(long)]
+    report: Option<PathBuf>,
     /// Number of seeds (1..=N).
     #[arg(long, default_value_t = 10)]
     seeds: u64,
@@ -28,9 +29,19 @@ pub(super) fn run(args: &Args) -> Result<()> {
     if args.episodes < 8 {
         return Err(Error::invalid("--episodes must be at least 8"));
     }
+    // A run elsewhere must not rewrite the repository's report.
+    let (out, report) = match (&args.out, &args.report) {
+        (Some(out), None) => (out.clone(), out.join("REPRODUCTION.md")),
+        (out, report) => (
+            out.clone().unwrap_or_else(|| PathBuf::from("docs/results")),
+            report
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("docs/REPRODUCTION.md")),
+        ),
+    };
     let settings = Settings {
-        out: args.out.clone(),
-        report: args.report.clone(),
+        out: out.clone(),
+        report: report.clone(),
         seeds: args.seeds,
         episodes: args.episodes,
     };
@@ -41,8 +52,8 @@ pub(super) fn run(args: &Args) -> Result<()> {
     eprintln!(
         "[{:6.1} s] wrote {} and {}",
         started.elapsed().as_secs_f64(),
-        args.report.display(),
-        args.out.display()
+        report.display(),
+        out.display()
     );
     Ok(())
 }

@@ -2,7 +2,7 @@
 
 use super::LoopArgs;
 use crate::app::tune::{Distribution, Summary, run_one};
-use crate::app::{Reference, new_run_dir, write_file};
+use crate::app::{Reference, RunDir, new_run_dir, write_file};
 use crate::config::{PRESETS, TrainConfig};
 use crate::error::{Error, Result};
 use crate::json;
@@ -36,9 +36,13 @@ pub(super) struct Args {
     /// Run without the supervisor (the paper's green curves).
     #[arg(long)]
     no_supervisor: bool,
-    /// Output directory (default: a new runs/<unix time>-<seed>-<n>).
+    /// Output directory (default: a new runs/<unix time>-<seed>-<n>); one run's: refused
+    /// while another run writes there or when it holds an earlier run's files.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Empty --out first when it holds an earlier run's files.
+    #[arg(long)]
+    replace: bool,
     /// Write the gain table even when the final gains are unstable on the model or were
     /// switched in their own episode.
     #[arg(long)]
@@ -114,10 +118,14 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let config = config(args)?;
     let definition = args.lp.resolve(&config)?;
     crate::app::tune::check_trainable(&definition)?;
-    let out = match &args.out {
-        Some(dir) => dir.clone(),
-        None => new_run_dir(Path::new("runs"), config.seed)?,
-    };
+    let run_dir = RunDir::claim(
+        &match &args.out {
+            Some(dir) => dir.clone(),
+            None => new_run_dir(Path::new("runs"), config.seed)?,
+        },
+        args.replace,
+    )?;
+    let out = run_dir.path().to_path_buf();
     let reference = Reference::new(&definition)?;
     let Some((first, last)) = args.seeds else {
         let progress = progress_bar(config.episodes as u64, "episodes");

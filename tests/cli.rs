@@ -1380,3 +1380,31 @@ fn reproduce_into_another_directory_leaves_the_repository_report_alone() {
     assert!(cwd.path().join("elsewhere/REPRODUCTION.md").exists());
     assert!(!cwd.path().join("docs").exists());
 }
+
+#[test]
+fn gains_the_controller_cannot_run_are_refused_before_a_run() {
+    // They ran the baseline in their place: `simulate` printed the requested
+    // gains' margins beside the baseline's MSE, `tune` over [0, 1e38] ran
+    // the baseline every episode with `switched=false` in its rows.
+    let out = pidtune(&["simulate", "--kp", "1e38", "--ti", "1e-38", "--td", "1e38"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("Kp·Δt/τI overflows"));
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("wide.toml");
+    std::fs::write(
+        &file,
+        "[ranges]\nkp = [0, 1e38]\nti = [0, 1e38]\ntd = [0, 1e38]\n",
+    )
+    .unwrap();
+    let run = dir.path().join("run");
+    let out = pidtune(&[
+        "tune",
+        "--config",
+        file.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("[ranges] reach gains that do not fit"));
+    assert!(!run.exists(), "nothing written for a refused run");
+}

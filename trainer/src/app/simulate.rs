@@ -66,6 +66,9 @@ pub fn simulate(
     gains: Gains,
     plot: Option<&Path>,
 ) -> Result<SimulateReport> {
+    // Gains the controller refuses would run the baseline instead, beside
+    // the requested gains' margins.
+    crate::loop_file::check_gains_fit(&definition.setup, gains)?;
     let mut sim = definition.simulator()?;
     let episode = sim.episode(gains);
     let closed_loop = definition.closed_loop()?;

@@ -176,6 +176,56 @@ impl LoopDefinition {
     }
 }
 
+/// Refuses `gains` the loop's controller cannot run: valid gains whose
+/// discrete coefficients overflow (`Kp·τD/Δt` or `Kp·Δt/τI` beyond f32),
+/// which the simulator would replace by the baseline.
+///
+/// # Errors
+/// [`Error::Invalid`] naming the gains and the coefficient.
+pub fn check_gains_fit(setup: &LoopSetup, gains: Gains) -> Result<()> {
+    let config = pid_core::PidConfig::new(setup.limits, setup.sample_time as f32)?;
+    pid_core::Pid::new(&config, gains).map(|_| ()).map_err(|e| {
+        let why = match e {
+            pid_core::ConfigError::NonFinite(pid_core::Param::Ti) => "Kp·Δt/τI overflows f32",
+            pid_core::ConfigError::NonFinite(pid_core::Param::Td) => "Kp·τD/Δt overflows f32",
+            _ => "the controller refuses them",
+        };
+        let n = |v: f32| {
+            if v == 0.0 || (1e-4..1e6).contains(&v.abs()) {
+                format!("{v}")
+            } else {
+                format!("{v:e}")
+            }
+        };
+        Error::invalid(format!(
+            "the controller cannot run Kp {} τI {} τD {} at Δt = {} s: {why}",
+            n(gains.kp()),
+            n(gains.ti()),
+            n(gains.td()),
+            setup.sample_time
+        ))
+    })
+}
+
+/// Every gain set of `ranges` must fit the controller ([`check_gains_fit`]),
+/// or a tuner's proposal there would run the baseline in its place while its
+/// row names the proposal. The corners of largest `Kp·τD/Δt` and `Kp·Δt/τI`
+/// decide; with `τI` from 0, the smallest positive `τI` the action map
+/// reaches stands for it.
+fn check_ranges_fit(ranges: &ParamRanges, setup: &LoopSetup) -> Result<()> {
+    let (kp, ti, td) = (ranges.kp.max, ranges.ti, ranges.td.max);
+    let shortest_ti = if ti.min > 0.0 {
+        ti.min
+    } else {
+        ti.max * f32::EPSILON
+    };
+    for (ti, td) in [(ti.max, td), (shortest_ti, 0.0)] {
+        check_gains_fit(setup, Gains::new(kp, ti, td)?)
+            .map_err(|e| Error::invalid(format!("[ranges] reach gains that do not fit: {e}")))?;
+    }
+    Ok(())
+}
+
 /// `num/den e^(−θs)` as text.
 pub fn describe_model(model: &PlantModel) -> String {
     let poly = |c: &[f64]| {
@@ -358,6 +408,7 @@ impl LoopFile {
                 ));
             }
         }
+        check_ranges_fit(&ranges, &setup)?;
         let s = &self.supervisor;
         if let Some(lambda) = s.lambda {
             setup.lambda = lambda;

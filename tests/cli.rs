@@ -1389,6 +1389,10 @@ fn gains_the_controller_cannot_run_are_refused_before_a_run() {
     let out = pidtune(&["simulate", "--kp", "1e38", "--ti", "1e-38", "--td", "1e38"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("Kp·Δt/τI overflows"));
+    // r = 1e38 reported MSE 0.0 under the supervisor.
+    let out = pidtune(&["simulate", "--setpoint", "1e38", "--supervisor"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("key 'loop.setpoint' must lie within"));
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("wide.toml");
     std::fs::write(

@@ -55,6 +55,10 @@ pub const MIN_SAMPLES: u32 = 10;
 /// Most samples of an episode.
 pub const MAX_SAMPLES: u32 = 10_000_000;
 
+/// The largest `|r|`: an episode's errors reach `r` and its squares must
+/// stay far below `f32::MAX` (an episode of `r = 1e38` reported MSE 0).
+pub const MAX_SETPOINT: f32 = 1e15;
+
 /// Where the baseline came from.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BaselineOrigin {
@@ -384,6 +388,11 @@ impl LoopFile {
             return Err(Error::invalid(
                 "key 'loop.setpoint' must be finite and not 0",
             ));
+        }
+        if t.setpoint.abs() > MAX_SETPOINT {
+            return Err(Error::invalid(format!(
+                "key 'loop.setpoint' must lie within ±{MAX_SETPOINT:e}: the episode's squared errors must stay finite in f32"
+            )));
         }
         if !(MIN_SAMPLES..=MAX_SAMPLES).contains(&t.samples) {
             return Err(Error::invalid(format!(

@@ -21,6 +21,14 @@ fn json(args: &[&str]) -> Value {
     serde_json::from_slice(&out.stdout).expect("stdout is one JSON object")
 }
 
+/// Runs `args`, which must be refused: exit 2, and `says` on stderr.
+fn assert_refused(args: &[&str], says: &str) {
+    let out = pidtune(args);
+    assert_eq!(out.status.code(), Some(2), "{args:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains(says), "{args:?}: {stderr}");
+}
+
 fn is_png(path: &Path) -> bool {
     std::fs::read(path).is_ok_and(|b| b.len() > 1000 && b.starts_with(b"\x89PNG\r\n\x1a\n"))
 }
@@ -617,26 +625,7 @@ fn tune_does_not_export_unsafe_gains_without_force() {
     .unwrap();
     let run = dir.path().join("short");
     // From scratch: the warm start of `default` would begin at safe gains.
-    let out = pidtune(&[
-        "tune",
-        "--config",
-        &file,
-        "--preset",
-        "model-free",
-        "--episodes",
-        "10",
-        "--out",
-        run.to_str().unwrap(),
-    ]);
-    assert!(out.status.success());
-    let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains("NOT EXPORTED"), "{stdout}");
-    assert!(!run.join("gains.bin").exists());
-    let summary: Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(summary["exported"], false);
-    assert!(summary["final_spectral_radius"].as_f64().unwrap() >= 1.0);
-    let again = |extra: &[&str]| {
+    let tune = |extra: &[&str]| {
         let mut args = vec![
             "tune",
             "--config",
@@ -651,12 +640,21 @@ fn tune_does_not_export_unsafe_gains_without_force() {
         args.extend_from_slice(extra);
         pidtune(&args)
     };
+    let out = tune(&[]);
+    assert!(out.status.success());
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("NOT EXPORTED"), "{stdout}");
+    assert!(!run.join("gains.bin").exists());
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["exported"], false);
+    assert!(summary["final_spectral_radius"].as_f64().unwrap() >= 1.0);
     // The directory holds that run: a second run is refused, and leaves it.
-    let refused = again(&["--force"]);
+    let refused = tune(&["--force"]);
     assert_eq!(refused.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&refused.stderr).contains("earlier run"));
     assert!(run.join("summary.json").exists() && !run.join("gains.bin").exists());
-    let forced = again(&["--force", "--replace"]);
+    let forced = tune(&["--force", "--replace"]);
     assert!(forced.status.success());
     assert!(run.join("gains.bin").exists());
 }
@@ -1174,10 +1172,7 @@ fn tuner_flags_that_disagree_are_refused_before_a_run() {
             "1..=1000",
         ),
     ] {
-        let out = pidtune(args);
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(stderr.contains(says), "{args:?}: {stderr}");
+        assert_refused(args, says);
     }
 }
 
@@ -1291,10 +1286,7 @@ fn default_ddpg_is_warm_started_on_the_identified_model_when_it_fits() {
     ] {
         let bad = dir.path().join("bad.toml");
         std::fs::write(&bad, text).unwrap();
-        let out = pidtune(&["tune", "--config", bad.to_str().unwrap()]);
-        assert_eq!(out.status.code(), Some(2), "{text}");
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(stderr.contains(says), "{text}: {stderr}");
+        assert_refused(&["tune", "--config", bad.to_str().unwrap()], says);
     }
 }
 
@@ -1315,13 +1307,7 @@ fn inputs_that_are_not_regular_files_are_refused_without_blocking() {
         &["tune", "--config", fifo][..],
         &["inspect", "/dev/zero"][..],
     ] {
-        let out = pidtune(args);
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert!(
-            stderr.contains("is not a regular file"),
-            "{args:?}: {stderr}"
-        );
+        assert_refused(args, "is not a regular file");
     }
 }
 
@@ -1386,13 +1372,15 @@ fn gains_the_controller_cannot_run_are_refused_before_a_run() {
     // They ran the baseline in their place: `simulate` printed the requested
     // gains' margins beside the baseline's MSE, `tune` over [0, 1e38] ran
     // the baseline every episode with `switched=false` in its rows.
-    let out = pidtune(&["simulate", "--kp", "1e38", "--ti", "1e-38", "--td", "1e38"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("Kp·Δt/τI overflows"));
+    assert_refused(
+        &["simulate", "--kp", "1e38", "--ti", "1e-38", "--td", "1e38"],
+        "Kp·Δt/τI overflows",
+    );
     // r = 1e38 reported MSE 0.0 under the supervisor.
-    let out = pidtune(&["simulate", "--setpoint", "1e38", "--supervisor"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("key 'loop.setpoint' must lie within"));
+    assert_refused(
+        &["simulate", "--setpoint", "1e38", "--supervisor"],
+        "key 'loop.setpoint' must lie within",
+    );
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("wide.toml");
     std::fs::write(
@@ -1401,14 +1389,15 @@ fn gains_the_controller_cannot_run_are_refused_before_a_run() {
     )
     .unwrap();
     let run = dir.path().join("run");
-    let out = pidtune(&[
-        "tune",
-        "--config",
-        file.to_str().unwrap(),
-        "--out",
-        run.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("[ranges] reach gains that do not fit"));
+    assert_refused(
+        &[
+            "tune",
+            "--config",
+            file.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+        ],
+        "[ranges] reach gains that do not fit",
+    );
     assert!(!run.exists(), "nothing written for a refused run");
 }

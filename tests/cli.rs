@@ -1401,3 +1401,12 @@ fn gains_the_controller_cannot_run_are_refused_before_a_run() {
     );
     assert!(!run.exists(), "nothing written for a refused run");
 }
+
+#[test]
+fn an_output_into_a_missing_directory_is_named_plainly() {
+    // The figure backend's refusal was a debug dump of an `ImageError`.
+    assert_refused(
+        &["simulate", "--plot", "/nonexistent/dir/episode.png"],
+        "error: /nonexistent/dir: No such file or directory",
+    );
+}

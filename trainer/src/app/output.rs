@@ -68,6 +68,12 @@ fn temporary(path: &Path) -> PathBuf {
 /// # Errors
 /// `make`'s error, or [`Error::Io`] of the rename.
 pub fn atomically(path: &Path, make: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    // A missing directory named as the system names it, rather than by
+    // whichever writer `make` runs (the figure backend's is a debug dump).
+    let parent = path.parent().filter(|p| !p.as_os_str().is_empty());
+    if let Some(dir) = parent {
+        std::fs::metadata(dir).map_err(|e| Error::io(dir, e))?;
+    }
     let temporary = temporary(path);
     let outcome = make(&temporary)
         .and_then(|()| std::fs::rename(&temporary, path).map_err(|e| Error::io(path, e)));

@@ -3,23 +3,26 @@
 
 use crate::error::{Error, Result};
 use crate::loop_file::LoopDefinition;
-use crate::table::{self, Table};
+use crate::table;
+use pid_core::GainTableView;
 use std::path::Path;
 
 /// Output formats of `export`.
 pub const FORMATS: [&str; 3] = ["rust", "c", "json"];
 
 /// Reads and checks the table at `path`: a regular file no larger than the
-/// largest table of [`table::CAPACITY`] entries, that the core accepts.
+/// largest table the format allows (65 535 entries), that the core accepts
+/// (its in-place reader, as firmware reads it). Returns its bytes.
 ///
 /// # Errors
-/// [`Error::Io`], [`Error::Invalid`] for a file that is not a regular one
-/// or too large, [`Error::Table`] with the core's reason.
-pub fn read_table(path: &Path) -> Result<Table> {
-    let limit = pid_core::encoded_len(table::CAPACITY).unwrap_or(usize::MAX);
-    let what = format!("a {}-entry table", table::CAPACITY);
-    let bytes = super::read_capped(path, limit as u64, &what)?;
-    Table::decode(&bytes).map_err(|e| Error::invalid(format!("{} refused: {e}", path.display())))
+/// [`Error::Io`], [`Error::Invalid`] for a file that is not a regular one,
+/// too large, or refused by the core (with its reason).
+pub fn read_table(path: &Path) -> Result<Vec<u8>> {
+    let limit = pid_core::encoded_len(usize::from(u16::MAX)).unwrap_or(usize::MAX);
+    let bytes = super::read_capped(path, limit as u64, "a gain table")?;
+    GainTableView::new(&bytes)
+        .map_err(|e| Error::invalid(format!("{} refused: {e}", path.display())))?;
+    Ok(bytes)
 }
 
 /// Checks that `table` was made for `definition`'s loop: the same sample
@@ -27,7 +30,8 @@ pub fn read_table(path: &Path) -> Result<Table> {
 ///
 /// # Errors
 /// [`Error::Invalid`] naming the first difference.
-pub fn check_against(table: &Table, definition: &LoopDefinition) -> Result<()> {
+pub fn check_against(bytes: &[u8], definition: &LoopDefinition) -> Result<()> {
+    let table = GainTableView::new(bytes)?;
     let setup = &definition.setup;
     let differ = |what: &str, table: String, lp: String| {
         Err(Error::invalid(format!(
@@ -56,7 +60,7 @@ pub fn check_against(table: &Table, definition: &LoopDefinition) -> Result<()> {
 ///
 /// # Errors
 /// An unknown format, or an encoding failure.
-pub fn export(table: &Table, format: &str) -> Result<String> {
+pub fn export(table: &[u8], format: &str) -> Result<String> {
     Ok(match format {
         "rust" => table::to_rust(table)?,
         "c" => table::to_c(table)?,

@@ -437,12 +437,10 @@ pub fn write_table(definition: &LoopDefinition, t: &Training, out: &Path) -> Res
         setup.model.without_integrators().static_gain() as f32,
         t.final_gains,
     )?;
-    write_file(&out.join("gains.bin"), &table::encode(&gains_table)?)?;
-    write_file(
-        &out.join("gains.rs"),
-        table::to_rust(&gains_table)?.as_bytes(),
-    )?;
-    write_file(&out.join("gains.h"), table::to_c(&gains_table)?.as_bytes())
+    let bytes = table::encode(&gains_table)?;
+    write_file(&out.join("gains.bin"), &bytes)?;
+    write_file(&out.join("gains.rs"), table::to_rust(&bytes)?.as_bytes())?;
+    write_file(&out.join("gains.h"), table::to_c(&bytes)?.as_bytes())
 }
 
 fn as_array(g: Gains) -> [f32; 3] {

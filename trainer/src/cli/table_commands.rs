@@ -48,14 +48,15 @@ pub(super) fn export(args: &ExportArgs) -> Result<()> {
 }
 
 pub(super) fn inspect(args: &InspectArgs) -> Result<()> {
-    let t = read_table(&args.table)?;
+    let bytes = read_table(&args.table)?;
+    let t = pid_core::GainTableView::new(&bytes)?;
     let r = t.ranges();
     let s = t.supervisor();
     out!(
         "{}: gain table v{}, {} bytes, checksum valid",
         args.table.display(),
         pid_core::FORMAT_VERSION,
-        t.encoded_len()
+        bytes.len()
     );
     out!(
         "sample time {} s, output limits [{}, {}]",
@@ -82,7 +83,7 @@ pub(super) fn inspect(args: &InspectArgs) -> Result<()> {
         s.lambda,
         s.episode_len
     );
-    for (i, e) in t.entries().iter().enumerate() {
+    for (i, e) in t.entries().enumerate() {
         out!(
             "entry {i}: schedule {} → Kp {} τI {} τD {}",
             e.schedule,

@@ -1452,3 +1452,75 @@ fn tables_of_any_size_the_format_allows_are_read() {
     assert_eq!(v["entries"].as_array().unwrap().len(), 300);
     assert_eq!(v["bytes"], bytes.len());
 }
+
+/// A small tmpfs, unmounted when dropped; `None` where mounting is not
+/// permitted (not root, no tmpfs).
+struct SmallDisk(std::path::PathBuf);
+
+impl SmallDisk {
+    fn mount(at: &Path, kib: u32) -> Option<Self> {
+        std::fs::create_dir_all(at).ok()?;
+        let size = format!("size={kib}k");
+        let mounted = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &size, "tmpfs"])
+            .arg(at)
+            .output()
+            .ok()?;
+        mounted.status.success().then(|| Self(at.to_path_buf()))
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+    }
+}
+
+#[test]
+fn a_full_disk_leaves_no_partial_output_under_a_final_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let at = dir.path().join("disk");
+    // The disk fills at different points of the run: in episodes.csv, in
+    // the figures, after them.
+    for kib in [32, 400, 900] {
+        let Some(_disk) = SmallDisk::mount(&at, kib) else {
+            eprintln!(
+                "mount not permitted here: the injected write error of app::output's tests stands in"
+            );
+            return;
+        };
+        let run = at.join("run");
+        let out = pidtune(&["tune", "--episodes", "300", "--out", run.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2), "{kib} KiB");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("No space left"),
+            "{kib} KiB"
+        );
+        assert!(
+            !run.join("summary.json").exists(),
+            "{kib} KiB: no finished run claimed"
+        );
+        for entry in std::fs::read_dir(&run).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            assert!(
+                !name.starts_with('.') || name == ".pidtune-lock",
+                "{kib} KiB: {name} left"
+            );
+            let bytes = std::fs::read(&path).unwrap();
+            if name.ends_with(".png") {
+                assert!(
+                    is_png(&path) && bytes.ends_with(b"IEND\xaeB`\x82"),
+                    "{kib} KiB: {name} truncated"
+                );
+            }
+            if name == "gains.bin" {
+                assert!(
+                    pidtune(&["inspect", path.to_str().unwrap()])
+                        .status
+                        .success()
+                );
+            }
+        }
+    }
+}

@@ -1524,3 +1524,75 @@ fn a_full_disk_leaves_no_partial_output_under_a_final_name() {
         }
     }
 }
+
+/// The hardening issue's refusals of sizes and values, each before any
+/// work: one line, exit 2, nothing written (`scripts/adversarial` reruns
+/// them with the rest).
+#[test]
+fn absurd_sizes_and_values_are_refused_before_a_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let layers = format!("[agent]\nhidden = [{}4096]\n", "4096, ".repeat(63));
+    let cases: [(&str, &str); 11] = [
+        ("[agent]\nbuffer = 10000000000\n", "agent.buffer"),
+        ("[agent]\nbatch = 100000000000\n", "agent.batch"),
+        (&layers, "agent.hidden"),
+        ("[loop]\nsamples = 50000000\n", "loop.samples"),
+        (
+            "[agent]\nupdates_per_episode = 1000000000000\n",
+            "agent.updates_per_episode",
+        ),
+        (
+            "[agent]\nupdates_per_episode = 0\n",
+            "0 would train nothing",
+        ),
+        (
+            "[ranges]\nkp = [0, 1]\nti = [0, 15]\ntd = [0, 10]\n",
+            "lies outside [ranges]",
+        ),
+        (
+            "[ranges]\nkp = [0, 10]\nti = [0, 1e-30]\ntd = [0, 10]\n",
+            "lies outside [ranges]",
+        ),
+        (
+            "[baseline]\nkp = 4.56\nti = 8.85\ntd = 5.9\n[ranges]\nkp = [0, 10]\nti = [0, 15]\ntd = [0, 6]\n",
+            "ranges.td",
+        ),
+        (
+            "preset = \"model-free\"\n[agent]\nactor_lr = 1e300\n",
+            "not finite",
+        ),
+        ("[supervisor]\nr_bmk = -1.0\n", "supervisor.r_bmk"),
+    ];
+    for (i, (text, says)) in cases.iter().enumerate() {
+        let file = dir.path().join(format!("{i}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let run = dir.path().join(format!("run-{i}"));
+        let case = if says == &"ranges.td" { "1" } else { "2" };
+        let file = file.to_str().unwrap();
+        let run_dir = run.to_str().unwrap();
+        let args = [
+            "tune",
+            "--config",
+            file,
+            "--case",
+            case,
+            "--episodes",
+            "50",
+            "--out",
+            run_dir,
+        ];
+        assert_refused(&args, says);
+        assert!(!run.join("summary.json").exists(), "{text}");
+    }
+    for (args, says) in [
+        (
+            &["tune", "--episodes", "18446744073709551615"][..],
+            "key 'episodes'",
+        ),
+        (&["simulate", "--samples", "4294967295"][..], "loop.samples"),
+        (&["simulate", "--r-bmk", "-1"][..], "supervisor.r_bmk"),
+        (&["tune", "--plant-gain", "0"][..], "numerator is zero"),
+    ] {
+        assert_refused(args, says);
+    }
+}

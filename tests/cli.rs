@@ -1532,7 +1532,9 @@ fn a_full_disk_leaves_no_partial_output_under_a_final_name() {
 fn absurd_sizes_and_values_are_refused_before_a_run() {
     let dir = tempfile::tempdir().unwrap();
     let layers = format!("[agent]\nhidden = [{}4096]\n", "4096, ".repeat(63));
-    let cases: [(&str, &str); 11] = [
+    let cases: [(&str, &str); 12] = [
+        // Each size within its bound, together gigabytes of activations.
+        ("[agent]\nbatch = 65536\nhidden = [2048, 2048]\n", "MiB"),
         ("[agent]\nbuffer = 10000000000\n", "agent.buffer"),
         ("[agent]\nbatch = 100000000000\n", "agent.batch"),
         (&layers, "agent.hidden"),

@@ -176,6 +176,25 @@ pub const MAX_LAYERS: usize = 8;
 pub const MAX_PARAMETERS: usize = 5_000_000;
 /// Most gradient updates per episode.
 pub const MAX_UPDATES: usize = 10_000;
+/// The most memory the agent's settings may ask for ([`agent_memory`]).
+pub const MAX_AGENT_BYTES: usize = 2 << 30;
+
+/// An estimate of the memory (bytes) DDPG's settings ask for: the replay
+/// buffer's transitions, each network's parameters with its target, Adam's
+/// two moments and a gradient, and a minibatch's activations as the
+/// backward pass keeps them (each layer's input and normalised input) for
+/// the critic's two passes and the actor's, all f64. The largest sizes one
+/// by one pass their own checks and together exhaust a host (a batch of
+/// 65 536 through layers of 4096 units keeps gigabytes per layer).
+pub fn agent_memory(a: &Hyperparameters, widths: &[usize], action_dim: usize) -> usize {
+    const WORD: usize = 8;
+    let transition = (2 * sim::STATE_LEN + action_dim + 1) * WORD;
+    let parameters: usize = widths.windows(2).map(|w| w[0] * w[1] + w[1]).sum();
+    let activations: usize = widths.iter().sum::<usize>() * 2 * a.batch * WORD;
+    a.buffer.saturating_mul(transition)
+        + 2 * 5 * parameters * WORD
+        + 3usize.saturating_mul(activations)
+}
 
 /// Most episodes of a safe-bo run: its process conditions on every one.
 pub const MAX_SAFE_BO_EPISODES: usize = 1000;
@@ -388,6 +407,20 @@ impl TrainConfig {
             return bad(
                 "agent.hidden",
                 &format!("gives {parameters} parameters per network, more than {MAX_PARAMETERS}"),
+            );
+        }
+        let memory = agent_memory(a, &widths, self.case.dims());
+        if memory > MAX_AGENT_BYTES {
+            return bad(
+                "agent",
+                &format!(
+                    "asks for about {} MiB (buffer {}, batch {}, hidden {:?}), more than {} MiB",
+                    memory >> 20,
+                    a.buffer,
+                    a.batch,
+                    a.hidden,
+                    MAX_AGENT_BYTES >> 20
+                ),
             );
         }
         if !(a.noise_variance.is_finite() && a.noise_variance >= 0.0) {

@@ -150,6 +150,18 @@ impl RunDir {
     /// [`Error::Invalid`] for a directory in use or holding files (without
     /// `replace`), [`Error::Io`].
     pub fn claim(path: &Path, replace: bool) -> Result<Self> {
+        let held = Self::lock(path)?;
+        held.empty_unless_new(replace)?;
+        Ok(held)
+    }
+
+    /// Holds `path` against other runs for a command that regenerates a
+    /// fixed set of files there (`map`, `suite`, `reproduce`), each written
+    /// atomically: what it held stays until replaced.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] for a directory in use, [`Error::Io`].
+    pub fn lock(path: &Path) -> Result<Self> {
         create_dir(path)?;
         let lock = path.join(LOCK);
         match std::fs::OpenOptions::new()
@@ -167,11 +179,9 @@ impl RunDir {
             }
             Err(e) => return Err(Error::io(lock, e)),
         }
-        let held = Self {
+        Ok(Self {
             path: path.to_path_buf(),
-        };
-        held.empty_unless_new(replace)?;
-        Ok(held)
+        })
     }
 
     fn empty_unless_new(&self, replace: bool) -> Result<()> {
@@ -230,6 +240,13 @@ mod tests {
         assert_eq!(left.len(), 1, "only the lock");
         drop(replaced);
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+        // A regenerating command only locks: files stay, a second waits.
+        std::fs::write(dir.join("map.csv"), b"x").unwrap();
+        let locked = RunDir::lock(&dir).unwrap();
+        assert!(RunDir::lock(&dir).is_err());
+        assert!(dir.join("map.csv").exists());
+        drop(locked);
+        assert!(RunDir::lock(&dir).is_ok());
     }
 
     #[test]

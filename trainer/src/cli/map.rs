@@ -62,6 +62,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/map-case{}", definition.case.number())));
+    let _held = crate::app::RunDir::lock(&out)?;
     let report = map(&definition, grid, &out)?;
     if args.json {
         out!("{}", json::to_string(&report)?);

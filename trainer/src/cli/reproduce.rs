@@ -45,6 +45,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         seeds: args.seeds,
         episodes: args.episodes,
     };
+    let _held = crate::app::RunDir::lock(&out)?;
     let started = Instant::now();
     reproduce(&settings, |step| {
         eprintln!("[{:6.1} s] {step}", started.elapsed().as_secs_f64())

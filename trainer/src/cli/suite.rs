@@ -71,6 +71,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         episodes: config.episodes,
         seed: args.seed,
     };
+    let _held = crate::app::RunDir::lock(&args.out)?;
     let report = suite(&chosen, runs, &args.out, &report_path, |_| progress.inc(1))?;
     progress.finish_and_clear();
     if args.json {

@@ -33,30 +33,23 @@ pub fn on_identified_model<T: Tuner>(
         return Ok((tuner, None));
     }
     let skipped = |reason: String| Some(Pretraining::Skipped { reason });
-    let fit = match identify(&Record::from(baseline)) {
-        Ok(fits) => fits.into_iter().next(),
+    let record = Record::from(baseline);
+    let fit = match identify(&record).map(|fits| fits.into_iter().next()) {
+        Ok(Some(fit)) => fit,
+        Ok(None) => return Ok((tuner, skipped("no model fits the baseline episode".into()))),
         Err(e) => {
-            return Ok((
-                tuner,
-                skipped(format!("no model fits the baseline episode: {e}")),
-            ));
+            let why = format!("no model fits the baseline episode: {e}");
+            return Ok((tuner, skipped(why)));
         }
     };
-    let record = Record::from(baseline);
-    let Some((fit, systematic)) = fit
-        .map(|f| {
-            let e = systematic_nrmse(&record.y, &f.response);
-            (f, e)
-        })
-        .filter(|&(_, e)| e <= MAX_NRMSE)
-    else {
-        return Ok((
-            tuner,
-            skipped(format!(
-                "no model reproduces the baseline episode within a systematic NRMSE of {MAX_NRMSE}"
-            )),
-        ));
-    };
+    let systematic = systematic_nrmse(&record.y, &fit.response);
+    if systematic.is_nan() || systematic > MAX_NRMSE {
+        let why = format!(
+            "the best fit ({}) misses the baseline episode by a systematic NRMSE of {systematic:.3}, more than {MAX_NRMSE}",
+            fit.structure.name()
+        );
+        return Ok((tuner, skipped(why)));
+    }
     let model = fit.model()?;
     let model_loop = definition.with_plant(model.clone());
     let (mut tuner, wall_s) = pretrain(tuner, &model_loop, episodes)?;

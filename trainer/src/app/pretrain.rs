@@ -3,11 +3,11 @@
 //! the plant (docs/TRAINING.md, "Warm start on the identified model").
 
 use crate::error::Result;
-use crate::loop_file::{LoopDefinition, describe_model};
+use crate::loop_file::LoopDefinition;
 use crate::session::{Pretraining, pretrain};
 use crate::tuner::Tuner;
 use sim::Episode;
-use sim::identify::{Record, identify};
+use sim::identify::{Fit, Record, identify};
 
 /// The largest systematic error ([`systematic_nrmse`]) with which the
 /// identified model may reproduce the baseline episode and still be trained
@@ -51,19 +51,35 @@ pub fn on_identified_model<T: Tuner>(
         return Ok((tuner, skipped(why)));
     }
     let model = fit.model()?;
-    let model_loop = definition.with_plant(model.clone());
+    let model_loop = definition.with_plant(model);
     let (mut tuner, wall_s) = pretrain(tuner, &model_loop, episodes)?;
     tuner.end_pretraining(baseline);
     Ok((
         tuner,
         Some(Pretraining::Ran {
-            model: format!("{}: {}", fit.structure.name(), describe_model(&model)),
+            model: describe_fit(&fit),
             nrmse: fit.nrmse,
             systematic_nrmse: systematic,
             episodes,
             wall_s,
         }),
     ))
+}
+
+/// `fopdt: K 2.000, τ [10.00] s, θ 3.000 s`.
+fn describe_fit(fit: &Fit) -> String {
+    let taus: Vec<String> = fit
+        .time_constants
+        .iter()
+        .map(|t| format!("{t:.4}"))
+        .collect();
+    format!(
+        "{}: K {:.4}, τ [{}] s, θ {:.4} s",
+        fit.structure.name(),
+        fit.gain,
+        taus.join(", "),
+        fit.dead_time
+    )
 }
 
 /// The part of a fit's error `y − response` that is not white measurement

@@ -6,6 +6,7 @@ use crate::app::{Reference, RunDir, new_run_dir, write_file};
 use crate::config::{PRESETS, TrainConfig};
 use crate::error::{Error, Result};
 use crate::json;
+use crate::session::Pretraining;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use sim::Case;
@@ -238,6 +239,19 @@ fn print_summary(s: &Summary, out: &Path) -> Result<()> {
             "no supervisor"
         }
     );
+    match &s.pretraining {
+        Some(Pretraining::Ran {
+            model,
+            systematic_nrmse,
+            episodes,
+            wall_s,
+            ..
+        }) => out!(
+            "warm start: {episodes} episodes in {wall_s:.2} s on the model identified from the baseline episode, {model} (systematic NRMSE {systematic_nrmse:.4})"
+        ),
+        Some(Pretraining::Skipped { reason }) => out!("no warm start: {reason}"),
+        None => {}
+    }
     out!(
         "final gains Kp {:.4} τI {:.4} τD {:.4}: MSE {:.4} (ρ {:.4}), {:.2} % from the optimum MSE {:.4} (Kp {:.4} τI {:.4} τD {:.4})",
         s.final_.kp,

@@ -1598,3 +1598,30 @@ fn absurd_sizes_and_values_are_refused_before_a_run() {
         assert_refused(args, says);
     }
 }
+
+#[test]
+fn a_diverging_seed_is_named_and_ends_the_run() {
+    // The actor's NaN panicked inside the --seeds worker threads; now the
+    // run ends naming the lowest failing seed and the episode.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("nan.toml");
+    std::fs::write(
+        &file,
+        "preset = \"model-free\"\n[agent]\nactor_lr = 1e300\n",
+    )
+    .unwrap();
+    let out = dir.path().join("seeds");
+    let args = [
+        "tune",
+        "--config",
+        file.to_str().unwrap(),
+        "--seeds",
+        "1..3",
+        "--episodes",
+        "50",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    assert_refused(&args, "seed 1: episode 1: the actor's output is not finite");
+    assert!(!out.join("summary.json").exists());
+}

@@ -159,13 +159,18 @@ pub(super) fn run(args: &Args) -> Result<()> {
                 .map_err(|e| {
                     failures
                         .lock()
-                        .map(|mut f| f.push(format!("seed {seed}: {e}")))
+                        .map(|mut f| f.push((seed, format!("seed {seed}: {e}"))))
                 })
                 .ok()
         })
         .collect();
     progress.finish_and_clear();
-    if let Some(e) = failures.lock().ok().and_then(|f| f.first().cloned()) {
+    // The lowest failing seed, whichever thread failed first.
+    let first_failure = failures
+        .lock()
+        .ok()
+        .and_then(|f| f.iter().min_by_key(|(seed, _)| *seed).cloned());
+    if let Some((_, e)) = first_failure {
         return Err(Error::invalid(e));
     }
     runs.sort_by_key(|r| r.seed);

@@ -155,6 +155,18 @@ impl RunDir {
         Ok(held)
     }
 
+    /// Claims `out`, or without it a new `runs/<unix time>-<seed>-<n>`
+    /// ([`new_run_dir`]).
+    ///
+    /// # Errors
+    /// As [`RunDir::claim`] and [`new_run_dir`].
+    pub fn claim_or_new(out: Option<&Path>, seed: u64, replace: bool) -> Result<Self> {
+        match out {
+            Some(dir) => Self::claim(dir, replace),
+            None => Self::claim(&new_run_dir(Path::new("runs"), seed)?, replace),
+        }
+    }
+
     /// Holds `path` against other runs for a command that regenerates a
     /// fixed set of files there (`map`, `suite`, `reproduce`), each written
     /// atomically: what it held stays until replaced.

@@ -3,26 +3,30 @@
 
 use crate::error::{Error, Result};
 use crate::loop_file::LoopDefinition;
-use crate::table;
-use pid_core::GainTableView;
+use crate::table::{self, CheckedTable};
 use std::path::Path;
 
 /// Output formats of `export`.
 pub const FORMATS: [&str; 3] = ["rust", "c", "json"];
 
-/// Reads and checks the table at `path`: a regular file no larger than the
-/// largest table the format allows (65 535 entries), that the core accepts
-/// (its in-place reader, as firmware reads it). Returns its bytes.
+/// Reads the table at `path`: a regular file no larger than the largest
+/// table the format allows (65 535 entries). [`check_table`] checks it.
 ///
 /// # Errors
-/// [`Error::Io`], [`Error::Invalid`] for a file that is not a regular one,
-/// too large, or refused by the core (with its reason).
+/// [`Error::Io`], [`Error::Invalid`] for a file that is not a regular one or
+/// too large.
 pub fn read_table(path: &Path) -> Result<Vec<u8>> {
     let limit = pid_core::encoded_len(usize::from(u16::MAX)).unwrap_or(usize::MAX);
-    let bytes = super::read_capped(path, limit as u64, "a gain table")?;
-    GainTableView::new(&bytes)
-        .map_err(|e| Error::invalid(format!("{} refused: {e}", path.display())))?;
-    Ok(bytes)
+    super::read_capped(path, limit as u64, "a gain table")
+}
+
+/// `bytes`, read from `path`, as the core checks them (its in-place reader,
+/// as firmware reads a table).
+///
+/// # Errors
+/// [`Error::Invalid`] naming `path` and the core's reason.
+pub fn check_table<'a>(path: &Path, bytes: &'a [u8]) -> Result<CheckedTable<'a>> {
+    CheckedTable::new(bytes).map_err(|e| Error::invalid(format!("{} refused: {e}", path.display())))
 }
 
 /// Checks that `table` was made for `definition`'s loop: the same sample
@@ -30,8 +34,8 @@ pub fn read_table(path: &Path) -> Result<Vec<u8>> {
 ///
 /// # Errors
 /// [`Error::Invalid`] naming the first difference.
-pub fn check_against(bytes: &[u8], definition: &LoopDefinition) -> Result<()> {
-    let table = GainTableView::new(bytes)?;
+pub fn check_against(table: &CheckedTable<'_>, definition: &LoopDefinition) -> Result<()> {
+    let table = table.view();
     let setup = &definition.setup;
     let differ = |what: &str, table: String, lp: String| {
         Err(Error::invalid(format!(
@@ -60,10 +64,10 @@ pub fn check_against(bytes: &[u8], definition: &LoopDefinition) -> Result<()> {
 ///
 /// # Errors
 /// An unknown format, or an encoding failure.
-pub fn export(table: &[u8], format: &str) -> Result<String> {
+pub fn export(table: &CheckedTable<'_>, format: &str) -> Result<String> {
     Ok(match format {
-        "rust" => table::to_rust(table)?,
-        "c" => table::to_c(table)?,
+        "rust" => table::to_rust(table),
+        "c" => table::to_c(table),
         "json" => table::to_json(table)?,
         other => {
             return Err(Error::invalid(format!(

@@ -438,9 +438,10 @@ pub fn write_table(definition: &LoopDefinition, t: &Training, out: &Path) -> Res
         t.final_gains,
     )?;
     let bytes = table::encode(&gains_table)?;
+    let checked = table::CheckedTable::new(&bytes)?;
     write_file(&out.join("gains.bin"), &bytes)?;
-    write_file(&out.join("gains.rs"), table::to_rust(&bytes)?.as_bytes())?;
-    write_file(&out.join("gains.h"), table::to_c(&bytes)?.as_bytes())
+    write_file(&out.join("gains.rs"), table::to_rust(&checked).as_bytes())?;
+    write_file(&out.join("gains.h"), table::to_c(&checked).as_bytes())
 }
 
 fn as_array(g: Gains) -> [f32; 3] {

@@ -2,8 +2,8 @@
 
 use super::LoopArgs;
 use super::tune::{parse_seeds, progress_bar};
+use crate::app::RunDir;
 use crate::app::compare::{Comparison, compare};
-use crate::app::{RunDir, new_run_dir};
 use crate::config::{PRESETS, TrainConfig};
 use crate::error::{Error, Result};
 use crate::json;
@@ -73,13 +73,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     crate::app::tune::check_trainable(&definition)?;
     let (a, b) = args.seeds;
     let seeds: Vec<u64> = (a..=b).collect();
-    let run_dir = RunDir::claim(
-        &match &args.out {
-            Some(dir) => dir.clone(),
-            None => new_run_dir(Path::new("runs"), a)?,
-        },
-        args.replace,
-    )?;
+    let run_dir = RunDir::claim_or_new(args.out.as_deref(), a, args.replace)?;
     let out = run_dir.path().to_path_buf();
     let progress = progress_bar((seeds.len() * configs.len()) as u64, "runs");
     let comparison = compare(&configs, &definition, &seeds, &out, || progress.inc(1))?;

@@ -2,7 +2,7 @@
 //! a report of why they are refused.
 
 use super::LoopArgs;
-use crate::app::table::{FORMATS, check_against, export as render, read_table};
+use crate::app::table::{FORMATS, check_against, check_table, export as render, read_table};
 use crate::error::Result;
 use sim::Case;
 use std::path::PathBuf;
@@ -27,29 +27,21 @@ pub(super) struct InspectArgs {
 }
 
 pub(super) fn export(args: &ExportArgs) -> Result<()> {
-    let table = read_table(&args.table)?;
+    let bytes = read_table(&args.table)?;
+    let table = check_table(&args.table, &bytes)?;
     if args.lp.config.is_some() || args.lp.case.is_some() || args.lp.plant_gain.is_some() {
         let config = args.lp.config("default", Case::Two)?;
         check_against(&table, &args.lp.resolve(&config)?)?;
     }
     let text = render(&table, &args.format)?;
-    {
-        use std::io::Write as _;
-        std::io::stdout()
-            .lock()
-            .write_all(text.as_bytes())
-            .and_then(|()| std::io::stdout().lock().flush())
-            .map_err(|e| crate::error::Error::io("<stdout>", e))?;
-    }
-    if !text.ends_with('\n') {
-        out!();
-    }
+    // Exactly one final newline, whether the text ends with one or not.
+    out!("{}", text.strip_suffix('\n').unwrap_or(&text));
     Ok(())
 }
 
 pub(super) fn inspect(args: &InspectArgs) -> Result<()> {
     let bytes = read_table(&args.table)?;
-    let t = pid_core::GainTableView::new(&bytes)?;
+    let t = *check_table(&args.table, &bytes)?.view();
     let r = t.ranges();
     let s = t.supervisor();
     out!(

@@ -2,7 +2,7 @@
 
 use super::LoopArgs;
 use crate::app::tune::{Distribution, Summary, run_one};
-use crate::app::{Reference, RunDir, new_run_dir, write_file};
+use crate::app::{Reference, RunDir, write_file};
 use crate::config::{PRESETS, TrainConfig};
 use crate::error::{Error, Result};
 use crate::json;
@@ -119,13 +119,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let config = config(args)?;
     let definition = args.lp.resolve(&config)?;
     crate::app::tune::check_trainable(&definition)?;
-    let run_dir = RunDir::claim(
-        &match &args.out {
-            Some(dir) => dir.clone(),
-            None => new_run_dir(Path::new("runs"), config.seed)?,
-        },
-        args.replace,
-    )?;
+    let run_dir = RunDir::claim_or_new(args.out.as_deref(), config.seed, args.replace)?;
     let out = run_dir.path().to_path_buf();
     let reference = Reference::new(&definition)?;
     let Some((first, last)) = args.seeds else {

@@ -116,8 +116,7 @@ impl Agent {
 
     /// The deterministic action `μ(s)` in `[−1, 1]`.
     pub fn act(&self, state: &[f64]) -> Vec<f64> {
-        let x = DMatrix::from_column_slice(self.state_dim, 1, state);
-        self.actor.forward(&x).iter().copied().collect()
+        self.action_of(&self.actor, state)
     }
 
     /// The deterministic action of the deployed policy
@@ -127,6 +126,10 @@ impl Agent {
             Deployment::Actor => &self.actor,
             Deployment::Target => &self.actor_target,
         };
+        self.action_of(actor, state)
+    }
+
+    fn action_of(&self, actor: &Network, state: &[f64]) -> Vec<f64> {
         let x = DMatrix::from_column_slice(self.state_dim, 1, state);
         actor.forward(&x).iter().copied().collect()
     }

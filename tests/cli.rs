@@ -61,6 +61,24 @@ fn simulate_runs_the_paper_baseline_with_no_other_flag() {
     assert!(v["spectral_radius"].as_f64().unwrap() < 1.0);
 }
 
+/// The device's f32 running reward drifts over a long episode with a
+/// persistent error (setpoint out of reach); the host's f64 figure does not,
+/// and the summary says how far apart they are.
+#[test]
+fn simulate_reports_the_exact_mse_beside_the_devices_running_reward() {
+    let long = ["simulate", "--samples", "100000", "--setpoint", "1000"];
+    let v = json(&[&long[..], &["--json"]].concat());
+    let (device, exact) = (v["mse"].as_f64().unwrap(), v["mse_exact"].as_f64().unwrap());
+    assert!((exact * 1e5 - v["ise"].as_f64().unwrap()).abs() < 1e-3 * exact);
+    let drift = (device - exact) / exact;
+    // Worse than the paper episode's rounding, within SEMANTICS §5's bound.
+    assert!(drift.abs() > 1e-4 && drift.abs() < 1e5 * 2f64.powi(-24), "{drift}");
+    let text = String::from_utf8_lossy(&pidtune(&long).stdout).into_owned();
+    assert!(text.contains("off the exact MSE"), "{text}");
+    let paper = String::from_utf8_lossy(&pidtune(&["simulate"]).stdout).into_owned();
+    assert!(!paper.contains("off the exact MSE"), "{paper}");
+}
+
 #[test]
 fn simulate_with_the_supervisor_switches_an_unstable_proposal() {
     let dir = tempfile::tempdir().unwrap();

@@ -15,6 +15,9 @@ use std::path::Path;
 pub struct SimulateReport {
     /// `Σe²/T`.
     pub mse: f32,
+    /// `Σe²/T` summed in f64 on the host: the exact figure beside the
+    /// device's f32 `mse` (SEMANTICS §5 bounds their difference).
+    pub mse_exact: f64,
     /// `Σe²`.
     pub ise: f64,
     /// `Σ|e|`.
@@ -132,6 +135,7 @@ pub fn simulate(
     }
     Ok(SimulateReport {
         mse: m.mse,
+        mse_exact: m.ise / f64::from(definition.setup.test.samples),
         ise: m.ise,
         iae: m.iae,
         overshoot_pct: m.overshoot_pct,

@@ -96,6 +96,10 @@ pub(super) fn run(args: &Args) -> Result<()> {
     Ok(())
 }
 
+/// Relative difference between the device's running reward and the exact
+/// MSE above which `simulate` says so: ten times the paper episode's worst case.
+const ROUNDING_NOTE: f64 = 1e-4;
+
 fn print_summary(r: &SimulateReport) -> Result<()> {
     let opt = |v: Option<f64>| v.map_or("—".to_string(), |t| format!("{t:.1} s"));
     let verdict = |unstable: bool| if unstable { "unstable" } else { "stable" };
@@ -109,6 +113,15 @@ fn print_summary(r: &SimulateReport) -> Result<()> {
         r.ise,
         r.iae
     );
+    let device_error = (f64::from(r.mse) - r.mse_exact) / r.mse_exact;
+    if device_error.abs() > ROUNDING_NOTE {
+        out!(
+            "note: the device's f32 running reward is {:+.3} % off the exact MSE {:.6} \
+             (rounding over a long episode, SEMANTICS §5)",
+            100.0 * device_error,
+            r.mse_exact
+        );
+    }
     out!(
         "overshoot {:.1} %, rise time {}, settling time (2 %) {}, peak |u| {:.2}",
         r.overshoot_pct,

@@ -72,7 +72,10 @@ fn simulate_reports_the_exact_mse_beside_the_devices_running_reward() {
     assert!((exact * 1e5 - v["ise"].as_f64().unwrap()).abs() < 1e-3 * exact);
     let drift = (device - exact) / exact;
     // Worse than the paper episode's rounding, within SEMANTICS §5's bound.
-    assert!(drift.abs() > 1e-4 && drift.abs() < 1e5 * 2f64.powi(-24), "{drift}");
+    assert!(
+        drift.abs() > 1e-4 && drift.abs() < 1e5 * 2f64.powi(-24),
+        "{drift}"
+    );
     let text = String::from_utf8_lossy(&pidtune(&long).stdout).into_owned();
     assert!(text.contains("off the exact MSE"), "{text}");
     let paper = String::from_utf8_lossy(&pidtune(&["simulate"]).stdout).into_owned();
@@ -340,6 +343,66 @@ fn tune_with_several_seeds_reports_the_distribution() {
     for seed in 1..=3 {
         assert!(out.join(format!("seed-{seed}/gains.bin")).exists());
     }
+}
+
+/// The paper's loop, Case 2: the same seed implements unstable gains
+/// without the shield, none with it; refused rows never ran.
+#[test]
+fn the_shield_refuses_every_proposal_it_cannot_prove_stable() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, shield: &[&str]| {
+        let out = dir.path().join(name);
+        let base = [
+            "tune",
+            "--case",
+            "2",
+            "--preset",
+            "model-free",
+            "--episodes",
+            "300",
+        ];
+        let v = json(
+            &[
+                &base[..],
+                &["--seed", "1", "--json", "--out", out.to_str().unwrap()],
+                shield,
+            ]
+            .concat(),
+        );
+        (v, out)
+    };
+    let (open, _) = run("open", &[]);
+    assert!(open["implemented_unstable_exact"].as_u64().unwrap() > 0);
+    assert!(open["max_spectral_radius"].is_null());
+    let (shielded, out) = run("shielded", &["--shield"]);
+    assert_eq!(shielded["implemented_unstable_exact"], 0);
+    assert_eq!(shielded["implemented_unstable_heuristic"], 0);
+    let bound = shielded["max_spectral_radius"].as_f64().unwrap();
+    assert!((bound - (-0.1f64 / 200.0).exp()).abs() < 1e-12);
+    let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    let refused = csv
+        .lines()
+        .skip(1)
+        .filter(|l| l.split(',').nth(12) == Some("true"))
+        .count();
+    assert!(refused > 0);
+    assert_eq!(refused as u64, shielded["refused"].as_u64().unwrap());
+    assert_refused(&["tune", "--shield", "--no-shield"], "cannot be used with");
+    let config = dir.path().join("contradiction.toml");
+    std::fs::write(
+        &config,
+        "[tuning]\nshield = true\nrequire_stability = false\n",
+    )
+    .unwrap();
+    assert_refused(
+        &["tune", "--config", config.to_str().unwrap()],
+        "contradict",
+    );
+    std::fs::write(&config, "[tuning]\nshield_margin = 0.02\n").unwrap();
+    assert_refused(
+        &["tune", "--config", config.to_str().unwrap()],
+        "refuses the baseline itself",
+    );
 }
 
 #[test]

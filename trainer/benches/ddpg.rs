@@ -22,7 +22,11 @@ const UPDATES: usize = 2000;
 
 fn transitions(action_dim: usize) -> Vec<Transition> {
     let mut rng = Pcg64Mcg::seed_from_u64(1);
-    let mut vector = |n: usize| (0..n).map(|_| rng.random_range(-1.0..1.0)).collect::<Vec<_>>();
+    let mut vector = |n: usize| {
+        (0..n)
+            .map(|_| rng.random_range(-1.0..1.0))
+            .collect::<Vec<_>>()
+    };
     (0..UPDATES)
         .map(|_| Transition {
             state: vector(sim::STATE_LEN),
@@ -61,7 +65,12 @@ fn products(hyper: &Hyperparameters, action_dim: usize) -> Vec<(usize, usize, us
     };
     let critic = widths(sim::STATE_LEN + action_dim, 1);
     let actor = widths(sim::STATE_LEN, action_dim);
-    [layers(&critic, true), layers(&actor, true), layers(&critic, false)].concat()
+    [
+        layers(&critic, true),
+        layers(&actor, true),
+        layers(&critic, false),
+    ]
+    .concat()
 }
 
 fn training_loop(c: &mut Criterion) {
@@ -74,7 +83,12 @@ fn training_loop(c: &mut Criterion) {
     group.sample_size(10);
     group.bench_function("Agent::learn", |b| {
         b.iter_batched(
-            || (Agent::new(sim::STATE_LEN, dims, config.agent.clone(), 1), data.clone()),
+            || {
+                (
+                    Agent::new(sim::STATE_LEN, dims, config.agent.clone(), 1),
+                    data.clone(),
+                )
+            },
             |(mut agent, data)| {
                 for t in data {
                     agent.learn(t);

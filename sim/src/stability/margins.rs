@@ -49,14 +49,16 @@ impl Margins {
     }
 }
 
-/// A robustness constraint on the gains a tuner may run: a stable sampled
-/// loop, and any of a largest `Ms`, a least phase margin and a least gain
-/// margin. A gain set whose sampled loop is unstable never satisfies an
-/// active constraint.
+/// A robustness constraint on the gains a tuner may run: a spectral radius
+/// below a bound, and any of a largest `Ms`, a least phase margin and a
+/// least gain margin. A gain set whose sampled loop is unstable never
+/// satisfies an active constraint.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Robustness {
-    /// Stability alone (`ρ < 1`), when no bound is set.
-    pub require_stability: bool,
+    /// The shield: the spectral radius `ρ` must stay below this bound
+    /// (`1.0`: stability alone; less: stability with a margin). With any
+    /// other bound set and this one `None`, `ρ < 1` is still required.
+    pub max_spectral_radius: Option<f64>,
     /// Largest maximum sensitivity.
     pub max_ms: Option<f64>,
     /// Least phase margin (degrees).
@@ -68,7 +70,7 @@ pub struct Robustness {
 impl Robustness {
     /// Whether the constraint asks for anything.
     pub fn is_active(&self) -> bool {
-        self.require_stability
+        self.max_spectral_radius.is_some()
             || self.max_ms.is_some()
             || self.min_phase_margin_deg.is_some()
             || self.min_gain_margin_db.is_some()
@@ -92,10 +94,22 @@ impl Robustness {
 
     /// How far `gains` are outside the constraint, as a ratio that is at
     /// most 1 inside it: the largest of `Ms/max_ms`, `min_pm/PM` and the
-    /// gain-margin shortfall as a factor, capped at 2; an unstable loop
-    /// scores `2 + 10 (ρ − 1)` (`1 + 10 (ρ − 1)` when only stability is
-    /// required). A tuner refused a proposal learns more from how far it was
-    /// off than from a flat penalty.
+    /// gain-margin shortfall as a factor, capped at 2; a loop at or beyond
+    /// the spectral-radius bound `ρ_max` (1 when none is set) scores
+    /// `2 + 10 (ρ − ρ_max)` (`1 + 10 (ρ − ρ_max)` when only the bound is
+    /// set). A tuner refused a proposal learns more from how far it was off
+    /// than from a flat penalty.
+    ///
+    /// ```
+    /// use sim::stability::{ClosedLoop, Robustness};
+    /// let lp = ClosedLoop::new(&sim::PlantModel::paper().discretize(1.0)?);
+    /// let baseline = sim::paper_baseline(); // ρ = 0.9905
+    /// let stable = Robustness { max_spectral_radius: Some(1.0), ..Robustness::default() };
+    /// let shield = Robustness { max_spectral_radius: Some(0.98), ..Robustness::default() };
+    /// assert_eq!(stable.excess(&lp, baseline), 0.0);
+    /// assert!((shield.excess(&lp, baseline) - 1.105).abs() < 1e-3);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
     pub fn excess(&self, closed_loop: &ClosedLoop, gains: Gains) -> f64 {
         if !self.is_active() {
             return 0.0;
@@ -104,13 +118,14 @@ impl Robustness {
             || self.min_phase_margin_deg.is_some()
             || self.min_gain_margin_db.is_some();
         let rho = closed_loop.spectral_radius(gains);
+        let rho_max = self.max_spectral_radius.unwrap_or(1.0);
         // NaN (a degenerate polynomial) counts as unstable. The score starts
         // where the stable side ends — 2, the cap of the bounds' ratios
-        // (which grow without limit towards instability), or 1 for
-        // stability alone — so it is continuous at the edge.
-        if rho.is_nan() || rho >= 1.0 {
+        // (which grow without limit towards instability), or 1 for the
+        // spectral-radius bound alone — so it is continuous at the edge.
+        if rho.is_nan() || rho >= rho_max {
             let edge = if bounded { 2.0 } else { 1.0 };
-            return edge + 10.0 * (rho - 1.0).min(10.0);
+            return edge + 10.0 * (rho - rho_max).min(10.0);
         }
         if !bounded {
             return 0.0;

@@ -60,6 +60,9 @@ pub struct Summary {
     pub refused: usize,
     /// The robustness constraint's `Ms` bound, if any.
     pub max_ms: Option<f64>,
+    /// The shield's bound on the spectral radius (`1`: stability alone),
+    /// if any: proposals at or above it were refused.
+    pub max_spectral_radius: Option<f64>,
     /// Episodes whose implemented gains are unstable by the paper's rule.
     pub implemented_unstable_heuristic: usize,
     /// ... by the spectral radius.
@@ -396,6 +399,7 @@ pub fn summarise(
         switches: t.rows.iter().filter(|r| r.switched).count(),
         refused: t.refused,
         max_ms: definition.robustness.max_ms,
+        max_spectral_radius: definition.robustness.max_spectral_radius,
         implemented_unstable_heuristic: t.implemented_unstable_heuristic,
         implemented_unstable_exact: t.implemented_unstable_exact,
         min_reward: -t.rows.iter().map(|r| f64::from(r.mse)).fold(0.0, f64::max),

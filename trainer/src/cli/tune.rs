@@ -37,6 +37,14 @@ pub(super) struct Args {
     /// Run without the supervisor (the paper's green curves).
     #[arg(long)]
     no_supervisor: bool,
+    /// Check every proposal on the loop's model before it runs and refuse those whose
+    /// spectral radius is not below 1 − margin ([tuning] shield; on by default for loops
+    /// with [plant], off for the paper's loop).
+    #[arg(long, conflicts_with = "no_shield")]
+    shield: bool,
+    /// Run without the shield.
+    #[arg(long)]
+    no_shield: bool,
     /// Output directory (default: a new runs/<unix time>-<seed>-<n>); one run's: refused
     /// while another run writes there or when it holds an earlier run's files.
     #[arg(long)]
@@ -110,6 +118,9 @@ fn config(args: &Args) -> Result<TrainConfig> {
     }
     if args.no_supervisor {
         config.supervisor.enabled = Some(false);
+    }
+    if args.shield || args.no_shield {
+        config.tuning.shield = Some(args.shield);
     }
     config.validate()?;
     Ok(config)
@@ -281,6 +292,15 @@ fn print_summary(s: &Summary, out: &Path) -> Result<()> {
         s.implemented_unstable_exact,
         s.min_reward
     );
+    match s.max_spectral_radius {
+        Some(bound) if bound < 1.0 => out!(
+            "shield: {} proposals refused before they ran, each checked on the model for ρ < {bound:.5}{}",
+            s.refused,
+            s.max_ms
+                .map_or(String::new(), |ms| format!(" and Ms ≤ {ms}"))
+        ),
+        _ => {}
+    }
     match &s.not_exported {
         None => out!(
             "wrote {}: episodes.csv summary.json gains.bin gains.rs gains.h and figures",

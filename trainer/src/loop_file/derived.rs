@@ -1,6 +1,7 @@
 //! What a loop with `[plant]` derives from its plant when the file leaves
 //! it out (docs/LOOP.md, "What is derived, and how").
 
+use super::TuningKeys;
 use pid_core::{Gains, ParamRange, ParamRanges};
 use sim::{Case, Direction, PlantModel, Reduction};
 
@@ -32,6 +33,63 @@ pub const EPISODE_RESIDENCE_TIMES: f64 = 10.0;
 pub const MIN_DERIVED_SAMPLES: u32 = 100;
 /// Most samples a derived episode length takes.
 pub const MAX_DERIVED_SAMPLES: u32 = 20_000;
+
+/// The shield's bound `ρ_max` on the spectral radius, from `[tuning]`:
+/// `None` when off (the paper's loop unless asked, or
+/// `require_stability = false`), 1 for stability alone, else
+/// `1 − shield_margin`, by default `max(e^{−1/(10T)}, (1 + ρ_b)/2)`.
+///
+/// Why that default: every admitted mode decays by at least a factor `e`
+/// within ten episodes of `T` samples, so no admitted gain set sits on the
+/// unit circle, where a model in finite precision cannot tell stable from
+/// unstable and an episode shows nothing either way. A tighter bound binds
+/// on benign slow modes (the integrating example's optimum, a slow integral
+/// with `ρ` = 0.9983 at `T` = 300, would be refused by `e^{−1/T}`), and
+/// model error is the `Ms` bound's job. A baseline slower than that (`ρ_b`)
+/// is the user's own, so the bound admits it with half its distance to
+/// instability to spare.
+pub(super) fn shield_bound(
+    tuning: &TuningKeys,
+    paper: bool,
+    samples: u32,
+    baseline_rho: f64,
+) -> Result<Option<f64>, String> {
+    let stability = tuning.require_stability.unwrap_or(!paper);
+    let shield = tuning
+        .shield
+        .unwrap_or(stability && !paper || tuning.shield_margin.is_some());
+    if shield && tuning.require_stability == Some(false) {
+        return Err(
+            "keys 'tuning.shield' and 'tuning.require_stability = false' \
+                    contradict: the shield requires stability"
+                .into(),
+        );
+    }
+    if !shield {
+        return Ok(stability.then_some(1.0));
+    }
+    let Some(margin) = tuning.shield_margin else {
+        let visible_decay = (-0.1 / f64::from(samples.max(1))).exp();
+        let baseline = if baseline_rho < 1.0 {
+            0.5 * (1.0 + baseline_rho)
+        } else {
+            0.0
+        };
+        return Ok(Some(visible_decay.max(baseline)));
+    };
+    if !(margin.is_finite() && margin > 0.0 && margin < 1.0) {
+        return Err("key 'tuning.shield_margin' must lie in (0, 1)".into());
+    }
+    let bound = 1.0 - margin;
+    if baseline_rho >= bound {
+        return Err(format!(
+            "key 'tuning.shield_margin' = {margin} refuses the baseline itself \
+             (spectral radius {baseline_rho:.4}): use less than {:.4}",
+            1.0 - baseline_rho
+        ));
+    }
+    Ok(Some(bound))
+}
 
 /// Reverse action for a plant of negative low-frequency gain.
 pub(super) fn auto_direction(model: &PlantModel) -> Direction {
@@ -81,4 +139,55 @@ pub(super) fn derived_samples(model: &PlantModel, sample_time: f64) -> u32 {
     let time_scale = reduction.max(model.dead_time() + slowest);
     let samples = (EPISODE_RESIDENCE_TIMES * time_scale / sample_time).ceil();
     (samples as u32).clamp(MIN_DERIVED_SAMPLES, MAX_DERIVED_SAMPLES)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn keys(shield: Option<bool>, margin: Option<f64>, stability: Option<bool>) -> TuningKeys {
+        TuningKeys {
+            shield,
+            shield_margin: margin,
+            require_stability: stability,
+            ..TuningKeys::default()
+        }
+    }
+
+    #[test]
+    fn the_shield_is_on_for_plant_loops_and_asked_for_in_the_papers() {
+        let plant = shield_bound(&keys(None, None, None), false, 200, 0.5).unwrap();
+        assert_eq!(plant, Some((-0.1f64 / 200.0).exp()));
+        assert_eq!(
+            shield_bound(&keys(None, None, None), true, 200, 0.99).unwrap(),
+            None
+        );
+        let paper = shield_bound(&keys(Some(true), None, None), true, 200, 0.9905).unwrap();
+        assert_eq!(paper, Some((-0.1f64 / 200.0).exp()));
+        // Off, stability alone; off entirely.
+        let stable = shield_bound(&keys(Some(false), None, None), false, 200, 0.5).unwrap();
+        assert_eq!(stable, Some(1.0));
+        let none = shield_bound(&keys(None, None, Some(false)), false, 200, 0.5).unwrap();
+        assert_eq!(none, None);
+    }
+
+    #[test]
+    fn the_default_bound_admits_a_slow_baseline() {
+        let bound = shield_bound(&keys(Some(true), None, None), true, 10, 0.999)
+            .unwrap()
+            .unwrap();
+        assert!(0.999 < bound && bound < 1.0, "{bound}");
+    }
+
+    #[test]
+    fn a_given_margin_is_checked_before_any_work() {
+        let m = |margin| shield_bound(&keys(None, Some(margin), None), true, 200, 0.9905);
+        assert_eq!(m(0.005).unwrap(), Some(0.995));
+        for bad in [0.0, 1.0, -0.1, f64::NAN] {
+            assert!(m(bad).unwrap_err().contains("(0, 1)"), "{bad}");
+        }
+        assert!(m(0.01).unwrap_err().contains("refuses the baseline"));
+        let contradiction = shield_bound(&keys(Some(true), None, Some(false)), false, 200, 0.5);
+        assert!(contradiction.unwrap_err().contains("contradict"));
+    }
 }

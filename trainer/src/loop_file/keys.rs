@@ -200,4 +200,13 @@ pub struct TuningKeys {
     /// (default: true with `[plant]`, false in the paper's loop).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub require_stability: Option<bool>,
+    /// The shield: refuse gains whose spectral radius on the model is not
+    /// below `1 − shield_margin` (default: on with `[plant]`, off in the
+    /// paper's loop; docs/LOOP.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield: Option<bool>,
+    /// The shield's margin `1 − ρ_max`, in (0, 1) (default:
+    /// `1 − e^{−1/(10T)}`, widened to admit the baseline).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield_margin: Option<f64>,
 }

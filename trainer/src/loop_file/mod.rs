@@ -20,7 +20,7 @@ pub use keys::{
 };
 
 use crate::error::{Error, Result};
-use derived::{auto_direction, derived_ranges, derived_samples};
+use derived::{auto_direction, derived_ranges, derived_samples, shield_bound};
 use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
 use sim::stability::{ClosedLoop, GridSpec, Robustness};
 use sim::{
@@ -458,7 +458,7 @@ impl LoopFile {
             setup.benchmark = Benchmark::Fixed(factor * baseline_mse);
         }
         setup.noise = self.noise()?;
-        let robustness = self.robustness(paper)?;
+        let robustness = self.robustness(paper, setup.test.samples, spectral_radius)?;
         Ok(LoopDefinition {
             paper,
             case,
@@ -485,8 +485,10 @@ impl LoopFile {
         }
     }
 
-    fn robustness(&self, paper: bool) -> Result<Robustness> {
+    fn robustness(&self, paper: bool, samples: u32, baseline_rho: f64) -> Result<Robustness> {
         let t = &self.tuning;
+        let max_spectral_radius =
+            shield_bound(t, paper, samples, baseline_rho).map_err(Error::invalid)?;
         let max_ms = match t.max_ms {
             Some(v) if v.is_infinite() && v > 0.0 => None,
             Some(v) if v.is_finite() && v > 1.0 => Some(v),
@@ -513,7 +515,7 @@ impl LoopFile {
             ));
         }
         Ok(Robustness {
-            require_stability: t.require_stability.unwrap_or(!paper),
+            max_spectral_radius,
             max_ms,
             min_phase_margin_deg: t.min_phase_margin,
             min_gain_margin_db: t.min_gain_margin,

@@ -495,7 +495,7 @@ impl Tuner for SafeBoTuner {
 /// `robustness` tightened by [`START_TIGHTENING`].
 fn tightened(robustness: Robustness) -> Robustness {
     Robustness {
-        require_stability: robustness.require_stability,
+        max_spectral_radius: robustness.max_spectral_radius,
         max_ms: robustness
             .max_ms
             .map(|m| 1.0 + (m - 1.0) / START_TIGHTENING),

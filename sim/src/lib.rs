@@ -44,6 +44,8 @@ mod rules;
 mod simulator;
 #[cfg(feature = "std")]
 pub mod stability;
+#[cfg(feature = "std")]
+mod switch_rule;
 
 #[cfg(feature = "std")]
 pub use case::Case;
@@ -66,3 +68,5 @@ pub use plant::{
 pub use rules::{RULE_NAMES, Sopdt, classical_rules};
 #[cfg(feature = "std")]
 pub use simulator::{Benchmark, Direction, LoopSetup, Noise, Outcome, SetupError, Simulator};
+#[cfg(feature = "std")]
+pub use switch_rule::SwitchRule;

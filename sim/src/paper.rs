@@ -107,6 +107,7 @@ impl LoopSetup {
             supervised: true,
             noise: None,
             disturbance: None,
+            rule: crate::SwitchRule::Paper,
         }
     }
 }

@@ -1,6 +1,7 @@
 //! The host-side closed loop: a discretised model, the real `SupervisedPid`,
 //! and the step test, with measurement noise and load disturbances.
 
+use crate::SwitchRule;
 use crate::lanes::{LaneOutcome, run_step_tests};
 use crate::{
     DiscreteModel, DiscretePlant, DynamicPlant, Episode, LoadDisturbance, Metrics, ModelError,
@@ -11,7 +12,9 @@ use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 use std::fmt;
-use supervisor_core::{EpisodeRecord, SupervisedPid, SupervisorConfig, SupervisorError};
+use supervisor_core::{
+    AnyRule, EpisodeRecord, SEGMENTS, SupervisedPid, SupervisorConfig, SupervisorError, Trajectory,
+};
 
 /// Where the supervisor's benchmark `R_bmk` comes from (docs/SEMANTICS.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,6 +81,8 @@ pub struct LoopSetup {
     pub noise: Option<Noise>,
     /// Load disturbance, if any.
     pub disturbance: Option<LoadDisturbance>,
+    /// The supervisor's switch rule.
+    pub rule: SwitchRule,
 }
 
 /// A loop that cannot be built.
@@ -221,7 +226,39 @@ impl Simulator {
             sim.supervisor = sim.supervisor.with_benchmark(benchmark)?;
             sim.benchmark_mse = benchmark;
         }
+        let trajectory = if sim.setup.rule.needs_trajectory() {
+            Some(sim.benchmark_trajectory()?)
+        } else {
+            None
+        };
+        if let Some(rule) = sim.setup.rule.rule(trajectory) {
+            sim.supervisor = sim.supervisor.with_rule(rule)?;
+        }
         Ok(sim)
+    }
+
+    /// The baseline's noise-free, unsupervised running cost at the end of
+    /// each segment of the episode (the trajectory rule's benchmark),
+    /// accumulated as the core accumulates `RR`.
+    fn benchmark_trajectory(&mut self) -> Result<Trajectory, SetupError> {
+        let len = self.setup.test.samples;
+        #[allow(clippy::cast_precision_loss)] // T ≤ 2²⁴: exact in f32
+        let inverse_len = 1.0 / len as f32;
+        let setpoint = self.setup.test.setpoint;
+        let mut cost = [0.0f32; SEGMENTS as usize];
+        let (mut running, mut segment) = (0.0f32, 0usize);
+        let end = |k: usize| ((k as u64 + 1) * u64::from(len) / u64::from(SEGMENTS)) as u32;
+        let noise = self.noise.take();
+        self.run(self.setup.baseline, false, |n, y, _| {
+            let e = setpoint - y;
+            running += e * e * inverse_len;
+            while segment < cost.len() && n + 1 == end(segment) {
+                cost[segment] = running;
+                segment += 1;
+            }
+        });
+        self.noise = noise;
+        Ok(Trajectory::from_running_cost(cost)?)
     }
 
     fn run(
@@ -230,7 +267,9 @@ impl Simulator {
         supervised: bool,
         mut observe: impl FnMut(u32, f32, f32),
     ) -> Outcome {
-        let Ok(mut controller) = SupervisedPid::new(&self.pid, &self.supervisor) else {
+        let Ok(mut controller) =
+            SupervisedPid::<AnyRule>::with_rule_state(&self.pid, &self.supervisor)
+        else {
             unreachable!("the baseline was checked in Simulator::new");
         };
         controller.set_supervision(supervised);
@@ -415,7 +454,7 @@ impl HostPlant {
 /// [`run_step_test`] with the simulator's noise, if any.
 fn step_test<P: Plant>(
     plant: &mut P,
-    controller: &mut SupervisedPid<'_>,
+    controller: &mut SupervisedPid<'_, AnyRule>,
     test: StepTest,
     disturbance: Option<LoadDisturbance>,
     noise: &mut Option<(Pcg64Mcg, Normal<f32>)>,

@@ -2,7 +2,7 @@
 //! `SupervisedPid`. `no_std`: firmware runs this same loop.
 
 use crate::Plant;
-use supervisor_core::{EpisodeRecord, SupervisedPid};
+use supervisor_core::{EpisodeRecord, RuleState, SupervisedPid};
 
 /// The step test: constant setpoint for `samples` samples.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -47,9 +47,9 @@ pub struct LoadDisturbance {
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
 #[inline]
-pub fn run_step_test<P: Plant>(
+pub fn run_step_test<P: Plant, S: RuleState>(
     plant: &mut P,
-    controller: &mut SupervisedPid<'_>,
+    controller: &mut SupervisedPid<'_, S>,
     test: StepTest,
     disturbance: Option<LoadDisturbance>,
     mut noise: impl FnMut() -> f32,

@@ -14,6 +14,16 @@ pub enum SupervisorError {
     InvalidEpisodeLength,
     /// The baseline gains do not fit the PID configuration.
     Baseline(ConfigError),
+    /// A trajectory's costs are not finite, non-negative and
+    /// non-decreasing with a last value above zero.
+    InvalidTrajectory,
+    /// A divergence rule's rises or floor are out of range.
+    InvalidDivergence,
+    /// A rule other than the paper's needs `T ≥ 32`.
+    EpisodeTooShortForRule,
+    /// The controller's rule state cannot run the configuration's rule
+    /// (a [`crate::PaperOnly`] controller given another rule).
+    UnsupportedRule,
 }
 
 impl fmt::Display for SupervisorError {
@@ -25,6 +35,18 @@ impl fmt::Display for SupervisorError {
                 f.write_str("episode length must lie in 1..=2^24 samples")
             }
             Self::Baseline(e) => write!(f, "baseline gains: {e}"),
+            Self::InvalidTrajectory => f.write_str(
+                "trajectory: running costs must be finite, >= 0, non-decreasing, the last > 0",
+            ),
+            Self::InvalidDivergence => {
+                f.write_str("divergence rule: rises must be >= 1, decay in (0, 1], floor in [0, 1]")
+            }
+            Self::EpisodeTooShortForRule => {
+                f.write_str("a rule other than the paper's needs episodes of 32 samples or more")
+            }
+            Self::UnsupportedRule => {
+                f.write_str("this controller runs the paper's rule only (use AnyRule)")
+            }
         }
     }
 }

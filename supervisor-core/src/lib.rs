@@ -38,11 +38,15 @@
 
 mod error;
 mod record;
+mod rule;
+mod rule_state;
 mod supervised_pid;
 mod supervisor;
 
 pub use error::{LoadError, SupervisorError};
 pub use record::EpisodeRecord;
+pub use rule::{Divergence, MIN_RULE_EPISODE_LEN, Rule, SEGMENTS, Trajectory};
+pub use rule_state::{AnyRule, PaperOnly, RuleState};
 pub use supervised_pid::SupervisedPid;
 pub use supervisor::{Supervisor, SupervisorConfig};
 

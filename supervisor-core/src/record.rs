@@ -17,4 +17,8 @@ pub struct EpisodeRecord {
     /// Samples whose measurement or setpoint was not finite (saturating at
     /// 65 535); they add nothing to `RR`.
     pub faults: u16,
+    /// Switched, or past the threshold that the next sample's check would
+    /// apply: an episode that crosses it with its last sample, which no
+    /// check sees, is failed too, so that its gains are never adopted.
+    pub failed: bool,
 }

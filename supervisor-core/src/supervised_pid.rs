@@ -1,6 +1,8 @@
 //! The firmware-facing controller: PID + supervisor, one call per sample.
 
-use crate::{EpisodeRecord, LoadError, Supervisor, SupervisorConfig, SupervisorError};
+use crate::{
+    EpisodeRecord, LoadError, PaperOnly, RuleState, Supervisor, SupervisorConfig, SupervisorError,
+};
 use pid_core::{ConfigError, GainTableView, Gains, MeasurementFault, Pid, PidConfig};
 
 /// A PID whose gains a [`Supervisor`] replaces by the baseline when the
@@ -28,23 +30,53 @@ use pid_core::{ConfigError, GainTableView, Gains, MeasurementFault, Pid, PidConf
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
 #[derive(Clone, Debug)]
-pub struct SupervisedPid<'a> {
+pub struct SupervisedPid<'a, S: RuleState = PaperOnly> {
     pid: Pid<'a>,
-    supervisor: Supervisor<'a>,
+    supervisor: Supervisor<'a, S>,
 }
 
 impl<'a> SupervisedPid<'a> {
-    /// A controller on the baseline gains, at the start of an episode.
+    /// A controller on the baseline gains, at the start of an episode,
+    /// running the paper's rule ([`PaperOnly`]); [`SupervisedPid::with_rule_state`]
+    /// for the others.
     ///
     /// # Errors
-    /// The baseline gains overflow the PID's discrete coefficients.
+    /// The baseline gains overflow the PID's discrete coefficients, or the
+    /// configuration's rule is not the paper's.
     pub fn new(
+        pid: &'a PidConfig,
+        supervisor: &'a SupervisorConfig,
+    ) -> Result<Self, SupervisorError> {
+        Self::with_rule_state(pid, supervisor)
+    }
+}
+
+impl<'a, S: RuleState> SupervisedPid<'a, S> {
+    /// A controller on the baseline gains, at the start of an episode, whose
+    /// supervisor keeps `S` for its rule ([`crate::AnyRule`]: every rule).
+    ///
+    /// ```
+    /// use pid_core::{Gains, OutputLimits, PidConfig};
+    /// use supervisor_core::{AnyRule, Divergence, Rule, SupervisedPid, SupervisorConfig};
+    /// let baseline = Gains::new(4.56, 8.85, 5.90)?;
+    /// let pid = PidConfig::new(OutputLimits::new(0.0, 100.0)?, 1.0)?;
+    /// let rule = Rule::Divergence(Divergence::DEFAULT);
+    /// let supervisor = SupervisorConfig::new(baseline, 15.0, 1.0, 200)?.with_rule(rule)?;
+    /// let c: SupervisedPid<'_, AnyRule> = SupervisedPid::with_rule_state(&pid, &supervisor)?;
+    /// assert!(SupervisedPid::new(&pid, &supervisor).is_err()); // paper's rule only
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    /// The baseline gains overflow the PID's discrete coefficients, or `S`
+    /// cannot run the configuration's rule.
+    pub fn with_rule_state(
         pid: &'a PidConfig,
         supervisor: &'a SupervisorConfig,
     ) -> Result<Self, SupervisorError> {
         Ok(Self {
             pid: Pid::new(pid, supervisor.baseline())?,
-            supervisor: Supervisor::new(supervisor),
+            supervisor: Supervisor::with_rule_state(supervisor)?,
         })
     }
 
@@ -147,13 +179,14 @@ impl<'a> SupervisedPid<'a> {
     }
 
     /// The account of the episode so far.
-    pub const fn record(&self) -> EpisodeRecord {
+    pub fn record(&self) -> EpisodeRecord {
         EpisodeRecord {
             switched_at: self.supervisor.switched_at(),
             reward_at_switch: self.supervisor.reward_at_switch(),
             running_reward: self.supervisor.running_reward(),
             samples: self.supervisor.sample(),
             faults: self.supervisor.faults(),
+            failed: self.supervisor.failed(),
         }
     }
 
@@ -168,7 +201,7 @@ impl<'a> SupervisedPid<'a> {
     }
 
     /// The supervisor inside.
-    pub const fn supervisor(&self) -> &Supervisor<'a> {
+    pub const fn supervisor(&self) -> &Supervisor<'a, S> {
         &self.supervisor
     }
 

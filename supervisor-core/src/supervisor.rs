@@ -1,6 +1,6 @@
 //! The running-reward supervisor on its own, without the PID.
 
-use crate::SupervisorError;
+use crate::{MIN_RULE_EPISODE_LEN, PaperOnly, Rule, RuleState, SupervisorError};
 use core::num::NonZeroU32;
 use pid_core::{GainTableView, Gains, MAX_EPISODE_LEN};
 
@@ -26,6 +26,7 @@ pub struct SupervisorConfig {
     threshold: f32,
     /// `1/T`: the running reward adds `e²·(1/T)`, a multiplication.
     inverse_len: f32,
+    rule: Rule,
 }
 
 impl SupervisorConfig {
@@ -62,7 +63,39 @@ impl SupervisorConfig {
             episode_len,
             threshold,
             inverse_len,
+            rule: Rule::Paper,
         })
+    }
+
+    /// The same settings under another switch rule (the paper's by
+    /// default).
+    ///
+    /// ```
+    /// use pid_core::Gains;
+    /// use supervisor_core::{Divergence, Rule, SupervisorConfig, SupervisorError};
+    /// let baseline = Gains::new(4.56, 8.85, 5.90)?;
+    /// let paper = SupervisorConfig::new(baseline, 15.0, 1.0, 200)?;
+    /// let watched = paper.with_rule(Rule::Divergence(Divergence::DEFAULT))?;
+    /// assert_eq!(watched.rule().name(), "divergence");
+    /// let short = SupervisorConfig::new(baseline, 15.0, 1.0, 20)?;
+    /// assert_eq!(short.with_rule(Rule::Divergence(Divergence::DEFAULT)),
+    ///     Err(SupervisorError::EpisodeTooShortForRule));
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`SupervisorError::EpisodeTooShortForRule`]: a rule other than the
+    /// paper's needs `T ≥ 32` (two samples per segment).
+    pub const fn with_rule(self, rule: Rule) -> Result<Self, SupervisorError> {
+        if !matches!(rule, Rule::Paper) && self.episode_len < MIN_RULE_EPISODE_LEN {
+            return Err(SupervisorError::EpisodeTooShortForRule);
+        }
+        Ok(Self { rule, ..self })
+    }
+
+    /// The switch rule.
+    pub const fn rule(&self) -> &Rule {
+        &self.rule
     }
 
     /// The settings a gain table was trained with.
@@ -81,7 +114,10 @@ impl SupervisorConfig {
     /// # Errors
     /// [`SupervisorError::InvalidBenchmark`].
     pub const fn with_benchmark(self, benchmark_mse: f32) -> Result<Self, SupervisorError> {
-        Self::new(self.baseline, benchmark_mse, self.lambda, self.episode_len)
+        match Self::new(self.baseline, benchmark_mse, self.lambda, self.episode_len) {
+            Ok(config) => config.with_rule(self.rule),
+            Err(e) => Err(e),
+        }
     }
 
     /// Baseline gains.
@@ -111,13 +147,14 @@ impl SupervisorConfig {
 }
 
 /// Running reward and latched switch of one episode. Borrows its
-/// [`SupervisorConfig`]; 28 bytes on a 32-bit MCU.
+/// [`SupervisorConfig`]; 28 bytes on a 32-bit MCU for the paper's rule
+/// ([`PaperOnly`]), 16 more for [`crate::AnyRule`].
 ///
 /// ```
 /// use pid_core::Gains;
 /// use supervisor_core::{Supervisor, SupervisorConfig};
 /// let config = SupervisorConfig::new(Gains::new(1.0, 0.0, 0.0)?, 1.0, 1.0, 4)?;
-/// let mut s = Supervisor::new(&config);
+/// let mut s: Supervisor = Supervisor::new(&config)?;
 /// // errors of 2 add 2²/4 = 1 each
 /// assert!(!s.check_before_control()); // sample 0 sees RR_-1 = 0
 /// s.record_error(2.0);                 // RR_0 = 1
@@ -130,8 +167,9 @@ impl SupervisorConfig {
 /// # Ok::<(), Box<dyn core::error::Error>>(())
 /// ```
 #[derive(Clone, Debug)]
-pub struct Supervisor<'a> {
+pub struct Supervisor<'a, S: RuleState = PaperOnly> {
     config: &'a SupervisorConfig,
+    rule: S,
     running_reward: f32,
     /// `λ·R_bmk` while the check can fire; `+∞` once switched or disabled,
     /// so that the per-sample check is one compare.
@@ -149,18 +187,40 @@ pub struct Supervisor<'a> {
 }
 
 impl<'a> Supervisor<'a> {
-    /// A supervisor at the start of an episode, enabled.
-    pub const fn new(config: &'a SupervisorConfig) -> Self {
-        Self {
+    /// A supervisor at the start of an episode, enabled, running the
+    /// paper's rule.
+    ///
+    /// # Errors
+    /// [`SupervisorError::UnsupportedRule`]: the configuration's rule is
+    /// not the paper's ([`Supervisor::with_rule_state`]).
+    pub fn new(config: &'a SupervisorConfig) -> Result<Self, SupervisorError> {
+        Self::with_rule_state(config)
+    }
+}
+
+impl<'a, S: RuleState> Supervisor<'a, S> {
+    /// A supervisor at the start of an episode, enabled, keeping `S` for
+    /// its rule.
+    ///
+    /// # Errors
+    /// [`SupervisorError::UnsupportedRule`]: `S` cannot run the
+    /// configuration's rule.
+    pub fn with_rule_state(config: &'a SupervisorConfig) -> Result<Self, SupervisorError> {
+        if !S::supports(config.rule()) {
+            return Err(SupervisorError::UnsupportedRule);
+        }
+        let rule = S::new(config);
+        Ok(Self {
+            active_threshold: rule.threshold(config),
+            rule,
             config,
             running_reward: 0.0,
-            active_threshold: config.threshold,
             sample: 0,
             switched_at: None,
             reward_at_switch: 0.0,
             faults: 0,
             enabled: true,
-        }
+        })
     }
 
     /// Step 2 of SEMANTICS §4, before sample `n`'s control: returns `true` exactly
@@ -193,7 +253,15 @@ impl<'a> Supervisor<'a> {
     // cost as much again (instructions per update: docs/BENCHMARKS.md).
     #[inline(always)]
     pub fn record_error(&mut self, error: f32) {
-        self.running_reward += error * error * self.config.inverse_len;
+        let squared = error * error;
+        self.rule.record(
+            error,
+            squared,
+            self.sample,
+            self.config,
+            &mut self.active_threshold,
+        );
+        self.running_reward += squared * self.config.inverse_len;
         self.skip_sample();
     }
 
@@ -205,6 +273,13 @@ impl<'a> Supervisor<'a> {
     /// switched.
     pub fn record_fault(&mut self) {
         self.faults = self.faults.saturating_add(1);
+        self.rule.record(
+            0.0,
+            0.0,
+            self.sample,
+            self.config,
+            &mut self.active_threshold,
+        );
         if self.active_threshold < f32::INFINITY {
             // Below any `RR`: the next check latches.
             self.active_threshold = f32::NEG_INFINITY;
@@ -226,12 +301,13 @@ impl<'a> Supervisor<'a> {
         self.sample = 0;
         self.switched_at = None;
         self.faults = 0;
+        self.rule = S::new(self.config);
         self.arm();
     }
 
     fn arm(&mut self) {
         self.active_threshold = if self.enabled && self.switched_at.is_none() {
-            self.config.threshold
+            self.rule.threshold(self.config)
         } else {
             f32::INFINITY
         };
@@ -270,6 +346,12 @@ impl<'a> Supervisor<'a> {
             Some(sample) => Some(sample.get()),
             None => None,
         }
+    }
+
+    /// Switched, or armed with `RR` past the threshold in force: the
+    /// episode has failed, whether or not a check is left to see it.
+    pub fn failed(&self) -> bool {
+        self.switched_at.is_some() || self.running_reward > self.active_threshold
     }
 
     /// `RR` that triggered the switch, if any.

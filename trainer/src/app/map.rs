@@ -2,6 +2,7 @@
 //! the best point, the refined optimum, as CSV, PNG and JSON.
 
 use super::output::{atomically, create_dir, write_file};
+use super::rule_audit::{RuleAudit, audit};
 use crate::error::{Error, Result};
 use crate::json::{self, ScoredGains};
 use crate::loop_file::LoopDefinition;
@@ -45,6 +46,10 @@ pub struct MapReport {
     pub wall_s: f64,
     /// Wall time of the local refinement of the optimum.
     pub optimum_wall_s: f64,
+    /// Every grid point's supervised episode under the loop's rule.
+    pub rule_audit: RuleAudit,
+    /// Wall time of that audit.
+    pub rule_audit_wall_s: f64,
 }
 
 #[derive(Serialize)]
@@ -80,8 +85,12 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
     let started = Instant::now();
     let optimum = super::optimum(&sim, definition, &map)?;
     let optimum_wall_s = started.elapsed().as_secs_f64();
+    let started = Instant::now();
+    let rule_audit = audit(definition, &map)?;
+    let rule_audit_wall_s = started.elapsed().as_secs_f64();
     let closed_loop = ClosedLoop::new(sim.discrete_model());
     let baseline = definition.setup.baseline;
+    let never_switched = rule_audit.never_switched.clone();
     let report = MapReport {
         case: case.number(),
         steps: grid.steps,
@@ -98,6 +107,8 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
         baseline_spectral_radius: definition.baseline_spectral_radius,
         wall_s,
         optimum_wall_s,
+        rule_audit,
+        rule_audit_wall_s,
     };
     write_csv(&map, &out.join("map.csv"))?;
     let figure = MapFigure {
@@ -135,7 +146,15 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
                 RGBColor(44, 160, 44),
             ),
         ],
-        clouds: Vec::new(),
+        clouds: vec![(
+            format!(
+                "ρ ≥ 1, never switched by the {} rule ({})",
+                report.rule_audit.rule,
+                never_switched.len()
+            ),
+            never_switched,
+            RGBColor(214, 39, 40),
+        )],
     };
     atomically(&out.join("map.png"), |path| Ok(map_figure(path, &figure)?))?;
     write_file(&out.join("map.json"), json::to_string(&report)?.as_bytes())?;

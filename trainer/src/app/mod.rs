@@ -9,6 +9,7 @@ pub mod compare;
 pub mod identify;
 pub mod map;
 pub mod pretrain;
+pub mod rule_audit;
 pub mod rules;
 pub mod simulate;
 pub mod suite;

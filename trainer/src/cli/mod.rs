@@ -45,6 +45,10 @@ struct LoopArgs {
     /// plant), replacing the file's or the paper's.
     #[arg(long, allow_hyphen_values = true)]
     plant_gain: Option<f64>,
+    /// The supervisor's switch rule: paper (the default), trajectory, divergence or
+    /// combined ([supervisor] rule; docs/SEMANTICS.md §5).
+    #[arg(long, value_parser = ["paper", "trajectory", "divergence", "combined"])]
+    rule: Option<String>,
 }
 
 impl LoopArgs {
@@ -58,6 +62,9 @@ impl LoopArgs {
         };
         if let Some(case) = self.case {
             config.case = case;
+        }
+        if let Some(rule) = &self.rule {
+            config.supervisor.rule = Some(rule.clone());
         }
         Ok(config)
     }

@@ -178,6 +178,20 @@ pub struct SupervisorKeys {
     /// The multiple of the baseline's MSE that `R_bmk` defaults to.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub r_bmk_factor: Option<f32>,
+    /// The switch rule: `paper` (default), `trajectory`, `divergence`,
+    /// `combined` (docs/SEMANTICS.md §5).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rule: Option<String>,
+    /// The divergence detector's half-cycles in a row that switch.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub divergence_rises: Option<u8>,
+    /// The divergence detector's least squared-peak ratio that counts as
+    /// not decaying.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub divergence_decay: Option<f32>,
+    /// The divergence detector's floor, as a fraction of `λ·R_bmk`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub divergence_floor: Option<f32>,
     /// `λ ≥ 1`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lambda: Option<f32>,

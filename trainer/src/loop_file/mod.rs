@@ -25,8 +25,9 @@ use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
 use sim::stability::{ClosedLoop, GridSpec, Robustness};
 use sim::{
     Benchmark, Case, Derivation, Direction, LoopSetup, Noise, PlantModel, Simulator, StepTest,
-    derive_baseline,
+    SwitchRule, derive_baseline,
 };
+use supervisor_core::{Divergence, MIN_RULE_EPISODE_LEN};
 
 /// Every table of a loop file.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -368,6 +369,7 @@ impl LoopFile {
             supervised: true,
             noise: None,
             disturbance: None,
+            rule: SwitchRule::Paper,
         };
         let grid = GridSpec::divided(ranges, GRID_DIVISIONS);
         self.finish(case, setup, ranges, grid, origin, false)
@@ -427,6 +429,24 @@ impl LoopFile {
         }
         if let Some(enabled) = s.enabled {
             setup.supervised = enabled;
+        }
+        if let Some(rule) = &s.rule {
+            setup.rule = rule
+                .parse()
+                .map_err(|e| Error::invalid(format!("key 'supervisor.rule': {e}")))?;
+            let default = Divergence::DEFAULT;
+            let divergence = Divergence::new(
+                s.divergence_rises.unwrap_or(default.rises()),
+                s.divergence_decay.unwrap_or(default.decay()),
+                s.divergence_floor.unwrap_or(default.floor()),
+            )
+            .map_err(|e| Error::invalid(format!("keys 'supervisor.divergence_*': {e}")))?;
+            setup.rule = setup.rule.with_divergence(divergence);
+            if setup.rule != SwitchRule::Paper && t.samples < MIN_RULE_EPISODE_LEN {
+                return Err(Error::invalid(format!(
+                    "key 'supervisor.rule' = '{rule}' needs loop.samples ≥ {MIN_RULE_EPISODE_LEN} (two per segment)"
+                )));
+            }
         }
         let given = |v: f32| v.is_finite() && v > 0.0;
         match (s.r_bmk, s.r_bmk_factor) {

@@ -224,6 +224,28 @@ impl<'a> Pid<'a> {
         Ok(())
     }
 
+    /// Switches to new gains bumplessly, whatever the configuration: the
+    /// next update re-initialises the integral so that the output continues
+    /// from the last one (a supervisor's bumpless switch to its baseline).
+    ///
+    /// # Errors
+    /// The gains overflow the discrete coefficients; the old gains stay.
+    ///
+    /// ```
+    /// # use pid_core::{Gains, OutputLimits, Pid, PidConfig};
+    /// # let config = PidConfig::new(OutputLimits::new(-100.0, 100.0)?, 1.0)?;
+    /// let mut pid = Pid::new(&config, Gains::new(2.0, 4.0, 0.0)?)?;
+    /// let u = pid.update(1.0, 0.0).unwrap();
+    /// pid.set_gains_bumpless(Gains::new(9.0, 2.0, 0.0)?)?;
+    /// assert_eq!(pid.update(1.0, 0.0), Ok(u));
+    /// # Ok::<(), pid_core::ConfigError>(())
+    /// ```
+    pub fn set_gains_bumpless(&mut self, gains: Gains) -> Result<(), ConfigError> {
+        self.coefficients = Coefficients::new(gains, self.config)?;
+        self.conditions.set(Conditions::REBASE_INTEGRAL);
+        Ok(())
+    }
+
     /// Hands the output to the operator. The law keeps tracking the
     /// measurement; [`Pid::set_automatic`] returns bumplessly.
     ///

@@ -108,6 +108,7 @@ impl LoopSetup {
             noise: None,
             disturbance: None,
             rule: crate::SwitchRule::Paper,
+            bumpless_switch: false,
         }
     }
 }

@@ -83,6 +83,8 @@ pub struct LoopSetup {
     pub disturbance: Option<LoadDisturbance>,
     /// The supervisor's switch rule.
     pub rule: SwitchRule,
+    /// Whether the switch to the baseline is bumpless.
+    pub bumpless_switch: bool,
 }
 
 /// A loop that cannot be built.
@@ -193,7 +195,8 @@ impl Simulator {
             placeholder_benchmark,
             setup.lambda,
             setup.test.samples,
-        )?;
+        )?
+        .with_bumpless_switch(setup.bumpless_switch);
         let noise = match setup.noise {
             None => None,
             Some(n) => {

@@ -90,7 +90,9 @@ impl<'a, S: RuleState> SupervisedPid<'a, S> {
         self.pid.reset();
         self.supervisor.start_episode();
         if let Err(e) = self.pid.set_gains(explored) {
-            self.switch_to_baseline();
+            // At rest: nothing to be bumpless from. Cannot fail: the
+            // baseline's coefficients were checked in `new`.
+            self.pid.set_gains(self.baseline_gains()).ok();
             return Err(e);
         }
         Ok(())
@@ -211,7 +213,12 @@ impl<'a, S: RuleState> SupervisedPid<'a, S> {
     #[inline(never)]
     fn switch_to_baseline(&mut self) {
         // Cannot fail: the baseline's coefficients were checked in `new`.
-        self.pid.set_gains(self.baseline_gains()).ok();
+        let baseline = self.baseline_gains();
+        if self.supervisor.config().bumpless_switch() {
+            self.pid.set_gains_bumpless(baseline).ok();
+        } else {
+            self.pid.set_gains(baseline).ok();
+        }
     }
 
     fn baseline_gains(&self) -> Gains {

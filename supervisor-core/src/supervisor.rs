@@ -27,6 +27,7 @@ pub struct SupervisorConfig {
     /// `1/T`: the running reward adds `e²·(1/T)`, a multiplication.
     inverse_len: f32,
     rule: Rule,
+    bumpless_switch: bool,
 }
 
 impl SupervisorConfig {
@@ -64,6 +65,7 @@ impl SupervisorConfig {
             threshold,
             inverse_len,
             rule: Rule::Paper,
+            bumpless_switch: false,
         })
     }
 
@@ -98,6 +100,30 @@ impl SupervisorConfig {
         &self.rule
     }
 
+    /// The same settings with the switch to the baseline bumpless (the
+    /// output continues from the explored gains' last one) or not (the
+    /// paper's: the integral term carries over, proportional and derivative
+    /// terms jump to the baseline's).
+    ///
+    /// ```
+    /// use pid_core::Gains;
+    /// use supervisor_core::SupervisorConfig;
+    /// let c = SupervisorConfig::new(Gains::new(1.0, 0.0, 0.0)?, 1.0, 1.0, 4)?;
+    /// assert!(c.with_bumpless_switch(true).bumpless_switch());
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub const fn with_bumpless_switch(self, bumpless: bool) -> Self {
+        Self {
+            bumpless_switch: bumpless,
+            ..self
+        }
+    }
+
+    /// Whether the switch to the baseline is bumpless.
+    pub const fn bumpless_switch(&self) -> bool {
+        self.bumpless_switch
+    }
+
     /// The settings a gain table was trained with.
     ///
     /// # Errors
@@ -115,7 +141,10 @@ impl SupervisorConfig {
     /// [`SupervisorError::InvalidBenchmark`].
     pub const fn with_benchmark(self, benchmark_mse: f32) -> Result<Self, SupervisorError> {
         match Self::new(self.baseline, benchmark_mse, self.lambda, self.episode_len) {
-            Ok(config) => config.with_rule(self.rule),
+            Ok(config) => match config.with_rule(self.rule) {
+                Ok(config) => Ok(config.with_bumpless_switch(self.bumpless_switch)),
+                Err(e) => Err(e),
+            },
             Err(e) => Err(e),
         }
     }

@@ -53,6 +53,9 @@ pub struct EpisodeRow {
     /// The deployable gains' noise-free, unsupervised cost on the model:
     /// never shown to the tuner; what `episodes_to_2pct` is judged by.
     pub deploy_mse: f32,
+    /// Switched, or past the switch threshold at its end with no check
+    /// left to see it (the last sample's blind spot): never the best.
+    pub failed: bool,
 }
 
 /// The outcome of a run.
@@ -252,6 +255,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             deploy_ti: deploy.ti(),
             deploy_td: deploy.td(),
             deploy_mse,
+            failed: record.failed,
         });
         self.rows
             .last()
@@ -323,7 +327,15 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             }
         };
         let none = || Error::invalid("no episode ran");
-        let best = self.rows.iter().max_by(by_reward).ok_or_else(none)?;
+        // A failed episode's gains are never reported as the best, unless
+        // every episode failed.
+        let best = self
+            .rows
+            .iter()
+            .filter(|r| !r.failed)
+            .max_by(by_reward)
+            .or_else(|| self.rows.iter().max_by(by_reward))
+            .ok_or_else(none)?;
         let worst = self.rows.iter().min_by(by_reward).ok_or_else(none)?;
         let last = self.rows.last().ok_or_else(none)?;
         let best = (ran(best)?, best.mse);

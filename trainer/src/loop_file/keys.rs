@@ -182,6 +182,10 @@ pub struct SupervisorKeys {
     /// `combined` (docs/SEMANTICS.md §5).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rule: Option<String>,
+    /// Whether the switch to the baseline is bumpless (default: false, the
+    /// paper's: the integral term carries over).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bumpless: Option<bool>,
     /// The divergence detector's half-cycles in a row that switch.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub divergence_rises: Option<u8>,

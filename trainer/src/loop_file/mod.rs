@@ -370,6 +370,7 @@ impl LoopFile {
             noise: None,
             disturbance: None,
             rule: SwitchRule::Paper,
+            bumpless_switch: false,
         };
         let grid = GridSpec::divided(ranges, GRID_DIVISIONS);
         self.finish(case, setup, ranges, grid, origin, false)
@@ -429,6 +430,9 @@ impl LoopFile {
         }
         if let Some(enabled) = s.enabled {
             setup.supervised = enabled;
+        }
+        if let Some(bumpless) = s.bumpless {
+            setup.bumpless_switch = bumpless;
         }
         if let Some(rule) = &s.rule {
             setup.rule = rule

@@ -458,7 +458,9 @@ impl Tuner for SafeBoTuner {
     fn observe(&mut self, episode: &Episode) -> Result<f64> {
         let x = self.take_pending()?;
         let target = self.log_cost(episode.record.running_reward);
-        self.push(x, target, true)?;
+        // A failed episode (switched, or past the threshold at its end) is
+        // learnt from but never recommended.
+        self.push(x, target, !episode.record.failed)?;
         self.refit()?;
         self.episodes += 1;
         Ok(-target)
@@ -469,7 +471,7 @@ impl Tuner for SafeBoTuner {
         // The episode that ran in the proposal's place is an observation
         // too; the proposal itself is learnt at its penalty.
         let ran = self.log_cost(episode.record.running_reward);
-        self.push(self.unit(episode.explored), ran, true)?;
+        self.push(self.unit(episode.explored), ran, !episode.record.failed)?;
         let target = self.log_cost(penalty);
         self.push(x, target, false)?;
         self.refit()?;

@@ -554,7 +554,7 @@ fn an_interrupted_tune_leaves_a_readable_episodes_csv() {
     assert!(text.ends_with('\n'), "the last row is complete");
     for (k, row) in rows.iter().enumerate() {
         assert_eq!(row[0].parse::<usize>().unwrap(), k);
-        assert_eq!(row.len(), 17);
+        assert_eq!(row.len(), 18);
     }
 }
 

@@ -3,8 +3,9 @@
 mod common;
 
 use pid_core::{
-    ConfigError, FORMAT_VERSION, GainTable, Gains, OutputLimits, ParamRanges, SupervisorSettings,
-    TableEntry, TableError, encoded_len,
+    ConfigError, FORMAT_VERSION, GainTable, GainTableView, Gains, OutputLimits, ParamRanges,
+    RULE_BLOCK_LEN, RuleKind, RuleSettings, SupervisorSettings, TableEntry, TableError,
+    encoded_len,
 };
 
 const CRC: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
@@ -63,7 +64,8 @@ fn layout_matches_the_documented_offsets() {
     assert_eq!(b.len(), encoded_len(2).unwrap());
     assert_eq!(b.len(), 72 + 2 * 16 + 4);
     assert_eq!(&b[0..4], b"PIDG");
-    assert_eq!(u16::from_le_bytes([b[4], b[5]]), FORMAT_VERSION);
+    // The paper's rule: version 1, readable by version-1 readers.
+    assert_eq!(u16::from_le_bytes([b[4], b[5]]), 1);
     assert_eq!(u16::from_le_bytes([b[6], b[7]]), 2);
     assert_eq!(u32::from_le_bytes(b[8..12].try_into().unwrap()), 108);
     let f = |at: usize| f32::from_le_bytes(b[at..at + 4].try_into().unwrap());
@@ -100,10 +102,10 @@ fn header_errors() {
     assert_eq!(GainTable::<4>::decode(&b), Err(TableError::BadMagic));
 
     let mut b = bytes();
-    b[4] = 2;
+    b[4] = 3;
     assert_eq!(
         GainTable::<4>::decode(&b),
-        Err(TableError::UnsupportedVersion(2))
+        Err(TableError::UnsupportedVersion(3))
     );
 
     let mut b = bytes();
@@ -397,4 +399,112 @@ fn a_switching_level_that_overflows_is_refused() {
         GainTable::<1>::decode(&bytes).err(),
         Some(TableError::InvalidSupervisor)
     );
+}
+
+fn combined_rule() -> RuleSettings {
+    RuleSettings {
+        kind: RuleKind::Combined,
+        trajectory: core::array::from_fn(|k| (k as f32 + 1.0) / 16.0),
+        ..RuleSettings::PAPER
+    }
+}
+
+fn v2_bytes() -> Vec<u8> {
+    let t = table().with_rule(combined_rule()).unwrap();
+    let mut buffer = vec![0; t.encoded_len()];
+    assert_eq!(t.encode(&mut buffer), Ok(buffer.len()));
+    buffer
+}
+
+#[test]
+fn a_table_of_another_rule_is_version_2_with_its_rule_block() {
+    let b = v2_bytes();
+    assert_eq!(u16::from_le_bytes([b[4], b[5]]), FORMAT_VERSION);
+    assert_eq!(FORMAT_VERSION, 2);
+    assert_eq!(b.len(), 72 + RULE_BLOCK_LEN + 2 * 16 + 4);
+    assert_eq!(RULE_BLOCK_LEN, 76);
+    let f = |at: usize| f32::from_le_bytes(b[at..at + 4].try_into().unwrap());
+    assert_eq!((b[72], b[73], b[74], b[75]), (3, 4, 0, 0)); // combined, 4 rises
+    assert_eq!((f(76), f(80)), (0.9, 0.01));
+    assert_eq!((f(84), f(144)), (1.0 / 16.0, 1.0));
+    assert_eq!([f(148), f(152)], [0.3, 2.87]); // the first entry
+    let decoded = GainTable::<4>::decode(&b).unwrap();
+    assert_eq!(decoded.rule(), combined_rule());
+    assert_eq!(decoded, table().with_rule(combined_rule()).unwrap());
+    let view = GainTableView::new(&b).unwrap();
+    assert_eq!((view.version(), view.rule()), (2, combined_rule()));
+    assert_eq!(view.gains_at(0.3), Ok(gains(2.87, 12.92, 3.99)));
+    // A version-1 table reads as the paper's rule.
+    assert_eq!(
+        GainTableView::new(&bytes()).unwrap().rule(),
+        RuleSettings::PAPER
+    );
+}
+
+#[test]
+fn a_rule_block_out_of_range_is_refused() {
+    let refused = |edit: &dyn Fn(&mut Vec<u8>)| {
+        let mut b = v2_bytes();
+        edit(&mut b);
+        reseal(&mut b);
+        GainTable::<4>::decode(&b)
+    };
+    assert_eq!(refused(&|b| b[72] = 4), Err(TableError::InvalidRule));
+    assert_eq!(refused(&|b| b[73] = 0), Err(TableError::InvalidRule));
+    assert_eq!(
+        refused(&|b| put_f32(b, 76, 1.5)),
+        Err(TableError::InvalidRule)
+    );
+    assert_eq!(
+        refused(&|b| put_f32(b, 88, 0.01)),
+        Err(TableError::InvalidRule)
+    ); // falls
+    assert_eq!(
+        refused(&|b| put_f32(b, 144, 0.99)),
+        Err(TableError::InvalidRule)
+    );
+    assert_eq!(
+        refused(&|b| put_f32(b, 100, f32::NAN)),
+        Err(TableError::NonFinite { offset: 100 })
+    );
+    // The rule needs T ≥ 32.
+    assert_eq!(
+        refused(&|b| b[68..72].copy_from_slice(&31u32.to_le_bytes())),
+        Err(TableError::InvalidRule)
+    );
+    let short = GainTable::<4>::new(
+        1.0,
+        OutputLimits::new(-20.0, 100.0).unwrap(),
+        ParamRanges::PAPER,
+        gains(4.56, 8.85, 5.90),
+        SupervisorSettings {
+            benchmark_mse: 15.0,
+            lambda: 1.0,
+            episode_len: 31,
+        },
+        &[TableEntry {
+            schedule: 0.3,
+            gains: gains(2.87, 12.92, 3.99),
+        }],
+    )
+    .unwrap();
+    assert_eq!(
+        short.with_rule(combined_rule()),
+        Err(TableError::InvalidRule)
+    );
+}
+
+#[test]
+fn every_single_byte_change_of_a_version_2_table_is_refused() {
+    let b = v2_bytes();
+    for at in 0..b.len() {
+        for value in 0..=255u8 {
+            if value == b[at] {
+                continue;
+            }
+            let mut changed = b.clone();
+            changed[at] = value;
+            assert!(GainTableView::new(&changed).is_err(), "byte {at} = {value}");
+        }
+    }
 }

@@ -419,6 +419,12 @@ impl Simulator {
         self.benchmark_mse
     }
 
+    /// The supervisor's rule, with the trajectory measured on the
+    /// benchmark episode when the rule has one.
+    pub fn rule(&self) -> &supervisor_core::Rule {
+        self.supervisor.rule()
+    }
+
     /// The setup.
     pub fn setup(&self) -> &LoopSetup {
         &self.setup

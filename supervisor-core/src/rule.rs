@@ -4,14 +4,15 @@
 //! episode, so that the per-sample check stays one compare.
 
 use crate::SupervisorError;
+use pid_core::{RULE_SEGMENTS, RuleKind, RuleSettings};
 
-/// Segments of an episode: the trajectory rule's budget steps and the
-/// divergence detector's windows.
-pub const SEGMENTS: u32 = 16;
+/// Segments of an episode: the trajectory rule's budget steps.
+#[allow(clippy::cast_possible_truncation)] // 16
+pub const SEGMENTS: u32 = RULE_SEGMENTS as u32;
 
 /// Shortest episode a rule other than the paper's runs on: two samples per
 /// segment at least.
-pub const MIN_RULE_EPISODE_LEN: u32 = 2 * SEGMENTS;
+pub const MIN_RULE_EPISODE_LEN: u32 = pid_core::MIN_RULE_EPISODE_LEN;
 
 /// Which rule decides the switch to the baseline.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -43,6 +44,43 @@ impl Rule {
             Self::Divergence(d) | Self::Combined(_, d) => Some(d),
             Self::Paper | Self::Trajectory(_) => None,
         }
+    }
+
+    /// The rule as a gain table stores it.
+    pub fn settings(&self) -> RuleSettings {
+        let mut s = RuleSettings::PAPER;
+        s.kind = match self {
+            Self::Paper => RuleKind::Paper,
+            Self::Trajectory(_) => RuleKind::Trajectory,
+            Self::Divergence(_) => RuleKind::Divergence,
+            Self::Combined(..) => RuleKind::Combined,
+        };
+        if let Some(t) = self.trajectory() {
+            s.trajectory = t.fractions;
+        }
+        if let Some(d) = self.divergence() {
+            s.divergence_rises = d.rises;
+            s.divergence_decay = d.decay;
+            s.divergence_floor = d.floor;
+        }
+        s
+    }
+
+    /// The rule a gain table stores.
+    ///
+    /// # Errors
+    /// [`SupervisorError::InvalidTrajectory`] or
+    /// [`SupervisorError::InvalidDivergence`]; never for a checked table.
+    pub fn from_settings(s: &RuleSettings) -> Result<Self, SupervisorError> {
+        let trajectory = || Trajectory::new(s.trajectory);
+        let divergence =
+            || Divergence::new(s.divergence_rises, s.divergence_decay, s.divergence_floor);
+        Ok(match s.kind {
+            RuleKind::Paper => Self::Paper,
+            RuleKind::Trajectory => Self::Trajectory(trajectory()?),
+            RuleKind::Divergence => Self::Divergence(divergence()?),
+            RuleKind::Combined => Self::Combined(trajectory()?, divergence()?),
+        })
     }
 
     /// Its name in configurations: `paper`, `trajectory`, `divergence`,
@@ -111,12 +149,7 @@ impl Trajectory {
     /// [`SupervisorError::InvalidTrajectory`] unless every fraction lies in
     /// `[0, 1]`, they do not decrease, and the last is 1.
     pub fn new(fractions: [f32; SEGMENTS as usize]) -> Result<Self, SupervisorError> {
-        let ordered = fractions.windows(2).all(|w| match w {
-            [a, b] => a <= b,
-            _ => false,
-        });
-        let in_unit = fractions.iter().all(|f| (0.0..=1.0).contains(f));
-        if !(ordered && in_unit && fractions.last() == Some(&1.0)) {
+        if !RuleSettings::is_valid_trajectory(&fractions) {
             return Err(SupervisorError::InvalidTrajectory);
         }
         Ok(Self { fractions })
@@ -168,7 +201,7 @@ impl Divergence {
     /// # Errors
     /// [`SupervisorError::InvalidDivergence`].
     pub fn new(rises: u8, decay: f32, floor: f32) -> Result<Self, SupervisorError> {
-        if rises == 0 || !(decay > 0.0 && decay <= 1.0) || !(0.0..=1.0).contains(&floor) {
+        if !RuleSettings::is_valid_divergence(rises, decay, floor) {
             return Err(SupervisorError::InvalidDivergence);
         }
         Ok(Self {

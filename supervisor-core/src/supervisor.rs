@@ -131,7 +131,8 @@ impl SupervisorConfig {
     /// is assumed.
     pub fn from_table(table: &GainTableView<'_>) -> Result<Self, SupervisorError> {
         let s = table.supervisor();
-        Self::new(table.baseline(), s.benchmark_mse, s.lambda, s.episode_len)
+        Self::new(table.baseline(), s.benchmark_mse, s.lambda, s.episode_len)?
+            .with_rule(Rule::from_settings(&table.rule())?)
     }
 
     /// The same settings with another benchmark (e.g. measured from a

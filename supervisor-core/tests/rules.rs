@@ -164,3 +164,41 @@ fn trajectories_and_detectors_are_checked() {
     assert!(Trajectory::from_running_cost([f32::NAN; 16]).is_err());
     assert!(Divergence::new(4, 0.0, 0.01).is_err());
 }
+
+#[test]
+fn a_version_2_table_configures_its_rule() {
+    use pid_core::{
+        GainTable, GainTableView, OutputLimits, ParamRanges, SupervisorSettings, TableEntry,
+    };
+    let trajectory = Trajectory::from_running_cost(segment_costs(&benchmark_errors())).unwrap();
+    let rule = Rule::Combined(trajectory, Divergence::DEFAULT);
+    let baseline = Gains::new(4.56, 8.85, 5.90).unwrap();
+    let table = GainTable::<1>::new(
+        1.0,
+        OutputLimits::new(-20.0, 100.0).unwrap(),
+        ParamRanges::PAPER,
+        baseline,
+        SupervisorSettings {
+            benchmark_mse: 15.0,
+            lambda: 1.0,
+            episode_len: LEN,
+        },
+        &[TableEntry {
+            schedule: 0.0,
+            gains: baseline,
+        }],
+    )
+    .unwrap()
+    .with_rule(rule.settings())
+    .unwrap();
+    let mut bytes = vec![0; table.encoded_len()];
+    table.encode(&mut bytes).unwrap();
+    let config = SupervisorConfig::from_table(&GainTableView::new(&bytes).unwrap()).unwrap();
+    assert_eq!(config.rule(), &rule);
+    assert_eq!(config, self::config(rule));
+    assert!(Supervisor::<AnyRule>::with_rule_state(&config).is_ok());
+    assert_eq!(
+        Supervisor::new(&config).err(),
+        Some(SupervisorError::UnsupportedRule)
+    );
+}

@@ -81,6 +81,8 @@ pub struct Training {
     pub baseline_mse: f32,
     /// `R_bmk` in force.
     pub benchmark_mse: f32,
+    /// The supervisor's rule, as the gain table stores it.
+    pub rule: pid_core::RuleSettings,
     /// Episodes whose implemented gains are unstable by the paper's rule.
     pub implemented_unstable_heuristic: usize,
     /// ... and by the spectral radius.
@@ -344,6 +346,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         let last_episode = self.model.episode(last);
         Ok(Training {
             benchmark_mse: self.model.benchmark_mse(),
+            rule: self.model.rule().settings(),
             final_spectral_radius: self.closed_loop.spectral_radius(final_gains),
             rows: self.rows,
             final_gains,

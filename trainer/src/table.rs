@@ -2,8 +2,8 @@
 //! bytes as Rust and C source, and JSON.
 
 use pid_core::{
-    GainTable, GainTableView, Gains, OutputLimits, ParamRanges, SupervisorSettings, TableEntry,
-    TableError,
+    GainTable, GainTableView, Gains, OutputLimits, ParamRanges, RuleKind, SupervisorSettings,
+    TableEntry, TableError,
 };
 use serde::Serialize;
 use std::fmt::Write as _;
@@ -82,8 +82,18 @@ fn byte_rows(bytes: &[u8], indent: &str) -> String {
     out
 }
 
+/// The rule's name as configurations spell it.
+pub fn rule_name(kind: RuleKind) -> &'static str {
+    match kind {
+        RuleKind::Paper => "paper",
+        RuleKind::Trajectory => "trajectory",
+        RuleKind::Divergence => "divergence",
+        RuleKind::Combined => "combined",
+    }
+}
+
 fn describe(table: &GainTableView<'_>) -> String {
-    let mut out = String::new();
+    let mut out = format!(" supervisor rule {}:", rule_name(table.rule().kind));
     for e in table.entries() {
         let g = e.gains;
         let _ = write!(
@@ -108,7 +118,7 @@ pub fn to_rust(checked: &CheckedTable<'_>) -> String {
          // `SupervisedPid::load_table::<N>(&GAIN_TABLE, schedule)`.\n\n\
          /// The encoded gain table.\n\
          pub const GAIN_TABLE: [u8; {}] = [\n{}];\n",
-        pid_core::FORMAT_VERSION,
+        table.version(),
         describe(table),
         bytes.len(),
         byte_rows(bytes, "    ")
@@ -132,7 +142,7 @@ pub fn to_c(checked: &CheckedTable<'_>) -> String {
          #ifndef PIDTUNE_GAIN_TABLE_H\n#define PIDTUNE_GAIN_TABLE_H\n\n#include <stdint.h>\n\n\
          #define PIDTUNE_GAIN_TABLE_LEN {}\n{}\n\
          static const uint8_t PIDTUNE_GAIN_TABLE[PIDTUNE_GAIN_TABLE_LEN] = {{\n{}}};\n\n#endif\n",
-        pid_core::FORMAT_VERSION,
+        table.version(),
         describe(table),
         bytes.len(),
         defines,
@@ -160,7 +170,17 @@ struct TableJson {
     benchmark_mse: f32,
     lambda: f32,
     episode_len: u32,
+    rule: RuleJson,
     entries: Vec<EntryJson>,
+}
+
+#[derive(Serialize)]
+struct RuleJson {
+    kind: &'static str,
+    trajectory: [f32; pid_core::RULE_SEGMENTS],
+    divergence_rises: u8,
+    divergence_decay: f32,
+    divergence_floor: f32,
 }
 
 /// JSON with every field of the table.
@@ -171,8 +191,9 @@ pub fn to_json(checked: &CheckedTable<'_>) -> crate::Result<String> {
     let (bytes, table) = (checked.bytes(), checked.view());
     let r = table.ranges();
     let s = table.supervisor();
+    let rule = table.rule();
     let value = TableJson {
-        format_version: pid_core::FORMAT_VERSION,
+        format_version: table.version(),
         bytes: bytes.len(),
         sample_time: table.sample_time(),
         u_min: table.limits().min(),
@@ -186,6 +207,13 @@ pub fn to_json(checked: &CheckedTable<'_>) -> crate::Result<String> {
         benchmark_mse: s.benchmark_mse,
         lambda: s.lambda,
         episode_len: s.episode_len,
+        rule: RuleJson {
+            kind: rule_name(rule.kind),
+            trajectory: rule.trajectory,
+            divergence_rises: rule.divergence_rises,
+            divergence_decay: rule.divergence_decay,
+            divergence_floor: rule.divergence_floor,
+        },
         entries: table
             .entries()
             .map(|e| EntryJson {

@@ -53,6 +53,9 @@ pub enum TableError {
     /// The supervisor settings are invalid (benchmark ≤ 0 or non-finite,
     /// `λ < 1`, zero episode length).
     InvalidSupervisor,
+    /// The rule block (version 2) names no known rule, or a part of it is
+    /// out of range.
+    InvalidRule,
     /// Schedule values are not finite and strictly increasing at entry `i`.
     UnsortedSchedule(usize),
     /// Interpolation was asked at a non-finite scheduling value.
@@ -89,6 +92,7 @@ impl fmt::Display for TableError {
             Self::OutOfRange(None) => f.write_str("baseline gains lie outside the declared ranges"),
             Self::OutOfRange(Some(i)) => write!(f, "entry {i} lies outside the declared ranges"),
             Self::InvalidSupervisor => f.write_str("invalid supervisor settings"),
+            Self::InvalidRule => f.write_str("invalid supervisor rule"),
             Self::UnsortedSchedule(i) => {
                 write!(
                     f,

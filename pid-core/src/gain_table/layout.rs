@@ -1,8 +1,15 @@
-//! Byte offsets of format version 1 (documented in `docs/gain-table.md`).
-//! All numbers are little-endian; f32 values are IEEE 754 binary32.
+//! Byte offsets of format versions 1 and 2 (documented in
+//! `docs/gain-table.md`). All numbers are little-endian; f32 values are
+//! IEEE 754 binary32. Version 2 is version 1 with a rule block between the
+//! header and the entries.
+
+use super::rule::RULE_SEGMENTS;
 
 pub(crate) const MAGIC: [u8; 4] = *b"PIDG";
-pub(crate) const VERSION: u16 = 1;
+/// Tables of the paper's rule.
+pub(crate) const VERSION_1: u16 = 1;
+/// Tables of any rule.
+pub(crate) const VERSION_2: u16 = 2;
 
 pub(crate) const VERSION_AT: usize = 4;
 pub(crate) const COUNT_AT: usize = 6;
@@ -18,6 +25,13 @@ pub(crate) const BENCHMARK_AT: usize = 60;
 pub(crate) const LAMBDA_AT: usize = 64;
 pub(crate) const EPISODE_LEN_AT: usize = 68;
 pub(crate) const HEADER_LEN: usize = 72;
+/// Version 2: `kind: u8, divergence_rises: u8, 0, 0`, then
+/// `divergence_decay, divergence_floor` and the 16 trajectory fractions.
+pub(crate) const RULE_AT: usize = HEADER_LEN;
+pub(crate) const DECAY_AT: usize = RULE_AT + 4;
+pub(crate) const FLOOR_AT: usize = RULE_AT + 8;
+pub(crate) const TRAJECTORY_AT: usize = RULE_AT + 12;
+pub(crate) const RULE_LEN: usize = 12 + 4 * RULE_SEGMENTS;
 /// `schedule, kp, ti, td`.
 pub(crate) const ENTRY_LEN: usize = 16;
 pub(crate) const CHECKSUM_LEN: usize = 4;
@@ -27,10 +41,29 @@ pub(crate) const CHECKSUM_LEN: usize = 4;
 pub(crate) const CHECKSUM: crc::Crc<u32, crc::NoTable> =
     crc::Crc::<u32, crc::NoTable>::new(&crc::CRC_32_ISO_HDLC);
 
-/// Total size of a table with `count` entries, `None` on overflow.
-pub(crate) const fn table_len(count: usize) -> Option<usize> {
+/// Bytes before the entries in `version`.
+pub(crate) const fn entries_at(version: u16) -> usize {
+    if version == VERSION_2 {
+        HEADER_LEN + RULE_LEN
+    } else {
+        HEADER_LEN
+    }
+}
+
+/// Bytes around the entries in `version`: before them, and the checksum.
+const fn frame_len(version: u16) -> usize {
+    if version == VERSION_2 {
+        HEADER_LEN + RULE_LEN + CHECKSUM_LEN
+    } else {
+        HEADER_LEN + CHECKSUM_LEN
+    }
+}
+
+/// Total size of a table of `version` with `count` entries, `None` on
+/// overflow.
+pub(crate) const fn table_len(version: u16, count: usize) -> Option<usize> {
     match count.checked_mul(ENTRY_LEN) {
-        Some(entries) => match entries.checked_add(HEADER_LEN + CHECKSUM_LEN) {
+        Some(entries) => match entries.checked_add(frame_len(version)) {
             Some(len) => Some(len),
             None => None,
         },

@@ -10,28 +10,36 @@
 mod error;
 mod layout;
 mod read;
+mod rule;
 #[cfg(feature = "encode")]
 mod write;
 
 pub use error::TableError;
 pub use read::GainTableView;
+pub use rule::{MIN_RULE_EPISODE_LEN, RULE_SEGMENTS, RuleKind, RuleSettings};
 
 use crate::{ConfigError, Gains, OutputLimits, Param, PidConfig};
 
 /// The four bytes every table starts with.
 pub const MAGIC: [u8; 4] = layout::MAGIC;
-/// The format version this crate reads and writes.
-pub const FORMAT_VERSION: u16 = layout::VERSION;
+/// The newest format version this crate reads and writes: 2, which
+/// carries a supervisor rule. Tables of the paper's rule are written as
+/// version 1, which older readers read too; both versions are read.
+pub const FORMAT_VERSION: u16 = layout::VERSION_2;
 
-/// Size in bytes of an encoded table with `entries` entries (`None` on
-/// overflow).
+/// Size in bytes of an encoded table of the paper's rule (version 1) with
+/// `entries` entries (`None` on overflow); a table of another rule
+/// (version 2) is [`RULE_BLOCK_LEN`] bytes longer.
 ///
 /// ```
 /// assert_eq!(pid_core::encoded_len(1), Some(92));
 /// ```
 pub const fn encoded_len(entries: usize) -> Option<usize> {
-    layout::table_len(entries)
+    layout::table_len(layout::VERSION_1, entries)
 }
+
+/// Bytes a version 2 table's rule block adds.
+pub const RULE_BLOCK_LEN: usize = layout::RULE_LEN;
 
 /// A closed interval `[min, max]` of one tuning parameter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -179,6 +187,7 @@ pub struct GainTable<const N: usize> {
     ranges: ParamRanges,
     baseline: Gains,
     supervisor: SupervisorSettings,
+    rule: RuleSettings,
     entries: heapless::Vec<TableEntry, N>,
 }
 
@@ -209,10 +218,32 @@ impl<const N: usize> GainTable<N> {
             ranges,
             baseline,
             supervisor,
+            rule: RuleSettings::PAPER,
             entries,
         };
         table.validate()?;
         Ok(table)
+    }
+
+    /// The same table with the supervisor rule it was trained under (the
+    /// paper's by default).
+    ///
+    /// # Errors
+    /// [`TableError::InvalidRule`]: a part of the rule is out of range, or
+    /// the episode is shorter than a rule other than the paper's needs.
+    pub fn with_rule(self, rule: RuleSettings) -> Result<Self, TableError> {
+        let finite = rule.trajectory.iter().all(|f| f.is_finite())
+            && rule.divergence_decay.is_finite()
+            && rule.divergence_floor.is_finite();
+        if !(finite && rule.is_valid(self.supervisor.episode_len)) {
+            return Err(TableError::InvalidRule);
+        }
+        Ok(Self { rule, ..self })
+    }
+
+    /// The supervisor rule of the training.
+    pub const fn rule(&self) -> RuleSettings {
+        self.rule
     }
 
     fn validate(&self) -> Result<(), TableError> {

@@ -3,13 +3,14 @@
 //! [`GainTable`].
 
 use super::layout::{
-    BASELINE_AT, BENCHMARK_AT, CHECKSUM, CHECKSUM_LEN, COUNT_AT, ENTRY_LEN, EPISODE_LEN_AT,
-    HEADER_LEN, LAMBDA_AT, LENGTH_AT, MAGIC, RANGES_AT, SAMPLE_TIME_AT, U_MAX_AT, U_MIN_AT,
-    VERSION, VERSION_AT, table_len,
+    BASELINE_AT, BENCHMARK_AT, CHECKSUM, CHECKSUM_LEN, COUNT_AT, DECAY_AT, ENTRY_LEN,
+    EPISODE_LEN_AT, FLOOR_AT, HEADER_LEN, LAMBDA_AT, LENGTH_AT, MAGIC, RANGES_AT, RULE_AT,
+    RULE_LEN, SAMPLE_TIME_AT, TRAJECTORY_AT, U_MAX_AT, U_MIN_AT, VERSION_1, VERSION_2, VERSION_AT,
+    entries_at, table_len,
 };
 use super::{
-    EntryCheck, GainTable, ParamRange, ParamRanges, SupervisorSettings, TableEntry, TableError,
-    interpolate, validate_header,
+    EntryCheck, GainTable, ParamRange, ParamRanges, RuleKind, RuleSettings, SupervisorSettings,
+    TableEntry, TableError, interpolate, validate_header,
 };
 use crate::{Gains, OutputLimits};
 
@@ -84,12 +85,14 @@ fn entry(bytes: &[u8; ENTRY_LEN]) -> TableEntry {
 pub struct GainTableView<'a> {
     // Every check passed: every read below is of a finite, valid value.
     header: &'a [u8; HEADER_LEN],
+    /// Version 2's rule block; `None` in version 1 (the paper's rule).
+    rule: Option<&'a [u8; RULE_LEN]>,
     entries: &'a [[u8; ENTRY_LEN]],
     limits: OutputLimits,
 }
 
 impl<'a> GainTableView<'a> {
-    /// Checks `bytes` as a table of format [`crate::FORMAT_VERSION`].
+    /// Checks `bytes` as a table of format version 1 or 2.
     ///
     /// # Errors
     /// The first check that fails, as a [`TableError`].
@@ -101,14 +104,14 @@ impl<'a> GainTableView<'a> {
             return Err(TableError::BadMagic);
         }
         let version = u16_at(bytes, VERSION_AT);
-        if version != VERSION {
+        if version != VERSION_1 && version != VERSION_2 {
             return Err(TableError::UnsupportedVersion(version));
         }
         let count = usize::from(u16_at(bytes, COUNT_AT));
         if count == 0 {
             return Err(TableError::NoEntries);
         }
-        let expected = table_len(count).unwrap_or(usize::MAX);
+        let expected = table_len(version, count).unwrap_or(usize::MAX);
         let declared = usize::try_from(u32_at(bytes, LENGTH_AT)).unwrap_or(usize::MAX);
         if declared != expected || bytes.len() != expected {
             return Err(TableError::LengthMismatch {
@@ -123,23 +126,34 @@ impl<'a> GainTableView<'a> {
         if stored != computed {
             return Err(TableError::ChecksumMismatch { stored, computed });
         }
-        let (Some(header), Some(body)) = (body.first_chunk::<HEADER_LEN>(), body.get(HEADER_LEN..))
+        let (Some(header), Some(after_header)) =
+            (body.first_chunk::<HEADER_LEN>(), body.get(HEADER_LEN..))
         else {
             return Err(TableError::TooShort { len: bytes.len() });
         };
+        let rule = match version {
+            VERSION_2 => after_header.first_chunk::<RULE_LEN>(),
+            _ => None,
+        };
+        let entries_from = entries_at(version);
+        let entry_bytes = body.get(entries_from..).unwrap_or_default();
         // Every number from the sample time on is an f32 but the episode
-        // length: one loop checks them all finite, so that no later check
-        // (nor a reader of a value) has to.
-        let (entries, _) = body.as_chunks::<ENTRY_LEN>();
-        let header_numbers = header.get(SAMPLE_TIME_AT..).unwrap_or_default();
-        let numbers = header_numbers.chunks_exact(4).chain(body.chunks_exact(4));
+        // length and the rule's first word: one loop checks them all
+        // finite, so that no later check (nor a reader of a value) has to.
+        let (entries, _) = entry_bytes.as_chunks::<ENTRY_LEN>();
+        let numbers = body
+            .get(SAMPLE_TIME_AT..)
+            .unwrap_or_default()
+            .chunks_exact(4);
         for (offset, word) in (SAMPLE_TIME_AT..).step_by(4).zip(numbers) {
-            if offset != EPISODE_LEN_AT && !f32_at(word, 0).is_finite() {
+            let integer = offset == EPISODE_LEN_AT || (rule.is_some() && offset == RULE_AT);
+            if !integer && !f32_at(word, 0).is_finite() {
                 return Err(TableError::NonFinite { offset });
             }
         }
         let view = Self {
             header,
+            rule,
             entries,
             limits: OutputLimits::new(f32_at(header, U_MIN_AT), f32_at(header, U_MAX_AT))?,
         };
@@ -150,9 +164,51 @@ impl<'a> GainTableView<'a> {
             view.baseline(),
             view.supervisor(),
         )?;
+        let settings = view.rule_settings().ok_or(TableError::InvalidRule)?;
+        if !settings.is_valid(view.supervisor().episode_len) {
+            return Err(TableError::InvalidRule);
+        }
         let mut check = EntryCheck::new(ranges);
         view.entries().try_for_each(|entry| check.next(entry))?;
         Ok(view)
+    }
+
+    /// The rule block read, `None` for an unknown rule code.
+    fn rule_settings(&self) -> Option<RuleSettings> {
+        let Some(block) = self.rule else {
+            return Some(RuleSettings::PAPER);
+        };
+        let at = |offset: usize| offset.saturating_sub(RULE_AT);
+        let (code, rises) = match le_bytes::<2>(block, 0) {
+            Some([code, rises]) => (code, rises),
+            None => (u8::MAX, 0),
+        };
+        let mut trajectory = [0.0; super::RULE_SEGMENTS];
+        for (k, f) in trajectory.iter_mut().enumerate() {
+            *f = f32_at(block, at(TRAJECTORY_AT).saturating_add(k.saturating_mul(4)));
+        }
+        Some(RuleSettings {
+            kind: RuleKind::from_code(code)?,
+            trajectory,
+            divergence_rises: rises,
+            divergence_decay: f32_at(block, at(DECAY_AT)),
+            divergence_floor: f32_at(block, at(FLOOR_AT)),
+        })
+    }
+
+    /// The supervisor rule of the training (the paper's for version 1).
+    pub fn rule(&self) -> RuleSettings {
+        // Checked in `new`: a view holds a known rule.
+        self.rule_settings().unwrap_or(RuleSettings::PAPER)
+    }
+
+    /// The table's format version: 1 for the paper's rule, else 2.
+    pub const fn version(&self) -> u16 {
+        if self.rule.is_some() {
+            VERSION_2
+        } else {
+            VERSION_1
+        }
     }
 
     /// The gains at `schedule`, linearly interpolated between the entries
@@ -237,6 +293,7 @@ impl<const N: usize> GainTable<N> {
             ranges: view.ranges(),
             baseline: view.baseline(),
             supervisor: view.supervisor(),
+            rule: view.rule(),
             entries,
         })
     }

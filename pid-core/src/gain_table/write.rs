@@ -1,11 +1,11 @@
 //! Encoding: [`GainTable`] → bytes, into a caller-provided buffer.
 
 use super::layout::{
-    BASELINE_AT, BENCHMARK_AT, CHECKSUM, COUNT_AT, ENTRY_LEN, EPISODE_LEN_AT, HEADER_LEN,
-    LAMBDA_AT, LENGTH_AT, MAGIC, RANGES_AT, SAMPLE_TIME_AT, U_MAX_AT, U_MIN_AT, VERSION,
-    VERSION_AT, table_len,
+    BASELINE_AT, BENCHMARK_AT, CHECKSUM, COUNT_AT, DECAY_AT, ENTRY_LEN, EPISODE_LEN_AT, FLOOR_AT,
+    LAMBDA_AT, LENGTH_AT, MAGIC, RANGES_AT, RULE_AT, SAMPLE_TIME_AT, TRAJECTORY_AT, U_MAX_AT,
+    U_MIN_AT, VERSION_1, VERSION_2, VERSION_AT, entries_at, table_len,
 };
-use super::{GainTable, TableError};
+use super::{GainTable, RuleKind, TableError};
 use crate::Gains;
 
 struct Writer<'a>(&'a mut [u8]);
@@ -32,9 +32,19 @@ impl Writer<'_> {
 }
 
 impl<const N: usize> GainTable<N> {
+    /// The format version this table encodes as: 1 for the paper's rule
+    /// (readable by version-1 readers), 2 for another rule.
+    pub fn version(&self) -> u16 {
+        if self.rule.kind == RuleKind::Paper {
+            VERSION_1
+        } else {
+            VERSION_2
+        }
+    }
+
     /// Size of this table encoded, in bytes.
     pub fn encoded_len(&self) -> usize {
-        table_len(self.entries.len()).unwrap_or(usize::MAX)
+        table_len(self.version(), self.entries.len()).unwrap_or(usize::MAX)
     }
 
     /// Writes the table into `buffer` and returns the number of bytes
@@ -76,7 +86,8 @@ impl<const N: usize> GainTable<N> {
         out.fill(0);
         let mut w = Writer(out);
         w.bytes(0, &MAGIC);
-        w.bytes(VERSION_AT, &VERSION.to_le_bytes());
+        let version = self.version();
+        w.bytes(VERSION_AT, &version.to_le_bytes());
         w.bytes(COUNT_AT, &count_field.to_le_bytes());
         w.bytes(LENGTH_AT, &len_field.to_le_bytes());
         w.f32(SAMPLE_TIME_AT, self.sample_time);
@@ -93,7 +104,16 @@ impl<const N: usize> GainTable<N> {
         w.f32(BENCHMARK_AT, self.supervisor.benchmark_mse);
         w.f32(LAMBDA_AT, self.supervisor.lambda);
         w.bytes(EPISODE_LEN_AT, &self.supervisor.episode_len.to_le_bytes());
-        let mut at = HEADER_LEN;
+        if version == VERSION_2 {
+            let r = self.rule;
+            w.bytes(RULE_AT, &[r.kind.code(), r.divergence_rises]);
+            w.f32(DECAY_AT, r.divergence_decay);
+            w.f32(FLOOR_AT, r.divergence_floor);
+            for (k, f) in r.trajectory.iter().enumerate() {
+                w.f32(TRAJECTORY_AT.saturating_add(k.saturating_mul(4)), *f);
+            }
+        }
+        let mut at = entries_at(version);
         for entry in &self.entries {
             w.f32(at, entry.schedule);
             w.gains(at.saturating_add(4), entry.gains);

@@ -57,6 +57,14 @@ pub fn check_against(table: &CheckedTable<'_>, definition: &LoopDefinition) -> R
         let show = |g: pid_core::Gains| format!("[{}, {}, {}]", g.kp(), g.ti(), g.td());
         return differ("baseline", show(table.baseline()), show(setup.baseline));
     }
+    let rule = crate::table::rule_name(table.rule().kind);
+    if rule != setup.rule.name() {
+        return differ(
+            "supervisor rule",
+            rule.to_string(),
+            setup.rule.name().to_string(),
+        );
+    }
     Ok(())
 }
 

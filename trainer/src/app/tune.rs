@@ -440,7 +440,8 @@ pub fn write_table(definition: &LoopDefinition, t: &Training, out: &Path) -> Res
         supervisor,
         setup.model.without_integrators().static_gain() as f32,
         t.final_gains,
-    )?;
+    )?
+    .with_rule(t.rule)?;
     let bytes = table::encode(&gains_table)?;
     let checked = table::CheckedTable::new(&bytes)?;
     write_file(&out.join("gains.bin"), &bytes)?;

@@ -75,6 +75,18 @@ pub(super) fn inspect(args: &InspectArgs) -> Result<()> {
         s.lambda,
         s.episode_len
     );
+    let rule = t.rule();
+    let name = crate::table::rule_name(rule.kind);
+    match rule.kind {
+        pid_core::RuleKind::Paper => out!("rule paper (RR > λ·R_bmk)"),
+        _ => out!(
+            "rule {name}: trajectory budget fractions {:?}; divergence after {} held half-cycles (decay {}, floor {})",
+            rule.trajectory,
+            rule.divergence_rises,
+            rule.divergence_decay,
+            rule.divergence_floor
+        ),
+    }
     for (i, e) in t.entries().enumerate() {
         out!(
             "entry {i}: schedule {} → Kp {} τI {} τD {}",

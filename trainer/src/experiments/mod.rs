@@ -5,6 +5,7 @@
 pub mod adaptivity;
 mod report;
 
+use crate::app::rule_audit::audit;
 use crate::app::tune::{Stats, Summary, summarise, train_simulated, write_figures};
 use crate::app::{Reference, atomically, create_dir, write_file};
 use crate::config::TrainConfig;
@@ -230,6 +231,24 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<()> {
     let adapt_wall = started.elapsed().as_secs_f64();
     adaptivity_outputs(&out.join("adaptivity"), &adaptations)?;
 
+    progress("supervisor rules on every grid gain set of both cases");
+    let started = Instant::now();
+    let mut rule_audits = Vec::new();
+    for (definition, reference) in [(&case1_config.1, &reference1), (&sup_config.1, &reference2)] {
+        for rule in sim::SwitchRule::ALL {
+            let mut under = definition.clone();
+            under.setup.rule = rule;
+            rule_audits.push((definition.case.number(), audit(&under, &reference.map)?));
+        }
+    }
+    let rule_audit_wall = started.elapsed().as_secs_f64();
+    let audit_dir = out.join("rule-audit");
+    create_dir(&audit_dir)?;
+    write_file(
+        &audit_dir.join("rule_audit.json"),
+        crate::json::to_string(&rule_audits)?.as_bytes(),
+    )?;
+
     progress("report");
     let report = report::Report {
         settings,
@@ -252,6 +271,8 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<()> {
         adapt_wall_s: adapt_wall,
         optimum1: reference1.optimum,
         optimum2: reference2.optimum,
+        rule_audits: &rule_audits,
+        rule_audit_wall_s: rule_audit_wall,
     };
     write_file(&settings.report, report.markdown().as_bytes())
 }

@@ -2,6 +2,7 @@
 
 use super::adaptivity::Adaptation;
 use super::{RulesComparison, Settings};
+use crate::app::rule_audit::RuleAudit;
 use crate::app::tune::{Stats, Summary};
 use sim::Optimum;
 use std::fmt::Write as _;
@@ -25,6 +26,9 @@ pub(super) struct Report<'a> {
     pub(super) adapt_wall_s: f64,
     pub(super) optimum1: Optimum,
     pub(super) optimum2: Optimum,
+    /// `(case, audit)` per rule.
+    pub(super) rule_audits: &'a [(u8, RuleAudit)],
+    pub(super) rule_audit_wall_s: f64,
 }
 
 fn stats(values: impl IntoIterator<Item = f64>, digits: usize) -> String {
@@ -98,7 +102,45 @@ impl Report<'_> {
         );
         self.claims(&mut out);
         self.sections(&mut out);
+        self.rule_audit(&mut out);
         out
+    }
+
+    /// Beyond the paper: each supervisor rule on every grid gain set.
+    fn rule_audit(&self, out: &mut String) {
+        let _ = writeln!(
+            out,
+            "\n## Beyond the paper: what each supervisor rule lets through\n\n\
+             Every gain set of the stability maps above, run once with the supervisor under each \
+             rule (docs/SEMANTICS.md §5; `pidtune map --rule NAME` gives one row, in \
+             {:.1} s for all eight here). *Good* stable sets are those whose own MSE is within \
+             1.5× the baseline's; in Case 2 the paper's threshold (15) lies below that bound \
+             (1.5 × 10.63), so its own rule switches some of them.\n",
+            self.rule_audit_wall_s
+        );
+        let _ = writeln!(
+            out,
+            "| case | rule | ρ ≥ 1, never switched | good stable sets switched | worst supervised MSE | ended past the threshold unswitched (reported failed) |"
+        );
+        let _ = writeln!(out, "|---|---|---:|---:|---:|---:|");
+        for (case, a) in self.rule_audits {
+            let _ = writeln!(
+                out,
+                "| {case} | {} | {} of {} | {} of {} | {:.2} | {} |",
+                a.rule,
+                a.unstable_never_switched,
+                a.unstable,
+                a.good_stable_switched,
+                a.good_stable,
+                a.worst_supervised_mse,
+                a.failed_unswitched
+            );
+        }
+        let _ = writeln!(
+            out,
+            "\nThe shield (`tune --shield`) and the tuning runs under each rule: docs/BENCHMARKS.md, \
+             \"Shield and supervisor rules\" (`scripts/bench-rules`). Data: `rule-audit/rule_audit.json`."
+        );
     }
 
     fn claims(&self, out: &mut String) {

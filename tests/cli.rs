@@ -405,6 +405,97 @@ fn the_shield_refuses_every_proposal_it_cannot_prove_stable() {
     );
 }
 
+/// A rule other than the paper's, end to end: the map audits it, the run
+/// stores it in a version 2 table that the core reads back with its rule,
+/// and bad rule keys are refused before any work.
+#[test]
+fn a_supervisor_rule_runs_from_the_command_line_to_the_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let map = json(&[
+        "map",
+        "--case",
+        "1",
+        "--rule",
+        "divergence",
+        "--json",
+        "--out",
+        dir.path().join("map").to_str().unwrap(),
+    ]);
+    let audit = &map["rule_audit"];
+    assert_eq!(audit["rule"], "divergence");
+    let paper = json(&[
+        "map",
+        "--case",
+        "1",
+        "--json",
+        "--out",
+        dir.path().join("paper").to_str().unwrap(),
+    ]);
+    let never = |a: &Value| a["unstable_never_switched"].as_u64().unwrap();
+    assert!(never(audit) < never(&paper["rule_audit"]) / 10, "{audit}");
+    let run = dir.path().join("run");
+    let tune = json(&[
+        "tune",
+        "--case",
+        "2",
+        "--preset",
+        "safe-bo",
+        "--episodes",
+        "20",
+        "--rule",
+        "combined",
+        "--json",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert_eq!(tune["exported"], true);
+    let bytes = std::fs::read(run.join("gains.bin")).unwrap();
+    let view = pid_core::GainTableView::new(&bytes).unwrap();
+    assert_eq!(
+        (view.version(), view.rule().kind),
+        (2, pid_core::RuleKind::Combined)
+    );
+    let config = supervisor_core::SupervisorConfig::from_table(&view).unwrap();
+    assert!(matches!(config.rule(), supervisor_core::Rule::Combined(..)));
+    let shown = String::from_utf8_lossy(
+        &pidtune(&["inspect", run.join("gains.bin").to_str().unwrap()]).stdout,
+    )
+    .into_owned();
+    assert!(shown.contains("rule combined"), "{shown}");
+    // The loop's rule must match the table's.
+    assert_refused(
+        &[
+            "export",
+            "--table",
+            run.join("gains.bin").to_str().unwrap(),
+            "--format",
+            "c",
+            "--rule",
+            "paper",
+        ],
+        "supervisor rule",
+    );
+    let config = dir.path().join("bad.toml");
+    for (text, says) in [
+        ("[supervisor]\nrule = \"fast\"\n", "unknown rule 'fast'"),
+        (
+            "[supervisor]\ndivergence_rises = 3\n",
+            "need rule = \"divergence\"",
+        ),
+        (
+            "[supervisor]\nrule = \"divergence\"\ndivergence_decay = 2\n",
+            "divergence_",
+        ),
+        (
+            "[supervisor]\nrule = \"trajectory\"\n[loop]\nsamples = 20\n",
+            "needs loop.samples ≥ 32",
+        ),
+    ] {
+        std::fs::write(&config, text).unwrap();
+        assert_refused(&["simulate", "--config", config.to_str().unwrap()], says);
+    }
+}
+
 #[test]
 fn tune_refuses_bad_configs_in_one_line() {
     let dir = tempfile::tempdir().unwrap();

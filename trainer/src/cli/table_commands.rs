@@ -29,7 +29,8 @@ pub(super) struct InspectArgs {
 pub(super) fn export(args: &ExportArgs) -> Result<()> {
     let bytes = read_table(&args.table)?;
     let table = check_table(&args.table, &bytes)?;
-    if args.lp.config.is_some() || args.lp.case.is_some() || args.lp.plant_gain.is_some() {
+    let lp = &args.lp;
+    if lp.config.is_some() || lp.case.is_some() || lp.plant_gain.is_some() || lp.rule.is_some() {
         let config = args.lp.config("default", Case::Two)?;
         check_against(&table, &args.lp.resolve(&config)?)?;
     }

@@ -438,6 +438,16 @@ impl LoopFile {
             setup.rule = rule
                 .parse()
                 .map_err(|e| Error::invalid(format!("key 'supervisor.rule': {e}")))?;
+        }
+        let tuned = s.divergence_rises.is_some()
+            || s.divergence_decay.is_some()
+            || s.divergence_floor.is_some();
+        if tuned {
+            if setup.rule.divergence().is_none() {
+                return Err(Error::invalid(
+                    "keys 'supervisor.divergence_*' set the divergence detector: they need rule = \"divergence\" or \"combined\"",
+                ));
+            }
             let default = Divergence::DEFAULT;
             let divergence = Divergence::new(
                 s.divergence_rises.unwrap_or(default.rises()),
@@ -446,11 +456,12 @@ impl LoopFile {
             )
             .map_err(|e| Error::invalid(format!("keys 'supervisor.divergence_*': {e}")))?;
             setup.rule = setup.rule.with_divergence(divergence);
-            if setup.rule != SwitchRule::Paper && t.samples < MIN_RULE_EPISODE_LEN {
-                return Err(Error::invalid(format!(
-                    "key 'supervisor.rule' = '{rule}' needs loop.samples ≥ {MIN_RULE_EPISODE_LEN} (two per segment)"
-                )));
-            }
+        }
+        if setup.rule != SwitchRule::Paper && t.samples < MIN_RULE_EPISODE_LEN {
+            return Err(Error::invalid(format!(
+                "key 'supervisor.rule' = '{}' needs loop.samples ≥ {MIN_RULE_EPISODE_LEN} (two per segment)",
+                setup.rule
+            )));
         }
         let given = |v: f32| v.is_finite() && v > 0.0;
         match (s.r_bmk, s.r_bmk_factor) {

@@ -16,7 +16,7 @@ use sim::{DiscretePlant, PlantModel, StepTest, run_step_test};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use supervisor_core::{SupervisedPid, SupervisorConfig};
+use supervisor_core::{AnyRule, PaperOnly, RuleState, SupervisedPid, SupervisorConfig};
 
 fn firmware_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/firmware")
@@ -66,7 +66,12 @@ fn plant_source() -> String {
 }
 
 /// The line the firmware prints for one run.
-fn host_run(name: &str, c: &mut SupervisedPid<'_>, explored: Gains, extra: &str) -> String {
+fn host_run<S: RuleState>(
+    name: &str,
+    c: &mut SupervisedPid<'_, S>,
+    explored: Gains,
+    extra: &str,
+) -> String {
     let mut plant = plant();
     let mut digest = 0x811c_9dc5u32;
     let mut add = |v: f32| {
@@ -110,11 +115,10 @@ fn host_run(name: &str, c: &mut SupervisedPid<'_>, explored: Gains, extra: &str)
     line
 }
 
-fn host_lines(table: &[u8]) -> Vec<String> {
+fn host_lines<S: RuleState>(table: &[u8], supervisor: &SupervisorConfig) -> Vec<String> {
     let baseline = sim::paper_baseline();
     let pid = PidConfig::new(OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap();
-    let supervisor = SupervisorConfig::new(baseline, 15.0, 1.0, 200).unwrap();
-    let mut c = SupervisedPid::new(&pid, &supervisor).unwrap();
+    let mut c = SupervisedPid::<S>::with_rule_state(&pid, supervisor).unwrap();
     c.start_episode(baseline).unwrap();
     let mut lines = vec![host_run("baseline", &mut c, baseline, "")];
     let gains = c
@@ -167,17 +171,17 @@ fn have(tool: &str) -> bool {
         .is_ok_and(|o| o.status.success())
 }
 
-#[test]
-fn firmware_matches_the_host_bit_for_bit() {
+/// Builds the image with `features` into its own target directory, runs it
+/// on QEMU, and returns what it printed.
+fn run_image(features: &[&str], target: &str) -> Option<String> {
     if !have("qemu-system-arm") {
-        eprintln!(
-            "\n!!! SKIPPED firmware_matches_the_host_bit_for_bit: qemu-system-arm is not installed !!!\n"
-        );
-        return;
+        eprintln!("\n!!! SKIPPED the firmware test: qemu-system-arm is not installed !!!\n");
+        return None;
     }
     let dir = firmware_dir();
     let build = Command::new(env!("CARGO"))
-        .args(["build", "--release", "--quiet"])
+        .args(["build", "--release", "--quiet", "--target-dir", target])
+        .args(features)
         .current_dir(&dir)
         .env_remove("RUSTFLAGS")
         .env_remove("CARGO_TARGET_DIR")
@@ -189,7 +193,9 @@ fn firmware_matches_the_host_bit_for_bit() {
         "firmware build failed:\n{}",
         String::from_utf8_lossy(&build.stderr)
     );
-    let elf = dir.join("target/thumbv7em-none-eabihf/release/firmware");
+    let elf = dir
+        .join(target)
+        .join("thumbv7em-none-eabihf/release/firmware");
     let run = Command::new("qemu-system-arm")
         .args([
             "-cpu",
@@ -204,16 +210,18 @@ fn firmware_matches_the_host_bit_for_bit() {
         .arg(&elf)
         .output()
         .expect("qemu runs");
-    let stdout = String::from_utf8_lossy(&run.stdout);
+    let stdout = String::from_utf8_lossy(&run.stdout).into_owned();
     assert!(
         run.status.success(),
         "firmware exited with {:?}:\n{stdout}\n{}",
         run.status,
         String::from_utf8_lossy(&run.stderr)
     );
+    Some(stdout)
+}
+
+fn check_device(stdout: &str, host: &[String]) {
     let device: Vec<&str> = stdout.lines().filter(|l| l.starts_with("run=")).collect();
-    let table = std::fs::read(dir.join("table.bin")).unwrap();
-    let host = host_lines(&table);
     assert_eq!(device, host, "device (left) and host (right) differ");
     assert!(
         device[2].contains("switched=") && !device[2].contains("switched=-"),
@@ -225,4 +233,49 @@ fn firmware_matches_the_host_bit_for_bit() {
         device[3]
     );
     assert!(stdout.contains("size SupervisedPid="));
+}
+
+#[test]
+fn firmware_matches_the_host_bit_for_bit() {
+    let Some(stdout) = run_image(&[], "target") else {
+        return;
+    };
+    let table = std::fs::read(firmware_dir().join("table.bin")).unwrap();
+    let supervisor = SupervisorConfig::new(sim::paper_baseline(), 15.0, 1.0, 200).unwrap();
+    check_device(&stdout, &host_lines::<PaperOnly>(&table, &supervisor));
+}
+
+/// The image with every rule, configured from the version 2 table of the
+/// combined rule: the same bits as the host's `AnyRule`, and the unstable
+/// proposal switched earlier than under the paper's rule.
+#[test]
+fn firmware_with_every_rule_matches_the_host_bit_for_bit() {
+    let Some(stdout) = run_image(&["--features", "any-rule"], "target/any-rule") else {
+        return;
+    };
+    let dir = firmware_dir();
+    let table = std::fs::read(dir.join("table.bin")).unwrap();
+    let rules = std::fs::read(dir.join("table-combined.bin")).unwrap();
+    let view = pid_core::GainTableView::new(&rules).unwrap();
+    let supervisor = SupervisorConfig::from_table(&view).unwrap();
+    assert!(matches!(
+        supervisor.rule(),
+        supervisor_core::Rule::Combined(..)
+    ));
+    let host = host_lines::<AnyRule>(&table, &supervisor);
+    check_device(&stdout, &host);
+    let paper = SupervisorConfig::new(sim::paper_baseline(), 15.0, 1.0, 200).unwrap();
+    let switch = |line: &str| {
+        line.split("switched=")
+            .nth(1)
+            .and_then(|s| s.split(' ').next())
+            .and_then(|n| n.parse::<u32>().ok())
+    };
+    let under_paper = host_lines::<PaperOnly>(&table, &paper);
+    assert!(
+        switch(&host[2]) < switch(&under_paper[2]),
+        "{} vs {}",
+        host[2],
+        under_paper[2]
+    );
 }

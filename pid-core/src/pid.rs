@@ -241,7 +241,7 @@ impl<'a> Pid<'a> {
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
     pub fn set_gains_bumpless(&mut self, gains: Gains) -> Result<(), ConfigError> {
-        self.coefficients = Coefficients::new(gains, self.config)?;
+        self.set_gains(gains)?;
         self.conditions.set(Conditions::REBASE_INTEGRAL);
         Ok(())
     }

@@ -168,7 +168,7 @@ impl RuleState for AnyRule {
             self.end_segment(config, active_threshold);
         }
         // A zero error belongs to neither side and ends no half-cycle.
-        if (error > 0.0 && !self.positive) || (error < 0.0 && self.positive) {
+        if (error > 0.0) != self.positive && error != 0.0 {
             self.end_half_cycle(config, active_threshold);
         }
         if squared_error > self.peak {

@@ -19,6 +19,20 @@ use supervisor_core::{SupervisedPid, SupervisorConfig};
 /// A table written by `pidtune tune --seed 1` (docs/gain-table.md).
 static TABLE: &[u8] = include_bytes!("../table.bin");
 
+/// The rule state the image's controller keeps: the paper's rule only, or
+/// every rule (feature `any-rule`).
+#[cfg(not(feature = "any-rule"))]
+type RuleState = supervisor_core::PaperOnly;
+#[cfg(feature = "any-rule")]
+type RuleState = supervisor_core::AnyRule;
+
+type Controller<'a> = SupervisedPid<'a, RuleState>;
+
+/// A version 2 table of the combined rule, written by `pidtune tune --case 2
+/// --preset safe-bo --episodes 20 --seed 1 --rule combined`.
+#[cfg(feature = "any-rule")]
+static RULE_TABLE: &[u8] = include_bytes!("../table-combined.bin");
+
 /// Calls of the update in the instruction-count loop.
 const COUNTED_CALLS: u32 = 1000;
 
@@ -49,12 +63,13 @@ static PID: PidConfig = checked(PidConfig::new(
     checked(OutputLimits::new(-20.0, 100.0)),
     1.0,
 ));
+#[cfg(not(feature = "any-rule"))]
 static SUPERVISOR: SupervisorConfig = checked(SupervisorConfig::new(BASELINE, 15.0, 1.0, 200));
 
 fn step_test(
     out: &mut hio::HostStream,
     name: &str,
-    c: &mut SupervisedPid<'_>,
+    c: &mut Controller<'_>,
     explored: Gains,
     extra: core::fmt::Arguments<'_>,
 ) {
@@ -103,7 +118,7 @@ fn step_test(
 /// the instructions executed inside it under QEMU.
 #[inline(never)]
 #[unsafe(no_mangle)]
-fn counted_update(c: &mut SupervisedPid<'_>, setpoint: f32, measurement: f32) -> f32 {
+fn counted_update(c: &mut Controller<'_>, setpoint: f32, measurement: f32) -> f32 {
     c.update(setpoint, measurement)
         .unwrap_or_else(|fault| fault.output)
 }
@@ -117,7 +132,17 @@ fn main() -> ! {
         }
     };
 
-    let Ok(mut c) = SupervisedPid::new(&PID, &SUPERVISOR) else {
+    #[cfg(not(feature = "any-rule"))]
+    let supervisor = SUPERVISOR;
+    #[cfg(feature = "any-rule")]
+    let supervisor = {
+        let table = pid_core::GainTableView::new(RULE_TABLE);
+        match table.map(|t| SupervisorConfig::from_table(&t)) {
+            Ok(Ok(config)) => config,
+            _ => panic!("the rule table is refused"),
+        }
+    };
+    let Ok(mut c) = Controller::with_rule_state(&PID, &supervisor) else {
         panic!("the baseline overflows the discrete law");
     };
     let _ = c.start_episode(BASELINE);
@@ -162,7 +187,7 @@ fn main() -> ! {
     let _ = writeln!(
         out,
         "size SupervisedPid={} PidConfig={} SupervisorConfig={}",
-        core::mem::size_of::<SupervisedPid>(),
+        core::mem::size_of::<Controller<'_>>(),
         core::mem::size_of::<PidConfig>(),
         core::mem::size_of::<SupervisorConfig>()
     );

@@ -425,7 +425,7 @@ fn a_table_of_another_rule_is_version_2_with_its_rule_block() {
     assert_eq!(RULE_BLOCK_LEN, 76);
     let f = |at: usize| f32::from_le_bytes(b[at..at + 4].try_into().unwrap());
     assert_eq!((b[72], b[73], b[74], b[75]), (3, 4, 0, 0)); // combined, 4 rises
-    assert_eq!((f(76), f(80)), (0.9, 0.01));
+    assert_eq!((f(76), f(80)), (0.9, 0.1));
     assert_eq!((f(84), f(144)), (1.0 / 16.0, 1.0));
     assert_eq!([f(148), f(152)], [0.3, 2.87]); // the first entry
     let decoded = GainTable::<4>::decode(&b).unwrap();

@@ -22,8 +22,12 @@ pub enum SupervisorError {
     /// A rule other than the paper's needs `T ≥ 32`.
     EpisodeTooShortForRule,
     /// The controller's rule state cannot run the configuration's rule
-    /// (a [`crate::PaperOnly`] controller given another rule).
+    /// (a [`crate::PaperOnly`] controller given another rule, or a
+    /// forgetting cost).
     UnsupportedRule,
+    /// A forgetting cost's time constant is 0 or above 2^24 samples, or
+    /// the rule follows a trajectory (which needs episodes).
+    InvalidForgetting,
 }
 
 impl fmt::Display for SupervisorError {
@@ -47,6 +51,9 @@ impl fmt::Display for SupervisorError {
             Self::UnsupportedRule => {
                 f.write_str("this controller runs the paper's rule only (use AnyRule)")
             }
+            Self::InvalidForgetting => f.write_str(
+                "forgetting: time constant must lie in 1..=2^24 samples, with no trajectory rule",
+            ),
         }
     }
 }

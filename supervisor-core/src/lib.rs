@@ -46,7 +46,7 @@ mod supervisor;
 pub use error::{LoadError, SupervisorError};
 pub use record::EpisodeRecord;
 pub use rule::{Divergence, MIN_RULE_EPISODE_LEN, Rule, SEGMENTS, Trajectory};
-pub use rule_state::{AnyRule, PaperOnly, RuleState};
+pub use rule_state::{AnyRule, Continuous, PaperOnly, RuleState};
 pub use supervised_pid::SupervisedPid;
 pub use supervisor::{Supervisor, SupervisorConfig};
 

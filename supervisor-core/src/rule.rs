@@ -162,10 +162,11 @@ impl Trajectory {
 }
 
 /// Switch when the error's oscillation stops decaying: the squared-error
-/// peak of each half-cycle (between sign changes of the error) is compared
-/// with the last peak of the same sign, and `rises` half-cycles in a row
-/// whose peak is at least `decay` times that one, and above
-/// `floor × λ·R_bmk`, switch. An oscillation that grows or holds, however
+/// peak of each half-cycle is compared with the last peak of the same sign,
+/// and `rises` half-cycles in a row whose peak is at least `decay` times
+/// that one switch. A half-cycle begins when the error crosses to the other
+/// side *and past the floor* (`e² > floor × λ·R_bmk`): hysteresis, so that
+/// measurement noise below the floor never ends one. An oscillation that grows or holds, however
 /// slowly, does this within a few periods, long before its running reward
 /// reaches the threshold (if it ever does within the episode); a stable
 /// loop's peaks shrink by a factor `ρ^{2P}` per period `P`, and the floor
@@ -193,7 +194,7 @@ impl Divergence {
     pub const DEFAULT: Self = Self {
         rises: 4,
         decay: 0.9,
-        floor: 0.01,
+        floor: 0.1,
     };
 
     /// `rises ≥ 1`, `decay` in `(0, 1]`, `floor` in `[0, 1]`.

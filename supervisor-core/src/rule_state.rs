@@ -10,8 +10,17 @@ pub trait RuleState: Clone + core::fmt::Debug {
     /// The state at the start of an episode of `config`.
     fn new(config: &SupervisorConfig) -> Self;
 
-    /// Whether this state can run `rule`.
-    fn supports(rule: &Rule) -> bool;
+    /// Whether this state can run `config`'s rule and cost.
+    fn supports(config: &SupervisorConfig) -> bool;
+
+    /// `RR` after a sample of squared error `squared_error`: the paper's
+    /// `RR + e²/T`, or the forgetting cost's
+    /// `RR + (e² − RR)/τ` ([`SupervisorConfig::with_forgetting`]).
+    fn accumulate(&self, running: f32, squared_error: f32, config: &SupervisorConfig) -> f32;
+
+    /// Sees the sample's setpoint; `true` when the cost must restart (a
+    /// forgetting cost and a setpoint other than the last sample's).
+    fn setpoint_changed(&mut self, setpoint: f32, config: &SupervisorConfig) -> bool;
 
     /// The switch threshold in force now: `λ·R_bmk`, or the trajectory's
     /// budget of the current segment.
@@ -40,8 +49,18 @@ impl RuleState for PaperOnly {
         Self
     }
 
-    fn supports(rule: &Rule) -> bool {
-        matches!(rule, Rule::Paper)
+    fn supports(config: &SupervisorConfig) -> bool {
+        matches!(config.rule(), Rule::Paper) && config.forgetting().is_none()
+    }
+
+    #[inline(always)]
+    fn accumulate(&self, running: f32, squared_error: f32, config: &SupervisorConfig) -> f32 {
+        running + squared_error * config.inverse_len()
+    }
+
+    #[inline(always)]
+    fn setpoint_changed(&mut self, _: f32, _: &SupervisorConfig) -> bool {
+        false
     }
 
     fn threshold(&self, config: &SupervisorConfig) -> f32 {
@@ -52,7 +71,67 @@ impl RuleState for PaperOnly {
     fn record(&mut self, _: f32, _: f32, _: u32, _: &SupervisorConfig, _: &mut f32) {}
 }
 
-/// Every rule: 20 bytes.
+/// The divergence detector's state: the current half-cycle's sign and
+/// peak, the last peak of each sign, and the half-cycles in a row that held.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct PeakWatch {
+    rises: u8,
+    positive: bool,
+    peak: f32,
+    /// `[negative, positive]`; 0 before the first.
+    last_peaks: [f32; 2],
+}
+
+impl PeakWatch {
+    const START: Self = Self {
+        rises: 0,
+        positive: true,
+        peak: 0.0,
+        last_peaks: [0.0; 2],
+    };
+
+    #[inline(always)]
+    fn record(
+        &mut self,
+        error: f32,
+        squared_error: f32,
+        config: &SupervisorConfig,
+        active_threshold: &mut f32,
+    ) {
+        // A half-cycle ends only when the error is past the floor on the
+        // other side: noise below it never flips the sign (hysteresis).
+        if (error > 0.0) != self.positive && squared_error > config.divergence_level() {
+            self.end_half_cycle(config, active_threshold);
+        }
+        if squared_error > self.peak {
+            self.peak = squared_error;
+        }
+    }
+
+    /// The error changed sign: the half-cycle that ends is compared with
+    /// the last one of its sign.
+    #[inline(never)]
+    fn end_half_cycle(&mut self, config: &SupervisorConfig, active_threshold: &mut f32) {
+        let side = usize::from(self.positive);
+        if let (Some(d), Some(last)) = (config.rule().divergence(), self.last_peaks.get_mut(side)) {
+            // The peak is past the floor: the half-cycle began past it.
+            let held = *last > 0.0 && self.peak >= d.decay() * *last;
+            self.rises = if held {
+                self.rises.saturating_add(1)
+            } else {
+                0
+            };
+            *last = self.peak;
+            if self.rises >= d.rises() && active_threshold.is_finite() {
+                *active_threshold = f32::NEG_INFINITY;
+            }
+        }
+        self.positive = !self.positive;
+        self.peak = 0.0;
+    }
+}
+
+/// Every rule, with the paper's per-episode cost: 20 bytes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AnyRule {
     /// Sample that starts the next segment of the trajectory's budget;
@@ -60,15 +139,7 @@ pub struct AnyRule {
     next_boundary: u32,
     /// The current segment.
     segment: u8,
-    /// Half-cycles in a row whose peak did not decay.
-    rises: u8,
-    /// Sign of the current half-cycle's error.
-    positive: bool,
-    /// Largest squared error of the current half-cycle.
-    peak: f32,
-    /// The last squared peak of each sign (`[negative, positive]`); 0
-    /// before the first.
-    last_peaks: [f32; 2],
+    peaks: PeakWatch,
 }
 
 impl AnyRule {
@@ -96,29 +167,6 @@ impl AnyRule {
             *active_threshold = self.threshold(config);
         }
     }
-
-    /// The error changed sign: the half-cycle that ends is compared with
-    /// the last one of its sign.
-    #[inline(never)]
-    fn end_half_cycle(&mut self, config: &SupervisorConfig, active_threshold: &mut f32) {
-        let side = usize::from(self.positive);
-        if let (Some(d), Some(last)) = (config.rule().divergence(), self.last_peaks.get_mut(side)) {
-            let held = *last > 0.0
-                && self.peak >= d.decay() * *last
-                && self.peak > d.floor() * config.threshold();
-            self.rises = if held {
-                self.rises.saturating_add(1)
-            } else {
-                0
-            };
-            *last = self.peak;
-            if self.rises >= d.rises() && active_threshold.is_finite() {
-                *active_threshold = f32::NEG_INFINITY;
-            }
-        }
-        self.positive = !self.positive;
-        self.peak = 0.0;
-    }
 }
 
 impl RuleState for AnyRule {
@@ -130,15 +178,22 @@ impl RuleState for AnyRule {
                 u32::MAX
             },
             segment: 0,
-            rises: 0,
-            positive: true,
-            peak: 0.0,
-            last_peaks: [0.0; 2],
+            peaks: PeakWatch::START,
         }
     }
 
-    fn supports(_: &Rule) -> bool {
-        true
+    fn supports(config: &SupervisorConfig) -> bool {
+        config.forgetting().is_none()
+    }
+
+    #[inline(always)]
+    fn accumulate(&self, running: f32, squared_error: f32, config: &SupervisorConfig) -> f32 {
+        running + squared_error * config.inverse_len()
+    }
+
+    #[inline(always)]
+    fn setpoint_changed(&mut self, _: f32, _: &SupervisorConfig) -> bool {
+        false
     }
 
     fn threshold(&self, config: &SupervisorConfig) -> f32 {
@@ -167,12 +222,64 @@ impl RuleState for AnyRule {
         if sample == self.next_boundary {
             self.end_segment(config, active_threshold);
         }
-        // A zero error belongs to neither side and ends no half-cycle.
-        if (error > 0.0) != self.positive && error != 0.0 {
-            self.end_half_cycle(config, active_threshold);
+        self.peaks
+            .record(error, squared_error, config, active_threshold);
+    }
+}
+
+/// Continuous operation ([`SupervisorConfig::with_forgetting`]): the
+/// forgetting cost, restarted at a setpoint change, with the paper's
+/// threshold and the divergence detector when the rule has it: 20 bytes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Continuous {
+    peaks: PeakWatch,
+    /// The last sample's setpoint; NaN before the first.
+    setpoint: f32,
+}
+
+impl RuleState for Continuous {
+    fn new(_: &SupervisorConfig) -> Self {
+        Self {
+            peaks: PeakWatch::START,
+            setpoint: f32::NAN,
         }
-        if squared_error > self.peak {
-            self.peak = squared_error;
+    }
+
+    fn supports(config: &SupervisorConfig) -> bool {
+        config.forgetting().is_some() && config.rule().trajectory().is_none()
+    }
+
+    #[inline(always)]
+    fn accumulate(&self, running: f32, squared_error: f32, config: &SupervisorConfig) -> f32 {
+        running + (squared_error - running) * config.forgetting().unwrap_or(0.0)
+    }
+
+    #[inline(always)]
+    fn setpoint_changed(&mut self, setpoint: f32, _: &SupervisorConfig) -> bool {
+        // The first sample (NaN before it) is no change.
+        let changed = setpoint != self.setpoint && !self.setpoint.is_nan();
+        self.setpoint = setpoint;
+        if changed {
+            // A new step: its transient is not an oscillation that held.
+            self.peaks = PeakWatch::START;
         }
+        changed
+    }
+
+    fn threshold(&self, config: &SupervisorConfig) -> f32 {
+        config.threshold()
+    }
+
+    #[inline(always)]
+    fn record(
+        &mut self,
+        error: f32,
+        squared_error: f32,
+        _: u32,
+        config: &SupervisorConfig,
+        active_threshold: &mut f32,
+    ) {
+        self.peaks
+            .record(error, squared_error, config, active_threshold);
     }
 }

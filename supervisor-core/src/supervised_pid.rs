@@ -126,7 +126,8 @@ impl<'a, S: RuleState> SupervisedPid<'a, S> {
         }
         match self.pid.update(setpoint, measurement) {
             Ok(output) => {
-                self.supervisor.record_error(setpoint - measurement);
+                self.supervisor
+                    .record_sample(setpoint, setpoint - measurement);
                 Ok(output)
             }
             Err(fault) => {

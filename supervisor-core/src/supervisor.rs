@@ -28,6 +28,11 @@ pub struct SupervisorConfig {
     inverse_len: f32,
     rule: Rule,
     bumpless_switch: bool,
+    /// `1/τ` of a running cost that forgets; 0: the paper's `Σe²/T`.
+    forgetting: f32,
+    /// The divergence detector's floor on `e²`, `floor·λ·R_bmk`; `+∞`
+    /// without the detector.
+    divergence_level: f32,
 }
 
 impl SupervisorConfig {
@@ -66,6 +71,8 @@ impl SupervisorConfig {
             inverse_len,
             rule: Rule::Paper,
             bumpless_switch: false,
+            forgetting: 0.0,
+            divergence_level: f32::INFINITY,
         })
     }
 
@@ -92,7 +99,18 @@ impl SupervisorConfig {
         if !matches!(rule, Rule::Paper) && self.episode_len < MIN_RULE_EPISODE_LEN {
             return Err(SupervisorError::EpisodeTooShortForRule);
         }
-        Ok(Self { rule, ..self })
+        if self.forgetting > 0.0 && rule.trajectory().is_some() {
+            return Err(SupervisorError::InvalidForgetting);
+        }
+        let divergence_level = match rule.divergence() {
+            Some(d) => d.floor() * self.threshold,
+            None => f32::INFINITY,
+        };
+        Ok(Self {
+            rule,
+            divergence_level,
+            ..self
+        })
     }
 
     /// The switch rule.
@@ -124,6 +142,61 @@ impl SupervisorConfig {
         self.bumpless_switch
     }
 
+    /// The same settings for continuous operation: the running cost
+    /// forgets, `RR_n = RR_{n−1} + (e_n² − RR_{n−1})/τ` with a time
+    /// constant of `time_constant` samples — an exponentially weighted
+    /// mean square error on the scale of `R_bmk` — and restarts from 0 when
+    /// the setpoint changes. For firmware that runs for months without
+    /// episodes, where `Σe²/T` would only grow; tuning runs keep the
+    /// paper's per-episode cost. Needs the [`crate::Continuous`] rule
+    /// state, and a rule without a trajectory (there are no episodes to
+    /// follow).
+    ///
+    /// ```
+    /// use pid_core::Gains;
+    /// use supervisor_core::{Continuous, Supervisor, SupervisorConfig};
+    /// let c = SupervisorConfig::new(Gains::new(1.0, 0.0, 0.0)?, 1.0, 1.0, 200)?
+    ///     .with_forgetting(100)?;
+    /// let mut s: Supervisor<'_, Continuous> = Supervisor::with_rule_state(&c)?;
+    /// for _ in 0..10_000 {
+    ///     s.record_sample(2.0, 0.5); // e² = 0.25 for ever: RR settles at 0.25
+    /// }
+    /// assert!((s.running_reward() - 0.25).abs() < 1e-4);
+    /// assert!(!s.check_before_control());
+    /// s.record_sample(3.0, 0.5); // a new setpoint: the cost restarts
+    /// assert!((s.running_reward() - 0.0025).abs() < 1e-6);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`SupervisorError::InvalidForgetting`]: `time_constant` is 0 or
+    /// above [`pid_core::MAX_EPISODE_LEN`], or the rule has a trajectory.
+    pub const fn with_forgetting(self, time_constant: u32) -> Result<Self, SupervisorError> {
+        if time_constant == 0 || time_constant > MAX_EPISODE_LEN || self.rule.trajectory().is_some()
+        {
+            return Err(SupervisorError::InvalidForgetting);
+        }
+        #[allow(clippy::cast_precision_loss)] // ≤ 2^24: exact in f32
+        let forgetting = 1.0 / time_constant as f32;
+        Ok(Self { forgetting, ..self })
+    }
+
+    /// `1/τ` of the forgetting running cost, `None` for the paper's.
+    pub fn forgetting(&self) -> Option<f32> {
+        (self.forgetting > 0.0).then_some(self.forgetting)
+    }
+
+    /// The divergence detector's floor on `e²` (`+∞` without it): a
+    /// half-cycle of the error begins only past it.
+    pub(crate) const fn divergence_level(&self) -> f32 {
+        self.divergence_level
+    }
+
+    /// `1/T`, the paper's running-cost weight.
+    pub(crate) const fn inverse_len(&self) -> f32 {
+        self.inverse_len
+    }
+
     /// The settings a gain table was trained with.
     ///
     /// # Errors
@@ -143,7 +216,11 @@ impl SupervisorConfig {
     pub const fn with_benchmark(self, benchmark_mse: f32) -> Result<Self, SupervisorError> {
         match Self::new(self.baseline, benchmark_mse, self.lambda, self.episode_len) {
             Ok(config) => match config.with_rule(self.rule) {
-                Ok(config) => Ok(config.with_bumpless_switch(self.bumpless_switch)),
+                Ok(config) => Ok(Self {
+                    bumpless_switch: self.bumpless_switch,
+                    forgetting: self.forgetting,
+                    ..config
+                }),
                 Err(e) => Err(e),
             },
             Err(e) => Err(e),
@@ -236,7 +313,7 @@ impl<'a, S: RuleState> Supervisor<'a, S> {
     /// [`SupervisorError::UnsupportedRule`]: `S` cannot run the
     /// configuration's rule.
     pub fn with_rule_state(config: &'a SupervisorConfig) -> Result<Self, SupervisorError> {
-        if !S::supports(config.rule()) {
+        if !S::supports(config) {
             return Err(SupervisorError::UnsupportedRule);
         }
         let rule = S::new(config);
@@ -291,8 +368,22 @@ impl<'a, S: RuleState> Supervisor<'a, S> {
             self.config,
             &mut self.active_threshold,
         );
-        self.running_reward += squared * self.config.inverse_len;
+        self.running_reward = self
+            .rule
+            .accumulate(self.running_reward, squared, self.config);
         self.skip_sample();
+    }
+
+    /// [`Supervisor::record_error`] for sample `setpoint − measurement =
+    /// error`: with a forgetting cost, a setpoint other than the last
+    /// sample's restarts the cost first.
+    // Always inlined: a few operations on every sample (docs/BENCHMARKS.md).
+    #[inline(always)]
+    pub fn record_sample(&mut self, setpoint: f32, error: f32) {
+        if self.rule.setpoint_changed(setpoint, self.config) {
+            self.running_reward = 0.0;
+        }
+        self.record_error(error);
     }
 
     /// Counts a faulted sample (a non-finite measurement or term): it adds

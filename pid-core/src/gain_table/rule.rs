@@ -70,7 +70,7 @@ impl RuleSettings {
         trajectory: [1.0; RULE_SEGMENTS],
         divergence_rises: 4,
         divergence_decay: 0.9,
-        divergence_floor: 0.01,
+        divergence_floor: 0.1,
     };
 
     /// Fractions in `[0, 1]`, non-decreasing, the last exactly 1.

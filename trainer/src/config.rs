@@ -305,6 +305,19 @@ impl TrainConfig {
         let bytes = crate::app::read_capped(path, MAX_CONFIG_BYTES, "a config file")
             .map_err(|e| fail(e.to_string()))?;
         let text = String::from_utf8(bytes).map_err(|_| fail("not UTF-8 text".into()))?;
+        Self::from_text(&text, path, preset, case)
+    }
+
+    /// [`TrainConfig::from_file`] on a file's text; `path` names it in
+    /// errors.
+    ///
+    /// # Errors
+    /// [`Error::Config`] naming `path` and the key.
+    pub fn from_text(text: &str, path: &Path, preset: &str, case: Case) -> Result<Self> {
+        let fail = |message: String| Error::Config {
+            path: path.to_path_buf(),
+            message,
+        };
         let file: toml::Table = text
             .parse()
             .map_err(|e: toml::de::Error| fail(e.message().to_string()))?;

@@ -31,6 +31,14 @@ pub fn read_record(path: &Path) -> Result<RawRecord> {
     let bytes = super::read_capped(path, MAX_RECORD_BYTES, "a record")?;
     let text = String::from_utf8(bytes)
         .map_err(|_| Error::invalid(format!("{} is not UTF-8 text", path.display())))?;
+    parse_record(&text, path)
+}
+
+/// [`read_record`] on a file's text; `path` names it in errors.
+///
+/// # Errors
+/// [`Error::Invalid`] naming the row and what is wrong.
+pub fn parse_record(text: &str, path: &Path) -> Result<RawRecord> {
     let bad =
         |line: usize, why: String| Error::invalid(format!("{} line {line}: {why}", path.display()));
     let mut reader = csv::ReaderBuilder::new()

@@ -403,6 +403,44 @@ fn the_shield_refuses_every_proposal_it_cannot_prove_stable() {
         &["tune", "--config", config.to_str().unwrap()],
         "refuses the baseline itself",
     );
+    std::fs::write(&config, "[tuning]\nshield_model = \"guessed\"\n").unwrap();
+    assert_refused(
+        &["tune", "--config", config.to_str().unwrap()],
+        "use given or identified",
+    );
+    // On a model identified from the noisy baseline episode: its fit is
+    // reported, and the margin is one decay per episode.
+    let identified = dir.path().join("identified.toml");
+    std::fs::write(
+        &identified,
+        "[loop]\nnoise_std = 0.15\n[tuning]\nshield = true\nshield_model = \"identified\"\n",
+    )
+    .unwrap();
+    let out = dir.path().join("on-identified");
+    let v = json(&[
+        "tune",
+        "--config",
+        identified.to_str().unwrap(),
+        "--case",
+        "1",
+        "--preset",
+        "model-free",
+        "--episodes",
+        "300",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        v["shield_model"]
+            .as_str()
+            .unwrap()
+            .starts_with("sopdt: K 0.30"),
+        "{}",
+        v["shield_model"]
+    );
+    assert_eq!(v["implemented_unstable_exact"], 0);
+    assert!(v["max_spectral_radius"].as_f64().unwrap() < (-0.5f64 / 200.0).exp());
 }
 
 /// A rule other than the paper's, end to end: the map audits it, the run

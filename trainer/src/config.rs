@@ -354,7 +354,7 @@ impl TrainConfig {
             baseline: self.baseline,
             ranges: self.ranges,
             supervisor: self.supervisor.clone(),
-            tuning: self.tuning,
+            tuning: self.tuning.clone(),
             plant_gain: None,
             noise_seed: self.seed,
         }

@@ -83,6 +83,9 @@ pub struct Training {
     pub benchmark_mse: f32,
     /// The supervisor's rule, as the gain table stores it.
     pub rule: pid_core::RuleSettings,
+    /// The identified model the shield checked proposals on, in words;
+    /// `None`: the loop's own (set by the caller that identified it).
+    pub shield_model: Option<String>,
     /// Episodes whose implemented gains are unstable by the paper's rule.
     pub implemented_unstable_heuristic: usize,
     /// ... and by the spectral radius.
@@ -137,7 +140,12 @@ pub struct Session<R, T> {
     /// accounting, the deployable gains' costs, the evaluation episodes at
     /// the end.
     model: Simulator,
+    /// The loop's exact sampled closed loop: the truth the accounting and
+    /// the final verdicts are judged by.
     closed_loop: ClosedLoop,
+    /// The one the constraint (the shield) checks proposals on: the same,
+    /// or one on a model identified from data ([`Session::shield_on`]).
+    shield_loop: ClosedLoop,
     scratch: Scratch,
     robustness: Robustness,
     /// Where refused proposals are projected from unless the tuner names
@@ -167,18 +175,11 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     pub fn new(definition: &LoopDefinition, runner: R, tuner: T) -> Result<Self> {
         let model = definition.noise_free().simulator()?;
         let closed_loop = ClosedLoop::new(model.discrete_model());
-        let b = definition.setup.baseline;
-        // Lower Kp until the case's version of the baseline is admissible.
-        let anchor = (0..12)
-            .filter_map(|k| {
-                let kp = b.kp() * 0.7f32.powi(k);
-                definition.case.gains(kp, b.ti(), b.td()).ok()
-            })
-            .find(|&g| definition.robustness.admits(&closed_loop, g))
-            .unwrap_or(b);
+        let anchor = session_anchor(definition, &closed_loop);
         Ok(Self {
             anchor,
             tuner_anchor: None,
+            shield_loop: closed_loop.clone(),
             closed_loop,
             model,
             runner,
@@ -193,6 +194,15 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             tuner_s: Vec::new(),
             started: Instant::now(),
         })
+    }
+
+    /// The same session with the constraint checked on `model`'s closed
+    /// loop instead of the loop's own (the shield on an identified model);
+    /// the accounting stays on the loop's own.
+    pub fn shield_on(mut self, definition: &LoopDefinition, model: &sim::DiscreteModel) -> Self {
+        self.shield_loop = ClosedLoop::new(model);
+        self.anchor = session_anchor(definition, &self.shield_loop);
+        self
     }
 
     /// One episode: propose, run, learn, account.
@@ -211,7 +221,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         let thinking = Instant::now();
         let proposal = self.tuner.propose()?;
         let mut tuner_s = thinking.elapsed().as_secs_f64();
-        let excess = self.robustness.excess(&self.closed_loop, proposal.gains);
+        let excess = self.robustness.excess(&self.shield_loop, proposal.gains);
         let refused = excess > 1.0;
         let runs = if refused {
             self.project(proposal.gains)
@@ -233,7 +243,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         self.tuner_anchor = self
             .tuner
             .anchor()
-            .filter(|&a| self.robustness.admits(&self.closed_loop, a));
+            .filter(|&a| self.robustness.admits(&self.shield_loop, a));
         self.account(&episode);
         self.refused += usize::from(refused);
         let deploy = self.project(recommended);
@@ -269,7 +279,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// ([`Robustness::project`]).
     fn project(&self, gains: Gains) -> Gains {
         let anchor = self.tuner_anchor.unwrap_or(self.anchor);
-        self.robustness.project(&self.closed_loop, anchor, gains)
+        self.robustness.project(&self.shield_loop, anchor, gains)
     }
 
     /// Counts the episode's implemented gains if they are unstable, by the
@@ -347,6 +357,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         Ok(Training {
             benchmark_mse: self.model.benchmark_mse(),
             rule: self.model.rule().settings(),
+            shield_model: None,
             final_spectral_radius: self.closed_loop.spectral_radius(final_gains),
             rows: self.rows,
             final_gains,
@@ -378,12 +389,26 @@ impl<T: Tuner> Session<SimulatedLoop, T> {
         self.runner.simulator_mut().set_gain_factor(factor)?;
         self.model.set_gain_factor(factor)?;
         self.closed_loop = ClosedLoop::new(self.model.discrete_model());
+        self.shield_loop = self.closed_loop.clone();
         // Admitted on the old plant is not admitted on this one.
         self.tuner_anchor = self
             .tuner_anchor
-            .filter(|&a| self.robustness.admits(&self.closed_loop, a));
+            .filter(|&a| self.robustness.admits(&self.shield_loop, a));
         Ok(())
     }
+}
+
+/// The baseline in the case's parameterisation, its `Kp` lowered until
+/// `closed_loop` admits it; the baseline itself when nothing is admitted.
+fn session_anchor(definition: &LoopDefinition, closed_loop: &ClosedLoop) -> Gains {
+    let b = definition.setup.baseline;
+    (0..12)
+        .filter_map(|k| {
+            let kp = b.kp() * 0.7f32.powi(k);
+            definition.case.gains(kp, b.ti(), b.td()).ok()
+        })
+        .find(|&g| definition.robustness.admits(closed_loop, g))
+        .unwrap_or(b)
 }
 
 /// Trains `tuner` for `episodes` episodes of a session of `model_loop`,

@@ -32,24 +32,10 @@ pub fn on_identified_model<T: Tuner>(
     if episodes == 0 {
         return Ok((tuner, None));
     }
-    let skipped = |reason: String| Some(Pretraining::Skipped { reason });
-    let record = Record::from(baseline);
-    let fit = match identify(&record).map(|fits| fits.into_iter().next()) {
-        Ok(Some(fit)) => fit,
-        Ok(None) => return Ok((tuner, skipped("no model fits the baseline episode".into()))),
-        Err(e) => {
-            let why = format!("no model fits the baseline episode: {e}");
-            return Ok((tuner, skipped(why)));
-        }
+    let (fit, systematic) = match fit_baseline(baseline) {
+        Ok(fitted) => fitted,
+        Err(reason) => return Ok((tuner, Some(Pretraining::Skipped { reason }))),
     };
-    let systematic = systematic_nrmse(&record.y, &fit.response);
-    if systematic.is_nan() || systematic > MAX_NRMSE {
-        let why = format!(
-            "the best fit ({}) misses the baseline episode by a systematic NRMSE of {systematic:.3}, more than {MAX_NRMSE}",
-            fit.structure.name()
-        );
-        return Ok((tuner, skipped(why)));
-    }
     let model = fit.model()?;
     let model_loop = definition.with_plant(model);
     let (mut tuner, wall_s) = pretrain(tuner, &model_loop, episodes)?;
@@ -64,6 +50,50 @@ pub fn on_identified_model<T: Tuner>(
             wall_s,
         }),
     ))
+}
+
+/// The best model fitted to `baseline`'s own `u, y` with its systematic
+/// NRMSE ([`systematic_nrmse`]), or why there is none good enough (more
+/// than [`MAX_NRMSE`]).
+///
+/// # Errors
+/// The reason, in words.
+pub fn fit_baseline(baseline: &Episode) -> std::result::Result<(Fit, f64), String> {
+    let record = Record::from(baseline);
+    let fit = match identify(&record).map(|fits| fits.into_iter().next()) {
+        Ok(Some(fit)) => fit,
+        Ok(None) => return Err("no model fits the baseline episode".into()),
+        Err(e) => return Err(format!("no model fits the baseline episode: {e}")),
+    };
+    let systematic = systematic_nrmse(&record.y, &fit.response);
+    if systematic.is_nan() || systematic > MAX_NRMSE {
+        return Err(format!(
+            "the best fit ({}) misses the baseline episode by a systematic NRMSE of {systematic:.3}, more than {MAX_NRMSE}",
+            fit.structure.name()
+        ));
+    }
+    Ok((fit, systematic))
+}
+
+/// The closed-loop model the shield checks proposals on when
+/// `[tuning] shield_model = "identified"`: the loop with the model fitted
+/// to the baseline episode, as the controller sees it; and the fit, in
+/// words.
+///
+/// # Errors
+/// No model fits well enough: the shield would check against a model the
+/// data does not support.
+pub fn shield_model(
+    definition: &LoopDefinition,
+    baseline: &Episode,
+) -> Result<(sim::DiscreteModel, String)> {
+    let (fit, _) = fit_baseline(baseline).map_err(|why| {
+        crate::error::Error::invalid(format!(
+            "[tuning] shield_model = \"identified\": {why}; use shield_model = \"given\" or a baseline episode that excites the plant more"
+        ))
+    })?;
+    let simulator = definition.with_plant(fit.model()?).simulator()?;
+    Ok((simulator.discrete_model().clone(), describe_fit(&fit)))
 }
 
 /// `fopdt: K 2.000, τ [10.00] s, θ 3.000 s`.

@@ -63,6 +63,10 @@ pub struct Summary {
     /// The shield's bound on the spectral radius (`1`: stability alone),
     /// if any: proposals at or above it were refused.
     pub max_spectral_radius: Option<f64>,
+    /// The model identified from the baseline episode that the shield
+    /// checked proposals on (`[tuning] shield_model = "identified"`);
+    /// `null`: the loop's own.
+    pub shield_model: Option<String>,
     /// Episodes whose implemented gains are unstable by the paper's rule.
     pub implemented_unstable_heuristic: usize,
     /// ... by the spectral radius.
@@ -265,7 +269,12 @@ pub fn train_simulated(
     check_trainable(definition)?;
     let mut runner = SimulatedLoop::new(definition)?;
     let baseline = runner.run_episode(definition.setup.baseline)?;
-    match config.tuner {
+    let shield = if definition.shield_on_identified {
+        Some(pretrain::shield_model(definition, &baseline)?)
+    } else {
+        None
+    };
+    let mut training = match config.tuner {
         TunerKind::Ddpg => {
             let tuner = DdpgTuner::new(config, definition, &baseline);
             let (tuner, pretraining) = pretrain::on_identified_model(
@@ -275,21 +284,43 @@ pub fn train_simulated(
                 &baseline,
             )?;
             let mut training = train(
-                Session::new(definition, runner, tuner)?,
+                shielded_session(
+                    Session::new(definition, runner, tuner)?,
+                    definition,
+                    &shield,
+                ),
                 config.episodes,
                 on_episode,
             )?;
             training.pretraining = pretraining;
-            Ok(training)
+            training
         }
         TunerKind::SafeBo => {
             let tuner = SafeBoTuner::new(config, definition, &baseline)?;
             train(
-                Session::new(definition, runner, tuner)?,
+                shielded_session(
+                    Session::new(definition, runner, tuner)?,
+                    definition,
+                    &shield,
+                ),
                 config.episodes,
                 on_episode,
-            )
+            )?
         }
+    };
+    training.shield_model = shield.map(|(_, fit)| fit);
+    Ok(training)
+}
+
+/// `session` with its shield on the identified model, when there is one.
+fn shielded_session<T: crate::tuner::Tuner>(
+    session: Session<SimulatedLoop, T>,
+    definition: &LoopDefinition,
+    shield: &Option<(sim::DiscreteModel, String)>,
+) -> Session<SimulatedLoop, T> {
+    match shield {
+        Some((model, _)) => session.shield_on(definition, model),
+        None => session,
     }
 }
 
@@ -400,6 +431,7 @@ pub fn summarise(
         refused: t.refused,
         max_ms: definition.robustness.max_ms,
         max_spectral_radius: definition.robustness.max_spectral_radius,
+        shield_model: t.shield_model.clone(),
         implemented_unstable_heuristic: t.implemented_unstable_heuristic,
         implemented_unstable_exact: t.implemented_unstable_exact,
         min_reward: -t.rows.iter().map(|r| f64::from(r.mse)).fold(0.0, f64::max),

@@ -53,7 +53,7 @@ fn configs(args: &Args) -> Result<Vec<TrainConfig>> {
             config.baseline = file.baseline;
             config.ranges = file.ranges;
             config.supervisor = file.supervisor.clone();
-            config.tuning = file.tuning;
+            config.tuning = file.tuning.clone();
             config.safe_bo = file.safe_bo;
             if let Some(n) = args.episodes {
                 config.episodes = n;

@@ -37,7 +37,8 @@ pub const MAX_DERIVED_SAMPLES: u32 = 20_000;
 /// The shield's bound `ρ_max` on the spectral radius, from `[tuning]`:
 /// `None` when off (the paper's loop unless asked, or
 /// `require_stability = false`), 1 for stability alone, else
-/// `1 − shield_margin`, by default `max(e^{−1/(10T)}, (1 + ρ_b)/2)`.
+/// `1 − shield_margin`, by default `max(e^{−1/(10T)}, (1 + ρ_b)/2)`, and
+/// `max(e^{−1/T}, (1 + ρ_b)/2)` when the shield checks an identified model.
 ///
 /// Why that default: every admitted mode decays by at least a factor `e`
 /// within ten episodes of `T` samples, so no admitted gain set sits on the
@@ -54,6 +55,10 @@ pub(super) fn shield_bound(
     samples: u32,
     baseline_rho: f64,
 ) -> Result<Option<f64>, String> {
+    // On an identified model the margin must also cover the model's error:
+    // one decay by `e` per episode (measured: docs/LOOP.md, the shield).
+    let identified = tuning.shield_model.as_deref() == Some("identified");
+    let decays_per_episode = if identified { 1.0 } else { 0.1 };
     let stability = tuning.require_stability.unwrap_or(!paper);
     let shield = tuning
         .shield
@@ -69,7 +74,7 @@ pub(super) fn shield_bound(
         return Ok(stability.then_some(1.0));
     }
     let Some(margin) = tuning.shield_margin else {
-        let visible_decay = (-0.1 / f64::from(samples.max(1))).exp();
+        let visible_decay = (-decays_per_episode / f64::from(samples.max(1))).exp();
         let baseline = if baseline_rho < 1.0 {
             0.5 * (1.0 + baseline_rho)
         } else {
@@ -158,6 +163,12 @@ mod tests {
     fn the_shield_is_on_for_plant_loops_and_asked_for_in_the_papers() {
         let plant = shield_bound(&keys(None, None, None), false, 200, 0.5).unwrap();
         assert_eq!(plant, Some((-0.1f64 / 200.0).exp()));
+        let identified = TuningKeys {
+            shield_model: Some("identified".into()),
+            ..keys(None, None, None)
+        };
+        let wider = shield_bound(&identified, false, 200, 0.5).unwrap();
+        assert_eq!(wider, Some((-1.0f64 / 200.0).exp()));
         assert_eq!(
             shield_bound(&keys(None, None, None), true, 200, 0.99).unwrap(),
             None

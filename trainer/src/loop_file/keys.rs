@@ -202,7 +202,7 @@ pub struct SupervisorKeys {
 }
 
 /// `[tuning]`: the robustness every gain set a tuner runs must have.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TuningKeys {
     /// Largest maximum sensitivity `Ms` (`inf`: none).
@@ -223,6 +223,11 @@ pub struct TuningKeys {
     /// paper's loop; docs/LOOP.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub shield: Option<bool>,
+    /// The model the shield checks proposals on: `given` (the loop's
+    /// `[plant]`, or the paper's; default) or `identified` (fitted to the
+    /// baseline episode's own `y, u`, as on a real process).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shield_model: Option<String>,
     /// The shield's margin `1 − ρ_max`, in (0, 1) (default:
     /// `1 − e^{−1/(10T)}`, widened to admit the baseline).
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -94,6 +94,9 @@ pub struct LoopDefinition {
     pub baseline_spectral_radius: f64,
     /// The baseline's own episode MSE (supervisor off).
     pub baseline_mse: f32,
+    /// The shield checks proposals on the model identified from the
+    /// baseline episode instead of the loop's own (`[tuning] shield_model`).
+    pub shield_on_identified: bool,
 }
 
 impl LoopDefinition {
@@ -504,6 +507,7 @@ impl LoopFile {
             baseline_origin,
             baseline_spectral_radius: spectral_radius,
             baseline_mse,
+            shield_on_identified: self.shield_on_identified()?,
         })
     }
 
@@ -517,6 +521,16 @@ impl LoopFile {
             Some(_) => Err(Error::invalid(
                 "key 'loop.noise_std' must be finite and ≥ 0",
             )),
+        }
+    }
+
+    fn shield_on_identified(&self) -> Result<bool> {
+        match self.tuning.shield_model.as_deref() {
+            None | Some("given") => Ok(false),
+            Some("identified") => Ok(true),
+            Some(other) => Err(Error::invalid(format!(
+                "key 'tuning.shield_model' is '{other}': use given or identified"
+            ))),
         }
     }
 

@@ -36,6 +36,8 @@ pub struct SimulateReport {
     pub supervised: bool,
     /// `R_bmk` in force.
     pub r_bmk: f32,
+    /// The supervisor's switch rule.
+    pub rule: &'static str,
     /// Sample of the switch.
     pub switched_at: Option<u32>,
     /// `RR` at the switch.
@@ -145,6 +147,7 @@ pub fn simulate(
         max_y: m.max_y,
         supervised: definition.setup.supervised,
         r_bmk: sim.benchmark_mse(),
+        rule: definition.setup.rule.name(),
         switched_at: episode.record.switched_at,
         reward_at_switch: episode.record.reward_at_switch,
         explored: episode.explored.into(),

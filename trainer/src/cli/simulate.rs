@@ -139,11 +139,16 @@ fn print_summary(r: &SimulateReport) -> Result<()> {
     out!("robustness: {}", r.margins.describe());
     match r.switched_at {
         Some(n) => out!(
-            "supervisor switched to the baseline at sample {n} (RR {:.3} > {:.3})",
+            "supervisor ({} rule) switched to the baseline at sample {n} (RR {:.3}; R_bmk {:.3})",
+            r.rule,
             r.reward_at_switch.unwrap_or(f32::NAN),
             r.r_bmk
         ),
-        None if r.supervised => out!("supervisor: no switch (R_bmk {:.3})", r.r_bmk),
+        None if r.supervised => out!(
+            "supervisor ({} rule): no switch (R_bmk {:.3})",
+            r.rule,
+            r.r_bmk
+        ),
         None => out!("supervisor: off"),
     }
     Ok(())

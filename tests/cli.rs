@@ -891,6 +891,12 @@ fn loops_the_tool_cannot_run_are_refused_in_one_line() {
             "[plant]\nkind = \"tf\"\nnum = [1.0, 1.0]\nden = [1.0, 2.0]\n",
             "strictly proper",
         ),
+        // Found by fuzzing: 257 delay samples made one simulate take minutes.
+        (
+            "long-delay.toml",
+            "[plant]\nkind = \"fopdt\"\ngain = 2.0\ntime_constant = 10.0\ndead_time = 257.0\n",
+            "more than 256",
+        ),
         (
             "unstable-baseline.toml",
             "[plant]\nkind = \"fopdt\"\ngain = 2.0\ntime_constant = 10.0\ndead_time = 3.0\n\

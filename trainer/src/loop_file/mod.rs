@@ -60,6 +60,11 @@ pub const MAX_SAMPLES: u32 = 10_000_000;
 /// stay far below `f32::MAX` (an episode of `r = 1e38` reported MSE 0).
 pub const MAX_SETPOINT: f32 = 1e15;
 
+/// Longest dead time of a loop with `[plant]`, in samples: the exact
+/// stability test (the companion matrix's eigenvalues, of order plant +
+/// delay + 2) costs the cube of it, for every gain set a tuner proposes.
+pub const MAX_DELAY_SAMPLES: u32 = 256;
+
 /// Where the baseline came from.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BaselineOrigin {
@@ -335,6 +340,12 @@ impl LoopFile {
             .ok_or_else(|| Error::invalid("key 'loop.u_limits' is required with [plant]"))?;
         // Discretise first: a bad Δt or dead time is named before anything runs.
         model.discretize(sample_time)?;
+        let delay = (model.dead_time() / sample_time).ceil();
+        if delay > f64::from(MAX_DELAY_SAMPLES) {
+            return Err(Error::invalid(format!(
+                "the dead time is {delay} samples, more than {MAX_DELAY_SAMPLES}: the exact stability test of every gain set grows with the cube of it (a longer sample_time shortens it)"
+            )));
+        }
         let direction = self.direction(&model)?;
         let (baseline, origin, direction) = match self.baseline {
             Some(b) => {

@@ -121,6 +121,12 @@ impl Reduction {
             0 => {
                 let gain = model.static_gain();
                 let residence = residence_time(model);
+                // A zero in the right half-plane can make `−G'(0)/G(0)`
+                // negative: no first-order reduction then (found by fuzzing;
+                // `clamp` panics on an empty interval).
+                if !(residence.is_finite() && residence > 0.0) {
+                    return None;
+                }
                 let area = step_area(model, residence);
                 let time_constant = (std::f64::consts::E * area / gain).clamp(0.0, residence);
                 Some(Self::FirstOrder {
@@ -131,9 +137,10 @@ impl Reduction {
             }
             1 => {
                 let rest = model.without_integrators();
-                Some(Self::Integrating {
+                let dead_time = residence_time(&rest);
+                (dead_time.is_finite() && dead_time >= 0.0).then(|| Self::Integrating {
                     gain: rest.static_gain(),
-                    dead_time: residence_time(&rest),
+                    dead_time,
                 })
             }
             _ => None,

@@ -181,3 +181,16 @@ fn reference_values_of_the_paper_loop() {
         close(sim.unsupervised_outcome(gains).mse(), mse);
     }
 }
+
+/// Found by fuzzing: nalgebra's unbounded Schur iteration never returned on
+/// a companion matrix holding NaN; a right-half-plane zero made the area
+/// method's interval empty (a panic in `clamp`).
+#[test]
+fn degenerate_polynomials_and_plants_give_an_answer() {
+    assert!(sim::stability::spectral_radius(&[f64::NAN, 1.0, 1.0]).is_nan());
+    assert!(sim::stability::spectral_radius(&[1.0, f64::INFINITY, 1.0]).is_nan());
+    assert!(sim::stability::spectral_radius(&[1.0, 3.4e300, 1e-300]).is_nan());
+    // G(s) = (−10s² + 40s + 1)/(s + 1)³: −G'(0)/G(0) = −37 s, no residence time.
+    let model = sim::PlantModel::rational(&[-10.0, 40.0, 1.0], &[1.0, 3.0, 3.0, 1.0], 0.0).unwrap();
+    assert!(sim::Reduction::of(&model).is_none());
+}

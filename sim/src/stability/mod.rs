@@ -225,12 +225,27 @@ pub fn spectral_radius(poly: &[f64]) -> f64 {
     for i in 0..n {
         companion[(i, n - 1)] = -p[i] / lead;
     }
-    companion
-        .complex_eigenvalues()
-        .iter()
-        .map(|z| z.norm())
-        .fold(0.0, f64::max)
+    // A non-finite coefficient, or a Schur iteration that does not
+    // converge, is no radius at all: NaN, which callers count as unstable.
+    // (nalgebra's `complex_eigenvalues` iterates without bound and never
+    // returned on a companion matrix holding NaN: found by fuzzing.)
+    if !companion.iter().all(|c| c.is_finite()) {
+        return f64::NAN;
+    }
+    match companion.try_schur(f64::EPSILON, MAX_SCHUR_SWEEPS_PER_ROOT * n) {
+        Some(schur) => schur
+            .complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max),
+        None => f64::NAN,
+    }
 }
+
+/// Iterations of the Schur decomposition allowed per root before the
+/// spectral radius gives up (NaN): far more than a well-posed polynomial
+/// takes (a few per root).
+const MAX_SCHUR_SWEEPS_PER_ROOT: usize = 100;
 
 fn multiply(a: &[f64], b: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; a.len() + b.len() - 1];

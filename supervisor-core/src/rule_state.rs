@@ -16,11 +16,17 @@ pub trait RuleState: Clone + core::fmt::Debug {
     /// `RR` after a sample of squared error `squared_error`: the paper's
     /// `RR + e²/T`, or the forgetting cost's
     /// `RR + (e² − RR)/τ` ([`SupervisorConfig::with_forgetting`]).
-    fn accumulate(&self, running: f32, squared_error: f32, config: &SupervisorConfig) -> f32;
+    #[inline(always)]
+    fn accumulate(&self, running: f32, squared_error: f32, config: &SupervisorConfig) -> f32 {
+        running + squared_error * config.inverse_len()
+    }
 
     /// Sees the sample's setpoint; `true` when the cost must restart (a
     /// forgetting cost and a setpoint other than the last sample's).
-    fn setpoint_changed(&mut self, setpoint: f32, config: &SupervisorConfig) -> bool;
+    #[inline(always)]
+    fn setpoint_changed(&mut self, _setpoint: f32, _config: &SupervisorConfig) -> bool {
+        false
+    }
 
     /// The switch threshold in force now: `λ·R_bmk`, or the trajectory's
     /// budget of the current segment.
@@ -51,16 +57,6 @@ impl RuleState for PaperOnly {
 
     fn supports(config: &SupervisorConfig) -> bool {
         matches!(config.rule(), Rule::Paper) && config.forgetting().is_none()
-    }
-
-    #[inline(always)]
-    fn accumulate(&self, running: f32, squared_error: f32, config: &SupervisorConfig) -> f32 {
-        running + squared_error * config.inverse_len()
-    }
-
-    #[inline(always)]
-    fn setpoint_changed(&mut self, _: f32, _: &SupervisorConfig) -> bool {
-        false
     }
 
     fn threshold(&self, config: &SupervisorConfig) -> f32 {
@@ -184,16 +180,6 @@ impl RuleState for AnyRule {
 
     fn supports(config: &SupervisorConfig) -> bool {
         config.forgetting().is_none()
-    }
-
-    #[inline(always)]
-    fn accumulate(&self, running: f32, squared_error: f32, config: &SupervisorConfig) -> f32 {
-        running + squared_error * config.inverse_len()
-    }
-
-    #[inline(always)]
-    fn setpoint_changed(&mut self, _: f32, _: &SupervisorConfig) -> bool {
-        false
     }
 
     fn threshold(&self, config: &SupervisorConfig) -> f32 {

@@ -55,6 +55,18 @@ pub enum Error {
     /// A figure could not be drawn.
     #[error("{0}")]
     Figure(#[from] crate::plot::FigureError),
+    /// The device link failed: no answer, another protocol or loop, a
+    /// refused request.
+    #[error("device link: {0}")]
+    Link(String),
+    /// The run's checkpoint cannot be resumed from.
+    #[error("checkpoint {}: {message}", path.display())]
+    Checkpoint {
+        /// The journal.
+        path: PathBuf,
+        /// Why.
+        message: String,
+    },
     /// The learning loop produced a non-finite number.
     #[error("episode {episode}: {what} is not finite; the run stops here")]
     NonFinite {

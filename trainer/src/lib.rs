@@ -17,6 +17,7 @@ mod error;
 pub mod experiments;
 pub mod gp;
 pub mod json;
+pub mod link;
 pub mod loop_file;
 pub mod plot;
 pub mod runner;

@@ -5,7 +5,7 @@
 
 use super::output::{atomically, create_dir, write_file};
 use super::reference::Reference;
-use super::tune::{Stats, Summary, run_one};
+use super::tune::{RunTarget, Stats, Summary, run_one};
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::json;
@@ -126,9 +126,17 @@ pub fn compare(
                 };
                 let dir = out.join(&config.preset).join(format!("seed-{seed}"));
                 let costs = RefCell::new(Vec::with_capacity(config.episodes));
-                let summary = run_one(&config, definition, &dir, &reference, false, |row| {
-                    costs.borrow_mut().push(f64::from(row.deploy_mse));
-                })
+                let summary = run_one(
+                    &config,
+                    definition,
+                    &dir,
+                    &reference,
+                    false,
+                    &RunTarget::simulated(),
+                    |row| {
+                        costs.borrow_mut().push(f64::from(row.deploy_mse));
+                    },
+                )
                 .map_err(|e| Error::invalid(format!("{} seed {seed}: {e}", config.preset)))?;
                 tick();
                 Ok((summary, costs.into_inner()))

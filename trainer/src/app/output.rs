@@ -134,13 +134,16 @@ pub fn new_run_dir(base: &Path, seed: u64) -> Result<PathBuf> {
 const LOCK: &str = ".pidtune-lock";
 
 /// An output directory held by one run: created if missing, refused while
-/// another run holds it (its lock file) or when it holds files of an
-/// earlier run — whose `summary.json` and `gains.bin` would otherwise pass
-/// for this run's — unless `replace` asks to empty it first. The lock goes
-/// when the run ends (when this is dropped).
+/// another run holds it (an advisory lock on its lock file, which the
+/// system releases when the holder ends, `kill -9` included) or when it
+/// holds files of an earlier run — whose `summary.json` and `gains.bin`
+/// would otherwise pass for this run's — unless `replace` asks to empty it
+/// first. The lock goes when the run ends (when this is dropped).
 #[derive(Debug)]
 pub struct RunDir {
     path: PathBuf,
+    /// Holds the lock while open.
+    _lock: std::fs::File,
 }
 
 impl RunDir {
@@ -169,30 +172,33 @@ impl RunDir {
 
     /// Holds `path` against other runs for a command that regenerates a
     /// fixed set of files there (`map`, `suite`, `reproduce`), each written
-    /// atomically: what it held stays until replaced.
+    /// atomically, or continues the run there (`tune --resume`): what it
+    /// held stays.
     ///
     /// # Errors
     /// [`Error::Invalid`] for a directory in use, [`Error::Io`].
     pub fn lock(path: &Path) -> Result<Self> {
         create_dir(path)?;
         let lock = path.join(LOCK);
-        match std::fs::OpenOptions::new()
+        let file = std::fs::OpenOptions::new()
             .write(true)
-            .create_new(true)
+            .create(true)
+            .truncate(false)
             .open(&lock)
-        {
-            Ok(_) => {}
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+            .map_err(|e| Error::io(&lock, e))?;
+        match file.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
                 return Err(Error::invalid(format!(
-                    "{} is in use by another run (remove {} if none is writing there)",
-                    path.display(),
-                    lock.display()
+                    "{} is in use by another run",
+                    path.display()
                 )));
             }
-            Err(e) => return Err(Error::io(lock, e)),
+            Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(lock, e)),
         }
         Ok(Self {
             path: path.to_path_buf(),
+            _lock: file,
         })
     }
 

@@ -8,12 +8,15 @@ use super::reference::Reference;
 use crate::config::{TrainConfig, TunerKind};
 use crate::error::{Error, Result};
 use crate::json::{self, ScoredGains};
+use crate::link::LoopSpec;
 use crate::loop_file::LoopDefinition;
 use crate::plot::{
     Curve, GainSeries, MapFigure, Trace, gains_over_episodes, learning_curve, map_figure,
     response_figure,
 };
-use crate::runner::{EpisodeRunner, SimulatedLoop};
+use crate::runner::{
+    DeviceLoop, EpisodeRunner, Journal, Journaled, LinkStats, LinkTiming, SimulatedLoop,
+};
 use crate::session::{EpisodeRow, Pretraining, Session, Training, train};
 use crate::table;
 use crate::tuner::{DdpgTuner, SafeBoTuner};
@@ -266,8 +269,27 @@ pub fn train_simulated(
     definition: &LoopDefinition,
     on_episode: impl FnMut(&EpisodeRow),
 ) -> Result<Training> {
+    train_on(
+        config,
+        definition,
+        SimulatedLoop::new(definition)?,
+        on_episode,
+    )
+}
+
+/// Trains `config` on `definition`'s loop with episodes run by `runner`:
+/// its first episode is the baseline's (the supervisor's benchmark, the
+/// model identification), then one per training episode.
+///
+/// # Errors
+/// As [`Session::episode`].
+pub fn train_on<R: EpisodeRunner>(
+    config: &TrainConfig,
+    definition: &LoopDefinition,
+    mut runner: R,
+    on_episode: impl FnMut(&EpisodeRow),
+) -> Result<Training> {
     check_trainable(definition)?;
-    let mut runner = SimulatedLoop::new(definition)?;
     let baseline = runner.run_episode(definition.setup.baseline)?;
     let shield = if definition.shield_on_identified {
         Some(pretrain::shield_model(definition, &baseline)?)
@@ -313,15 +335,94 @@ pub fn train_simulated(
 }
 
 /// `session` with its shield on the identified model, when there is one.
-fn shielded_session<T: crate::tuner::Tuner>(
-    session: Session<SimulatedLoop, T>,
+fn shielded_session<R: EpisodeRunner, T: crate::tuner::Tuner>(
+    session: Session<R, T>,
     definition: &LoopDefinition,
     shield: &Option<(sim::DiscreteModel, String)>,
-) -> Session<SimulatedLoop, T> {
+) -> Session<R, T> {
     match shield {
         Some((model, _)) => session.shield_on(definition, model),
         None => session,
     }
+}
+
+/// Where a run's episodes run, and whether it continues its checkpoint.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunTarget {
+    /// The simulator or a device link.
+    pub spec: LoopSpec,
+    /// The link's timeouts and repeats.
+    pub timing: LinkTiming,
+    /// Continue from the journal in the output directory.
+    pub resume: bool,
+}
+
+impl RunTarget {
+    /// A fresh run in the simulator.
+    pub fn simulated() -> Self {
+        Self {
+            spec: LoopSpec::Simulated,
+            timing: LinkTiming::default(),
+            resume: false,
+        }
+    }
+}
+
+/// The checkpoint of a run in progress: its episodes, one record each
+/// ([`Journal`]); removed when the run has written its outputs.
+pub const JOURNAL: &str = "episodes.journal";
+
+/// Trains on `target`'s loop with every episode journaled to `out`
+/// (resuming from the journal there when asked); a device run also
+/// writes `link.json`, what the link did.
+fn train_journaled(
+    config: &TrainConfig,
+    definition: &LoopDefinition,
+    out: &Path,
+    target: &RunTarget,
+    on_episode: impl FnMut(&EpisodeRow),
+) -> Result<Training> {
+    let path = out.join(JOURNAL);
+    // Episodes on a device are worth a sync each; simulated ones are
+    // cheaper to run again.
+    let sync = target.spec != LoopSpec::Simulated;
+    let (journal, recorded) = if target.resume {
+        Journal::resume(&path, sync)?
+    } else {
+        (Journal::create(&path, sync)?, Vec::new())
+    };
+    if target.spec == LoopSpec::Simulated {
+        let runner = Journaled::new(SimulatedLoop::new(definition)?, journal, recorded);
+        return train_on(config, definition, runner, on_episode);
+    }
+    let first_id = u32::try_from(recorded.len())
+        .map_err(|_| Error::invalid("too many episodes in the journal"))?;
+    let device = DeviceLoop::connect(target.spec.open()?, definition, first_id, target.timing)?;
+    let stats = device.stats();
+    let outcome = train_on(
+        config,
+        definition,
+        Journaled::new(device, journal, recorded),
+        on_episode,
+    );
+    let link = LinkJson {
+        link: target.spec.to_string(),
+        stats: stats.lock().map(|s| s.clone()).unwrap_or_default(),
+        error: outcome.as_ref().err().map(ToString::to_string),
+    };
+    write_file(&out.join("link.json"), json::to_string(&link)?.as_bytes())?;
+    outcome
+}
+
+/// `link.json`.
+#[derive(Serialize)]
+struct LinkJson {
+    /// `--loop`.
+    link: String,
+    #[serde(flatten)]
+    stats: LinkStats,
+    /// Why the run stopped, if it did.
+    error: Option<String>,
 }
 
 /// Whether a run's final gains may be written as a gain table.
@@ -352,6 +453,7 @@ pub fn run_one(
     out: &Path,
     reference: &Reference,
     force: bool,
+    target: &RunTarget,
     tick: impl Fn(&EpisodeRow),
 ) -> Result<Summary> {
     create_dir(out)?;
@@ -362,7 +464,7 @@ pub fn run_one(
     };
     let mut csv = csv::Writer::from_path(&csv_path).map_err(csv_error)?;
     let mut failure = None;
-    let training = train_simulated(config, definition, |row| {
+    let training = train_journaled(config, definition, out, target, |row| {
         // Flushed row by row: an interrupted run leaves what it finished.
         if let Err(e) = csv
             .serialize(row)
@@ -391,6 +493,8 @@ pub fn run_one(
         &out.join("summary.json"),
         json::to_string(&summary)?.as_bytes(),
     )?;
+    // Finished: nothing left to resume.
+    std::fs::remove_file(out.join(JOURNAL)).map_err(|e| Error::io(out.join(JOURNAL), e))?;
     Ok(summary)
 }
 

@@ -1,18 +1,23 @@
 //! `pidtune tune`: train the stability-preserving DDPG tuner.
 
 use super::LoopArgs;
-use crate::app::tune::{Distribution, Summary, run_one};
+use crate::app::tune::{Distribution, JOURNAL, RunTarget, Summary, run_one};
 use crate::app::{Reference, RunDir, write_file};
 use crate::config::{PRESETS, TrainConfig};
 use crate::error::{Error, Result};
 use crate::json;
+use crate::link::LoopSpec;
+use crate::loop_file::LoopDefinition;
+use crate::runner::LinkTiming;
 use crate::session::Pretraining;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use sim::Case;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::time::Duration;
 
 #[derive(clap::Args, Debug)]
 pub(super) struct Args {
@@ -59,6 +64,129 @@ pub(super) struct Args {
     /// Print summary.json on stdout instead of the human summary.
     #[arg(long)]
     json: bool,
+    /// Where the episodes run: sim (the default), tcp:HOST:PORT, serial:PATH[@BAUD], or
+    /// qemu[:IMAGE] (the Cortex-M4 episode server under QEMU; docs/wire.md).
+    #[arg(long = "loop", value_name = "LOOP", value_parser = parse_loop, conflicts_with = "seeds")]
+    loop_spec: Option<LoopSpec>,
+    /// Seconds of silence before a request to the device is sent again (beyond the episode's
+    /// own duration on a device that paces its samples).
+    #[arg(long, default_value_t = 2.0, value_name = "SECONDS")]
+    link_timeout: f64,
+    /// Sends of one request before the run stops (and can be resumed).
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    link_attempts: u32,
+    /// Continue the interrupted run in DIR from its checkpoint: every setting is the run's own
+    /// (its run.json); the result is the uninterrupted run's.
+    #[arg(long, value_name = "DIR", conflicts_with_all = [
+        "config", "case", "plant_gain", "rule", "tuner", "preset", "episodes", "seed", "seeds",
+        "no_supervisor", "shield", "no_shield", "out", "replace", "force", "loop_spec",
+    ])]
+    resume: Option<PathBuf>,
+}
+
+fn parse_loop(s: &str) -> std::result::Result<LoopSpec, String> {
+    LoopSpec::parse(s).map_err(|e| e.to_string())
+}
+
+/// `run.json`: what `--resume` needs to continue a run as it started.
+#[derive(Serialize, Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+struct RunArgs {
+    config: TrainConfig,
+    plant_gain: Option<f64>,
+    #[serde(rename = "loop")]
+    loop_spec: String,
+    link_timeout_s: f64,
+    link_attempts: u32,
+    force: bool,
+}
+
+impl RunArgs {
+    fn timing(&self) -> Result<LinkTiming> {
+        if self.link_attempts == 0 {
+            return Err(Error::invalid("--link-attempts must be at least 1"));
+        }
+        let timeout = Duration::try_from_secs_f64(self.link_timeout_s)
+            .ok()
+            .filter(|t| !t.is_zero() && t.as_secs() < 86_400)
+            .ok_or_else(|| {
+                Error::invalid(format!(
+                    "--link-timeout {}: seconds, more than 0 and less than a day",
+                    self.link_timeout_s
+                ))
+            })?;
+        Ok(LinkTiming {
+            timeout,
+            attempts: self.link_attempts,
+        })
+    }
+
+    fn definition(&self) -> Result<LoopDefinition> {
+        let mut file = self.config.loop_file();
+        file.plant_gain = self.plant_gain;
+        file.resolve(self.config.case)
+    }
+}
+
+const RUN_ARGS: &str = "run.json";
+
+/// `tune --resume DIR`.
+fn resume(dir: &Path, as_json: bool) -> Result<()> {
+    let run_dir = RunDir::lock(dir)?;
+    let args_path = dir.join(RUN_ARGS);
+    if !args_path.is_file() {
+        return Err(Error::invalid(format!(
+            "{} holds no run to resume (no {RUN_ARGS})",
+            dir.display()
+        )));
+    }
+    if !dir.join(JOURNAL).is_file() {
+        return Err(Error::invalid(format!(
+            "{}: {}",
+            dir.display(),
+            if dir.join("summary.json").is_file() {
+                "the run there has finished"
+            } else {
+                "its checkpoint (episodes.journal) is missing"
+            }
+        )));
+    }
+    let text = std::fs::read_to_string(&args_path).map_err(|e| Error::io(&args_path, e))?;
+    let args: RunArgs = serde_json::from_str(&text).map_err(|e| Error::Config {
+        path: args_path.clone(),
+        message: e.to_string(),
+    })?;
+    args.config.validate()?;
+    let definition = args.definition()?;
+    crate::app::tune::check_trainable(&definition)?;
+    let target = RunTarget {
+        spec: LoopSpec::parse(&args.loop_spec)?,
+        timing: args.timing()?,
+        resume: true,
+    };
+    let reference = Reference::new(&definition)?;
+    let progress = progress_bar(args.config.episodes as u64, "episodes");
+    let summary = run_one(
+        &args.config,
+        &definition,
+        run_dir.path(),
+        &reference,
+        args.force,
+        &target,
+        |_| progress.inc(1),
+    )?;
+    progress.finish_and_clear();
+    report(&summary, &definition, run_dir.path(), as_json)
+}
+
+fn report(summary: &Summary, definition: &LoopDefinition, out: &Path, as_json: bool) -> Result<()> {
+    if as_json {
+        out!("{}", json::to_string(summary)?);
+    } else {
+        out!("{}", definition.describe());
+        print_summary(summary, out)?;
+    }
+    Ok(())
 }
 
 pub(super) fn parse_seeds(s: &str) -> std::result::Result<(u64, u64), String> {
@@ -127,25 +255,49 @@ fn config(args: &Args) -> Result<TrainConfig> {
 }
 
 pub(super) fn run(args: &Args) -> Result<()> {
+    if let Some(dir) = &args.resume {
+        return resume(dir, args.json);
+    }
     let config = config(args)?;
     let definition = args.lp.resolve(&config)?;
     crate::app::tune::check_trainable(&definition)?;
+    let run_args = RunArgs {
+        config: config.clone(),
+        plant_gain: args.lp.plant_gain,
+        loop_spec: args
+            .loop_spec
+            .clone()
+            .unwrap_or(LoopSpec::Simulated)
+            .to_string(),
+        link_timeout_s: args.link_timeout,
+        link_attempts: args.link_attempts,
+        force: args.force,
+    };
+    let target = RunTarget {
+        spec: args.loop_spec.clone().unwrap_or(LoopSpec::Simulated),
+        timing: run_args.timing()?,
+        resume: false,
+    };
     let run_dir = RunDir::claim_or_new(args.out.as_deref(), config.seed, args.replace)?;
     let out = run_dir.path().to_path_buf();
     let reference = Reference::new(&definition)?;
     let Some((first, last)) = args.seeds else {
+        write_file(
+            &out.join(RUN_ARGS),
+            serde_json::to_string_pretty(&run_args)?.as_bytes(),
+        )?;
         let progress = progress_bar(config.episodes as u64, "episodes");
-        let summary = run_one(&config, &definition, &out, &reference, args.force, |_| {
-            progress.inc(1)
-        })?;
+        let summary = run_one(
+            &config,
+            &definition,
+            &out,
+            &reference,
+            args.force,
+            &target,
+            |_| progress.inc(1),
+        )?;
         progress.finish_and_clear();
-        if args.json {
-            out!("{}", json::to_string(&summary)?);
-        } else {
-            out!("{}", definition.describe());
-            print_summary(&summary, &out)?;
-        }
-        return Ok(());
+        return report(&summary, &definition, &out, args.json);
     };
     let seeds: Vec<u64> = (first..=last).collect();
     let progress = progress_bar(seeds.len() as u64, "seeds");
@@ -158,7 +310,15 @@ pub(super) fn run(args: &Args) -> Result<()> {
                 ..config.clone()
             };
             let dir = out.join(format!("seed-{seed}"));
-            let result = run_one(&config, &definition, &dir, &reference, args.force, |_| {});
+            let result = run_one(
+                &config,
+                &definition,
+                &dir,
+                &reference,
+                args.force,
+                &RunTarget::simulated(),
+                |_| {},
+            );
             progress.inc(1);
             result
                 .map_err(|e| {

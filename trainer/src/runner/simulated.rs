@@ -1,21 +1,10 @@
-//! The seam between a tuner and the loop it tunes: "run one episode with
-//! these gains and report what happened". The simulator is one runner; a
-//! device link is another.
+//! Episodes in the simulator, on the loop's model.
 
+use super::EpisodeRunner;
 use crate::error::Result;
 use crate::loop_file::LoopDefinition;
 use pid_core::Gains;
 use sim::{Episode, Simulator};
-
-/// Runs closed-loop step tests under the loop's supervisor.
-pub trait EpisodeRunner {
-    /// One episode from rest with `gains`: the trajectories, the
-    /// supervisor's record, the explored and implemented gains, the metrics.
-    ///
-    /// # Errors
-    /// The episode could not be run (a lost link, a refused table).
-    fn run_episode(&mut self, gains: Gains) -> Result<Episode>;
-}
 
 /// The loop's model as the plant: episodes in the simulator.
 ///

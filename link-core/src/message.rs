@@ -1,0 +1,241 @@
+//! What the host and the device say to each other (docs/wire.md).
+
+use heapless::Vec;
+use pid_core::GainTableView;
+use serde::{Deserialize, Serialize};
+use supervisor_core::EpisodeRecord;
+
+/// Samples of `y` and of `u` in one [`Response::Samples`] frame: 32 of each
+/// keep a frame under [`crate::MAX_FRAME`] and a UART's burst short.
+pub const CHUNK_SAMPLES: usize = 32;
+
+/// Host → device.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Request<'a> {
+    /// "Who are you?": answered with [`Response::Hello`].
+    Hello,
+    /// Run one episode, or resend it when `id` and everything else repeat.
+    RunEpisode(#[serde(borrow)] RunEpisode<'a>),
+}
+
+/// One episode to run: a step test from the process's start condition.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunEpisode<'a> {
+    /// The host's number for this episode; a repeat with the same request
+    /// is answered from the device's cache.
+    pub id: u32,
+    /// The step's setpoint.
+    pub setpoint: f32,
+    /// Whether the supervisor may switch (off only for the paper's
+    /// unsupervised runs).
+    pub supervised: bool,
+    /// Bumpless switch to the baseline ([`supervisor_core::SupervisorConfig::with_bumpless_switch`]).
+    pub bumpless_switch: bool,
+    /// A one-entry gain table (docs/gain-table.md) with the gains to run,
+    /// checked exactly as a flashed table is.
+    pub table: &'a [u8],
+}
+
+/// Device → host.
+// One is built at a time, on the stack, and sent: boxing the large variant
+// would need an allocator.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Response {
+    /// The device's identity and loop, sent at boot and on request.
+    Hello(Hello),
+    /// `y` and `u` of samples `first ..`.
+    Samples(SampleChunk),
+    /// The episode's end: the supervisor's record.
+    Done(EpisodeDone),
+    /// A request that was not run, and why; the baseline stays in force.
+    Refused(Refusal),
+}
+
+/// The device's identity and the loop it controls.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Hello {
+    /// [`crate::PROTOCOL_VERSION`] of the firmware.
+    pub protocol: u8,
+    /// The firmware's build (the image's own number).
+    pub build_id: u32,
+    /// Boots of the device so far: a change tells the host that it reset.
+    pub boot_count: u32,
+    /// The longest episode it can hold.
+    pub max_samples: u32,
+    /// Whether each sample takes `Δt` of wall time (a real process), or runs
+    /// as fast as the device computes (a stand-in model): how long the host
+    /// waits for an episode.
+    pub paced: bool,
+    /// The loop it controls: every table it runs must be made for it.
+    pub settings: LoopSettings,
+}
+
+/// A loop's fixed settings, as a gain table's header states them: a table
+/// is run only when its header states exactly these.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LoopSettings {
+    /// `Δt` (s).
+    pub sample_time: f32,
+    /// `u_min`, `u_max`.
+    pub limits: [f32; 2],
+    /// `Kp_min, Kp_max, τI_min, τI_max, τD_min, τD_max`.
+    pub ranges: [f32; 6],
+    /// `Kp0, τI0, τD0`.
+    pub baseline: [f32; 3],
+    /// `R_bmk`.
+    pub benchmark_mse: f32,
+    /// `λ`.
+    pub lambda: f32,
+    /// `T` (samples).
+    pub episode_len: u32,
+}
+
+impl LoopSettings {
+    /// The settings a table was made for.
+    ///
+    /// ```
+    /// use link_core::LoopSettings;
+    /// use pid_core::{GainTable, GainTableView, Gains, OutputLimits, ParamRanges,
+    ///     SupervisorSettings, TableEntry};
+    /// let gains = Gains::new(4.56, 8.85, 5.90)?;
+    /// let ranges = ParamRanges::PAPER;
+    /// let supervisor = SupervisorSettings { benchmark_mse: 15.0, lambda: 1.0, episode_len: 200 };
+    /// let table = GainTable::<1>::new(1.0, OutputLimits::new(-20.0, 100.0)?, ranges, gains,
+    ///     supervisor, &[TableEntry { schedule: 0.3, gains }])?;
+    /// let mut bytes = [0u8; 92];
+    /// let len = table.encode(&mut bytes)?;
+    /// let settings = LoopSettings::of_table(&GainTableView::new(&bytes[..len])?);
+    /// assert_eq!(settings.limits, [-20.0, 100.0]);
+    /// assert_eq!(settings.episode_len, 200);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    pub fn of_table(table: &GainTableView<'_>) -> Self {
+        let (ranges, baseline, supervisor) = (table.ranges(), table.baseline(), table.supervisor());
+        let limits = table.limits();
+        Self {
+            sample_time: table.sample_time(),
+            limits: [limits.min(), limits.max()],
+            ranges: [
+                ranges.kp.min,
+                ranges.kp.max,
+                ranges.ti.min,
+                ranges.ti.max,
+                ranges.td.min,
+                ranges.td.max,
+            ],
+            baseline: [baseline.kp(), baseline.ti(), baseline.td()],
+            benchmark_mse: supervisor.benchmark_mse,
+            lambda: supervisor.lambda,
+            episode_len: supervisor.episode_len,
+        }
+    }
+
+    /// Whether `other` states the same loop, bit for bit (a `-0.0` limit is
+    /// not a `0.0` one: the tables differ).
+    pub fn same_as(&self, other: &Self) -> bool {
+        let bits = |s: &Self| {
+            let mut words = [0u32; 15];
+            let values = [s.sample_time]
+                .into_iter()
+                .chain(s.limits)
+                .chain(s.ranges)
+                .chain(s.baseline)
+                .chain([s.benchmark_mse, s.lambda]);
+            for (word, value) in words.iter_mut().zip(values) {
+                *word = value.to_bits();
+            }
+            if let Some(last) = words.last_mut() {
+                *last = s.episode_len;
+            }
+            words
+        };
+        bits(self) == bits(other)
+    }
+}
+
+/// `y` and `u` of the samples `first .. first + y.len()` of episode `id`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SampleChunk {
+    /// The episode.
+    pub id: u32,
+    /// Index of the first sample.
+    pub first: u32,
+    /// Measurements.
+    pub y: Vec<f32, CHUNK_SAMPLES>,
+    /// Controller outputs.
+    pub u: Vec<f32, CHUNK_SAMPLES>,
+}
+
+/// The end of episode `id`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeDone {
+    /// The episode.
+    pub id: u32,
+    /// Whether it was answered from the cache (a repeated request).
+    pub cached: bool,
+    /// The gains it started with: the table's, or the baseline's when they
+    /// overflow the discrete law.
+    pub explored: [f32; 3],
+    /// Sample of the switch to the baseline.
+    pub switched_at: Option<u32>,
+    /// `RR` that triggered it.
+    pub reward_at_switch: Option<f32>,
+    /// `RR` at the end: the episode's MSE.
+    pub running_reward: f32,
+    /// Samples run (and sent).
+    pub samples: u32,
+    /// Samples whose measurement was not finite.
+    pub faults: u16,
+    /// Switched or past the threshold at the end.
+    pub failed: bool,
+}
+
+impl EpisodeDone {
+    /// The supervisor's record as the core reported it.
+    pub fn record(&self) -> EpisodeRecord {
+        EpisodeRecord {
+            switched_at: self.switched_at,
+            reward_at_switch: self.reward_at_switch,
+            running_reward: self.running_reward,
+            samples: self.samples,
+            faults: self.faults,
+            failed: self.failed,
+        }
+    }
+}
+
+/// A request the device did not run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Refusal {
+    /// The episode, when the frame was read far enough to know it.
+    pub id: Option<u32>,
+    /// Why.
+    pub reason: Reason,
+}
+
+/// Why a frame or a request was refused (its code on the wire is its
+/// position, from 0).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Reason {
+    /// Not a COBS frame.
+    Framing,
+    /// The CRC-32 does not match.
+    Checksum,
+    /// Another protocol version.
+    Version,
+    /// The body is not a request.
+    Malformed,
+    /// Longer than [`crate::MAX_FRAME`].
+    Oversized,
+    /// The gain table fails its checks ([`pid_core::GainTableView::new`]).
+    Table,
+    /// The table was made for another loop ([`LoopSettings`]).
+    Settings,
+    /// The table has more than one entry.
+    NotOneEntry,
+    /// This image does not run the table's supervisor rule.
+    Rule,
+    /// The setpoint is not finite.
+    Setpoint,
+}

@@ -1,0 +1,347 @@
+//! The device's episode server: frames in, episodes run on the
+//! [`Process`], samples and records out.
+
+use crate::frame::{FrameReader, MAX_FRAME, PROTOCOL_VERSION, decode, encode};
+use crate::message::{
+    CHUNK_SAMPLES, EpisodeDone, Hello, LoopSettings, Reason, Refusal, Request, Response,
+    RunEpisode, SampleChunk,
+};
+use crate::process::Process;
+use embedded_io::Write;
+use pid_core::{GainTableView, PidConfig};
+use supervisor_core::{RuleState, SupervisedPid, SupervisorConfig, SupervisorError};
+
+/// The device's side of the link, fixed at build or boot time.
+#[derive(Clone, Copy, Debug)]
+pub struct ServerConfig<'a> {
+    /// The loop's controller settings (`Δt`, limits).
+    pub pid: &'a PidConfig,
+    /// The loop's supervisor: its baseline runs between episodes.
+    pub supervisor: &'a SupervisorConfig,
+    /// The loop every table must be made for.
+    pub settings: LoopSettings,
+    /// The firmware's build number, reported in the hello.
+    pub build_id: u32,
+    /// Boots so far, reported in the hello.
+    pub boot_count: u32,
+    /// The setpoint the baseline holds between episodes.
+    pub idle_setpoint: f32,
+    /// Whether samples are paced in real time ([`Hello::paced`]).
+    pub paced: bool,
+}
+
+/// What one frame led to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Served {
+    /// A hello was sent.
+    Hello,
+    /// Episode `id` was sent: run now, or from the cache.
+    Episode {
+        /// The episode.
+        id: u32,
+        /// Answered from the cache.
+        cached: bool,
+    },
+    /// The frame or its request was refused, and said so.
+    Refused(Refusal),
+}
+
+/// The longest one-entry table: version 2, a rule block and one entry.
+const MAX_TABLE: usize = 72 + pid_core::RULE_BLOCK_LEN + 16 + 4;
+
+/// A request as the cache keys it: all of it, byte for byte, so that a
+/// reused id with other gains runs again. (A CRC of it would not do: a CRC
+/// over a table that ends in its own CRC comes out the same for every valid
+/// table.)
+#[derive(Clone, Debug, PartialEq, Eq)]
+struct RequestKey {
+    id: u32,
+    setpoint: u32,
+    flags: [bool; 2],
+    table: heapless::Vec<u8, MAX_TABLE>,
+}
+
+impl RequestKey {
+    /// `None` for a table too long to be a one-entry table (refused anyway).
+    fn of(request: &RunEpisode<'_>) -> Option<Self> {
+        Some(Self {
+            id: request.id,
+            setpoint: request.setpoint.to_bits(),
+            flags: [request.supervised, request.bumpless_switch],
+            table: heapless::Vec::from_slice(request.table).ok()?,
+        })
+    }
+}
+
+/// The last episode, kept to answer a repeated request without running
+/// the process again.
+#[derive(Debug)]
+struct Cache<const N: usize> {
+    key: Option<RequestKey>,
+    y: [f32; N],
+    u: [f32; N],
+    done: Option<EpisodeDone>,
+}
+
+/// Serves episodes over a byte stream: feed it every received byte
+/// ([`EpisodeServer::receive`]); between episodes call
+/// [`EpisodeServer::idle_sample`] at the sample rate to keep the baseline
+/// in control. `S` is the rule state its controllers keep (a
+/// [`supervisor_core::PaperOnly`] image refuses tables of other rules), `N`
+/// the longest episode it holds.
+#[derive(Debug)]
+pub struct EpisodeServer<'a, S: RuleState, const N: usize> {
+    config: ServerConfig<'a>,
+    reader: FrameReader<MAX_FRAME>,
+    idle: SupervisedPid<'a, S>,
+    cache: Cache<N>,
+}
+
+/// Why a server cannot be built.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ServerError {
+    /// The loop's baseline does not run on this controller.
+    Supervisor(SupervisorError),
+    /// Its episodes are longer than the `N` samples the server holds.
+    EpisodeTooLong,
+}
+
+impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
+    /// A server for `config`'s loop, the baseline in control.
+    ///
+    /// # Errors
+    /// [`ServerError`].
+    pub fn new(config: ServerConfig<'a>) -> Result<Self, ServerError> {
+        if usize::try_from(config.settings.episode_len).map_or(true, |len| len > N) {
+            return Err(ServerError::EpisodeTooLong);
+        }
+        let mut idle = SupervisedPid::with_rule_state(config.pid, config.supervisor)
+            .map_err(ServerError::Supervisor)?;
+        idle.set_supervision(false);
+        Ok(Self {
+            config,
+            reader: FrameReader::default(),
+            idle,
+            cache: Cache {
+                key: None,
+                y: [0.0; N],
+                u: [0.0; N],
+                done: None,
+            },
+        })
+    }
+
+    /// The hello this device sends.
+    pub fn hello(&self) -> Hello {
+        hello::<N>(&self.config)
+    }
+
+    /// Sends the hello unasked: at boot, so that the host sees a reset.
+    ///
+    /// # Errors
+    /// The stream's.
+    pub fn announce<W: Write>(&self, out: &mut W) -> Result<(), W::Error> {
+        send(out, &Response::Hello(self.hello()))
+    }
+
+    /// One sample of the baseline towards the idle setpoint.
+    pub fn idle_sample<P: Process>(&mut self, process: &mut P) {
+        let y = process.measure();
+        let u = self
+            .idle
+            .update(self.config.idle_setpoint, y)
+            .unwrap_or_else(|fault| fault.output);
+        process.actuate(u);
+    }
+
+    /// Takes one received byte; at the end of a frame serves it: a hello,
+    /// an episode (run on `process`, or resent from the cache) or a
+    /// refusal with its reason, written to `out`.
+    ///
+    /// # Errors
+    /// The stream's.
+    pub fn receive<P: Process, W: Write>(
+        &mut self,
+        byte: u8,
+        process: &mut P,
+        out: &mut W,
+    ) -> Result<Option<Served>, W::Error> {
+        let Self {
+            config,
+            reader,
+            idle,
+            cache,
+        } = self;
+        let Some(frame) = reader.push(byte) else {
+            return Ok(None);
+        };
+        let request = match frame.and_then(decode::<Request<'_>>) {
+            Ok(request) => request,
+            Err(reason) => return refuse(out, None, reason),
+        };
+        let run = match request {
+            Request::Hello => {
+                send(out, &Response::Hello(hello::<N>(config)))?;
+                return Ok(Some(Served::Hello));
+            }
+            Request::RunEpisode(run) => run,
+        };
+        let key = RequestKey::of(&run);
+        let cached = key.is_some() && cache.key == key;
+        if !cached {
+            cache.key = None;
+            if let Err(reason) = run_episode::<S, P, N>(config, &run, process, cache) {
+                return refuse(out, Some(run.id), reason);
+            }
+            cache.key = key;
+            // The baseline takes over from where the episode left the process.
+            let _ = idle.start_episode(config.supervisor.baseline());
+        }
+        send_episode(out, cache, cached)?;
+        Ok(Some(Served::Episode { id: run.id, cached }))
+    }
+}
+
+fn hello<const N: usize>(config: &ServerConfig<'_>) -> Hello {
+    Hello {
+        protocol: PROTOCOL_VERSION,
+        build_id: config.build_id,
+        boot_count: config.boot_count,
+        max_samples: u32::try_from(N).unwrap_or(u32::MAX),
+        paced: config.paced,
+        settings: config.settings,
+    }
+}
+
+/// Checks `run` against the loop and runs it into `cache`.
+fn run_episode<S: RuleState, P: Process, const N: usize>(
+    config: &ServerConfig<'_>,
+    run: &RunEpisode<'_>,
+    process: &mut P,
+    cache: &mut Cache<N>,
+) -> Result<(), Reason> {
+    let table = GainTableView::new(run.table).map_err(|_| Reason::Table)?;
+    if !LoopSettings::of_table(&table).same_as(&config.settings) {
+        return Err(Reason::Settings);
+    }
+    let mut entries = table.entries();
+    let (Some(entry), None) = (entries.next(), entries.next()) else {
+        return Err(Reason::NotOneEntry);
+    };
+    if !run.setpoint.is_finite() {
+        return Err(Reason::Setpoint);
+    }
+    let supervisor = SupervisorConfig::from_table(&table)
+        .map_err(|_| Reason::Table)?
+        .with_bumpless_switch(run.bumpless_switch);
+    let mut controller =
+        SupervisedPid::<S>::with_rule_state(config.pid, &supervisor).map_err(|e| match e {
+            SupervisorError::UnsupportedRule => Reason::Rule,
+            _ => Reason::Table,
+        })?;
+    controller.set_supervision(run.supervised);
+    // Gains that overflow the discrete law run as the baseline, as in the
+    // simulator: the record says so (explored = baseline).
+    let explored = match controller.start_episode(entry.gains) {
+        Ok(()) => entry.gains,
+        Err(_) => supervisor.baseline(),
+    };
+    process.start_episode();
+    let samples = config.settings.episode_len;
+    for (y_n, u_n) in cache
+        .y
+        .iter_mut()
+        .zip(cache.u.iter_mut())
+        .take(samples as usize)
+    {
+        let y = process.measure();
+        let u = controller
+            .update(run.setpoint, y)
+            .unwrap_or_else(|fault| fault.output);
+        (*y_n, *u_n) = (y, u);
+        process.actuate(u);
+    }
+    let record = controller.record();
+    cache.done = Some(EpisodeDone {
+        id: run.id,
+        cached: false,
+        explored: [explored.kp(), explored.ti(), explored.td()],
+        switched_at: record.switched_at,
+        reward_at_switch: record.reward_at_switch,
+        running_reward: record.running_reward,
+        samples: record.samples,
+        faults: record.faults,
+        failed: record.failed,
+    });
+    Ok(())
+}
+
+/// The cached episode's samples, chunk by chunk, then its end.
+fn send_episode<W: Write, const N: usize>(
+    out: &mut W,
+    cache: &Cache<N>,
+    cached: bool,
+) -> Result<(), W::Error> {
+    let Some(done) = cache.done else {
+        return Ok(());
+    };
+    let len = (done.samples as usize).min(N);
+    let chunks = cache
+        .y
+        .get(..len)
+        .unwrap_or_default()
+        .chunks(CHUNK_SAMPLES)
+        .zip(cache.u.get(..len).unwrap_or_default().chunks(CHUNK_SAMPLES));
+    let mut first = 0u32;
+    for (y, u) in chunks {
+        let (Ok(y), Ok(u)) = (heapless::Vec::from_slice(y), heapless::Vec::from_slice(u)) else {
+            continue;
+        };
+        let count = y.len() as u32;
+        send(
+            out,
+            &Response::Samples(SampleChunk {
+                id: done.id,
+                first,
+                y,
+                u,
+            }),
+        )?;
+        first = first.saturating_add(count);
+    }
+    send(out, &Response::Done(EpisodeDone { cached, ..done }))
+}
+
+fn refuse<W: Write>(
+    out: &mut W,
+    id: Option<u32>,
+    reason: Reason,
+) -> Result<Option<Served>, W::Error> {
+    let refusal = Refusal { id, reason };
+    send(out, &Response::Refused(refusal))?;
+    Ok(Some(Served::Refused(refusal)))
+}
+
+/// Writes one frame. Every response fits in [`MAX_FRAME`] by construction
+/// (`tests/server.rs` sends the largest of each kind), so an encoding
+/// failure cannot happen and sends nothing.
+fn send<W: Write>(out: &mut W, message: &Response) -> Result<(), W::Error> {
+    let mut wire = [0u8; MAX_FRAME + 1];
+    match encode(message, &mut wire) {
+        Ok(len) => out.write_all(wire.get(..len).unwrap_or_default()),
+        Err(_) => Ok(()),
+    }
+}
+
+impl core::fmt::Display for ServerError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Supervisor(e) => write!(f, "the loop's supervisor: {e}"),
+            Self::EpisodeTooLong => {
+                f.write_str("the loop's episodes are longer than the server holds")
+            }
+        }
+    }
+}
+
+impl core::error::Error for ServerError {}

@@ -1,0 +1,526 @@
+//! The episode server on the host build: an episode over the link is the
+//! simulator's episode bit for bit; repeats come from the cache; every kind
+//! of malformed frame is refused with its reason and leaves the baseline in
+//! control.
+
+use link_core::{
+    EpisodeDone, EpisodeServer, FrameReader, LoopSettings, MAX_FRAME, PROTOCOL_VERSION, Process,
+    Reason, Request, Response, RunEpisode, SampleChunk, Served, ServerConfig, decode, encode,
+};
+use pid_core::{
+    GainTable, GainTableView, Gains, OutputLimits, ParamRanges, PidConfig, RuleKind, RuleSettings,
+    SupervisorSettings, TableEntry,
+};
+use proptest::prelude::*;
+use sim::{DiscretePlant, Plant, PlantModel, StepTest, run_step_test};
+use supervisor_core::{AnyRule, PaperOnly, RuleState, SupervisedPid, SupervisorConfig};
+
+const LEN: u32 = 200;
+
+fn baseline() -> Gains {
+    Gains::new(4.56, 8.85, 5.90).unwrap()
+}
+
+fn pid() -> &'static PidConfig {
+    Box::leak(Box::new(
+        PidConfig::new(OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap(),
+    ))
+}
+
+fn supervisor() -> &'static SupervisorConfig {
+    Box::leak(Box::new(
+        SupervisorConfig::new(baseline(), 15.0, 1.0, LEN).unwrap(),
+    ))
+}
+
+fn settings_table(entries: &[TableEntry], rule: RuleSettings) -> Vec<u8> {
+    let table = GainTable::<4>::new(
+        1.0,
+        OutputLimits::new(-20.0, 100.0).unwrap(),
+        ParamRanges::PAPER,
+        baseline(),
+        SupervisorSettings {
+            benchmark_mse: 15.0,
+            lambda: 1.0,
+            episode_len: LEN,
+        },
+        entries,
+    )
+    .unwrap()
+    .with_rule(rule)
+    .unwrap();
+    let mut bytes = vec![0; table.encoded_len()];
+    table.encode(&mut bytes).unwrap();
+    bytes
+}
+
+fn table(gains: Gains) -> Vec<u8> {
+    settings_table(
+        &[TableEntry {
+            schedule: 0.3,
+            gains,
+        }],
+        RuleSettings::PAPER,
+    )
+}
+
+fn settings() -> LoopSettings {
+    LoopSettings::of_table(&GainTableView::new(&table(baseline())).unwrap())
+}
+
+/// The paper's plant, as the firmware's stand-in process steps it.
+struct StandIn {
+    plant: DiscretePlant<2, 16>,
+    starts: usize,
+}
+
+impl StandIn {
+    fn new() -> Self {
+        Self {
+            plant: PlantModel::paper()
+                .discretize(1.0)
+                .unwrap()
+                .plant()
+                .unwrap(),
+            starts: 0,
+        }
+    }
+}
+
+impl Process for StandIn {
+    fn start_episode(&mut self) {
+        self.plant.reset();
+        self.starts += 1;
+    }
+    fn measure(&mut self) -> f32 {
+        // `run_step_test` adds its (zero) noise: the same bits, −0 included.
+        self.plant.output() + 0.0
+    }
+    fn actuate(&mut self, output: f32) {
+        self.plant.step(output);
+    }
+}
+
+fn server<S: RuleState>() -> EpisodeServer<'static, S, 256> {
+    EpisodeServer::new(ServerConfig {
+        pid: pid(),
+        supervisor: supervisor(),
+        settings: settings(),
+        build_id: 0xB0_1D,
+        boot_count: 3,
+        idle_setpoint: 0.0,
+        paced: false,
+    })
+    .unwrap()
+}
+
+fn frame(request: &Request<'_>) -> Vec<u8> {
+    let mut wire = [0u8; MAX_FRAME + 1];
+    let len = encode(request, &mut wire).unwrap();
+    wire[..len].to_vec()
+}
+
+fn run(id: u32, table: &[u8]) -> Vec<u8> {
+    frame(&Request::RunEpisode(RunEpisode {
+        id,
+        setpoint: 7.5,
+        supervised: true,
+        bumpless_switch: false,
+        table,
+    }))
+}
+
+/// Feeds `bytes`; returns what was served and every response sent.
+fn feed<S: RuleState>(
+    server: &mut EpisodeServer<'_, S, 256>,
+    process: &mut StandIn,
+    bytes: &[u8],
+) -> (Vec<Served>, Vec<Response>) {
+    let mut sent = Vec::new();
+    let served = bytes
+        .iter()
+        .filter_map(|&b| server.receive(b, process, &mut sent).unwrap())
+        .collect();
+    let mut reader = FrameReader::<MAX_FRAME>::default();
+    let mut responses = Vec::new();
+    for &b in &sent {
+        if let Some(frame) = reader.push(b) {
+            responses.push(decode::<Response>(frame.unwrap()).unwrap());
+        }
+    }
+    (served, responses)
+}
+
+fn episode_of(responses: &[Response]) -> (Vec<f32>, Vec<f32>, EpisodeDone) {
+    let (mut y, mut u) = (Vec::new(), Vec::new());
+    let mut done = None;
+    for r in responses {
+        match r {
+            Response::Samples(SampleChunk {
+                first,
+                y: cy,
+                u: cu,
+                ..
+            }) => {
+                assert_eq!(*first as usize, y.len());
+                y.extend_from_slice(cy);
+                u.extend_from_slice(cu);
+            }
+            Response::Done(d) => done = Some(*d),
+            other => panic!("unexpected {other:?}"),
+        }
+    }
+    (y, u, done.expect("a Done frame"))
+}
+
+fn simulated(gains: Gains) -> (Vec<f32>, Vec<f32>, supervisor_core::EpisodeRecord) {
+    let mut c = SupervisedPid::<AnyRule>::with_rule_state(pid(), supervisor()).unwrap();
+    c.start_episode(gains).unwrap();
+    let mut plant = StandIn::new().plant;
+    let (mut y, mut u) = (Vec::new(), Vec::new());
+    let record = run_step_test(
+        &mut plant,
+        &mut c,
+        StepTest {
+            setpoint: 7.5,
+            samples: LEN,
+        },
+        None,
+        || 0.0,
+        |_, yn, un| {
+            y.push(yn);
+            u.push(un);
+        },
+    );
+    (y, u, record)
+}
+
+#[test]
+fn an_episode_over_the_link_is_the_simulators_bit_for_bit() {
+    for gains in [baseline(), Gains::new(9.5, 2.0, 0.5).unwrap()] {
+        let mut server = server::<PaperOnly>();
+        let mut process = StandIn::new();
+        let (served, responses) = feed(&mut server, &mut process, &run(41, &table(gains)));
+        assert_eq!(
+            served,
+            [Served::Episode {
+                id: 41,
+                cached: false
+            }]
+        );
+        let (y, u, done) = episode_of(&responses);
+        let (sy, su, record) = simulated(gains);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&y), bits(&sy));
+        assert_eq!(bits(&u), bits(&su));
+        assert_eq!(done.record(), record);
+        assert_eq!(done.explored, [gains.kp(), gains.ti(), gains.td()]);
+        assert!(!done.cached);
+    }
+    // The second gain set is the one the supervisor switches.
+    assert!(
+        simulated(Gains::new(9.5, 2.0, 0.5).unwrap())
+            .2
+            .switched_at
+            .is_some()
+    );
+}
+
+#[test]
+fn a_repeated_request_is_answered_from_the_cache_and_a_new_one_runs() {
+    let mut server = server::<PaperOnly>();
+    let mut process = StandIn::new();
+    let request = run(5, &table(baseline()));
+    let (_, first) = feed(&mut server, &mut process, &request);
+    let (served, again) = feed(&mut server, &mut process, &request);
+    assert_eq!(
+        served,
+        [Served::Episode {
+            id: 5,
+            cached: true
+        }]
+    );
+    assert_eq!(process.starts, 1, "the plant ran once");
+    let (y, u, done) = episode_of(&again);
+    let (y0, u0, done0) = episode_of(&first);
+    assert_eq!((y, u), (y0, u0));
+    assert!(done.cached);
+    assert_eq!(done.record(), done0.record());
+    // The same id with other gains is another request.
+    let other = run(5, &table(Gains::new(3.0, 9.0, 4.0).unwrap()));
+    let (served, _) = feed(&mut server, &mut process, &other);
+    assert_eq!(
+        served,
+        [Served::Episode {
+            id: 5,
+            cached: false
+        }]
+    );
+    assert_eq!(process.starts, 2);
+}
+
+#[test]
+fn a_hello_reports_the_loop_and_the_build() {
+    let mut server = server::<PaperOnly>();
+    let (served, responses) = feed(&mut server, &mut StandIn::new(), &frame(&Request::Hello));
+    assert_eq!(served, [Served::Hello]);
+    match &responses[..] {
+        [Response::Hello(h)] => {
+            assert_eq!(h.protocol, PROTOCOL_VERSION);
+            assert_eq!((h.build_id, h.boot_count, h.max_samples), (0xB0_1D, 3, 256));
+            assert!(h.settings.same_as(&settings()));
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// The frame's COBS bytes re-encoded after `edit` changed its raw contents.
+fn edited(frame: &[u8], edit: impl FnOnce(&mut Vec<u8>)) -> Vec<u8> {
+    let mut raw = frame[..frame.len() - 1].to_vec();
+    let len = cobs::decode_in_place(&mut raw).unwrap();
+    raw.truncate(len);
+    edit(&mut raw);
+    let mut out = vec![0; cobs::max_encoding_length(raw.len())];
+    let n = cobs::encode(&raw, &mut out);
+    out.truncate(n);
+    out.push(0);
+    out
+}
+
+fn crc(bytes: &[u8]) -> [u8; 4] {
+    crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC)
+        .checksum(bytes)
+        .to_le_bytes()
+}
+
+fn refused_with<S: RuleState>(bytes: &[u8]) -> Reason {
+    let mut server = server::<S>();
+    let mut process = StandIn::new();
+    let (served, responses) = feed(&mut server, &mut process, bytes);
+    assert_eq!(process.starts, 0, "no episode ran");
+    let [Served::Refused(refusal)] = served[..] else {
+        panic!("{served:?}");
+    };
+    assert_eq!(responses, [Response::Refused(refusal)]);
+    // The baseline is still in control: the server's idle sample is the
+    // baseline controller's, from rest, bit for bit.
+    let mut reference = SupervisedPid::new(pid(), supervisor()).unwrap();
+    reference.set_supervision(false);
+    let mut probe = Probe::default();
+    for y in [0.0, 1.5, -2.0, 3.25] {
+        probe.y = y;
+        server.idle_sample(&mut probe);
+        assert_eq!(
+            probe.u.to_bits(),
+            reference.update(0.0, y).unwrap().to_bits()
+        );
+    }
+    refusal.reason
+}
+
+#[derive(Default)]
+struct Probe {
+    y: f32,
+    u: f32,
+}
+
+impl Process for Probe {
+    fn start_episode(&mut self) {
+        panic!("no episode runs while idle");
+    }
+    fn measure(&mut self) -> f32 {
+        self.y
+    }
+    fn actuate(&mut self, output: f32) {
+        self.u = output;
+    }
+}
+
+#[test]
+fn every_kind_of_malformed_frame_is_refused_and_the_baseline_stays() {
+    let good = run(9, &table(baseline()));
+    let bad_checksum = edited(&good, |raw| *raw.last_mut().unwrap() ^= 0x40);
+    assert_eq!(refused_with::<PaperOnly>(&bad_checksum), Reason::Checksum);
+    let wrong_version = edited(&good, |raw| {
+        raw[0] = PROTOCOL_VERSION + 1;
+        let n = raw.len() - 4;
+        let c = crc(&raw[..n]);
+        raw[n..].copy_from_slice(&c);
+    });
+    assert_eq!(refused_with::<PaperOnly>(&wrong_version), Reason::Version);
+    let truncated = [&good[..good.len() / 2], &[0]].concat();
+    assert!(matches!(
+        refused_with::<PaperOnly>(&truncated),
+        Reason::Framing | Reason::Checksum
+    ));
+    let trailing = edited(&good, |raw| {
+        let n = raw.len() - 4;
+        raw.truncate(n);
+        raw.push(0x55);
+        let c = crc(raw);
+        raw.extend_from_slice(&c);
+    });
+    assert_eq!(refused_with::<PaperOnly>(&trailing), Reason::Malformed);
+    let oversized = [vec![0x11; MAX_FRAME + 1], vec![0]].concat();
+    assert_eq!(refused_with::<PaperOnly>(&oversized), Reason::Oversized);
+    let not_cobs = [0x05, 0x01, 0x00];
+    assert_eq!(refused_with::<PaperOnly>(&not_cobs), Reason::Framing);
+
+    let mut broken_table = table(baseline());
+    broken_table[20] ^= 1;
+    assert_eq!(
+        refused_with::<PaperOnly>(&run(9, &broken_table)),
+        Reason::Table
+    );
+    let other_loop = {
+        let mut t = GainTable::<1>::decode(&table(baseline())).unwrap();
+        t = GainTable::new(
+            1.0,
+            OutputLimits::new(0.0, 100.0).unwrap(),
+            t.ranges(),
+            baseline(),
+            t.supervisor(),
+            t.entries(),
+        )
+        .unwrap();
+        let mut bytes = vec![0; t.encoded_len()];
+        t.encode(&mut bytes).unwrap();
+        bytes
+    };
+    assert_eq!(
+        refused_with::<PaperOnly>(&run(9, &other_loop)),
+        Reason::Settings
+    );
+    let two_entries = settings_table(
+        &[
+            TableEntry {
+                schedule: 0.1,
+                gains: baseline(),
+            },
+            TableEntry {
+                schedule: 0.5,
+                gains: baseline(),
+            },
+        ],
+        RuleSettings::PAPER,
+    );
+    assert_eq!(
+        refused_with::<PaperOnly>(&run(9, &two_entries)),
+        Reason::NotOneEntry
+    );
+    let divergence = settings_table(
+        &[TableEntry {
+            schedule: 0.3,
+            gains: baseline(),
+        }],
+        RuleSettings {
+            kind: RuleKind::Divergence,
+            ..RuleSettings::PAPER
+        },
+    );
+    assert_eq!(
+        refused_with::<PaperOnly>(&run(9, &divergence)),
+        Reason::Rule
+    );
+    let nan_setpoint = frame(&Request::RunEpisode(RunEpisode {
+        id: 9,
+        setpoint: f32::NAN,
+        supervised: true,
+        bumpless_switch: false,
+        table: &table(baseline()),
+    }));
+    assert_eq!(refused_with::<PaperOnly>(&nan_setpoint), Reason::Setpoint);
+}
+
+#[test]
+fn an_image_with_every_rule_runs_a_divergence_table() {
+    let divergence = settings_table(
+        &[TableEntry {
+            schedule: 0.3,
+            gains: baseline(),
+        }],
+        RuleSettings {
+            kind: RuleKind::Divergence,
+            ..RuleSettings::PAPER
+        },
+    );
+    let mut server = server::<AnyRule>();
+    let (served, _) = feed(&mut server, &mut StandIn::new(), &run(1, &divergence));
+    assert_eq!(
+        served,
+        [Served::Episode {
+            id: 1,
+            cached: false
+        }]
+    );
+}
+
+#[test]
+fn the_largest_frames_fit() {
+    let full = |x: f32| heapless::Vec::from_slice(&[x; link_core::CHUNK_SAMPLES]).unwrap();
+    let largest = [
+        Response::Samples(SampleChunk {
+            id: u32::MAX,
+            first: u32::MAX,
+            y: full(f32::MAX),
+            u: full(-f32::MAX),
+        }),
+        Response::Done(EpisodeDone {
+            id: u32::MAX,
+            cached: true,
+            explored: [f32::MAX; 3],
+            switched_at: Some(u32::MAX),
+            reward_at_switch: Some(f32::MAX),
+            running_reward: f32::MAX,
+            samples: u32::MAX,
+            faults: u16::MAX,
+            failed: true,
+        }),
+    ];
+    let mut wire = [0u8; MAX_FRAME + 1];
+    for message in &largest {
+        let len = encode(message, &mut wire).unwrap();
+        assert!(len <= MAX_FRAME + 1);
+        assert_eq!(decode::<Response>(&mut wire[..len - 1]).unwrap(), *message);
+    }
+    let v2 = settings_table(
+        &[TableEntry {
+            schedule: 0.3,
+            gains: baseline(),
+        }],
+        RuleSettings {
+            kind: RuleKind::Combined,
+            ..RuleSettings::PAPER
+        },
+    );
+    assert!(
+        frame(&Request::RunEpisode(RunEpisode {
+            id: u32::MAX,
+            setpoint: f32::MAX,
+            supervised: true,
+            bumpless_switch: true,
+            table: &v2,
+        }))
+        .len()
+            <= MAX_FRAME + 1
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    /// Any bytes: no panic, every answer a frame the host can read, and a
+    /// good request after the garbage still runs.
+    #[test]
+    fn garbage_never_breaks_the_server(noise in proptest::collection::vec(any::<u8>(), 0..600)) {
+        let mut server = server::<AnyRule>();
+        let mut process = StandIn::new();
+        let (_, responses) = feed(&mut server, &mut process, &noise);
+        for r in &responses {
+            prop_assert!(!matches!(r, Response::Samples(_)) || process.starts > 0);
+        }
+        let (served, _) = feed(&mut server, &mut process, &[&[0u8][..], &run(77, &table(baseline()))].concat());
+        let ran = Served::Episode { id: 77, cached: false };
+        prop_assert!(served.contains(&ran));
+    }
+}

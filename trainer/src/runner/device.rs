@@ -1,0 +1,520 @@
+//! Episodes on a device over a link (docs/wire.md): each request is sent
+//! until its whole answer has arrived, so that lost, corrupted, duplicated
+//! or late bytes and a reset board cost time, never an episode.
+
+use super::EpisodeRunner;
+use crate::error::{Error, Result};
+use crate::link::Transport;
+use crate::loop_file::LoopDefinition;
+use crate::table;
+use link_core::{
+    EpisodeDone, FrameReader, Hello, LoopSettings, MAX_FRAME, PROTOCOL_VERSION, Reason, Request,
+    Response, RunEpisode, decode, encode,
+};
+use pid_core::{GainTableView, Gains, RuleSettings, SupervisorSettings};
+use serde::Serialize;
+use sim::{Episode, Metrics};
+use std::collections::VecDeque;
+use std::sync::{Arc, Mutex, PoisonError};
+use std::time::{Duration, Instant};
+
+/// How long to wait for an answer and how often to ask.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinkTiming {
+    /// Silence after which a request is sent again (beyond the episode's
+    /// own duration on a paced device).
+    pub timeout: Duration,
+    /// Sends of one request before the run stops.
+    pub attempts: u32,
+}
+
+impl Default for LinkTiming {
+    fn default() -> Self {
+        Self {
+            timeout: Duration::from_secs(2),
+            attempts: 20,
+        }
+    }
+}
+
+/// What the link did: `link.json`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct LinkStats {
+    /// The device's hello when the run connected.
+    pub first_hello: Option<HelloJson>,
+    /// Its last hello.
+    pub last_hello: Option<HelloJson>,
+    /// Episodes completed over the link.
+    pub episodes: u64,
+    /// Requests sent, repeats included.
+    pub requests: u64,
+    /// Requests sent again (timeout, refused frame, reset, missing samples).
+    pub repeats: u64,
+    /// Frames received that failed their checks.
+    pub bad_frames: u64,
+    /// Episodes the device answered from its cache.
+    pub cached: u64,
+    /// Resets of the device seen (a hello with a new boot count).
+    pub resets: u64,
+    /// Wall time in the link's episodes (s).
+    pub wall_s: f64,
+}
+
+/// A hello, as `link.json` reports it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct HelloJson {
+    /// Protocol version.
+    pub protocol: u8,
+    /// Firmware build, hexadecimal.
+    pub build_id: String,
+    /// Boots so far.
+    pub boot_count: u32,
+    /// Longest episode.
+    pub max_samples: u32,
+    /// Samples paced in real time.
+    pub paced: bool,
+}
+
+impl From<&Hello> for HelloJson {
+    fn from(h: &Hello) -> Self {
+        Self {
+            protocol: h.protocol,
+            build_id: format!("{:08x}", h.build_id),
+            boot_count: h.boot_count,
+            max_samples: h.max_samples,
+            paced: h.paced,
+        }
+    }
+}
+
+/// The loop's episodes on a device.
+pub struct DeviceLoop {
+    transport: Box<dyn Transport>,
+    frames: FrameStream,
+    template: TableTemplate,
+    settings: LoopSettings,
+    setpoint: f32,
+    supervised: bool,
+    bumpless_switch: bool,
+    sample_time: f64,
+    samples: usize,
+    next_id: u32,
+    timing: LinkTiming,
+    hello: Hello,
+    stats: Arc<Mutex<LinkStats>>,
+}
+
+impl std::fmt::Debug for DeviceLoop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DeviceLoop")
+            .field("hello", &self.hello)
+            .field("next_id", &self.next_id)
+            .finish_non_exhaustive()
+    }
+}
+
+/// What every table of the run shares; only the gains change.
+#[derive(Clone, Copy, Debug)]
+struct TableTemplate {
+    sample_time: f32,
+    limits: pid_core::OutputLimits,
+    ranges: pid_core::ParamRanges,
+    baseline: Gains,
+    supervisor: SupervisorSettings,
+    schedule: f32,
+    rule: RuleSettings,
+}
+
+impl TableTemplate {
+    fn of(definition: &LoopDefinition) -> Result<Self> {
+        let model = definition.noise_free().simulator()?;
+        let setup = &definition.setup;
+        Ok(Self {
+            sample_time: setup.sample_time as f32,
+            limits: setup.limits,
+            ranges: definition.ranges,
+            baseline: setup.baseline,
+            supervisor: SupervisorSettings {
+                benchmark_mse: model.benchmark_mse(),
+                lambda: setup.lambda,
+                episode_len: setup.test.samples,
+            },
+            schedule: setup.model.without_integrators().static_gain() as f32,
+            rule: model.rule().settings(),
+        })
+    }
+
+    /// The one-entry table of `gains`, encoded.
+    fn table(&self, gains: Gains) -> Result<Vec<u8>> {
+        let t = table::single(
+            self.sample_time,
+            self.limits,
+            self.ranges,
+            self.baseline,
+            self.supervisor,
+            self.schedule,
+            gains,
+        )?
+        .with_rule(self.rule)?;
+        Ok(table::encode(&t)?)
+    }
+}
+
+impl DeviceLoop {
+    /// Connects over `transport`, asks for the device's hello and checks
+    /// that it runs `definition`'s loop. `first_id` numbers the first
+    /// episode (a resumed run continues its numbering, so that a request
+    /// repeated across the interruption is answered from the device's
+    /// cache).
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] for a loop a device cannot run as the simulator
+    /// does; [`Error::Link`] for no answer, another protocol or another loop.
+    pub fn connect(
+        transport: Box<dyn Transport>,
+        definition: &LoopDefinition,
+        first_id: u32,
+        timing: LinkTiming,
+    ) -> Result<Self> {
+        refuse_simulator_only(definition)?;
+        let template = TableTemplate::of(definition)?;
+        let baseline_table = template.table(definition.setup.baseline)?;
+        let settings = LoopSettings::of_table(&GainTableView::new(&baseline_table)?);
+        let placeholder = Hello {
+            protocol: PROTOCOL_VERSION,
+            build_id: 0,
+            boot_count: 0,
+            max_samples: 0,
+            paced: false,
+            settings,
+        };
+        let mut device = Self {
+            transport,
+            frames: FrameStream::default(),
+            template,
+            settings,
+            setpoint: definition.setup.test.setpoint,
+            supervised: definition.setup.supervised,
+            bumpless_switch: definition.setup.bumpless_switch,
+            sample_time: definition.setup.sample_time,
+            samples: definition.setup.test.samples as usize,
+            next_id: first_id,
+            timing,
+            hello: placeholder,
+            stats: Arc::default(),
+        };
+        device.handshake()?;
+        Ok(device)
+    }
+
+    /// What the link did: a handle that stays valid after the runner has
+    /// been moved into a session.
+    pub fn stats(&self) -> Arc<Mutex<LinkStats>> {
+        Arc::clone(&self.stats)
+    }
+
+    fn count(&self, update: impl FnOnce(&mut LinkStats)) {
+        update(&mut self.stats.lock().unwrap_or_else(PoisonError::into_inner));
+    }
+
+    fn handshake(&mut self) -> Result<()> {
+        let request = frame(&Request::Hello)?;
+        for _ in 0..self.timing.attempts {
+            self.send(&request)?;
+            let deadline = Instant::now() + self.timing.timeout;
+            while let Some(received) = self.frames.next(&mut *self.transport, deadline)? {
+                if let Ok(Response::Hello(hello)) = received {
+                    self.accept_hello(&hello)?;
+                    self.count(|s| s.first_hello = Some(HelloJson::from(&hello)));
+                    return Ok(());
+                }
+            }
+        }
+        Err(Error::Link(format!(
+            "the device did not answer a hello in {} attempts of {:?}",
+            self.timing.attempts, self.timing.timeout
+        )))
+    }
+
+    /// Checks a hello against the run; counts a reset.
+    fn accept_hello(&mut self, hello: &Hello) -> Result<()> {
+        if hello.protocol != PROTOCOL_VERSION {
+            return Err(Error::Link(format!(
+                "the device speaks protocol version {}, this pidtune {PROTOCOL_VERSION}: \
+                 flash a matching firmware",
+                hello.protocol
+            )));
+        }
+        if !hello.settings.same_as(&self.settings) {
+            return Err(Error::Link(format!(
+                "the device controls another loop than this run's config: {}",
+                settings_difference(&hello.settings, &self.settings)
+            )));
+        }
+        if (hello.max_samples as usize) < self.samples {
+            return Err(Error::Link(format!(
+                "the device holds episodes of {} samples, the run's have {}",
+                hello.max_samples, self.samples
+            )));
+        }
+        self.hello = *hello;
+        self.count(|s| {
+            if s.last_hello
+                .as_ref()
+                .is_some_and(|h| h.boot_count != hello.boot_count)
+            {
+                s.resets += 1;
+            }
+            s.last_hello = Some(HelloJson::from(hello));
+        });
+        Ok(())
+    }
+
+    fn send(&mut self, bytes: &[u8]) -> Result<()> {
+        self.count(|s| s.requests += 1);
+        self.transport
+            .send(bytes)
+            .map_err(|e| Error::Link(format!("sending to the device: {e}")))
+    }
+
+    /// How long to wait for one episode's answer.
+    fn episode_timeout(&self) -> Duration {
+        if self.hello.paced {
+            self.timing.timeout + Duration::from_secs_f64(self.samples as f64 * self.sample_time)
+        } else {
+            self.timing.timeout
+        }
+    }
+
+    /// Waits for episode `id`'s samples and end; `None`: ask again.
+    fn await_episode(&mut self, id: u32) -> Result<Option<(Vec<f32>, Vec<f32>, EpisodeDone)>> {
+        let deadline = Instant::now() + self.episode_timeout();
+        let (mut y, mut u) = (vec![f32::NAN; self.samples], vec![f32::NAN; self.samples]);
+        let mut filled = vec![false; self.samples];
+        while let Some(received) = self.frames.next(&mut *self.transport, deadline)? {
+            let response = match received {
+                Ok(response) => response,
+                Err(_) => {
+                    self.count(|s| s.bad_frames += 1);
+                    continue;
+                }
+            };
+            match response {
+                Response::Hello(hello) => {
+                    // A reset board announces itself with a new boot count:
+                    // it lost the request. The same count is the answer to
+                    // an earlier hello.
+                    let reset = hello.boot_count != self.hello.boot_count;
+                    self.accept_hello(&hello)?;
+                    if reset {
+                        return Ok(None);
+                    }
+                }
+                Response::Samples(chunk) if chunk.id == id => {
+                    let first = chunk.first as usize;
+                    let end = first + chunk.y.len();
+                    if chunk.y.len() != chunk.u.len() || end > self.samples {
+                        continue;
+                    }
+                    y[first..end].copy_from_slice(&chunk.y);
+                    u[first..end].copy_from_slice(&chunk.u);
+                    filled[first..end].fill(true);
+                }
+                Response::Done(done) if done.id == id => {
+                    let complete =
+                        done.samples as usize == self.samples && filled.iter().all(|&f| f);
+                    return Ok(complete.then_some((y, u, done)));
+                }
+                Response::Refused(refusal) => match refusal.reason {
+                    // The link's faults: the request is sent again.
+                    Reason::Framing | Reason::Checksum | Reason::Oversized => return Ok(None),
+                    reason if refusal.id.is_none_or(|r| r == id) => {
+                        return Err(Error::Link(format!(
+                            "the device refused episode {id}: {}",
+                            describe(reason)
+                        )));
+                    }
+                    _ => {}
+                },
+                // An earlier request's answer, late.
+                _ => {}
+            }
+        }
+        Ok(None)
+    }
+
+    fn episode(
+        &self,
+        gains: Gains,
+        y: Vec<f32>,
+        u: Vec<f32>,
+        done: &EpisodeDone,
+    ) -> Result<Episode> {
+        let record = done.record();
+        let [kp, ti, td] = done.explored;
+        let explored = Gains::new(kp, ti, td)?;
+        let implemented = if record.switched_at.is_some() {
+            self.template.baseline
+        } else {
+            explored
+        };
+        if explored != gains && explored != self.template.baseline {
+            return Err(Error::Link(format!(
+                "the device ran other gains than asked for in episode {}",
+                done.id
+            )));
+        }
+        let metrics = Metrics::compute(
+            &y,
+            &u,
+            self.setpoint,
+            self.sample_time,
+            record.running_reward,
+        );
+        Ok(Episode {
+            setpoint: self.setpoint,
+            sample_time: self.sample_time,
+            y,
+            u,
+            record,
+            explored,
+            implemented,
+            metrics,
+        })
+    }
+}
+
+impl EpisodeRunner for DeviceLoop {
+    fn run_episode(&mut self, gains: Gains) -> Result<Episode> {
+        let started = Instant::now();
+        let table = self.template.table(gains)?;
+        let id = self.next_id;
+        let request = frame(&Request::RunEpisode(RunEpisode {
+            id,
+            setpoint: self.setpoint,
+            supervised: self.supervised,
+            bumpless_switch: self.bumpless_switch,
+            table: &table,
+        }))?;
+        for attempt in 0..self.timing.attempts {
+            if attempt > 0 {
+                self.count(|s| s.repeats += 1);
+            }
+            self.send(&request)?;
+            if let Some((y, u, done)) = self.await_episode(id)? {
+                let episode = self.episode(gains, y, u, &done)?;
+                self.next_id = id.wrapping_add(1);
+                self.count(|s| {
+                    s.episodes += 1;
+                    s.cached += u64::from(done.cached);
+                    s.wall_s += started.elapsed().as_secs_f64();
+                });
+                return Ok(episode);
+            }
+        }
+        Err(Error::Link(format!(
+            "episode {id}: no complete answer in {} attempts",
+            self.timing.attempts
+        )))
+    }
+}
+
+/// A request as one frame.
+fn frame(request: &Request<'_>) -> Result<Vec<u8>> {
+    let mut wire = [0u8; MAX_FRAME + 1];
+    let len = encode(request, &mut wire)
+        .map_err(|e| Error::Link(format!("cannot frame the request: {e}")))?;
+    Ok(wire[..len].to_vec())
+}
+
+/// Bytes from the transport cut into decoded frames.
+#[derive(Default)]
+struct FrameStream {
+    reader: FrameReader<MAX_FRAME>,
+    decoded: VecDeque<std::result::Result<Response, Reason>>,
+}
+
+impl FrameStream {
+    /// The next frame, decoded or refused; `None` once `deadline` passed.
+    fn next(
+        &mut self,
+        transport: &mut dyn Transport,
+        deadline: Instant,
+    ) -> Result<Option<std::result::Result<Response, Reason>>> {
+        let mut buffer = [0u8; 4096];
+        loop {
+            if let Some(frame) = self.decoded.pop_front() {
+                return Ok(Some(frame));
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(None);
+            }
+            let n = transport
+                .receive(&mut buffer, deadline - now)
+                .map_err(|e| Error::Link(format!("receiving from the device: {e}")))?;
+            for &byte in &buffer[..n] {
+                if let Some(frame) = self.reader.push(byte) {
+                    self.decoded.push_back(frame.and_then(decode::<Response>));
+                }
+            }
+        }
+    }
+}
+
+/// A loop whose episodes only the simulator can run as the config says.
+fn refuse_simulator_only(definition: &LoopDefinition) -> Result<()> {
+    let setup = &definition.setup;
+    let why = if setup.noise.is_some() {
+        Some(
+            "[loop] noise_std is the simulator's measurement noise; a device's measurements carry their own",
+        )
+    } else if setup.disturbance.is_some() {
+        Some("a load disturbance is the simulator's; a device's process has its own")
+    } else if setup.direction.sign() < 0.0 {
+        Some("a reverse-acting loop: invert the measurement on the device")
+    } else {
+        None
+    };
+    match why {
+        Some(why) => Err(Error::invalid(format!("--loop on a device: {why}"))),
+        None => Ok(()),
+    }
+}
+
+/// The first settings that differ, in words.
+fn settings_difference(device: &LoopSettings, run: &LoopSettings) -> String {
+    let fields = [
+        ("Δt", vec![device.sample_time], vec![run.sample_time]),
+        ("output limits", device.limits.to_vec(), run.limits.to_vec()),
+        ("ranges", device.ranges.to_vec(), run.ranges.to_vec()),
+        ("baseline", device.baseline.to_vec(), run.baseline.to_vec()),
+        ("R_bmk", vec![device.benchmark_mse], vec![run.benchmark_mse]),
+        ("λ", vec![device.lambda], vec![run.lambda]),
+    ];
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    for (name, d, r) in fields {
+        if bits(&d) != bits(&r) {
+            return format!("{name} {d:?} on the device, {r:?} in the run");
+        }
+    }
+    format!(
+        "T {} samples on the device, {} in the run",
+        device.episode_len, run.episode_len
+    )
+}
+
+fn describe(reason: Reason) -> &'static str {
+    match reason {
+        Reason::Framing => "not a frame",
+        Reason::Checksum => "bad checksum",
+        Reason::Version => "another protocol version",
+        Reason::Malformed => "not a request it knows (another protocol version?)",
+        Reason::Oversized => "frame too long",
+        Reason::Table => "the gain table fails its checks",
+        Reason::Settings => "the table was made for another loop",
+        Reason::NotOneEntry => "the table has more than one entry",
+        Reason::Rule => "its firmware does not run this supervisor rule",
+        Reason::Setpoint => "the setpoint is not finite",
+    }
+}

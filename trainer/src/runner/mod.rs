@@ -1,0 +1,25 @@
+//! The seam between a tuner and the loop it tunes: "run one episode with
+//! these gains and report what happened". The simulator is one runner, a
+//! device over a link another; the journal wraps either.
+
+mod device;
+mod journal;
+mod simulated;
+
+pub use device::{DeviceLoop, HelloJson, LinkStats, LinkTiming};
+pub use journal::{Journal, Journaled};
+pub use simulated::SimulatedLoop;
+
+use crate::error::Result;
+use pid_core::Gains;
+use sim::Episode;
+
+/// Runs closed-loop step tests under the loop's supervisor.
+pub trait EpisodeRunner {
+    /// One episode from rest with `gains`: the trajectories, the
+    /// supervisor's record, the explored and implemented gains, the metrics.
+    ///
+    /// # Errors
+    /// The episode could not be run (a lost link, a refused table).
+    fn run_episode(&mut self, gains: Gains) -> Result<Episode>;
+}

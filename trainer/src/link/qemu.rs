@@ -9,6 +9,10 @@ use std::path::Path;
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// Runs its arguments in the background until standard input closes, then
+/// stops them.
+const WATCHDOG: &str = "\"$@\" & board=$!; read -r _; kill -KILL $board 2>/dev/null; wait";
+
 /// How long QEMU may take to start and connect.
 const START_TIMEOUT: Duration = Duration::from_secs(20);
 
@@ -38,7 +42,11 @@ impl Qemu {
             .local_addr()
             .map_err(|e| Error::Link(e.to_string()))?
             .port();
-        let mut child = Command::new("qemu-system-arm")
+        // QEMU runs under a shell that stops it when its standard input
+        // closes: when this process ends, however it ends (`kill -9`
+        // included), no emulated board is left running.
+        let mut child = Command::new("sh")
+            .args(["-c", WATCHDOG, "sh", "qemu-system-arm"])
             .args(["-cpu", "cortex-m4", "-machine", "mps2-an386"])
             .args(["-display", "none", "-monitor", "none"])
             .args(["-semihosting-config", "enable=on,target=native"])
@@ -46,7 +54,7 @@ impl Qemu {
             .arg(format!("tcp:127.0.0.1:{port}"))
             .arg("-kernel")
             .arg(image)
-            .stdin(Stdio::null())
+            .stdin(Stdio::piped())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
             .spawn()
@@ -65,7 +73,8 @@ impl Qemu {
                 return Err(Error::Link(format!("qemu-system-arm exited ({status})")));
             }
             if started.elapsed() > START_TIMEOUT {
-                let _ = child.kill();
+                drop(child.stdin.take());
+                let _ = child.wait();
                 return Err(Error::Link("QEMU did not connect its UART".into()));
             }
             std::thread::sleep(Duration::from_millis(5));
@@ -90,7 +99,8 @@ impl Transport for Qemu {
 
 impl Drop for Qemu {
     fn drop(&mut self) {
-        let _ = self.child.kill();
+        // Closing the watchdog's input stops QEMU; the shell then exits.
+        drop(self.child.stdin.take());
         let _ = self.child.wait();
     }
 }

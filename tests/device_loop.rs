@@ -1,0 +1,559 @@
+//! Tuning a live loop (docs/wire.md): `pidtune tune --loop …` against the
+//! Cortex-M4 episode server (`tests/firmware/src/bin/episode-server.rs`) on
+//! QEMU's mps2-an386, its UART0 on a TCP socket.
+//!
+//! - A run on the emulated board is the simulated run, file for file.
+//! - Through a proxy that drops, corrupts, duplicates and delays bytes, with
+//!   the board reset twice, the run still completes with the same episodes.
+//! - A run killed with `kill -9` five times and resumed is the uninterrupted
+//!   run.
+//! - The board refuses every kind of malformed frame with its reason code.
+//!
+//! Skipped, loudly, only when `qemu-system-arm` is absent; CI installs it.
+
+use link_core::{FrameReader, MAX_FRAME, Reason, Request, Response, RunEpisode, decode, encode};
+use pid_core::{GainTable, OutputLimits};
+use std::io::{Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, OnceLock};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+fn firmware_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/firmware")
+}
+
+/// The episode-server image, built once; `None` without QEMU.
+fn image() -> Option<&'static Path> {
+    static IMAGE: OnceLock<Option<PathBuf>> = OnceLock::new();
+    IMAGE
+        .get_or_init(|| {
+            let have_qemu = Command::new("qemu-system-arm")
+                .arg("--version")
+                .output()
+                .is_ok_and(|o| o.status.success());
+            if !have_qemu {
+                eprintln!(
+                    "\n!!! SKIPPED the device-loop test: qemu-system-arm is not installed !!!\n"
+                );
+                return None;
+            }
+            let build = Command::new(env!("CARGO"))
+                .args(["build", "--release", "--quiet", "--bin", "episode-server"])
+                .current_dir(firmware_dir())
+                .env_remove("RUSTFLAGS")
+                .env_remove("CARGO_TARGET_DIR")
+                .env_remove("CARGO_BUILD_TARGET")
+                .output()
+                .expect("cargo runs");
+            assert!(
+                build.status.success(),
+                "episode-server build failed:\n{}",
+                String::from_utf8_lossy(&build.stderr)
+            );
+            Some(firmware_dir().join("target/thumbv7em-none-eabihf/release/episode-server"))
+        })
+        .as_deref()
+}
+
+fn pidtune(args: &[&str]) -> Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(args)
+        .output()
+        .expect("pidtune runs");
+    assert!(
+        out.status.success(),
+        "pidtune {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// `summary.json` without the wall times, which no two runs share.
+fn summary(dir: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let object = value.as_object_mut().unwrap();
+    object.remove("wall_s");
+    object.remove("tuner_ms");
+    if let Some(p) = object
+        .get_mut("pretraining")
+        .and_then(|p| p.as_object_mut())
+    {
+        p.remove("wall_s");
+    }
+    value
+}
+
+fn assert_same_run(device: &Path, simulated: &Path) {
+    let csv = |d: &Path| std::fs::read_to_string(d.join("episodes.csv")).unwrap();
+    let (a, b) = (csv(device), csv(simulated));
+    assert_eq!(a.lines().count(), b.lines().count(), "episode count");
+    for (n, (x, y)) in a.lines().zip(b.lines()).enumerate() {
+        assert_eq!(
+            x, y,
+            "episodes.csv line {n}: device (left), simulator (right)"
+        );
+    }
+    assert_eq!(summary(device), summary(simulated), "summary.json");
+    assert!(
+        !device.join("episodes.journal").exists(),
+        "a finished run keeps no journal"
+    );
+}
+
+fn simulated(dir: &Path, seed: &str, episodes: &str, extra: &[&str]) {
+    let out = dir.to_str().unwrap();
+    pidtune(
+        &[
+            &["tune", "--seed", seed, "--episodes", episodes, "--out", out],
+            extra,
+        ]
+        .concat(),
+    );
+}
+
+fn link(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("link.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn a_run_on_the_emulated_board_is_the_simulated_run() {
+    let Some(image) = image() else { return };
+    let qemu = format!("qemu:{}", image.display());
+    for tuner in [&[][..], &["--tuner", "safe-bo"][..]] {
+        let base = tempfile::tempdir().unwrap();
+        let (device, sim) = (base.path().join("device"), base.path().join("sim"));
+        let out = device.to_str().unwrap();
+        let args = [
+            &[
+                "tune",
+                "--loop",
+                &qemu,
+                "--seed",
+                "11",
+                "--episodes",
+                "50",
+                "--out",
+                out,
+            ],
+            tuner,
+        ]
+        .concat();
+        pidtune(&args);
+        simulated(&sim, "11", "50", tuner);
+        assert_same_run(&device, &sim);
+        let link = link(&device);
+        assert_eq!(link["episodes"], 51, "the baseline's and 50 more");
+        assert_eq!(link["first_hello"]["protocol"], 1);
+        assert_eq!(link["error"], serde_json::Value::Null);
+    }
+}
+
+#[test]
+fn a_device_for_another_loop_or_a_missing_image_is_named_plainly() {
+    let Some(image) = image() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let qemu = format!("qemu:{}", image.display());
+    let run = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(["tune", "--case", "1", "--loop", &qemu, "--episodes", "3"])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success());
+    assert!(
+        stderr.contains("another loop") && stderr.contains("output limits"),
+        "{stderr}"
+    );
+    let run = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(["tune", "--loop", "qemu:/no/such/image", "--episodes", "3"])
+        .arg("--out")
+        .arg(dir.path().join("other"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        stderr.contains("no firmware image at /no/such/image"),
+        "{stderr}"
+    );
+}
+
+/// The emulated board, started by the test: UART0 and the QEMU monitor on
+/// sockets the test accepted.
+struct Board {
+    qemu: Child,
+    serial: TcpStream,
+    monitor: TcpStream,
+}
+
+impl Board {
+    fn start(image: &Path) -> Self {
+        let serial = TcpListener::bind("127.0.0.1:0").unwrap();
+        let monitor = TcpListener::bind("127.0.0.1:0").unwrap();
+        let port = |l: &TcpListener| l.local_addr().unwrap().port();
+        let qemu = Command::new("qemu-system-arm")
+            .args([
+                "-cpu",
+                "cortex-m4",
+                "-machine",
+                "mps2-an386",
+                "-display",
+                "none",
+            ])
+            .args(["-semihosting-config", "enable=on,target=native"])
+            .arg("-serial")
+            .arg(format!("tcp:127.0.0.1:{}", port(&serial)))
+            .arg("-monitor")
+            .arg(format!("tcp:127.0.0.1:{}", port(&monitor)))
+            .arg("-kernel")
+            .arg(image)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .spawn()
+            .unwrap();
+        let (serial, _) = serial.accept().unwrap();
+        let (monitor, _) = monitor.accept().unwrap();
+        serial.set_nodelay(true).unwrap();
+        Self {
+            qemu,
+            serial,
+            monitor,
+        }
+    }
+}
+
+impl Drop for Board {
+    fn drop(&mut self) {
+        let _ = self.qemu.kill();
+        let _ = self.qemu.wait();
+    }
+}
+
+/// A seeded xorshift stream: the proxy's fault schedule.
+struct Faults(u64);
+
+impl Faults {
+    fn next(&mut self) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0
+    }
+}
+
+/// Copies `from` to `to`, one fault per `one_in` bytes on average: a
+/// dropped, corrupted, duplicated or delayed byte. Device → host bytes
+/// also trigger the board's resets at `resets` bytes forwarded.
+fn forward(
+    mut from: TcpStream,
+    mut to: TcpStream,
+    seed: u64,
+    one_in: u64,
+    mut resets: Vec<(u64, TcpStream)>,
+    stop: Arc<AtomicBool>,
+    faults: Arc<AtomicU64>,
+) -> JoinHandle<()> {
+    std::thread::spawn(move || {
+        let mut rng = Faults(seed);
+        let mut forwarded = 0u64;
+        let mut buffer = [0u8; 1024];
+        from.set_read_timeout(Some(Duration::from_millis(50)))
+            .unwrap();
+        while !stop.load(Ordering::Relaxed) {
+            let n = match from.read(&mut buffer) {
+                Ok(0) => return,
+                Ok(n) => n,
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) =>
+                {
+                    continue;
+                }
+                Err(_) => return,
+            };
+            let mut out = Vec::with_capacity(n + 4);
+            for &byte in &buffer[..n] {
+                forwarded += 1;
+                if rng.next() % one_in != 0 {
+                    out.push(byte);
+                    continue;
+                }
+                faults.fetch_add(1, Ordering::Relaxed);
+                match rng.next() % 4 {
+                    0 => {}
+                    1 => out.push(byte ^ (1 + (rng.next() % 255) as u8)),
+                    2 => out.extend([byte, byte]),
+                    _ => {
+                        if to.write_all(&out).is_err() {
+                            return;
+                        }
+                        out.clear();
+                        std::thread::sleep(Duration::from_millis(20));
+                        out.push(byte);
+                    }
+                }
+            }
+            if to.write_all(&out).is_err() {
+                return;
+            }
+            if let Some((at, _)) = resets.first()
+                && forwarded >= *at
+            {
+                let (_, mut monitor) = resets.remove(0);
+                monitor.write_all(b"system_reset\n").unwrap();
+            }
+        }
+    })
+}
+
+#[test]
+fn faults_on_the_link_and_two_resets_lose_no_episode() {
+    let Some(image) = image() else { return };
+    let board = Board::start(image);
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = format!("tcp:{}", listener.local_addr().unwrap());
+    let base = tempfile::tempdir().unwrap();
+    let (device, sim) = (base.path().join("device"), base.path().join("sim"));
+    let out = device.to_str().unwrap().to_string();
+    let run = std::thread::spawn(move || {
+        pidtune(&[
+            "tune",
+            "--loop",
+            &address,
+            "--seed",
+            "12",
+            "--episodes",
+            "50",
+            "--link-timeout",
+            "0.25",
+            "--link-attempts",
+            "60",
+            "--out",
+            &out,
+        ])
+    });
+    let (host, _) = listener.accept().unwrap();
+    host.set_nodelay(true).unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let faults = Arc::new(AtomicU64::new(0));
+    let monitor = || board.monitor.try_clone().unwrap();
+    let up = forward(
+        host.try_clone().unwrap(),
+        board.serial.try_clone().unwrap(),
+        0x9e37_79b9_7f4a_7c15,
+        300,
+        Vec::new(),
+        Arc::clone(&stop),
+        Arc::clone(&faults),
+    );
+    let down = forward(
+        board.serial.try_clone().unwrap(),
+        host,
+        0xd1b5_4a32_d192_ed03,
+        1200,
+        vec![(25_000, monitor()), (60_000, monitor())],
+        Arc::clone(&stop),
+        Arc::clone(&faults),
+    );
+    run.join().expect("the run completes");
+    stop.store(true, Ordering::Relaxed);
+    let _ = (up.join(), down.join());
+    simulated(&sim, "12", "50", &[]);
+    assert_same_run(&device, &sim);
+    let link = link(&device);
+    let faults = faults.load(Ordering::Relaxed);
+    eprintln!("{faults} faults injected; link: {link}");
+    assert!(faults >= 51, "at least one fault per episode: {faults}");
+    assert_eq!(link["episodes"], 51);
+    assert_eq!(link["resets"], 2, "both resets seen: {link}");
+    assert!(link["repeats"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn a_run_killed_five_times_and_resumed_is_the_uninterrupted_run() {
+    let Some(image) = image() else { return };
+    let base = tempfile::tempdir().unwrap();
+    let (device, sim) = (base.path().join("device"), base.path().join("sim"));
+    let qemu = format!("qemu:{}", image.display());
+    let episodes = 120;
+    // Kill points, in completed episodes, from a seeded stream.
+    let mut rng = Faults(0x5eed_0f_d1ce);
+    let mut points: Vec<usize> = (0..5).map(|_| 2 + (rng.next() % 110) as usize).collect();
+    points.sort_unstable();
+    let rows = |dir: &Path| {
+        std::fs::read_to_string(dir.join("episodes.csv"))
+            .map_or(0, |t| t.lines().count().saturating_sub(1))
+    };
+    let mut kills = 0;
+    for (k, &point) in points.iter().enumerate() {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_pidtune"));
+        if k == 0 {
+            command.args(["tune", "--loop", &qemu, "--seed", "13", "--episodes", "120"]);
+            command.arg("--out").arg(&device);
+        } else {
+            command.arg("tune").arg("--resume").arg(&device);
+        }
+        let mut child = command
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        let started = Instant::now();
+        while rows(&device) < point && started.elapsed() < Duration::from_secs(120) {
+            if child.try_wait().unwrap().is_some() {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        child.wait().unwrap();
+    }
+    assert_eq!(kills, 5, "killed at {points:?}");
+    assert!(rows(&device) < episodes);
+    pidtune(&["tune", "--resume", device.to_str().unwrap()]);
+    simulated(&sim, "13", "120", &[]);
+    assert_same_run(&device, &sim);
+}
+
+fn frame(request: &Request<'_>) -> Vec<u8> {
+    let mut wire = [0u8; MAX_FRAME + 1];
+    let len = encode(request, &mut wire).unwrap();
+    wire[..len].to_vec()
+}
+
+/// The next response from the board, within five seconds.
+fn next_response(serial: &mut TcpStream, reader: &mut FrameReader) -> Response {
+    serial
+        .set_read_timeout(Some(Duration::from_secs(5)))
+        .unwrap();
+    let mut byte = [0u8];
+    loop {
+        serial.read_exact(&mut byte).expect("the board answers");
+        if let Some(frame) = reader.push(byte[0]) {
+            return decode(frame.expect("a frame")).expect("a valid frame");
+        }
+    }
+}
+
+#[test]
+fn the_board_refuses_every_malformed_frame_with_its_reason() {
+    let Some(image) = image() else { return };
+    let mut board = Board::start(image);
+    let mut reader = FrameReader::default();
+    let boot = match next_response(&mut board.serial, &mut reader) {
+        Response::Hello(hello) => hello,
+        other => panic!("{other:?}"),
+    };
+    let table = std::fs::read(firmware_dir().join("table.bin")).unwrap();
+    let run = |id, table: &[u8]| {
+        frame(&Request::RunEpisode(RunEpisode {
+            id,
+            setpoint: 7.5,
+            supervised: true,
+            bumpless_switch: false,
+            table,
+        }))
+    };
+    let good = run(1, &table);
+    let mut bad_checksum = good.clone();
+    let n = bad_checksum.len();
+    bad_checksum[n - 3] ^= 0x21; // inside the CRC, still no zero byte
+    assert_ne!(bad_checksum[n - 3], 0);
+    let mut broken_table = table.clone();
+    broken_table[30] ^= 0x04;
+    let other_loop = {
+        let t = GainTable::<4>::decode(&table).unwrap();
+        let t = GainTable::<4>::new(
+            t.sample_time(),
+            OutputLimits::new(0.0, 100.0).unwrap(),
+            t.ranges(),
+            t.baseline(),
+            t.supervisor(),
+            t.entries(),
+        )
+        .unwrap();
+        let mut bytes = vec![0; t.encoded_len()];
+        t.encode(&mut bytes).unwrap();
+        bytes
+    };
+    let cases: Vec<(&str, Vec<u8>, &[Reason])> = vec![
+        ("bad checksum", bad_checksum, &[Reason::Checksum]),
+        // Cut inside a COBS block or at its end.
+        (
+            "truncated",
+            [&good[..good.len() / 2], &[0]].concat(),
+            &[Reason::Framing, Reason::Checksum],
+        ),
+        (
+            "oversized",
+            [vec![0x42; MAX_FRAME + 10], vec![0]].concat(),
+            &[Reason::Oversized],
+        ),
+        ("not COBS", vec![0x09, 0x01, 0x00], &[Reason::Framing]),
+        (
+            "table fails its checks",
+            run(2, &broken_table),
+            &[Reason::Table],
+        ),
+        (
+            "table of another loop",
+            run(3, &other_loop),
+            &[Reason::Settings],
+        ),
+    ];
+    for (name, bytes, reasons) in cases {
+        board.serial.write_all(&bytes).unwrap();
+        match next_response(&mut board.serial, &mut reader) {
+            Response::Refused(refusal) => {
+                assert!(reasons.contains(&refusal.reason), "{name}: {refusal:?}")
+            }
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+    // A wrong version: the first byte of the frame's contents, CRC made good.
+    let wrong_version = {
+        let mut raw = good[..good.len() - 1].to_vec();
+        let len = cobs::decode_in_place(&mut raw).unwrap();
+        raw.truncate(len);
+        raw[0] = 9;
+        let body = raw.len() - 4;
+        let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&raw[..body]);
+        raw[body..].copy_from_slice(&crc.to_le_bytes());
+        let mut out = vec![0; cobs::max_encoding_length(raw.len())];
+        let n = cobs::encode(&raw, &mut out);
+        out.truncate(n);
+        out.push(0);
+        out
+    };
+    board.serial.write_all(&wrong_version).unwrap();
+    match next_response(&mut board.serial, &mut reader) {
+        Response::Refused(refusal) => assert_eq!(refusal.reason, Reason::Version),
+        other => panic!("{other:?}"),
+    }
+    // Still the same boot, still serving: the good request runs.
+    board.serial.write_all(&good).unwrap();
+    let done = loop {
+        match next_response(&mut board.serial, &mut reader) {
+            Response::Samples(_) => {}
+            Response::Done(done) => break done,
+            other => panic!("{other:?}"),
+        }
+    };
+    assert_eq!((done.id, done.samples, done.cached), (1, 200, false));
+    board.serial.write_all(&frame(&Request::Hello)).unwrap();
+    match next_response(&mut board.serial, &mut reader) {
+        Response::Hello(hello) => assert_eq!(hello.boot_count, boot.boot_count, "no reset"),
+        other => panic!("{other:?}"),
+    }
+}

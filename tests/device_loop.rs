@@ -282,7 +282,7 @@ fn forward(
             let mut out = Vec::with_capacity(n + 4);
             for &byte in &buffer[..n] {
                 forwarded += 1;
-                if rng.next() % one_in != 0 {
+                if !rng.next().is_multiple_of(one_in) {
                     out.push(byte);
                     continue;
                 }
@@ -385,7 +385,7 @@ fn a_run_killed_five_times_and_resumed_is_the_uninterrupted_run() {
     let qemu = format!("qemu:{}", image.display());
     let episodes = 120;
     // Kill points, in completed episodes, from a seeded stream.
-    let mut rng = Faults(0x5eed_0f_d1ce);
+    let mut rng = Faults(0x5eed_d1ce);
     let mut points: Vec<usize> = (0..5).map(|_| 2 + (rng.next() % 110) as usize).collect();
     points.sort_unstable();
     let rows = |dir: &Path| {

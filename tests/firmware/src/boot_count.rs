@@ -19,7 +19,11 @@ pub fn next() -> u32 {
     // this image wrote from them.
     unsafe {
         let [magic, count] = read_volatile(cell);
-        let count = if magic == MAGIC { count.wrapping_add(1) } else { 1 };
+        let count = if magic == MAGIC {
+            count.wrapping_add(1)
+        } else {
+            1
+        };
         write_volatile(cell, [MAGIC, count]);
         count
     }

@@ -191,6 +191,13 @@ fn main() -> ! {
         core::mem::size_of::<PidConfig>(),
         core::mem::size_of::<SupervisorConfig>()
     );
+    // The episode server's state as `src/bin/episode-server.rs` keeps it
+    // (`scripts/firmware-footprint` reports it).
+    let _ = writeln!(
+        out,
+        "size EpisodeServer={}",
+        core::mem::size_of::<link_core::EpisodeServer<'_, supervisor_core::AnyRule, 256>>()
+    );
     let _ = c.start_episode(BASELINE);
     let mut y = 0.0f32;
     for _ in 0..COUNTED_CALLS {

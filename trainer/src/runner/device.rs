@@ -287,7 +287,7 @@ impl DeviceLoop {
     }
 
     /// Waits for episode `id`'s samples and end; `None`: ask again.
-    fn await_episode(&mut self, id: u32) -> Result<Option<(Vec<f32>, Vec<f32>, EpisodeDone)>> {
+    fn await_episode(&mut self, id: u32) -> Result<Option<Answer>> {
         let deadline = Instant::now() + self.episode_timeout();
         let (mut y, mut u) = (vec![f32::NAN; self.samples], vec![f32::NAN; self.samples]);
         let mut filled = vec![false; self.samples];
@@ -323,7 +323,7 @@ impl DeviceLoop {
                 Response::Done(done) if done.id == id => {
                     let complete =
                         done.samples as usize == self.samples && filled.iter().all(|&f| f);
-                    return Ok(complete.then_some((y, u, done)));
+                    return Ok(complete.then_some(Answer { y, u, done }));
                 }
                 Response::Refused(refusal) => match refusal.reason {
                     // The link's faults: the request is sent again.
@@ -401,7 +401,7 @@ impl EpisodeRunner for DeviceLoop {
                 self.count(|s| s.repeats += 1);
             }
             self.send(&request)?;
-            if let Some((y, u, done)) = self.await_episode(id)? {
+            if let Some(Answer { y, u, done }) = self.await_episode(id)? {
                 let episode = self.episode(gains, y, u, &done)?;
                 self.next_id = id.wrapping_add(1);
                 self.count(|s| {
@@ -417,6 +417,13 @@ impl EpisodeRunner for DeviceLoop {
             self.timing.attempts
         )))
     }
+}
+
+/// A device's whole answer to one episode request.
+struct Answer {
+    y: Vec<f32>,
+    u: Vec<f32>,
+    done: EpisodeDone,
 }
 
 /// A request as one frame.

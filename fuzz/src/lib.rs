@@ -187,10 +187,150 @@ pub fn record_csv(data: &[u8]) {
     }
 }
 
+/// The device's wire frames (docs/wire.md): the bytes as they arrive, and
+/// as the contents of a well-formed frame (version, message, CRC made
+/// good), so that mutations reach the message parser and the table checks.
+/// Any bytes: the server answers only with frames the host reads, runs an
+/// episode only for a request that passed every check, and leaves the
+/// baseline in control; the host's reader never fails but with a reason,
+/// and what it decodes encodes back to the same message.
+pub fn wire(data: &[u8]) {
+    serve(data);
+    serve(&sealed_frame(data));
+    host_reads(data);
+}
+
+/// `contents` with its CRC appended, COBS-encoded and delimited.
+fn sealed_frame(contents: &[u8]) -> Vec<u8> {
+    let mut raw = contents.to_vec();
+    raw.extend_from_slice(&CRC.checksum(contents).to_le_bytes());
+    let mut framed = vec![0; cobs::max_encoding_length(raw.len())];
+    let len = cobs::encode(&raw, &mut framed);
+    framed.truncate(len);
+    framed.push(0);
+    framed
+}
+
+/// The paper's plant, stepping as the firmware's stand-in does.
+struct StandIn {
+    plant: sim::DiscretePlant<2, 16>,
+    episodes: usize,
+}
+
+impl link_core::Process for StandIn {
+    fn start_episode(&mut self) {
+        sim::Plant::reset(&mut self.plant);
+        self.episodes += 1;
+    }
+    fn measure(&mut self) -> f32 {
+        sim::Plant::output(&self.plant) + 0.0
+    }
+    fn actuate(&mut self, output: f32) {
+        sim::Plant::step(&mut self.plant, output);
+    }
+}
+
+fn serve(bytes: &[u8]) {
+    use link_core::{EpisodeServer, FrameReader, LoopSettings, Response, Served, ServerConfig};
+    let table = include_bytes!("../../tests/firmware/table.bin");
+    let Ok(view) = GainTableView::new(table) else {
+        unreachable!("the firmware's loop table is valid")
+    };
+    let (Ok(pid), Ok(supervisor)) = (
+        PidConfig::new(view.limits(), view.sample_time()),
+        SupervisorConfig::from_table(&view),
+    ) else {
+        unreachable!("the firmware's loop table configures a controller")
+    };
+    let Ok(mut server) = EpisodeServer::<AnyRule, 256>::new(ServerConfig {
+        pid: &pid,
+        supervisor: &supervisor,
+        settings: LoopSettings::of_table(&view),
+        build_id: 1,
+        boot_count: 1,
+        idle_setpoint: 0.0,
+        paced: false,
+    }) else {
+        unreachable!("the firmware's loop fits the server")
+    };
+    let Some(plant) = sim::PlantModel::paper()
+        .discretize(1.0)
+        .ok()
+        .and_then(|model| model.plant().ok())
+    else {
+        unreachable!("the paper's plant discretises")
+    };
+    let mut process = StandIn { plant, episodes: 0 };
+    let mut sent = Vec::new();
+    let mut ran = 0;
+    for &byte in bytes {
+        let before = process.episodes;
+        match server.receive(byte, &mut process, &mut sent) {
+            Ok(Some(Served::Episode { cached: false, .. })) => {
+                assert_eq!(process.episodes, before + 1);
+                ran += 1;
+            }
+            Ok(_) => assert_eq!(process.episodes, before, "only a passed request runs"),
+            Err(never) => match never {},
+        }
+    }
+    assert_eq!(process.episodes, ran);
+    let mut reader = FrameReader::<{ link_core::MAX_FRAME }>::default();
+    for &byte in &sent {
+        if let Some(frame) = reader.push(byte) {
+            let frame = frame.expect("the server's frames fit");
+            assert!(
+                link_core::decode::<Response>(frame).is_ok(),
+                "the server sent a frame the host cannot read"
+            );
+        }
+    }
+    // The baseline is in control: the idle sample is a fresh baseline
+    // controller's.
+    let Ok(mut reference) = SupervisedPid::<AnyRule>::with_rule_state(&pid, &supervisor) else {
+        unreachable!("the baseline fits")
+    };
+    reference.set_supervision(false);
+    let mut probe = Probe(1.25, 0.0);
+    server.idle_sample(&mut probe);
+    let expected = reference.update(0.0, 1.25).unwrap_or_else(|f| f.output);
+    assert_eq!(probe.1.to_bits(), expected.to_bits(), "the baseline is in control");
+}
+
+struct Probe(f32, f32);
+
+impl link_core::Process for Probe {
+    fn start_episode(&mut self) {
+        panic!("an idle sample starts no episode");
+    }
+    fn measure(&mut self) -> f32 {
+        self.0
+    }
+    fn actuate(&mut self, output: f32) {
+        self.1 = output;
+    }
+}
+
+fn host_reads(bytes: &[u8]) {
+    use link_core::{FrameReader, MAX_FRAME, Response, decode, encode};
+    let mut reader = FrameReader::<MAX_FRAME>::default();
+    for &byte in bytes {
+        if let Some(Ok(frame)) = reader.push(byte)
+            && let Ok(response) = decode::<Response>(frame)
+        {
+            let mut wire = [0u8; MAX_FRAME + 1];
+            let len = encode(&response, &mut wire).expect("a decoded response encodes");
+            let again = decode::<Response>(&mut wire[..len - 1]).expect("and decodes");
+            assert_eq!(again, response);
+        }
+    }
+}
+
 /// The harnesses by name.
-pub const TARGETS: [(&str, fn(&[u8])); 4] = [
+pub const TARGETS: [(&str, fn(&[u8])); 5] = [
     ("gain_table", gain_table),
     ("controller", controller),
     ("loop_file", loop_file),
     ("record_csv", record_csv),
+    ("wire", wire),
 ];

@@ -422,6 +422,21 @@ fn a_run_killed_five_times_and_resumed_is_the_uninterrupted_run() {
     assert_eq!(kills, 5, "killed at {points:?}");
     assert!(rows(&device) < episodes);
     pidtune(&["tune", "--resume", device.to_str().unwrap()]);
+    // The uninterrupted run, on the board and in the simulator.
+    let whole = base.path().join("whole");
+    let out = whole.to_str().unwrap();
+    pidtune(&[
+        "tune",
+        "--loop",
+        &qemu,
+        "--seed",
+        "13",
+        "--episodes",
+        "120",
+        "--out",
+        out,
+    ]);
+    assert_same_run(&device, &whole);
     simulated(&sim, "13", "120", &[]);
     assert_same_run(&device, &sim);
 }
@@ -556,4 +571,168 @@ fn the_board_refuses_every_malformed_frame_with_its_reason() {
         Response::Hello(hello) => assert_eq!(hello.boot_count, boot.boot_count, "no reset"),
         other => panic!("{other:?}"),
     }
+}
+
+/// The paper's plant as the stand-in process, on the host.
+struct StandIn(sim::DiscretePlant<2, 16>);
+
+impl link_core::Process for StandIn {
+    fn start_episode(&mut self) {
+        sim::Plant::reset(&mut self.0);
+    }
+    fn measure(&mut self) -> f32 {
+        sim::Plant::output(&self.0) + 0.0
+    }
+    fn actuate(&mut self, output: f32) {
+        sim::Plant::step(&mut self.0, output);
+    }
+}
+
+/// The firmware's episode server, built for the host, behind a TCP
+/// listener: serves connections one after another and hangs up for good
+/// after `episodes` episodes.
+fn host_board(episodes: usize) -> (String, JoinHandle<()>) {
+    use link_core::{EpisodeServer, LoopSettings, Served, ServerConfig};
+    use pid_core::{GainTableView, PidConfig};
+    use supervisor_core::{AnyRule, SupervisorConfig};
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = format!("tcp:{}", listener.local_addr().unwrap());
+    let serve = std::thread::spawn(move || {
+        let table: &'static [u8] = std::fs::read(firmware_dir().join("table.bin"))
+            .unwrap()
+            .leak();
+        let view = GainTableView::new(table).unwrap();
+        let pid = PidConfig::new(view.limits(), view.sample_time()).unwrap();
+        let supervisor = SupervisorConfig::from_table(&view).unwrap();
+        let mut server = EpisodeServer::<AnyRule, 256>::new(ServerConfig {
+            pid: &pid,
+            supervisor: &supervisor,
+            settings: LoopSettings::of_table(&view),
+            build_id: 2,
+            boot_count: 1,
+            idle_setpoint: 0.0,
+            paced: false,
+        })
+        .unwrap();
+        let plant = sim::PlantModel::paper()
+            .discretize(1.0)
+            .unwrap()
+            .plant()
+            .unwrap();
+        let mut process = StandIn(plant);
+        let mut served = 0;
+        // One connection after another, until `episodes` are served.
+        for stream in listener.incoming() {
+            let Ok(mut stream) = stream else { return };
+            let mut buffer = [0u8; 512];
+            while served < episodes {
+                let Ok(n) = stream.read(&mut buffer) else {
+                    break;
+                };
+                if n == 0 {
+                    break;
+                }
+                let mut out = Vec::new();
+                for &byte in &buffer[..n] {
+                    if let Ok(Some(Served::Episode { .. })) =
+                        server.receive(byte, &mut process, &mut out)
+                    {
+                        served += 1;
+                    }
+                }
+                if stream.write_all(&out).is_err() {
+                    break;
+                }
+            }
+            if served >= episodes {
+                return;
+            }
+        }
+    });
+    (address, serve)
+}
+
+#[test]
+fn a_run_whose_link_dies_resumes_to_the_uninterrupted_run_and_refuses_another() {
+    let base = tempfile::tempdir().unwrap();
+    let (device, sim) = (base.path().join("device"), base.path().join("sim"));
+    let (address, board) = host_board(21);
+    let out = device.to_str().unwrap().to_string();
+    let cut = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args([
+            "tune",
+            "--loop",
+            &address,
+            "--seed",
+            "14",
+            "--episodes",
+            "40",
+        ])
+        .args([
+            "--link-timeout",
+            "0.2",
+            "--link-attempts",
+            "2",
+            "--out",
+            &out,
+        ])
+        .output()
+        .unwrap();
+    board.join().unwrap();
+    let stderr = String::from_utf8_lossy(&cut.stderr);
+    assert!(!cut.status.success());
+    assert!(stderr.contains("device link"), "{stderr}");
+    assert!(
+        link(&device)["error"]
+            .as_str()
+            .unwrap()
+            .contains("device link")
+    );
+    // The baseline's episode and 20 training episodes are in the journal.
+    let rows = std::fs::read_to_string(device.join("episodes.csv")).unwrap();
+    assert_eq!(rows.lines().count(), 1 + 20);
+
+    // Resumed on another board, which runs only what the journal lacks.
+    let (address, board) = host_board(usize::MAX);
+    let run_json = device.join("run.json");
+    let text = std::fs::read_to_string(&run_json).unwrap();
+    let old = serde_json::from_str::<serde_json::Value>(&text).unwrap()["loop"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    std::fs::write(&run_json, text.replace(&old, &address)).unwrap();
+    // A run.json of another seed is not this run: refused, naming the episode.
+    let other_seed = text
+        .replace(&old, &address)
+        .replace("\"seed\": 14", "\"seed\": 15");
+    std::fs::write(&run_json, &other_seed).unwrap();
+    let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(["tune", "--resume", &out])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(stderr.contains("not the same run"), "{stderr}");
+    std::fs::write(&run_json, text.replace(&old, &address)).unwrap();
+    pidtune(&["tune", "--resume", &out]);
+    drop(board);
+    simulated(&sim, "14", "40", &[]);
+    assert_same_run(&device, &sim);
+    assert_eq!(
+        link(&device)["episodes"],
+        40 + 1 - 21,
+        "only what the journal lacked"
+    );
+
+    let again = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(["tune", "--resume", &out])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&again.stderr).contains("has finished"));
+    let missing = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(["tune", "--resume"])
+        .arg(base.path().join("nowhere"))
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&missing.stderr).contains("no such run directory"));
+    assert!(!base.path().join("nowhere").exists());
 }

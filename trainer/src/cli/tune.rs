@@ -132,6 +132,12 @@ const RUN_ARGS: &str = "run.json";
 
 /// `tune --resume DIR`.
 fn resume(dir: &Path, as_json: bool) -> Result<()> {
+    if !dir.is_dir() {
+        return Err(Error::invalid(format!(
+            "--resume {}: no such run directory",
+            dir.display()
+        )));
+    }
     let run_dir = RunDir::lock(dir)?;
     let args_path = dir.join(RUN_ARGS);
     if !args_path.is_file() {

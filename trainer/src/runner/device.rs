@@ -525,3 +525,201 @@ fn describe(reason: Reason) -> &'static str {
         Reason::Setpoint => "the setpoint is not finite",
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::runner::SimulatedLoop;
+    use link_core::{EpisodeServer, Process, ServerConfig};
+    use pid_core::PidConfig;
+    use std::io;
+    use supervisor_core::{AnyRule, SupervisorConfig};
+
+    fn definition() -> LoopDefinition {
+        crate::TrainConfig::preset("default", sim::Case::Two)
+            .unwrap()
+            .loop_definition()
+            .unwrap()
+    }
+
+    struct StandIn(sim::DiscretePlant<2, 16>);
+
+    impl Process for StandIn {
+        fn start_episode(&mut self) {
+            sim::Plant::reset(&mut self.0);
+        }
+        fn measure(&mut self) -> f32 {
+            sim::Plant::output(&self.0) + 0.0
+        }
+        fn actuate(&mut self, output: f32) {
+            sim::Plant::step(&mut self.0, output);
+        }
+    }
+
+    /// The episode server in this process, behind a transport: what the
+    /// host sends goes to it, what it answers comes back.
+    struct InProcess {
+        server: EpisodeServer<'static, AnyRule, 256>,
+        process: StandIn,
+        answers: VecDeque<u8>,
+    }
+
+    impl InProcess {
+        fn new(definition: &LoopDefinition) -> Self {
+            let template = TableTemplate::of(definition).unwrap();
+            let table: &'static [u8] = template.table(definition.setup.baseline).unwrap().leak();
+            let view = GainTableView::new(table).unwrap();
+            let pid: &'static PidConfig = Box::leak(Box::new(
+                PidConfig::new(view.limits(), view.sample_time()).unwrap(),
+            ));
+            let supervisor: &'static SupervisorConfig =
+                Box::leak(Box::new(SupervisorConfig::from_table(&view).unwrap()));
+            let server = EpisodeServer::new(ServerConfig {
+                pid,
+                supervisor,
+                settings: LoopSettings::of_table(&view),
+                build_id: 7,
+                boot_count: 1,
+                idle_setpoint: 0.0,
+                paced: false,
+            })
+            .unwrap();
+            let plant = sim::PlantModel::paper()
+                .discretize(1.0)
+                .unwrap()
+                .plant()
+                .unwrap();
+            Self {
+                server,
+                process: StandIn(plant),
+                answers: VecDeque::new(),
+            }
+        }
+    }
+
+    impl Transport for InProcess {
+        fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+            let mut out = Vec::new();
+            for &b in bytes {
+                let Ok(_) = self.server.receive(b, &mut self.process, &mut out);
+            }
+            self.answers.extend(out);
+            Ok(())
+        }
+        fn receive(&mut self, buffer: &mut [u8], _: Duration) -> io::Result<usize> {
+            let n = buffer.len().min(self.answers.len());
+            for (slot, byte) in buffer.iter_mut().zip(self.answers.drain(..n)) {
+                *slot = byte;
+            }
+            Ok(n)
+        }
+    }
+
+    /// Answers every request with `answer`.
+    struct Scripted(Vec<u8>, bool);
+
+    impl Transport for Scripted {
+        fn send(&mut self, _: &[u8]) -> io::Result<()> {
+            self.1 = true;
+            Ok(())
+        }
+        fn receive(&mut self, buffer: &mut [u8], _: Duration) -> io::Result<usize> {
+            if !std::mem::take(&mut self.1) {
+                return Ok(0);
+            }
+            buffer[..self.0.len()].copy_from_slice(&self.0);
+            Ok(self.0.len())
+        }
+    }
+
+    fn quick() -> LinkTiming {
+        LinkTiming {
+            timeout: Duration::from_millis(20),
+            attempts: 3,
+        }
+    }
+
+    #[test]
+    fn episodes_over_the_link_are_the_simulators() {
+        let definition = definition();
+        let device = InProcess::new(&definition);
+        let mut link = DeviceLoop::connect(Box::new(device), &definition, 0, quick()).unwrap();
+        let mut simulated = SimulatedLoop::new(&definition).unwrap();
+        for gains in [
+            definition.setup.baseline,
+            Gains::new(9.5, 2.0, 0.5).unwrap(),
+            Gains::new(2.0, 12.0, 1.0).unwrap(),
+        ] {
+            assert_eq!(
+                link.run_episode(gains).unwrap(),
+                simulated.run_episode(gains).unwrap()
+            );
+        }
+        let stats = link.stats();
+        let stats = stats.lock().unwrap();
+        assert_eq!((stats.episodes, stats.repeats, stats.bad_frames), (3, 0, 0));
+        assert_eq!(stats.first_hello.as_ref().unwrap().build_id, "00000007");
+    }
+
+    fn hello_frame(protocol: u8, settings: LoopSettings, max_samples: u32) -> Vec<u8> {
+        let mut wire = [0u8; MAX_FRAME + 1];
+        let hello = Response::Hello(Hello {
+            protocol,
+            build_id: 1,
+            boot_count: 1,
+            max_samples,
+            paced: false,
+            settings,
+        });
+        let len = encode(&hello, &mut wire).unwrap();
+        wire[..len].to_vec()
+    }
+
+    fn connect_error(transport: impl Transport + 'static) -> String {
+        DeviceLoop::connect(Box::new(transport), &definition(), 0, quick())
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn another_protocol_another_loop_a_short_buffer_or_silence_are_named() {
+        let definition = definition();
+        let template = TableTemplate::of(&definition).unwrap();
+        let table = template.table(definition.setup.baseline).unwrap();
+        let settings = LoopSettings::of_table(&GainTableView::new(&table).unwrap());
+        let e = connect_error(Scripted(hello_frame(2, settings, 256), false));
+        assert!(e.contains("protocol version 2"), "{e}");
+        let other = LoopSettings {
+            lambda: 2.0,
+            ..settings
+        };
+        let e = connect_error(Scripted(hello_frame(1, other, 256), false));
+        assert!(e.contains("another loop") && e.contains("λ [2.0]"), "{e}");
+        let e = connect_error(Scripted(hello_frame(1, settings, 100), false));
+        assert!(e.contains("episodes of 100 samples"), "{e}");
+        let e = connect_error(Scripted(Vec::new(), false));
+        assert!(e.contains("did not answer a hello in 3 attempts"), "{e}");
+    }
+
+    #[test]
+    fn a_loop_only_the_simulator_has_is_refused_before_connecting() {
+        let mut noisy = definition();
+        noisy.setup.noise = Some(sim::Noise {
+            std_dev: 0.1,
+            seed: 1,
+        });
+        let e = connect_error_for(&noisy);
+        assert!(e.contains("noise_std"), "{e}");
+    }
+
+    fn connect_error_for(definition: &LoopDefinition) -> String {
+        DeviceLoop::connect(
+            Box::new(Scripted(Vec::new(), false)),
+            definition,
+            0,
+            quick(),
+        )
+        .unwrap_err()
+        .to_string()
+    }
+}

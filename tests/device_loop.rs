@@ -736,3 +736,74 @@ fn a_run_whose_link_dies_resumes_to_the_uninterrupted_run_and_refuses_another() 
     assert!(String::from_utf8_lossy(&missing.stderr).contains("no such run directory"));
     assert!(!base.path().join("nowhere").exists());
 }
+
+/// Copies `from` to `to` until `stop` (a pseudo-terminal's master side and
+/// a socket, either way round).
+fn bridge(
+    mut from: impl Read + Send + 'static,
+    mut to: impl Write + Send + 'static,
+    stop: Arc<AtomicBool>,
+) -> JoinHandle<()> {
+    std::thread::spawn(move || {
+        let mut buffer = [0u8; 1024];
+        while !stop.load(Ordering::Relaxed) {
+            match from.read(&mut buffer) {
+                Ok(0) => return,
+                Ok(n) => {
+                    if to
+                        .write_all(&buffer[..n])
+                        .and_then(|()| to.flush())
+                        .is_err()
+                    {
+                        return;
+                    }
+                }
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                    ) => {}
+                Err(_) => return,
+            }
+        }
+    })
+}
+
+#[test]
+fn a_serial_port_carries_the_same_run() {
+    use serialport::{SerialPort, TTYPort};
+    let (address, _board) = host_board(usize::MAX);
+    let (master, slave) = TTYPort::pair().expect("a pseudo-terminal pair");
+    let path = slave.name().expect("the pair's slave has a path");
+    let socket = TcpStream::connect(address.trim_start_matches("tcp:")).unwrap();
+    socket
+        .set_read_timeout(Some(Duration::from_millis(50)))
+        .unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let up = bridge(
+        master.try_clone_native().unwrap(),
+        socket.try_clone().unwrap(),
+        Arc::clone(&stop),
+    );
+    let down = bridge(socket, master, Arc::clone(&stop));
+    let base = tempfile::tempdir().unwrap();
+    let (device, sim) = (base.path().join("device"), base.path().join("sim"));
+    let serial = format!("serial:{path}@115200");
+    pidtune(&[
+        "tune",
+        "--loop",
+        &serial,
+        "--seed",
+        "15",
+        "--episodes",
+        "30",
+        "--out",
+        device.to_str().unwrap(),
+    ]);
+    stop.store(true, Ordering::Relaxed);
+    drop(slave);
+    let _ = (up.join(), down.join());
+    simulated(&sim, "15", "30", &[]);
+    assert_same_run(&device, &sim);
+    assert_eq!(link(&device)["link"], serial);
+}

@@ -8,8 +8,12 @@
 //! - A run killed with `kill -9` five times and resumed is the uninterrupted
 //!   run.
 //! - The board refuses every kind of malformed frame with its reason code.
+//! - Without QEMU, the episode server built for the host: a run whose link
+//!   dies resumes on another board to the uninterrupted run; a serial port
+//!   (a pseudo-terminal pair) carries the same run.
 //!
-//! Skipped, loudly, only when `qemu-system-arm` is absent; CI installs it.
+//! The QEMU tests are skipped, loudly, only when `qemu-system-arm` is absent;
+//! CI installs it.
 
 use link_core::{FrameReader, MAX_FRAME, Reason, Request, Response, RunEpisode, decode, encode};
 use pid_core::{GainTable, OutputLimits};

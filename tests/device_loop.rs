@@ -692,6 +692,15 @@ fn a_run_whose_link_dies_resumes_to_the_uninterrupted_run_and_refuses_another() 
             .unwrap()
             .contains("device link")
     );
+    let again = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(["tune", "--seed", "14", "--out", &out])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        stderr.contains("holds an unfinished run") && stderr.contains("--resume"),
+        "{stderr}"
+    );
     // The baseline's episode and 20 training episodes are in the journal.
     let rows = std::fs::read_to_string(device.join("episodes.csv")).unwrap();
     assert_eq!(rows.lines().count(), 1 + 20);

@@ -210,10 +210,18 @@ impl RunDir {
                 continue;
             }
             if !replace {
-                return Err(Error::invalid(format!(
-                    "{} holds files of an earlier run: choose a new --out, or --replace to empty it first",
-                    self.path.display()
-                )));
+                let unfinished = self.path.join(super::tune::JOURNAL).is_file();
+                return Err(Error::invalid(if unfinished {
+                    format!(
+                        "{} holds an unfinished run: `pidtune tune --resume {0}` continues it, --replace empties it",
+                        self.path.display()
+                    )
+                } else {
+                    format!(
+                        "{} holds files of an earlier run: choose a new --out, or --replace to empty it first",
+                        self.path.display()
+                    )
+                }));
             }
             let item = entry.path();
             let removed = if entry.file_type().is_ok_and(|t| t.is_dir()) {

@@ -189,7 +189,6 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
         let key = RequestKey::of(&run);
         let cached = key.is_some() && cache.key == key;
         if !cached {
-            cache.key = None;
             if let Err(reason) = run_episode::<S, P, N>(config, &run, process, cache) {
                 return refuse(out, Some(run.id), reason);
             }
@@ -213,7 +212,8 @@ fn hello<const N: usize>(config: &ServerConfig<'_>) -> Hello {
     }
 }
 
-/// Checks `run` against the loop and runs it into `cache`.
+/// Checks `run` against the loop and runs it into `cache`; a refused
+/// request leaves the cache as it was.
 fn run_episode<S: RuleState, P: Process, const N: usize>(
     config: &ServerConfig<'_>,
     run: &RunEpisode<'_>,
@@ -246,6 +246,8 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
         Ok(()) => entry.gains,
         Err(_) => supervisor.baseline(),
     };
+    // Checked: from here on the cache holds this episode, not the last.
+    cache.key = None;
     process.start_episode();
     let samples = config.settings.episode_len;
     for (y_n, u_n) in cache

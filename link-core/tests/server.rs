@@ -246,6 +246,14 @@ fn a_repeated_request_is_answered_from_the_cache_and_a_new_one_runs() {
     assert_eq!((y, u), (y0, u0));
     assert!(done.cached);
     assert_eq!(done.record(), done0.record());
+    // A refused request leaves the cache: the repeat still comes from it.
+    let mut broken = table(baseline());
+    broken[20] ^= 1;
+    let (served, _) = feed(&mut server, &mut process, &run(6, &broken));
+    assert!(matches!(served[..], [Served::Refused(_)]));
+    let (served, _) = feed(&mut server, &mut process, &request);
+    assert_eq!(served, [Served::Episode { id: 5, cached: true }]);
+    assert_eq!(process.starts, 1);
     // The same id with other gains is another request.
     let other = run(5, &table(Gains::new(3.0, 9.0, 4.0).unwrap()));
     let (served, _) = feed(&mut server, &mut process, &other);

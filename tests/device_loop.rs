@@ -577,21 +577,6 @@ fn the_board_refuses_every_malformed_frame_with_its_reason() {
     }
 }
 
-/// The paper's plant as the stand-in process, on the host.
-struct StandIn(sim::DiscretePlant<2, 16>);
-
-impl link_core::Process for StandIn {
-    fn start_episode(&mut self) {
-        sim::Plant::reset(&mut self.0);
-    }
-    fn measure(&mut self) -> f32 {
-        sim::Plant::output(&self.0) + 0.0
-    }
-    fn actuate(&mut self, output: f32) {
-        sim::Plant::step(&mut self.0, output);
-    }
-}
-
 /// The firmware's episode server, built for the host, behind a TCP
 /// listener: serves connections one after another and hangs up for good
 /// after `episodes` episodes.
@@ -618,12 +603,12 @@ fn host_board(episodes: usize) -> (String, JoinHandle<()>) {
             paced: false,
         })
         .unwrap();
-        let plant = sim::PlantModel::paper()
+        let plant: sim::DiscretePlant<2, 16> = sim::PlantModel::paper()
             .discretize(1.0)
             .unwrap()
             .plant()
             .unwrap();
-        let mut process = StandIn(plant);
+        let mut process = sim::StandIn(plant);
         let mut served = 0;
         // One connection after another, until `episodes` are served.
         for stream in listener.incoming() {

@@ -211,22 +211,23 @@ fn sealed_frame(contents: &[u8]) -> Vec<u8> {
     framed
 }
 
-/// The paper's plant, stepping as the firmware's stand-in does.
+/// The paper's plant, stepping as the firmware's stand-in does, counting
+/// the episodes it starts.
 struct StandIn {
-    plant: sim::DiscretePlant<2, 16>,
+    process: sim::StandIn<sim::DiscretePlant<2, 16>>,
     episodes: usize,
 }
 
 impl link_core::Process for StandIn {
     fn start_episode(&mut self) {
-        sim::Plant::reset(&mut self.plant);
+        self.process.start_episode();
         self.episodes += 1;
     }
     fn measure(&mut self) -> f32 {
-        sim::Plant::output(&self.plant) + 0.0
+        self.process.measure()
     }
     fn actuate(&mut self, output: f32) {
-        sim::Plant::step(&mut self.plant, output);
+        self.process.actuate(output);
     }
 }
 
@@ -260,7 +261,10 @@ fn serve(bytes: &[u8]) {
     else {
         unreachable!("the paper's plant discretises")
     };
-    let mut process = StandIn { plant, episodes: 0 };
+    let mut process = StandIn {
+        process: sim::StandIn(plant),
+        episodes: 0,
+    };
     let mut sent = Vec::new();
     let mut ran = 0;
     for &byte in bytes {
@@ -294,7 +298,11 @@ fn serve(bytes: &[u8]) {
     let mut probe = Probe(1.25, 0.0);
     server.idle_sample(&mut probe);
     let expected = reference.update(0.0, 1.25).unwrap_or_else(|f| f.output);
-    assert_eq!(probe.1.to_bits(), expected.to_bits(), "the baseline is in control");
+    assert_eq!(
+        probe.1.to_bits(),
+        expected.to_bits(),
+        "the baseline is in control"
+    );
 }
 
 struct Probe(f32, f32);

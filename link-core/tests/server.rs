@@ -12,7 +12,7 @@ use pid_core::{
     SupervisorSettings, TableEntry,
 };
 use proptest::prelude::*;
-use sim::{DiscretePlant, Plant, PlantModel, StepTest, run_step_test};
+use sim::{DiscretePlant, PlantModel, StepTest, run_step_test};
 use supervisor_core::{AnyRule, PaperOnly, RuleState, SupervisedPid, SupervisorConfig};
 
 const LEN: u32 = 200;
@@ -68,36 +68,40 @@ fn settings() -> LoopSettings {
     LoopSettings::of_table(&GainTableView::new(&table(baseline())).unwrap())
 }
 
-/// The paper's plant, as the firmware's stand-in process steps it.
+/// The paper's plant, as the firmware's stand-in process steps it,
+/// counting the episodes it starts.
 struct StandIn {
-    plant: DiscretePlant<2, 16>,
+    process: sim::StandIn<DiscretePlant<2, 16>>,
     starts: usize,
 }
 
 impl StandIn {
     fn new() -> Self {
         Self {
-            plant: PlantModel::paper()
-                .discretize(1.0)
-                .unwrap()
-                .plant()
-                .unwrap(),
+            process: sim::StandIn(paper_plant()),
             starts: 0,
         }
     }
 }
 
+fn paper_plant() -> DiscretePlant<2, 16> {
+    PlantModel::paper()
+        .discretize(1.0)
+        .unwrap()
+        .plant()
+        .unwrap()
+}
+
 impl Process for StandIn {
     fn start_episode(&mut self) {
-        self.plant.reset();
+        self.process.start_episode();
         self.starts += 1;
     }
     fn measure(&mut self) -> f32 {
-        // `run_step_test` adds its (zero) noise: the same bits, −0 included.
-        self.plant.output() + 0.0
+        self.process.measure()
     }
     fn actuate(&mut self, output: f32) {
-        self.plant.step(output);
+        self.process.actuate(output);
     }
 }
 
@@ -176,7 +180,7 @@ fn episode_of(responses: &[Response]) -> (Vec<f32>, Vec<f32>, EpisodeDone) {
 fn simulated(gains: Gains) -> (Vec<f32>, Vec<f32>, supervisor_core::EpisodeRecord) {
     let mut c = SupervisedPid::<AnyRule>::with_rule_state(pid(), supervisor()).unwrap();
     c.start_episode(gains).unwrap();
-    let mut plant = StandIn::new().plant;
+    let mut plant = paper_plant();
     let (mut y, mut u) = (Vec::new(), Vec::new());
     let record = run_step_test(
         &mut plant,
@@ -252,7 +256,13 @@ fn a_repeated_request_is_answered_from_the_cache_and_a_new_one_runs() {
     let (served, _) = feed(&mut server, &mut process, &run(6, &broken));
     assert!(matches!(served[..], [Served::Refused(_)]));
     let (served, _) = feed(&mut server, &mut process, &request);
-    assert_eq!(served, [Served::Episode { id: 5, cached: true }]);
+    assert_eq!(
+        served,
+        [Served::Episode {
+            id: 5,
+            cached: true
+        }]
+    );
     assert_eq!(process.starts, 1);
     // The same id with other gains is another request.
     let other = run(5, &table(Gains::new(3.0, 9.0, 4.0).unwrap()));

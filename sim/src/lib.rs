@@ -19,11 +19,15 @@
 #![deny(missing_docs)]
 
 mod plant;
+#[cfg(feature = "link")]
+mod stand_in;
 mod step_test;
 
 pub mod paper;
 
 pub use plant::{DiscretePlant, Plant, PlantError};
+#[cfg(feature = "link")]
+pub use stand_in::StandIn;
 pub use step_test::{LoadDisturbance, StepTest, run_step_test};
 
 #[cfg(feature = "std")]

@@ -170,19 +170,31 @@ fn resume(dir: &Path, as_json: bool) -> Result<()> {
         timing: args.timing()?,
         resume: true,
     };
-    let reference = Reference::new(&definition)?;
-    let progress = progress_bar(args.config.episodes as u64, "episodes");
-    let summary = run_one(
+    let summary = run_with_progress(
         &args.config,
         &definition,
         run_dir.path(),
-        &reference,
         args.force,
         &target,
-        |_| progress.inc(1),
     )?;
-    progress.finish_and_clear();
     report(&summary, &definition, run_dir.path(), as_json)
+}
+
+/// One run with its progress bar.
+fn run_with_progress(
+    config: &TrainConfig,
+    definition: &LoopDefinition,
+    out: &Path,
+    force: bool,
+    target: &RunTarget,
+) -> Result<Summary> {
+    let reference = Reference::new(definition)?;
+    let progress = progress_bar(config.episodes as u64, "episodes");
+    let summary = run_one(config, definition, out, &reference, force, target, |_| {
+        progress.inc(1)
+    })?;
+    progress.finish_and_clear();
+    Ok(summary)
 }
 
 fn report(summary: &Summary, definition: &LoopDefinition, out: &Path, as_json: bool) -> Result<()> {
@@ -286,25 +298,15 @@ pub(super) fn run(args: &Args) -> Result<()> {
     };
     let run_dir = RunDir::claim_or_new(args.out.as_deref(), config.seed, args.replace)?;
     let out = run_dir.path().to_path_buf();
-    let reference = Reference::new(&definition)?;
     let Some((first, last)) = args.seeds else {
         write_file(
             &out.join(RUN_ARGS),
             serde_json::to_string_pretty(&run_args)?.as_bytes(),
         )?;
-        let progress = progress_bar(config.episodes as u64, "episodes");
-        let summary = run_one(
-            &config,
-            &definition,
-            &out,
-            &reference,
-            args.force,
-            &target,
-            |_| progress.inc(1),
-        )?;
-        progress.finish_and_clear();
+        let summary = run_with_progress(&config, &definition, &out, args.force, &target)?;
         return report(&summary, &definition, &out, args.json);
     };
+    let reference = Reference::new(&definition)?;
     let seeds: Vec<u64> = (first..=last).collect();
     let progress = progress_bar(seeds.len() as u64, "seeds");
     let failures = Mutex::new(Vec::new());

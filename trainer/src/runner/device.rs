@@ -530,8 +530,9 @@ fn describe(reason: Reason) -> &'static str {
 mod tests {
     use super::*;
     use crate::runner::SimulatedLoop;
-    use link_core::{EpisodeServer, Process, ServerConfig};
+    use link_core::{EpisodeServer, ServerConfig};
     use pid_core::PidConfig;
+    use sim::StandIn;
     use std::io;
     use supervisor_core::{AnyRule, SupervisorConfig};
 
@@ -542,25 +543,11 @@ mod tests {
             .unwrap()
     }
 
-    struct StandIn(sim::DiscretePlant<2, 16>);
-
-    impl Process for StandIn {
-        fn start_episode(&mut self) {
-            sim::Plant::reset(&mut self.0);
-        }
-        fn measure(&mut self) -> f32 {
-            sim::Plant::output(&self.0) + 0.0
-        }
-        fn actuate(&mut self, output: f32) {
-            sim::Plant::step(&mut self.0, output);
-        }
-    }
-
     /// The episode server in this process, behind a transport: what the
     /// host sends goes to it, what it answers comes back.
     struct InProcess {
         server: EpisodeServer<'static, AnyRule, 256>,
-        process: StandIn,
+        process: StandIn<sim::DiscretePlant<2, 16>>,
         answers: VecDeque<u8>,
     }
 

@@ -12,10 +12,10 @@ mod plant;
 mod uart;
 
 use cortex_m_rt::entry;
-use link_core::{EpisodeServer, LoopSettings, Process, ServerConfig};
+use link_core::{EpisodeServer, LoopSettings, ServerConfig};
 use panic_semihosting as _;
 use pid_core::{GainTableView, PidConfig};
-use sim::{DiscretePlant, Plant};
+use sim::StandIn;
 use supervisor_core::{AnyRule, SupervisorConfig};
 
 /// The loop this device controls, as a gain table states it: the table
@@ -31,25 +31,6 @@ const BUILD_ID: u32 = match u32::from_str_radix(env!("FIRMWARE_BUILD_ID"), 16) {
 
 /// The longest episode the server holds.
 const MAX_SAMPLES: usize = 256;
-
-/// The paper's plant on the device, from rest at each episode.
-struct StandIn(DiscretePlant<2, 16>);
-
-impl Process for StandIn {
-    fn start_episode(&mut self) {
-        self.0.reset();
-    }
-
-    fn measure(&mut self) -> f32 {
-        // The simulator adds its measurement noise, zero here: the same
-        // bits, a −0 output included.
-        self.0.output() + 0.0
-    }
-
-    fn actuate(&mut self, output: f32) {
-        self.0.step(output);
-    }
-}
 
 #[entry]
 fn main() -> ! {

@@ -221,7 +221,7 @@ impl DeviceLoop {
         let request = frame(&Request::Hello)?;
         for _ in 0..self.timing.attempts {
             self.send(&request)?;
-            let deadline = Instant::now() + self.timing.timeout;
+            let deadline = deadline_after(self.timing.timeout);
             while let Some(received) = self.frames.next(&mut *self.transport, deadline)? {
                 if let Ok(Response::Hello(hello)) = received {
                     self.accept_hello(&hello)?;
@@ -280,7 +280,9 @@ impl DeviceLoop {
     /// How long to wait for one episode's answer.
     fn episode_timeout(&self) -> Duration {
         if self.hello.paced {
-            self.timing.timeout + Duration::from_secs_f64(self.samples as f64 * self.sample_time)
+            let episode = Duration::try_from_secs_f64(self.samples as f64 * self.sample_time)
+                .unwrap_or(Duration::MAX);
+            self.timing.timeout.saturating_add(episode)
         } else {
             self.timing.timeout
         }
@@ -288,7 +290,7 @@ impl DeviceLoop {
 
     /// Waits for episode `id`'s samples and end; `None`: ask again.
     fn await_episode(&mut self, id: u32) -> Result<Option<Answer>> {
-        let deadline = Instant::now() + self.episode_timeout();
+        let deadline = deadline_after(self.episode_timeout());
         let (mut y, mut u) = (vec![f32::NAN; self.samples], vec![f32::NAN; self.samples]);
         let mut filled = vec![false; self.samples];
         while let Some(received) = self.frames.next(&mut *self.transport, deadline)? {
@@ -424,6 +426,13 @@ struct Answer {
     y: Vec<f32>,
     u: Vec<f32>,
     done: EpisodeDone,
+}
+
+/// `timeout` from now; a year when it is longer than the clock can count.
+fn deadline_after(timeout: Duration) -> Instant {
+    let now = Instant::now();
+    now.checked_add(timeout)
+        .unwrap_or_else(|| now + Duration::from_secs(365 * 86_400))
 }
 
 /// A request as one frame.

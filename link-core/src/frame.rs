@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 pub const PROTOCOL_VERSION: u8 = 1;
 
 /// Longest frame on the wire in either direction, its COBS bytes without the
-/// delimiter: a [`crate::SampleChunk`] of 32 samples needs 282.
+/// delimiter: a [`crate::SampleChunk`] of 32 samples needs at most 276.
 pub const MAX_FRAME: usize = 320;
 
 /// The frame's contents before COBS: version, message, CRC.

@@ -32,6 +32,12 @@ pub enum ModelError {
         /// `θ/Δt`.
         samples: f64,
     },
+    /// The poles are so far out for the sample time that the exact
+    /// discretisation (a matrix exponential) would overflow.
+    TooStiff {
+        /// The largest entry of the state matrix times `Δt`.
+        scale: f64,
+    },
     /// The discrete model does not fit the fixed-size plant.
     Plant(PlantError),
 }
@@ -56,6 +62,11 @@ impl fmt::Display for ModelError {
             Self::DelayTooLong { samples } => write!(
                 f,
                 "dead time of {samples} samples is above the {MAX_DELAY_SAMPLES} simulated"
+            ),
+            Self::TooStiff { scale } => write!(
+                f,
+                "the denominator's coefficients span {scale:.1e} per sample: too wide to discretise \
+                 (above {MAX_STIFFNESS:.0e}); rescale the time unit or drop the negligible terms"
             ),
             Self::Plant(e) => write!(f, "{e}"),
         }
@@ -86,6 +97,11 @@ pub const MAX_ORDER: usize = 16;
 
 /// Longest dead time the host simulates, in samples (a 2²⁰-slot ring).
 pub const MAX_DELAY_SAMPLES: usize = 1 << 20;
+
+/// The largest entry of the continuous state matrix times `Δt` that the
+/// exact discretisation takes: its 13th power stays finite in f64 (a pole a
+/// thousand billion times faster than the sample rate is still accepted).
+pub const MAX_STIFFNESS: f64 = 1e20;
 
 /// `G(s) = num(s)/den(s) · e^(−θ s)`, coefficients in descending powers of
 /// `s`.
@@ -387,6 +403,13 @@ impl PlantModel {
             augmented[(n - 1, j)] = -den[n - j];
         }
         augmented[(n - 1, n)] = 1.0;
+        // The exponential's scaling and squaring takes powers up to the
+        // 13th: beyond this scale they overflow, and nalgebra's squaring
+        // count with them (found by fuzzing the loop file: it never ended).
+        let scale = augmented.amax() * sample_time;
+        if !(scale <= MAX_STIFFNESS) {
+            return Err(ModelError::TooStiff { scale });
+        }
         // C of the canonical form: numerator coefficients, ascending powers.
         let mut c = DVector::<f64>::zeros(n);
         for (k, value) in self.num.iter().rev().enumerate() {

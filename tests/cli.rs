@@ -892,11 +892,12 @@ fn loops_the_tool_cannot_run_are_refused_in_one_line() {
             "strictly proper",
         ),
         // Found by fuzzing: a denominator this ill-scaled made the spectral
-        // radius iterate for ever; now refused at once.
+        // radius iterate for ever; now refused at once, before the
+        // discretisation (whose exponential it would overflow).
         (
             "ill-scaled.toml",
             "[plant]\nkind = \"tf\"\nnum = [-2.0, 1.0]\nden = [320.0, 3.0, 3.4e63, 1.0]\n",
-            "no stabilising PID",
+            "too wide to discretise",
         ),
         // Found by fuzzing: 257 delay samples made one simulate take minutes.
         (

@@ -66,7 +66,8 @@ pub use paper::{PAPER_BASELINE, PAPER_BENCHMARK};
 pub use paper::{PAPER_RANGES, gain_schedule, paper_baseline, paper_limits};
 #[cfg(feature = "std")]
 pub use plant::{
-    DiscreteModel, DynamicPlant, MAX_DELAY_SAMPLES, MAX_ORDER, MAX_STIFFNESS, ModelError, PlantModel,
+    DiscreteModel, DynamicPlant, MAX_DELAY_SAMPLES, MAX_ORDER, MAX_STIFFNESS, ModelError,
+    PlantModel,
 };
 #[cfg(feature = "std")]
 pub use rules::{RULE_NAMES, Sopdt, classical_rules};

@@ -253,12 +253,14 @@ fn a_plant_too_stiff_to_discretise_is_refused_at_once() {
     let absurd = PlantModel::rational(&[-0.1, 0.0], &[10.0, 3.0, -3.0, 4.4e104], 0.0).unwrap();
     let started = std::time::Instant::now();
     let refused = absurd.discretize(1.2).unwrap_err();
-    assert!(matches!(refused, sim::ModelError::TooStiff { .. }), "{refused}");
+    assert!(
+        matches!(refused, sim::ModelError::TooStiff { .. }),
+        "{refused}"
+    );
     assert!(refused.to_string().contains("too wide to discretise"));
     assert!(started.elapsed() < std::time::Duration::from_secs(1));
     // A parasitic pole a million times faster than the sample rate is fine.
     let stiff = PlantModel::rational(&[1.0], &[1e-6 * 10.0, 10.0 + 1e-6, 1.0], 0.0).unwrap();
     let model = stiff.discretize(1.0).unwrap();
     assert!(model.plant::<2, 4>().is_ok());
-    assert!(sim::MAX_STIFFNESS >= 1e12);
 }

@@ -148,6 +148,12 @@ pub struct Session<R, T> {
     shield_loop: ClosedLoop,
     scratch: Scratch,
     robustness: Robustness,
+    /// Where a refused proposal's episode is projected to: the constraint
+    /// with the shield's bound tightened to the baseline's spectral radius
+    /// ([`projection_target`]); the constraint itself on an identified
+    /// model ([`Session::shield_on`]) and in a warm start on a model
+    /// ([`pretrain`]), where no plant runs the episode.
+    projection: Robustness,
     /// Where refused proposals are projected from unless the tuner names
     /// an admissible anchor ([`Tuner::anchor`]): the baseline in the
     /// case's parameterisation (Case 1's `τD = 2τI/3`), its `Kp` lowered
@@ -186,6 +192,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             tuner,
             scratch: Scratch::default(),
             robustness: definition.robustness,
+            projection: projection_target(definition),
             baseline_mse: definition.baseline_mse,
             rows: Vec::new(),
             unstable_heuristic: 0,
@@ -201,6 +208,11 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// the accounting stays on the loop's own.
     pub fn shield_on(mut self, definition: &LoopDefinition, model: &sim::DiscreteModel) -> Self {
         self.shield_loop = ClosedLoop::new(model);
+        // The baseline's spectral radius is known on the loop's model, not
+        // on the identified one, whose bound is already the wider one that
+        // covers the fit's error: projections stay on its edge (measured:
+        // tightening them cost 2 of 10 noisy Case 2 runs their 2 %).
+        self.projection = definition.robustness;
         self.anchor = session_anchor(definition, &self.shield_loop);
         self
     }
@@ -224,7 +236,9 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         let excess = self.robustness.excess(&self.shield_loop, proposal.gains);
         let refused = excess > 1.0;
         let runs = if refused {
-            self.project(proposal.gains)
+            let anchor = self.tuner_anchor.unwrap_or(self.anchor);
+            self.projection
+                .project(&self.shield_loop, anchor, proposal.gains)
         } else {
             proposal.gains
         };
@@ -398,6 +412,32 @@ impl<T: Tuner> Session<SimulatedLoop, T> {
     }
 }
 
+/// The constraint a refused proposal's episode is projected onto: the
+/// loop's, with the shield's bound `ρ_max` tightened to the baseline's own
+/// spectral radius, so that a projected episode is never less damped than
+/// the baseline the user trusts. A projection onto the shield's edge itself
+/// ran loops whose slowest mode barely decays (`ρ` 0.9995 in the paper's
+/// Case 2), which the supervisor then switched late: the worst supervised
+/// episodes of `model-free` under the shield were all such projections
+/// (docs/BENCHMARKS.md, "Shield and supervisor rules"). Not with a bound on
+/// `Ms` or the margins: their edge is well damped already and is where the
+/// constrained optimum lies, and pulling projections off it cost the suite's
+/// `Ms ≤ 2` runs up to 9 % of their cost (measured, docs/SUITE.md).
+fn projection_target(definition: &LoopDefinition) -> Robustness {
+    let robustness = definition.robustness;
+    let baseline = definition.baseline_spectral_radius;
+    let margins = robustness.max_ms.is_some()
+        || robustness.min_phase_margin_deg.is_some()
+        || robustness.min_gain_margin_db.is_some();
+    match robustness.max_spectral_radius {
+        Some(bound) if baseline < bound && !margins => Robustness {
+            max_spectral_radius: Some(baseline),
+            ..robustness
+        },
+        _ => robustness,
+    }
+}
+
 /// The baseline in the case's parameterisation, its `Kp` lowered until
 /// `closed_loop` admits it; the baseline itself when nothing is admitted.
 fn session_anchor(definition: &LoopDefinition, closed_loop: &ClosedLoop) -> Gains {
@@ -423,6 +463,9 @@ pub fn pretrain<T: Tuner>(
     episodes: usize,
 ) -> Result<(T, f64)> {
     let mut session = Session::new(model_loop, SimulatedLoop::new(model_loop)?, tuner)?;
+    // No plant runs these episodes: projections stay on the constraint's
+    // edge, where the tuner learns where the edge is.
+    session.projection = model_loop.robustness;
     for _ in 0..episodes {
         session.episode()?;
     }

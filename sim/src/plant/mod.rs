@@ -11,4 +11,6 @@ pub use discrete::{DiscretePlant, Plant, PlantError};
 #[cfg(feature = "std")]
 pub use dynamic::DynamicPlant;
 #[cfg(feature = "std")]
-pub use model::{DiscreteModel, MAX_DELAY_SAMPLES, MAX_ORDER, MAX_STIFFNESS, ModelError, PlantModel};
+pub use model::{
+    DiscreteModel, MAX_DELAY_SAMPLES, MAX_ORDER, MAX_STIFFNESS, ModelError, PlantModel,
+};

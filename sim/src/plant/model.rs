@@ -407,7 +407,7 @@ impl PlantModel {
         // 13th: beyond this scale they overflow, and nalgebra's squaring
         // count with them (found by fuzzing the loop file: it never ended).
         let scale = augmented.amax() * sample_time;
-        if !(scale <= MAX_STIFFNESS) {
+        if scale.is_nan() || scale > MAX_STIFFNESS {
             return Err(ModelError::TooStiff { scale });
         }
         // C of the canonical form: numerator coefficients, ascending powers.

@@ -149,6 +149,44 @@ pub struct Episode {
 }
 
 impl Episode {
+    /// An episode from its trajectories and the supervisor's record, with
+    /// the metrics computed from them ([`Metrics::compute`]; the MSE is the
+    /// record's running reward, as host and firmware report it): how the
+    /// simulator, a device's answer and a journal's record become the same
+    /// episode.
+    ///
+    /// ```
+    /// use sim::{Case, Episode, LoopSetup, Simulator};
+    /// let mut sim = Simulator::new(LoopSetup::paper(Case::Two))?;
+    /// let e = sim.episode(sim::paper_baseline());
+    /// let again = Episode::from_trajectories(
+    ///     e.setpoint, e.sample_time, e.y.clone(), e.u.clone(), e.record, e.explored, e.implemented,
+    /// );
+    /// assert_eq!(again, e);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn from_trajectories(
+        setpoint: f32,
+        sample_time: f64,
+        y: Vec<f32>,
+        u: Vec<f32>,
+        record: EpisodeRecord,
+        explored: Gains,
+        implemented: Gains,
+    ) -> Self {
+        let metrics = Metrics::compute(&y, &u, setpoint, sample_time, record.running_reward);
+        Self {
+            setpoint,
+            sample_time,
+            y,
+            u,
+            record,
+            explored,
+            implemented,
+            metrics,
+        }
+    }
+
     /// The RL state (SEMANTICS §4): `y`, `u` and `r` at samples `0, i, 2i, …`
     /// with `i = T/10`, concatenated (`n_s = 30`).
     ///

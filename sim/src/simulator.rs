@@ -4,8 +4,8 @@
 use crate::SwitchRule;
 use crate::lanes::{LaneOutcome, run_step_tests};
 use crate::{
-    DiscreteModel, DiscretePlant, DynamicPlant, Episode, LoadDisturbance, Metrics, ModelError,
-    Plant, PlantModel, StepTest, run_step_test,
+    DiscreteModel, DiscretePlant, DynamicPlant, Episode, LoadDisturbance, ModelError, Plant,
+    PlantModel, StepTest, run_step_test,
 };
 use pid_core::{ConfigError, Gains, Lane, OutputLimits, PidConfig, PidLanes};
 use rand::SeedableRng;
@@ -334,23 +334,15 @@ impl Simulator {
             y.push(yn);
             u.push(un);
         });
-        let metrics = Metrics::compute(
-            &y,
-            &u,
+        Episode::from_trajectories(
             self.setup.test.setpoint,
             self.setup.sample_time,
-            outcome.mse(),
-        );
-        Episode {
-            setpoint: self.setup.test.setpoint,
-            sample_time: self.setup.sample_time,
             y,
             u,
-            record: outcome.record,
-            explored: outcome.explored,
-            implemented: outcome.implemented,
-            metrics,
-        }
+            outcome.record,
+            outcome.explored,
+            outcome.implemented,
+        )
     }
 
     /// One episode without recording trajectories.

@@ -365,7 +365,18 @@ impl TrainConfig {
     /// # Errors
     /// [`Error`] naming the key.
     pub fn loop_definition(&self) -> Result<LoopDefinition> {
-        self.loop_file().resolve(self.case)
+        self.loop_definition_at(None)
+    }
+
+    /// [`TrainConfig::loop_definition`] with the plant's gain replaced by
+    /// `plant_gain` when given (`--plant-gain`).
+    ///
+    /// # Errors
+    /// As [`TrainConfig::loop_definition`].
+    pub fn loop_definition_at(&self, plant_gain: Option<f64>) -> Result<LoopDefinition> {
+        let mut file = self.loop_file();
+        file.plant_gain = plant_gain;
+        file.resolve(self.case)
     }
 
     /// Checks every training value against its range, naming the first bad

@@ -236,9 +236,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         let excess = self.robustness.excess(&self.shield_loop, proposal.gains);
         let refused = excess > 1.0;
         let runs = if refused {
-            let anchor = self.tuner_anchor.unwrap_or(self.anchor);
-            self.projection
-                .project(&self.shield_loop, anchor, proposal.gains)
+            self.project(&self.projection, proposal.gains)
         } else {
             proposal.gains
         };
@@ -260,7 +258,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             .filter(|&a| self.robustness.admits(&self.shield_loop, a));
         self.account(&episode);
         self.refused += usize::from(refused);
-        let deploy = self.project(recommended);
+        let deploy = self.project(&self.robustness, recommended);
         let deploy_mse = self.model.unsupervised_outcome(deploy).mse();
         let (gains, implemented) = (proposal.gains, episode.implemented);
         self.rows.push(EpisodeRow {
@@ -288,12 +286,12 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             .ok_or_else(|| Error::invalid("no episode recorded"))
     }
 
-    /// The admissible gain set nearest `gains` on the segment from the
-    /// tuner's anchor when admissible, else the session's
+    /// The gain set nearest `gains` that `constraint` admits, on the
+    /// segment from the tuner's anchor when admissible, else the session's
     /// ([`Robustness::project`]).
-    fn project(&self, gains: Gains) -> Gains {
+    fn project(&self, constraint: &Robustness, gains: Gains) -> Gains {
         let anchor = self.tuner_anchor.unwrap_or(self.anchor);
-        self.robustness.project(&self.shield_loop, anchor, gains)
+        constraint.project(&self.shield_loop, anchor, gains)
     }
 
     /// Counts the episode's implemented gains if they are unstable, by the
@@ -339,8 +337,8 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     pub fn finish(mut self) -> Result<Training> {
         let wall_s = self.started.elapsed().as_secs_f64();
         // Never adopted outside the constraint: the deployed gains are the
-        // tuner's, projected like every refused proposal.
-        let final_gains = self.project(self.tuner.deploy()?);
+        // tuner's, projected onto it.
+        let final_gains = self.project(&self.robustness, self.tuner.deploy()?);
         let final_episode = self.model.episode(final_gains);
         let final_mse = self.model.unsupervised_outcome(final_gains).mse();
         let by_reward = |a: &&EpisodeRow, b: &&EpisodeRow| a.reward.total_cmp(&b.reward);

@@ -20,7 +20,7 @@ use crate::runner::{
 use crate::session::{EpisodeRow, Pretraining, Session, Training, train};
 use crate::table;
 use crate::tuner::{DdpgTuner, SafeBoTuner};
-use pid_core::{Gains, SupervisorSettings};
+use pid_core::Gains;
 use plotters::style::RGBColor;
 use serde::Serialize;
 use std::path::Path;
@@ -562,22 +562,8 @@ pub fn summarise(
 /// # Errors
 /// The table cannot be built (gains outside the ranges) or written.
 pub fn write_table(definition: &LoopDefinition, t: &Training, out: &Path) -> Result<()> {
-    let setup = &definition.setup;
-    let supervisor = SupervisorSettings {
-        benchmark_mse: t.benchmark_mse,
-        lambda: setup.lambda,
-        episode_len: setup.test.samples,
-    };
-    let gains_table = table::single(
-        setup.sample_time as f32,
-        setup.limits,
-        definition.ranges,
-        setup.baseline,
-        supervisor,
-        setup.model.without_integrators().static_gain() as f32,
-        t.final_gains,
-    )?
-    .with_rule(t.rule)?;
+    let gains_table =
+        table::LoopTable::new(definition, t.benchmark_mse, t.rule).with_gains(t.final_gains)?;
     let bytes = table::encode(&gains_table)?;
     let checked = table::CheckedTable::new(&bytes)?;
     write_file(&out.join("gains.bin"), &bytes)?;

@@ -71,9 +71,7 @@ impl LoopArgs {
 
     /// `config`'s loop with the plant-gain flag applied.
     fn resolve(&self, config: &TrainConfig) -> Result<LoopDefinition> {
-        let mut file = config.loop_file();
-        file.plant_gain = self.plant_gain;
-        file.resolve(config.case)
+        config.loop_definition_at(self.plant_gain)
     }
 }
 

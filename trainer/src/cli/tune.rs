@@ -120,12 +120,6 @@ impl RunArgs {
             attempts: self.link_attempts,
         })
     }
-
-    fn definition(&self) -> Result<LoopDefinition> {
-        let mut file = self.config.loop_file();
-        file.plant_gain = self.plant_gain;
-        file.resolve(self.config.case)
-    }
 }
 
 const RUN_ARGS: &str = "run.json";
@@ -163,7 +157,7 @@ fn resume(dir: &Path, as_json: bool) -> Result<()> {
         message: e.to_string(),
     })?;
     args.config.validate()?;
-    let definition = args.definition()?;
+    let definition = args.config.loop_definition_at(args.plant_gain)?;
     crate::app::tune::check_trainable(&definition)?;
     let target = RunTarget {
         spec: LoopSpec::parse(&args.loop_spec)?,

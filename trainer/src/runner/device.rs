@@ -6,14 +6,14 @@ use super::EpisodeRunner;
 use crate::error::{Error, Result};
 use crate::link::Transport;
 use crate::loop_file::LoopDefinition;
-use crate::table;
+use crate::table::{self, LoopTable};
 use link_core::{
     EpisodeDone, FrameReader, Hello, LoopSettings, MAX_FRAME, PROTOCOL_VERSION, Reason, Request,
     Response, RunEpisode, decode, encode,
 };
-use pid_core::{GainTableView, Gains, RuleSettings, SupervisorSettings};
+use pid_core::{GainTableView, Gains};
 use serde::Serialize;
-use sim::{Episode, Metrics};
+use sim::Episode;
 use std::collections::VecDeque;
 use std::sync::{Arc, Mutex, PoisonError};
 use std::time::{Duration, Instant};
@@ -91,7 +91,7 @@ impl From<&Hello> for HelloJson {
 pub struct DeviceLoop {
     transport: Box<dyn Transport>,
     frames: FrameStream,
-    template: TableTemplate,
+    tables: LoopTable,
     settings: LoopSettings,
     setpoint: f32,
     supervised: bool,
@@ -113,51 +113,20 @@ impl std::fmt::Debug for DeviceLoop {
     }
 }
 
-/// What every table of the run shares; only the gains change.
-#[derive(Clone, Copy, Debug)]
-struct TableTemplate {
-    sample_time: f32,
-    limits: pid_core::OutputLimits,
-    ranges: pid_core::ParamRanges,
-    baseline: Gains,
-    supervisor: SupervisorSettings,
-    schedule: f32,
-    rule: RuleSettings,
+/// The tables of `definition`'s loop as its simulator states them: the
+/// benchmark and the rule in force.
+fn loop_table(definition: &LoopDefinition) -> Result<LoopTable> {
+    let model = definition.noise_free().simulator()?;
+    Ok(LoopTable::new(
+        definition,
+        model.benchmark_mse(),
+        model.rule().settings(),
+    ))
 }
 
-impl TableTemplate {
-    fn of(definition: &LoopDefinition) -> Result<Self> {
-        let model = definition.noise_free().simulator()?;
-        let setup = &definition.setup;
-        Ok(Self {
-            sample_time: setup.sample_time as f32,
-            limits: setup.limits,
-            ranges: definition.ranges,
-            baseline: setup.baseline,
-            supervisor: SupervisorSettings {
-                benchmark_mse: model.benchmark_mse(),
-                lambda: setup.lambda,
-                episode_len: setup.test.samples,
-            },
-            schedule: setup.model.without_integrators().static_gain() as f32,
-            rule: model.rule().settings(),
-        })
-    }
-
-    /// The one-entry table of `gains`, encoded.
-    fn table(&self, gains: Gains) -> Result<Vec<u8>> {
-        let t = table::single(
-            self.sample_time,
-            self.limits,
-            self.ranges,
-            self.baseline,
-            self.supervisor,
-            self.schedule,
-            gains,
-        )?
-        .with_rule(self.rule)?;
-        Ok(table::encode(&t)?)
-    }
+/// One table's bytes.
+fn table_bytes(tables: &LoopTable, gains: Gains) -> Result<Vec<u8>> {
+    Ok(table::encode(&tables.with_gains(gains)?)?)
 }
 
 impl DeviceLoop {
@@ -177,8 +146,8 @@ impl DeviceLoop {
         timing: LinkTiming,
     ) -> Result<Self> {
         refuse_simulator_only(definition)?;
-        let template = TableTemplate::of(definition)?;
-        let baseline_table = template.table(definition.setup.baseline)?;
+        let tables = loop_table(definition)?;
+        let baseline_table = table_bytes(&tables, definition.setup.baseline)?;
         let settings = LoopSettings::of_table(&GainTableView::new(&baseline_table)?);
         let placeholder = Hello {
             protocol: PROTOCOL_VERSION,
@@ -191,7 +160,7 @@ impl DeviceLoop {
         let mut device = Self {
             transport,
             frames: FrameStream::default(),
-            template,
+            tables,
             settings,
             setpoint: definition.setup.test.setpoint,
             supervised: definition.setup.supervised,
@@ -356,40 +325,32 @@ impl DeviceLoop {
         let [kp, ti, td] = done.explored;
         let explored = Gains::new(kp, ti, td)?;
         let implemented = if record.switched_at.is_some() {
-            self.template.baseline
+            self.tables.baseline()
         } else {
             explored
         };
-        if explored != gains && explored != self.template.baseline {
+        if explored != gains && explored != self.tables.baseline() {
             return Err(Error::Link(format!(
                 "the device ran other gains than asked for in episode {}",
                 done.id
             )));
         }
-        let metrics = Metrics::compute(
-            &y,
-            &u,
+        Ok(Episode::from_trajectories(
             self.setpoint,
             self.sample_time,
-            record.running_reward,
-        );
-        Ok(Episode {
-            setpoint: self.setpoint,
-            sample_time: self.sample_time,
             y,
             u,
             record,
             explored,
             implemented,
-            metrics,
-        })
+        ))
     }
 }
 
 impl EpisodeRunner for DeviceLoop {
     fn run_episode(&mut self, gains: Gains) -> Result<Episode> {
         let started = Instant::now();
-        let table = self.template.table(gains)?;
+        let table = table_bytes(&self.tables, gains)?;
         let id = self.next_id;
         let request = frame(&Request::RunEpisode(RunEpisode {
             id,
@@ -562,8 +523,10 @@ mod tests {
 
     impl InProcess {
         fn new(definition: &LoopDefinition) -> Self {
-            let template = TableTemplate::of(definition).unwrap();
-            let table: &'static [u8] = template.table(definition.setup.baseline).unwrap().leak();
+            let tables = loop_table(definition).unwrap();
+            let table: &'static [u8] = table_bytes(&tables, definition.setup.baseline)
+                .unwrap()
+                .leak();
             let view = GainTableView::new(table).unwrap();
             let pid: &'static PidConfig = Box::leak(Box::new(
                 PidConfig::new(view.limits(), view.sample_time()).unwrap(),
@@ -680,8 +643,8 @@ mod tests {
     #[test]
     fn another_protocol_another_loop_a_short_buffer_or_silence_are_named() {
         let definition = definition();
-        let template = TableTemplate::of(&definition).unwrap();
-        let table = template.table(definition.setup.baseline).unwrap();
+        let tables = loop_table(&definition).unwrap();
+        let table = table_bytes(&tables, definition.setup.baseline).unwrap();
         let settings = LoopSettings::of_table(&GainTableView::new(&table).unwrap());
         let e = connect_error(Scripted(hello_frame(2, settings, 256), false));
         assert!(e.contains("protocol version 2"), "{e}");

@@ -11,7 +11,7 @@ use super::EpisodeRunner;
 use crate::error::{Error, Result};
 use pid_core::Gains;
 use serde::{Deserialize, Serialize};
-use sim::{Episode, Metrics};
+use sim::Episode;
 use std::collections::VecDeque;
 use std::fs::{File, OpenOptions};
 use std::io::{Read, Seek, SeekFrom, Write};
@@ -80,25 +80,17 @@ impl Entry {
             faults: self.faults,
             failed: self.failed,
         };
-        let metrics = Metrics::compute(
-            &self.y,
-            &self.u,
-            self.setpoint,
-            self.sample_time,
-            self.running_reward,
-        );
         Ok((
             gains(self.asked)?,
-            Episode {
-                setpoint: self.setpoint,
-                sample_time: self.sample_time,
-                y: self.y,
-                u: self.u,
+            Episode::from_trajectories(
+                self.setpoint,
+                self.sample_time,
+                self.y,
+                self.u,
                 record,
-                explored: gains(self.explored)?,
-                implemented: gains(self.implemented)?,
-                metrics,
-            },
+                gains(self.explored)?,
+                gains(self.implemented)?,
+            ),
         ))
     }
 }

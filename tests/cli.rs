@@ -935,6 +935,14 @@ fn loops_the_tool_cannot_run_are_refused_in_one_line() {
             "{name}: refused before work"
         );
     }
+    // Found by fuzzing: the paper's plant (dead time 10 s) at Δt = 1.26 ms
+    // is 7937 delay samples; its stability check ran for minutes. Refused at
+    // once, as a given plant's is.
+    let path = loop_file("paper-short-dt.toml", "[loop]\nsample_time = 0.00126\n");
+    let out = pidtune(&["simulate", "--config", &path]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("7937 samples, more than 256"), "{stderr}");
     // 1/(s − 1) is open-loop unstable, yet a PID stabilises it: accepted.
     let path = loop_file(
         "stabilisable.toml",

@@ -1,5 +1,7 @@
 //! Adam on a flat parameter vector.
 
+use super::kernels::{self, AdamRates};
+
 /// Adam's moment estimates for one parameter vector.
 #[derive(Clone, Debug)]
 pub struct Adam {
@@ -27,18 +29,20 @@ impl Adam {
     /// One descent step along `grads`, with bias correction.
     pub fn step(&mut self, params: &mut [f64], grads: &[f64]) {
         self.steps = self.steps.saturating_add(1);
-        let c1 = 1.0 - Self::BETA1.powi(self.steps);
-        let c2 = 1.0 - Self::BETA2.powi(self.steps);
-        for (((p, g), m), v) in params
-            .iter_mut()
-            .zip(grads)
-            .zip(&mut self.first)
-            .zip(&mut self.second)
-        {
-            *m = Self::BETA1 * *m + (1.0 - Self::BETA1) * g;
-            *v = Self::BETA2 * *v + (1.0 - Self::BETA2) * g * g;
-            *p -= self.learning_rate * (*m / c1) / ((*v / c2).sqrt() + Self::EPSILON);
-        }
+        kernels::adam_step(
+            params,
+            grads,
+            (&mut self.first, &mut self.second),
+            AdamRates {
+                learning_rate: self.learning_rate,
+                betas: (Self::BETA1, Self::BETA2),
+                corrections: (
+                    1.0 - Self::BETA1.powi(self.steps),
+                    1.0 - Self::BETA2.powi(self.steps),
+                ),
+                epsilon: Self::EPSILON,
+            },
+        );
     }
 }
 

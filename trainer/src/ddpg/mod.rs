@@ -5,14 +5,14 @@
 //! exploration added after the actor's `tanh`.
 
 pub mod adam;
+pub mod kernels;
 pub mod network;
 pub mod replay;
 
 pub use replay::Transition;
 
 use adam::Adam;
-use nalgebra::DMatrix;
-use network::Network;
+use network::{Cache, Network};
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64Mcg;
@@ -81,8 +81,8 @@ pub struct Agent {
     buffer: ReplayBuffer,
     rng: Pcg64Mcg,
     state_dim: usize,
-    action_dim: usize,
     episodes: i32,
+    work: Workspace,
 }
 
 impl Agent {
@@ -99,6 +99,7 @@ impl Agent {
             &mut rng,
         );
         Self {
+            work: Workspace::new(&actor, &critic, hyper.batch),
             actor_adam: Adam::new(actor.params.len(), hyper.actor_lr),
             critic_adam: Adam::new(critic.params.len(), hyper.critic_lr),
             actor_target: actor.clone(),
@@ -108,7 +109,6 @@ impl Agent {
             critic,
             rng,
             state_dim,
-            action_dim,
             episodes: 0,
             hyper,
         }
@@ -130,8 +130,7 @@ impl Agent {
     }
 
     fn action_of(&self, actor: &Network, state: &[f64]) -> Vec<f64> {
-        let x = DMatrix::from_column_slice(self.state_dim, 1, state);
-        actor.forward(&x).iter().copied().collect()
+        actor.forward(state, 1)
     }
 
     /// Empties the replay buffer; networks, optimiser state and the noise
@@ -171,57 +170,56 @@ impl Agent {
         }
         let batch = self.buffer.sample(self.hyper.batch, &mut self.rng);
         let n = batch.len();
-        let (s, a) = (self.state_dim, self.action_dim);
-        let states = DMatrix::from_fn(s, n, |i, j| batch[j].state[i]);
-        let critic_input = |actions: &DMatrix<f64>| {
-            DMatrix::from_fn(s + a, n, |i, j| {
-                if i < s {
-                    states[(i, j)]
-                } else {
-                    actions[(i - s, j)]
-                }
-            })
-        };
-        let actions = DMatrix::from_fn(a, n, |i, j| batch[j].action[i]);
-        let mut targets: Vec<f64> = batch.iter().map(|t| t.reward).collect();
+        let s = self.state_dim;
+        let work = &mut self.work;
+        work.targets.clear();
+        work.targets.extend(batch.iter().map(|t| t.reward));
         if self.hyper.gamma != 0.0 {
-            let next = DMatrix::from_fn(s, n, |i, j| batch[j].next_state[i]);
-            let next_actions = self.actor_target.forward(&next);
-            let next_input = DMatrix::from_fn(s + a, n, |i, j| {
-                if i < s {
-                    next[(i, j)]
-                } else {
-                    next_actions[(i - s, j)]
-                }
-            });
-            let q_next = self.critic_target.forward(&next_input);
-            for (y, q) in targets.iter_mut().zip(q_next.iter()) {
+            let actor = &mut work.actor;
+            fill_rows(actor.input_mut(), n, 0, &batch, |t| &t.next_state);
+            self.actor_target.forward_cached(actor);
+            let critic = &mut work.critic;
+            fill_rows(critic.input_mut(), n, 0, &batch, |t| &t.next_state);
+            critic.input_mut()[s * n..].copy_from_slice(actor.output());
+            self.critic_target.forward_cached(critic);
+            for (y, q) in work.targets.iter_mut().zip(critic.output()) {
                 *y += self.hyper.gamma * q;
             }
         }
 
         // Critic: mean squared TD error.
-        let cache = self.critic.forward_cached(&critic_input(&actions));
-        let d_q = DMatrix::from_fn(1, n, |_, j| {
-            2.0 * (cache.output[(0, j)] - targets[j]) / n as f64
-        });
-        let mut grads = vec![0.0; self.critic.params.len()];
-        self.critic.backward(&cache, &d_q, Some(&mut grads));
-        self.critic_adam.step(&mut self.critic.params, &grads);
+        let critic = &mut work.critic;
+        fill_rows(critic.input_mut(), n, 0, &batch, |t| &t.state);
+        fill_rows(critic.input_mut(), n, s, &batch, |t| &t.action);
+        self.critic.forward_cached(critic);
+        work.d_output.clear();
+        work.d_output.extend(
+            critic
+                .output()
+                .iter()
+                .zip(&work.targets)
+                .map(|(q, y)| 2.0 * (q - y) / n as f64),
+        );
+        work.critic_grads.fill(0.0);
+        self.critic
+            .backward(critic, &work.d_output, Some(&mut work.critic_grads));
+        self.critic_adam
+            .step(&mut self.critic.params, &work.critic_grads);
 
         // Actor: ascend Q(s, μ(s)), i.e. descend −mean Q.
-        let actor_cache = self.actor.forward_cached(&states);
-        let q_cache = self
-            .critic
-            .forward_cached(&critic_input(&actor_cache.output));
-        let d_input = self.critic.backward(
-            &q_cache,
-            &DMatrix::from_element(1, n, -1.0 / n as f64),
-            None,
-        );
-        let mut d_action = d_input.rows(s, a).into_owned();
+        let actor = &mut work.actor;
+        fill_rows(actor.input_mut(), n, 0, &batch, |t| &t.state);
+        self.actor.forward_cached(actor);
+        fill_rows(critic.input_mut(), n, 0, &batch, |t| &t.state);
+        critic.input_mut()[s * n..].copy_from_slice(actor.output());
+        self.critic.forward_cached(critic);
+        work.d_output.clear();
+        work.d_output.resize(n, -1.0 / n as f64);
+        let d_input = self.critic.backward(critic, &work.d_output, None);
+        work.d_action.clear();
+        work.d_action.extend_from_slice(&d_input[s * n..]);
         if self.hyper.inverting_gradients {
-            for (g, &p) in d_action.iter_mut().zip(actor_cache.output.iter()) {
+            for (g, &p) in work.d_action.iter_mut().zip(actor.output()) {
                 // −g is the ascent direction; shrink it by the room left.
                 *g *= if -*g > 0.0 {
                     (1.0 - p) / 2.0
@@ -230,19 +228,62 @@ impl Agent {
                 };
             }
         }
-        let mut grads = vec![0.0; self.actor.params.len()];
+        work.actor_grads.fill(0.0);
         self.actor
-            .backward(&actor_cache, &d_action, Some(&mut grads));
-        self.actor_adam.step(&mut self.actor.params, &grads);
+            .backward(actor, &work.d_action, Some(&mut work.actor_grads));
+        self.actor_adam
+            .step(&mut self.actor.params, &work.actor_grads);
 
         let rho = self.hyper.polyak;
         for (target, source) in [
             (&mut self.actor_target, &self.actor),
             (&mut self.critic_target, &self.critic),
         ] {
-            for (t, w) in target.params.iter_mut().zip(&source.params) {
-                *t = rho * *t + (1.0 - rho) * w;
-            }
+            kernels::zip_apply(&mut target.params, &source.params, |t, w| {
+                rho * t + (1.0 - rho) * w
+            });
+        }
+    }
+}
+
+/// Writes `field` of each transition into rows `first..` of a batch matrix
+/// (one feature per row, samples contiguous).
+fn fill_rows(
+    matrix: &mut [f64],
+    n: usize,
+    first: usize,
+    batch: &[&Transition],
+    field: impl Fn(&Transition) -> &[f64],
+) {
+    for (j, t) in batch.iter().enumerate() {
+        for (i, &v) in field(t).iter().enumerate() {
+            matrix[(first + i) * n + j] = v;
+        }
+    }
+}
+
+/// The buffers of one update, allocated once.
+#[derive(Clone, Debug)]
+struct Workspace {
+    actor: Cache,
+    critic: Cache,
+    actor_grads: Vec<f64>,
+    critic_grads: Vec<f64>,
+    targets: Vec<f64>,
+    d_output: Vec<f64>,
+    d_action: Vec<f64>,
+}
+
+impl Workspace {
+    fn new(actor: &Network, critic: &Network, batch: usize) -> Self {
+        Self {
+            actor: actor.cache(batch),
+            critic: critic.cache(batch),
+            actor_grads: vec![0.0; actor.params.len()],
+            critic_grads: vec![0.0; critic.params.len()],
+            targets: Vec::with_capacity(batch),
+            d_output: Vec::with_capacity(batch),
+            d_action: Vec::new(),
         }
     }
 }

@@ -3,7 +3,7 @@
 //! tests), and every parameter in one flat vector so that Adam, Polyak
 //! averaging and copies are plain vector operations.
 
-use nalgebra::{DMatrix, DMatrixView, DMatrixViewMut, DVector};
+use super::kernels::{self, GradientScratch, NormStatistics, Start, Strided};
 use rand::{Rng, RngExt};
 
 /// Layer normalisation's ε.
@@ -17,7 +17,7 @@ enum Layer {
         dim: usize,
         at: usize,
     },
-    /// `W x + b`; `W` column-major (`outputs × inputs`), then `b`.
+    /// `W x + b`; `W` row-major (`outputs × inputs`), then `b`.
     Dense {
         inputs: usize,
         outputs: usize,
@@ -27,15 +27,42 @@ enum Layer {
     Tanh,
 }
 
-/// What the backward pass needs from the forward pass.
+/// A minibatch's pass through a network: the input of each layer, the norm
+/// layers' statistics, the output and the gradients flowing back, stored
+/// one feature per row with the samples contiguous (`x[i·n + j]`). Made once
+/// per network and batch size ([`Network::cache`]) and reused by every pass,
+/// so that an update allocates nothing.
 #[derive(Clone, Debug)]
 pub struct Cache {
-    /// Input of each layer (columns are samples).
-    inputs: Vec<DMatrix<f64>>,
-    /// For each norm layer: normalised input and `1/√(var + ε)` per sample.
-    norms: Vec<Option<(DMatrix<f64>, DVector<f64>)>>,
-    /// The network's output.
-    pub output: DMatrix<f64>,
+    /// Samples.
+    n: usize,
+    /// Input of each layer; then the network's output.
+    values: Vec<Vec<f64>>,
+    /// For each norm layer, its statistics (empty for the others).
+    norms: Vec<NormStatistics>,
+    /// Two gradient buffers the backward pass alternates between.
+    gradients: [Vec<f64>; 2],
+    /// The dense layers' parameter gradients' scratch.
+    scratch: GradientScratch,
+}
+
+impl Cache {
+    /// The input of the next pass (`inputs × n`), to be written.
+    pub fn input_mut(&mut self) -> &mut [f64] {
+        self.values
+            .first_mut()
+            .map_or(&mut [], |v| v.as_mut_slice())
+    }
+
+    /// The output of the last forward pass (`outputs × n`).
+    pub fn output(&self) -> &[f64] {
+        self.values.last().map_or(&[], |v| v.as_slice())
+    }
+
+    /// Samples per pass.
+    pub const fn samples(&self) -> usize {
+        self.n
+    }
 }
 
 /// A feed-forward network: `[Norm, Dense, ReLU]` per hidden layer, then
@@ -43,6 +70,8 @@ pub struct Cache {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Network {
     layers: Vec<Layer>,
+    /// Width of each layer's input, then of the output.
+    widths: Vec<usize>,
     /// All parameters.
     pub params: Vec<f64>,
 }
@@ -93,118 +122,121 @@ impl Network {
         if tanh {
             layers.push(Layer::Tanh);
         }
-        Self { layers, params }
+        Self::of_layers(layers, inputs, params)
     }
 
-    /// The weights `W` (`outputs × inputs`, column-major) and biases of the
-    /// dense layer whose parameters start at `at`.
-    fn dense(&self, at: usize, inputs: usize, outputs: usize) -> (DMatrixView<'_, f64>, &[f64]) {
-        let (w, rest) = self.params[at..at + inputs * outputs + outputs].split_at(inputs * outputs);
-        (DMatrixView::from_slice(w, outputs, inputs), rest)
-    }
-
-    /// Output for inputs `x` (one sample per column).
-    pub fn forward(&self, x: &DMatrix<f64>) -> DMatrix<f64> {
-        let mut value = x.clone();
-        for layer in &self.layers {
-            value = self.apply(layer, &value, None);
+    fn of_layers(layers: Vec<Layer>, inputs: usize, params: Vec<f64>) -> Self {
+        let mut widths = vec![inputs];
+        let mut width = inputs;
+        for layer in &layers {
+            if let Layer::Dense { outputs, .. } = *layer {
+                width = outputs;
+            }
+            widths.push(width);
         }
-        value
+        Self {
+            layers,
+            widths,
+            params,
+        }
     }
 
-    /// Output and the cache for [`Network::backward`].
-    pub fn forward_cached(&self, x: &DMatrix<f64>) -> Cache {
-        let mut inputs = Vec::with_capacity(self.layers.len());
-        let mut norms = Vec::with_capacity(self.layers.len());
-        let mut value = x.clone();
-        for layer in &self.layers {
-            let mut norm = None;
-            let next = self.apply(layer, &value, Some(&mut norm));
-            inputs.push(std::mem::replace(&mut value, next));
-            norms.push(norm);
-        }
+    /// Buffers for passes of `n` samples.
+    pub fn cache(&self, n: usize) -> Cache {
+        let widest = self.widths.iter().copied().max().unwrap_or(0);
         Cache {
-            inputs,
-            norms,
-            output: value,
+            n,
+            values: self.widths.iter().map(|w| vec![0.0; w * n]).collect(),
+            norms: self
+                .layers
+                .iter()
+                .map(|layer| match *layer {
+                    Layer::Norm { dim, .. } => NormStatistics::new(dim, n),
+                    _ => NormStatistics::default(),
+                })
+                .collect(),
+            gradients: [vec![0.0; widest * n], vec![0.0; widest * n]],
+            scratch: GradientScratch::new(widest, n),
         }
     }
 
-    fn apply(
-        &self,
-        layer: &Layer,
-        x: &DMatrix<f64>,
-        cache: Option<&mut Option<(DMatrix<f64>, DVector<f64>)>>,
-    ) -> DMatrix<f64> {
-        match *layer {
-            Layer::Norm { dim, at } => {
-                // Columns are contiguous in nalgebra's column-major storage, so
-                // each sample is one slice and the loops vectorise.
-                let gamma = &self.params[at..at + dim];
-                let beta = &self.params[at + dim..at + 2 * dim];
-                let mut normalised = x.clone();
-                let mut inverse_std = DVector::zeros(normalised.ncols());
-                let mut y = DMatrix::zeros(dim, normalised.ncols());
-                for ((column, out), inv_slot) in normalised
-                    .as_mut_slice()
-                    .chunks_exact_mut(dim)
-                    .zip(y.as_mut_slice().chunks_exact_mut(dim))
-                    .zip(inverse_std.iter_mut())
-                {
-                    let mean = column.iter().sum::<f64>() / dim as f64;
-                    let variance =
-                        column.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / dim as f64;
-                    let inv = 1.0 / (variance + EPSILON).sqrt();
-                    *inv_slot = inv;
-                    for (((v, o), g), b) in
-                        column.iter_mut().zip(out.iter_mut()).zip(gamma).zip(beta)
-                    {
-                        *v = (*v - mean) * inv;
-                        *o = *v * g + b;
-                    }
-                }
-                if let Some(slot) = cache {
-                    *slot = Some((normalised, inverse_std));
-                }
-                y
-            }
-            Layer::Dense {
-                inputs,
-                outputs,
-                at,
-            } => {
-                let (w, b) = self.dense(at, inputs, outputs);
-                let mut y = w * x;
-                for column in y.as_mut_slice().chunks_exact_mut(outputs) {
-                    column.iter_mut().zip(b).for_each(|(v, bias)| *v += bias);
-                }
-                y
-            }
-            Layer::Relu => x.map(|v| v.max(0.0)),
-            Layer::Tanh => x.map(f64::tanh),
-        }
+    /// Output for inputs `x` (`inputs × n`, samples contiguous).
+    pub fn forward(&self, x: &[f64], n: usize) -> Vec<f64> {
+        let mut cache = self.cache(n);
+        cache.input_mut().copy_from_slice(x);
+        self.forward_cached(&mut cache);
+        cache.output().to_vec()
     }
 
-    /// Back-propagates `d_output` (∂L/∂output, same shape as the output),
-    /// adds ∂L/∂params into `grads` when given, and returns ∂L/∂input.
-    pub fn backward(
-        &self,
-        cache: &Cache,
-        d_output: &DMatrix<f64>,
-        mut grads: Option<&mut [f64]>,
-    ) -> DMatrix<f64> {
-        let mut d = d_output.clone();
-        for (i, layer) in self.layers.iter().enumerate().rev() {
-            let input = &cache.inputs[i];
-            d = match *layer {
-                Layer::Relu => d.zip_map(input, |g, x| if x > 0.0 { g } else { 0.0 }),
-                Layer::Tanh => {
-                    let out = if i + 1 < cache.inputs.len() {
-                        &cache.inputs[i + 1]
-                    } else {
-                        &cache.output
+    /// Runs the input in `cache` ([`Cache::input_mut`]) through the
+    /// network, keeping what [`Network::backward`] needs.
+    pub fn forward_cached(&self, cache: &mut Cache) {
+        let n = cache.n;
+        for (i, layer) in self.layers.iter().enumerate() {
+            let (done, rest) = cache.values.split_at_mut(i + 1);
+            let (x, y) = (&done[i], &mut rest[0]);
+            match *layer {
+                Layer::Norm { dim, at } => {
+                    let (gamma, beta) = self.params[at..at + 2 * dim].split_at(dim);
+                    kernels::norm_forward(x, (gamma, beta), EPSILON, &mut cache.norms[i], y, n);
+                }
+                Layer::Dense {
+                    inputs,
+                    outputs,
+                    at,
+                } => {
+                    let (w, b) = self.dense(at, inputs, outputs);
+                    let weights = Strided {
+                        values: w,
+                        row_step: inputs,
+                        column_step: 1,
                     };
-                    d.zip_map(out, |g, y| g * (1.0 - y * y))
+                    kernels::product(weights, (outputs, inputs), x, Start::Bias(b), y, n);
+                }
+                Layer::Relu => {
+                    y.copy_from_slice(x);
+                    kernels::zip_apply(y, x, |_, v| v.max(0.0));
+                }
+                Layer::Tanh => {
+                    y.iter_mut().zip(x).for_each(|(o, v)| *o = v.tanh());
+                }
+            }
+        }
+    }
+
+    /// The weights `W` (`outputs × inputs`, row-major) and biases of the
+    /// dense layer whose parameters start at `at`.
+    fn dense(&self, at: usize, inputs: usize, outputs: usize) -> (&[f64], &[f64]) {
+        self.params[at..at + inputs * outputs + outputs].split_at(inputs * outputs)
+    }
+
+    /// Back-propagates `d_output` (∂L/∂output, `outputs × n`) through the
+    /// pass in `cache`, adds ∂L/∂params into `grads` when given, and
+    /// returns ∂L/∂input (`inputs × n`).
+    pub fn backward<'c>(
+        &self,
+        cache: &'c mut Cache,
+        d_output: &[f64],
+        mut grads: Option<&mut [f64]>,
+    ) -> &'c [f64] {
+        let n = cache.n;
+        let [current, next] = &mut cache.gradients;
+        let (mut d, mut spare) = (current, next);
+        d[..d_output.len()].copy_from_slice(d_output);
+        for (i, layer) in self.layers.iter().enumerate().rev() {
+            let input = &cache.values[i];
+            let (in_len, out_len) = (self.widths[i] * n, self.widths[i + 1] * n);
+            match *layer {
+                Layer::Relu => {
+                    kernels::zip_apply(
+                        &mut d[..out_len],
+                        input,
+                        |g, x| if x > 0.0 { g } else { 0.0 },
+                    );
+                }
+                Layer::Tanh => {
+                    let out = &cache.values[i + 1];
+                    kernels::zip_apply(&mut d[..out_len], out, |g, y| g * (1.0 - y * y));
                 }
                 Layer::Dense {
                     inputs,
@@ -213,68 +245,50 @@ impl Network {
                 } => {
                     let (w, _) = self.dense(at, inputs, outputs);
                     if let Some(grads) = grads.as_deref_mut() {
-                        let mut gw = DMatrixViewMut::from_slice(
-                            &mut grads[at..at + inputs * outputs],
-                            outputs,
-                            inputs,
+                        let (gw, gb) = grads[at..at + inputs * outputs + outputs]
+                            .split_at_mut(inputs * outputs);
+                        kernels::dense_gradients(
+                            &d[..out_len],
+                            input,
+                            (inputs, outputs),
+                            (gw, gb),
+                            &mut cache.scratch,
+                            n,
                         );
-                        gw.gemm(1.0, &d, &input.transpose(), 1.0);
-                        let gb = &mut grads[at + inputs * outputs..at + inputs * outputs + outputs];
-                        for column in d.column_iter() {
-                            gb.iter_mut().zip(column.iter()).for_each(|(g, v)| *g += v);
-                        }
                     }
-                    // `transpose() *` reaches matrixmultiply's SIMD kernels; `tr_mul`
-                    // runs nalgebra's dot products, measurably slower here.
-                    w.transpose() * &d
+                    let transposed = Strided {
+                        values: w,
+                        row_step: 1,
+                        column_step: inputs,
+                    };
+                    kernels::product(
+                        transposed,
+                        (inputs, outputs),
+                        &d[..out_len],
+                        Start::Zero,
+                        &mut spare[..in_len],
+                        n,
+                    );
+                    std::mem::swap(&mut d, &mut spare);
                 }
                 Layer::Norm { dim, at } => {
-                    let Some((normalised, inverse_std)) = &cache.norms[i] else {
-                        unreachable!("forward_cached stores every norm layer's statistics")
-                    };
                     let gamma = &self.params[at..at + dim];
-                    if let Some(grads) = grads.as_deref_mut() {
-                        let (g_gamma, g_beta) = grads[at..at + 2 * dim].split_at_mut(dim);
-                        for (dy, x_hat) in d
-                            .as_slice()
-                            .chunks_exact(dim)
-                            .zip(normalised.as_slice().chunks_exact(dim))
-                        {
-                            for (((gg, gb), g), x) in
-                                g_gamma.iter_mut().zip(g_beta.iter_mut()).zip(dy).zip(x_hat)
-                            {
-                                *gg += g * x;
-                                *gb += g;
-                            }
-                        }
-                    }
-                    // dx = inv/N · (N·dx̂ − Σdx̂ − x̂·Σ(dx̂ ⊙ x̂)), dx̂ = dy ⊙ γ
-                    let n = dim as f64;
-                    let mut dx = DMatrix::zeros(dim, d.ncols());
-                    let mut d_hat = vec![0.0; dim];
-                    for (((out, dy), x_hat), &inv) in dx
-                        .as_mut_slice()
-                        .chunks_exact_mut(dim)
-                        .zip(d.as_slice().chunks_exact(dim))
-                        .zip(normalised.as_slice().chunks_exact(dim))
-                        .zip(inverse_std.iter())
-                    {
-                        d_hat
-                            .iter_mut()
-                            .zip(dy)
-                            .zip(gamma)
-                            .for_each(|((h, g), w)| *h = g * w);
-                        let sum: f64 = d_hat.iter().sum();
-                        let dot: f64 = d_hat.iter().zip(x_hat).map(|(h, x)| h * x).sum();
-                        for ((o, h), x) in out.iter_mut().zip(&d_hat).zip(x_hat) {
-                            *o = inv / n * (n * h - sum - x * dot);
-                        }
-                    }
-                    dx
+                    let norm_grads = grads
+                        .as_deref_mut()
+                        .map(|g| g[at..at + 2 * dim].split_at_mut(dim));
+                    kernels::norm_backward(
+                        &d[..out_len],
+                        gamma,
+                        &mut cache.norms[i],
+                        norm_grads,
+                        &mut spare[..in_len],
+                        n,
+                    );
+                    std::mem::swap(&mut d, &mut spare);
                 }
-            };
+            }
         }
-        d
+        &d[..self.widths[0] * n]
     }
 }
 
@@ -285,33 +299,36 @@ mod tests {
     use rand_pcg::Pcg64Mcg;
 
     /// L = Σ c ⊙ f(x), a loss whose gradient reaches every output.
-    fn loss(net: &Network, x: &DMatrix<f64>, c: &DMatrix<f64>) -> f64 {
-        net.forward(x).component_mul(c).sum()
+    fn loss(net: &Network, x: &[f64], n: usize, c: &[f64]) -> f64 {
+        net.forward(x, n).iter().zip(c).map(|(y, c)| y * c).sum()
     }
 
-    fn check(net: &Network, x: &DMatrix<f64>) {
+    fn check(net: &Network, x: &[f64], n: usize) {
         let mut rng = Pcg64Mcg::seed_from_u64(9);
-        let out = net.forward(x);
-        let c = DMatrix::from_fn(out.nrows(), out.ncols(), |_, _| rng.random_range(-1.0..1.0));
-        let cache = net.forward_cached(x);
+        let out = net.forward(x, n);
+        let c: Vec<f64> = out.iter().map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut cache = net.cache(n);
+        cache.input_mut().copy_from_slice(x);
+        net.forward_cached(&mut cache);
+        assert_eq!(cache.output(), out.as_slice());
         let mut grads = vec![0.0; net.params.len()];
-        let dx = net.backward(&cache, &c, Some(&mut grads));
+        let dx = net.backward(&mut cache, &c, Some(&mut grads)).to_vec();
         let h = 1e-6;
         for (i, analytic) in grads.iter().enumerate() {
             let (mut plus, mut minus) = (net.clone(), net.clone());
             plus.params[i] += h;
             minus.params[i] -= h;
-            let numeric = (loss(&plus, x, &c) - loss(&minus, x, &c)) / (2.0 * h);
+            let numeric = (loss(&plus, x, n, &c) - loss(&minus, x, n, &c)) / (2.0 * h);
             assert!(
                 (numeric - analytic).abs() < 1e-6 * (1.0 + numeric.abs()),
                 "param {i}: {numeric} vs {analytic}"
             );
         }
         for k in 0..x.len() {
-            let (mut plus, mut minus) = (x.clone(), x.clone());
+            let (mut plus, mut minus) = (x.to_vec(), x.to_vec());
             plus[k] += h;
             minus[k] -= h;
-            let numeric = (loss(net, &plus, &c) - loss(net, &minus, &c)) / (2.0 * h);
+            let numeric = (loss(net, &plus, n, &c) - loss(net, &minus, n, &c)) / (2.0 * h);
             assert!(
                 (numeric - dx[k]).abs() < 1e-6 * (1.0 + numeric.abs()),
                 "input {k}: {numeric} vs {}",
@@ -320,56 +337,75 @@ mod tests {
         }
     }
 
-    fn random_net(tanh: bool) -> (Network, DMatrix<f64>) {
+    /// A network and inputs of `n` samples (on and off the kernels' lanes).
+    fn random_net(tanh: bool, n: usize) -> (Network, Vec<f64>) {
         let mut rng = Pcg64Mcg::seed_from_u64(3);
         let mut net = Network::mlp(5, &[4, 3], 2, tanh, 0.5, &mut rng);
         // Move γ and β off their initial 1 and 0 so their gradients matter.
         for p in &mut net.params {
             *p += rng.random_range(-0.3..0.3);
         }
-        let x = DMatrix::from_fn(5, 4, |_, _| rng.random_range(-2.0..2.0));
+        let x = (0..5 * n).map(|_| rng.random_range(-2.0..2.0)).collect();
         (net, x)
     }
 
     #[test]
     fn gradients_match_finite_differences_with_tanh_output() {
-        let (net, x) = random_net(true);
-        check(&net, &x);
+        for n in [4, 11] {
+            let (net, x) = random_net(true, n);
+            check(&net, &x, n);
+        }
     }
 
     #[test]
     fn gradients_match_finite_differences_with_linear_output() {
-        let (net, x) = random_net(false);
-        check(&net, &x);
+        for n in [4, 11] {
+            let (net, x) = random_net(false, n);
+            check(&net, &x, n);
+        }
     }
 
     #[test]
     fn each_layer_alone_matches_finite_differences() {
         let mut rng = Pcg64Mcg::seed_from_u64(5);
-        let x = DMatrix::from_fn(3, 2, |_, _| rng.random_range(-2.0..2.0));
-        let norm = Network {
-            layers: vec![Layer::Norm { dim: 3, at: 0 }],
-            params: vec![1.2, 0.7, -0.4, 0.1, -0.2, 0.3],
-        };
-        check(&norm, &x);
-        let dense = Network {
-            layers: vec![Layer::Dense {
+        let n = 2;
+        let x: Vec<f64> = (0..3 * n).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let norm = Network::of_layers(
+            vec![Layer::Norm { dim: 3, at: 0 }],
+            3,
+            vec![1.2, 0.7, -0.4, 0.1, -0.2, 0.3],
+        );
+        check(&norm, &x, n);
+        let dense = Network::of_layers(
+            vec![Layer::Dense {
                 inputs: 3,
                 outputs: 2,
                 at: 0,
             }],
-            params: (0..8).map(|_| rng.random_range(-1.0..1.0)).collect(),
-        };
-        check(&dense, &x);
-        let relu = Network {
-            layers: vec![Layer::Relu],
-            params: vec![],
-        };
-        check(&relu, &x.map(|v| if v.abs() < 0.01 { 0.5 } else { v }));
-        let tanh = Network {
-            layers: vec![Layer::Tanh],
-            params: vec![],
-        };
-        check(&tanh, &x);
+            3,
+            (0..8).map(|_| rng.random_range(-1.0..1.0)).collect(),
+        );
+        check(&dense, &x, n);
+        let relu = Network::of_layers(vec![Layer::Relu], 3, vec![]);
+        let away_from_the_kink: Vec<f64> = x
+            .iter()
+            .map(|&v| if v.abs() < 0.01 { 0.5 } else { v })
+            .collect();
+        check(&relu, &away_from_the_kink, n);
+        let tanh = Network::of_layers(vec![Layer::Tanh], 3, vec![]);
+        check(&tanh, &x, n);
+    }
+
+    #[test]
+    fn a_pass_does_not_depend_on_the_other_samples_of_its_batch() {
+        // Samples side by side in the kernels' lanes, or alone in their
+        // tail: the same bits (what lets `act` run one sample).
+        let (net, x) = random_net(true, 11);
+        let batch = net.forward(&x, 11);
+        for j in 0..11 {
+            let alone: Vec<f64> = (0..5).map(|i| x[i * 11 + j]).collect();
+            let out = net.forward(&alone, 1);
+            assert_eq!(out, [batch[j], batch[11 + j]], "sample {j}");
+        }
     }
 }

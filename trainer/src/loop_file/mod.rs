@@ -323,6 +323,7 @@ impl LoopFile {
             baseline,
             ..paper
         };
+        check_delay(&setup.model, setup.sample_time)?;
         self.finish(case, setup, ranges, grid, origin, true)
     }
 
@@ -340,12 +341,7 @@ impl LoopFile {
             .ok_or_else(|| Error::invalid("key 'loop.u_limits' is required with [plant]"))?;
         // Discretise first: a bad Δt or dead time is named before anything runs.
         model.discretize(sample_time)?;
-        let delay = (model.dead_time() / sample_time).ceil();
-        if delay > f64::from(MAX_DELAY_SAMPLES) {
-            return Err(Error::invalid(format!(
-                "the dead time is {delay} samples, more than {MAX_DELAY_SAMPLES}: the exact stability test of every gain set grows with the cube of it (a longer sample_time shortens it)"
-            )));
-        }
+        check_delay(&model, sample_time)?;
         let direction = self.direction(&model)?;
         let (baseline, origin, direction) = match self.baseline {
             Some(b) => {
@@ -602,6 +598,18 @@ impl LoopFile {
             DirectionSpec::Reverse => Some(Direction::Reverse),
         })
     }
+}
+
+/// Refuses a dead time of more than [`MAX_DELAY_SAMPLES`] samples at
+/// `sample_time`, on the paper's plant as on a given one.
+fn check_delay(model: &PlantModel, sample_time: f64) -> Result<()> {
+    let delay = (model.dead_time() / sample_time).ceil();
+    if delay > f64::from(MAX_DELAY_SAMPLES) {
+        return Err(Error::invalid(format!(
+            "the dead time is {delay} samples, more than {MAX_DELAY_SAMPLES}: the exact stability test of every gain set grows with the cube of it (a longer sample_time shortens it)"
+        )));
+    }
+    Ok(())
 }
 
 fn ranges_from(r: RangesKeys) -> Result<ParamRanges> {

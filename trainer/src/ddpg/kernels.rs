@@ -1,0 +1,734 @@
+//! The networks' inner loops over a minibatch, on matrices stored one
+//! feature per row with the batch's samples contiguous (`x[i·n + j]`: feature
+//! `i` of sample `j`).
+//!
+//! Hand-written rather than nalgebra/matrixmultiply: at these sizes (about
+//! 40 × 33 by 32 samples) the general kernels spend their time packing
+//! operands and on edge tiles (docs/BENCHMARKS.md, "DDPG training loop").
+//! Each loop here runs over samples, eight at a time in a fixed-size array
+//! that the compiler keeps in vector registers, and [`pulp::Arch`] runs it
+//! compiled for the best instruction set the CPU has (AVX-512, AVX2 + FMA or
+//! the baseline), chosen at run time without `unsafe` in this crate.
+//!
+//! Every product accumulates with `mul_add` (one rounding) in a fixed order,
+//! and a sum over samples keeps eight partial sums combined in a fixed order:
+//! the result is the same bits whichever instruction set runs it.
+
+use pulp::{Arch, Simd, WithSimd};
+
+/// Samples per step: eight `f64`, one AVX-512 register or two AVX2 ones.
+const LANES: usize = 8;
+
+/// Runs `op` compiled for the best instruction set of this CPU.
+fn dispatch<Op: WithSimd>(op: Op) -> Op::Output {
+    Arch::new().dispatch(op)
+}
+
+/// A matrix given by a flat slice and its steps: `a(r, c) =
+/// values[r·row_step + c·column_step]`.
+#[derive(Clone, Copy, Debug)]
+pub struct Strided<'a> {
+    /// The elements.
+    pub values: &'a [f64],
+    /// Distance between rows.
+    pub row_step: usize,
+    /// Distance between columns.
+    pub column_step: usize,
+}
+
+impl Strided<'_> {
+    #[inline(always)]
+    fn at(&self, row: usize, column: usize) -> f64 {
+        self.values[row * self.row_step + column * self.column_step]
+    }
+
+    /// The coefficients of row `row`, one per row of the `x` they multiply.
+    #[inline(always)]
+    fn row(&self, row: usize) -> impl Iterator<Item = f64> + '_ {
+        self.values[row * self.row_step..]
+            .iter()
+            .step_by(self.column_step.max(1))
+            .copied()
+    }
+}
+
+/// What a product starts each output from.
+#[derive(Clone, Copy, Debug)]
+pub enum Start<'a> {
+    /// 0.
+    Zero,
+    /// The row's bias.
+    Bias(&'a [f64]),
+    /// The output's own value: the product is added into it.
+    Accumulate,
+}
+
+/// `y[r][j] = start + Σ_c a(r, c)·x[c][j]` for `r < rows`, `c < inner`,
+/// `j < n` (`x` is `inner × n`, `y` is `rows × n`).
+pub fn product(
+    a: Strided<'_>,
+    (rows, inner): (usize, usize),
+    x: &[f64],
+    start: Start<'_>,
+    y: &mut [f64],
+    n: usize,
+) {
+    dispatch(Product {
+        a,
+        rows,
+        inner,
+        x,
+        start,
+        y,
+        n,
+    });
+}
+
+struct Product<'a> {
+    a: Strided<'a>,
+    rows: usize,
+    inner: usize,
+    x: &'a [f64],
+    start: Start<'a>,
+    y: &'a mut [f64],
+    n: usize,
+}
+
+/// Vectors of samples in the widest group: with four rows, sixteen
+/// accumulator registers (of AVX-512's 32; AVX2's 16 spill some).
+const GROUP: usize = 4;
+
+impl WithSimd for Product<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        let Self {
+            a,
+            rows,
+            inner,
+            x,
+            start,
+            y,
+            n,
+        } = self;
+        if n == 0 {
+            return;
+        }
+        let initial = |r: usize| match start {
+            Start::Bias(b) => Some(b[r]),
+            Start::Zero => Some(0.0),
+            Start::Accumulate => None,
+        };
+        let x = &x[..inner * n];
+        // Four rows at a time: sixteen independent accumulator registers
+        // cover the FMA units' latency and share each load of `x`.
+        let mut quads = y[..rows * n].chunks_exact_mut(4 * n);
+        let mut r = 0;
+        for quad in &mut quads {
+            let (first, rest) = quad.split_at_mut(n);
+            let (second, rest) = rest.split_at_mut(n);
+            let (third, fourth) = rest.split_at_mut(n);
+            let rows = [
+                (r, initial(r), first),
+                (r + 1, initial(r + 1), second),
+                (r + 2, initial(r + 2), third),
+                (r + 3, initial(r + 3), fourth),
+            ];
+            sweep(simd, &a, rows, x, n);
+            r += 4;
+        }
+        for single in quads.into_remainder().chunks_exact_mut(n) {
+            sweep(simd, &a, [(r, initial(r), single)], x, n);
+            r += 1;
+        }
+    }
+}
+
+/// One output row of a product: its index in `a`, what it starts from
+/// (`None`: its own value) and its `n` values.
+type OutputRow<'y> = (usize, Option<f64>, &'y mut [f64]);
+
+/// `ROWS` rows of a product over all `n` samples: groups of [`GROUP`]
+/// vectors, then single vectors, then one sample at a time. Every output
+/// is the same chain of `mul_add` whichever way it is reached.
+#[inline(always)]
+fn sweep<S: Simd, const ROWS: usize>(
+    simd: S,
+    a: &Strided<'_>,
+    mut rows: [OutputRow<'_>; ROWS],
+    x: &[f64],
+    n: usize,
+) {
+    let mut from = 0;
+    while from + GROUP * S::F64_LANES <= n {
+        group::<S, GROUP, ROWS>(simd, a, &mut rows, x, n, from);
+        from += GROUP * S::F64_LANES;
+    }
+    while from + S::F64_LANES <= n {
+        group::<S, 1, ROWS>(simd, a, &mut rows, x, n, from);
+        from += S::F64_LANES;
+    }
+    for j in from..n {
+        for (r, start, out) in &mut rows {
+            let column = x.iter().skip(j).step_by(n);
+            let total = a
+                .row(*r)
+                .zip(column)
+                .fold(0.0, |t, (c, &v)| c.mul_add(v, t));
+            out[j] = total + start.unwrap_or(out[j]);
+        }
+    }
+}
+
+/// `BLOCKS` vectors of samples from `from`, for each of `ROWS` rows.
+#[inline(always)]
+fn group<S: Simd, const BLOCKS: usize, const ROWS: usize>(
+    simd: S,
+    a: &Strided<'_>,
+    rows: &mut [OutputRow<'_>; ROWS],
+    x: &[f64],
+    n: usize,
+    from: usize,
+) {
+    let width = BLOCKS * S::F64_LANES;
+    let mut acc = [[simd.splat_f64s(0.0); BLOCKS]; ROWS];
+    for (c, x_row) in x.chunks_exact(n).enumerate() {
+        let (vectors, _) = S::as_simd_f64s(&x_row[from..from + width]);
+        for (row_acc, (r, _, _)) in acc.iter_mut().zip(rows.iter()) {
+            let coefficient = simd.splat_f64s(a.at(*r, c));
+            for (s, &v) in row_acc.iter_mut().zip(vectors) {
+                *s = simd.mul_add_f64s(coefficient, v, *s);
+            }
+        }
+    }
+    for (row_acc, (_, start, out)) in acc.iter().zip(rows.iter_mut()) {
+        let (outputs, _) = S::as_mut_simd_f64s(&mut out[from..from + width]);
+        for (o, &s) in outputs.iter_mut().zip(row_acc) {
+            let base = start.map_or(*o, |b| simd.splat_f64s(b));
+            *o = simd.add_f64s(s, base);
+        }
+    }
+}
+
+/// `Σ_j u[j]·v[j]` over `n` samples: eight partial sums, then combined in
+/// a fixed order.
+#[inline(always)]
+fn dot(u: &[f64], v: &[f64]) -> f64 {
+    let mut acc = [0.0; LANES];
+    let (u_blocks, u_tail) = u.as_chunks::<LANES>();
+    let (v_blocks, v_tail) = v.as_chunks::<LANES>();
+    for (ub, vb) in u_blocks.iter().zip(v_blocks) {
+        for ((s, &p), &q) in acc.iter_mut().zip(ub).zip(vb) {
+            *s = p.mul_add(q, *s);
+        }
+    }
+    let mut total = combine(acc);
+    for (&p, &q) in u_tail.iter().zip(v_tail) {
+        total = p.mul_add(q, total);
+    }
+    total
+}
+
+/// `Σ_j u[j]`, in the order of [`dot`].
+#[inline(always)]
+fn sum(u: &[f64]) -> f64 {
+    let mut acc = [0.0; LANES];
+    let (blocks, tail) = u.as_chunks::<LANES>();
+    for block in blocks {
+        for (s, &p) in acc.iter_mut().zip(block) {
+            *s += p;
+        }
+    }
+    tail.iter().fold(combine(acc), |total, &p| total + p)
+}
+
+/// Pairwise, in a fixed order.
+#[inline(always)]
+fn combine(acc: [f64; LANES]) -> f64 {
+    let [a, b, c, d, e, f, g, h] = acc;
+    ((a + e) + (c + g)) + ((b + f) + (d + h))
+}
+
+/// A dense layer's parameter gradients, added into `gw` (`outputs ×
+/// inputs`, row-major) and `gb`: `gw[o][k] += Σ_j d[o][j]·x[k][j]`, `gb[o]
+/// += Σ_j d[o][j]`. `scratch` holds `x` transposed and the product, each
+/// row padded to whole lane blocks.
+pub fn dense_gradients(
+    d: &[f64],
+    x: &[f64],
+    (inputs, outputs): (usize, usize),
+    (gw, gb): (&mut [f64], &mut [f64]),
+    scratch: &mut GradientScratch,
+    n: usize,
+) {
+    // gw = d · xᵀ: a product over samples with the inputs side by side,
+    // padded with zeros so that no input falls in a scalar tail.
+    let width = padded(inputs);
+    let transposed = &mut scratch.transposed[..n * width];
+    for row in transposed.chunks_exact_mut(width) {
+        row[inputs..].fill(0.0);
+    }
+    for (k, x_row) in x.chunks_exact(n).take(inputs).enumerate() {
+        for (row, &v) in transposed.chunks_exact_mut(width).zip(x_row) {
+            row[k] = v;
+        }
+    }
+    let samples = Strided {
+        values: d,
+        row_step: n,
+        column_step: 1,
+    };
+    let product_rows = &mut scratch.product[..outputs * width];
+    product(
+        samples,
+        (outputs, n),
+        transposed,
+        Start::Zero,
+        product_rows,
+        width,
+    );
+    for (g_row, p_row) in gw
+        .chunks_exact_mut(inputs)
+        .zip(product_rows.chunks_exact(width))
+    {
+        g_row.iter_mut().zip(p_row).for_each(|(g, p)| *g += p);
+    }
+    dispatch(RowSums { d, gb, n });
+}
+
+/// `count` rounded up to whole lane blocks.
+const fn padded(count: usize) -> usize {
+    count.div_ceil(LANES) * LANES
+}
+
+/// Room for [`dense_gradients`] of layers up to `widest` wide over `n`
+/// samples.
+#[derive(Clone, Debug, Default)]
+pub struct GradientScratch {
+    transposed: Vec<f64>,
+    product: Vec<f64>,
+}
+
+impl GradientScratch {
+    /// For layers of at most `widest` inputs and outputs, `n` samples.
+    pub fn new(widest: usize, n: usize) -> Self {
+        Self {
+            transposed: vec![0.0; n * padded(widest)],
+            product: vec![0.0; widest * padded(widest)],
+        }
+    }
+}
+
+struct RowSums<'a> {
+    d: &'a [f64],
+    gb: &'a mut [f64],
+    n: usize,
+}
+
+impl WithSimd for RowSums<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, _: S) {
+        for (g, d_row) in self.gb.iter_mut().zip(self.d.chunks_exact(self.n)) {
+            *g += sum(d_row);
+        }
+    }
+}
+
+/// What a layer normalisation's forward pass keeps for the backward pass.
+#[derive(Clone, Debug, Default)]
+pub struct NormStatistics {
+    /// `x̂ = (x − mean)/√(var + ε)`, `dim × n`.
+    pub normalised: Vec<f64>,
+    /// `1/√(var + ε)` per sample.
+    pub inverse_std: Vec<f64>,
+    /// Per-sample scratch: the mean and variance, in the backward pass two
+    /// sums and `1/(N·√(var + ε))`.
+    scratch: [Vec<f64>; 3],
+}
+
+impl NormStatistics {
+    /// Room for `dim` features of `n` samples.
+    pub fn new(dim: usize, n: usize) -> Self {
+        Self {
+            normalised: vec![0.0; dim * n],
+            inverse_std: vec![0.0; n],
+            scratch: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
+        }
+    }
+}
+
+/// Layer normalisation per sample: `y = γ ⊙ x̂ + β`, `x̂` and `1/√(var + ε)`
+/// kept in `stats`.
+pub fn norm_forward(
+    x: &[f64],
+    (gamma, beta): (&[f64], &[f64]),
+    epsilon: f64,
+    stats: &mut NormStatistics,
+    y: &mut [f64],
+    n: usize,
+) {
+    dispatch(NormForward {
+        x,
+        gamma,
+        beta,
+        epsilon,
+        stats,
+        y,
+        n,
+    });
+}
+
+struct NormForward<'a> {
+    x: &'a [f64],
+    gamma: &'a [f64],
+    beta: &'a [f64],
+    epsilon: f64,
+    stats: &'a mut NormStatistics,
+    y: &'a mut [f64],
+    n: usize,
+}
+
+impl WithSimd for NormForward<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        let Self {
+            x,
+            gamma,
+            beta,
+            epsilon,
+            stats,
+            y,
+            n,
+        } = self;
+        let dim = gamma.len();
+        let scale = simd.splat_f64s(1.0 / dim as f64);
+        let epsilon = simd.splat_f64s(epsilon);
+        let one = simd.splat_f64s(1.0);
+        let [mean, variance, _] = &mut stats.scratch;
+        mean.fill(0.0);
+        variance.fill(0.0);
+        // Each sample's sums run over its features in order, samples side
+        // by side.
+        for row in x.chunks_exact(n).take(dim) {
+            each(simd, mean, [row], |[v], m| simd.add_f64s(m, v));
+        }
+        each(simd, mean, [], |[], m| simd.mul_f64s(m, scale));
+        for row in x.chunks_exact(n).take(dim) {
+            each(simd, variance, [row, mean], |[v, m], s| {
+                let centred = simd.sub_f64s(v, m);
+                simd.add_f64s(s, simd.mul_f64s(centred, centred))
+            });
+        }
+        each(simd, &mut stats.inverse_std, [variance], |[s], _| {
+            let spread = simd.add_f64s(simd.mul_f64s(s, scale), epsilon);
+            simd.div_f64s(one, simd.sqrt_f64s(spread))
+        });
+        let rows = x
+            .chunks_exact(n)
+            .zip(stats.normalised.chunks_exact_mut(n))
+            .zip(y.chunks_exact_mut(n));
+        for (((x_row, hat_row), y_row), (&g, &b)) in rows.zip(gamma.iter().zip(beta)) {
+            each(
+                simd,
+                hat_row,
+                [x_row, mean, &stats.inverse_std],
+                |[v, m, inv], _| simd.mul_f64s(simd.sub_f64s(v, m), inv),
+            );
+            let (g, b) = (simd.splat_f64s(g), simd.splat_f64s(b));
+            each(simd, y_row, [hat_row], |[h], _| simd.mul_add_f64s(h, g, b));
+        }
+    }
+}
+
+/// `out[j] = f([inputs[0][j], …], out[j])` for every `j < out.len()`, one
+/// vector at a time, the last one partial: the same operations on every
+/// lane as one sample alone would get.
+#[inline(always)]
+fn each<S: Simd, const K: usize>(
+    simd: S,
+    out: &mut [f64],
+    inputs: [&[f64]; K],
+    f: impl Fn([S::f64s; K], S::f64s) -> S::f64s,
+) {
+    let n = out.len();
+    let (head, tail) = S::as_mut_simd_f64s(out);
+    let count = head.len();
+    let full = count * S::F64_LANES;
+    // Every input cut to the output's length: no bounds check in the loop.
+    let vectors = inputs.map(|input| &S::as_simd_f64s(&input[..full]).0[..count]);
+    for (k, o) in head.iter_mut().enumerate() {
+        *o = f(vectors.map(|v| v[k]), *o);
+    }
+    if !tail.is_empty() {
+        let args = inputs.map(|input| simd.partial_load_f64s(&input[full..n]));
+        let value = f(args, simd.partial_load_f64s(tail));
+        simd.partial_store_f64s(tail, value);
+    }
+}
+
+/// Back through a layer normalisation: `dx = inv/N·(N·dx̂ − Σdx̂ − x̂·
+/// Σ(dx̂ ⊙ x̂))` with `dx̂ = dy ⊙ γ`; `γ`'s and `β`'s gradients added into
+/// `grads` when given.
+pub fn norm_backward(
+    dy: &[f64],
+    gamma: &[f64],
+    stats: &mut NormStatistics,
+    grads: Option<(&mut [f64], &mut [f64])>,
+    dx: &mut [f64],
+    n: usize,
+) {
+    dispatch(NormBackward {
+        dy,
+        gamma,
+        stats,
+        grads,
+        dx,
+        n,
+    });
+}
+
+struct NormBackward<'a> {
+    dy: &'a [f64],
+    gamma: &'a [f64],
+    stats: &'a mut NormStatistics,
+    grads: Option<(&'a mut [f64], &'a mut [f64])>,
+    dx: &'a mut [f64],
+    n: usize,
+}
+
+impl WithSimd for NormBackward<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, simd: S) {
+        let Self {
+            dy,
+            gamma,
+            stats,
+            grads,
+            dx,
+            n,
+        } = self;
+        let dim = gamma.len();
+        let hat = &stats.normalised;
+        if let Some((g_gamma, g_beta)) = grads {
+            for (((gg, gb), dy_row), hat_row) in g_gamma
+                .iter_mut()
+                .zip(g_beta.iter_mut())
+                .zip(dy.chunks_exact(n))
+                .zip(hat.chunks_exact(n))
+            {
+                *gg += dot(dy_row, hat_row);
+                *gb += sum(dy_row);
+            }
+        }
+        let count = simd.splat_f64s(dim as f64);
+        let [total, projection, scaled] = &mut stats.scratch;
+        total.fill(0.0);
+        projection.fill(0.0);
+        for ((dy_row, hat_row), &g) in dy.chunks_exact(n).zip(hat.chunks_exact(n)).zip(gamma) {
+            let g = simd.splat_f64s(g);
+            each(simd, total, [dy_row], |[d], t| {
+                simd.add_f64s(t, simd.mul_f64s(d, g))
+            });
+            each(simd, projection, [dy_row, hat_row], |[d, h], p| {
+                simd.mul_add_f64s(simd.mul_f64s(d, g), h, p)
+            });
+        }
+        each(simd, scaled, [&stats.inverse_std], |[inv], _| {
+            simd.div_f64s(inv, count)
+        });
+        let rows = dx
+            .chunks_exact_mut(n)
+            .zip(dy.chunks_exact(n))
+            .zip(hat.chunks_exact(n));
+        for (((dx_row, dy_row), hat_row), &g) in rows.zip(gamma) {
+            let g = simd.splat_f64s(g);
+            let inputs = [
+                dy_row,
+                hat_row,
+                total.as_slice(),
+                projection.as_slice(),
+                scaled.as_slice(),
+            ];
+            each(simd, dx_row, inputs, |[d, h, t, p, s], _| {
+                let d_hat = simd.mul_f64s(d, g);
+                let centred = simd.sub_f64s(simd.mul_f64s(count, d_hat), t);
+                simd.mul_f64s(s, simd.sub_f64s(centred, simd.mul_f64s(h, p)))
+            });
+        }
+    }
+}
+
+/// `values[i] = f(values[i], other[i])` for every `i`, vectorised.
+pub fn zip_apply(values: &mut [f64], other: &[f64], f: impl Fn(f64, f64) -> f64) {
+    dispatch(ZipApply { values, other, f });
+}
+
+struct ZipApply<'a, F> {
+    values: &'a mut [f64],
+    other: &'a [f64],
+    f: F,
+}
+
+impl<F: Fn(f64, f64) -> f64> WithSimd for ZipApply<'_, F> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, _: S) {
+        let f = self.f;
+        for (v, &o) in self.values.iter_mut().zip(self.other) {
+            *v = f(*v, o);
+        }
+    }
+}
+
+/// One Adam step over `params` (`m`, `v` the moments, `c1`, `c2` the bias
+/// corrections).
+pub fn adam_step(
+    params: &mut [f64],
+    grads: &[f64],
+    moments: (&mut [f64], &mut [f64]),
+    rates: AdamRates,
+) {
+    dispatch(AdamStep {
+        params,
+        grads,
+        first: moments.0,
+        second: moments.1,
+        rates,
+    });
+}
+
+/// The coefficients of one Adam step.
+#[derive(Clone, Copy, Debug)]
+pub struct AdamRates {
+    /// Learning rate.
+    pub learning_rate: f64,
+    /// `β₁`, `β₂`.
+    pub betas: (f64, f64),
+    /// `1 − β₁ᵗ`, `1 − β₂ᵗ`.
+    pub corrections: (f64, f64),
+    /// `ε`.
+    pub epsilon: f64,
+}
+
+struct AdamStep<'a> {
+    params: &'a mut [f64],
+    grads: &'a [f64],
+    first: &'a mut [f64],
+    second: &'a mut [f64],
+    rates: AdamRates,
+}
+
+impl WithSimd for AdamStep<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: Simd>(self, _: S) {
+        let AdamRates {
+            learning_rate,
+            betas: (beta1, beta2),
+            corrections: (c1, c2),
+            epsilon,
+        } = self.rates;
+        // Multiplications where the textbook divides: a vector division or
+        // square root costs as much as a dozen products.
+        let (step, inverse_c2) = (learning_rate / c1, 1.0 / c2);
+        for (((p, g), m), v) in self
+            .params
+            .iter_mut()
+            .zip(self.grads)
+            .zip(self.first.iter_mut())
+            .zip(self.second.iter_mut())
+        {
+            *m = beta1 * *m + (1.0 - beta1) * g;
+            *v = beta2 * *v + (1.0 - beta2) * g * g;
+            *p -= step * *m / ((*v * inverse_c2).sqrt() + epsilon);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn product_matches_the_definition_on_and_off_the_lanes() {
+        // A full group of 32, single blocks of 8 and a scalar tail.
+        for n in [1, 7, 8, 13, 32, 45, 70] {
+            let (rows, inner) = (5, 3);
+            let a: Vec<f64> = (0..rows * inner).map(|v| v as f64 * 0.1 - 0.7).collect();
+            let x: Vec<f64> = (0..inner * n).map(|v| (v * 7 % 11) as f64 - 5.0).collect();
+            let bias = [0.5, -1.0, 2.0, 0.0, 3.0];
+            let a_view = Strided {
+                values: &a,
+                row_step: 1,
+                column_step: rows,
+            };
+            let prior: Vec<f64> = (0..rows * n).map(|v| v as f64 * 0.5).collect();
+            let (mut biased, mut zero, mut added) =
+                (vec![9.0; rows * n], vec![9.0; rows * n], prior.clone());
+            product(
+                a_view,
+                (rows, inner),
+                &x,
+                Start::Bias(&bias),
+                &mut biased,
+                n,
+            );
+            product(a_view, (rows, inner), &x, Start::Zero, &mut zero, n);
+            product(a_view, (rows, inner), &x, Start::Accumulate, &mut added, n);
+            for r in 0..rows {
+                for j in 0..n {
+                    let at = r * n + j;
+                    let sum: f64 = (0..inner).map(|c| a[r + c * rows] * x[c * n + j]).sum();
+                    assert!((biased[at] - bias[r] - sum).abs() < 1e-12, "{n}: {r} {j}");
+                    assert!((zero[at] - sum).abs() < 1e-12, "{n}: {r} {j}");
+                    assert!((added[at] - prior[at] - sum).abs() < 1e-12, "{n}: {r} {j}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn dense_gradients_match_the_definition() {
+        let (inputs, outputs, n) = (3, 2, 11);
+        let d: Vec<f64> = (0..outputs * n).map(|v| (v % 5) as f64 - 2.0).collect();
+        let x: Vec<f64> = (0..inputs * n).map(|v| (v % 7) as f64 * 0.5).collect();
+        let (mut gw, mut gb) = (vec![1.0; outputs * inputs], vec![2.0; outputs]);
+        let mut scratch = GradientScratch::new(3, n);
+        dense_gradients(
+            &d,
+            &x,
+            (inputs, outputs),
+            (&mut gw, &mut gb),
+            &mut scratch,
+            n,
+        );
+        for o in 0..outputs {
+            let row_sum: f64 = (0..n).map(|j| d[o * n + j]).sum();
+            assert!((gb[o] - 2.0 - row_sum).abs() < 1e-12);
+            for k in 0..inputs {
+                let expected: f64 = (0..n).map(|j| d[o * n + j] * x[k * n + j]).sum();
+                assert!((gw[o * inputs + k] - 1.0 - expected).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn dot_and_sum_match_the_definition() {
+        for n in [0, 1, 8, 9, 32, 33] {
+            let u: Vec<f64> = (0..n).map(|v| f64::from(v as u8) * 0.25 - 3.0).collect();
+            let v: Vec<f64> = (0..n).map(|v| f64::from((v * 5 % 7) as u8)).collect();
+            let expected: f64 = u.iter().zip(&v).map(|(a, b)| a * b).sum();
+            assert!((dot(&u, &v) - expected).abs() < 1e-12);
+            assert!((sum(&u) - u.iter().sum::<f64>()).abs() < 1e-12);
+        }
+    }
+}

@@ -364,7 +364,8 @@ fn the_shield_refuses_every_proposal_it_cannot_prove_stable() {
         let v = json(
             &[
                 &base[..],
-                &["--seed", "1", "--json", "--out", out.to_str().unwrap()],
+                // A seed whose open run implements unstable gains.
+                &["--seed", "5", "--json", "--out", out.to_str().unwrap()],
                 shield,
             ]
             .concat(),
@@ -1792,7 +1793,7 @@ fn absurd_sizes_and_values_are_refused_before_a_run() {
             "ranges.td",
         ),
         (
-            "preset = \"model-free\"\n[agent]\nactor_lr = 1e300\n",
+            "preset = \"model-free\"\n[agent]\nactor_lr = 1e308\n",
             "not finite",
         ),
         ("[supervisor]\nr_bmk = -1.0\n", "supervisor.r_bmk"),
@@ -1834,12 +1835,14 @@ fn absurd_sizes_and_values_are_refused_before_a_run() {
 #[test]
 fn a_diverging_seed_is_named_and_ends_the_run() {
     // The actor's NaN panicked inside the --seeds worker threads; now the
-    // run ends naming the lowest failing seed and the episode.
+    // run ends naming the lowest failing seed and the episode. (At 1e308
+    // Adam's first step, lr/(1 − β₁), overflows; at 1e300 the layer norms
+    // keep the networks finite and the actor just saturates.)
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("nan.toml");
     std::fs::write(
         &file,
-        "preset = \"model-free\"\n[agent]\nactor_lr = 1e300\n",
+        "preset = \"model-free\"\n[agent]\nactor_lr = 1e308\n",
     )
     .unwrap();
     let out = dir.path().join("seeds");

@@ -696,6 +696,95 @@ mod tests {
         }
     }
 
+    /// `(name, what the kernel wrote)` on every instruction set this CPU
+    /// has: `$op` builds the kernel writing into `$y`, `$len` long.
+    macro_rules! on_every_instruction_set {
+        ($len:expr, |$y:ident| $op:expr) => {{
+            let mut results: Vec<(&str, Vec<f64>)> = Vec::new();
+            {
+                let mut out = vec![0.0; $len];
+                let $y = out.as_mut_slice();
+                Simd::vectorize(pulp::Scalar::new(), $op);
+                results.push(("scalar", out));
+            }
+            #[cfg(target_arch = "x86_64")]
+            if let Some(simd) = pulp::x86::V3::try_new() {
+                let mut out = vec![0.0; $len];
+                let $y = out.as_mut_slice();
+                Simd::vectorize(simd, $op);
+                results.push(("AVX2", out));
+            }
+            #[cfg(target_arch = "x86_64")]
+            if let Some(simd) = pulp::x86::V4::try_new() {
+                let mut out = vec![0.0; $len];
+                let $y = out.as_mut_slice();
+                Simd::vectorize(simd, $op);
+                results.push(("AVX-512", out));
+            }
+            results
+        }};
+    }
+
+    #[test]
+    fn every_instruction_set_computes_the_same_bits() {
+        let n = 37; // a group, a single vector and a scalar tail
+        let (rows, inner) = (6, 9);
+        let a: Vec<f64> = (0..rows * inner)
+            .map(|v| ((v * 37 % 23) as f64).sin())
+            .collect();
+        let x: Vec<f64> = (0..inner * n)
+            .map(|v| ((v * 11 % 29) as f64).cos() * 3.0)
+            .collect();
+        let bias: Vec<f64> = (0..rows).map(|v| v as f64 / 7.0).collect();
+        let weights = Strided {
+            values: &a,
+            row_step: inner,
+            column_step: 1,
+        };
+        let products = on_every_instruction_set!(rows * n, |y| Product {
+            a: weights,
+            rows,
+            inner,
+            x: &x,
+            start: Start::Bias(&bias),
+            y,
+            n,
+        });
+        let gamma: Vec<f64> = (0..inner).map(|v| 1.0 + v as f64 / 10.0).collect();
+        let beta: Vec<f64> = (0..inner).map(|v| v as f64 / 20.0).collect();
+        let mut stats = NormStatistics::new(inner, n);
+        let norms = on_every_instruction_set!(inner * n, |y| NormForward {
+            x: &x,
+            gamma: &gamma,
+            beta: &beta,
+            epsilon: 1e-5,
+            stats: &mut stats,
+            y,
+            n,
+        });
+        let dy: Vec<f64> = (0..inner * n)
+            .map(|v| ((v * 5 % 13) as f64).sin())
+            .collect();
+        let backward = on_every_instruction_set!(inner * n, |y| NormBackward {
+            dy: &dy,
+            gamma: &gamma,
+            stats: &mut stats,
+            grads: None,
+            dx: y,
+            n,
+        });
+        for results in [products, norms, backward] {
+            let (first, reference) = &results[0];
+            for (name, result) in &results[1..] {
+                let same = result
+                    .iter()
+                    .zip(reference)
+                    .all(|(p, q)| p.to_bits() == q.to_bits());
+                assert!(same, "{name} differs from {first}");
+            }
+        }
+    }
+
     #[test]
     fn dense_gradients_match_the_definition() {
         let (inputs, outputs, n) = (3, 2, 11);

@@ -18,6 +18,7 @@ use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64Mcg;
 use replay::ReplayBuffer;
 use serde::{Deserialize, Serialize};
+use std::cell::RefCell;
 
 /// Every hyperparameter of the agent (the TOML `[agent]` table).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -83,6 +84,9 @@ pub struct Agent {
     state_dim: usize,
     episodes: i32,
     work: Workspace,
+    /// The buffers of a one-sample pass of the actor (or its target, of
+    /// the same shape).
+    single: RefCell<Cache>,
 }
 
 impl Agent {
@@ -100,6 +104,7 @@ impl Agent {
         );
         Self {
             work: Workspace::new(&actor, &critic, hyper.batch),
+            single: RefCell::new(actor.cache(1)),
             actor_adam: Adam::new(actor.params.len(), hyper.actor_lr),
             critic_adam: Adam::new(critic.params.len(), hyper.critic_lr),
             actor_target: actor.clone(),
@@ -130,7 +135,12 @@ impl Agent {
     }
 
     fn action_of(&self, actor: &Network, state: &[f64]) -> Vec<f64> {
-        actor.forward(state, 1)
+        // One sample's buffers, kept: a pass of one sample is short enough
+        // that allocating them was a tenth of an episode's time.
+        let mut cache = self.single.borrow_mut();
+        cache.input_mut().copy_from_slice(state);
+        actor.forward_cached(&mut cache);
+        cache.output().to_vec()
     }
 
     /// Empties the replay buffer; networks, optimiser state and the noise

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use sim::Episode;
 use std::collections::VecDeque;
 use std::fs::{File, OpenOptions};
-use std::io::{Read, Seek, SeekFrom, Write};
+use std::io::{BufWriter, Read, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 use supervisor_core::EpisodeRecord;
 
@@ -98,7 +98,10 @@ impl Entry {
 /// The journal file, open for appending.
 #[derive(Debug)]
 pub struct Journal {
-    file: File,
+    /// Buffered: unsynced records (a simulated loop's) go out a buffer at a
+    /// time; a kill loses the buffer's episodes, which the resumed run
+    /// simply runs again, or tears its last record, which is dropped.
+    file: BufWriter<File>,
     path: PathBuf,
     sync: bool,
 }
@@ -114,7 +117,7 @@ impl Journal {
         let mut file = File::create(path).map_err(|e| Error::io(path, e))?;
         file.write_all(HEADER).map_err(|e| Error::io(path, e))?;
         Ok(Self {
-            file,
+            file: BufWriter::new(file),
             path: path.to_path_buf(),
             sync,
         })
@@ -158,7 +161,7 @@ impl Journal {
             .map_err(|e| Error::io(path, e))?;
         Ok((
             Self {
-                file,
+                file: BufWriter::new(file),
                 path: path.to_path_buf(),
                 sync,
             },
@@ -166,7 +169,8 @@ impl Journal {
         ))
     }
 
-    /// Appends one episode in a single write.
+    /// Appends one episode; on a synced journal it is on the disk on
+    /// return.
     ///
     /// # Errors
     /// [`Error::Io`].
@@ -182,7 +186,9 @@ impl Journal {
         let io = |e| Error::io(&self.path, e);
         self.file.write_all(&record).map_err(io)?;
         if self.sync {
+            self.file.flush().map_err(io)?;
             self.file
+                .get_ref()
                 .sync_data()
                 .map_err(|e| Error::io(&self.path, e))?;
         }

@@ -41,15 +41,6 @@ impl Strided<'_> {
     fn at(&self, row: usize, column: usize) -> f64 {
         self.values[row * self.row_step + column * self.column_step]
     }
-
-    /// The coefficients of row `row`, one per row of the `x` they multiply.
-    #[inline(always)]
-    fn row(&self, row: usize) -> impl Iterator<Item = f64> + '_ {
-        self.values[row * self.row_step..]
-            .iter()
-            .step_by(self.column_step.max(1))
-            .copied()
-    }
 }
 
 /// What a product starts each output from.
@@ -169,14 +160,18 @@ fn sweep<S: Simd, const ROWS: usize>(
         group::<S, 1, ROWS>(simd, a, &mut rows, x, n, from);
         from += S::F64_LANES;
     }
+    // The rows side by side here too: independent chains, which one
+    // sample alone (the actor's action) runs as fast as the CPU overlaps
+    // them.
     for j in from..n {
-        for (r, start, out) in &mut rows {
-            let column = x.iter().skip(j).step_by(n);
-            let total = a
-                .row(*r)
-                .zip(column)
-                .fold(0.0, |t, (c, &v)| c.mul_add(v, t));
-            out[j] = total + start.unwrap_or(out[j]);
+        let mut totals = [0.0; ROWS];
+        for (c, &v) in x.iter().skip(j).step_by(n).enumerate() {
+            for (t, (r, _, _)) in totals.iter_mut().zip(rows.iter()) {
+                *t = a.at(*r, c).mul_add(v, *t);
+            }
+        }
+        for (t, (_, start, out)) in totals.iter().zip(rows.iter_mut()) {
+            out[j] = t + start.unwrap_or(out[j]);
         }
     }
 }

@@ -21,7 +21,10 @@ use supervisor_core::EpisodeRecord;
 /// The journal's first bytes: magic and format version.
 const HEADER: &[u8; 8] = b"PIDJRNL1";
 
-const CRC: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
+/// CRC-32 (ISO-HDLC), sixteen bytes a step: the records are about 1.7 KB
+/// each, the checksum was the largest part of appending one.
+const CRC: crc::Crc<u32, crc::Table<16>> =
+    crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISO_HDLC);
 
 /// One episode as the journal keeps it.
 #[derive(Serialize, Deserialize)]
@@ -95,6 +98,9 @@ impl Entry {
     }
 }
 
+/// Bytes buffered before a write: some forty simulated episodes.
+const BUFFER: usize = 1 << 16;
+
 /// The journal file, open for appending.
 #[derive(Debug)]
 pub struct Journal {
@@ -117,7 +123,7 @@ impl Journal {
         let mut file = File::create(path).map_err(|e| Error::io(path, e))?;
         file.write_all(HEADER).map_err(|e| Error::io(path, e))?;
         Ok(Self {
-            file: BufWriter::new(file),
+            file: BufWriter::with_capacity(BUFFER, file),
             path: path.to_path_buf(),
             sync,
         })
@@ -161,7 +167,7 @@ impl Journal {
             .map_err(|e| Error::io(path, e))?;
         Ok((
             Self {
-                file: BufWriter::new(file),
+                file: BufWriter::with_capacity(BUFFER, file),
                 path: path.to_path_buf(),
                 sync,
             },

@@ -1,12 +1,12 @@
-//! The cost of DDPG's training loop, against the floor its matrix products
-//! set (docs/BENCHMARKS.md, "DDPG training loop"):
+//! The cost of DDPG's training loop, against the same work's matrix
+//! products on nalgebra (docs/BENCHMARKS.md, "DDPG training loop"):
 //! - 2000 updates (`Agent::learn`: push a transition, one gradient step of
 //!   critic and actor, Polyak averaging) of the `model-free` preset's agent
 //!   from an empty buffer, as one 2000-episode Case 2 run makes them;
-//! - the same 2000 updates' matrix products alone (forward, weight and input
-//!   gradients of both networks), through nalgebra's `gemm` into
-//!   preallocated matrices: what any rewrite on nalgebra/matrixmultiply
-//!   keeps paying.
+//! - the peer: the same 2000 updates' matrix products alone (forward, weight
+//!   and input gradients of both networks) through nalgebra's `gemm` into
+//!   preallocated matrices, what an implementation on nalgebra/matrixmultiply
+//!   pays before its first layer norm.
 //!
 //! `cargo bench -p trainer --bench ddpg`
 

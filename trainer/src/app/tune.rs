@@ -112,6 +112,8 @@ pub struct TunerTime {
     pub per_episode: Stats,
     /// Median over the last ten episodes.
     pub last_10_median: f64,
+    /// Over the whole run: the tuner's share of `wall_s`, in ms.
+    pub total: f64,
 }
 
 impl TunerTime {
@@ -121,7 +123,8 @@ impl TunerTime {
         let tail = seconds.len().saturating_sub(10);
         Self {
             per_episode: Stats::of(ms.clone()),
-            last_10_median: Stats::of(ms.skip(tail)).median,
+            last_10_median: Stats::of(ms.clone().skip(tail)).median,
+            total: ms.sum(),
         }
     }
 }

@@ -261,13 +261,12 @@ pub fn dense_gradients(
     // padded with zeros so that no input falls in a scalar tail.
     let width = padded(inputs);
     let transposed = &mut scratch.transposed[..n * width];
-    for row in transposed.chunks_exact_mut(width) {
-        row[inputs..].fill(0.0);
-    }
-    for (k, x_row) in x.chunks_exact(n).take(inputs).enumerate() {
-        for (row, &v) in transposed.chunks_exact_mut(width).zip(x_row) {
-            row[k] = v;
+    for (j, row) in transposed.chunks_exact_mut(width).enumerate() {
+        let (values, padding) = row.split_at_mut(inputs);
+        for (t, &v) in values.iter_mut().zip(x[j..].iter().step_by(n)) {
+            *t = v;
         }
+        padding.fill(0.0);
     }
     let samples = Strided {
         values: d,
@@ -339,9 +338,6 @@ pub struct NormStatistics {
     pub normalised: Vec<f64>,
     /// `1/√(var + ε)` per sample.
     pub inverse_std: Vec<f64>,
-    /// Per-sample scratch: the mean and variance, in the backward pass two
-    /// sums and `1/(N·√(var + ε))`.
-    scratch: [Vec<f64>; 3],
 }
 
 impl NormStatistics {
@@ -350,7 +346,6 @@ impl NormStatistics {
         Self {
             normalised: vec![0.0; dim * n],
             inverse_std: vec![0.0; n],
-            scratch: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
         }
     }
 }
@@ -403,66 +398,56 @@ impl WithSimd for NormForward<'_> {
         let dim = gamma.len();
         let scale = simd.splat_f64s(1.0 / dim as f64);
         let epsilon = simd.splat_f64s(epsilon);
-        let one = simd.splat_f64s(1.0);
-        let [mean, variance, _] = &mut stats.scratch;
-        mean.fill(0.0);
-        variance.fill(0.0);
-        // Each sample's sums run over its features in order, samples side
-        // by side.
-        for row in x.chunks_exact(n).take(dim) {
-            each(simd, mean, [row], |[v], m| simd.add_f64s(m, v));
-        }
-        each(simd, mean, [], |[], m| simd.mul_f64s(m, scale));
-        for row in x.chunks_exact(n).take(dim) {
-            each(simd, variance, [row, mean], |[v, m], s| {
-                let centred = simd.sub_f64s(v, m);
-                simd.add_f64s(s, simd.mul_f64s(centred, centred))
-            });
-        }
-        each(simd, &mut stats.inverse_std, [variance], |[s], _| {
-            let spread = simd.add_f64s(simd.mul_f64s(s, scale), epsilon);
-            simd.div_f64s(one, simd.sqrt_f64s(spread))
-        });
-        let rows = x
-            .chunks_exact(n)
-            .zip(stats.normalised.chunks_exact_mut(n))
-            .zip(y.chunks_exact_mut(n));
-        for (((x_row, hat_row), y_row), (&g, &b)) in rows.zip(gamma.iter().zip(beta)) {
-            each(
-                simd,
-                hat_row,
-                [x_row, mean, &stats.inverse_std],
-                |[v, m, inv], _| simd.mul_f64s(simd.sub_f64s(v, m), inv),
-            );
-            let (g, b) = (simd.splat_f64s(g), simd.splat_f64s(b));
-            each(simd, y_row, [hat_row], |[h], _| simd.mul_add_f64s(h, g, b));
+        let (zero, one) = (simd.splat_f64s(0.0), simd.splat_f64s(1.0));
+        let x = &x[..dim * n];
+        let x_rows = || x.chunks_exact(n);
+        // A vector of samples at a time, its sums over the features in
+        // order, in registers.
+        for from in (0..n).step_by(S::F64_LANES) {
+            let mut mean = zero;
+            for row in x_rows() {
+                mean = simd.add_f64s(mean, load(simd, row, from));
+            }
+            let mean = simd.mul_f64s(mean, scale);
+            let mut variance = zero;
+            for row in x_rows() {
+                let centred = simd.sub_f64s(load(simd, row, from), mean);
+                variance = simd.add_f64s(variance, simd.mul_f64s(centred, centred));
+            }
+            let spread = simd.add_f64s(simd.mul_f64s(variance, scale), epsilon);
+            let inv = simd.div_f64s(one, simd.sqrt_f64s(spread));
+            store(simd, &mut stats.inverse_std, from, inv);
+            let rows = x_rows()
+                .zip(stats.normalised.chunks_exact_mut(n))
+                .zip(y.chunks_exact_mut(n));
+            for (((x_row, hat_row), y_row), (&g, &b)) in rows.zip(gamma.iter().zip(beta)) {
+                let h = simd.mul_f64s(simd.sub_f64s(load(simd, x_row, from), mean), inv);
+                store(simd, hat_row, from, h);
+                let (g, b) = (simd.splat_f64s(g), simd.splat_f64s(b));
+                store(simd, y_row, from, simd.mul_add_f64s(h, g, b));
+            }
         }
     }
 }
 
-/// `out[j] = f([inputs[0][j], …], out[j])` for every `j < out.len()`, one
-/// vector at a time, the last one partial: the same operations on every
-/// lane as one sample alone would get.
+/// The vector of samples `from..` of `row`, partial at its end.
 #[inline(always)]
-fn each<S: Simd, const K: usize>(
-    simd: S,
-    out: &mut [f64],
-    inputs: [&[f64]; K],
-    f: impl Fn([S::f64s; K], S::f64s) -> S::f64s,
-) {
-    let n = out.len();
-    let (head, tail) = S::as_mut_simd_f64s(out);
-    let count = head.len();
-    let full = count * S::F64_LANES;
-    // Every input cut to the output's length: no bounds check in the loop.
-    let vectors = inputs.map(|input| &S::as_simd_f64s(&input[..full]).0[..count]);
-    for (k, o) in head.iter_mut().enumerate() {
-        *o = f(vectors.map(|v| v[k]), *o);
+fn load<S: Simd>(simd: S, row: &[f64], from: usize) -> S::f64s {
+    let part = &row[from..row.len().min(from + S::F64_LANES)];
+    match S::as_simd_f64s(part).0.first() {
+        Some(&full) => full,
+        None => simd.partial_load_f64s(part),
     }
-    if !tail.is_empty() {
-        let args = inputs.map(|input| simd.partial_load_f64s(&input[full..n]));
-        let value = f(args, simd.partial_load_f64s(tail));
-        simd.partial_store_f64s(tail, value);
+}
+
+/// Stores `values` into the samples `from..` of `row`, partial at its end.
+#[inline(always)]
+fn store<S: Simd>(simd: S, row: &mut [f64], from: usize, values: S::f64s) {
+    let end = row.len().min(from + S::F64_LANES);
+    let part = &mut row[from..end];
+    match S::as_mut_simd_f64s(part).0.first_mut() {
+        Some(full) => *full = values,
+        None => simd.partial_store_f64s(part, values),
     }
 }
 
@@ -523,39 +508,24 @@ impl WithSimd for NormBackward<'_> {
             }
         }
         let count = simd.splat_f64s(dim as f64);
-        let [total, projection, scaled] = &mut stats.scratch;
-        total.fill(0.0);
-        projection.fill(0.0);
-        for ((dy_row, hat_row), &g) in dy.chunks_exact(n).zip(hat.chunks_exact(n)).zip(gamma) {
-            let g = simd.splat_f64s(g);
-            each(simd, total, [dy_row], |[d], t| {
-                simd.add_f64s(t, simd.mul_f64s(d, g))
-            });
-            each(simd, projection, [dy_row, hat_row], |[d, h], p| {
-                simd.mul_add_f64s(simd.mul_f64s(d, g), h, p)
-            });
-        }
-        each(simd, scaled, [&stats.inverse_std], |[inv], _| {
-            simd.div_f64s(inv, count)
-        });
-        let rows = dx
-            .chunks_exact_mut(n)
-            .zip(dy.chunks_exact(n))
-            .zip(hat.chunks_exact(n));
-        for (((dx_row, dy_row), hat_row), &g) in rows.zip(gamma) {
-            let g = simd.splat_f64s(g);
-            let inputs = [
-                dy_row,
-                hat_row,
-                total.as_slice(),
-                projection.as_slice(),
-                scaled.as_slice(),
-            ];
-            each(simd, dx_row, inputs, |[d, h, t, p, s], _| {
-                let d_hat = simd.mul_f64s(d, g);
-                let centred = simd.sub_f64s(simd.mul_f64s(count, d_hat), t);
-                simd.mul_f64s(s, simd.sub_f64s(centred, simd.mul_f64s(h, p)))
-            });
+        let zero = simd.splat_f64s(0.0);
+        let rows = || dy.chunks_exact(n).zip(hat.chunks_exact(n)).zip(gamma);
+        for from in (0..n).step_by(S::F64_LANES) {
+            let (mut total, mut projection) = (zero, zero);
+            for ((dy_row, hat_row), &g) in rows() {
+                let d_hat = simd.mul_f64s(load(simd, dy_row, from), simd.splat_f64s(g));
+                total = simd.add_f64s(total, d_hat);
+                projection = simd.mul_add_f64s(d_hat, load(simd, hat_row, from), projection);
+            }
+            let scaled = simd.div_f64s(load(simd, &stats.inverse_std, from), count);
+            for (((dy_row, hat_row), &g), dx_row) in rows().zip(dx.chunks_exact_mut(n)) {
+                let d_hat = simd.mul_f64s(load(simd, dy_row, from), simd.splat_f64s(g));
+                let centred = simd.sub_f64s(simd.mul_f64s(count, d_hat), total);
+                let h = load(simd, hat_row, from);
+                let value =
+                    simd.mul_f64s(scaled, simd.sub_f64s(centred, simd.mul_f64s(h, projection)));
+                store(simd, dx_row, from, value);
+            }
         }
     }
 }

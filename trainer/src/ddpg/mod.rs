@@ -265,9 +265,13 @@ fn fill_rows(
     batch: &[&Transition],
     field: impl Fn(&Transition) -> &[f64],
 ) {
-    for (j, t) in batch.iter().enumerate() {
-        for (i, &v) in field(t).iter().enumerate() {
-            matrix[(first + i) * n + j] = v;
+    let rows = matrix.chunks_exact_mut(n).skip(first);
+    for (i, row) in rows
+        .take(batch.first().map_or(0, |t| field(t).len()))
+        .enumerate()
+    {
+        for (slot, t) in row.iter_mut().zip(batch) {
+            *slot = field(t)[i];
         }
     }
 }

@@ -193,10 +193,7 @@ impl Network {
                     };
                     kernels::product(weights, (outputs, inputs), x, Start::Bias(b), y, n);
                 }
-                Layer::Relu => {
-                    y.copy_from_slice(x);
-                    kernels::zip_apply(y, x, |_, v| v.max(0.0));
-                }
+                Layer::Relu => kernels::zip_apply(y, x, |_, v| v.max(0.0)),
                 Layer::Tanh => {
                     y.iter_mut().zip(x).for_each(|(o, v)| *o = v.tanh());
                 }

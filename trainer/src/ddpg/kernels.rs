@@ -5,18 +5,21 @@
 //! Hand-written rather than nalgebra/matrixmultiply: at these sizes (about
 //! 40 × 33 by 32 samples) the general kernels spend their time packing
 //! operands and on edge tiles (docs/BENCHMARKS.md, "DDPG training loop").
-//! Each loop here runs over samples, eight at a time in a fixed-size array
-//! that the compiler keeps in vector registers, and [`pulp::Arch`] runs it
-//! compiled for the best instruction set the CPU has (AVX-512, AVX2 + FMA or
-//! the baseline), chosen at run time without `unsafe` in this crate.
+//! Each loop here runs over samples, a vector of them at a time (each
+//! sample one lane, its arithmetic that of a sample alone), and
+//! [`pulp::Arch`] runs it compiled for the best instruction set the CPU has
+//! (AVX-512, AVX2 + FMA or the baseline), chosen at run time without
+//! `unsafe` in this crate.
 //!
 //! Every product accumulates with `mul_add` (one rounding) in a fixed order,
-//! and a sum over samples keeps eight partial sums combined in a fixed order:
-//! the result is the same bits whichever instruction set runs it.
+//! and a sum over samples keeps eight partial sums (`LANES`, whatever the
+//! vector width) combined in a fixed order: the result is the same bits
+//! whichever instruction set runs it.
 
 use pulp::{Arch, Simd, WithSimd};
 
-/// Samples per step: eight `f64`, one AVX-512 register or two AVX2 ones.
+/// Partial sums of a sum over samples: eight, one AVX-512 register or two
+/// AVX2 ones.
 const LANES: usize = 8;
 
 /// Runs `op` compiled for the best instruction set of this CPU.

@@ -58,11 +58,6 @@ impl Cache {
     pub fn output(&self) -> &[f64] {
         self.values.last().map_or(&[], |v| v.as_slice())
     }
-
-    /// Samples per pass.
-    pub const fn samples(&self) -> usize {
-        self.n
-    }
 }
 
 /// A feed-forward network: `[Norm, Dense, ReLU]` per hidden layer, then

@@ -135,8 +135,8 @@ impl Agent {
     }
 
     fn action_of(&self, actor: &Network, state: &[f64]) -> Vec<f64> {
-        // One sample's buffers, kept: a pass of one sample is short enough
-        // that allocating them was a tenth of an episode's time.
+        // One sample's buffers, kept between calls: a one-sample pass is
+        // short, and allocating its buffers every time dominated it.
         let mut cache = self.single.borrow_mut();
         cache.input_mut().copy_from_slice(state);
         actor.forward_cached(&mut cache);

@@ -21,8 +21,9 @@ use supervisor_core::EpisodeRecord;
 /// The journal's first bytes: magic and format version.
 const HEADER: &[u8; 8] = b"PIDJRNL1";
 
-/// CRC-32 (ISO-HDLC), sixteen bytes a step: the records are about 1.7 KB
-/// each, the checksum was the largest part of appending one.
+/// CRC-32 (ISO-HDLC), sixteen bytes a step: a record holds a whole
+/// episode, and a byte-at-a-time checksum was the largest part of
+/// appending one.
 const CRC: crc::Crc<u32, crc::Table<16>> =
     crc::Crc::<u32, crc::Table<16>>::new(&crc::CRC_32_ISO_HDLC);
 

@@ -460,7 +460,7 @@ fn store<S: Simd>(simd: S, row: &mut [f64], from: usize, values: S::f64s) {
 pub fn norm_backward(
     dy: &[f64],
     gamma: &[f64],
-    stats: &mut NormStatistics,
+    stats: &NormStatistics,
     grads: Option<(&mut [f64], &mut [f64])>,
     dx: &mut [f64],
     n: usize,
@@ -478,7 +478,7 @@ pub fn norm_backward(
 struct NormBackward<'a> {
     dy: &'a [f64],
     gamma: &'a [f64],
-    stats: &'a mut NormStatistics,
+    stats: &'a NormStatistics,
     grads: Option<(&'a mut [f64], &'a mut [f64])>,
     dx: &'a mut [f64],
     n: usize,
@@ -736,7 +736,7 @@ mod tests {
         let backward = on_every_instruction_set!(inner * n, |y| NormBackward {
             dy: &dy,
             gamma: &gamma,
-            stats: &mut stats,
+            stats: &stats,
             grads: None,
             dx: y,
             n,

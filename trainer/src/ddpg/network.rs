@@ -271,7 +271,7 @@ impl Network {
                     kernels::norm_backward(
                         &d[..out_len],
                         gamma,
-                        &mut cache.norms[i],
+                        &cache.norms[i],
                         norm_grads,
                         &mut spare[..in_len],
                         n,

@@ -167,6 +167,11 @@ pub struct Session<R, T> {
     rows: Vec<EpisodeRow>,
     unstable_heuristic: usize,
     unstable_exact: usize,
+    /// The last switched episode's implemented gains (the baseline, on a
+    /// simulated loop) and their own unsupervised MSE and peak: most
+    /// switched episodes implement the same gains, whose episode need not
+    /// run again.
+    switched_outcome: Option<(Gains, f32, f32)>,
     refused: usize,
     /// Time in the tuner's calls, per episode (s).
     tuner_s: Vec<f64>,
@@ -197,6 +202,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             rows: Vec::new(),
             unstable_heuristic: 0,
             unstable_exact: 0,
+            switched_outcome: None,
             refused: 0,
             tuner_s: Vec::new(),
             started: Instant::now(),
@@ -299,11 +305,16 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     fn account(&mut self, episode: &Episode) {
         let implemented = episode.implemented;
         // An episode the supervisor did not switch is its gains' own episode.
-        let (mse, peak) = if episode.record.switched_at.is_none() {
-            (episode.metrics.mse, episode.metrics.peak(episode.setpoint))
-        } else {
-            let own = self.model.unsupervised_outcome(implemented);
-            (own.mse(), own.peak)
+        let (mse, peak) = match self.switched_outcome {
+            _ if episode.record.switched_at.is_none() => {
+                (episode.metrics.mse, episode.metrics.peak(episode.setpoint))
+            }
+            Some((gains, mse, peak)) if gains == implemented => (mse, peak),
+            _ => {
+                let own = self.model.unsupervised_outcome(implemented);
+                self.switched_outcome = Some((implemented, own.mse(), own.peak));
+                (own.mse(), own.peak)
+            }
         };
         self.unstable_heuristic += usize::from(heuristic_unstable(
             mse,
@@ -402,6 +413,7 @@ impl<T: Tuner> Session<SimulatedLoop, T> {
         self.model.set_gain_factor(factor)?;
         self.closed_loop = ClosedLoop::new(self.model.discrete_model());
         self.shield_loop = self.closed_loop.clone();
+        self.switched_outcome = None;
         // Admitted on the old plant is not admitted on this one.
         self.tuner_anchor = self
             .tuner_anchor

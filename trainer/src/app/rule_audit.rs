@@ -19,6 +19,8 @@ pub const GOOD_FACTOR: f32 = 1.5;
 pub struct RuleAudit {
     /// The rule.
     pub rule: &'static str,
+    /// The switch threshold `λ·R_bmk` on the MSE scale.
+    pub threshold: f32,
     /// Grid points with `ρ ≥ 1`.
     pub unstable: usize,
     /// Of those, the ones whose supervised episode never switched.
@@ -78,6 +80,7 @@ pub fn audit(definition: &LoopDefinition, map: &StabilityMap) -> Result<RuleAudi
     let good = GOOD_FACTOR * definition.baseline_mse;
     let mut audit = RuleAudit {
         rule: definition.setup.rule.name(),
+        threshold: definition.setup.lambda * sim.benchmark_mse(),
         unstable: 0,
         unstable_never_switched: 0,
         good_stable: 0,

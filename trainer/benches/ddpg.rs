@@ -104,7 +104,7 @@ fn training_loop(c: &mut Criterion) {
             (
                 DMatrix::from_element(m, k, 0.5),
                 DMatrix::from_element(k, n, 0.25),
-                DMatrix::<f64>::zeros(m, n),
+                DMatrix::<f32>::zeros(m, n),
             )
         })
         .collect();

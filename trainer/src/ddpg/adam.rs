@@ -5,19 +5,19 @@ use super::kernels::{self, AdamRates};
 /// Adam's moment estimates for one parameter vector.
 #[derive(Clone, Debug)]
 pub struct Adam {
-    learning_rate: f64,
-    first: Vec<f64>,
-    second: Vec<f64>,
+    learning_rate: f32,
+    first: Vec<f32>,
+    second: Vec<f32>,
     steps: i32,
 }
 
 impl Adam {
-    const BETA1: f64 = 0.9;
-    const BETA2: f64 = 0.999;
-    const EPSILON: f64 = 1e-8;
+    const BETA1: f32 = 0.9;
+    const BETA2: f32 = 0.999;
+    const EPSILON: f32 = 1e-8;
 
     /// Zero moments for `len` parameters.
-    pub fn new(len: usize, learning_rate: f64) -> Self {
+    pub fn new(len: usize, learning_rate: f32) -> Self {
         Self {
             learning_rate,
             first: vec![0.0; len],
@@ -27,7 +27,7 @@ impl Adam {
     }
 
     /// One descent step along `grads`, with bias correction.
-    pub fn step(&mut self, params: &mut [f64], grads: &[f64]) {
+    pub fn step(&mut self, params: &mut [f32], grads: &[f32]) {
         self.steps = self.steps.saturating_add(1);
         kernels::adam_step(
             params,

@@ -12,15 +12,15 @@
 //! `unsafe` in this crate.
 //!
 //! Every product accumulates with `mul_add` (one rounding) in a fixed order,
-//! and a sum over samples keeps eight partial sums (`LANES`, whatever the
+//! and a sum over samples keeps sixteen partial sums (`LANES`, whatever the
 //! vector width) combined in a fixed order: the result is the same bits
 //! whichever instruction set runs it.
 
 use pulp::{Arch, Simd, WithSimd};
 
-/// Partial sums of a sum over samples: eight, one AVX-512 register or two
+/// Partial sums of a sum over samples: sixteen, one AVX-512 register or two
 /// AVX2 ones.
-const LANES: usize = 8;
+const LANES: usize = 16;
 
 /// Runs `op` compiled for the best instruction set of this CPU.
 fn dispatch<Op: WithSimd>(op: Op) -> Op::Output {
@@ -32,7 +32,7 @@ fn dispatch<Op: WithSimd>(op: Op) -> Op::Output {
 #[derive(Clone, Copy, Debug)]
 pub struct Strided<'a> {
     /// The elements.
-    pub values: &'a [f64],
+    pub values: &'a [f32],
     /// Distance between rows.
     pub row_step: usize,
     /// Distance between columns.
@@ -41,7 +41,7 @@ pub struct Strided<'a> {
 
 impl Strided<'_> {
     #[inline(always)]
-    fn at(&self, row: usize, column: usize) -> f64 {
+    fn at(&self, row: usize, column: usize) -> f32 {
         self.values[row * self.row_step + column * self.column_step]
     }
 }
@@ -52,7 +52,7 @@ pub enum Start<'a> {
     /// 0.
     Zero,
     /// The row's bias.
-    Bias(&'a [f64]),
+    Bias(&'a [f32]),
     /// The output's own value: the product is added into it.
     Accumulate,
 }
@@ -62,9 +62,9 @@ pub enum Start<'a> {
 pub fn product(
     a: Strided<'_>,
     (rows, inner): (usize, usize),
-    x: &[f64],
+    x: &[f32],
     start: Start<'_>,
-    y: &mut [f64],
+    y: &mut [f32],
     n: usize,
 ) {
     dispatch(Product {
@@ -82,9 +82,9 @@ struct Product<'a> {
     a: Strided<'a>,
     rows: usize,
     inner: usize,
-    x: &'a [f64],
+    x: &'a [f32],
     start: Start<'a>,
-    y: &'a mut [f64],
+    y: &'a mut [f32],
     n: usize,
 }
 
@@ -141,7 +141,7 @@ impl WithSimd for Product<'_> {
 
 /// One output row of a product: its index in `a`, what it starts from
 /// (`None`: its own value) and its `n` values.
-type OutputRow<'y> = (usize, Option<f64>, &'y mut [f64]);
+type OutputRow<'y> = (usize, Option<f32>, &'y mut [f32]);
 
 /// `ROWS` rows of a product over all `n` samples: groups of [`GROUP`]
 /// vectors, then single vectors, then one sample at a time. Every output
@@ -151,17 +151,17 @@ fn sweep<S: Simd, const ROWS: usize>(
     simd: S,
     a: &Strided<'_>,
     mut rows: [OutputRow<'_>; ROWS],
-    x: &[f64],
+    x: &[f32],
     n: usize,
 ) {
     let mut from = 0;
-    while from + GROUP * S::F64_LANES <= n {
+    while from + GROUP * S::F32_LANES <= n {
         group::<S, GROUP, ROWS>(simd, a, &mut rows, x, n, from);
-        from += GROUP * S::F64_LANES;
+        from += GROUP * S::F32_LANES;
     }
-    while from + S::F64_LANES <= n {
+    while from + S::F32_LANES <= n {
         group::<S, 1, ROWS>(simd, a, &mut rows, x, n, from);
-        from += S::F64_LANES;
+        from += S::F32_LANES;
     }
     // The rows side by side here too: independent chains, which one
     // sample alone (the actor's action) runs as fast as the CPU overlaps
@@ -185,34 +185,34 @@ fn group<S: Simd, const BLOCKS: usize, const ROWS: usize>(
     simd: S,
     a: &Strided<'_>,
     rows: &mut [OutputRow<'_>; ROWS],
-    x: &[f64],
+    x: &[f32],
     n: usize,
     from: usize,
 ) {
-    let width = BLOCKS * S::F64_LANES;
-    let mut acc = [[simd.splat_f64s(0.0); BLOCKS]; ROWS];
+    let width = BLOCKS * S::F32_LANES;
+    let mut acc = [[simd.splat_f32s(0.0); BLOCKS]; ROWS];
     for (c, x_row) in x.chunks_exact(n).enumerate() {
-        let (vectors, _) = S::as_simd_f64s(&x_row[from..from + width]);
+        let (vectors, _) = S::as_simd_f32s(&x_row[from..from + width]);
         for (row_acc, (r, _, _)) in acc.iter_mut().zip(rows.iter()) {
-            let coefficient = simd.splat_f64s(a.at(*r, c));
+            let coefficient = simd.splat_f32s(a.at(*r, c));
             for (s, &v) in row_acc.iter_mut().zip(vectors) {
-                *s = simd.mul_add_f64s(coefficient, v, *s);
+                *s = simd.mul_add_f32s(coefficient, v, *s);
             }
         }
     }
     for (row_acc, (_, start, out)) in acc.iter().zip(rows.iter_mut()) {
-        let (outputs, _) = S::as_mut_simd_f64s(&mut out[from..from + width]);
+        let (outputs, _) = S::as_mut_simd_f32s(&mut out[from..from + width]);
         for (o, &s) in outputs.iter_mut().zip(row_acc) {
-            let base = start.map_or(*o, |b| simd.splat_f64s(b));
-            *o = simd.add_f64s(s, base);
+            let base = start.map_or(*o, |b| simd.splat_f32s(b));
+            *o = simd.add_f32s(s, base);
         }
     }
 }
 
-/// `Σ_j u[j]·v[j]` over `n` samples: eight partial sums, then combined in
+/// `Σ_j u[j]·v[j]` over `n` samples: sixteen partial sums, then combined in
 /// a fixed order.
 #[inline(always)]
-fn dot(u: &[f64], v: &[f64]) -> f64 {
+fn dot(u: &[f32], v: &[f32]) -> f32 {
     let mut acc = [0.0; LANES];
     let (u_blocks, u_tail) = u.as_chunks::<LANES>();
     let (v_blocks, v_tail) = v.as_chunks::<LANES>();
@@ -230,7 +230,7 @@ fn dot(u: &[f64], v: &[f64]) -> f64 {
 
 /// `Σ_j u[j]`, in the order of [`dot`].
 #[inline(always)]
-fn sum(u: &[f64]) -> f64 {
+fn sum(u: &[f32]) -> f32 {
     let mut acc = [0.0; LANES];
     let (blocks, tail) = u.as_chunks::<LANES>();
     for block in blocks {
@@ -243,9 +243,17 @@ fn sum(u: &[f64]) -> f64 {
 
 /// Pairwise, in a fixed order.
 #[inline(always)]
-fn combine(acc: [f64; LANES]) -> f64 {
-    let [a, b, c, d, e, f, g, h] = acc;
-    ((a + e) + (c + g)) + ((b + f) + (d + h))
+fn combine(acc: [f32; LANES]) -> f32 {
+    let mut width = LANES;
+    let mut acc = acc;
+    while width > 1 {
+        width /= 2;
+        let (low, high) = acc.split_at_mut(width);
+        for (a, &b) in low.iter_mut().zip(high.iter()) {
+            *a += b;
+        }
+    }
+    acc[0]
 }
 
 /// A dense layer's parameter gradients, added into `gw` (`outputs ×
@@ -253,10 +261,10 @@ fn combine(acc: [f64; LANES]) -> f64 {
 /// += Σ_j d[o][j]`. `scratch` holds `x` transposed and the product, each
 /// row padded to whole lane blocks.
 pub fn dense_gradients(
-    d: &[f64],
-    x: &[f64],
+    d: &[f32],
+    x: &[f32],
     (inputs, outputs): (usize, usize),
-    (gw, gb): (&mut [f64], &mut [f64]),
+    (gw, gb): (&mut [f32], &mut [f32]),
     scratch: &mut GradientScratch,
     n: usize,
 ) {
@@ -303,8 +311,8 @@ const fn padded(count: usize) -> usize {
 /// samples.
 #[derive(Clone, Debug, Default)]
 pub struct GradientScratch {
-    transposed: Vec<f64>,
-    product: Vec<f64>,
+    transposed: Vec<f32>,
+    product: Vec<f32>,
 }
 
 impl GradientScratch {
@@ -318,8 +326,8 @@ impl GradientScratch {
 }
 
 struct RowSums<'a> {
-    d: &'a [f64],
-    gb: &'a mut [f64],
+    d: &'a [f32],
+    gb: &'a mut [f32],
     n: usize,
 }
 
@@ -338,9 +346,9 @@ impl WithSimd for RowSums<'_> {
 #[derive(Clone, Debug, Default)]
 pub struct NormStatistics {
     /// `x̂ = (x − mean)/√(var + ε)`, `dim × n`.
-    pub normalised: Vec<f64>,
+    pub normalised: Vec<f32>,
     /// `1/√(var + ε)` per sample.
-    pub inverse_std: Vec<f64>,
+    pub inverse_std: Vec<f32>,
 }
 
 impl NormStatistics {
@@ -356,11 +364,11 @@ impl NormStatistics {
 /// Layer normalisation per sample: `y = γ ⊙ x̂ + β`, `x̂` and `1/√(var + ε)`
 /// kept in `stats`.
 pub fn norm_forward(
-    x: &[f64],
-    (gamma, beta): (&[f64], &[f64]),
-    epsilon: f64,
+    x: &[f32],
+    (gamma, beta): (&[f32], &[f32]),
+    epsilon: f32,
     stats: &mut NormStatistics,
-    y: &mut [f64],
+    y: &mut [f32],
     n: usize,
 ) {
     dispatch(NormForward {
@@ -375,12 +383,12 @@ pub fn norm_forward(
 }
 
 struct NormForward<'a> {
-    x: &'a [f64],
-    gamma: &'a [f64],
-    beta: &'a [f64],
-    epsilon: f64,
+    x: &'a [f32],
+    gamma: &'a [f32],
+    beta: &'a [f32],
+    epsilon: f32,
     stats: &'a mut NormStatistics,
-    y: &'a mut [f64],
+    y: &'a mut [f32],
     n: usize,
 }
 
@@ -399,35 +407,35 @@ impl WithSimd for NormForward<'_> {
             n,
         } = self;
         let dim = gamma.len();
-        let scale = simd.splat_f64s(1.0 / dim as f64);
-        let epsilon = simd.splat_f64s(epsilon);
-        let (zero, one) = (simd.splat_f64s(0.0), simd.splat_f64s(1.0));
+        let scale = simd.splat_f32s(1.0 / dim as f32);
+        let epsilon = simd.splat_f32s(epsilon);
+        let (zero, one) = (simd.splat_f32s(0.0), simd.splat_f32s(1.0));
         let x = &x[..dim * n];
         let x_rows = || x.chunks_exact(n);
         // A vector of samples at a time, its sums over the features in
         // order, in registers.
-        for from in (0..n).step_by(S::F64_LANES) {
+        for from in (0..n).step_by(S::F32_LANES) {
             let mut mean = zero;
             for row in x_rows() {
-                mean = simd.add_f64s(mean, load(simd, row, from));
+                mean = simd.add_f32s(mean, load(simd, row, from));
             }
-            let mean = simd.mul_f64s(mean, scale);
+            let mean = simd.mul_f32s(mean, scale);
             let mut variance = zero;
             for row in x_rows() {
-                let centred = simd.sub_f64s(load(simd, row, from), mean);
-                variance = simd.add_f64s(variance, simd.mul_f64s(centred, centred));
+                let centred = simd.sub_f32s(load(simd, row, from), mean);
+                variance = simd.add_f32s(variance, simd.mul_f32s(centred, centred));
             }
-            let spread = simd.add_f64s(simd.mul_f64s(variance, scale), epsilon);
-            let inv = simd.div_f64s(one, simd.sqrt_f64s(spread));
+            let spread = simd.add_f32s(simd.mul_f32s(variance, scale), epsilon);
+            let inv = simd.div_f32s(one, simd.sqrt_f32s(spread));
             store(simd, &mut stats.inverse_std, from, inv);
             let rows = x_rows()
                 .zip(stats.normalised.chunks_exact_mut(n))
                 .zip(y.chunks_exact_mut(n));
             for (((x_row, hat_row), y_row), (&g, &b)) in rows.zip(gamma.iter().zip(beta)) {
-                let h = simd.mul_f64s(simd.sub_f64s(load(simd, x_row, from), mean), inv);
+                let h = simd.mul_f32s(simd.sub_f32s(load(simd, x_row, from), mean), inv);
                 store(simd, hat_row, from, h);
-                let (g, b) = (simd.splat_f64s(g), simd.splat_f64s(b));
-                store(simd, y_row, from, simd.mul_add_f64s(h, g, b));
+                let (g, b) = (simd.splat_f32s(g), simd.splat_f32s(b));
+                store(simd, y_row, from, simd.mul_add_f32s(h, g, b));
             }
         }
     }
@@ -435,22 +443,22 @@ impl WithSimd for NormForward<'_> {
 
 /// The vector of samples `from..` of `row`, partial at its end.
 #[inline(always)]
-fn load<S: Simd>(simd: S, row: &[f64], from: usize) -> S::f64s {
-    let part = &row[from..row.len().min(from + S::F64_LANES)];
-    match S::as_simd_f64s(part).0.first() {
+fn load<S: Simd>(simd: S, row: &[f32], from: usize) -> S::f32s {
+    let part = &row[from..row.len().min(from + S::F32_LANES)];
+    match S::as_simd_f32s(part).0.first() {
         Some(&full) => full,
-        None => simd.partial_load_f64s(part),
+        None => simd.partial_load_f32s(part),
     }
 }
 
 /// Stores `values` into the samples `from..` of `row`, partial at its end.
 #[inline(always)]
-fn store<S: Simd>(simd: S, row: &mut [f64], from: usize, values: S::f64s) {
-    let end = row.len().min(from + S::F64_LANES);
+fn store<S: Simd>(simd: S, row: &mut [f32], from: usize, values: S::f32s) {
+    let end = row.len().min(from + S::F32_LANES);
     let part = &mut row[from..end];
-    match S::as_mut_simd_f64s(part).0.first_mut() {
+    match S::as_mut_simd_f32s(part).0.first_mut() {
         Some(full) => *full = values,
-        None => simd.partial_store_f64s(part, values),
+        None => simd.partial_store_f32s(part, values),
     }
 }
 
@@ -458,11 +466,11 @@ fn store<S: Simd>(simd: S, row: &mut [f64], from: usize, values: S::f64s) {
 /// Σ(dx̂ ⊙ x̂))` with `dx̂ = dy ⊙ γ`; `γ`'s and `β`'s gradients added into
 /// `grads` when given.
 pub fn norm_backward(
-    dy: &[f64],
-    gamma: &[f64],
+    dy: &[f32],
+    gamma: &[f32],
     stats: &NormStatistics,
-    grads: Option<(&mut [f64], &mut [f64])>,
-    dx: &mut [f64],
+    grads: Option<(&mut [f32], &mut [f32])>,
+    dx: &mut [f32],
     n: usize,
 ) {
     dispatch(NormBackward {
@@ -476,11 +484,11 @@ pub fn norm_backward(
 }
 
 struct NormBackward<'a> {
-    dy: &'a [f64],
-    gamma: &'a [f64],
+    dy: &'a [f32],
+    gamma: &'a [f32],
     stats: &'a NormStatistics,
-    grads: Option<(&'a mut [f64], &'a mut [f64])>,
-    dx: &'a mut [f64],
+    grads: Option<(&'a mut [f32], &'a mut [f32])>,
+    dx: &'a mut [f32],
     n: usize,
 }
 
@@ -510,23 +518,23 @@ impl WithSimd for NormBackward<'_> {
                 *gb += sum(dy_row);
             }
         }
-        let count = simd.splat_f64s(dim as f64);
-        let zero = simd.splat_f64s(0.0);
+        let count = simd.splat_f32s(dim as f32);
+        let zero = simd.splat_f32s(0.0);
         let rows = || dy.chunks_exact(n).zip(hat.chunks_exact(n)).zip(gamma);
-        for from in (0..n).step_by(S::F64_LANES) {
+        for from in (0..n).step_by(S::F32_LANES) {
             let (mut total, mut projection) = (zero, zero);
             for ((dy_row, hat_row), &g) in rows() {
-                let d_hat = simd.mul_f64s(load(simd, dy_row, from), simd.splat_f64s(g));
-                total = simd.add_f64s(total, d_hat);
-                projection = simd.mul_add_f64s(d_hat, load(simd, hat_row, from), projection);
+                let d_hat = simd.mul_f32s(load(simd, dy_row, from), simd.splat_f32s(g));
+                total = simd.add_f32s(total, d_hat);
+                projection = simd.mul_add_f32s(d_hat, load(simd, hat_row, from), projection);
             }
-            let scaled = simd.div_f64s(load(simd, &stats.inverse_std, from), count);
+            let scaled = simd.div_f32s(load(simd, &stats.inverse_std, from), count);
             for (((dy_row, hat_row), &g), dx_row) in rows().zip(dx.chunks_exact_mut(n)) {
-                let d_hat = simd.mul_f64s(load(simd, dy_row, from), simd.splat_f64s(g));
-                let centred = simd.sub_f64s(simd.mul_f64s(count, d_hat), total);
+                let d_hat = simd.mul_f32s(load(simd, dy_row, from), simd.splat_f32s(g));
+                let centred = simd.sub_f32s(simd.mul_f32s(count, d_hat), total);
                 let h = load(simd, hat_row, from);
                 let value =
-                    simd.mul_f64s(scaled, simd.sub_f64s(centred, simd.mul_f64s(h, projection)));
+                    simd.mul_f32s(scaled, simd.sub_f32s(centred, simd.mul_f32s(h, projection)));
                 store(simd, dx_row, from, value);
             }
         }
@@ -534,17 +542,17 @@ impl WithSimd for NormBackward<'_> {
 }
 
 /// `values[i] = f(values[i], other[i])` for every `i`, vectorised.
-pub fn zip_apply(values: &mut [f64], other: &[f64], f: impl Fn(f64, f64) -> f64) {
+pub fn zip_apply(values: &mut [f32], other: &[f32], f: impl Fn(f32, f32) -> f32) {
     dispatch(ZipApply { values, other, f });
 }
 
 struct ZipApply<'a, F> {
-    values: &'a mut [f64],
-    other: &'a [f64],
+    values: &'a mut [f32],
+    other: &'a [f32],
     f: F,
 }
 
-impl<F: Fn(f64, f64) -> f64> WithSimd for ZipApply<'_, F> {
+impl<F: Fn(f32, f32) -> f32> WithSimd for ZipApply<'_, F> {
     type Output = ();
 
     #[inline(always)]
@@ -559,9 +567,9 @@ impl<F: Fn(f64, f64) -> f64> WithSimd for ZipApply<'_, F> {
 /// One Adam step over `params` (`m`, `v` the moments, `c1`, `c2` the bias
 /// corrections).
 pub fn adam_step(
-    params: &mut [f64],
-    grads: &[f64],
-    moments: (&mut [f64], &mut [f64]),
+    params: &mut [f32],
+    grads: &[f32],
+    moments: (&mut [f32], &mut [f32]),
     rates: AdamRates,
 ) {
     dispatch(AdamStep {
@@ -577,20 +585,20 @@ pub fn adam_step(
 #[derive(Clone, Copy, Debug)]
 pub struct AdamRates {
     /// Learning rate.
-    pub learning_rate: f64,
+    pub learning_rate: f32,
     /// `β₁`, `β₂`.
-    pub betas: (f64, f64),
+    pub betas: (f32, f32),
     /// `1 − β₁ᵗ`, `1 − β₂ᵗ`.
-    pub corrections: (f64, f64),
+    pub corrections: (f32, f32),
     /// `ε`.
-    pub epsilon: f64,
+    pub epsilon: f32,
 }
 
 struct AdamStep<'a> {
-    params: &'a mut [f64],
-    grads: &'a [f64],
-    first: &'a mut [f64],
-    second: &'a mut [f64],
+    params: &'a mut [f32],
+    grads: &'a [f32],
+    first: &'a mut [f32],
+    second: &'a mut [f32],
     rates: AdamRates,
 }
 
@@ -615,11 +623,20 @@ impl WithSimd for AdamStep<'_> {
             .zip(self.first.iter_mut())
             .zip(self.second.iter_mut())
         {
-            *m = beta1 * *m + (1.0 - beta1) * g;
-            *v = beta2 * *v + (1.0 - beta2) * g * g;
+            *m = flush(beta1 * *m + (1.0 - beta1) * g);
+            *v = flush(beta2 * *v + (1.0 - beta2) * g * g);
             *p -= step * *m / ((*v * inverse_c2).sqrt() + epsilon);
         }
     }
+}
+
+/// `x`, or 0 when it is subnormal. A moment whose gradient stays 0 (a
+/// unit that no longer fires) decays by `β₁` per step and is subnormal in
+/// f32 within a thousand steps; arithmetic on subnormals is tens of times
+/// slower on x86, and the CPU's flush-to-zero mode needs `unsafe`.
+#[inline(always)]
+fn flush(x: f32) -> f32 {
+    if x.abs() < f32::MIN_POSITIVE { 0.0 } else { x }
 }
 
 #[cfg(test)]
@@ -628,18 +645,19 @@ mod tests {
 
     #[test]
     fn product_matches_the_definition_on_and_off_the_lanes() {
-        // A full group of 32, single blocks of 8 and a scalar tail.
-        for n in [1, 7, 8, 13, 32, 45, 70] {
+        // Groups (four vectors), single vectors and a scalar tail, for
+        // vectors of 8 and 16.
+        for n in [1, 7, 8, 13, 16, 32, 45, 64, 70, 85] {
             let (rows, inner) = (5, 3);
-            let a: Vec<f64> = (0..rows * inner).map(|v| v as f64 * 0.1 - 0.7).collect();
-            let x: Vec<f64> = (0..inner * n).map(|v| (v * 7 % 11) as f64 - 5.0).collect();
+            let a: Vec<f32> = (0..rows * inner).map(|v| v as f32 * 0.1 - 0.7).collect();
+            let x: Vec<f32> = (0..inner * n).map(|v| (v * 7 % 11) as f32 - 5.0).collect();
             let bias = [0.5, -1.0, 2.0, 0.0, 3.0];
             let a_view = Strided {
                 values: &a,
                 row_step: 1,
                 column_step: rows,
             };
-            let prior: Vec<f64> = (0..rows * n).map(|v| v as f64 * 0.5).collect();
+            let prior: Vec<f32> = (0..rows * n).map(|v| v as f32 * 0.5).collect();
             let (mut biased, mut zero, mut added) =
                 (vec![9.0; rows * n], vec![9.0; rows * n], prior.clone());
             product(
@@ -655,10 +673,10 @@ mod tests {
             for r in 0..rows {
                 for j in 0..n {
                     let at = r * n + j;
-                    let sum: f64 = (0..inner).map(|c| a[r + c * rows] * x[c * n + j]).sum();
-                    assert!((biased[at] - bias[r] - sum).abs() < 1e-12, "{n}: {r} {j}");
-                    assert!((zero[at] - sum).abs() < 1e-12, "{n}: {r} {j}");
-                    assert!((added[at] - prior[at] - sum).abs() < 1e-12, "{n}: {r} {j}");
+                    let sum: f32 = (0..inner).map(|c| a[r + c * rows] * x[c * n + j]).sum();
+                    assert!((biased[at] - bias[r] - sum).abs() < 1e-5, "{n}: {r} {j}");
+                    assert!((zero[at] - sum).abs() < 1e-5, "{n}: {r} {j}");
+                    assert!((added[at] - prior[at] - sum).abs() < 1e-5, "{n}: {r} {j}");
                 }
             }
         }
@@ -668,7 +686,7 @@ mod tests {
     /// has: `$op` builds the kernel writing into `$y`, `$len` long.
     macro_rules! on_every_instruction_set {
         ($len:expr, |$y:ident| $op:expr) => {{
-            let mut results: Vec<(&str, Vec<f64>)> = Vec::new();
+            let mut results: Vec<(&str, Vec<f32>)> = Vec::new();
             {
                 let mut out = vec![0.0; $len];
                 let $y = out.as_mut_slice();
@@ -695,15 +713,15 @@ mod tests {
 
     #[test]
     fn every_instruction_set_computes_the_same_bits() {
-        let n = 37; // a group, a single vector and a scalar tail
+        let n = 85; // a group, a single vector and a scalar tail with 16 lanes
         let (rows, inner) = (6, 9);
-        let a: Vec<f64> = (0..rows * inner)
-            .map(|v| ((v * 37 % 23) as f64).sin())
+        let a: Vec<f32> = (0..rows * inner)
+            .map(|v| ((v * 37 % 23) as f32).sin())
             .collect();
-        let x: Vec<f64> = (0..inner * n)
-            .map(|v| ((v * 11 % 29) as f64).cos() * 3.0)
+        let x: Vec<f32> = (0..inner * n)
+            .map(|v| ((v * 11 % 29) as f32).cos() * 3.0)
             .collect();
-        let bias: Vec<f64> = (0..rows).map(|v| v as f64 / 7.0).collect();
+        let bias: Vec<f32> = (0..rows).map(|v| v as f32 / 7.0).collect();
         let weights = Strided {
             values: &a,
             row_step: inner,
@@ -718,8 +736,8 @@ mod tests {
             y,
             n,
         });
-        let gamma: Vec<f64> = (0..inner).map(|v| 1.0 + v as f64 / 10.0).collect();
-        let beta: Vec<f64> = (0..inner).map(|v| v as f64 / 20.0).collect();
+        let gamma: Vec<f32> = (0..inner).map(|v| 1.0 + v as f32 / 10.0).collect();
+        let beta: Vec<f32> = (0..inner).map(|v| v as f32 / 20.0).collect();
         let mut stats = NormStatistics::new(inner, n);
         let norms = on_every_instruction_set!(inner * n, |y| NormForward {
             x: &x,
@@ -730,8 +748,8 @@ mod tests {
             y,
             n,
         });
-        let dy: Vec<f64> = (0..inner * n)
-            .map(|v| ((v * 5 % 13) as f64).sin())
+        let dy: Vec<f32> = (0..inner * n)
+            .map(|v| ((v * 5 % 13) as f32).sin())
             .collect();
         let backward = on_every_instruction_set!(inner * n, |y| NormBackward {
             dy: &dy,
@@ -756,8 +774,8 @@ mod tests {
     #[test]
     fn dense_gradients_match_the_definition() {
         let (inputs, outputs, n) = (3, 2, 11);
-        let d: Vec<f64> = (0..outputs * n).map(|v| (v % 5) as f64 - 2.0).collect();
-        let x: Vec<f64> = (0..inputs * n).map(|v| (v % 7) as f64 * 0.5).collect();
+        let d: Vec<f32> = (0..outputs * n).map(|v| (v % 5) as f32 - 2.0).collect();
+        let x: Vec<f32> = (0..inputs * n).map(|v| (v % 7) as f32 * 0.5).collect();
         let (mut gw, mut gb) = (vec![1.0; outputs * inputs], vec![2.0; outputs]);
         let mut scratch = GradientScratch::new(3, n);
         dense_gradients(
@@ -769,11 +787,11 @@ mod tests {
             n,
         );
         for o in 0..outputs {
-            let row_sum: f64 = (0..n).map(|j| d[o * n + j]).sum();
-            assert!((gb[o] - 2.0 - row_sum).abs() < 1e-12);
+            let row_sum: f32 = (0..n).map(|j| d[o * n + j]).sum();
+            assert!((gb[o] - 2.0 - row_sum).abs() < 1e-5);
             for k in 0..inputs {
-                let expected: f64 = (0..n).map(|j| d[o * n + j] * x[k * n + j]).sum();
-                assert!((gw[o * inputs + k] - 1.0 - expected).abs() < 1e-12);
+                let expected: f32 = (0..n).map(|j| d[o * n + j] * x[k * n + j]).sum();
+                assert!((gw[o * inputs + k] - 1.0 - expected).abs() < 1e-5);
             }
         }
     }
@@ -781,11 +799,11 @@ mod tests {
     #[test]
     fn dot_and_sum_match_the_definition() {
         for n in [0, 1, 8, 9, 32, 33] {
-            let u: Vec<f64> = (0..n).map(|v| f64::from(v as u8) * 0.25 - 3.0).collect();
-            let v: Vec<f64> = (0..n).map(|v| f64::from((v * 5 % 7) as u8)).collect();
-            let expected: f64 = u.iter().zip(&v).map(|(a, b)| a * b).sum();
-            assert!((dot(&u, &v) - expected).abs() < 1e-12);
-            assert!((sum(&u) - u.iter().sum::<f64>()).abs() < 1e-12);
+            let u: Vec<f32> = (0..n).map(|v| f32::from(v as u8) * 0.25 - 3.0).collect();
+            let v: Vec<f32> = (0..n).map(|v| f32::from((v * 5 % 7) as u8)).collect();
+            let expected: f32 = u.iter().zip(&v).map(|(a, b)| a * b).sum();
+            assert!((dot(&u, &v) - expected).abs() < 1e-5);
+            assert!((sum(&u) - u.iter().sum::<f32>()).abs() < 1e-5);
         }
     }
 }

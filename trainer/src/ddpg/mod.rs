@@ -105,8 +105,8 @@ impl Agent {
         Self {
             work: Workspace::new(&actor, &critic, hyper.batch),
             single: RefCell::new(actor.cache(1)),
-            actor_adam: Adam::new(actor.params.len(), hyper.actor_lr),
-            critic_adam: Adam::new(critic.params.len(), hyper.critic_lr),
+            actor_adam: Adam::new(actor.params.len(), narrow(hyper.actor_lr)),
+            critic_adam: Adam::new(critic.params.len(), narrow(hyper.critic_lr)),
             actor_target: actor.clone(),
             critic_target: critic.clone(),
             buffer: ReplayBuffer::new(hyper.buffer),
@@ -120,13 +120,13 @@ impl Agent {
     }
 
     /// The deterministic action `μ(s)` in `[−1, 1]`.
-    pub fn act(&self, state: &[f64]) -> Vec<f64> {
+    pub fn act(&self, state: &[f32]) -> Vec<f32> {
         self.action_of(&self.actor, state)
     }
 
     /// The deterministic action of the deployed policy
     /// ([`Hyperparameters::deploy`]).
-    pub fn deployed(&self, state: &[f64]) -> Vec<f64> {
+    pub fn deployed(&self, state: &[f32]) -> Vec<f32> {
         let actor = match self.hyper.deploy {
             Deployment::Actor => &self.actor,
             Deployment::Target => &self.actor_target,
@@ -134,7 +134,7 @@ impl Agent {
         self.action_of(actor, state)
     }
 
-    fn action_of(&self, actor: &Network, state: &[f64]) -> Vec<f64> {
+    fn action_of(&self, actor: &Network, state: &[f32]) -> Vec<f32> {
         // One sample's buffers, kept between calls: a one-sample pass is
         // short, and allocating its buffers every time dominated it.
         let mut cache = self.single.borrow_mut();
@@ -150,16 +150,18 @@ impl Agent {
     }
 
     /// Standard deviation of the exploration noise now.
-    pub fn noise_std(&self) -> f64 {
-        (self.hyper.noise_variance * (1.0 - self.hyper.noise_decay).powi(self.episodes)).sqrt()
+    pub fn noise_std(&self) -> f32 {
+        narrow(
+            (self.hyper.noise_variance * (1.0 - self.hyper.noise_decay).powi(self.episodes)).sqrt(),
+        )
     }
 
     /// `μ(s)` plus Gaussian noise, clipped to `[−1, 1]`.
-    pub fn explore(&mut self, state: &[f64]) -> Vec<f64> {
+    pub fn explore(&mut self, state: &[f32]) -> Vec<f32> {
         let std = self.noise_std();
         let mut action = self.act(state);
         for a in &mut action {
-            let noise: f64 = StandardNormal.sample(&mut self.rng);
+            let noise: f32 = StandardNormal.sample(&mut self.rng);
             *a = (*a + std * noise).clamp(-1.0, 1.0);
         }
         action
@@ -184,7 +186,8 @@ impl Agent {
         let work = &mut self.work;
         work.targets.clear();
         work.targets.extend(batch.iter().map(|t| t.reward));
-        if self.hyper.gamma != 0.0 {
+        let gamma = narrow(self.hyper.gamma);
+        if gamma != 0.0 {
             let actor = &mut work.actor;
             fill_rows(actor.input_mut(), n, 0, &batch, |t| &t.next_state);
             self.actor_target.forward_cached(actor);
@@ -193,7 +196,7 @@ impl Agent {
             critic.input_mut()[s * n..].copy_from_slice(actor.output());
             self.critic_target.forward_cached(critic);
             for (y, q) in work.targets.iter_mut().zip(critic.output()) {
-                *y += self.hyper.gamma * q;
+                *y += gamma * q;
             }
         }
 
@@ -208,7 +211,7 @@ impl Agent {
                 .output()
                 .iter()
                 .zip(&work.targets)
-                .map(|(q, y)| 2.0 * (q - y) / n as f64),
+                .map(|(q, y)| 2.0 * (q - y) / n as f32),
         );
         work.critic_grads.fill(0.0);
         self.critic
@@ -224,7 +227,7 @@ impl Agent {
         critic.input_mut()[s * n..].copy_from_slice(actor.output());
         self.critic.forward_cached(critic);
         work.d_output.clear();
-        work.d_output.resize(n, -1.0 / n as f64);
+        work.d_output.resize(n, -1.0 / n as f32);
         let d_input = self.critic.backward(critic, &work.d_output, None);
         work.d_action.clear();
         work.d_action.extend_from_slice(&d_input[s * n..]);
@@ -244,7 +247,7 @@ impl Agent {
         self.actor_adam
             .step(&mut self.actor.params, &work.actor_grads);
 
-        let rho = self.hyper.polyak;
+        let rho = narrow(self.hyper.polyak);
         for (target, source) in [
             (&mut self.actor_target, &self.actor),
             (&mut self.critic_target, &self.critic),
@@ -256,14 +259,20 @@ impl Agent {
     }
 }
 
+/// A hyperparameter (f64 in configurations) in the networks' precision.
+#[allow(clippy::cast_possible_truncation)] // rounding is the point
+fn narrow(value: f64) -> f32 {
+    value as f32
+}
+
 /// Writes `field` of each transition into rows `first..` of a batch matrix
 /// (one feature per row, samples contiguous).
 fn fill_rows(
-    matrix: &mut [f64],
+    matrix: &mut [f32],
     n: usize,
     first: usize,
     batch: &[&Transition],
-    field: impl Fn(&Transition) -> &[f64],
+    field: impl Fn(&Transition) -> &[f32],
 ) {
     let rows = matrix.chunks_exact_mut(n).skip(first);
     for (i, row) in rows
@@ -281,11 +290,11 @@ fn fill_rows(
 struct Workspace {
     actor: Cache,
     critic: Cache,
-    actor_grads: Vec<f64>,
-    critic_grads: Vec<f64>,
-    targets: Vec<f64>,
-    d_output: Vec<f64>,
-    d_action: Vec<f64>,
+    actor_grads: Vec<f32>,
+    critic_grads: Vec<f32>,
+    targets: Vec<f32>,
+    d_output: Vec<f32>,
+    d_action: Vec<f32>,
 }
 
 impl Workspace {

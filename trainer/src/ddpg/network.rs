@@ -7,7 +7,7 @@ use super::kernels::{self, GradientScratch, NormStatistics, Start, Strided};
 use rand::{Rng, RngExt};
 
 /// Layer normalisation's ε.
-const EPSILON: f64 = 1e-5;
+const EPSILON: f32 = 1e-5;
 
 /// One layer; `at` is the offset of its parameters in the flat vector.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,25 +37,25 @@ pub struct Cache {
     /// Samples.
     n: usize,
     /// Input of each layer; then the network's output.
-    values: Vec<Vec<f64>>,
+    values: Vec<Vec<f32>>,
     /// For each norm layer, its statistics (empty for the others).
     norms: Vec<NormStatistics>,
     /// Two gradient buffers the backward pass alternates between.
-    gradients: [Vec<f64>; 2],
+    gradients: [Vec<f32>; 2],
     /// The dense layers' parameter gradients' scratch.
     scratch: GradientScratch,
 }
 
 impl Cache {
     /// The input of the next pass (`inputs × n`), to be written.
-    pub fn input_mut(&mut self) -> &mut [f64] {
+    pub fn input_mut(&mut self) -> &mut [f32] {
         self.values
             .first_mut()
             .map_or(&mut [], |v| v.as_mut_slice())
     }
 
     /// The output of the last forward pass (`outputs × n`).
-    pub fn output(&self) -> &[f64] {
+    pub fn output(&self) -> &[f32] {
         self.values.last().map_or(&[], |v| v.as_slice())
     }
 }
@@ -68,7 +68,7 @@ pub struct Network {
     /// Width of each layer's input, then of the output.
     widths: Vec<usize>,
     /// All parameters.
-    pub params: Vec<f64>,
+    pub params: Vec<f32>,
 }
 
 impl Network {
@@ -80,7 +80,7 @@ impl Network {
         hidden: &[usize],
         outputs: usize,
         tanh: bool,
-        final_scale: f64,
+        final_scale: f32,
         rng: &mut impl Rng,
     ) -> Self {
         let mut layers = Vec::new();
@@ -101,7 +101,7 @@ impl Network {
             let bound = if last {
                 final_scale
             } else {
-                1.0 / (n_in as f64).sqrt()
+                1.0 / (n_in as f32).sqrt()
             };
             layers.push(Layer::Dense {
                 inputs: n_in,
@@ -120,7 +120,7 @@ impl Network {
         Self::of_layers(layers, inputs, params)
     }
 
-    fn of_layers(layers: Vec<Layer>, inputs: usize, params: Vec<f64>) -> Self {
+    fn of_layers(layers: Vec<Layer>, inputs: usize, params: Vec<f32>) -> Self {
         let mut widths = vec![inputs];
         let mut width = inputs;
         for layer in &layers {
@@ -156,7 +156,7 @@ impl Network {
     }
 
     /// Output for inputs `x` (`inputs × n`, samples contiguous).
-    pub fn forward(&self, x: &[f64], n: usize) -> Vec<f64> {
+    pub fn forward(&self, x: &[f32], n: usize) -> Vec<f32> {
         let mut cache = self.cache(n);
         cache.input_mut().copy_from_slice(x);
         self.forward_cached(&mut cache);
@@ -198,7 +198,7 @@ impl Network {
 
     /// The weights `W` (`outputs × inputs`, row-major) and biases of the
     /// dense layer whose parameters start at `at`.
-    fn dense(&self, at: usize, inputs: usize, outputs: usize) -> (&[f64], &[f64]) {
+    fn dense(&self, at: usize, inputs: usize, outputs: usize) -> (&[f32], &[f32]) {
         self.params[at..at + inputs * outputs + outputs].split_at(inputs * outputs)
     }
 
@@ -208,9 +208,9 @@ impl Network {
     pub fn backward<'c>(
         &self,
         cache: &'c mut Cache,
-        d_output: &[f64],
-        mut grads: Option<&mut [f64]>,
-    ) -> &'c [f64] {
+        d_output: &[f32],
+        mut grads: Option<&mut [f32]>,
+    ) -> &'c [f32] {
         let n = cache.n;
         let [current, next] = &mut cache.gradients;
         let (mut d, mut spare) = (current, next);
@@ -291,28 +291,34 @@ mod tests {
     use rand_pcg::Pcg64Mcg;
 
     /// L = Σ c ⊙ f(x), a loss whose gradient reaches every output.
-    fn loss(net: &Network, x: &[f64], n: usize, c: &[f64]) -> f64 {
-        net.forward(x, n).iter().zip(c).map(|(y, c)| y * c).sum()
+    fn loss(net: &Network, x: &[f32], n: usize, c: &[f32]) -> f64 {
+        net.forward(x, n)
+            .iter()
+            .zip(c)
+            .map(|(&y, &c)| f64::from(y) * f64::from(c))
+            .sum()
     }
 
-    fn check(net: &Network, x: &[f64], n: usize) {
+    fn check(net: &Network, x: &[f32], n: usize) {
         let mut rng = Pcg64Mcg::seed_from_u64(9);
         let out = net.forward(x, n);
-        let c: Vec<f64> = out.iter().map(|_| rng.random_range(-1.0..1.0)).collect();
+        let c: Vec<f32> = out.iter().map(|_| rng.random_range(-1.0..1.0)).collect();
         let mut cache = net.cache(n);
         cache.input_mut().copy_from_slice(x);
         net.forward_cached(&mut cache);
         assert_eq!(cache.output(), out.as_slice());
         let mut grads = vec![0.0; net.params.len()];
         let dx = net.backward(&mut cache, &c, Some(&mut grads)).to_vec();
-        let h = 1e-6;
+        // A step large against f32's rounding of the loss and small enough
+        // that no kink of a ReLU falls within it at these inputs.
+        let h = 1e-3;
         for (i, analytic) in grads.iter().enumerate() {
             let (mut plus, mut minus) = (net.clone(), net.clone());
             plus.params[i] += h;
             minus.params[i] -= h;
-            let numeric = (loss(&plus, x, n, &c) - loss(&minus, x, n, &c)) / (2.0 * h);
+            let numeric = (loss(&plus, x, n, &c) - loss(&minus, x, n, &c)) / f64::from(2.0 * h);
             assert!(
-                (numeric - analytic).abs() < 1e-6 * (1.0 + numeric.abs()),
+                (numeric - f64::from(*analytic)).abs() < 2e-3 * (1.0 + numeric.abs()),
                 "param {i}: {numeric} vs {analytic}"
             );
         }
@@ -320,9 +326,9 @@ mod tests {
             let (mut plus, mut minus) = (x.to_vec(), x.to_vec());
             plus[k] += h;
             minus[k] -= h;
-            let numeric = (loss(net, &plus, n, &c) - loss(net, &minus, n, &c)) / (2.0 * h);
+            let numeric = (loss(net, &plus, n, &c) - loss(net, &minus, n, &c)) / f64::from(2.0 * h);
             assert!(
-                (numeric - dx[k]).abs() < 1e-6 * (1.0 + numeric.abs()),
+                (numeric - f64::from(dx[k])).abs() < 2e-3 * (1.0 + numeric.abs()),
                 "input {k}: {numeric} vs {}",
                 dx[k]
             );
@@ -330,7 +336,7 @@ mod tests {
     }
 
     /// A network and inputs of `n` samples (on and off the kernels' lanes).
-    fn random_net(tanh: bool, n: usize) -> (Network, Vec<f64>) {
+    fn random_net(tanh: bool, n: usize) -> (Network, Vec<f32>) {
         let mut rng = Pcg64Mcg::seed_from_u64(3);
         let mut net = Network::mlp(5, &[4, 3], 2, tanh, 0.5, &mut rng);
         // Move γ and β off their initial 1 and 0 so their gradients matter.
@@ -361,7 +367,7 @@ mod tests {
     fn each_layer_alone_matches_finite_differences() {
         let mut rng = Pcg64Mcg::seed_from_u64(5);
         let n = 2;
-        let x: Vec<f64> = (0..3 * n).map(|_| rng.random_range(-2.0..2.0)).collect();
+        let x: Vec<f32> = (0..3 * n).map(|_| rng.random_range(-2.0..2.0)).collect();
         let norm = Network::of_layers(
             vec![Layer::Norm { dim: 3, at: 0 }],
             3,
@@ -379,7 +385,7 @@ mod tests {
         );
         check(&dense, &x, n);
         let relu = Network::of_layers(vec![Layer::Relu], 3, vec![]);
-        let away_from_the_kink: Vec<f64> = x
+        let away_from_the_kink: Vec<f32> = x
             .iter()
             .map(|&v| if v.abs() < 0.01 { 0.5 } else { v })
             .collect();
@@ -395,7 +401,7 @@ mod tests {
         let (net, x) = random_net(true, 11);
         let batch = net.forward(&x, 11);
         for j in 0..11 {
-            let alone: Vec<f64> = (0..5).map(|i| x[i * 11 + j]).collect();
+            let alone: Vec<f32> = (0..5).map(|i| x[i * 11 + j]).collect();
             let out = net.forward(&alone, 1);
             assert_eq!(out, [batch[j], batch[11 + j]], "sample {j}");
         }

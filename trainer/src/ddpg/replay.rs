@@ -6,13 +6,13 @@ use rand::{Rng, RngExt};
 #[derive(Clone, Debug, PartialEq)]
 pub struct Transition {
     /// State before the episode (the previous episode's trajectories).
-    pub state: Vec<f64>,
+    pub state: Vec<f32>,
     /// Action in the actor's `[−1, 1]` space.
-    pub action: Vec<f64>,
+    pub action: Vec<f32>,
     /// Reward of the episode.
-    pub reward: f64,
+    pub reward: f32,
     /// State the episode produced.
-    pub next_state: Vec<f64>,
+    pub next_state: Vec<f32>,
 }
 
 /// Fixed-capacity ring; the oldest transition is overwritten first.
@@ -60,7 +60,7 @@ impl ReplayBuffer {
 mod tests {
     use super::*;
 
-    fn t(reward: f64) -> Transition {
+    fn t(reward: f32) -> Transition {
         Transition {
             state: vec![],
             action: vec![],
@@ -72,11 +72,11 @@ mod tests {
     #[test]
     fn ring_keeps_the_newest() {
         let mut b = ReplayBuffer::new(3);
-        for r in 0..5 {
-            b.push(t(f64::from(r)));
+        for r in 0..5i16 {
+            b.push(t(f32::from(r)));
         }
-        let mut rewards: Vec<f64> = b.items.iter().map(|t| t.reward).collect();
-        rewards.sort_by(f64::total_cmp);
+        let mut rewards: Vec<f32> = b.items.iter().map(|t| t.reward).collect();
+        rewards.sort_by(f32::total_cmp);
         assert_eq!(rewards, [2.0, 3.0, 4.0]);
     }
 }

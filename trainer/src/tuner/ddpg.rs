@@ -21,9 +21,9 @@ pub struct DdpgTuner {
     u_scale: f32,
     baseline_mse: f32,
     /// The state the next proposal acts on: the last episode's.
-    current: Vec<f64>,
+    current: Vec<f32>,
     /// The action of the proposal in flight, in `[−1, 1]`.
-    pending: Option<Vec<f64>>,
+    pending: Option<Vec<f32>>,
     episodes: usize,
 }
 
@@ -52,15 +52,19 @@ impl DdpgTuner {
         }
     }
 
-    fn reward(&self, mse: f32) -> f64 {
+    /// The reward of an episode of cost `mse`, computed in f64 and
+    /// rounded once to the networks' f32.
+    #[allow(clippy::cast_possible_truncation)] // the networks' precision
+    fn reward(&self, mse: f32) -> f32 {
         let baseline = f64::from(self.baseline_mse.max(f32::EPSILON));
-        match self.reward {
+        let reward = match self.reward {
             RewardScale::Mse => -f64::from(mse),
             RewardScale::MseOverBaseline => -f64::from(mse) / baseline,
             RewardScale::LogMseOverBaseline => {
                 -(f64::from(mse.max(f32::MIN_POSITIVE)) / baseline).ln()
             }
-        }
+        };
+        reward as f32
     }
 
     /// Stores the transition of the proposal in flight with the reward of
@@ -85,11 +89,12 @@ impl DdpgTuner {
             next_state: next,
         });
         self.episodes += 1;
-        Ok(reward)
+        Ok(f64::from(reward))
     }
 
-    fn gains(&self, action: &[f64], what: &'static str) -> Result<Gains> {
-        action_to_gains(self.case, &self.ranges, action).ok_or(Error::NonFinite {
+    fn gains(&self, action: &[f32], what: &'static str) -> Result<Gains> {
+        let action: Vec<f64> = action.iter().copied().map(f64::from).collect();
+        action_to_gains(self.case, &self.ranges, &action).ok_or(Error::NonFinite {
             episode: self.episodes,
             what,
         })
@@ -102,7 +107,10 @@ impl Tuner for DdpgTuner {
         let action = self.agent.explore(&self.current);
         let gains = self.gains(&action, "the agent's action")?;
         self.pending = Some(action);
-        Ok(Proposal { gains, exploration })
+        Ok(Proposal {
+            gains,
+            exploration: f64::from(exploration),
+        })
     }
 
     fn observe(&mut self, episode: &Episode) -> Result<f64> {
@@ -156,7 +164,7 @@ pub fn action_to_gains(case: Case, ranges: &ParamRanges, action: &[f64]) -> Opti
 
 /// The RL state of an episode, scaled when asked: `y` and `r` by `|r|`,
 /// `u` by `u_scale` (the paper's loop: `u_max`).
-fn state(episode: &Episode, scaled: bool, u_scale: f32) -> Vec<f64> {
+fn state(episode: &Episode, scaled: bool, u_scale: f32) -> Vec<f32> {
     let raw = episode.rl_state();
     let n = sim::STATE_SAMPLES;
     let r = episode.setpoint.abs().max(f32::EPSILON);
@@ -164,14 +172,13 @@ fn state(episode: &Episode, scaled: bool, u_scale: f32) -> Vec<f64> {
     raw.iter()
         .enumerate()
         .map(|(i, &v)| {
-            let v = if !scaled {
+            if !scaled {
                 v
             } else if i < n || i >= 2 * n {
                 v / r
             } else {
                 v / u
-            };
-            f64::from(v)
+            }
         })
         .collect()
 }

@@ -387,12 +387,14 @@ impl TrainConfig {
     pub fn validate(&self) -> Result<()> {
         let bad = |key: &str, why: &str| Err(Error::invalid(format!("key '{key}' {why}")));
         let a = &self.agent;
-        let positive = |v: f64| v.is_finite() && v > 0.0;
-        if !positive(a.actor_lr) {
-            return bad("agent.actor_lr", "must be > 0");
+        // The networks learn in f32: a rate must be a positive f32.
+        let rate = |v: f64| (f64::from(f32::MIN_POSITIVE)..=f64::from(f32::MAX)).contains(&v);
+        let rate_range = "must be > 0 and at most 3.4e38 (the networks are f32)";
+        if !rate(a.actor_lr) {
+            return bad("agent.actor_lr", rate_range);
         }
-        if !positive(a.critic_lr) {
-            return bad("agent.critic_lr", "must be > 0");
+        if !rate(a.critic_lr) {
+            return bad("agent.critic_lr", rate_range);
         }
         if !(1..=MAX_BUFFER).contains(&a.buffer) {
             return bad("agent.buffer", &format!("must lie in 1..={MAX_BUFFER}"));
@@ -581,6 +583,8 @@ mod tests {
         assert!(err("[agent]\nlearning_rate = 1\n").contains("learning_rate"));
         assert!(err("episodez = 3\n").contains("episodez"));
         assert!(err("[agent]\nbatch = 0\n").contains("agent.batch"));
+        assert!(err("[agent]\nactor_lr = 1e39\n").contains("the networks are f32"));
+        assert!(err("[agent]\ncritic_lr = 1e-50\n").contains("agent.critic_lr"));
         assert!(err("[agent]\ngamma = 2.0\n").contains("agent.gamma"));
         assert!(err("[supervisor]\nlambda = 0.5\n").contains("supervisor.lambda"));
         assert!(

@@ -411,6 +411,11 @@ impl Simulator {
         self.benchmark_mse
     }
 
+    /// The switch threshold `λ·R_bmk` in force, on the MSE scale.
+    pub fn threshold(&self) -> f32 {
+        self.setup.lambda * self.benchmark_mse
+    }
+
     /// The supervisor's rule, with the trajectory measured on the
     /// benchmark episode when the rule has one.
     pub fn rule(&self) -> &supervisor_core::Rule {

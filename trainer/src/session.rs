@@ -146,6 +146,14 @@ pub struct Session<R, T> {
     /// The one the constraint (the shield) checks proposals on: the same,
     /// or one on a model identified from data ([`Session::shield_on`]).
     shield_loop: ClosedLoop,
+    /// The shield's model as a loop, noise-free and supervised as the loop
+    /// is: with the shield on, a proposal whose episode on it the
+    /// supervisor would switch, or that would end past the threshold, is
+    /// refused as well ([`Session::predicted_failure`]).
+    predictor: Simulator,
+    /// Whether proposals are checked on `predictor`: the shield is on and
+    /// a plant, not the model itself, runs the episodes.
+    predicts: bool,
     scratch: Scratch,
     robustness: Robustness,
     /// Where a refused proposal's episode is projected to: the constraint
@@ -191,6 +199,8 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             anchor,
             tuner_anchor: None,
             shield_loop: closed_loop.clone(),
+            predictor: model.clone(),
+            predicts: definition.robustness.max_spectral_radius.is_some(),
             closed_loop,
             model,
             runner,
@@ -212,8 +222,9 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// The same session with the constraint checked on `model`'s closed
     /// loop instead of the loop's own (the shield on an identified model);
     /// the accounting stays on the loop's own.
-    pub fn shield_on(mut self, definition: &LoopDefinition, model: &sim::DiscreteModel) -> Self {
-        self.shield_loop = ClosedLoop::new(model);
+    pub fn shield_on(mut self, definition: &LoopDefinition, model: Simulator) -> Self {
+        self.shield_loop = ClosedLoop::new(model.discrete_model());
+        self.predictor = model;
         // The baseline's spectral radius is known on the loop's model, not
         // on the identified one, whose bound is already the wider one that
         // covers the fit's error: projections stay on its edge (measured:
@@ -231,7 +242,8 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// learns that episode's cost times how far the proposal was outside
     /// ([`Robustness::excess`]): continuous at the constraint's edge and
     /// rising beyond it, so that the tuner is led back rather than walled
-    /// off.
+    /// off. With the shield on, so is a proposal the model predicts the
+    /// supervisor would switch ([`Session::predicted_failure`]).
     ///
     /// # Errors
     /// The runner or the tuner failed; nothing of this episode is recorded.
@@ -240,9 +252,12 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         let proposal = self.tuner.propose()?;
         let mut tuner_s = thinking.elapsed().as_secs_f64();
         let excess = self.robustness.excess(&self.shield_loop, proposal.gains);
-        let refused = excess > 1.0;
+        let predicted = self.predicted_failure(proposal.gains);
+        let refused = excess > 1.0 || predicted.is_some();
+        let excess = excess.max(predicted.unwrap_or(1.0));
         let runs = if refused {
-            self.project(&self.projection, proposal.gains)
+            let projection = self.projection;
+            self.project(&projection, proposal.gains)
         } else {
             proposal.gains
         };
@@ -264,7 +279,8 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             .filter(|&a| self.robustness.admits(&self.shield_loop, a));
         self.account(&episode);
         self.refused += usize::from(refused);
-        let deploy = self.project(&self.robustness, recommended);
+        let robustness = self.robustness;
+        let deploy = self.project(&robustness, recommended);
         let deploy_mse = self.model.unsupervised_outcome(deploy).mse();
         let (gains, implemented) = (proposal.gains, episode.implemented);
         self.rows.push(EpisodeRow {
@@ -292,12 +308,31 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             .ok_or_else(|| Error::invalid("no episode recorded"))
     }
 
-    /// The gain set nearest `gains` that `constraint` admits, on the
-    /// segment from the tuner's anchor when admissible, else the session's
-    /// ([`Robustness::project`]).
-    fn project(&self, constraint: &Robustness, gains: Gains) -> Gains {
+    /// The gain set nearest `gains` that `constraint` admits, and whose
+    /// episode the shield's model does not predict to fail, on the segment
+    /// from the tuner's anchor when admissible, else the session's
+    /// ([`Robustness::project_where`]).
+    fn project(&mut self, constraint: &Robustness, gains: Gains) -> Gains {
         let anchor = self.tuner_anchor.unwrap_or(self.anchor);
-        constraint.project(&self.shield_loop, anchor, gains)
+        let (predictor, predicts) = (&mut self.predictor, self.predicts);
+        constraint.project_where(&self.shield_loop, anchor, gains, |g| {
+            !predicts || predicted_failure(predictor, g).is_none()
+        })
+    }
+
+    /// With the shield on: `Some` when the supervisor would switch `gains`'
+    /// episode on the shield's model, or the episode would end past the
+    /// threshold (the gains would never be adopted). A plant episode would
+    /// only confirm what the model says, at the cost of the worst episodes
+    /// a supervised run has: a late switch, after which the baseline needs
+    /// the rest of the episode. The value is the factor on the cost the
+    /// tuner learns ([`Session::episode`]).
+    fn predicted_failure(&mut self, gains: Gains) -> Option<f64> {
+        if self.predicts {
+            predicted_failure(&mut self.predictor, gains)
+        } else {
+            None
+        }
     }
 
     /// Counts the episode's implemented gains if they are unstable, by the
@@ -349,7 +384,8 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         let wall_s = self.started.elapsed().as_secs_f64();
         // Never adopted outside the constraint: the deployed gains are the
         // tuner's, projected onto it.
-        let final_gains = self.project(&self.robustness, self.tuner.deploy()?);
+        let robustness = self.robustness;
+        let final_gains = self.project(&robustness, self.tuner.deploy()?);
         let final_episode = self.model.episode(final_gains);
         let final_mse = self.model.unsupervised_outcome(final_gains).mse();
         let by_reward = |a: &&EpisodeRow, b: &&EpisodeRow| a.reward.total_cmp(&b.reward);
@@ -422,6 +458,20 @@ impl<T: Tuner> Session<SimulatedLoop, T> {
     }
 }
 
+/// `Some(factor)` when `gains`' episode on `model` switches or ends past
+/// the threshold: the episode's own unsupervised cost over the threshold,
+/// within `[1, 2]` (the constraint's bounds cap their ratios at 2 too), so
+/// that the tuner learns how far over it was without a wall.
+fn predicted_failure(model: &mut Simulator, gains: Gains) -> Option<f64> {
+    let record = model.outcome(gains).record;
+    if record.switched_at.is_none() && !record.failed {
+        return None;
+    }
+    let threshold = f64::from(model.threshold());
+    let own = f64::from(model.unsupervised_outcome(gains).mse());
+    Some((own / threshold).clamp(1.0, 2.0))
+}
+
 /// The constraint a refused proposal's episode is projected onto: the
 /// loop's, with the shield's bound `ρ_max` tightened to the baseline's own
 /// spectral radius, so that a projected episode is never less damped than
@@ -474,8 +524,10 @@ pub fn pretrain<T: Tuner>(
 ) -> Result<(T, f64)> {
     let mut session = Session::new(model_loop, SimulatedLoop::new(model_loop)?, tuner)?;
     // No plant runs these episodes: projections stay on the constraint's
-    // edge, where the tuner learns where the edge is.
+    // edge, where the tuner learns where the edge is, and an episode the
+    // model would switch costs nothing, so it runs and teaches the tuner.
     session.projection = model_loop.robustness;
+    session.predicts = false;
     for _ in 0..episodes {
         session.episode()?;
     }
@@ -496,4 +548,70 @@ pub fn train<R: EpisodeRunner, T: Tuner>(
         on_episode(session.episode()?);
     }
     session.finish()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::TrainConfig;
+    use crate::tuner::Proposal;
+
+    /// Proposes the same gains every episode.
+    struct Fixed(Gains);
+
+    impl Tuner for Fixed {
+        fn propose(&mut self) -> Result<Proposal> {
+            Ok(Proposal {
+                gains: self.0,
+                exploration: 0.0,
+            })
+        }
+        fn observe(&mut self, episode: &Episode) -> Result<f64> {
+            Ok(f64::from(episode.record.running_reward))
+        }
+        fn refused(&mut self, penalty: f32, _: &Episode) -> Result<f64> {
+            Ok(f64::from(penalty))
+        }
+        fn deploy(&self) -> Result<Gains> {
+            Ok(self.0)
+        }
+    }
+
+    /// The paper's loop, Case 2, with the shield on or off.
+    fn paper_loop(shield: bool) -> LoopDefinition {
+        let text = format!("[tuning]\nshield = {shield}\n");
+        let config = TrainConfig::from_text(
+            &text,
+            std::path::Path::new("t.toml"),
+            "model-free",
+            sim::Case::Two,
+        )
+        .unwrap();
+        config.loop_definition().unwrap()
+    }
+
+    fn one_episode(definition: &LoopDefinition, gains: Gains) -> EpisodeRow {
+        let runner = SimulatedLoop::new(definition).unwrap();
+        let mut session = Session::new(definition, runner, Fixed(gains)).unwrap();
+        session.episode().unwrap().clone()
+    }
+
+    #[test]
+    fn the_shield_refuses_what_its_model_predicts_the_supervisor_would_switch() {
+        // No control at all: a stable loop (the plant's own poles), whose
+        // constant error takes the running cost past R_bmk at sample 54.
+        let idle = Gains::new(0.0, 10.0, 1.0).unwrap();
+        let open = one_episode(&paper_loop(false), idle);
+        assert!(!open.refused && open.switched);
+        let shielded = one_episode(&paper_loop(true), idle);
+        assert!(shielded.refused && !shielded.switched, "{shielded:?}");
+        assert!(shielded.implemented_kp > 0.0);
+        assert!(shielded.mse <= 15.0);
+        // Scored as at least the episode that ran in its place.
+        assert!(shielded.reward >= f64::from(shielded.mse));
+        // What the supervisor leaves alone, the shield does too.
+        let good = Gains::new(3.0, 15.0, 5.5).unwrap();
+        let row = one_episode(&paper_loop(true), good);
+        assert!(!row.refused && !row.switched);
+    }
 }

@@ -160,6 +160,30 @@ impl Robustness {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn project(&self, closed_loop: &ClosedLoop, anchor: Gains, gains: Gains) -> Gains {
+        self.project_where(closed_loop, anchor, gains, |_| true)
+    }
+
+    /// [`Robustness::project`] onto the gain sets that satisfy the
+    /// constraint and `also` (a further check, such as an episode on a
+    /// model).
+    ///
+    /// ```
+    /// use sim::stability::{ClosedLoop, Robustness};
+    /// use pid_core::Gains;
+    /// let lp = ClosedLoop::new(&sim::PlantModel::paper().discretize(1.0)?);
+    /// let stable = Robustness { max_spectral_radius: Some(1.0), ..Robustness::default() };
+    /// let (anchor, far) = (Gains::new(1.0, 12.0, 3.0)?, Gains::new(3.0, 12.0, 3.0)?);
+    /// let p = stable.project_where(&lp, anchor, far, |g| g.kp() <= 2.0);
+    /// assert!(p.kp() <= 2.0 && p.kp() > 1.99);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn project_where(
+        &self,
+        closed_loop: &ClosedLoop,
+        anchor: Gains,
+        gains: Gains,
+        mut also: impl FnMut(Gains) -> bool,
+    ) -> Gains {
         let at = |t: f32| {
             Gains::new(
                 anchor.kp() + t * (gains.kp() - anchor.kp()),
@@ -168,16 +192,17 @@ impl Robustness {
             )
             .unwrap_or(anchor)
         };
-        if self.admits(closed_loop, gains) {
+        let mut admits = |g: Gains| self.admits(closed_loop, g) && also(g);
+        if admits(gains) {
             return gains;
         }
-        if !self.admits(closed_loop, anchor) {
+        if !admits(anchor) {
             return anchor;
         }
         let (mut inside, mut outside) = (0.0f32, 1.0f32);
         for _ in 0..12 {
             let mid = 0.5 * (inside + outside);
-            if self.admits(closed_loop, at(mid)) {
+            if admits(at(mid)) {
                 inside = mid;
             } else {
                 outside = mid;

@@ -86,14 +86,14 @@ pub fn fit_baseline(baseline: &Episode) -> std::result::Result<(Fit, f64), Strin
 pub fn shield_model(
     definition: &LoopDefinition,
     baseline: &Episode,
-) -> Result<(sim::DiscreteModel, String)> {
+) -> Result<(sim::Simulator, String)> {
     let (fit, _) = fit_baseline(baseline).map_err(|why| {
         crate::error::Error::invalid(format!(
             "[tuning] shield_model = \"identified\": {why}; use shield_model = \"given\" or a baseline episode that excites the plant more"
         ))
     })?;
     let simulator = definition.with_plant(fit.model()?).simulator()?;
-    Ok((simulator.discrete_model().clone(), describe_fit(&fit)))
+    Ok((simulator, describe_fit(&fit)))
 }
 
 /// `fopdt: K 2.000, τ [10.00] s, θ 3.000 s`.

@@ -80,7 +80,7 @@ pub fn audit(definition: &LoopDefinition, map: &StabilityMap) -> Result<RuleAudi
     let good = GOOD_FACTOR * definition.baseline_mse;
     let mut audit = RuleAudit {
         rule: definition.setup.rule.name(),
-        threshold: definition.setup.lambda * sim.benchmark_mse(),
+        threshold: sim.threshold(),
         unstable: 0,
         unstable_never_switched: 0,
         good_stable: 0,

@@ -341,10 +341,10 @@ pub fn train_on<R: EpisodeRunner>(
 fn shielded_session<R: EpisodeRunner, T: crate::tuner::Tuner>(
     session: Session<R, T>,
     definition: &LoopDefinition,
-    shield: &Option<(sim::DiscreteModel, String)>,
+    shield: &Option<(sim::Simulator, String)>,
 ) -> Session<R, T> {
     match shield {
-        Some((model, _)) => session.shield_on(definition, model),
+        Some((model, _)) => session.shield_on(definition, model.clone()),
         None => session,
     }
 }

@@ -458,18 +458,27 @@ impl<T: Tuner> Session<SimulatedLoop, T> {
     }
 }
 
-/// `Some(factor)` when `gains`' episode on `model` switches or ends past
-/// the threshold: the episode's own unsupervised cost over the threshold,
-/// within `[1, 2]` (the constraint's bounds cap their ratios at 2 too), so
-/// that the tuner learns how far over it was without a wall.
+/// The part of the threshold an episode on the shield's model may reach:
+/// the plant differs from its model, and noise adds to the cost. Admitted
+/// episodes end up on this edge (a refused proposal's projection), where on
+/// an identified model and with noise of 2 % of `r` the threshold itself let
+/// one Case 2 episode end past it unswitched (measured: docs/BENCHMARKS.md,
+/// "Shield and supervisor rules").
+const PREDICTED_COST_MARGIN: f32 = 0.9;
+
+/// `Some(factor)` when `gains`' episode on `model` switches, ends past the
+/// threshold, or ends past [`PREDICTED_COST_MARGIN`] of it: the episode's
+/// own unsupervised cost over that bound, within `[1, 2]` (the
+/// constraint's bounds cap their ratios at 2 too), so that the tuner learns
+/// how far over it was without a wall.
 fn predicted_failure(model: &mut Simulator, gains: Gains) -> Option<f64> {
+    let bound = PREDICTED_COST_MARGIN * model.threshold();
     let record = model.outcome(gains).record;
-    if record.switched_at.is_none() && !record.failed {
+    if record.switched_at.is_none() && !record.failed && record.running_reward <= bound {
         return None;
     }
-    let threshold = f64::from(model.threshold());
-    let own = f64::from(model.unsupervised_outcome(gains).mse());
-    Some((own / threshold).clamp(1.0, 2.0))
+    let own = model.unsupervised_outcome(gains).mse();
+    Some(f64::from(own / bound).clamp(1.0, 2.0))
 }
 
 /// The constraint a refused proposal's episode is projected onto: the
@@ -606,7 +615,7 @@ mod tests {
         let shielded = one_episode(&paper_loop(true), idle);
         assert!(shielded.refused && !shielded.switched, "{shielded:?}");
         assert!(shielded.implemented_kp > 0.0);
-        assert!(shielded.mse <= 15.0);
+        assert!(shielded.mse <= PREDICTED_COST_MARGIN * 15.0);
         // Scored as at least the episode that ran in its place.
         assert!(shielded.reward >= f64::from(shielded.mse));
         // What the supervisor leaves alone, the shield does too.

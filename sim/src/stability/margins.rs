@@ -160,12 +160,13 @@ impl Robustness {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn project(&self, closed_loop: &ClosedLoop, anchor: Gains, gains: Gains) -> Gains {
-        self.project_where(closed_loop, anchor, gains, |_| true)
+        nearest_admitted(anchor, gains, &mut |g| self.admits(closed_loop, g))
     }
 
     /// [`Robustness::project`] onto the gain sets that satisfy the
     /// constraint and `also` (a further check, such as an episode on a
-    /// model).
+    /// model). When `anchor` fails `also`, the bisection has no inside to
+    /// start from: the projection is [`Robustness::project`]'s.
     ///
     /// ```
     /// use sim::stability::{ClosedLoop, Robustness};
@@ -175,6 +176,9 @@ impl Robustness {
     /// let (anchor, far) = (Gains::new(1.0, 12.0, 3.0)?, Gains::new(3.0, 12.0, 3.0)?);
     /// let p = stable.project_where(&lp, anchor, far, |g| g.kp() <= 2.0);
     /// assert!(p.kp() <= 2.0 && p.kp() > 1.99);
+    /// // An anchor that fails the check: the constraint's projection alone.
+    /// let q = stable.project_where(&lp, anchor, far, |g| g.kp() > 5.0);
+    /// assert_eq!(q, stable.project(&lp, anchor, far));
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn project_where(
@@ -184,32 +188,42 @@ impl Robustness {
         gains: Gains,
         mut also: impl FnMut(Gains) -> bool,
     ) -> Gains {
-        let at = |t: f32| {
-            Gains::new(
-                anchor.kp() + t * (gains.kp() - anchor.kp()),
-                anchor.ti() + t * (gains.ti() - anchor.ti()),
-                anchor.td() + t * (gains.td() - anchor.td()),
-            )
-            .unwrap_or(anchor)
-        };
-        let mut admits = |g: Gains| self.admits(closed_loop, g) && also(g);
-        if admits(gains) {
-            return gains;
+        if !also(anchor) {
+            return self.project(closed_loop, anchor, gains);
         }
-        if !admits(anchor) {
-            return anchor;
-        }
-        let (mut inside, mut outside) = (0.0f32, 1.0f32);
-        for _ in 0..12 {
-            let mid = 0.5 * (inside + outside);
-            if admits(at(mid)) {
-                inside = mid;
-            } else {
-                outside = mid;
-            }
-        }
-        at(inside)
+        nearest_admitted(anchor, gains, &mut |g| {
+            self.admits(closed_loop, g) && also(g)
+        })
     }
+}
+
+/// The gain set nearest `gains` on the segment from `anchor` that
+/// `admits`, by bisection; `anchor` when it is not admitted either.
+fn nearest_admitted(anchor: Gains, gains: Gains, admits: &mut dyn FnMut(Gains) -> bool) -> Gains {
+    let at = |t: f32| {
+        Gains::new(
+            anchor.kp() + t * (gains.kp() - anchor.kp()),
+            anchor.ti() + t * (gains.ti() - anchor.ti()),
+            anchor.td() + t * (gains.td() - anchor.td()),
+        )
+        .unwrap_or(anchor)
+    };
+    if admits(gains) {
+        return gains;
+    }
+    if !admits(anchor) {
+        return anchor;
+    }
+    let (mut inside, mut outside) = (0.0f32, 1.0f32);
+    for _ in 0..12 {
+        let mid = 0.5 * (inside + outside);
+        if admits(at(mid)) {
+            inside = mid;
+        } else {
+            outside = mid;
+        }
+    }
+    at(inside)
 }
 
 /// `Σ c_k z^k` (ascending coefficients) at `z`.

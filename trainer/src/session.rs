@@ -148,8 +148,9 @@ pub struct Session<R, T> {
     shield_loop: ClosedLoop,
     /// The shield's model as a loop, noise-free and supervised as the loop
     /// is: with the shield on, a proposal whose episode on it the
-    /// supervisor would switch, or that would end past the threshold, is
-    /// refused as well ([`Session::predicted_failure`]).
+    /// supervisor would switch, or whose cost would end past
+    /// [`PREDICTED_COST_MARGIN`] of the threshold, is refused as well
+    /// ([`Session::predicted_failure`]).
     predictor: Simulator,
     /// Whether proposals are checked on `predictor`: the shield is on and
     /// a plant, not the model itself, runs the episodes.
@@ -321,8 +322,8 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     }
 
     /// With the shield on: `Some` when the supervisor would switch `gains`'
-    /// episode on the shield's model, or the episode would end past the
-    /// threshold (the gains would never be adopted). A plant episode would
+    /// episode on the shield's model, or its cost would end past
+    /// [`PREDICTED_COST_MARGIN`] of the threshold. A plant episode would
     /// only confirm what the model says, at the cost of the worst episodes
     /// a supervised run has: a late switch, after which the baseline needs
     /// the rest of the episode. The value is the factor on the cost the
@@ -460,10 +461,10 @@ impl<T: Tuner> Session<SimulatedLoop, T> {
 
 /// The part of the threshold an episode on the shield's model may reach:
 /// the plant differs from its model, and noise adds to the cost. Admitted
-/// episodes end up on this edge (a refused proposal's projection), where on
-/// an identified model and with noise of 2 % of `r` the threshold itself let
-/// one Case 2 episode end past it unswitched (measured: docs/BENCHMARKS.md,
-/// "Shield and supervisor rules").
+/// episodes end up on this edge (a refused proposal's projection), and with
+/// the threshold itself as the edge, noisy episodes on an identified model
+/// ended past it unswitched (docs/BENCHMARKS.md, "Shield and supervisor
+/// rules").
 const PREDICTED_COST_MARGIN: f32 = 0.9;
 
 /// `Some(factor)` when `gains`' episode on `model` switches, ends past the

@@ -440,8 +440,8 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
 
 impl<T: Tuner> Session<SimulatedLoop, T> {
     /// Scales the simulated plant's gain by `factor` (the paper's
-    /// adaptivity experiment changes `K` only), in the runner and in the
-    /// model the session judges by.
+    /// adaptivity experiment changes `K` only), in the runner, in the
+    /// model the session judges by and in the shield's.
     ///
     /// # Errors
     /// A non-finite factor.
@@ -450,6 +450,7 @@ impl<T: Tuner> Session<SimulatedLoop, T> {
         self.model.set_gain_factor(factor)?;
         self.closed_loop = ClosedLoop::new(self.model.discrete_model());
         self.shield_loop = self.closed_loop.clone();
+        self.predictor = self.model.clone();
         self.switched_outcome = None;
         // Admitted on the old plant is not admitted on this one.
         self.tuner_anchor = self

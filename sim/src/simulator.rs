@@ -411,9 +411,10 @@ impl Simulator {
         self.benchmark_mse
     }
 
-    /// The switch threshold `λ·R_bmk` in force, on the MSE scale.
+    /// The switch threshold `λ·R_bmk` in force, on the MSE scale: the
+    /// supervisor's own.
     pub fn threshold(&self) -> f32 {
-        self.setup.lambda * self.benchmark_mse
+        self.supervisor.threshold()
     }
 
     /// The supervisor's rule, with the trajectory measured on the

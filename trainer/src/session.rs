@@ -341,16 +341,10 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     fn account(&mut self, episode: &Episode) {
         let implemented = episode.implemented;
         // An episode the supervisor did not switch is its gains' own episode.
-        let (mse, peak) = match self.switched_outcome {
-            _ if episode.record.switched_at.is_none() => {
-                (episode.metrics.mse, episode.metrics.peak(episode.setpoint))
-            }
-            Some((gains, mse, peak)) if gains == implemented => (mse, peak),
-            _ => {
-                let own = self.model.unsupervised_outcome(implemented);
-                self.switched_outcome = Some((implemented, own.mse(), own.peak));
-                (own.mse(), own.peak)
-            }
+        let (mse, peak) = if episode.record.switched_at.is_none() {
+            (episode.metrics.mse, episode.metrics.peak(episode.setpoint))
+        } else {
+            self.own_outcome_of_switched(implemented)
         };
         self.unstable_heuristic += usize::from(heuristic_unstable(
             mse,
@@ -362,6 +356,19 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             self.closed_loop
                 .is_unstable_with(implemented, &mut self.scratch),
         );
+    }
+
+    /// The own unsupervised MSE and peak of a switched episode's
+    /// implemented gains, simulated once while they stay the same.
+    fn own_outcome_of_switched(&mut self, implemented: Gains) -> (f32, f32) {
+        match self.switched_outcome {
+            Some((gains, mse, peak)) if gains == implemented => (mse, peak),
+            _ => {
+                let own = self.model.unsupervised_outcome(implemented);
+                self.switched_outcome = Some((implemented, own.mse(), own.peak));
+                (own.mse(), own.peak)
+            }
+        }
     }
 
     /// The gains the tuner would deploy now.

@@ -93,8 +93,7 @@ impl DdpgTuner {
     }
 
     fn gains(&self, action: &[f32], what: &'static str) -> Result<Gains> {
-        let action: Vec<f64> = action.iter().copied().map(f64::from).collect();
-        action_to_gains(self.case, &self.ranges, &action).ok_or(Error::NonFinite {
+        action_to_gains(self.case, &self.ranges, action).ok_or(Error::NonFinite {
             episode: self.episodes,
             what,
         })
@@ -136,8 +135,8 @@ impl Tuner for DdpgTuner {
     }
 }
 
-/// Maps an action in `[−1, 1]^d` onto the case's gains within `ranges`;
-/// `None` for a non-finite action.
+/// Maps an action in `[−1, 1]^d` (f64, or the networks' f32) onto the
+/// case's gains within `ranges`; `None` for a non-finite action.
 ///
 /// ```
 /// use trainer::tuner::action_to_gains;
@@ -146,12 +145,17 @@ impl Tuner for DdpgTuner {
 /// assert_eq!((g.kp(), g.ti(), g.td()), (10.0, 0.0, 5.0));
 /// assert!(action_to_gains(sim::Case::Two, &r, &[f64::NAN, 0.0, 0.0]).is_none());
 /// ```
-pub fn action_to_gains(case: Case, ranges: &ParamRanges, action: &[f64]) -> Option<Gains> {
-    if !action.iter().all(|a| a.is_finite()) {
+pub fn action_to_gains<A: Copy + Into<f64>>(
+    case: Case,
+    ranges: &ParamRanges,
+    action: &[A],
+) -> Option<Gains> {
+    let value = |i: usize| action.get(i).map_or(0.0, |&a| a.into());
+    if !(0..action.len()).all(|i| value(i).is_finite()) {
         return None;
     }
     let scale = |i: usize, r: ParamRange| {
-        let a = action.get(i).copied().unwrap_or(0.0).clamp(-1.0, 1.0) as f32;
+        let a = value(i).clamp(-1.0, 1.0) as f32;
         (r.min + (a + 1.0) / 2.0 * (r.max - r.min)).clamp(r.min, r.max)
     };
     let (kp, ti, td) = (

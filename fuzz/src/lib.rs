@@ -46,6 +46,12 @@ fn check_table(bytes: &[u8]) {
         (Err(a), Err(b)) => assert_eq!(a, b, "view and decode refuse differently"),
         _ => panic!("view {view:?} and decode {decoded:?} disagree"),
     }
+    // The paper-only reader: the same verdict on version 1, version 2 refused.
+    match GainTableView::paper(bytes) {
+        Ok(paper) => assert_eq!((Ok(paper), paper.version()), (view, 1)),
+        Err(TableError::UnsupportedVersion(2)) => {}
+        Err(e) => assert_eq!(view, Err(e), "the paper-only reader refuses differently"),
+    }
     if let Ok(view) = view {
         accepted_table(&view, bytes);
     }

@@ -4,6 +4,7 @@
 //! last peaks for any rule ([`AnyRule`]).
 
 use crate::{Rule, SEGMENTS, SupervisorConfig};
+use pid_core::{GainTableView, TableError};
 
 /// The per-episode state of the rules a [`crate::Supervisor`] can run.
 pub trait RuleState: Clone + core::fmt::Debug {
@@ -12,6 +13,16 @@ pub trait RuleState: Clone + core::fmt::Debug {
 
     /// Whether this state can run `config`'s rule and cost.
     fn supports(config: &SupervisorConfig) -> bool;
+
+    /// Checks a gain table for [`crate::SupervisedPid::load_table`]: every
+    /// version ([`GainTableView::new`]) unless the state runs only the
+    /// paper's rule.
+    ///
+    /// # Errors
+    /// The reader's first failed check.
+    fn read_table(bytes: &[u8]) -> Result<GainTableView<'_>, TableError> {
+        GainTableView::new(bytes)
+    }
 
     /// `RR` after a sample of squared error `squared_error`: the paper's
     /// `RR + e²/T`, or the forgetting cost's
@@ -57,6 +68,12 @@ impl RuleState for PaperOnly {
 
     fn supports(config: &SupervisorConfig) -> bool {
         matches!(config.rule(), Rule::Paper) && config.forgetting().is_none()
+    }
+
+    /// Version 1 tables only ([`GainTableView::paper`]): a table trained
+    /// under another rule needs a controller that can enforce it.
+    fn read_table(bytes: &[u8]) -> Result<GainTableView<'_>, TableError> {
+        GainTableView::paper(bytes)
     }
 
     fn threshold(&self, config: &SupervisorConfig) -> f32 {

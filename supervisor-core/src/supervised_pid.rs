@@ -3,7 +3,7 @@
 use crate::{
     EpisodeRecord, LoadError, PaperOnly, RuleState, Supervisor, SupervisorConfig, SupervisorError,
 };
-use pid_core::{ConfigError, GainTableView, Gains, MeasurementFault, Pid, PidConfig};
+use pid_core::{ConfigError, Gains, MeasurementFault, Pid, PidConfig};
 
 /// A PID whose gains a [`Supervisor`] replaces by the baseline when the
 /// running reward of the episode passes `λ·R_bmk`.
@@ -137,8 +137,10 @@ impl<'a, S: RuleState> SupervisedPid<'a, S> {
         }
     }
 
-    /// Checks a gain table in place ([`GainTableView`]) and starts an
+    /// Checks a gain table in place ([`pid_core::GainTableView`]) and starts an
     /// episode with its gains at scheduling value `schedule`; returns them.
+    /// A controller of the paper's rule alone ([`PaperOnly`]) reads version
+    /// 1 tables only ([`RuleState::read_table`]).
     ///
     /// # Errors
     /// [`LoadError`] when the table is refused, was trained at another sample
@@ -168,7 +170,7 @@ impl<'a, S: RuleState> SupervisedPid<'a, S> {
     }
 
     fn table_gains(&self, bytes: &[u8], schedule: f32) -> Result<Gains, LoadError> {
-        let table = GainTableView::new(bytes)?;
+        let table = S::read_table(bytes)?;
         if table.sample_time() != self.pid.config().sample_time() {
             return Err(LoadError::SampleTimeMismatch);
         }

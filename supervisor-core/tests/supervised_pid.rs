@@ -67,6 +67,40 @@ fn refused_table_leaves_the_baseline_running() {
     assert!(c.pid().runs(baseline()));
 }
 
+/// A table of another rule (version 2) needs a controller that can run
+/// that rule: the paper-only controller refuses it and keeps its baseline;
+/// one with every rule (`AnyRule`) takes its gains.
+#[test]
+fn a_paper_only_controller_refuses_a_table_of_another_rule() {
+    use pid_core::{RuleKind, RuleSettings};
+    use supervisor_core::AnyRule;
+    let v1 = GainTable::<2>::decode(&table_bytes(1.0)).unwrap();
+    let divergence = RuleSettings {
+        kind: RuleKind::Divergence,
+        ..RuleSettings::PAPER
+    };
+    let v2 = v1.with_rule(divergence).unwrap();
+    let mut bytes = vec![0; v2.encoded_len()];
+    v2.encode(&mut bytes).unwrap();
+
+    let mut c = controller(15.0, 1.0, 200);
+    c.start_episode(Gains::new(9.0, 1.0, 0.0).unwrap()).unwrap();
+    assert_eq!(
+        c.load_table(&bytes, 0.3),
+        Err(LoadError::Table(TableError::UnsupportedVersion(2)))
+    );
+    assert!(c.pid().runs(baseline()));
+
+    let pid = PidConfig::new(OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap();
+    let supervisor = SupervisorConfig::new(baseline(), 15.0, 1.0, 200).unwrap();
+    let mut any: SupervisedPid<'_, AnyRule> =
+        SupervisedPid::with_rule_state(&pid, &supervisor).unwrap();
+    assert_eq!(
+        any.load_table(&bytes, 0.3),
+        Ok(Gains::new(3.0, 10.0, 4.0).unwrap())
+    );
+}
+
 #[test]
 fn faulted_samples_add_nothing_to_the_running_reward() {
     let mut c = controller(15.0, 1.0, 200);

@@ -108,15 +108,10 @@ impl ParamRanges {
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
     pub fn contains(&self, gains: &Gains) -> bool {
-        // A loop, not three inlined tests: the reader calls this for the
-        // baseline and every entry, and flash is the budget (docs/BENCHMARKS.md).
-        [
-            (self.kp, gains.kp()),
-            (self.ti, gains.ti()),
-            (self.td, gains.td()),
-        ]
-        .iter()
-        .all(|(range, value)| range.contains(*value))
+        // `&`, not `&&`: six compares without a branch between them, the
+        // smallest code for a test the reader runs on the baseline and on
+        // every entry (flash: docs/BENCHMARKS.md).
+        self.kp.contains(gains.kp()) & self.ti.contains(gains.ti()) & self.td.contains(gains.td())
     }
 }
 
@@ -264,7 +259,13 @@ impl<const N: usize> GainTable<N> {
             self.supervisor,
         )?;
         let mut check = EntryCheck::new(self.ranges);
-        self.entries.iter().try_for_each(|entry| check.next(*entry))
+        for (index, entry) in self.entries.iter().enumerate() {
+            check.next(*entry)?;
+            if !entry.schedule.is_finite() {
+                return Err(TableError::UnsortedSchedule(index));
+            }
+        }
+        Ok(())
     }
 
     /// Gains at scheduling value `schedule`: linear interpolation between the
@@ -309,6 +310,7 @@ impl<const N: usize> GainTable<N> {
 
 /// The checks of everything but the entries, for finite values (and
 /// limits that are valid by type).
+#[inline(always)]
 fn validate_header(
     sample_time: f32,
     ranges: &ParamRanges,
@@ -354,11 +356,15 @@ impl EntryCheck {
         }
     }
 
+    #[inline(always)]
     fn next(&mut self, entry: TableEntry) -> Result<(), TableError> {
         if !self.ranges.contains(&entry.gains) {
             return Err(TableError::OutOfRange(Some(self.index)));
         }
-        if !(entry.schedule.is_finite() && entry.schedule > self.previous) {
+        // False for NaN too. Finite: checked by the callers (so `+∞`,
+        // which passes this, too).
+        let after_previous = entry.schedule > self.previous;
+        if !after_previous {
             return Err(TableError::UnsortedSchedule(self.index));
         }
         self.previous = entry.schedule;
@@ -382,15 +388,11 @@ fn interpolate(
             let Some(below) = below else {
                 return Ok(above.gains);
             };
-            let span = above.schedule - below.schedule;
-            let t = if span.is_finite() {
-                (schedule - below.schedule) / span
-            } else {
-                // Entries more than f32::MAX apart: the same ratio from
-                // halves, which cannot overflow.
-                (schedule * 0.5 - below.schedule * 0.5)
-                    / (above.schedule * 0.5 - below.schedule * 0.5)
-            };
+            // From halves, which cannot overflow even for entries more than
+            // f32::MAX apart; halving is exact above the subnormals, so
+            // elsewhere this is `(schedule − s₀)/(s₁ − s₀)` to the bit.
+            let t = (schedule * 0.5 - below.schedule * 0.5)
+                / (above.schedule * 0.5 - below.schedule * 0.5);
             // At an entry (`t = 1` exactly), its gains exactly: `a + t·(b − a)`
             // need not give `b` there in f32.
             if t >= 1.0 {

@@ -97,6 +97,42 @@ impl<'a> GainTableView<'a> {
     /// # Errors
     /// The first check that fails, as a [`TableError`].
     pub fn new(bytes: &'a [u8]) -> Result<Self, TableError> {
+        Self::check::<true>(bytes)
+    }
+
+    /// Checks `bytes` as a table of format version 1, the paper's rule:
+    /// the reader of a controller that runs only that rule, which cannot
+    /// enforce the rule a version 2 table was trained under. It carries no
+    /// code for the rule block (flash: docs/BENCHMARKS.md).
+    ///
+    /// ```
+    /// use pid_core::{GainTableView, TableError};
+    /// # use pid_core::{GainTable, Gains, OutputLimits, ParamRanges, RuleSettings, RuleKind, SupervisorSettings, TableEntry};
+    /// # let g = Gains::new(4.0, 8.0, 5.0)?;
+    /// # let paper = GainTable::<1>::new(1.0, OutputLimits::new(0.0, 100.0)?, ParamRanges::PAPER, g,
+    /// #     SupervisorSettings { benchmark_mse: 15.0, lambda: 1.0, episode_len: 200 },
+    /// #     &[TableEntry { schedule: 0.0, gains: g }])?;
+    /// # let divergence = paper.clone().with_rule(RuleSettings { kind: RuleKind::Divergence, ..RuleSettings::PAPER })?;
+    /// # let (mut b1, mut b2) = ([0u8; 128], [0u8; 256]);
+    /// # let (n1, n2) = (paper.encode(&mut b1)?, divergence.encode(&mut b2)?);
+    /// # let (v1, v2) = (&b1[..n1], &b2[..n2]);
+    /// assert_eq!(GainTableView::paper(v1)?.version(), 1);
+    /// assert_eq!(GainTableView::paper(v2), Err(TableError::UnsupportedVersion(2)));
+    /// assert_eq!(GainTableView::new(v2)?.version(), 2);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    /// The first check that fails, as a [`TableError`];
+    /// [`TableError::UnsupportedVersion`] for a version 2 table.
+    pub fn paper(bytes: &'a [u8]) -> Result<Self, TableError> {
+        Self::check::<false>(bytes)
+    }
+
+    /// Every check, of version 1 and, when `RULES`, version 2. Inlined into
+    /// each reader, so that the paper's keeps none of version 2's code.
+    #[inline(always)]
+    fn check<const RULES: bool>(bytes: &'a [u8]) -> Result<Self, TableError> {
         if bytes.len() < HEADER_LEN + CHECKSUM_LEN {
             return Err(TableError::TooShort { len: bytes.len() });
         }
@@ -104,9 +140,11 @@ impl<'a> GainTableView<'a> {
             return Err(TableError::BadMagic);
         }
         let version = u16_at(bytes, VERSION_AT);
-        if version != VERSION_1 && version != VERSION_2 {
-            return Err(TableError::UnsupportedVersion(version));
-        }
+        let version = match version {
+            VERSION_1 => VERSION_1,
+            VERSION_2 if RULES => VERSION_2,
+            _ => return Err(TableError::UnsupportedVersion(version)),
+        };
         let count = usize::from(u16_at(bytes, COUNT_AT));
         if count == 0 {
             return Err(TableError::NoEntries);
@@ -164,12 +202,17 @@ impl<'a> GainTableView<'a> {
             view.baseline(),
             view.supervisor(),
         )?;
-        let settings = view.rule_settings().ok_or(TableError::InvalidRule)?;
-        if !settings.is_valid(view.supervisor().episode_len) {
-            return Err(TableError::InvalidRule);
+        // Version 1's rule is the paper's, valid by construction.
+        if view.rule.is_some() {
+            let settings = view.rule_settings().ok_or(TableError::InvalidRule)?;
+            if !settings.is_valid(view.supervisor().episode_len) {
+                return Err(TableError::InvalidRule);
+            }
         }
         let mut check = EntryCheck::new(ranges);
-        view.entries().try_for_each(|entry| check.next(entry))?;
+        for entry in view.entries() {
+            check.next(entry)?;
+        }
         Ok(view)
     }
 

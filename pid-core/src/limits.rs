@@ -30,6 +30,12 @@ impl OutputLimits {
         if !max.is_finite() {
             return Err(ConfigError::NonFinite(Param::OutputMax));
         }
+        Self::of_finite(min, max)
+    }
+
+    /// [`OutputLimits::new`] for finite bounds (the table reader's, which
+    /// checks every number finite at once).
+    pub(crate) const fn of_finite(min: f32, max: f32) -> Result<Self, ConfigError> {
         if min >= max {
             return Err(ConfigError::EmptyOutputRange);
         }

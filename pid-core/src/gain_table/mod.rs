@@ -61,11 +61,6 @@ impl ParamRange {
         value >= self.min && value <= self.max
     }
 
-    /// For finite bounds.
-    fn is_valid(&self) -> bool {
-        self.min >= 0.0 && self.min <= self.max
-    }
-
     fn is_finite(&self) -> bool {
         self.min.is_finite() && self.max.is_finite()
     }
@@ -107,11 +102,12 @@ impl ParamRanges {
     /// assert!(!ParamRanges::PAPER.contains(&Gains::new(11.0, 8.85, 5.90)?));
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
+    // Out of line: one copy serves the reader's three uses (range
+    // minimums, baseline, every entry), the smallest image of the forms
+    // measured (flash: docs/BENCHMARKS.md).
+    #[inline(never)]
     pub fn contains(&self, gains: &Gains) -> bool {
-        // `&`, not `&&`: six compares without a branch between them, the
-        // smallest code for a test the reader runs on the baseline and on
-        // every entry (flash: docs/BENCHMARKS.md).
-        self.kp.contains(gains.kp()) & self.ti.contains(gains.ti()) & self.td.contains(gains.td())
+        self.kp.contains(gains.kp()) && self.ti.contains(gains.ti()) && self.td.contains(gains.td())
     }
 }
 
@@ -252,19 +248,16 @@ impl<const N: usize> GainTable<N> {
         if !(self.supervisor.benchmark_mse.is_finite() && self.supervisor.lambda.is_finite()) {
             return Err(TableError::InvalidSupervisor);
         }
-        validate_header(
+        if let Some(index) = self.entries.iter().position(|e| !e.schedule.is_finite()) {
+            return Err(TableError::UnsortedSchedule(index));
+        }
+        validate_contents(
             self.sample_time,
             &self.ranges,
             self.baseline,
             self.supervisor,
+            self.entries.iter().copied(),
         )?;
-        let mut check = EntryCheck::new(self.ranges);
-        for (index, entry) in self.entries.iter().enumerate() {
-            check.next(*entry)?;
-            if !entry.schedule.is_finite() {
-                return Err(TableError::UnsortedSchedule(index));
-            }
-        }
         Ok(())
     }
 
@@ -308,18 +301,20 @@ impl<const N: usize> GainTable<N> {
     }
 }
 
-/// The checks of everything but the entries, for finite values (and
-/// limits that are valid by type).
+/// Every check of a table whose numbers are all finite (and whose limits
+/// are valid by type), in order: sample time, ranges, supervisor, baseline,
+/// entries.
 #[inline(always)]
-fn validate_header(
+fn validate_contents(
     sample_time: f32,
     ranges: &ParamRanges,
     baseline: Gains,
     supervisor: SupervisorSettings,
+    entries: impl Iterator<Item = TableEntry>,
 ) -> Result<(), TableError> {
     // `PidConfig::new`'s test without its finiteness half, which the
-    // callers have done: calling it here instead puts the image over its
-    // flash budget (docs/BENCHMARKS.md, firmware footprint).
+    // callers have done: calling it here would test every number's
+    // finiteness again, in the reader's flash (docs/BENCHMARKS.md).
     if sample_time <= 0.0 {
         return Err(TableError::InvalidParameter(if sample_time == 0.0 {
             ConfigError::ZeroSampleTime
@@ -328,49 +323,36 @@ fn validate_header(
         }));
     }
     let ParamRanges { kp, ti, td } = *ranges;
-    if !(kp.is_valid() && ti.is_valid() && td.is_valid()) {
+    if !(kp.min >= 0.0 && ti.min >= 0.0 && td.min >= 0.0) {
+        return Err(TableError::EmptyRange);
+    }
+    if !supervisor.is_valid() {
+        return Err(TableError::InvalidSupervisor);
+    }
+    // One test, `ranges.contains` (kept out of line), for three kinds of
+    // gain sets: the ranges' minimums (within the ranges exactly when no
+    // range is empty), the baseline, and every entry.
+    let minimums = Gains::from_checked(kp.min, ti.min, td.min);
+    if !ranges.contains(&minimums) {
         return Err(TableError::EmptyRange);
     }
     if !ranges.contains(&baseline) {
         return Err(TableError::OutOfRange(None));
     }
-    if !supervisor.is_valid() {
-        return Err(TableError::InvalidSupervisor);
-    }
-    Ok(())
-}
-
-/// The checks of the entries, one at a time, in order.
-struct EntryCheck {
-    ranges: ParamRanges,
-    index: usize,
-    previous: f32,
-}
-
-impl EntryCheck {
-    const fn new(ranges: ParamRanges) -> Self {
-        Self {
-            ranges,
-            index: 0,
-            previous: f32::NEG_INFINITY,
-        }
-    }
-
-    #[inline(always)]
-    fn next(&mut self, entry: TableEntry) -> Result<(), TableError> {
-        if !self.ranges.contains(&entry.gains) {
-            return Err(TableError::OutOfRange(Some(self.index)));
+    let mut previous = f32::NEG_INFINITY;
+    for (index, entry) in entries.enumerate() {
+        if !ranges.contains(&entry.gains) {
+            return Err(TableError::OutOfRange(Some(index)));
         }
         // False for NaN too. Finite: checked by the callers (so `+∞`,
         // which passes this, too).
-        let after_previous = entry.schedule > self.previous;
+        let after_previous = entry.schedule > previous;
         if !after_previous {
-            return Err(TableError::UnsortedSchedule(self.index));
+            return Err(TableError::UnsortedSchedule(index));
         }
-        self.previous = entry.schedule;
-        self.index = self.index.saturating_add(1);
-        Ok(())
+        previous = entry.schedule;
     }
+    Ok(())
 }
 
 /// Linear interpolation over entries sorted by schedule, clamped to the

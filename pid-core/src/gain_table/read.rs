@@ -9,8 +9,8 @@ use super::layout::{
     entries_at, table_len,
 };
 use super::{
-    EntryCheck, GainTable, ParamRange, ParamRanges, RuleKind, RuleSettings, SupervisorSettings,
-    TableEntry, TableError, interpolate, validate_header,
+    GainTable, ParamRange, ParamRanges, RuleKind, RuleSettings, SupervisorSettings, TableEntry,
+    TableError, interpolate, validate_contents,
 };
 use crate::{Gains, OutputLimits};
 
@@ -193,15 +193,8 @@ impl<'a> GainTableView<'a> {
             header,
             rule,
             entries,
-            limits: OutputLimits::new(f32_at(header, U_MIN_AT), f32_at(header, U_MAX_AT))?,
+            limits: OutputLimits::of_finite(f32_at(header, U_MIN_AT), f32_at(header, U_MAX_AT))?,
         };
-        let ranges = view.ranges();
-        validate_header(
-            view.sample_time(),
-            &ranges,
-            view.baseline(),
-            view.supervisor(),
-        )?;
         // Version 1's rule is the paper's, valid by construction.
         if view.rule.is_some() {
             let settings = view.rule_settings().ok_or(TableError::InvalidRule)?;
@@ -209,10 +202,13 @@ impl<'a> GainTableView<'a> {
                 return Err(TableError::InvalidRule);
             }
         }
-        let mut check = EntryCheck::new(ranges);
-        for entry in view.entries() {
-            check.next(entry)?;
-        }
+        validate_contents(
+            view.sample_time(),
+            &view.ranges(),
+            view.baseline(),
+            view.supervisor(),
+            view.entries(),
+        )?;
         Ok(view)
     }
 

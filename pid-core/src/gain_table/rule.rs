@@ -84,13 +84,17 @@ impl RuleSettings {
     /// assert!(!RuleSettings::is_valid_trajectory(&f));
     /// ```
     pub fn is_valid_trajectory(fractions: &[f32; RULE_SEGMENTS]) -> bool {
-        let ordered = fractions.windows(2).all(|w| match w {
-            [a, b] => a <= b,
-            _ => false,
-        });
-        ordered
-            && fractions.iter().all(|f| (0.0..=1.0).contains(f))
-            && fractions.last() == Some(&1.0)
+        // One pass: each fraction between the one before (0 before the
+        // first) and 1, which NaN never is.
+        let mut previous = 0.0;
+        for &fraction in fractions {
+            let in_order = previous <= fraction && fraction <= 1.0;
+            if !in_order {
+                return false;
+            }
+            previous = fraction;
+        }
+        previous == 1.0
     }
 
     /// `rises ≥ 1`, `decay` in `(0, 1]`, `floor` in `[0, 1]`.

@@ -148,7 +148,13 @@ fn main() -> ! {
     let _ = c.start_episode(BASELINE);
     step_test(&mut out, "baseline", &mut c, BASELINE, format_args!(""));
 
-    match c.load_table(TABLE, 0.3) {
+    // Folded by the optimiser for this table unless `opaque-table`.
+    let (table, schedule) = if cfg!(feature = "opaque-table") {
+        core::hint::black_box((TABLE, 0.3))
+    } else {
+        (TABLE, 0.3)
+    };
+    match c.load_table(table, schedule) {
         Ok(gains) => step_test(&mut out, "table", &mut c, gains, format_args!("")),
         Err(e) => step_test(
             &mut out,

@@ -87,15 +87,17 @@ impl<'a, S: RuleState> SupervisedPid<'a, S> {
     /// The gains overflow the discrete coefficients; the controller is then
     /// at rest on the baseline.
     pub fn start_episode(&mut self, explored: Gains) -> Result<(), ConfigError> {
-        self.pid.reset();
         self.supervisor.start_episode();
-        if let Err(e) = self.pid.set_gains(explored) {
-            // At rest: nothing to be bumpless from. Cannot fail: the
-            // baseline's coefficients were checked in `new`.
+        let started = self.pid.set_gains(explored);
+        if started.is_err() {
+            // Cannot fail: the baseline's coefficients were checked in `new`.
             self.pid.set_gains(self.baseline_gains()).ok();
-            return Err(e);
         }
-        Ok(())
+        // After the gains: at rest there is no output to be bumpless from,
+        // so the reset also clears the rebase that a configured bumpless
+        // gain change arms.
+        self.pid.reset();
+        started
     }
 
     /// Changes the explored gains in the middle of an episode, with the

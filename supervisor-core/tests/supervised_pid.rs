@@ -101,6 +101,25 @@ fn a_paper_only_controller_refuses_a_table_of_another_rule() {
     );
 }
 
+/// An episode starts from rest, where there is no output to be bumpless
+/// from: with a bumpless gain change configured, the first sample is the
+/// law's, not the rest output held.
+#[test]
+fn an_episode_starts_fresh_under_a_bumpless_gain_change() {
+    use pid_core::Pid;
+    let pid = PidConfig::new(OutputLimits::new(-20.0, 100.0).unwrap(), 1.0)
+        .unwrap()
+        .with_bumpless_gain_change(true);
+    let supervisor = SupervisorConfig::new(baseline(), 15.0, 1.0, 200).unwrap();
+    let mut c = SupervisedPid::new(&pid, &supervisor).unwrap();
+    let explored = Gains::new(3.0, 10.0, 4.0).unwrap();
+    c.update(7.5, 1.0).unwrap();
+    c.start_episode(explored).unwrap();
+    let fresh = Pid::new(&pid, explored).unwrap().update(7.5, 0.0);
+    assert_eq!(c.update(7.5, 0.0), fresh);
+    assert_ne!(fresh, Ok(0.0));
+}
+
 #[test]
 fn faulted_samples_add_nothing_to_the_running_reward() {
     let mut c = controller(15.0, 1.0, 200);

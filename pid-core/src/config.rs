@@ -35,6 +35,9 @@ pub struct PidConfig {
     filter_pole: f32,
     bumpless_gain_change: bool,
     fault_output: Option<f32>,
+    /// `0` saturated into the limits: the output at rest, kept so that a
+    /// reset costs no compares (flash: docs/BENCHMARKS.md).
+    rest_output: f32,
 }
 
 impl PidConfig {
@@ -54,6 +57,7 @@ impl PidConfig {
                 filter_pole: 0.0,
                 bumpless_gain_change: false,
                 fault_output: None,
+                rest_output: limits.saturate(0.0),
             }),
         }
     }
@@ -132,6 +136,11 @@ impl PidConfig {
     /// The output limits.
     pub const fn limits(&self) -> OutputLimits {
         self.limits
+    }
+
+    /// The output at rest: `0` saturated into the limits.
+    pub(crate) const fn rest_output(&self) -> f32 {
+        self.rest_output
     }
 
     /// Sample time `Δt` in seconds.

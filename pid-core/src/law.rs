@@ -9,7 +9,7 @@
 #![allow(clippy::arithmetic_side_effects)]
 
 use crate::error::{ConfigError, Param};
-use crate::{Gains, Lane, OutputLimits, PidConfig};
+use crate::{Gains, Lane, PidConfig};
 
 /// Coefficients of the discrete law derived from [`Gains`] and the
 /// configuration, kept so that an update costs multiplications only.
@@ -61,13 +61,13 @@ pub(crate) struct State<L> {
 
 impl<L: Lane> State<L> {
     /// At rest: zero integral, output `0` saturated into the limits.
-    pub(crate) fn rest(limits: OutputLimits) -> Self {
+    pub(crate) fn rest(config: &PidConfig) -> Self {
         let zero = L::splat(0.0);
         Self {
             integral: zero,
             previous_measurement: zero,
             previous_derivative: zero,
-            output: L::splat(limits.saturate(0.0)),
+            output: L::splat(config.rest_output()),
         }
     }
 }

@@ -98,7 +98,7 @@ impl<'a> Pid<'a> {
         Ok(Self {
             config,
             coefficients: Coefficients::new(gains, config)?,
-            state: State::rest(config.limits()),
+            state: State::rest(config),
             conditions: Conditions(Conditions::FRESH_DERIVATIVE),
         })
     }
@@ -187,8 +187,9 @@ impl<'a> Pid<'a> {
         Ok(step.output)
     }
 
-    #[cold]
-    #[inline(never)]
+    // Inlined into its one caller, `update_general`, itself out of line:
+    // a call of its own costs flash (docs/BENCHMARKS.md).
+    #[inline(always)]
     fn fault(&mut self) -> MeasurementFault {
         self.conditions.set(Conditions::FRESH_DERIVATIVE);
         if let Some(safe) = self.config.fault_output() {
@@ -296,7 +297,7 @@ impl<'a> Pid<'a> {
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
     pub fn reset(&mut self) {
-        self.state = State::rest(self.config.limits());
+        self.state = State::rest(self.config);
         self.conditions = Conditions(Conditions::FRESH_DERIVATIVE);
     }
 

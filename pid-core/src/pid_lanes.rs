@@ -66,7 +66,7 @@ impl<'a, L: Lane> PidLanes<'a, L> {
         Ok(Self {
             config,
             coefficients,
-            state: State::rest(config.limits()),
+            state: State::rest(config),
             fresh: L::splat_mask(true),
             rebase: L::splat_mask(false),
         })

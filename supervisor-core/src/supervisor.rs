@@ -344,8 +344,10 @@ impl<'a, S: RuleState> Supervisor<'a, S> {
         }
     }
 
-    #[cold]
-    #[inline(never)]
+    // Inlined: its one caller's branch is taken once an episode, so it
+    // costs no time inline, and a call of its own costs flash
+    // (docs/BENCHMARKS.md).
+    #[inline(always)]
     fn latch(&mut self) {
         // After 2³² samples the counter wraps (see `skip_sample`); a switch
         // exactly then is reported at the last sample number instead of 0.
@@ -401,7 +403,9 @@ impl<'a, S: RuleState> Supervisor<'a, S> {
             self.config,
             &mut self.active_threshold,
         );
-        if self.active_threshold < f32::INFINITY {
+        // Armed (finite) or tripped (−∞), never NaN: `!=` branches once,
+        // `<` twice (flash: docs/BENCHMARKS.md).
+        if self.active_threshold != f32::INFINITY {
             // Below any `RR`: the next check latches.
             self.active_threshold = f32::NEG_INFINITY;
         }

@@ -138,7 +138,8 @@ impl SupervisorSettings {
             && self.lambda >= 1.0
             && self.episode_len > 0
             && self.episode_len <= MAX_EPISODE_LEN
-            && (self.lambda * self.benchmark_mse).is_finite()
+            // Positive, so finite exactly when not +∞: the cheapest test.
+            && self.lambda * self.benchmark_mse != f32::INFINITY
     }
 }
 

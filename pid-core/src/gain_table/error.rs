@@ -88,7 +88,7 @@ impl fmt::Display for TableError {
             }
             Self::InvalidParameter(e) => write!(f, "invalid parameter: {e}"),
             Self::NonFinite { offset } => write!(f, "value at byte {offset} is not finite"),
-            Self::EmptyRange => f.write_str("a parameter range has min > max"),
+            Self::EmptyRange => f.write_str("a parameter range is empty or starts below 0"),
             Self::OutOfRange(None) => f.write_str("baseline gains lie outside the declared ranges"),
             Self::OutOfRange(Some(i)) => write!(f, "entry {i} lies outside the declared ranges"),
             Self::InvalidSupervisor => f.write_str("invalid supervisor settings"),

@@ -303,8 +303,8 @@ impl<const N: usize> GainTable<N> {
 }
 
 /// Every check of a table whose numbers are all finite (and whose limits
-/// are valid by type), in order: sample time, ranges, supervisor, baseline,
-/// entries.
+/// are valid by type), in order: sample time, range minimums non-negative,
+/// supervisor, ranges non-empty, baseline, entries.
 #[inline(always)]
 fn validate_contents(
     sample_time: f32,

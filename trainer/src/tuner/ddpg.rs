@@ -150,10 +150,10 @@ pub fn action_to_gains<A: Copy + Into<f64>>(
     ranges: &ParamRanges,
     action: &[A],
 ) -> Option<Gains> {
-    let value = |i: usize| action.get(i).map_or(0.0, |&a| a.into());
-    if !(0..action.len()).all(|i| value(i).is_finite()) {
+    if !action.iter().all(|&a| a.into().is_finite()) {
         return None;
     }
+    let value = |i: usize| action.get(i).map_or(0.0, |&a| a.into());
     let scale = |i: usize, r: ParamRange| {
         let a = value(i).clamp(-1.0, 1.0) as f32;
         (r.min + (a + 1.0) / 2.0 * (r.max - r.min)).clamp(r.min, r.max)

@@ -191,8 +191,9 @@ impl Robustness {
         if !also(anchor) {
             return self.project(closed_loop, anchor, gains);
         }
+        // The anchor passed `also` above: not checked (run) again.
         nearest_admitted(anchor, gains, &mut |g| {
-            self.admits(closed_loop, g) && also(g)
+            self.admits(closed_loop, g) && (g == anchor || also(g))
         })
     }
 }

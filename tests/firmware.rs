@@ -16,7 +16,9 @@ use sim::{DiscretePlant, PlantModel, StepTest, run_step_test};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use supervisor_core::{AnyRule, PaperOnly, RuleState, SupervisedPid, SupervisorConfig};
+use supervisor_core::{
+    AnyRule, Divergence, PaperOnly, Rule, RuleState, SupervisedPid, SupervisorConfig, Trajectory,
+};
 
 fn firmware_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/firmware")
@@ -115,7 +117,13 @@ fn host_run<S: RuleState>(
     line
 }
 
-fn host_lines<S: RuleState>(table: &[u8], supervisor: &SupervisorConfig) -> Vec<String> {
+/// The lines of the image's runs: `table`, then (the any-rule image) the
+/// version 2 `rule_table` after the others.
+fn host_lines<S: RuleState>(
+    table: &[u8],
+    rule_table: Option<&[u8]>,
+    supervisor: &SupervisorConfig,
+) -> Vec<String> {
     let baseline = sim::paper_baseline();
     let pid = PidConfig::new(OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap();
     let mut c = SupervisedPid::<S>::with_rule_state(&pid, supervisor).unwrap();
@@ -139,7 +147,18 @@ fn host_lines<S: RuleState>(table: &[u8], supervisor: &SupervisorConfig) -> Vec<
         baseline,
         &format!(" refused=\"{reason}\""),
     ));
+    if let Some(rule_table) = rule_table {
+        let gains = c
+            .load_table(rule_table, 0.3)
+            .expect("the embedded rule table is accepted");
+        lines.push(host_run("rule-table", &mut c, gains, ""));
+    }
     lines
+}
+
+/// The any-rule image's constant rule.
+mod combined_rule {
+    include!("firmware/src/combined_rule.rs");
 }
 
 #[test]
@@ -242,12 +261,12 @@ fn firmware_matches_the_host_bit_for_bit() {
     };
     let table = std::fs::read(firmware_dir().join("table.bin")).unwrap();
     let supervisor = SupervisorConfig::new(sim::paper_baseline(), 15.0, 1.0, 200).unwrap();
-    check_device(&stdout, &host_lines::<PaperOnly>(&table, &supervisor));
+    check_device(&stdout, &host_lines::<PaperOnly>(&table, None, &supervisor));
 }
 
-/// The image with every rule, configured from the version 2 table of the
-/// combined rule: the same bits as the host's `AnyRule`, and the unstable
-/// proposal switched earlier than under the paper's rule.
+/// The image with every rule, configured with the combined rule of the
+/// version 2 table it also reads: the same bits as the host's `AnyRule`, and
+/// the unstable proposal switched earlier than under the paper's rule.
 #[test]
 fn firmware_with_every_rule_matches_the_host_bit_for_bit() {
     let Some(stdout) = run_image(&["--features", "any-rule"], "target/any-rule") else {
@@ -258,11 +277,17 @@ fn firmware_with_every_rule_matches_the_host_bit_for_bit() {
     let rules = std::fs::read(dir.join("table-combined.bin")).unwrap();
     let view = pid_core::GainTableView::new(&rules).unwrap();
     let supervisor = SupervisorConfig::from_table(&view).unwrap();
-    assert!(matches!(
-        supervisor.rule(),
-        supervisor_core::Rule::Combined(..)
-    ));
-    let host = host_lines::<AnyRule>(&table, &supervisor);
+    let (rises, decay, floor) = combined_rule::DIVERGENCE;
+    let image_rule = Rule::Combined(
+        Trajectory::new(combined_rule::trajectory()).unwrap(),
+        Divergence::new(rises, decay, floor).unwrap(),
+    );
+    assert_eq!(
+        *supervisor.rule(),
+        image_rule,
+        "tests/firmware/src/combined_rule.rs is not table-combined.bin's rule"
+    );
+    let host = host_lines::<AnyRule>(&table, Some(&rules), &supervisor);
     check_device(&stdout, &host);
     let paper = SupervisorConfig::new(sim::paper_baseline(), 15.0, 1.0, 200).unwrap();
     let switch = |line: &str| {
@@ -271,7 +296,7 @@ fn firmware_with_every_rule_matches_the_host_bit_for_bit() {
             .and_then(|s| s.split(' ').next())
             .and_then(|n| n.parse::<u32>().ok())
     };
-    let under_paper = host_lines::<PaperOnly>(&table, &paper);
+    let under_paper = host_lines::<PaperOnly>(&table, None, &paper);
     assert!(
         switch(&host[2]) < switch(&under_paper[2]),
         "{} vs {}",

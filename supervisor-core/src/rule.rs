@@ -148,7 +148,7 @@ impl Trajectory {
     /// # Errors
     /// [`SupervisorError::InvalidTrajectory`] unless every fraction lies in
     /// `[0, 1]`, they do not decrease, and the last is 1.
-    pub fn new(fractions: [f32; SEGMENTS as usize]) -> Result<Self, SupervisorError> {
+    pub const fn new(fractions: [f32; SEGMENTS as usize]) -> Result<Self, SupervisorError> {
         if !RuleSettings::is_valid_trajectory(&fractions) {
             return Err(SupervisorError::InvalidTrajectory);
         }
@@ -201,7 +201,7 @@ impl Divergence {
     ///
     /// # Errors
     /// [`SupervisorError::InvalidDivergence`].
-    pub fn new(rises: u8, decay: f32, floor: f32) -> Result<Self, SupervisorError> {
+    pub const fn new(rises: u8, decay: f32, floor: f32) -> Result<Self, SupervisorError> {
         if !RuleSettings::is_valid_divergence(rises, decay, floor) {
             return Err(SupervisorError::InvalidDivergence);
         }

@@ -39,14 +39,17 @@ pub trait RuleState: Clone + core::fmt::Debug {
         false
     }
 
-    /// The switch threshold in force now: `λ·R_bmk`, or the trajectory's
-    /// budget of the current segment.
-    fn threshold(&self, config: &SupervisorConfig) -> f32;
+    /// The switch threshold in force at sample `sample`: `λ·R_bmk`, or the
+    /// trajectory's budget of the sample's segment.
+    fn threshold(&self, sample: u32, config: &SupervisorConfig) -> f32;
 
     /// Sees sample `sample`'s error and its square before it is added to
-    /// `RR` (both 0 for a faulted sample); may lower or raise
-    /// `active_threshold` while it is finite (armed), and set it to `−∞`
-    /// to switch at the next check.
+    /// `RR`; may lower or raise `active_threshold` while it is finite
+    /// (armed), and set it to `−∞` to switch at the next check. A faulted
+    /// sample is not shown: it trips the switch itself when armed, and as a
+    /// zero error it would change nothing here (the budget follows the
+    /// sample count, and a zero error neither ends a half-cycle nor raises
+    /// a peak).
     fn record(
         &mut self,
         error: f32,
@@ -76,7 +79,7 @@ impl RuleState for PaperOnly {
         GainTableView::paper(bytes)
     }
 
-    fn threshold(&self, config: &SupervisorConfig) -> f32 {
+    fn threshold(&self, _: u32, config: &SupervisorConfig) -> f32 {
         config.threshold()
     }
 
@@ -89,16 +92,19 @@ impl RuleState for PaperOnly {
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct PeakWatch {
     rises: u8,
-    positive: bool,
+    /// The current half-cycle's sign; the first is taken as positive. Kept
+    /// as "negative" so that the start is all zeros (flash:
+    /// docs/BENCHMARKS.md).
+    negative: bool,
     peak: f32,
-    /// `[negative, positive]`; 0 before the first.
+    /// `[positive, negative]`; 0 before the first.
     last_peaks: [f32; 2],
 }
 
 impl PeakWatch {
     const START: Self = Self {
         rises: 0,
-        positive: true,
+        negative: false,
         peak: 0.0,
         last_peaks: [0.0; 2],
     };
@@ -113,7 +119,7 @@ impl PeakWatch {
     ) {
         // A half-cycle ends only when the error is past the floor on the
         // other side: noise below it never flips the sign (hysteresis).
-        if (error > 0.0) != self.positive && squared_error > config.divergence_level() {
+        if (error > 0.0) == self.negative && squared_error > config.divergence_level() {
             self.end_half_cycle(config, active_threshold);
         }
         if squared_error > self.peak {
@@ -125,21 +131,23 @@ impl PeakWatch {
     /// the last one of its sign.
     #[inline(never)]
     fn end_half_cycle(&mut self, config: &SupervisorConfig, active_threshold: &mut f32) {
-        let side = usize::from(self.positive);
-        if let (Some(d), Some(last)) = (config.rule().divergence(), self.last_peaks.get_mut(side)) {
+        let side = usize::from(self.negative);
+        // Called past the floor only, which is +∞ without the detector.
+        let (decay, rises) = config.divergence_decay_rises();
+        if let Some(last) = self.last_peaks.get_mut(side) {
             // The peak is past the floor: the half-cycle began past it.
-            let held = *last > 0.0 && self.peak >= d.decay() * *last;
+            let held = *last > 0.0 && self.peak >= decay * *last;
             self.rises = if held {
                 self.rises.saturating_add(1)
             } else {
                 0
             };
             *last = self.peak;
-            if self.rises >= d.rises() && active_threshold.is_finite() {
+            if self.rises >= rises && active_threshold.is_finite() {
                 *active_threshold = f32::NEG_INFINITY;
             }
         }
-        self.positive = !self.positive;
+        self.negative = !self.negative;
         self.peak = 0.0;
     }
 }
@@ -147,50 +155,51 @@ impl PeakWatch {
 /// Every rule, with the paper's per-episode cost: 20 bytes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AnyRule {
-    /// Sample that starts the next segment of the trajectory's budget;
-    /// `u32::MAX` when none is watched (no trajectory, the last segment).
+    /// First sample past the current segment of the trajectory's budget:
+    /// at or after it the budget steps. `u32::MAX` when none is watched (no
+    /// trajectory, the last segment).
     next_boundary: u32,
-    /// The current segment.
-    segment: u8,
     peaks: PeakWatch,
 }
 
 impl AnyRule {
-    /// End of segment `k` (exclusive): `⌊(k+1)·T/16⌋`.
-    fn segment_end(k: u8, episode_len: u32) -> u32 {
-        // (k + 1)·T ≤ 16·2²⁴: no overflow.
-        (u32::from(k).saturating_add(1))
-            .saturating_mul(episode_len)
-            .checked_div(SEGMENTS)
-            .unwrap_or(u32::MAX)
+    /// The segment of sample `sample`: `k` with `⌊k·T/16⌋ ≤ sample <
+    /// ⌊(k+1)·T/16⌋`, the last for any sample past the episode. Derived
+    /// from the count rather than kept, so that samples the state is not
+    /// shown (faults) cannot put it behind.
+    fn segment(sample: u32, episode_len: u32) -> u32 {
+        if sample >= episode_len {
+            return SEGMENTS - 1;
+        }
+        // sample < T ≤ 2²⁴: no wrap.
+        sample
+            .wrapping_mul(SEGMENTS)
+            .wrapping_add(SEGMENTS - 1)
+            .checked_div(episode_len)
+            .unwrap_or(SEGMENTS - 1)
     }
 
     #[cold]
     #[inline(never)]
-    fn end_segment(&mut self, config: &SupervisorConfig, active_threshold: &mut f32) {
-        self.segment = self.segment.saturating_add(1);
-        #[allow(clippy::cast_possible_truncation)] // SEGMENTS = 16
-        let last = (SEGMENTS - 1) as u8;
-        self.next_boundary = if self.segment < last {
-            Self::segment_end(self.segment, config.episode_len())
+    fn end_segment(&mut self, sample: u32, config: &SupervisorConfig, active_threshold: &mut f32) {
+        // A segment is below 16, and (k + 1)·T ≤ 16·2²⁴: no wrap.
+        let next = Self::segment(sample, config.episode_len()).wrapping_add(1);
+        self.next_boundary = if next < SEGMENTS && config.rule().trajectory().is_some() {
+            next.wrapping_mul(config.episode_len()) / SEGMENTS
         } else {
             u32::MAX
         };
         if active_threshold.is_finite() {
-            *active_threshold = self.threshold(config);
+            *active_threshold = self.threshold(sample, config);
         }
     }
 }
 
 impl RuleState for AnyRule {
-    fn new(config: &SupervisorConfig) -> Self {
+    fn new(_: &SupervisorConfig) -> Self {
         Self {
-            next_boundary: if config.rule().trajectory().is_some() {
-                Self::segment_end(0, config.episode_len())
-            } else {
-                u32::MAX
-            },
-            segment: 0,
+            // The first sample finds its segment's end.
+            next_boundary: 0,
             peaks: PeakWatch::START,
         }
     }
@@ -199,14 +208,11 @@ impl RuleState for AnyRule {
         config.forgetting().is_none()
     }
 
-    fn threshold(&self, config: &SupervisorConfig) -> f32 {
+    fn threshold(&self, sample: u32, config: &SupervisorConfig) -> f32 {
         match config.rule().trajectory() {
             Some(t) => {
-                let fraction = t
-                    .fractions()
-                    .get(usize::from(self.segment))
-                    .copied()
-                    .unwrap_or(1.0);
+                let segment = Self::segment(sample, config.episode_len()) as usize;
+                let fraction = t.fractions().get(segment).copied().unwrap_or(1.0);
                 config.threshold() * fraction
             }
             None => config.threshold(),
@@ -222,8 +228,8 @@ impl RuleState for AnyRule {
         config: &SupervisorConfig,
         active_threshold: &mut f32,
     ) {
-        if sample == self.next_boundary {
-            self.end_segment(config, active_threshold);
+        if sample >= self.next_boundary {
+            self.end_segment(sample, config, active_threshold);
         }
         self.peaks
             .record(error, squared_error, config, active_threshold);
@@ -269,7 +275,7 @@ impl RuleState for Continuous {
         changed
     }
 
-    fn threshold(&self, config: &SupervisorConfig) -> f32 {
+    fn threshold(&self, _: u32, config: &SupervisorConfig) -> f32 {
         config.threshold()
     }
 

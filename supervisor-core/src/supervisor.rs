@@ -1,6 +1,6 @@
 //! The running-reward supervisor on its own, without the PID.
 
-use crate::{MIN_RULE_EPISODE_LEN, PaperOnly, Rule, RuleState, SupervisorError};
+use crate::{Divergence, MIN_RULE_EPISODE_LEN, PaperOnly, Rule, RuleState, SupervisorError};
 use core::num::NonZeroU32;
 use pid_core::{GainTableView, Gains, MAX_EPISODE_LEN};
 
@@ -31,8 +31,12 @@ pub struct SupervisorConfig {
     /// `1/τ` of a running cost that forgets; 0: the paper's `Σe²/T`.
     forgetting: f32,
     /// The divergence detector's floor on `e²`, `floor·λ·R_bmk`; `+∞`
-    /// without the detector.
+    /// without the detector, whose settings below are then unused.
     divergence_level: f32,
+    /// The detector's decay and rises, copied out of the rule so that the
+    /// detector reads them without matching it (flash: docs/BENCHMARKS.md).
+    divergence_decay: f32,
+    divergence_rises: u8,
 }
 
 impl SupervisorConfig {
@@ -73,6 +77,8 @@ impl SupervisorConfig {
             bumpless_switch: false,
             forgetting: 0.0,
             divergence_level: f32::INFINITY,
+            divergence_decay: Divergence::DEFAULT.decay(),
+            divergence_rises: Divergence::DEFAULT.rises(),
         })
     }
 
@@ -102,13 +108,15 @@ impl SupervisorConfig {
         if self.forgetting > 0.0 && rule.trajectory().is_some() {
             return Err(SupervisorError::InvalidForgetting);
         }
-        let divergence_level = match rule.divergence() {
-            Some(d) => d.floor() * self.threshold,
-            None => f32::INFINITY,
+        let (divergence, divergence_level) = match rule.divergence() {
+            Some(d) => (*d, d.floor() * self.threshold),
+            None => (Divergence::DEFAULT, f32::INFINITY),
         };
         Ok(Self {
             rule,
             divergence_level,
+            divergence_decay: divergence.decay(),
+            divergence_rises: divergence.rises(),
             ..self
         })
     }
@@ -190,6 +198,11 @@ impl SupervisorConfig {
     /// half-cycle of the error begins only past it.
     pub(crate) const fn divergence_level(&self) -> f32 {
         self.divergence_level
+    }
+
+    /// The divergence detector's decay and rises (unused without it).
+    pub(crate) const fn divergence_decay_rises(&self) -> (f32, u8) {
+        (self.divergence_decay, self.divergence_rises)
     }
 
     /// `1/T`, the paper's running-cost weight.
@@ -318,7 +331,7 @@ impl<'a, S: RuleState> Supervisor<'a, S> {
         }
         let rule = S::new(config);
         Ok(Self {
-            active_threshold: rule.threshold(config),
+            active_threshold: rule.threshold(0, config),
             rule,
             config,
             running_reward: 0.0,
@@ -396,13 +409,6 @@ impl<'a, S: RuleState> Supervisor<'a, S> {
     /// switched.
     pub fn record_fault(&mut self) {
         self.faults = self.faults.saturating_add(1);
-        self.rule.record(
-            0.0,
-            0.0,
-            self.sample,
-            self.config,
-            &mut self.active_threshold,
-        );
         // Armed (finite) or tripped (−∞), never NaN: `!=` branches once,
         // `<` twice (flash: docs/BENCHMARKS.md).
         if self.active_threshold != f32::INFINITY {
@@ -432,7 +438,7 @@ impl<'a, S: RuleState> Supervisor<'a, S> {
 
     fn arm(&mut self) {
         self.active_threshold = if self.enabled && self.switched_at.is_none() {
-            self.rule.threshold(self.config)
+            self.rule.threshold(self.sample, self.config)
         } else {
             f32::INFINITY
         };

@@ -82,6 +82,33 @@ proptest! {
         prop_assert!(!failed);
     }
 
+    /// Samples the rule state is not shown (faults, here while the check is
+    /// off, so that they do not switch) leave it where zero errors would:
+    /// the budget follows the sample count.
+    #[test]
+    fn faults_do_not_put_the_trajectory_behind(
+        faults in 0usize..LEN as usize,
+        errors in prop::collection::vec(-6.0f32..6.0, LEN as usize),
+    ) {
+        let t = Trajectory::from_running_cost(segment_costs(&benchmark_errors())).unwrap();
+        let config = config(Rule::Combined(t, Divergence::DEFAULT));
+        let run_after = |fault: bool| {
+            let mut s: Supervisor<'_, AnyRule> = Supervisor::with_rule_state(&config).unwrap();
+            s.set_enabled(false);
+            for _ in 0..faults {
+                if fault { s.record_fault() } else { s.record_error(0.0) }
+            }
+            s.set_enabled(true);
+            let mut seen = Vec::new();
+            for &e in &errors[faults..] {
+                seen.push((s.check_before_control(), s.failed()));
+                s.record_error(e);
+            }
+            (seen, s.switched_at())
+        };
+        prop_assert_eq!(run_after(true), run_after(false));
+    }
+
     /// Noise below the floor never switches the divergence detector.
     #[test]
     fn noise_below_the_floor_does_not_count(seed in any::<u64>()) {

@@ -8,6 +8,7 @@ use super::layout::{
     RULE_LEN, SAMPLE_TIME_AT, TRAJECTORY_AT, U_MAX_AT, U_MIN_AT, VERSION_1, VERSION_2, VERSION_AT,
     entries_at, table_len,
 };
+use super::rule::{fits_episode, follows};
 use super::{
     GainTable, ParamRange, ParamRanges, RuleKind, RuleSettings, SupervisorSettings, TableEntry,
     TableError, interpolate, validate_contents,
@@ -57,6 +58,39 @@ fn entry(bytes: &[u8; ENTRY_LEN]) -> TableEntry {
         schedule: f32_at(bytes, 0),
         gains: gains_at(bytes, 4),
     }
+}
+
+/// [`RuleSettings::is_valid`] on a rule block in place: no copy of the
+/// settings is made to check them (flash: docs/BENCHMARKS.md).
+fn rule_block_is_valid(block: &[u8; RULE_LEN], episode_len: u32) -> bool {
+    let at = |offset: usize| offset.saturating_sub(RULE_AT);
+    let (code, rises) = match le_bytes::<2>(block, 0) {
+        Some([code, rises]) => (code, rises),
+        None => (u8::MAX, 0),
+    };
+    let settings_valid = RuleKind::from_code(code)
+        .is_some_and(|kind| fits_episode(kind, episode_len))
+        && RuleSettings::is_valid_divergence(
+            rises,
+            f32_at(block, at(DECAY_AT)),
+            f32_at(block, at(FLOOR_AT)),
+        );
+    if !settings_valid {
+        return false;
+    }
+    let mut previous = 0.0;
+    for word in block
+        .get(at(TRAJECTORY_AT)..)
+        .unwrap_or_default()
+        .chunks_exact(4)
+    {
+        let fraction = f32_at(word, 0);
+        if !follows(previous, fraction) {
+            return false;
+        }
+        previous = fraction;
+    }
+    previous == 1.0
 }
 
 /// A gain table checked in place: every check of [`GainTable::decode`]
@@ -196,11 +230,10 @@ impl<'a> GainTableView<'a> {
             limits: OutputLimits::of_finite(f32_at(header, U_MIN_AT), f32_at(header, U_MAX_AT))?,
         };
         // Version 1's rule is the paper's, valid by construction.
-        if view.rule.is_some() {
-            let settings = view.rule_settings().ok_or(TableError::InvalidRule)?;
-            if !settings.is_valid(view.supervisor().episode_len) {
-                return Err(TableError::InvalidRule);
-            }
+        if let Some(block) = view.rule
+            && !rule_block_is_valid(block, view.supervisor().episode_len)
+        {
+            return Err(TableError::InvalidRule);
         }
         validate_contents(
             view.sample_time(),

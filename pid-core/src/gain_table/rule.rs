@@ -83,23 +83,22 @@ impl RuleSettings {
     /// f[1] = 0.1;
     /// assert!(!RuleSettings::is_valid_trajectory(&f));
     /// ```
-    pub fn is_valid_trajectory(fractions: &[f32; RULE_SEGMENTS]) -> bool {
-        // One pass: each fraction between the one before (0 before the
-        // first) and 1, which NaN never is.
+    pub const fn is_valid_trajectory(fractions: &[f32; RULE_SEGMENTS]) -> bool {
         let mut previous = 0.0;
-        for &fraction in fractions {
-            let in_order = previous <= fraction && fraction <= 1.0;
-            if !in_order {
+        let mut rest = fractions.as_slice();
+        while let [fraction, tail @ ..] = rest {
+            if !follows(previous, *fraction) {
                 return false;
             }
-            previous = fraction;
+            previous = *fraction;
+            rest = tail;
         }
         previous == 1.0
     }
 
     /// `rises ≥ 1`, `decay` in `(0, 1]`, `floor` in `[0, 1]`.
-    pub fn is_valid_divergence(rises: u8, decay: f32, floor: f32) -> bool {
-        rises > 0 && decay > 0.0 && decay <= 1.0 && (0.0..=1.0).contains(&floor)
+    pub const fn is_valid_divergence(rises: u8, decay: f32, floor: f32) -> bool {
+        rises > 0 && decay > 0.0 && decay <= 1.0 && floor >= 0.0 && floor <= 1.0
     }
 
     /// Every part valid, and an episode long enough for a rule other than
@@ -111,6 +110,20 @@ impl RuleSettings {
                 self.divergence_decay,
                 self.divergence_floor,
             )
-            && (self.kind == RuleKind::Paper || episode_len >= MIN_RULE_EPISODE_LEN)
+            && fits_episode(self.kind, episode_len)
     }
+}
+
+/// Whether a trajectory fraction may follow `previous` (0 before the
+/// first): between it and 1, which NaN never is. A trajectory whose every
+/// fraction follows the one before and whose last is 1 is valid, which one
+/// pass checks, over a copy ([`RuleSettings::is_valid_trajectory`]) or a
+/// table's bytes.
+pub(crate) const fn follows(previous: f32, fraction: f32) -> bool {
+    previous <= fraction && fraction <= 1.0
+}
+
+/// Whether an episode of `episode_len` samples is long enough for `kind`.
+pub(crate) fn fits_episode(kind: RuleKind, episode_len: u32) -> bool {
+    kind == RuleKind::Paper || episode_len >= MIN_RULE_EPISODE_LEN
 }

@@ -6,6 +6,8 @@
 #![no_std]
 #![no_main]
 
+#[cfg(feature = "any-rule")]
+mod combined_rule;
 mod plant;
 
 use core::fmt::Write as _;
@@ -29,7 +31,8 @@ type RuleState = supervisor_core::AnyRule;
 type Controller<'a> = SupervisedPid<'a, RuleState>;
 
 /// A version 2 table of the combined rule, written by `pidtune tune --case 2
-/// --preset safe-bo --episodes 20 --seed 1 --rule combined`.
+/// --preset safe-bo --episodes 20 --seed 1 --rule combined`: the image reads
+/// it as it reads `TABLE`, and runs its rule (`combined_rule.rs`).
 #[cfg(feature = "any-rule")]
 static RULE_TABLE: &[u8] = include_bytes!("../table-combined.bin");
 
@@ -65,6 +68,19 @@ static PID: PidConfig = checked(PidConfig::new(
 ));
 #[cfg(not(feature = "any-rule"))]
 static SUPERVISOR: SupervisorConfig = checked(SupervisorConfig::new(BASELINE, 15.0, 1.0, 200));
+/// The same under `RULE_TABLE`'s combined rule: in flash, checked at compile
+/// time, as firmware that ships with its rule keeps it
+/// (`SupervisorConfig::from_table` builds it at run time instead).
+#[cfg(feature = "any-rule")]
+static SUPERVISOR: SupervisorConfig = {
+    use supervisor_core::{Divergence, Rule, Trajectory};
+    let (rises, decay, floor) = combined_rule::DIVERGENCE;
+    let rule = Rule::Combined(
+        checked(Trajectory::new(combined_rule::trajectory())),
+        checked(Divergence::new(rises, decay, floor)),
+    );
+    checked(checked(SupervisorConfig::new(BASELINE, 15.0, 1.0, 200)).with_rule(rule))
+};
 
 fn step_test(
     out: &mut hio::HostStream,
@@ -114,6 +130,21 @@ fn step_test(
     );
 }
 
+/// Starts an episode from `table` at scheduling value 0.3, the table's
+/// gains or, refused, the baseline, and runs the step test.
+fn table_test(out: &mut hio::HostStream, name: &str, c: &mut Controller<'_>, table: &[u8]) {
+    // Folded by the optimiser for this table unless `opaque-table`.
+    let (table, schedule) = if cfg!(feature = "opaque-table") {
+        core::hint::black_box((table, 0.3))
+    } else {
+        (table, 0.3)
+    };
+    match c.load_table(table, schedule) {
+        Ok(gains) => step_test(out, name, c, gains, format_args!("")),
+        Err(e) => step_test(out, name, c, BASELINE, format_args!(" refused=\"{e}\"")),
+    }
+}
+
 /// One supervised update, kept out of line so that the host test can count
 /// the instructions executed inside it under QEMU.
 #[inline(never)]
@@ -132,38 +163,14 @@ fn main() -> ! {
         }
     };
 
-    #[cfg(not(feature = "any-rule"))]
-    let supervisor = SUPERVISOR;
-    #[cfg(feature = "any-rule")]
-    let supervisor = {
-        let table = pid_core::GainTableView::new(RULE_TABLE);
-        match table.map(|t| SupervisorConfig::from_table(&t)) {
-            Ok(Ok(config)) => config,
-            _ => panic!("the rule table is refused"),
-        }
-    };
-    let Ok(mut c) = Controller::with_rule_state(&PID, &supervisor) else {
+    let Ok(mut c) = Controller::with_rule_state(&PID, &SUPERVISOR) else {
         panic!("the baseline overflows the discrete law");
     };
     let _ = c.start_episode(BASELINE);
     step_test(&mut out, "baseline", &mut c, BASELINE, format_args!(""));
 
     // Folded by the optimiser for this table unless `opaque-table`.
-    let (table, schedule) = if cfg!(feature = "opaque-table") {
-        core::hint::black_box((TABLE, 0.3))
-    } else {
-        (TABLE, 0.3)
-    };
-    match c.load_table(table, schedule) {
-        Ok(gains) => step_test(&mut out, "table", &mut c, gains, format_args!("")),
-        Err(e) => step_test(
-            &mut out,
-            "table",
-            &mut c,
-            BASELINE,
-            format_args!(" refused=\"{e}\""),
-        ),
-    }
+    table_test(&mut out, "table", &mut c, TABLE);
 
     let unstable = checked(Gains::new(9.0, 3.0, 1.0));
     let _ = c.start_episode(unstable);
@@ -189,6 +196,9 @@ fn main() -> ! {
             format_args!(" refused=\"{e}\""),
         ),
     }
+
+    #[cfg(feature = "any-rule")]
+    table_test(&mut out, "rule-table", &mut c, RULE_TABLE);
 
     let _ = writeln!(
         out,

@@ -289,6 +289,11 @@ fn firmware_with_every_rule_matches_the_host_bit_for_bit() {
     );
     let host = host_lines::<AnyRule>(&table, Some(&rules), &supervisor);
     check_device(&stdout, &host);
+    // Configured from the table at boot instead: the same runs.
+    let Some(from_table) = run_image(&["--features", "table-config"], "target/table-config") else {
+        return;
+    };
+    check_device(&from_table, &host);
     let paper = SupervisorConfig::new(sim::paper_baseline(), 15.0, 1.0, 200).unwrap();
     let switch = |line: &str| {
         line.split("switched=")

@@ -1,7 +1,8 @@
 //! Switch rules beside the paper's (SEMANTICS §5): a budget that follows the
-//! benchmark episode's own running cost, and a detector of error energy that
-//! keeps rising. Both act at the ends of [`SEGMENTS`] equal segments of the
-//! episode, so that the per-sample check stays one compare.
+//! benchmark episode's own running cost, and a detector of an oscillation
+//! that does not decay. The budget steps at the ends of [`SEGMENTS`] equal
+//! segments of the episode and the detector acts when a half-cycle of the
+//! error ends; in between, the per-sample check stays one compare.
 
 use crate::SupervisorError;
 use pid_core::{RULE_SEGMENTS, RuleKind, RuleSettings};

@@ -268,7 +268,7 @@ impl SupervisorConfig {
 
 /// Running reward and latched switch of one episode. Borrows its
 /// [`SupervisorConfig`]; 28 bytes on a 32-bit MCU for the paper's rule
-/// ([`PaperOnly`]), 16 more for [`crate::AnyRule`].
+/// ([`PaperOnly`]), 20 more for [`crate::AnyRule`].
 ///
 /// ```
 /// use pid_core::Gains;

@@ -6,7 +6,7 @@
 #![no_std]
 #![no_main]
 
-#[cfg(feature = "any-rule")]
+#[cfg(all(feature = "any-rule", not(feature = "table-config")))]
 mod combined_rule;
 mod plant;
 
@@ -70,8 +70,8 @@ static PID: PidConfig = checked(PidConfig::new(
 static SUPERVISOR: SupervisorConfig = checked(SupervisorConfig::new(BASELINE, 15.0, 1.0, 200));
 /// The same under `RULE_TABLE`'s combined rule: in flash, checked at compile
 /// time, as firmware that ships with its rule keeps it
-/// (`SupervisorConfig::from_table` builds it at run time instead).
-#[cfg(feature = "any-rule")]
+/// (feature `table-config` reads it from the table at boot instead).
+#[cfg(all(feature = "any-rule", not(feature = "table-config")))]
 static SUPERVISOR: SupervisorConfig = {
     use supervisor_core::{Divergence, Rule, Trajectory};
     let (rises, decay, floor) = combined_rule::DIVERGENCE;
@@ -163,7 +163,18 @@ fn main() -> ! {
         }
     };
 
-    let Ok(mut c) = Controller::with_rule_state(&PID, &SUPERVISOR) else {
+    #[cfg(not(feature = "table-config"))]
+    let supervisor = &SUPERVISOR;
+    // The same configuration, read from the table at boot.
+    #[cfg(feature = "table-config")]
+    let supervisor = &match pid_core::GainTableView::new(RULE_TABLE) {
+        Ok(table) => match SupervisorConfig::from_table(&table) {
+            Ok(config) => config,
+            Err(_) => panic!("the rule table's supervisor is refused"),
+        },
+        Err(_) => panic!("the rule table is refused"),
+    };
+    let Ok(mut c) = Controller::with_rule_state(&PID, supervisor) else {
         panic!("the baseline overflows the discrete law");
     };
     let _ = c.start_episode(BASELINE);

@@ -7,7 +7,7 @@ use pid_core::{GainTable, GainTableView, Gains, OutputLimits, PidConfig, TableEr
 use sim::Case;
 use std::path::Path;
 use supervisor_core::{
-    AnyRule, Continuous, Divergence, Rule, RuleState, SupervisedPid, SupervisorConfig,
+    AnyRule, Continuous, Divergence, Rule, RuleState, SupervisedPid, SupervisorConfig, Trajectory,
 };
 use trainer::config::TrainConfig;
 
@@ -133,6 +133,14 @@ pub fn controller(data: &[u8]) {
         })
         .collect();
     run::<supervisor_core::PaperOnly>(&pid, &paper, later, &samples);
+    // A budget that rises evenly to λ·R_bmk, with the detector: every part
+    // of `AnyRule`, faults included, which its state is not shown.
+    let even = std::array::from_fn(|k| (k + 1) as f32 / 16.0);
+    if let Ok(trajectory) = Trajectory::new(even)
+        && let Ok(combined) = paper.with_rule(Rule::Combined(trajectory, Divergence::DEFAULT))
+    {
+        run::<AnyRule>(&pid, &combined, later, &samples);
+    }
     if let Ok(divergence) = paper.with_rule(Rule::Divergence(Divergence::DEFAULT)) {
         run::<AnyRule>(&pid, &divergence, later, &samples);
         if let Ok(continuous) = divergence.with_forgetting(16) {

@@ -156,8 +156,9 @@ impl PeakWatch {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AnyRule {
     /// First sample past the current segment of the trajectory's budget:
-    /// at or after it the budget steps. `u32::MAX` when none is watched (no
-    /// trajectory, the last segment).
+    /// at or after it the budget steps. 0 at the start of an episode (the
+    /// first sample finds its segment's end); `u32::MAX` when none is
+    /// watched (no trajectory, the last segment).
     next_boundary: u32,
     peaks: PeakWatch,
 }
@@ -198,7 +199,6 @@ impl AnyRule {
 impl RuleState for AnyRule {
     fn new(_: &SupervisorConfig) -> Self {
         Self {
-            // The first sample finds its segment's end.
             next_boundary: 0,
             peaks: PeakWatch::START,
         }

@@ -348,8 +348,11 @@ fn host_reads(bytes: &[u8]) {
     }
 }
 
+/// A harness: checks what must hold for one input.
+pub type Harness = fn(&[u8]);
+
 /// The harnesses by name.
-pub const TARGETS: [(&str, fn(&[u8])); 5] = [
+pub const TARGETS: [(&str, Harness); 5] = [
     ("gain_table", gain_table),
     ("controller", controller),
     ("loop_file", loop_file),

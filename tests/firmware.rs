@@ -265,35 +265,46 @@ fn firmware_matches_the_host_bit_for_bit() {
 }
 
 /// The image with every rule, configured with the combined rule of the
-/// version 2 table it also reads: the same bits as the host's `AnyRule`, and
-/// the unstable proposal switched earlier than under the paper's rule.
+/// version 2 table it also reads, or with one part of it, or with that rule
+/// read from the table at boot: the same bits as the host's `AnyRule`, and
+/// under the combined rule the unstable proposal switched earlier than under
+/// the paper's.
 #[test]
 fn firmware_with_every_rule_matches_the_host_bit_for_bit() {
-    let Some(stdout) = run_image(&["--features", "any-rule"], "target/any-rule") else {
-        return;
-    };
     let dir = firmware_dir();
     let table = std::fs::read(dir.join("table.bin")).unwrap();
     let rules = std::fs::read(dir.join("table-combined.bin")).unwrap();
     let view = pid_core::GainTableView::new(&rules).unwrap();
     let supervisor = SupervisorConfig::from_table(&view).unwrap();
     let (rises, decay, floor) = combined_rule::DIVERGENCE;
-    let image_rule = Rule::Combined(
-        Trajectory::new(combined_rule::trajectory()).unwrap(),
-        Divergence::new(rises, decay, floor).unwrap(),
-    );
+    let trajectory = Trajectory::new(combined_rule::trajectory()).unwrap();
+    let divergence = Divergence::new(rises, decay, floor).unwrap();
     assert_eq!(
         *supervisor.rule(),
-        image_rule,
+        Rule::Combined(trajectory, divergence),
         "tests/firmware/src/combined_rule.rs is not table-combined.bin's rule"
     );
+    let under = |rule| supervisor.with_rule(rule).unwrap();
     let host = host_lines::<AnyRule>(&table, Some(&rules), &supervisor);
-    check_device(&stdout, &host);
-    // Configured from the table at boot instead: the same runs.
-    let Some(from_table) = run_image(&["--features", "table-config"], "target/table-config") else {
-        return;
-    };
-    check_device(&from_table, &host);
+    let images = [
+        ("any-rule", host.clone()),
+        ("table-config", host.clone()),
+        (
+            "rule-trajectory",
+            host_lines::<AnyRule>(&table, Some(&rules), &under(Rule::Trajectory(trajectory))),
+        ),
+        (
+            "rule-divergence",
+            host_lines::<AnyRule>(&table, Some(&rules), &under(Rule::Divergence(divergence))),
+        ),
+    ];
+    for (feature, expected) in images {
+        // One target directory: the images differ in the firmware crate only.
+        let Some(stdout) = run_image(&["--features", feature], "target/any-rule") else {
+            return;
+        };
+        check_device(&stdout, &expected);
+    }
     let paper = SupervisorConfig::new(sim::paper_baseline(), 15.0, 1.0, 200).unwrap();
     let switch = |line: &str| {
         line.split("switched=")

@@ -8,6 +8,8 @@
 
 #[cfg(all(feature = "any-rule", not(feature = "table-config")))]
 mod combined_rule;
+#[cfg(all(feature = "rule-trajectory", feature = "rule-divergence"))]
+compile_error!("features rule-trajectory and rule-divergence exclude each other");
 mod plant;
 
 use core::fmt::Write as _;
@@ -68,17 +70,23 @@ static PID: PidConfig = checked(PidConfig::new(
 ));
 #[cfg(not(feature = "any-rule"))]
 static SUPERVISOR: SupervisorConfig = checked(SupervisorConfig::new(BASELINE, 15.0, 1.0, 200));
-/// The same under `RULE_TABLE`'s combined rule: in flash, checked at compile
-/// time, as firmware that ships with its rule keeps it
+/// The same under `RULE_TABLE`'s combined rule (or, features
+/// `rule-trajectory` and `rule-divergence`, one of its parts): in flash,
+/// checked at compile time, as firmware that ships with its rule keeps it
 /// (feature `table-config` reads it from the table at boot instead).
 #[cfg(all(feature = "any-rule", not(feature = "table-config")))]
 static SUPERVISOR: SupervisorConfig = {
     use supervisor_core::{Divergence, Rule, Trajectory};
     let (rises, decay, floor) = combined_rule::DIVERGENCE;
-    let rule = Rule::Combined(
-        checked(Trajectory::new(combined_rule::trajectory())),
-        checked(Divergence::new(rises, decay, floor)),
-    );
+    let trajectory = checked(Trajectory::new(combined_rule::trajectory()));
+    let divergence = checked(Divergence::new(rises, decay, floor));
+    let rule = if cfg!(feature = "rule-trajectory") {
+        Rule::Trajectory(trajectory)
+    } else if cfg!(feature = "rule-divergence") {
+        Rule::Divergence(divergence)
+    } else {
+        Rule::Combined(trajectory, divergence)
+    };
     checked(checked(SupervisorConfig::new(BASELINE, 15.0, 1.0, 200)).with_rule(rule))
 };
 

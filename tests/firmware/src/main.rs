@@ -188,7 +188,6 @@ fn main() -> ! {
     let _ = c.start_episode(BASELINE);
     step_test(&mut out, "baseline", &mut c, BASELINE, format_args!(""));
 
-    // Folded by the optimiser for this table unless `opaque-table`.
     table_test(&mut out, "table", &mut c, TABLE);
 
     let unstable = checked(Gains::new(9.0, 3.0, 1.0));

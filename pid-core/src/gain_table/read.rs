@@ -60,27 +60,37 @@ fn entry(bytes: &[u8; ENTRY_LEN]) -> TableEntry {
     }
 }
 
+/// Offset `offset` of the table as an offset into its rule block.
+const fn in_block(offset: usize) -> usize {
+    offset.saturating_sub(RULE_AT)
+}
+
+/// The rule block's first two bytes: the rule's code and the detector's
+/// rises.
+fn code_and_rises(block: &[u8; RULE_LEN]) -> (u8, u8) {
+    match le_bytes::<2>(block, 0) {
+        Some([code, rises]) => (code, rises),
+        None => (u8::MAX, 0),
+    }
+}
+
 /// [`RuleSettings::is_valid`] on a rule block in place: no copy of the
 /// settings is made to check them (flash: docs/BENCHMARKS.md).
 fn rule_block_is_valid(block: &[u8; RULE_LEN], episode_len: u32) -> bool {
-    let at = |offset: usize| offset.saturating_sub(RULE_AT);
-    let (code, rises) = match le_bytes::<2>(block, 0) {
-        Some([code, rises]) => (code, rises),
-        None => (u8::MAX, 0),
-    };
+    let (code, rises) = code_and_rises(block);
     let settings_valid = RuleKind::from_code(code)
         .is_some_and(|kind| fits_episode(kind, episode_len))
         && RuleSettings::is_valid_divergence(
             rises,
-            f32_at(block, at(DECAY_AT)),
-            f32_at(block, at(FLOOR_AT)),
+            f32_at(block, in_block(DECAY_AT)),
+            f32_at(block, in_block(FLOOR_AT)),
         );
     if !settings_valid {
         return false;
     }
     let mut previous = 0.0;
     for word in block
-        .get(at(TRAJECTORY_AT)..)
+        .get(in_block(TRAJECTORY_AT)..)
         .unwrap_or_default()
         .chunks_exact(4)
     {
@@ -245,33 +255,30 @@ impl<'a> GainTableView<'a> {
         Ok(view)
     }
 
-    /// The rule block read, `None` for an unknown rule code.
-    fn rule_settings(&self) -> Option<RuleSettings> {
+    /// The supervisor rule of the training (the paper's for version 1).
+    pub fn rule(&self) -> RuleSettings {
         let Some(block) = self.rule else {
-            return Some(RuleSettings::PAPER);
+            return RuleSettings::PAPER;
         };
-        let at = |offset: usize| offset.saturating_sub(RULE_AT);
-        let (code, rises) = match le_bytes::<2>(block, 0) {
-            Some([code, rises]) => (code, rises),
-            None => (u8::MAX, 0),
+        let (code, rises) = code_and_rises(block);
+        // Checked in `new`: a view holds a known rule.
+        let Some(kind) = RuleKind::from_code(code) else {
+            return RuleSettings::PAPER;
         };
         let mut trajectory = [0.0; super::RULE_SEGMENTS];
         for (k, f) in trajectory.iter_mut().enumerate() {
-            *f = f32_at(block, at(TRAJECTORY_AT).saturating_add(k.saturating_mul(4)));
+            *f = f32_at(
+                block,
+                in_block(TRAJECTORY_AT).saturating_add(k.saturating_mul(4)),
+            );
         }
-        Some(RuleSettings {
-            kind: RuleKind::from_code(code)?,
+        RuleSettings {
+            kind,
             trajectory,
             divergence_rises: rises,
-            divergence_decay: f32_at(block, at(DECAY_AT)),
-            divergence_floor: f32_at(block, at(FLOOR_AT)),
-        })
-    }
-
-    /// The supervisor rule of the training (the paper's for version 1).
-    pub fn rule(&self) -> RuleSettings {
-        // Checked in `new`: a view holds a known rule.
-        self.rule_settings().unwrap_or(RuleSettings::PAPER)
+            divergence_decay: f32_at(block, in_block(DECAY_AT)),
+            divergence_floor: f32_at(block, in_block(FLOOR_AT)),
+        }
     }
 
     /// The table's format version: 1 for the paper's rule, else 2.

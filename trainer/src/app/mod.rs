@@ -4,6 +4,7 @@
 
 mod output;
 mod reference;
+pub mod run_dir;
 
 pub mod compare;
 pub mod identify;
@@ -16,5 +17,6 @@ pub mod suite;
 pub mod table;
 pub mod tune;
 
-pub use output::{RunDir, atomically, create_dir, new_run_dir, read_capped, write_file};
+pub use output::{atomically, check_outputs, create_dir, new_run_dir, read_capped, write_file};
 pub use reference::{Reference, optimum};
+pub use run_dir::RunDir;

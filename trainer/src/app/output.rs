@@ -105,6 +105,75 @@ pub fn write_file(path: &Path, contents: &[u8]) -> Result<()> {
     })
 }
 
+/// Whether `a` and `b` name one file (the same device and inode, so a
+/// hard link or another spelling of the path counts too).
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (std::fs::metadata(a), std::fs::metadata(b)) {
+        #[cfg(unix)]
+        (Ok(x), Ok(y)) => {
+            use std::os::unix::fs::MetadataExt as _;
+            x.dev() == y.dev() && x.ino() == y.ino()
+        }
+        #[cfg(not(unix))]
+        (Ok(_), Ok(_)) => std::fs::canonicalize(a).ok() == std::fs::canonicalize(b).ok(),
+        _ => std::path::absolute(a).ok() == std::path::absolute(b).ok(),
+    }
+}
+
+/// Checks, before any work starts, that each of `outputs` (files a command
+/// will write, each named by the flag that gives it) can be written: its
+/// directory exists and takes a new file, it is not a directory, no two
+/// outputs are one file, and none is one of `inputs` — so a run never
+/// fails at its end for a path it could have refused at its start, and an
+/// output never overwrites what the run reads.
+///
+/// # Errors
+/// [`Error::Invalid`] naming the flag and the path.
+pub fn check_outputs(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Result<()> {
+    for (k, &(flag, path)) in outputs.iter().enumerate() {
+        let refuse = |why: String| Err(Error::invalid(format!("{flag} {}: {why}", path.display())));
+        if let Some(&(input, _)) = inputs.iter().find(|(_, i)| same_file(path, i)) {
+            return refuse(format!(
+                "is the input {input}: an output never replaces an input"
+            ));
+        }
+        if let Some(&(other, _)) = outputs[..k].iter().find(|(_, o)| same_file(path, o)) {
+            return refuse(format!("is also {other}: give each output its own path"));
+        }
+        if path.is_dir() {
+            return refuse("is a directory: give a file's path".into());
+        }
+        if path.file_name().is_none() {
+            return refuse("names no file".into());
+        }
+        let dir = path
+            .parent()
+            .filter(|p| !p.as_os_str().is_empty())
+            .unwrap_or(Path::new("."));
+        match std::fs::metadata(dir) {
+            Ok(m) if m.is_dir() => {}
+            Ok(_) => return refuse(format!("{} is not a directory", dir.display())),
+            Err(e) => return refuse(format!("its directory {}: {e}", dir.display())),
+        }
+        // The write itself goes through this temporary name: creating it
+        // now shows that the directory takes new files (permissions, a
+        // read-only mount) before the work, not after it.
+        let probe = temporary(path);
+        match std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&probe)
+        {
+            Ok(_) => {
+                let _ = std::fs::remove_file(&probe);
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+            Err(e) => return refuse(format!("cannot be written: {e}")),
+        }
+    }
+    Ok(())
+}
+
 /// A new directory `base/<unix time>-<seed>-<n>` with the least `n` not
 /// taken: created with `create_dir`, which fails when it exists, so two
 /// runs never share one, even when they start in the same second.
@@ -130,150 +199,9 @@ pub fn new_run_dir(base: &Path, seed: u64) -> Result<PathBuf> {
     )))
 }
 
-/// The lock file of a run directory in use.
-const LOCK: &str = ".pidtune-lock";
-
-/// An output directory held by one run: created if missing, refused while
-/// another run holds it (an advisory lock on its lock file, which the
-/// system releases when the holder ends, `kill -9` included) or when it
-/// holds files of an earlier run — whose `summary.json` and `gains.bin`
-/// would otherwise pass for this run's — unless `replace` asks to empty it
-/// first. The lock goes when the run ends (when this is dropped).
-#[derive(Debug)]
-pub struct RunDir {
-    path: PathBuf,
-    /// Holds the lock while open.
-    _lock: std::fs::File,
-}
-
-impl RunDir {
-    /// Claims `path` for one run.
-    ///
-    /// # Errors
-    /// [`Error::Invalid`] for a directory in use or holding files (without
-    /// `replace`), [`Error::Io`].
-    pub fn claim(path: &Path, replace: bool) -> Result<Self> {
-        let held = Self::lock(path)?;
-        held.empty_unless_new(replace)?;
-        Ok(held)
-    }
-
-    /// Claims `out`, or without it a new `runs/<unix time>-<seed>-<n>`
-    /// ([`new_run_dir`]).
-    ///
-    /// # Errors
-    /// As [`RunDir::claim`] and [`new_run_dir`].
-    pub fn claim_or_new(out: Option<&Path>, seed: u64, replace: bool) -> Result<Self> {
-        match out {
-            Some(dir) => Self::claim(dir, replace),
-            None => Self::claim(&new_run_dir(Path::new("runs"), seed)?, replace),
-        }
-    }
-
-    /// Holds `path` against other runs for a command that regenerates a
-    /// fixed set of files there (`map`, `suite`, `reproduce`), each written
-    /// atomically, or continues the run there (`tune --resume`): what it
-    /// held stays.
-    ///
-    /// # Errors
-    /// [`Error::Invalid`] for a directory in use, [`Error::Io`].
-    pub fn lock(path: &Path) -> Result<Self> {
-        create_dir(path)?;
-        let lock = path.join(LOCK);
-        let file = std::fs::OpenOptions::new()
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&lock)
-            .map_err(|e| Error::io(&lock, e))?;
-        match file.try_lock() {
-            Ok(()) => {}
-            Err(std::fs::TryLockError::WouldBlock) => {
-                return Err(Error::invalid(format!(
-                    "{} is in use by another run",
-                    path.display()
-                )));
-            }
-            Err(std::fs::TryLockError::Error(e)) => return Err(Error::io(lock, e)),
-        }
-        Ok(Self {
-            path: path.to_path_buf(),
-            _lock: file,
-        })
-    }
-
-    fn empty_unless_new(&self, replace: bool) -> Result<()> {
-        let entries = std::fs::read_dir(&self.path).map_err(|e| Error::io(&self.path, e))?;
-        for entry in entries {
-            let entry = entry.map_err(|e| Error::io(&self.path, e))?;
-            if entry.file_name() == LOCK {
-                continue;
-            }
-            if !replace {
-                let unfinished = self.path.join(super::tune::JOURNAL).is_file();
-                return Err(Error::invalid(if unfinished {
-                    format!(
-                        "{} holds an unfinished run: `pidtune tune --resume {0}` continues it, --replace empties it",
-                        self.path.display()
-                    )
-                } else {
-                    format!(
-                        "{} holds files of an earlier run: choose a new --out, or --replace to empty it first",
-                        self.path.display()
-                    )
-                }));
-            }
-            let item = entry.path();
-            let removed = if entry.file_type().is_ok_and(|t| t.is_dir()) {
-                std::fs::remove_dir_all(&item)
-            } else {
-                std::fs::remove_file(&item)
-            };
-            removed.map_err(|e| Error::io(item, e))?;
-        }
-        Ok(())
-    }
-
-    /// The directory.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-}
-
-impl Drop for RunDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(self.path.join(LOCK));
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn a_run_dir_holds_one_run() {
-        let base = tempfile::tempdir().unwrap();
-        let dir = base.path().join("run");
-        let held = RunDir::claim(&dir, false).unwrap();
-        assert!(RunDir::claim(&dir, true).is_err(), "in use");
-        std::fs::write(dir.join("summary.json"), b"{}").unwrap();
-        drop(held);
-        let refused = RunDir::claim(&dir, false).unwrap_err().to_string();
-        assert!(refused.contains("earlier run"), "{refused}");
-        std::fs::create_dir(dir.join("seed-1")).unwrap();
-        let replaced = RunDir::claim(&dir, true).unwrap();
-        let left: Vec<_> = std::fs::read_dir(replaced.path()).unwrap().collect();
-        assert_eq!(left.len(), 1, "only the lock");
-        drop(replaced);
-        assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
-        // A regenerating command only locks: files stay, a second waits.
-        std::fs::write(dir.join("map.csv"), b"x").unwrap();
-        let locked = RunDir::lock(&dir).unwrap();
-        assert!(RunDir::lock(&dir).is_err());
-        assert!(dir.join("map.csv").exists());
-        drop(locked);
-        assert!(RunDir::lock(&dir).is_ok());
-    }
 
     #[test]
     fn run_dirs_are_never_shared() {
@@ -282,6 +210,29 @@ mod tests {
         let b = new_run_dir(base.path(), 7).unwrap();
         assert_ne!(a, b);
         assert!(a.is_dir() && b.is_dir());
+    }
+
+    #[test]
+    fn outputs_are_checked_before_the_work() {
+        let dir = tempfile::tempdir().unwrap();
+        let record = dir.path().join("rec.csv");
+        std::fs::write(&record, b"t,u,y").unwrap();
+        let loop_file = dir.path().join("rec.loop.toml");
+        let inputs = [("the record", record.as_path())];
+        check_outputs(&[("--out", &loop_file)], &inputs).unwrap();
+        assert!(!loop_file.exists(), "the probe leaves nothing");
+        let err =
+            |outputs: &[(&str, &Path)]| check_outputs(outputs, &inputs).unwrap_err().to_string();
+        assert!(err(&[("--out", &record)]).contains("is the input the record"));
+        let spelled = dir.path().join(".").join("rec.csv");
+        assert!(err(&[("--out", &spelled)]).contains("input"));
+        assert!(err(&[("--out", &loop_file), ("--plot", &loop_file)]).contains("is also --out"));
+        assert!(err(&[("--plot", dir.path())]).contains("directory"));
+        let under_file = record.join("x.png");
+        assert!(err(&[("--plot", &under_file)]).contains("not a directory"));
+        let missing = dir.path().join("nowhere").join("x.png");
+        assert!(err(&[("--plot", &missing)]).contains("nowhere"));
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     }
 
     #[test]

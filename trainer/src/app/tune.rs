@@ -22,7 +22,7 @@ use crate::table;
 use crate::tuner::{DdpgTuner, SafeBoTuner};
 use pid_core::Gains;
 use plotters::style::RGBColor;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// `summary.json` of one run.
@@ -211,31 +211,231 @@ pub struct Distribution {
     pub implemented_unstable_exact_total: usize,
     /// Wall time over the seeds.
     pub wall_s: Stats,
-    /// Every seed's summary.
-    pub runs: Vec<Summary>,
+    /// Every seed's summary, as its `summary.json` holds it (a resumed run
+    /// reads the seeds that had finished back from there).
+    pub runs: Vec<serde_json::Value>,
+}
+
+/// The number at `path` in `value`; NaN where JSON has `null` (how a
+/// non-finite number is written) or nothing.
+fn number(value: &serde_json::Value, path: &[&str]) -> f64 {
+    path.iter()
+        .try_fold(value, |v, key| v.get(key))
+        .and_then(serde_json::Value::as_f64)
+        .unwrap_or(f64::NAN)
 }
 
 impl Distribution {
-    /// The distribution of `runs` (sorted by seed).
-    pub fn of(seeds: Vec<u64>, runs: Vec<Summary>) -> Self {
+    /// The distribution of `runs`, one [`Summary`] as JSON per seed (sorted
+    /// by seed).
+    pub fn of(seeds: Vec<u64>, runs: Vec<serde_json::Value>) -> Self {
+        let stats = |path: &[&str]| Stats::of(runs.iter().map(|r| number(r, path)));
+        let total = |key: &str| runs.iter().map(|r| number(r, &[key])).sum::<f64>() as usize;
         Self {
             seeds,
-            final_mse: Stats::of(runs.iter().map(|r| f64::from(r.final_.mse))),
-            gap_to_optimum_pct: Stats::of(runs.iter().map(|r| r.gap_to_optimum_pct)),
-            switches: Stats::of(runs.iter().map(|r| r.switches as f64)),
-            within_2pct_of_optimum: runs.iter().filter(|r| r.gap_to_optimum_pct <= 2.0).count(),
-            implemented_unstable_heuristic_total: runs
+            final_mse: stats(&["final", "mse"]),
+            gap_to_optimum_pct: stats(&["gap_to_optimum_pct"]),
+            switches: stats(&["switches"]),
+            within_2pct_of_optimum: runs
                 .iter()
-                .map(|r| r.implemented_unstable_heuristic)
-                .sum(),
-            implemented_unstable_exact_total: runs
-                .iter()
-                .map(|r| r.implemented_unstable_exact)
-                .sum(),
-            wall_s: Stats::of(runs.iter().map(|r| r.wall_s)),
+                .filter(|r| number(r, &["gap_to_optimum_pct"]) <= 2.0)
+                .count(),
+            implemented_unstable_heuristic_total: total("implemented_unstable_heuristic"),
+            implemented_unstable_exact_total: total("implemented_unstable_exact"),
+            wall_s: stats(&["wall_s"]),
             runs,
         }
     }
+
+    /// Seeds whose gains were not exported.
+    pub fn not_exported(&self) -> usize {
+        self.runs
+            .iter()
+            .filter(|r| r.get("exported") != Some(&serde_json::Value::Bool(true)))
+            .count()
+    }
+}
+
+/// `run.json`: what `--resume` needs to continue a run as it started.
+#[derive(Serialize, Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct RunArgs {
+    /// The run's configuration (its seed, for a multi-seed run the first).
+    pub config: TrainConfig,
+    /// `--plant-gain`.
+    pub plant_gain: Option<f64>,
+    /// `--loop`, as [`LoopSpec`] writes it.
+    #[serde(rename = "loop")]
+    pub loop_spec: String,
+    /// `--link-timeout`.
+    pub link_timeout_s: f64,
+    /// `--link-attempts`.
+    pub link_attempts: u32,
+    /// `--force`.
+    pub force: bool,
+    /// A multi-seed run's first and last seed: its folder holds one folder
+    /// `seed-N` per seed, each a run with a `run.json` of its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<[u64; 2]>,
+}
+
+/// Largest `run.json` read back.
+const MAX_RUN_ARGS_BYTES: u64 = 1 << 20;
+
+impl RunArgs {
+    /// The link's timing the arguments give.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] for a timeout or attempts out of range.
+    pub fn timing(&self) -> Result<LinkTiming> {
+        if self.link_attempts == 0 {
+            return Err(Error::invalid("--link-attempts must be at least 1"));
+        }
+        let timeout = std::time::Duration::try_from_secs_f64(self.link_timeout_s)
+            .ok()
+            .filter(|t| !t.is_zero() && t.as_secs() < 86_400)
+            .ok_or_else(|| {
+                Error::invalid(format!(
+                    "--link-timeout {:.3e}: seconds, more than 0 and less than a day",
+                    self.link_timeout_s
+                ))
+            })?;
+        Ok(LinkTiming {
+            timeout,
+            attempts: self.link_attempts,
+        })
+    }
+
+    /// One seed's run of a multi-seed run.
+    fn for_seed(&self, seed: u64) -> Self {
+        Self {
+            config: TrainConfig {
+                seed,
+                ..self.config.clone()
+            },
+            loop_spec: LoopSpec::Simulated.to_string(),
+            seeds: None,
+            ..self.clone()
+        }
+    }
+
+    /// Writes `dir/run.json`.
+    ///
+    /// # Errors
+    /// [`Error::Io`].
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        write_file(
+            &dir.join(RUN_ARGS),
+            serde_json::to_string_pretty(self)?.as_bytes(),
+        )
+    }
+
+    /// Reads `dir/run.json`.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] when there is none or it is too large,
+    /// [`Error::Config`] when it does not parse.
+    pub fn read(dir: &Path) -> Result<Self> {
+        let path = dir.join(RUN_ARGS);
+        if !path.is_file() {
+            return Err(Error::invalid(format!(
+                "{} holds no run to resume (no {RUN_ARGS})",
+                dir.display()
+            )));
+        }
+        let bytes = super::read_capped(&path, MAX_RUN_ARGS_BYTES, "a run's arguments")?;
+        serde_json::from_slice(&bytes).map_err(|e| Error::Config {
+            path: path.clone(),
+            message: e.to_string(),
+        })
+    }
+}
+
+/// Whether the journal in `dir` holds no episode (absent, or its header
+/// alone): a run that ends so recorded nothing worth resuming.
+pub fn journal_is_empty(dir: &Path) -> bool {
+    std::fs::metadata(dir.join(JOURNAL)).map_or(true, |m| m.len() <= 8)
+}
+
+/// The files a run writes before its first episode, which a run refused at
+/// its start removes again ([`super::RunDir::abandon`]).
+pub const STARTED_FILES: [&str; 4] = [RUN_ARGS, JOURNAL, "episodes.csv", "link.json"];
+
+/// A multi-seed run into `out` (simulated, `args.seeds` set): one folder
+/// `seed-N` per seed, each a run of its own with its own `run.json` (so
+/// `tune --resume OUT/seed-N` continues one alone), in parallel, then the
+/// distribution in `out/summary.json`. `resume`: a seed whose folder holds
+/// a finished run is read back from its `summary.json`, one with a journal
+/// continues from it, the others start.
+///
+/// # Errors
+/// The lowest failing seed's error, or writing failed.
+pub fn run_seeds(
+    args: &RunArgs,
+    definition: &LoopDefinition,
+    out: &Path,
+    resume: bool,
+    cut_damaged: bool,
+    tick: impl Fn() + Sync,
+) -> Result<Distribution> {
+    use rayon::prelude::*;
+    let [first, last] = args
+        .seeds
+        .ok_or_else(|| Error::invalid("a multi-seed run without seeds"))?;
+    let reference = Reference::new(definition)?;
+    let seeds: Vec<u64> = (first..=last).collect();
+    let outcomes: Vec<(u64, Result<serde_json::Value>)> = seeds
+        .par_iter()
+        .map(|&seed| {
+            let dir = out.join(format!("seed-{seed}"));
+            let seed_args = args.for_seed(seed);
+            let outcome = (|| {
+                let journaled = dir.join(JOURNAL).is_file();
+                if resume && !journaled && dir.join("summary.json").is_file() {
+                    let bytes = super::read_capped(
+                        &dir.join("summary.json"),
+                        MAX_RUN_ARGS_BYTES,
+                        "a seed's summary",
+                    )?;
+                    return Ok(serde_json::from_slice(&bytes)?);
+                }
+                let continues = resume && journaled;
+                if !continues {
+                    create_dir(&dir)?;
+                    seed_args.write(&dir)?;
+                }
+                let target = RunTarget {
+                    resume: continues,
+                    cut_damaged,
+                    ..RunTarget::simulated()
+                };
+                let summary = run_one(
+                    &seed_args.config,
+                    definition,
+                    &dir,
+                    &reference,
+                    args.force,
+                    &target,
+                    |_| {},
+                )?;
+                Ok(serde_json::to_value(&summary)?)
+            })();
+            tick();
+            (seed, outcome)
+        })
+        .collect();
+    let mut runs = Vec::with_capacity(outcomes.len());
+    for (seed, outcome) in outcomes {
+        // In seed order: the lowest failing seed, whichever thread failed
+        // first.
+        runs.push(outcome.map_err(|e| Error::invalid(format!("seed {seed}: {e}")))?);
+    }
+    let distribution = Distribution::of(seeds, runs);
+    write_file(
+        &out.join("summary.json"),
+        json::to_string(&distribution)?.as_bytes(),
+    )?;
+    Ok(distribution)
 }
 
 /// Checks that `definition` can be trained on: its baseline must be stable
@@ -358,6 +558,9 @@ pub struct RunTarget {
     pub timing: LinkTiming,
     /// Continue from the journal in the output directory.
     pub resume: bool,
+    /// When resuming, cut the journal at a damaged record (and run the
+    /// episodes from it on again) instead of refusing it.
+    pub cut_damaged: bool,
 }
 
 impl RunTarget {
@@ -367,13 +570,12 @@ impl RunTarget {
             spec: LoopSpec::Simulated,
             timing: LinkTiming::default(),
             resume: false,
+            cut_damaged: false,
         }
     }
 }
 
-/// The checkpoint of a run in progress: its episodes, one record each
-/// ([`Journal`]); removed when the run has written its outputs.
-pub const JOURNAL: &str = "episodes.journal";
+pub use super::run_dir::{JOURNAL, RUN_ARGS};
 
 /// Trains on `target`'s loop with every episode journaled to `out`
 /// (resuming from the journal there when asked); a device run also
@@ -390,7 +592,7 @@ fn train_journaled(
     // cheaper to run again.
     let sync = target.spec != LoopSpec::Simulated;
     let (journal, recorded) = if target.resume {
-        Journal::resume(&path, sync)?
+        Journal::resume(&path, sync, target.cut_damaged)?
     } else {
         (Journal::create(&path, sync)?, Vec::new())
     };

@@ -10,9 +10,13 @@ use std::path::PathBuf;
 pub(super) struct Args {
     /// The record: CSV with a header and columns t, u, y (evenly spaced t).
     record: PathBuf,
-    /// The loop file to write (default: the record's name with .loop.toml).
+    /// The loop file to write (default: the record's name with .loop.toml); refused when it
+    /// exists, unless --replace.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Replace the loop file --out names when it exists.
+    #[arg(long)]
+    replace: bool,
     /// Also draw the record against every fit into this PNG.
     #[arg(long)]
     plot: Option<PathBuf>,
@@ -58,6 +62,17 @@ pub(super) fn run(args: &Args) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| args.record.with_extension("loop.toml"));
+    if out.exists() && !args.replace {
+        return Err(Error::invalid(format!(
+            "--out {} exists: choose another path, or --replace to overwrite it",
+            out.display()
+        )));
+    }
+    let mut outputs = vec![("--out", out.as_path())];
+    if let Some(plot) = &args.plot {
+        outputs.push(("--plot", plot.as_path()));
+    }
+    crate::app::check_outputs(&outputs, &[("the record", args.record.as_path())])?;
     let request = IdentifyRequest {
         u_rest: args.u_rest,
         setpoint: args.setpoint,

@@ -45,6 +45,11 @@ pub(super) fn run(args: &Args) -> Result<()> {
         seeds: args.seeds,
         episodes: args.episodes,
     };
+    // Checked before the experiments run; one in --out once that exists
+    // (the lock creates it).
+    if report.parent() != Some(out.as_path()) {
+        crate::app::check_outputs(&[("--report", report.as_path())], &[])?;
+    }
     let _held = crate::app::RunDir::lock(&out)?;
     let started = Instant::now();
     reproduce(&settings, |step| {

@@ -55,6 +55,25 @@ pub(super) struct Args {
 }
 
 pub(super) fn run(args: &Args) -> Result<()> {
+    let frequency = args
+        .plot
+        .as_deref()
+        .map(crate::app::simulate::frequency_path);
+    let mut outputs = Vec::new();
+    if let Some(path) = &args.record {
+        outputs.push(("--record", path.as_path()));
+    }
+    if let (Some(plot), Some(frequency)) = (&args.plot, &frequency) {
+        outputs.push(("--plot", plot.as_path()));
+        outputs.push(("--plot's frequency figure", frequency.as_path()));
+    }
+    let inputs: Vec<(&str, &std::path::Path)> = args
+        .lp
+        .config
+        .iter()
+        .map(|c| ("--config", c.as_path()))
+        .collect();
+    crate::app::check_outputs(&outputs, &inputs)?;
     let mut config = args.lp.config("default", Case::One)?;
     override_limits(&mut config, args.u_min, args.u_max)?;
     let keys = &mut config.control;

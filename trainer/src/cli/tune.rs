@@ -1,23 +1,20 @@
 //! `pidtune tune`: train the stability-preserving DDPG tuner.
 
 use super::LoopArgs;
-use crate::app::tune::{Distribution, JOURNAL, RunTarget, Summary, run_one};
-use crate::app::{Reference, RunDir, write_file};
+use crate::app::tune::{
+    JOURNAL, RunArgs, RunTarget, STARTED_FILES, Summary, journal_is_empty, run_one, run_seeds,
+};
+use crate::app::{Reference, RunDir};
 use crate::config::{PRESETS, TrainConfig};
 use crate::error::{Error, Result};
 use crate::json;
 use crate::link::LoopSpec;
 use crate::loop_file::LoopDefinition;
-use crate::runner::LinkTiming;
 use crate::session::Pretraining;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 use sim::Case;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::sync::Mutex;
-use std::time::Duration;
 
 #[derive(clap::Args, Debug)]
 pub(super) struct Args {
@@ -34,7 +31,7 @@ pub(super) struct Args {
     #[arg(long)]
     episodes: Option<usize>,
     /// Seed of the run.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "seeds")]
     seed: Option<u64>,
     /// Several seeds A..B (both included), in parallel, with their distribution.
     #[arg(long, value_parser = parse_seeds)]
@@ -82,50 +79,19 @@ pub(super) struct Args {
         "no_supervisor", "shield", "no_shield", "out", "replace", "force", "loop_spec",
     ])]
     resume: Option<PathBuf>,
+    /// With --resume: when the journal holds a damaged record, cut it there and run the
+    /// episodes from it on again (on a device: real episodes) instead of refusing.
+    #[arg(long, requires = "resume")]
+    cut_damaged: bool,
 }
 
 fn parse_loop(s: &str) -> std::result::Result<LoopSpec, String> {
     LoopSpec::parse(s).map_err(|e| e.to_string())
 }
 
-/// `run.json`: what `--resume` needs to continue a run as it started.
-#[derive(Serialize, Deserialize, Debug)]
-#[serde(deny_unknown_fields)]
-struct RunArgs {
-    config: TrainConfig,
-    plant_gain: Option<f64>,
-    #[serde(rename = "loop")]
-    loop_spec: String,
-    link_timeout_s: f64,
-    link_attempts: u32,
-    force: bool,
-}
-
-impl RunArgs {
-    fn timing(&self) -> Result<LinkTiming> {
-        if self.link_attempts == 0 {
-            return Err(Error::invalid("--link-attempts must be at least 1"));
-        }
-        let timeout = Duration::try_from_secs_f64(self.link_timeout_s)
-            .ok()
-            .filter(|t| !t.is_zero() && t.as_secs() < 86_400)
-            .ok_or_else(|| {
-                Error::invalid(format!(
-                    "--link-timeout {}: seconds, more than 0 and less than a day",
-                    self.link_timeout_s
-                ))
-            })?;
-        Ok(LinkTiming {
-            timeout,
-            attempts: self.link_attempts,
-        })
-    }
-}
-
-const RUN_ARGS: &str = "run.json";
-
-/// `tune --resume DIR`.
-fn resume(dir: &Path, as_json: bool) -> Result<()> {
+/// `tune --resume DIR`: a single run from its journal, or the unfinished
+/// seeds of a multi-seed run.
+fn resume(dir: &Path, as_json: bool, cut_damaged: bool) -> Result<()> {
     if !dir.is_dir() {
         return Err(Error::invalid(format!(
             "--resume {}: no such run directory",
@@ -133,36 +99,37 @@ fn resume(dir: &Path, as_json: bool) -> Result<()> {
         )));
     }
     let run_dir = RunDir::lock(dir)?;
-    let args_path = dir.join(RUN_ARGS);
-    if !args_path.is_file() {
-        return Err(Error::invalid(format!(
-            "{} holds no run to resume (no {RUN_ARGS})",
-            dir.display()
-        )));
-    }
-    if !dir.join(JOURNAL).is_file() {
+    let args = RunArgs::read(dir)?;
+    let finished = dir.join("summary.json").is_file();
+    if args.seeds.is_none() && !dir.join(JOURNAL).is_file() || args.seeds.is_some() && finished {
         return Err(Error::invalid(format!(
             "{}: {}",
             dir.display(),
-            if dir.join("summary.json").is_file() {
+            if finished {
                 "the run there has finished"
             } else {
                 "its checkpoint (episodes.journal) is missing"
             }
         )));
     }
-    let text = std::fs::read_to_string(&args_path).map_err(|e| Error::io(&args_path, e))?;
-    let args: RunArgs = serde_json::from_str(&text).map_err(|e| Error::Config {
-        path: args_path.clone(),
-        message: e.to_string(),
-    })?;
     args.config.validate()?;
     let definition = args.config.loop_definition_at(args.plant_gain)?;
     crate::app::tune::check_trainable(&definition)?;
+    if args.seeds.is_some() {
+        return report_seeds(
+            &args,
+            &definition,
+            run_dir.path(),
+            true,
+            cut_damaged,
+            as_json,
+        );
+    }
     let target = RunTarget {
         spec: LoopSpec::parse(&args.loop_spec)?,
         timing: args.timing()?,
         resume: true,
+        cut_damaged,
     };
     let summary = run_with_progress(
         &args.config,
@@ -268,86 +235,70 @@ fn config(args: &Args) -> Result<TrainConfig> {
 
 pub(super) fn run(args: &Args) -> Result<()> {
     if let Some(dir) = &args.resume {
-        return resume(dir, args.json);
+        return resume(dir, args.json, args.cut_damaged);
     }
     let config = config(args)?;
     let definition = args.lp.resolve(&config)?;
     crate::app::tune::check_trainable(&definition)?;
+    let spec = args.loop_spec.clone().unwrap_or(LoopSpec::Simulated);
+    if spec != LoopSpec::Simulated {
+        crate::runner::refuse_simulator_only(&definition)?;
+    }
     let run_args = RunArgs {
         config: config.clone(),
         plant_gain: args.lp.plant_gain,
-        loop_spec: args
-            .loop_spec
-            .clone()
-            .unwrap_or(LoopSpec::Simulated)
-            .to_string(),
+        loop_spec: spec.to_string(),
         link_timeout_s: args.link_timeout,
         link_attempts: args.link_attempts,
         force: args.force,
+        seeds: args.seeds.map(|(a, b)| [a, b]),
     };
     let target = RunTarget {
-        spec: args.loop_spec.clone().unwrap_or(LoopSpec::Simulated),
+        spec,
         timing: run_args.timing()?,
         resume: false,
+        cut_damaged: false,
     };
     let run_dir = RunDir::claim_or_new(args.out.as_deref(), config.seed, args.replace)?;
     let out = run_dir.path().to_path_buf();
-    let Some((first, last)) = args.seeds else {
-        write_file(
-            &out.join(RUN_ARGS),
-            serde_json::to_string_pretty(&run_args)?.as_bytes(),
-        )?;
-        let summary = run_with_progress(&config, &definition, &out, args.force, &target)?;
-        return report(&summary, &definition, &out, args.json);
-    };
-    let reference = Reference::new(&definition)?;
-    let seeds: Vec<u64> = (first..=last).collect();
-    let progress = progress_bar(seeds.len() as u64, "seeds");
-    let failures = Mutex::new(Vec::new());
-    let mut runs: Vec<Summary> = seeds
-        .par_iter()
-        .filter_map(|&seed| {
-            let config = TrainConfig {
-                seed,
-                ..config.clone()
-            };
-            let dir = out.join(format!("seed-{seed}"));
-            let result = run_one(
-                &config,
-                &definition,
-                &dir,
-                &reference,
-                args.force,
-                &RunTarget::simulated(),
-                |_| {},
-            );
-            progress.inc(1);
-            result
-                .map_err(|e| {
-                    failures
-                        .lock()
-                        .map(|mut f| f.push((seed, format!("seed {seed}: {e}"))))
-                })
-                .ok()
-        })
-        .collect();
-    progress.finish_and_clear();
-    // The lowest failing seed, whichever thread failed first.
-    let first_failure = failures
-        .lock()
-        .ok()
-        .and_then(|f| f.iter().min_by_key(|(seed, _)| *seed).cloned());
-    if let Some((_, e)) = first_failure {
-        return Err(Error::invalid(e));
+    run_args.write(&out)?;
+    if run_args.seeds.is_some() {
+        return report_seeds(&run_args, &definition, &out, false, false, args.json);
     }
-    runs.sort_by_key(|r| r.seed);
-    let d = Distribution::of(seeds, runs);
-    let text = json::to_string(&d)?;
-    write_file(&out.join("summary.json"), text.as_bytes())?;
-    if args.json {
-        out!("{text}");
+    match run_with_progress(&config, &definition, &out, args.force, &target) {
+        Ok(summary) => report(&summary, &definition, &out, args.json),
+        Err(e) => {
+            // Refused at its start (a device that cannot be reached, a
+            // first episode that failed): no episode to resume, so the
+            // directory is left as the run found it.
+            if journal_is_empty(&out) {
+                run_dir.abandon(&STARTED_FILES);
+            }
+            Err(e)
+        }
+    }
+}
+
+/// A multi-seed run, fresh or resumed, and its printed distribution.
+fn report_seeds(
+    run_args: &RunArgs,
+    definition: &LoopDefinition,
+    out: &Path,
+    resume: bool,
+    cut_damaged: bool,
+    as_json: bool,
+) -> Result<()> {
+    let [first, last] = run_args.seeds.unwrap_or([0, 0]);
+    let progress = progress_bar(last - first + 1, "seeds");
+    let d = run_seeds(run_args, definition, out, resume, cut_damaged, || {
+        progress.inc(1)
+    })?;
+    progress.finish_and_clear();
+    if as_json {
+        out!("{}", json::to_string(&d)?);
         return Ok(());
     }
+    let config = &run_args.config;
     out!(
         "{} seeds, case {}, preset {}: final MSE median {:.4} [{:.4}, {:.4}], gap to optimum median {:.2} % [{:.2}, {:.2}], within 2 %: {}/{}",
         d.seeds.len(),
@@ -371,7 +322,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         d.implemented_unstable_exact_total,
         out.display()
     );
-    let refused = d.runs.iter().filter(|r| !r.exported).count();
+    let refused = d.not_exported();
     if refused > 0 {
         out!(
             "NOT EXPORTED for {refused} of {} seeds (see not_exported in their summary.json); --force writes them anyway",

@@ -439,8 +439,12 @@ impl FrameStream {
     }
 }
 
-/// A loop whose episodes only the simulator can run as the config says.
-fn refuse_simulator_only(definition: &LoopDefinition) -> Result<()> {
+/// A loop whose episodes only the simulator can run as the config says:
+/// checked before a device run writes anything.
+///
+/// # Errors
+/// [`Error::Invalid`] naming the key.
+pub fn refuse_simulator_only(definition: &LoopDefinition) -> Result<()> {
     let setup = &definition.setup;
     let why = if setup.noise.is_some() {
         Some(

@@ -5,7 +5,8 @@
 //! replays the recorded episodes to the same tuner (which must propose the
 //! same gains, bit for bit, or the resume is refused) and runs the plant
 //! only from the first episode not recorded. A record torn by a kill is
-//! recognised by its length or checksum and dropped.
+//! recognised by its length and dropped; a damaged one (a flipped byte) is
+//! refused with its place, never silently cut with what follows it.
 
 use super::EpisodeRunner;
 use crate::error::{Error, Result};
@@ -130,12 +131,22 @@ impl Journal {
         })
     }
 
-    /// The journal at `path` and the episodes it holds; a torn last record
-    /// is cut off.
+    /// The journal at `path` and the episodes it holds. A torn last record
+    /// (cut short by a kill: its stated length runs past the end, and
+    /// nothing valid follows it) is cut off. A damaged record — a checksum
+    /// that does not match, with valid records after it or a complete
+    /// length — is refused, naming the record and how many valid ones
+    /// follow, unless `cut_damaged` asks to cut the journal there (the
+    /// episodes from it on then run again: on a device, real episodes).
     ///
     /// # Errors
-    /// [`Error::Io`], [`Error::Checkpoint`] for a file that is not a journal.
-    pub fn resume(path: &Path, sync: bool) -> Result<(Self, Vec<(Gains, Episode)>)> {
+    /// [`Error::Io`], [`Error::Checkpoint`] for a file that is not a journal
+    /// or holds a damaged record.
+    pub fn resume(
+        path: &Path,
+        sync: bool,
+        cut_damaged: bool,
+    ) -> Result<(Self, Vec<(Gains, Episode)>)> {
         let mut file = OpenOptions::new()
             .read(true)
             .write(true)
@@ -144,22 +155,51 @@ impl Journal {
         let mut bytes = Vec::new();
         file.read_to_end(&mut bytes)
             .map_err(|e| Error::io(path, e))?;
-        let checkpoint = |message: &str| Error::Checkpoint {
+        let checkpoint = |message: String| Error::Checkpoint {
             path: path.to_path_buf(),
-            message: message.into(),
+            message,
         };
-        let mut rest = bytes
+        let body_of = bytes
             .strip_prefix(HEADER.as_slice())
-            .ok_or_else(|| checkpoint("not a pidtune journal (or another version)"))?;
+            .ok_or_else(|| checkpoint("not a pidtune journal (or another version)".into()))?;
+        let mut rest = body_of;
         let mut episodes = Vec::new();
         let mut valid = HEADER.len();
-        while let Some((len, crc, body)) = next_record(rest) {
-            if CRC.checksum(body) != crc {
+        let mut longest = 0;
+        while !rest.is_empty() {
+            let whole = next_record(rest);
+            let Some((len, _, body)) = whole.filter(|&(_, crc, body)| CRC.checksum(body) == crc)
+            else {
+                // Torn or damaged: damaged when it is whole (its checksum
+                // is wrong) or when valid records follow it.
+                let following = valid_records(rest, 1, longest);
+                if whole.is_some() || following > 0 {
+                    let n = episodes.len();
+                    if !cut_damaged {
+                        return Err(checkpoint(format!(
+                            "record {} (episode {n}) is damaged ({}) and {following} valid records \
+                             follow it: nothing was changed; `--cut-damaged` with --resume cuts the \
+                             journal there and runs episode {n} and those after it again",
+                            n + 1,
+                            if whole.is_some() {
+                                "its checksum does not match"
+                            } else {
+                                "its length runs past the end"
+                            }
+                        )));
+                    }
+                    eprintln!(
+                        "{}: cut at damaged record {} (episode {n}): {following} valid records after it dropped, to be run again",
+                        path.display(),
+                        n + 1
+                    );
+                }
                 break;
-            }
+            };
             let entry: Entry = postcard::from_bytes(body)
-                .map_err(|_| checkpoint("a record with a valid checksum does not decode"))?;
+                .map_err(|_| checkpoint("a record with a valid checksum does not decode".into()))?;
             episodes.push(entry.episode()?);
+            longest = longest.max(len);
             valid += 8 + len;
             rest = &rest[8 + len..];
         }
@@ -210,6 +250,31 @@ fn next_record(bytes: &[u8]) -> Option<(usize, u32, &[u8])> {
     Some((len, crc, bytes.get(8..8usize.checked_add(len)?)?))
 }
 
+/// The valid records in `bytes` from offset `from` on: each found by its
+/// checksum (and a body that decodes) at any offset, so a damaged length
+/// does not hide what follows it. Records of one run are about one length;
+/// a stated length above twice the longest valid one (64 KiB before any)
+/// is not tried, which bounds the search.
+fn valid_records(bytes: &[u8], from: usize, longest: usize) -> usize {
+    let bound = if longest == 0 { 1 << 16 } else { 2 * longest };
+    let mut count = 0;
+    let mut at = from;
+    while at + 8 <= bytes.len() {
+        match next_record(&bytes[at..]) {
+            Some((len, crc, body))
+                if len <= bound
+                    && CRC.checksum(body) == crc
+                    && postcard::from_bytes::<Entry>(body).is_ok() =>
+            {
+                count += 1;
+                at += 8 + len;
+            }
+            _ => at += 1,
+        }
+    }
+    count
+}
+
 /// A runner whose episodes are journaled; after a resume it first replays
 /// the journal's.
 #[derive(Debug)]
@@ -253,5 +318,90 @@ impl<R: EpisodeRunner> EpisodeRunner for Journaled<R> {
         let episode = self.inner.run_episode(gains)?;
         self.journal.append(gains, &episode)?;
         Ok(episode)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn episode(k: usize) -> (Gains, Episode) {
+        let gains = Gains::new(1.0 + k as f32, 5.0, 0.5).unwrap();
+        let y: Vec<f32> = (0..50).map(|n| (n * (k + 1)) as f32 * 0.01).collect();
+        let u = y.iter().map(|v| 2.0 * v).collect();
+        let record = EpisodeRecord {
+            switched_at: None,
+            reward_at_switch: None,
+            running_reward: 0.5,
+            samples: 50,
+            faults: 0,
+            failed: false,
+        };
+        let e = Episode::from_trajectories(1.0, 0.1, y, u, record, gains, gains);
+        (gains, e)
+    }
+
+    /// A journal of `n` episodes and the offset of each record.
+    fn journal(path: &Path, n: usize) -> Vec<usize> {
+        let mut journal = Journal::create(path, false).unwrap();
+        for k in 0..n {
+            let (gains, e) = episode(k);
+            journal.append(gains, &e).unwrap();
+        }
+        drop(journal);
+        let bytes = std::fs::read(path).unwrap();
+        let mut offsets = Vec::new();
+        let mut at = HEADER.len();
+        while let Some((len, _, _)) = next_record(&bytes[at..]) {
+            offsets.push(at);
+            at += 8 + len;
+        }
+        assert_eq!(offsets.len(), n);
+        offsets
+    }
+
+    #[test]
+    fn a_torn_last_record_is_cut() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("episodes.journal");
+        let offsets = journal(&path, 5);
+        let len = std::fs::metadata(&path).unwrap().len();
+        let file = OpenOptions::new().write(true).open(&path).unwrap();
+        file.set_len(len - 7).unwrap();
+        let (_, recorded) = Journal::resume(&path, false, false).unwrap();
+        assert_eq!(recorded.len(), 4);
+        assert_eq!(std::fs::metadata(&path).unwrap().len(), offsets[4] as u64);
+    }
+
+    #[test]
+    fn a_damaged_record_is_named_and_kept_unless_cut() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("episodes.journal");
+        let offsets = journal(&path, 12);
+        // A flipped byte in the body of record 4 (episode 3), then one in
+        // the length of record 7: neither hides the valid records after.
+        for (record, at, expect_following) in [(4, offsets[3] + 40, 8), (4, offsets[6] + 1, 7)] {
+            let mut bytes = std::fs::read(&path).unwrap();
+            bytes[at] ^= 0x10;
+            std::fs::write(&path, &bytes).unwrap();
+            let before = std::fs::read(&path).unwrap();
+            let err = Journal::resume(&path, false, false)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains(&format!("record {record} (episode 3) is damaged")),
+                "{err}"
+            );
+            assert!(
+                err.contains(&format!("{expect_following} valid records follow")),
+                "{err}"
+            );
+            assert!(err.contains("--cut-damaged"), "{err}");
+            assert_eq!(std::fs::read(&path).unwrap(), before, "nothing changed");
+        }
+        let (_, recorded) = Journal::resume(&path, false, true).unwrap();
+        assert_eq!(recorded.len(), 3);
+        assert_eq!(recorded[2].0, episode(2).0);
+        assert_eq!(std::fs::metadata(&path).unwrap().len(), offsets[3] as u64);
     }
 }

@@ -6,7 +6,7 @@ mod device;
 mod journal;
 mod simulated;
 
-pub use device::{DeviceLoop, HelloJson, LinkStats, LinkTiming};
+pub use device::{DeviceLoop, HelloJson, LinkStats, LinkTiming, refuse_simulator_only};
 pub use journal::{Journal, Journaled};
 pub use simulated::SimulatedLoop;
 

@@ -282,6 +282,9 @@ pub struct RunArgs {
 /// Largest `run.json` read back.
 const MAX_RUN_ARGS_BYTES: u64 = 1 << 20;
 
+/// Largest `summary.json` of one seed read back.
+const MAX_SUMMARY_BYTES: u64 = 16 << 20;
+
 impl RunArgs {
     /// The link's timing the arguments give.
     ///
@@ -394,7 +397,7 @@ pub fn run_seeds(
                 if resume && !journaled && dir.join("summary.json").is_file() {
                     let bytes = super::read_capped(
                         &dir.join("summary.json"),
-                        MAX_RUN_ARGS_BYTES,
+                        MAX_SUMMARY_BYTES,
                         "a seed's summary",
                     )?;
                     return Ok(serde_json::from_slice(&bytes)?);
@@ -418,7 +421,10 @@ pub fn run_seeds(
                     &target,
                     |_| {},
                 )?;
-                Ok(serde_json::to_value(&summary)?)
+                // Through its text, as a resumed run reads a finished seed
+                // back: the same numbers either way (an f32 written as its
+                // shortest decimal is not the f64 it widens to).
+                Ok(serde_json::from_str(&json::to_string(&summary)?)?)
             })();
             tick();
             (seed, outcome)

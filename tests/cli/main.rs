@@ -1,4 +1,7 @@
 //! The `pidtune` binary end to end: arguments, JSON, files, exit codes.
+//! One module per concern beside this file; the helpers here are theirs.
+
+mod data_loss;
 
 use serde_json::Value;
 use std::path::Path;
@@ -1641,7 +1644,7 @@ fn an_output_into_a_missing_directory_is_named_plainly() {
     // The figure backend's refusal was a debug dump of an `ImageError`.
     assert_refused(
         &["simulate", "--plot", "/nonexistent/dir/episode.png"],
-        "error: /nonexistent/dir: No such file or directory",
+        "error: --plot /nonexistent/dir/episode.png: its directory /nonexistent/dir: No such file or directory",
     );
 }
 

@@ -83,6 +83,8 @@ fn summary(dir: &Path) -> serde_json::Value {
     let object = value.as_object_mut().unwrap();
     object.remove("wall_s");
     object.remove("tuner_ms");
+    // Where the figures come from differs by design: compared on its own.
+    object.remove("basis");
     if let Some(p) = object
         .get_mut("pretraining")
         .and_then(|p| p.as_object_mut())
@@ -147,9 +149,51 @@ fn a_run_on_the_emulated_board_is_the_simulated_run() {
             tuner,
         ]
         .concat();
-        pidtune(&args);
+        let stdout = String::from_utf8(pidtune(&args).stdout).unwrap();
         simulated(&sim, "11", "50", tuner);
         assert_same_run(&device, &sim);
+        // Each figure says whether the board measured it or the host's
+        // model predicted it.
+        let basis = |d: &Path| -> serde_json::Value {
+            serde_json::from_str::<serde_json::Value>(
+                &std::fs::read_to_string(d.join("summary.json")).unwrap(),
+            )
+            .unwrap()["basis"]
+                .clone()
+        };
+        let (on_board, on_sim) = (basis(&device), basis(&sim));
+        assert_eq!(on_board["same_plant"], false);
+        assert!(
+            on_board["plant"]
+                .as_str()
+                .unwrap()
+                .starts_with("the device at qemu:"),
+            "{on_board}"
+        );
+        assert_eq!(on_sim["same_plant"], true);
+        for (key, expect) in [
+            ("switches", "measured"),
+            ("gap_to_optimum_pct", "predicted"),
+        ] {
+            assert!(
+                on_board[expect]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|f| f == key),
+                "{key} is {expect}: {on_board}"
+            );
+        }
+        assert!(
+            stdout.contains("measured: the episodes on the device at qemu:"),
+            "{stdout}"
+        );
+        for line in stdout.lines().filter(|l| l.contains(" MSE ")) {
+            assert!(
+                line.starts_with("measured: ") || line.starts_with("predicted: "),
+                "every line with a figure is labelled: {line}"
+            );
+        }
         let link = link(&device);
         assert_eq!(link["episodes"], 51, "the baseline's and 50 more");
         assert_eq!(link["first_hello"]["protocol"], 1);

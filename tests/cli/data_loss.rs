@@ -310,7 +310,7 @@ fn a_device_run_refused_at_its_start_leaves_nothing() {
 
 /// Starts `tune ARGS` and kills it (`kill -9`) once `journal` holds more
 /// than `bytes`.
-fn kill_when_journaled(args: &[&str], journal: &Path, bytes: u64) {
+pub(super) fn kill_when_journaled(args: &[&str], journal: &Path, bytes: u64) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_pidtune"))
         .args(args)
         .stdout(Stdio::null())

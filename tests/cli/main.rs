@@ -1,6 +1,7 @@
 //! The `pidtune` binary end to end: arguments, JSON, files, exit codes.
 //! One module per concern beside this file; the helpers here are theirs.
 
+mod audit;
 mod data_loss;
 
 use serde_json::Value;
@@ -273,7 +274,7 @@ fn tune_writes_a_run_that_the_core_reads_back() {
 
     let csv = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     assert_eq!(csv.lines().count(), 151);
-    assert!(csv.starts_with("episode,explored_kp,explored_ti,explored_td,implemented_kp,implemented_ti,implemented_td,reward,mse,switched,switch_sample,noise_std"));
+    assert!(csv.starts_with("episode,explored_kp,explored_ti,explored_td,ran_kp,ran_ti,ran_td,ran_samples,implemented_kp,implemented_ti,implemented_td,reward,mse,switched,switch_sample,noise_std"));
     for figure in ["learning_curve.png", "gains.png", "map.png", "episodes.png"] {
         assert!(is_png(&out.join(figure)), "{figure}");
     }
@@ -687,7 +688,7 @@ fn an_interrupted_tune_leaves_a_readable_episodes_csv() {
     assert!(text.ends_with('\n'), "the last row is complete");
     for (k, row) in rows.iter().enumerate() {
         assert_eq!(row[0].parse::<usize>().unwrap(), k);
-        assert_eq!(row.len(), 18);
+        assert_eq!(row.len(), 22);
     }
 }
 

@@ -23,7 +23,18 @@ pub struct EpisodeRow {
     pub explored_ti: f32,
     /// Explored `τD`.
     pub explored_td: f32,
-    /// Implemented `Kp` (the baseline's once switched).
+    /// `Kp` that ran from sample 0: the proposal, or its projection when
+    /// it was refused (or the baseline's, when the device could not run
+    /// them): what the plant saw for `ran_samples` samples.
+    pub ran_kp: f32,
+    /// `τI` that ran from sample 0.
+    pub ran_ti: f32,
+    /// `τD` that ran from sample 0.
+    pub ran_td: f32,
+    /// Samples the `ran_*` gains ran for: the episode's length, or the
+    /// sample of the switch (from which the baseline ran).
+    pub ran_samples: u32,
+    /// Implemented `Kp` (in force at the end: the baseline's once switched).
     pub implemented_kp: f32,
     /// Implemented `τI`.
     pub implemented_ti: f32,
@@ -79,6 +90,9 @@ pub struct Training {
     pub last_episode: Episode,
     /// MSE of the baseline's episode.
     pub baseline_mse: f32,
+    /// MSE of the baseline's episode as the runner ran it (on the plant:
+    /// the simulator's or the device's), when the run began with one.
+    pub measured_baseline_mse: Option<f32>,
     /// `R_bmk` in force.
     pub benchmark_mse: f32,
     /// The supervisor's rule, as the gain table stores it.
@@ -283,12 +297,18 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         let robustness = self.robustness;
         let deploy = self.project(&robustness, recommended);
         let deploy_mse = self.model.unsupervised_outcome(deploy).mse();
-        let (gains, implemented) = (proposal.gains, episode.implemented);
+        let (gains, implemented, ran) = (proposal.gains, episode.implemented, episode.explored);
         self.rows.push(EpisodeRow {
             episode: self.rows.len(),
             explored_kp: gains.kp(),
             explored_ti: gains.ti(),
             explored_td: gains.td(),
+            ran_kp: ran.kp(),
+            ran_ti: ran.ti(),
+            ran_td: ran.td(),
+            ran_samples: record
+                .switched_at
+                .map_or(record.samples, |n| n.min(record.samples)),
             implemented_kp: implemented.kp(),
             implemented_ti: implemented.ti(),
             implemented_td: implemented.td(),
@@ -397,14 +417,10 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         let final_episode = self.model.episode(final_gains);
         let final_mse = self.model.unsupervised_outcome(final_gains).mse();
         let by_reward = |a: &&EpisodeRow, b: &&EpisodeRow| a.reward.total_cmp(&b.reward);
-        // The gains an episode ran: a refused proposal's projection.
-        let ran = |r: &EpisodeRow| {
-            if r.refused {
-                Gains::new(r.implemented_kp, r.implemented_ti, r.implemented_td)
-            } else {
-                Gains::new(r.explored_kp, r.explored_ti, r.explored_td)
-            }
-        };
+        // The gains an episode ran from its start: a refused proposal's
+        // projection (its implemented gains are the baseline's once
+        // switched).
+        let ran = |r: &EpisodeRow| Gains::new(r.ran_kp, r.ran_ti, r.ran_td);
         let none = || Error::invalid("no episode ran");
         // A failed episode's gains are never reported as the best, unless
         // every episode failed.
@@ -434,6 +450,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             worst_episode,
             last_episode,
             baseline_mse: self.baseline_mse,
+            measured_baseline_mse: None,
             implemented_unstable_heuristic: self.unstable_heuristic,
             implemented_unstable_exact: self.unstable_exact,
             refused: self.refused,

@@ -20,6 +20,33 @@ pub struct RawRecord {
     pub u: Vec<f64>,
     /// Output per row.
     pub y: Vec<f64>,
+    /// Decimal places of the finest-written `t` (`None` when a time is
+    /// written with an exponent): the record's time resolution.
+    pub t_decimals: Option<usize>,
+}
+
+/// Decimal places of a number as written (`"0.100000000"`: 9); `None` for
+/// one written with an exponent.
+fn decimals(text: &str) -> Option<usize> {
+    if text.contains(['e', 'E']) {
+        return None;
+    }
+    Some(text.split_once('.').map_or(0, |(_, f)| f.len()))
+}
+
+impl RawRecord {
+    /// The record's sample time: the mean step, rounded to the time
+    /// resolution it is written in (`t` to 9 decimals in steps of 0.1
+    /// gives 0.1, not 0.09999999999999999).
+    pub fn sample_time(&self) -> f64 {
+        let n = self.t.len();
+        let mean = (self.t[n - 1] - self.t[0]) / (n - 1).max(1) as f64;
+        match self.t_decimals {
+            // Through its decimal text: the f64 nearest the rounded value.
+            Some(d) if d <= 17 => format!("{mean:.d$}").parse().unwrap_or(mean),
+            _ => mean,
+        }
+    }
 }
 
 /// Reads `t,u,y` rows (a header naming them first), checking every value:
@@ -58,6 +85,7 @@ pub fn parse_record(text: &str, path: &Path) -> Result<RawRecord> {
         t: Vec::new(),
         u: Vec::new(),
         y: Vec::new(),
+        t_decimals: Some(0),
     };
     for (i, row) in reader.records().enumerate() {
         let line = i + 2;
@@ -73,6 +101,10 @@ pub fn parse_record(text: &str, path: &Path) -> Result<RawRecord> {
             }
         };
         let (t, u, y) = (value(ct, "t")?, value(cu, "u")?, value(cy, "y")?);
+        record.t_decimals = record
+            .t_decimals
+            .zip(decimals(row.get(ct).unwrap_or("")))
+            .map(|(a, b)| a.max(b));
         if let Some(&previous) = record.t.last()
             && t <= previous
         {
@@ -191,7 +223,7 @@ pub fn identify(
 ) -> Result<IdentifyReport> {
     let raw = read_record(record_path)?;
     let n = raw.t.len();
-    let sample_time = (raw.t[n - 1] - raw.t[0]) / (n - 1) as f64;
+    let sample_time = raw.sample_time();
     let u_rest = request
         .u_rest
         .unwrap_or(if raw.u[0] == raw.u[1] { raw.u[0] } else { 0.0 });

@@ -278,7 +278,14 @@ fn tune(process: &Process, runs: SuiteRuns<'_>, max_ms: Option<f64>) -> Result<(
         .map_err(|e| Error::invalid(format!("{}: {e}", process.name)))?;
     let reference = Reference::new(&definition)?;
     let training = train_simulated(&config, &definition, |_| {})?;
-    let summary = summarise(&config, &definition, &training, &reference, None);
+    let summary = summarise(
+        &config,
+        &definition,
+        &training,
+        &reference,
+        None,
+        &crate::link::LoopSpec::Simulated,
+    );
     let m = training.final_episode.metrics;
     let mut sim = definition.evaluation().simulator()?;
     let response = sim.episode(training.final_gains).y;

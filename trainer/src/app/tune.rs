@@ -80,8 +80,11 @@ pub struct Summary {
     pub min_agent_reward: f64,
     /// Largest episode MSE.
     pub max_mse: f32,
-    /// MSE of the baseline's episode.
+    /// MSE of the baseline's episode on the loop's model.
     pub baseline_mse: f32,
+    /// MSE of the baseline's episode as the plant ran it (the run's first
+    /// episode: the simulator's or the device's).
+    pub baseline_mse_measured: Option<f32>,
     /// `R_bmk` in force.
     pub r_bmk: f32,
     /// The first episode `k` from which every later deployable gain set's
@@ -98,11 +101,91 @@ pub struct Summary {
     pub tuner_ms: TunerTime,
     /// The tuner's warm start on the identified model, if asked for.
     pub pretraining: Option<Pretraining>,
+    /// Where each figure comes from: measured on the plant that ran the
+    /// episodes, or predicted on the loop's model.
+    pub basis: Basis,
     /// The loop as run.
     #[serde(rename = "loop")]
     pub control: LoopJson,
     /// The config.
     pub config: TrainConfig,
+}
+
+/// Where the figures of a [`Summary`] come from (docs/OUTPUTS.md).
+#[derive(Serialize, Clone, Debug)]
+pub struct Basis {
+    /// The plant that ran the episodes: the simulator's model or a device.
+    pub plant: String,
+    /// The model the predicted figures are computed on: the loop's.
+    pub model: String,
+    /// Whether the two are one plant (the simulator running the loop's own
+    /// model): then measured and predicted figures agree but for
+    /// measurement noise.
+    pub same_plant: bool,
+    /// Fields measured on the plant: from the episodes that ran there.
+    pub measured: &'static [&'static str],
+    /// Fields predicted on the model: the final gains' cost and margins,
+    /// the optimum and the gap to it, stability judgements, `R_bmk`.
+    pub predicted: &'static [&'static str],
+}
+
+/// The [`Summary`] fields measured on the plant.
+pub const MEASURED: [&str; 9] = [
+    "best.mse",
+    "baseline_mse_measured",
+    "switches",
+    "refused",
+    "min_reward",
+    "min_agent_reward",
+    "max_mse",
+    "plant_time_s",
+    "episodes.csv: mse, reward, switched, switch_sample, ran_*, implemented_*",
+];
+
+/// The [`Summary`] fields predicted on the loop's model.
+pub const PREDICTED: [&str; 13] = [
+    "final",
+    "final_switched",
+    "final_spectral_radius",
+    "exported",
+    "best.margins",
+    "optimum",
+    "gap_to_optimum_pct",
+    "episodes_to_2pct",
+    "implemented_unstable_heuristic",
+    "implemented_unstable_exact",
+    "baseline_mse",
+    "r_bmk",
+    "episodes.csv: deploy_*",
+];
+
+impl Basis {
+    /// The basis of a run of `definition`'s loop whose episodes ran on
+    /// `plant`.
+    pub fn of(definition: &LoopDefinition, plant: &LoopSpec) -> Self {
+        let model = format!("the loop's model: {}", definition.describe());
+        let (plant, same_plant) = match plant {
+            LoopSpec::Simulated => (
+                format!(
+                    "the simulator, running the loop's model{}",
+                    if definition.setup.noise.is_some() {
+                        " with measurement noise"
+                    } else {
+                        ""
+                    }
+                ),
+                true,
+            ),
+            device => (format!("the device at {device}"), false),
+        };
+        Self {
+            plant,
+            model,
+            same_plant,
+            measured: &MEASURED,
+            predicted: &PREDICTED,
+        }
+    }
 }
 
 /// The tuner's computation per episode (ms).
@@ -540,6 +623,7 @@ pub fn train_on<R: EpisodeRunner>(
         }
     };
     training.shield_model = shield.map(|(_, fit)| fit);
+    training.measured_baseline_mse = Some(baseline.record.running_reward);
     Ok(training)
 }
 
@@ -698,7 +782,14 @@ pub fn run_one(
             let _ = std::fs::remove_file(out.join(name));
         }
     }
-    let summary = summarise(config, definition, &training, reference, refusal);
+    let summary = summarise(
+        config,
+        definition,
+        &training,
+        reference,
+        refusal,
+        &target.spec,
+    );
     write_figures(config, definition, &training, reference, out)?;
     write_file(
         &out.join("summary.json"),
@@ -716,6 +807,7 @@ pub fn summarise(
     t: &Training,
     reference: &Reference,
     not_exported: Option<String>,
+    plant: &LoopSpec,
 ) -> Summary {
     let optimum = reference.optimum;
     let limit = 1.02 * optimum.mse;
@@ -757,12 +849,14 @@ pub fn summarise(
             .fold(f64::INFINITY, f64::min),
         max_mse: t.rows.iter().map(|r| r.mse).fold(0.0, f32::max),
         baseline_mse: t.baseline_mse,
+        baseline_mse_measured: t.measured_baseline_mse,
         r_bmk: t.benchmark_mse,
         episodes_to_2pct,
         plant_time_s,
         wall_s: t.wall_s,
         tuner_ms: TunerTime::of(&t.tuner_s),
         pretraining: t.pretraining.clone(),
+        basis: Basis::of(definition, plant),
         control: LoopJson::of(definition),
         config: config.clone(),
     }

@@ -375,8 +375,29 @@ fn print_summary(s: &Summary, out: &Path) -> Result<()> {
         Some(Pretraining::Skipped { reason }) => out!("no warm start: {reason}"),
         None => {}
     }
+    let basis = &s.basis;
+    if basis.same_plant {
+        out!(
+            "measured on the plant = predicted on the model: {} (summary.json basis)",
+            basis.plant
+        );
+    } else {
+        out!(
+            "measured: the episodes on {}; predicted: on {} (summary.json basis)",
+            basis.plant,
+            basis.model
+        );
+    }
     out!(
-        "final gains Kp {:.4} τI {:.4} τD {:.4}: MSE {:.4} (ρ {:.4}), {:.2} % from the optimum MSE {:.4} (Kp {:.4} τI {:.4} τD {:.4})",
+        "measured: {} switches, {} proposals refused (their projection ran), lowest reward (−MSE) {:.2}, baseline episode MSE {}",
+        s.switches,
+        s.refused,
+        s.min_reward,
+        s.baseline_mse_measured
+            .map_or("—".to_string(), |m| format!("{m:.4}"))
+    );
+    out!(
+        "predicted: final gains Kp {:.4} τI {:.4} τD {:.4}: MSE {:.4} (ρ {:.4}), {:.2} % from the optimum MSE {:.4} (Kp {:.4} τI {:.4} τD {:.4})",
         s.final_.kp,
         s.final_.ti,
         s.final_.td,
@@ -391,19 +412,17 @@ fn print_summary(s: &Summary, out: &Path) -> Result<()> {
     let robustness =
         |s: &crate::json::ScoredGains| s.margins.map_or(String::new(), |m| m.describe());
     out!(
-        "robustness: final {}; optimum {}",
+        "predicted: robustness: final {}; optimum {}",
         robustness(&s.final_),
         robustness(&s.optimum)
     );
     out!(
-        "baseline ({}) MSE {:.4}, R_bmk {:.4}; switches {}, implemented gains unstable: {} by the paper's rule, {} by ρ ≥ 1; lowest reward (−MSE) {:.2}",
+        "predicted: baseline ({}) MSE {:.4}, R_bmk {:.4}; implemented gains unstable: {} by the paper's rule, {} by ρ ≥ 1",
         s.control.baseline_origin,
         s.baseline_mse,
         s.r_bmk,
-        s.switches,
         s.implemented_unstable_heuristic,
         s.implemented_unstable_exact,
-        s.min_reward
     );
     match s.max_spectral_radius {
         Some(bound) if bound < 1.0 => out!(

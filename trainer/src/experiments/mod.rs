@@ -122,6 +122,7 @@ fn run_seeds(
                 t,
                 reference,
                 None,
+                &crate::link::LoopSpec::Simulated,
             )
         })
         .collect();

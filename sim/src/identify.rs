@@ -103,13 +103,54 @@ pub struct Fit {
     /// Akaike's criterion `N ln(SSR/N) + 2p`, by which the best is chosen.
     pub aic: f64,
     /// Relative standard errors of `[K, time constants…, θ]` from the
-    /// Gauss–Newton covariance `σ²(JᵀJ)⁻¹`: the confidence of each.
+    /// Gauss–Newton covariance `σ²(JᵀJ)⁻¹`, widened by `N / N_eff` for
+    /// residuals that are correlated (quantisation, drift, a model that
+    /// does not fit: each sample then tells less than an independent one
+    /// would): the confidence of each.
     pub relative_std_errors: Vec<f64>,
+    /// Whether each of `[K, time constants…, θ]` ended on its search
+    /// bound (`[Δt/100, 10 × the record's span]`): the record does not
+    /// tell its value, only that it is beyond what the search tried.
+    pub at_bound: Vec<bool>,
+    /// `N_eff`: the residuals' sample count deflated by their
+    /// autocorrelation, `N / (1 + 2 Σ ρ_k)` over the lags of positive
+    /// correlation (at most [`MAX_LAGS`]).
+    pub effective_samples: f64,
     /// The model's response to the record's input, offset included.
     pub response: Vec<f64>,
 }
 
+/// Relative standard error above which a parameter counts as not
+/// identified by the record.
+pub const MAX_RELATIVE_ERROR: f64 = 0.5;
+
+/// Lags of the residuals' autocorrelation summed for `N_eff`.
+pub const MAX_LAGS: usize = 2000;
+
 impl Fit {
+    /// The names of `[K, time constants…, θ]` as the loop file spells them
+    /// for this structure.
+    pub fn parameter_names(&self) -> &'static [&'static str] {
+        match self.structure {
+            Structure::Fopdt => &["gain", "time_constant", "dead_time"],
+            Structure::Sopdt => &["gain", "time_constants[0]", "time_constants[1]", "dead_time"],
+            Structure::Integrating => &["gain", "lag", "dead_time"],
+        }
+    }
+
+    /// The parameters the record does not identify: on a search bound, or
+    /// with a relative standard error above [`MAX_RELATIVE_ERROR`] (or not
+    /// finite), by name.
+    pub fn unidentified(&self) -> Vec<&'static str> {
+        self.parameter_names()
+            .iter()
+            .zip(&self.relative_std_errors)
+            .zip(&self.at_bound)
+            .filter(|((_, e), b)| **b || !(**e <= MAX_RELATIVE_ERROR))
+            .map(|((name, _), _)| *name)
+            .collect()
+    }
+
     /// The fitted model.
     ///
     /// # Errors
@@ -220,11 +261,54 @@ struct Problem<'a> {
     record: &'a Record,
 }
 
+/// The search's bounds on the logarithm of a time constant or dead time.
+fn log_bounds(record: &Record) -> (f64, f64) {
+    let span = record.sample_time * record.u.len() as f64;
+    ((record.sample_time / 100.0).ln(), (10.0 * span).ln())
+}
+
 /// Parameters from the search's logarithms, each within `[Δt/100, 10 × span]`.
 fn parameters(log: &[f64], record: &Record) -> Vec<f64> {
-    let span = record.sample_time * record.u.len() as f64;
-    let (lo, hi) = ((record.sample_time / 100.0).ln(), (10.0 * span).ln());
+    let (lo, hi) = log_bounds(record);
     log.iter().map(|v| v.clamp(lo, hi).exp()).collect()
+}
+
+/// Whether a searched parameter ended within 1 % of a search bound.
+fn on_bound(value: f64, record: &Record) -> bool {
+    let (lo, hi) = log_bounds(record);
+    let v = value.ln();
+    v - lo < 0.01 || hi - v < 0.01
+}
+
+/// `N / (1 + 2 Σ ρ_k)` of `residuals`, summing the autocorrelations `ρ_k`
+/// from lag 1 until the first that is not positive (or [`MAX_LAGS`]);
+/// within `[1, N]`. White residuals give about `N`; AR(1) residuals of
+/// coefficient `φ` about `N (1 − φ)/(1 + φ)`.
+pub fn effective_samples(residuals: &[f64]) -> f64 {
+    let n = residuals.len();
+    if n < 2 {
+        return n as f64;
+    }
+    let mean = residuals.iter().sum::<f64>() / n as f64;
+    let centred: Vec<f64> = residuals.iter().map(|r| r - mean).collect();
+    let c0: f64 = centred.iter().map(|r| r * r).sum();
+    if c0 <= 0.0 {
+        return n as f64;
+    }
+    let mut sum = 0.0;
+    for k in 1..(n / 4).min(MAX_LAGS) {
+        let rho = centred[k..]
+            .iter()
+            .zip(&centred)
+            .map(|(a, b)| a * b)
+            .sum::<f64>()
+            / c0;
+        if rho <= 0.0 {
+            break;
+        }
+        sum += rho;
+    }
+    (n as f64 / (1.0 + 2.0 * sum)).clamp(1.0, n as f64)
 }
 
 impl CostFunction for Problem<'_> {
@@ -320,6 +404,10 @@ fn fit(structure: Structure, record: &Record) -> Option<Fit> {
     let mut all = vec![gain];
     all.extend(&p);
     all.push(dead_time);
+    let mut at_bound = vec![false];
+    at_bound.extend(all[1..].iter().map(|&v| on_bound(v, record)));
+    let residuals: Vec<f64> = record.y.iter().zip(&response).map(|(y, m)| y - m).collect();
+    let effective = effective_samples(&residuals);
     Some(Fit {
         structure,
         gain,
@@ -330,19 +418,30 @@ fn fit(structure: Structure, record: &Record) -> Option<Fit> {
         // Fits closer than 0.1 % of the output's spread count as equal, so
         // that rounding does not pick the larger model on clean data.
         aic: n * (ssr.max(1e-6 * spread) / n).ln() + 2.0 * structure.parameters() as f64,
-        relative_std_errors: std_errors(structure, &all, ssr, record),
+        relative_std_errors: std_errors(structure, &all, ssr, record, effective),
+        at_bound,
+        effective_samples: effective,
         response,
     })
 }
 
-/// `σ (JᵀJ)⁻¹` on the diagonal, relative to each parameter, from a
-/// central-difference Jacobian of the response in `[K, …, θ]`.
-fn std_errors(structure: Structure, all: &[f64], ssr: f64, record: &Record) -> Vec<f64> {
+/// `σ (JᵀJ)⁻¹ · N/N_eff` on the diagonal, relative to each parameter,
+/// from a central-difference Jacobian of the response in `[K, …, θ]`.
+fn std_errors(
+    structure: Structure,
+    all: &[f64],
+    ssr: f64,
+    record: &Record,
+    effective: f64,
+) -> Vec<f64> {
     let n = record.y.len();
     let k = all.len();
     let respond_at =
         |q: &[f64]| -> Option<Vec<f64>> { respond(&structure.model(q[0], &q[1..])?, record) };
-    let mut jacobian = DMatrix::<f64>::zeros(n, k);
+    // The output's rest level is fitted too (a column of ones): leaving it
+    // out takes the gain as known as the step's end alone would make it,
+    // which measured a quarter of its spread over noise seeds.
+    let mut jacobian = DMatrix::<f64>::from_element(n, k + 1, 1.0);
     for j in 0..k {
         let h = 1e-6 * all[j].abs().max(record.sample_time * 1e-3);
         let (mut up, mut down) = (all.to_vec(), all.to_vec());
@@ -356,7 +455,10 @@ fn std_errors(structure: Structure, all: &[f64], ssr: f64, record: &Record) -> V
             jacobian[(i, j)] = (a[i] - b[i]) / step;
         }
     }
-    let sigma2 = ssr / (n.saturating_sub(k).max(1)) as f64;
+    // Correlated residuals carry less information than as many
+    // independent ones: the covariance grows by N/N_eff.
+    let sigma2 =
+        ssr / (n.saturating_sub(k + 1).max(1)) as f64 * (n as f64 / effective.max(1.0));
     match (jacobian.transpose() * &jacobian).try_inverse() {
         Some(inverse) => (0..k)
             .map(|j| {

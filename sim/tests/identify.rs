@@ -141,3 +141,63 @@ fn noisy_records_give_the_parameters_within_10_percent() {
         }
     }
 }
+
+/// The reported standard errors against the spread of the fits over 24
+/// noise seeds of one known plant: within a factor 1.5 for white noise,
+/// and for correlated noise (AR(1), φ = 0.8, then quantised: what drift
+/// and a coarse sensor leave), where the plain Gauss–Newton figure, which
+/// takes every sample as independent, is `√((1 + φ)/(1 − φ)) = 3` times
+/// too small.
+#[test]
+fn standard_errors_match_the_spread_over_noise_seeds() {
+    let model = PlantModel::fopdt(2.0, 10.0, 3.0).unwrap();
+    let (dt, n, seeds) = (0.5, 300, 24u64);
+    let clean = sim::identify::response(&model, dt, &step(n)).unwrap();
+    for (phi, quantum) in [(0.0, 0.0), (0.8, 0.02)] {
+        let mut params: Vec<[f64; 3]> = Vec::new();
+        let mut reported: Vec<[f64; 3]> = Vec::new();
+        for seed in 0..seeds {
+            let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(100 + seed);
+            // σ = 2 % of the step's change for the noise as it stands.
+            let innovation = 0.04 * (1.0f64 - phi * phi).sqrt();
+            let normal = Normal::new(0.0, innovation).unwrap();
+            let mut e = 0.0;
+            let y = clean
+                .iter()
+                .map(|v| {
+                    e = phi * e + normal.sample(&mut rng);
+                    let noisy = v + e;
+                    if quantum > 0.0 {
+                        (noisy / quantum).round() * quantum
+                    } else {
+                        noisy
+                    }
+                })
+                .collect();
+            let record = Record {
+                sample_time: dt,
+                u: step(n),
+                y,
+            };
+            let fits = identify(&record).unwrap();
+            let f = of(&fits, Structure::Fopdt);
+            params.push([f.gain, f.time_constants[0], f.dead_time]);
+            let r = &f.relative_std_errors;
+            reported.push([r[0], r[1], r[2]]);
+        }
+        for (k, name) in ["K", "τ", "θ"].iter().enumerate() {
+            let values: Vec<f64> = params.iter().map(|p| p[k]).collect();
+            let mean = values.iter().sum::<f64>() / seeds as f64;
+            let spread = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>()
+                / (seeds - 1) as f64)
+                .sqrt()
+                / mean;
+            let said = reported.iter().map(|r| r[k]).sum::<f64>() / seeds as f64;
+            let ratio = said / spread;
+            assert!(
+                (1.0 / 1.5..=1.5).contains(&ratio),
+                "φ {phi}: {name}: reported {said:.4} against the spread {spread:.4} (ratio {ratio:.2})"
+            );
+        }
+    }
+}

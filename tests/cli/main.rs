@@ -251,7 +251,7 @@ fn tune_writes_a_run_that_the_core_reads_back() {
     let deployed: Vec<f64> = csv::Reader::from_path(out.join("episodes.csv"))
         .unwrap()
         .records()
-        .map(|r| r.unwrap()[16].parse().unwrap())
+        .map(|r| r.unwrap()[20].parse().unwrap())
         .collect();
     let expected = match deployed.iter().rposition(|&m| m > limit) {
         None => Some(0),
@@ -388,7 +388,7 @@ fn the_shield_refuses_every_proposal_it_cannot_prove_stable() {
     let refused = csv
         .lines()
         .skip(1)
-        .filter(|l| l.split(',').nth(12) == Some("true"))
+        .filter(|l| l.split(',').nth(16) == Some("true"))
         .count();
     assert!(refused > 0);
     assert_eq!(refused as u64, shielded["refused"].as_u64().unwrap());
@@ -785,7 +785,7 @@ fn every_command_runs_any_plant_from_one_loop_file() {
         let refused: Vec<csv::StringRecord> = reader
             .records()
             .map(Result::unwrap)
-            .filter(|r| &r[12] == "true")
+            .filter(|r| &r[16] == "true")
             .collect();
         assert_eq!(
             refused.len() as u64,

@@ -11,7 +11,102 @@ use std::path::Path;
 /// Largest record `identify` reads.
 pub const MAX_RECORD_BYTES: u64 = 64 << 20;
 
-/// A record as read: absolute `t`, `u`, `y` per row.
+/// Which column of a record holds a signal: by its header's name or by
+/// its 1-based number (`--t Time`, `--u 2`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Column {
+    /// The header's name (matched exactly, else ignoring case).
+    Name(String),
+    /// The column's number, from 1.
+    Number(usize),
+}
+
+impl std::str::FromStr for Column {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let s = s.trim();
+        if s.is_empty() {
+            return Err("a column is a header name or a number from 1".into());
+        }
+        match s.parse::<usize>() {
+            Ok(0) => Err("columns are numbered from 1".into()),
+            Ok(n) => Ok(Self::Number(n)),
+            Err(_) => Ok(Self::Name(s.to_string())),
+        }
+    }
+}
+
+impl std::fmt::Display for Column {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Name(name) => write!(f, "'{name}'"),
+            Self::Number(n) => write!(f, "number {n}"),
+        }
+    }
+}
+
+/// The columns of `t`, `u` and `y`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Columns {
+    /// Time (s).
+    pub t: Column,
+    /// Input.
+    pub u: Column,
+    /// Output.
+    pub y: Column,
+}
+
+impl Default for Columns {
+    /// The headers `t`, `u`, `y`.
+    fn default() -> Self {
+        Self {
+            t: Column::Name("t".into()),
+            u: Column::Name("u".into()),
+            y: Column::Name("y".into()),
+        }
+    }
+}
+
+/// Jitter in the time stamps, as a fraction of the record's step, below
+/// which rows count as evenly spaced (as written: rounding).
+const EVEN: f64 = 1e-3;
+
+/// Jitter, as a fraction of the step, up to which a record is resampled
+/// onto the even grid; beyond it (a gap, or an irregular log) it is
+/// refused.
+pub const MAX_JITTER: f64 = 0.1;
+
+/// What reading a record did to it, besides reading it.
+#[derive(Serialize, Clone, Debug, Default, PartialEq)]
+pub struct Reading {
+    /// The field separator found in the header: `,`, `;` or a tab.
+    pub separator: String,
+    /// Whether numbers were written with a decimal comma (`;`-separated).
+    pub decimal_comma: bool,
+    /// The header names of the `t`, `u`, `y` columns read.
+    pub columns: [String; 3],
+    /// Data rows in the file.
+    pub rows: usize,
+    /// Lines of rows that repeated the time stamp of the row before them:
+    /// each was kept in place of the one before (the value in force from
+    /// then on).
+    pub repeated_time_kept_later: Vec<usize>,
+    /// When the time stamps jittered: the rows resampled onto the even grid.
+    pub resampled: Option<Resampling>,
+}
+
+/// A jittered record resampled onto its even grid: `y` interpolated
+/// linearly, `u` held from the last row at or before each grid time.
+#[derive(Serialize, Clone, Debug, PartialEq)]
+pub struct Resampling {
+    /// Rows whose time stamp was off the grid.
+    pub rows_moved: usize,
+    /// The largest distance of a row from its grid time (s).
+    pub largest_shift_s: f64,
+}
+
+/// A record as read: absolute `t`, `u`, `y` per row, evenly spaced.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RawRecord {
     /// Time (s) per row.
@@ -23,6 +118,10 @@ pub struct RawRecord {
     /// Decimal places of the finest-written `t` (`None` when a time is
     /// written with an exponent): the record's time resolution.
     pub t_decimals: Option<usize>,
+    /// The step between rows (s), at the record's time resolution.
+    pub step: f64,
+    /// What reading did.
+    pub reading: Reading,
 }
 
 /// Decimal places of a number as written (`"0.100000000"`: 9); `None` for
@@ -34,65 +133,125 @@ fn decimals(text: &str) -> Option<usize> {
     Some(text.split_once('.').map_or(0, |(_, f)| f.len()))
 }
 
-impl RawRecord {
-    /// The record's sample time: the mean step, rounded to the time
-    /// resolution it is written in (`t` to 9 decimals in steps of 0.1
-    /// gives 0.1, not 0.09999999999999999).
-    pub fn sample_time(&self) -> f64 {
-        let n = self.t.len();
-        let mean = (self.t[n - 1] - self.t[0]) / (n - 1).max(1) as f64;
-        match self.t_decimals {
-            // Through its decimal text: the f64 nearest the rounded value.
-            Some(d) if d <= 17 => format!("{mean:.d$}").parse().unwrap_or(mean),
-            _ => mean,
-        }
+/// `value` rounded to `decimals` places, through its decimal text (the f64
+/// nearest the rounded value), when that is a rounding of it.
+fn at_resolution(value: f64, decimals: Option<usize>) -> f64 {
+    match decimals {
+        Some(d) if d <= 15 => format!("{value:.d$}").parse().unwrap_or(value),
+        _ => value,
     }
 }
 
-/// Reads `t,u,y` rows (a header naming them first), checking every value:
-/// finite numbers, `t` strictly increasing and evenly spaced.
+impl RawRecord {
+    /// The record's sample time: its step between rows at the resolution
+    /// the time stamps are written in (`t` to 9 decimals in steps of 0.1
+    /// gives 0.1, not 0.09999999999999999).
+    pub fn sample_time(&self) -> f64 {
+        self.step
+    }
+}
+
+/// Reads a record: a header, then rows with (at least) the columns of
+/// `t`, `u` and `y`, checking every value (docs/LOOP.md, "From a step
+/// test").
 ///
 /// # Errors
 /// [`Error::Invalid`] naming the row and what is wrong, [`Error::Io`].
-pub fn read_record(path: &Path) -> Result<RawRecord> {
+pub fn read_record(path: &Path, columns: &Columns) -> Result<RawRecord> {
     let bytes = super::read_capped(path, MAX_RECORD_BYTES, "a record")?;
     let text = String::from_utf8(bytes)
         .map_err(|_| Error::invalid(format!("{} is not UTF-8 text", path.display())))?;
-    parse_record(&text, path)
+    parse_record_with(&text, path, columns)
+}
+
+/// [`parse_record_with`] for the columns `t`, `u`, `y`.
+///
+/// # Errors
+/// As [`parse_record_with`].
+pub fn parse_record(text: &str, path: &Path) -> Result<RawRecord> {
+    parse_record_with(text, path, &Columns::default())
 }
 
 /// [`read_record`] on a file's text; `path` names it in errors.
 ///
+/// Accepted as a data logger writes it: a byte-order mark, CRLF line
+/// ends, `,`, `;` or tab separators (the header's), a decimal comma with
+/// `;`, other columns (ignored), a repeated time stamp (the later row is
+/// kept: the value in force from then on), time stamps that jitter by up
+/// to [`MAX_JITTER`] of the step (resampled onto the even grid). Refused in
+/// one line naming the row and the fix: rows out of time order, a gap, more
+/// jitter, a value that is not a finite number, too few rows.
+///
 /// # Errors
 /// [`Error::Invalid`] naming the row and what is wrong.
-pub fn parse_record(text: &str, path: &Path) -> Result<RawRecord> {
+pub fn parse_record_with(text: &str, path: &Path, columns: &Columns) -> Result<RawRecord> {
     let bad =
         |line: usize, why: String| Error::invalid(format!("{} line {line}: {why}", path.display()));
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let header_line = text.lines().next().unwrap_or("");
+    let separator = [b',', b';', b'\t']
+        .into_iter()
+        .max_by_key(|&c| header_line.bytes().filter(|&b| b == c).count())
+        .filter(|&c| header_line.as_bytes().contains(&c))
+        .unwrap_or(b',');
     let mut reader = csv::ReaderBuilder::new()
+        .delimiter(separator)
         .trim(csv::Trim::All)
+        .flexible(true)
         .from_reader(text.as_bytes());
     let headers = reader.headers().map_err(|e| bad(1, e.to_string()))?.clone();
-    let column = |name: &str| {
-        headers.iter().position(|h| h == name).ok_or_else(|| {
+    let names: Vec<&str> = headers.iter().collect();
+    let column = |which: &Column, flag: &str| -> Result<usize> {
+        let found = match which {
+            Column::Number(n) => (*n <= names.len()).then(|| n - 1),
+            Column::Name(name) => names
+                .iter()
+                .position(|h| h == name)
+                .or_else(|| names.iter().position(|h| h.eq_ignore_ascii_case(name))),
+        };
+        found.ok_or_else(|| {
             bad(
                 1,
-                format!("no column '{name}' (the header must name t, u and y)"),
+                format!(
+                    "no column {which} (the header has {}): name one with {flag} NAME or {flag} NUMBER",
+                    names.join(", ")
+                ),
             )
         })
     };
-    let (ct, cu, cy) = (column("t")?, column("u")?, column("y")?);
-    let mut record = RawRecord {
-        t: Vec::new(),
-        u: Vec::new(),
-        y: Vec::new(),
-        t_decimals: Some(0),
+    let (ct, cu, cy) = (
+        column(&columns.t, "--t")?,
+        column(&columns.u, "--u")?,
+        column(&columns.y, "--y")?,
+    );
+    let mut rows: Vec<(usize, [f64; 3])> = Vec::new();
+    let mut t_decimals = Some(0);
+    let mut decimal_comma = false;
+    let mut reading = Reading {
+        separator: match separator {
+            b'\t' => "tab".into(),
+            c => char::from(c).to_string(),
+        },
+        columns: [ct, cu, cy].map(|c| names[c].to_string()),
+        ..Reading::default()
     };
     for (i, row) in reader.records().enumerate() {
-        let line = i + 2;
-        let row = row.map_err(|e| bad(line, e.to_string()))?;
-        let value = |c: usize, name: &str| -> Result<f64> {
+        let row = row.map_err(|e| bad(i + 2, e.to_string()))?;
+        let line = row.position().map_or(i + 2, |p| p.line() as usize);
+        if row.iter().all(str::is_empty) {
+            continue;
+        }
+        reading.rows += 1;
+        let mut value = |c: usize, name: &str| -> Result<f64> {
             let text = row.get(c).unwrap_or("");
-            match text.parse::<f64>() {
+            // A decimal comma: only where `,` does not separate fields.
+            let number = if separator != b',' && text.contains(',') && !text.contains('.') {
+                decimal_comma = true;
+                std::borrow::Cow::Owned(text.replace(',', "."))
+            } else {
+                std::borrow::Cow::Borrowed(text)
+            };
+            match number.parse::<f64>() {
                 Ok(v) if v.is_finite() => Ok(v),
                 _ => Err(bad(
                     line,
@@ -100,27 +259,31 @@ pub fn parse_record(text: &str, path: &Path) -> Result<RawRecord> {
                 )),
             }
         };
-        let (t, u, y) = (value(ct, "t")?, value(cu, "u")?, value(cy, "y")?);
-        record.t_decimals = record
-            .t_decimals
-            .zip(decimals(row.get(ct).unwrap_or("")))
+        let values = [value(ct, "t")?, value(cu, "u")?, value(cy, "y")?];
+        t_decimals = t_decimals
+            .zip(decimals(&row.get(ct).unwrap_or("").replace(',', ".")))
             .map(|(a, b)| a.max(b));
-        if let Some(&previous) = record.t.last()
-            && t <= previous
-        {
-            return Err(bad(
-                line,
-                format!(
-                    "t = {t} does not increase (the row before has {previous}): \
-                     sort the record and drop duplicates"
-                ),
-            ));
+        if let Some(&(_, [previous, ..])) = rows.last() {
+            if values[0] < previous {
+                return Err(bad(
+                    line,
+                    format!(
+                        "t = {} comes before the row above it (t = {previous}): the record is \
+                         not in time order; sort it by t",
+                        values[0]
+                    ),
+                ));
+            }
+            if values[0] == previous {
+                // The later row holds the value in force from then on.
+                rows.pop();
+                reading.repeated_time_kept_later.push(line);
+            }
         }
-        record.t.push(t);
-        record.u.push(u);
-        record.y.push(y);
+        rows.push((line, values));
     }
-    let n = record.t.len();
+    reading.decimal_comma = decimal_comma;
+    let n = rows.len();
     if n < sim::identify::MIN_SAMPLES {
         return Err(Error::invalid(format!(
             "{}: {n} rows are too few to fit a model: give at least {}",
@@ -128,19 +291,109 @@ pub fn parse_record(text: &str, path: &Path) -> Result<RawRecord> {
             sim::identify::MIN_SAMPLES
         )));
     }
-    let dt = (record.t[n - 1] - record.t[0]) / (n - 1) as f64;
-    for (k, pair) in record.t.windows(2).enumerate() {
-        if ((pair[1] - pair[0]) - dt).abs() > 1e-3 * dt {
-            return Err(bad(
-                k + 3,
+    let mut steps: Vec<f64> = rows.windows(2).map(|p| p[1].1[0] - p[0].1[0]).collect();
+    steps.sort_by(f64::total_cmp);
+    let step = at_resolution(steps[steps.len() / 2], t_decimals);
+    let mut jittered = false;
+    for pair in rows.windows(2) {
+        let (line, d) = (pair[1].0, pair[1].1[0] - pair[0].1[0]);
+        let off = (d - step).abs() / step;
+        if off <= EVEN {
+            continue;
+        }
+        if off <= MAX_JITTER {
+            jittered = true;
+            continue;
+        }
+        return Err(bad(
+            line,
+            if d > step {
                 format!(
-                    "t steps by {} where the record's sample time is {dt}: resample it evenly",
-                    pair[1] - pair[0]
-                ),
-            ));
+                    "t jumps by {d:.6e} s where the record steps by {step} s: a gap of about {:.0} \
+                     samples; cut the record there or fill the gap",
+                    d / step - 1.0
+                )
+            } else {
+                format!(
+                    "t steps by {d:.6e} s where the record steps by {step} s: more than the {:.0} % \
+                     jitter that is resampled; resample the record evenly",
+                    100.0 * MAX_JITTER
+                )
+            },
+        ));
+    }
+    let t0 = rows[0].1[0];
+    let column_of = |k: usize| rows.iter().map(|r| r.1[k]).collect::<Vec<f64>>();
+    let (t, u, y) = if jittered {
+        let (t, u, y, resampling) = resample(&column_of(0), &column_of(1), &column_of(2), step);
+        reading.resampled = Some(resampling);
+        (t, u, y)
+    } else {
+        (
+            (0..n).map(|k| t0 + k as f64 * step).collect(),
+            column_of(1),
+            column_of(2),
+        )
+    };
+    if t.len() < sim::identify::MIN_SAMPLES {
+        return Err(Error::invalid(format!(
+            "{}: {} samples are too few to fit a model: give at least {}",
+            path.display(),
+            t.len(),
+            sim::identify::MIN_SAMPLES
+        )));
+    }
+    Ok(RawRecord {
+        t,
+        u,
+        y,
+        t_decimals,
+        step,
+        reading,
+    })
+}
+
+/// `t`, `u`, `y` on the even grid `t₀ + k·step` up to the last row: `y`
+/// interpolated linearly between the rows around each grid time, `u` the
+/// last row's at or before it (what a zero-order hold put out then).
+fn resample(t: &[f64], u: &[f64], y: &[f64], step: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>, Resampling) {
+    let t0 = t[0];
+    let count = ((t[t.len() - 1] - t0) / step + EVEN).floor() as usize + 1;
+    let (mut gt, mut gu, mut gy) = (Vec::new(), Vec::new(), Vec::new());
+    let mut i = 0;
+    for k in 0..count {
+        let at = t0 + k as f64 * step;
+        while i + 1 < t.len() && t[i + 1] <= at {
+            i += 1;
+        }
+        let next = (i + 1).min(t.len() - 1);
+        let value = if next == i || t[next] == t[i] {
+            y[i]
+        } else {
+            let w = ((at - t[i]) / (t[next] - t[i])).clamp(0.0, 1.0);
+            y[i] + w * (y[next] - y[i])
+        };
+        gt.push(at);
+        gu.push(u[i]);
+        gy.push(value);
+    }
+    let (mut moved, mut largest) = (0, 0.0f64);
+    for &ti in t {
+        let shift = ((ti - t0) / step).round().mul_add(-step, ti - t0).abs();
+        if shift > EVEN * step {
+            moved += 1;
+            largest = largest.max(shift);
         }
     }
-    Ok(record)
+    (
+        gt,
+        gu,
+        gy,
+        Resampling {
+            rows_moved: moved,
+            largest_shift_s: largest,
+        },
+    )
 }
 
 /// The settings of an identification.

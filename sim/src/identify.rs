@@ -133,7 +133,12 @@ impl Fit {
     pub fn parameter_names(&self) -> &'static [&'static str] {
         match self.structure {
             Structure::Fopdt => &["gain", "time_constant", "dead_time"],
-            Structure::Sopdt => &["gain", "time_constants[0]", "time_constants[1]", "dead_time"],
+            Structure::Sopdt => &[
+                "gain",
+                "time_constants[0]",
+                "time_constants[1]",
+                "dead_time",
+            ],
             Structure::Integrating => &["gain", "lag", "dead_time"],
         }
     }
@@ -146,7 +151,7 @@ impl Fit {
             .iter()
             .zip(&self.relative_std_errors)
             .zip(&self.at_bound)
-            .filter(|((_, e), b)| **b || !(**e <= MAX_RELATIVE_ERROR))
+            .filter(|((_, e), b)| **b || !e.is_finite() || **e > MAX_RELATIVE_ERROR)
             .map(|((name, _), _)| *name)
             .collect()
     }
@@ -457,8 +462,7 @@ fn std_errors(
     }
     // Correlated residuals carry less information than as many
     // independent ones: the covariance grows by N/N_eff.
-    let sigma2 =
-        ssr / (n.saturating_sub(k + 1).max(1)) as f64 * (n as f64 / effective.max(1.0));
+    let sigma2 = ssr / (n.saturating_sub(k + 1).max(1)) as f64 * (n as f64 / effective.max(1.0));
     match (jacobian.transpose() * &jacobian).try_inverse() {
         Some(inverse) => (0..k)
             .map(|j| {

@@ -3,6 +3,7 @@
 
 mod audit;
 mod data_loss;
+mod real_logs;
 
 use serde_json::Value;
 use std::path::Path;
@@ -1132,8 +1133,8 @@ fn identify_refuses_bad_records_in_one_line() {
     let cases: [(&str, String, &str); 7] = [
         (
             "constant",
-            rows(&|n| format!("{n},1,{}\n", n % 3)),
-            "u never changes",
+            rows(&|n| format!("{n},0,{}\n", n % 3)),
+            "u is 0 in every row",
         ),
         (
             "nan",
@@ -1149,12 +1150,13 @@ fn identify_refuses_bad_records_in_one_line() {
         (
             "unsorted",
             rows(&|n| format!("{},1,{n}\n", if n == 4 { 2 } else { n })),
-            "does not increase",
+            "comes before the row above it",
         ),
         (
+            // The repeated row is kept, the missing one is a gap.
             "duplicated",
             rows(&|n| format!("{},1,{n}\n", if n == 4 { 3 } else { n })),
-            "does not increase",
+            "t jumps by 2 s",
         ),
         (
             "uneven",

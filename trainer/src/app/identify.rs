@@ -235,9 +235,25 @@ pub fn parse_record_with(text: &str, path: &Path, columns: &Columns) -> Result<R
         columns: [ct, cu, cy].map(|c| names[c].to_string()),
         ..Reading::default()
     };
+    let (mut counted_byte, mut counted_line) = (0, 1);
     for (i, row) in reader.records().enumerate() {
         let row = row.map_err(|e| bad(i + 2, e.to_string()))?;
-        let line = row.position().map_or(i + 2, |p| p.line() as usize);
+        // Lines counted from the text itself (the reader's own count
+        // misses the lines of a CRLF file).
+        let line = match row.position() {
+            Some(p) => {
+                // In a CRLF file the reader's position is the line's
+                // `\n`, in an LF file its first byte: count through it.
+                let byte = (p.byte() as usize + 1).min(text.len());
+                counted_line += text.as_bytes()[counted_byte..byte]
+                    .iter()
+                    .filter(|&&b| b == b'\n')
+                    .count();
+                counted_byte = byte;
+                counted_line
+            }
+            None => i + 2,
+        };
         if row.iter().all(str::is_empty) {
             continue;
         }
@@ -307,15 +323,15 @@ pub fn parse_record_with(text: &str, path: &Path, columns: &Columns) -> Result<R
         }
         return Err(bad(
             line,
-            if d > step {
+            if d >= 1.5 * step {
                 format!(
-                    "t jumps by {d:.6e} s where the record steps by {step} s: a gap of about {:.0} \
-                     samples; cut the record there or fill the gap",
+                    "t jumps by {d} s where the record steps by {step} s: a gap of about {:.0} \
+                     missing samples; cut the record there or fill the gap",
                     d / step - 1.0
                 )
             } else {
                 format!(
-                    "t steps by {d:.6e} s where the record steps by {step} s: more than the {:.0} % \
+                    "t steps by {d} s where the record steps by {step} s: more than the {:.0} % \
                      jitter that is resampled; resample the record evenly",
                     100.0 * MAX_JITTER
                 )
@@ -356,7 +372,12 @@ pub fn parse_record_with(text: &str, path: &Path, columns: &Columns) -> Result<R
 /// `t`, `u`, `y` on the even grid `t₀ + k·step` up to the last row: `y`
 /// interpolated linearly between the rows around each grid time, `u` the
 /// last row's at or before it (what a zero-order hold put out then).
-fn resample(t: &[f64], u: &[f64], y: &[f64], step: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>, Resampling) {
+fn resample(
+    t: &[f64],
+    u: &[f64],
+    y: &[f64],
+    step: f64,
+) -> (Vec<f64>, Vec<f64>, Vec<f64>, Resampling) {
     let t0 = t[0];
     let count = ((t[t.len() - 1] - t0) / step + EVEN).floor() as usize + 1;
     let (mut gt, mut gu, mut gy) = (Vec::new(), Vec::new(), Vec::new());
@@ -399,18 +420,24 @@ fn resample(t: &[f64], u: &[f64], y: &[f64], step: f64) -> (Vec<f64>, Vec<f64>, 
 /// The settings of an identification.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct IdentifyRequest {
-    /// The input before the record; `None`: `u` of the first row when the
-    /// record starts steady (`u₀ = u₁`), else 0 (a record that starts with
-    /// its step, as `simulate --record` writes).
+    /// The record's columns of `t`, `u`, `y`.
+    pub columns: Columns,
+    /// The input before the record; `None`: 0 when the input never changes
+    /// in the record (its step was at the first row, from rest at 0), `u`
+    /// of the first row when the record starts steady (`u₀ = u₁`), else 0
+    /// (a record that starts with its step, as `simulate --record` writes).
     pub u_rest: Option<f64>,
-    /// `[loop] setpoint` of the written loop; `None`: the output's change at
-    /// the end of the record (its largest change if it ends near rest).
+    /// `[loop] setpoint` of the written loop; `None`: a tenth of the
+    /// output's range in the record, in the direction the output moved.
     pub setpoint: Option<f64>,
-    /// `[loop] u_limits`, in deviation from `u_rest`; `None`: ± twice the
-    /// record's largest input change.
+    /// `[loop] u_limits`, in deviation from `u_rest`; `None`: the range
+    /// the input covered in the record, its rest included.
     pub u_limits: Option<[f64; 2]>,
     /// `[loop] samples`; `None`: left out, so that it is derived.
     pub samples: Option<u32>,
+    /// The model to write; `None`: the least AIC among the fits whose
+    /// every parameter the record identifies.
+    pub model: Option<Structure>,
 }
 
 /// One fit as reported.
@@ -430,6 +457,11 @@ pub struct FitJson {
     pub aic: f64,
     /// Relative standard errors of gain, time constants, dead time.
     pub relative_std_errors: Vec<f64>,
+    /// The parameters the record does not identify (on a search bound, or
+    /// a relative standard error above 50 %), by their loop-file names.
+    pub not_identified: Vec<&'static str>,
+    /// The residuals' effective sample count (the standard errors' `N_eff`).
+    pub effective_samples: f64,
 }
 
 impl From<&Fit> for FitJson {
@@ -442,6 +474,8 @@ impl From<&Fit> for FitJson {
             nrmse: f.nrmse,
             aic: f.aic,
             relative_std_errors: f.relative_std_errors.clone(),
+            not_identified: f.unidentified(),
+            effective_samples: f.effective_samples,
         }
     }
 }
@@ -449,7 +483,7 @@ impl From<&Fit> for FitJson {
 /// What `identify` reports.
 #[derive(Serialize, Clone, Debug)]
 pub struct IdentifyReport {
-    /// Rows read.
+    /// Samples fitted (after resampling, when the record jittered).
     pub samples: usize,
     /// The record's sample time (s).
     pub sample_time: f64,
@@ -457,14 +491,22 @@ pub struct IdentifyReport {
     pub u_rest: f64,
     /// `y` of the first row.
     pub y_rest: f64,
-    /// Every fit, best first.
+    /// What reading the record did: separator, columns, repeated time
+    /// stamps kept, resampling.
+    pub reading: Reading,
+    /// Every fit, best (least AIC) first.
     pub fits: Vec<FitJson>,
-    /// The loop file written for the best.
+    /// The structure written to the loop file.
+    pub chosen: &'static str,
+    /// Every choice made for the user, one line each (also on stdout).
+    pub choices: Vec<String>,
+    /// The loop file written.
     pub loop_file: String,
 }
 
 /// Fits every structure to the record at `record_path`, writes the loop
-/// file of the best to `out`, and the data against the fits to `plot`.
+/// file of the chosen fit to `out`, and the data against the fits to
+/// `plot`.
 ///
 /// # Errors
 /// A bad record (one line naming the row), no fit, a write failure.
@@ -474,12 +516,52 @@ pub fn identify(
     out: &Path,
     plot: Option<&Path>,
 ) -> Result<IdentifyReport> {
-    let raw = read_record(record_path)?;
+    let raw = read_record(record_path, &request.columns)?;
     let n = raw.t.len();
     let sample_time = raw.sample_time();
-    let u_rest = request
-        .u_rest
-        .unwrap_or(if raw.u[0] == raw.u[1] { raw.u[0] } else { 0.0 });
+    let mut choices = Vec::new();
+    let reading = &raw.reading;
+    if !reading.repeated_time_kept_later.is_empty() {
+        let lines = &reading.repeated_time_kept_later;
+        choices.push(format!(
+            "{} repeated time stamp{} (line {}{}): kept the later row, the value in force from then on",
+            lines.len(),
+            if lines.len() == 1 { "" } else { "s" },
+            lines[0],
+            if lines.len() > 1 { " and others" } else { "" }
+        ));
+    }
+    if let Some(r) = &reading.resampled {
+        choices.push(format!(
+            "time stamps jitter: resampled onto the even grid of Δt = {sample_time} s ({} rows moved, by at most {:.3} s; y interpolated, u held)",
+            r.rows_moved, r.largest_shift_s
+        ));
+    }
+    let constant = raw.u.iter().all(|&u| u == raw.u[0]);
+    let u_rest = match request.u_rest {
+        Some(u) => u,
+        None if constant => {
+            if raw.u[0] == 0.0 {
+                return Err(Error::invalid(format!(
+                    "{}: u is 0 in every row: the record holds no step (--u-rest gives the input before the record, if the step was at its first row)",
+                    record_path.display()
+                )));
+            }
+            choices.push(format!(
+                "u is {} from the first row on: taken as a step from 0 at the first row (--u-rest sets the input before the record)",
+                raw.u[0]
+            ));
+            0.0
+        }
+        None if raw.u[0] == raw.u[1] => raw.u[0],
+        None => 0.0,
+    };
+    if request.u_rest.is_some() && raw.u.iter().all(|&u| u == u_rest) {
+        return Err(Error::invalid(format!(
+            "{}: u is {u_rest} in every row, the --u-rest itself: the record holds no step",
+            record_path.display()
+        )));
+    }
     let y_rest = raw.y[0];
     let record = Record {
         sample_time,
@@ -488,8 +570,34 @@ pub fn identify(
     };
     let fits =
         fit_all(&record).map_err(|e| Error::invalid(format!("{}: {e}", record_path.display())))?;
-    let best = &fits[0];
-    let text = loop_toml(best, &record, request, sample_time, record_path);
+    let (chosen, why) = choose(&fits, request.model)?;
+    choices.push(why);
+    let best = &fits[chosen];
+    let setpoint = request.setpoint.unwrap_or_else(|| {
+        let setpoint = default_setpoint(&record);
+        choices.push(format!(
+            "setpoint {setpoint:.4e}: a tenth of the output's range in the record, the way it moved (--setpoint sets the step the loop will run)"
+        ));
+        setpoint
+    });
+    let [lo, hi] = request.u_limits.unwrap_or_else(|| {
+        let lo = record.u.iter().copied().fold(0.0f64, f64::min);
+        let hi = record.u.iter().copied().fold(0.0f64, f64::max);
+        choices.push(format!(
+            "u_limits [{lo}, {hi}] from rest, [{}, {}] as recorded: the range the input covered (--u-limits sets the actuator's)",
+            lo + u_rest,
+            hi + u_rest
+        ));
+        [lo, hi]
+    });
+    let text = loop_toml(
+        best,
+        request.samples,
+        setpoint,
+        [lo, hi],
+        sample_time,
+        record_path,
+    );
     write_file(out, text.as_bytes())?;
     if let Some(path) = plot {
         draw(path, &raw, &fits, sample_time, y_rest)?;
@@ -499,29 +607,102 @@ pub fn identify(
         sample_time,
         u_rest,
         y_rest,
+        reading: raw.reading.clone(),
         fits: fits.iter().map(FitJson::from).collect(),
+        chosen: best.structure.name(),
+        choices,
         loop_file: text,
     })
 }
 
+/// A tenth of the output's range in `record`, signed as the output moved
+/// at the end (or at its largest change): a step the recorded inputs
+/// reached, well inside the range the record shows the plant in.
+fn default_setpoint(record: &Record) -> f64 {
+    let (lo, hi) = record
+        .y
+        .iter()
+        .fold((0.0f64, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+    let end = record.y.last().copied().unwrap_or(0.0);
+    let peak = if hi >= -lo { hi } else { lo };
+    let direction = if end.abs() > 0.1 * (hi - lo) {
+        end
+    } else {
+        peak
+    };
+    0.1 * (hi - lo) * direction.signum()
+}
+
+/// The fit to write and why, in one line: `model` if asked for, else the
+/// least AIC among the fits whose every parameter is identified, else the
+/// least AIC (said).
+///
+/// # Errors
+/// [`Error::Invalid`] when the asked structure did not fit.
+fn choose(fits: &[Fit], model: Option<Structure>) -> Result<(usize, String)> {
+    let describe = |f: &Fit| {
+        let unknown = f.unidentified();
+        if unknown.is_empty() {
+            String::new()
+        } else {
+            format!(" (not identified: {})", unknown.join(", "))
+        }
+    };
+    if let Some(structure) = model {
+        let k = fits
+            .iter()
+            .position(|f| f.structure == structure)
+            .ok_or_else(|| {
+                Error::invalid(format!(
+                    "--model {}: that structure did not fit",
+                    structure.name()
+                ))
+            })?;
+        return Ok((
+            k,
+            format!(
+                "model {}: as --model asks{}",
+                structure.name(),
+                describe(&fits[k])
+            ),
+        ));
+    }
+    match fits.iter().position(|f| f.unidentified().is_empty()) {
+        Some(0) => Ok((
+            0,
+            format!(
+                "model {}: least AIC, every parameter identified (--model chooses another)",
+                fits[0].structure.name()
+            ),
+        )),
+        Some(k) => Ok((
+            k,
+            format!(
+                "model {}: least AIC among the fits whose every parameter the record identifies; {} has less{} (--model chooses)",
+                fits[k].structure.name(),
+                fits[0].structure.name(),
+                describe(&fits[0])
+            ),
+        )),
+        None => Ok((
+            0,
+            format!(
+                "model {}: least AIC, but no fit has every parameter identified{}: treat the model as uncertain (--model chooses)",
+                fits[0].structure.name(),
+                describe(&fits[0])
+            ),
+        )),
+    }
+}
+
 fn loop_toml(
     best: &Fit,
-    record: &Record,
-    request: &IdentifyRequest,
+    samples: Option<u32>,
+    setpoint: f64,
+    [lo, hi]: [f64; 2],
     dt: f64,
     source: &Path,
 ) -> String {
-    let largest = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    // The output's change at the end of the record (a step test's settled
-    // change, a closed-loop episode's setpoint), unless the record ends
-    // near rest (a pulse test): then its largest change.
-    let end = record.y.last().copied().unwrap_or(0.0).abs();
-    let setpoint = request.setpoint.unwrap_or_else(|| {
-        let peak = largest(&record.y);
-        if end > 0.1 * peak { end } else { peak }
-    });
-    let u_span = 2.0 * largest(&record.u);
-    let [lo, hi] = request.u_limits.unwrap_or([-u_span, u_span]);
     let plant = match best.structure {
         Structure::Fopdt => format!(
             "kind = \"fopdt\"\ngain = {:?}\ntime_constant = {:?}\n",
@@ -536,9 +717,7 @@ fn loop_toml(
             best.gain, best.time_constants[0]
         ),
     };
-    let samples = request
-        .samples
-        .map_or(String::new(), |n| format!("samples = {n}\n"));
+    let samples = samples.map_or(String::new(), |n| format!("samples = {n}\n"));
     format!(
         "# Identified by `pidtune identify {}`: {} fit, NRMSE {:.4}.\n\
          # Signals are deviations from the rest at the record's first row.\n\

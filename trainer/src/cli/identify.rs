@@ -1,15 +1,30 @@
 //! `pidtune identify`: fit plant models to a step-test record and write the
 //! loop file of the best.
 
-use crate::app::identify::{IdentifyReport, IdentifyRequest, identify};
+use crate::app::identify::{Column, Columns, IdentifyReport, IdentifyRequest, identify};
 use crate::error::{Error, Result};
 use crate::json;
+use sim::identify::Structure;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub(super) struct Args {
-    /// The record: CSV with a header and columns t, u, y (evenly spaced t).
+    /// The record: a header, then rows with columns of time (s), input and output; `,`, `;` or
+    /// tab separated, other columns ignored (docs/LOOP.md).
     record: PathBuf,
+    /// The time column: its header name or its number from 1.
+    #[arg(long = "t", value_name = "COL", default_value = "t")]
+    t_column: Column,
+    /// The input column: its header name or its number from 1.
+    #[arg(long = "u", value_name = "COL", default_value = "u")]
+    u_column: Column,
+    /// The output column: its header name or its number from 1.
+    #[arg(long = "y", value_name = "COL", default_value = "y")]
+    y_column: Column,
+    /// The model to write: fopdt, sopdt or integrating (default: the least AIC among the fits
+    /// whose every parameter the record identifies).
+    #[arg(long, value_parser = ["fopdt", "sopdt", "integrating"])]
+    model: Option<String>,
     /// The loop file to write (default: the record's name with .loop.toml); refused when it
     /// exists, unless --replace.
     #[arg(long)]
@@ -20,16 +35,16 @@ pub(super) struct Args {
     /// Also draw the record against every fit into this PNG.
     #[arg(long)]
     plot: Option<PathBuf>,
-    /// The input before the record (default: u of the first row when the record starts
-    /// steady, else 0).
+    /// The input before the record (default: 0 when u never changes in the record, its step
+    /// at the first row; u of the first row when the record starts steady; else 0).
     #[arg(long, allow_hyphen_values = true)]
     u_rest: Option<f64>,
-    /// [loop] setpoint of the written file (default: the output's change at the end of the
-    /// record, or its largest change if it ends near rest).
+    /// [loop] setpoint of the written file, from rest (default: a tenth of the output's range
+    /// in the record, the way it moved).
     #[arg(long, allow_hyphen_values = true)]
     setpoint: Option<f64>,
-    /// [loop] u_limits as LO,HI in deviation from the rest (default: ± twice the record's
-    /// largest input change).
+    /// [loop] u_limits as LO,HI in deviation from the rest (default: the range the input
+    /// covered in the record, its rest included).
     #[arg(long, value_parser = parse_limits, allow_hyphen_values = true)]
     u_limits: Option<[f64; 2]>,
     /// [loop] samples of the written file (default: derived from the fitted plant).
@@ -73,7 +88,18 @@ pub(super) fn run(args: &Args) -> Result<()> {
         outputs.push(("--plot", plot.as_path()));
     }
     crate::app::check_outputs(&outputs, &[("the record", args.record.as_path())])?;
+    let model = args.model.as_deref().map(|m| match m {
+        "sopdt" => Structure::Sopdt,
+        "integrating" => Structure::Integrating,
+        _ => Structure::Fopdt,
+    });
     let request = IdentifyRequest {
+        columns: Columns {
+            t: args.t_column.clone(),
+            u: args.u_column.clone(),
+            y: args.y_column.clone(),
+        },
+        model,
         u_rest: args.u_rest,
         setpoint: args.setpoint,
         u_limits: args.u_limits,
@@ -97,7 +123,7 @@ fn print_report(r: &IdentifyReport, out: &std::path::Path) -> Result<()> {
         r.y_rest
     );
     out!(
-        "{:<12} {:>10} {:>22} {:>10} {:>8} {:>10}  ± (relative std errors of K, τ…, θ)",
+        "{:<12} {:>10} {:>22} {:>10} {:>8} {:>10}  ± (relative std errors of K, τ…, θ; not identified)",
         "model",
         "K",
         "τ (s)",
@@ -113,18 +139,24 @@ fn print_report(r: &IdentifyReport, out: &std::path::Path) -> Result<()> {
             .map(|e| format!("{:.1} %", 100.0 * e))
             .collect();
         out!(
-            "{:<12} {:>10.4} {:>22} {:>10.4} {:>8.4} {:>10.1}  {}",
+            "{:<12} {:>10.4} {:>22} {:>10.4} {:>8.4} {:>10.1}  {}{}",
             f.kind,
             f.gain,
             taus.join(", "),
             f.dead_time,
             f.nrmse,
             f.aic,
-            errors.join(", ")
+            errors.join(", "),
+            if f.not_identified.is_empty() {
+                String::new()
+            } else {
+                format!("; not identified: {}", f.not_identified.join(", "))
+            }
         );
     }
-    if let Some(best) = r.fits.first() {
-        out!("best: {} (least AIC); wrote {}", best.kind, out.display());
+    for choice in &r.choices {
+        out!("chose: {choice}");
     }
+    out!("wrote {} ({})", out.display(), r.chosen);
     Ok(())
 }

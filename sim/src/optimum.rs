@@ -118,7 +118,7 @@ pub fn refine_optimum(
         case,
         grid: *grid,
         robustness: *robustness,
-        closed_loop: ClosedLoop::new(sim.discrete_model()),
+        closed_loop: sim.closed_loop(),
         anchor: start,
     };
     let start_mse = problem.mse(start);

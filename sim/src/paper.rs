@@ -109,6 +109,7 @@ impl LoopSetup {
             disturbance: None,
             rule: crate::SwitchRule::Paper,
             bumpless_switch: false,
+            model_set: Vec::new(),
         }
     }
 }

@@ -3,6 +3,7 @@
 
 use crate::SwitchRule;
 use crate::lanes::{LaneOutcome, run_step_tests};
+use crate::stability::ClosedLoop;
 use crate::{
     DiscreteModel, DiscretePlant, DynamicPlant, Episode, LoadDisturbance, ModelError, Plant,
     PlantModel, StepTest, run_step_test,
@@ -85,6 +86,10 @@ pub struct LoopSetup {
     pub rule: SwitchRule,
     /// Whether the switch to the baseline is bumpless.
     pub bumpless_switch: bool,
+    /// The other plausible plants of the model set (docs/LOOP.md): the
+    /// episodes run on `model`; the robustness constraint must hold on
+    /// these too ([`Simulator::closed_loop`]).
+    pub model_set: Vec<PlantModel>,
 }
 
 /// A loop that cannot be built.
@@ -174,6 +179,8 @@ pub struct Simulator {
     supervisor: SupervisorConfig,
     benchmark_mse: f32,
     noise: Option<(Pcg64Mcg, Normal<f32>)>,
+    /// The loops around `setup.model_set`, as the controller sees them.
+    members: std::sync::Arc<[ClosedLoop]>,
 }
 
 impl Simulator {
@@ -185,6 +192,19 @@ impl Simulator {
     pub fn new(setup: LoopSetup) -> Result<Self, SetupError> {
         let discrete = seen_model(&setup)?;
         let plant = HostPlant::new(&discrete)?;
+        let members = setup
+            .model_set
+            .iter()
+            .map(|model| {
+                let member = LoopSetup {
+                    model: model.clone(),
+                    model_set: Vec::new(),
+                    ..setup.clone()
+                };
+                Ok(ClosedLoop::new(&seen_model(&member)?))
+            })
+            .collect::<Result<Vec<_>, ModelError>>()?
+            .into();
         let pid = PidConfig::new(setup.limits, setup.sample_time as f32)?;
         let placeholder_benchmark = match setup.benchmark {
             Benchmark::Fixed(value) => value,
@@ -219,6 +239,7 @@ impl Simulator {
             plant,
             test,
             noise,
+            members,
         };
         if let Benchmark::BaselineTimes(factor) = sim.setup.benchmark {
             let mse = sim
@@ -432,6 +453,12 @@ impl Simulator {
     /// for reverse action, so that its closed loop is the one that runs.
     pub fn discrete_model(&self) -> &DiscreteModel {
         &self.discrete
+    }
+
+    /// The exact closed loop around the plant, with the loops around the
+    /// model set's other plants as its members.
+    pub fn closed_loop(&self) -> ClosedLoop {
+        ClosedLoop::new(&self.discrete).with_members(self.members.clone())
     }
 }
 

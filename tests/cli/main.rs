@@ -3,6 +3,7 @@
 
 mod audit;
 mod data_loss;
+mod model_set;
 mod real_logs;
 
 use serde_json::Value;

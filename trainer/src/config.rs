@@ -8,8 +8,8 @@
 use crate::ddpg::{Deployment, Hyperparameters};
 use crate::error::{Error, Result};
 use crate::loop_file::{
-    BaselineKeys, LoopDefinition, LoopFile, LoopKeys, PlantSpec, RangesKeys, SupervisorKeys,
-    TuningKeys,
+    BaselineKeys, LoopDefinition, LoopFile, LoopKeys, ModelSetKeys, PlantSpec, RangesKeys,
+    SupervisorKeys, TuningKeys,
 };
 use serde::{Deserialize, Serialize};
 use sim::Case;
@@ -125,6 +125,10 @@ pub struct TrainConfig {
     /// `[plant]`; absent: the paper's loop.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub plant: Option<PlantSpec>,
+    /// `[[plant.alternatives]]` and `[plant.uncertainty]` of the file,
+    /// kept apart from `[plant]`'s own keys (as `plant_set` in JSON).
+    #[serde(default, skip_serializing_if = "ModelSetKeys::is_empty")]
+    pub plant_set: ModelSetKeys,
     /// `[loop]`.
     #[serde(rename = "loop", default)]
     pub control: LoopKeys,
@@ -284,6 +288,7 @@ impl TrainConfig {
             agent,
             safe_bo: SafeBoSettings::default(),
             plant: None,
+            plant_set: ModelSetKeys::default(),
             control: LoopKeys::default(),
             baseline: None,
             ranges: None,
@@ -318,9 +323,22 @@ impl TrainConfig {
             path: path.to_path_buf(),
             message,
         };
-        let file: toml::Table = text
+        let mut file: toml::Table = text
             .parse()
             .map_err(|e: toml::de::Error| fail(e.message().to_string()))?;
+        // The model set is written inside [plant] and kept beside it: the
+        // plant's own keys are one kind's, checked as such.
+        if let Some(toml::Value::Table(plant)) = file.get_mut("plant") {
+            let mut set = toml::Table::new();
+            for key in ["alternatives", "uncertainty"] {
+                if let Some(v) = plant.remove(key) {
+                    set.insert(key.into(), v);
+                }
+            }
+            if !set.is_empty() {
+                file.insert("plant_set".into(), toml::Value::Table(set));
+            }
+        }
         let preset = file
             .get("preset")
             .and_then(|v| v.as_str())
@@ -350,6 +368,7 @@ impl TrainConfig {
     pub fn loop_file(&self) -> LoopFile {
         LoopFile {
             plant: self.plant.clone(),
+            plant_set: self.plant_set.clone(),
             control: self.control.clone(),
             baseline: self.baseline,
             ranges: self.ranges,

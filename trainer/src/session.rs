@@ -208,7 +208,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// [`Error::Setup`].
     pub fn new(definition: &LoopDefinition, runner: R, tuner: T) -> Result<Self> {
         let model = definition.noise_free().simulator()?;
-        let closed_loop = ClosedLoop::new(model.discrete_model());
+        let closed_loop = model.closed_loop();
         let anchor = session_anchor(definition, &closed_loop);
         Ok(Self {
             anchor,
@@ -238,7 +238,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// loop instead of the loop's own (the shield on an identified model);
     /// the accounting stays on the loop's own.
     pub fn shield_on(mut self, definition: &LoopDefinition, model: Simulator) -> Self {
-        self.shield_loop = ClosedLoop::new(model.discrete_model());
+        self.shield_loop = model.closed_loop();
         self.predictor = model;
         // The baseline's spectral radius is known on the loop's model, not
         // on the identified one, whose bound is already the wider one that
@@ -472,7 +472,7 @@ impl<T: Tuner> Session<SimulatedLoop, T> {
     pub fn set_gain_factor(&mut self, factor: f64) -> Result<()> {
         self.runner.simulator_mut().set_gain_factor(factor)?;
         self.model.set_gain_factor(factor)?;
-        self.closed_loop = ClosedLoop::new(self.model.discrete_model());
+        self.closed_loop = self.model.closed_loop();
         self.shield_loop = self.closed_loop.clone();
         self.predictor = self.model.clone();
         self.switched_outcome = None;

@@ -1,6 +1,6 @@
 //! Stability maps over a grid of the tuning ranges, computed in parallel.
 
-use super::{ClosedLoop, Robustness, Scratch, heuristic_unstable};
+use super::{Robustness, Scratch, heuristic_unstable};
 use crate::{Case, F32x8, LaneOutcome, Simulator};
 use pid_core::{Gains, Lane, ParamRanges};
 use rayon::prelude::*;
@@ -123,7 +123,7 @@ impl StabilityMap {
     /// `sim`'s `R_bmk` as its cost bound; each point is checked against
     /// `robustness` (nothing to check when it is inactive).
     pub fn compute(sim: &Simulator, case: Case, grid: &GridSpec, robustness: &Robustness) -> Self {
-        let closed_loop = ClosedLoop::new(sim.discrete_model());
+        let closed_loop = sim.closed_loop();
         let setpoint = sim.setup().test.setpoint;
         let threshold = sim.benchmark_mse();
         let points = grid

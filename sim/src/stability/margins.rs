@@ -89,7 +89,12 @@ impl Robustness {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn admits(&self, closed_loop: &ClosedLoop, gains: Gains) -> bool {
-        self.excess(closed_loop, gains) <= 1.0
+        // The nominal loop first, then each member until one refuses: a
+        // map's unstable half is decided by the nominal model alone.
+        !self.is_active()
+            || std::iter::once(closed_loop)
+                .chain(closed_loop.members())
+                .all(|lp| self.excess_on(lp, gains) <= 1.0)
     }
 
     /// How far `gains` are outside the constraint, as a ratio that is at
@@ -114,6 +119,18 @@ impl Robustness {
         if !self.is_active() {
             return 0.0;
         }
+        // The worst over the model set: a gain set admitted on the nominal
+        // model and not on a plausible other one is not admitted.
+        closed_loop
+            .members()
+            .iter()
+            .fold(self.excess_on(closed_loop, gains), |worst, member| {
+                worst.max(self.excess_on(member, gains))
+            })
+    }
+
+    /// [`Robustness::excess`] on `closed_loop` alone, without its members.
+    fn excess_on(&self, closed_loop: &ClosedLoop, gains: Gains) -> f64 {
         let bounded = self.max_ms.is_some()
             || self.min_phase_margin_deg.is_some()
             || self.min_gain_margin_db.is_some();

@@ -19,6 +19,25 @@ mod margins;
 pub use map::{GridSpec, MapSummary, PointResult, StabilityMap};
 pub use margins::{Margins, Robustness};
 
+/// The worst case of one gain set over a model set
+/// ([`ClosedLoop::worst_case`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WorstCase {
+    /// Models checked, the nominal included.
+    pub models: usize,
+    /// The largest spectral radius.
+    pub spectral_radius: f64,
+    /// The largest `Ms`.
+    pub max_sensitivity: f64,
+    /// The least gain margin (dB), of the loops that have one.
+    pub gain_margin_db: Option<f64>,
+    /// The least phase margin (degrees), of the loops that have one.
+    pub phase_margin_deg: Option<f64>,
+    /// The loop of the largest `Ms` (or unstable): 0 the nominal, `k`
+    /// member `k − 1`.
+    pub worst_model: usize,
+}
+
 use crate::DiscreteModel;
 use nalgebra::DMatrix;
 use pid_core::Gains;
@@ -59,6 +78,11 @@ pub struct ClosedLoop {
     plant_num: Vec<f64>,
     plant_den: Vec<f64>,
     sample_time: f64,
+    /// The loops around the other plants of the model set (docs/LOOP.md):
+    /// the robustness constraint holds on every one ([`Robustness::excess`]);
+    /// the spectral radius and margins of this loop stay the nominal
+    /// model's. Empty without a set.
+    members: std::sync::Arc<[ClosedLoop]>,
 }
 
 impl ClosedLoop {
@@ -83,7 +107,70 @@ impl ClosedLoop {
             plant_num: num,
             plant_den: delayed_den,
             sample_time: plant.sample_time(),
+            members: std::sync::Arc::from([]),
         }
+    }
+
+    /// This loop with the loops around the other plants of its model set.
+    pub fn with_members(mut self, members: std::sync::Arc<[ClosedLoop]>) -> Self {
+        self.members = members;
+        self
+    }
+
+    /// The largest spectral radius of `gains` over this loop and its
+    /// members (NaN, a degenerate polynomial, counts as unstable: ∞).
+    pub fn worst_spectral_radius(&self, gains: Gains) -> f64 {
+        std::iter::once(self)
+            .chain(self.members.iter())
+            .map(|lp| {
+                let rho = lp.spectral_radius(gains);
+                if rho.is_nan() { f64::INFINITY } else { rho }
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// The loops around the model set's other plants.
+    pub fn members(&self) -> &[ClosedLoop] {
+        &self.members
+    }
+
+    /// The worst case of `gains` over this loop and its members: the
+    /// largest spectral radius and `Ms`, the least gain and phase margins,
+    /// and which loop has the largest `Ms` (0: this one, `k`: member
+    /// `k − 1`; a loop unstable there counts as the worst).
+    pub fn worst_case(&self, gains: Gains) -> WorstCase {
+        let mut worst = WorstCase {
+            models: 1 + self.members.len(),
+            spectral_radius: f64::NEG_INFINITY,
+            max_sensitivity: f64::NEG_INFINITY,
+            gain_margin_db: None,
+            phase_margin_deg: None,
+            worst_model: 0,
+        };
+        let mut worst_key = f64::NEG_INFINITY;
+        for (k, lp) in std::iter::once(self).chain(self.members.iter()).enumerate() {
+            let rho = lp.spectral_radius(gains);
+            let m = lp.margins(gains);
+            worst.spectral_radius = worst.spectral_radius.max(rho);
+            worst.max_sensitivity = worst.max_sensitivity.max(m.max_sensitivity);
+            let least = |a: Option<f64>, b: Option<f64>| match (a, b) {
+                (Some(x), Some(y)) => Some(x.min(y)),
+                (x, y) => x.or(y),
+            };
+            worst.gain_margin_db = least(worst.gain_margin_db, m.gain_margin_db());
+            worst.phase_margin_deg = least(worst.phase_margin_deg, m.phase_margin_deg);
+            // Unstable beats any Ms; NaN counts as unstable.
+            let key = if rho.is_nan() || rho >= 1.0 {
+                f64::INFINITY
+            } else {
+                m.max_sensitivity
+            };
+            if key > worst_key {
+                worst_key = key;
+                worst.worst_model = k;
+            }
+        }
+        worst
     }
 
     /// The characteristic polynomial with `gains`, ascending powers of `z`.

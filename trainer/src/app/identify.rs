@@ -590,6 +590,18 @@ pub fn identify(
         ));
         [lo, hi]
     });
+    let alternatives = plausible_alternatives(&fits, chosen);
+    let names: Vec<&str> = alternatives.iter().map(|f| f.structure.name()).collect();
+    choices.push(format!(
+        "model set: {} and its uncertainty box{} (other fits within {:.0} % of the best NRMSE); tune certifies gains on every one",
+        best.structure.name(),
+        if names.is_empty() {
+            String::new()
+        } else {
+            format!(", with {} as [[plant.alternatives]]", names.join(", "))
+        },
+        100.0 * (ALTERNATIVE_NRMSE - 1.0)
+    ));
     let text = loop_toml(
         best,
         request.samples,
@@ -597,7 +609,7 @@ pub fn identify(
         [lo, hi],
         sample_time,
         record_path,
-    );
+    ) + &model_set_toml(best, &alternatives);
     write_file(out, text.as_bytes())?;
     if let Some(path) = plot {
         draw(path, &raw, &fits, sample_time, y_rest)?;
@@ -693,6 +705,90 @@ fn choose(fits: &[Fit], model: Option<Structure>) -> Result<(usize, String)> {
             ),
         )),
     }
+}
+
+/// A fit is a plausible alternative to the chosen one when its NRMSE is
+/// within this factor of the best fit's: the record does not tell them
+/// apart much better than that (quantisation and drift alone move NRMSE by
+/// tens of per cent).
+pub const ALTERNATIVE_NRMSE: f64 = 1.5;
+
+/// Widest relative half-width written to `[plant.uncertainty]`: a
+/// parameter the record does not identify gets this, not its infinite
+/// error (a lag or delay cannot vanish or double and stay one model).
+pub const MAX_UNCERTAINTY: f64 = 0.9;
+
+/// The fits other than `chosen` whose NRMSE is within
+/// [`ALTERNATIVE_NRMSE`] of the best.
+fn plausible_alternatives(fits: &[Fit], chosen: usize) -> Vec<&Fit> {
+    let best = fits.iter().map(|f| f.nrmse).fold(f64::INFINITY, f64::min);
+    fits.iter()
+        .enumerate()
+        .filter(|&(k, f)| k != chosen && f.nrmse <= ALTERNATIVE_NRMSE * best)
+        .map(|(_, f)| f)
+        .collect()
+}
+
+/// A fit's `[plant]` keys (without `dead_time`).
+fn plant_keys(fit: &Fit) -> String {
+    match fit.structure {
+        Structure::Fopdt => format!(
+            "kind = \"fopdt\"\ngain = {:?}\ntime_constant = {:?}\n",
+            fit.gain, fit.time_constants[0]
+        ),
+        Structure::Sopdt => format!(
+            "kind = \"sopdt\"\ngain = {:?}\ntime_constants = [{:?}, {:?}]\n",
+            fit.gain, fit.time_constants[0], fit.time_constants[1]
+        ),
+        Structure::Integrating => format!(
+            "kind = \"integrating\"\ngain = {:?}\nlag = {:?}\n",
+            fit.gain, fit.time_constants[0]
+        ),
+    }
+}
+
+/// `[plant.uncertainty]` from the chosen fit's standard errors (twice
+/// each, about a 95 % interval, at most [`MAX_UNCERTAINTY`]), and one
+/// `[[plant.alternatives]]` per plausible other fit.
+fn model_set_toml(best: &Fit, alternatives: &[&Fit]) -> String {
+    let width = |k: usize| {
+        let e = best
+            .relative_std_errors
+            .get(k)
+            .copied()
+            .unwrap_or(f64::INFINITY);
+        let r = if e.is_finite() {
+            2.0 * e
+        } else {
+            MAX_UNCERTAINTY
+        };
+        let r = r.min(MAX_UNCERTAINTY);
+        // Three significant digits: a width, not a measurement.
+        format!("{r:.2e}").parse::<f64>().unwrap_or(r)
+    };
+    let last = best.relative_std_errors.len().saturating_sub(1);
+    let lags = match best.structure {
+        Structure::Fopdt => format!("time_constant = {:?}\n", width(1)),
+        Structure::Sopdt => format!("time_constants = [{:?}, {:?}]\n", width(1), width(2)),
+        Structure::Integrating => format!("lag = {:?}\n", width(1)),
+    };
+    let mut text = format!(
+        "\n# The model set: tune certifies gains on every plant of it (docs/LOOP.md).\n\
+         # Relative half-widths: twice each parameter's standard error.\n\
+         [plant.uncertainty]\ngain = {:?}\n{lags}dead_time = {:?}\n",
+        width(0),
+        width(last)
+    );
+    for fit in alternatives {
+        text.push_str(&format!(
+            "\n# {} fit, NRMSE {:.4}.\n[[plant.alternatives]]\n{}dead_time = {:?}\n",
+            fit.structure.name(),
+            fit.nrmse,
+            plant_keys(fit),
+            fit.dead_time
+        ));
+    }
+    text
 }
 
 fn loop_toml(

@@ -9,7 +9,7 @@ use crate::loop_file::LoopDefinition;
 use crate::plot::{MapFigure, map_figure};
 use plotters::style::RGBColor;
 use serde::Serialize;
-use sim::stability::{ClosedLoop, GridSpec, StabilityMap};
+use sim::stability::{GridSpec, StabilityMap};
 use std::path::Path;
 use std::time::Instant;
 
@@ -88,7 +88,7 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
     let started = Instant::now();
     let rule_audit = audit(definition, &map)?;
     let rule_audit_wall_s = started.elapsed().as_secs_f64();
-    let closed_loop = ClosedLoop::new(sim.discrete_model());
+    let closed_loop = sim.closed_loop();
     let baseline = definition.setup.baseline;
     let never_switched = rule_audit.never_switched.clone();
     let report = MapReport {

@@ -68,7 +68,7 @@ impl Reference {
         Ok(Self {
             map,
             optimum,
-            closed_loop: ClosedLoop::new(sim.discrete_model()),
+            closed_loop: sim.closed_loop(),
         })
     }
 }

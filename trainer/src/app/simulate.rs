@@ -54,6 +54,10 @@ pub struct SimulateReport {
     pub heuristic_unstable: bool,
     /// Margins and `Ms` of the explored gains on the exact sampled loop.
     pub margins: MarginsJson,
+    /// The worst case over the loop's model set, beside the nominal
+    /// margins; absent without a set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robust: Option<super::tune::RobustJson>,
     /// Measured `y` per sample.
     pub y: Vec<f32>,
     /// `u` per sample.
@@ -156,6 +160,7 @@ pub fn simulate(
         exact_unstable: spectral_radius >= 1.0,
         heuristic_unstable: m.heuristic_unstable(setpoint, sim.benchmark_mse()),
         margins,
+        robust: super::tune::RobustJson::of(definition, &closed_loop, episode.explored),
         y: episode.y,
         u: episode.u,
     })

@@ -104,6 +104,10 @@ pub struct Summary {
     /// Where each figure comes from: measured on the plant that ran the
     /// episodes, or predicted on the loop's model.
     pub basis: Basis,
+    /// The final gains over the loop's model set (predicted); absent
+    /// without a set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robust: Option<RobustJson>,
     /// The loop as run.
     #[serde(rename = "loop")]
     pub control: LoopJson,
@@ -143,7 +147,8 @@ pub const MEASURED: [&str; 9] = [
 ];
 
 /// The [`Summary`] fields predicted on the loop's model.
-pub const PREDICTED: [&str; 13] = [
+pub const PREDICTED: [&str; 14] = [
+    "robust",
     "final",
     "final_switched",
     "final_spectral_radius",
@@ -536,11 +541,16 @@ pub fn check_trainable(definition: &LoopDefinition) -> Result<()> {
     let b = definition.setup.baseline;
     if definition.baseline_spectral_radius >= 1.0 {
         return Err(Error::invalid(format!(
-            "the baseline [{}, {}, {}] is unstable on the model (spectral radius {:.4}): \
+            "the baseline [{}, {}, {}] is unstable on the model{} (spectral radius {:.4}): \
              it cannot serve as the supervisor's fallback",
             b.kp(),
             b.ti(),
             b.td(),
+            if definition.setup.model_set.is_empty() {
+                ""
+            } else {
+                " or a model of its set"
+            },
             definition.baseline_spectral_radius
         )));
     }
@@ -720,8 +730,79 @@ struct LinkJson {
     error: Option<String>,
 }
 
+/// The worst case of a run's final gains over the loop's model set, as
+/// `summary.json` reports it (`robust`).
+#[derive(Serialize, Clone, Debug)]
+pub struct RobustJson {
+    /// Models checked, the nominal included.
+    pub models: usize,
+    /// The largest `Ms` over them.
+    pub worst_ms: f64,
+    /// The largest spectral radius.
+    pub worst_spectral_radius: f64,
+    /// The least gain margin (dB).
+    pub worst_gain_margin_db: Option<f64>,
+    /// The least phase margin (degrees).
+    pub worst_phase_margin_deg: Option<f64>,
+    /// The model of the largest `Ms` (or unstable): `nominal`, or the
+    /// member's plant.
+    pub worst_model: String,
+}
+
+impl RobustJson {
+    /// `gains` over `definition`'s model set (`None` without one).
+    pub fn of(
+        definition: &LoopDefinition,
+        closed_loop: &sim::stability::ClosedLoop,
+        gains: Gains,
+    ) -> Option<Self> {
+        if closed_loop.members().is_empty() {
+            return None;
+        }
+        let w = closed_loop.worst_case(gains);
+        Some(Self {
+            models: w.models,
+            worst_ms: w.max_sensitivity,
+            worst_spectral_radius: w.spectral_radius,
+            worst_gain_margin_db: w.gain_margin_db,
+            worst_phase_margin_deg: w.phase_margin_deg,
+            worst_model: match w.worst_model {
+                0 => "nominal".into(),
+                k => definition
+                    .setup
+                    .model_set
+                    .get(k - 1)
+                    .map_or_else(|| format!("member {k}"), crate::loop_file::describe_model),
+            },
+        })
+    }
+
+    /// `over 15 models: worst Ms 1.93, ρ 0.981, GM 6.1 dB, PM 48° (on …)`.
+    pub fn describe(&self) -> String {
+        format!(
+            "over {} models of the set: worst Ms {:.2}, ρ {:.4}, GM {}, PM {} (worst: {})",
+            self.models,
+            self.worst_ms,
+            self.worst_spectral_radius,
+            self.worst_gain_margin_db
+                .map_or("—".into(), |g| format!("{g:.1} dB")),
+            self.worst_phase_margin_deg
+                .map_or("—".into(), |p| format!("{p:.0}°")),
+            self.worst_model
+        )
+    }
+}
+
 /// Whether a run's final gains may be written as a gain table.
-fn export_refusal(t: &Training) -> Option<String> {
+fn export_refusal(t: &Training, robust: Option<&RobustJson>) -> Option<String> {
+    if let Some(r) =
+        robust.filter(|r| t.final_spectral_radius < 1.0 && r.worst_spectral_radius >= 1.0)
+    {
+        return Some(format!(
+            "the final gains are stable on the model and unstable on a model of its set ({}: spectral radius {:.4})",
+            r.worst_model, r.worst_spectral_radius
+        ));
+    }
     if !t.final_robust && t.final_spectral_radius < 1.0 {
         Some("the final gains violate the robustness constraint ([tuning])".into())
     } else if t.final_spectral_radius >= 1.0 {
@@ -772,7 +853,8 @@ pub fn run_one(
     if let Some(e) = failure {
         return Err(csv_error(e));
     }
-    let refusal = export_refusal(&training).filter(|_| !force);
+    let robust = RobustJson::of(definition, &reference.closed_loop, training.final_gains);
+    let refusal = export_refusal(&training, robust.as_ref()).filter(|_| !force);
     if refusal.is_none() {
         write_table(definition, &training, out)?;
     } else {
@@ -857,6 +939,7 @@ pub fn summarise(
         tuner_ms: TunerTime::of(&t.tuner_s),
         pretraining: t.pretraining.clone(),
         basis: Basis::of(definition, plant),
+        robust: RobustJson::of(definition, &reference.closed_loop, t.final_gains),
         control: LoopJson::of(definition),
         config: config.clone(),
     }

@@ -49,6 +49,7 @@ fn configs(args: &Args) -> Result<Vec<TrainConfig>> {
             }
             let mut config = TrainConfig::preset(preset, file.case)?;
             config.plant = file.plant.clone();
+            config.plant_set = file.plant_set.clone();
             config.control = file.control.clone();
             config.baseline = file.baseline;
             config.ranges = file.ranges;

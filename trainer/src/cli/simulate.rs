@@ -156,6 +156,9 @@ fn print_summary(r: &SimulateReport) -> Result<()> {
         verdict(r.heuristic_unstable)
     );
     out!("robustness: {}", r.margins.describe());
+    if let Some(robust) = &r.robust {
+        out!("robustness {}", robust.describe());
+    }
     match r.switched_at {
         Some(n) => out!(
             "supervisor ({} rule) switched to the baseline at sample {n} (RR {:.3}; R_bmk {:.3})",

@@ -416,6 +416,9 @@ fn print_summary(s: &Summary, out: &Path) -> Result<()> {
         robustness(&s.final_),
         robustness(&s.optimum)
     );
+    if let Some(robust) = &s.robust {
+        out!("predicted: final gains {}", robust.describe());
+    }
     out!(
         "predicted: baseline ({}) MSE {:.4}, R_bmk {:.4}; implemented gains unstable: {} by the paper's rule, {} by ρ ≥ 1",
         s.control.baseline_origin,

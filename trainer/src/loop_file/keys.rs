@@ -102,6 +102,194 @@ impl PlantSpec {
     }
 }
 
+/// `[[plant.alternatives]]` and `[plant.uncertainty]`: the other plants the
+/// data cannot tell from `[plant]` (docs/LOOP.md, "Model sets").
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSetKeys {
+    /// Other models, each with the keys of `[plant]`.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub alternatives: Vec<PlantSpec>,
+    /// Relative half-widths of `[plant]`'s parameters: each lies in
+    /// `p (1 ± r)`; the set holds the box's corners and two interior points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<UncertaintyKeys>,
+}
+
+impl ModelSetKeys {
+    /// Whether the set adds no model.
+    pub fn is_empty(&self) -> bool {
+        self.alternatives.is_empty() && self.uncertainty.is_none()
+    }
+}
+
+/// `[plant.uncertainty]`: a relative half-width `0 ≤ r < 1` per parameter
+/// of `[plant]` (those of its kind only).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UncertaintyKeys {
+    /// `K` (every kind; a `tf`'s numerator).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gain: Option<f64>,
+    /// An FOPDT's `τ`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_constant: Option<f64>,
+    /// An SOPDT's `τ1`, `τ2`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub time_constants: Option<[f64; 2]>,
+    /// An SOPDT's `ω`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub omega: Option<f64>,
+    /// An SOPDT's `ζ`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zeta: Option<f64>,
+    /// An integrating plant's lag.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lag: Option<f64>,
+    /// `θ` (every kind).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dead_time: Option<f64>,
+}
+
+/// Largest count of uncertain parameters: the box's corners number 2ⁿ.
+const MAX_UNCERTAIN: usize = 5;
+
+impl UncertaintyKeys {
+    /// The plants of the box around `spec`: its 2ⁿ corners and two interior
+    /// points (every parameter at `p (1 − r/2)`, and at `p (1 + r/2)`).
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] naming the key: a width outside `[0, 1)`, or a
+    /// parameter `spec`'s kind does not have.
+    pub fn plants(&self, spec: &PlantSpec) -> Result<Vec<PlantSpec>> {
+        let key = |name: &str| format!("key 'plant.uncertainty.{name}'");
+        let width = |name: &str, r: Option<f64>| -> Result<Option<f64>> {
+            match r {
+                Some(r) if !(r.is_finite() && (0.0..1.0).contains(&r)) => Err(Error::invalid(
+                    format!("{} must lie in [0, 1): a relative half-width", key(name)),
+                )),
+                other => Ok(other.filter(|&r| r > 0.0)),
+            }
+        };
+        let kind = match spec {
+            PlantSpec::Fopdt { .. } => "fopdt",
+            PlantSpec::Sopdt { .. } => "sopdt",
+            PlantSpec::Integrating { .. } => "integrating",
+            PlantSpec::Tf { .. } => "tf",
+        };
+        let sopdt_lags = matches!(
+            spec,
+            PlantSpec::Sopdt {
+                time_constants: Some(_),
+                ..
+            }
+        );
+        let sopdt_omega = matches!(spec, PlantSpec::Sopdt { omega: Some(_), .. });
+        let allowed = |name: &str| match name {
+            "gain" | "dead_time" => true,
+            "time_constant" => kind == "fopdt",
+            "time_constants" => sopdt_lags,
+            "omega" | "zeta" => sopdt_omega,
+            "lag" => kind == "integrating",
+            _ => false,
+        };
+        // (parameter, width) pairs, in a fixed order.
+        let mut axes: Vec<(&str, usize, f64)> = Vec::new();
+        let singles = [
+            ("gain", self.gain),
+            ("time_constant", self.time_constant),
+            ("omega", self.omega),
+            ("zeta", self.zeta),
+            ("lag", self.lag),
+            ("dead_time", self.dead_time),
+        ];
+        for (name, r) in singles {
+            if r.is_some() && !allowed(name) {
+                return Err(Error::invalid(format!(
+                    "{} does not apply to this [plant] ({kind})",
+                    key(name)
+                )));
+            }
+            if let Some(r) = width(name, r)? {
+                axes.push((name, 0, r));
+            }
+        }
+        if let Some([a, b]) = self.time_constants {
+            if !allowed("time_constants") {
+                return Err(Error::invalid(format!(
+                    "{} does not apply to this [plant] ({kind})",
+                    key("time_constants")
+                )));
+            }
+            for (i, r) in [a, b].into_iter().enumerate() {
+                if let Some(r) = width("time_constants", Some(r))? {
+                    axes.push(("time_constants", i, r));
+                }
+            }
+        }
+        if axes.len() > MAX_UNCERTAIN {
+            return Err(Error::invalid(format!(
+                "key 'plant.uncertainty': at most {MAX_UNCERTAIN} uncertain parameters (the box has 2ⁿ corners)"
+            )));
+        }
+        let scaled = |factors: &[f64]| -> PlantSpec {
+            let mut out = spec.clone();
+            for (&(name, index, _), &f) in axes.iter().zip(factors) {
+                scale(&mut out, name, index, f);
+            }
+            out
+        };
+        let mut plants = Vec::new();
+        for corner in 0..(1usize << axes.len()) {
+            let factors: Vec<f64> = axes
+                .iter()
+                .enumerate()
+                .map(|(k, &(_, _, r))| {
+                    if corner >> k & 1 == 1 {
+                        1.0 + r
+                    } else {
+                        1.0 - r
+                    }
+                })
+                .collect();
+            plants.push(scaled(&factors));
+        }
+        // Two interior samples: every parameter half-way to the lower
+        // corner, and half-way to the upper one.
+        for sign in [-1.0, 1.0] {
+            let factors: Vec<f64> = axes.iter().map(|&(_, _, r)| 1.0 + sign * r / 2.0).collect();
+            plants.push(scaled(&factors));
+        }
+        Ok(plants)
+    }
+}
+
+/// Multiplies parameter `name` (element `index` of a pair) of `spec` by `f`.
+fn scale(spec: &mut PlantSpec, name: &str, index: usize, f: f64) {
+    match (spec, name) {
+        (PlantSpec::Fopdt { gain, .. }, "gain")
+        | (PlantSpec::Sopdt { gain, .. }, "gain")
+        | (PlantSpec::Integrating { gain, .. }, "gain") => *gain *= f,
+        (PlantSpec::Tf { num, .. }, "gain") => num.iter_mut().for_each(|c| *c *= f),
+        (PlantSpec::Fopdt { dead_time, .. }, "dead_time")
+        | (PlantSpec::Sopdt { dead_time, .. }, "dead_time")
+        | (PlantSpec::Integrating { dead_time, .. }, "dead_time")
+        | (PlantSpec::Tf { dead_time, .. }, "dead_time") => *dead_time *= f,
+        (PlantSpec::Fopdt { time_constant, .. }, "time_constant") => *time_constant *= f,
+        (
+            PlantSpec::Sopdt {
+                time_constants: Some(t),
+                ..
+            },
+            "time_constants",
+        ) => t[index] *= f,
+        (PlantSpec::Sopdt { omega: Some(w), .. }, "omega") => *w *= f,
+        (PlantSpec::Sopdt { zeta: Some(z), .. }, "zeta") => *z *= f,
+        (PlantSpec::Integrating { lag, .. }, "lag") => *lag *= f,
+        _ => {}
+    }
+}
+
 /// `direction` in `[loop]`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]

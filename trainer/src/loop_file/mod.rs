@@ -16,7 +16,8 @@ pub use derived::{
     MAX_DERIVED_SAMPLES, MIN_DERIVED_SAMPLES, RANGE_FACTOR,
 };
 pub use keys::{
-    BaselineKeys, DirectionSpec, LoopKeys, PlantSpec, RangesKeys, SupervisorKeys, TuningKeys,
+    BaselineKeys, DirectionSpec, LoopKeys, ModelSetKeys, PlantSpec, RangesKeys, SupervisorKeys,
+    TuningKeys, UncertaintyKeys,
 };
 
 use crate::error::{Error, Result};
@@ -34,6 +35,8 @@ use supervisor_core::{Divergence, MIN_RULE_EPISODE_LEN};
 pub struct LoopFile {
     /// `[plant]`; `None`: the paper's.
     pub plant: Option<PlantSpec>,
+    /// `[[plant.alternatives]]` and `[plant.uncertainty]`.
+    pub plant_set: ModelSetKeys,
     /// `[loop]`.
     pub control: LoopKeys,
     /// `[baseline]`.
@@ -166,7 +169,7 @@ impl LoopDefinition {
     /// # Errors
     /// [`Error::Setup`].
     pub fn closed_loop(&self) -> Result<ClosedLoop> {
-        Ok(ClosedLoop::new(self.simulator()?.discrete_model()))
+        Ok(self.simulator()?.closed_loop())
     }
 
     /// One line naming the plant and the loop's settings.
@@ -277,6 +280,18 @@ impl LoopFile {
     /// # Errors
     /// [`Error`] naming the key that is wrong.
     pub fn resolve(&self, case: Case) -> Result<LoopDefinition> {
+        if !self.plant_set.is_empty() {
+            if self.plant.is_none() {
+                return Err(Error::invalid(
+                    "keys 'plant.alternatives' and 'plant.uncertainty' need a [plant]",
+                ));
+            }
+            if self.plant_gain.is_some() {
+                return Err(Error::invalid(
+                    "--plant-gain replaces [plant]'s gain alone: with a model set, edit the file",
+                ));
+            }
+        }
         let with_gain = |model: PlantModel| match self.plant_gain {
             Some(gain) => model.with_gain(gain),
             None => Ok(model),
@@ -367,8 +382,10 @@ impl LoopFile {
             Some(n) => n,
             None => derived_samples(&model, sample_time),
         };
+        let model_set = self.model_set(sample_time)?;
         let setup = LoopSetup {
             model,
+            model_set,
             sample_time,
             test: StepTest { setpoint, samples },
             limits,
@@ -384,6 +401,43 @@ impl LoopFile {
         };
         let grid = GridSpec::divided(ranges, GRID_DIVISIONS);
         self.finish(case, setup, ranges, grid, origin, false)
+    }
+
+    /// The plants of `[[plant.alternatives]]` and of `[plant.uncertainty]`'s
+    /// box, each checked as `[plant]` is.
+    fn model_set(&self, sample_time: f64) -> Result<Vec<PlantModel>> {
+        let Some(spec) = &self.plant else {
+            return Ok(Vec::new());
+        };
+        let mut specs: Vec<(String, PlantSpec)> = self
+            .plant_set
+            .alternatives
+            .iter()
+            .enumerate()
+            .map(|(k, s)| (format!("plant.alternatives[{k}]"), s.clone()))
+            .collect();
+        if let Some(box_keys) = &self.plant_set.uncertainty {
+            specs.extend(
+                box_keys
+                    .plants(spec)?
+                    .into_iter()
+                    .map(|s| ("plant.uncertainty".to_string(), s)),
+            );
+        }
+        specs
+            .into_iter()
+            .map(|(key, s)| {
+                let model = s
+                    .model()
+                    .and_then(|m| {
+                        m.discretize(sample_time)?;
+                        check_delay(&m, sample_time)?;
+                        Ok(m)
+                    })
+                    .map_err(|e| Error::invalid(format!("key '{key}': {e}")))?;
+                Ok(model)
+            })
+            .collect()
     }
 
     /// The checks and settings both kinds of loop share.
@@ -494,10 +548,32 @@ impl LoopFile {
         // cost, R_bmk as a multiple of it (fixed here, so that a noisy
         // simulator does not measure it again), the spectral radius.
         let mut sim = Simulator::new(setup.clone())?;
-        // A baseline unstable on the model, or with an overflowing episode,
-        // is still a loop to simulate and map; `tune` refuses it
+        // With a model set the baseline, the supervisor's fallback, must be
+        // stable on every plant of it: a derived one is detuned (Kp × 0.8
+        // a step) until it is.
+        if matches!(baseline_origin, BaselineOrigin::Derived(_))
+            && !setup.model_set.is_empty()
+            && sim.closed_loop().worst_spectral_radius(setup.baseline) >= 1.0
+        {
+            let mut gains = setup.baseline;
+            for _ in 0..20 {
+                gains = Gains::new(0.8 * gains.kp(), gains.ti(), gains.td())?;
+                if sim.closed_loop().worst_spectral_radius(gains) < 1.0 {
+                    break;
+                }
+            }
+            if sim.closed_loop().worst_spectral_radius(gains) >= 1.0 {
+                return Err(Error::invalid(
+                    "no detuning of the derived baseline is stable on every model of the set: give [baseline]",
+                ));
+            }
+            setup.baseline = gains;
+            sim = Simulator::new(setup.clone())?;
+        }
+        // A baseline unstable on the model (set), or with an overflowing
+        // episode, is still a loop to simulate and map; `tune` refuses it
         // (`app::tune::check_trainable`).
-        let spectral_radius = ClosedLoop::new(sim.discrete_model()).spectral_radius(setup.baseline);
+        let spectral_radius = sim.closed_loop().worst_spectral_radius(setup.baseline);
         let baseline_mse = sim.unsupervised_outcome(setup.baseline).mse();
         if let Benchmark::BaselineTimes(factor) = setup.benchmark {
             setup.benchmark = Benchmark::Fixed(factor * baseline_mse);

@@ -81,7 +81,7 @@ impl ModelPrior {
     /// The loop of `definition` around `model` ([`LoopDefinition::with_plant`]).
     fn of(definition: &LoopDefinition, model: PlantModel) -> Option<Self> {
         let sim = definition.with_plant(model).simulator().ok()?;
-        let closed_loop = ClosedLoop::new(sim.discrete_model());
+        let closed_loop = sim.closed_loop();
         Some(Self { sim, closed_loop })
     }
 

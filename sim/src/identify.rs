@@ -116,6 +116,9 @@ pub struct Fit {
     /// autocorrelation, `N / (1 + 2 Σ ρ_k)` over the lags of positive
     /// correlation (at most [`MAX_LAGS`]).
     pub effective_samples: f64,
+    /// The covariance of `[K, time constants…, θ]` whose diagonal gives
+    /// [`Fit::relative_std_errors`]; `None` where it could not be formed.
+    pub covariance: Option<DMatrix<f64>>,
     /// The model's response to the record's input, offset included.
     pub response: Vec<f64>,
 }
@@ -413,6 +416,7 @@ fn fit(structure: Structure, record: &Record) -> Option<Fit> {
     at_bound.extend(all[1..].iter().map(|&v| on_bound(v, record)));
     let residuals: Vec<f64> = record.y.iter().zip(&response).map(|(y, m)| y - m).collect();
     let effective = effective_samples(&residuals);
+    let covariance = covariance(structure, &all, ssr, record, effective);
     Some(Fit {
         structure,
         gain,
@@ -423,22 +427,24 @@ fn fit(structure: Structure, record: &Record) -> Option<Fit> {
         // Fits closer than 0.1 % of the output's spread count as equal, so
         // that rounding does not pick the larger model on clean data.
         aic: n * (ssr.max(1e-6 * spread) / n).ln() + 2.0 * structure.parameters() as f64,
-        relative_std_errors: std_errors(structure, &all, ssr, record, effective),
+        relative_std_errors: std_errors(&all, covariance.as_ref()),
+        covariance,
         at_bound,
         effective_samples: effective,
         response,
     })
 }
 
-/// `σ (JᵀJ)⁻¹ · N/N_eff` on the diagonal, relative to each parameter,
-/// from a central-difference Jacobian of the response in `[K, …, θ]`.
-fn std_errors(
+/// The covariance `σ² (JᵀJ)⁻¹ · N/N_eff` of `[K, …, θ]` (the rest level's
+/// row and column dropped), from a central-difference Jacobian of the
+/// response; `None` when the Jacobian is singular or a response fails.
+fn covariance(
     structure: Structure,
     all: &[f64],
     ssr: f64,
     record: &Record,
     effective: f64,
-) -> Vec<f64> {
+) -> Option<DMatrix<f64>> {
     let n = record.y.len();
     let k = all.len();
     let respond_at =
@@ -452,9 +458,7 @@ fn std_errors(
         let (mut up, mut down) = (all.to_vec(), all.to_vec());
         up[j] += h;
         down[j] = (down[j] - h).max(0.0);
-        let (Some(a), Some(b)) = (respond_at(&up), respond_at(&down)) else {
-            return vec![f64::INFINITY; k];
-        };
+        let (a, b) = (respond_at(&up)?, respond_at(&down)?);
         let step = up[j] - down[j];
         for i in 0..n {
             jacobian[(i, j)] = (a[i] - b[i]) / step;
@@ -463,13 +467,61 @@ fn std_errors(
     // Correlated residuals carry less information than as many
     // independent ones: the covariance grows by N/N_eff.
     let sigma2 = ssr / (n.saturating_sub(k + 1).max(1)) as f64 * (n as f64 / effective.max(1.0));
-    match (jacobian.transpose() * &jacobian).try_inverse() {
-        Some(inverse) => (0..k)
-            .map(|j| {
-                (sigma2 * inverse[(j, j)]).max(0.0).sqrt() / all[j].abs().max(f64::MIN_POSITIVE)
-            })
+    let inverse = (jacobian.transpose() * &jacobian).try_inverse()?;
+    let covariance = inverse.view((0, 0), (k, k)) * sigma2;
+    covariance
+        .iter()
+        .all(|v| v.is_finite())
+        .then_some(covariance)
+}
+
+/// The relative standard errors on `covariance`'s diagonal.
+fn std_errors(all: &[f64], covariance: Option<&DMatrix<f64>>) -> Vec<f64> {
+    match covariance {
+        Some(c) => (0..all.len())
+            .map(|j| c[(j, j)].max(0.0).sqrt() / all[j].abs().max(f64::MIN_POSITIVE))
             .collect(),
-        None => vec![f64::INFINITY; k],
+        None => vec![f64::INFINITY; all.len()],
+    }
+}
+
+impl Fit {
+    /// The parameter vectors `[K, time constants…, θ]` at `±distance`
+    /// standard deviations along each principal axis of the fit's
+    /// confidence region (the eigenvectors of its covariance), lags and
+    /// dead time kept above `Δt/100`: the plants the record cannot tell
+    /// from this one, as far apart as the region reaches — where a box of
+    /// each parameter's error would put corners that correlated
+    /// parameters (an SOPDT's second lag and its dead time) never reach
+    /// together. Empty without a covariance.
+    pub fn principal_points(&self, distance: f64, sample_time: f64) -> Vec<Vec<f64>> {
+        let Some(c) = &self.covariance else {
+            return Vec::new();
+        };
+        let mut centre = vec![self.gain];
+        centre.extend(&self.time_constants);
+        centre.push(self.dead_time);
+        let eigen = c.clone().symmetric_eigen();
+        let mut points = Vec::new();
+        for (axis, &value) in eigen.eigenvalues.iter().enumerate() {
+            let spread = value.max(0.0).sqrt() * distance;
+            for sign in [-1.0, 1.0] {
+                let point: Vec<f64> = centre
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &p)| {
+                        let v = p + sign * spread * eigen.eigenvectors[(i, axis)];
+                        if i == 0 {
+                            v
+                        } else {
+                            v.max(sample_time / 100.0)
+                        }
+                    })
+                    .collect();
+                points.push(point);
+            }
+        }
+        points
     }
 }
 

@@ -1182,27 +1182,36 @@ fn identify_refuses_bad_records_in_one_line() {
     }
 }
 
-#[test]
-fn gains_tuned_on_an_identified_model_are_near_the_true_optimum() {
-    // A noisy open-loop step of the SOPDT example plant (σ = 5 % of the step).
+/// Tunes on the loop file `identify` writes from a noisy open-loop step of
+/// the SOPDT example plant (σ = 5 % of the step), with `extra` flags, and
+/// scores the exported gains on the true plant (`examples/loops/sopdt.toml`,
+/// which the tuner never saw): their cost, the true plant's optimum under
+/// the same `Ms ≤ 2`, and their `Ms` there.
+fn tuned_on_identified_scored_on_truth(extra: &[&str]) -> (f64, f64, f64) {
     let dir = tempfile::tempdir().unwrap();
     let truth = sim::PlantModel::sopdt(1.5, 8.0, 3.0, 2.0).unwrap();
     let record = dir.path().join("step.csv");
     std::fs::write(&record, open_loop_record(&truth, 0.5, 300, 0.05)).unwrap();
     let fitted = dir.path().join("fitted.toml");
-    let identified = json(&[
-        "identify",
-        record.to_str().unwrap(),
-        "--out",
-        fitted.to_str().unwrap(),
-        "--setpoint",
-        "10",
-        "--u-limits",
-        "-20,40",
-        "--samples",
-        "240",
-        "--json",
-    ]);
+    json(
+        &[
+            &[
+                "identify",
+                record.to_str().unwrap(),
+                "--out",
+                fitted.to_str().unwrap(),
+                "--setpoint",
+                "10",
+                "--u-limits",
+                "-20,40",
+                "--samples",
+                "240",
+                "--json",
+            ][..],
+            extra,
+        ]
+        .concat(),
+    );
     let run = dir.path().join("run");
     let tuned = json(&[
         "tune",
@@ -1212,6 +1221,7 @@ fn gains_tuned_on_an_identified_model_are_near_the_true_optimum() {
         run.to_str().unwrap(),
         "--json",
     ]);
+    assert_eq!(tuned["exported"], true, "{}", tuned["not_exported"]);
     let f = &tuned["final"];
     let text = |v: &Value| v.as_f64().unwrap().to_string();
     let on_truth = json(&[
@@ -1226,6 +1236,7 @@ fn gains_tuned_on_an_identified_model_are_near_the_true_optimum() {
         &text(&f["td"]),
         "--json",
     ]);
+    assert!(on_truth["spectral_radius"].as_f64().unwrap() < 1.0);
     let map = dir.path().join("map");
     let optimum = json(&[
         "map",
@@ -1237,15 +1248,34 @@ fn gains_tuned_on_an_identified_model_are_near_the_true_optimum() {
         map.to_str().unwrap(),
         "--json",
     ]);
-    let (cost, best) = (
+    (
         on_truth["mse"].as_f64().unwrap(),
         optimum["optimum"]["mse"].as_f64().unwrap(),
-    );
+        on_truth["margins"]["max_sensitivity"].as_f64().unwrap(),
+    )
+}
+
+#[test]
+fn gains_tuned_on_an_identified_model_are_near_the_true_optimum() {
+    // On the identified model alone: near the true plant's optimum.
+    let (cost, best, ms) = tuned_on_identified_scored_on_truth(&["--no-model-set"]);
     assert!(
         cost <= 1.05 * best,
-        "on the true plant: {cost} vs its optimum {best}; identified {}; tuned {}",
-        identified["fits"][0],
-        tuned["final"]
+        "on the true plant: {cost} vs its optimum {best}"
+    );
+    assert!(ms <= 2.2, "Ms {ms} on the true plant");
+}
+
+#[test]
+fn gains_certified_on_the_identified_model_set_hold_on_the_true_plant() {
+    // Certified on the fit's confidence region: the true plant lies in it,
+    // and the gains hold Ms ≤ 2 there, at a cost: measured 17.7 % above
+    // its optimum at this noise (σ = 5 %; docs/LOOP.md).
+    let (cost, best, ms) = tuned_on_identified_scored_on_truth(&[]);
+    assert!(ms <= 2.0 + 1e-2, "Ms {ms} on the true plant");
+    assert!(
+        cost <= 1.25 * best,
+        "on the true plant: {cost} vs its optimum {best}"
     );
 }
 

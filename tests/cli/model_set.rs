@@ -186,10 +186,15 @@ fn identify_writes_the_model_set_it_found() {
     assert!(run.status.success());
     assert!(String::from_utf8_lossy(&run.stdout).contains("chose: model set: "));
     let written = std::fs::read_to_string(&out).unwrap();
-    assert!(written.contains("[plant.uncertainty]"), "{written}");
+    // The SOPDT at ±2σ along each of its four principal axes.
+    assert_eq!(
+        written.matches("along principal axis").count(),
+        8,
+        "{written}"
+    );
     let v = json(&["simulate", "--config", out.to_str().unwrap(), "--json"]);
     assert!(
-        v["robust"]["models"].as_u64().unwrap() >= 17,
+        v["robust"]["models"].as_u64().unwrap() >= 9,
         "{}",
         v["robust"]
     );

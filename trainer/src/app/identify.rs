@@ -438,6 +438,9 @@ pub struct IdentifyRequest {
     /// The model to write; `None`: the least AIC among the fits whose
     /// every parameter the record identifies.
     pub model: Option<Structure>,
+    /// Write `[plant]` alone, without the model set: gains tuned on it
+    /// then meet the constraint on that one model only.
+    pub no_model_set: bool,
 }
 
 /// One fit as reported.
@@ -592,16 +595,24 @@ pub fn identify(
     });
     let alternatives = plausible_alternatives(&fits, chosen);
     let names: Vec<&str> = alternatives.iter().map(|f| f.structure.name()).collect();
-    choices.push(format!(
-        "model set: {} and its uncertainty box{} (other fits within {:.0} % of the best NRMSE); tune certifies gains on every one",
-        best.structure.name(),
-        if names.is_empty() {
-            String::new()
-        } else {
-            format!(", with {} as [[plant.alternatives]]", names.join(", "))
-        },
-        100.0 * (ALTERNATIVE_NRMSE - 1.0)
-    ));
+    let set = if request.no_model_set {
+        choices.push(
+            "no model set (--no-model-set): gains tuned on this file meet the constraint on its [plant] alone".into(),
+        );
+        String::new()
+    } else {
+        choices.push(format!(
+            "model set: {} and its confidence region (±2σ along each principal axis){} (other fits within {:.0} % of the best NRMSE); tune certifies gains on every one (--no-model-set leaves it out)",
+            best.structure.name(),
+            if names.is_empty() {
+                String::new()
+            } else {
+                format!(", with {} as [[plant.alternatives]]", names.join(", "))
+            },
+            100.0 * (ALTERNATIVE_NRMSE - 1.0)
+        ));
+        model_set_toml(best, &alternatives, sample_time)
+    };
     let text = loop_toml(
         best,
         request.samples,
@@ -609,7 +620,7 @@ pub fn identify(
         [lo, hi],
         sample_time,
         record_path,
-    ) + &model_set_toml(best, &alternatives);
+    ) + &set;
     write_file(out, text.as_bytes())?;
     if let Some(path) = plot {
         draw(path, &raw, &fits, sample_time, y_rest)?;
@@ -713,11 +724,6 @@ fn choose(fits: &[Fit], model: Option<Structure>) -> Result<(usize, String)> {
 /// tens of per cent).
 pub const ALTERNATIVE_NRMSE: f64 = 1.5;
 
-/// Widest relative half-width written to `[plant.uncertainty]`: a
-/// parameter the record does not identify gets this, not its infinite
-/// error (a lag or delay cannot vanish or double and stay one model).
-pub const MAX_UNCERTAINTY: f64 = 0.9;
-
 /// The fits other than `chosen` whose NRMSE is within
 /// [`ALTERNATIVE_NRMSE`] of the best.
 fn plausible_alternatives(fits: &[Fit], chosen: usize) -> Vec<&Fit> {
@@ -747,38 +753,43 @@ fn plant_keys(fit: &Fit) -> String {
     }
 }
 
-/// `[plant.uncertainty]` from the chosen fit's standard errors (twice
-/// each, about a 95 % interval, at most [`MAX_UNCERTAINTY`]), and one
-/// `[[plant.alternatives]]` per plausible other fit.
-fn model_set_toml(best: &Fit, alternatives: &[&Fit]) -> String {
-    let width = |k: usize| {
-        let e = best
-            .relative_std_errors
-            .get(k)
-            .copied()
-            .unwrap_or(f64::INFINITY);
-        let r = if e.is_finite() {
-            2.0 * e
-        } else {
-            MAX_UNCERTAINTY
-        };
-        let r = r.min(MAX_UNCERTAINTY);
-        // Three significant digits: a width, not a measurement.
-        format!("{r:.2e}").parse::<f64>().unwrap_or(r)
-    };
-    let last = best.relative_std_errors.len().saturating_sub(1);
-    let lags = match best.structure {
-        Structure::Fopdt => format!("time_constant = {:?}\n", width(1)),
-        Structure::Sopdt => format!("time_constants = [{:?}, {:?}]\n", width(1), width(2)),
-        Structure::Integrating => format!("lag = {:?}\n", width(1)),
-    };
-    let mut text = format!(
-        "\n# The model set: tune certifies gains on every plant of it (docs/LOOP.md).\n\
-         # Relative half-widths: twice each parameter's standard error.\n\
-         [plant.uncertainty]\ngain = {:?}\n{lags}dead_time = {:?}\n",
-        width(0),
-        width(last)
+/// How far out the model set reaches along each principal axis of the
+/// chosen fit's confidence region, in standard deviations.
+pub const PRINCIPAL_DISTANCE: f64 = 2.0;
+
+/// The model set: the chosen fit at ±[`PRINCIPAL_DISTANCE`] standard
+/// deviations along each principal axis of its confidence region (the
+/// record's own uncertainty, correlations included: an SOPDT's second lag
+/// and its dead time trade against each other, and a box of each one's
+/// error would hold corners the record rules out), and every plausible
+/// other fit, each as `[[plant.alternatives]]`.
+fn model_set_toml(best: &Fit, alternatives: &[&Fit], sample_time: f64) -> String {
+    let mut text = String::from(
+        "\n# The model set: tune certifies gains on every plant of it (docs/LOOP.md).\n",
     );
+    let with = |point: &[f64]| {
+        let mut fit = best.clone();
+        fit.gain = point[0];
+        fit.time_constants = point[1..point.len() - 1].to_vec();
+        fit.dead_time = point[point.len() - 1];
+        fit
+    };
+    for (k, point) in best
+        .principal_points(PRINCIPAL_DISTANCE, sample_time)
+        .iter()
+        .enumerate()
+    {
+        let fit = with(point);
+        text.push_str(&format!(
+            "\n# The {} fit {}{PRINCIPAL_DISTANCE}σ along principal axis {} of its confidence region.\n\
+             [[plant.alternatives]]\n{}dead_time = {:?}\n",
+            best.structure.name(),
+            if k % 2 == 0 { "−" } else { "+" },
+            k / 2 + 1,
+            plant_keys(&fit),
+            fit.dead_time
+        ));
+    }
     for fit in alternatives {
         text.push_str(&format!(
             "\n# {} fit, NRMSE {:.4}.\n[[plant.alternatives]]\n{}dead_time = {:?}\n",

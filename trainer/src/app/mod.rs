@@ -6,6 +6,7 @@ mod output;
 mod reference;
 pub mod run_dir;
 
+pub mod active;
 pub mod compare;
 pub mod identify;
 pub mod map;

@@ -104,6 +104,11 @@ pub struct Summary {
     /// Where each figure comes from: measured on the plant that ran the
     /// episodes, or predicted on the loop's model.
     pub basis: Basis,
+    /// The limits the final gains sit on (predicted): a `[ranges]` bound or
+    /// a robustness bound, each with the optimum's cost with it widened 2×.
+    /// Absent where not computed (the suite's and the reproduction's runs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub active_constraints: Option<Vec<super::active::ActiveConstraint>>,
     /// The final gains over the loop's model set (predicted); absent
     /// without a set.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -147,8 +152,9 @@ pub const MEASURED: [&str; 9] = [
 ];
 
 /// The [`Summary`] fields predicted on the loop's model.
-pub const PREDICTED: [&str; 14] = [
+pub const PREDICTED: [&str; 15] = [
     "robust",
+    "active_constraints",
     "final",
     "final_switched",
     "final_spectral_radius",
@@ -864,7 +870,7 @@ pub fn run_one(
             let _ = std::fs::remove_file(out.join(name));
         }
     }
-    let summary = summarise(
+    let mut summary = summarise(
         config,
         definition,
         &training,
@@ -872,6 +878,10 @@ pub fn run_one(
         refusal,
         &target.spec,
     );
+    summary.active_constraints = Some(super::active::active_constraints(
+        definition,
+        training.final_gains,
+    )?);
     write_figures(config, definition, &training, reference, out)?;
     write_file(
         &out.join("summary.json"),
@@ -939,6 +949,7 @@ pub fn summarise(
         tuner_ms: TunerTime::of(&t.tuner_s),
         pretraining: t.pretraining.clone(),
         basis: Basis::of(definition, plant),
+        active_constraints: None,
         robust: RobustJson::of(definition, &reference.closed_loop, t.final_gains),
         control: LoopJson::of(definition),
         config: config.clone(),

@@ -25,6 +25,11 @@ pub(super) struct Args {
     /// whose every parameter the record identifies).
     #[arg(long, value_parser = ["fopdt", "sopdt", "integrating"])]
     model: Option<String>,
+    /// Write [plant] alone, without the model set (the fit's confidence region and the other
+    /// plausible fits as [[plant.alternatives]]): gains tuned on the file then meet the
+    /// robustness constraint on that one model only.
+    #[arg(long)]
+    no_model_set: bool,
     /// The loop file to write (default: the record's name with .loop.toml); refused when it
     /// exists, unless --replace.
     #[arg(long)]
@@ -100,6 +105,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
             y: args.y_column.clone(),
         },
         model,
+        no_model_set: args.no_model_set,
         u_rest: args.u_rest,
         setpoint: args.setpoint,
         u_limits: args.u_limits,

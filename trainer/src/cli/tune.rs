@@ -419,6 +419,22 @@ fn print_summary(s: &Summary, out: &Path) -> Result<()> {
     if let Some(robust) = &s.robust {
         out!("predicted: final gains {}", robust.describe());
     }
+    for c in s.active_constraints.iter().flatten() {
+        out!(
+            "predicted: the final gains sit on {} = {} ({}): with it widened 2× the optimum costs {} against {:.4}; change {} to move it",
+            c.name,
+            c.bound,
+            if c.key.starts_with("ranges") {
+                "a [ranges] bound"
+            } else {
+                "an active robustness bound"
+            },
+            c.widened_optimum_mse
+                .map_or("—".into(), |m| format!("MSE {m:.4}")),
+            s.optimum.mse,
+            c.key
+        );
+    }
     out!(
         "predicted: baseline ({}) MSE {:.4}, R_bmk {:.4}; implemented gains unstable: {} by the paper's rule, {} by ρ ≥ 1",
         s.control.baseline_origin,

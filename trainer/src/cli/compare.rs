@@ -66,6 +66,17 @@ fn configs(args: &Args) -> Result<Vec<TrainConfig>> {
 }
 
 pub(super) fn run(args: &Args) -> Result<()> {
+    if let Some(twice) = args
+        .tuners
+        .iter()
+        .enumerate()
+        .find(|(k, t)| args.tuners[..*k].contains(t))
+        .map(|(_, t)| t)
+    {
+        return Err(Error::invalid(format!(
+            "--tuners names {twice} twice: each preset runs once, into its own folder"
+        )));
+    }
     let configs = configs(args)?;
     let first = configs
         .first()

@@ -48,7 +48,8 @@ pub(super) fn inspect(args: &InspectArgs) -> Result<()> {
     out!(
         "{}: gain table v{}, {} bytes, checksum valid",
         args.table.display(),
-        pid_core::FORMAT_VERSION,
+        // The table's own version: a version 1 table is read as such.
+        t.version(),
         bytes.len()
     );
     out!(

@@ -3,6 +3,7 @@
 
 mod audit;
 mod data_loss;
+mod defaults;
 mod model_set;
 mod real_logs;
 

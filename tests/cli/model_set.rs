@@ -199,3 +199,83 @@ fn identify_writes_the_model_set_it_found() {
         v["robust"]
     );
 }
+
+/// The lab record of "Safe when the model is wrong", as its logger wrote
+/// it: the gains `tune` exports from the file `identify` writes are stable
+/// with `Ms ≤ 2` on both the FOPDT and the SOPDT fitted to the record —
+/// each scored as a loop of its own, which the tuner never ran.
+#[test]
+fn heater_gains_hold_on_both_fits_of_the_record() {
+    let dir = tempfile::tempdir().unwrap();
+    let log = dir.path().join("heater.csv");
+    std::fs::write(&log, super::real_logs::heater_log(800, 3)).unwrap();
+    let out = dir.path().join("heater.loop.toml");
+    let identified = json(&[
+        "identify",
+        log.to_str().unwrap(),
+        "--t",
+        "Time",
+        "--u",
+        "Q1",
+        "--y",
+        "T1",
+        "--setpoint",
+        "10",
+        "--u-limits",
+        "0,100",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        std::fs::read_to_string(&out)
+            .unwrap()
+            .contains("# fopdt fit, NRMSE"),
+        "the FOPDT is in the set"
+    );
+    let tuned = tune(out.to_str().unwrap(), &dir.path().join("run"), &[]);
+    assert_eq!(tuned["exported"], true, "{}", tuned["not_exported"]);
+    let g = &tuned["final"];
+    let text = |v: &serde_json::Value| v.as_f64().unwrap().to_string();
+    for fit in identified["fits"].as_array().unwrap() {
+        let plant = match fit["kind"].as_str().unwrap() {
+            "fopdt" => format!(
+                "[plant]\nkind = \"fopdt\"\ngain = {}\ntime_constant = {}\ndead_time = {}\n",
+                fit["gain"], fit["time_constants"][0], fit["dead_time"]
+            ),
+            "sopdt" => format!(
+                "[plant]\nkind = \"sopdt\"\ngain = {}\ntime_constants = [{}, {}]\ndead_time = {}\n",
+                fit["gain"], fit["time_constants"][0], fit["time_constants"][1], fit["dead_time"]
+            ),
+            _ => continue,
+        };
+        let file = write(
+            dir.path(),
+            "fit.toml",
+            &format!(
+                "{plant}\n[loop]\nsample_time = 1.0\nsetpoint = 10.0\nu_limits = [0.0, 100.0]\n"
+            ),
+        );
+        let v = json(&[
+            "simulate",
+            "--config",
+            &file,
+            "--kp",
+            &text(&g["kp"]),
+            "--ti",
+            &text(&g["ti"]),
+            "--td",
+            &text(&g["td"]),
+            "--json",
+        ]);
+        let (rho, ms) = (
+            v["spectral_radius"].as_f64().unwrap(),
+            v["margins"]["max_sensitivity"].as_f64().unwrap(),
+        );
+        assert!(
+            rho < 1.0 && ms <= 2.0 + 1e-2,
+            "{}: ρ {rho}, Ms {ms}",
+            fit["kind"]
+        );
+    }
+}

@@ -602,14 +602,13 @@ pub fn identify(
         String::new()
     } else {
         choices.push(format!(
-            "model set: {} and its confidence region (±2σ along each principal axis){} (other fits within {:.0} % of the best NRMSE); tune certifies gains on every one (--no-model-set leaves it out)",
+            "model set: {} and its confidence region (±2σ along each principal axis){} (other fits of NRMSE within 1.5× the best + 0.01); tune certifies gains on every one (--no-model-set leaves it out)",
             best.structure.name(),
             if names.is_empty() {
                 String::new()
             } else {
                 format!(", with {} as [[plant.alternatives]]", names.join(", "))
             },
-            100.0 * (ALTERNATIVE_NRMSE - 1.0)
         ));
         model_set_toml(best, &alternatives, sample_time)
     };
@@ -719,10 +718,17 @@ fn choose(fits: &[Fit], model: Option<Structure>) -> Result<(usize, String)> {
 }
 
 /// A fit is a plausible alternative to the chosen one when its NRMSE is
-/// within this factor of the best fit's: the record does not tell them
-/// apart much better than that (quantisation and drift alone move NRMSE by
-/// tens of per cent).
+/// within this factor of the best fit's plus [`ALTERNATIVE_SLACK`]: the
+/// record does not tell them apart much better than that (quantisation and
+/// drift alone move NRMSE by tens of per cent).
 pub const ALTERNATIVE_NRMSE: f64 = 1.5;
+
+/// The absolute part of the plausibility rule: 1 % of the output's spread,
+/// about what a sensor's resolution hides on a clean record (a heater
+/// logged at 0.32 °C over a 30 °C rise: its FOPDT fit, NRMSE 0.022 beside
+/// the SOPDT's 0.013, is one the record does not rule out, and gains tuned
+/// on the SOPDT alone were unstable on it).
+pub const ALTERNATIVE_SLACK: f64 = 0.01;
 
 /// The fits other than `chosen` whose NRMSE is within
 /// [`ALTERNATIVE_NRMSE`] of the best.
@@ -730,7 +736,7 @@ fn plausible_alternatives(fits: &[Fit], chosen: usize) -> Vec<&Fit> {
     let best = fits.iter().map(|f| f.nrmse).fold(f64::INFINITY, f64::min);
     fits.iter()
         .enumerate()
-        .filter(|&(k, f)| k != chosen && f.nrmse <= ALTERNATIVE_NRMSE * best)
+        .filter(|&(k, f)| k != chosen && f.nrmse <= ALTERNATIVE_NRMSE * best + ALTERNATIVE_SLACK)
         .map(|(_, f)| f)
         .collect()
 }

@@ -30,7 +30,11 @@ const MAX_POINTS: usize = 2_000_000;
 pub(super) fn run(args: &Args) -> Result<()> {
     // A loop file's default is Case 2 (its three [ranges]); the paper's
     // loop keeps its documented Case 1.
-    let default_case = if args.lp.config.is_some() { Case::Two } else { Case::One };
+    let default_case = if args.lp.config.is_some() {
+        Case::Two
+    } else {
+        Case::One
+    };
     let config = args.lp.config("default", default_case)?;
     let definition = args.lp.resolve(&config)?;
     let grid = match args.step {

@@ -76,7 +76,11 @@ pub(super) fn run(args: &Args) -> Result<()> {
     crate::app::check_outputs(&outputs, &inputs)?;
     // A loop file's default is Case 2 (its three [ranges]); the paper's
     // loop keeps its documented Case 1 limits, u in [0, 100].
-    let default_case = if args.lp.config.is_some() { Case::Two } else { Case::One };
+    let default_case = if args.lp.config.is_some() {
+        Case::Two
+    } else {
+        Case::One
+    };
     let mut config = args.lp.config("default", default_case)?;
     override_limits(&mut config, args.u_min, args.u_max)?;
     let keys = &mut config.control;

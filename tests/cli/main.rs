@@ -1249,11 +1249,20 @@ fn tuned_on_identified_scored_on_truth(extra: &[&str]) -> (f64, f64, f64) {
         map.to_str().unwrap(),
         "--json",
     ]);
-    (
+    let scored = (
         on_truth["mse"].as_f64().unwrap(),
         optimum["optimum"]["mse"].as_f64().unwrap(),
         on_truth["margins"]["max_sensitivity"].as_f64().unwrap(),
-    )
+    );
+    // The figures docs/BENCHMARKS.md quotes (`-- --nocapture` shows them).
+    eprintln!(
+        "identify {extra:?}: on the true plant MSE {} against its optimum {} ({:+.1} %), Ms {}",
+        scored.0,
+        scored.1,
+        100.0 * (scored.0 / scored.1 - 1.0),
+        scored.2
+    );
+    scored
 }
 
 #[test]

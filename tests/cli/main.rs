@@ -1,6 +1,7 @@
 //! The `pidtune` binary end to end: arguments, JSON, files, exit codes.
 //! One module per concern beside this file; the helpers here are theirs.
 
+mod adversarial;
 mod audit;
 mod data_loss;
 mod defaults;

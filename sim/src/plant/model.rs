@@ -120,6 +120,10 @@ pub struct PlantModel {
     dead_time: f64,
 }
 
+/// Iterations of the Schur decomposition allowed per pole: far more than
+/// a well-posed polynomial takes (a few per root).
+const MAX_SCHUR_SWEEPS_PER_POLE: usize = 100;
+
 impl PlantModel {
     /// FOPDT `K e^(−θ s) / (τ s + 1)`.
     ///
@@ -321,22 +325,39 @@ impl PlantModel {
         }
     }
 
-    /// Poles (roots of the denominator), from its companion matrix.
+    /// Poles (roots of the denominator), from its companion matrix: the
+    /// factors `s` first (exact zeros), the rest by a Schur decomposition
+    /// of bounded iterations. Roots it cannot find are NaN, which every
+    /// stability test counts as unstable. (nalgebra's `complex_eigenvalues`
+    /// iterates without bound: `1/s³` and `1/(s⁴ + 1)` never returned.)
     pub fn poles(&self) -> Vec<nalgebra::Complex<f64>> {
-        let lead = self.den[0];
-        let n = self.order();
+        let zero = nalgebra::Complex::new(0.0, 0.0);
+        let unknown = nalgebra::Complex::new(f64::NAN, f64::NAN);
+        let integrators = self.den.iter().rev().take_while(|&&c| c == 0.0).count();
+        let den = &self.den[..self.den.len() - integrators];
+        let mut poles = vec![zero; integrators];
+        let n = den.len().saturating_sub(1);
         if n == 0 {
-            return Vec::new();
+            return poles;
         }
+        let lead = den[0];
         let mut companion = DMatrix::<f64>::zeros(n, n);
         for i in 1..n {
             companion[(i, i - 1)] = 1.0;
         }
         for i in 0..n {
             // den[n − i] is the coefficient of s^i.
-            companion[(i, n - 1)] = -self.den[n - i] / lead;
+            companion[(i, n - 1)] = -den[n - i] / lead;
         }
-        companion.complex_eigenvalues().iter().copied().collect()
+        if !companion.iter().all(|c| c.is_finite()) {
+            poles.extend(std::iter::repeat_n(unknown, n));
+            return poles;
+        }
+        match companion.try_schur(f64::EPSILON, MAX_SCHUR_SWEEPS_PER_POLE * n) {
+            Some(schur) => poles.extend(schur.complex_eigenvalues().iter().copied()),
+            None => poles.extend(std::iter::repeat_n(unknown, n)),
+        }
+        poles
     }
 
     /// Whether every pole lies in the open left half-plane, apart from

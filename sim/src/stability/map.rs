@@ -32,6 +32,37 @@ impl GridSpec {
         }
     }
 
+    /// An upper bound on [`GridSpec::points`]' length, computed without
+    /// building the grid (saturating at `u64::MAX`): what a caller checks
+    /// a size limit against first (a step of 10⁻⁹ asked for 10¹⁹ points).
+    ///
+    /// ```
+    /// use sim::{Case, stability::GridSpec};
+    /// let grid = GridSpec::paper();
+    /// assert!(grid.count(Case::Two) >= grid.points(Case::Two).len() as u64);
+    /// let tiny = GridSpec::uniform(grid.ranges, 1e-9);
+    /// assert!(tiny.count(Case::Two) > 1 << 60);
+    /// ```
+    pub fn count(&self, case: Case) -> u64 {
+        let axis = |r: pid_core::ParamRange, step: f32| -> u64 {
+            let n = ((f64::from(r.max) - f64::from(r.min)) / f64::from(step) + 1e-4).floor();
+            if n.is_finite() && n >= 0.0 {
+                // Saturates: `as` clamps a float beyond u64's range.
+                (n as u64).saturating_add(1)
+            } else {
+                u64::MAX
+            }
+        };
+        let [kp_step, ti_step, td_step] = self.steps;
+        let td = match case {
+            Case::One => 1,
+            Case::Two => axis(self.ranges.td, td_step),
+        };
+        axis(self.ranges.kp, kp_step)
+            .saturating_mul(axis(self.ranges.ti, ti_step))
+            .saturating_mul(td)
+    }
+
     /// The grid of `case`: `Kp`, `τI` and `τD` (Case 2) or `2τI/3` (Case 1)
     /// at `min + i·step` up to `max`, without `τI = 0` (no integral action
     /// is no tuning of it). Values are `min + i·step`, not sums, so the grid

@@ -56,11 +56,10 @@ pub(super) fn run(args: &Args) -> Result<()> {
             Some(GridSpec::uniform(definition.ranges, step))
         }
     };
-    let points = grid
-        .unwrap_or(definition.grid)
-        .points(definition.case)
-        .len();
-    if points > MAX_POINTS {
+    // Counted before the grid is built: a tiny step must be refused, not
+    // allocated (a step of 10⁻⁵ asked for 1.8·10¹³ bytes).
+    let points = grid.unwrap_or(definition.grid).count(definition.case);
+    if points > MAX_POINTS as u64 {
         return Err(Error::invalid(format!(
             "--step gives {points} grid points, more than the {MAX_POINTS} a map runs"
         )));

@@ -1,0 +1,72 @@
+//! The adversarial round of "Consistent, honest outputs…" beyond its
+//! data-loss items: each case ends with exit 2 and one line, fast.
+
+use super::assert_refused;
+use std::time::{Duration, Instant};
+
+#[test]
+fn a_tiny_map_step_is_refused_before_the_grid_is_built() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("map");
+    for step in ["1e-5", "1e-9", "1e-30"] {
+        let started = Instant::now();
+        assert_refused(
+            &[
+                "map",
+                "--case",
+                "2",
+                "--step",
+                step,
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            "grid points, more than the 2000000 a map runs",
+        );
+        assert!(started.elapsed() < Duration::from_secs(5), "{step}");
+    }
+}
+
+#[test]
+fn denominators_whose_poles_never_converged_end_in_one_line() {
+    // `1/s³`, `2/s³`, `1/(s⁴ + 1)`, `1/(s⁶ + 1)`: every loop command hung
+    // in the poles' unbounded eigenvalue iteration.
+    let dir = tempfile::tempdir().unwrap();
+    for den in [
+        "[1.0, 0.0, 0.0, 0.0]",
+        "[2.0, 0.0, 0.0, 0.0]",
+        "[1.0, 0.0, 0.0, 0.0, 1.0]",
+        "[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]",
+    ] {
+        let config = dir.path().join("tf.toml");
+        std::fs::write(
+            &config,
+            format!(
+                "[plant]\nkind = \"tf\"\nnum = [1.0]\nden = {den}\n\n\
+                 [loop]\nsample_time = 0.1\nsetpoint = 1.0\nu_limits = [-10.0, 10.0]\n"
+            ),
+        )
+        .unwrap();
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_pidtune"))
+            .args(["simulate", "--config", config.to_str().unwrap()])
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        let deadline = Instant::now() + Duration::from_secs(60);
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if Instant::now() > deadline {
+                child.kill().unwrap();
+                panic!("{den}: no answer in 60 s");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let mut stderr = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut stderr).unwrap();
+        assert_eq!(status.code(), Some(2), "{den}: {stderr}");
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{den}: {stderr}");
+        assert!(stderr.contains("no stabilising PID"), "{den}: {stderr}");
+    }
+}

@@ -3,7 +3,6 @@
 //! what it costs — the optimum on the model with that one bound widened 2×.
 
 use super::reference::Reference;
-use crate::error::Result;
 use crate::loop_file::{GRID_DIVISIONS, LoopDefinition};
 use pid_core::{Gains, ParamRange};
 use serde::Serialize;
@@ -31,14 +30,14 @@ pub struct ActiveConstraint {
     pub widened_optimum_mse: Option<f32>,
 }
 
-/// The limits `gains` sit on, with their cost against `optimum_mse`.
-///
-/// # Errors
-/// Only from building the widened loops' simulators.
+/// The limits `gains` sit on in `definition`'s loop, whose exact closed
+/// loop (with its model set) is `closed_loop`, each with its cost (none
+/// for a widened loop that cannot be mapped).
 pub fn active_constraints(
     definition: &LoopDefinition,
+    closed_loop: &sim::stability::ClosedLoop,
     gains: Gains,
-) -> Result<Vec<ActiveConstraint>> {
+) -> Vec<ActiveConstraint> {
     let mut active = Vec::new();
     let r = definition.ranges;
     let axes: [(&str, &str, &str, ParamRange, f32); 3] = [
@@ -87,7 +86,6 @@ pub fn active_constraints(
         }
     }
     let robustness = definition.robustness;
-    let closed_loop = definition.closed_loop()?;
     let worst = closed_loop.worst_case(gains);
     let mut widen = |name: &'static str,
                      key: &'static str,
@@ -123,5 +121,5 @@ pub fn active_constraints(
             r.min_gain_margin_db = Some(gm / 2.0);
         });
     }
-    Ok(active)
+    active
 }

@@ -816,20 +816,7 @@ fn loop_toml(
     dt: f64,
     source: &Path,
 ) -> String {
-    let plant = match best.structure {
-        Structure::Fopdt => format!(
-            "kind = \"fopdt\"\ngain = {:?}\ntime_constant = {:?}\n",
-            best.gain, best.time_constants[0]
-        ),
-        Structure::Sopdt => format!(
-            "kind = \"sopdt\"\ngain = {:?}\ntime_constants = [{:?}, {:?}]\n",
-            best.gain, best.time_constants[0], best.time_constants[1]
-        ),
-        Structure::Integrating => format!(
-            "kind = \"integrating\"\ngain = {:?}\nlag = {:?}\n",
-            best.gain, best.time_constants[0]
-        ),
-    };
+    let plant = plant_keys(best);
     let samples = samples.map_or(String::new(), |n| format!("samples = {n}\n"));
     format!(
         "# Identified by `pidtune identify {}`: {} fit, NRMSE {:.4}.\n\

@@ -859,8 +859,10 @@ pub fn run_one(
     if let Some(e) = failure {
         return Err(csv_error(e));
     }
-    let robust = RobustJson::of(definition, &reference.closed_loop, training.final_gains);
-    let refusal = export_refusal(&training, robust.as_ref()).filter(|_| !force);
+    let mut summary = summarise(config, definition, &training, reference, None, &target.spec);
+    // The worst case over the model set, computed once by summarise,
+    // decides the export with the rest.
+    let refusal = export_refusal(&training, summary.robust.as_ref()).filter(|_| !force);
     if refusal.is_none() {
         write_table(definition, &training, out)?;
     } else {
@@ -870,18 +872,13 @@ pub fn run_one(
             let _ = std::fs::remove_file(out.join(name));
         }
     }
-    let mut summary = summarise(
-        config,
-        definition,
-        &training,
-        reference,
-        refusal,
-        &target.spec,
-    );
+    summary.exported = refusal.is_none();
+    summary.not_exported = refusal;
     summary.active_constraints = Some(super::active::active_constraints(
         definition,
+        &reference.closed_loop,
         training.final_gains,
-    )?);
+    ));
     write_figures(config, definition, &training, reference, out)?;
     write_file(
         &out.join("summary.json"),

@@ -1,5 +1,6 @@
-//! Plant models fitted to a record of `u` and `y`: FOPDT, SOPDT and
-//! integrating (with lag), dead time included and fractional, by least
+//! Plant models fitted to a record of `u` and `y`: FOPDT, SOPDT (real
+//! lags), an oscillating second order and integrating (with lag), dead
+//! time included and fractional, by least
 //! squares on the simulated response (the output-error method).
 //!
 //! For a candidate model the record's input drives the model's exact
@@ -49,18 +50,42 @@ pub enum Structure {
     Sopdt,
     /// `K e^(−θs)/(s(τs + 1))`.
     Integrating,
+    /// `K e^(−θs)/(s²/ω² + 2ζs/ω + 1)` with `ζ < 1`: a response that
+    /// overshoots and rings, which no lag model follows (the loop file's
+    /// `kind = "sopdt"` with `omega` and `zeta`).
+    Oscillatory,
 }
+
+/// The least damping the oscillatory fit searches: below it a step
+/// response rings for hundreds of periods, beyond what a step test logs.
+pub const MIN_DAMPING: f64 = 0.02;
 
 impl Structure {
     /// Every structure, in the order they are reported.
-    pub const ALL: [Self; 3] = [Self::Fopdt, Self::Sopdt, Self::Integrating];
+    pub const ALL: [Self; 4] = [
+        Self::Fopdt,
+        Self::Sopdt,
+        Self::Integrating,
+        Self::Oscillatory,
+    ];
 
-    /// `fopdt`, `sopdt`, `integrating`: the loop file's `kind`.
+    /// `fopdt`, `sopdt`, `integrating`, `oscillatory`: what `identify`
+    /// calls the fit (`--model`).
     pub fn name(self) -> &'static str {
         match self {
             Self::Fopdt => "fopdt",
             Self::Sopdt => "sopdt",
             Self::Integrating => "integrating",
+            Self::Oscillatory => "oscillatory",
+        }
+    }
+
+    /// The loop file's `kind` of the fit's model (`sopdt` for the
+    /// oscillatory one, written with `omega` and `zeta`).
+    pub fn kind(self) -> &'static str {
+        match self {
+            Self::Oscillatory => "sopdt",
+            other => other.name(),
         }
     }
 
@@ -68,19 +93,33 @@ impl Structure {
     pub fn parameters(self) -> usize {
         match self {
             Self::Fopdt | Self::Integrating => 3,
-            Self::Sopdt => 4,
+            Self::Sopdt | Self::Oscillatory => 4,
         }
     }
 
-    /// The model of gain `gain` and the searched parameters `p` (time
-    /// constants, then the dead time).
+    /// The model of gain `gain` and the searched parameters `p` (the
+    /// shape parameters, then the dead time).
     fn model(self, gain: f64, p: &[f64]) -> Option<PlantModel> {
         match (self, p) {
             (Self::Fopdt, &[tau, theta]) => PlantModel::fopdt(gain, tau, theta).ok(),
             (Self::Sopdt, &[t1, t2, theta]) => PlantModel::sopdt(gain, t1, t2, theta).ok(),
             (Self::Integrating, &[lag, theta]) => PlantModel::integrating(gain, lag, theta).ok(),
+            (Self::Oscillatory, &[period, zeta, theta]) => {
+                PlantModel::oscillatory(gain, 1.0 / period, zeta, theta).ok()
+            }
             _ => None,
         }
+    }
+
+    /// The search's bounds on the natural logarithm of shape parameter
+    /// `index` (the dead time last): `[Δt/100, 10 × the record's span]`
+    /// for a time, `[MIN_DAMPING, 1]` for the damping.
+    fn log_bounds(self, index: usize, record: &Record) -> (f64, f64) {
+        if self == Self::Oscillatory && index == 1 {
+            return (MIN_DAMPING.ln(), 0.0);
+        }
+        let span = record.sample_time * record.u.len() as f64;
+        ((record.sample_time / 100.0).ln(), (10.0 * span).ln())
     }
 }
 
@@ -91,7 +130,9 @@ pub struct Fit {
     pub structure: Structure,
     /// Gain `K` (the velocity gain for the integrating model).
     pub gain: f64,
-    /// Time constants (s): `[τ]`, `[τ1, τ2]` (the larger first), or `[lag]`.
+    /// The shape parameters: time constants (s) `[τ]`, `[τ1, τ2]` (the
+    /// larger first) or `[lag]`; for [`Structure::Oscillatory`] `[1/ω, ζ]`
+    /// (1/ω in s).
     pub time_constants: Vec<f64>,
     /// Dead time `θ` (s).
     pub dead_time: f64,
@@ -143,6 +184,7 @@ impl Fit {
                 "dead_time",
             ],
             Structure::Integrating => &["gain", "lag", "dead_time"],
+            Structure::Oscillatory => &["gain", "1/omega", "zeta", "dead_time"],
         }
     }
 
@@ -269,23 +311,26 @@ struct Problem<'a> {
     record: &'a Record,
 }
 
-/// The search's bounds on the logarithm of a time constant or dead time.
-fn log_bounds(record: &Record) -> (f64, f64) {
-    let span = record.sample_time * record.u.len() as f64;
-    ((record.sample_time / 100.0).ln(), (10.0 * span).ln())
+/// Parameters from the search's logarithms, each within its bounds
+/// ([`Structure::log_bounds`]).
+fn parameters(structure: Structure, log: &[f64], record: &Record) -> Vec<f64> {
+    log.iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let (lo, hi) = structure.log_bounds(i, record);
+            v.clamp(lo, hi).exp()
+        })
+        .collect()
 }
 
-/// Parameters from the search's logarithms, each within `[Δt/100, 10 × span]`.
-fn parameters(log: &[f64], record: &Record) -> Vec<f64> {
-    let (lo, hi) = log_bounds(record);
-    log.iter().map(|v| v.clamp(lo, hi).exp()).collect()
-}
-
-/// Whether a searched parameter ended within 1 % of a search bound.
-fn on_bound(value: f64, record: &Record) -> bool {
-    let (lo, hi) = log_bounds(record);
+/// Whether searched parameter `index` ended within 1 % of a search bound.
+/// The oscillatory fit's damping at 1 is not on a bound that hides a
+/// value: it says the response does not ring, which the SOPDT's real lags
+/// then describe.
+fn on_bound(structure: Structure, index: usize, value: f64, record: &Record) -> bool {
+    let (lo, hi) = structure.log_bounds(index, record);
     let v = value.ln();
-    v - lo < 0.01 || hi - v < 0.01
+    v - lo < 0.01 || (hi - v < 0.01 && !(structure == Structure::Oscillatory && index == 1))
 }
 
 /// `N / (1 + 2 Σ ρ_k)` of `residuals`, summing the autocorrelations `ρ_k`
@@ -324,7 +369,7 @@ impl CostFunction for Problem<'_> {
     type Output = f64;
 
     fn cost(&self, log: &Self::Param) -> Result<f64, Error> {
-        let p = parameters(log, self.record);
+        let p = parameters(self.structure, log, self.record);
         Ok(solve(self.structure, &p, self.record).map_or(f64::INFINITY, |(_, _, ssr, _)| ssr))
     }
 }
@@ -354,6 +399,8 @@ fn starts(structure: Structure, record: &Record) -> Vec<Vec<f64>> {
         Structure::Fopdt => vec![tau, theta],
         Structure::Sopdt => vec![floor(tau / 1.5), floor(tau / 4.0), theta],
         Structure::Integrating => vec![floor(span / 10.0), floor(first_past(0.05))],
+        // A lightly damped second order passes 63 % at about 1/ω.
+        Structure::Oscillatory => vec![floor(t63 - first_past(0.05)), 0.3, floor(first_past(0.05))],
     };
     let mut all = vec![two_point];
     for scale in [span / 50.0, span / 15.0, span / 5.0] {
@@ -363,6 +410,11 @@ fn starts(structure: Structure, record: &Record) -> Vec<Vec<f64>> {
                 Structure::Sopdt => {
                     for ratio in [0.2, 0.5] {
                         all.push(vec![scale, floor(ratio * scale), theta]);
+                    }
+                }
+                Structure::Oscillatory => {
+                    for zeta in [0.1, 0.5] {
+                        all.push(vec![scale / 3.0, zeta, theta]);
                     }
                 }
             }
@@ -400,7 +452,7 @@ fn fit(structure: Structure, record: &Record) -> Option<Fit> {
         }
     }
     let (_, log) = best?;
-    let mut p = parameters(&log, record);
+    let mut p = parameters(structure, &log, record);
     let (gain, offset, ssr, response) = solve(structure, &p, record)?;
     if structure == Structure::Sopdt && p[1] > p[0] {
         p.swap(0, 1);
@@ -413,7 +465,12 @@ fn fit(structure: Structure, record: &Record) -> Option<Fit> {
     all.extend(&p);
     all.push(dead_time);
     let mut at_bound = vec![false];
-    at_bound.extend(all[1..].iter().map(|&v| on_bound(v, record)));
+    at_bound.extend(
+        all[1..]
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| on_bound(structure, i, v, record)),
+    );
     let residuals: Vec<f64> = record.y.iter().zip(&response).map(|(y, m)| y - m).collect();
     let effective = effective_samples(&residuals);
     let covariance = covariance(structure, &all, ssr, record, effective);
@@ -513,6 +570,8 @@ impl Fit {
                         let v = p + sign * spread * eigen.eigenvectors[(i, axis)];
                         if i == 0 {
                             v
+                        } else if self.structure == Structure::Oscillatory && i == 2 {
+                            v.max(MIN_DAMPING)
                         } else {
                             v.max(sample_time / 100.0)
                         }

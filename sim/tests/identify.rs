@@ -69,7 +69,7 @@ fn within(fit: &Fit, gain: f64, taus: &[f64], dead_time: f64, tolerance: f64) {
 }
 
 /// The plants fitted: structure, model, and its gain, lags and dead time.
-fn truths() -> [(Structure, PlantModel, f64, Vec<f64>, f64); 3] {
+fn truths() -> [(Structure, PlantModel, f64, Vec<f64>, f64); 4] {
     [
         (
             Structure::Fopdt,
@@ -91,6 +91,14 @@ fn truths() -> [(Structure, PlantModel, f64, Vec<f64>, f64); 3] {
             0.5,
             vec![2.0],
             1.3,
+        ),
+        // Shape parameters [1/ω, ζ]: ω = 0.5 rad/s, ζ = 0.25.
+        (
+            Structure::Oscillatory,
+            PlantModel::oscillatory(1.2, 0.5, 0.25, 1.0).unwrap(),
+            1.2,
+            vec![2.0, 0.25],
+            1.0,
         ),
     ]
 }
@@ -125,7 +133,7 @@ fn noisy_records_give_the_parameters_within_10_percent() {
     for seed in 1..=3 {
         for (structure, model, gain, taus, theta) in &cases {
             let u = match structure {
-                Structure::Fopdt => step(n),
+                Structure::Fopdt | Structure::Oscillatory => step(n),
                 Structure::Sopdt => steps(n, dt, seed),
                 Structure::Integrating => {
                     steps(n, dt, seed).iter().map(|v| 2.0 * v - 1.0).collect()

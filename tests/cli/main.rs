@@ -7,6 +7,7 @@ mod data_loss;
 mod defaults;
 mod model_set;
 mod real_logs;
+mod stand_in;
 
 use serde_json::Value;
 use std::path::Path;

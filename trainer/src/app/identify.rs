@@ -446,11 +446,11 @@ pub struct IdentifyRequest {
 /// One fit as reported.
 #[derive(Serialize, Clone, Debug)]
 pub struct FitJson {
-    /// `fopdt`, `sopdt`, `integrating`.
+    /// `fopdt`, `sopdt`, `integrating`, `oscillatory`.
     pub kind: &'static str,
     /// Gain.
     pub gain: f64,
-    /// Time constants (s).
+    /// Time constants (s); for `oscillatory` `[1/ω (s), ζ]`.
     pub time_constants: Vec<f64>,
     /// Dead time (s).
     pub dead_time: f64,
@@ -755,6 +755,12 @@ fn plant_keys(fit: &Fit) -> String {
         Structure::Integrating => format!(
             "kind = \"integrating\"\ngain = {:?}\nlag = {:?}\n",
             fit.gain, fit.time_constants[0]
+        ),
+        Structure::Oscillatory => format!(
+            "kind = \"sopdt\"\ngain = {:?}\nomega = {:?}\nzeta = {:?}\n",
+            fit.gain,
+            1.0 / fit.time_constants[0],
+            fit.time_constants[1]
         ),
     }
 }

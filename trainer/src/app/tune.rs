@@ -187,6 +187,18 @@ impl Basis {
                 ),
                 true,
             ),
+            LoopSpec::Plant(file) => (
+                format!(
+                    "the simulator, running the [plant] of {}{}",
+                    file.display(),
+                    if definition.setup.noise.is_some() {
+                        " with measurement noise"
+                    } else {
+                        ""
+                    }
+                ),
+                false,
+            ),
             device => (format!("the device at {device}"), false),
         };
         Self {
@@ -696,15 +708,27 @@ fn train_journaled(
     let path = out.join(JOURNAL);
     // Episodes on a device are worth a sync each; simulated ones are
     // cheaper to run again.
-    let sync = target.spec != LoopSpec::Simulated;
+    let sync = target.spec.is_device();
     let (journal, recorded) = if target.resume {
         Journal::resume(&path, sync, target.cut_damaged)?
     } else {
         (Journal::create(&path, sync)?, Vec::new())
     };
-    if target.spec == LoopSpec::Simulated {
-        let runner = Journaled::new(SimulatedLoop::new(definition)?, journal, recorded);
-        return train_on(config, definition, runner, on_episode);
+    match &target.spec {
+        LoopSpec::Simulated => {
+            let runner = Journaled::new(SimulatedLoop::new(definition)?, journal, recorded);
+            return train_on(config, definition, runner, on_episode);
+        }
+        LoopSpec::Plant(file) => {
+            let runner = SimulatedLoop::on_plant(definition, file)?;
+            return train_on(
+                config,
+                definition,
+                Journaled::new(runner, journal, recorded),
+                on_episode,
+            );
+        }
+        _ => {}
     }
     let first_id = u32::try_from(recorded.len())
         .map_err(|_| Error::invalid("too many episodes in the journal"))?;

@@ -21,9 +21,10 @@ pub(super) struct Args {
     /// The output column: its header name or its number from 1.
     #[arg(long = "y", value_name = "COL", default_value = "y")]
     y_column: Column,
-    /// The model to write: fopdt, sopdt or integrating (default: the least AIC among the fits
-    /// whose every parameter the record identifies).
-    #[arg(long, value_parser = ["fopdt", "sopdt", "integrating"])]
+    /// The model to write: fopdt, sopdt (real lags), integrating or oscillatory (an SOPDT
+    /// with ω and ζ < 1) (default: the least AIC among the fits whose every parameter the
+    /// record identifies).
+    #[arg(long, value_parser = ["fopdt", "sopdt", "integrating", "oscillatory"])]
     model: Option<String>,
     /// Write [plant] alone, without the model set (the fit's confidence region and the other
     /// plausible fits as [[plant.alternatives]]): gains tuned on the file then meet the
@@ -96,6 +97,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let model = args.model.as_deref().map(|m| match m {
         "sopdt" => Structure::Sopdt,
         "integrating" => Structure::Integrating,
+        "oscillatory" => Structure::Oscillatory,
         _ => Structure::Fopdt,
     });
     let request = IdentifyRequest {
@@ -138,7 +140,12 @@ fn print_report(r: &IdentifyReport, out: &std::path::Path) -> Result<()> {
         "AIC"
     );
     for f in &r.fits {
-        let taus: Vec<String> = f.time_constants.iter().map(|t| format!("{t:.4}")).collect();
+        let taus: Vec<String> = match f.time_constants.as_slice() {
+            &[period, zeta] if f.kind == "oscillatory" => {
+                vec![format!("1/ω {period:.4}"), format!("ζ {zeta:.3}")]
+            }
+            taus => taus.iter().map(|t| format!("{t:.4}")).collect(),
+        };
         let errors: Vec<String> = f
             .relative_std_errors
             .iter()

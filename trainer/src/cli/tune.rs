@@ -61,8 +61,9 @@ pub(super) struct Args {
     /// Print summary.json on stdout instead of the human summary.
     #[arg(long)]
     json: bool,
-    /// Where the episodes run: sim (the default), tcp:HOST:PORT, serial:PATH[@BAUD], or
-    /// qemu[:IMAGE] (the Cortex-M4 episode server under QEMU; docs/wire.md).
+    /// Where the episodes run: sim (the default), tcp:HOST:PORT, serial:PATH[@BAUD],
+    /// qemu[:IMAGE] (the Cortex-M4 episode server under QEMU; docs/wire.md), or plant:FILE
+    /// (the simulator on FILE's [plant], a process the loop's model is not).
     #[arg(long = "loop", value_name = "LOOP", value_parser = parse_loop, conflicts_with = "seeds")]
     loop_spec: Option<LoopSpec>,
     /// Seconds of silence before a request to the device is sent again (beyond the episode's
@@ -241,8 +242,12 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let definition = args.lp.resolve(&config)?;
     crate::app::tune::check_trainable(&definition)?;
     let spec = args.loop_spec.clone().unwrap_or(LoopSpec::Simulated);
-    if spec != LoopSpec::Simulated {
-        crate::runner::refuse_simulator_only(&definition)?;
+    match &spec {
+        LoopSpec::Plant(file) => {
+            crate::runner::SimulatedLoop::on_plant(&definition, file)?;
+        }
+        device if device.is_device() => crate::runner::refuse_simulator_only(&definition)?,
+        _ => {}
     }
     let run_args = RunArgs {
         config: config.clone(),

@@ -93,6 +93,9 @@ pub enum LoopSpec {
     },
     /// The Cortex-M4 image on QEMU's mps2-an386, started by `pidtune`.
     Qemu(PathBuf),
+    /// In the simulator, on another loop file's `[plant]`: a stand-in for
+    /// a process that is not the loop's model (a model-mismatch test).
+    Plant(PathBuf),
 }
 
 /// The image `--loop qemu` starts when none is named, relative to the
@@ -102,7 +105,7 @@ pub const DEFAULT_IMAGE: &str =
 
 impl LoopSpec {
     /// Parses `sim`, `tcp:HOST:PORT`, `serial:PATH[@BAUD]` (115 200 Bd by
-    /// default) or `qemu[:IMAGE]`.
+    /// default), `qemu[:IMAGE]` or `plant:FILE`.
     ///
     /// ```
     /// use trainer::link::LoopSpec;
@@ -111,6 +114,7 @@ impl LoopSpec {
     ///     LoopSpec::parse("serial:/dev/ttyACM0@921600")?,
     ///     LoopSpec::Serial { path: "/dev/ttyACM0".into(), baud: 921_600 }
     /// );
+    /// assert_eq!(LoopSpec::parse("plant:truth.toml")?, LoopSpec::Plant("truth.toml".into()));
     /// assert!(LoopSpec::parse("udp:1.2.3.4:5").is_err());
     /// # Ok::<(), trainer::Error>(())
     /// ```
@@ -120,7 +124,7 @@ impl LoopSpec {
     pub fn parse(text: &str) -> Result<Self> {
         let invalid = || {
             Error::invalid(format!(
-                "--loop '{text}': use sim, tcp:HOST:PORT, serial:PATH[@BAUD] or qemu[:IMAGE]"
+                "--loop '{text}': use sim, tcp:HOST:PORT, serial:PATH[@BAUD], qemu[:IMAGE] or plant:FILE"
             ))
         };
         let (kind, rest) = text.split_once(':').unwrap_or((text, ""));
@@ -128,6 +132,7 @@ impl LoopSpec {
             "sim" if rest.is_empty() => Ok(Self::Simulated),
             "qemu" if rest.is_empty() => Ok(Self::Qemu(PathBuf::from(DEFAULT_IMAGE))),
             "qemu" => Ok(Self::Qemu(PathBuf::from(rest))),
+            "plant" if !rest.is_empty() => Ok(Self::Plant(PathBuf::from(rest))),
             "tcp"
                 if rest
                     .rsplit_once(':')
@@ -149,13 +154,19 @@ impl LoopSpec {
         }
     }
 
+    /// Whether the episodes run on a device over a link (not in the
+    /// simulator).
+    pub fn is_device(&self) -> bool {
+        !matches!(self, Self::Simulated | Self::Plant(_))
+    }
+
     /// The link's transport, opened.
     ///
     /// # Errors
     /// [`Error::Link`]: the device cannot be reached.
     pub fn open(&self) -> Result<Box<dyn Transport>> {
         match self {
-            Self::Simulated => Err(Error::invalid("the simulator has no link")),
+            Self::Simulated | Self::Plant(_) => Err(Error::invalid("the simulator has no link")),
             Self::Tcp(address) => {
                 let stream = TcpStream::connect(address)
                     .map_err(|e| Error::Link(format!("cannot connect to {address}: {e}")))?;
@@ -182,6 +193,7 @@ impl std::fmt::Display for LoopSpec {
             Self::Tcp(address) => write!(f, "tcp:{address}"),
             Self::Serial { path, baud } => write!(f, "serial:{path}@{baud}"),
             Self::Qemu(image) => write!(f, "qemu:{}", image.display()),
+            Self::Plant(file) => write!(f, "plant:{}", file.display()),
         }
     }
 }

@@ -70,7 +70,7 @@ pub use plant::{
     PlantModel,
 };
 #[cfg(feature = "std")]
-pub use rules::{RULE_NAMES, Sopdt, classical_rules};
+pub use rules::{RULE_NAMES, Sopdt, classical_rule_values, classical_rules};
 #[cfg(feature = "std")]
 pub use simulator::{Benchmark, Direction, LoopSetup, Noise, Outcome, SetupError, Simulator};
 #[cfg(feature = "std")]

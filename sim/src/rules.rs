@@ -112,11 +112,10 @@ pub const RULE_NAMES: [&str; 5] = [
     "simc",
 ];
 
-/// Every rule's gains for `plant`, in the order of [`RULE_NAMES`].
-///
-/// # Errors
-/// A rule gives non-finite or negative gains (a degenerate plant).
-pub fn classical_rules(plant: &Sopdt) -> Result<Vec<(&'static str, Gains)>, ConfigError> {
+/// Every rule's gains for `plant` as computed, `[Kp, τI, τD]` in the order
+/// of [`RULE_NAMES`], before any check: a degenerate plant can give a rule
+/// non-finite or negative values (and only that rule).
+pub fn classical_rule_values(plant: &Sopdt) -> [(&'static str, [f64; 3]); 5] {
     let all = [
         plant.imc_pid(),
         plant.imc_mac(),
@@ -124,9 +123,16 @@ pub fn classical_rules(plant: &Sopdt) -> Result<Vec<(&'static str, Gains)>, Conf
         plant.ziegler_nichols(),
         plant.simc(),
     ];
-    RULE_NAMES
-        .iter()
-        .zip(all)
-        .map(|(&name, [kp, ti, td])| Ok((name, Gains::new(kp as f32, ti as f32, td as f32)?)))
+    core::array::from_fn(|i| (RULE_NAMES[i], all[i]))
+}
+
+/// Every rule's gains for `plant`, in the order of [`RULE_NAMES`].
+///
+/// # Errors
+/// A rule gives non-finite or negative gains (a degenerate plant).
+pub fn classical_rules(plant: &Sopdt) -> Result<Vec<(&'static str, Gains)>, ConfigError> {
+    classical_rule_values(plant)
+        .into_iter()
+        .map(|(name, [kp, ti, td])| Ok((name, Gains::new(kp as f32, ti as f32, td as f32)?)))
         .collect()
 }

@@ -70,3 +70,44 @@ fn denominators_whose_poles_never_converged_end_in_one_line() {
         assert!(stderr.contains("no stabilising PID"), "{den}: {stderr}");
     }
 }
+
+/// Item 15, and `rules`' stability column: a rule that gives no gains for
+/// the plant is reported with its reason while the others are scored, and
+/// a rule whose loop is unstable says so and shows no margins.
+#[test]
+fn rules_report_each_rule_stable_unstable_or_inapplicable() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("sopdt55.toml");
+    std::fs::write(
+        &file,
+        "[plant]\nkind = \"sopdt\"\ngain = 1.0\ntime_constants = [5.0, 5.0]\n\
+         [loop]\nsample_time = 0.1\nsetpoint = 1.0\nu_limits = [-5.0, 5.0]\n",
+    )
+    .unwrap();
+    let config = file.to_str().unwrap();
+    let out = super::pidtune(&["rules", "--config", config]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let line = |name: &str| {
+        text.lines()
+            .find(|l| l.starts_with(name))
+            .unwrap_or_else(|| panic!("no {name} in\n{text}"))
+            .to_string()
+    };
+    assert!(line("closed_loop_specified").contains("no gains for this plant"));
+    assert!(line("ziegler_nichols").contains("NO  unstable on the model: no margins"));
+    assert!(line("amigo").contains(" yes  GM"));
+    let json = super::json(&["rules", "--config", config, "--json"]);
+    assert_eq!(json["ziegler_nichols"]["stable"], false);
+    assert!(json["ziegler_nichols"].get("margins").is_none());
+    assert_eq!(json["amigo"]["stable"], true);
+    assert!(json["simc"]["error"].as_str().unwrap().contains("Kp"));
+    assert!(
+        json["amigo"].get("robust").is_none(),
+        "no set, no worst case"
+    );
+}

@@ -441,11 +441,12 @@ fn the_shield_refuses_every_proposal_it_cannot_prove_stable() {
         "--out",
         out.to_str().unwrap(),
     ]);
+    // The paper's plant has two equal lags (ζ = 1): the SOPDT and the
+    // oscillatory fit at ζ ≈ 1 describe it alike.
+    let shield_model = v["shield_model"].as_str().unwrap();
     assert!(
-        v["shield_model"]
-            .as_str()
-            .unwrap()
-            .starts_with("sopdt: K 0.30"),
+        shield_model.starts_with("sopdt: K 0.30")
+            || shield_model.starts_with("oscillatory: K 0.30"),
         "{}",
         v["shield_model"]
     );
@@ -1516,7 +1517,8 @@ fn default_ddpg_is_warm_started_on_the_identified_model_when_it_fits() {
     assert_eq!(v["switches"], 0);
     assert_eq!(v["implemented_unstable_exact"], 0);
 
-    // An underdamped plant is outside the fitted structures: no warm start.
+    // An underdamped plant is fitted by the oscillatory structure: warm
+    // started on it.
     let file = dir.path().join("oscillatory.toml");
     std::fs::write(
         &file,
@@ -1532,6 +1534,32 @@ fn default_ddpg_is_warm_started_on_the_identified_model_when_it_fits() {
         "3",
         "--out",
         dir.path().join("osc").to_str().unwrap(),
+        "--json",
+    ]);
+    let p = &v["pretraining"];
+    assert_eq!(p["status"], "ran", "{p}");
+    assert!(
+        p["model"].as_str().unwrap().starts_with("oscillatory"),
+        "{p}"
+    );
+
+    // A strong non-minimum-phase zero is outside the fitted structures: no
+    // warm start.
+    let file = dir.path().join("nonminimum-phase.toml");
+    std::fs::write(
+        &file,
+        "[plant]\nkind = \"tf\"\nnum = [-3.0, 1.0]\nden = [1.0, 3.0, 3.0, 1.0]\n\
+         [loop]\nsample_time = 0.1\nsamples = 550\nsetpoint = 1.0\nu_limits = [-5.0, 5.0]\n",
+    )
+    .unwrap();
+    let v = json(&[
+        "tune",
+        "--config",
+        file.to_str().unwrap(),
+        "--episodes",
+        "3",
+        "--out",
+        dir.path().join("nmp").to_str().unwrap(),
         "--json",
     ]);
     assert_eq!(v["pretraining"]["status"], "skipped");

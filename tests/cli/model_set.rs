@@ -279,3 +279,23 @@ fn heater_gains_hold_on_both_fits_of_the_record() {
         );
     }
 }
+
+#[test]
+fn rules_report_the_worst_case_over_the_set() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = write(
+        dir.path(),
+        "set.toml",
+        &format!("{NOMINAL}{ALTERNATIVE}{LOOP}"),
+    );
+    let rules = json(&["rules", "--config", &set, "--json"]);
+    let amigo = &rules["amigo"];
+    assert_eq!(amigo["robust"]["models"], 2, "{amigo}");
+    let worst = amigo["robust"]["worst_spectral_radius"].as_f64().unwrap();
+    assert_eq!(amigo["stable_on_set"], worst < 1.0);
+    // The worst case is at least the nominal's.
+    let nominal = amigo["margins"]["max_sensitivity"].as_f64().unwrap();
+    assert!(amigo["robust"]["worst_ms"].as_f64().unwrap() >= nominal);
+    let text = String::from_utf8(super::pidtune(&["rules", "--config", &set]).stdout).unwrap();
+    assert!(text.contains("stable on set"), "{text}");
+}

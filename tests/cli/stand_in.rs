@@ -91,7 +91,7 @@ fn episodes_on_another_plant_are_measured_there() {
     // The run resumes on the same process: run.json keeps --loop.
     let args: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
-    assert_eq!(args["loop_spec"], format!("plant:{process}"));
+    assert_eq!(args["loop"], format!("plant:{process}"));
 }
 
 #[test]

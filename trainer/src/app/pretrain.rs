@@ -96,8 +96,19 @@ pub fn shield_model(
     Ok((simulator, describe_fit(&fit)))
 }
 
-/// `fopdt: K 2.000, τ [10.00] s, θ 3.000 s`.
+/// `fopdt: K 2.000, τ [10.00] s, θ 3.000 s`; `oscillatory: K 1.000, ω
+/// 1.000 rad/s, ζ 0.200, θ 0.500 s`.
 fn describe_fit(fit: &Fit) -> String {
+    if let (sim::identify::Structure::Oscillatory, &[period, zeta]) =
+        (fit.structure, fit.time_constants.as_slice())
+    {
+        return format!(
+            "oscillatory: K {:.4}, ω {:.4} rad/s, ζ {zeta:.3}, θ {:.4} s",
+            fit.gain,
+            1.0 / period,
+            fit.dead_time
+        );
+    }
     let taus: Vec<String> = fit
         .time_constants
         .iter()

@@ -312,7 +312,10 @@ fn run_process(process: &Process, runs: SuiteRuns<'_>) -> Result<ProcessResult> 
     let started = Instant::now();
     let config = config_for(process, runs, Some(crate::loop_file::DEFAULT_MAX_MS))?;
     let definition = config.loop_definition()?;
-    let rules = rules(&definition)?;
+    let rules = rules(&definition)?
+        .into_iter()
+        .filter_map(|r| Some((r.name, r.scored?)))
+        .collect();
     let mut sim = definition.evaluation().simulator()?;
     let baseline = sim.episode(definition.setup.baseline).y;
     let (constrained, tuned_robust) = tune(process, runs, Some(crate::loop_file::DEFAULT_MAX_MS))?;

@@ -1,9 +1,10 @@
 //! `pidtune rules`: tuning rules for the loop's plant and their episode MSE.
 
 use super::LoopArgs;
+use crate::app::rules::Rule;
 use crate::app::rules::rules;
 use crate::error::Result;
-use crate::json::{self, ScoredGains};
+use crate::json;
 use sim::Case;
 use std::collections::BTreeMap;
 
@@ -21,7 +22,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let definition = args.lp.resolve(&config)?;
     let scored = rules(&definition)?;
     if args.json {
-        let by_name: BTreeMap<&str, ScoredGains> = scored.into_iter().collect();
+        let by_name: BTreeMap<&str, Rule> = scored.into_iter().map(|r| (r.name, r)).collect();
         out!("{}", json::to_string(&by_name)?);
         return Ok(());
     }
@@ -30,22 +31,44 @@ pub(super) fn run(args: &Args) -> Result<()> {
         definition.describe(),
         definition.case.number()
     );
+    let set = scored.iter().any(|r| r.robust.is_some());
     out!(
-        "{:<24} {:>10} {:>10} {:>10} {:>10}  robustness",
+        "{:<24} {:>10} {:>10} {:>10} {:>10} {:>7}{}  robustness",
         "rule",
         "Kp",
         "τI (s)",
         "τD (s)",
-        "MSE"
+        "MSE",
+        "stable",
+        if set { " on set" } else { "" }
     );
-    for (name, s) in &scored {
-        let robustness = s.margins.map_or(String::new(), |m| m.describe());
+    let yes = |b: bool| if b { "yes" } else { "NO" };
+    for rule in &scored {
+        let name = rule.name;
+        let Some(s) = &rule.scored else {
+            out!(
+                "{name:<24} no gains for this plant: {}",
+                rule.error.as_deref().unwrap_or("")
+            );
+            continue;
+        };
+        let stable = rule.stable.unwrap_or(false);
+        let robustness = match (&s.margins, stable) {
+            (Some(m), true) => m.describe(),
+            _ => "unstable on the model: no margins".into(),
+        };
+        let on_set = match (&rule.robust, rule.stable_on_set) {
+            (Some(r), Some(true)) => format!(" {:>6}", format!("Ms {:.2}", r.worst_ms)),
+            (Some(_), _) => format!(" {:>6}", "NO"),
+            _ => String::new(),
+        };
         out!(
-            "{name:<24} {:>10.4} {:>10.3} {:>10.3} {:>10.4}  {robustness}",
+            "{name:<24} {:>10.4} {:>10.3} {:>10.3} {:>10.4} {:>7}{on_set}  {robustness}",
             s.kp,
             s.ti,
             s.td,
-            s.mse
+            s.mse,
+            yes(stable)
         );
     }
     Ok(())

@@ -287,6 +287,46 @@ fn tune_writes_a_run_that_the_core_reads_back() {
     assert!(rust.contains(&format!("pub const GAIN_TABLE: [u8; {}]", bytes.len())));
     let header = std::fs::read_to_string(out.join("gains.h")).unwrap();
     assert!(header.contains(&format!("#define PIDTUNE_GAIN_TABLE_LEN {}", bytes.len())));
+    // Both exports carry the loop's constants beside the bytes: the
+    // paper's Δt = 1 s, Case 2 limits, R_bmk = 15, and the law's form.
+    assert!(rust.contains("pub const SAMPLE_TIME: f32 = 1.0;"), "{rust}");
+    assert!(rust.contains("pub const U_MIN: f32 = -20.0;"), "{rust}");
+    assert!(rust.contains("pub const R_BMK: f32 = 15.0;"), "{rust}");
+    assert!(rust.contains("derivative on the measurement"));
+    // The header compiles, and its constants are the table's.
+    if std::process::Command::new("cc")
+        .arg("--version")
+        .output()
+        .is_ok()
+    {
+        let program = out.join("main.c");
+        std::fs::write(
+            &program,
+            "#include <stdio.h>\n#include \"gains.h\"\nint main(void) { printf(\"%g %g %g %g %s %u\", \
+             PIDTUNE_SAMPLE_TIME, PIDTUNE_U_MIN, PIDTUNE_U_MAX, PIDTUNE_R_BMK, PIDTUNE_RULE, \
+             PIDTUNE_EPISODE_LEN); return PIDTUNE_GAIN_TABLE[0] == 0; }\n",
+        )
+        .unwrap();
+        let binary = out.join("main");
+        let built = std::process::Command::new("cc")
+            .args(["-Wall", "-Werror", "-o"])
+            .arg(&binary)
+            .arg(&program)
+            .output()
+            .unwrap();
+        assert!(
+            built.status.success(),
+            "{}",
+            String::from_utf8_lossy(&built.stderr)
+        );
+        let ran = std::process::Command::new(&binary).output().unwrap();
+        assert_eq!(
+            String::from_utf8_lossy(&ran.stdout),
+            "1 -20 100 15 paper 200"
+        );
+        std::fs::remove_file(&binary).unwrap();
+        std::fs::remove_file(&program).unwrap();
+    }
 
     // Same seed, same episodes.csv byte for byte.
     let again = dir.path().join("again");

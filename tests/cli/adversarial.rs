@@ -111,3 +111,42 @@ fn rules_report_each_rule_stable_unstable_or_inapplicable() {
         "no set, no worst case"
     );
 }
+
+/// Item 8: a step the actuator cannot hold at rest is refused before any
+/// episode — `−1/(s + 1)` with `u ∈ [0, 100]` and `r = 50` needs `u = −50`;
+/// the paper's plant at `r = −7.5` needs `u = −25`, beyond Case 2's −20.
+#[test]
+fn a_setpoint_the_actuator_cannot_hold_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("negative.toml");
+    std::fs::write(
+        &file,
+        "[plant]\nkind = \"fopdt\"\ngain = -1.0\ntime_constant = 1.0\n\
+         [loop]\nsample_time = 0.1\nsetpoint = 50.0\nu_limits = [0.0, 100.0]\n",
+    )
+    .unwrap();
+    let out = dir.path().join("run");
+    for command in ["simulate", "rules", "tune"] {
+        let mut args = vec![command, "--config", file.to_str().unwrap()];
+        if command == "tune" {
+            args.extend(["--out", out.to_str().unwrap()]);
+        }
+        assert_refused(
+            &args,
+            "needs u = r/G(0) = -50 (r = 50, G(0) = -1), outside loop.u_limits [0, 100]",
+        );
+    }
+    assert!(!out.exists(), "nothing written");
+    let paper = dir.path().join("paper.toml");
+    std::fs::write(&paper, "[loop]\nsetpoint = -7.5\n").unwrap();
+    assert_refused(
+        &[
+            "simulate",
+            "--config",
+            paper.to_str().unwrap(),
+            "--case",
+            "2",
+        ],
+        "u = r/G(0) = -25",
+    );
+}

@@ -192,6 +192,53 @@ impl LoopDefinition {
     }
 }
 
+/// Refuses a step the actuator cannot hold: a plant of finite static gain
+/// settles at `y = r` only with `u = r/G(0)`, which must lie within the
+/// output limits (else no gains reach the setpoint, and every tuner
+/// "converges" on an episode in which `y` never gets there). A plant with
+/// an integrator holds any `y` at `u = 0`, which the limits must hold.
+///
+/// # Errors
+/// [`Error::Invalid`] naming the input needed and the limits.
+pub fn check_holds_setpoint(model: &PlantModel, setpoint: f32, limits: OutputLimits) -> Result<()> {
+    let (needed, why) = if model.integrators() > 0 {
+        (0.0, "u = 0 (the plant integrates)".to_string())
+    } else {
+        let gain = model.static_gain();
+        let u = f64::from(setpoint) / gain;
+        (
+            u,
+            format!(
+                "u = r/G(0) = {} (r = {setpoint}, G(0) = {})",
+                round(u),
+                round(gain)
+            ),
+        )
+    };
+    let (lo, hi) = (f64::from(limits.min()), f64::from(limits.max()));
+    if needed.is_finite() && (lo..=hi).contains(&needed) {
+        return Ok(());
+    }
+    Err(Error::invalid(format!(
+        "the actuator cannot hold the setpoint: at rest after the step it needs {why}, outside \
+         loop.u_limits [{lo}, {hi}]; widen the limits or change loop.setpoint"
+    )))
+}
+
+/// `v` to 6 significant digits for a message.
+fn round(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (5 - v.abs().log10().floor() as i32).max(0) as usize;
+    let text = format!("{v:.digits$}");
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text
+    }
+}
+
 /// Refuses `gains` the loop's controller cannot run: valid gains whose
 /// discrete coefficients overflow (`Kp·τD/Δt` or `Kp·Δt/τI` beyond f32),
 /// which the simulator would replace by the baseline.
@@ -339,6 +386,7 @@ impl LoopFile {
             ..paper
         };
         check_delay(&setup.model, setup.sample_time)?;
+        check_holds_setpoint(&setup.model, setup.test.setpoint, setup.limits)?;
         self.finish(case, setup, ranges, grid, origin, true)
     }
 
@@ -357,6 +405,7 @@ impl LoopFile {
         // Discretise first: a bad Δt or dead time is named before anything runs.
         model.discretize(sample_time)?;
         check_delay(&model, sample_time)?;
+        check_holds_setpoint(&model, setpoint, limits)?;
         let direction = self.direction(&model)?;
         let (baseline, origin, direction) = match self.baseline {
             Some(b) => {

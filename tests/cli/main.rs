@@ -918,6 +918,30 @@ fn tune_does_not_export_unsafe_gains_without_force() {
     let forced = tune(&["--force", "--replace"]);
     assert!(forced.status.success());
     assert!(run.join("gains.bin").exists());
+    // Forced, and said so: on stdout, in summary.json and atop both sources.
+    assert!(String::from_utf8_lossy(&forced.stdout).contains(
+        "FORCED: the table was written by --force although the final gains are unstable"
+    ));
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["exported"], true);
+    assert!(
+        summary["forced"]
+            .as_str()
+            .unwrap()
+            .contains("unstable on the model"),
+        "{summary}"
+    );
+    for source in ["gains.rs", "gains.h"] {
+        let text = std::fs::read_to_string(run.join(source)).unwrap();
+        assert!(
+            text.lines()
+                .next()
+                .unwrap()
+                .contains("FORCED: written by --force although"),
+            "{source}"
+        );
+    }
 }
 
 #[test]

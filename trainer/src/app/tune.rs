@@ -49,6 +49,10 @@ pub struct Summary {
     pub exported: bool,
     /// Why not, when not.
     pub not_exported: Option<String>,
+    /// The refusal `--force` overrode: the table was written although
+    /// this holds (also a comment at the top of `gains.rs` and `gains.h`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub forced: Option<String>,
     /// The episode of highest reward: the gains it ran.
     pub best: ScoredGains,
     /// The optimum within the ranges under the same settings.
@@ -886,9 +890,14 @@ pub fn run_one(
     let mut summary = summarise(config, definition, &training, reference, None, &target.spec);
     // The worst case over the model set, computed once by summarise,
     // decides the export with the rest.
-    let refusal = export_refusal(&training, summary.robust.as_ref()).filter(|_| !force);
+    let refusal = export_refusal(&training, summary.robust.as_ref());
+    let (refusal, forced) = if force {
+        (None, refusal)
+    } else {
+        (refusal, None)
+    };
     if refusal.is_none() {
-        write_table(definition, &training, out)?;
+        write_table(definition, &training, out, forced.as_deref())?;
     } else {
         // A table from an earlier run in this directory must not pass as
         // this run's.
@@ -898,6 +907,7 @@ pub fn run_one(
     }
     summary.exported = refusal.is_none();
     summary.not_exported = refusal;
+    summary.forced = forced;
     summary.active_constraints = Some(super::active::active_constraints(
         definition,
         &reference.closed_loop,
@@ -944,6 +954,7 @@ pub fn summarise(
         final_spectral_radius: t.final_spectral_radius,
         exported: not_exported.is_none(),
         not_exported,
+        forced: None,
         best: ScoredGains::rated(t.best.0, t.best.1, &reference.closed_loop),
         optimum: ScoredGains::rated(optimum.gains, optimum.mse, &reference.closed_loop),
         gap_to_optimum_pct: 100.0 * (f64::from(t.final_mse) / f64::from(optimum.mse) - 1.0),
@@ -977,18 +988,34 @@ pub fn summarise(
     }
 }
 
-/// `gains.bin`, `gains.rs` and `gains.h` of the final gains.
+/// `gains.bin`, `gains.rs` and `gains.h` of the final gains; `forced`,
+/// the refusal `--force` overrode, heads both sources.
 ///
 /// # Errors
 /// The table cannot be built (gains outside the ranges) or written.
-pub fn write_table(definition: &LoopDefinition, t: &Training, out: &Path) -> Result<()> {
+pub fn write_table(
+    definition: &LoopDefinition,
+    t: &Training,
+    out: &Path,
+    forced: Option<&str>,
+) -> Result<()> {
     let gains_table =
         table::LoopTable::new(definition, t.benchmark_mse, t.rule).with_gains(t.final_gains)?;
     let bytes = table::encode(&gains_table)?;
     let checked = table::CheckedTable::new(&bytes)?;
+    let warning = forced.map_or(String::new(), |why| {
+        format!("FORCED: written by --force although {why}")
+    });
+    let (rust, c) = match forced {
+        Some(_) => (
+            format!("// {warning}\n{}", table::to_rust(&checked)),
+            format!("/* {warning} */\n{}", table::to_c(&checked)),
+        ),
+        None => (table::to_rust(&checked), table::to_c(&checked)),
+    };
     write_file(&out.join("gains.bin"), &bytes)?;
-    write_file(&out.join("gains.rs"), table::to_rust(&checked).as_bytes())?;
-    write_file(&out.join("gains.h"), table::to_c(&checked).as_bytes())
+    write_file(&out.join("gains.rs"), rust.as_bytes())?;
+    write_file(&out.join("gains.h"), c.as_bytes())
 }
 
 fn as_array(g: Gains) -> [f32; 3] {

@@ -457,6 +457,9 @@ fn print_summary(s: &Summary, out: &Path) -> Result<()> {
         ),
         _ => {}
     }
+    if let Some(why) = &s.forced {
+        out!("FORCED: the table was written by --force although {why}");
+    }
     match &s.not_exported {
         None => out!(
             "wrote {}: episodes.csv summary.json gains.bin gains.rs gains.h and figures",

@@ -150,3 +150,45 @@ fn a_setpoint_the_actuator_cannot_hold_is_refused() {
         "u = r/G(0) = -25",
     );
 }
+
+/// Item 11: a table is checked against the plant it is exported for, not
+/// only the loop's settings: the paper's gains tuned at K = 0.3 are refused
+/// at K = 0.9, where they are unstable.
+#[test]
+fn export_refuses_a_table_unstable_on_the_loops_plant() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let tuned = super::json(&[
+        "tune",
+        "--episodes",
+        "100",
+        "--seed",
+        "2",
+        "--out",
+        run.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(tuned["exported"], true);
+    let table = run.join("gains.bin");
+    let table = table.to_str().unwrap();
+    let at = |gain: &str| {
+        super::pidtune(&[
+            "export",
+            "--table",
+            table,
+            "--format",
+            "c",
+            "--plant-gain",
+            gain,
+        ])
+    };
+    assert!(at("0.3").status.success());
+    let out = at("0.9");
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("is unstable on this loop's plant (spectral radius 1.0"),
+        "{stderr}"
+    );
+    assert!(out.stdout.is_empty());
+}

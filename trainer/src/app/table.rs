@@ -30,7 +30,8 @@ pub fn check_table<'a>(path: &Path, bytes: &'a [u8]) -> Result<CheckedTable<'a>>
 }
 
 /// Checks that `table` was made for `definition`'s loop: the same sample
-/// time, output limits and baseline.
+/// time, output limits, baseline and switch rule, and every entry's gains
+/// stable on the loop's plant.
 ///
 /// # Errors
 /// [`Error::Invalid`] naming the first difference.
@@ -64,6 +65,23 @@ pub fn check_against(table: &CheckedTable<'_>, definition: &LoopDefinition) -> R
             rule.to_string(),
             setup.rule.name().to_string(),
         );
+    }
+    // Same settings are not the same plant: a table made at another plant
+    // gain (`--plant-gain`) or for another model must be stable here too.
+    let closed_loop = definition.closed_loop()?;
+    for (k, entry) in table.entries().enumerate() {
+        let g = entry.gains;
+        let rho = closed_loop.spectral_radius(g);
+        if rho >= 1.0 {
+            return Err(Error::invalid(format!(
+                "the table's entry {} (Kp {}, τI {} s, τD {} s) is unstable on this loop's plant \
+                 (spectral radius {rho:.4}): it was trained for another plant",
+                k + 1,
+                g.kp(),
+                g.ti(),
+                g.td()
+            )));
+        }
     }
     Ok(())
 }

@@ -625,7 +625,24 @@ impl LoopFile {
         let spectral_radius = sim.closed_loop().worst_spectral_radius(setup.baseline);
         let baseline_mse = sim.unsupervised_outcome(setup.baseline).mse();
         if let Benchmark::BaselineTimes(factor) = setup.benchmark {
-            setup.benchmark = Benchmark::Fixed(factor * baseline_mse);
+            // With a model set, the baseline's largest cost over it: the
+            // supervisor must not take the baseline's own episode for a
+            // failure on a plant the record allows.
+            let mut worst = baseline_mse;
+            for member in &setup.model_set {
+                let on_member = LoopSetup {
+                    model: member.clone(),
+                    model_set: Vec::new(),
+                    ..setup.clone()
+                };
+                let mse = Simulator::new(on_member)?
+                    .unsupervised_outcome(setup.baseline)
+                    .mse();
+                if mse.is_finite() {
+                    worst = worst.max(mse);
+                }
+            }
+            setup.benchmark = Benchmark::Fixed(factor * worst);
         }
         setup.noise = self.noise()?;
         let robustness = self.robustness(paper, setup.test.samples, spectral_radius)?;

@@ -299,3 +299,54 @@ fn rules_report_the_worst_case_over_the_set() {
     let text = String::from_utf8(super::pidtune(&["rules", "--config", &set]).stdout).unwrap();
     assert!(text.contains("stable on set"), "{text}");
 }
+
+/// `R_bmk` holds on every model of the set: 1.5 × the baseline's largest
+/// episode MSE over it, here the alternative's (its longer dead time costs
+/// more), each measured by `simulate` on a loop of its own.
+#[test]
+fn r_bmk_is_set_by_the_baselines_worst_model() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = write(
+        dir.path(),
+        "set.toml",
+        &format!("{NOMINAL}{ALTERNATIVE}{LOOP}"),
+    );
+    let baseline = json(&["simulate", "--config", &set, "--json"]);
+    let g = &baseline["implemented"];
+    let samples = baseline["y"].as_array().unwrap().len().to_string();
+    let alternative = write(
+        dir.path(),
+        "alternative.toml",
+        &format!(
+            "{}{LOOP}",
+            ALTERNATIVE
+                .replace("[[plant.alternatives]]", "[plant]")
+                .trim_start()
+        ),
+    );
+    let text = |v: &serde_json::Value| v.as_f64().unwrap().to_string();
+    let on_alternative = json(&[
+        "simulate",
+        "--config",
+        &alternative,
+        "--kp",
+        &text(&g["kp"]),
+        "--ti",
+        &text(&g["ti"]),
+        "--td",
+        &text(&g["td"]),
+        "--samples",
+        &samples,
+        "--json",
+    ]);
+    let (nominal, other) = (
+        baseline["mse"].as_f64().unwrap(),
+        on_alternative["mse"].as_f64().unwrap(),
+    );
+    assert!(other > nominal, "{other} vs {nominal}");
+    let r_bmk = baseline["r_bmk"].as_f64().unwrap();
+    assert!(
+        (r_bmk / (1.5 * other) - 1.0).abs() < 1e-5,
+        "R_bmk {r_bmk}, alternative's MSE {other}"
+    );
+}

@@ -350,3 +350,30 @@ fn r_bmk_is_set_by_the_baselines_worst_model() {
         "R_bmk {r_bmk}, alternative's MSE {other}"
     );
 }
+
+#[test]
+fn map_reports_its_optimum_over_the_set() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = write(
+        dir.path(),
+        "set.toml",
+        &format!("{NOMINAL}{ALTERNATIVE}{LOOP}"),
+    );
+    let out = dir.path().join("map");
+    let map = json(&[
+        "map",
+        "--config",
+        &set,
+        "--step",
+        "0.5",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    let r = &map["optimum_robust"];
+    assert_eq!(r["models"], 2, "{map}");
+    // The optimum is admissible on every model: Ms ≤ 2 and stable on both.
+    assert!(r["worst_ms"].as_f64().unwrap() <= 2.0 + 1e-6, "{r}");
+    assert!(r["worst_spectral_radius"].as_f64().unwrap() < 1.0, "{r}");
+    assert_eq!(map["baseline_robust"]["models"], 2);
+}

@@ -38,6 +38,14 @@ pub struct MapReport {
     pub optimum: ScoredGains,
     /// The optimum's spectral radius.
     pub optimum_spectral_radius: f64,
+    /// The optimum's worst case over the loop's model set (absent without
+    /// one): the map's admissible points and its optimum hold on every
+    /// model of it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub optimum_robust: Option<crate::app::tune::RobustJson>,
+    /// The baseline's worst case over the model set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub baseline_robust: Option<crate::app::tune::RobustJson>,
     /// The loop's baseline.
     pub baseline: ScoredGains,
     /// Its spectral radius.
@@ -103,6 +111,8 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
         grid_best: ScoredGains::rated(summary.grid_best.gains, summary.grid_best.mse, &closed_loop),
         optimum: ScoredGains::rated(optimum.gains, optimum.mse, &closed_loop),
         optimum_spectral_radius: closed_loop.spectral_radius(optimum.gains),
+        optimum_robust: crate::app::tune::RobustJson::of(definition, &closed_loop, optimum.gains),
+        baseline_robust: crate::app::tune::RobustJson::of(definition, &closed_loop, baseline),
         baseline: ScoredGains::rated(baseline, definition.baseline_mse, &closed_loop),
         baseline_spectral_radius: definition.baseline_spectral_radius,
         wall_s,

@@ -103,6 +103,9 @@ pub(super) fn run(args: &Args) -> Result<()> {
         report.optimum_spectral_radius,
         robustness(&o)
     );
+    if let Some(r) = &report.optimum_robust {
+        out!("           {}", r.describe());
+    }
     let b = report.baseline;
     out!(
         "baseline   Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}  (ρ {:.4}; {})",
@@ -113,6 +116,9 @@ pub(super) fn run(args: &Args) -> Result<()> {
         report.baseline_spectral_radius,
         robustness(&b)
     );
+    if let Some(r) = &report.baseline_robust {
+        out!("           {}", r.describe());
+    }
     out!("wrote {}/map.csv, map.png, map.json", out.display());
     Ok(())
 }

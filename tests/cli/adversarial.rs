@@ -112,9 +112,10 @@ fn rules_report_each_rule_stable_unstable_or_inapplicable() {
     );
 }
 
-/// Item 8: a step the actuator cannot hold at rest is refused before any
-/// episode — `−1/(s + 1)` with `u ∈ [0, 100]` and `r = 50` needs `u = −50`;
-/// the paper's plant at `r = −7.5` needs `u = −25`, beyond Case 2's −20.
+/// Item 8: a step the actuator cannot hold at rest is refused by `tune`
+/// before any episode — `−1/(s + 1)` with `u ∈ [0, 100]` and `r = 50`
+/// needs `u = −50`; the paper's plant at `r = −7.5` needs `u = −25`,
+/// beyond Case 2's −20 — while `simulate` still shows what it does.
 #[test]
 fn a_setpoint_the_actuator_cannot_hold_is_refused() {
     let dir = tempfile::tempdir().unwrap();

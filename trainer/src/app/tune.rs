@@ -560,6 +560,8 @@ pub fn run_seeds(
 /// # Errors
 /// [`Error::Invalid`] saying why.
 pub fn check_trainable(definition: &LoopDefinition) -> Result<()> {
+    let setup = &definition.setup;
+    crate::loop_file::check_holds_setpoint(&setup.model, setup.test.setpoint, setup.limits)?;
     let b = definition.setup.baseline;
     if definition.baseline_spectral_radius >= 1.0 {
         return Err(Error::invalid(format!(

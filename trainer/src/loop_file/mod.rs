@@ -197,6 +197,8 @@ impl LoopDefinition {
 /// output limits (else no gains reach the setpoint, and every tuner
 /// "converges" on an episode in which `y` never gets there). A plant with
 /// an integrator holds any `y` at `u = 0`, which the limits must hold.
+/// `tune` refuses such a loop ([`crate::app::tune::check_trainable`]);
+/// `simulate` still runs it, to show what it does.
 ///
 /// # Errors
 /// [`Error::Invalid`] naming the input needed and the limits.
@@ -386,7 +388,6 @@ impl LoopFile {
             ..paper
         };
         check_delay(&setup.model, setup.sample_time)?;
-        check_holds_setpoint(&setup.model, setup.test.setpoint, setup.limits)?;
         self.finish(case, setup, ranges, grid, origin, true)
     }
 
@@ -405,7 +406,6 @@ impl LoopFile {
         // Discretise first: a bad Δt or dead time is named before anything runs.
         model.discretize(sample_time)?;
         check_delay(&model, sample_time)?;
-        check_holds_setpoint(&model, setpoint, limits)?;
         let direction = self.direction(&model)?;
         let (baseline, origin, direction) = match self.baseline {
             Some(b) => {

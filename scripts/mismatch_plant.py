@@ -188,10 +188,12 @@ def admissible(freqs, plants, kp, ti, td, max_ms):
     return ok
 
 
-def constrained_optimum(true_plant, set_plants, loop, ranges, max_ms, points=15):
+def constrained_optimum(true_plant, set_plants, loop, ranges, max_ms, points=15, starts_from=()):
     """The least episode MSE on `true_plant` over the gains in `ranges` with
     `ρ < 1` and `Ms ≤ max_ms` on every plant of `set_plants`: a grid of
-    `points`³, then Nelder–Mead from its five best points."""
+    `points`³, then Nelder–Mead from its five best points and from every
+    admissible gain set of `starts_from` (e.g. what the tuners found: a
+    local search from a coarse grid can miss a narrow valley they found)."""
     freqs = [Frequencies(p, 600) for p in set_plants]
     (kp_lo, kp_hi), (ti_lo, ti_hi), (td_lo, td_hi) = ranges
     kp_axis = np.linspace(max(kp_lo, kp_hi / points / 4), kp_hi, points)
@@ -212,6 +214,10 @@ def constrained_optimum(true_plant, set_plants, loop, ranges, max_ms, points=15)
             starts.append(g)
         if len(starts) == 5:
             break
+    for g in starts_from:
+        g = tuple(float(v) for v in g)
+        if all(f.ms(*g) <= max_ms for f in freqs) and all(spectral_radius(p, *g) < 1.0 for p in set_plants):
+            starts.append(g)
     if not starts:
         return None
     fine = [Frequencies(p, 1500) for p in set_plants]

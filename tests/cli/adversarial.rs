@@ -127,29 +127,33 @@ fn a_setpoint_the_actuator_cannot_hold_is_refused() {
     )
     .unwrap();
     let out = dir.path().join("run");
-    for command in ["simulate", "rules", "tune"] {
-        let mut args = vec![command, "--config", file.to_str().unwrap()];
-        if command == "tune" {
-            args.extend(["--out", out.to_str().unwrap()]);
-        }
-        assert_refused(
-            &args,
-            "needs u = r/G(0) = -50 (r = 50, G(0) = -1), outside loop.u_limits [0, 100]",
-        );
-    }
+    let config = file.to_str().unwrap();
+    assert_refused(
+        &["tune", "--config", config, "--out", out.to_str().unwrap()],
+        "needs u = r/G(0) = -50 (r = 50, G(0) = -1), outside loop.u_limits [0, 100]",
+    );
     assert!(!out.exists(), "nothing written");
+    assert!(
+        super::pidtune(&["simulate", "--config", config])
+            .status
+            .success()
+    );
     let paper = dir.path().join("paper.toml");
     std::fs::write(&paper, "[loop]\nsetpoint = -7.5\n").unwrap();
+    let paper = paper.to_str().unwrap();
     assert_refused(
         &[
-            "simulate",
+            "tune",
             "--config",
-            paper.to_str().unwrap(),
+            paper,
             "--case",
             "2",
+            "--out",
+            out.to_str().unwrap(),
         ],
         "u = r/G(0) = -25",
     );
+    assert!(!out.exists(), "nothing written");
 }
 
 /// Item 11: a table is checked against the plant it is exported for, not

@@ -63,7 +63,7 @@ fn episodes_on_another_plant_are_measured_there() {
             "--td",
             &text(&best["td"]),
             "--samples",
-            &summary["loop"]["description"]
+            summary["loop"]["description"]
                 .as_str()
                 .unwrap()
                 .split("T = ")
@@ -71,8 +71,7 @@ fn episodes_on_another_plant_are_measured_there() {
                 .unwrap()
                 .split(',')
                 .next()
-                .unwrap()
-                .to_string(),
+                .unwrap(),
             "--json",
         ])["mse"]
             .as_f64()

@@ -720,21 +720,14 @@ fn train_journaled(
     } else {
         (Journal::create(&path, sync)?, Vec::new())
     };
-    match &target.spec {
-        LoopSpec::Simulated => {
-            let runner = Journaled::new(SimulatedLoop::new(definition)?, journal, recorded);
-            return train_on(config, definition, runner, on_episode);
-        }
-        LoopSpec::Plant(file) => {
-            let runner = SimulatedLoop::on_plant(definition, file)?;
-            return train_on(
-                config,
-                definition,
-                Journaled::new(runner, journal, recorded),
-                on_episode,
-            );
-        }
-        _ => {}
+    let simulated = match &target.spec {
+        LoopSpec::Simulated => Some(SimulatedLoop::new(definition)?),
+        LoopSpec::Plant(file) => Some(SimulatedLoop::on_plant(definition, file)?),
+        _ => None,
+    };
+    if let Some(runner) = simulated {
+        let runner = Journaled::new(runner, journal, recorded);
+        return train_on(config, definition, runner, on_episode);
     }
     let first_id = u32::try_from(recorded.len())
         .map_err(|_| Error::invalid("too many episodes in the journal"))?;
@@ -1005,16 +998,12 @@ pub fn write_table(
         table::LoopTable::new(definition, t.benchmark_mse, t.rule).with_gains(t.final_gains)?;
     let bytes = table::encode(&gains_table)?;
     let checked = table::CheckedTable::new(&bytes)?;
-    let warning = forced.map_or(String::new(), |why| {
-        format!("FORCED: written by --force although {why}")
-    });
-    let (rust, c) = match forced {
-        Some(_) => (
-            format!("// {warning}\n{}", table::to_rust(&checked)),
-            format!("/* {warning} */\n{}", table::to_c(&checked)),
-        ),
-        None => (table::to_rust(&checked), table::to_c(&checked)),
-    };
+    let (mut rust, mut c) = (table::to_rust(&checked), table::to_c(&checked));
+    if let Some(why) = forced {
+        let warning = format!("FORCED: written by --force although {why}");
+        rust = format!("// {warning}\n{rust}");
+        c = format!("/* {warning} */\n{c}");
+    }
     write_file(&out.join("gains.bin"), &bytes)?;
     write_file(&out.join("gains.rs"), rust.as_bytes())?;
     write_file(&out.join("gains.h"), c.as_bytes())

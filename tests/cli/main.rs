@@ -695,6 +695,62 @@ fn a_reduced_reproduce_writes_every_output() {
             "report does not show {figure}"
         );
     }
+    // What changes from run to run (wall times, the commit) is in
+    // timing.json alone: a rerun rewrites every other file byte for byte.
+    assert!(!markdown.contains("from commit"));
+    let case1 = std::fs::read_to_string(out.join("case1/summary.json")).unwrap();
+    assert!(!case1.contains("wall_s") && !case1.contains("tuner_ms"));
+    let timing: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+    assert!(
+        timing["case1"]["wall_s"].as_f64().unwrap() > 0.0,
+        "{timing}"
+    );
+    assert!(
+        timing["case1"]["runs"][0]["tuner_ms"].is_object(),
+        "{timing}"
+    );
+    let snapshot = || {
+        let mut files = std::collections::BTreeMap::new();
+        let mut stack = vec![out.clone()];
+        while let Some(dir) = stack.pop() {
+            for entry in std::fs::read_dir(&dir).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    stack.push(path);
+                } else if path.file_name().unwrap() != "timing.json" {
+                    files.insert(path.clone(), std::fs::read(&path).unwrap());
+                }
+            }
+        }
+        files.insert(report.clone(), std::fs::read(&report).unwrap());
+        files
+    };
+    let first = snapshot();
+    let again = pidtune(&[
+        "reproduce",
+        "--out",
+        out.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--seeds",
+        "1",
+        "--episodes",
+        "40",
+    ]);
+    assert!(again.status.success());
+    let second = snapshot();
+    assert_eq!(
+        first.keys().collect::<Vec<_>>(),
+        second.keys().collect::<Vec<_>>()
+    );
+    for (path, bytes) in &first {
+        assert!(
+            second[path] == *bytes,
+            "{} changed on a rerun",
+            path.display()
+        );
+    }
 }
 
 #[test]

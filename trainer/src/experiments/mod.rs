@@ -50,7 +50,50 @@ pub struct Settings {
 struct Runs {
     summaries: Vec<Summary>,
     trainings: Vec<Training>,
-    wall_s: f64,
+    /// What its `summary.json` leaves out: the wall times.
+    timing: serde_json::Value,
+}
+
+/// The file beside the results that holds what changes from one run to
+/// the next with the same numbers — wall times, the commit — so that a
+/// rerun leaves the tracked results as they were (not tracked itself).
+pub const TIMING: &str = "timing.json";
+
+/// Keys of a summary that are the machine's, not the method's.
+const TIMING_KEYS: [&str; 2] = ["wall_s", "tuner_ms"];
+
+/// Removes every [`TIMING_KEYS`] entry from `value`, at any depth, and
+/// returns them in the same shape (empty objects where there were none).
+fn split_timing(value: &mut serde_json::Value) -> serde_json::Value {
+    use serde_json::Value;
+    let empty = |v: &Value| matches!(v, Value::Object(m) if m.is_empty());
+    match value {
+        Value::Object(map) => {
+            let mut timing = serde_json::Map::new();
+            for key in TIMING_KEYS {
+                // `shift_remove` keeps the other keys in their order.
+                if let Some(v) = map.shift_remove(key) {
+                    timing.insert(key.to_string(), v);
+                }
+            }
+            for (key, inner) in map.iter_mut() {
+                let t = split_timing(inner);
+                if !empty(&t) {
+                    timing.insert(key.clone(), t);
+                }
+            }
+            Value::Object(timing)
+        }
+        Value::Array(items) => {
+            let all: Vec<Value> = items.iter_mut().map(split_timing).collect();
+            if all.iter().all(empty) {
+                Value::Object(serde_json::Map::new())
+            } else {
+                Value::Array(all)
+            }
+        }
+        _ => Value::Object(serde_json::Map::new()),
+    }
 }
 
 #[derive(Serialize)]
@@ -136,9 +179,13 @@ fn run_seeds(
         switches: stats(|s| s.switches as f64),
         runs: &summaries,
     };
+    // Through the text, not `to_value`: an f32 keeps its shortest digits
+    // (4.56, not 4.559999942779541).
+    let mut value: serde_json::Value = serde_json::from_str(&json::to_string(&data)?)?;
+    let timing = split_timing(&mut value);
     write_file(
         &dir.join("summary.json"),
-        json::to_string(&data)?.as_bytes(),
+        json::to_string(&value)?.as_bytes(),
     )?;
     let first = trainings.first().ok_or_else(no_seed)?;
     write_csv(&dir.join("episodes-seed1.csv"), &first.rows)?;
@@ -155,7 +202,7 @@ fn run_seeds(
     Ok(Runs {
         summaries,
         trainings,
-        wall_s,
+        timing,
     })
 }
 
@@ -251,29 +298,32 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<()> {
     )?;
 
     progress("report");
+    let timing = serde_json::json!({
+        "commit": commit,
+        "case1": case1.timing,
+        "case2-supervised": supervised.timing,
+        "case2-unsupervised": free.timing,
+        "rules_wall_s": rules_wall,
+        "adaptivity_wall_s": adapt_wall,
+        "rule_audit_wall_s": rule_audit_wall,
+    });
+    write_file(&out.join(TIMING), json::to_string(&timing)?.as_bytes())?;
     let report = report::Report {
         settings,
-        commit,
         case1: report::Experiment {
             summaries: &case1.summaries,
-            wall_s: case1.wall_s,
         },
         supervised: report::Experiment {
             summaries: &supervised.summaries,
-            wall_s: supervised.wall_s,
         },
         free: report::Experiment {
             summaries: &free.summaries,
-            wall_s: free.wall_s,
         },
         rules: &rules,
-        rules_wall_s: rules_wall,
         adaptations: &adaptations,
-        adapt_wall_s: adapt_wall,
         optimum1: reference1.optimum,
         optimum2: reference2.optimum,
         rule_audits: &rule_audits,
-        rule_audit_wall_s: rule_audit_wall,
     };
     write_file(&settings.report, report.markdown().as_bytes())
 }

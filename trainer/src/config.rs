@@ -5,29 +5,16 @@
 //! [`TrainConfig`] with unknown keys refused, then every value is checked
 //! against its range; each failure names the key.
 
-use crate::ddpg::{Deployment, Hyperparameters};
 use crate::error::{Error, Result};
-use crate::loop_file::{
+use loop_file::{
     BaselineKeys, LoopDefinition, LoopFile, LoopKeys, ModelSetKeys, PlantSpec, RangesKeys,
     SupervisorKeys, TuningKeys,
 };
 use serde::{Deserialize, Serialize};
 use sim::Case;
 use std::path::Path;
-
-/// How the episode's MSE becomes the reward.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum RewardScale {
-    /// `r = −MSE` (the paper).
-    Mse,
-    /// `r = −MSE / MSE_baseline`: rewards near −1 whatever the plant.
-    MseOverBaseline,
-    /// `r = −ln(MSE / MSE_baseline)`: the same order of actions, with the
-    /// unstable tail compressed and the neighbourhood of the optimum
-    /// stretched, where the critic has to resolve differences of 1 %.
-    LogMseOverBaseline,
-}
+use tuners::ddpg::{Deployment, Hyperparameters};
+use tuners::{DdpgSettings, RewardScale, SafeBoSettings};
 
 /// Which tuner proposes the gains (docs/TUNERS.md).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -46,52 +33,6 @@ impl TunerKind {
         match self {
             Self::Ddpg => "ddpg",
             Self::SafeBo => "safe-bo",
-        }
-    }
-}
-
-/// Where the safe-bo tuner's plant model comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PriorModel {
-    /// Fitted to the baseline episode's own `u` and `y` (what a device
-    /// loop has).
-    Identified,
-    /// The loop file's `[plant]` (the paper's plant without one): in the
-    /// simulator this is the plant itself.
-    Given,
-    /// None: the process learns the cost alone.
-    None,
-}
-
-/// The safe Bayesian-optimisation tuner's settings (`[safe_bo]`).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SafeBoSettings {
-    /// Confidence multiplier of the safety test: a proposal's predicted log
-    /// cost plus `beta` standard deviations must stay below the safe level.
-    pub beta: f64,
-    /// Exploration weight: among safe points, the least predicted log cost
-    /// minus `explore` standard deviations is proposed.
-    pub explore: f64,
-    /// The safe level as a fraction of the supervisor's switching level
-    /// `λ·R_bmk`.
-    pub safe_fraction: f64,
-    /// The plant model of the prior mean (and whose optimum is the first
-    /// proposal).
-    pub model: PriorModel,
-    /// Quasi-random candidate points over the normalised gains.
-    pub candidates: usize,
-}
-
-impl Default for SafeBoSettings {
-    fn default() -> Self {
-        Self {
-            beta: 2.0,
-            explore: 1.0,
-            safe_fraction: 1.0,
-            model: PriorModel::Identified,
-            candidates: 1024,
         }
     }
 }
@@ -215,31 +156,8 @@ impl TrainConfig {
     /// # Errors
     /// An unknown name.
     pub fn preset(name: &str, case: Case) -> Result<Self> {
-        let paper_agent = Hyperparameters {
-            actor_lr: 2e-4,
-            critic_lr: 2e-4,
-            buffer: 1000,
-            batch: 32,
-            gamma: 0.99,
-            polyak: 0.999,
-            hidden: vec![40, 30],
-            noise_variance: 0.05,
-            noise_decay: 0.001,
-            updates_per_episode: 1,
-            inverting_gradients: false,
-            deploy: Deployment::Actor,
-            pretrain_episodes: 0,
-        };
-        let model_free_agent = || Hyperparameters {
-            actor_lr: 1e-3,
-            critic_lr: 3e-3,
-            gamma: 0.0,
-            polyak: 0.995,
-            noise_decay: 0.002,
-            updates_per_episode: 1,
-            inverting_gradients: true,
-            ..paper_agent.clone()
-        };
+        let paper_agent = Hyperparameters::paper();
+        let model_free_agent = Hyperparameters::model_free;
         let (tuner, episodes, agent, reward, state_scaling) = match name {
             "paper" => (TunerKind::Ddpg, 2000, paper_agent, RewardScale::Mse, false),
             // Why each differs from the paper: docs/TRAINING.md.
@@ -307,7 +225,7 @@ impl TrainConfig {
             path: path.to_path_buf(),
             message,
         };
-        let bytes = crate::app::read_capped(path, MAX_CONFIG_BYTES, "a config file")
+        let bytes = crate::fs::read_capped(path, MAX_CONFIG_BYTES, "a config file")
             .map_err(|e| fail(e.to_string()))?;
         let text = String::from_utf8(bytes).map_err(|_| fail("not UTF-8 text".into()))?;
         Self::from_text(&text, path, preset, case)
@@ -364,6 +282,33 @@ impl TrainConfig {
         Ok(config)
     }
 
+    /// The DDPG tuner's settings of the config: `[agent]`, `reward` and
+    /// `state_scaling`.
+    pub fn ddpg_settings(&self) -> DdpgSettings {
+        DdpgSettings {
+            agent: self.agent.clone(),
+            reward: self.reward,
+            state_scaling: self.state_scaling,
+        }
+    }
+
+    /// The `[plant]` of the loop file at `path` as a model, read for `case`
+    /// (`--loop plant:FILE`: a process the tuned loop's model is not).
+    ///
+    /// # Errors
+    /// [`Error::Config`] for a file that does not read or has no `[plant]`.
+    pub fn plant_of(path: &Path, case: Case) -> Result<sim::PlantModel> {
+        let config = Self::from_file(path, "default", case)?;
+        let spec = config.plant.ok_or_else(|| Error::Config {
+            path: path.to_path_buf(),
+            message: "--loop plant: needs a [plant] table in the file".into(),
+        })?;
+        spec.model().map_err(|e| Error::Config {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        })
+    }
+
     /// The loop tables of the config.
     pub fn loop_file(&self) -> LoopFile {
         LoopFile {
@@ -395,7 +340,7 @@ impl TrainConfig {
     pub fn loop_definition_at(&self, plant_gain: Option<f64>) -> Result<LoopDefinition> {
         let mut file = self.loop_file();
         file.plant_gain = plant_gain;
-        file.resolve(self.case)
+        Ok(file.resolve(self.case)?)
     }
 
     /// Checks every training value against its range, naming the first bad
@@ -585,10 +530,10 @@ mod tests {
         assert!(!d.paper);
         assert!(matches!(
             d.baseline_origin,
-            crate::loop_file::BaselineOrigin::Derived(_)
+            loop_file::BaselineOrigin::Derived(_)
         ));
         assert_ne!(d.setup.baseline, sim::paper_baseline());
-        let expected = crate::loop_file::DEFAULT_R_BMK_FACTOR * d.baseline_mse;
+        let expected = loop_file::DEFAULT_R_BMK_FACTOR * d.baseline_mse;
         assert_eq!(d.benchmark_mse(), expected);
     }
 

@@ -10,6 +10,9 @@ pub enum Error {
     /// or two settings disagree; the message names the key or flag.
     #[error("{0}")]
     Invalid(String),
+    /// The loop file's keys.
+    #[error(transparent)]
+    Loop(#[from] loop_file::Error),
     /// A config file could not be read or parsed.
     #[error("config {path}: {message}")]
     Config {
@@ -55,26 +58,12 @@ pub enum Error {
     /// A figure could not be drawn.
     #[error("{0}")]
     Figure(#[from] crate::plot::FigureError),
-    /// The device link failed: no answer, another protocol or loop, a
-    /// refused request.
-    #[error("device link: {0}")]
-    Link(String),
-    /// The run's checkpoint cannot be resumed from.
-    #[error("checkpoint {}: {message}", path.display())]
-    Checkpoint {
-        /// The journal.
-        path: PathBuf,
-        /// Why.
-        message: String,
-    },
-    /// The learning loop produced a non-finite number.
-    #[error("episode {episode}: {what} is not finite; the run stops here")]
-    NonFinite {
-        /// The episode that produced it.
-        episode: usize,
-        /// What it was.
-        what: &'static str,
-    },
+    /// An episode could not be run: the device link, the checkpoint.
+    #[error(transparent)]
+    Runner(#[from] runners::Error),
+    /// The tuner cannot go on.
+    #[error(transparent)]
+    Tuner(#[from] tuners::Error),
 }
 
 impl Error {

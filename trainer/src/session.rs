@@ -3,14 +3,14 @@
 //! propose, run one supervised step test, learn, account, repeat.
 
 use crate::error::{Error, Result};
-use crate::loop_file::LoopDefinition;
-use crate::runner::{EpisodeRunner, SimulatedLoop};
-use crate::tuner::Tuner;
+use loop_file::LoopDefinition;
 use pid_core::Gains;
+use runners::{EpisodeRunner, SimulatedLoop};
 use serde::Serialize;
 use sim::stability::{ClosedLoop, Robustness, Scratch, heuristic_unstable};
 use sim::{Episode, Simulator};
 use std::time::Instant;
+use tuners::Tuner;
 
 /// One row of `episodes.csv`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -48,7 +48,7 @@ pub struct EpisodeRow {
     pub switched: bool,
     /// Sample of the switch.
     pub switch_sample: Option<u32>,
-    /// The tuner's exploration ([`crate::tuner::Proposal::exploration`]).
+    /// The tuner's exploration ([`tuners::Proposal::exploration`]).
     pub noise_std: f64,
     /// The explored gains were refused before they ran (outside the loop's
     /// robustness constraint): the episode ran their projection onto it,
@@ -396,7 +396,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     /// # Errors
     /// The tuner has diverged.
     pub fn deploy(&self) -> Result<Gains> {
-        self.tuner.deploy()
+        Ok(self.tuner.deploy()?)
     }
 
     /// The loop's model, for evaluation episodes.
@@ -589,25 +589,25 @@ pub fn train<R: EpisodeRunner, T: Tuner>(
 mod tests {
     use super::*;
     use crate::config::TrainConfig;
-    use crate::tuner::Proposal;
+    use tuners::Proposal;
 
     /// Proposes the same gains every episode.
     struct Fixed(Gains);
 
     impl Tuner for Fixed {
-        fn propose(&mut self) -> Result<Proposal> {
+        fn propose(&mut self) -> tuners::Result<Proposal> {
             Ok(Proposal {
                 gains: self.0,
                 exploration: 0.0,
             })
         }
-        fn observe(&mut self, episode: &Episode) -> Result<f64> {
+        fn observe(&mut self, episode: &Episode) -> tuners::Result<f64> {
             Ok(f64::from(episode.record.running_reward))
         }
-        fn refused(&mut self, penalty: f32, _: &Episode) -> Result<f64> {
+        fn refused(&mut self, penalty: f32, _: &Episode) -> tuners::Result<f64> {
             Ok(f64::from(penalty))
         }
-        fn deploy(&self) -> Result<Gains> {
+        fn deploy(&self) -> tuners::Result<Gains> {
             Ok(self.0)
         }
     }

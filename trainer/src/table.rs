@@ -1,80 +1,11 @@
-//! Gain tables out of a training run: the binary the core reads, the same
-//! bytes as Rust and C source, and JSON.
+//! Gain tables out of a training run: the binary the core reads (built by
+//! [`loop_file::table`]), the same bytes as Rust and C source, and JSON.
 
-use crate::loop_file::LoopDefinition;
-use pid_core::{
-    GainTable, GainTableView, Gains, OutputLimits, ParamRanges, RuleKind, RuleSettings,
-    SupervisorSettings, TableEntry, TableError,
-};
+use pid_core::{GainTableView, RuleKind, TableError};
 use serde::Serialize;
 use std::fmt::Write as _;
 
-/// Entries of a table `pidtune` builds (reading takes any table the format
-/// allows: [`GainTableView`]).
-pub const CAPACITY: usize = 256;
-
-/// A table of capacity [`CAPACITY`].
-pub type Table = GainTable<CAPACITY>;
-
-/// What every one-entry table of a loop shares — its controller settings,
-/// ranges, baseline, supervisor, schedule point (the plant gain) and rule —
-/// so that only the gains change: the table `tune` exports, and each
-/// episode a device is asked to run.
-#[derive(Clone, Copy, Debug)]
-pub struct LoopTable {
-    sample_time: f32,
-    limits: OutputLimits,
-    ranges: ParamRanges,
-    baseline: Gains,
-    supervisor: SupervisorSettings,
-    schedule: f32,
-    rule: RuleSettings,
-}
-
-impl LoopTable {
-    /// The tables of `definition`'s loop under `benchmark_mse` (`R_bmk` in
-    /// force) and `rule`.
-    pub fn new(definition: &LoopDefinition, benchmark_mse: f32, rule: RuleSettings) -> Self {
-        let setup = &definition.setup;
-        Self {
-            sample_time: setup.sample_time as f32,
-            limits: setup.limits,
-            ranges: definition.ranges,
-            baseline: setup.baseline,
-            supervisor: SupervisorSettings {
-                benchmark_mse,
-                lambda: setup.lambda,
-                episode_len: setup.test.samples,
-            },
-            schedule: setup.model.without_integrators().static_gain() as f32,
-            rule,
-        }
-    }
-
-    /// The baseline the tables state.
-    pub const fn baseline(&self) -> Gains {
-        self.baseline
-    }
-
-    /// The one-entry table of `gains`.
-    ///
-    /// # Errors
-    /// The core's checks (e.g. gains outside the ranges).
-    pub fn with_gains(&self, gains: Gains) -> Result<Table, TableError> {
-        GainTable::new(
-            self.sample_time,
-            self.limits,
-            self.ranges,
-            self.baseline,
-            self.supervisor,
-            &[TableEntry {
-                schedule: self.schedule,
-                gains,
-            }],
-        )?
-        .with_rule(self.rule)
-    }
-}
+pub use loop_file::table::{CAPACITY, LoopTable, Table, encode};
 
 /// A table's bytes with the core's view of them, checked once: what the
 /// renderers below need, the bytes themselves and their values.
@@ -105,13 +36,6 @@ impl<'a> CheckedTable<'a> {
     pub const fn view(&self) -> &GainTableView<'a> {
         &self.view
     }
-}
-
-/// The table's bytes.
-pub fn encode(table: &Table) -> Result<Vec<u8>, TableError> {
-    let mut bytes = vec![0; table.encoded_len()];
-    table.encode(&mut bytes)?;
-    Ok(bytes)
 }
 
 fn byte_rows(bytes: &[u8], indent: &str) -> String {

@@ -2,8 +2,8 @@
 //! a robustness bound (`max_ms`, the margins) they meet with equality; and
 //! what it costs — the optimum on the model with that one bound widened 2×.
 
-use super::reference::Reference;
-use crate::loop_file::{GRID_DIVISIONS, LoopDefinition};
+use loop_file::Reference;
+use loop_file::{GRID_DIVISIONS, LoopDefinition};
 use pid_core::{Gains, ParamRange};
 use serde::Serialize;
 use sim::stability::GridSpec;

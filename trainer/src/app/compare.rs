@@ -3,14 +3,14 @@
 //! on the noise-free model), `compare.json`, `compare.csv` and the figure
 //! `tuners.png`.
 
-use super::output::{atomically, create_dir, write_file};
-use super::reference::Reference;
 use super::tune::{RunTarget, Stats, Summary, run_one};
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
+use crate::fs::{atomically, create_dir, write_file};
 use crate::json;
-use crate::loop_file::LoopDefinition;
 use crate::plot::{TunerRuns, tuner_comparison};
+use loop_file::LoopDefinition;
+use loop_file::Reference;
 use plotters::style::RGBColor;
 use rayon::prelude::*;
 use serde::Serialize;

@@ -1,7 +1,7 @@
 //! `identify`: a step-test record in, fitted models and a loop file out.
 
-use super::output::{atomically, write_file};
 use crate::error::{Error, Result};
+use crate::fs::{atomically, write_file};
 use crate::plot::{Trace, response_figure};
 use plotters::style::RGBColor;
 use serde::Serialize;
@@ -158,7 +158,7 @@ impl RawRecord {
 /// # Errors
 /// [`Error::Invalid`] naming the row and what is wrong, [`Error::Io`].
 pub fn read_record(path: &Path, columns: &Columns) -> Result<RawRecord> {
-    let bytes = super::read_capped(path, MAX_RECORD_BYTES, "a record")?;
+    let bytes = crate::fs::read_capped(path, MAX_RECORD_BYTES, "a record")?;
     let text = String::from_utf8(bytes)
         .map_err(|_| Error::invalid(format!("{} is not UTF-8 text", path.display())))?;
     parse_record_with(&text, path, columns)

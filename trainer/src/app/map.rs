@@ -1,12 +1,12 @@
 //! The stability map of a loop: every grid point's episode and exact test,
 //! the best point, the refined optimum, as CSV, PNG and JSON.
 
-use super::output::{atomically, create_dir, write_file};
 use super::rule_audit::{RuleAudit, audit};
 use crate::error::{Error, Result};
+use crate::fs::{atomically, create_dir, write_file};
 use crate::json::{self, ScoredGains};
-use crate::loop_file::LoopDefinition;
 use crate::plot::{MapFigure, map_figure};
+use loop_file::LoopDefinition;
 use plotters::style::RGBColor;
 use serde::Serialize;
 use sim::stability::{GridSpec, StabilityMap};
@@ -91,7 +91,7 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
         )
     })?;
     let started = Instant::now();
-    let optimum = super::optimum(&sim, definition, &map)?;
+    let optimum = loop_file::optimum(&sim, definition, &map)?;
     let optimum_wall_s = started.elapsed().as_secs_f64();
     let started = Instant::now();
     let rule_audit = audit(definition, &map)?;

@@ -2,8 +2,6 @@
 //! work from a resolved loop to its outputs. The CLI only parses flags and
 //! prints what these return; the experiments call them too.
 
-mod output;
-mod reference;
 pub mod run_dir;
 
 pub mod active;
@@ -18,6 +16,5 @@ pub mod suite;
 pub mod table;
 pub mod tune;
 
-pub use output::{atomically, check_outputs, create_dir, new_run_dir, read_capped, write_file};
-pub use reference::{Reference, optimum};
 pub use run_dir::RunDir;
+pub use run_dir::new_run_dir;

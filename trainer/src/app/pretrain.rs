@@ -3,11 +3,11 @@
 //! the plant (docs/TRAINING.md, "Warm start on the identified model").
 
 use crate::error::Result;
-use crate::loop_file::LoopDefinition;
 use crate::session::{Pretraining, pretrain};
-use crate::tuner::Tuner;
+use loop_file::LoopDefinition;
 use sim::Episode;
 use sim::identify::{Fit, Record, identify};
+use tuners::Tuner;
 
 /// The largest systematic error ([`systematic_nrmse`]) with which the
 /// identified model may reproduce the baseline episode and still be trained

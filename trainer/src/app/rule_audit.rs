@@ -3,7 +3,7 @@
 //! its own unsupervised cost (docs/SEMANTICS.md §5, `map --rule`).
 
 use crate::error::Result;
-use crate::loop_file::LoopDefinition;
+use loop_file::LoopDefinition;
 use pid_core::Gains;
 use rayon::prelude::*;
 use serde::Serialize;

@@ -3,7 +3,7 @@
 use crate::app::tune::RobustJson;
 use crate::error::Result;
 use crate::json::ScoredGains;
-use crate::loop_file::LoopDefinition;
+use loop_file::LoopDefinition;
 use pid_core::Gains;
 use serde::Serialize;
 use sim::{Reduction, Sopdt, classical_rule_values};
@@ -66,7 +66,11 @@ pub fn rules(definition: &LoopDefinition) -> Result<Vec<Rule>> {
         .map(|(name, [kp, ti, td])| {
             let gains = Gains::new(kp as f32, ti as f32, td as f32)
                 .map_err(crate::Error::from)
-                .and_then(|g| crate::loop_file::check_gains_fit(setup, g).map(|()| g));
+                .and_then(|g| {
+                    loop_file::check_gains_fit(setup, g)
+                        .map(|()| g)
+                        .map_err(crate::Error::from)
+                });
             match gains {
                 Ok(gains) => {
                     let mse = sim.unsupervised_outcome(gains).mse();

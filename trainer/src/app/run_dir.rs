@@ -4,15 +4,15 @@
 //! entry in it is one of them, so it never deletes what pidtune did not
 //! write (a checkout named as `--out` is refused, not emptied).
 
-use super::output::create_dir;
 use crate::error::{Error, Result};
+use crate::fs::create_dir;
 use std::path::{Path, PathBuf};
 
 /// The lock file of a run directory in use.
 pub const LOCK: &str = ".pidtune-lock";
 
 /// The checkpoint of a run in progress: its episodes, one record each
-/// ([`crate::runner::Journal`]); removed when the run has written its
+/// ([`runners::Journal`]); removed when the run has written its
 /// outputs.
 pub const JOURNAL: &str = "episodes.journal";
 
@@ -159,15 +159,15 @@ impl RunDir {
     }
 
     /// Claims `out`, or without it a new `runs/<unix time>-<seed>-<n>`
-    /// ([`super::new_run_dir`]).
+    /// ([`new_run_dir`]).
     ///
     /// # Errors
-    /// As [`RunDir::claim`] and [`super::new_run_dir`].
+    /// As [`RunDir::claim`] and [`new_run_dir`].
     pub fn claim_or_new(out: Option<&Path>, seed: u64, replace: bool) -> Result<Self> {
         match out {
             Some(dir) => Self::claim(dir, replace),
             None => {
-                let mut held = Self::claim(&super::new_run_dir(Path::new("runs"), seed)?, replace)?;
+                let mut held = Self::claim(&new_run_dir(Path::new("runs"), seed)?, replace)?;
                 held.created = true;
                 Ok(held)
             }
@@ -329,9 +329,43 @@ impl Drop for RunDir {
     }
 }
 
+/// A new directory `base/<unix time>-<seed>-<n>` with the least `n` not
+/// taken: created with `create_dir`, which fails when it exists, so two
+/// runs never share one, even when they start in the same second.
+///
+/// # Errors
+/// [`Error::Io`].
+pub fn new_run_dir(base: &Path, seed: u64) -> Result<PathBuf> {
+    create_dir(base)?;
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    for n in 0u32.. {
+        let dir = base.join(format!("{now}-{seed}-{n}"));
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok(dir),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+            Err(e) => return Err(Error::io(dir, e)),
+        }
+    }
+    Err(Error::invalid(format!(
+        "no free run directory under {}",
+        base.display()
+    )))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn run_dirs_are_never_shared() {
+        let base = tempfile::tempdir().unwrap();
+        let a = new_run_dir(base.path(), 7).unwrap();
+        let b = new_run_dir(base.path(), 7).unwrap();
+        assert_ne!(a, b);
+        assert!(a.is_dir() && b.is_dir());
+    }
 
     #[test]
     fn a_run_dir_holds_one_run() {

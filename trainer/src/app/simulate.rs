@@ -1,10 +1,10 @@
 //! One step test of a loop, with its metrics and stability verdicts.
 
-use super::output::atomically;
 use crate::error::Result;
+use crate::fs::atomically;
 use crate::json::{GainsJson, MarginsJson};
-use crate::loop_file::LoopDefinition;
 use crate::plot::{FrequencyFigure, Trace, frequency_figure, response_figure};
+use loop_file::LoopDefinition;
 use pid_core::Gains;
 use plotters::style::RGBColor;
 use serde::Serialize;
@@ -77,7 +77,7 @@ pub fn simulate(
 ) -> Result<SimulateReport> {
     // Gains the controller refuses would run the baseline instead, beside
     // the requested gains' margins.
-    crate::loop_file::check_gains_fit(&definition.setup, gains)?;
+    loop_file::check_gains_fit(&definition.setup, gains)?;
     let mut sim = definition.simulator()?;
     let episode = sim.episode(gains);
     let closed_loop = definition.closed_loop()?;

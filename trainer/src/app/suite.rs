@@ -2,15 +2,15 @@
 //! Hägglund's test batch), each tuned with and without the robustness
 //! constraint and compared with the derived baseline, AMIGO and SIMC.
 
-use super::output::{atomically, create_dir, write_file};
-use super::reference::Reference;
 use super::rules::rules;
 use super::tune::{summarise, train_simulated};
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
+use crate::fs::{atomically, create_dir, write_file};
 use crate::json::{self, MarginsJson, ScoredGains};
-use crate::loop_file::{LoopFile, LoopKeys, PlantSpec, TuningKeys};
 use crate::plot::{SuitePanel, suite_figure};
+use loop_file::Reference;
+use loop_file::{LoopFile, LoopKeys, PlantSpec, TuningKeys};
 use rayon::prelude::*;
 use serde::Serialize;
 use sim::Case;
@@ -284,7 +284,7 @@ fn tune(process: &Process, runs: SuiteRuns<'_>, max_ms: Option<f64>) -> Result<(
         &training,
         &reference,
         None,
-        &crate::link::LoopSpec::Simulated,
+        &runners::link::LoopSpec::Simulated,
     );
     let m = training.final_episode.metrics;
     let mut sim = definition.evaluation().simulator()?;
@@ -310,7 +310,7 @@ fn tune(process: &Process, runs: SuiteRuns<'_>, max_ms: Option<f64>) -> Result<(
 
 fn run_process(process: &Process, runs: SuiteRuns<'_>) -> Result<ProcessResult> {
     let started = Instant::now();
-    let config = config_for(process, runs, Some(crate::loop_file::DEFAULT_MAX_MS))?;
+    let config = config_for(process, runs, Some(loop_file::DEFAULT_MAX_MS))?;
     let definition = config.loop_definition()?;
     let rules = rules(&definition)?
         .into_iter()
@@ -318,7 +318,7 @@ fn run_process(process: &Process, runs: SuiteRuns<'_>) -> Result<ProcessResult> 
         .collect();
     let mut sim = definition.evaluation().simulator()?;
     let baseline = sim.episode(definition.setup.baseline).y;
-    let (constrained, tuned_robust) = tune(process, runs, Some(crate::loop_file::DEFAULT_MAX_MS))?;
+    let (constrained, tuned_robust) = tune(process, runs, Some(loop_file::DEFAULT_MAX_MS))?;
     let (unconstrained, tuned_free) = tune(process, runs, None)?;
     Ok(ProcessResult {
         name: process.name,

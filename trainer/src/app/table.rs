@@ -2,8 +2,8 @@
 //! the loop they are meant for.
 
 use crate::error::{Error, Result};
-use crate::loop_file::LoopDefinition;
 use crate::table::{self, CheckedTable};
+use loop_file::LoopDefinition;
 use std::path::Path;
 
 /// Output formats of `export`.
@@ -17,7 +17,7 @@ pub const FORMATS: [&str; 3] = ["rust", "c", "json"];
 /// too large.
 pub fn read_table(path: &Path) -> Result<Vec<u8>> {
     let limit = pid_core::encoded_len(usize::from(u16::MAX)).unwrap_or(usize::MAX);
-    super::read_capped(path, limit as u64, "a gain table")
+    crate::fs::read_capped(path, limit as u64, "a gain table")
 }
 
 /// `bytes`, read from `path`, as the core checks them (its in-place reader,

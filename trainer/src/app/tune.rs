@@ -2,28 +2,28 @@
 //! streamed to `episodes.csv`, then the summary, the gain table (only for
 //! gains that are safe to deploy) and the figures.
 
-use super::output::{atomically, create_dir, write_file};
 use super::pretrain;
-use super::reference::Reference;
 use crate::config::{TrainConfig, TunerKind};
 use crate::error::{Error, Result};
+use crate::fs::{atomically, create_dir, write_file};
 use crate::json::{self, ScoredGains};
-use crate::link::LoopSpec;
-use crate::loop_file::LoopDefinition;
 use crate::plot::{
     Curve, GainSeries, MapFigure, Trace, gains_over_episodes, learning_curve, map_figure,
     response_figure,
 };
-use crate::runner::{
-    DeviceLoop, EpisodeRunner, Journal, Journaled, LinkStats, LinkTiming, SimulatedLoop,
-};
 use crate::session::{EpisodeRow, Pretraining, Session, Training, train};
 use crate::table;
-use crate::tuner::{DdpgTuner, SafeBoTuner};
+use loop_file::LoopDefinition;
+use loop_file::Reference;
 use pid_core::Gains;
 use plotters::style::RGBColor;
+use runners::link::LoopSpec;
+use runners::{
+    DeviceLoop, EpisodeRunner, Journal, Journaled, LinkStats, LinkTiming, SimulatedLoop,
+};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
+use tuners::{DdpgTuner, SafeBoTuner};
 
 /// `summary.json` of one run.
 #[derive(Serialize, Clone, Debug)]
@@ -262,9 +262,9 @@ impl LoopJson {
             description: definition.describe(),
             baseline: definition.setup.baseline.into(),
             baseline_origin: match definition.baseline_origin {
-                crate::loop_file::BaselineOrigin::Paper => "paper",
-                crate::loop_file::BaselineOrigin::Given => "given",
-                crate::loop_file::BaselineOrigin::Derived(_) => "derived",
+                loop_file::BaselineOrigin::Paper => "paper",
+                loop_file::BaselineOrigin::Given => "given",
+                loop_file::BaselineOrigin::Derived(_) => "derived",
             },
             baseline_spectral_radius: definition.baseline_spectral_radius,
             ranges: [r.kp, r.ti, r.td].map(|a| [a.min, a.max]),
@@ -456,7 +456,7 @@ impl RunArgs {
                 dir.display()
             )));
         }
-        let bytes = super::read_capped(&path, MAX_RUN_ARGS_BYTES, "a run's arguments")?;
+        let bytes = crate::fs::read_capped(&path, MAX_RUN_ARGS_BYTES, "a run's arguments")?;
         serde_json::from_slice(&bytes).map_err(|e| Error::Config {
             path: path.clone(),
             message: e.to_string(),
@@ -505,7 +505,7 @@ pub fn run_seeds(
             let outcome = (|| {
                 let journaled = dir.join(JOURNAL).is_file();
                 if resume && !journaled && dir.join("summary.json").is_file() {
-                    let bytes = super::read_capped(
+                    let bytes = crate::fs::read_capped(
                         &dir.join("summary.json"),
                         MAX_SUMMARY_BYTES,
                         "a seed's summary",
@@ -561,7 +561,7 @@ pub fn run_seeds(
 /// [`Error::Invalid`] saying why.
 pub fn check_trainable(definition: &LoopDefinition) -> Result<()> {
     let setup = &definition.setup;
-    crate::loop_file::check_holds_setpoint(&setup.model, setup.test.setpoint, setup.limits)?;
+    loop_file::check_holds_setpoint(&setup.model, setup.test.setpoint, setup.limits)?;
     let b = definition.setup.baseline;
     if definition.baseline_spectral_radius >= 1.0 {
         return Err(Error::invalid(format!(
@@ -624,7 +624,7 @@ pub fn train_on<R: EpisodeRunner>(
     };
     let mut training = match config.tuner {
         TunerKind::Ddpg => {
-            let tuner = DdpgTuner::new(config, definition, &baseline);
+            let tuner = DdpgTuner::new(&config.ddpg_settings(), config.seed, definition, &baseline);
             let (tuner, pretraining) = pretrain::on_identified_model(
                 tuner,
                 config.agent.pretrain_episodes,
@@ -644,7 +644,7 @@ pub fn train_on<R: EpisodeRunner>(
             training
         }
         TunerKind::SafeBo => {
-            let tuner = SafeBoTuner::new(config, definition, &baseline)?;
+            let tuner = SafeBoTuner::new(&config.safe_bo, config.seed, definition, &baseline)?;
             train(
                 shielded_session(
                     Session::new(definition, runner, tuner)?,
@@ -662,7 +662,7 @@ pub fn train_on<R: EpisodeRunner>(
 }
 
 /// `session` with its shield on the identified model, when there is one.
-fn shielded_session<R: EpisodeRunner, T: crate::tuner::Tuner>(
+fn shielded_session<R: EpisodeRunner, T: tuners::Tuner>(
     session: Session<R, T>,
     definition: &LoopDefinition,
     shield: &Option<(sim::Simulator, String)>,
@@ -722,7 +722,10 @@ fn train_journaled(
     };
     let simulated = match &target.spec {
         LoopSpec::Simulated => Some(SimulatedLoop::new(definition)?),
-        LoopSpec::Plant(file) => Some(SimulatedLoop::on_plant(definition, file)?),
+        LoopSpec::Plant(file) => Some(SimulatedLoop::on_plant(
+            definition,
+            TrainConfig::plant_of(file, definition.case)?,
+        )?),
         _ => None,
     };
     if let Some(runner) = simulated {
@@ -801,7 +804,7 @@ impl RobustJson {
                     .setup
                     .model_set
                     .get(k - 1)
-                    .map_or_else(|| format!("member {k}"), crate::loop_file::describe_model),
+                    .map_or_else(|| format!("member {k}"), loop_file::describe_model),
             },
         })
     }

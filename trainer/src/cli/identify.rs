@@ -93,7 +93,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     if let Some(plot) = &args.plot {
         outputs.push(("--plot", plot.as_path()));
     }
-    crate::app::check_outputs(&outputs, &[("the record", args.record.as_path())])?;
+    crate::fs::check_outputs(&outputs, &[("the record", args.record.as_path())])?;
     let model = args.model.as_deref().map(|m| match m {
         "sopdt" => Structure::Sopdt,
         "integrating" => Structure::Integrating,

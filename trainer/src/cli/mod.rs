@@ -24,8 +24,8 @@ mod tune;
 
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
-use crate::loop_file::LoopDefinition;
 use clap::{Parser, Subcommand};
+use loop_file::LoopDefinition;
 use sim::Case;
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -48,7 +48,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     // Checked before the experiments run; one in --out once that exists
     // (the lock creates it).
     if report.parent() != Some(out.as_path()) {
-        crate::app::check_outputs(&[("--report", report.as_path())], &[])?;
+        crate::fs::check_outputs(&[("--report", report.as_path())], &[])?;
     }
     let _held = crate::app::RunDir::lock(&out)?;
     let started = Instant::now();

@@ -73,7 +73,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         .iter()
         .map(|c| ("--config", c.as_path()))
         .collect();
-    crate::app::check_outputs(&outputs, &inputs)?;
+    crate::fs::check_outputs(&outputs, &inputs)?;
     // A loop file's default is Case 2 (its three [ranges]); the paper's
     // loop keeps its documented Case 1 limits, u in [0, 100].
     let default_case = if args.lp.config.is_some() {

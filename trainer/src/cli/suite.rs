@@ -74,7 +74,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     // Checked before the batch runs; the default, in --out, once that
     // exists (the lock creates it).
     if args.report.is_some() {
-        crate::app::check_outputs(&[("--report", report_path.as_path())], &[])?;
+        crate::fs::check_outputs(&[("--report", report_path.as_path())], &[])?;
     }
     let _held = crate::app::RunDir::lock(&args.out)?;
     let report = suite(&chosen, runs, &args.out, &report_path, |_| progress.inc(1))?;

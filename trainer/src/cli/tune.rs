@@ -1,17 +1,18 @@
 //! `pidtune tune`: train the stability-preserving DDPG tuner.
 
 use super::LoopArgs;
+use crate::app::RunDir;
 use crate::app::tune::{
     JOURNAL, RunArgs, RunTarget, STARTED_FILES, Summary, journal_is_empty, run_one, run_seeds,
 };
-use crate::app::{Reference, RunDir};
 use crate::config::{PRESETS, TrainConfig};
 use crate::error::{Error, Result};
 use crate::json;
-use crate::link::LoopSpec;
-use crate::loop_file::LoopDefinition;
 use crate::session::Pretraining;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use loop_file::LoopDefinition;
+use loop_file::Reference;
+use runners::link::LoopSpec;
 use sim::Case;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -244,9 +245,9 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let spec = args.loop_spec.clone().unwrap_or(LoopSpec::Simulated);
     match &spec {
         LoopSpec::Plant(file) => {
-            crate::runner::SimulatedLoop::on_plant(&definition, file)?;
+            TrainConfig::plant_of(file, definition.case)?;
         }
-        device if device.is_device() => crate::runner::refuse_simulator_only(&definition)?,
+        device if device.is_device() => runners::refuse_simulator_only(&definition)?,
         _ => {}
     }
     let run_args = RunArgs {

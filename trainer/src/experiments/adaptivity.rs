@@ -4,13 +4,13 @@
 
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
-use crate::loop_file::LoopDefinition;
-use crate::runner::{EpisodeRunner, SimulatedLoop};
 use crate::session::Session;
-use crate::tuner::DdpgTuner;
+use loop_file::LoopDefinition;
 use pid_core::Gains;
+use runners::{EpisodeRunner, SimulatedLoop};
 use serde::Serialize;
 use sim::{Case, Simulator, Sopdt, gain_schedule, paper_limits};
+use tuners::DdpgTuner;
 
 /// Per episode after training.
 #[derive(Clone, Debug, Serialize)]
@@ -68,7 +68,12 @@ pub fn run(
         .ok_or_else(|| Error::invalid("adaptivity needs an SOPDT plant"))?;
     let mut runner = SimulatedLoop::new(definition)?;
     let baseline_episode = runner.run_episode(definition.setup.baseline)?;
-    let tuner = DdpgTuner::new(config, definition, &baseline_episode);
+    let tuner = DdpgTuner::new(
+        &config.ddpg_settings(),
+        config.seed,
+        definition,
+        &baseline_episode,
+    );
     let mut session = Session::new(definition, runner, tuner)?;
     for _ in 0..config.episodes {
         session.episode()?;

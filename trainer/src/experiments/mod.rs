@@ -7,15 +7,16 @@ mod report;
 
 use crate::app::rule_audit::audit;
 use crate::app::tune::{Stats, Summary, summarise, train_simulated, write_figures};
-use crate::app::{Reference, atomically, create_dir, write_file};
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
+use crate::fs::{atomically, create_dir, write_file};
 use crate::json;
-use crate::loop_file::LoopDefinition;
 use crate::plot::{
     Curve, MapFigure, Trace, bar_chart, learning_curve, map_figure, response_figure,
 };
 use crate::session::Training;
+use loop_file::LoopDefinition;
+use loop_file::Reference;
 use pid_core::Gains;
 use plotters::style::RGBColor;
 use rayon::prelude::*;
@@ -165,7 +166,7 @@ fn run_seeds(
                 t,
                 reference,
                 None,
-                &crate::link::LoopSpec::Simulated,
+                &runners::link::LoopSpec::Simulated,
             )
         })
         .collect();

@@ -108,7 +108,7 @@ impl LoopSpec {
     /// default), `qemu[:IMAGE]` or `plant:FILE`.
     ///
     /// ```
-    /// use trainer::link::LoopSpec;
+    /// use runners::link::LoopSpec;
     /// assert_eq!(LoopSpec::parse("tcp:127.0.0.1:4000")?, LoopSpec::Tcp("127.0.0.1:4000".into()));
     /// assert_eq!(
     ///     LoopSpec::parse("serial:/dev/ttyACM0@921600")?,
@@ -116,7 +116,7 @@ impl LoopSpec {
     /// );
     /// assert_eq!(LoopSpec::parse("plant:truth.toml")?, LoopSpec::Plant("truth.toml".into()));
     /// assert!(LoopSpec::parse("udp:1.2.3.4:5").is_err());
-    /// # Ok::<(), trainer::Error>(())
+    /// # Ok::<(), runners::Error>(())
     /// ```
     ///
     /// # Errors

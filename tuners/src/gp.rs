@@ -7,7 +7,7 @@
 //! crate on nalgebra): its kernels have one length scale for all inputs,
 //! and on the surface the tuner learns that predicts measurably worse; it
 //! also brings a second nalgebra version. The comparison (fit time,
-//! prediction time, held-out error) is `cargo bench -p trainer --bench gp`,
+//! prediction time, held-out error) is `cargo bench -p tuners --bench gp`,
 //! its figures in docs/BENCHMARKS.md ("Gaussian process").
 
 use argmin::core::{CostFunction, Error as ArgminError, Executor};
@@ -133,7 +133,7 @@ impl GaussianProcess {
     /// definite.
     ///
     /// ```
-    /// use trainer::gp::{GaussianProcess, Hyperparameters};
+    /// use tuners::gp::{GaussianProcess, Hyperparameters};
     /// let hyper = Hyperparameters { lengthscales: vec![0.3], signal: 1.0, noise: 1e-3 };
     /// let gp = GaussianProcess::fit(vec![vec![0.2], vec![0.8]], &[1.0, -1.0], hyper, f64::INFINITY).unwrap();
     /// let (mean, std) = gp.predict(&[0.2]);
@@ -190,7 +190,7 @@ impl GaussianProcess {
     /// [`GaussianProcess::fit`].
     ///
     /// ```
-    /// use trainer::gp::{GaussianProcess, Hyperparameters, Prior, Priors};
+    /// use tuners::gp::{GaussianProcess, Hyperparameters, Prior, Priors};
     /// let priors = Priors {
     ///     lengthscale: Prior { median: 0.3, log_std: 1.0, min: 0.01, max: 10.0 },
     ///     signal: Prior { median: 1.0, log_std: 1.0, min: 1e-3, max: 10.0 },

@@ -1,21 +1,21 @@
 //! Episodes in the simulator, on the loop's model.
 
-use super::EpisodeRunner;
+use crate::EpisodeRunner;
 use crate::error::Result;
-use crate::loop_file::LoopDefinition;
+use loop_file::LoopDefinition;
 use pid_core::Gains;
-use sim::{Episode, LoopSetup, Simulator};
-use std::path::Path;
+use sim::{Episode, LoopSetup, PlantModel, Simulator};
 
 /// The loop's model as the plant: episodes in the simulator.
 ///
 /// ```
-/// use trainer::runner::{EpisodeRunner, SimulatedLoop};
-/// let definition = trainer::TrainConfig::preset("default", sim::Case::Two)?.loop_definition()?;
+/// use runners::{EpisodeRunner, SimulatedLoop};
+/// // The paper's loop, Case 2.
+/// let definition = loop_file::LoopFile::default().resolve(sim::Case::Two)?;
 /// let mut runner = SimulatedLoop::new(&definition)?;
 /// let episode = runner.run_episode(definition.setup.baseline)?;
 /// assert_eq!(episode.y.len(), 200);
-/// # Ok::<(), trainer::Error>(())
+/// # Ok::<(), runners::Error>(())
 /// ```
 #[derive(Clone, Debug)]
 pub struct SimulatedLoop {
@@ -34,24 +34,14 @@ impl SimulatedLoop {
     }
 
     /// `definition`'s loop — its `Δt`, step test, limits, supervisor and
-    /// measurement noise — around the `[plant]` of the loop file `file`
-    /// instead of the loop's model: a simulated process the tuner was not
-    /// given (`--loop plant:FILE`). The file's other tables are not read
-    /// into the loop; its model set, if any, is not the process's.
+    /// measurement noise — around `model` instead of the loop's own: a
+    /// simulated process the tuner was not given (`--loop plant:FILE`, the
+    /// `[plant]` of another loop file). The loop's model set, if any, is
+    /// not the process's.
     ///
     /// # Errors
-    /// [`crate::Error::Config`] for a file that does not read or has no
-    /// `[plant]`; [`crate::Error::Setup`].
-    pub fn on_plant(definition: &LoopDefinition, file: &Path) -> Result<Self> {
-        let config = crate::TrainConfig::from_file(file, "default", definition.case)?;
-        let spec = config.plant.ok_or_else(|| crate::Error::Config {
-            path: file.to_path_buf(),
-            message: "--loop plant: needs a [plant] table in the file".into(),
-        })?;
-        let model = spec.model().map_err(|e| crate::Error::Config {
-            path: file.to_path_buf(),
-            message: e.to_string(),
-        })?;
+    /// [`crate::Error::Setup`].
+    pub fn on_plant(definition: &LoopDefinition, model: PlantModel) -> Result<Self> {
         let setup = LoopSetup {
             model,
             model_set: Vec::new(),

@@ -1,13 +1,22 @@
-//! The seam between the training loop and a learner: "propose the next
-//! gains from the history". DDPG is one tuner; each other is one file here.
+//! The tuners of `pidtune`: learners that propose the next gains from the
+//! episodes so far, behind one trait, [`Tuner`] — the seam between a
+//! training session and a learner. [`DdpgTuner`] is the paper's agent on its
+//! own networks ([`ddpg`]); [`SafeBoTuner`] is safe Bayesian optimisation on
+//! a Gaussian process ([`gp`]). Each is configured by its own settings type
+//! ([`DdpgSettings`], [`SafeBoSettings`]) and reads the loop from a
+//! [`loop_file::LoopDefinition`]; neither knows where its episodes run.
 
-mod ddpg;
+#![deny(missing_docs)]
+
+pub mod ddpg;
+mod error;
+pub mod gp;
 mod safe_bo;
 
-pub use ddpg::{DdpgTuner, action_to_gains};
-pub use safe_bo::{PRIORS as SAFE_BO_PRIORS, SafeBoTuner};
+pub use ddpg::{DdpgSettings, DdpgTuner, RewardScale, action_to_gains};
+pub use error::{Error, Result};
+pub use safe_bo::{PRIORS as SAFE_BO_PRIORS, PriorModel, SafeBoSettings, SafeBoTuner};
 
-use crate::error::Result;
 use pid_core::Gains;
 use sim::Episode;
 
@@ -62,7 +71,7 @@ pub trait Tuner {
     }
 
     /// Its episodes so far ran on a model of the plant
-    /// ([`crate::session::pretrain`]); the plant's next, its first, follows
+    /// (`pidtune`'s pretraining on a model); the plant's next, its first, follows
     /// `baseline`, the plant's baseline episode. The default keeps every
     /// observation as it is.
     fn end_pretraining(&mut self, baseline: &Episode) {

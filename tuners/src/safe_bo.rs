@@ -4,18 +4,64 @@
 //! (SafeOpt's rule on the cost itself), and a plant model identified from
 //! the baseline episode as the process's prior mean (docs/TUNERS.md).
 
-use super::{Proposal, Tuner, action_to_gains};
-use crate::config::{PriorModel, SafeBoSettings, TrainConfig};
 use crate::error::{Error, Result};
 use crate::gp::{GaussianProcess, Hyperparameters, Prior, Priors};
-use crate::loop_file::LoopDefinition;
+use crate::{Proposal, Tuner, action_to_gains};
+use loop_file::LoopDefinition;
 use pid_core::{Gains, ParamRanges};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_pcg::Pcg64Mcg;
+use serde::{Deserialize, Serialize};
 use sim::identify::{Record, identify};
 use sim::stability::{ClosedLoop, Robustness};
 use sim::{Case, Episode, PlantModel, Simulator, refine_optimum_from};
+
+/// Where the safe-bo tuner's plant model comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PriorModel {
+    /// Fitted to the baseline episode's own `u` and `y` (what a device
+    /// loop has).
+    Identified,
+    /// The loop file's `[plant]` (the paper's plant without one): in the
+    /// simulator this is the plant itself.
+    Given,
+    /// None: the process learns the cost alone.
+    None,
+}
+
+/// The safe Bayesian-optimisation tuner's settings (`[safe_bo]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SafeBoSettings {
+    /// Confidence multiplier of the safety test: a proposal's predicted log
+    /// cost plus `beta` standard deviations must stay below the safe level.
+    pub beta: f64,
+    /// Exploration weight: among safe points, the least predicted log cost
+    /// minus `explore` standard deviations is proposed.
+    pub explore: f64,
+    /// The safe level as a fraction of the supervisor's switching level
+    /// `λ·R_bmk`.
+    pub safe_fraction: f64,
+    /// The plant model of the prior mean (and whose optimum is the first
+    /// proposal).
+    pub model: PriorModel,
+    /// Quasi-random candidate points over the normalised gains.
+    pub candidates: usize,
+}
+
+impl Default for SafeBoSettings {
+    fn default() -> Self {
+        Self {
+            beta: 2.0,
+            explore: 1.0,
+            safe_fraction: 1.0,
+            model: PriorModel::Identified,
+            candidates: 1024,
+        }
+    }
+}
 
 /// The model's predicted cost is capped this many times the safe level
 /// above it: beyond, the model says only "unsafe", and an unstable loop's
@@ -137,24 +183,23 @@ pub struct SafeBoTuner {
 }
 
 impl SafeBoTuner {
-    /// A tuner with `config`'s `[safe_bo]` settings, seed and case that
+    /// A tuner with the `[safe_bo]` `settings`, seeded by `seed`, that
     /// starts from `baseline`, the baseline's episode, on the loop of
-    /// `definition`.
+    /// `definition` (its case, ranges, grid and constraint).
     ///
     /// # Errors
     /// The loop cannot be simulated, or the baseline's episode cost is not
     /// a positive finite number.
     pub fn new(
-        config: &TrainConfig,
+        settings: &SafeBoSettings,
+        seed: u64,
         definition: &LoopDefinition,
         baseline: &Episode,
     ) -> Result<Self> {
-        let (settings, case) = (&config.safe_bo, config.case);
+        let case = definition.case;
         let cost = f64::from(baseline.record.running_reward);
         if !(cost.is_finite() && cost > 0.0) {
-            return Err(Error::invalid(format!(
-                "the baseline's episode cost {cost} is not a positive number: nothing to scale the costs by"
-            )));
+            return Err(Error::BaselineCost(cost));
         }
         let benchmark_mse = definition.benchmark_mse();
         let safe_cost =
@@ -189,7 +234,7 @@ impl SafeBoTuner {
             global_priors: Vec::new(),
             start: None,
             pending: None,
-            rng: Pcg64Mcg::seed_from_u64(config.seed),
+            rng: Pcg64Mcg::seed_from_u64(seed),
             episodes: 0,
         };
         (tuner.global, tuner.global_priors) = (1..=settings.candidates)
@@ -332,7 +377,7 @@ impl SafeBoTuner {
             start,
             FIT_ITERATIONS,
         )
-        .ok_or_else(|| Error::invalid("the Gaussian process could not be fitted"))?;
+        .ok_or(Error::GaussianProcess)?;
         self.gp = Some(gp);
         self.incumbent = self.best_observed();
         Ok(())
@@ -342,7 +387,7 @@ impl SafeBoTuner {
     fn take_pending(&mut self) -> Result<Vec<f64>> {
         self.pending
             .take()
-            .ok_or_else(|| Error::invalid("safe-bo learnt from an episode it did not propose"))
+            .ok_or(Error::Unproposed { tuner: "safe-bo" })
     }
 
     /// `ln(cost / scale)`: what the process learns.
@@ -528,8 +573,7 @@ fn halton(index: usize, dims: usize) -> Vec<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::TrainConfig;
-    use crate::runner::{EpisodeRunner, SimulatedLoop};
+    use loop_file::{LoopFile, Reference};
 
     /// A safe-bo tuner after `episodes` episodes on the paper loop with
     /// measurement noise `noise_std` and the prior `model`, and the loop.
@@ -538,17 +582,23 @@ mod tests {
         model: PriorModel,
         episodes: usize,
     ) -> (SafeBoTuner, LoopDefinition) {
-        let mut config = TrainConfig::preset("safe-bo", Case::Two).unwrap();
-        config.control.noise_std = noise_std;
-        config.safe_bo.model = model;
-        let definition = config.loop_definition().unwrap();
-        let mut runner = SimulatedLoop::new(&definition).unwrap();
-        let baseline = runner.run_episode(definition.setup.baseline).unwrap();
-        config.seed = 5;
-        let mut tuner = SafeBoTuner::new(&config, &definition, &baseline).unwrap();
+        // The paper's loop, noise seeded as `tune --seed 1` seeds it.
+        let mut file = LoopFile {
+            noise_seed: 1,
+            ..LoopFile::default()
+        };
+        file.control.noise_std = noise_std;
+        let definition = file.resolve(Case::Two).unwrap();
+        let mut sim = definition.simulator().unwrap();
+        let baseline = sim.episode(definition.setup.baseline);
+        let settings = SafeBoSettings {
+            model,
+            ..SafeBoSettings::default()
+        };
+        let mut tuner = SafeBoTuner::new(&settings, 5, &definition, &baseline).unwrap();
         for _ in 0..episodes {
             let proposal = tuner.propose().unwrap();
-            let episode = runner.run_episode(proposal.gains).unwrap();
+            let episode = sim.episode(proposal.gains);
             assert!(
                 episode.record.switched_at.is_none(),
                 "a safe proposal switched"
@@ -563,7 +613,7 @@ mod tests {
         for model in [PriorModel::Identified, PriorModel::Given] {
             let (mut tuner, definition) = tuned(None, model, 0);
             let first = tuner.propose().unwrap().gains;
-            let reference = crate::app::Reference::new(&definition).unwrap();
+            let reference = Reference::new(&definition).unwrap();
             let mut sim = definition.evaluation().simulator().unwrap();
             let cost = sim.unsupervised_outcome(first).mse();
             // The paper's plant is second order with dead time: the model
@@ -583,7 +633,7 @@ mod tests {
             noise(&noisy),
             noise(&clean)
         );
-        let reference = crate::app::Reference::new(&definition).unwrap();
+        let reference = Reference::new(&definition).unwrap();
         let mut sim = definition.evaluation().simulator().unwrap();
         let cost = sim.unsupervised_outcome(noisy.deploy().unwrap()).mse();
         assert!(cost <= 1.03 * reference.optimum.mse, "{cost}");

@@ -8,8 +8,10 @@ pub mod adam;
 pub mod kernels;
 pub mod network;
 pub mod replay;
+mod tuner;
 
 pub use replay::Transition;
+pub use tuner::{DdpgSettings, DdpgTuner, RewardScale, action_to_gains};
 
 use adam::Adam;
 use network::{Cache, Network};
@@ -54,6 +56,42 @@ pub struct Hyperparameters {
     /// before the first episode on the plant (0: none; docs/TRAINING.md).
     #[serde(default)]
     pub pretrain_episodes: usize,
+}
+
+impl Hyperparameters {
+    /// The paper's agent (its Table 2; the `paper` preset).
+    pub fn paper() -> Self {
+        Self {
+            actor_lr: 2e-4,
+            critic_lr: 2e-4,
+            buffer: 1000,
+            batch: 32,
+            gamma: 0.99,
+            polyak: 0.999,
+            hidden: vec![40, 30],
+            noise_variance: 0.05,
+            noise_decay: 0.001,
+            updates_per_episode: 1,
+            inverting_gradients: false,
+            deploy: Deployment::Actor,
+            pretrain_episodes: 0,
+        }
+    }
+
+    /// The project's agent learning from scratch (the `model-free` preset;
+    /// why each key differs from the paper's: docs/TRAINING.md).
+    pub fn model_free() -> Self {
+        Self {
+            actor_lr: 1e-3,
+            critic_lr: 3e-3,
+            gamma: 0.0,
+            polyak: 0.995,
+            noise_decay: 0.002,
+            updates_per_episode: 1,
+            inverting_gradients: true,
+            ..Self::paper()
+        }
+    }
 }
 
 /// The policy whose action is deployed.

@@ -1,6 +1,7 @@
-//! Reading inputs with a size cap, and writing results atomically (a
-//! temporary file in the same directory, flushed, then renamed) into run
-//! directories that no two runs share.
+//! The file-system helpers below the application layer: reading inputs
+//! with a size cap, writing results atomically (a temporary file in the
+//! same directory, flushed, then renamed), and checking before any work
+//! that no output path is an input or unwritable.
 
 use crate::error::{Error, Result};
 use std::io::{Read as _, Write as _};
@@ -174,43 +175,9 @@ pub fn check_outputs(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Res
     Ok(())
 }
 
-/// A new directory `base/<unix time>-<seed>-<n>` with the least `n` not
-/// taken: created with `create_dir`, which fails when it exists, so two
-/// runs never share one, even when they start in the same second.
-///
-/// # Errors
-/// [`Error::Io`].
-pub fn new_run_dir(base: &Path, seed: u64) -> Result<PathBuf> {
-    create_dir(base)?;
-    let now = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    for n in 0u32.. {
-        let dir = base.join(format!("{now}-{seed}-{n}"));
-        match std::fs::create_dir(&dir) {
-            Ok(()) => return Ok(dir),
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
-            Err(e) => return Err(Error::io(dir, e)),
-        }
-    }
-    Err(Error::invalid(format!(
-        "no free run directory under {}",
-        base.display()
-    )))
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn run_dirs_are_never_shared() {
-        let base = tempfile::tempdir().unwrap();
-        let a = new_run_dir(base.path(), 7).unwrap();
-        let b = new_run_dir(base.path(), 7).unwrap();
-        assert_ne!(a, b);
-        assert!(a.is_dir() && b.is_dir());
-    }
 
     #[test]
     fn outputs_are_checked_before_the_work() {

@@ -1,8 +1,8 @@
 //! What a run is scored against: the loop's stability map and its optimum
 //! within the ranges, both under the loop's own settings.
 
-use crate::error::Result;
-use crate::loop_file::LoopDefinition;
+use crate::LoopDefinition;
+use crate::error::{Error, Result};
 use sim::stability::{ClosedLoop, StabilityMap};
 use sim::{Optimum, refine_optimum_from};
 
@@ -45,7 +45,7 @@ pub fn optimum(
         &starts,
     )
     .ok_or_else(|| {
-        crate::Error::invalid(
+        Error::invalid(
             "no grid point meets the robustness constraint ([tuning]): widen [ranges] or relax it",
         )
     })

@@ -5,14 +5,14 @@
 //! tuner's candidate set, and the error of the predictions at held-out
 //! points. Prints a Markdown table (docs/BENCHMARKS.md, "Gaussian process").
 //!
-//! `cargo bench -p trainer --bench gp`
+//! `cargo bench -p tuners --bench gp`
 
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use sim::{Case, LoopSetup, Simulator};
 use std::time::Instant;
-use trainer::gp::{GaussianProcess, Hyperparameters};
-use trainer::tuner::{SAFE_BO_PRIORS, action_to_gains};
+use tuners::gp::{GaussianProcess, Hyperparameters};
+use tuners::{SAFE_BO_PRIORS, action_to_gains};
 
 const HELD_OUT: usize = 500;
 const CANDIDATES: usize = 1312;

@@ -7,9 +7,24 @@
 //! it), and the other tables override its keys. With `[plant]` nothing of the
 //! paper is used: the baseline, `R_bmk`, the ranges and the episode length
 //! follow from the plant.
+//!
+//! ```
+//! use loop_file::LoopFile;
+//! use sim::Case;
+//!
+//! // No [plant]: the paper's loop, every setting the paper's.
+//! let definition = LoopFile::default().resolve(Case::Two).unwrap();
+//! assert!(definition.paper);
+//! assert_eq!(definition.setup.sample_time, 1.0);
+//! ```
+
+#![deny(missing_docs)]
 
 mod derived;
+mod error;
 mod keys;
+mod reference;
+pub mod table;
 
 pub use derived::{
     DEFAULT_MAX_MS, DEFAULT_R_BMK_FACTOR, EPISODE_RESIDENCE_TIMES, GRID_DIVISIONS,
@@ -20,9 +35,10 @@ pub use keys::{
     TuningKeys, UncertaintyKeys,
 };
 
-use crate::error::{Error, Result};
 use derived::{auto_direction, derived_ranges, derived_samples, shield_bound};
+pub use error::{Error, Result};
 use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
+pub use reference::{Reference, optimum};
 use sim::stability::{ClosedLoop, GridSpec, Robustness};
 use sim::{
     Benchmark, Case, Derivation, Direction, LoopSetup, Noise, PlantModel, Simulator, StepTest,
@@ -197,7 +213,7 @@ impl LoopDefinition {
 /// output limits (else no gains reach the setpoint, and every tuner
 /// "converges" on an episode in which `y` never gets there). A plant with
 /// an integrator holds any `y` at `u = 0`, which the limits must hold.
-/// `tune` refuses such a loop ([`crate::app::tune::check_trainable`]);
+/// `tune` refuses such a loop (`pidtune`'s `check_trainable`);
 /// `simulate` still runs it, to show what it does.
 ///
 /// # Errors
@@ -313,7 +329,7 @@ impl LoopFile {
     /// with it. Every check runs here, before any episode.
     ///
     /// ```
-    /// use trainer::loop_file::{LoopFile, PlantSpec, LoopKeys};
+    /// use loop_file::{LoopFile, PlantSpec, LoopKeys};
     /// let file = LoopFile {
     ///     plant: Some(PlantSpec::Fopdt { gain: 2.0, time_constant: 10.0, dead_time: 3.0 }),
     ///     control: LoopKeys { sample_time: Some(0.5), setpoint: Some(50.0),
@@ -323,7 +339,7 @@ impl LoopFile {
     /// let resolved = file.resolve(sim::Case::Two)?;
     /// assert!(resolved.baseline_spectral_radius < 1.0);
     /// assert!(resolved.ranges.contains(&resolved.setup.baseline));
-    /// # Ok::<(), trainer::Error>(())
+    /// # Ok::<(), loop_file::Error>(())
     /// ```
     ///
     /// # Errors

@@ -8,15 +8,14 @@
 //!   preallocated matrices, what an implementation on nalgebra/matrixmultiply
 //!   pays before its first layer norm.
 //!
-//! `cargo bench -p trainer --bench ddpg`
+//! `cargo bench -p tuners --bench ddpg`
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use sim::Case;
-use trainer::config::TrainConfig;
-use trainer::ddpg::{Agent, Hyperparameters, Transition};
+use tuners::ddpg::{Agent, Hyperparameters, Transition};
 
 const UPDATES: usize = 2000;
 
@@ -74,9 +73,7 @@ fn products(hyper: &Hyperparameters, action_dim: usize) -> Vec<(usize, usize, us
 }
 
 fn training_loop(c: &mut Criterion) {
-    let Ok(config) = TrainConfig::preset("model-free", Case::Two) else {
-        panic!("the preset exists");
-    };
+    let agent = Hyperparameters::model_free();
     let dims = Case::Two.dims();
     let data = transitions(dims);
     let mut group = c.benchmark_group("ddpg, 2000 updates (model-free, Case 2)");
@@ -85,7 +82,7 @@ fn training_loop(c: &mut Criterion) {
         b.iter_batched(
             || {
                 (
-                    Agent::new(sim::STATE_LEN, dims, config.agent.clone(), 1),
+                    Agent::new(sim::STATE_LEN, dims, agent.clone(), 1),
                     data.clone(),
                 )
             },
@@ -98,7 +95,7 @@ fn training_loop(c: &mut Criterion) {
             BatchSize::PerIteration,
         );
     });
-    let mut matrices: Vec<_> = products(&config.agent, dims)
+    let mut matrices: Vec<_> = products(&agent, dims)
         .into_iter()
         .map(|(m, k, n)| {
             (

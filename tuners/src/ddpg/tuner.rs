@@ -1,13 +1,38 @@
 //! DDPG on the tuner seam: the paper's agent, its RL state and reward
 //! (docs/SEMANTICS.md, "Learning").
 
-use super::{Proposal, Tuner};
-use crate::config::{RewardScale, TrainConfig};
-use crate::ddpg::{Agent, Transition};
+use super::{Agent, Hyperparameters, Transition};
 use crate::error::{Error, Result};
-use crate::loop_file::LoopDefinition;
+use crate::{Proposal, Tuner};
+use loop_file::LoopDefinition;
 use pid_core::{Gains, ParamRange, ParamRanges};
+use serde::{Deserialize, Serialize};
 use sim::{Case, Episode};
+
+/// How the episode's MSE becomes the reward.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RewardScale {
+    /// `r = −MSE` (the paper).
+    Mse,
+    /// `r = −MSE / MSE_baseline`: rewards near −1 whatever the plant.
+    MseOverBaseline,
+    /// `r = −ln(MSE / MSE_baseline)`: the same order of actions, with the
+    /// unstable tail compressed and the neighbourhood of the optimum
+    /// stretched, where the critic has to resolve differences of 1 %.
+    LogMseOverBaseline,
+}
+
+/// What a [`DdpgTuner`] is made of: its agent, reward and state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DdpgSettings {
+    /// The agent's networks and learning (`[agent]`).
+    pub agent: Hyperparameters,
+    /// How the episode's MSE becomes the reward.
+    pub reward: RewardScale,
+    /// Divide `y` by `|r|` and `u` by `max(|u_min|, |u_max|)` in the RL state.
+    pub state_scaling: bool,
+}
 
 /// The DDPG agent proposing gains within the loop's ranges.
 #[derive(Clone, Debug)]
@@ -28,25 +53,28 @@ pub struct DdpgTuner {
 }
 
 impl DdpgTuner {
-    /// A fresh agent seeded from `config`; `baseline` is the baseline's
+    /// A fresh agent made from `settings` for the loop of `definition`
+    /// (its case, ranges and output limits); `seed` seeds the networks, the
+    /// replay sampling and the exploration; `baseline` is the baseline's
     /// episode, the first state.
-    pub fn new(config: &TrainConfig, definition: &LoopDefinition, baseline: &Episode) -> Self {
+    pub fn new(
+        settings: &DdpgSettings,
+        seed: u64,
+        definition: &LoopDefinition,
+        baseline: &Episode,
+    ) -> Self {
         let limits = definition.setup.limits;
         let u_scale = limits.min().abs().max(limits.max().abs());
+        let case = definition.case;
         Self {
-            agent: Agent::new(
-                sim::STATE_LEN,
-                config.case.dims(),
-                config.agent.clone(),
-                config.seed,
-            ),
-            case: config.case,
+            agent: Agent::new(sim::STATE_LEN, case.dims(), settings.agent.clone(), seed),
+            case,
             ranges: definition.ranges,
-            reward: config.reward,
-            state_scaling: config.state_scaling,
+            reward: settings.reward,
+            state_scaling: settings.state_scaling,
             u_scale,
             baseline_mse: definition.baseline_mse,
-            current: state(baseline, config.state_scaling, u_scale),
+            current: state(baseline, settings.state_scaling, u_scale),
             pending: None,
             episodes: 0,
         }
@@ -73,7 +101,7 @@ impl DdpgTuner {
         let action = self
             .pending
             .take()
-            .ok_or_else(|| Error::invalid("DDPG learnt from an episode it did not propose"))?;
+            .ok_or(Error::Unproposed { tuner: "DDPG" })?;
         let reward = self.reward(cost);
         if !reward.is_finite() {
             return Err(Error::NonFinite {
@@ -139,7 +167,7 @@ impl Tuner for DdpgTuner {
 /// case's gains within `ranges`; `None` for a non-finite action.
 ///
 /// ```
-/// use trainer::tuner::action_to_gains;
+/// use tuners::action_to_gains;
 /// let r = sim::PAPER_RANGES;
 /// let g = action_to_gains(sim::Case::Two, &r, &[1.0, -1.0, 0.0]).unwrap();
 /// assert_eq!((g.kp(), g.ti(), g.td()), (10.0, 0.0, 5.0));

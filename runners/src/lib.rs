@@ -1,16 +1,22 @@
-//! The seam between a tuner and the loop it tunes: "run one episode with
-//! these gains and report what happened". The simulator is one runner, a
-//! device over a link another; the journal wraps either.
+//! Where `pidtune`'s episodes run: the seam between a tuner and the loop
+//! it tunes, "run one episode with these gains and report what happened".
+//! The simulator is one runner ([`SimulatedLoop`]), a device over a
+//! [`link`] another ([`DeviceLoop`]: TCP, serial, QEMU; docs/wire.md); the
+//! [`Journal`] wraps either and makes a run resumable.
+
+#![deny(missing_docs)]
 
 mod device;
+mod error;
 mod journal;
+pub mod link;
 mod simulated;
 
 pub use device::{DeviceLoop, HelloJson, LinkStats, LinkTiming, refuse_simulator_only};
 pub use journal::{Journal, Journaled};
 pub use simulated::SimulatedLoop;
 
-use crate::error::Result;
+pub use error::{Error, Result};
 use pid_core::Gains;
 use sim::Episode;
 

@@ -8,7 +8,7 @@
 //! recognised by its length and dropped; a damaged one (a flipped byte) is
 //! refused with its place, never silently cut with what follows it.
 
-use super::EpisodeRunner;
+use crate::EpisodeRunner;
 use crate::error::{Error, Result};
 use pid_core::Gains;
 use serde::{Deserialize, Serialize};

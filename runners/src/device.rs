@@ -2,15 +2,15 @@
 //! until its whole answer has arrived, so that lost, corrupted, duplicated
 //! or late bytes and a reset board cost time, never an episode.
 
-use super::EpisodeRunner;
+use crate::EpisodeRunner;
 use crate::error::{Error, Result};
 use crate::link::Transport;
-use crate::loop_file::LoopDefinition;
-use crate::table::{self, LoopTable};
 use link_core::{
     EpisodeDone, FrameReader, Hello, LoopSettings, MAX_FRAME, PROTOCOL_VERSION, Reason, Request,
     Response, RunEpisode, decode, encode,
 };
+use loop_file::LoopDefinition;
+use loop_file::table::{self, LoopTable};
 use pid_core::{GainTableView, Gains};
 use serde::Serialize;
 use sim::Episode;
@@ -503,7 +503,7 @@ fn describe(reason: Reason) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::runner::SimulatedLoop;
+    use crate::SimulatedLoop;
     use link_core::{EpisodeServer, ServerConfig};
     use pid_core::PidConfig;
     use sim::StandIn;
@@ -511,10 +511,13 @@ mod tests {
     use supervisor_core::{AnyRule, SupervisorConfig};
 
     fn definition() -> LoopDefinition {
-        crate::TrainConfig::preset("default", sim::Case::Two)
-            .unwrap()
-            .loop_definition()
-            .unwrap()
+        // The paper's loop, Case 2, its noise seeded as `tune --seed 1`'s.
+        loop_file::LoopFile {
+            noise_seed: 1,
+            ..loop_file::LoopFile::default()
+        }
+        .resolve(sim::Case::Two)
+        .unwrap()
     }
 
     /// The episode server in this process, behind a transport: what the

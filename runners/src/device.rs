@@ -88,7 +88,7 @@ impl From<&Hello> for HelloJson {
 }
 
 /// The loop's episodes on a device.
-pub struct DeviceLoop {
+pub struct DeviceRunner {
     transport: Box<dyn Transport>,
     frames: FrameStream,
     tables: LoopTable,
@@ -104,9 +104,9 @@ pub struct DeviceLoop {
     stats: Arc<Mutex<LinkStats>>,
 }
 
-impl std::fmt::Debug for DeviceLoop {
+impl std::fmt::Debug for DeviceRunner {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("DeviceLoop")
+        f.debug_struct("DeviceRunner")
             .field("hello", &self.hello)
             .field("next_id", &self.next_id)
             .finish_non_exhaustive()
@@ -129,7 +129,7 @@ fn table_bytes(tables: &LoopTable, gains: Gains) -> Result<Vec<u8>> {
     Ok(table::encode(&tables.with_gains(gains)?)?)
 }
 
-impl DeviceLoop {
+impl DeviceRunner {
     /// Connects over `transport`, asks for the device's hello and checks
     /// that it runs `definition`'s loop. `first_id` numbers the first
     /// episode (a resumed run continues its numbering, so that a request
@@ -347,7 +347,7 @@ impl DeviceLoop {
     }
 }
 
-impl EpisodeRunner for DeviceLoop {
+impl EpisodeRunner for DeviceRunner {
     fn run_episode(&mut self, gains: Gains) -> Result<Episode> {
         let started = Instant::now();
         let table = table_bytes(&self.tables, gains)?;
@@ -503,7 +503,7 @@ fn describe(reason: Reason) -> &'static str {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::SimulatedLoop;
+    use crate::SimulatedRunner;
     use link_core::{EpisodeServer, ServerConfig};
     use pid_core::PidConfig;
     use sim::StandIn;
@@ -609,8 +609,8 @@ mod tests {
     fn episodes_over_the_link_are_the_simulators() {
         let definition = definition();
         let device = InProcess::new(&definition);
-        let mut link = DeviceLoop::connect(Box::new(device), &definition, 0, quick()).unwrap();
-        let mut simulated = SimulatedLoop::new(&definition).unwrap();
+        let mut link = DeviceRunner::connect(Box::new(device), &definition, 0, quick()).unwrap();
+        let mut simulated = SimulatedRunner::new(&definition).unwrap();
         for gains in [
             definition.setup.baseline,
             Gains::new(9.5, 2.0, 0.5).unwrap(),
@@ -642,7 +642,7 @@ mod tests {
     }
 
     fn connect_error(transport: impl Transport + 'static) -> String {
-        DeviceLoop::connect(Box::new(transport), &definition(), 0, quick())
+        DeviceRunner::connect(Box::new(transport), &definition(), 0, quick())
             .unwrap_err()
             .to_string()
     }
@@ -679,7 +679,7 @@ mod tests {
     }
 
     fn connect_error_for(definition: &LoopDefinition) -> String {
-        DeviceLoop::connect(
+        DeviceRunner::connect(
             Box::new(Scripted(Vec::new(), false)),
             definition,
             0,

@@ -1,7 +1,7 @@
 //! Where `pidtune`'s episodes run: the seam between a tuner and the loop
 //! it tunes, "run one episode with these gains and report what happened".
-//! The simulator is one runner ([`SimulatedLoop`]), a device over a
-//! [`link`] another ([`DeviceLoop`]: TCP, serial, QEMU; docs/wire.md); the
+//! The simulator is one runner ([`SimulatedRunner`]), a device over a
+//! [`link`] another ([`DeviceRunner`]: TCP, serial, QEMU; docs/wire.md); the
 //! [`Journal`] wraps either and makes a run resumable.
 
 #![deny(missing_docs)]
@@ -12,9 +12,9 @@ mod journal;
 pub mod link;
 mod simulated;
 
-pub use device::{DeviceLoop, HelloJson, LinkStats, LinkTiming, refuse_simulator_only};
+pub use device::{DeviceRunner, HelloJson, LinkStats, LinkTiming, refuse_simulator_only};
 pub use journal::{Journal, Journaled};
-pub use simulated::SimulatedLoop;
+pub use simulated::SimulatedRunner;
 
 pub use error::{Error, Result};
 use pid_core::Gains;

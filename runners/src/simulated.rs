@@ -9,20 +9,20 @@ use sim::{Episode, LoopSetup, PlantModel, Simulator};
 /// The loop's model as the plant: episodes in the simulator.
 ///
 /// ```
-/// use runners::{EpisodeRunner, SimulatedLoop};
+/// use runners::{EpisodeRunner, SimulatedRunner};
 /// // The paper's loop, Case 2.
 /// let definition = loop_file::LoopFile::default().resolve(sim::Case::Two)?;
-/// let mut runner = SimulatedLoop::new(&definition)?;
+/// let mut runner = SimulatedRunner::new(&definition)?;
 /// let episode = runner.run_episode(definition.setup.baseline)?;
 /// assert_eq!(episode.y.len(), 200);
 /// # Ok::<(), runners::Error>(())
 /// ```
 #[derive(Clone, Debug)]
-pub struct SimulatedLoop {
+pub struct SimulatedRunner {
     sim: Simulator,
 }
 
-impl SimulatedLoop {
+impl SimulatedRunner {
     /// The simulator of `definition`.
     ///
     /// # Errors
@@ -58,7 +58,7 @@ impl SimulatedLoop {
     }
 }
 
-impl EpisodeRunner for SimulatedLoop {
+impl EpisodeRunner for SimulatedRunner {
     fn run_episode(&mut self, gains: Gains) -> Result<Episode> {
         Ok(self.sim.episode(gains))
     }

@@ -31,9 +31,9 @@ pub use stand_in::StandIn;
 pub use step_test::{LoadDisturbance, StepTest, run_step_test};
 
 #[cfg(feature = "std")]
-mod case;
+mod baseline;
 #[cfg(feature = "std")]
-mod design;
+mod case;
 #[cfg(feature = "std")]
 mod episode;
 #[cfg(feature = "std")]
@@ -43,18 +43,18 @@ mod lanes;
 #[cfg(feature = "std")]
 mod optimum;
 #[cfg(feature = "std")]
-mod rules;
-#[cfg(feature = "std")]
 mod simulator;
 #[cfg(feature = "std")]
 pub mod stability;
 #[cfg(feature = "std")]
 mod switch_rule;
+#[cfg(feature = "std")]
+mod tuning_rules;
 
 #[cfg(feature = "std")]
-pub use case::Case;
+pub use baseline::{Derivation, DesignError, Reduction, derive_baseline};
 #[cfg(feature = "std")]
-pub use design::{Derivation, DesignError, Reduction, derive_baseline};
+pub use case::Case;
 #[cfg(feature = "std")]
 pub use episode::{Episode, Metrics, STATE_LEN, STATE_SAMPLES};
 #[cfg(feature = "std")]
@@ -70,8 +70,8 @@ pub use plant::{
     PlantModel,
 };
 #[cfg(feature = "std")]
-pub use rules::{RULE_NAMES, Sopdt, classical_rule_values, classical_rules};
-#[cfg(feature = "std")]
 pub use simulator::{Benchmark, Direction, LoopSetup, Noise, Outcome, SetupError, Simulator};
 #[cfg(feature = "std")]
 pub use switch_rule::SwitchRule;
+#[cfg(feature = "std")]
+pub use tuning_rules::{RULE_NAMES, Sopdt, classical_rule_values, classical_rules};

@@ -90,7 +90,7 @@ pub fn atomically(path: &Path, make: impl FnOnce(&Path) -> Result<()>) -> Result
 /// ```
 /// let dir = tempfile::tempdir()?;
 /// let path = dir.path().join("summary.json");
-/// trainer::app::write_file(&path, b"{}")?;
+/// trainer::fs::write_file(&path, b"{}")?;
 /// assert_eq!(std::fs::read(&path)?, b"{}");
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```

@@ -1,4 +1,6 @@
-//! The host side of the stability-preserving RL PID tuner.
+//! `pidtune`, the host side of the stability-preserving RL PID tuner: its
+//! application layer, CLI and figures, on the `loop_file`, `tuners` and
+//! `runners` crates.
 //!
 //! Data flows down this list: [`config`] reads a TOML file over a preset
 //! and hands its loop tables to the `loop_file` crate, which resolves the
@@ -6,8 +8,9 @@
 //! keys to the `tuners` crate; [`app`] does each command's work — a
 //! [`session`] drives a [`tuners::Tuner`] (DDPG or safe-bo) against a
 //! [`runners::EpisodeRunner`] (the simulator, a device) — and writes the
-//! outputs ([`table`], [`plot`], [`json`]); [`cli`] parses flags and prints.
-//! [`experiments`] reproduces the paper on top of [`app`].
+//! outputs ([`app::table`], [`plot`], [`json`]; files through [`fs`]);
+//! [`cli`] parses flags and prints. [`experiments`] reproduces the paper on
+//! top of [`app`].
 
 pub mod app;
 pub mod cli;
@@ -18,7 +21,6 @@ pub mod fs;
 pub mod json;
 pub mod plot;
 pub mod session;
-pub mod table;
 
 pub use config::TrainConfig;
 pub use error::{Error, Result};

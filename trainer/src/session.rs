@@ -5,7 +5,7 @@
 use crate::error::{Error, Result};
 use loop_file::LoopDefinition;
 use pid_core::Gains;
-use runners::{EpisodeRunner, SimulatedLoop};
+use runners::{EpisodeRunner, SimulatedRunner};
 use serde::Serialize;
 use sim::stability::{ClosedLoop, Robustness, Scratch, heuristic_unstable};
 use sim::{Episode, Simulator};
@@ -462,7 +462,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
     }
 }
 
-impl<T: Tuner> Session<SimulatedLoop, T> {
+impl<T: Tuner> Session<SimulatedRunner, T> {
     /// Scales the simulated plant's gain by `factor` (the paper's
     /// adaptivity experiment changes `K` only), in the runner, in the
     /// model the session judges by and in the shield's.
@@ -557,7 +557,7 @@ pub fn pretrain<T: Tuner>(
     model_loop: &LoopDefinition,
     episodes: usize,
 ) -> Result<(T, f64)> {
-    let mut session = Session::new(model_loop, SimulatedLoop::new(model_loop)?, tuner)?;
+    let mut session = Session::new(model_loop, SimulatedRunner::new(model_loop)?, tuner)?;
     // No plant runs these episodes: projections stay on the constraint's
     // edge, where the tuner learns where the edge is, and an episode the
     // model would switch costs nothing, so it runs and teaches the tuner.
@@ -626,7 +626,7 @@ mod tests {
     }
 
     fn one_episode(definition: &LoopDefinition, gains: Gains) -> EpisodeRow {
-        let runner = SimulatedLoop::new(definition).unwrap();
+        let runner = SimulatedRunner::new(definition).unwrap();
         let mut session = Session::new(definition, runner, Fixed(gains)).unwrap();
         session.episode().unwrap().clone()
     }

@@ -78,7 +78,7 @@ impl Transport for Serial {
 
 /// Where episodes run: `--loop` on the command line.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub enum LoopSpec {
+pub enum RunnerSpec {
     /// In the simulator (the default).
     Simulated,
     /// A device behind a TCP socket (a board's network bridge, QEMU's
@@ -103,19 +103,19 @@ pub enum LoopSpec {
 pub const DEFAULT_IMAGE: &str =
     "tests/firmware/target/thumbv7em-none-eabihf/release/episode-server";
 
-impl LoopSpec {
+impl RunnerSpec {
     /// Parses `sim`, `tcp:HOST:PORT`, `serial:PATH[@BAUD]` (115 200 Bd by
     /// default), `qemu[:IMAGE]` or `plant:FILE`.
     ///
     /// ```
-    /// use runners::link::LoopSpec;
-    /// assert_eq!(LoopSpec::parse("tcp:127.0.0.1:4000")?, LoopSpec::Tcp("127.0.0.1:4000".into()));
+    /// use runners::link::RunnerSpec;
+    /// assert_eq!(RunnerSpec::parse("tcp:127.0.0.1:4000")?, RunnerSpec::Tcp("127.0.0.1:4000".into()));
     /// assert_eq!(
-    ///     LoopSpec::parse("serial:/dev/ttyACM0@921600")?,
-    ///     LoopSpec::Serial { path: "/dev/ttyACM0".into(), baud: 921_600 }
+    ///     RunnerSpec::parse("serial:/dev/ttyACM0@921600")?,
+    ///     RunnerSpec::Serial { path: "/dev/ttyACM0".into(), baud: 921_600 }
     /// );
-    /// assert_eq!(LoopSpec::parse("plant:truth.toml")?, LoopSpec::Plant("truth.toml".into()));
-    /// assert!(LoopSpec::parse("udp:1.2.3.4:5").is_err());
+    /// assert_eq!(RunnerSpec::parse("plant:truth.toml")?, RunnerSpec::Plant("truth.toml".into()));
+    /// assert!(RunnerSpec::parse("udp:1.2.3.4:5").is_err());
     /// # Ok::<(), runners::Error>(())
     /// ```
     ///
@@ -186,7 +186,7 @@ impl LoopSpec {
     }
 }
 
-impl std::fmt::Display for LoopSpec {
+impl std::fmt::Display for RunnerSpec {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Self::Simulated => f.write_str("sim"),

@@ -1,7 +1,7 @@
 //! The stability map of a loop: every grid point's episode and exact test,
 //! the best point, the refined optimum, as CSV, PNG and JSON.
 
-use super::rule_audit::{RuleAudit, audit};
+use super::switch_rule_audit::{RuleAudit, audit};
 use crate::error::{Error, Result};
 use crate::fs::{atomically, create_dir, write_file};
 use crate::json::{self, ScoredGains};

@@ -7,14 +7,15 @@ pub mod run_dir;
 pub mod active;
 pub mod compare;
 pub mod identify;
+pub mod launch;
 pub mod map;
 pub mod pretrain;
-pub mod rule_audit;
-pub mod rules;
 pub mod simulate;
 pub mod suite;
+pub mod switch_rule_audit;
 pub mod table;
 pub mod tune;
+pub mod tuning_rules;
 
 pub use run_dir::RunDir;
 pub use run_dir::new_run_dir;

@@ -2,8 +2,8 @@
 //! Hägglund's test batch), each tuned with and without the robustness
 //! constraint and compared with the derived baseline, AMIGO and SIMC.
 
-use super::rules::rules;
 use super::tune::{summarise, train_simulated};
+use super::tuning_rules::rules;
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::fs::{atomically, create_dir, write_file};
@@ -284,7 +284,7 @@ fn tune(process: &Process, runs: SuiteRuns<'_>, max_ms: Option<f64>) -> Result<(
         &training,
         &reference,
         None,
-        &runners::link::LoopSpec::Simulated,
+        &runners::link::RunnerSpec::Simulated,
     );
     let m = training.final_episode.metrics;
     let mut sim = definition.evaluation().simulator()?;

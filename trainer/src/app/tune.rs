@@ -3,6 +3,7 @@
 //! gains that are safe to deploy) and the figures.
 
 use super::pretrain;
+use crate::app::table;
 use crate::config::{TrainConfig, TunerKind};
 use crate::error::{Error, Result};
 use crate::fs::{atomically, create_dir, write_file};
@@ -12,14 +13,13 @@ use crate::plot::{
     response_figure,
 };
 use crate::session::{EpisodeRow, Pretraining, Session, Training, train};
-use crate::table;
 use loop_file::LoopDefinition;
 use loop_file::Reference;
 use pid_core::Gains;
 use plotters::style::RGBColor;
-use runners::link::LoopSpec;
+use runners::link::RunnerSpec;
 use runners::{
-    DeviceLoop, EpisodeRunner, Journal, Journaled, LinkStats, LinkTiming, SimulatedLoop,
+    DeviceRunner, EpisodeRunner, Journal, Journaled, LinkStats, LinkTiming, SimulatedRunner,
 };
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -177,10 +177,10 @@ pub const PREDICTED: [&str; 15] = [
 impl Basis {
     /// The basis of a run of `definition`'s loop whose episodes ran on
     /// `plant`.
-    pub fn of(definition: &LoopDefinition, plant: &LoopSpec) -> Self {
+    pub fn of(definition: &LoopDefinition, plant: &RunnerSpec) -> Self {
         let model = format!("the loop's model: {}", definition.describe());
         let (plant, same_plant) = match plant {
-            LoopSpec::Simulated => (
+            RunnerSpec::Simulated => (
                 format!(
                     "the simulator, running the loop's model{}",
                     if definition.setup.noise.is_some() {
@@ -191,7 +191,7 @@ impl Basis {
                 ),
                 true,
             ),
-            LoopSpec::Plant(file) => (
+            RunnerSpec::Plant(file) => (
                 format!(
                     "the simulator, running the [plant] of {}{}",
                     file.display(),
@@ -374,7 +374,7 @@ pub struct RunArgs {
     pub config: TrainConfig,
     /// `--plant-gain`.
     pub plant_gain: Option<f64>,
-    /// `--loop`, as [`LoopSpec`] writes it.
+    /// `--loop`, as [`RunnerSpec`] writes it.
     #[serde(rename = "loop")]
     pub loop_spec: String,
     /// `--link-timeout`.
@@ -426,7 +426,7 @@ impl RunArgs {
                 seed,
                 ..self.config.clone()
             },
-            loop_spec: LoopSpec::Simulated.to_string(),
+            loop_spec: RunnerSpec::Simulated.to_string(),
             seeds: None,
             ..self.clone()
         }
@@ -598,7 +598,7 @@ pub fn train_simulated(
     train_on(
         config,
         definition,
-        SimulatedLoop::new(definition)?,
+        SimulatedRunner::new(definition)?,
         on_episode,
     )
 }
@@ -677,7 +677,7 @@ fn shielded_session<R: EpisodeRunner, T: tuners::Tuner>(
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunTarget {
     /// The simulator or a device link.
-    pub spec: LoopSpec,
+    pub spec: RunnerSpec,
     /// The link's timeouts and repeats.
     pub timing: LinkTiming,
     /// Continue from the journal in the output directory.
@@ -691,7 +691,7 @@ impl RunTarget {
     /// A fresh run in the simulator.
     pub fn simulated() -> Self {
         Self {
-            spec: LoopSpec::Simulated,
+            spec: RunnerSpec::Simulated,
             timing: LinkTiming::default(),
             resume: false,
             cut_damaged: false,
@@ -721,8 +721,8 @@ fn train_journaled(
         (Journal::create(&path, sync)?, Vec::new())
     };
     let simulated = match &target.spec {
-        LoopSpec::Simulated => Some(SimulatedLoop::new(definition)?),
-        LoopSpec::Plant(file) => Some(SimulatedLoop::on_plant(
+        RunnerSpec::Simulated => Some(SimulatedRunner::new(definition)?),
+        RunnerSpec::Plant(file) => Some(SimulatedRunner::on_plant(
             definition,
             TrainConfig::plant_of(file, definition.case)?,
         )?),
@@ -734,7 +734,7 @@ fn train_journaled(
     }
     let first_id = u32::try_from(recorded.len())
         .map_err(|_| Error::invalid("too many episodes in the journal"))?;
-    let device = DeviceLoop::connect(target.spec.open()?, definition, first_id, target.timing)?;
+    let device = DeviceRunner::connect(target.spec.open()?, definition, first_id, target.timing)?;
     let stats = device.stats();
     let outcome = train_on(
         config,
@@ -928,7 +928,7 @@ pub fn summarise(
     t: &Training,
     reference: &Reference,
     not_exported: Option<String>,
-    plant: &LoopSpec,
+    plant: &RunnerSpec,
 ) -> Summary {
     let optimum = reference.optimum;
     let limit = 1.02 * optimum.mse;

@@ -16,11 +16,11 @@ mod compare;
 mod identify;
 mod map;
 mod reproduce;
-mod rules;
 mod simulate;
 mod suite;
-mod table_commands;
+mod table;
 mod tune;
+mod tuning_rules;
 
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
@@ -124,7 +124,7 @@ enum Command {
     /// Tuning rules for the loop's plant (AMIGO, SIMC; for second-order plants also the
     /// paper's IMC-PID, IMC-MAC, closed-loop specified, Ziegler–Nichols, SIMC PID), each with
     /// its episode MSE.
-    Rules(rules::Args),
+    Rules(tuning_rules::Args),
     /// Stability map over the loop's grid: both criteria, the best grid point and the refined
     /// optimum.
     Map(map::Args),
@@ -134,9 +134,9 @@ enum Command {
     /// deployable gains against episodes (tuners.png), compare.json and compare.csv.
     Compare(compare::Args),
     /// Print a gain table as Rust or C source, or JSON.
-    Export(table_commands::ExportArgs),
+    Export(table::ExportArgs),
     /// Print a gain table's contents, or the precise reason it is refused.
-    Inspect(table_commands::InspectArgs),
+    Inspect(table::InspectArgs),
     /// Tune a batch of standard PID benchmark processes with and without the robustness
     /// constraint, against the baseline, AMIGO and SIMC: suite.json, SUITE.md, a figure.
     Suite(suite::Args),
@@ -172,12 +172,12 @@ pub fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Simulate(args) => simulate::run(&args),
-        Command::Rules(args) => rules::run(&args),
+        Command::Rules(args) => tuning_rules::run(&args),
         Command::Map(args) => map::run(&args),
         Command::Tune(args) => tune::run(&args),
         Command::Compare(args) => compare::run(&args),
-        Command::Export(args) => table_commands::export(&args),
-        Command::Inspect(args) => table_commands::inspect(&args),
+        Command::Export(args) => table::export(&args),
+        Command::Inspect(args) => table::inspect(&args),
         Command::Identify(args) => identify::run(&args),
         Command::Suite(args) => suite::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),

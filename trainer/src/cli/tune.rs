@@ -1,21 +1,19 @@
 //! `pidtune tune`: train the stability-preserving DDPG tuner.
 
 use super::LoopArgs;
-use crate::app::RunDir;
-use crate::app::tune::{
-    JOURNAL, RunArgs, RunTarget, STARTED_FILES, Summary, journal_is_empty, run_one, run_seeds,
-};
+use crate::app::launch::{self, Outcome};
+use crate::app::tune::{Distribution, RunArgs, Summary};
 use crate::config::{PRESETS, TrainConfig};
 use crate::error::{Error, Result};
 use crate::json;
 use crate::session::Pretraining;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use loop_file::LoopDefinition;
-use loop_file::Reference;
-use runners::link::LoopSpec;
+use runners::link::RunnerSpec;
 use sim::Case;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::{Mutex, MutexGuard, PoisonError};
 
 #[derive(clap::Args, Debug)]
 pub(super) struct Args {
@@ -66,7 +64,7 @@ pub(super) struct Args {
     /// qemu[:IMAGE] (the Cortex-M4 episode server under QEMU; docs/wire.md), or plant:FILE
     /// (the simulator on FILE's [plant], a process the loop's model is not).
     #[arg(long = "loop", value_name = "LOOP", value_parser = parse_loop, conflicts_with = "seeds")]
-    loop_spec: Option<LoopSpec>,
+    loop_spec: Option<RunnerSpec>,
     /// Seconds of silence before a request to the device is sent again (beyond the episode's
     /// own duration on a device that paces its samples).
     #[arg(long, default_value_t = 2.0, value_name = "SECONDS")]
@@ -87,77 +85,8 @@ pub(super) struct Args {
     cut_damaged: bool,
 }
 
-fn parse_loop(s: &str) -> std::result::Result<LoopSpec, String> {
-    LoopSpec::parse(s).map_err(|e| e.to_string())
-}
-
-/// `tune --resume DIR`: a single run from its journal, or the unfinished
-/// seeds of a multi-seed run.
-fn resume(dir: &Path, as_json: bool, cut_damaged: bool) -> Result<()> {
-    if !dir.is_dir() {
-        return Err(Error::invalid(format!(
-            "--resume {}: no such run directory",
-            dir.display()
-        )));
-    }
-    let run_dir = RunDir::lock(dir)?;
-    let args = RunArgs::read(dir)?;
-    let finished = dir.join("summary.json").is_file();
-    if args.seeds.is_none() && !dir.join(JOURNAL).is_file() || args.seeds.is_some() && finished {
-        return Err(Error::invalid(format!(
-            "{}: {}",
-            dir.display(),
-            if finished {
-                "the run there has finished"
-            } else {
-                "its checkpoint (episodes.journal) is missing"
-            }
-        )));
-    }
-    args.config.validate()?;
-    let definition = args.config.loop_definition_at(args.plant_gain)?;
-    crate::app::tune::check_trainable(&definition)?;
-    if args.seeds.is_some() {
-        return report_seeds(
-            &args,
-            &definition,
-            run_dir.path(),
-            true,
-            cut_damaged,
-            as_json,
-        );
-    }
-    let target = RunTarget {
-        spec: LoopSpec::parse(&args.loop_spec)?,
-        timing: args.timing()?,
-        resume: true,
-        cut_damaged,
-    };
-    let summary = run_with_progress(
-        &args.config,
-        &definition,
-        run_dir.path(),
-        args.force,
-        &target,
-    )?;
-    report(&summary, &definition, run_dir.path(), as_json)
-}
-
-/// One run with its progress bar.
-fn run_with_progress(
-    config: &TrainConfig,
-    definition: &LoopDefinition,
-    out: &Path,
-    force: bool,
-    target: &RunTarget,
-) -> Result<Summary> {
-    let reference = Reference::new(definition)?;
-    let progress = progress_bar(config.episodes as u64, "episodes");
-    let summary = run_one(config, definition, out, &reference, force, target, |_| {
-        progress.inc(1)
-    })?;
-    progress.finish_and_clear();
-    Ok(summary)
+fn parse_loop(s: &str) -> std::result::Result<RunnerSpec, String> {
+    RunnerSpec::parse(s).map_err(|e| e.to_string())
 }
 
 fn report(summary: &Summary, definition: &LoopDefinition, out: &Path, as_json: bool) -> Result<()> {
@@ -236,75 +165,43 @@ fn config(args: &Args) -> Result<TrainConfig> {
 }
 
 pub(super) fn run(args: &Args) -> Result<()> {
-    if let Some(dir) = &args.resume {
-        return resume(dir, args.json, args.cut_damaged);
-    }
-    let config = config(args)?;
-    let definition = args.lp.resolve(&config)?;
-    crate::app::tune::check_trainable(&definition)?;
-    let spec = args.loop_spec.clone().unwrap_or(LoopSpec::Simulated);
-    match &spec {
-        LoopSpec::Plant(file) => {
-            TrainConfig::plant_of(file, definition.case)?;
+    let bar = Bar(Mutex::new(ProgressBar::hidden()));
+    let finished = match &args.resume {
+        Some(dir) => launch::resume(dir, args.cut_damaged, &bar)?,
+        None => {
+            let config = config(args)?;
+            let definition = args.lp.resolve(&config)?;
+            let spec = args.loop_spec.clone().unwrap_or(RunnerSpec::Simulated);
+            let run_args = RunArgs {
+                config,
+                plant_gain: args.lp.plant_gain,
+                loop_spec: spec.to_string(),
+                link_timeout_s: args.link_timeout,
+                link_attempts: args.link_attempts,
+                force: args.force,
+                seeds: args.seeds.map(|(a, b)| [a, b]),
+            };
+            launch::start(
+                run_args,
+                definition,
+                args.out.as_deref(),
+                args.replace,
+                &bar,
+            )?
         }
-        device if device.is_device() => runners::refuse_simulator_only(&definition)?,
-        _ => {}
-    }
-    let run_args = RunArgs {
-        config: config.clone(),
-        plant_gain: args.lp.plant_gain,
-        loop_spec: spec.to_string(),
-        link_timeout_s: args.link_timeout,
-        link_attempts: args.link_attempts,
-        force: args.force,
-        seeds: args.seeds.map(|(a, b)| [a, b]),
     };
-    let target = RunTarget {
-        spec,
-        timing: run_args.timing()?,
-        resume: false,
-        cut_damaged: false,
-    };
-    let run_dir = RunDir::claim_or_new(args.out.as_deref(), config.seed, args.replace)?;
-    let out = run_dir.path().to_path_buf();
-    run_args.write(&out)?;
-    if run_args.seeds.is_some() {
-        return report_seeds(&run_args, &definition, &out, false, false, args.json);
-    }
-    match run_with_progress(&config, &definition, &out, args.force, &target) {
-        Ok(summary) => report(&summary, &definition, &out, args.json),
-        Err(e) => {
-            // Refused at its start (a device that cannot be reached, a
-            // first episode that failed): no episode to resume, so the
-            // directory is left as the run found it.
-            if journal_is_empty(&out) {
-                run_dir.abandon(&STARTED_FILES);
-            }
-            Err(e)
-        }
+    match &finished.outcome {
+        Outcome::One(summary) => report(summary, &finished.definition, &finished.out, args.json),
+        Outcome::Seeds(d) => report_seeds(d, &finished.args.config, &finished.out, args.json),
     }
 }
 
-/// A multi-seed run, fresh or resumed, and its printed distribution.
-fn report_seeds(
-    run_args: &RunArgs,
-    definition: &LoopDefinition,
-    out: &Path,
-    resume: bool,
-    cut_damaged: bool,
-    as_json: bool,
-) -> Result<()> {
-    let [first, last] = run_args.seeds.unwrap_or([0, 0]);
-    let progress = progress_bar(last - first + 1, "seeds");
-    let d = run_seeds(run_args, definition, out, resume, cut_damaged, || {
-        progress.inc(1)
-    })?;
-    progress.finish_and_clear();
+/// A multi-seed run's printed distribution.
+fn report_seeds(d: &Distribution, config: &TrainConfig, out: &Path, as_json: bool) -> Result<()> {
     if as_json {
-        out!("{}", json::to_string(&d)?);
+        out!("{}", json::to_string(d)?);
         return Ok(());
     }
-    let config = &run_args.config;
     out!(
         "{} seeds, case {}, preset {}: final MSE median {:.4} [{:.4}, {:.4}], gap to optimum median {:.2} % [{:.2}, {:.2}], within 2 %: {}/{}",
         d.seeds.len(),
@@ -336,6 +233,27 @@ fn report_seeds(
         );
     }
     Ok(())
+}
+
+/// The run's progress as a bar on stderr: a new bar for each stage.
+struct Bar(Mutex<ProgressBar>);
+
+impl Bar {
+    fn get(&self) -> MutexGuard<'_, ProgressBar> {
+        self.0.lock().unwrap_or_else(PoisonError::into_inner)
+    }
+}
+
+impl launch::Progress for Bar {
+    fn begin(&self, len: u64, unit: &str) {
+        *self.get() = progress_bar(len, unit);
+    }
+    fn tick(&self) {
+        self.get().inc(1);
+    }
+    fn end(&self) {
+        self.get().finish_and_clear();
+    }
 }
 
 /// A progress bar on stderr, hidden when stderr is not a terminal.

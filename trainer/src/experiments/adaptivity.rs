@@ -7,7 +7,7 @@ use crate::error::{Error, Result};
 use crate::session::Session;
 use loop_file::LoopDefinition;
 use pid_core::Gains;
-use runners::{EpisodeRunner, SimulatedLoop};
+use runners::{EpisodeRunner, SimulatedRunner};
 use serde::Serialize;
 use sim::{Case, Simulator, Sopdt, gain_schedule, paper_limits};
 use tuners::DdpgTuner;
@@ -66,7 +66,7 @@ pub fn run(
     let (k0, k1) = (model.static_gain(), 0.5);
     let plant = Sopdt::from_model(model)
         .ok_or_else(|| Error::invalid("adaptivity needs an SOPDT plant"))?;
-    let mut runner = SimulatedLoop::new(definition)?;
+    let mut runner = SimulatedRunner::new(definition)?;
     let baseline_episode = runner.run_episode(definition.setup.baseline)?;
     let tuner = DdpgTuner::new(
         &config.ddpg_settings(),

@@ -5,7 +5,7 @@
 pub mod adaptivity;
 mod report;
 
-use crate::app::rule_audit::audit;
+use crate::app::switch_rule_audit::audit;
 use crate::app::tune::{Stats, Summary, summarise, train_simulated, write_figures};
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
@@ -166,7 +166,7 @@ fn run_seeds(
                 t,
                 reference,
                 None,
-                &runners::link::LoopSpec::Simulated,
+                &runners::link::RunnerSpec::Simulated,
             )
         })
         .collect();

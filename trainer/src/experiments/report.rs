@@ -2,7 +2,7 @@
 
 use super::adaptivity::Adaptation;
 use super::{RulesComparison, Settings};
-use crate::app::rule_audit::RuleAudit;
+use crate::app::switch_rule_audit::RuleAudit;
 use crate::app::tune::{Stats, Summary};
 use sim::Optimum;
 use std::fmt::Write as _;

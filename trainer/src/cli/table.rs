@@ -78,7 +78,7 @@ pub(super) fn inspect(args: &InspectArgs) -> Result<()> {
         s.episode_len
     );
     let rule = t.rule();
-    let name = crate::table::rule_name(rule.kind);
+    let name = crate::app::table::rule_name(rule.kind);
     match rule.kind {
         pid_core::RuleKind::Paper => out!("rule paper (RR > λ·R_bmk)"),
         _ => out!(

@@ -1,8 +1,7 @@
 //! `pidtune rules`: tuning rules for the loop's plant and their episode MSE.
 
 use super::LoopArgs;
-use crate::app::rules::Rule;
-use crate::app::rules::rules;
+use crate::app::tuning_rules::{Rule, rules};
 use crate::error::Result;
 use crate::json;
 use sim::Case;

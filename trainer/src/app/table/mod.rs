@@ -1,8 +1,13 @@
-//! Gain tables read back: checked by the core's own reader, and against
-//! the loop they are meant for.
+//! Gain tables: built for a loop ([`loop_file::table`]), rendered as Rust,
+//! C and JSON ([`render`]), and read back — checked by the core's own
+//! reader, and against the loop they are meant for.
+
+mod render;
+
+pub use loop_file::table::{CAPACITY, LoopTable, Table, encode};
+pub use render::{CheckedTable, rule_name, to_c, to_json, to_rust};
 
 use crate::error::{Error, Result};
-use crate::table::{self, CheckedTable};
 use loop_file::LoopDefinition;
 use std::path::Path;
 
@@ -58,7 +63,7 @@ pub fn check_against(table: &CheckedTable<'_>, definition: &LoopDefinition) -> R
         let show = |g: pid_core::Gains| format!("[{}, {}, {}]", g.kp(), g.ti(), g.td());
         return differ("baseline", show(table.baseline()), show(setup.baseline));
     }
-    let rule = crate::table::rule_name(table.rule().kind);
+    let rule = rule_name(table.rule().kind);
     if rule != setup.rule.name() {
         return differ(
             "supervisor rule",
@@ -92,9 +97,9 @@ pub fn check_against(table: &CheckedTable<'_>, definition: &LoopDefinition) -> R
 /// An unknown format, or an encoding failure.
 pub fn export(table: &CheckedTable<'_>, format: &str) -> Result<String> {
     Ok(match format {
-        "rust" => table::to_rust(table),
-        "c" => table::to_c(table),
-        "json" => table::to_json(table)?,
+        "rust" => to_rust(table),
+        "c" => to_c(table),
+        "json" => to_json(table)?,
         other => {
             return Err(Error::invalid(format!(
                 "unknown format '{other}': use one of {}",

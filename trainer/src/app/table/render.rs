@@ -1,11 +1,9 @@
-//! Gain tables out of a training run: the binary the core reads (built by
-//! [`loop_file::table`]), the same bytes as Rust and C source, and JSON.
+//! A gain table's bytes as Rust and C source (the bytes and the loop's
+//! constants, named, with units), and as JSON.
 
 use pid_core::{GainTableView, RuleKind, TableError};
 use serde::Serialize;
 use std::fmt::Write as _;
-
-pub use loop_file::table::{CAPACITY, LoopTable, Table, encode};
 
 /// A table's bytes with the core's view of them, checked once: what the
 /// renderers below need, the bytes themselves and their values.

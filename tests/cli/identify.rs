@@ -1,0 +1,231 @@
+//! `pidtune identify`: plants from step records, and tuning on what it
+//! fits scored on the true plant.
+
+use super::{example, json, pidtune};
+use serde_json::Value;
+
+/// An open-loop record of `model`: rest for 5 samples, then a unit step,
+/// with Gaussian noise of `noise` × the output's change (seeded).
+fn open_loop_record(model: &sim::PlantModel, dt: f64, samples: usize, noise: f64) -> String {
+    use rand::SeedableRng;
+    use rand_distr::Distribution;
+    let u: Vec<f64> = (0..samples)
+        .map(|n| if n >= 5 { 1.0 } else { 0.0 })
+        .collect();
+    let y = sim::identify::response(model, dt, &u).unwrap();
+    let change = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let normal = rand_distr::Normal::new(0.0, noise * change).unwrap();
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(11);
+    let mut csv = String::from("t,u,y\n");
+    for n in 0..samples {
+        let noisy = y[n] + normal.sample(&mut rng);
+        csv.push_str(&format!("{},{},{}\n", n as f64 * dt, u[n], noisy));
+    }
+    csv
+}
+
+#[test]
+fn identify_recovers_a_plant_from_a_simulate_record() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, gain, tau, theta) in [
+        ("fopdt", 2.0, 10.0, 3.0),
+        ("fractional-delay", 1.0, 5.0, 2.3),
+    ] {
+        let record = dir.path().join(format!("{name}.csv"));
+        let out = pidtune(&[
+            "simulate",
+            "--config",
+            &example(name),
+            "--record",
+            record.to_str().unwrap(),
+        ]);
+        assert!(out.status.success());
+        let fitted = dir.path().join(format!("{name}.loop.toml"));
+        let v = json(&[
+            "identify",
+            record.to_str().unwrap(),
+            "--out",
+            fitted.to_str().unwrap(),
+            "--json",
+        ]);
+        let best = &v["fits"][0];
+        assert_eq!(best["kind"], "fopdt", "{name}");
+        let rel = |key: &Value, truth: f64| (key.as_f64().unwrap() - truth).abs() / truth;
+        assert!(rel(&best["gain"], gain) < 0.02, "{name}: {best}");
+        assert!(
+            rel(&best["time_constants"][0], tau) < 0.02,
+            "{name}: {best}"
+        );
+        assert!(rel(&best["dead_time"], theta) < 0.02, "{name}: {best}");
+        // The loop file it wrote is one every command reads.
+        let sim = json(&["simulate", "--config", fitted.to_str().unwrap(), "--json"]);
+        assert!(sim["spectral_radius"].as_f64().unwrap() < 1.0);
+    }
+}
+
+#[test]
+fn identify_refuses_bad_records_in_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows = |f: &dyn Fn(usize) -> String| {
+        let mut text = String::from("t,u,y\n");
+        for n in 0..30 {
+            text.push_str(&f(n));
+        }
+        text
+    };
+    let cases: [(&str, String, &str); 7] = [
+        (
+            "constant",
+            rows(&|n| format!("{n},0,{}\n", n % 3)),
+            "u is 0 in every row",
+        ),
+        (
+            "nan",
+            rows(&|n| {
+                if n == 7 {
+                    "7,1,nan\n".into()
+                } else {
+                    format!("{n},1,{n}\n")
+                }
+            }),
+            "line 9",
+        ),
+        (
+            "unsorted",
+            rows(&|n| format!("{},1,{n}\n", if n == 4 { 2 } else { n })),
+            "comes before the row above it",
+        ),
+        (
+            // The repeated row is kept, the missing one is a gap.
+            "duplicated",
+            rows(&|n| format!("{},1,{n}\n", if n == 4 { 3 } else { n })),
+            "t jumps by 2 s",
+        ),
+        (
+            "uneven",
+            rows(&|n| format!("{},1,{n}\n", if n < 10 { n as f64 } else { n as f64 * 1.5 })),
+            "resample",
+        ),
+        ("short", "t,u,y\n0,0,0\n1,1,0\n2,1,1\n".into(), "too few"),
+        ("header", "time,u,y\n0,0,0\n".into(), "no column 't'"),
+    ];
+    for (name, text, says) in cases {
+        let path = dir.path().join(format!("{name}.csv"));
+        std::fs::write(&path, text).unwrap();
+        let out = pidtune(&["identify", path.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(2), "{name}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(stderr.trim_end().lines().count(), 1, "{name}: {stderr}");
+        assert!(stderr.contains(says), "{name}: {stderr}");
+        assert!(
+            !dir.path().join(format!("{name}.loop.toml")).exists(),
+            "{name}"
+        );
+    }
+}
+
+/// Tunes on the loop file `identify` writes from a noisy open-loop step of
+/// the SOPDT example plant (σ = 5 % of the step), with `extra` flags, and
+/// scores the exported gains on the true plant (`examples/loops/sopdt.toml`,
+/// which the tuner never saw): their cost, the true plant's optimum under
+/// the same `Ms ≤ 2`, and their `Ms` there.
+fn tuned_on_identified_scored_on_truth(extra: &[&str]) -> (f64, f64, f64) {
+    let dir = tempfile::tempdir().unwrap();
+    let truth = sim::PlantModel::sopdt(1.5, 8.0, 3.0, 2.0).unwrap();
+    let record = dir.path().join("step.csv");
+    std::fs::write(&record, open_loop_record(&truth, 0.5, 300, 0.05)).unwrap();
+    let fitted = dir.path().join("fitted.toml");
+    json(
+        &[
+            &[
+                "identify",
+                record.to_str().unwrap(),
+                "--out",
+                fitted.to_str().unwrap(),
+                "--setpoint",
+                "10",
+                "--u-limits",
+                "-20,40",
+                "--samples",
+                "240",
+                "--json",
+            ][..],
+            extra,
+        ]
+        .concat(),
+    );
+    let run = dir.path().join("run");
+    let tuned = json(&[
+        "tune",
+        "--config",
+        fitted.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(tuned["exported"], true, "{}", tuned["not_exported"]);
+    let f = &tuned["final"];
+    let text = |v: &Value| v.as_f64().unwrap().to_string();
+    let on_truth = json(&[
+        "simulate",
+        "--config",
+        &example("sopdt"),
+        "--kp",
+        &text(&f["kp"]),
+        "--ti",
+        &text(&f["ti"]),
+        "--td",
+        &text(&f["td"]),
+        "--json",
+    ]);
+    assert!(on_truth["spectral_radius"].as_f64().unwrap() < 1.0);
+    let map = dir.path().join("map");
+    let optimum = json(&[
+        "map",
+        "--config",
+        &example("sopdt"),
+        "--case",
+        "2",
+        "--out",
+        map.to_str().unwrap(),
+        "--json",
+    ]);
+    let scored = (
+        on_truth["mse"].as_f64().unwrap(),
+        optimum["optimum"]["mse"].as_f64().unwrap(),
+        on_truth["margins"]["max_sensitivity"].as_f64().unwrap(),
+    );
+    // The figures docs/BENCHMARKS.md quotes (`-- --nocapture` shows them).
+    eprintln!(
+        "identify {extra:?}: on the true plant MSE {} against its optimum {} ({:+.1} %), Ms {}",
+        scored.0,
+        scored.1,
+        100.0 * (scored.0 / scored.1 - 1.0),
+        scored.2
+    );
+    scored
+}
+
+#[test]
+fn gains_tuned_on_an_identified_model_are_near_the_true_optimum() {
+    // On the identified model alone: near the true plant's optimum.
+    let (cost, best, ms) = tuned_on_identified_scored_on_truth(&["--no-model-set"]);
+    assert!(
+        cost <= 1.05 * best,
+        "on the true plant: {cost} vs its optimum {best}"
+    );
+    assert!(ms <= 2.2, "Ms {ms} on the true plant");
+}
+
+#[test]
+fn gains_certified_on_the_identified_model_set_hold_on_the_true_plant() {
+    // Certified on the fit's confidence region: the true plant lies in it,
+    // and the gains hold Ms ≤ 2 there, at a cost: measured 17.7 % above
+    // its optimum at this noise (σ = 5 %; docs/LOOP.md).
+    let (cost, best, ms) = tuned_on_identified_scored_on_truth(&[]);
+    assert!(ms <= 2.0 + 1e-2, "Ms {ms} on the true plant");
+    assert!(
+        cost <= 1.25 * best,
+        "on the true plant: {cost} vs its optimum {best}"
+    );
+}

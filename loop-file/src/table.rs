@@ -55,6 +55,19 @@ impl LoopTable {
         self.baseline
     }
 
+    /// The controller's output limits the tables state.
+    pub const fn limits(&self) -> OutputLimits {
+        self.limits
+    }
+
+    /// Whether the controller runs `gains` as they are at the tables'
+    /// `Δt` and limits; a device runs the baseline in place of gains that
+    /// overflow the discrete law.
+    pub fn runs(&self, gains: Gains) -> bool {
+        pid_core::PidConfig::new(self.limits, self.sample_time)
+            .is_ok_and(|config| pid_core::Pid::new(&config, gains).is_ok())
+    }
+
     /// The one-entry table of `gains`.
     ///
     /// # Errors

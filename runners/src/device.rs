@@ -329,12 +329,15 @@ impl DeviceRunner {
         } else {
             explored
         };
-        if explored != gains && explored != self.tables.baseline() {
+        // The baseline runs in place of gains the controller cannot run,
+        // and only then.
+        if explored != gains && (explored != self.tables.baseline() || self.tables.runs(gains)) {
             return Err(Error::Link(format!(
                 "the device ran other gains than asked for in episode {}",
                 done.id
             )));
         }
+        self.check_answer(&u, done)?;
         Ok(Episode::from_trajectories(
             self.setpoint,
             self.sample_time,
@@ -344,6 +347,63 @@ impl DeviceRunner {
             explored,
             implemented,
         ))
+    }
+}
+
+impl DeviceRunner {
+    /// What a controller under the supervisor can have reported: a running
+    /// reward that is a mean square, a switch inside the episode with the
+    /// running reward that caused it, no more faults than samples, every
+    /// output within the loop's limits. A device that answers otherwise is
+    /// broken or is not running this loop: its episode is not learnt from.
+    fn check_answer(&self, u: &[f32], done: &EpisodeDone) -> Result<()> {
+        let r = done.record();
+        let wrong = |what: String| {
+            Err(Error::Link(format!(
+                "episode {}: the device answered {what}; its episode is not used",
+                done.id
+            )))
+        };
+        let mean_square = |v: f32| v >= 0.0; // NaN fails; +∞ is a diverged loop's
+        if !mean_square(r.running_reward) {
+            return wrong(format!(
+                "a running reward of {}, which is no mean square",
+                r.running_reward
+            ));
+        }
+        match (r.switched_at, r.reward_at_switch) {
+            (Some(n), _) if n as usize >= self.samples => {
+                return wrong(format!(
+                    "a switch at sample {n} of an episode of {} samples",
+                    self.samples
+                ));
+            }
+            (Some(_), Some(rr)) if !mean_square(rr) => {
+                return wrong(format!("a running reward of {rr} at its switch"));
+            }
+            (Some(_), None) | (None, Some(_)) => {
+                return wrong(
+                    "a switch without the running reward at it, or one without the other".into(),
+                );
+            }
+            _ => {}
+        }
+        if u32::from(r.faults) > r.samples {
+            return wrong(format!("{} faulted samples of {}", r.faults, r.samples));
+        }
+        let limits = self.tables.limits();
+        if let Some((k, v)) = u
+            .iter()
+            .enumerate()
+            .find(|&(_, &v)| !(limits.min()..=limits.max()).contains(&v))
+        {
+            return wrong(format!(
+                "an output of {v} at sample {k}, outside the loop's limits [{}, {}]",
+                limits.min(),
+                limits.max()
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -676,6 +736,123 @@ mod tests {
         });
         let e = connect_error_for(&noisy);
         assert!(e.contains("noise_std"), "{e}");
+    }
+
+    /// The episode server in this process whose every `Done` is rewritten
+    /// by `lie` before the host reads it: a broken or foreign device.
+    struct Lying {
+        honest: InProcess,
+        lie: fn(&mut EpisodeDone, &mut heapless::Vec<f32, { link_core::CHUNK_SAMPLES }>),
+    }
+
+    impl Transport for Lying {
+        fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+            self.honest.send(bytes)?;
+            let answers: Vec<u8> = self.honest.answers.drain(..).collect();
+            // Each frame ends at its 0 byte: decoded, rewritten, encoded.
+            for frame in answers.split_inclusive(|&b| b == 0) {
+                let mut body = frame[..frame.len() - 1].to_vec();
+                let mut response = decode::<Response>(&mut body).unwrap();
+                let mut no_u = heapless::Vec::new();
+                match &mut response {
+                    Response::Done(done) => (self.lie)(done, &mut no_u),
+                    Response::Samples(chunk) => {
+                        let mut done = EpisodeDone {
+                            id: chunk.id,
+                            cached: false,
+                            explored: [0.0; 3],
+                            switched_at: None,
+                            reward_at_switch: None,
+                            running_reward: 0.0,
+                            samples: 0,
+                            faults: 0,
+                            failed: false,
+                        };
+                        (self.lie)(&mut done, &mut chunk.u);
+                    }
+                    _ => {}
+                }
+                let mut wire = [0u8; MAX_FRAME + 1];
+                let len = encode(&response, &mut wire).unwrap();
+                self.honest.answers.extend(&wire[..len]);
+            }
+            Ok(())
+        }
+        fn receive(&mut self, buffer: &mut [u8], timeout: Duration) -> io::Result<usize> {
+            self.honest.receive(buffer, timeout)
+        }
+    }
+
+    /// What `run_episode` says of a device whose answers `lie` rewrites.
+    fn lied(
+        lie: fn(&mut EpisodeDone, &mut heapless::Vec<f32, { link_core::CHUNK_SAMPLES }>),
+        gains: Gains,
+    ) -> String {
+        let definition = definition();
+        let device = Lying {
+            honest: InProcess::new(&definition),
+            lie,
+        };
+        let mut link = DeviceRunner::connect(Box::new(device), &definition, 0, quick()).unwrap();
+        link.run_episode(gains).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn answers_no_controller_can_give_are_refused() {
+        let asked = Gains::new(9.5, 2.0, 0.5).unwrap();
+        let e = lied(|d, _| d.running_reward = -5.0, asked);
+        assert!(
+            e.contains("a running reward of -5, which is no mean square"),
+            "{e}"
+        );
+        let e = lied(|d, _| d.running_reward = f32::NAN, asked);
+        assert!(e.contains("running reward of NaN"), "{e}");
+        let e = lied(
+            |d, _| {
+                d.switched_at = Some(u32::MAX);
+                d.reward_at_switch = Some(20.0);
+            },
+            asked,
+        );
+        assert!(
+            e.contains("a switch at sample 4294967295 of an episode of 200"),
+            "{e}"
+        );
+        let e = lied(
+            |d, _| {
+                d.switched_at = Some(5);
+                d.reward_at_switch = None;
+            },
+            asked,
+        );
+        assert!(e.contains("a switch without the running reward"), "{e}");
+        let e = lied(|d, _| d.faults = u16::MAX, asked);
+        assert!(e.contains("65535 faulted samples of 200"), "{e}");
+        let e = lied(
+            |_, u| {
+                if let Some(v) = u.first_mut() {
+                    *v = 1e9;
+                }
+            },
+            asked,
+        );
+        assert!(
+            e.contains("an output of 1000000000 at sample 0, outside the loop's limits [-20, 100]"),
+            "{e}"
+        );
+        // The baseline in place of gains the controller runs as they are.
+        let e = lied(|d, _| d.explored = sim::PAPER_BASELINE, asked);
+        assert!(e.contains("ran other gains than asked for"), "{e}");
+        // An honest device's answers pass the same checks.
+        let definition = definition();
+        let mut link = DeviceRunner::connect(
+            Box::new(InProcess::new(&definition)),
+            &definition,
+            0,
+            quick(),
+        )
+        .unwrap();
+        link.run_episode(asked).unwrap();
     }
 
     fn connect_error_for(definition: &LoopDefinition) -> String {

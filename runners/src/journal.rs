@@ -37,12 +37,9 @@ struct Entry {
     sample_time: f64,
     y: Vec<f32>,
     u: Vec<f32>,
-    switched_at: Option<u32>,
-    reward_at_switch: Option<f32>,
-    running_reward: f32,
-    samples: u32,
-    faults: u16,
-    failed: bool,
+    /// The supervisor's record (postcard writes its fields in order, so a
+    /// journal holds the same bytes as when they were listed here).
+    record: EpisodeRecord,
     explored: [f32; 3],
     implemented: [f32; 3],
 }
@@ -57,19 +54,13 @@ fn array(g: Gains) -> [f32; 3] {
 
 impl Entry {
     fn of(asked: Gains, e: &Episode) -> Self {
-        let r = e.record;
         Self {
             asked: array(asked),
             setpoint: e.setpoint,
             sample_time: e.sample_time,
             y: e.y.clone(),
             u: e.u.clone(),
-            switched_at: r.switched_at,
-            reward_at_switch: r.reward_at_switch,
-            running_reward: r.running_reward,
-            samples: r.samples,
-            faults: r.faults,
-            failed: r.failed,
+            record: e.record,
             explored: array(e.explored),
             implemented: array(e.implemented),
         }
@@ -77,14 +68,6 @@ impl Entry {
 
     fn episode(self) -> Result<(Gains, Episode)> {
         let gains = |[kp, ti, td]: [f32; 3]| Gains::new(kp, ti, td);
-        let record = EpisodeRecord {
-            switched_at: self.switched_at,
-            reward_at_switch: self.reward_at_switch,
-            running_reward: self.running_reward,
-            samples: self.samples,
-            faults: self.faults,
-            failed: self.failed,
-        };
         Ok((
             gains(self.asked)?,
             Episode::from_trajectories(
@@ -92,7 +75,7 @@ impl Entry {
                 self.sample_time,
                 self.y,
                 self.u,
-                record,
+                self.record,
                 gains(self.explored)?,
                 gains(self.implemented)?,
             ),

@@ -4,6 +4,7 @@
 /// the caller's own (it proposed them); the implemented ones are the
 /// baseline when `switched_at` is set.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct EpisodeRecord {
     /// Sample at which the loop switched to the baseline, if it did.
     pub switched_at: Option<u32>,

@@ -1,4 +1,4 @@
-//! Tuning a live loop (docs/wire.md): `pidtune tune --loop …` against the
+//! Tuning a live loop (docs/WIRE.md): `pidtune tune --loop …` against the
 //! Cortex-M4 episode server (`tests/firmware/src/bin/episode-server.rs`) on
 //! QEMU's mps2-an386, its UART0 on a TCP socket.
 //!
@@ -625,6 +625,17 @@ fn the_board_refuses_every_malformed_frame_with_its_reason() {
 /// listener: serves connections one after another and hangs up for good
 /// after `episodes` episodes.
 fn host_board(episodes: usize) -> (String, JoinHandle<()>) {
+    board(episodes, false)
+}
+
+/// A board that hangs up after `episodes` episodes and reboots: the next
+/// connection finds a new boot count and an empty cache, and is served
+/// without end.
+fn rebooting_board(episodes: usize) -> String {
+    board(episodes, true).0
+}
+
+fn board(episodes: usize, reboot: bool) -> (String, JoinHandle<()>) {
     use link_core::{EpisodeServer, LoopSettings, Served, ServerConfig};
     use pid_core::{GainTableView, PidConfig};
     use supervisor_core::{AnyRule, SupervisorConfig};
@@ -637,16 +648,20 @@ fn host_board(episodes: usize) -> (String, JoinHandle<()>) {
         let view = GainTableView::new(table).unwrap();
         let pid = PidConfig::new(view.limits(), view.sample_time()).unwrap();
         let supervisor = SupervisorConfig::from_table(&view).unwrap();
-        let mut server = EpisodeServer::<AnyRule, 256>::new(ServerConfig {
-            pid: &pid,
-            supervisor: &supervisor,
-            settings: LoopSettings::of_table(&view),
-            build_id: 2,
-            boot_count: 1,
-            idle_setpoint: 0.0,
-            paced: false,
-        })
-        .unwrap();
+        let boot = |boot_count| {
+            EpisodeServer::<AnyRule, 256>::new(ServerConfig {
+                pid: &pid,
+                supervisor: &supervisor,
+                settings: LoopSettings::of_table(&view),
+                build_id: 2,
+                boot_count,
+                idle_setpoint: 0.0,
+                paced: false,
+            })
+            .unwrap()
+        };
+        let mut server = boot(1);
+        let mut limit = episodes;
         let plant: sim::DiscretePlant<2, 16> = sim::PlantModel::paper()
             .discretize(1.0)
             .unwrap()
@@ -658,7 +673,7 @@ fn host_board(episodes: usize) -> (String, JoinHandle<()>) {
         for stream in listener.incoming() {
             let Ok(mut stream) = stream else { return };
             let mut buffer = [0u8; 512];
-            while served < episodes {
+            while served < limit {
                 let Ok(n) = stream.read(&mut buffer) else {
                     break;
                 };
@@ -677,8 +692,12 @@ fn host_board(episodes: usize) -> (String, JoinHandle<()>) {
                     break;
                 }
             }
-            if served >= episodes {
-                return;
+            if served >= limit {
+                if !reboot || limit == usize::MAX {
+                    return;
+                }
+                server = boot(2);
+                limit = usize::MAX;
             }
         }
     });
@@ -713,8 +732,13 @@ fn a_run_whose_link_dies_resumes_to_the_uninterrupted_run_and_refuses_another() 
         .unwrap();
     board.join().unwrap();
     let stderr = String::from_utf8_lossy(&cut.stderr);
-    assert!(!cut.status.success());
-    assert!(stderr.contains("device link"), "{stderr}");
+    // The link's own exit code, and how to go on.
+    assert_eq!(cut.status.code(), Some(3), "{stderr}");
+    assert!(stderr.contains("device link lost"), "{stderr}");
+    assert!(
+        stderr.contains(&format!("pidtune tune --resume {out}")),
+        "{stderr}"
+    );
     assert!(
         link(&device)["error"]
             .as_str()
@@ -759,11 +783,22 @@ fn a_run_whose_link_dies_resumes_to_the_uninterrupted_run_and_refuses_another() 
     drop(board);
     simulated(&sim, "14", "40", &[]);
     assert_same_run(&device, &sim);
-    assert_eq!(
-        link(&device)["episodes"],
-        40 + 1 - 21,
-        "only what the journal lacked"
+    // Only what the journal lacked ran on the second board, and link.json
+    // counts every part: the cut one, the refused resume (it connected,
+    // then the journal refused the other seed) and the last.
+    let link = link(&device);
+    assert_eq!(link["episodes"], 40 + 1, "{link}");
+    assert_eq!(link["parts"], 3, "{link}");
+    let stops = link["earlier_stops"].as_array().unwrap();
+    assert!(
+        stops[0].as_str().unwrap().contains("device link lost"),
+        "{link}"
     );
+    assert!(
+        stops[1].as_str().unwrap().contains("not the same run"),
+        "{link}"
+    );
+    assert!(link["error"].is_null(), "{link}");
 
     let again = Command::new(env!("CARGO_BIN_EXE_pidtune"))
         .args(["tune", "--resume", &out])
@@ -777,6 +812,36 @@ fn a_run_whose_link_dies_resumes_to_the_uninterrupted_run_and_refuses_another() 
         .unwrap();
     assert!(String::from_utf8_lossy(&missing.stderr).contains("no such run directory"));
     assert!(!base.path().join("nowhere").exists());
+}
+
+#[test]
+fn a_board_that_reboots_mid_run_is_reconnected_and_the_run_goes_on() {
+    let base = tempfile::tempdir().unwrap();
+    let (device, sim) = (base.path().join("device"), base.path().join("sim"));
+    let address = rebooting_board(12);
+    let out = device.to_str().unwrap();
+    pidtune(&[
+        "tune",
+        "--loop",
+        &address,
+        "--seed",
+        "14",
+        "--episodes",
+        "40",
+        "--link-timeout",
+        "0.2",
+        "--link-attempts",
+        "3",
+        "--out",
+        out,
+    ]);
+    simulated(&sim, "14", "40", &[]);
+    assert_same_run(&device, &sim);
+    let link = link(&device);
+    assert_eq!(link["episodes"], 41, "{link}");
+    assert_eq!(link["reconnects"], 1, "{link}");
+    assert_eq!(link["resets"], 1, "{link}");
+    assert_eq!(link["last_hello"]["boot_count"], 2, "{link}");
 }
 
 /// Copies `from` to `to` until `stop` (a pseudo-terminal's master side and

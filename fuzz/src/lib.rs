@@ -201,7 +201,7 @@ pub fn record_csv(data: &[u8]) {
     }
 }
 
-/// The device's wire frames (docs/wire.md): the bytes as they arrive, and
+/// The device's wire frames (docs/WIRE.md): the bytes as they arrive, and
 /// as the contents of a well-formed frame (version, message, CRC made
 /// good), so that mutations reach the message parser and the table checks.
 /// Any bytes: the server answers only with frames the host reads, runs an

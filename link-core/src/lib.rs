@@ -1,4 +1,4 @@
-//! The episode link (docs/wire.md): the frames a tuning host and a device
+//! The episode link (docs/WIRE.md): the frames a tuning host and a device
 //! exchange, and the device's [`EpisodeServer`], `no_std` and
 //! allocation-free.
 //!

@@ -1,4 +1,4 @@
-//! What the host and the device say to each other (docs/wire.md).
+//! What the host and the device say to each other (docs/WIRE.md).
 
 use heapless::Vec;
 use pid_core::GainTableView;
@@ -31,7 +31,7 @@ pub struct RunEpisode<'a> {
     pub supervised: bool,
     /// Bumpless switch to the baseline ([`supervisor_core::SupervisorConfig::with_bumpless_switch`]).
     pub bumpless_switch: bool,
-    /// A one-entry gain table (docs/gain-table.md) with the gains to run,
+    /// A one-entry gain table (docs/GAIN-TABLE.md) with the gains to run,
     /// checked exactly as a flashed table is.
     pub table: &'a [u8],
 }

@@ -497,7 +497,7 @@ fn the_largest_frames_fit() {
     ];
     let mut wire = [0u8; MAX_FRAME + 1];
     let samples = encode(&largest[0], &mut wire).unwrap();
-    assert_eq!(samples - 1, 276, "docs/wire.md gives this size");
+    assert_eq!(samples - 1, 276, "docs/WIRE.md gives this size");
     for message in &largest {
         let len = encode(message, &mut wire).unwrap();
         assert!(len <= MAX_FRAME + 1);

@@ -2,6 +2,7 @@
 //! it out (docs/LOOP.md, "What is derived, and how").
 
 use super::TuningKeys;
+use crate::KeyError;
 use pid_core::{Gains, ParamRange, ParamRanges};
 use sim::{Case, Direction, PlantModel, Reduction};
 
@@ -54,7 +55,7 @@ pub(super) fn shield_bound(
     paper: bool,
     samples: u32,
     baseline_rho: f64,
-) -> Result<Option<f64>, String> {
+) -> Result<Option<f64>, KeyError> {
     // On an identified model the margin must also cover the model's error:
     // one decay by `e` per episode (measured: docs/LOOP.md, the shield).
     let identified = tuning.shield_model.as_deref() == Some("identified");
@@ -64,11 +65,10 @@ pub(super) fn shield_bound(
         .shield
         .unwrap_or(stability && !paper || tuning.shield_margin.is_some());
     if shield && tuning.require_stability == Some(false) {
-        return Err(
-            "keys 'tuning.shield' and 'tuning.require_stability = false' \
-                    contradict: the shield requires stability"
-                .into(),
-        );
+        return Err(KeyError::at_odds(
+            "tuning.shield",
+            "contradicts 'tuning.require_stability = false': the shield requires stability",
+        ));
     }
     if !shield {
         return Ok(stability.then_some(1.0));
@@ -83,14 +83,17 @@ pub(super) fn shield_bound(
         return Ok(Some(visible_decay.max(baseline)));
     };
     if !(margin.is_finite() && margin > 0.0 && margin < 1.0) {
-        return Err("key 'tuning.shield_margin' must lie in (0, 1)".into());
+        return Err(KeyError::limit("tuning.shield_margin", "lie in (0, 1)"));
     }
     let bound = 1.0 - margin;
     if baseline_rho >= bound {
-        return Err(format!(
-            "key 'tuning.shield_margin' = {margin} refuses the baseline itself \
-             (spectral radius {baseline_rho:.4}): use less than {:.4}",
-            1.0 - baseline_rho
+        return Err(KeyError::at_odds(
+            "tuning.shield_margin",
+            format!(
+                "= {margin} refuses the baseline itself (spectral radius {baseline_rho:.4}): use \
+                 less than {:.4}",
+                1.0 - baseline_rho
+            ),
         ));
     }
     Ok(Some(bound))
@@ -149,6 +152,7 @@ pub(super) fn derived_samples(model: &PlantModel, sample_time: f64) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::Reason;
 
     fn keys(shield: Option<bool>, margin: Option<f64>, stability: Option<bool>) -> TuningKeys {
         TuningKeys {
@@ -195,10 +199,19 @@ mod tests {
         let m = |margin| shield_bound(&keys(None, Some(margin), None), true, 200, 0.9905);
         assert_eq!(m(0.005).unwrap(), Some(0.995));
         for bad in [0.0, 1.0, -0.1, f64::NAN] {
-            assert!(m(bad).unwrap_err().contains("(0, 1)"), "{bad}");
+            let e = m(bad).unwrap_err();
+            assert_eq!(e.key, "tuning.shield_margin", "{bad}");
+            assert!(
+                matches!(&e.reason, Reason::OutOfRange { limit, .. } if limit.contains("(0, 1)")),
+                "{bad}: {e}"
+            );
         }
-        assert!(m(0.01).unwrap_err().contains("refuses the baseline"));
+        let e = m(0.01).unwrap_err();
+        assert_eq!(e.key, "tuning.shield_margin");
+        assert!(e.to_string().contains("refuses the baseline"), "{e}");
         let contradiction = shield_bound(&keys(Some(true), None, Some(false)), false, 200, 0.5);
-        assert!(contradiction.unwrap_err().contains("contradict"));
+        let e = contradiction.unwrap_err();
+        assert_eq!(e.key, "tuning.shield");
+        assert!(e.to_string().contains("contradicts"), "{e}");
     }
 }

@@ -1,7 +1,7 @@
 //! The tables of a loop file as they are written (serde): `[plant]` by
 //! kind, `[loop]`, `[baseline]`, `[ranges]`, `[supervisor]`, `[tuning]`.
 
-use crate::error::{Error, Result};
+use crate::error::{KeyError, Reason, Result};
 use serde::{Deserialize, Serialize};
 use sim::PlantModel;
 
@@ -64,7 +64,7 @@ impl PlantSpec {
     /// The continuous model.
     ///
     /// # Errors
-    /// [`Error::Model`], or [`Error::Invalid`] for an SOPDT given neither or
+    /// [`Error::Model`], or [`Error::Key`] for an SOPDT given neither or
     /// both of its forms.
     pub fn model(&self) -> Result<PlantModel> {
         Ok(match self {
@@ -83,9 +83,11 @@ impl PlantSpec {
                 (Some([t1, t2]), None, None) => PlantModel::sopdt(*gain, *t1, *t2, *dead_time)?,
                 (None, Some(w), Some(z)) => PlantModel::oscillatory(*gain, *w, *z, *dead_time)?,
                 _ => {
-                    return Err(Error::invalid(
-                        "key 'plant': an sopdt takes time_constants = [τ1, τ2], or omega and zeta",
-                    ));
+                    return Err(KeyError::malformed(
+                        "plant",
+                        "an sopdt takes time_constants = [τ1, τ2], or omega and zeta",
+                    )
+                    .into());
                 }
             },
             Self::Integrating {
@@ -159,15 +161,16 @@ impl UncertaintyKeys {
     /// points (every parameter at `p (1 − r/2)`, and at `p (1 + r/2)`).
     ///
     /// # Errors
-    /// [`Error::Invalid`] naming the key: a width outside `[0, 1)`, or a
+    /// [`Error::Key`] naming the key: a width outside `[0, 1)`, or a
     /// parameter `spec`'s kind does not have.
     pub fn plants(&self, spec: &PlantSpec) -> Result<Vec<PlantSpec>> {
-        let key = |name: &str| format!("key 'plant.uncertainty.{name}'");
+        let key = |name: &str| format!("plant.uncertainty.{name}");
         let width = |name: &str, r: Option<f64>| -> Result<Option<f64>> {
             match r {
-                Some(r) if !(r.is_finite() && (0.0..1.0).contains(&r)) => Err(Error::invalid(
-                    format!("{} must lie in [0, 1): a relative half-width", key(name)),
-                )),
+                Some(r) if !(r.is_finite() && (0.0..1.0).contains(&r)) => Err(
+                    KeyError::limit_because(key(name), "lie in [0, 1)", "a relative half-width")
+                        .into(),
+                ),
                 other => Ok(other.filter(|&r| r > 0.0)),
             }
         };
@@ -205,10 +208,7 @@ impl UncertaintyKeys {
         ];
         for (name, r) in singles {
             if r.is_some() && !allowed(name) {
-                return Err(Error::invalid(format!(
-                    "{} does not apply to this [plant] ({kind})",
-                    key(name)
-                )));
+                return Err(KeyError::new(key(name), Reason::NotApplicable { kind }).into());
             }
             if let Some(r) = width(name, r)? {
                 axes.push((name, 0, r));
@@ -216,10 +216,9 @@ impl UncertaintyKeys {
         }
         if let Some([a, b]) = self.time_constants {
             if !allowed("time_constants") {
-                return Err(Error::invalid(format!(
-                    "{} does not apply to this [plant] ({kind})",
-                    key("time_constants")
-                )));
+                return Err(
+                    KeyError::new(key("time_constants"), Reason::NotApplicable { kind }).into(),
+                );
             }
             for (i, r) in [a, b].into_iter().enumerate() {
                 if let Some(r) = width("time_constants", Some(r))? {
@@ -228,9 +227,12 @@ impl UncertaintyKeys {
             }
         }
         if axes.len() > MAX_UNCERTAIN {
-            return Err(Error::invalid(format!(
-                "key 'plant.uncertainty': at most {MAX_UNCERTAIN} uncertain parameters (the box has 2ⁿ corners)"
-            )));
+            return Err(KeyError::limit_because(
+                "plant.uncertainty",
+                format!("hold at most {MAX_UNCERTAIN} uncertain parameters"),
+                "the box has 2ⁿ corners",
+            )
+            .into());
         }
         let scaled = |factors: &[f64]| -> PlantSpec {
             let mut out = spec.clone();

@@ -36,7 +36,7 @@ pub use keys::{
 };
 
 use derived::{auto_direction, derived_ranges, derived_samples, shield_bound};
-pub use error::{Error, Result};
+pub use error::{Error, KeyError, Reason, Result};
 use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
 pub use reference::{Reference, optimum};
 use sim::stability::{ClosedLoop, GridSpec, Robustness};
@@ -217,7 +217,7 @@ impl LoopDefinition {
 /// `simulate` still runs it, to show what it does.
 ///
 /// # Errors
-/// [`Error::Invalid`] naming the input needed and the limits.
+/// [`Error::CannotHoldSetpoint`] naming the input needed and the limits.
 pub fn check_holds_setpoint(model: &PlantModel, setpoint: f32, limits: OutputLimits) -> Result<()> {
     let (needed, why) = if model.integrators() > 0 {
         (0.0, "u = 0 (the plant integrates)".to_string())
@@ -237,10 +237,7 @@ pub fn check_holds_setpoint(model: &PlantModel, setpoint: f32, limits: OutputLim
     if needed.is_finite() && (lo..=hi).contains(&needed) {
         return Ok(());
     }
-    Err(Error::invalid(format!(
-        "the actuator cannot hold the setpoint: at rest after the step it needs {why}, outside \
-         loop.u_limits [{lo}, {hi}]; widen the limits or change loop.setpoint"
-    )))
+    Err(Error::CannotHoldSetpoint { need: why, lo, hi })
 }
 
 /// `v` to 6 significant digits for a message.
@@ -262,7 +259,7 @@ fn round(v: f64) -> String {
 /// which the simulator would replace by the baseline.
 ///
 /// # Errors
-/// [`Error::Invalid`] naming the gains and the coefficient.
+/// [`Error::GainsDoNotFit`] naming the gains and the coefficient.
 pub fn check_gains_fit(setup: &LoopSetup, gains: Gains) -> Result<()> {
     let config = pid_core::PidConfig::new(setup.limits, setup.sample_time as f32)?;
     pid_core::Pid::new(&config, gains).map(|_| ()).map_err(|e| {
@@ -271,20 +268,11 @@ pub fn check_gains_fit(setup: &LoopSetup, gains: Gains) -> Result<()> {
             pid_core::ConfigError::NonFinite(pid_core::Param::Td) => "Kp·τD/Δt overflows f32",
             _ => "the controller refuses them",
         };
-        let n = |v: f32| {
-            if v == 0.0 || (1e-4..1e6).contains(&v.abs()) {
-                format!("{v}")
-            } else {
-                format!("{v:e}")
-            }
-        };
-        Error::invalid(format!(
-            "the controller cannot run Kp {} τI {} τD {} at Δt = {} s: {why}",
-            n(gains.kp()),
-            n(gains.ti()),
-            n(gains.td()),
-            setup.sample_time
-        ))
+        Error::GainsDoNotFit {
+            gains,
+            sample_time: setup.sample_time,
+            why,
+        }
     })
 }
 
@@ -302,7 +290,7 @@ fn check_ranges_fit(ranges: &ParamRanges, setup: &LoopSetup) -> Result<()> {
     };
     for (ti, td) in [(ti.max, td), (shortest_ti, 0.0)] {
         check_gains_fit(setup, Gains::new(kp, ti, td)?)
-            .map_err(|e| Error::invalid(format!("[ranges] reach gains that do not fit: {e}")))?;
+            .map_err(|e| Error::RangesDoNotFit(Box::new(e)))?;
     }
     Ok(())
 }
@@ -347,14 +335,19 @@ impl LoopFile {
     pub fn resolve(&self, case: Case) -> Result<LoopDefinition> {
         if !self.plant_set.is_empty() {
             if self.plant.is_none() {
-                return Err(Error::invalid(
-                    "keys 'plant.alternatives' and 'plant.uncertainty' need a [plant]",
-                ));
+                let key = if self.plant_set.alternatives.is_empty() {
+                    "plant.uncertainty"
+                } else {
+                    "plant.alternatives"
+                };
+                return Err(KeyError::at_odds(key, "needs a [plant]").into());
             }
             if self.plant_gain.is_some() {
-                return Err(Error::invalid(
-                    "--plant-gain replaces [plant]'s gain alone: with a model set, edit the file",
-                ));
+                return Err(KeyError::at_odds(
+                    "--plant-gain",
+                    "replaces [plant]'s gain alone: with a model set, edit the file",
+                )
+                .into());
             }
         }
         let with_gain = |model: PlantModel| match self.plant_gain {
@@ -373,8 +366,9 @@ impl LoopFile {
             ..LoopSetup::paper(case)
         };
         let baseline = match self.baseline {
-            Some(b) => Gains::new(b.kp, b.ti, b.td)
-                .map_err(|e| Error::invalid(format!("key 'baseline': {e}")))?,
+            Some(b) => {
+                Gains::new(b.kp, b.ti, b.td).map_err(|e| KeyError::malformed("baseline", e))?
+            }
             None => paper.baseline,
         };
         let origin = if self.baseline.is_some() {
@@ -408,25 +402,24 @@ impl LoopFile {
     }
 
     fn resolve_derived(&self, case: Case, model: PlantModel) -> Result<LoopDefinition> {
-        let sample_time = self
-            .control
-            .sample_time
-            .ok_or_else(|| Error::invalid("key 'loop.sample_time' is required with [plant]"))?;
+        let sample_time = self.control.sample_time.ok_or_else(|| {
+            KeyError::new("loop.sample_time", Reason::Required { with: "[plant]" })
+        })?;
         let setpoint = self
             .control
             .setpoint
-            .ok_or_else(|| Error::invalid("key 'loop.setpoint' is required with [plant]"))?;
+            .ok_or_else(|| KeyError::new("loop.setpoint", Reason::Required { with: "[plant]" }))?;
         let limits = self
             .limits()?
-            .ok_or_else(|| Error::invalid("key 'loop.u_limits' is required with [plant]"))?;
+            .ok_or_else(|| KeyError::new("loop.u_limits", Reason::Required { with: "[plant]" }))?;
         // Discretise first: a bad Δt or dead time is named before anything runs.
         model.discretize(sample_time)?;
         check_delay(&model, sample_time)?;
         let direction = self.direction(&model)?;
         let (baseline, origin, direction) = match self.baseline {
             Some(b) => {
-                let gains = Gains::new(b.kp, b.ti, b.td)
-                    .map_err(|e| Error::invalid(format!("key 'baseline': {e}")))?;
+                let gains =
+                    Gains::new(b.kp, b.ti, b.td).map_err(|e| KeyError::malformed("baseline", e))?;
                 let direction = direction.unwrap_or(auto_direction(&model));
                 (gains, BaselineOrigin::Given, direction)
             }
@@ -499,7 +492,7 @@ impl LoopFile {
                         check_delay(&m, sample_time)?;
                         Ok(m)
                     })
-                    .map_err(|e| Error::invalid(format!("key '{key}': {e}")))?;
+                    .map_err(|e| KeyError::malformed(key, e))?;
                 Ok(model)
             })
             .collect()
@@ -517,36 +510,38 @@ impl LoopFile {
     ) -> Result<LoopDefinition> {
         let t = setup.test;
         if !(t.setpoint.is_finite() && t.setpoint != 0.0) {
-            return Err(Error::invalid(
-                "key 'loop.setpoint' must be finite and not 0",
-            ));
+            return Err(KeyError::limit("loop.setpoint", "be finite and not 0").into());
         }
         if t.setpoint.abs() > MAX_SETPOINT {
-            return Err(Error::invalid(format!(
-                "key 'loop.setpoint' must lie within ±{MAX_SETPOINT:e}: the episode's squared errors must stay finite in f32"
-            )));
+            return Err(KeyError::limit_because(
+                "loop.setpoint",
+                format!("lie within ±{MAX_SETPOINT:e}"),
+                "the episode's squared errors must stay finite in f32",
+            )
+            .into());
         }
         if !(MIN_SAMPLES..=MAX_SAMPLES).contains(&t.samples) {
-            return Err(Error::invalid(format!(
-                "key 'loop.samples' must lie in {MIN_SAMPLES}..={MAX_SAMPLES} (the RL state samples every T/10)"
-            )));
+            return Err(KeyError::limit_because(
+                "loop.samples",
+                format!("lie in {MIN_SAMPLES}..={MAX_SAMPLES}"),
+                "the RL state samples every T/10",
+            )
+            .into());
         }
         if !ranges.contains(&setup.baseline) {
-            return Err(Error::invalid(format!(
-                "the baseline [{}, {}, {}] lies outside [ranges]",
-                setup.baseline.kp(),
-                setup.baseline.ti(),
-                setup.baseline.td()
-            )));
+            return Err(Error::BaselineOutsideRanges(setup.baseline));
         }
         if case == Case::One {
             let coupled = |ti: f32| 2.0 * ti / 3.0;
             if !(ranges.td.contains(coupled(ranges.ti.min))
                 && ranges.td.contains(coupled(ranges.ti.max)))
             {
-                return Err(Error::invalid(
-                    "key 'ranges.td' must hold 2τI/3 for every τI of ranges.ti (case 1 couples them)",
-                ));
+                return Err(KeyError::limit_because(
+                    "ranges.td",
+                    "hold 2τI/3 for every τI of ranges.ti",
+                    "case 1 couples them",
+                )
+                .into());
             }
         }
         check_ranges_fit(&ranges, &setup)?;
@@ -555,7 +550,7 @@ impl LoopFile {
             setup.lambda = lambda;
         }
         if !(setup.lambda.is_finite() && setup.lambda >= 1.0) {
-            return Err(Error::invalid("key 'supervisor.lambda' must be ≥ 1"));
+            return Err(KeyError::limit("supervisor.lambda", "be ≥ 1").into());
         }
         if let Some(enabled) = s.enabled {
             setup.supervised = enabled;
@@ -566,16 +561,18 @@ impl LoopFile {
         if let Some(rule) = &s.rule {
             setup.rule = rule
                 .parse()
-                .map_err(|e| Error::invalid(format!("key 'supervisor.rule': {e}")))?;
+                .map_err(|e| KeyError::malformed("supervisor.rule", e))?;
         }
         let tuned = s.divergence_rises.is_some()
             || s.divergence_decay.is_some()
             || s.divergence_floor.is_some();
         if tuned {
             if setup.rule.divergence().is_none() {
-                return Err(Error::invalid(
-                    "keys 'supervisor.divergence_*' set the divergence detector: they need rule = \"divergence\" or \"combined\"",
-                ));
+                return Err(KeyError::at_odds(
+                    "supervisor.divergence_*",
+                    "set the divergence detector: they need rule = \"divergence\" or \"combined\"",
+                )
+                .into());
             }
             let default = Divergence::DEFAULT;
             let divergence = Divergence::new(
@@ -583,27 +580,35 @@ impl LoopFile {
                 s.divergence_decay.unwrap_or(default.decay()),
                 s.divergence_floor.unwrap_or(default.floor()),
             )
-            .map_err(|e| Error::invalid(format!("keys 'supervisor.divergence_*': {e}")))?;
+            .map_err(|e| KeyError::malformed("supervisor.divergence_*", e))?;
             setup.rule = setup.rule.with_divergence(divergence);
         }
         if setup.rule != SwitchRule::Paper && t.samples < MIN_RULE_EPISODE_LEN {
-            return Err(Error::invalid(format!(
-                "key 'supervisor.rule' = '{}' needs loop.samples ≥ {MIN_RULE_EPISODE_LEN} (two per segment)",
-                setup.rule
-            )));
+            return Err(KeyError::at_odds(
+                "supervisor.rule",
+                format!(
+                    "= '{}' needs loop.samples ≥ {MIN_RULE_EPISODE_LEN} (two per segment)",
+                    setup.rule
+                ),
+            )
+            .into());
         }
         let given = |v: f32| v.is_finite() && v > 0.0;
         match (s.r_bmk, s.r_bmk_factor) {
             (Some(_), Some(_)) => {
-                return Err(Error::invalid(
-                    "keys 'supervisor.r_bmk' and 'supervisor.r_bmk_factor' exclude each other",
-                ));
+                return Err(KeyError::new(
+                    "supervisor.r_bmk",
+                    Reason::Excludes {
+                        other: "supervisor.r_bmk_factor",
+                    },
+                )
+                .into());
             }
             (Some(v), None) if !given(v) => {
-                return Err(Error::invalid("key 'supervisor.r_bmk' must be > 0"));
+                return Err(KeyError::limit("supervisor.r_bmk", "be > 0").into());
             }
             (None, Some(f)) if !(f.is_finite() && f >= 1.0) => {
-                return Err(Error::invalid("key 'supervisor.r_bmk_factor' must be ≥ 1"));
+                return Err(KeyError::limit("supervisor.r_bmk_factor", "be ≥ 1").into());
             }
             (Some(v), None) => setup.benchmark = Benchmark::Fixed(v),
             (None, Some(f)) => setup.benchmark = Benchmark::BaselineTimes(f),
@@ -628,9 +633,7 @@ impl LoopFile {
                 }
             }
             if sim.closed_loop().worst_spectral_radius(gains) >= 1.0 {
-                return Err(Error::invalid(
-                    "no detuning of the derived baseline is stable on every model of the set: give [baseline]",
-                ));
+                return Err(Error::NoCertifiedBaseline);
             }
             setup.baseline = gains;
             sim = Simulator::new(setup.clone())?;
@@ -683,9 +686,7 @@ impl LoopFile {
                 std_dev: v,
                 seed: self.noise_seed,
             })),
-            Some(_) => Err(Error::invalid(
-                "key 'loop.noise_std' must be finite and ≥ 0",
-            )),
+            Some(_) => Err(KeyError::limit("loop.noise_std", "be finite and ≥ 0").into()),
         }
     }
 
@@ -693,23 +694,25 @@ impl LoopFile {
         match self.tuning.shield_model.as_deref() {
             None | Some("given") => Ok(false),
             Some("identified") => Ok(true),
-            Some(other) => Err(Error::invalid(format!(
-                "key 'tuning.shield_model' is '{other}': use given or identified"
-            ))),
+            Some(other) => Err(KeyError::new(
+                "tuning.shield_model",
+                Reason::Unknown {
+                    value: other.to_string(),
+                    accepted: "given or identified",
+                },
+            )
+            .into()),
         }
     }
 
     fn robustness(&self, paper: bool, samples: u32, baseline_rho: f64) -> Result<Robustness> {
         let t = &self.tuning;
-        let max_spectral_radius =
-            shield_bound(t, paper, samples, baseline_rho).map_err(Error::invalid)?;
+        let max_spectral_radius = shield_bound(t, paper, samples, baseline_rho)?;
         let max_ms = match t.max_ms {
             Some(v) if v.is_infinite() && v > 0.0 => None,
             Some(v) if v.is_finite() && v > 1.0 => Some(v),
             Some(_) => {
-                return Err(Error::invalid(
-                    "key 'tuning.max_ms' must be > 1 (or inf for none)",
-                ));
+                return Err(KeyError::limit("tuning.max_ms", "be > 1 (or inf for none)").into());
             }
             None if paper => None,
             None => Some(DEFAULT_MAX_MS),
@@ -717,16 +720,14 @@ impl LoopFile {
         if t.min_phase_margin
             .is_some_and(|v| !(v.is_finite() && (0.0..180.0).contains(&v)))
         {
-            return Err(Error::invalid(
-                "key 'tuning.min_phase_margin' must lie in [0, 180) degrees",
-            ));
+            return Err(
+                KeyError::limit("tuning.min_phase_margin", "lie in [0, 180) degrees").into(),
+            );
         }
         if t.min_gain_margin
             .is_some_and(|v| !(v.is_finite() && v >= 0.0))
         {
-            return Err(Error::invalid(
-                "key 'tuning.min_gain_margin' must be ≥ 0 dB",
-            ));
+            return Err(KeyError::limit("tuning.min_gain_margin", "be ≥ 0 dB").into());
         }
         Ok(Robustness {
             max_spectral_radius,
@@ -741,7 +742,7 @@ impl LoopFile {
             .u_limits
             .map(|[lo, hi]| {
                 OutputLimits::new(lo, hi)
-                    .map_err(|e| Error::invalid(format!("key 'loop.u_limits': {e}")))
+                    .map_err(|e| KeyError::malformed("loop.u_limits", e).into())
             })
             .transpose()
     }
@@ -763,9 +764,7 @@ impl LoopFile {
 fn check_delay(model: &PlantModel, sample_time: f64) -> Result<()> {
     let delay = (model.dead_time() / sample_time).ceil();
     if delay > f64::from(MAX_DELAY_SAMPLES) {
-        return Err(Error::invalid(format!(
-            "the dead time is {delay} samples, more than {MAX_DELAY_SAMPLES}: the exact stability test of every gain set grows with the cube of it (a longer sample_time shortens it)"
-        )));
+        return Err(Error::DeadTimeTooLong(delay));
     }
     Ok(())
 }
@@ -775,9 +774,10 @@ fn ranges_from(r: RangesKeys) -> Result<ParamRanges> {
         if min.is_finite() && max.is_finite() && 0.0 <= min && min < max {
             Ok(ParamRange { min, max })
         } else {
-            Err(Error::invalid(format!(
-                "key 'ranges.{key}' must be [min, max] with 0 ≤ min < max"
-            )))
+            Err(KeyError::limit(
+                format!("ranges.{key}"),
+                "be [min, max] with 0 ≤ min < max",
+            ))
         }
     };
     Ok(ParamRanges {

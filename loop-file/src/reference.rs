@@ -44,11 +44,7 @@ pub fn optimum(
         &definition.robustness,
         &starts,
     )
-    .ok_or_else(|| {
-        Error::invalid(
-            "no grid point meets the robustness constraint ([tuning]): widen [ranges] or relax it",
-        )
-    })
+    .ok_or(Error::NoFeasiblePoint)
 }
 
 impl Reference {

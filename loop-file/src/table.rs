@@ -1,5 +1,5 @@
 //! The gain table of a loop: the one-entry table the core reads, built from
-//! the resolved loop and the gains (docs/gain-table.md) — what `tune`
+//! the resolved loop and the gains (docs/GAIN-TABLE.md) — what `tune`
 //! exports and what each device episode is asked to run.
 
 use crate::LoopDefinition;

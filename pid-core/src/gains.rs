@@ -18,6 +18,7 @@ use crate::error::{ConfigError, Param, non_negative};
 /// # Ok::<(), pid_core::ConfigError>(())
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Gains {
     kp: f32,
     ti: f32,

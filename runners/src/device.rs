@@ -1,4 +1,4 @@
-//! Episodes on a device over a link (docs/wire.md): each request is sent
+//! Episodes on a device over a link (docs/WIRE.md): each request is sent
 //! until its whole answer has arrived, so that lost, corrupted, duplicated
 //! or late bytes and a reset board cost time, never an episode.
 
@@ -12,7 +12,7 @@ use link_core::{
 use loop_file::LoopDefinition;
 use loop_file::table::{self, LoopTable};
 use pid_core::{GainTableView, Gains};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use sim::Episode;
 use std::collections::VecDeque;
 use std::sync::{Arc, Mutex, PoisonError};
@@ -38,7 +38,8 @@ impl Default for LinkTiming {
 }
 
 /// What the link did: `link.json`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct LinkStats {
     /// The device's hello when the run connected.
     pub first_hello: Option<HelloJson>,
@@ -54,14 +55,53 @@ pub struct LinkStats {
     pub bad_frames: u64,
     /// Episodes the device answered from its cache.
     pub cached: u64,
-    /// Resets of the device seen (a hello with a new boot count).
+    /// Resets of the device seen (a hello with a new boot count), over
+    /// every part of a resumed run.
     pub resets: u64,
+    /// Times the link was lost and opened again within a part.
+    pub reconnects: u64,
+    /// Parts of the run: 1, and one more for each `--resume` on the link.
+    pub parts: u64,
+    /// Why each earlier part stopped.
+    pub earlier_stops: Vec<String>,
     /// Wall time in the link's episodes (s).
     pub wall_s: f64,
 }
 
+impl LinkStats {
+    /// The stats of a run whose earlier parts did `self` and whose latest
+    /// part did `later` (which stopped with `self_stop`, if it did): the
+    /// counts add up, the first hello is the first part's, and a later
+    /// part that starts on another boot of the device counts a reset.
+    pub fn then(&self, later: &Self, self_stop: Option<String>) -> Self {
+        let rebooted = match (&self.last_hello, &later.first_hello) {
+            (Some(before), Some(after)) => u64::from(before.boot_count != after.boot_count),
+            _ => 0,
+        };
+        let mut earlier_stops = self.earlier_stops.clone();
+        earlier_stops.extend(self_stop);
+        Self {
+            first_hello: self
+                .first_hello
+                .clone()
+                .or_else(|| later.first_hello.clone()),
+            last_hello: later.last_hello.clone().or_else(|| self.last_hello.clone()),
+            episodes: self.episodes + later.episodes,
+            requests: self.requests + later.requests,
+            repeats: self.repeats + later.repeats,
+            bad_frames: self.bad_frames + later.bad_frames,
+            cached: self.cached + later.cached,
+            resets: self.resets + later.resets + rebooted,
+            reconnects: self.reconnects + later.reconnects,
+            parts: self.parts + later.parts,
+            earlier_stops,
+            wall_s: self.wall_s + later.wall_s,
+        }
+    }
+}
+
 /// A hello, as `link.json` reports it.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HelloJson {
     /// Protocol version.
     pub protocol: u8,
@@ -87,9 +127,14 @@ impl From<&Hello> for HelloJson {
     }
 }
 
+/// Opens the link again after it was lost (a TCP reconnect, the serial
+/// port reopened, the emulator restarted).
+pub type Reopen = Box<dyn FnMut() -> Result<Box<dyn Transport>> + Send>;
+
 /// The loop's episodes on a device.
 pub struct DeviceRunner {
     transport: Box<dyn Transport>,
+    reopen: Option<Reopen>,
     frames: FrameStream,
     tables: LoopTable,
     settings: LoopSettings,
@@ -159,6 +204,7 @@ impl DeviceRunner {
         };
         let mut device = Self {
             transport,
+            reopen: None,
             frames: FrameStream::default(),
             tables,
             settings,
@@ -170,10 +216,24 @@ impl DeviceRunner {
             next_id: first_id,
             timing,
             hello: placeholder,
-            stats: Arc::default(),
+            stats: Arc::new(Mutex::new(LinkStats {
+                parts: 1,
+                ..LinkStats::default()
+            })),
         };
         device.handshake()?;
         Ok(device)
+    }
+
+    /// Opens the link again with `reopen` when it is lost, up to the
+    /// timing's attempts, a timeout apart, before the run stops: the device
+    /// says hello again (a rebooted one with its new boot count, counted as
+    /// a reset) and the request in flight is sent again (a device that kept
+    /// its cache answers it from there).
+    #[must_use]
+    pub fn reconnecting(mut self, reopen: Reopen) -> Self {
+        self.reopen = Some(reopen);
+        self
     }
 
     /// What the link did: a handle that stays valid after the runner has
@@ -194,7 +254,9 @@ impl DeviceRunner {
             while let Some(received) = self.frames.next(&mut *self.transport, deadline)? {
                 if let Ok(Response::Hello(hello)) = received {
                     self.accept_hello(&hello)?;
-                    self.count(|s| s.first_hello = Some(HelloJson::from(&hello)));
+                    self.count(|s| {
+                        s.first_hello.get_or_insert_with(|| HelloJson::from(&hello));
+                    });
                     return Ok(());
                 }
             }
@@ -243,7 +305,55 @@ impl DeviceRunner {
         self.count(|s| s.requests += 1);
         self.transport
             .send(bytes)
-            .map_err(|e| Error::Link(format!("sending to the device: {e}")))
+            .map_err(|e| Error::LinkLost(format!("sending to the device: {e}")))
+    }
+
+    /// Opens the lost link again (see [`Self::reconnecting`]); `why` is how
+    /// it was lost.
+    fn reconnect(&mut self, why: String) -> Result<()> {
+        let Some(mut reopen) = self.reopen.take() else {
+            return Err(Error::LinkLost(why));
+        };
+        let mut last = why.clone();
+        let mut outcome = Err(());
+        for _ in 0..self.timing.attempts {
+            // A rebooting device or a restarting bridge needs a moment.
+            std::thread::sleep(self.timing.timeout);
+            // The device not being there yet is what a retry is for; a
+            // device that answers for another loop is not.
+            match reopen() {
+                Ok(transport) => {
+                    self.transport = transport;
+                    self.frames = FrameStream::default();
+                }
+                Err(e) => {
+                    last = e.to_string();
+                    continue;
+                }
+            }
+            match self.handshake() {
+                Ok(()) => {
+                    outcome = Ok(());
+                    break;
+                }
+                Err(Error::LinkLost(e)) => last = e,
+                Err(e) => {
+                    self.reopen = Some(reopen);
+                    return Err(e);
+                }
+            }
+        }
+        self.reopen = Some(reopen);
+        match outcome {
+            Ok(()) => {
+                self.count(|s| s.reconnects += 1);
+                Ok(())
+            }
+            Err(()) => Err(Error::LinkLost(format!(
+                "{why}; not back after {} attempts {:?} apart ({last})",
+                self.timing.attempts, self.timing.timeout
+            ))),
+        }
     }
 
     /// How long to wait for one episode's answer.
@@ -423,8 +533,14 @@ impl EpisodeRunner for DeviceRunner {
             if attempt > 0 {
                 self.count(|s| s.repeats += 1);
             }
-            self.send(&request)?;
-            if let Some(Answer { y, u, done }) = self.await_episode(id)? {
+            let answer = match self.send(&request).and_then(|()| self.await_episode(id)) {
+                Err(Error::LinkLost(why)) => {
+                    self.reconnect(format!("episode {id}: {why}"))?;
+                    continue;
+                }
+                answer => answer?,
+            };
+            if let Some(Answer { y, u, done }) = answer {
                 let episode = self.episode(gains, y, u, &done)?;
                 self.next_id = id.wrapping_add(1);
                 self.count(|s| {
@@ -489,7 +605,7 @@ impl FrameStream {
             }
             let n = transport
                 .receive(&mut buffer, deadline - now)
-                .map_err(|e| Error::Link(format!("receiving from the device: {e}")))?;
+                .map_err(|e| Error::LinkLost(format!("receiving from the device: {e}")))?;
             for &byte in &buffer[..n] {
                 if let Some(frame) = self.reader.push(byte) {
                     self.decoded.push_back(frame.and_then(decode::<Response>));
@@ -590,6 +706,11 @@ mod tests {
 
     impl InProcess {
         fn new(definition: &LoopDefinition) -> Self {
+            Self::booted(definition, 1)
+        }
+
+        /// The device after `boot_count` boots: its cache empty.
+        fn booted(definition: &LoopDefinition, boot_count: u32) -> Self {
             let tables = loop_table(definition).unwrap();
             let table: &'static [u8] = table_bytes(&tables, definition.setup.baseline)
                 .unwrap()
@@ -605,7 +726,7 @@ mod tests {
                 supervisor,
                 settings: LoopSettings::of_table(&view),
                 build_id: 7,
-                boot_count: 1,
+                boot_count,
                 idle_setpoint: 0.0,
                 paced: false,
             })
@@ -639,6 +760,123 @@ mod tests {
             }
             Ok(n)
         }
+    }
+
+    /// A device whose link is gone after `sends` requests were answered:
+    /// the next request is not, and its answer's read fails as a closed
+    /// socket's does.
+    struct Dies {
+        device: InProcess,
+        sends: usize,
+    }
+
+    impl Transport for Dies {
+        fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+            if self.sends > 0 {
+                self.device.send(bytes)?;
+            }
+            self.sends = self.sends.saturating_sub(1);
+            Ok(())
+        }
+        fn receive(&mut self, buffer: &mut [u8], timeout: Duration) -> io::Result<usize> {
+            match self.device.receive(buffer, timeout)? {
+                0 if self.sends == 0 => Err(io::Error::new(io::ErrorKind::UnexpectedEof, "closed")),
+                n => Ok(n),
+            }
+        }
+    }
+
+    #[test]
+    fn a_lost_link_is_opened_again_and_the_episode_sent_again() {
+        let definition = definition();
+        // The hello and two episodes, then the link is gone; the device
+        // comes back rebooted (boot 2, its cache empty).
+        let dying = Dies {
+            device: InProcess::new(&definition),
+            sends: 3,
+        };
+        let reopened = definition.clone();
+        let mut boots = 1;
+        let mut link = DeviceRunner::connect(Box::new(dying), &definition, 0, quick())
+            .unwrap()
+            .reconnecting(Box::new(move || {
+                boots += 1;
+                Ok(Box::new(InProcess::booted(&reopened, boots)) as Box<dyn Transport>)
+            }));
+        let mut simulated = SimulatedRunner::new(&definition).unwrap();
+        for kp in [4.0, 5.0, 6.0, 7.0] {
+            let gains = Gains::new(kp, 9.0, 5.0).unwrap();
+            assert_eq!(
+                link.run_episode(gains).unwrap(),
+                simulated.run_episode(gains).unwrap()
+            );
+        }
+        let stats = link.stats();
+        let stats = stats.lock().unwrap();
+        assert_eq!((stats.episodes, stats.reconnects, stats.resets), (4, 1, 1));
+        assert_eq!(stats.last_hello.as_ref().unwrap().boot_count, 2);
+    }
+
+    #[test]
+    fn a_link_that_stays_lost_stops_the_run_as_a_link_error() {
+        let definition = definition();
+        let dying = || Dies {
+            device: InProcess::new(&definition),
+            sends: 1,
+        };
+        let gains = definition.setup.baseline;
+        let e = DeviceRunner::connect(Box::new(dying()), &definition, 0, quick())
+            .unwrap()
+            .run_episode(gains)
+            .unwrap_err();
+        assert!(matches!(e, Error::LinkLost(_)) && e.is_link(), "{e}");
+        let e = DeviceRunner::connect(Box::new(dying()), &definition, 0, quick())
+            .unwrap()
+            .reconnecting(Box::new(|| Err(Error::Link("connection refused".into()))))
+            .run_episode(gains)
+            .unwrap_err();
+        let text = e.to_string();
+        assert!(e.is_link(), "{text}");
+        assert!(
+            text.contains("not back after 3 attempts") && text.contains("connection refused"),
+            "{text}"
+        );
+    }
+
+    #[test]
+    fn the_parts_of_a_resumed_run_add_up_and_a_reboot_between_them_counts() {
+        let hello = |boot_count| HelloJson {
+            protocol: PROTOCOL_VERSION,
+            build_id: "00000007".into(),
+            boot_count,
+            max_samples: 256,
+            paced: false,
+        };
+        let first = LinkStats {
+            first_hello: Some(hello(1)),
+            last_hello: Some(hello(1)),
+            episodes: 21,
+            requests: 25,
+            parts: 1,
+            ..LinkStats::default()
+        };
+        let second = LinkStats {
+            first_hello: Some(hello(2)),
+            last_hello: Some(hello(2)),
+            episodes: 20,
+            requests: 20,
+            reconnects: 1,
+            parts: 1,
+            ..LinkStats::default()
+        };
+        let both = first.then(&second, Some("device link lost: gone".into()));
+        assert_eq!((both.episodes, both.requests, both.parts), (41, 45, 2));
+        assert_eq!((both.resets, both.reconnects), (1, 1));
+        assert_eq!(both.first_hello, Some(hello(1)));
+        assert_eq!(both.last_hello, Some(hello(2)));
+        assert_eq!(both.earlier_stops, ["device link lost: gone"]);
+        // The same boot on both sides: no reset.
+        assert_eq!(first.then(&first, None).resets, 0);
     }
 
     /// Answers every request with `answer`.

@@ -10,6 +10,11 @@ pub enum Error {
     /// refused request.
     #[error("device link: {0}")]
     Link(String),
+    /// The link itself is gone — a closed socket, an unplugged port, an
+    /// emulator that exited — and did not come back within the run's
+    /// reconnection attempts.
+    #[error("device link lost: {0}")]
+    LinkLost(String),
     /// The run's checkpoint cannot be resumed from.
     #[error("checkpoint {}: {message}", path.display())]
     Checkpoint {
@@ -46,6 +51,12 @@ pub enum Error {
 }
 
 impl Error {
+    /// Whether the device link failed (refused, silent or lost): the
+    /// episodes so far are journaled and the run can be resumed.
+    pub fn is_link(&self) -> bool {
+        matches!(self, Self::Link(_) | Self::LinkLost(_))
+    }
+
     /// An [`Error::Invalid`] from any message.
     pub fn invalid(message: impl Into<String>) -> Self {
         Self::Invalid(message.into())

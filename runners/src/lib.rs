@@ -1,7 +1,7 @@
 //! Where `pidtune`'s episodes run: the seam between a tuner and the loop
 //! it tunes, "run one episode with these gains and report what happened".
 //! The simulator is one runner ([`SimulatedRunner`]), a device over a
-//! [`link`] another ([`DeviceRunner`]: TCP, serial, QEMU; docs/wire.md); the
+//! [`link`] another ([`DeviceRunner`]: TCP, serial, QEMU; docs/WIRE.md); the
 //! [`Journal`] wraps either and makes a run resumable.
 
 #![deny(missing_docs)]
@@ -12,7 +12,7 @@ mod journal;
 pub mod link;
 mod simulated;
 
-pub use device::{DeviceRunner, HelloJson, LinkStats, LinkTiming, refuse_simulator_only};
+pub use device::{DeviceRunner, HelloJson, LinkStats, LinkTiming, Reopen, refuse_simulator_only};
 pub use journal::{Journal, Journaled};
 pub use simulated::SimulatedRunner;
 

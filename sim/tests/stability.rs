@@ -56,7 +56,7 @@ fn case_one_map_reproduces_the_paper_picture() {
     let map = StabilityMap::compute(&sim, Case::One, &GridSpec::paper(), &Default::default());
     assert_eq!(map.points.len(), 3825);
     let summary = map.summary().unwrap();
-    // The reference counts of docs/REPRODUCTION.md's maps, exactly.
+    // The reference counts of docs/results/REPRODUCTION.md's maps, exactly.
     let count =
         |f: fn(&sim::stability::PointResult) -> bool| map.points.iter().filter(|p| f(p)).count();
     assert_eq!(count(|p| p.heuristic_unstable), 2535);
@@ -164,7 +164,7 @@ fn gain_schedule_interpolates_between_the_two_designs() {
 
 #[test]
 fn reference_values_of_the_paper_loop() {
-    // The numbers docs/REPRODUCTION.md rests on, to 1e-4.
+    // The numbers docs/results/REPRODUCTION.md rests on, to 1e-4.
     let close = |a: f32, b: f32| assert!((a - b).abs() < 1e-4, "{a} vs {b}");
     for (case, mse) in [(Case::One, 9.4058), (Case::Two, 10.6271)] {
         let mut sim = Simulator::new(LoopSetup::paper(case)).unwrap();

@@ -255,13 +255,19 @@ fn a_device_run_refused_at_its_start_leaves_nothing() {
             path(&out),
         ])
     };
-    for link in [
-        "qemu:/nonexistent/firmware",
-        "serial:/dev/null",
-        "tcp:no-such-host.invalid:9",
+    // A missing image is a wrong argument (2); a device that cannot be
+    // reached is the link's failure (3), with nothing to resume.
+    for (link, code) in [
+        ("qemu:/nonexistent/firmware", 2),
+        ("serial:/dev/null", 3),
+        ("tcp:no-such-host.invalid:9", 3),
     ] {
         let refused = tune(link);
-        assert_eq!(refused.status.code(), Some(2), "{link}");
+        assert_eq!(refused.status.code(), Some(code), "{link}");
+        assert!(
+            !String::from_utf8_lossy(&refused.stderr).contains("--resume"),
+            "{link}: nothing to resume"
+        );
         assert!(
             !out.exists(),
             "{link}: {:?}",
@@ -270,7 +276,7 @@ fn a_device_run_refused_at_its_start_leaves_nothing() {
     }
     // A directory that was there stays, and takes the next run.
     std::fs::create_dir(&out).unwrap();
-    assert_eq!(tune("serial:/dev/null").status.code(), Some(2));
+    assert_eq!(tune("serial:/dev/null").status.code(), Some(3));
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 0);
     // A loop only the simulator runs is refused before anything is written.
     let noisy = dir.path().join("noisy.toml");

@@ -146,7 +146,7 @@ fn a_reduced_reproduce_writes_every_output() {
 
 #[test]
 fn reproduce_into_another_directory_leaves_the_repository_report_alone() {
-    // `reproduce --out DIR` rewrote docs/REPRODUCTION.md of the current
+    // `reproduce --out DIR` rewrote docs/results/REPRODUCTION.md of the current
     // directory.
     let cwd = tempfile::tempdir().unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_pidtune"))

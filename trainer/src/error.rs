@@ -64,9 +64,54 @@ pub enum Error {
     /// The tuner cannot go on.
     #[error(transparent)]
     Tuner(#[from] tuners::Error),
+    /// A run stopped with episodes in its journal: `pidtune tune --resume`
+    /// continues it.
+    #[error("{source}")]
+    Resumable {
+        /// Why it stopped.
+        source: Box<Error>,
+        /// The run directory.
+        dir: PathBuf,
+    },
 }
 
+/// `pidtune`'s exit code for a device link that failed (refused, silent or
+/// lost): the run is kept and can be resumed. Every other error exits with 2.
+pub const EXIT_LINK: u8 = 3;
+
 impl Error {
+    /// Whether the device link failed: the run's episodes so far are
+    /// journaled.
+    pub fn is_link(&self) -> bool {
+        match self {
+            Self::Runner(e) => e.is_link(),
+            Self::Resumable { source, .. } => source.is_link(),
+            _ => false,
+        }
+    }
+
+    /// The process's exit code for this error: [`EXIT_LINK`] for the
+    /// device link, 2 for everything else.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            e if e.is_link() => EXIT_LINK,
+            _ => 2,
+        }
+    }
+
+    /// What the user can do next, as a line after the error; `None` when
+    /// the error says it.
+    pub fn hint(&self) -> Option<String> {
+        match self {
+            Self::Resumable { dir, .. } => Some(format!(
+                "the run's episodes are kept in {}: continue it with 'pidtune tune --resume {}'",
+                dir.display(),
+                dir.display()
+            )),
+            _ => None,
+        }
+    }
+
     /// An [`Error::Invalid`] from any message.
     pub fn invalid(message: impl Into<String>) -> Self {
         Self::Invalid(message.into())

@@ -18,9 +18,9 @@ pub mod config;
 mod error;
 pub mod experiments;
 pub mod fs;
-pub mod json;
 pub mod plot;
+pub mod report;
 pub mod session;
 
 pub use config::TrainConfig;
-pub use error::{Error, Result};
+pub use error::{EXIT_LINK, Error, Result};

@@ -517,7 +517,7 @@ fn predicted_failure(model: &mut Simulator, gains: Gains) -> Option<f64> {
 /// (docs/BENCHMARKS.md, "Shield and supervisor rules"). Not with a bound on
 /// `Ms` or the margins: their edge is well damped already and is where the
 /// constrained optimum lies, and pulling projections off it cost the suite's
-/// `Ms ≤ 2` runs up to 9 % of their cost (measured, docs/SUITE.md).
+/// `Ms ≤ 2` runs up to 9 % of their cost (measured, docs/results/SUITE.md).
 fn projection_target(definition: &LoopDefinition) -> Robustness {
     let robustness = definition.robustness;
     let baseline = definition.baseline_spectral_radius;

@@ -1,5 +1,5 @@
 //! Byte offsets of format versions 1 and 2 (documented in
-//! `docs/gain-table.md`). All numbers are little-endian; f32 values are
+//! `docs/GAIN-TABLE.md`). All numbers are little-endian; f32 values are
 //! IEEE 754 binary32. Version 2 is version 1 with a rule block between the
 //! header and the entries.
 

@@ -1,6 +1,6 @@
 //! Gain tables: the trainer's output that the firmware reads (SEMANTICS §7).
 //!
-//! The binary layout is documented in `docs/gain-table.md`. A table is
+//! The binary layout is documented in `docs/GAIN-TABLE.md`. A table is
 //! refused unless every check passes: magic, version, length, CRC-32, finite
 //! values, gains within the declared ranges, and a strictly increasing
 //! schedule. [`GainTableView`] checks it in place (firmware reads it from

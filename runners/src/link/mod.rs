@@ -1,4 +1,4 @@
-//! Byte links to a device that runs episodes (docs/wire.md): a TCP socket,
+//! Byte links to a device that runs episodes (docs/WIRE.md): a TCP socket,
 //! a serial port, or an emulated board that `pidtune` starts itself.
 
 mod qemu;

@@ -27,10 +27,11 @@ impl Qemu {
     /// Starts `image` and waits for its UART to connect.
     ///
     /// # Errors
-    /// [`Error::Link`]: no image, no `qemu-system-arm`, or no connection.
+    /// [`Error::Invalid`] for no image (a wrong argument); [`Error::Link`]
+    /// for no `qemu-system-arm` or no connection.
     pub fn start(image: &Path) -> Result<Self> {
         if !image.is_file() {
-            return Err(Error::Link(format!(
+            return Err(Error::Invalid(format!(
                 "no firmware image at {}: build it with `cd tests/firmware && cargo build --release`, \
                  or name one with --loop qemu:IMAGE",
                 image.display()

@@ -47,6 +47,40 @@ impl Margins {
     pub fn gain_margin_db(&self) -> Option<f64> {
         self.gain_margin.map(|g| 20.0 * g.log10())
     }
+
+    /// `GM 10.2 dB, PM 61°, DM 2.1 s, Ms 1.62`.
+    pub fn describe(&self) -> String {
+        let or_none = |v: Option<f64>, unit: &str, digits: usize| {
+            v.map_or("—".to_string(), |x| format!("{x:.digits$}{unit}"))
+        };
+        format!(
+            "GM {}, PM {}, DM {}, Ms {:.2}",
+            or_none(self.gain_margin_db(), " dB", 1),
+            or_none(self.phase_margin_deg, "°", 0),
+            or_none(self.delay_margin, " s", 2),
+            self.max_sensitivity
+        )
+    }
+}
+
+/// Written by hand rather than derived: a reader of the margins wants the
+/// gain margin in dB beside the factor, and the dB figure is computed, not
+/// stored.
+#[cfg(feature = "serde")]
+impl serde::Serialize for Margins {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut s = serializer.serialize_struct("Margins", 8)?;
+        s.serialize_field("gain_margin", &self.gain_margin)?;
+        s.serialize_field("gain_margin_db", &self.gain_margin_db())?;
+        s.serialize_field("phase_crossover", &self.phase_crossover)?;
+        s.serialize_field("phase_margin_deg", &self.phase_margin_deg)?;
+        s.serialize_field("gain_crossover", &self.gain_crossover)?;
+        s.serialize_field("delay_margin", &self.delay_margin)?;
+        s.serialize_field("max_sensitivity", &self.max_sensitivity)?;
+        s.serialize_field("max_sensitivity_frequency", &self.max_sensitivity_frequency)?;
+        s.end()
+    }
 }
 
 /// A robustness constraint on the gains a tuner may run: a spectral radius

@@ -20,7 +20,7 @@ use pid_core::{Gains, OutputLimits, PidConfig};
 use sim::{DiscretePlant, StepTest, run_step_test};
 use supervisor_core::{SupervisedPid, SupervisorConfig};
 
-/// A table written by `pidtune tune --seed 1` (docs/gain-table.md).
+/// A table written by `pidtune tune --seed 1` (docs/GAIN-TABLE.md).
 static TABLE: &[u8] = include_bytes!("../table.bin");
 
 /// The rule state the image's controller keeps: the paper's rule only, or

@@ -7,8 +7,9 @@ use super::tune::{RunTarget, Stats, Summary, run_one};
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::fs::{atomically, create_dir, write_file};
-use crate::json;
+use crate::plot::palette;
 use crate::plot::{TunerRuns, tuner_comparison};
+use crate::report;
 use loop_file::LoopDefinition;
 use loop_file::Reference;
 use plotters::style::RGBColor;
@@ -68,12 +69,7 @@ pub struct Comparison {
 type PresetRuns = (Vec<Summary>, Vec<Vec<f64>>);
 
 /// Colours of the presets in the figure, in order.
-const COLORS: [RGBColor; 4] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-];
+const COLORS: [RGBColor; 4] = palette::SERIES;
 
 fn result_of(config: &TrainConfig, runs: &[Summary]) -> TunerResult {
     let stats = |f: fn(&Summary) -> f64| Stats::of(runs.iter().map(f));
@@ -167,7 +163,7 @@ pub fn compare(
     };
     write_file(
         &out.join("compare.json"),
-        json::to_string(&comparison)?.as_bytes(),
+        report::to_string(&comparison)?.as_bytes(),
     )?;
     let series: Vec<TunerRuns<'_>> = configs
         .iter()

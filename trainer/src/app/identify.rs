@@ -2,8 +2,8 @@
 
 use crate::error::{Error, Result};
 use crate::fs::{atomically, write_file};
+use crate::plot::palette;
 use crate::plot::{Trace, response_figure};
-use plotters::style::RGBColor;
 use serde::Serialize;
 use sim::identify::{Fit, Record, Structure, identify as fit_all};
 use std::path::Path;
@@ -848,16 +848,12 @@ fn draw(path: &Path, raw: &RawRecord, fits: &[Fit], dt: f64, y_rest: f64) -> Res
             )
         })
         .collect();
-    let colors = [
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(255, 127, 14),
-    ];
+    let colors = [palette::RED, palette::GREEN, palette::ORANGE];
     let mut traces = vec![Trace {
         label: "record".into(),
         y: &y,
         u: &u,
-        color: RGBColor(31, 119, 180),
+        color: palette::BLUE,
     }];
     for ((label, response), color) in responses.iter().zip(colors) {
         traces.push(Trace {

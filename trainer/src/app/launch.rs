@@ -93,8 +93,9 @@ pub fn start(
                 // directory is left as the run found it.
                 if journal_is_empty(&out) {
                     run_dir.abandon(&STARTED_FILES);
+                    return Err(e);
                 }
-                return Err(e);
+                return Err(resumable(e, out));
             }
         }
     };
@@ -154,7 +155,10 @@ pub fn resume(dir: &Path, cut_damaged: bool, progress: &dyn Progress) -> Result<
             resume: true,
             cut_damaged,
         };
-        Outcome::One(Box::new(one(&args, &definition, &out, &target, progress)?))
+        match one(&args, &definition, &out, &target, progress) {
+            Ok(summary) => Outcome::One(Box::new(summary)),
+            Err(e) => return Err(resumable(e, out)),
+        }
     };
     Ok(Finished {
         args,
@@ -162,6 +166,19 @@ pub fn resume(dir: &Path, cut_damaged: bool, progress: &dyn Progress) -> Result<
         out,
         outcome,
     })
+}
+
+/// A run that stopped on its device link, with episodes journaled in
+/// `dir`, says how to continue it; any other error is what it is.
+fn resumable(e: Error, dir: PathBuf) -> Error {
+    if e.is_link() {
+        Error::Resumable {
+            source: Box::new(e),
+            dir,
+        }
+    } else {
+        e
+    }
 }
 
 /// One seed's run, its episodes counted.

@@ -4,10 +4,10 @@
 use super::switch_rule_audit::{RuleAudit, audit};
 use crate::error::{Error, Result};
 use crate::fs::{atomically, create_dir, write_file};
-use crate::json::{self, ScoredGains};
+use crate::plot::palette;
 use crate::plot::{MapFigure, map_figure};
+use crate::report::{self, ScoredGains};
 use loop_file::LoopDefinition;
-use plotters::style::RGBColor;
 use serde::Serialize;
 use sim::stability::{GridSpec, StabilityMap};
 use std::path::Path;
@@ -142,7 +142,7 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
                     report.baseline_spectral_radius
                 ),
                 baseline,
-                RGBColor(31, 119, 180),
+                palette::BLUE,
             ),
             (
                 format!(
@@ -153,7 +153,7 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
                     optimum.mse
                 ),
                 optimum.gains,
-                RGBColor(44, 160, 44),
+                palette::GREEN,
             ),
         ],
         clouds: vec![(
@@ -163,11 +163,14 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
                 never_switched.len()
             ),
             never_switched,
-            RGBColor(214, 39, 40),
+            palette::RED,
         )],
     };
     atomically(&out.join("map.png"), |path| Ok(map_figure(path, &figure)?))?;
-    write_file(&out.join("map.json"), json::to_string(&report)?.as_bytes())?;
+    write_file(
+        &out.join("map.json"),
+        report::to_string(&report)?.as_bytes(),
+    )?;
     Ok(report)
 }
 

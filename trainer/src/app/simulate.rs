@@ -2,8 +2,9 @@
 
 use crate::error::Result;
 use crate::fs::atomically;
-use crate::json::{GainsJson, MarginsJson};
+use crate::plot::palette;
 use crate::plot::{FrequencyFigure, Trace, frequency_figure, response_figure};
+use crate::report::Robustness;
 use loop_file::LoopDefinition;
 use pid_core::Gains;
 use plotters::style::RGBColor;
@@ -43,9 +44,9 @@ pub struct SimulateReport {
     /// `RR` at the switch.
     pub reward_at_switch: Option<f32>,
     /// The gains the episode started with.
-    pub explored: GainsJson,
+    pub explored: Gains,
     /// The gains in force at its end.
-    pub implemented: GainsJson,
+    pub implemented: Gains,
     /// Spectral radius of the explored gains' sampled closed loop.
     pub spectral_radius: f64,
     /// `ρ ≥ 1`.
@@ -53,7 +54,7 @@ pub struct SimulateReport {
     /// Cost above `R_bmk` with overshoot.
     pub heuristic_unstable: bool,
     /// Margins and `Ms` of the explored gains on the exact sampled loop.
-    pub margins: MarginsJson,
+    pub margins: Robustness,
     /// The worst case over the loop's model set, beside the nominal
     /// margins; absent without a set.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -82,14 +83,14 @@ pub fn simulate(
     let episode = sim.episode(gains);
     let closed_loop = definition.closed_loop()?;
     let spectral_radius = closed_loop.spectral_radius(episode.explored);
-    let margins = MarginsJson::of(&closed_loop, episode.explored);
+    let margins = Robustness::of(&closed_loop, episode.explored);
     let m = episode.metrics;
     let setpoint = definition.setup.test.setpoint;
     if let Some(path) = plot {
         let marks: Vec<(usize, RGBColor)> = episode
             .record
             .switched_at
-            .map(|n| (n as usize, RGBColor(148, 103, 189)))
+            .map(|n| (n as usize, palette::PURPLE))
             .into_iter()
             .collect();
         let title = format!(
@@ -103,7 +104,7 @@ pub fn simulate(
             label: "PID".into(),
             y: &episode.y,
             u: &episode.u,
-            color: RGBColor(31, 119, 180),
+            color: palette::BLUE,
         };
         atomically(path, |temporary| {
             Ok(response_figure(
@@ -133,7 +134,7 @@ pub fn simulate(
             ),
             omegas: &omegas,
             response: &response,
-            max_sensitivity: margins.max_sensitivity,
+            max_sensitivity: margins.margins.max_sensitivity,
         };
         atomically(&frequency_path(path), |temporary| {
             Ok(frequency_figure(temporary, &figure)?)
@@ -154,8 +155,8 @@ pub fn simulate(
         rule: definition.setup.rule.name(),
         switched_at: episode.record.switched_at,
         reward_at_switch: episode.record.reward_at_switch,
-        explored: episode.explored.into(),
-        implemented: episode.implemented.into(),
+        explored: episode.explored,
+        implemented: episode.implemented,
         spectral_radius,
         exact_unstable: spectral_radius >= 1.0,
         heuristic_unstable: m.heuristic_unstable(setpoint, sim.benchmark_mse()),

@@ -7,8 +7,8 @@ use super::tuning_rules::rules;
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::fs::{atomically, create_dir, write_file};
-use crate::json::{self, MarginsJson, ScoredGains};
 use crate::plot::{SuitePanel, suite_figure};
+use crate::report::{self, Robustness, ScoredGains};
 use loop_file::Reference;
 use loop_file::{LoopFile, LoopKeys, PlantSpec, TuningKeys};
 use rayon::prelude::*;
@@ -381,7 +381,7 @@ pub fn suite(
     };
     write_file(
         &out.join("suite.json"),
-        json::to_string(&report)?.as_bytes(),
+        report::to_string(&report)?.as_bytes(),
     )?;
     // The figure and data as the report's reader finds them.
     let folder = report_path
@@ -408,22 +408,31 @@ pub fn suite(
     Ok(report)
 }
 
-fn margins(m: Option<MarginsJson>) -> String {
+fn margins(m: Option<Robustness>) -> String {
     m.map_or("—".into(), |m| {
         format!(
             "{:.2} / {} / {}",
-            m.max_sensitivity,
-            m.gain_margin_db.map_or("—".into(), |g| format!("{g:.1}")),
-            m.phase_margin_deg.map_or("—".into(), |p| format!("{p:.0}"))
+            m.margins.max_sensitivity,
+            m.margins
+                .gain_margin_db()
+                .map_or("—".into(), |g| format!("{g:.1}")),
+            m.margins
+                .phase_margin_deg
+                .map_or("—".into(), |p| format!("{p:.0}"))
         )
     })
 }
 
 fn gains(g: &ScoredGains) -> String {
-    format!("[{:.3}, {:.3}, {:.3}]", g.kp, g.ti, g.td)
+    format!(
+        "[{:.3}, {:.3}, {:.3}]",
+        g.gains.kp(),
+        g.gains.ti(),
+        g.gains.td()
+    )
 }
 
-/// The suite as the Markdown of `docs/SUITE.md`; `folder` is where the
+/// The suite as the Markdown of `docs/results/SUITE.md`; `folder` is where the
 /// figure and data are, relative to the report.
 pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
     let mut out = format!(
@@ -463,7 +472,7 @@ pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
             .iter()
             .find(|(n, _)| *n == "baseline")
             .map_or("—".into(), |(_, s)| {
-                format!("{:.4} ({})", s.mse, margins(s.margins))
+                format!("{:.4} ({})", s.mse, margins(s.robustness))
             });
         let (c, f) = (&p.constrained, &p.unconstrained);
         out.push_str(&format!(
@@ -478,11 +487,11 @@ pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
             gains(&c.final_),
             c.final_.mse,
             c.gap_to_optimum_pct,
-            margins(c.final_.margins),
+            margins(c.final_.robustness),
             c.optimum.mse,
             f.final_.mse,
             f.gap_to_optimum_pct,
-            margins(f.final_.margins),
+            margins(f.final_.robustness),
             f.optimum.mse,
             c.iae,
             c.overshoot_pct,

@@ -7,16 +7,16 @@ use crate::app::table;
 use crate::config::{TrainConfig, TunerKind};
 use crate::error::{Error, Result};
 use crate::fs::{atomically, create_dir, write_file};
-use crate::json::{self, ScoredGains};
+use crate::plot::palette;
 use crate::plot::{
     Curve, GainSeries, MapFigure, Trace, gains_over_episodes, learning_curve, map_figure,
     response_figure,
 };
+use crate::report::{self, ScoredGains};
 use crate::session::{EpisodeRow, Pretraining, Session, Training, train};
 use loop_file::LoopDefinition;
 use loop_file::Reference;
 use pid_core::Gains;
-use plotters::style::RGBColor;
 use runners::link::RunnerSpec;
 use runners::{
     DeviceRunner, EpisodeRunner, Journal, Journaled, LinkStats, LinkTiming, SimulatedRunner,
@@ -245,7 +245,7 @@ pub struct LoopJson {
     /// One line describing plant and loop.
     pub description: String,
     /// The baseline gains.
-    pub baseline: crate::json::GainsJson,
+    pub baseline: pid_core::Gains,
     /// `paper`, `given` or `derived`.
     pub baseline_origin: &'static str,
     /// Its spectral radius.
@@ -260,7 +260,7 @@ impl LoopJson {
         let r = definition.ranges;
         Self {
             description: definition.describe(),
-            baseline: definition.setup.baseline.into(),
+            baseline: definition.setup.baseline,
             baseline_origin: match definition.baseline_origin {
                 loop_file::BaselineOrigin::Paper => "paper",
                 loop_file::BaselineOrigin::Given => "given",
@@ -534,7 +534,7 @@ pub fn run_seeds(
                 // Through its text, as a resumed run reads a finished seed
                 // back: the same numbers either way (an f32 written as its
                 // shortest decimal is not the f64 it widens to).
-                Ok(serde_json::from_str(&json::to_string(&summary)?)?)
+                Ok(serde_json::from_str(&report::to_string(&summary)?)?)
             })();
             tick();
             (seed, outcome)
@@ -549,7 +549,7 @@ pub fn run_seeds(
     let distribution = Distribution::of(seeds, runs);
     write_file(
         &out.join("summary.json"),
-        json::to_string(&distribution)?.as_bytes(),
+        report::to_string(&distribution)?.as_bytes(),
     )?;
     Ok(distribution)
 }
@@ -734,7 +734,15 @@ fn train_journaled(
     }
     let first_id = u32::try_from(recorded.len())
         .map_err(|_| Error::invalid("too many episodes in the journal"))?;
-    let device = DeviceRunner::connect(target.spec.open()?, definition, first_id, target.timing)?;
+    // What the link did in the run's earlier parts, to add this part to.
+    let earlier = if target.resume {
+        LinkJson::read(&out.join("link.json"))
+    } else {
+        None
+    };
+    let spec = target.spec.clone();
+    let device = DeviceRunner::connect(target.spec.open()?, definition, first_id, target.timing)?
+        .reconnecting(Box::new(move || spec.open()));
     let stats = device.stats();
     let outcome = train_on(
         config,
@@ -742,17 +750,21 @@ fn train_journaled(
         Journaled::new(device, journal, recorded),
         on_episode,
     );
+    let part = stats.lock().map(|s| s.clone()).unwrap_or_default();
     let link = LinkJson {
         link: target.spec.to_string(),
-        stats: stats.lock().map(|s| s.clone()).unwrap_or_default(),
+        stats: match earlier {
+            Some(earlier) => earlier.stats.then(&part, earlier.error),
+            None => part,
+        },
         error: outcome.as_ref().err().map(ToString::to_string),
     };
-    write_file(&out.join("link.json"), json::to_string(&link)?.as_bytes())?;
+    write_file(&out.join("link.json"), report::to_string(&link)?.as_bytes())?;
     outcome
 }
 
 /// `link.json`.
-#[derive(Serialize)]
+#[derive(Serialize, Deserialize)]
 struct LinkJson {
     /// `--loop`.
     link: String,
@@ -760,6 +772,25 @@ struct LinkJson {
     stats: LinkStats,
     /// Why the run stopped, if it did.
     error: Option<String>,
+}
+
+impl LinkJson {
+    /// The `link.json` an earlier part of the run wrote; `None`, with a
+    /// line on stderr, when there is none or it cannot be read (the run
+    /// goes on, its link counted from this part).
+    fn read(path: &Path) -> Option<Self> {
+        let text = std::fs::read_to_string(path).ok()?;
+        match serde_json::from_str(&text) {
+            Ok(link) => Some(link),
+            Err(e) => {
+                eprintln!(
+                    "warning: {} cannot be read ({e}): the link is counted from this part on",
+                    path.display()
+                );
+                None
+            }
+        }
+    }
 }
 
 /// The worst case of a run's final gains over the loop's model set, as
@@ -914,7 +945,7 @@ pub fn run_one(
     write_figures(config, definition, &training, reference, out)?;
     write_file(
         &out.join("summary.json"),
-        json::to_string(&summary)?.as_bytes(),
+        report::to_string(&summary)?.as_bytes(),
     )?;
     // Finished: nothing left to resume.
     std::fs::remove_file(out.join(JOURNAL)).map_err(|e| Error::io(out.join(JOURNAL), e))?;
@@ -1046,7 +1077,7 @@ pub fn write_figures(
             &[Curve {
                 label: label.into(),
                 rewards: &rewards,
-                color: RGBColor(214, 39, 40),
+                color: palette::RED,
             }],
             50,
         )?)
@@ -1095,21 +1126,17 @@ pub fn write_figures(
                     (
                         format!("global optimum, MSE {:.3}", reference.optimum.mse),
                         reference.optimum.gains,
-                        RGBColor(0, 0, 0),
+                        palette::BLACK,
                     ),
                     (
                         format!("final gains, MSE {:.3}", t.final_mse),
                         t.final_gains,
-                        RGBColor(31, 119, 180),
+                        palette::BLUE,
                     ),
                 ],
                 clouds: vec![
-                    ("explored".into(), cloud(&explored), RGBColor(44, 160, 44)),
-                    (
-                        "implemented".into(),
-                        cloud(&implemented),
-                        RGBColor(148, 103, 189),
-                    ),
+                    ("explored".into(), cloud(&explored), palette::GREEN),
+                    ("implemented".into(), cloud(&implemented), palette::PURPLE),
                 ],
             },
         )?)
@@ -1118,7 +1145,7 @@ pub fn write_figures(
     let last = &t.last_episode;
     let mut marks = Vec::new();
     if let Some(n) = worst.record.switched_at {
-        marks.push((n as usize, RGBColor(214, 39, 40)));
+        marks.push((n as usize, palette::RED));
     }
     atomically(&out.join("episodes.png"), |path| {
         Ok(response_figure(
@@ -1132,13 +1159,13 @@ pub fn write_figures(
                     label: "worst episode".into(),
                     y: &worst.y,
                     u: &worst.u,
-                    color: RGBColor(214, 39, 40),
+                    color: palette::RED,
                 },
                 Trace {
                     label: "last episode".into(),
                     y: &last.y,
                     u: &last.u,
-                    color: RGBColor(31, 119, 180),
+                    color: palette::BLUE,
                 },
             ],
             Some(worst.setpoint),

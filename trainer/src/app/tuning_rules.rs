@@ -2,7 +2,7 @@
 
 use crate::app::tune::RobustJson;
 use crate::error::Result;
-use crate::json::ScoredGains;
+use crate::report::ScoredGains;
 use loop_file::LoopDefinition;
 use pid_core::Gains;
 use serde::Serialize;
@@ -77,7 +77,7 @@ pub fn rules(definition: &LoopDefinition) -> Result<Vec<Rule>> {
                     let mut scored = ScoredGains::rated(gains, mse, &closed_loop);
                     let stable = closed_loop.spectral_radius(gains) < 1.0;
                     if !stable {
-                        scored.margins = None;
+                        scored.robustness = None;
                     }
                     let robust = RobustJson::of(definition, &closed_loop, gains);
                     Rule {

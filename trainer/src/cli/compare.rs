@@ -6,7 +6,7 @@ use crate::app::RunDir;
 use crate::app::compare::{Comparison, compare};
 use crate::config::{PRESETS, TrainConfig};
 use crate::error::{Error, Result};
-use crate::json;
+use crate::report;
 use std::path::{Path, PathBuf};
 
 #[derive(clap::Args, Debug)]
@@ -91,7 +91,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let comparison = compare(&configs, &definition, &seeds, &out, || progress.inc(1))?;
     progress.finish_and_clear();
     if args.json {
-        out!("{}", json::to_string(&comparison)?);
+        out!("{}", report::to_string(&comparison)?);
     } else {
         print_table(&comparison, &out)?;
     }

@@ -3,7 +3,7 @@
 
 use crate::app::identify::{Column, Columns, IdentifyReport, IdentifyRequest, identify};
 use crate::error::{Error, Result};
-use crate::json;
+use crate::report;
 use sim::identify::Structure;
 use std::path::PathBuf;
 
@@ -115,7 +115,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     };
     let report = identify(&args.record, &request, &out, args.plot.as_deref())?;
     if args.json {
-        out!("{}", json::to_string(&report)?);
+        out!("{}", report::to_string(&report)?);
     } else {
         print_report(&report, &out)?;
     }

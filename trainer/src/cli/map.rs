@@ -3,7 +3,7 @@
 use super::LoopArgs;
 use crate::app::map::map;
 use crate::error::{Error, Result};
-use crate::json;
+use crate::report;
 use sim::Case;
 use sim::stability::GridSpec;
 use std::path::PathBuf;
@@ -71,7 +71,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let _held = crate::app::RunDir::lock(&out)?;
     let report = map(&definition, grid, &out)?;
     if args.json {
-        out!("{}", json::to_string(&report)?);
+        out!("{}", report::to_string(&report)?);
         return Ok(());
     }
     out!(
@@ -86,19 +86,19 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let g = report.grid_best;
     out!(
         "grid best  Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}",
-        g.kp,
-        g.ti,
-        g.td,
+        g.gains.kp(),
+        g.gains.ti(),
+        g.gains.td(),
         g.mse
     );
     let robustness =
-        |s: &crate::json::ScoredGains| s.margins.map_or(String::new(), |m| m.describe());
+        |s: &crate::report::ScoredGains| s.robustness.map_or(String::new(), |m| m.describe());
     let o = report.optimum;
     out!(
         "optimum    Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}  (ρ {:.4}; {})",
-        o.kp,
-        o.ti,
-        o.td,
+        o.gains.kp(),
+        o.gains.ti(),
+        o.gains.td(),
         o.mse,
         report.optimum_spectral_radius,
         robustness(&o)
@@ -109,9 +109,9 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let b = report.baseline;
     out!(
         "baseline   Kp {:.3} τI {:.3} τD {:.3}  MSE {:.4}  (ρ {:.4}; {})",
-        b.kp,
-        b.ti,
-        b.td,
+        b.gains.kp(),
+        b.gains.ti(),
+        b.gains.td(),
         b.mse,
         report.baseline_spectral_radius,
         robustness(&b)

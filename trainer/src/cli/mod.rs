@@ -144,12 +144,13 @@ enum Command {
     /// the loop file of the best.
     Identify(identify::Args),
     /// Run every experiment of the paper's Section 4 and write
-    /// docs/REPRODUCTION.md with the figures and data behind it.
+    /// docs/results/REPRODUCTION.md with the figures and data behind it.
     Reproduce(reproduce::Args),
 }
 
 /// Parses the command line and runs the subcommand; exit code 2 for any
-/// error, with one line on stderr.
+/// error, with one line on stderr, except a failed device link
+/// ([`crate::EXIT_LINK`], with a line naming `tune --resume`).
 pub fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
@@ -187,7 +188,10 @@ pub fn main() -> ExitCode {
         Err(error) => {
             let message = error.to_string();
             eprintln!("error: {}", message.lines().next().unwrap_or("failed"));
-            ExitCode::from(2)
+            if let Some(hint) = error.hint() {
+                eprintln!("{hint}");
+            }
+            ExitCode::from(error.exit_code())
         }
     }
 }

@@ -10,8 +10,7 @@ pub(super) struct Args {
     /// Directory of the figures and data [default: docs/results].
     #[arg(long)]
     out: Option<PathBuf>,
-    /// The Markdown report [default: REPRODUCTION.md in --out when it is given, else
-    /// docs/REPRODUCTION.md].
+    /// The Markdown report [default: REPRODUCTION.md in --out, docs/results without it].
     #[arg(long)]
     report: Option<PathBuf>,
     /// Number of seeds (1..=N).
@@ -29,16 +28,16 @@ pub(super) fn run(args: &Args) -> Result<()> {
     if args.episodes < 8 {
         return Err(Error::invalid("--episodes must be at least 8"));
     }
-    // A run elsewhere must not rewrite the repository's report.
-    let (out, report) = match (&args.out, &args.report) {
-        (Some(out), None) => (out.clone(), out.join("REPRODUCTION.md")),
-        (out, report) => (
-            out.clone().unwrap_or_else(|| PathBuf::from("docs/results")),
-            report
-                .clone()
-                .unwrap_or_else(|| PathBuf::from("docs/REPRODUCTION.md")),
-        ),
-    };
+    // The report lives with the results it reads (docs/results holds the
+    // repository's), so a run elsewhere never rewrites the repository's.
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("docs/results"));
+    let report = args
+        .report
+        .clone()
+        .unwrap_or_else(|| out.join("REPRODUCTION.md"));
     let settings = Settings {
         out: out.clone(),
         report: report.clone(),

@@ -3,7 +3,7 @@
 use super::{LoopArgs, override_limits};
 use crate::app::simulate::{SimulateReport, simulate};
 use crate::error::{Error, Result};
-use crate::json;
+use crate::report;
 use pid_core::Gains;
 use sim::Case;
 use std::path::PathBuf;
@@ -114,7 +114,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         crate::app::simulate::write_record(path, &report, definition.setup.sample_time)?;
     }
     if args.json {
-        out!("{}", json::to_string(&report)?);
+        out!("{}", report::to_string(&report)?);
     } else {
         out!("{}", definition.describe());
         print_summary(&report)?;
@@ -131,9 +131,9 @@ fn print_summary(r: &SimulateReport) -> Result<()> {
     let verdict = |unstable: bool| if unstable { "unstable" } else { "stable" };
     out!(
         "gains Kp {} τI {} τD {}  →  MSE {:.4} (reward {:.4}), ISE {:.2}, IAE {:.2}",
-        r.explored.kp,
-        r.explored.ti,
-        r.explored.td,
+        r.explored.kp(),
+        r.explored.ti(),
+        r.explored.td(),
         r.mse,
         -r.mse,
         r.ise,

@@ -2,7 +2,7 @@
 
 use crate::app::suite::suite;
 use crate::error::{Error, Result};
-use crate::json;
+use crate::report;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -19,7 +19,7 @@ pub(super) struct Args {
     /// Directory of suite.json and responses.png.
     #[arg(long, default_value = "runs/suite")]
     out: PathBuf,
-    /// The Markdown report (default: SUITE.md in --out; the repository's is docs/SUITE.md).
+    /// The Markdown report (default: SUITE.md in --out; the repository's is docs/results/SUITE.md).
     #[arg(long)]
     report: Option<PathBuf>,
     /// Only these processes of the batch (comma-separated names; default: all).
@@ -80,7 +80,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let report = suite(&chosen, runs, &args.out, &report_path, |_| progress.inc(1))?;
     progress.finish_and_clear();
     if args.json {
-        out!("{}", json::to_string(&report)?);
+        out!("{}", report::to_string(&report)?);
         return Ok(());
     }
     out!(
@@ -104,8 +104,8 @@ pub(super) fn run(args: &Args) -> Result<()> {
             p.unconstrained.gap_to_optimum_pct,
             p.constrained
                 .final_
-                .margins
-                .map_or(f64::NAN, |m| m.max_sensitivity)
+                .robustness
+                .map_or(f64::NAN, |m| m.margins.max_sensitivity)
         );
     }
     out!(

@@ -5,7 +5,7 @@ use crate::app::launch::{self, Outcome};
 use crate::app::tune::{Distribution, RunArgs, Summary};
 use crate::config::{PRESETS, TrainConfig};
 use crate::error::{Error, Result};
-use crate::json;
+use crate::report;
 use crate::session::Pretraining;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use loop_file::LoopDefinition;
@@ -61,7 +61,7 @@ pub(super) struct Args {
     #[arg(long)]
     json: bool,
     /// Where the episodes run: sim (the default), tcp:HOST:PORT, serial:PATH[@BAUD],
-    /// qemu[:IMAGE] (the Cortex-M4 episode server under QEMU; docs/wire.md), or plant:FILE
+    /// qemu[:IMAGE] (the Cortex-M4 episode server under QEMU; docs/WIRE.md), or plant:FILE
     /// (the simulator on FILE's [plant], a process the loop's model is not).
     #[arg(long = "loop", value_name = "LOOP", value_parser = parse_loop, conflicts_with = "seeds")]
     loop_spec: Option<RunnerSpec>,
@@ -91,7 +91,7 @@ fn parse_loop(s: &str) -> std::result::Result<RunnerSpec, String> {
 
 fn report(summary: &Summary, definition: &LoopDefinition, out: &Path, as_json: bool) -> Result<()> {
     if as_json {
-        out!("{}", json::to_string(summary)?);
+        out!("{}", report::to_string(summary)?);
     } else {
         out!("{}", definition.describe());
         print_summary(summary, out)?;
@@ -199,7 +199,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
 /// A multi-seed run's printed distribution.
 fn report_seeds(d: &Distribution, config: &TrainConfig, out: &Path, as_json: bool) -> Result<()> {
     if as_json {
-        out!("{}", json::to_string(d)?);
+        out!("{}", report::to_string(d)?);
         return Ok(());
     }
     out!(
@@ -322,19 +322,19 @@ fn print_summary(s: &Summary, out: &Path) -> Result<()> {
     );
     out!(
         "predicted: final gains Kp {:.4} τI {:.4} τD {:.4}: MSE {:.4} (ρ {:.4}), {:.2} % from the optimum MSE {:.4} (Kp {:.4} τI {:.4} τD {:.4})",
-        s.final_.kp,
-        s.final_.ti,
-        s.final_.td,
+        s.final_.gains.kp(),
+        s.final_.gains.ti(),
+        s.final_.gains.td(),
         s.final_.mse,
         s.final_spectral_radius,
         s.gap_to_optimum_pct,
         s.optimum.mse,
-        s.optimum.kp,
-        s.optimum.ti,
-        s.optimum.td
+        s.optimum.gains.kp(),
+        s.optimum.gains.ti(),
+        s.optimum.gains.td()
     );
     let robustness =
-        |s: &crate::json::ScoredGains| s.margins.map_or(String::new(), |m| m.describe());
+        |s: &crate::report::ScoredGains| s.robustness.map_or(String::new(), |m| m.describe());
     out!(
         "predicted: robustness: final {}; optimum {}",
         robustness(&s.final_),

@@ -3,7 +3,7 @@
 use super::LoopArgs;
 use crate::app::tuning_rules::{Rule, rules};
 use crate::error::Result;
-use crate::json;
+use crate::report;
 use sim::Case;
 use std::collections::BTreeMap;
 
@@ -22,7 +22,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let scored = rules(&definition)?;
     if args.json {
         let by_name: BTreeMap<&str, Rule> = scored.into_iter().map(|r| (r.name, r)).collect();
-        out!("{}", json::to_string(&by_name)?);
+        out!("{}", report::to_string(&by_name)?);
         return Ok(());
     }
     out!(
@@ -52,7 +52,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
             continue;
         };
         let stable = rule.stable.unwrap_or(false);
-        let robustness = match (&s.margins, stable) {
+        let robustness = match (&s.robustness, stable) {
             (Some(m), true) => m.describe(),
             _ => "unstable on the model: no margins".into(),
         };
@@ -63,9 +63,9 @@ pub(super) fn run(args: &Args) -> Result<()> {
         };
         out!(
             "{name:<24} {:>10.4} {:>10.3} {:>10.3} {:>10.4} {:>7}{on_set}  {robustness}",
-            s.kp,
-            s.ti,
-            s.td,
+            s.gains.kp(),
+            s.gains.ti(),
+            s.gains.td(),
             s.mse,
             yes(stable)
         );

@@ -1,6 +1,6 @@
 //! `pidtune reproduce`: every experiment of the paper's Section 4 on the
 //! default plant (SEMANTICS §8), the figures and data behind them, and the
-//! claims table of `docs/REPRODUCTION.md`.
+//! claims table of `docs/results/REPRODUCTION.md`.
 
 pub mod adaptivity;
 mod report;
@@ -10,7 +10,7 @@ use crate::app::tune::{Stats, Summary, summarise, train_simulated, write_figures
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::fs::{atomically, create_dir, write_file};
-use crate::json;
+use crate::plot::palette::{self, BLUE, GREEN, GREY, ORANGE, PURPLE, RED};
 use crate::plot::{
     Curve, MapFigure, Trace, bar_chart, learning_curve, map_figure, response_figure,
 };
@@ -18,20 +18,12 @@ use crate::session::Training;
 use loop_file::LoopDefinition;
 use loop_file::Reference;
 use pid_core::Gains;
-use plotters::style::RGBColor;
 use rayon::prelude::*;
 use serde::Serialize;
 use sim::paper::PAPER_SAMPLE_TIME;
 use sim::{Case, Simulator, Sopdt, StepTest, classical_rules};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-const RED: RGBColor = RGBColor(214, 39, 40);
-const GREEN: RGBColor = RGBColor(44, 160, 44);
-const BLUE: RGBColor = RGBColor(31, 119, 180);
-const PURPLE: RGBColor = RGBColor(148, 103, 189);
-const ORANGE: RGBColor = RGBColor(255, 127, 14);
-const GREY: RGBColor = RGBColor(127, 127, 127);
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -182,11 +174,11 @@ fn run_seeds(
     };
     // Through the text, not `to_value`: an f32 keeps its shortest digits
     // (4.56, not 4.559999942779541).
-    let mut value: serde_json::Value = serde_json::from_str(&json::to_string(&data)?)?;
+    let mut value: serde_json::Value = serde_json::from_str(&crate::report::to_string(&data)?)?;
     let timing = split_timing(&mut value);
     write_file(
         &dir.join("summary.json"),
-        json::to_string(&value)?.as_bytes(),
+        crate::report::to_string(&value)?.as_bytes(),
     )?;
     let first = trainings.first().ok_or_else(no_seed)?;
     write_csv(&dir.join("episodes-seed1.csv"), &first.rows)?;
@@ -295,7 +287,7 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<()> {
     create_dir(&audit_dir)?;
     write_file(
         &audit_dir.join("rule_audit.json"),
-        crate::json::to_string(&rule_audits)?.as_bytes(),
+        crate::report::to_string(&rule_audits)?.as_bytes(),
     )?;
 
     progress("report");
@@ -308,7 +300,10 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<()> {
         "adaptivity_wall_s": adapt_wall,
         "rule_audit_wall_s": rule_audit_wall,
     });
-    write_file(&out.join(TIMING), json::to_string(&timing)?.as_bytes())?;
+    write_file(
+        &out.join(TIMING),
+        crate::report::to_string(&timing)?.as_bytes(),
+    )?;
     let report = report::Report {
         settings,
         case1: report::Experiment {
@@ -368,7 +363,7 @@ fn case2_figures(dir: &Path, supervised: &Runs, free: &Runs, reference: &Referen
             markers: vec![(
                 format!("global optimum, MSE {:.3}", reference.optimum.mse),
                 reference.optimum.gains,
-                RGBColor(0, 0, 0),
+                palette::BLACK,
             )],
             clouds: vec![
                 (
@@ -525,7 +520,10 @@ fn compare_rules(dir: &Path, supervised: &Runs) -> Result<RulesComparison> {
             })
             .collect(),
     };
-    write_file(&dir.join("rules.json"), json::to_string(&data)?.as_bytes())?;
+    write_file(
+        &dir.join("rules.json"),
+        crate::report::to_string(&data)?.as_bytes(),
+    )?;
     Ok(RulesComparison { rules, learned })
 }
 
@@ -654,6 +652,6 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
         .collect();
     write_file(
         &dir.join("adaptivity.json"),
-        json::to_string(&data)?.as_bytes(),
+        crate::report::to_string(&data)?.as_bytes(),
     )
 }

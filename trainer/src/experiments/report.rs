@@ -1,4 +1,4 @@
-//! `docs/REPRODUCTION.md`: the figures, and the paper's claims beside ours.
+//! `docs/results/REPRODUCTION.md`: the figures, and the paper's claims beside ours.
 
 use super::adaptivity::Adaptation;
 use super::{RulesComparison, Settings};

@@ -2,6 +2,7 @@
 //! on the left, the Nyquist curve of `L` near −1 with the `Ms` circle on the
 //! right.
 
+use super::palette;
 use super::{FONT, FigureError, legend, plot_error, register_font};
 use nalgebra::Complex;
 use plotters::prelude::*;
@@ -20,8 +21,8 @@ pub struct FrequencyFigure<'a> {
     pub max_sensitivity: f64,
 }
 
-const LOOP: RGBColor = RGBColor(31, 119, 180);
-const SENSITIVITY: RGBColor = RGBColor(214, 39, 40);
+const LOOP: RGBColor = palette::BLUE;
+const SENSITIVITY: RGBColor = palette::RED;
 
 /// Draws `figure` into `path` (1500 × 650).
 ///

@@ -1,6 +1,7 @@
 //! Stability maps: the paper's Fig. 5 (top right) region plot for Case 1,
 //! slices at fixed `τD` for Case 2.
 
+use super::palette;
 use super::{FONT, FigureError, plot_error, register_font};
 use pid_core::Gains;
 use plotters::prelude::*;
@@ -9,13 +10,13 @@ use sim::stability::{GridSpec, PointResult};
 use std::path::Path;
 
 /// Unstable by both criteria.
-const BOTH: RGBColor = RGBColor(214, 39, 40);
+const BOTH: RGBColor = palette::RED;
 /// Unstable by the paper's rule only.
-const HEURISTIC_ONLY: RGBColor = RGBColor(255, 152, 150);
+const HEURISTIC_ONLY: RGBColor = palette::LIGHT_RED;
 /// Unstable by the spectral radius only (growth too slow for the rule).
-const EXACT_ONLY: RGBColor = RGBColor(255, 187, 120);
+const EXACT_ONLY: RGBColor = palette::LIGHT_ORANGE;
 /// Stable, but outside the robustness constraint.
-const NOT_ROBUST: RGBColor = RGBColor(199, 215, 232);
+const NOT_ROBUST: RGBColor = palette::LIGHT_BLUE;
 
 /// What to draw over the map.
 #[derive(Clone, Debug)]
@@ -189,7 +190,7 @@ fn draw_legend<DB: DrawingBackend>(
             EXACT_ONLY,
             true,
         ),
-        ("stable (white)".into(), RGBColor(200, 200, 200), false),
+        ("stable (white)".into(), palette::LIGHT_GREY, false),
     ];
     if figure.points.iter().any(|p| p.violates_robustness) {
         entries.push((

@@ -4,6 +4,7 @@
 mod bars;
 mod frequency;
 mod map;
+pub mod palette;
 mod response;
 mod suite;
 mod training;

@@ -1,5 +1,6 @@
 //! The suite's step responses: one small panel per process.
 
+use super::palette;
 use super::{FONT, FigureError, plot_error, register_font};
 use plotters::prelude::*;
 use std::path::Path;
@@ -15,11 +16,7 @@ pub struct SuitePanel<'a> {
     pub responses: &'a [Vec<f32>; 3],
 }
 
-const COLORS: [RGBColor; 3] = [
-    RGBColor(127, 127, 127),
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-];
+const COLORS: [RGBColor; 3] = [palette::GREY, palette::BLUE, palette::RED];
 
 /// Draws the panels in a grid of four columns into `path`.
 ///

@@ -1,5 +1,6 @@
 //! Figures of a training run: learning curves, gains over episodes.
 
+use super::palette;
 use super::{FONT, FigureError, legend, plot_error, register_font};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -148,8 +149,8 @@ fn gain_panel<DB: DrawingBackend>(
     i: usize,
     s: &GainSeries<'_>,
 ) -> Result<(), FigureError> {
-    const EXPLORED: RGBColor = RGBColor(44, 160, 44);
-    const IMPLEMENTED: RGBColor = RGBColor(148, 103, 189);
+    const EXPLORED: RGBColor = palette::GREEN;
+    const IMPLEMENTED: RGBColor = palette::PURPLE;
     let episodes = s.explored.len().max(1) as f64;
     let hi = s
         .explored

@@ -2,6 +2,7 @@
 //! deployable gains against episodes, every seed, with the optimum and its
 //! 2 % band.
 
+use super::palette;
 use super::{FONT, FigureError, legend, plot_error, register_font};
 use plotters::coord::combinators::IntoLogRange;
 use plotters::prelude::*;
@@ -75,7 +76,7 @@ pub fn tuner_comparison(
         .label_style((FONT, 15))
         .draw()
         .map_err(plot_error)?;
-    let band = RGBColor(120, 120, 120);
+    let band = palette::MID_GREY;
     chart
         .draw_series(std::iter::once(Rectangle::new(
             [(1.0, floor), (episodes as f64, 2.0)],

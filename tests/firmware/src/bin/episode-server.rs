@@ -1,4 +1,4 @@
-//! The device side of a tuning run (docs/wire.md): an episode server on
+//! The device side of a tuning run (docs/WIRE.md): an episode server on
 //! UART0, the paper's plant stepping on the device as the stand-in process.
 //! `pidtune tune --loop qemu` starts it under QEMU and tunes through it.
 #![no_std]

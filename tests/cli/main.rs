@@ -13,6 +13,7 @@ mod loops;
 mod map;
 mod model_set;
 mod real_logs;
+mod relay;
 mod reproduce;
 mod rules;
 mod simulate;

@@ -10,6 +10,7 @@ pub mod identify;
 pub mod launch;
 pub mod map;
 pub mod pretrain;
+pub mod relay;
 pub mod simulate;
 pub mod suite;
 pub mod switch_rule_audit;

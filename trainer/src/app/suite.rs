@@ -30,6 +30,23 @@ pub struct Process {
     pub sample_time: f64,
 }
 
+impl Process {
+    /// The process's loop file: its plant and `Δt`, a unit setpoint,
+    /// `u ∈ [−5, 5]`, everything else derived (docs/LOOP.md).
+    pub fn loop_file(&self) -> LoopFile {
+        LoopFile {
+            plant: Some(self.plant.clone()),
+            control: LoopKeys {
+                sample_time: Some(self.sample_time),
+                setpoint: Some(1.0),
+                u_limits: Some([-5.0, 5.0]),
+                ..LoopKeys::default()
+            },
+            ..LoopFile::default()
+        }
+    }
+}
+
 fn tf(num: &[f64], den: &[f64], dead_time: f64) -> PlantSpec {
     PlantSpec::Tf {
         num: num.to_vec(),

@@ -15,6 +15,7 @@ macro_rules! out {
 mod compare;
 mod identify;
 mod map;
+mod relay;
 mod reproduce;
 mod simulate;
 mod suite;
@@ -143,6 +144,9 @@ enum Command {
     /// Fit FOPDT, SOPDT and integrating models to a step-test record (CSV t,u,y) and write
     /// the loop file of the best.
     Identify(identify::Args),
+    /// Run the device's relay experiment (commission-core) on the loop's simulated plant,
+    /// with noise, and print Ku and Pu beside the sampled loop's exact values.
+    Relay(relay::Args),
     /// Run every experiment of the paper's Section 4 and write
     /// docs/results/REPRODUCTION.md with the figures and data behind it.
     Reproduce(reproduce::Args),
@@ -181,6 +185,7 @@ pub fn main() -> ExitCode {
         Command::Inspect(args) => table::inspect(&args),
         Command::Identify(args) => identify::run(&args),
         Command::Suite(args) => suite::run(&args),
+        Command::Relay(args) => relay::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
     };
     match result {

@@ -844,6 +844,46 @@ fn a_board_that_reboots_mid_run_is_reconnected_and_the_run_goes_on() {
     assert_eq!(link["last_hello"]["boot_count"], 2, "{link}");
 }
 
+#[test]
+fn the_relay_runs_on_the_board_and_agrees_with_the_model() {
+    let (address, board) = host_board(usize::MAX);
+    let dir = tempfile::tempdir().unwrap();
+    let record = dir.path().join("relay.csv");
+    let device: serde_json::Value = serde_json::from_slice(
+        &pidtune(&[
+            "relay",
+            "--loop",
+            &address,
+            "--record",
+            record.to_str().unwrap(),
+            "--json",
+        ])
+        .stdout,
+    )
+    .unwrap();
+    drop(board);
+    let model: serde_json::Value =
+        serde_json::from_slice(&pidtune(&["relay", "--json"]).stdout).unwrap();
+    assert!(
+        device["plant"].as_str().unwrap().contains("device"),
+        "{device}"
+    );
+    for key in ["ku", "pu"] {
+        let (d, m) = (
+            device["measured"][key].as_f64().unwrap(),
+            model["measured"][key].as_f64().unwrap(),
+        );
+        // The board steps the same plant in its own f32 realisation.
+        assert!((d / m - 1.0).abs() < 0.01, "{key}: device {d}, model {m}");
+        let error = device[format!("{key}_error_pct")].as_f64().unwrap();
+        assert!(error.abs() < 5.0, "{key}: {error:+.2} %");
+    }
+    // The record is the settled oscillation, as identify reads it.
+    let text = std::fs::read_to_string(&record).unwrap();
+    assert!(text.starts_with("t,u,y\n"));
+    assert!(text.lines().count() > 80, "{}", text.lines().count());
+}
+
 /// Copies `from` to `to` until `stop` (a pseudo-terminal's master side and
 /// a socket, either way round).
 fn bridge(

@@ -5,7 +5,7 @@
 //! code with the experiment).
 
 use sim::Case;
-use trainer::app::relay::{RelaySettings, exact_ultimate_point, relay};
+use trainer::app::relay::{RelayOn, RelaySettings, exact_ultimate_point, relay};
 use trainer::app::suite::batch;
 
 /// `(name, Ku error %, Pu error %)` of every process with a phase
@@ -24,13 +24,16 @@ fn errors(fraction: f32, seed: u64) -> Vec<(&'static str, f64, f64)> {
             seed,
             hysteresis: None,
         };
-        let amplitude = relay(&definition, &noise_free).unwrap().amplitude;
+        let amplitude = relay(&definition, &noise_free, &RelayOn::Model)
+            .unwrap()
+            .0
+            .amplitude;
         let expected = 4.0 * f64::from(amplitude) / (std::f64::consts::PI * exact.ku);
         let settings = RelaySettings {
             noise_std: fraction * expected as f32,
             ..noise_free
         };
-        let report = relay(&definition, &settings).unwrap();
+        let (report, _, _) = relay(&definition, &settings, &RelayOn::Model).unwrap();
         assert!(
             report.aborted.is_none(),
             "{}: {:?} after {} samples",

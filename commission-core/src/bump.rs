@@ -11,7 +11,8 @@ use pid_core::OutputLimits;
 /// use commission_core::{Bump, BumpConfig, Progress};
 /// use pid_core::OutputLimits;
 /// let config = BumpConfig::new(OutputLimits::new(0.0, 100.0)?, 20.0, 10.0, 3)?;
-/// let mut bump = Bump::<8>::new(&config)?;
+/// let (mut y, mut u) = ([0.0; 8], [0.0; 8]);
+/// let mut bump = Bump::new(&config, &mut y, &mut u)?;
 /// assert_eq!(bump.update(0.0).output, 30.0);
 /// assert_eq!(bump.update(0.1).output, 30.0);
 /// let last = bump.update(0.3);
@@ -91,34 +92,39 @@ impl BumpConfig {
     }
 }
 
-/// A bump test recording up to `N` samples.
-#[derive(Clone, Debug)]
-pub struct Bump<'a, const N: usize> {
+/// A bump test recording into buffers the caller lends.
+#[derive(Debug)]
+pub struct Bump<'a> {
     config: &'a BumpConfig,
     samples: u32,
-    record: Ring<N>,
+    record: Ring<'a>,
     outcome: Option<Progress<u32>>,
 }
 
-impl<'a, const N: usize> Bump<'a, N> {
-    /// A bump test of `config`, not started.
+impl<'a> Bump<'a> {
+    /// A bump test of `config`, not started, recording into `y` and `u`.
     ///
     /// # Errors
-    /// [`ExperimentError::Samples`] when the record cannot hold the bump.
-    pub const fn new(config: &'a BumpConfig) -> Result<Self, ExperimentError> {
-        if config.samples as usize > N {
+    /// [`ExperimentError::Samples`] when the buffers cannot hold the bump.
+    pub fn new(
+        config: &'a BumpConfig,
+        y: &'a mut [f32],
+        u: &'a mut [f32],
+    ) -> Result<Self, ExperimentError> {
+        let record = Ring::new(y, u);
+        if config.samples as usize > record.capacity() {
             return Err(ExperimentError::Samples);
         }
         Ok(Self {
             config,
             samples: 0,
-            record: Ring::new(),
+            record,
             outcome: None,
         })
     }
 
     /// The samples so far, `(y, u)`.
-    pub const fn record(&self) -> &Ring<N> {
+    pub const fn record(&self) -> &Ring<'a> {
         &self.record
     }
 

@@ -21,7 +21,8 @@
 //!
 //! // A first-order lag with a 2-sample delay, gain 1.
 //! let config = RelayConfig::new(OutputLimits::new(-1.0, 1.0)?, 0.0, 0.5)?.with_budget(2000)?;
-//! let mut relay = Relay::<512>::new(&config);
+//! let (mut ys, mut us) = ([0.0; 512], [0.0; 512]);
+//! let mut relay = Relay::new(&config, &mut ys, &mut us);
 //! let (mut y, mut line) = (0.0f32, [0.0f32; 2]);
 //! let result = loop {
 //!     let sample = relay.update(y);

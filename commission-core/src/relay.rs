@@ -41,14 +41,14 @@ enum Phase {
     Finished,
 }
 
-/// A relay experiment with a record of its last `N` samples (the measured
-/// window must fit: `N` ≥ two periods).
+/// A relay experiment recording its last samples into buffers the caller
+/// lends (the measured window must fit: two periods).
 ///
 /// Each [`update`](Self::update) takes the sample's measurement and gives
 /// the output to apply, finite and within the limits whatever the
 /// measurement; once it has ended or aborted, the output is the rest value.
-#[derive(Clone, Debug)]
-pub struct Relay<'a, const N: usize> {
+#[derive(Debug)]
+pub struct Relay<'a> {
     config: &'a RelayConfig,
     phase: Phase,
     samples: u32,
@@ -75,7 +75,7 @@ pub struct Relay<'a, const N: usize> {
     spans: [f32; AGREEING_PERIODS],
     period_max: f32,
     period_min: f32,
-    record: Ring<N>,
+    record: Ring<'a>,
     outcome: Option<Progress<RelayResult>>,
 }
 
@@ -92,9 +92,10 @@ fn wrap_below(mut phase: f32, top: f32, turn: f32) -> f32 {
     phase
 }
 
-impl<'a, const N: usize> Relay<'a, N> {
-    /// A relay experiment of `config`, not started.
-    pub const fn new(config: &'a RelayConfig) -> Self {
+impl<'a> Relay<'a> {
+    /// A relay experiment of `config`, not started, recording into `y` and
+    /// `u`.
+    pub fn new(config: &'a RelayConfig, y: &'a mut [f32], u: &'a mut [f32]) -> Self {
         Self {
             config,
             phase: Phase::Listening,
@@ -115,15 +116,15 @@ impl<'a, const N: usize> Relay<'a, N> {
             spans: [0.0; AGREEING_PERIODS],
             period_max: f32::NEG_INFINITY,
             period_min: f32::INFINITY,
-            record: Ring::new(),
+            record: Ring::new(y, u),
             outcome: None,
         }
     }
 
-    /// The samples recorded since the relay started switching (the last
-    /// `N`): `(y, u)`, oldest first. After [`Progress::Done`], the window
-    /// the result was computed over ends at the last sample.
-    pub const fn record(&self) -> &Ring<N> {
+    /// The samples recorded since the relay started switching (as many as
+    /// the buffers hold): `(y, u)`, oldest first. After [`Progress::Done`],
+    /// the window the result was computed over ends at the last sample.
+    pub const fn record(&self) -> &Ring<'a> {
         &self.record
     }
 
@@ -152,18 +153,26 @@ impl<'a, const N: usize> Relay<'a, N> {
     }
 
     fn listen(&mut self, y: f32) -> Sample<RelayResult> {
-        let n = self.samples as f32;
+        let settle = self.config.settle();
+        if self.samples <= settle {
+            return Sample {
+                output: self.config.bias(),
+                progress: Progress::Running,
+            };
+        }
+        let heard = self.samples.saturating_sub(settle);
+        let n = heard as f32;
         let delta = y - self.mean;
         self.mean += delta / n;
         self.squares += delta * (y - self.mean);
-        if self.samples < self.config.listen().max(1) {
+        if heard < self.config.listen().max(1) {
             return Sample {
                 output: self.config.bias(),
                 progress: Progress::Running,
             };
         }
         self.centre = self.mean;
-        let spread = if self.samples > 1 {
+        let spread = if heard > 1 {
             libm::sqrtf(self.squares / (n - 1.0))
         } else {
             0.0

@@ -24,6 +24,7 @@ pub struct RelayConfig {
     bias: f32,
     amplitude: f32,
     hysteresis: Option<f32>,
+    settle: u32,
     listen: u32,
     band: [f32; 2],
     budget: u32,
@@ -71,6 +72,7 @@ impl RelayConfig {
             bias,
             amplitude,
             hysteresis: None,
+            settle: 0,
             listen: DEFAULT_LISTEN,
             band: [f32::NEG_INFINITY, f32::INFINITY],
             budget: DEFAULT_BUDGET,
@@ -92,6 +94,13 @@ impl RelayConfig {
         }
         self.hysteresis = Some(hysteresis);
         Ok(self)
+    }
+
+    /// Samples at the bias before listening, for the process to come to
+    /// rest at the operating point (not recorded; counted in the budget).
+    pub const fn with_settle(mut self, samples: u32) -> Self {
+        self.settle = samples;
+        self
     }
 
     /// Samples at the bias before the relay starts (the operating point is
@@ -117,8 +126,8 @@ impl RelayConfig {
         }
     }
 
-    /// Samples in all, listening included, before an oscillation that has
-    /// not settled stops the experiment.
+    /// Samples in all, settling and listening included, before an
+    /// oscillation that has not settled stops the experiment.
     ///
     /// # Errors
     /// [`ExperimentError::Samples`] for fewer than 16.
@@ -170,6 +179,11 @@ impl RelayConfig {
     /// The fixed hysteresis; `None`: measured.
     pub const fn hysteresis(&self) -> Option<f32> {
         self.hysteresis
+    }
+
+    /// Samples of settling before listening.
+    pub const fn settle(&self) -> u32 {
+        self.settle
     }
 
     /// Samples of listening.

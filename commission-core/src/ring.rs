@@ -1,30 +1,34 @@
-//! The last `N` samples of an experiment: what a device sends back.
+//! An experiment's record: the last samples, kept in buffers the caller
+//! lends (a device's episode buffers), so an experiment adds no RAM of its
+//! own beyond its state.
 
-/// The last `N` `(y, u)` pairs, oldest first when read.
-#[derive(Clone, Debug)]
-pub struct Ring<const N: usize> {
-    y: [f32; N],
-    u: [f32; N],
-    /// Samples written so far (the next slot is `written % N`).
+/// The last `capacity` `(y, u)` pairs in two borrowed buffers, oldest
+/// first when read.
+#[derive(Debug)]
+pub struct Ring<'a> {
+    y: &'a mut [f32],
+    u: &'a mut [f32],
+    /// Samples written so far (the next slot is `written % capacity`).
     written: usize,
 }
 
-impl<const N: usize> Ring<N> {
-    /// Empty.
-    pub const fn new() -> Self {
-        Self {
-            y: [0.0; N],
-            u: [0.0; N],
-            written: 0,
-        }
+impl<'a> Ring<'a> {
+    /// An empty record over `y` and `u`; its capacity is the shorter's
+    /// length.
+    pub fn new(y: &'a mut [f32], u: &'a mut [f32]) -> Self {
+        Self { y, u, written: 0 }
+    }
+
+    /// Samples it holds at most.
+    pub fn capacity(&self) -> usize {
+        self.y.len().min(self.u.len())
     }
 
     /// Appends a sample, dropping the oldest when full.
     pub fn push(&mut self, y: f32, u: f32) {
-        if N == 0 {
+        let Some(slot) = self.written.checked_rem(self.capacity()) else {
             return;
-        }
-        let slot = self.written.checked_rem(N).unwrap_or(0);
+        };
         if let (Some(ys), Some(us)) = (self.y.get_mut(slot), self.u.get_mut(slot)) {
             *ys = y;
             *us = u;
@@ -37,9 +41,9 @@ impl<const N: usize> Ring<N> {
         self.written
     }
 
-    /// Samples held: `min(written, N)`.
-    pub const fn len(&self) -> usize {
-        if self.written < N { self.written } else { N }
+    /// Samples held: `min(written, capacity)`.
+    pub fn len(&self) -> usize {
+        self.written.min(self.capacity())
     }
 
     /// Whether nothing was written.
@@ -49,22 +53,17 @@ impl<const N: usize> Ring<N> {
 
     /// The sample written `index`-th (0 = the first ever), if still held.
     pub fn get(&self, index: usize) -> Option<(f32, f32)> {
-        if index >= self.written || self.written.wrapping_sub(index) > N || N == 0 {
+        let capacity = self.capacity();
+        if index >= self.written || self.written.wrapping_sub(index) > capacity {
             return None;
         }
-        let slot = index.checked_rem(N)?;
+        let slot = index.checked_rem(capacity)?;
         Some((*self.y.get(slot)?, *self.u.get(slot)?))
     }
 
     /// The samples held, oldest first.
     pub fn iter(&self) -> impl Iterator<Item = (f32, f32)> + '_ {
-        let first = self.written.saturating_sub(N);
+        let first = self.written.saturating_sub(self.capacity());
         (first..self.written).filter_map(|i| self.get(i))
-    }
-}
-
-impl<const N: usize> Default for Ring<N> {
-    fn default() -> Self {
-        Self::new()
     }
 }

@@ -42,7 +42,8 @@ fn run_relay<const N: usize>(
     plant: &mut Lag,
     mut corrupt: impl FnMut(u32, f32) -> f32,
 ) -> (Progress<commission_core::RelayResult>, u32) {
-    let mut relay = Relay::<N>::new(config);
+    let (mut y, mut u) = ([0.0; N], [0.0; N]);
+    let mut relay = Relay::new(config, &mut y, &mut u);
     for n in 0..100_000u32 {
         let sample = relay.update(corrupt(n, plant.y));
         assert!(limits().contains(sample.output), "{}", sample.output);
@@ -107,7 +108,8 @@ fn a_reverse_acting_process_gets_the_same_point() {
         .unwrap()
         .reverse_acting();
     let mut plant = Lag::new(0.9, 3);
-    let mut relay = Relay::<1024>::new(&config);
+    let (mut ys, mut us) = ([0.0; 1024], [0.0; 1024]);
+    let mut relay = Relay::new(&config, &mut ys, &mut us);
     let result = loop {
         let sample = relay.update(-plant.y);
         match sample.progress {
@@ -150,7 +152,8 @@ fn every_abort_returns_the_output_to_rest_and_stays_there() {
         ),
     ];
     for (what, expected, corrupt) in cases {
-        let mut relay = Relay::<1024>::new(&config);
+        let (mut ys, mut us) = ([0.0; 1024], [0.0; 1024]);
+        let mut relay = Relay::new(&config, &mut ys, &mut us);
         let mut plant = Lag::new(0.9, 3);
         let mut corrupt = corrupt;
         let mut stopped = None;
@@ -240,14 +243,19 @@ fn configurations_that_cannot_run_are_refused() {
         Some(ExperimentError::Samples)
     );
     let bump = BumpConfig::new(l, 0.0, 0.5, 100).unwrap();
-    assert_eq!(Bump::<64>::new(&bump).err(), Some(ExperimentError::Samples));
+    let (mut y, mut u) = ([0.0; 64], [0.0; 64]);
+    assert_eq!(
+        Bump::new(&bump, &mut y, &mut u).err(),
+        Some(ExperimentError::Samples)
+    );
 }
 
 #[test]
 fn a_bump_records_the_step_response_and_stops_at_the_band() {
     // Without a band: all 50 samples, then rest.
     let config = BumpConfig::new(limits(), 0.0, 0.5, 50).unwrap();
-    let mut bump = Bump::<64>::new(&config).unwrap();
+    let (mut y, mut u) = ([0.0; 64], [0.0; 64]);
+    let mut bump = Bump::new(&config, &mut y, &mut u).unwrap();
     let mut plant = Lag::new(0.9, 2);
     let mut done_at = None;
     for n in 1..=60u32 {
@@ -271,7 +279,8 @@ fn a_bump_records_the_step_response_and_stops_at_the_band() {
     );
     // With a band at 0.4 (80 % of the bump's final value): stopped there.
     let banded = config.with_safety_band(-0.1, 0.4).unwrap();
-    let mut bump = Bump::<64>::new(&banded).unwrap();
+    let (mut y, mut u) = ([0.0; 64], [0.0; 64]);
+    let mut bump = Bump::new(&banded, &mut y, &mut u).unwrap();
     let mut plant = Lag::new(0.9, 2);
     let stopped = (1..=60u32).find_map(|n| {
         let sample = bump.update(plant.y);
@@ -301,7 +310,8 @@ proptest! {
             .unwrap()
             .with_budget(2000)
             .unwrap();
-        let mut relay = Relay::<256>::new(&config);
+        let (mut ys, mut us) = ([0.0; 256], [0.0; 256]);
+        let mut relay = Relay::new(&config, &mut ys, &mut us);
         let mut ended = false;
         for (n, &y) in measurements.iter().cycle().take(measurements.len() * repeat + 2001).enumerate() {
             let sample = relay.update(y);
@@ -321,7 +331,8 @@ proptest! {
         measurements in prop::collection::vec(any::<f32>(), 1..100),
     ) {
         let config = BumpConfig::new(limits(), -0.5, 1.2, 80).unwrap();
-        let mut bump = Bump::<80>::new(&config).unwrap();
+        let (mut ys, mut us) = ([0.0; 80], [0.0; 80]);
+        let mut bump = Bump::new(&config, &mut ys, &mut us).unwrap();
         for &y in &measurements {
             let sample = bump.update(y);
             prop_assert!(limits().contains(sample.output));

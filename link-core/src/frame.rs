@@ -9,8 +9,14 @@ use crate::message::Reason;
 use crc::{CRC_32_ISO_HDLC, Crc, NoTable};
 use serde::{Deserialize, Serialize};
 
-/// The protocol version this crate speaks: the first byte of every frame.
-pub const PROTOCOL_VERSION: u8 = 1;
+/// The newest protocol version this crate speaks: the first byte of every
+/// frame. Version 2 adds the commissioning experiments to version 1's
+/// messages; a frame of either is read, and a device answers in the
+/// version it was asked in (docs/WIRE.md, "Versions").
+pub const PROTOCOL_VERSION: u8 = 2;
+
+/// The oldest version still spoken.
+pub const OLDEST_PROTOCOL_VERSION: u8 = 1;
 
 /// Longest frame on the wire in either direction, its COBS bytes without the
 /// delimiter: a [`crate::SampleChunk`] of 32 samples needs at most 276.
@@ -45,9 +51,19 @@ pub struct TooLong;
 /// # Errors
 /// [`TooLong`]: the frame would not fit in `out` or in [`MAX_FRAME`].
 pub fn encode<T: Serialize>(message: &T, out: &mut [u8]) -> Result<usize, TooLong> {
+    encode_as(PROTOCOL_VERSION, message, out)
+}
+
+/// [`encode`] in protocol `version` (a host talking to an older device, a
+/// device answering an older host).
+///
+/// # Errors
+/// [`TooLong`]: the frame would not fit in `out` or in [`MAX_FRAME`].
+pub fn encode_as<T: Serialize>(version: u8, message: &T, out: &mut [u8]) -> Result<usize, TooLong> {
+    let stamped = version;
     let mut raw = [0u8; MAX_RAW];
     let (version, rest) = raw.split_first_mut().ok_or(TooLong)?;
-    *version = PROTOCOL_VERSION;
+    *version = stamped;
     let body = postcard::to_slice(message, rest)
         .map_err(|_| TooLong)?
         .len();
@@ -74,6 +90,15 @@ pub fn encode<T: Serialize>(message: &T, out: &mut [u8]) -> Result<usize, TooLon
 /// The [`Reason`] of the first check that fails: [`Reason::Framing`],
 /// [`Reason::Checksum`], [`Reason::Version`], [`Reason::Malformed`].
 pub fn decode<'a, T: Deserialize<'a>>(frame: &'a mut [u8]) -> Result<T, Reason> {
+    decode_versioned(frame).map(|(_, message)| message)
+}
+
+/// [`decode`], with the frame's protocol version (any from
+/// [`OLDEST_PROTOCOL_VERSION`] to [`PROTOCOL_VERSION`]).
+///
+/// # Errors
+/// As [`decode`].
+pub fn decode_versioned<'a, T: Deserialize<'a>>(frame: &'a mut [u8]) -> Result<(u8, T), Reason> {
     let len = cobs::decode_in_place(frame).map_err(|_| Reason::Framing)?;
     let raw = frame.get(..len).ok_or(Reason::Framing)?;
     if raw.len() < ENVELOPE {
@@ -87,11 +112,11 @@ pub fn decode<'a, T: Deserialize<'a>>(frame: &'a mut [u8]) -> Result<T, Reason> 
         return Err(Reason::Checksum);
     }
     let (&version, body) = content.split_first().ok_or(Reason::Framing)?;
-    if version != PROTOCOL_VERSION {
+    if !(OLDEST_PROTOCOL_VERSION..=PROTOCOL_VERSION).contains(&version) {
         return Err(Reason::Version);
     }
     match postcard::take_from_bytes(body) {
-        Ok((message, [])) => Ok(message),
+        Ok((message, [])) => Ok((version, message)),
         _ => Err(Reason::Malformed),
     }
 }

@@ -63,12 +63,21 @@
     )
 )]
 
+#[cfg(feature = "experiments")]
+mod experiment;
+#[cfg(feature = "experiments")]
+mod experiment_run;
 mod frame;
 mod message;
 mod process;
 mod server;
 
-pub use frame::{FrameReader, MAX_FRAME, PROTOCOL_VERSION, TooLong, decode, encode};
+#[cfg(feature = "experiments")]
+pub use experiment::{ExperimentDone, ExperimentOutcome, RelayEstimate, RunBump, RunRelay};
+pub use frame::{
+    FrameReader, MAX_FRAME, OLDEST_PROTOCOL_VERSION, PROTOCOL_VERSION, TooLong, decode,
+    decode_versioned, encode, encode_as,
+};
 pub use message::{
     CHUNK_SAMPLES, EpisodeDone, Hello, LoopSettings, Reason, Refusal, Request, Response,
     RunEpisode, SampleChunk,

@@ -16,6 +16,12 @@ pub enum Request<'a> {
     Hello,
     /// Run one episode, or resend it when `id` and everything else repeat.
     RunEpisode(#[serde(borrow)] RunEpisode<'a>),
+    /// Run the relay experiment (protocol 2).
+    #[cfg(feature = "experiments")]
+    RunRelay(crate::RunRelay),
+    /// Run the bump test (protocol 2).
+    #[cfg(feature = "experiments")]
+    RunBump(crate::RunBump),
 }
 
 /// One episode to run: a step test from the process's start condition.
@@ -50,6 +56,9 @@ pub enum Response {
     Done(EpisodeDone),
     /// A request that was not run, and why; the baseline stays in force.
     Refused(Refusal),
+    /// An experiment's end (protocol 2), after its samples.
+    #[cfg(feature = "experiments")]
+    ExperimentDone(crate::ExperimentDone),
 }
 
 /// The device's identity and the loop it controls.
@@ -238,4 +247,7 @@ pub enum Reason {
     Rule,
     /// The setpoint is not finite.
     Setpoint,
+    /// An experiment the device cannot run as asked (outputs outside its
+    /// limits, an empty band, a budget too small), or one it does not run.
+    Experiment,
 }

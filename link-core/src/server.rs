@@ -1,7 +1,7 @@
 //! The device's episode server: frames in, episodes run on the
 //! [`Process`], samples and records out.
 
-use crate::frame::{FrameReader, MAX_FRAME, PROTOCOL_VERSION, decode, encode};
+use crate::frame::{FrameReader, MAX_FRAME, OLDEST_PROTOCOL_VERSION, decode_versioned, encode_as};
 use crate::message::{
     CHUNK_SAMPLES, EpisodeDone, Hello, LoopSettings, Reason, Refusal, Request, Response,
     RunEpisode, SampleChunk,
@@ -42,6 +42,14 @@ pub enum Served {
         /// Answered from the cache.
         cached: bool,
     },
+    /// Experiment `id` was sent: run now, or from the cache.
+    #[cfg(feature = "experiments")]
+    Experiment {
+        /// The experiment.
+        id: u32,
+        /// Answered from the cache.
+        cached: bool,
+    },
     /// The frame or its request was refused, and said so.
     Refused(Refusal),
 }
@@ -54,7 +62,7 @@ const MAX_TABLE: usize = 72 + pid_core::RULE_BLOCK_LEN + 16 + 4;
 /// over a table that ends in its own CRC comes out the same for every valid
 /// table.)
 #[derive(Clone, Debug, PartialEq, Eq)]
-struct RequestKey {
+pub(crate) struct RequestKey {
     id: u32,
     setpoint: u32,
     flags: [bool; 2],
@@ -81,6 +89,12 @@ struct Cache<const N: usize> {
     y: [f32; N],
     u: [f32; N],
     done: Option<EpisodeDone>,
+    /// The last experiment, whose record the buffers hold instead.
+    #[cfg(feature = "experiments")]
+    experiment: Option<(
+        crate::experiment_run::ExperimentRequest,
+        crate::ExperimentDone,
+    )>,
 }
 
 /// Serves episodes over a byte stream: feed it every received byte
@@ -127,21 +141,25 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                 y: [0.0; N],
                 u: [0.0; N],
                 done: None,
+                #[cfg(feature = "experiments")]
+                experiment: None,
             },
         })
     }
 
-    /// The hello this device sends.
+    /// The hello this device sends to a host of the newest version.
     pub fn hello(&self) -> Hello {
-        hello::<N>(&self.config)
+        hello::<N>(&self.config, crate::PROTOCOL_VERSION)
     }
 
-    /// Sends the hello unasked: at boot, so that the host sees a reset.
+    /// Sends the hello unasked: at boot, so that the host sees a reset. In
+    /// the oldest version, which every host reads.
     ///
     /// # Errors
     /// The stream's.
     pub fn announce<W: Write>(&self, out: &mut W) -> Result<(), W::Error> {
-        send(out, &Response::Hello(self.hello()))
+        let hello = hello::<N>(&self.config, OLDEST_PROTOCOL_VERSION);
+        send(out, OLDEST_PROTOCOL_VERSION, &Response::Hello(hello))
     }
 
     /// One sample of the baseline towards the idle setpoint.
@@ -175,35 +193,61 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
         let Some(frame) = reader.push(byte) else {
             return Ok(None);
         };
-        let request = match frame.and_then(decode::<Request<'_>>) {
+        // Answered in the version asked in; what cannot be read, in the
+        // oldest, which every host reads.
+        let (version, request) = match frame.and_then(decode_versioned::<Request<'_>>) {
             Ok(request) => request,
-            Err(reason) => return refuse(out, None, reason),
+            Err(reason) => return refuse(out, OLDEST_PROTOCOL_VERSION, None, reason),
         };
         let run = match request {
             Request::Hello => {
-                send(out, &Response::Hello(hello::<N>(config)))?;
+                send(out, version, &Response::Hello(hello::<N>(config, version)))?;
                 return Ok(Some(Served::Hello));
             }
             Request::RunEpisode(run) => run,
+            #[cfg(feature = "experiments")]
+            Request::RunRelay(_) | Request::RunBump(_) => {
+                let Some(asked) = crate::experiment_run::ExperimentRequest::of(&request) else {
+                    return Ok(None);
+                };
+                return crate::experiment_run::serve(
+                    config.pid,
+                    version,
+                    asked,
+                    process,
+                    &mut cache.y,
+                    &mut cache.u,
+                    &mut cache.experiment,
+                    &mut cache.key,
+                    out,
+                )
+                .map(|served| {
+                    // The baseline takes over from where the experiment
+                    // left the process.
+                    let _ = idle.start_episode(config.supervisor.baseline());
+                    Some(served)
+                });
+            }
         };
         let key = RequestKey::of(&run);
         let cached = key.is_some() && cache.key == key;
         if !cached {
             if let Err(reason) = run_episode::<S, P, N>(config, &run, process, cache) {
-                return refuse(out, Some(run.id), reason);
+                return refuse(out, version, Some(run.id), reason);
             }
             cache.key = key;
             // The baseline takes over from where the episode left the process.
             let _ = idle.start_episode(config.supervisor.baseline());
         }
-        send_episode(out, cache, cached)?;
+        send_episode(out, version, cache, cached)?;
         Ok(Some(Served::Episode { id: run.id, cached }))
     }
 }
 
-fn hello<const N: usize>(config: &ServerConfig<'_>) -> Hello {
+/// The hello of an exchange in `version`: a host checks that it speaks it.
+fn hello<const N: usize>(config: &ServerConfig<'_>, version: u8) -> Hello {
     Hello {
-        protocol: PROTOCOL_VERSION,
+        protocol: version,
         build_id: config.build_id,
         boot_count: config.boot_count,
         max_samples: u32::try_from(N).unwrap_or(u32::MAX),
@@ -248,6 +292,10 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
     };
     // Checked: from here on the cache holds this episode, not the last.
     cache.key = None;
+    #[cfg(feature = "experiments")]
+    {
+        cache.experiment = None;
+    }
     process.start_episode();
     let samples = config.settings.episode_len;
     for (y_n, u_n) in cache
@@ -281,19 +329,36 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
 /// The cached episode's samples, chunk by chunk, then its end.
 fn send_episode<W: Write, const N: usize>(
     out: &mut W,
+    version: u8,
     cache: &Cache<N>,
     cached: bool,
 ) -> Result<(), W::Error> {
     let Some(done) = cache.done else {
         return Ok(());
     };
-    let len = (done.samples as usize).min(N);
-    let chunks = cache
-        .y
+    send_samples(out, version, done.id, &cache.y, &cache.u, done.samples)?;
+    send(
+        out,
+        version,
+        &Response::Done(EpisodeDone { cached, ..done }),
+    )
+}
+
+/// The first `samples` of `y` and `u`, chunk by chunk, as `id`'s.
+pub(crate) fn send_samples<W: Write>(
+    out: &mut W,
+    version: u8,
+    id: u32,
+    y: &[f32],
+    u: &[f32],
+    samples: u32,
+) -> Result<(), W::Error> {
+    let len = (samples as usize).min(y.len()).min(u.len());
+    let chunks = y
         .get(..len)
         .unwrap_or_default()
         .chunks(CHUNK_SAMPLES)
-        .zip(cache.u.get(..len).unwrap_or_default().chunks(CHUNK_SAMPLES));
+        .zip(u.get(..len).unwrap_or_default().chunks(CHUNK_SAMPLES));
     let mut first = 0u32;
     for (y, u) in chunks {
         let (Ok(y), Ok(u)) = (heapless::Vec::from_slice(y), heapless::Vec::from_slice(u)) else {
@@ -302,34 +367,31 @@ fn send_episode<W: Write, const N: usize>(
         let count = y.len() as u32;
         send(
             out,
-            &Response::Samples(SampleChunk {
-                id: done.id,
-                first,
-                y,
-                u,
-            }),
+            version,
+            &Response::Samples(SampleChunk { id, first, y, u }),
         )?;
         first = first.saturating_add(count);
     }
-    send(out, &Response::Done(EpisodeDone { cached, ..done }))
+    Ok(())
 }
 
-fn refuse<W: Write>(
+pub(crate) fn refuse<W: Write>(
     out: &mut W,
+    version: u8,
     id: Option<u32>,
     reason: Reason,
 ) -> Result<Option<Served>, W::Error> {
     let refusal = Refusal { id, reason };
-    send(out, &Response::Refused(refusal))?;
+    send(out, version, &Response::Refused(refusal))?;
     Ok(Some(Served::Refused(refusal)))
 }
 
 /// Writes one frame. Every response fits in [`MAX_FRAME`] by construction
 /// (`tests/server.rs` sends the largest of each kind), so an encoding
 /// failure cannot happen and sends nothing.
-fn send<W: Write>(out: &mut W, message: &Response) -> Result<(), W::Error> {
+pub(crate) fn send<W: Write>(out: &mut W, version: u8, message: &Response) -> Result<(), W::Error> {
     let mut wire = [0u8; MAX_FRAME + 1];
-    match encode(message, &mut wire) {
+    match encode_as(version, message, &mut wire) {
         Ok(len) => out.write_all(wire.get(..len).unwrap_or_default()),
         Err(_) => Ok(()),
     }

@@ -5,7 +5,8 @@
 
 use link_core::{
     EpisodeDone, EpisodeServer, FrameReader, LoopSettings, MAX_FRAME, PROTOCOL_VERSION, Process,
-    Reason, Request, Response, RunEpisode, SampleChunk, Served, ServerConfig, decode, encode,
+    Reason, Request, Response, RunEpisode, SampleChunk, Served, ServerConfig, decode,
+    decode_versioned, encode, encode_as,
 };
 use pid_core::{
     GainTable, GainTableView, Gains, OutputLimits, ParamRanges, PidConfig, RuleKind, RuleSettings,
@@ -288,6 +289,65 @@ fn a_hello_reports_the_loop_and_the_build() {
             assert_eq!((h.build_id, h.boot_count, h.max_samples), (0xB0_1D, 3, 256));
             assert!(h.settings.same_as(&settings()));
         }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_host_of_version_1_is_answered_in_version_1() {
+    // Every response to a version 1 request is a version 1 frame, and the
+    // hello says 1: a host of version 1 runs its episodes as before.
+    let mut server = server::<PaperOnly>();
+    let mut process = StandIn::new();
+    for (version, expected) in [(1, 1), (2, 2)] {
+        let mut wire = [0u8; MAX_FRAME + 1];
+        let hello_len = encode_as(version, &Request::Hello, &mut wire).unwrap();
+        let mut bytes = wire[..hello_len].to_vec();
+        let episode = Request::RunEpisode(RunEpisode {
+            id: version.into(),
+            setpoint: 7.5,
+            supervised: true,
+            bumpless_switch: false,
+            table: &table(baseline()),
+        });
+        let len = encode_as(version, &episode, &mut wire).unwrap();
+        bytes.extend(&wire[..len]);
+        let mut sent = Vec::new();
+        for &b in &bytes {
+            server.receive(b, &mut process, &mut sent).unwrap();
+        }
+        let mut reader = FrameReader::<MAX_FRAME>::default();
+        let mut frames = 0;
+        for &b in &sent {
+            if let Some(frame) = reader.push(b) {
+                let (v, response) = decode_versioned::<Response>(frame.unwrap()).unwrap();
+                assert_eq!(v, expected);
+                if let Response::Hello(h) = response {
+                    assert_eq!(h.protocol, expected);
+                }
+                frames += 1;
+            }
+        }
+        // The hello, 200 samples in chunks of 32, the end.
+        assert_eq!(frames, 1 + 7 + 1);
+    }
+    // A version the server does not speak is refused in version 1.
+    let mut wire = [0u8; MAX_FRAME + 1];
+    let len = encode_as(3, &Request::Hello, &mut wire).unwrap();
+    let mut sent = Vec::new();
+    for &b in &wire[..len] {
+        server.receive(b, &mut process, &mut sent).unwrap();
+    }
+    let mut reader = FrameReader::<MAX_FRAME>::default();
+    let mut refusal = None;
+    for &b in &sent {
+        if let Some(f) = reader.push(b) {
+            refusal = Some(decode_versioned::<Response>(f.unwrap()).unwrap());
+            break;
+        }
+    }
+    match refusal {
+        Some((1, Response::Refused(r))) => assert_eq!(r.reason, Reason::Version),
         other => panic!("{other:?}"),
     }
 }

@@ -6,8 +6,9 @@ use crate::EpisodeRunner;
 use crate::error::{Error, Result};
 use crate::link::Transport;
 use link_core::{
-    EpisodeDone, FrameReader, Hello, LoopSettings, MAX_FRAME, PROTOCOL_VERSION, Reason, Request,
-    Response, RunEpisode, decode, encode,
+    EpisodeDone, ExperimentDone, FrameReader, Hello, LoopSettings, MAX_FRAME,
+    OLDEST_PROTOCOL_VERSION, PROTOCOL_VERSION, Reason, Request, Response, RunBump, RunEpisode,
+    RunRelay, decode, encode_as,
 };
 use loop_file::LoopDefinition;
 use loop_file::table::{self, LoopTable};
@@ -146,6 +147,8 @@ pub struct DeviceRunner {
     next_id: u32,
     timing: LinkTiming,
     hello: Hello,
+    /// The protocol version of this link: the newest both sides speak.
+    version: u8,
     stats: Arc<Mutex<LinkStats>>,
 }
 
@@ -216,6 +219,7 @@ impl DeviceRunner {
             next_id: first_id,
             timing,
             hello: placeholder,
+            version: PROTOCOL_VERSION,
             stats: Arc::new(Mutex::new(LinkStats {
                 parts: 1,
                 ..LinkStats::default()
@@ -246,12 +250,22 @@ impl DeviceRunner {
         update(&mut self.stats.lock().unwrap_or_else(PoisonError::into_inner));
     }
 
+    /// Says hello in the newest version, and again in the oldest when the
+    /// device refuses that version (a firmware of protocol 1).
     fn handshake(&mut self) -> Result<()> {
-        let request = frame(&Request::Hello)?;
+        self.version = PROTOCOL_VERSION;
         for _ in 0..self.timing.attempts {
+            let request = frame(self.version, &Request::Hello)?;
             self.send(&request)?;
             let deadline = deadline_after(self.timing.timeout);
             while let Some(received) = self.frames.next(&mut *self.transport, deadline)? {
+                if let Ok(Response::Refused(refusal)) = received
+                    && refusal.reason == Reason::Version
+                    && self.version > OLDEST_PROTOCOL_VERSION
+                {
+                    self.version = OLDEST_PROTOCOL_VERSION;
+                    break;
+                }
                 if let Ok(Response::Hello(hello)) = received {
                     self.accept_hello(&hello)?;
                     self.count(|s| {
@@ -269,10 +283,10 @@ impl DeviceRunner {
 
     /// Checks a hello against the run; counts a reset.
     fn accept_hello(&mut self, hello: &Hello) -> Result<()> {
-        if hello.protocol != PROTOCOL_VERSION {
+        if !(OLDEST_PROTOCOL_VERSION..=PROTOCOL_VERSION).contains(&hello.protocol) {
             return Err(Error::Link(format!(
-                "the device speaks protocol version {}, this pidtune {PROTOCOL_VERSION}: \
-                 flash a matching firmware",
+                "the device speaks protocol version {}, this pidtune \
+                 {OLDEST_PROTOCOL_VERSION}..={PROTOCOL_VERSION}: flash a matching firmware",
                 hello.protocol
             )));
         }
@@ -522,13 +536,16 @@ impl EpisodeRunner for DeviceRunner {
         let started = Instant::now();
         let table = table_bytes(&self.tables, gains)?;
         let id = self.next_id;
-        let request = frame(&Request::RunEpisode(RunEpisode {
-            id,
-            setpoint: self.setpoint,
-            supervised: self.supervised,
-            bumpless_switch: self.bumpless_switch,
-            table: &table,
-        }))?;
+        let request = frame(
+            self.version,
+            &Request::RunEpisode(RunEpisode {
+                id,
+                setpoint: self.setpoint,
+                supervised: self.supervised,
+                bumpless_switch: self.bumpless_switch,
+                table: &table,
+            }),
+        )?;
         for attempt in 0..self.timing.attempts {
             if attempt > 0 {
                 self.count(|s| s.repeats += 1);
@@ -558,6 +575,138 @@ impl EpisodeRunner for DeviceRunner {
     }
 }
 
+/// A commissioning experiment to run on the device (protocol 2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Experiment {
+    /// The relay.
+    Relay(RunRelay),
+    /// The bump test.
+    Bump(RunBump),
+}
+
+/// A device's answer to an experiment: its end and its record.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExperimentRecord {
+    /// How it ended.
+    pub done: ExperimentDone,
+    /// The recorded measurements, oldest first.
+    pub y: Vec<f32>,
+    /// The recorded outputs.
+    pub u: Vec<f32>,
+}
+
+impl DeviceRunner {
+    /// The protocol version the link speaks.
+    pub fn version(&self) -> u8 {
+        self.version
+    }
+
+    /// Runs `experiment` on the device (its `id` is set from the link's
+    /// numbering) and waits for its record and end, sending it again as an
+    /// episode request is (a repeat is answered from the device's cache).
+    ///
+    /// # Errors
+    /// [`Error::Link`] for a device of protocol 1, a refusal, no complete
+    /// answer; [`Error::LinkLost`] as for an episode.
+    pub fn run_experiment(&mut self, experiment: Experiment) -> Result<ExperimentRecord> {
+        if self.version < 2 {
+            return Err(Error::Link(format!(
+                "the device speaks protocol version {}: the commissioning experiments need 2 \
+                 (flash a firmware built with link-core's `experiments` feature)",
+                self.version
+            )));
+        }
+        let id = self.next_id;
+        let (request, budget) = match experiment {
+            Experiment::Relay(r) => (Request::RunRelay(RunRelay { id, ..r }), r.budget),
+            Experiment::Bump(b) => (Request::RunBump(RunBump { id, ..b }), b.samples),
+        };
+        let request = frame(self.version, &request)?;
+        let paced = if self.hello.paced {
+            Duration::try_from_secs_f64(f64::from(budget) * self.sample_time)
+                .unwrap_or(Duration::MAX)
+        } else {
+            Duration::ZERO
+        };
+        for attempt in 0..self.timing.attempts {
+            if attempt > 0 {
+                self.count(|s| s.repeats += 1);
+            }
+            let deadline = deadline_after(self.timing.timeout.saturating_add(paced));
+            let answer = match self
+                .send(&request)
+                .and_then(|()| self.await_experiment(id, deadline))
+            {
+                Err(Error::LinkLost(why)) => {
+                    self.reconnect(format!("experiment {id}: {why}"))?;
+                    continue;
+                }
+                answer => answer?,
+            };
+            if let Some(record) = answer {
+                self.next_id = id.wrapping_add(1);
+                return Ok(record);
+            }
+        }
+        Err(Error::Link(format!(
+            "experiment {id}: no complete answer in {} attempts",
+            self.timing.attempts
+        )))
+    }
+
+    fn await_experiment(&mut self, id: u32, deadline: Instant) -> Result<Option<ExperimentRecord>> {
+        let (mut y, mut u, mut filled) = (Vec::new(), Vec::new(), Vec::new());
+        while let Some(received) = self.frames.next(&mut *self.transport, deadline)? {
+            let Ok(response) = received else {
+                self.count(|s| s.bad_frames += 1);
+                continue;
+            };
+            match response {
+                Response::Hello(hello) => {
+                    let reset = hello.boot_count != self.hello.boot_count;
+                    self.accept_hello(&hello)?;
+                    if reset {
+                        return Ok(None);
+                    }
+                }
+                Response::Samples(chunk) if chunk.id == id && chunk.y.len() == chunk.u.len() => {
+                    let first = chunk.first as usize;
+                    let end = first + chunk.y.len();
+                    if end > y.len() {
+                        y.resize(end, f32::NAN);
+                        u.resize(end, f32::NAN);
+                        filled.resize(end, false);
+                    }
+                    y[first..end].copy_from_slice(&chunk.y);
+                    u[first..end].copy_from_slice(&chunk.u);
+                    filled[first..end].fill(true);
+                }
+                Response::ExperimentDone(done) if done.id == id => {
+                    let n = done.samples as usize;
+                    if filled.len() < n || !filled[..n].iter().all(|&f| f) {
+                        return Ok(None);
+                    }
+                    y.truncate(n);
+                    u.truncate(n);
+                    return Ok(Some(ExperimentRecord { done, y, u }));
+                }
+                Response::Refused(refusal) => match refusal.reason {
+                    Reason::Framing | Reason::Checksum | Reason::Oversized => return Ok(None),
+                    reason if refusal.id.is_none_or(|r| r == id) => {
+                        return Err(Error::Link(format!(
+                            "the device refused experiment {id}: {}",
+                            describe(reason)
+                        )));
+                    }
+                    _ => {}
+                },
+                _ => {}
+            }
+        }
+        Ok(None)
+    }
+}
+
 /// A device's whole answer to one episode request.
 struct Answer {
     y: Vec<f32>,
@@ -573,9 +722,9 @@ fn deadline_after(timeout: Duration) -> Instant {
 }
 
 /// A request as one frame.
-fn frame(request: &Request<'_>) -> Result<Vec<u8>> {
+fn frame(version: u8, request: &Request<'_>) -> Result<Vec<u8>> {
     let mut wire = [0u8; MAX_FRAME + 1];
-    let len = encode(request, &mut wire)
+    let len = encode_as(version, request, &mut wire)
         .map_err(|e| Error::Link(format!("cannot frame the request: {e}")))?;
     Ok(wire[..len].to_vec())
 }
@@ -673,6 +822,9 @@ fn describe(reason: Reason) -> &'static str {
         Reason::NotOneEntry => "the table has more than one entry",
         Reason::Rule => "its firmware does not run this supervisor rule",
         Reason::Setpoint => "the setpoint is not finite",
+        Reason::Experiment => {
+            "it cannot run the experiment as asked (outputs outside its limits, a budget too small) or does not run experiments"
+        }
     }
 }
 
@@ -680,7 +832,7 @@ fn describe(reason: Reason) -> &'static str {
 mod tests {
     use super::*;
     use crate::SimulatedRunner;
-    use link_core::{EpisodeServer, ServerConfig};
+    use link_core::{EpisodeServer, ServerConfig, encode};
     use pid_core::PidConfig;
     use sim::StandIn;
     use std::io;
@@ -879,6 +1031,139 @@ mod tests {
         assert_eq!(first.then(&first, None).resets, 0);
     }
 
+    fn relay_request(definition: &LoopDefinition) -> RunRelay {
+        RunRelay {
+            id: 0,
+            bias: 25.0,
+            amplitude: 10.0,
+            hysteresis: None,
+            settle: 200,
+            listen: 32,
+            budget: 4000,
+            band: [f32::NEG_INFINITY, f32::INFINITY],
+            rest: 25.0,
+            reverse: definition.setup.direction.sign() < 0.0,
+        }
+    }
+
+    #[test]
+    fn a_relay_over_the_link_is_the_relay_run_on_the_process_itself() {
+        let definition = definition();
+        let asked = relay_request(&definition);
+        let mut link = DeviceRunner::connect(
+            Box::new(InProcess::new(&definition)),
+            &definition,
+            0,
+            quick(),
+        )
+        .unwrap();
+        assert_eq!(link.version(), PROTOCOL_VERSION);
+        let record = link.run_experiment(Experiment::Relay(asked)).unwrap();
+        // The same experiment, run here on the same stand-in plant.
+        let config = asked.config(definition.setup.limits).unwrap();
+        let mut plant = InProcess::new(&definition).process;
+        let (mut ys, mut us) = (vec![0.0; 256], vec![0.0; 256]);
+        let mut relay = commission_core::Relay::new(&config, &mut ys, &mut us);
+        let (estimate, ran) = {
+            let mut ran = 0;
+            loop {
+                let sample = relay.update(link_core::Process::measure(&mut plant));
+                link_core::Process::actuate(&mut plant, sample.output);
+                ran += 1;
+                match sample.progress {
+                    commission_core::Progress::Running => {}
+                    commission_core::Progress::Done(r) => break (r, ran),
+                    other => panic!("{other:?}"),
+                }
+            }
+        };
+        let held: Vec<(f32, f32)> = relay.record().iter().collect();
+        assert_eq!(record.done.ran, ran);
+        assert_eq!(
+            record.done.outcome,
+            link_core::ExperimentOutcome::Relay(estimate.into())
+        );
+        assert_eq!(record.y.len(), held.len());
+        assert!(
+            record
+                .y
+                .iter()
+                .zip(&held)
+                .all(|(a, (b, _))| a.to_bits() == b.to_bits())
+        );
+        assert!(
+            record
+                .u
+                .iter()
+                .zip(&held)
+                .all(|(a, (_, b))| a.to_bits() == b.to_bits())
+        );
+        // A repeat of the same request is the cache's.
+        link.next_id = 0;
+        let again = link.run_experiment(Experiment::Relay(asked)).unwrap();
+        assert!(again.done.cached);
+        assert_eq!(again.y, record.y);
+        // An amplitude the limits do not hold is refused, with the reason.
+        let e = link
+            .run_experiment(Experiment::Relay(RunRelay {
+                amplitude: 1000.0,
+                ..asked
+            }))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cannot run the experiment"), "{e}");
+    }
+
+    /// A device of protocol 1: frames of a newer version refused as such,
+    /// the rest served by the in-process device.
+    struct Version1(InProcess);
+
+    impl Transport for Version1 {
+        fn send(&mut self, bytes: &[u8]) -> io::Result<()> {
+            // The version byte is the first byte under COBS: decode to see it.
+            let mut raw = bytes[..bytes.len() - 1].to_vec();
+            let len = cobs::decode_in_place(&mut raw).unwrap();
+            if raw[..len][0] > 1 {
+                let refusal = Response::Refused(link_core::Refusal {
+                    id: None,
+                    reason: Reason::Version,
+                });
+                let mut wire = [0u8; MAX_FRAME + 1];
+                let n = encode_as(1, &refusal, &mut wire).unwrap();
+                self.0.answers.extend(&wire[..n]);
+                return Ok(());
+            }
+            self.0.send(bytes)
+        }
+        fn receive(&mut self, buffer: &mut [u8], timeout: Duration) -> io::Result<usize> {
+            self.0.receive(buffer, timeout)
+        }
+    }
+
+    #[test]
+    fn a_device_of_protocol_1_is_spoken_to_in_1_and_runs_episodes_not_experiments() {
+        let definition = definition();
+        let mut link = DeviceRunner::connect(
+            Box::new(Version1(InProcess::new(&definition))),
+            &definition,
+            0,
+            quick(),
+        )
+        .unwrap();
+        assert_eq!(link.version(), 1);
+        let mut simulated = SimulatedRunner::new(&definition).unwrap();
+        let gains = definition.setup.baseline;
+        assert_eq!(
+            link.run_episode(gains).unwrap(),
+            simulated.run_episode(gains).unwrap()
+        );
+        let e = link
+            .run_experiment(Experiment::Relay(relay_request(&definition)))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("protocol version 1"), "{e}");
+    }
+
     /// Answers every request with `answer`.
     struct Scripted(Vec<u8>, bool);
 
@@ -951,8 +1236,8 @@ mod tests {
         let tables = loop_table(&definition).unwrap();
         let table = table_bytes(&tables, definition.setup.baseline).unwrap();
         let settings = LoopSettings::of_table(&GainTableView::new(&table).unwrap());
-        let e = connect_error(Scripted(hello_frame(2, settings, 256), false));
-        assert!(e.contains("protocol version 2"), "{e}");
+        let e = connect_error(Scripted(hello_frame(3, settings, 256), false));
+        assert!(e.contains("protocol version 3"), "{e}");
         let other = LoopSettings {
             lambda: 2.0,
             ..settings

@@ -12,7 +12,10 @@ mod journal;
 pub mod link;
 mod simulated;
 
-pub use device::{DeviceRunner, HelloJson, LinkStats, LinkTiming, Reopen, refuse_simulator_only};
+pub use device::{
+    DeviceRunner, Experiment, ExperimentRecord, HelloJson, LinkStats, LinkTiming, Reopen,
+    refuse_simulator_only,
+};
 pub use journal::{Journal, Journaled};
 pub use simulated::SimulatedRunner;
 

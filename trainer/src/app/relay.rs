@@ -3,12 +3,15 @@
 //! set beside the exact values of the sampled loop.
 
 use crate::error::{Error, Result};
-use commission_core::{Abort, Progress, Relay, RelayConfig, RelayResult};
+use commission_core::{Abort, Progress, Relay};
+use link_core::{ExperimentOutcome, RelayEstimate, RunRelay};
 use loop_file::LoopDefinition;
 use pid_core::Gains;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
+use runners::link::RunnerSpec;
+use runners::{DeviceRunner, Experiment, LinkTiming};
 use serde::Serialize;
 use sim::{Direction, Plant};
 
@@ -36,6 +39,8 @@ pub struct RelaySettings {
 /// What `relay` reports.
 #[derive(Clone, Debug, Serialize)]
 pub struct RelayReport {
+    /// Where the relay ran: measured there.
+    pub plant: String,
     /// The output the relay switched around: the input that holds the
     /// step test's setpoint, kept at least the amplitude inside the limits.
     pub bias: f32,
@@ -43,7 +48,8 @@ pub struct RelayReport {
     pub amplitude: f32,
     /// Why these two.
     pub chosen: String,
-    /// The measurement noise's standard deviation.
+    /// The measurement noise's standard deviation added on the model (0 on
+    /// a device: its measurements carry their own).
     pub noise_std: f32,
     /// The noise's seed.
     pub seed: u64,
@@ -170,64 +176,92 @@ fn bias_and_amplitude(
     Ok((bias, amplitude, chosen))
 }
 
-/// Runs the relay on `definition`'s plant, settled at the bias first, with
-/// `settings`' noise.
-///
-/// # Errors
-/// Bad settings, a plant that cannot be stepped.
-pub fn relay(definition: &LoopDefinition, settings: &RelaySettings) -> Result<RelayReport> {
-    if !(settings.noise_std.is_finite() && settings.noise_std >= 0.0) {
-        return Err(Error::invalid("--noise-std must be finite and ≥ 0"));
-    }
+/// Where the relay runs.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RelayOn {
+    /// On the loop's model, with `RelaySettings`' noise.
+    Model,
+    /// On a device over a link (docs/WIRE.md, protocol 2).
+    Device(RunnerSpec, LinkTiming),
+}
+
+/// What the relay ran and saw.
+struct Ran {
+    outcome: std::result::Result<RelayEstimate, Abort>,
+    samples: u32,
+    y: Vec<f32>,
+    u: Vec<f32>,
+}
+
+/// The relay request for `definition`: the same on the model and on a
+/// device.
+fn request(definition: &LoopDefinition, settings: &RelaySettings) -> Result<(RunRelay, String)> {
     let setup = &definition.setup;
     let (bias, amplitude, chosen) = bias_and_amplitude(definition, settings.amplitude)?;
     let samples = setup.test.samples;
-    let invalid = |e: commission_core::ExperimentError| Error::invalid(format!("relay: {e}"));
-    let mut config = RelayConfig::new(setup.limits, bias, amplitude)
-        .map_err(invalid)?
-        // Ten episodes of the loop: each several residence times long.
-        .with_budget(samples.saturating_mul(10).max(4096))
-        .map_err(invalid)?;
-    if let Some(h) = settings.hysteresis {
-        config = config.with_hysteresis(h).map_err(invalid)?;
-    }
-    if setup.direction == Direction::Reverse {
-        config = config.reverse_acting();
-    }
-    let mut plant = setup
-        .model
-        .discretize(setup.sample_time)?
-        .dynamic_plant()
-        .map_err(|e| Error::invalid(format!("plant: {e}")))?;
-    // Settle at the bias first: one episode's length, several residence
-    // times, as an engineer waits for the process to come to rest.
-    for _ in 0..samples {
-        plant.step(bias);
-    }
-    let normal = Normal::new(0.0, settings.noise_std)
-        .map_err(|_| Error::invalid("--noise-std must be finite and ≥ 0"))?;
-    let mut rng = Pcg64Mcg::seed_from_u64(settings.seed);
-    let mut experiment = Relay::<RECORD>::new(&config);
-    let mut ran = 0u32;
-    let outcome: std::result::Result<RelayResult, Abort> = loop {
-        let y = plant.output() + normal.sample(&mut rng);
-        let sample = experiment.update(y);
-        ran += 1;
-        match sample.progress {
-            Progress::Running => plant.step(sample.output),
-            Progress::Done(result) => break Ok(result),
-            Progress::Aborted(why) => break Err(why),
-        }
+    let request = RunRelay {
+        id: 0,
+        bias,
+        amplitude,
+        hysteresis: settings.hysteresis,
+        // Settle at the bias first for one episode's length, several
+        // residence times, as an engineer waits for the process to come to
+        // rest; then ten episodes' worth for the relay.
+        settle: samples,
+        listen: commission_core::DEFAULT_LISTEN,
+        budget: samples.saturating_mul(11).max(4096),
+        band: [f32::NEG_INFINITY, f32::INFINITY],
+        rest: bias,
+        reverse: setup.direction == Direction::Reverse,
     };
+    // Checked here, before anything runs, as the device checks it.
+    request
+        .config(setup.limits)
+        .map_err(|e| Error::invalid(format!("relay: {e}")))?;
+    Ok((request, chosen))
+}
+
+/// Runs the relay on `definition`'s model (with `settings`' noise) or on a
+/// device, and sets its estimate beside the sampled loop's exact point.
+///
+/// # Errors
+/// Bad settings, a plant that cannot be stepped, the device link.
+pub fn relay(
+    definition: &LoopDefinition,
+    settings: &RelaySettings,
+    on: &RelayOn,
+) -> Result<(RelayReport, Vec<f32>, Vec<f32>)> {
+    if !(settings.noise_std.is_finite() && settings.noise_std >= 0.0) {
+        return Err(Error::invalid("--noise-std must be finite and ≥ 0"));
+    }
+    let (asked, chosen) = request(definition, settings)?;
+    let ran = match on {
+        RelayOn::Model => on_model(definition, settings, &asked)?,
+        RelayOn::Device(spec, timing) => on_device(definition, spec, *timing, asked)?,
+    };
+    let setup = &definition.setup;
+    let (bias, amplitude) = (asked.bias, asked.amplitude);
+    let outcome = ran.outcome;
     let exact = exact_ultimate_point(definition)?;
     let dt = setup.sample_time;
+    // The measurement's half peak-to-peak over the last two periods.
+    let swing = |period: f32| {
+        let window = (2.0 * period).ceil() as usize;
+        let last = &ran.y[ran.y.len().saturating_sub(window)..];
+        let (lo, hi) = last
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
+        0.5 * (hi - lo)
+    };
     let measured = outcome.ok().map(|r| Measured {
         ku: f64::from(r.ultimate_gain),
         pu: f64::from(r.period_samples) * dt,
         phase_deg: f64::from(r.phase_deg),
         centre: r.centre,
         hysteresis: r.hysteresis,
-        amplitude: r.amplitude,
+        amplitude: swing(r.period_samples),
         lead: r.lead,
         trials: r.trials,
     });
@@ -236,19 +270,107 @@ pub fn relay(definition: &LoopDefinition, settings: &RelaySettings) -> Result<Re
         (Some(m), Some(e)) => (Some(error(m.ku, e.ku)), Some(error(m.pu, e.pu))),
         _ => (None, None),
     };
-    Ok(RelayReport {
+    let report = RelayReport {
+        plant: match on {
+            RelayOn::Model => "the loop's model (simulated)".into(),
+            RelayOn::Device(spec, _) => format!("the device at {spec}"),
+        },
         bias,
         amplitude,
         chosen,
-        noise_std: settings.noise_std,
+        noise_std: match on {
+            RelayOn::Model => settings.noise_std,
+            RelayOn::Device(..) => 0.0,
+        },
         seed: settings.seed,
-        samples: ran,
+        samples: ran.samples,
         aborted: outcome.err().map(describe),
         measured,
         exact,
         ku_error_pct,
         pu_error_pct,
+    };
+    Ok((report, ran.y, ran.u))
+}
+
+fn on_model(
+    definition: &LoopDefinition,
+    settings: &RelaySettings,
+    asked: &RunRelay,
+) -> Result<Ran> {
+    let setup = &definition.setup;
+    let config = asked
+        .config(setup.limits)
+        .map_err(|e| Error::invalid(format!("relay: {e}")))?;
+    let mut plant = setup
+        .model
+        .discretize(setup.sample_time)?
+        .dynamic_plant()
+        .map_err(|e| Error::invalid(format!("plant: {e}")))?;
+    let normal = Normal::new(0.0, settings.noise_std)
+        .map_err(|_| Error::invalid("--noise-std must be finite and ≥ 0"))?;
+    let mut rng = Pcg64Mcg::seed_from_u64(settings.seed);
+    let (mut ys, mut us) = (vec![0.0; RECORD], vec![0.0; RECORD]);
+    let mut experiment = Relay::new(&config, &mut ys, &mut us);
+    let mut samples = 0u32;
+    let outcome = loop {
+        let y = plant.output() + normal.sample(&mut rng);
+        let sample = experiment.update(y);
+        samples += 1;
+        plant.step(sample.output);
+        match sample.progress {
+            Progress::Running => {}
+            Progress::Done(result) => break Ok(RelayEstimate::from(result)),
+            Progress::Aborted(why) => break Err(why),
+        }
+    };
+    let (y, u) = experiment.record().iter().unzip();
+    Ok(Ran {
+        outcome,
+        samples,
+        y,
+        u,
     })
+}
+
+fn on_device(
+    definition: &LoopDefinition,
+    spec: &RunnerSpec,
+    timing: LinkTiming,
+    asked: RunRelay,
+) -> Result<Ran> {
+    let reopen = spec.clone();
+    let mut device = DeviceRunner::connect(spec.open()?, definition, 0, timing)?
+        .reconnecting(Box::new(move || reopen.open()));
+    let record = device.run_experiment(Experiment::Relay(asked))?;
+    let outcome = match record.done.outcome {
+        ExperimentOutcome::Relay(estimate) => Ok(estimate),
+        ExperimentOutcome::Aborted(code) => Err(abort_of(code)?),
+        ExperimentOutcome::Bump => {
+            return Err(Error::invalid(
+                "the device answered the relay with a bump test",
+            ));
+        }
+    };
+    Ok(Ran {
+        outcome,
+        samples: record.done.ran,
+        y: record.y,
+        u: record.u,
+    })
+}
+
+/// An abort's code from the wire.
+fn abort_of(code: u8) -> Result<Abort> {
+    [
+        Abort::NonFinite,
+        Abort::OutOfBand,
+        Abort::NotSettled,
+        Abort::RecordTooShort,
+    ]
+    .into_iter()
+    .find(|a| a.code() == code)
+    .ok_or_else(|| Error::invalid(format!("the device answered an unknown abort code {code}")))
 }
 
 /// An abort as the report says it.

@@ -187,6 +187,15 @@ pub fn frequency_path(path: &Path) -> std::path::PathBuf {
 /// # Errors
 /// [`crate::Error::Csv`].
 pub fn write_record(path: &Path, report: &SimulateReport, sample_time: f64) -> Result<()> {
+    write_trajectory(path, &report.y, &report.u, sample_time)
+}
+
+/// Writes `y` and `u` as CSV `t,u,y` (what `pidtune identify` reads), one
+/// row per sample `Δt` apart.
+///
+/// # Errors
+/// [`crate::Error::Csv`].
+pub fn write_trajectory(path: &Path, y: &[f32], u: &[f32], sample_time: f64) -> Result<()> {
     let fail = |e: csv::Error| crate::Error::Csv {
         path: path.to_path_buf(),
         source: e,
@@ -194,7 +203,7 @@ pub fn write_record(path: &Path, report: &SimulateReport, sample_time: f64) -> R
     atomically(path, |temporary| {
         let mut csv = csv::Writer::from_path(temporary).map_err(fail)?;
         csv.write_record(["t", "u", "y"]).map_err(fail)?;
-        for (n, (u, y)) in report.u.iter().zip(&report.y).enumerate() {
+        for (n, (u, y)) in u.iter().zip(y).enumerate() {
             let t = n as f64 * sample_time;
             csv.write_record([t.to_string(), u.to_string(), y.to_string()])
                 .map_err(fail)?;

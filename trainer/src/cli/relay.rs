@@ -2,10 +2,14 @@
 //! plant, its `Ku` and `Pu` beside the sampled loop's exact ones.
 
 use super::LoopArgs;
-use crate::app::relay::{RelayReport, RelaySettings, relay};
-use crate::error::Result;
+use crate::app::relay::{RelayOn, RelayReport, RelaySettings, relay};
+use crate::app::simulate::write_trajectory;
+use crate::error::{Error, Result};
 use crate::report;
+use runners::LinkTiming;
+use runners::link::RunnerSpec;
 use sim::Case;
+use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub(super) struct Args {
@@ -26,12 +30,45 @@ pub(super) struct Args {
     /// the relay starts].
     #[arg(long, allow_hyphen_values = true)]
     hysteresis: Option<f32>,
+    /// Where the relay runs: on the loop's model (sim, the default), or on a device at
+    /// tcp:HOST:PORT, serial:PATH[@BAUD] or qemu[:IMAGE] (protocol 2; docs/WIRE.md), whose
+    /// loop must be the config's.
+    #[arg(long = "loop", value_name = "LOOP", value_parser = parse_loop)]
+    loop_spec: Option<RunnerSpec>,
+    /// Seconds of silence before a request to the device is sent again.
+    #[arg(long, default_value_t = 2.0, value_name = "SECONDS")]
+    link_timeout: f64,
+    /// Sends of the request (and reconnections) before giving up.
+    #[arg(long, default_value_t = 20, value_name = "N")]
+    link_attempts: u32,
+    /// Write the relay's record (its last samples: the settled oscillation) as CSV t,u,y.
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
     /// Print one JSON object instead of the summary.
     #[arg(long)]
     json: bool,
 }
 
+fn parse_loop(text: &str) -> std::result::Result<RunnerSpec, String> {
+    match RunnerSpec::parse(text) {
+        Ok(RunnerSpec::Plant(_)) => Err("the relay runs on the loop's model or a device".into()),
+        other => other.map_err(|e| e.to_string()),
+    }
+}
+
 pub(super) fn run(args: &Args) -> Result<()> {
+    let inputs: Vec<(&str, &std::path::Path)> = args
+        .lp
+        .config
+        .iter()
+        .map(|c| ("--config", c.as_path()))
+        .collect();
+    let outputs: Vec<(&str, &std::path::Path)> = args
+        .record
+        .iter()
+        .map(|r| ("--record", r.as_path()))
+        .collect();
+    crate::fs::check_outputs(&outputs, &inputs)?;
     let config = args.lp.config("default", Case::Two)?;
     let definition = args.lp.resolve(&config)?;
     let settings = RelaySettings {
@@ -43,7 +80,14 @@ pub(super) fn run(args: &Args) -> Result<()> {
         seed: args.seed,
         hysteresis: args.hysteresis,
     };
-    let r = relay(&definition, &settings)?;
+    let on = match &args.loop_spec {
+        None | Some(RunnerSpec::Simulated) => RelayOn::Model,
+        Some(spec) => RelayOn::Device(spec.clone(), timing(args)?),
+    };
+    let (r, y, u) = relay(&definition, &settings, &on)?;
+    if let Some(path) = &args.record {
+        write_trajectory(path, &y, &u, definition.setup.sample_time)?;
+    }
     if args.json {
         out!("{}", report::to_string(&r)?);
         return Ok(());
@@ -51,8 +95,26 @@ pub(super) fn run(args: &Args) -> Result<()> {
     print(&r, &definition)
 }
 
+/// The link's timing from the flags.
+fn timing(args: &Args) -> Result<LinkTiming> {
+    if args.link_attempts == 0 {
+        return Err(Error::invalid("--link-attempts must be at least 1"));
+    }
+    let timeout = std::time::Duration::try_from_secs_f64(args.link_timeout)
+        .ok()
+        .filter(|t| !t.is_zero() && t.as_secs() < 86_400)
+        .ok_or_else(|| {
+            Error::invalid("--link-timeout: seconds, more than 0 and less than a day")
+        })?;
+    Ok(LinkTiming {
+        timeout,
+        attempts: args.link_attempts,
+    })
+}
+
 fn print(r: &RelayReport, definition: &loop_file::LoopDefinition) -> Result<()> {
     out!("{}", definition.describe());
+    out!("measured on {}", r.plant);
     out!("{}; noise σ = {} (seed {})", r.chosen, r.noise_std, r.seed);
     let percent = |v: Option<f64>| v.map_or(String::new(), |p| format!(", {p:+.2} %"));
     match (&r.measured, r.aborted) {

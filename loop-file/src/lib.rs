@@ -84,6 +84,22 @@ pub const MAX_SETPOINT: f32 = 1e15;
 /// delay + 2) costs the cube of it, for every gain set a tuner proposes.
 pub const MAX_DELAY_SAMPLES: u32 = 256;
 
+/// The load step of [`LoopDefinition::load_response`], as a fraction of
+/// the output range (#30: 10 % by default).
+pub const LOAD_FRACTION: f32 = 0.1;
+
+/// How a gain set rejects a load step at the plant input.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoadResponse {
+    /// The step, in output units (negative: against a direct-acting loop's
+    /// output).
+    pub magnitude: f32,
+    /// `Σ |e_n| Δt` over the episode after the step.
+    pub iae: f64,
+    /// `Σ e_n Δt` over it.
+    pub integrated_error: f64,
+}
+
 /// Where the baseline came from.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum BaselineOrigin {
@@ -178,6 +194,42 @@ impl LoopDefinition {
             },
             ..self.clone()
         }
+    }
+
+    /// How `gains` reject a load disturbance: after the setpoint step has
+    /// had one episode (`T` samples) to settle, a step of
+    /// [`LOAD_FRACTION`] of the output range *against* the output enters
+    /// at the plant input, and the loop runs `T` samples more (supervisor
+    /// off, no noise). The IAE and the integrated error are over those `T`.
+    /// For any controller with integral action that brings `y` back
+    /// without saturating, `Σ e_n Δt = d·τI/Kp` exactly: the integral must
+    /// move the output by `d`, at `Kp Δt/τI` per unit error and sample.
+    ///
+    /// # Errors
+    /// [`Error::Setup`].
+    pub fn load_response(&self, gains: Gains) -> Result<LoadResponse> {
+        let samples = self.setup.test.samples;
+        let range = self.setup.limits.max() - self.setup.limits.min();
+        // Against the output: a direct-acting loop must raise u to hold y.
+        let magnitude = -LOAD_FRACTION * range * self.setup.direction.sign();
+        let mut with_load = self.evaluation();
+        with_load.setup.test.samples = samples.saturating_mul(2);
+        with_load.setup.disturbance = Some(sim::LoadDisturbance {
+            start: samples,
+            magnitude,
+        });
+        let episode = with_load.simulator()?.episode(gains);
+        let r = f64::from(self.setup.test.setpoint);
+        let dt = self.setup.sample_time;
+        let errors = episode.y[samples as usize..]
+            .iter()
+            .map(|&y| r - f64::from(y));
+        let (iae, integrated) = errors.fold((0.0, 0.0), |(a, i), e| (a + e.abs() * dt, i + e * dt));
+        Ok(LoadResponse {
+            magnitude,
+            iae,
+            integrated_error: integrated,
+        })
     }
 
     /// The exact closed loop the controller runs.

@@ -16,3 +16,23 @@ fn rules_reproduce_the_paper_table() {
         assert!(v[key]["mse"].as_f64().unwrap() > 4.0);
     }
 }
+
+#[test]
+fn every_stable_rule_reports_its_load_iae_and_noise_gain() {
+    // The paper's plant: the rules with derivative action reject the load
+    // better and pass more noise than SIMC's PI, and a rule that is
+    // unstable on the model reports neither.
+    let v = json(&["rules", "--json"]);
+    let rules = v.as_object().unwrap();
+    for (name, rule) in rules {
+        if rule["stable"].as_bool() == Some(true) {
+            assert!(rule["load_iae"].as_f64().unwrap() > 0.0, "{name}: {rule}");
+            assert!(rule["noise_gain"].as_f64().unwrap() > 0.0, "{name}: {rule}");
+        } else {
+            assert!(rule.get("load_iae").is_none(), "{name}: {rule}");
+        }
+    }
+    let figure = |name: &str, key: &str| rules[name][key].as_f64().unwrap();
+    assert!(figure("imc_pid", "load_iae") < figure("simc_pi", "load_iae"));
+    assert!(figure("imc_pid", "noise_gain") > figure("simc_pi", "noise_gain"));
+}

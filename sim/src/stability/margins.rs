@@ -15,6 +15,8 @@ const GRID: usize = 4000;
 /// Points of the grid [`Robustness::admits`] checks on: the maps check
 /// every grid point, and the peak is refined between grid points anyway.
 const COARSE_GRID: usize = 400;
+/// Points of the uniform grid [`ClosedLoop::noise_gain`] integrates on.
+pub const NOISE_GRID: usize = 8192;
 /// Lowest frequency of the grid, as a fraction of the Nyquist frequency.
 const LOWEST: f64 = 1e-6;
 
@@ -302,6 +304,47 @@ impl ClosedLoop {
         let one = Complex::new(1.0, 0.0);
         let controller = kp + ki * z / (z - one) + kd * (z - one) / z;
         controller * evaluate(&self.plant_num, z) / evaluate(&self.plant_den, z)
+    }
+
+    /// `C(e^{jωΔt})`: the law's own controller with `gains`.
+    pub fn controller_response(&self, gains: Gains, omega: f64) -> Complex<f64> {
+        let (kp, ki, kd) = self.coefficients(gains);
+        let z = Complex::from_polar(1.0, omega * self.sample_time);
+        let one = Complex::new(1.0, 0.0);
+        kp + ki * z / (z - one) + kd * (z - one) / z
+    }
+
+    /// How much the controller amplifies white measurement noise: the RMS
+    /// of `u` per unit RMS of noise on `y` in closed loop, the H2 norm of
+    /// `C/(1 + L)` on the unit circle, `√((1/π) ∫₀^π |C S|² dθ)` on a
+    /// uniform grid of [`NOISE_GRID`] midpoints; `∞` for an unstable loop.
+    /// A `Kp·τD/Δt` derivative makes it large: it is what a sensor's noise
+    /// costs the actuator.
+    ///
+    /// ```
+    /// use sim::stability::ClosedLoop;
+    /// let lp = ClosedLoop::new(&sim::PlantModel::paper().discretize(1.0)?);
+    /// let pi = lp.noise_gain(pid_core::Gains::new(1.0, 10.0, 0.0)?);
+    /// let pid = lp.noise_gain(pid_core::Gains::new(1.0, 10.0, 5.0)?);
+    /// assert!(pid > 5.0 * pi); // the derivative's noise
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn noise_gain(&self, gains: Gains) -> f64 {
+        if self.spectral_radius(gains) >= 1.0 {
+            return f64::INFINITY;
+        }
+        let nyquist = std::f64::consts::PI / self.sample_time;
+        let step = nyquist / NOISE_GRID as f64;
+        let power: f64 = (0..NOISE_GRID)
+            .map(|k| {
+                let omega = (k as f64 + 0.5) * step;
+                let c = self.controller_response(gains, omega);
+                let l = self.loop_response(gains, omega);
+                (c / (Complex::new(1.0, 0.0) + l)).norm_sqr()
+            })
+            .sum::<f64>()
+            / NOISE_GRID as f64;
+        power.sqrt()
     }
 
     /// Gain, phase and delay margins and `Ms` of `gains`, from a

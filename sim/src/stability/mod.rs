@@ -17,7 +17,7 @@ mod map;
 mod margins;
 
 pub use map::{GridSpec, MapSummary, PointResult, StabilityMap};
-pub use margins::{Margins, Robustness};
+pub use margins::{Margins, NOISE_GRID, Robustness};
 
 /// The worst case of one gain set over a model set
 /// ([`ClosedLoop::worst_case`]).

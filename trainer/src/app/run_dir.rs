@@ -1,11 +1,16 @@
 //! Run directories: the outputs of one `tune` or `compare` run, held by one
-//! process at a time, and the names of the files a run writes there. This
+//! process at a time, the names of the files a run writes there, and
+//! `run.json` ([`RunArgs`]: what `--resume` continues a run with). This
 //! module owns those names: `--replace` empties a directory only when every
 //! entry in it is one of them, so it never deletes what pidtune did not
 //! write (a checkout named as `--out` is refused, not emptied).
 
+use crate::config::TrainConfig;
 use crate::error::{Error, Result};
-use crate::fs::create_dir;
+use crate::fs::{create_dir, write_file};
+use runners::LinkTiming;
+use runners::link::RunnerSpec;
+use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// The lock file of a run directory in use.
@@ -477,3 +482,108 @@ mod tests {
         assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
     }
 }
+
+/// `run.json`: what `--resume` needs to continue a run as it started.
+#[derive(Serialize, Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct RunArgs {
+    /// The run's configuration (its seed, for a multi-seed run the first).
+    pub config: TrainConfig,
+    /// `--plant-gain`.
+    pub plant_gain: Option<f64>,
+    /// `--loop`, as [`RunnerSpec`] writes it.
+    #[serde(rename = "loop")]
+    pub loop_spec: String,
+    /// `--link-timeout`.
+    pub link_timeout_s: f64,
+    /// `--link-attempts`.
+    pub link_attempts: u32,
+    /// `--force`.
+    pub force: bool,
+    /// A multi-seed run's first and last seed: its folder holds one folder
+    /// `seed-N` per seed, each a run with a `run.json` of its own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seeds: Option<[u64; 2]>,
+}
+
+/// Largest `run.json` read back.
+const MAX_RUN_ARGS_BYTES: u64 = 1 << 20;
+
+impl RunArgs {
+    /// The link's timing the arguments give.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] for a timeout or attempts out of range.
+    pub fn timing(&self) -> Result<LinkTiming> {
+        if self.link_attempts == 0 {
+            return Err(Error::invalid("--link-attempts must be at least 1"));
+        }
+        let timeout = std::time::Duration::try_from_secs_f64(self.link_timeout_s)
+            .ok()
+            .filter(|t| !t.is_zero() && t.as_secs() < 86_400)
+            .ok_or_else(|| {
+                Error::invalid(format!(
+                    "--link-timeout {:.3e}: seconds, more than 0 and less than a day",
+                    self.link_timeout_s
+                ))
+            })?;
+        Ok(LinkTiming {
+            timeout,
+            attempts: self.link_attempts,
+        })
+    }
+
+    /// One seed's run of a multi-seed run.
+    pub(crate) fn for_seed(&self, seed: u64) -> Self {
+        Self {
+            config: TrainConfig {
+                seed,
+                ..self.config.clone()
+            },
+            loop_spec: RunnerSpec::Simulated.to_string(),
+            seeds: None,
+            ..self.clone()
+        }
+    }
+
+    /// Writes `dir/run.json`.
+    ///
+    /// # Errors
+    /// [`Error::Io`].
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        write_file(
+            &dir.join(RUN_ARGS),
+            serde_json::to_string_pretty(self)?.as_bytes(),
+        )
+    }
+
+    /// Reads `dir/run.json`.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] when there is none or it is too large,
+    /// [`Error::Config`] when it does not parse.
+    pub fn read(dir: &Path) -> Result<Self> {
+        let path = dir.join(RUN_ARGS);
+        if !path.is_file() {
+            return Err(Error::invalid(format!(
+                "{} holds no run to resume (no {RUN_ARGS})",
+                dir.display()
+            )));
+        }
+        let bytes = crate::fs::read_capped(&path, MAX_RUN_ARGS_BYTES, "a run's arguments")?;
+        serde_json::from_slice(&bytes).map_err(|e| Error::Config {
+            path: path.clone(),
+            message: e.to_string(),
+        })
+    }
+}
+
+/// Whether the journal in `dir` holds no episode (absent, or its header
+/// alone): a run that ends so recorded nothing worth resuming.
+pub fn journal_is_empty(dir: &Path) -> bool {
+    std::fs::metadata(dir.join(JOURNAL)).map_or(true, |m| m.len() <= 8)
+}
+
+/// The files a run writes before its first episode, which a run refused at
+/// its start removes again ([`RunDir::abandon`]).
+pub const STARTED_FILES: [&str; 4] = [RUN_ARGS, JOURNAL, "episodes.csv", "link.json"];

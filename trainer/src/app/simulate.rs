@@ -59,6 +59,13 @@ pub struct SimulateReport {
     /// margins; absent without a set.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub robust: Option<super::tune::RobustJson>,
+    /// IAE of the recovery from a load step of 10 % of the output range at
+    /// the plant input, after the setpoint step (`null` for an unstable
+    /// loop; `LoopDefinition::load_response`).
+    pub load_iae: Option<f64>,
+    /// RMS of `u` per unit RMS of white measurement noise (`∞` for an
+    /// unstable loop, written `null`; `ClosedLoop::noise_gain`).
+    pub noise_gain: Option<f64>,
     /// Measured `y` per sample.
     pub y: Vec<f32>,
     /// `u` per sample.
@@ -162,6 +169,10 @@ pub fn simulate(
         heuristic_unstable: m.heuristic_unstable(setpoint, sim.benchmark_mse()),
         margins,
         robust: super::tune::RobustJson::of(definition, &closed_loop, episode.explored),
+        load_iae: (spectral_radius < 1.0)
+            .then(|| definition.load_response(episode.explored).map(|l| l.iae))
+            .transpose()?,
+        noise_gain: Some(closed_loop.noise_gain(episode.explored)).filter(|g| g.is_finite()),
         y: episode.y,
         u: episode.u,
     })

@@ -163,6 +163,11 @@ fn print_summary(r: &SimulateReport) -> Result<()> {
         verdict(r.heuristic_unstable)
     );
     out!("robustness: {}", r.margins.describe());
+    if let (Some(load), Some(noise)) = (r.load_iae, r.noise_gain) {
+        out!(
+            "all day: load-step IAE {load:.3} (10 % of the output range at the plant input), noise gain {noise:.3} (RMS u per RMS noise on y)"
+        );
+    }
     if let Some(robust) = &r.robust {
         out!("robustness {}", robust.describe());
     }

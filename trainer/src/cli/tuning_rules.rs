@@ -32,12 +32,20 @@ pub(super) fn run(args: &Args) -> Result<()> {
     );
     let set = scored.iter().any(|r| r.robust.is_some());
     out!(
-        "{:<24} {:>10} {:>10} {:>10} {:>10} {:>7}{}  robustness",
+        "load IAE: after the step, a load of {} at the plant input (10 % of the output range); noise: RMS of u per unit RMS of noise on y",
+        definition
+            .load_response(definition.setup.baseline)?
+            .magnitude
+    );
+    out!(
+        "{:<24} {:>10} {:>10} {:>10} {:>10} {:>9} {:>8} {:>7}{}  robustness",
         "rule",
         "Kp",
         "τI (s)",
         "τD (s)",
         "MSE",
+        "load IAE",
+        "noise",
         "stable",
         if set { " on set" } else { "" }
     );
@@ -61,12 +69,16 @@ pub(super) fn run(args: &Args) -> Result<()> {
             (Some(_), _) => format!(" {:>6}", "NO"),
             _ => String::new(),
         };
+        let figure =
+            |v: Option<f64>, digits: usize| v.map_or("—".into(), |x| format!("{x:.digits$}"));
         out!(
-            "{name:<24} {:>10.4} {:>10.3} {:>10.3} {:>10.4} {:>7}{on_set}  {robustness}",
+            "{name:<24} {:>10.4} {:>10.3} {:>10.3} {:>10.4} {:>9} {:>8} {:>7}{on_set}  {robustness}",
             s.gains.kp(),
             s.gains.ti(),
             s.gains.td(),
             s.mse,
+            figure(rule.load_iae, 2),
+            figure(rule.noise_gain, 2),
             yes(stable)
         );
     }

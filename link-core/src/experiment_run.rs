@@ -51,7 +51,8 @@ pub(crate) fn serve<P: Process, W: Write>(
 ) -> Result<Served, W::Error> {
     let id = asked.id();
     if version < 2 {
-        return refuse(out, version, Some(id), Reason::Version).map(|_| refused(id));
+        return refuse(out, version, Some(id), Reason::Version)
+            .map(|_| refused(id, Reason::Version));
     }
     let done = match cache {
         Some((request, done)) if *request == asked => ExperimentDone {
@@ -60,7 +61,8 @@ pub(crate) fn serve<P: Process, W: Write>(
         },
         _ => {
             let Some(done) = run(pid, asked, process, y, u) else {
-                return refuse(out, version, Some(id), Reason::Experiment).map(|_| refused(id));
+                return refuse(out, version, Some(id), Reason::Experiment)
+                    .map(|_| refused(id, Reason::Experiment));
             };
             // The buffers hold the experiment now, not the last episode.
             *episode_key = None;
@@ -76,10 +78,10 @@ pub(crate) fn serve<P: Process, W: Write>(
     })
 }
 
-fn refused(id: u32) -> Served {
+fn refused(id: u32, reason: Reason) -> Served {
     Served::Refused(crate::Refusal {
         id: Some(id),
-        reason: Reason::Experiment,
+        reason,
     })
 }
 

@@ -64,6 +64,15 @@ fn a_relay_that_cannot_run_is_refused_in_one_line() {
         &["relay", "--config", &config, "--noise-std", "-1"],
         "--noise-std must be finite and ≥ 0",
     );
+    // Refused before any connection is tried.
+    assert_refused(
+        &["relay", "--loop", "tcp:127.0.0.1:9", "--noise-std", "0.1"],
+        "a device's measurements carry their own",
+    );
+    assert_refused(
+        &["relay", "--loop", "plant:other.toml"],
+        "the relay runs on the loop's model or a device",
+    );
 }
 
 #[test]

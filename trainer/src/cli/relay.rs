@@ -82,6 +82,11 @@ pub(super) fn run(args: &Args) -> Result<()> {
     };
     let on = match &args.loop_spec {
         None | Some(RunnerSpec::Simulated) => RelayOn::Model,
+        Some(_) if args.noise_std.is_some() => {
+            return Err(Error::invalid(
+                "--noise-std is the simulator's measurement noise; a device's measurements carry their own",
+            ));
+        }
         Some(spec) => RelayOn::Device(spec.clone(), timing(args)?),
     };
     let (r, y, u) = relay(&definition, &settings, &on)?;
@@ -115,7 +120,11 @@ fn timing(args: &Args) -> Result<LinkTiming> {
 fn print(r: &RelayReport, definition: &loop_file::LoopDefinition) -> Result<()> {
     out!("{}", definition.describe());
     out!("measured on {}", r.plant);
-    out!("{}; noise σ = {} (seed {})", r.chosen, r.noise_std, r.seed);
+    if r.plant.contains("device") {
+        out!("{}", r.chosen);
+    } else {
+        out!("{}; noise σ = {} (seed {})", r.chosen, r.noise_std, r.seed);
+    }
     let percent = |v: Option<f64>| v.map_or(String::new(), |p| format!(", {p:+.2} %"));
     match (&r.measured, r.aborted) {
         (Some(m), _) => {

@@ -3,6 +3,7 @@
 //! `sim::stability::Margins` with their `serde` features), and the JSON
 //! writer they share.
 
+use loop_file::LoopDefinition;
 use pid_core::Gains;
 use serde::Serialize;
 use sim::stability::{ClosedLoop, Margins};
@@ -33,7 +34,8 @@ impl Robustness {
     }
 }
 
-/// `{kp, ti, td, mse}`, and the robustness where reported.
+/// `{kp, ti, td, mse}`, and the robustness and what the gains do all day
+/// where reported.
 #[derive(Clone, Copy, Debug, Serialize, PartialEq)]
 pub struct ScoredGains {
     /// The gains.
@@ -44,6 +46,14 @@ pub struct ScoredGains {
     /// Robustness on the exact sampled loop.
     #[serde(skip_serializing_if = "Option::is_none", rename = "margins")]
     pub robustness: Option<Robustness>,
+    /// IAE of the recovery from a load step of 10 % of the output range
+    /// ([`LoopDefinition::load_response`]); stable loops, where reported.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub load_iae: Option<f64>,
+    /// RMS of `u` per unit RMS of white measurement noise
+    /// ([`ClosedLoop::noise_gain`]); stable loops, where reported.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noise_gain: Option<f64>,
 }
 
 impl ScoredGains {
@@ -53,7 +63,26 @@ impl ScoredGains {
             gains,
             mse,
             robustness: None,
+            load_iae: None,
+            noise_gain: None,
         }
+    }
+
+    /// With the load-step IAE and the noise gain on `definition`'s loop
+    /// (its exact loop `closed_loop`), when that loop is stable.
+    ///
+    /// # Errors
+    /// The loop with the load step cannot be built.
+    pub fn all_day(
+        mut self,
+        definition: &LoopDefinition,
+        closed_loop: &ClosedLoop,
+    ) -> crate::Result<Self> {
+        if closed_loop.spectral_radius(self.gains) < 1.0 {
+            self.load_iae = Some(definition.load_response(self.gains)?.iae);
+            self.noise_gain = Some(closed_loop.noise_gain(self.gains));
+        }
+        Ok(self)
     }
 
     /// Gains, their MSE and their robustness on `closed_loop`.

@@ -108,12 +108,15 @@ pub fn map(definition: &LoopDefinition, grid: Option<GridSpec>, out: &Path) -> R
         exact_unstable_fraction: summary.exact_unstable_fraction,
         max_ms: definition.robustness.max_ms,
         robustness_violation_fraction: summary.robustness_violation_fraction,
-        grid_best: ScoredGains::rated(summary.grid_best.gains, summary.grid_best.mse, &closed_loop),
-        optimum: ScoredGains::rated(optimum.gains, optimum.mse, &closed_loop),
+        grid_best: ScoredGains::rated(summary.grid_best.gains, summary.grid_best.mse, &closed_loop)
+            .all_day(definition, &closed_loop)?,
+        optimum: ScoredGains::rated(optimum.gains, optimum.mse, &closed_loop)
+            .all_day(definition, &closed_loop)?,
         optimum_spectral_radius: closed_loop.spectral_radius(optimum.gains),
         optimum_robust: crate::app::tune::RobustJson::of(definition, &closed_loop, optimum.gains),
         baseline_robust: crate::app::tune::RobustJson::of(definition, &closed_loop, baseline),
-        baseline: ScoredGains::rated(baseline, definition.baseline_mse, &closed_loop),
+        baseline: ScoredGains::rated(baseline, definition.baseline_mse, &closed_loop)
+            .all_day(definition, &closed_loop)?,
         baseline_spectral_radius: definition.baseline_spectral_radius,
         wall_s,
         optimum_wall_s,

@@ -440,6 +440,14 @@ fn margins(m: Option<Robustness>) -> String {
     })
 }
 
+/// `load IAE, noise gain` of a gain set, `—` where not computed.
+fn all_day(g: &ScoredGains) -> String {
+    match (g.load_iae, g.noise_gain) {
+        (Some(load), Some(noise)) => format!("{load:.2}, {noise:.2}"),
+        _ => "—".into(),
+    }
+}
+
 fn gains(g: &ScoredGains) -> String {
     format!(
         "[{:.3}, {:.3}, {:.3}]",
@@ -474,8 +482,8 @@ pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
         r.implemented_unstable_exact_unconstrained,
     );
     out.push_str(
-        "| process | Δt, T | baseline MSE (margins) | AMIGO MSE | SIMC PI MSE | tuned, Ms ≤ 2: gains, MSE, gap, margins | optimum, Ms ≤ 2 | tuned, free: MSE, gap, margins | optimum, free | IAE, overshoot, settling (Ms ≤ 2) | episodes to 2 %, switches, refused | ρ ≥ 1 implemented (Ms ≤ 2 / free) | wall |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---:|\n",
+        "| process | Δt, T | baseline MSE (margins) | AMIGO MSE | SIMC PI MSE | tuned, Ms ≤ 2: gains, MSE, gap, margins | optimum, Ms ≤ 2 | tuned, free: MSE, gap, margins | optimum, free | IAE, overshoot, settling (Ms ≤ 2) | load IAE, noise gain (Ms ≤ 2; SIMC PI) | episodes to 2 %, switches, refused | ρ ≥ 1 implemented (Ms ≤ 2 / free) | wall |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---:|\n",
     );
     for p in &r.processes {
         let rule = |name: &str| {
@@ -493,7 +501,7 @@ pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
             });
         let (c, f) = (&p.constrained, &p.unconstrained);
         out.push_str(&format!(
-            "| {} — {} | {} s, {} | {} | {} | {} | {} {:.4}, {:.2} %, {} | {:.4} | {:.4}, {:.2} %, {} | {:.4} | {:.3}, {:.1} %, {} | {}, {}, {} | {} / {} | {:.1} s |\n",
+            "| {} — {} | {} s, {} | {} | {} | {} | {} {:.4}, {:.2} %, {} | {:.4} | {:.4}, {:.2} %, {} | {:.4} | {:.3}, {:.1} %, {} | {} ({}) | {}, {}, {} | {} / {} | {:.1} s |\n",
             p.name,
             p.description,
             p.sample_time,
@@ -513,6 +521,11 @@ pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
             c.iae,
             c.overshoot_pct,
             c.settling_time.map_or("—".into(), |t| format!("{t:.1} s")),
+            all_day(&c.final_),
+            p.rules
+                .iter()
+                .find(|(n, _)| *n == "simc_pi")
+                .map_or("—".into(), |(_, s)| all_day(s)),
             c.episodes_to_2pct.map_or("—".into(), |e| e.to_string()),
             c.switches,
             c.refused,

@@ -859,6 +859,14 @@ pub fn summarise(
     plant: &RunnerSpec,
 ) -> Summary {
     let optimum = reference.optimum;
+    // What the gains do all day (docs/SEMANTICS.md §7), on the loop's model;
+    // a loop that cannot be built with the load step keeps the step's
+    // figures alone.
+    let all_day = |scored: ScoredGains| {
+        scored
+            .all_day(definition, &reference.closed_loop)
+            .unwrap_or(scored)
+    };
     let limit = 1.02 * optimum.mse;
     let episodes_to_2pct = t
         .rows
@@ -875,14 +883,26 @@ pub fn summarise(
         seed: config.seed,
         episodes: config.episodes,
         supervised: definition.setup.supervised,
-        final_: ScoredGains::rated(t.final_gains, t.final_mse, &reference.closed_loop),
+        final_: all_day(ScoredGains::rated(
+            t.final_gains,
+            t.final_mse,
+            &reference.closed_loop,
+        )),
         final_switched: t.final_episode.record.switched_at.is_some(),
         final_spectral_radius: t.final_spectral_radius,
         exported: not_exported.is_none(),
         not_exported,
         forced: None,
-        best: ScoredGains::rated(t.best.0, t.best.1, &reference.closed_loop),
-        optimum: ScoredGains::rated(optimum.gains, optimum.mse, &reference.closed_loop),
+        best: all_day(ScoredGains::rated(
+            t.best.0,
+            t.best.1,
+            &reference.closed_loop,
+        )),
+        optimum: all_day(ScoredGains::rated(
+            optimum.gains,
+            optimum.mse,
+            &reference.closed_loop,
+        )),
         gap_to_optimum_pct: 100.0 * (f64::from(t.final_mse) / f64::from(optimum.mse) - 1.0),
         switches: t.rows.iter().filter(|r| r.switched).count(),
         refused: t.refused,

@@ -21,15 +21,6 @@ pub struct Rule {
     /// Whether the exact sampled loop on the model is stable (`ρ < 1`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub stable: Option<bool>,
-    /// IAE (`Σ|e|Δt`) of the recovery from a load step of 10 % of the
-    /// output range at the plant input, after the setpoint step has
-    /// settled (`LoopDefinition::load_response`); stable loops only.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub load_iae: Option<f64>,
-    /// RMS of `u` per unit RMS of white measurement noise in closed loop
-    /// (`ClosedLoop::noise_gain`); stable loops only.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub noise_gain: Option<f64>,
     /// The worst case over the loop's model set, when it has one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub robust: Option<RobustJson>,
@@ -89,20 +80,12 @@ pub fn rules(definition: &LoopDefinition) -> Result<Vec<Rule>> {
                         scored.robustness = None;
                     }
                     let robust = RobustJson::of(definition, &closed_loop, gains);
-                    let (load_iae, noise_gain) = if stable {
-                        (
-                            definition.load_response(gains).ok().map(|l| l.iae),
-                            Some(closed_loop.noise_gain(gains)),
-                        )
-                    } else {
-                        (None, None)
-                    };
+                    // Stable loops only: an unstable one has no recovery.
+                    let scored = scored.all_day(definition, &closed_loop).unwrap_or(scored);
                     Rule {
                         name,
                         scored: Some(scored),
                         stable: Some(stable),
-                        load_iae,
-                        noise_gain,
                         stable_on_set: robust.as_ref().map(|r| r.worst_spectral_radius < 1.0),
                         robust,
                         error: None,
@@ -112,8 +95,6 @@ pub fn rules(definition: &LoopDefinition) -> Result<Vec<Rule>> {
                     name,
                     scored: None,
                     stable: None,
-                    load_iae: None,
-                    noise_gain: None,
                     robust: None,
                     stable_on_set: None,
                     error: Some(format!("[{kp:.4e}, {ti:.4e}, {td:.4e}]: {e}")),

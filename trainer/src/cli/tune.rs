@@ -340,6 +340,15 @@ fn print_summary(s: &Summary, out: &Path) -> Result<()> {
         robustness(&s.final_),
         robustness(&s.optimum)
     );
+    let all_day = |g: &crate::report::ScoredGains| match (g.load_iae, g.noise_gain) {
+        (Some(load), Some(noise)) => format!("load-step IAE {load:.3}, noise gain {noise:.3}"),
+        _ => "unstable: none".into(),
+    };
+    out!(
+        "predicted: all day (a 10 % load step, white noise on y): final {}; optimum {}",
+        all_day(&s.final_),
+        all_day(&s.optimum)
+    );
     if let Some(robust) = &s.robust {
         out!("predicted: final gains {}", robust.describe());
     }

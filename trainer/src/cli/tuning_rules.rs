@@ -77,8 +77,8 @@ pub(super) fn run(args: &Args) -> Result<()> {
             s.gains.ti(),
             s.gains.td(),
             s.mse,
-            figure(rule.load_iae, 2),
-            figure(rule.noise_gain, 2),
+            figure(s.load_iae, 2),
+            figure(s.noise_gain, 2),
             yes(stable)
         );
     }

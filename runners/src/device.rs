@@ -461,7 +461,7 @@ impl DeviceRunner {
                 done.id
             )));
         }
-        self.check_answer(&u, done)?;
+        self.check_answer(&y, &u, done)?;
         Ok(Episode::from_trajectories(
             self.setpoint,
             self.sample_time,
@@ -480,7 +480,7 @@ impl DeviceRunner {
     /// running reward that caused it, no more faults than samples, every
     /// output within the loop's limits. A device that answers otherwise is
     /// broken or is not running this loop: its episode is not learnt from.
-    fn check_answer(&self, u: &[f32], done: &EpisodeDone) -> Result<()> {
+    fn check_answer(&self, y: &[f32], u: &[f32], done: &EpisodeDone) -> Result<()> {
         let r = done.record();
         let wrong = |what: String| {
             Err(Error::Link(format!(
@@ -514,6 +514,23 @@ impl DeviceRunner {
         }
         if u32::from(r.faults) > r.samples {
             return wrong(format!("{} faulted samples of {}", r.faults, r.samples));
+        }
+        // The running reward is the mean square of the errors the device
+        // sent: summed again here in f64 over the finite samples, it may
+        // differ only by the f32 sum's rounding (SEMANTICS §5: under 1 % up
+        // to 2²⁰ samples; 2 % allowed, and what an error below 1e-30 is).
+        let setpoint = f64::from(self.setpoint);
+        let squares: f64 = y
+            .iter()
+            .filter(|v| v.is_finite())
+            .map(|&v| (setpoint - f64::from(v)).powi(2))
+            .sum();
+        let recomputed = squares / self.samples as f64;
+        let reported = f64::from(r.running_reward);
+        if reported.is_finite() && (reported - recomputed).abs() > 0.02 * recomputed.max(1e-30) {
+            return wrong(format!(
+                "a running reward of {reported}, where the samples it sent give {recomputed:.6e}"
+            ));
         }
         let limits = self.tables.limits();
         if let Some((k, v)) = u
@@ -1349,6 +1366,9 @@ mod tests {
             asked,
         );
         assert!(e.contains("a switch without the running reward"), "{e}");
+        // A running reward that is not the samples' mean square.
+        let e = lied(|d, _| d.running_reward *= 0.5, asked);
+        assert!(e.contains("where the samples it sent give"), "{e}");
         let e = lied(|d, _| d.faults = u16::MAX, asked);
         assert!(e.contains("65535 faulted samples of 200"), "{e}");
         let e = lied(

@@ -21,4 +21,15 @@ impl Abort {
     pub const fn code(self) -> u8 {
         self as u8
     }
+
+    /// The reason a byte on the wire names, if any.
+    pub const fn from_code(code: u8) -> Option<Self> {
+        match code {
+            1 => Some(Self::NonFinite),
+            2 => Some(Self::OutOfBand),
+            3 => Some(Self::NotSettled),
+            4 => Some(Self::RecordTooShort),
+            _ => None,
+        }
+    }
 }

@@ -21,6 +21,16 @@ pub enum ExperimentError {
     Samples,
 }
 
+/// `[low, high]` as a safety band: `low < high` (NaN fails the test too:
+/// written as `<` and `else`, not `!(<)`).
+pub(crate) const fn band(low: f32, high: f32) -> Result<[f32; 2], ExperimentError> {
+    if low < high {
+        Ok([low, high])
+    } else {
+        Err(ExperimentError::Band)
+    }
+}
+
 impl fmt::Display for ExperimentError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {

@@ -38,7 +38,6 @@ struct Trial {
 enum Phase {
     Listening,
     Oscillating,
-    Finished,
 }
 
 /// A relay experiment recording its last samples into buffers the caller
@@ -148,7 +147,6 @@ impl<'a> Relay<'a> {
         match self.phase {
             Phase::Listening => self.listen(measurement),
             Phase::Oscillating => self.oscillate(measurement),
-            Phase::Finished => self.rest(Progress::Running),
         }
     }
 
@@ -423,12 +421,9 @@ impl<'a> Relay<'a> {
     }
 
     fn finish(&mut self, progress: Progress<RelayResult>) -> Sample<RelayResult> {
-        self.phase = Phase::Finished;
+        // From now on every sample is the rest output with this progress.
         self.outcome = Some(progress);
-        Sample {
-            output: self.config.rest_output(),
-            progress,
-        }
+        self.rest(progress)
     }
 
     fn rest(&self, progress: Progress<RelayResult>) -> Sample<RelayResult> {

@@ -117,12 +117,12 @@ impl RelayConfig {
     /// # Errors
     /// [`ExperimentError::Band`] for `low ≥ high` or NaN.
     pub const fn with_safety_band(mut self, low: f32, high: f32) -> Result<Self, ExperimentError> {
-        // NaN fails the test too: written as `<` and `else`, not `!(<)`.
-        if low < high {
-            self.band = [low, high];
-            Ok(self)
-        } else {
-            Err(ExperimentError::Band)
+        match crate::error::band(low, high) {
+            Ok(band) => {
+                self.band = band;
+                Ok(self)
+            }
+            Err(e) => Err(e),
         }
     }
 

@@ -198,6 +198,20 @@ fn a_record_too_short_for_two_periods_is_named() {
 }
 
 #[test]
+fn every_abort_is_read_back_from_its_code() {
+    for abort in [
+        Abort::NonFinite,
+        Abort::OutOfBand,
+        Abort::NotSettled,
+        Abort::RecordTooShort,
+    ] {
+        assert_eq!(Abort::from_code(abort.code()), Some(abort));
+    }
+    assert_eq!(Abort::from_code(0), None);
+    assert_eq!(Abort::from_code(5), None);
+}
+
+#[test]
 fn configurations_that_cannot_run_are_refused() {
     let l = limits();
     assert_eq!(

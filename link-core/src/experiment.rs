@@ -110,6 +110,8 @@ pub struct RelayEstimate {
     pub centre: f32,
     /// The hysteresis in force.
     pub hysteresis: f32,
+    /// The measurement's half peak-to-peak over the measured periods.
+    pub amplitude: f32,
     /// The last oscillation's lead (samples).
     pub lead: f32,
     /// Oscillations measured.
@@ -124,6 +126,7 @@ impl From<RelayResult> for RelayEstimate {
             phase_deg: r.phase_deg,
             centre: r.centre,
             hysteresis: r.hysteresis,
+            amplitude: r.amplitude,
             lead: r.lead,
             trials: r.trials,
         }

@@ -7,7 +7,7 @@ use crate::message::{Reason, Request, Response};
 use crate::process::Process;
 use crate::server::RequestKey;
 use crate::server::{Served, refuse, send, send_samples};
-use commission_core::{Bump, Progress, Relay, Ring};
+use commission_core::{Abort, Bump, Progress, Relay, Sample};
 use embedded_io::Write;
 use pid_core::PidConfig;
 
@@ -98,33 +98,17 @@ fn run<P: Process>(
         ExperimentRequest::Relay(r) => {
             let config = r.config(limits).ok()?;
             let mut relay = Relay::new(&config, y, u);
-            let mut ran = 0u32;
-            let outcome = loop {
-                let sample = relay.update(process.measure());
-                process.actuate(sample.output);
-                ran = ran.saturating_add(1);
-                match sample.progress {
-                    Progress::Running => {}
-                    Progress::Done(result) => break ExperimentOutcome::Relay(result.into()),
-                    Progress::Aborted(why) => break ExperimentOutcome::aborted(why),
-                }
-            };
+            let (end, ran) = drive(process, |y| relay.update(y));
+            let outcome = end.map_or_else(ExperimentOutcome::aborted, |result| {
+                ExperimentOutcome::Relay(result.into())
+            });
             (outcome, ran, relay.record().written())
         }
         ExperimentRequest::Bump(b) => {
             let config = b.config(limits).ok()?;
             let mut bump = Bump::new(&config, y, u).ok()?;
-            let mut ran = 0u32;
-            let outcome = loop {
-                let sample = bump.update(process.measure());
-                process.actuate(sample.output);
-                ran = ran.saturating_add(1);
-                match sample.progress {
-                    Progress::Running => {}
-                    Progress::Done(_) => break ExperimentOutcome::Bump,
-                    Progress::Aborted(why) => break ExperimentOutcome::aborted(why),
-                }
-            };
+            let (end, ran) = drive(process, |y| bump.update(y));
+            let outcome = end.map_or_else(ExperimentOutcome::aborted, |_| ExperimentOutcome::Bump);
             (outcome, ran, bump.record().written())
         }
     };
@@ -138,10 +122,29 @@ fn run<P: Process>(
     })
 }
 
+/// Runs an experiment's `update` on `process`, one sample at a time, until
+/// it ends: how (its result, or why it stopped) and after how many samples.
+fn drive<P: Process, R>(
+    process: &mut P,
+    mut update: impl FnMut(f32) -> Sample<R>,
+) -> (Result<R, Abort>, u32) {
+    let mut ran = 0u32;
+    loop {
+        let sample = update(process.measure());
+        process.actuate(sample.output);
+        ran = ran.saturating_add(1);
+        match sample.progress {
+            Progress::Running => {}
+            Progress::Done(result) => return (Ok(result), ran),
+            Progress::Aborted(why) => return (Err(why), ran),
+        }
+    }
+}
+
 /// Puts the record's samples first, oldest first, as [`Ring`] wrote
 /// `written` of them into `y` and `u`; returns how many it holds.
 fn in_order(y: &mut [f32], u: &mut [f32], written: usize) -> usize {
-    let capacity = Ring::new(y, u).capacity();
+    let capacity = y.len().min(u.len());
     if written > capacity {
         let oldest = written.checked_rem(capacity).unwrap_or(0);
         if let (Some(y), Some(u)) = (y.get_mut(..capacity), u.get_mut(..capacity)) {

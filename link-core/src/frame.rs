@@ -60,10 +60,9 @@ pub fn encode<T: Serialize>(message: &T, out: &mut [u8]) -> Result<usize, TooLon
 /// # Errors
 /// [`TooLong`]: the frame would not fit in `out` or in [`MAX_FRAME`].
 pub fn encode_as<T: Serialize>(version: u8, message: &T, out: &mut [u8]) -> Result<usize, TooLong> {
-    let stamped = version;
     let mut raw = [0u8; MAX_RAW];
-    let (version, rest) = raw.split_first_mut().ok_or(TooLong)?;
-    *version = stamped;
+    let (first, rest) = raw.split_first_mut().ok_or(TooLong)?;
+    *first = version;
     let body = postcard::to_slice(message, rest)
         .map_err(|_| TooLong)?
         .len();

@@ -196,6 +196,14 @@ impl LoopDefinition {
         }
     }
 
+    /// The load step of [`Self::load_response`], in output units:
+    /// [`LOAD_FRACTION`] of the output range, against the output (a
+    /// direct-acting loop must raise `u` to hold `y`).
+    pub fn load_step(&self) -> f32 {
+        let range = self.setup.limits.max() - self.setup.limits.min();
+        -LOAD_FRACTION * range * self.setup.direction.sign()
+    }
+
     /// How `gains` reject a load disturbance: after the setpoint step has
     /// had one episode (`T` samples) to settle, a step of
     /// [`LOAD_FRACTION`] of the output range *against* the output enters
@@ -209,9 +217,7 @@ impl LoopDefinition {
     /// [`Error::Setup`].
     pub fn load_response(&self, gains: Gains) -> Result<LoadResponse> {
         let samples = self.setup.test.samples;
-        let range = self.setup.limits.max() - self.setup.limits.min();
-        // Against the output: a direct-acting loop must raise u to hold y.
-        let magnitude = -LOAD_FRACTION * range * self.setup.direction.sign();
+        let magnitude = self.load_step();
         let mut with_load = self.evaluation();
         with_load.setup.test.samples = samples.saturating_mul(2);
         with_load.setup.disturbance = Some(sim::LoadDisturbance {

@@ -29,6 +29,27 @@ pub struct LinkTiming {
     pub attempts: u32,
 }
 
+impl LinkTiming {
+    /// The timing `--link-timeout SECONDS` and `--link-attempts N` give.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] for no attempt, or a timeout not in (0 s, a day).
+    pub fn from_flags(timeout_s: f64, attempts: u32) -> Result<Self> {
+        if attempts == 0 {
+            return Err(Error::invalid("--link-attempts must be at least 1"));
+        }
+        let timeout = Duration::try_from_secs_f64(timeout_s)
+            .ok()
+            .filter(|t| !t.is_zero() && t.as_secs() < 86_400)
+            .ok_or_else(|| {
+                Error::invalid(format!(
+                    "--link-timeout {timeout_s:.3e}: seconds, more than 0 and less than a day"
+                ))
+            })?;
+        Ok(Self { timeout, attempts })
+    }
+}
+
 impl Default for LinkTiming {
     fn default() -> Self {
         Self {
@@ -381,11 +402,51 @@ impl DeviceRunner {
         }
     }
 
-    /// Waits for episode `id`'s samples and end; `None`: ask again.
-    fn await_episode(&mut self, id: u32) -> Result<Option<Answer>> {
-        let deadline = deadline_after(self.episode_timeout());
-        let (mut y, mut u) = (vec![f32::NAN; self.samples], vec![f32::NAN; self.samples]);
-        let mut filled = vec![false; self.samples];
+    /// Sends `request` (`what` `id`: an episode or an experiment) until
+    /// an answer arrives that `complete` takes (`None`: incomplete, ask
+    /// again), reopening a lost link in between; waits `timeout` for each,
+    /// and takes no more than `limit` samples.
+    fn exchange<T>(
+        &mut self,
+        request: &[u8],
+        (what, id): (&str, u32),
+        timeout: Duration,
+        limit: usize,
+        complete: impl Fn(Answer) -> Option<T>,
+    ) -> Result<T> {
+        for attempt in 0..self.timing.attempts {
+            if attempt > 0 {
+                self.count(|s| s.repeats += 1);
+            }
+            let deadline = deadline_after(timeout);
+            match self
+                .send(request)
+                .and_then(|()| self.await_answer((what, id), deadline, limit))
+            {
+                Err(Error::LinkLost(why)) => self.reconnect(format!("{what} {id}: {why}"))?,
+                Err(e) => return Err(e),
+                Ok(answer) => {
+                    if let Some(taken) = answer.and_then(&complete) {
+                        return Ok(taken);
+                    }
+                }
+            }
+        }
+        Err(Error::Link(format!(
+            "{what} {id}: no complete answer in {} attempts",
+            self.timing.attempts
+        )))
+    }
+
+    /// Waits for `what` `id`'s samples (at most `limit`) and its end;
+    /// `None`: ask again.
+    fn await_answer(
+        &mut self,
+        (what, id): (&str, u32),
+        deadline: Instant,
+        limit: usize,
+    ) -> Result<Option<Answer>> {
+        let (mut y, mut u, mut filled) = (Vec::new(), Vec::new(), Vec::new());
         while let Some(received) = self.frames.next(&mut *self.transport, deadline)? {
             let response = match received {
                 Ok(response) => response,
@@ -394,7 +455,7 @@ impl DeviceRunner {
                     continue;
                 }
             };
-            match response {
+            let end = match response {
                 Response::Hello(hello) => {
                     // A reset board announces itself with a new boot count:
                     // it lost the request. The same count is the answer to
@@ -404,36 +465,41 @@ impl DeviceRunner {
                     if reset {
                         return Ok(None);
                     }
+                    continue;
                 }
                 Response::Samples(chunk) if chunk.id == id => {
                     let first = chunk.first as usize;
                     let end = first + chunk.y.len();
-                    if chunk.y.len() != chunk.u.len() || end > self.samples {
+                    if chunk.y.len() != chunk.u.len() || end > limit {
                         continue;
+                    }
+                    if end > y.len() {
+                        y.resize(end, f32::NAN);
+                        u.resize(end, f32::NAN);
+                        filled.resize(end, false);
                     }
                     y[first..end].copy_from_slice(&chunk.y);
                     u[first..end].copy_from_slice(&chunk.u);
                     filled[first..end].fill(true);
+                    continue;
                 }
-                Response::Done(done) if done.id == id => {
-                    let complete =
-                        done.samples as usize == self.samples && filled.iter().all(|&f| f);
-                    return Ok(complete.then_some(Answer { y, u, done }));
-                }
+                Response::Done(done) if done.id == id => End::Episode(done),
+                Response::ExperimentDone(done) if done.id == id => End::Experiment(done),
                 Response::Refused(refusal) => match refusal.reason {
                     // The link's faults: the request is sent again.
                     Reason::Framing | Reason::Checksum | Reason::Oversized => return Ok(None),
                     reason if refusal.id.is_none_or(|r| r == id) => {
                         return Err(Error::Link(format!(
-                            "the device refused episode {id}: {}",
+                            "the device refused {what} {id}: {}",
                             describe(reason)
                         )));
                     }
-                    _ => {}
+                    _ => continue,
                 },
                 // An earlier request's answer, late.
-                _ => {}
-            }
+                _ => continue,
+            };
+            return Ok(Some(Answer { y, u, filled, end }));
         }
         Ok(None)
     }
@@ -563,32 +629,27 @@ impl EpisodeRunner for DeviceRunner {
                 table: &table,
             }),
         )?;
-        for attempt in 0..self.timing.attempts {
-            if attempt > 0 {
-                self.count(|s| s.repeats += 1);
-            }
-            let answer = match self.send(&request).and_then(|()| self.await_episode(id)) {
-                Err(Error::LinkLost(why)) => {
-                    self.reconnect(format!("episode {id}: {why}"))?;
-                    continue;
+        let samples = self.samples;
+        let (y, u, done) = self.exchange(
+            &request,
+            ("episode", id),
+            self.episode_timeout(),
+            samples,
+            |a| match a.end {
+                End::Episode(done) if done.samples as usize == samples && a.holds(samples) => {
+                    Some((a.y, a.u, done))
                 }
-                answer => answer?,
-            };
-            if let Some(Answer { y, u, done }) = answer {
-                let episode = self.episode(gains, y, u, &done)?;
-                self.next_id = id.wrapping_add(1);
-                self.count(|s| {
-                    s.episodes += 1;
-                    s.cached += u64::from(done.cached);
-                    s.wall_s += started.elapsed().as_secs_f64();
-                });
-                return Ok(episode);
-            }
-        }
-        Err(Error::Link(format!(
-            "episode {id}: no complete answer in {} attempts",
-            self.timing.attempts
-        )))
+                _ => None,
+            },
+        )?;
+        let episode = self.episode(gains, y, u, &done)?;
+        self.next_id = id.wrapping_add(1);
+        self.count(|s| {
+            s.episodes += 1;
+            s.cached += u64::from(done.cached);
+            s.wall_s += started.elapsed().as_secs_f64();
+        });
+        Ok(episode)
     }
 }
 
@@ -645,90 +706,47 @@ impl DeviceRunner {
         } else {
             Duration::ZERO
         };
-        for attempt in 0..self.timing.attempts {
-            if attempt > 0 {
-                self.count(|s| s.repeats += 1);
-            }
-            let deadline = deadline_after(self.timing.timeout.saturating_add(paced));
-            let answer = match self
-                .send(&request)
-                .and_then(|()| self.await_experiment(id, deadline))
-            {
-                Err(Error::LinkLost(why)) => {
-                    self.reconnect(format!("experiment {id}: {why}"))?;
-                    continue;
-                }
-                answer => answer?,
-            };
-            if let Some(record) = answer {
-                self.next_id = id.wrapping_add(1);
-                return Ok(record);
-            }
-        }
-        Err(Error::Link(format!(
-            "experiment {id}: no complete answer in {} attempts",
-            self.timing.attempts
-        )))
-    }
-
-    fn await_experiment(&mut self, id: u32, deadline: Instant) -> Result<Option<ExperimentRecord>> {
-        let (mut y, mut u, mut filled) = (Vec::new(), Vec::new(), Vec::new());
-        while let Some(received) = self.frames.next(&mut *self.transport, deadline)? {
-            let Ok(response) = received else {
-                self.count(|s| s.bad_frames += 1);
-                continue;
-            };
-            match response {
-                Response::Hello(hello) => {
-                    let reset = hello.boot_count != self.hello.boot_count;
-                    self.accept_hello(&hello)?;
-                    if reset {
-                        return Ok(None);
-                    }
-                }
-                Response::Samples(chunk) if chunk.id == id && chunk.y.len() == chunk.u.len() => {
-                    let first = chunk.first as usize;
-                    let end = first + chunk.y.len();
-                    if end > y.len() {
-                        y.resize(end, f32::NAN);
-                        u.resize(end, f32::NAN);
-                        filled.resize(end, false);
-                    }
-                    y[first..end].copy_from_slice(&chunk.y);
-                    u[first..end].copy_from_slice(&chunk.u);
-                    filled[first..end].fill(true);
-                }
-                Response::ExperimentDone(done) if done.id == id => {
+        let record = self.exchange(
+            &request,
+            ("experiment", id),
+            self.timing.timeout.saturating_add(paced),
+            self.hello.max_samples as usize,
+            |a| match a.end {
+                End::Experiment(done) if a.holds(done.samples as usize) => {
                     let n = done.samples as usize;
-                    if filled.len() < n || !filled[..n].iter().all(|&f| f) {
-                        return Ok(None);
-                    }
+                    let (mut y, mut u) = (a.y, a.u);
                     y.truncate(n);
                     u.truncate(n);
-                    return Ok(Some(ExperimentRecord { done, y, u }));
+                    Some(ExperimentRecord { done, y, u })
                 }
-                Response::Refused(refusal) => match refusal.reason {
-                    Reason::Framing | Reason::Checksum | Reason::Oversized => return Ok(None),
-                    reason if refusal.id.is_none_or(|r| r == id) => {
-                        return Err(Error::Link(format!(
-                            "the device refused experiment {id}: {}",
-                            describe(reason)
-                        )));
-                    }
-                    _ => {}
-                },
-                _ => {}
-            }
-        }
-        Ok(None)
+                _ => None,
+            },
+        )?;
+        self.next_id = id.wrapping_add(1);
+        Ok(record)
     }
 }
 
-/// A device's whole answer to one episode request.
+/// How a device's answer ended.
+#[derive(Clone, Copy, Debug)]
+enum End {
+    Episode(EpisodeDone),
+    Experiment(ExperimentDone),
+}
+
+/// A device's answer to one request: the samples that arrived and its end.
 struct Answer {
     y: Vec<f32>,
     u: Vec<f32>,
-    done: EpisodeDone,
+    filled: Vec<bool>,
+    end: End,
+}
+
+impl Answer {
+    /// Whether samples `0..n` have all arrived.
+    fn holds(&self, n: usize) -> bool {
+        self.filled.get(..n).is_some_and(|f| f.iter().all(|&v| v))
+    }
 }
 
 /// `timeout` from now; a year when it is longer than the clock can count.

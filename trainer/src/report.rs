@@ -78,7 +78,12 @@ impl ScoredGains {
         definition: &LoopDefinition,
         closed_loop: &ClosedLoop,
     ) -> crate::Result<Self> {
-        if closed_loop.spectral_radius(self.gains) < 1.0 {
+        // The robustness, when rated, already holds the spectral radius.
+        let rho = self.robustness.map_or_else(
+            || closed_loop.spectral_radius(self.gains),
+            |r| r.spectral_radius,
+        );
+        if rho < 1.0 {
             self.load_iae = Some(definition.load_response(self.gains)?.iae);
             self.noise_gain = Some(closed_loop.noise_gain(self.gains));
         }

@@ -244,24 +244,13 @@ pub fn relay(
     let outcome = ran.outcome;
     let exact = exact_ultimate_point(definition)?;
     let dt = setup.sample_time;
-    // The measurement's half peak-to-peak over the last two periods.
-    let swing = |period: f32| {
-        let window = (2.0 * period).ceil() as usize;
-        let last = &ran.y[ran.y.len().saturating_sub(window)..];
-        let (lo, hi) = last
-            .iter()
-            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
-                (lo.min(v), hi.max(v))
-            });
-        0.5 * (hi - lo)
-    };
     let measured = outcome.ok().map(|r| Measured {
         ku: f64::from(r.ultimate_gain),
         pu: f64::from(r.period_samples) * dt,
         phase_deg: f64::from(r.phase_deg),
         centre: r.centre,
         hysteresis: r.hysteresis,
-        amplitude: swing(r.period_samples),
+        amplitude: r.amplitude,
         lead: r.lead,
         trials: r.trials,
     });
@@ -345,7 +334,9 @@ fn on_device(
     let record = device.run_experiment(Experiment::Relay(asked))?;
     let outcome = match record.done.outcome {
         ExperimentOutcome::Relay(estimate) => Ok(estimate),
-        ExperimentOutcome::Aborted(code) => Err(abort_of(code)?),
+        ExperimentOutcome::Aborted(code) => Err(Abort::from_code(code).ok_or_else(|| {
+            Error::invalid(format!("the device answered an unknown abort code {code}"))
+        })?),
         ExperimentOutcome::Bump => {
             return Err(Error::invalid(
                 "the device answered the relay with a bump test",
@@ -358,19 +349,6 @@ fn on_device(
         y: record.y,
         u: record.u,
     })
-}
-
-/// An abort's code from the wire.
-fn abort_of(code: u8) -> Result<Abort> {
-    [
-        Abort::NonFinite,
-        Abort::OutOfBand,
-        Abort::NotSettled,
-        Abort::RecordTooShort,
-    ]
-    .into_iter()
-    .find(|a| a.code() == code)
-    .ok_or_else(|| Error::invalid(format!("the device answered an unknown abort code {code}")))
 }
 
 /// An abort as the report says it.

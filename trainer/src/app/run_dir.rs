@@ -515,22 +515,10 @@ impl RunArgs {
     /// # Errors
     /// [`Error::Invalid`] for a timeout or attempts out of range.
     pub fn timing(&self) -> Result<LinkTiming> {
-        if self.link_attempts == 0 {
-            return Err(Error::invalid("--link-attempts must be at least 1"));
-        }
-        let timeout = std::time::Duration::try_from_secs_f64(self.link_timeout_s)
-            .ok()
-            .filter(|t| !t.is_zero() && t.as_secs() < 86_400)
-            .ok_or_else(|| {
-                Error::invalid(format!(
-                    "--link-timeout {:.3e}: seconds, more than 0 and less than a day",
-                    self.link_timeout_s
-                ))
-            })?;
-        Ok(LinkTiming {
-            timeout,
-            attempts: self.link_attempts,
-        })
+        Ok(LinkTiming::from_flags(
+            self.link_timeout_s,
+            self.link_attempts,
+        )?)
     }
 
     /// One seed's run of a multi-seed run.

@@ -70,6 +70,15 @@ impl LoopArgs {
         Ok(config)
     }
 
+    /// The files these flags read, as `check_outputs` takes them: no
+    /// output may be one of them.
+    fn inputs(&self) -> Vec<(&'static str, &std::path::Path)> {
+        self.config
+            .iter()
+            .map(|c| ("--config", c.as_path()))
+            .collect()
+    }
+
     /// `config`'s loop with the plant-gain flag applied.
     fn resolve(&self, config: &TrainConfig) -> Result<LoopDefinition> {
         config.loop_definition_at(self.plant_gain)

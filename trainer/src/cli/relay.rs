@@ -57,12 +57,7 @@ fn parse_loop(text: &str) -> std::result::Result<RunnerSpec, String> {
 }
 
 pub(super) fn run(args: &Args) -> Result<()> {
-    let inputs: Vec<(&str, &std::path::Path)> = args
-        .lp
-        .config
-        .iter()
-        .map(|c| ("--config", c.as_path()))
-        .collect();
+    let inputs = args.lp.inputs();
     let outputs: Vec<(&str, &std::path::Path)> = args
         .record
         .iter()
@@ -87,7 +82,10 @@ pub(super) fn run(args: &Args) -> Result<()> {
                 "--noise-std is the simulator's measurement noise; a device's measurements carry their own",
             ));
         }
-        Some(spec) => RelayOn::Device(spec.clone(), timing(args)?),
+        Some(spec) => RelayOn::Device(
+            spec.clone(),
+            LinkTiming::from_flags(args.link_timeout, args.link_attempts)?,
+        ),
     };
     let (r, y, u) = relay(&definition, &settings, &on)?;
     if let Some(path) = &args.record {
@@ -98,23 +96,6 @@ pub(super) fn run(args: &Args) -> Result<()> {
         return Ok(());
     }
     print(&r, &definition)
-}
-
-/// The link's timing from the flags.
-fn timing(args: &Args) -> Result<LinkTiming> {
-    if args.link_attempts == 0 {
-        return Err(Error::invalid("--link-attempts must be at least 1"));
-    }
-    let timeout = std::time::Duration::try_from_secs_f64(args.link_timeout)
-        .ok()
-        .filter(|t| !t.is_zero() && t.as_secs() < 86_400)
-        .ok_or_else(|| {
-            Error::invalid("--link-timeout: seconds, more than 0 and less than a day")
-        })?;
-    Ok(LinkTiming {
-        timeout,
-        attempts: args.link_attempts,
-    })
 }
 
 fn print(r: &RelayReport, definition: &loop_file::LoopDefinition) -> Result<()> {

@@ -67,12 +67,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         outputs.push(("--plot", plot.as_path()));
         outputs.push(("--plot's frequency figure", frequency.as_path()));
     }
-    let inputs: Vec<(&str, &std::path::Path)> = args
-        .lp
-        .config
-        .iter()
-        .map(|c| ("--config", c.as_path()))
-        .collect();
+    let inputs = args.lp.inputs();
     crate::fs::check_outputs(&outputs, &inputs)?;
     // A loop file's default is Case 2 (its three [ranges]); the paper's
     // loop keeps its documented Case 1 limits, u in [0, 100].

@@ -33,9 +33,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let set = scored.iter().any(|r| r.robust.is_some());
     out!(
         "load IAE: after the step, a load of {} at the plant input (10 % of the output range); noise: RMS of u per unit RMS of noise on y",
-        definition
-            .load_response(definition.setup.baseline)?
-            .magnitude
+        definition.load_step()
     );
     out!(
         "{:<24} {:>10} {:>10} {:>10} {:>10} {:>9} {:>8} {:>7}{}  robustness",

@@ -124,15 +124,32 @@ fn host_lines<S: RuleState>(
     rule_table: Option<&[u8]>,
     supervisor: &SupervisorConfig,
 ) -> Vec<String> {
+    host_lines_with::<S>(&paper_pid(), table, rule_table, supervisor)
+}
+
+/// The images' controller configuration: Case 2 limits, `Δt = 1 s`.
+fn paper_pid() -> PidConfig {
+    PidConfig::new(OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap()
+}
+
+/// [`host_lines`] with the controller configured by `pid`.
+fn host_lines_with<S: RuleState>(
+    pid: &PidConfig,
+    table: &[u8],
+    rule_table: Option<&[u8]>,
+    supervisor: &SupervisorConfig,
+) -> Vec<String> {
     let baseline = sim::paper_baseline();
-    let pid = PidConfig::new(OutputLimits::new(-20.0, 100.0).unwrap(), 1.0).unwrap();
-    let mut c = SupervisedPid::<S>::with_rule_state(&pid, supervisor).unwrap();
+    let mut c = SupervisedPid::<S>::with_rule_state(pid, supervisor).unwrap();
     c.start_episode(baseline).unwrap();
     let mut lines = vec![host_run("baseline", &mut c, baseline, "")];
-    let gains = c
-        .load_table(table, 0.3)
-        .expect("the embedded table is accepted");
-    lines.push(host_run("table", &mut c, gains, ""));
+    match c.load_table(table, 0.3) {
+        Ok(gains) => lines.push(host_run("table", &mut c, gains, "")),
+        Err(e) => {
+            let refused = format!(" refused=\"{e}\"");
+            lines.push(host_run("table", &mut c, baseline, &refused));
+        }
+    }
     let unstable = Gains::new(9.0, 3.0, 1.0).unwrap();
     c.start_episode(unstable).unwrap();
     lines.push(host_run("unstable", &mut c, unstable, ""));
@@ -148,10 +165,14 @@ fn host_lines<S: RuleState>(
         &format!(" refused=\"{reason}\""),
     ));
     if let Some(rule_table) = rule_table {
-        let gains = c
-            .load_table(rule_table, 0.3)
-            .expect("the embedded rule table is accepted");
-        lines.push(host_run("rule-table", &mut c, gains, ""));
+        // As the image's `table_test`: refused, the baseline runs.
+        match c.load_table(rule_table, 0.3) {
+            Ok(gains) => lines.push(host_run("rule-table", &mut c, gains, "")),
+            Err(e) => {
+                let refused = format!(" refused=\"{e}\"");
+                lines.push(host_run("rule-table", &mut c, baseline, &refused));
+            }
+        }
     }
     lines
 }
@@ -243,6 +264,11 @@ fn check_device(stdout: &str, host: &[String]) {
     let device: Vec<&str> = stdout.lines().filter(|l| l.starts_with("run=")).collect();
     assert_eq!(device, host, "device (left) and host (right) differ");
     assert!(
+        !device[1].contains("refused"),
+        "the image's table: {}",
+        device[1]
+    );
+    assert!(
         device[2].contains("switched=") && !device[2].contains("switched=-"),
         "the unstable proposal must switch"
     );
@@ -262,6 +288,37 @@ fn firmware_matches_the_host_bit_for_bit() {
     let table = std::fs::read(firmware_dir().join("table.bin")).unwrap();
     let supervisor = SupervisorConfig::new(sim::paper_baseline(), 15.0, 1.0, 200).unwrap();
     check_device(&stdout, &host_lines::<PaperOnly>(&table, None, &supervisor));
+}
+
+/// The image with a setpoint weight and a derivative filter (feature
+/// `controller-form`: `b = 0.6`, `τf = 0.5 s`, the constants of
+/// `tests/firmware/src/main.rs`, on the any-rule image): the same bits as
+/// the host's law with the same options, reading the version 3 table
+/// `table-form.bin` trained for them — other bits than the plain law's, so
+/// the options ran — and refusing the plain version 2 table.
+#[test]
+fn firmware_with_a_setpoint_weight_and_a_filter_matches_the_host_bit_for_bit() {
+    let dir = firmware_dir();
+    let table = std::fs::read(dir.join("table-form.bin")).unwrap();
+    let rules = std::fs::read(dir.join("table-combined.bin")).unwrap();
+    let view = pid_core::GainTableView::new(&table).unwrap();
+    assert_eq!(view.version(), 3);
+    let form = view.controller();
+    assert_eq!((form.setpoint_weight, form.derivative_filter), (0.6, 0.5));
+    let pid = view.pid_config().unwrap();
+    let supervisor =
+        SupervisorConfig::from_table(&pid_core::GainTableView::new(&rules).unwrap()).unwrap();
+    let host = host_lines_with::<AnyRule>(&pid, &table, Some(&rules), &supervisor);
+    let plain = host_lines_with::<AnyRule>(&paper_pid(), &table, Some(&rules), &supervisor);
+    assert_ne!(host[0], plain[0], "b and τf change the baseline's episode");
+    // Each law refuses the table of the other.
+    assert!(!host[1].contains("refused"), "{}", host[1]);
+    assert!(plain[1].contains("another setpoint weight"), "{}", plain[1]);
+    assert!(host[4].contains("another setpoint weight"), "{}", host[4]);
+    let Some(stdout) = run_image(&["--features", "controller-form"], "target/any-rule") else {
+        return;
+    };
+    check_device(&stdout, &host);
 }
 
 /// The image with every rule, configured with the combined rule of the

@@ -54,8 +54,9 @@ pub enum Served {
     Refused(Refusal),
 }
 
-/// The longest one-entry table: version 2, a rule block and one entry.
-const MAX_TABLE: usize = 72 + pid_core::RULE_BLOCK_LEN + 16 + 4;
+/// The longest one-entry table: version 3, a rule block, a controller block
+/// and one entry.
+const MAX_TABLE: usize = 72 + pid_core::RULE_BLOCK_LEN + pid_core::CONTROLLER_BLOCK_LEN + 16 + 4;
 
 /// A request as the cache keys it: all of it, byte for byte, so that a
 /// reused id with other gains runs again. (A CRC of it would not do: a CRC
@@ -265,7 +266,13 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
     cache: &mut Cache<N>,
 ) -> Result<(), Reason> {
     let table = GainTableView::new(run.table).map_err(|_| Reason::Table)?;
-    if !LoopSettings::of_table(&table).same_as(&config.settings) {
+    // The law's form too: a table trained with a filter or a setpoint
+    // weight is not run by a controller without them (nor the reverse).
+    let form = table.controller();
+    if !LoopSettings::of_table(&table).same_as(&config.settings)
+        || form.derivative_filter != config.pid.derivative_filter()
+        || form.setpoint_weight != config.pid.setpoint_weight()
+    {
         return Err(Reason::Settings);
     }
     let mut entries = table.entries();

@@ -1,5 +1,6 @@
 //! The tables of a loop file as they are written (serde): `[plant]` by
-//! kind, `[loop]`, `[baseline]`, `[ranges]`, `[supervisor]`, `[tuning]`.
+//! kind, `[loop]`, `[controller]`, `[baseline]`, `[ranges]`, `[supervisor]`,
+//! `[tuning]`.
 
 use crate::error::{KeyError, Reason, Result};
 use serde::{Deserialize, Serialize};
@@ -328,6 +329,59 @@ pub struct LoopKeys {
     /// 0 or absent: none. Evaluations, maps and optima stay noise-free.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_std: Option<f32>,
+}
+
+/// `[controller]`: the law's form beyond the gains (SEMANTICS §3), fixed for
+/// the loop: every gain set a tuner proposes runs with it, the exact loop
+/// and the margins hold the filter, and the gain table carries both.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerKeys {
+    /// Proportional setpoint weight `b` in `[0, 1]`: `P = Kp·(b·r − y)`
+    /// (default 1, the paper's law). Less overshoot on a setpoint step;
+    /// no change to stability or to load rejection.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub setpoint_weight: Option<f32>,
+    /// Time constant `τf` (s) of the first-order filter on the derivative
+    /// term (default 0: none). It cuts the derivative's amplification of
+    /// measurement noise, at a cost in phase margin.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub derivative_filter: Option<f32>,
+}
+
+impl ControllerKeys {
+    /// Whether no key is given.
+    pub fn is_empty(&self) -> bool {
+        self.setpoint_weight.is_none() && self.derivative_filter.is_none()
+    }
+
+    /// The settings, checked.
+    ///
+    /// # Errors
+    /// [`Error::Key`] naming the key: `b` outside `[0, 1]`, a negative or
+    /// non-finite filter.
+    pub fn settings(&self) -> Result<pid_core::ControllerSettings> {
+        let plain = pid_core::ControllerSettings::PLAIN;
+        let setpoint_weight = self.setpoint_weight.unwrap_or(plain.setpoint_weight);
+        if !(0.0..=1.0).contains(&setpoint_weight) {
+            return Err(KeyError::limit_because(
+                "controller.setpoint_weight",
+                "lie in [0, 1]",
+                "a weight of the setpoint in the proportional term",
+            )
+            .into());
+        }
+        let derivative_filter = self.derivative_filter.unwrap_or(plain.derivative_filter);
+        if !(derivative_filter.is_finite() && derivative_filter >= 0.0) {
+            return Err(
+                KeyError::limit("controller.derivative_filter", "be finite and ≥ 0").into(),
+            );
+        }
+        Ok(pid_core::ControllerSettings {
+            setpoint_weight,
+            derivative_filter,
+        })
+    }
 }
 
 /// `[baseline]`: the supervisor's fallback gains.

@@ -31,8 +31,8 @@ pub use derived::{
     MAX_DERIVED_SAMPLES, MIN_DERIVED_SAMPLES, RANGE_FACTOR,
 };
 pub use keys::{
-    BaselineKeys, DirectionSpec, LoopKeys, ModelSetKeys, PlantSpec, RangesKeys, SupervisorKeys,
-    TuningKeys, UncertaintyKeys,
+    BaselineKeys, ControllerKeys, DirectionSpec, LoopKeys, ModelSetKeys, PlantSpec, RangesKeys,
+    SupervisorKeys, TuningKeys, UncertaintyKeys,
 };
 
 use derived::{auto_direction, derived_ranges, derived_samples, shield_bound};
@@ -55,6 +55,8 @@ pub struct LoopFile {
     pub plant_set: ModelSetKeys,
     /// `[loop]`.
     pub control: LoopKeys,
+    /// `[controller]`.
+    pub controller: ControllerKeys,
     /// `[baseline]`.
     pub baseline: Option<BaselineKeys>,
     /// `[ranges]`.
@@ -514,6 +516,7 @@ impl LoopFile {
             disturbance: None,
             rule: SwitchRule::Paper,
             bumpless_switch: false,
+            controller: pid_core::ControllerSettings::PLAIN,
         };
         let grid = GridSpec::divided(ranges, GRID_DIVISIONS);
         self.finish(case, setup, ranges, grid, origin, false)
@@ -603,6 +606,7 @@ impl LoopFile {
             }
         }
         check_ranges_fit(&ranges, &setup)?;
+        setup.controller = self.controller.settings()?;
         let s = &self.supervisor;
         if let Some(lambda) = s.lambda {
             setup.lambda = lambda;

@@ -4,8 +4,8 @@
 
 use crate::LoopDefinition;
 use pid_core::{
-    GainTable, Gains, OutputLimits, ParamRanges, RuleSettings, SupervisorSettings, TableEntry,
-    TableError,
+    ControllerSettings, GainTable, Gains, OutputLimits, ParamRanges, RuleSettings,
+    SupervisorSettings, TableEntry, TableError,
 };
 
 /// Entries of a table `pidtune` builds (reading takes any table the format
@@ -28,6 +28,7 @@ pub struct LoopTable {
     supervisor: SupervisorSettings,
     schedule: f32,
     rule: RuleSettings,
+    controller: ControllerSettings,
 }
 
 impl LoopTable {
@@ -47,6 +48,7 @@ impl LoopTable {
             },
             schedule: setup.model.without_integrators().static_gain() as f32,
             rule,
+            controller: setup.controller,
         }
     }
 
@@ -64,8 +66,19 @@ impl LoopTable {
     /// `Δt` and limits; a device runs the baseline in place of gains that
     /// overflow the discrete law.
     pub fn runs(&self, gains: Gains) -> bool {
-        pid_core::PidConfig::new(self.limits, self.sample_time)
+        self.pid_config()
             .is_ok_and(|config| pid_core::Pid::new(&config, gains).is_ok())
+    }
+
+    /// The controller configuration the tables state: limits, `Δt`,
+    /// setpoint weight and derivative filter.
+    ///
+    /// # Errors
+    /// The core's checks.
+    pub fn pid_config(&self) -> Result<pid_core::PidConfig, pid_core::ConfigError> {
+        pid_core::PidConfig::new(self.limits, self.sample_time)?
+            .with_derivative_filter(self.controller.derivative_filter)?
+            .with_setpoint_weight(self.controller.setpoint_weight)
     }
 
     /// The one-entry table of `gains`.
@@ -84,7 +97,8 @@ impl LoopTable {
                 gains,
             }],
         )?
-        .with_rule(self.rule)
+        .with_rule(self.rule)?
+        .with_controller(self.controller)
     }
 }
 

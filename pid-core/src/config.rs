@@ -35,6 +35,10 @@ pub struct PidConfig {
     filter_pole: f32,
     bumpless_gain_change: bool,
     fault_output: Option<f32>,
+    /// `b` of `P = Kp·(b·r − y)`: only with feature `setpoint-weight`, so
+    /// that firmware without it carries neither the field nor the multiply.
+    #[cfg(feature = "setpoint-weight")]
+    setpoint_weight: f32,
     /// `0` saturated into the limits: the output at rest, kept so that a
     /// reset costs no compares (flash: docs/BENCHMARKS.md).
     rest_output: f32,
@@ -58,6 +62,8 @@ impl PidConfig {
                 bumpless_gain_change: false,
                 fault_output: None,
                 rest_output: limits.saturate(0.0),
+                #[cfg(feature = "setpoint-weight")]
+                setpoint_weight: 1.0,
             }),
         }
     }
@@ -86,6 +92,37 @@ impl PidConfig {
         }
         self.derivative_filter = time_constant;
         self.filter_pole = pole;
+        Ok(self)
+    }
+
+    /// Proportional setpoint weight `b`, `0 ≤ b ≤ 1`: the proportional term
+    /// becomes `Kp·(b·r − y)` (SEMANTICS §3), the integral still acts on
+    /// `e = r − y`. It changes the response to a setpoint change only — a
+    /// smaller `b` overshoots less — and neither the loop's stability nor
+    /// its rejection of disturbances: the feedback path is the same. `b = 1`
+    /// is the plain law, to the bit (`1·r = r`).
+    ///
+    /// Feature `setpoint-weight`: without it the law has no `b` at all.
+    ///
+    /// # Errors
+    /// A non-finite `b`, or one outside `[0, 1]`.
+    ///
+    /// ```
+    /// # use pid_core::{OutputLimits, PidConfig};
+    /// let c = PidConfig::new(OutputLimits::new(0.0, 1.0)?, 1.0)?;
+    /// assert!(c.with_setpoint_weight(1.5).is_err());
+    /// assert_eq!(c.with_setpoint_weight(0.5)?.setpoint_weight(), 0.5);
+    /// # Ok::<(), pid_core::ConfigError>(())
+    /// ```
+    #[cfg(feature = "setpoint-weight")]
+    pub const fn with_setpoint_weight(mut self, weight: f32) -> Result<Self, ConfigError> {
+        if let Err(e) = non_negative(weight, Param::SetpointWeight) {
+            return Err(e);
+        }
+        if weight > 1.0 {
+            return Err(ConfigError::AboveOne(Param::SetpointWeight));
+        }
+        self.setpoint_weight = weight;
         Ok(self)
     }
 
@@ -156,6 +193,20 @@ impl PidConfig {
     /// `τf/(τf+Δt)`, the derivative filter's pole (`0` = no filter).
     pub(crate) const fn filter_pole(&self) -> f32 {
         self.filter_pole
+    }
+
+    /// The proportional setpoint weight `b` (1 without feature
+    /// `setpoint-weight`).
+    #[inline(always)]
+    pub const fn setpoint_weight(&self) -> f32 {
+        #[cfg(feature = "setpoint-weight")]
+        {
+            self.setpoint_weight
+        }
+        #[cfg(not(feature = "setpoint-weight"))]
+        {
+            1.0
+        }
     }
 
     /// Whether a gain change is bumpless.

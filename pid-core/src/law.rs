@@ -48,6 +48,24 @@ impl Coefficients<f32> {
     }
 }
 
+/// What the proportional term multiplies: `b·r − y` with feature
+/// `setpoint-weight`, else the error `r − y` itself, already computed for the
+/// integral (so the plain law costs nothing more). With `b = 1` both are the
+/// same bits: `1·r = r`.
+#[inline(always)]
+pub(crate) fn proportional_input<L: Lane>(
+    config: &PidConfig,
+    setpoint: L,
+    measurement: L,
+    error: L,
+) -> L {
+    if cfg!(feature = "setpoint-weight") {
+        L::splat(config.setpoint_weight()) * setpoint - measurement
+    } else {
+        error
+    }
+}
+
 /// What evolves from sample to sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct State<L> {
@@ -115,7 +133,7 @@ pub(crate) fn step<L: Lane>(
     // Without a filter the pole is 0 and `kd` is `Kp·τD/Δt`, so this is
     // exactly `kd·change`, with no branch.
     let derivative = L::splat(config.filter_pole()) * state.previous_derivative + kd * change;
-    let proportional = kp * error;
+    let proportional = kp * proportional_input(config, setpoint, measurement, error);
     let limits = config.limits();
     let (max, min) = (L::splat(limits.max()), L::splat(limits.min()));
     let (integral, output) = if conditions.manual {

@@ -46,9 +46,9 @@ mod pid_lanes;
 pub use config::PidConfig;
 pub use error::{ConfigError, Param};
 pub use gain_table::{
-    FORMAT_VERSION, GainTable, GainTableView, MAGIC, MAX_EPISODE_LEN, MIN_RULE_EPISODE_LEN,
-    ParamRange, ParamRanges, RULE_BLOCK_LEN, RULE_SEGMENTS, RuleKind, RuleSettings,
-    SupervisorSettings, TableEntry, TableError, encoded_len,
+    CONTROLLER_BLOCK_LEN, ControllerSettings, FORMAT_VERSION, GainTable, GainTableView, MAGIC,
+    MAX_EPISODE_LEN, MIN_RULE_EPISODE_LEN, ParamRange, ParamRanges, RULE_BLOCK_LEN, RULE_SEGMENTS,
+    RuleKind, RuleSettings, SupervisorSettings, TableEntry, TableError, encoded_len,
 };
 pub use gains::Gains;
 pub use lane::Lane;

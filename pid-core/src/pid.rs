@@ -135,7 +135,9 @@ impl<'a> Pid<'a> {
             let derivative = self.config.filter_pole() * state.previous_derivative
                 + kd * (state.previous_measurement - measurement);
             let integrated = state.integral + ki * error;
-            let output = kp * error + integrated + derivative;
+            let proportional =
+                kp * law::proportional_input(self.config, setpoint, measurement, error);
+            let output = proportional + integrated + derivative;
             let limits = self.config.limits();
             // Inside the limits means unsaturated, so SEMANTICS §3 integrates and
             // nothing is clamped. It also means finite: NaN or ±∞ in any

@@ -3,9 +3,9 @@
 mod common;
 
 use pid_core::{
-    ConfigError, FORMAT_VERSION, GainTable, GainTableView, Gains, OutputLimits, ParamRanges,
-    RULE_BLOCK_LEN, RuleKind, RuleSettings, SupervisorSettings, TableEntry, TableError,
-    encoded_len,
+    CONTROLLER_BLOCK_LEN, ConfigError, ControllerSettings, FORMAT_VERSION, GainTable,
+    GainTableView, Gains, OutputLimits, ParamRanges, RULE_BLOCK_LEN, RuleKind, RuleSettings,
+    SupervisorSettings, TableEntry, TableError, encoded_len,
 };
 
 const CRC: crc::Crc<u32> = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC);
@@ -102,10 +102,10 @@ fn header_errors() {
     assert_eq!(GainTable::<4>::decode(&b), Err(TableError::BadMagic));
 
     let mut b = bytes();
-    b[4] = 3;
+    b[4] = 4;
     assert_eq!(
         GainTable::<4>::decode(&b),
-        Err(TableError::UnsupportedVersion(3))
+        Err(TableError::UnsupportedVersion(4))
     );
 
     let mut b = bytes();
@@ -419,8 +419,7 @@ fn v2_bytes() -> Vec<u8> {
 #[test]
 fn a_table_of_another_rule_is_version_2_with_its_rule_block() {
     let b = v2_bytes();
-    assert_eq!(u16::from_le_bytes([b[4], b[5]]), FORMAT_VERSION);
-    assert_eq!(FORMAT_VERSION, 2);
+    assert_eq!(u16::from_le_bytes([b[4], b[5]]), 2);
     assert_eq!(b.len(), 72 + RULE_BLOCK_LEN + 2 * 16 + 4);
     assert_eq!(RULE_BLOCK_LEN, 76);
     let f = |at: usize| f32::from_le_bytes(b[at..at + 4].try_into().unwrap());
@@ -507,4 +506,177 @@ fn every_single_byte_change_of_a_version_2_table_is_refused() {
             assert!(GainTableView::new(&changed).is_err(), "byte {at} = {value}");
         }
     }
+}
+
+const FORM: ControllerSettings = ControllerSettings {
+    setpoint_weight: 0.5,
+    derivative_filter: 0.8,
+};
+
+fn v3_bytes() -> Vec<u8> {
+    let t = table().with_controller(FORM).unwrap();
+    let mut buffer = vec![0; t.encoded_len()];
+    assert_eq!(t.encode(&mut buffer), Ok(buffer.len()));
+    buffer
+}
+
+#[test]
+fn a_table_of_another_controller_form_is_version_3_with_its_controller_block() {
+    let b = v3_bytes();
+    assert_eq!(u16::from_le_bytes([b[4], b[5]]), FORMAT_VERSION);
+    assert_eq!(FORMAT_VERSION, 3);
+    assert_eq!(CONTROLLER_BLOCK_LEN, 8);
+    assert_eq!(
+        b.len(),
+        72 + RULE_BLOCK_LEN + CONTROLLER_BLOCK_LEN + 2 * 16 + 4
+    );
+    let f = |at: usize| f32::from_le_bytes(b[at..at + 4].try_into().unwrap());
+    // The paper's rule in the rule block (code 0), then `b` and `τf`.
+    assert_eq!(b[72], 0);
+    assert_eq!((f(148), f(152)), (0.5, 0.8));
+    assert_eq!([f(156), f(160)], [0.3, 2.87]); // the first entry
+    let decoded = GainTable::<4>::decode(&b).unwrap();
+    assert_eq!(decoded.controller(), FORM);
+    assert_eq!(decoded.rule(), RuleSettings::PAPER);
+    let view = GainTableView::new(&b).unwrap();
+    assert_eq!((view.version(), view.controller()), (3, FORM));
+    let config = view.pid_config().unwrap();
+    assert_eq!(
+        (config.setpoint_weight(), config.derivative_filter()),
+        (0.5, 0.8)
+    );
+    // Readers of the paper's rule and older tables: the plain law.
+    assert_eq!(
+        GainTableView::paper(&b),
+        Err(TableError::UnsupportedVersion(3))
+    );
+    assert_eq!(
+        GainTableView::new(&bytes()).unwrap().controller(),
+        ControllerSettings::PLAIN
+    );
+    assert_eq!(
+        GainTableView::new(&v2_bytes()).unwrap().controller(),
+        ControllerSettings::PLAIN
+    );
+    // Both a rule and a form.
+    let both = table()
+        .with_rule(combined_rule())
+        .unwrap()
+        .with_controller(FORM)
+        .unwrap();
+    let mut buffer = vec![0; both.encoded_len()];
+    both.encode(&mut buffer).unwrap();
+    assert_eq!(GainTable::<4>::decode(&buffer), Ok(both));
+}
+
+#[test]
+fn a_controller_block_out_of_range_is_refused() {
+    let refused = |edit: &dyn Fn(&mut Vec<u8>)| {
+        let mut b = v3_bytes();
+        edit(&mut b);
+        reseal(&mut b);
+        GainTable::<4>::decode(&b)
+    };
+    assert_eq!(
+        refused(&|b| put_f32(b, 148, 1.01)),
+        Err(TableError::InvalidController)
+    );
+    assert_eq!(
+        refused(&|b| put_f32(b, 148, -0.01)),
+        Err(TableError::InvalidController)
+    );
+    assert_eq!(
+        refused(&|b| put_f32(b, 152, -1.0)),
+        Err(TableError::InvalidController)
+    );
+    assert_eq!(
+        refused(&|b| put_f32(b, 152, f32::INFINITY)),
+        Err(TableError::NonFinite { offset: 152 })
+    );
+    assert_eq!(
+        refused(&|b| put_f32(b, 148, 0.0))
+            .unwrap()
+            .controller()
+            .setpoint_weight,
+        0.0
+    );
+    for bad in [
+        ControllerSettings {
+            setpoint_weight: f32::NAN,
+            ..FORM
+        },
+        ControllerSettings {
+            setpoint_weight: 1.5,
+            ..FORM
+        },
+        ControllerSettings {
+            derivative_filter: -0.1,
+            ..FORM
+        },
+        ControllerSettings {
+            derivative_filter: f32::INFINITY,
+            ..FORM
+        },
+    ] {
+        assert_eq!(
+            table().with_controller(bad),
+            Err(TableError::InvalidController)
+        );
+    }
+    // The plain form writes the version it had.
+    assert_eq!(
+        table()
+            .with_controller(ControllerSettings::PLAIN)
+            .unwrap()
+            .version(),
+        1
+    );
+}
+
+#[test]
+fn every_single_byte_change_of_a_version_3_table_is_refused() {
+    let b = v3_bytes();
+    for at in 0..b.len() {
+        for value in 0..=255u8 {
+            if value == b[at] {
+                continue;
+            }
+            let mut changed = b.clone();
+            changed[at] = value;
+            assert!(GainTableView::new(&changed).is_err(), "byte {at} = {value}");
+        }
+    }
+}
+
+#[test]
+fn the_setpoint_weight_scales_the_setpoint_in_the_proportional_term_only() {
+    use pid_core::{Pid, PidConfig};
+    let plain = PidConfig::new(OutputLimits::new(-100.0, 100.0).unwrap(), 1.0).unwrap();
+    let weighted = plain.with_setpoint_weight(0.25).unwrap();
+    let g = gains(2.0, 4.0, 0.0);
+    let (mut a, mut b) = (
+        Pid::new(&plain, g).unwrap(),
+        Pid::new(&weighted, g).unwrap(),
+    );
+    // r = 1, y = 0: P = 2·1 or 2·0.25; I = 0.5 in both.
+    assert_eq!(a.update(1.0, 0.0), Ok(2.5));
+    assert_eq!(b.update(1.0, 0.0), Ok(1.0));
+    assert_eq!(a.integral(), b.integral());
+    // y = r: the weighted law still pushes by Kp·(b − 1)·r.
+    assert_eq!(b.update(1.0, 1.0), Ok(-1.5 + 0.5));
+    // b = 1 is the plain law to the bit, sample after sample.
+    let one = plain.with_setpoint_weight(1.0).unwrap();
+    let (mut p, mut q) = (Pid::new(&plain, g).unwrap(), Pid::new(&one, g).unwrap());
+    for k in 0..200 {
+        let y = (k as f32 * 0.37).sin() * 3.0;
+        assert_eq!(
+            p.update(1.5, y).map(f32::to_bits),
+            q.update(1.5, y).map(f32::to_bits)
+        );
+    }
+    assert_eq!(
+        plain.with_setpoint_weight(1.5),
+        Err(ConfigError::AboveOne(pid_core::Param::SetpointWeight))
+    );
+    assert!(plain.with_setpoint_weight(f32::NAN).is_err());
 }

@@ -110,6 +110,7 @@ impl LoopSetup {
             rule: crate::SwitchRule::Paper,
             bumpless_switch: false,
             model_set: Vec::new(),
+            controller: pid_core::ControllerSettings::PLAIN,
         }
     }
 }

@@ -8,7 +8,7 @@ use crate::{
     DiscreteModel, DiscretePlant, DynamicPlant, Episode, LoadDisturbance, ModelError, Plant,
     PlantModel, StepTest, run_step_test,
 };
-use pid_core::{ConfigError, Gains, Lane, OutputLimits, PidConfig, PidLanes};
+use pid_core::{ConfigError, ControllerSettings, Gains, Lane, OutputLimits, PidConfig, PidLanes};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
@@ -90,6 +90,9 @@ pub struct LoopSetup {
     /// episodes run on `model`; the robustness constraint must hold on
     /// these too ([`Simulator::closed_loop`]).
     pub model_set: Vec<PlantModel>,
+    /// The controller's form: setpoint weight and derivative filter
+    /// (SEMANTICS §3); the episodes run it, the exact loop holds the filter.
+    pub controller: ControllerSettings,
 }
 
 /// A loop that cannot be built.
@@ -201,11 +204,16 @@ impl Simulator {
                     model_set: Vec::new(),
                     ..setup.clone()
                 };
-                Ok(ClosedLoop::new(&seen_model(&member)?))
+                Ok(ClosedLoop::with_derivative_filter(
+                    &seen_model(&member)?,
+                    f64::from(setup.controller.derivative_filter),
+                ))
             })
             .collect::<Result<Vec<_>, ModelError>>()?
             .into();
-        let pid = PidConfig::new(setup.limits, setup.sample_time as f32)?;
+        let pid = PidConfig::new(setup.limits, setup.sample_time as f32)?
+            .with_derivative_filter(setup.controller.derivative_filter)?
+            .with_setpoint_weight(setup.controller.setpoint_weight)?;
         let placeholder_benchmark = match setup.benchmark {
             Benchmark::Fixed(value) => value,
             Benchmark::BaselineTimes(_) => 1.0,
@@ -458,7 +466,11 @@ impl Simulator {
     /// The exact closed loop around the plant, with the loops around the
     /// model set's other plants as its members.
     pub fn closed_loop(&self) -> ClosedLoop {
-        ClosedLoop::new(&self.discrete).with_members(self.members.clone())
+        ClosedLoop::with_derivative_filter(
+            &self.discrete,
+            f64::from(self.setup.controller.derivative_filter),
+        )
+        .with_members(self.members.clone())
     }
 }
 

@@ -194,3 +194,144 @@ fn degenerate_polynomials_and_plants_give_an_answer() {
     let model = sim::PlantModel::rational(&[-10.0, 40.0, 1.0], &[1.0, 3.0, 3.0, 1.0], 0.0).unwrap();
     assert!(sim::Reduction::of(&model).is_none());
 }
+
+/// A loop's frequency response from two impulse responses, sharing no code
+/// with [`ClosedLoop`]: the plant's from its state-space matrices
+/// (`y_n = C A^{n−1−d} B`, in f64), the controller's from the core itself (a
+/// `pid_core::Pid` fed a unit impulse on `y`, in f32), each summed at every
+/// frequency of a uniform grid of `points` up to Nyquist. The controller's
+/// impulse response does not decay (the integral), its first difference
+/// does: `C = −Σ Δh_n z^{−n} / (1 − z^{−1})`.
+fn swept_response(
+    plant: &sim::DiscreteModel,
+    gains: Gains,
+    derivative_filter: f32,
+    points: usize,
+) -> Vec<(f64, nalgebra::Complex<f64>)> {
+    use nalgebra::Complex;
+    let (a, b, c) = (plant.a(), plant.b(), plant.c());
+    let mut g = vec![0.0f64; plant.delay() + 1];
+    let mut x = b.clone();
+    while g.len() < 20_000 {
+        let y = c.dot(&x);
+        g.push(y);
+        x = a * &x;
+        if x.norm() < 1e-13 * b.norm() && g.len() > 50 {
+            break;
+        }
+    }
+    let config = pid_core::PidConfig::new(pid_core::OutputLimits::new(-1e30, 1e30).unwrap(), 1.0)
+        .unwrap()
+        .with_derivative_filter(derivative_filter)
+        .unwrap();
+    assert_eq!(plant.sample_time(), 1.0);
+    let mut pid = pid_core::Pid::new(&config, gains).unwrap();
+    // One sample at rest first: the core's first derivative is 0 (no
+    // kick), not the difference from a measurement before the start.
+    assert_eq!(pid.update(0.0, 0.0), Ok(0.0));
+    let (mut h, mut previous) = (Vec::new(), 0.0f64);
+    for n in 0..2_000 {
+        let u = f64::from(pid.update(0.0, if n == 0 { 1.0 } else { 0.0 }).unwrap());
+        h.push(u - previous);
+        previous = u;
+    }
+    let dtft = |seq: &[f64], w: f64| -> Complex<f64> {
+        let step = Complex::from_polar(1.0, -w);
+        let mut phasor = Complex::new(1.0, 0.0);
+        let mut sum = Complex::new(0.0, 0.0);
+        for &v in seq {
+            sum += phasor * v;
+            phasor *= step;
+        }
+        sum
+    };
+    (1..=points)
+        .map(|k| {
+            let w = std::f64::consts::PI * k as f64 / points as f64;
+            let controller = -dtft(&h, w) / (Complex::new(1.0, 0.0) - Complex::from_polar(1.0, -w));
+            (w, controller * dtft(&g, w))
+        })
+        .collect()
+}
+
+/// `Ms`, the least phase margin (°) and the gain margin of a swept response.
+fn swept_margins(response: &[(f64, nalgebra::Complex<f64>)]) -> (f64, f64, Option<f64>) {
+    let ms = response
+        .iter()
+        .map(|(_, l)| 1.0 / (l + 1.0).norm())
+        .fold(0.0, f64::max);
+    let mut pm = f64::INFINITY;
+    let mut gm: Option<f64> = None;
+    for pair in response.windows(2) {
+        let ((_, l0), (_, l1)) = (pair[0], pair[1]);
+        if (l0.norm() - 1.0) * (l1.norm() - 1.0) <= 0.0 {
+            let phase = (l0.arg() + std::f64::consts::PI).to_degrees();
+            pm = pm.min(if phase > 180.0 { phase - 360.0 } else { phase });
+        }
+        if l0.im * l1.im <= 0.0 && l0.re < 0.0 {
+            let margin = 1.0 / l0.norm();
+            gm = Some(gm.map_or(margin, |g: f64| g.min(margin)));
+        }
+    }
+    (ms, pm, gm)
+}
+
+#[test]
+fn filtered_margins_agree_with_a_200_000_point_sweep_of_the_core_itself() {
+    let plants = [
+        sim::PlantModel::paper(),
+        sim::PlantModel::fopdt(1.0, 10.0, 3.0).unwrap(),
+        sim::PlantModel::sopdt(2.0, 8.0, 3.0, 1.5).unwrap(),
+    ];
+    let cases = [
+        (Gains::new(1.0, 10.0, 5.0).unwrap(), 2.0),
+        (Gains::new(2.0, 12.0, 3.0).unwrap(), 0.5),
+        (Gains::new(1.2, 9.0, 2.0).unwrap(), 5.0),
+    ];
+    let mut checked = 0;
+    for model in &plants {
+        let plant = model.discretize(1.0).unwrap();
+        for &(gains, tf) in &cases {
+            let lp = ClosedLoop::with_derivative_filter(&plant, f64::from(tf));
+            if lp.spectral_radius(gains) >= 1.0 {
+                continue;
+            }
+            let m = lp.margins(gains);
+            let (ms, pm, gm) = swept_margins(&swept_response(&plant, gains, tf, 200_000));
+            let what = format!("{model:?} {gains:?} τf = {tf}");
+            assert!(
+                (m.max_sensitivity - ms).abs() < 1e-3 * ms,
+                "{what}: Ms {} vs swept {ms}",
+                m.max_sensitivity
+            );
+            let phase = m.phase_margin_deg.unwrap();
+            assert!(
+                (phase - pm).abs() < 0.05,
+                "{what}: PM {phase} vs swept {pm}"
+            );
+            match (m.gain_margin, gm) {
+                (Some(a), Some(b)) => assert!((a - b).abs() < 1e-3 * b, "{what}: GM {a} vs {b}"),
+                (a, b) => assert_eq!(a.is_some(), b.is_some(), "{what}: GM {a:?} vs {b:?}"),
+            }
+            // The filter is in the loop: without it the same gains give
+            // other margins (so this test sees a filter that is ignored).
+            let plain = ClosedLoop::new(&plant).margins(gains);
+            let moved = (plain.max_sensitivity / m.max_sensitivity - 1.0).abs() > 0.01
+                || (plain.phase_margin_deg.unwrap() - phase).abs() > 0.5
+                || plain
+                    .gain_margin
+                    .zip(m.gain_margin)
+                    .is_some_and(|(a, b)| (a / b - 1.0).abs() > 0.01);
+            assert!(moved, "{what}: the filter changes nothing");
+            checked += 1;
+            // Scaling the gains by the filtered GM puts a root of the
+            // filtered polynomial on the unit circle.
+            if let Some(k) = m.gain_margin {
+                let scaled = Gains::new(gains.kp() * k as f32, gains.ti(), gains.td()).unwrap();
+                let rho = lp.spectral_radius(scaled);
+                assert!((rho - 1.0).abs() < 1e-4, "{what}: ρ at GM = {rho}");
+            }
+        }
+    }
+    assert!(checked >= 6, "only {checked} stable cases");
+}

@@ -74,6 +74,10 @@ pub enum LoadError {
     Table(TableError),
     /// The table was trained at another sample time than the controller's.
     SampleTimeMismatch,
+    /// The table was trained for another form of the law (setpoint weight,
+    /// derivative filter: [`pid_core::ControllerSettings`]) than the
+    /// controller's configuration runs.
+    ControllerMismatch,
     /// The table's gains do not fit this controller's configuration.
     Gains(ConfigError),
 }
@@ -85,6 +89,9 @@ impl fmt::Display for LoadError {
             Self::SampleTimeMismatch => {
                 f.write_str("gain table refused: trained at another sample time")
             }
+            Self::ControllerMismatch => f.write_str(
+                "gain table refused: trained with another setpoint weight or derivative filter",
+            ),
             Self::Gains(e) => write!(f, "gain table refused: {e}"),
         }
     }

@@ -146,7 +146,7 @@ impl<'a, S: RuleState> SupervisedPid<'a, S> {
     ///
     /// # Errors
     /// [`LoadError`] when the table is refused, was trained at another sample
-    /// time, or its gains do not fit; the controller then starts the episode
+    /// time or for another form of the law, or its gains do not fit; the controller then starts the episode
     /// on its baseline, and keeps working.
     ///
     /// ```
@@ -173,8 +173,15 @@ impl<'a, S: RuleState> SupervisedPid<'a, S> {
 
     fn table_gains(&self, bytes: &[u8], schedule: f32) -> Result<Gains, LoadError> {
         let table = S::read_table(bytes)?;
-        if table.sample_time() != self.pid.config().sample_time() {
+        let config = self.pid.config();
+        if table.sample_time() != config.sample_time() {
             return Err(LoadError::SampleTimeMismatch);
+        }
+        let form = table.controller();
+        if form.derivative_filter != config.derivative_filter()
+            || form.setpoint_weight != config.setpoint_weight()
+        {
+            return Err(LoadError::ControllerMismatch);
         }
         Ok(table.gains_at(schedule)?)
     }

@@ -7,8 +7,8 @@
 
 use crate::error::{Error, Result};
 use loop_file::{
-    BaselineKeys, LoopDefinition, LoopFile, LoopKeys, ModelSetKeys, PlantSpec, RangesKeys,
-    SupervisorKeys, TuningKeys,
+    BaselineKeys, ControllerKeys, LoopDefinition, LoopFile, LoopKeys, ModelSetKeys, PlantSpec,
+    RangesKeys, SupervisorKeys, TuningKeys,
 };
 use serde::{Deserialize, Serialize};
 use sim::Case;
@@ -73,6 +73,9 @@ pub struct TrainConfig {
     /// `[loop]`.
     #[serde(rename = "loop", default)]
     pub control: LoopKeys,
+    /// `[controller]`: setpoint weight and derivative filter.
+    #[serde(default, skip_serializing_if = "ControllerKeys::is_empty")]
+    pub controller: ControllerKeys,
     /// `[baseline]`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub baseline: Option<BaselineKeys>,
@@ -208,6 +211,7 @@ impl TrainConfig {
             plant: None,
             plant_set: ModelSetKeys::default(),
             control: LoopKeys::default(),
+            controller: ControllerKeys::default(),
             baseline: None,
             ranges: None,
             supervisor: SupervisorKeys::default(),
@@ -315,6 +319,7 @@ impl TrainConfig {
             plant: self.plant.clone(),
             plant_set: self.plant_set.clone(),
             control: self.control.clone(),
+            controller: self.controller,
             baseline: self.baseline,
             ranges: self.ranges,
             supervisor: self.supervisor.clone(),

@@ -56,6 +56,9 @@ pub enum TableError {
     /// The rule block (version 2) names no known rule, or a part of it is
     /// out of range.
     InvalidRule,
+    /// The controller block (version 3) holds a setpoint weight outside
+    /// `[0, 1]` or a negative derivative filter.
+    InvalidController,
     /// Schedule values are not finite and strictly increasing at entry `i`.
     UnsortedSchedule(usize),
     /// Interpolation was asked at a non-finite scheduling value.
@@ -93,6 +96,9 @@ impl fmt::Display for TableError {
             Self::OutOfRange(Some(i)) => write!(f, "entry {i} lies outside the declared ranges"),
             Self::InvalidSupervisor => f.write_str("invalid supervisor settings"),
             Self::InvalidRule => f.write_str("invalid supervisor rule"),
+            Self::InvalidController => f.write_str(
+                "invalid controller form (setpoint weight outside [0, 1] or negative filter)",
+            ),
             Self::UnsortedSchedule(i) => {
                 write!(
                     f,

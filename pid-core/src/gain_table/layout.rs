@@ -1,7 +1,8 @@
-//! Byte offsets of format versions 1 and 2 (documented in
+//! Byte offsets of format versions 1, 2 and 3 (documented in
 //! `docs/GAIN-TABLE.md`). All numbers are little-endian; f32 values are
 //! IEEE 754 binary32. Version 2 is version 1 with a rule block between the
-//! header and the entries.
+//! header and the entries; version 3 is version 2 with a controller block
+//! (`b`, `τf`) between the rule block and the entries.
 
 use super::rule::RULE_SEGMENTS;
 
@@ -10,6 +11,8 @@ pub(crate) const MAGIC: [u8; 4] = *b"PIDG";
 pub(crate) const VERSION_1: u16 = 1;
 /// Tables of any rule.
 pub(crate) const VERSION_2: u16 = 2;
+/// Tables of any rule and any controller form (setpoint weight, filter).
+pub(crate) const VERSION_3: u16 = 3;
 
 pub(crate) const VERSION_AT: usize = 4;
 pub(crate) const COUNT_AT: usize = 6;
@@ -32,6 +35,9 @@ pub(crate) const DECAY_AT: usize = RULE_AT + 4;
 pub(crate) const FLOOR_AT: usize = RULE_AT + 8;
 pub(crate) const TRAJECTORY_AT: usize = RULE_AT + 12;
 pub(crate) const RULE_LEN: usize = 12 + 4 * RULE_SEGMENTS;
+/// Version 3: `setpoint_weight, derivative_filter`.
+pub(crate) const CONTROLLER_AT: usize = RULE_AT + RULE_LEN;
+pub(crate) const CONTROLLER_LEN: usize = 8;
 /// `schedule, kp, ti, td`.
 pub(crate) const ENTRY_LEN: usize = 16;
 pub(crate) const CHECKSUM_LEN: usize = 4;
@@ -43,20 +49,16 @@ pub(crate) const CHECKSUM: crc::Crc<u32, crc::NoTable> =
 
 /// Bytes before the entries in `version`.
 pub(crate) const fn entries_at(version: u16) -> usize {
-    if version == VERSION_2 {
-        HEADER_LEN + RULE_LEN
-    } else {
-        HEADER_LEN
+    match version {
+        VERSION_2 => HEADER_LEN + RULE_LEN,
+        VERSION_3 => HEADER_LEN + RULE_LEN + CONTROLLER_LEN,
+        _ => HEADER_LEN,
     }
 }
 
 /// Bytes around the entries in `version`: before them, and the checksum.
 const fn frame_len(version: u16) -> usize {
-    if version == VERSION_2 {
-        HEADER_LEN + RULE_LEN + CHECKSUM_LEN
-    } else {
-        HEADER_LEN + CHECKSUM_LEN
-    }
+    entries_at(version).saturating_add(CHECKSUM_LEN)
 }
 
 /// Total size of a table of `version` with `count` entries, `None` on

@@ -7,6 +7,7 @@
 //! flash, nothing copied); [`GainTable<N>`] holds a copy in a fixed capacity
 //! with no allocation, and is what the encoder writes.
 
+mod controller;
 mod error;
 mod layout;
 mod read;
@@ -14,6 +15,7 @@ mod rule;
 #[cfg(feature = "encode")]
 mod write;
 
+pub use controller::ControllerSettings;
 pub use error::TableError;
 pub use read::GainTableView;
 pub use rule::{MIN_RULE_EPISODE_LEN, RULE_SEGMENTS, RuleKind, RuleSettings};
@@ -22,10 +24,13 @@ use crate::{ConfigError, Gains, OutputLimits, Param, PidConfig};
 
 /// The four bytes every table starts with.
 pub const MAGIC: [u8; 4] = layout::MAGIC;
-/// The newest format version this crate reads and writes: 2, which
-/// carries a supervisor rule. Tables of the paper's rule are written as
-/// version 1, which older readers read too; both versions are read.
-pub const FORMAT_VERSION: u16 = layout::VERSION_2;
+/// The newest format version this crate reads and writes: 3, which
+/// carries the controller's form ([`ControllerSettings`]: setpoint weight,
+/// derivative filter) beside a supervisor rule. A table is written in the
+/// oldest version that holds it — version 1 for the paper's rule and the
+/// plain law, which older readers read too; 2 for another rule — and all
+/// three are read.
+pub const FORMAT_VERSION: u16 = layout::VERSION_3;
 
 /// Size in bytes of an encoded table of the paper's rule (version 1) with
 /// `entries` entries (`None` on overflow); a table of another rule
@@ -40,6 +45,9 @@ pub const fn encoded_len(entries: usize) -> Option<usize> {
 
 /// Bytes a version 2 table's rule block adds.
 pub const RULE_BLOCK_LEN: usize = layout::RULE_LEN;
+
+/// Bytes a version 3 table's controller block adds to version 2.
+pub const CONTROLLER_BLOCK_LEN: usize = layout::CONTROLLER_LEN;
 
 /// A closed interval `[min, max]` of one tuning parameter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -180,6 +188,7 @@ pub struct GainTable<const N: usize> {
     baseline: Gains,
     supervisor: SupervisorSettings,
     rule: RuleSettings,
+    controller: ControllerSettings,
     entries: heapless::Vec<TableEntry, N>,
 }
 
@@ -211,6 +220,7 @@ impl<const N: usize> GainTable<N> {
             baseline,
             supervisor,
             rule: RuleSettings::PAPER,
+            controller: ControllerSettings::PLAIN,
             entries,
         };
         table.validate()?;
@@ -236,6 +246,50 @@ impl<const N: usize> GainTable<N> {
     /// The supervisor rule of the training.
     pub const fn rule(&self) -> RuleSettings {
         self.rule
+    }
+
+    /// The same table for a controller of another form: setpoint weight
+    /// and derivative filter (the plain law by default).
+    ///
+    /// ```
+    /// # use pid_core::{ControllerSettings, GainTable, Gains, OutputLimits, ParamRanges, SupervisorSettings, TableEntry};
+    /// # let g = Gains::new(4.0, 8.0, 5.0)?;
+    /// # let table = GainTable::<1>::new(1.0, OutputLimits::new(0.0, 100.0)?, ParamRanges::PAPER, g,
+    /// #     SupervisorSettings { benchmark_mse: 15.0, lambda: 1.0, episode_len: 200 },
+    /// #     &[TableEntry { schedule: 0.0, gains: g }])?;
+    /// let form = ControllerSettings { setpoint_weight: 0.5, derivative_filter: 0.8 };
+    /// let table = table.with_controller(form)?;
+    /// assert_eq!(table.version(), 3);
+    /// let mut bytes = [0u8; 256];
+    /// let len = table.encode(&mut bytes)?;
+    /// assert_eq!(GainTable::<1>::decode(&bytes[..len])?.controller(), form);
+    /// assert!(table.with_controller(ControllerSettings { setpoint_weight: 2.0, ..form }).is_err());
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`TableError::InvalidController`]: `b` outside `[0, 1]`, a negative
+    /// or non-finite filter.
+    pub fn with_controller(self, controller: ControllerSettings) -> Result<Self, TableError> {
+        if !controller.is_valid(self.sample_time) {
+            return Err(TableError::InvalidController);
+        }
+        Ok(Self { controller, ..self })
+    }
+
+    /// The controller's form: setpoint weight and derivative filter.
+    pub const fn controller(&self) -> ControllerSettings {
+        self.controller
+    }
+
+    /// The controller configuration the table was trained with: its
+    /// limits, sample time and [`ControllerSettings`].
+    ///
+    /// # Errors
+    /// [`ConfigError::Unsupported`] for a setpoint weight other than 1
+    /// without feature `setpoint-weight`.
+    pub fn pid_config(&self) -> Result<PidConfig, ConfigError> {
+        pid_config(self.limits, self.sample_time, self.controller)
     }
 
     fn validate(&self) -> Result<(), TableError> {
@@ -299,6 +353,28 @@ impl<const N: usize> GainTable<N> {
     /// The entries, sorted by schedule.
     pub fn entries(&self) -> &[TableEntry] {
         &self.entries
+    }
+}
+
+/// `PidConfig` of a table's limits, sample time and controller form.
+fn pid_config(
+    limits: OutputLimits,
+    sample_time: f32,
+    controller: ControllerSettings,
+) -> Result<PidConfig, ConfigError> {
+    let config = PidConfig::new(limits, sample_time)?
+        .with_derivative_filter(controller.derivative_filter)?;
+    #[cfg(feature = "setpoint-weight")]
+    {
+        config.with_setpoint_weight(controller.setpoint_weight)
+    }
+    #[cfg(not(feature = "setpoint-weight"))]
+    {
+        if controller.setpoint_weight == 1.0 {
+            Ok(config)
+        } else {
+            Err(ConfigError::Unsupported(Param::SetpointWeight))
+        }
     }
 }
 

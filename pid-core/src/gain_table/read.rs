@@ -3,15 +3,15 @@
 //! [`GainTable`].
 
 use super::layout::{
-    BASELINE_AT, BENCHMARK_AT, CHECKSUM, CHECKSUM_LEN, COUNT_AT, DECAY_AT, ENTRY_LEN,
-    EPISODE_LEN_AT, FLOOR_AT, HEADER_LEN, LAMBDA_AT, LENGTH_AT, MAGIC, RANGES_AT, RULE_AT,
-    RULE_LEN, SAMPLE_TIME_AT, TRAJECTORY_AT, U_MAX_AT, U_MIN_AT, VERSION_1, VERSION_2, VERSION_AT,
-    entries_at, table_len,
+    BASELINE_AT, BENCHMARK_AT, CHECKSUM, CHECKSUM_LEN, CONTROLLER_AT, CONTROLLER_LEN, COUNT_AT,
+    DECAY_AT, ENTRY_LEN, EPISODE_LEN_AT, FLOOR_AT, HEADER_LEN, LAMBDA_AT, LENGTH_AT, MAGIC,
+    RANGES_AT, RULE_AT, RULE_LEN, SAMPLE_TIME_AT, TRAJECTORY_AT, U_MAX_AT, U_MIN_AT, VERSION_1,
+    VERSION_2, VERSION_3, VERSION_AT, entries_at, table_len,
 };
 use super::rule::{fits_episode, follows};
 use super::{
-    GainTable, ParamRange, ParamRanges, RuleKind, RuleSettings, SupervisorSettings, TableEntry,
-    TableError, interpolate, validate_contents,
+    ControllerSettings, GainTable, ParamRange, ParamRanges, RuleKind, RuleSettings,
+    SupervisorSettings, TableEntry, TableError, interpolate, validate_contents,
 };
 use crate::{Gains, OutputLimits};
 
@@ -131,12 +131,14 @@ pub struct GainTableView<'a> {
     header: &'a [u8; HEADER_LEN],
     /// Version 2's rule block; `None` in version 1 (the paper's rule).
     rule: Option<&'a [u8; RULE_LEN]>,
+    /// Version 3's controller block; `None` before (the plain law).
+    controller: Option<&'a [u8; CONTROLLER_LEN]>,
     entries: &'a [[u8; ENTRY_LEN]],
     limits: OutputLimits,
 }
 
 impl<'a> GainTableView<'a> {
-    /// Checks `bytes` as a table of format version 1 or 2.
+    /// Checks `bytes` as a table of format version 1, 2 or 3.
     ///
     /// # Errors
     /// The first check that fails, as a [`TableError`].
@@ -168,13 +170,14 @@ impl<'a> GainTableView<'a> {
     ///
     /// # Errors
     /// The first check that fails, as a [`TableError`];
-    /// [`TableError::UnsupportedVersion`] for a version 2 table.
+    /// [`TableError::UnsupportedVersion`] for a version 2 or 3 table.
     pub fn paper(bytes: &'a [u8]) -> Result<Self, TableError> {
         Self::check::<false>(bytes)
     }
 
-    /// Every check, of version 1 and, when `RULES`, version 2. Inlined into
-    /// each reader, so that the paper's keeps none of version 2's code.
+    /// Every check, of version 1 and, when `RULES`, versions 2 and 3.
+    /// Inlined into each reader, so that the paper's keeps none of their
+    /// code.
     #[inline(always)]
     fn check<const RULES: bool>(bytes: &'a [u8]) -> Result<Self, TableError> {
         if bytes.len() < HEADER_LEN + CHECKSUM_LEN {
@@ -187,6 +190,7 @@ impl<'a> GainTableView<'a> {
         let version = match version {
             VERSION_1 => VERSION_1,
             VERSION_2 if RULES => VERSION_2,
+            VERSION_3 if RULES => VERSION_3,
             _ => return Err(TableError::UnsupportedVersion(version)),
         };
         let count = usize::from(u16_at(bytes, COUNT_AT));
@@ -214,7 +218,13 @@ impl<'a> GainTableView<'a> {
             return Err(TableError::TooShort { len: bytes.len() });
         };
         let rule = match version {
-            VERSION_2 => after_header.first_chunk::<RULE_LEN>(),
+            VERSION_2 | VERSION_3 => after_header.first_chunk::<RULE_LEN>(),
+            _ => None,
+        };
+        let controller = match version {
+            VERSION_3 => body
+                .get(CONTROLLER_AT..)
+                .and_then(|b| b.first_chunk::<CONTROLLER_LEN>()),
             _ => None,
         };
         let entries_from = entries_at(version);
@@ -236,6 +246,7 @@ impl<'a> GainTableView<'a> {
         let view = Self {
             header,
             rule,
+            controller,
             entries,
             limits: OutputLimits::of_finite(f32_at(header, U_MIN_AT), f32_at(header, U_MAX_AT))?,
         };
@@ -252,6 +263,10 @@ impl<'a> GainTableView<'a> {
             view.supervisor(),
             view.entries(),
         )?;
+        // After the sample time's check: the filter's pole divides by it.
+        if view.controller.is_some() && !view.controller().is_valid(view.sample_time()) {
+            return Err(TableError::InvalidController);
+        }
         Ok(view)
     }
 
@@ -281,12 +296,35 @@ impl<'a> GainTableView<'a> {
         }
     }
 
-    /// The table's format version: 1 for the paper's rule, else 2.
+    /// The controller's form the table was trained with (the plain law
+    /// before version 3).
+    pub fn controller(&self) -> ControllerSettings {
+        match self.controller {
+            Some(block) => ControllerSettings {
+                setpoint_weight: f32_at(block, 0),
+                derivative_filter: f32_at(block, 4),
+            },
+            None => ControllerSettings::PLAIN,
+        }
+    }
+
+    /// The controller configuration the table was trained with: its
+    /// limits, sample time and [`ControllerSettings`].
+    ///
+    /// # Errors
+    /// [`crate::ConfigError::Unsupported`] for a setpoint weight other than
+    /// 1 without feature `setpoint-weight`.
+    pub fn pid_config(&self) -> Result<crate::PidConfig, crate::ConfigError> {
+        super::pid_config(self.limits, self.sample_time(), self.controller())
+    }
+
+    /// The table's format version: 1 for the paper's rule and the plain
+    /// law, 2 for another rule, 3 for another controller form.
     pub const fn version(&self) -> u16 {
-        if self.rule.is_some() {
-            VERSION_2
-        } else {
-            VERSION_1
+        match (self.controller, self.rule) {
+            (Some(_), _) => VERSION_3,
+            (None, Some(_)) => VERSION_2,
+            (None, None) => VERSION_1,
         }
     }
 
@@ -373,6 +411,7 @@ impl<const N: usize> GainTable<N> {
             baseline: view.baseline(),
             supervisor: view.supervisor(),
             rule: view.rule(),
+            controller: view.controller(),
             entries,
         })
     }

@@ -1,9 +1,10 @@
 //! Encoding: [`GainTable`] → bytes, into a caller-provided buffer.
 
 use super::layout::{
-    BASELINE_AT, BENCHMARK_AT, CHECKSUM, COUNT_AT, DECAY_AT, ENTRY_LEN, EPISODE_LEN_AT, FLOOR_AT,
-    LAMBDA_AT, LENGTH_AT, MAGIC, RANGES_AT, RULE_AT, SAMPLE_TIME_AT, TRAJECTORY_AT, U_MAX_AT,
-    U_MIN_AT, VERSION_1, VERSION_2, VERSION_AT, entries_at, table_len,
+    BASELINE_AT, BENCHMARK_AT, CHECKSUM, CONTROLLER_AT, COUNT_AT, DECAY_AT, ENTRY_LEN,
+    EPISODE_LEN_AT, FLOOR_AT, LAMBDA_AT, LENGTH_AT, MAGIC, RANGES_AT, RULE_AT, SAMPLE_TIME_AT,
+    TRAJECTORY_AT, U_MAX_AT, U_MIN_AT, VERSION_1, VERSION_2, VERSION_3, VERSION_AT, entries_at,
+    table_len,
 };
 use super::{GainTable, RuleKind, TableError};
 use crate::Gains;
@@ -32,10 +33,13 @@ impl Writer<'_> {
 }
 
 impl<const N: usize> GainTable<N> {
-    /// The format version this table encodes as: 1 for the paper's rule
-    /// (readable by version-1 readers), 2 for another rule.
+    /// The format version this table encodes as, the oldest that holds it:
+    /// 1 for the paper's rule and the plain law (readable by version-1
+    /// readers), 2 for another rule, 3 for another controller form.
     pub fn version(&self) -> u16 {
-        if self.rule.kind == RuleKind::Paper {
+        if !self.controller.is_plain() {
+            VERSION_3
+        } else if self.rule.kind == RuleKind::Paper {
             VERSION_1
         } else {
             VERSION_2
@@ -104,7 +108,7 @@ impl<const N: usize> GainTable<N> {
         w.f32(BENCHMARK_AT, self.supervisor.benchmark_mse);
         w.f32(LAMBDA_AT, self.supervisor.lambda);
         w.bytes(EPISODE_LEN_AT, &self.supervisor.episode_len.to_le_bytes());
-        if version == VERSION_2 {
+        if version != VERSION_1 {
             let r = self.rule;
             w.bytes(RULE_AT, &[r.kind.code(), r.divergence_rises]);
             w.f32(DECAY_AT, r.divergence_decay);
@@ -112,6 +116,13 @@ impl<const N: usize> GainTable<N> {
             for (k, f) in r.trajectory.iter().enumerate() {
                 w.f32(TRAJECTORY_AT.saturating_add(k.saturating_mul(4)), *f);
             }
+        }
+        if version == VERSION_3 {
+            w.f32(CONTROLLER_AT, self.controller.setpoint_weight);
+            w.f32(
+                CONTROLLER_AT.saturating_add(4),
+                self.controller.derivative_filter,
+            );
         }
         let mut at = entries_at(version);
         for entry in &self.entries {

@@ -299,11 +299,9 @@ impl ClosedLoop {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn loop_response(&self, gains: Gains, omega: f64) -> Complex<f64> {
-        let (kp, ki, kd) = self.coefficients(gains);
         let z = Complex::from_polar(1.0, omega * self.sample_time);
-        let one = Complex::new(1.0, 0.0);
-        let controller = kp + ki * z / (z - one) + kd * (z - one) / z;
-        controller * evaluate(&self.plant_num, z) / evaluate(&self.plant_den, z)
+        self.controller_response(gains, omega) * evaluate(&self.plant_num, z)
+            / evaluate(&self.plant_den, z)
     }
 
     /// `C(e^{jωΔt})`: the law's own controller with `gains`.
@@ -311,7 +309,7 @@ impl ClosedLoop {
         let (kp, ki, kd) = self.coefficients(gains);
         let z = Complex::from_polar(1.0, omega * self.sample_time);
         let one = Complex::new(1.0, 0.0);
-        kp + ki * z / (z - one) + kd * (z - one) / z
+        kp + ki * z / (z - one) + kd * (z - one) / (z - self.filter_pole())
     }
 
     /// How much the controller amplifies white measurement noise: the RMS

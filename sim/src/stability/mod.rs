@@ -78,6 +78,8 @@ pub struct ClosedLoop {
     plant_num: Vec<f64>,
     plant_den: Vec<f64>,
     sample_time: f64,
+    /// The derivative filter's pole `τf/(τf+Δt)` (0: no filter).
+    filter_pole: f64,
     /// The loops around the other plants of the model set (docs/LOOP.md):
     /// the robustness constraint holds on every one ([`Robustness::excess`]);
     /// the spectral radius and margins of this loop stay the nominal
@@ -86,8 +88,39 @@ pub struct ClosedLoop {
 }
 
 impl ClosedLoop {
-    /// The loop around `plant`.
+    /// The loop around `plant` with the plain law (no derivative filter).
     pub fn new(plant: &DiscreteModel) -> Self {
+        Self::with_derivative_filter(plant, 0.0)
+    }
+
+    /// The loop around `plant` with a derivative filter of time constant
+    /// `time_constant` seconds (SEMANTICS §3): its pole
+    /// `p = τf/(τf+Δt)` puts `(z − p)` where the plain law has `z` in the
+    /// derivative's denominator, `D(z) = −Kd·(1−p)·(z−1)/(z−p)·Y(z)`, so the
+    /// loop's order is the same and the polynomial is still linear in the
+    /// gains: `z^d A(z)(z−1)(z−p) + Kp·B(z)(z−1)(z−p) + Ki·B(z) z(z−p) +
+    /// Kd(1−p)·B(z)(z−1)²`. A negative or non-finite time constant is no
+    /// filter.
+    ///
+    /// ```
+    /// use sim::{PlantModel, stability::ClosedLoop};
+    /// let plant = PlantModel::paper().discretize(1.0)?;
+    /// let gains = pid_core::Gains::new(1.0, 10.0, 5.0)?;
+    /// let (plain, filtered) = (ClosedLoop::new(&plant), ClosedLoop::with_derivative_filter(&plant, 2.0));
+    /// // The filter's lag costs robustness (GM 5.2 → 4.3, Ms 1.25 → 1.31),
+    /// // and it cuts the derivative's noise (7.8 → 2.8).
+    /// let (m0, m1) = (plain.margins(gains), filtered.margins(gains));
+    /// assert!(m1.gain_margin < m0.gain_margin && m1.max_sensitivity > m0.max_sensitivity);
+    /// assert!(filtered.noise_gain(gains) < 0.5 * plain.noise_gain(gains));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn with_derivative_filter(plant: &DiscreteModel, time_constant: f64) -> Self {
+        let dt = plant.sample_time();
+        let p = if time_constant.is_finite() && time_constant > 0.0 {
+            time_constant / (time_constant + dt)
+        } else {
+            0.0
+        };
         let (num, den) = plant.pulse_transfer();
         let mut delayed_den = vec![0.0; plant.delay()];
         delayed_den.extend_from_slice(&den);
@@ -97,16 +130,18 @@ impl ClosedLoop {
             p
         };
         Self {
-            base: padded(multiply(&delayed_den, &[0.0, -1.0, 1.0]), degree + 1),
-            proportional: padded(multiply(&num, &[0.0, -1.0, 1.0]), degree + 1),
-            integral: padded(multiply(&num, &[0.0, 0.0, 1.0]), degree + 1),
+            // (z − 1)(z − p) = z² − (1 + p)z + p; z(z − p) = z² − pz.
+            base: padded(multiply(&delayed_den, &[p, -(1.0 + p), 1.0]), degree + 1),
+            proportional: padded(multiply(&num, &[p, -(1.0 + p), 1.0]), degree + 1),
+            integral: padded(multiply(&num, &[0.0, -p, 1.0]), degree + 1),
             derivative: padded(multiply(&num, &[1.0, -2.0, 1.0]), degree + 1),
-            base_no_integral: padded(multiply(&delayed_den, &[0.0, 1.0]), degree),
-            proportional_no_integral: padded(multiply(&num, &[0.0, 1.0]), degree),
+            base_no_integral: padded(multiply(&delayed_den, &[-p, 1.0]), degree),
+            proportional_no_integral: padded(multiply(&num, &[-p, 1.0]), degree),
             derivative_no_integral: padded(multiply(&num, &[-1.0, 1.0]), degree),
             plant_num: num,
             plant_den: delayed_den,
-            sample_time: plant.sample_time(),
+            sample_time: dt,
+            filter_pole: p,
             members: std::sync::Arc::from([]),
         }
     }
@@ -180,11 +215,17 @@ impl ClosedLoop {
         out
     }
 
-    /// `(Kp, Ki, Kd)` of the law at this sample time (SEMANTICS §3).
+    /// The derivative filter's pole `τf/(τf+Δt)` (0 without a filter).
+    pub fn filter_pole(&self) -> f64 {
+        self.filter_pole
+    }
+
+    /// `(Kp, Ki, Kd)` of the law at this sample time (SEMANTICS §3), `Kd`
+    /// the weight of the measurement's change, `(1 − p)·Kp·τD/Δt`.
     fn coefficients(&self, gains: Gains) -> (f64, f64, f64) {
         let dt = self.sample_time;
         let kp = f64::from(gains.kp());
-        let kd = kp * f64::from(gains.td()) / dt;
+        let kd = (1.0 - self.filter_pole) * kp * f64::from(gains.td()) / dt;
         let ki = if gains.ti() == 0.0 {
             0.0
         } else {

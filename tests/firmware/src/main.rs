@@ -21,7 +21,12 @@ use sim::{DiscretePlant, StepTest, run_step_test};
 use supervisor_core::{SupervisedPid, SupervisorConfig};
 
 /// A table written by `pidtune tune --seed 1` (docs/GAIN-TABLE.md).
+#[cfg(not(feature = "controller-form"))]
 static TABLE: &[u8] = include_bytes!("../table.bin");
+/// A version 3 table trained for the image's setpoint weight and filter
+/// (feature `controller-form`; `tests/firmware/README.md` gives the command).
+#[cfg(feature = "controller-form")]
+static TABLE: &[u8] = include_bytes!("../table-form.bin");
 
 /// The rule state the image's controller keeps: the paper's rule only, or
 /// every rule (feature `any-rule`).
@@ -64,10 +69,25 @@ const fn checked<T: Copy, E: Copy>(result: Result<T, E>) -> T {
 
 const BASELINE: Gains = checked(Gains::new(4.56, 8.85, 5.90));
 /// Case 2 limits, `Δt = 1 s`: in flash, checked at compile time.
+#[cfg(not(feature = "controller-form"))]
 static PID: PidConfig = checked(PidConfig::new(
     checked(OutputLimits::new(-20.0, 100.0)),
     1.0,
 ));
+/// The same with a setpoint weight `b = 0.6` and a derivative filter of
+/// `τf = 0.5 s` (feature `controller-form`; `tests/firmware.rs` runs the host
+/// with the same constants).
+#[cfg(feature = "controller-form")]
+static PID: PidConfig = checked(
+    checked(
+        checked(PidConfig::new(
+            checked(OutputLimits::new(-20.0, 100.0)),
+            1.0,
+        ))
+        .with_derivative_filter(0.5),
+    )
+    .with_setpoint_weight(0.6),
+);
 #[cfg(not(feature = "any-rule"))]
 static SUPERVISOR: SupervisorConfig = checked(SupervisorConfig::new(BASELINE, 15.0, 1.0, 200));
 /// The same under `RULE_TABLE`'s combined rule (or, features
@@ -194,7 +214,7 @@ fn main() -> ! {
     let _ = c.start_episode(unstable);
     step_test(&mut out, "unstable", &mut c, unstable, format_args!(""));
 
-    let mut corrupted = [0u8; 128];
+    let mut corrupted = [0u8; 256];
     let len = TABLE.len().min(corrupted.len());
     corrupted[..len].copy_from_slice(&TABLE[..len]);
     corrupted[80] ^= 0x10;

@@ -54,9 +54,18 @@ pub enum Served {
     Refused(Refusal),
 }
 
-/// The longest one-entry table: version 3, a rule block, a controller block
-/// and one entry.
-const MAX_TABLE: usize = 72 + pid_core::RULE_BLOCK_LEN + pid_core::CONTROLLER_BLOCK_LEN + 16 + 4;
+/// The longest one-entry table the server runs: version 2, a rule block and
+/// one entry; with feature `controller-form`, version 3, a controller block
+/// more.
+const MAX_TABLE: usize = 72
+    + pid_core::RULE_BLOCK_LEN
+    + if cfg!(feature = "controller-form") {
+        pid_core::CONTROLLER_BLOCK_LEN
+    } else {
+        0
+    }
+    + 16
+    + 4;
 
 /// A request as the cache keys it: all of it, byte for byte, so that a
 /// reused id with other gains runs again. (A CRC of it would not do: a CRC
@@ -268,10 +277,13 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
     let table = GainTableView::new(run.table).map_err(|_| Reason::Table)?;
     // The law's form too: a table trained with a filter or a setpoint
     // weight is not run by a controller without them (nor the reverse).
+    // (With feature `controller-form`; without it the reader refuses
+    // version 3, and versions 1 and 2 state no form.)
     let form = table.controller();
     if !LoopSettings::of_table(&table).same_as(&config.settings)
-        || form.derivative_filter != config.pid.derivative_filter()
-        || form.setpoint_weight != config.pid.setpoint_weight()
+        || (cfg!(feature = "controller-form")
+            && (form.derivative_filter != config.pid.derivative_filter()
+                || form.setpoint_weight != config.pid.setpoint_weight()))
     {
         return Err(Reason::Settings);
     }

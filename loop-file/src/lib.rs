@@ -680,11 +680,12 @@ impl LoopFile {
         // cost, R_bmk as a multiple of it (fixed here, so that a noisy
         // simulator does not measure it again), the spectral radius.
         let mut sim = Simulator::new(setup.clone())?;
-        // With a model set the baseline, the supervisor's fallback, must be
-        // stable on every plant of it: a derived one is detuned (Kp × 0.8
-        // a step) until it is.
+        // The baseline, the supervisor's fallback, must be stable on every
+        // plant of the model set, and under the loop's derivative filter
+        // (which the derivation does not see): a derived one is detuned
+        // (Kp × 0.8 a step) until it is. (On the nominal plant without a
+        // filter the derivation's own baseline is.)
         if matches!(baseline_origin, BaselineOrigin::Derived(_))
-            && !setup.model_set.is_empty()
             && sim.closed_loop().worst_spectral_radius(setup.baseline) >= 1.0
         {
             let mut gains = setup.baseline;

@@ -35,9 +35,9 @@ pub struct PidConfig {
     filter_pole: f32,
     bumpless_gain_change: bool,
     fault_output: Option<f32>,
-    /// `b` of `P = Kp·(b·r − y)`: only with feature `setpoint-weight`, so
+    /// `b` of `P = Kp·(b·r − y)`: only with feature `controller-form`, so
     /// that firmware without it carries neither the field nor the multiply.
-    #[cfg(feature = "setpoint-weight")]
+    #[cfg(feature = "controller-form")]
     setpoint_weight: f32,
     /// `0` saturated into the limits: the output at rest, kept so that a
     /// reset costs no compares (flash: docs/BENCHMARKS.md).
@@ -62,7 +62,7 @@ impl PidConfig {
                 bumpless_gain_change: false,
                 fault_output: None,
                 rest_output: limits.saturate(0.0),
-                #[cfg(feature = "setpoint-weight")]
+                #[cfg(feature = "controller-form")]
                 setpoint_weight: 1.0,
             }),
         }
@@ -102,7 +102,7 @@ impl PidConfig {
     /// its rejection of disturbances: the feedback path is the same. `b = 1`
     /// is the plain law, to the bit (`1·r = r`).
     ///
-    /// Feature `setpoint-weight`: without it the law has no `b` at all.
+    /// Feature `controller-form`: without it the law has no `b` at all.
     ///
     /// # Errors
     /// A non-finite `b`, or one outside `[0, 1]`.
@@ -114,7 +114,7 @@ impl PidConfig {
     /// assert_eq!(c.with_setpoint_weight(0.5)?.setpoint_weight(), 0.5);
     /// # Ok::<(), pid_core::ConfigError>(())
     /// ```
-    #[cfg(feature = "setpoint-weight")]
+    #[cfg(feature = "controller-form")]
     pub const fn with_setpoint_weight(mut self, weight: f32) -> Result<Self, ConfigError> {
         if let Err(e) = non_negative(weight, Param::SetpointWeight) {
             return Err(e);
@@ -196,14 +196,14 @@ impl PidConfig {
     }
 
     /// The proportional setpoint weight `b` (1 without feature
-    /// `setpoint-weight`).
+    /// `controller-form`).
     #[inline(always)]
     pub const fn setpoint_weight(&self) -> f32 {
-        #[cfg(feature = "setpoint-weight")]
+        #[cfg(feature = "controller-form")]
         {
             self.setpoint_weight
         }
-        #[cfg(not(feature = "setpoint-weight"))]
+        #[cfg(not(feature = "controller-form"))]
         {
             1.0
         }

@@ -21,7 +21,8 @@ pub enum Param {
     DerivativeFilter,
     /// An output value handed to the controller (manual output, safe output).
     Output,
-    /// Proportional setpoint weight `b`.
+    /// Proportional setpoint weight `b` (feature `controller-form`).
+    #[cfg(feature = "controller-form")]
     SetpointWeight,
 }
 
@@ -40,11 +41,9 @@ pub enum ConfigError {
     EmptyOutputRange,
     /// The value lies outside the output limits.
     OutsideLimits(Param),
-    /// The parameter is above 1 (a weight).
+    /// The parameter is above 1 (a weight; feature `controller-form`).
+    #[cfg(feature = "controller-form")]
     AboveOne(Param),
-    /// The parameter needs a feature this build does not have (a setpoint
-    /// weight other than 1 without `setpoint-weight`).
-    Unsupported(Param),
 }
 
 impl fmt::Display for ConfigError {
@@ -55,8 +54,8 @@ impl fmt::Display for ConfigError {
             Self::ZeroSampleTime => f.write_str("sample time is zero"),
             Self::EmptyOutputRange => f.write_str("output limits are empty (u_min >= u_max)"),
             Self::OutsideLimits(p) => write!(f, "{p:?} lies outside the output limits"),
+            #[cfg(feature = "controller-form")]
             Self::AboveOne(p) => write!(f, "{p:?} is above 1"),
-            Self::Unsupported(p) => write!(f, "{p:?} is not supported by this build"),
         }
     }
 }

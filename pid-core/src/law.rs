@@ -49,7 +49,7 @@ impl Coefficients<f32> {
 }
 
 /// What the proportional term multiplies: `b·r − y` with feature
-/// `setpoint-weight`, else the error `r − y` itself, already computed for the
+/// `controller-form`, else the error `r − y` itself, already computed for the
 /// integral (so the plain law costs nothing more). With `b = 1` both are the
 /// same bits: `1·r = r`.
 #[inline(always)]
@@ -59,7 +59,7 @@ pub(crate) fn proportional_input<L: Lane>(
     measurement: L,
     error: L,
 ) -> L {
-    if cfg!(feature = "setpoint-weight") {
+    if cfg!(feature = "controller-form") {
         L::splat(config.setpoint_weight()) * setpoint - measurement
     } else {
         error

@@ -76,7 +76,8 @@ pub enum LoadError {
     SampleTimeMismatch,
     /// The table was trained for another form of the law (setpoint weight,
     /// derivative filter: [`pid_core::ControllerSettings`]) than the
-    /// controller's configuration runs.
+    /// controller's configuration runs (feature `controller-form`).
+    #[cfg(feature = "controller-form")]
     ControllerMismatch,
     /// The table's gains do not fit this controller's configuration.
     Gains(ConfigError),
@@ -89,6 +90,7 @@ impl fmt::Display for LoadError {
             Self::SampleTimeMismatch => {
                 f.write_str("gain table refused: trained at another sample time")
             }
+            #[cfg(feature = "controller-form")]
             Self::ControllerMismatch => f.write_str(
                 "gain table refused: trained with another setpoint weight or derivative filter",
             ),

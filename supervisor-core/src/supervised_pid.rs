@@ -177,11 +177,16 @@ impl<'a, S: RuleState> SupervisedPid<'a, S> {
         if table.sample_time() != config.sample_time() {
             return Err(LoadError::SampleTimeMismatch);
         }
-        let form = table.controller();
-        if form.derivative_filter != config.derivative_filter()
-            || form.setpoint_weight != config.setpoint_weight()
+        // With the law's options only: without them a reader refuses
+        // version 3, and versions 1 and 2 state no form.
+        #[cfg(feature = "controller-form")]
         {
-            return Err(LoadError::ControllerMismatch);
+            let form = table.controller();
+            if form.derivative_filter != config.derivative_filter()
+                || form.setpoint_weight != config.setpoint_weight()
+            {
+                return Err(LoadError::ControllerMismatch);
+            }
         }
         Ok(table.gains_at(schedule)?)
     }

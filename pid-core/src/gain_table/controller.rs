@@ -29,6 +29,7 @@ impl ControllerSettings {
 
     /// `0 ≤ b ≤ 1` and `τf ≥ 0`, both finite (false for NaN), and a filter
     /// pole `τf/(τf+Δt)` that is finite at `sample_time`.
+    #[cfg(feature = "controller-form")]
     pub(crate) fn is_valid(&self, sample_time: f32) -> bool {
         let b = self.setpoint_weight;
         let tf = self.derivative_filter;

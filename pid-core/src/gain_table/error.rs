@@ -57,7 +57,9 @@ pub enum TableError {
     /// out of range.
     InvalidRule,
     /// The controller block (version 3) holds a setpoint weight outside
-    /// `[0, 1]` or a negative derivative filter.
+    /// `[0, 1]` or a negative derivative filter (feature `controller-form`,
+    /// which reads version 3: without it no table gives this).
+    #[cfg(feature = "controller-form")]
     InvalidController,
     /// Schedule values are not finite and strictly increasing at entry `i`.
     UnsortedSchedule(usize),
@@ -96,6 +98,7 @@ impl fmt::Display for TableError {
             Self::OutOfRange(Some(i)) => write!(f, "entry {i} lies outside the declared ranges"),
             Self::InvalidSupervisor => f.write_str("invalid supervisor settings"),
             Self::InvalidRule => f.write_str("invalid supervisor rule"),
+            #[cfg(feature = "controller-form")]
             Self::InvalidController => f.write_str(
                 "invalid controller form (setpoint weight outside [0, 1] or negative filter)",
             ),

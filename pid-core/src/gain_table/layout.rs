@@ -35,7 +35,12 @@ pub(crate) const DECAY_AT: usize = RULE_AT + 4;
 pub(crate) const FLOOR_AT: usize = RULE_AT + 8;
 pub(crate) const TRAJECTORY_AT: usize = RULE_AT + 12;
 pub(crate) const RULE_LEN: usize = 12 + 4 * RULE_SEGMENTS;
-/// Version 3: `setpoint_weight, derivative_filter`.
+/// Version 3: `setpoint_weight, derivative_filter` (written by `encode`,
+/// read with `controller-form`).
+#[cfg_attr(
+    not(any(feature = "controller-form", feature = "encode")),
+    allow(dead_code)
+)]
 pub(crate) const CONTROLLER_AT: usize = RULE_AT + RULE_LEN;
 pub(crate) const CONTROLLER_LEN: usize = 8;
 /// `schedule, kp, ti, td`.
@@ -51,6 +56,9 @@ pub(crate) const CHECKSUM: crc::Crc<u32, crc::NoTable> =
 pub(crate) const fn entries_at(version: u16) -> usize {
     match version {
         VERSION_2 => HEADER_LEN + RULE_LEN,
+        // Only where version 3 is read or written: the arm costs an image
+        // that does neither a few bytes.
+        #[cfg(any(feature = "controller-form", feature = "encode"))]
         VERSION_3 => HEADER_LEN + RULE_LEN + CONTROLLER_LEN,
         _ => HEADER_LEN,
     }
@@ -58,7 +66,12 @@ pub(crate) const fn entries_at(version: u16) -> usize {
 
 /// Bytes around the entries in `version`: before them, and the checksum.
 const fn frame_len(version: u16) -> usize {
-    entries_at(version).saturating_add(CHECKSUM_LEN)
+    match version {
+        VERSION_2 => HEADER_LEN + RULE_LEN + CHECKSUM_LEN,
+        #[cfg(any(feature = "controller-form", feature = "encode"))]
+        VERSION_3 => HEADER_LEN + RULE_LEN + CONTROLLER_LEN + CHECKSUM_LEN,
+        _ => HEADER_LEN + CHECKSUM_LEN,
+    }
 }
 
 /// Total size of a table of `version` with `count` entries, `None` on

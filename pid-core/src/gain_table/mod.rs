@@ -270,6 +270,7 @@ impl<const N: usize> GainTable<N> {
     /// # Errors
     /// [`TableError::InvalidController`]: `b` outside `[0, 1]`, a negative
     /// or non-finite filter.
+    #[cfg(feature = "controller-form")]
     pub fn with_controller(self, controller: ControllerSettings) -> Result<Self, TableError> {
         if !controller.is_valid(self.sample_time) {
             return Err(TableError::InvalidController);
@@ -283,11 +284,12 @@ impl<const N: usize> GainTable<N> {
     }
 
     /// The controller configuration the table was trained with: its
-    /// limits, sample time and [`ControllerSettings`].
+    /// limits, sample time and [`ControllerSettings`] (feature
+    /// `controller-form`).
     ///
     /// # Errors
-    /// [`ConfigError::Unsupported`] for a setpoint weight other than 1
-    /// without feature `setpoint-weight`.
+    /// The core's checks of each.
+    #[cfg(feature = "controller-form")]
     pub fn pid_config(&self) -> Result<PidConfig, ConfigError> {
         pid_config(self.limits, self.sample_time, self.controller)
     }
@@ -357,25 +359,15 @@ impl<const N: usize> GainTable<N> {
 }
 
 /// `PidConfig` of a table's limits, sample time and controller form.
+#[cfg(feature = "controller-form")]
 fn pid_config(
     limits: OutputLimits,
     sample_time: f32,
     controller: ControllerSettings,
 ) -> Result<PidConfig, ConfigError> {
-    let config = PidConfig::new(limits, sample_time)?
-        .with_derivative_filter(controller.derivative_filter)?;
-    #[cfg(feature = "setpoint-weight")]
-    {
-        config.with_setpoint_weight(controller.setpoint_weight)
-    }
-    #[cfg(not(feature = "setpoint-weight"))]
-    {
-        if controller.setpoint_weight == 1.0 {
-            Ok(config)
-        } else {
-            Err(ConfigError::Unsupported(Param::SetpointWeight))
-        }
-    }
+    PidConfig::new(limits, sample_time)?
+        .with_derivative_filter(controller.derivative_filter)?
+        .with_setpoint_weight(controller.setpoint_weight)
 }
 
 /// Every check of a table whose numbers are all finite (and whose limits

@@ -3,11 +3,13 @@
 //! [`GainTable`].
 
 use super::layout::{
-    BASELINE_AT, BENCHMARK_AT, CHECKSUM, CHECKSUM_LEN, CONTROLLER_AT, CONTROLLER_LEN, COUNT_AT,
-    DECAY_AT, ENTRY_LEN, EPISODE_LEN_AT, FLOOR_AT, HEADER_LEN, LAMBDA_AT, LENGTH_AT, MAGIC,
-    RANGES_AT, RULE_AT, RULE_LEN, SAMPLE_TIME_AT, TRAJECTORY_AT, U_MAX_AT, U_MIN_AT, VERSION_1,
-    VERSION_2, VERSION_3, VERSION_AT, entries_at, table_len,
+    BASELINE_AT, BENCHMARK_AT, CHECKSUM, CHECKSUM_LEN, COUNT_AT, DECAY_AT, ENTRY_LEN,
+    EPISODE_LEN_AT, FLOOR_AT, HEADER_LEN, LAMBDA_AT, LENGTH_AT, MAGIC, RANGES_AT, RULE_AT,
+    RULE_LEN, SAMPLE_TIME_AT, TRAJECTORY_AT, U_MAX_AT, U_MIN_AT, VERSION_1, VERSION_2, VERSION_3,
+    VERSION_AT, entries_at, table_len,
 };
+#[cfg(feature = "controller-form")]
+use super::layout::{CONTROLLER_AT, CONTROLLER_LEN};
 use super::rule::{fits_episode, follows};
 use super::{
     ControllerSettings, GainTable, ParamRange, ParamRanges, RuleKind, RuleSettings,
@@ -131,14 +133,17 @@ pub struct GainTableView<'a> {
     header: &'a [u8; HEADER_LEN],
     /// Version 2's rule block; `None` in version 1 (the paper's rule).
     rule: Option<&'a [u8; RULE_LEN]>,
-    /// Version 3's controller block; `None` before (the plain law).
+    /// Version 3's controller block; `None` before (the plain law). Only
+    /// with feature `controller-form`, which reads version 3.
+    #[cfg(feature = "controller-form")]
     controller: Option<&'a [u8; CONTROLLER_LEN]>,
     entries: &'a [[u8; ENTRY_LEN]],
     limits: OutputLimits,
 }
 
 impl<'a> GainTableView<'a> {
-    /// Checks `bytes` as a table of format version 1, 2 or 3.
+    /// Checks `bytes` as a table of format version 1, 2 or, with feature
+    /// `controller-form`, 3.
     ///
     /// # Errors
     /// The first check that fails, as a [`TableError`].
@@ -190,7 +195,8 @@ impl<'a> GainTableView<'a> {
         let version = match version {
             VERSION_1 => VERSION_1,
             VERSION_2 if RULES => VERSION_2,
-            VERSION_3 if RULES => VERSION_3,
+            // The form's code only where the law has its options.
+            VERSION_3 if RULES && cfg!(feature = "controller-form") => VERSION_3,
             _ => return Err(TableError::UnsupportedVersion(version)),
         };
         let count = usize::from(u16_at(bytes, COUNT_AT));
@@ -218,9 +224,14 @@ impl<'a> GainTableView<'a> {
             return Err(TableError::TooShort { len: bytes.len() });
         };
         let rule = match version {
-            VERSION_2 | VERSION_3 => after_header.first_chunk::<RULE_LEN>(),
+            VERSION_2 => after_header.first_chunk::<RULE_LEN>(),
+            // An arm of its own: `VERSION_2 | VERSION_3` costs the any-rule
+            // image 8 bytes even where version 3 is refused above.
+            #[cfg(feature = "controller-form")]
+            VERSION_3 => after_header.first_chunk::<RULE_LEN>(),
             _ => None,
         };
+        #[cfg(feature = "controller-form")]
         let controller = match version {
             VERSION_3 => body
                 .get(CONTROLLER_AT..)
@@ -246,6 +257,7 @@ impl<'a> GainTableView<'a> {
         let view = Self {
             header,
             rule,
+            #[cfg(feature = "controller-form")]
             controller,
             entries,
             limits: OutputLimits::of_finite(f32_at(header, U_MIN_AT), f32_at(header, U_MAX_AT))?,
@@ -264,6 +276,7 @@ impl<'a> GainTableView<'a> {
             view.entries(),
         )?;
         // After the sample time's check: the filter's pole divides by it.
+        #[cfg(feature = "controller-form")]
         if view.controller.is_some() && !view.controller().is_valid(view.sample_time()) {
             return Err(TableError::InvalidController);
         }
@@ -299,21 +312,23 @@ impl<'a> GainTableView<'a> {
     /// The controller's form the table was trained with (the plain law
     /// before version 3).
     pub fn controller(&self) -> ControllerSettings {
-        match self.controller {
-            Some(block) => ControllerSettings {
+        #[cfg(feature = "controller-form")]
+        if let Some(block) = self.controller {
+            return ControllerSettings {
                 setpoint_weight: f32_at(block, 0),
                 derivative_filter: f32_at(block, 4),
-            },
-            None => ControllerSettings::PLAIN,
+            };
         }
+        ControllerSettings::PLAIN
     }
 
     /// The controller configuration the table was trained with: its
-    /// limits, sample time and [`ControllerSettings`].
+    /// limits, sample time and [`ControllerSettings`] (feature
+    /// `controller-form`).
     ///
     /// # Errors
-    /// [`crate::ConfigError::Unsupported`] for a setpoint weight other than
-    /// 1 without feature `setpoint-weight`.
+    /// The core's checks of each.
+    #[cfg(feature = "controller-form")]
     pub fn pid_config(&self) -> Result<crate::PidConfig, crate::ConfigError> {
         super::pid_config(self.limits, self.sample_time(), self.controller())
     }
@@ -321,10 +336,14 @@ impl<'a> GainTableView<'a> {
     /// The table's format version: 1 for the paper's rule and the plain
     /// law, 2 for another rule, 3 for another controller form.
     pub const fn version(&self) -> u16 {
-        match (self.controller, self.rule) {
-            (Some(_), _) => VERSION_3,
-            (None, Some(_)) => VERSION_2,
-            (None, None) => VERSION_1,
+        #[cfg(feature = "controller-form")]
+        if self.controller.is_some() {
+            return VERSION_3;
+        }
+        if self.rule.is_some() {
+            VERSION_2
+        } else {
+            VERSION_1
         }
     }
 

@@ -77,6 +77,14 @@ pub(super) fn inspect(args: &InspectArgs) -> Result<()> {
         s.lambda,
         s.episode_len
     );
+    let form = t.controller();
+    if !form.is_plain() {
+        out!(
+            "controller P = Kp·(b·r − y) with b = {}; derivative filter τf = {} s",
+            form.setpoint_weight,
+            form.derivative_filter
+        );
+    }
     let rule = t.rule();
     let name = crate::app::table::rule_name(rule.kind);
     match rule.kind {

@@ -63,6 +63,19 @@ pub fn check_against(table: &CheckedTable<'_>, definition: &LoopDefinition) -> R
         let show = |g: pid_core::Gains| format!("[{}, {}, {}]", g.kp(), g.ti(), g.td());
         return differ("baseline", show(table.baseline()), show(setup.baseline));
     }
+    let show = |c: pid_core::ControllerSettings| {
+        format!(
+            "setpoint weight {}, derivative filter {} s",
+            c.setpoint_weight, c.derivative_filter
+        )
+    };
+    if table.controller() != setup.controller {
+        return differ(
+            "controller form",
+            show(table.controller()),
+            show(setup.controller),
+        );
+    }
     let rule = rule_name(table.rule().kind);
     if rule != setup.rule.name() {
         return differ(

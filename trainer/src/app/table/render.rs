@@ -172,7 +172,7 @@ pub fn to_rust(checked: &CheckedTable<'_>) -> String {
             2 => "a `SupervisedPid<'_, AnyRule>`: a paper-only controller refuses version 2",
             _ => {
                 "a `SupervisedPid<'_, AnyRule>` whose `PidConfig` has `with_setpoint_weight(SETPOINT_WEIGHT)` \
-                 (feature `setpoint-weight`) and `with_derivative_filter(DERIVATIVE_FILTER)`: \
+                 (feature `controller-form`) and `with_derivative_filter(DERIVATIVE_FILTER)`: \
                  `GainTableView::pid_config` builds it; any other refuses version 3"
             }
         },

@@ -181,6 +181,60 @@ impl Reduction {
         }
     }
 
+    /// Skogestad's SIMC PI for a closed-loop time constant `tau_c`:
+    /// `Kc = T/(K(τc + L))`, `τI = min(T, 4(τc + L))`; for the integrating
+    /// reduction `Kc = 1/(k(τc + L))`, `τI = 4(τc + L)` (`L` lengthened by
+    /// `Δt/2`). [`Reduction::simc_pi`] is `τc = L`. A larger `τc` is a
+    /// slower, more robust loop: `pidtune tradeoff` chooses it for an `Ms`.
+    ///
+    /// ```
+    /// # use sim::{PlantModel, Reduction};
+    /// let r = Reduction::of(&PlantModel::fopdt(2.0, 10.0, 3.0)?).unwrap();
+    /// let l = 3.0 + 0.25; // L + Δt/2 at Δt = 0.5
+    /// let [kp, ti, _] = r.simc_pi_at(l, 0.5);
+    /// let [kp0, ti0, _] = r.simc_pi(0.5);
+    /// assert!((kp - kp0).abs() < 1e-3 * kp0 && (ti - ti0).abs() < 1e-3 * ti0);
+    /// # Ok::<(), sim::ModelError>(())
+    /// ```
+    pub fn simc_pi_at(&self, tau_c: f64, sample_time: f64) -> [f64; 3] {
+        let l = self.sampled_dead_time(sample_time);
+        match *self {
+            Self::FirstOrder {
+                gain,
+                time_constant: t,
+                ..
+            } => [
+                t / (gain.abs() * (tau_c + l)),
+                t.min(4.0 * (tau_c + l)),
+                0.0,
+            ],
+            Self::Integrating { gain, .. } => {
+                [1.0 / (gain.abs() * (tau_c + l)), 4.0 * (tau_c + l), 0.0]
+            }
+        }
+    }
+
+    /// IMC PID for the first-order reduction with filter time constant
+    /// `tau_c` (Rivera, Morari & Skogestad 1986; Seborg et al., Table 12.1,
+    /// with a first-order Padé approximation of the dead time):
+    /// `Kc = (2T + L)/(K(2τc + L))`, `τI = T + L/2`, `τD = TL/(2T + L)`, in the
+    /// ideal form the core runs. `None` for the integrating reduction.
+    pub fn imc_pid_at(&self, tau_c: f64, sample_time: f64) -> Option<[f64; 3]> {
+        let l = self.sampled_dead_time(sample_time);
+        match *self {
+            Self::FirstOrder {
+                gain,
+                time_constant: t,
+                ..
+            } => Some([
+                (2.0 * t + l) / (gain.abs() * (2.0 * tau_c + l)),
+                t + l / 2.0,
+                t * l / (2.0 * t + l),
+            ]),
+            Self::Integrating { .. } => None,
+        }
+    }
+
     /// `L + Δt/2`: the apparent dead time with the hold's average delay.
     fn sampled_dead_time(&self, sample_time: f64) -> f64 {
         let dead_time = match *self {

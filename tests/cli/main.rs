@@ -20,6 +20,7 @@ mod simulate;
 mod stand_in;
 mod suite;
 mod table;
+mod tradeoff;
 mod tune;
 mod util;
 

@@ -15,6 +15,7 @@ pub mod simulate;
 pub mod suite;
 pub mod switch_rule_audit;
 pub mod table;
+pub mod tradeoff;
 pub mod tune;
 pub mod tuning_rules;
 

@@ -20,6 +20,7 @@ mod reproduce;
 mod simulate;
 mod suite;
 mod table;
+mod tradeoff;
 mod tune;
 mod tuning_rules;
 
@@ -153,6 +154,10 @@ enum Command {
     /// Fit FOPDT, SOPDT and integrating models to a step-test record (CSV t,u,y) and write
     /// the loop file of the best.
     Identify(identify::Args),
+    /// What robustness costs: the constrained optimum for a sweep of Ms bounds, beside SIMC PI
+    /// and IMC PID tuned to the same Ms, each with its step cost, load-step IAE, margins,
+    /// overshoot and noise gain: tradeoff.json, tradeoff.png.
+    Tradeoff(tradeoff::Args),
     /// Run the device's relay experiment (commission-core) on the loop's simulated plant,
     /// with noise, and print Ku and Pu beside the sampled loop's exact values.
     Relay(relay::Args),
@@ -195,6 +200,7 @@ pub fn main() -> ExitCode {
         Command::Identify(args) => identify::run(&args),
         Command::Suite(args) => suite::run(&args),
         Command::Relay(args) => relay::run(&args),
+        Command::Tradeoff(args) => tradeoff::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
     };
     match result {

@@ -46,6 +46,10 @@ pub(super) struct Args {
     /// Run without the shield.
     #[arg(long)]
     no_shield: bool,
+    /// The largest maximum sensitivity Ms every proposal must keep ([tuning] max_ms; `inf`:
+    /// none): a point of `pidtune tradeoff`'s sweep.
+    #[arg(long, value_name = "MS")]
+    max_ms: Option<f64>,
     /// Output directory (default: a new runs/<unix time>-<seed>-<n>); one run's: refused
     /// while another run writes there or when it holds an earlier run's files.
     #[arg(long)]
@@ -76,7 +80,7 @@ pub(super) struct Args {
     /// (its run.json); the result is the uninterrupted run's.
     #[arg(long, value_name = "DIR", conflicts_with_all = [
         "config", "case", "plant_gain", "rule", "tuner", "preset", "episodes", "seed", "seeds",
-        "no_supervisor", "shield", "no_shield", "out", "replace", "force", "loop_spec",
+        "no_supervisor", "shield", "no_shield", "max_ms", "out", "replace", "force", "loop_spec",
     ])]
     resume: Option<PathBuf>,
     /// With --resume: when the journal holds a damaged record, cut it there and run the
@@ -159,6 +163,9 @@ fn config(args: &Args) -> Result<TrainConfig> {
     }
     if args.shield || args.no_shield {
         config.tuning.shield = Some(args.shield);
+    }
+    if let Some(ms) = args.max_ms {
+        config.tuning.max_ms = Some(ms);
     }
     config.validate()?;
     Ok(config)

@@ -7,6 +7,7 @@ mod map;
 pub mod palette;
 mod response;
 mod suite;
+mod tradeoff;
 mod training;
 mod tuners;
 
@@ -15,6 +16,7 @@ pub use frequency::{FrequencyFigure, frequency_figure};
 pub use map::{MapFigure, map_figure};
 pub use response::{Trace, response_figure};
 pub use suite::{SuitePanel, suite_figure};
+pub use tradeoff::{TradeoffFigure, TradeoffSeries, tradeoff_figure};
 pub use training::{Curve, GainSeries, gains_over_episodes, learning_curve, moving_average};
 pub use tuners::{TunerRuns, tuner_comparison};
 

@@ -1,0 +1,358 @@
+//! `pidtune tradeoff`: what robustness costs. For each bound on the maximum
+//! sensitivity `Ms` of a sweep, the constrained optimum of the loop's step
+//! cost, and beside it SIMC PI and IMC PID with their closed-loop time
+//! constant `τc` chosen to reach the same `Ms`: their step cost, load-step
+//! IAE, margins, overshoot and noise gain, so an engineer sees what tuning
+//! buys over the rules at equal robustness (issue "Tune for what the loop
+//! does all day", item 3).
+
+use crate::error::{Error, Result};
+use crate::fs::{atomically, write_file};
+use crate::plot::{TradeoffFigure, TradeoffSeries, tradeoff_figure};
+use crate::report::{self, ScoredGains};
+use loop_file::LoopDefinition;
+use pid_core::Gains;
+use serde::Serialize;
+use sim::stability::{ClosedLoop, Robustness, StabilityMap};
+use sim::{LoadDisturbance, Reduction, refine_optimum_from};
+use std::path::Path;
+use std::time::Instant;
+
+/// The default sweep of `Ms` bounds: from a very robust loop (1.2) to one
+/// past the usual upper limit of 2.
+pub const DEFAULT_SWEEP: [f64; 7] = [1.2, 1.4, 1.6, 1.8, 2.0, 2.2, 2.4];
+
+/// Grid points the optimum under each bound is refined from.
+const STARTS: usize = 5;
+
+/// Bisection steps of a rule's `τc` (on `ln τc`): far below any `Ms` the
+/// margins resolve.
+const BISECTIONS: usize = 40;
+
+/// A gain set of the sweep: its scores, and its step's overshoot.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct SweptGains {
+    /// Gains, step MSE, margins, load IAE, noise gain.
+    #[serde(flatten)]
+    pub scored: ScoredGains,
+    /// The setpoint step's overshoot (% of the step).
+    pub overshoot_pct: f64,
+}
+
+/// A rule with its `τc` chosen for an `Ms`.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct RuleAtMs {
+    /// The closed-loop time constant that gives the bound's `Ms` (s).
+    pub tau_c: f64,
+    /// Its gains and their scores.
+    #[serde(flatten)]
+    pub swept: SweptGains,
+}
+
+/// One bound of the sweep.
+#[derive(Clone, Debug, Serialize)]
+pub struct TradeoffPoint {
+    /// The bound on `Ms`.
+    pub max_ms: f64,
+    /// The constrained optimum of the step cost within the loop's ranges;
+    /// `None` when no grid point meets the bound.
+    pub tuned: Option<SweptGains>,
+    /// SIMC PI at the same `Ms`; `None` when no `τc` reaches it.
+    pub simc_pi: Option<RuleAtMs>,
+    /// IMC PID at the same `Ms` (first-order reductions only).
+    pub imc_pid: Option<RuleAtMs>,
+    /// How much lower the tuned step cost is than the better rule's (%).
+    pub gain_over_rules_pct: Option<f64>,
+}
+
+/// What `tradeoff` writes to `tradeoff.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct TradeoffReport {
+    /// The loop's case.
+    pub case: u8,
+    /// `Δt` (s).
+    pub sample_time: f64,
+    /// The load step of each load-step IAE, in output units.
+    pub load_step: f32,
+    /// What the sweep chose and why, one line.
+    pub choice: String,
+    /// One entry per bound, in increasing order.
+    pub points: Vec<TradeoffPoint>,
+    /// Wall time (s).
+    pub wall_s: f64,
+}
+
+/// Checks a sweep of `Ms` bounds: finite, above 1, increasing, at most 32.
+///
+/// # Errors
+/// [`Error::Invalid`] naming `--max-ms`.
+pub fn check_sweep(sweep: &[f64]) -> Result<()> {
+    if sweep.is_empty() || sweep.len() > 32 {
+        return Err(Error::invalid("--max-ms takes 1 to 32 bounds"));
+    }
+    if let Some(bad) = sweep.iter().find(|m| !(m.is_finite() && **m > 1.0)) {
+        return Err(Error::invalid(format!(
+            "--max-ms {bad}: an Ms bound must be finite and above 1 (Ms ≥ 1 for every loop)"
+        )));
+    }
+    if sweep.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(Error::invalid("--max-ms bounds must increase"));
+    }
+    Ok(())
+}
+
+/// Runs the sweep on `definition` and writes `tradeoff.json` and
+/// `tradeoff.png` into `out` (which exists); `progress` is called after each
+/// bound.
+///
+/// # Errors
+/// The loop cannot be simulated; a file cannot be written.
+pub fn tradeoff(
+    definition: &LoopDefinition,
+    sweep: &[f64],
+    out: &Path,
+    mut progress: impl FnMut(),
+) -> Result<TradeoffReport> {
+    check_sweep(sweep)?;
+    let started = Instant::now();
+    let sim = definition.evaluation().simulator()?;
+    let closed_loop = definition.closed_loop()?;
+    // One map without a bound: each point's step cost, and stability.
+    let map = StabilityMap::compute(
+        &sim,
+        definition.case,
+        &definition.grid,
+        &Robustness::default(),
+    );
+    let mut by_cost: Vec<(f32, Gains)> = map
+        .points
+        .iter()
+        .filter(|p| p.mse.is_finite() && !p.exact_unstable)
+        .map(|p| (p.mse, p.gains))
+        .collect();
+    by_cost.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // `Ms` of each point looked at so far, in `by_cost`'s order: the walk for
+    // a larger bound starts where the smaller one found its starts.
+    let mut ms: Vec<f64> = Vec::new();
+    let reduction = Reduction::of(&definition.setup.model);
+    let mut scorer = Scorer::new(definition, &closed_loop)?;
+    let mut points = Vec::with_capacity(sweep.len());
+    for &max_ms in sweep {
+        let bound = Robustness {
+            max_ms: Some(max_ms),
+            ..definition.robustness
+        };
+        let mut starts = Vec::new();
+        for (k, &(_, gains)) in by_cost.iter().enumerate() {
+            if k == ms.len() {
+                ms.push(closed_loop.margins(gains).max_sensitivity);
+            }
+            if ms[k] <= max_ms && bound.admits(&closed_loop, gains) {
+                starts.push(gains);
+                if starts.len() == STARTS {
+                    break;
+                }
+            }
+        }
+        let tuned = refine_optimum_from(&sim, definition.case, &map.grid, &bound, &starts)
+            .map(|o| scorer.score(o.gains))
+            .transpose()?;
+        let at_ms = |rule: &dyn Fn(f64) -> Option<[f64; 3]>| -> Option<(f64, Gains)> {
+            rule_at_ms(&closed_loop, max_ms, definition, rule)
+        };
+        let mut rule = |found: Option<(f64, Gains)>| -> Result<Option<RuleAtMs>> {
+            found
+                .map(|(tau_c, gains)| {
+                    Ok(RuleAtMs {
+                        tau_c,
+                        swept: scorer.score(gains)?,
+                    })
+                })
+                .transpose()
+        };
+        let dt = definition.setup.sample_time;
+        let simc_pi = rule(reduction.and_then(|r| at_ms(&|tc| Some(r.simc_pi_at(tc, dt)))))?;
+        let imc_pid = rule(reduction.and_then(|r| at_ms(&|tc| r.imc_pid_at(tc, dt))))?;
+        let best_rule = [simc_pi, imc_pid]
+            .iter()
+            .flatten()
+            .map(|r| f64::from(r.swept.scored.mse))
+            .fold(f64::INFINITY, f64::min);
+        let gain_over_rules_pct = tuned
+            .filter(|_| best_rule.is_finite())
+            .map(|t| 100.0 * (1.0 - f64::from(t.scored.mse) / best_rule));
+        points.push(TradeoffPoint {
+            max_ms,
+            tuned,
+            simc_pi,
+            imc_pid,
+            gain_over_rules_pct,
+        });
+        progress();
+    }
+    let choice = format!(
+        "swept max_ms over {} bound(s) {}…{}{}; each rule's τc chosen by bisection so that its Ms is the bound's",
+        sweep.len(),
+        sweep[0],
+        sweep[sweep.len() - 1],
+        if sweep == DEFAULT_SWEEP {
+            " (the default sweep)"
+        } else {
+            ""
+        }
+    );
+    let report = TradeoffReport {
+        case: definition.case.number(),
+        sample_time: definition.setup.sample_time,
+        load_step: definition.load_step(),
+        choice,
+        points,
+        wall_s: started.elapsed().as_secs_f64(),
+    };
+    draw(definition, &report, &out.join("tradeoff.png"))?;
+    write_file(
+        &out.join("tradeoff.json"),
+        report::to_string(&report)?.as_bytes(),
+    )?;
+    Ok(report)
+}
+
+/// The `τc` at which `rule`'s gains have `Ms = max_ms` on `closed_loop`, and
+/// those gains; `None` when no `τc` in `[L/100, 100·(T+L)]` reaches it (the
+/// rule is too robust at its fastest, or not robust enough at its slowest),
+/// or the rule gives no gains.
+fn rule_at_ms(
+    closed_loop: &ClosedLoop,
+    max_ms: f64,
+    definition: &LoopDefinition,
+    rule: &dyn Fn(f64) -> Option<[f64; 3]>,
+) -> Option<(f64, Gains)> {
+    let gains = |tau_c: f64| -> Option<Gains> {
+        let [kp, ti, td] = rule(tau_c)?;
+        Gains::new(kp as f32, ti as f32, td as f32).ok()
+    };
+    // `Ms` of an unstable loop is no robustness at all: ∞.
+    let ms = |tau_c: f64| -> f64 {
+        gains(tau_c).map_or(f64::INFINITY, |g| {
+            if closed_loop.spectral_radius(g) >= 1.0 {
+                f64::INFINITY
+            } else {
+                closed_loop.margins(g).max_sensitivity
+            }
+        })
+    };
+    let scale = Reduction::of(&definition.setup.model)?.time_scale();
+    let (mut fast, mut slow) = ((scale / 1e4).ln(), (100.0 * scale).ln());
+    // A faster loop (smaller τc) is less robust (larger Ms).
+    if ms(fast.exp()) < max_ms || ms(slow.exp()) > max_ms {
+        return None;
+    }
+    for _ in 0..BISECTIONS {
+        let middle = 0.5 * (fast + slow);
+        if ms(middle.exp()) > max_ms {
+            fast = middle;
+        } else {
+            slow = middle;
+        }
+    }
+    let tau_c = slow.exp();
+    Some((tau_c, gains(tau_c)?))
+}
+
+/// Scores gain sets on the loop: the step's MSE and overshoot, margins,
+/// load IAE and noise gain.
+struct Scorer<'a> {
+    definition: &'a LoopDefinition,
+    closed_loop: &'a ClosedLoop,
+    sim: sim::Simulator,
+}
+
+impl<'a> Scorer<'a> {
+    fn new(definition: &'a LoopDefinition, closed_loop: &'a ClosedLoop) -> Result<Self> {
+        Ok(Self {
+            definition,
+            closed_loop,
+            sim: definition.evaluation().simulator()?,
+        })
+    }
+
+    fn score(&mut self, gains: Gains) -> Result<SweptGains> {
+        let episode = self.sim.episode(gains);
+        let scored = ScoredGains::rated(gains, episode.metrics.mse, self.closed_loop)
+            .all_day(self.definition, self.closed_loop)?;
+        Ok(SweptGains {
+            scored,
+            overshoot_pct: episode.metrics.overshoot_pct,
+        })
+    }
+}
+
+/// The step then the load step of `gains` (`2T` samples, the load at `T`),
+/// as `load_response` runs them.
+fn with_load(definition: &LoopDefinition, gains: Gains) -> Result<Vec<f32>> {
+    let samples = definition.setup.test.samples;
+    let mut loaded = definition.evaluation();
+    loaded.setup.test.samples = samples.saturating_mul(2);
+    loaded.setup.disturbance = Some(LoadDisturbance {
+        start: samples,
+        magnitude: definition.load_step(),
+    });
+    Ok(loaded.simulator()?.episode(gains).y)
+}
+
+fn draw(definition: &LoopDefinition, report: &TradeoffReport, path: &Path) -> Result<()> {
+    let series =
+        |name: &'static str, pick: &dyn Fn(&TradeoffPoint) -> Option<SweptGains>| TradeoffSeries {
+            name,
+            points: report
+                .points
+                .iter()
+                .filter_map(|p| pick(p).map(|s| (p.max_ms, s)))
+                .filter_map(|(_, s)| {
+                    let ms = s.scored.robustness?.margins.max_sensitivity;
+                    Some((ms, f64::from(s.scored.mse), s.scored.load_iae?))
+                })
+                .collect(),
+        };
+    let tuned = series("tuned (constrained optimum)", &|p| p.tuned);
+    let simc = series("SIMC PI, τc for the same Ms", &|p| {
+        p.simc_pi.map(|r| r.swept)
+    });
+    let imc = series("IMC PID, τc for the same Ms", &|p| {
+        p.imc_pid.map(|r| r.swept)
+    });
+    // Three picks of the tuned sweep: its most robust, middle and least
+    // robust points.
+    let tuned_points: Vec<(f64, Gains)> = report
+        .points
+        .iter()
+        .filter_map(|p| p.tuned.map(|t| (p.max_ms, t.scored.gains)))
+        .collect();
+    let picks: Vec<(f64, Gains)> = match tuned_points.len() {
+        0 => Vec::new(),
+        n => {
+            let mut k = vec![0, n / 2, n - 1];
+            k.dedup();
+            k.into_iter().map(|i| tuned_points[i]).collect()
+        }
+    };
+    let mut responses = Vec::new();
+    for (max_ms, gains) in picks {
+        responses.push((
+            format!("tuned, Ms ≤ {max_ms}"),
+            with_load(definition, gains)?,
+        ));
+    }
+    let figure = TradeoffFigure {
+        title: format!(
+            "What robustness costs: the step cost and the load-step IAE against Ms (load step {} at t = {} s)",
+            report.load_step,
+            f64::from(definition.setup.test.samples) * definition.setup.sample_time
+        ),
+        series: vec![tuned, simc, imc],
+        sample_time: definition.setup.sample_time,
+        setpoint: definition.setup.test.setpoint,
+        responses,
+    };
+    atomically(path, |temporary| Ok(tradeoff_figure(temporary, &figure)?))
+}

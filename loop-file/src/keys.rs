@@ -384,6 +384,50 @@ impl ControllerKeys {
     }
 }
 
+/// `[objective]`: what an episode's cost weighs (docs/LOOP.md, "What the
+/// tuners minimise"). Absent: the setpoint step alone, the paper's cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectiveKeys {
+    /// Weight of the setpoint step's cost (default 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub setpoint: Option<f64>,
+    /// Weight of a load step's cost, both normalised by the baseline's own
+    /// (default 0: no load step in the episode).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub load: Option<f64>,
+}
+
+impl ObjectiveKeys {
+    /// Whether no key is given.
+    pub fn is_empty(&self) -> bool {
+        self.setpoint.is_none() && self.load.is_none()
+    }
+
+    /// `(setpoint, load)` weights, checked; `None`: the paper's cost (no
+    /// load weight).
+    ///
+    /// # Errors
+    /// [`Error::Key`] naming the key: a weight not finite, negative, or a
+    /// setpoint weight of 0 (the episode starts with its step).
+    pub fn weights(&self) -> Result<Option<(f64, f64)>> {
+        let setpoint = self.setpoint.unwrap_or(1.0);
+        if !(setpoint.is_finite() && setpoint > 0.0) {
+            return Err(KeyError::limit_because(
+                "objective.setpoint",
+                "be finite and > 0",
+                "every episode starts with the setpoint step",
+            )
+            .into());
+        }
+        let load = self.load.unwrap_or(0.0);
+        if !(load.is_finite() && load >= 0.0) {
+            return Err(KeyError::limit("objective.load", "be finite and ≥ 0").into());
+        }
+        Ok((load > 0.0).then_some((setpoint, load)))
+    }
+}
+
 /// `[baseline]`: the supervisor's fallback gains.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

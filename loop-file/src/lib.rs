@@ -31,8 +31,8 @@ pub use derived::{
     MAX_DERIVED_SAMPLES, MIN_DERIVED_SAMPLES, RANGE_FACTOR,
 };
 pub use keys::{
-    BaselineKeys, ControllerKeys, DirectionSpec, LoopKeys, ModelSetKeys, PlantSpec, RangesKeys,
-    SupervisorKeys, TuningKeys, UncertaintyKeys,
+    BaselineKeys, ControllerKeys, DirectionSpec, LoopKeys, ModelSetKeys, ObjectiveKeys, PlantSpec,
+    RangesKeys, SupervisorKeys, TuningKeys, UncertaintyKeys,
 };
 
 use derived::{auto_direction, derived_ranges, derived_samples, shield_bound};
@@ -57,6 +57,8 @@ pub struct LoopFile {
     pub control: LoopKeys,
     /// `[controller]`.
     pub controller: ControllerKeys,
+    /// `[objective]`.
+    pub objective: ObjectiveKeys,
     /// `[baseline]`.
     pub baseline: Option<BaselineKeys>,
     /// `[ranges]`.
@@ -139,6 +141,55 @@ pub struct LoopDefinition {
     /// The shield checks proposals on the model identified from the
     /// baseline episode instead of the loop's own (`[tuning] shield_model`).
     pub shield_on_identified: bool,
+    /// `[objective]` with a load weight: the episode is the setpoint step
+    /// and then a load step, and its cost weighs both; `None`: the
+    /// setpoint step alone.
+    pub objective: Option<Objective>,
+}
+
+/// An episode that holds a load step beside the setpoint step
+/// (`[objective] load`): `T` samples of the step from rest, then a step `d`
+/// at the plant input, `T` samples more — the episode every tuner, the
+/// supervisor, the shield and the optimum see. `d` is chosen so that the
+/// episode's own MSE is the weighted sum of the two parts' costs, each
+/// normalised by the baseline's: the baseline's load part costs
+/// `load/setpoint` times its step part. For a loop that does not saturate,
+/// the load part's MSE scales with `d²`, so for every gain set the episode's
+/// MSE is `½·MSE_b·(MSE_step/MSE_b + w·MSE_load/MSE_load,b)`: the weights
+/// mean the same on every plant, and nothing downstream changes.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Objective {
+    /// Weight of the setpoint step's cost.
+    pub setpoint: f64,
+    /// Weight of the load step's cost.
+    pub load: f64,
+    /// `T` of the step alone; the episode is `2T`.
+    pub step_samples: u32,
+    /// `d`, in output units, at sample `T`.
+    pub load_step: f32,
+    /// `d` as a fraction of the output range.
+    pub load_fraction: f64,
+    /// The baseline's MSE of the step alone.
+    pub baseline_step_mse: f64,
+    /// The baseline's MSE over the load part, for a load step of
+    /// [`LOAD_FRACTION`] of the output range.
+    pub baseline_load_mse: f64,
+}
+
+impl Objective {
+    /// What the objective chose, one line.
+    pub fn describe(&self) -> String {
+        format!(
+            "objective: setpoint {} and load {}: a load step of {:.4} ({:.1} % of the output range) at sample {} of a {}-sample episode, sized so that the baseline's load part costs {} times its step part",
+            self.setpoint,
+            self.load,
+            self.load_step,
+            100.0 * self.load_fraction,
+            self.step_samples,
+            2 * u64::from(self.step_samples),
+            self.load / self.setpoint
+        )
+    }
 }
 
 impl LoopDefinition {
@@ -198,6 +249,22 @@ impl LoopDefinition {
         }
     }
 
+    /// The loop with the setpoint step alone: `self` without
+    /// [`Objective`]'s load part (what [`Self::load_response`] and the
+    /// reports of a gain set's step cost run).
+    pub fn step_only(&self) -> Self {
+        match self.objective {
+            None => self.clone(),
+            Some(o) => {
+                let mut step = self.clone();
+                step.setup.test.samples = o.step_samples;
+                step.setup.disturbance = None;
+                step.objective = None;
+                step
+            }
+        }
+    }
+
     /// The load step of [`Self::load_response`], in output units:
     /// [`LOAD_FRACTION`] of the output range, against the output (a
     /// direct-acting loop must raise `u` to hold `y`).
@@ -218,9 +285,10 @@ impl LoopDefinition {
     /// # Errors
     /// [`Error::Setup`].
     pub fn load_response(&self, gains: Gains) -> Result<LoadResponse> {
-        let samples = self.setup.test.samples;
+        let step = self.step_only();
+        let samples = step.setup.test.samples;
         let magnitude = self.load_step();
-        let mut with_load = self.evaluation();
+        let mut with_load = step.evaluation();
         with_load.setup.test.samples = samples.saturating_mul(2);
         with_load.setup.disturbance = Some(sim::LoadDisturbance {
             start: samples,
@@ -701,6 +769,19 @@ impl LoopFile {
             setup.baseline = gains;
             sim = Simulator::new(setup.clone())?;
         }
+        let objective = match self.objective.weights()? {
+            None => None,
+            Some((w_setpoint, w_load)) => {
+                let objective = objective(&setup, &mut sim, w_setpoint, w_load)?;
+                setup.test.samples = objective.step_samples.saturating_mul(2);
+                setup.disturbance = Some(sim::LoadDisturbance {
+                    start: objective.step_samples,
+                    magnitude: objective.load_step,
+                });
+                sim = Simulator::new(setup.clone())?;
+                Some(objective)
+            }
+        };
         // A baseline unstable on the model (set), or with an overflowing
         // episode, is still a loop to simulate and map; `tune` refuses it
         // (`app::tune::check_trainable`).
@@ -739,6 +820,7 @@ impl LoopFile {
             baseline_spectral_radius: spectral_radius,
             baseline_mse,
             shield_on_identified: self.shield_on_identified()?,
+            objective,
         })
     }
 
@@ -847,5 +929,72 @@ fn ranges_from(r: RangesKeys) -> Result<ParamRanges> {
         kp: range("kp", r.kp)?,
         ti: range("ti", r.ti)?,
         td: range("td", r.td)?,
+    })
+}
+
+/// The [`Objective`] of `setup`'s step loop (`sim` runs it) with weights
+/// `w_setpoint` and `w_load`: the baseline's cost of the step alone, of a
+/// load step of [`LOAD_FRACTION`] of the range after it, and the load step
+/// that makes the two parts weigh `w_load : w_setpoint`.
+fn objective(
+    setup: &LoopSetup,
+    sim: &mut Simulator,
+    w_setpoint: f64,
+    w_load: f64,
+) -> Result<Objective> {
+    let samples = setup.test.samples;
+    if u64::from(samples) * 2 > u64::from(MAX_SAMPLES) {
+        return Err(KeyError::at_odds(
+            "objective.load",
+            format!(
+                "doubles the episode: loop.samples must be ≤ {}",
+                MAX_SAMPLES / 2
+            ),
+        )
+        .into());
+    }
+    let baseline = setup.baseline;
+    let step_mse = f64::from(sim.unsupervised_outcome(baseline).mse());
+    let range = setup.limits.max() - setup.limits.min();
+    let unit = -LOAD_FRACTION * range * setup.direction.sign();
+    let loaded = LoopSetup {
+        test: StepTest {
+            samples: samples * 2,
+            ..setup.test
+        },
+        disturbance: Some(sim::LoadDisturbance {
+            start: samples,
+            magnitude: unit,
+        }),
+        supervised: false,
+        noise: None,
+        ..setup.clone()
+    };
+    let y = Simulator::new(loaded)?.episode(baseline).y;
+    let r = f64::from(setup.test.setpoint);
+    let load_mse = y[samples as usize..]
+        .iter()
+        .map(|&v| (r - f64::from(v)).powi(2))
+        .sum::<f64>()
+        / f64::from(samples);
+    if !(step_mse.is_finite() && step_mse > 0.0 && load_mse.is_finite() && load_mse > 0.0) {
+        return Err(KeyError::at_odds(
+            "objective.load",
+            format!(
+                "needs a baseline whose step and load step both cost something finite (MSE {step_mse:.3e} and {load_mse:.3e})"
+            ),
+        )
+        .into());
+    }
+    let scale = (w_load / w_setpoint * step_mse / load_mse).sqrt();
+    let load_step = (f64::from(unit) * scale) as f32;
+    Ok(Objective {
+        setpoint: w_setpoint,
+        load: w_load,
+        step_samples: samples,
+        load_step,
+        load_fraction: f64::from(load_step.abs() / range),
+        baseline_step_mse: step_mse,
+        baseline_load_mse: load_mse,
     })
 }

@@ -8,6 +8,10 @@ use pid_core::Gains;
 use sim::{Case, Noise};
 
 fn fopdt_loop() -> loop_file::LoopDefinition {
+    fopdt_file().resolve(Case::Two).unwrap()
+}
+
+fn fopdt_file() -> LoopFile {
     LoopFile {
         plant: Some(PlantSpec::Fopdt {
             gain: 2.0,
@@ -22,8 +26,6 @@ fn fopdt_loop() -> loop_file::LoopDefinition {
         },
         ..LoopFile::default()
     }
-    .resolve(Case::Two)
-    .unwrap()
 }
 
 #[test]
@@ -82,5 +84,105 @@ fn the_noise_gain_is_the_rms_of_u_per_unit_rms_of_measurement_noise() {
             (measured / predicted - 1.0).abs() < 0.05,
             "{gains:?}: predicted {predicted:.4}, measured {measured:.4}"
         );
+    }
+}
+
+/// `[objective] load = w`: the episode is the step and then a load step,
+/// sized so that its MSE is `½·MSE_b·(MSE_step/MSE_b + w·MSE_load/MSE_load,b)`
+/// for a loop that does not saturate. Checked against the two parts run on
+/// their own (the step alone, and `load_response`'s 10 % step scaled by
+/// `d²`), which share the simulator but not the objective's arithmetic.
+#[test]
+fn the_objective_episode_costs_the_weighted_sum_of_its_parts() {
+    let step = fopdt_loop();
+    let weighted = LoopFile {
+        objective: loop_file::ObjectiveKeys {
+            setpoint: None,
+            load: Some(2.0),
+        },
+        ..fopdt_file()
+    }
+    .resolve(Case::Two)
+    .unwrap();
+    let o = weighted.objective.unwrap();
+    assert_eq!(
+        (o.setpoint, o.load, o.step_samples),
+        (1.0, 2.0, step.setup.test.samples)
+    );
+    assert_eq!(weighted.setup.test.samples, 2 * step.setup.test.samples);
+    let t = step.setup.test.samples as usize;
+    let r = f64::from(step.setup.test.setpoint);
+    let load_mse = |definition: &loop_file::LoopDefinition, gains: Gains, d: f32| {
+        let mut loaded = definition.step_only().evaluation();
+        loaded.setup.test.samples *= 2;
+        loaded.setup.disturbance = Some(sim::LoadDisturbance {
+            start: t as u32,
+            magnitude: d,
+        });
+        let y = loaded.simulator().unwrap().episode(gains).y;
+        y[t..]
+            .iter()
+            .map(|&v| (r - f64::from(v)).powi(2))
+            .sum::<f64>()
+            / t as f64
+    };
+    let unit = step.load_step();
+    let b = step.setup.baseline;
+    let (step_b, load_b) = (
+        f64::from(
+            step.evaluation()
+                .simulator()
+                .unwrap()
+                .unsupervised_outcome(b)
+                .mse(),
+        ),
+        load_mse(&step, b, unit),
+    );
+    assert!((o.baseline_step_mse / step_b - 1.0).abs() < 1e-9);
+    assert!((o.baseline_load_mse / load_b - 1.0).abs() < 1e-9);
+    for gains in [
+        b,
+        Gains::new(0.5, 30.0, 0.0).unwrap(),
+        Gains::new(1.2, 20.0, 3.0).unwrap(),
+    ] {
+        let episode = f64::from(
+            weighted
+                .evaluation()
+                .simulator()
+                .unwrap()
+                .unsupervised_outcome(gains)
+                .mse(),
+        );
+        let step_part = f64::from(
+            step.evaluation()
+                .simulator()
+                .unwrap()
+                .unsupervised_outcome(gains)
+                .mse(),
+        );
+        let load_part = load_mse(&step, gains, unit);
+        let expected = 0.5 * step_b * (step_part / step_b + 2.0 * load_part / load_b);
+        assert!(
+            (episode / expected - 1.0).abs() < 1e-3,
+            "{gains:?}: episode MSE {episode} vs the weighted parts {expected}"
+        );
+    }
+    // The step-only view is the loop without the load part.
+    assert_eq!(
+        weighted.step_only().setup.test.samples,
+        step.setup.test.samples
+    );
+    assert!(weighted.step_only().setup.disturbance.is_none());
+    // A weight out of range is named.
+    let bad = LoopFile {
+        objective: loop_file::ObjectiveKeys {
+            setpoint: Some(0.0),
+            load: Some(1.0),
+        },
+        ..fopdt_file()
+    };
+    match bad.resolve(Case::Two) {
+        Err(loop_file::Error::Key(e)) => assert_eq!(e.key, "objective.setpoint"),
+        other => panic!("{other:?}"),
     }
 }

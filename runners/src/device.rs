@@ -806,7 +806,11 @@ impl FrameStream {
 /// [`Error::Invalid`] naming the key.
 pub fn refuse_simulator_only(definition: &LoopDefinition) -> Result<()> {
     let setup = &definition.setup;
-    let why = if setup.noise.is_some() {
+    let why = if definition.objective.is_some() {
+        Some(
+            "[objective] load puts a load step in each episode, which a device does not apply in protocol 2 (docs/WIRE.md): tune it on the simulator or a plant: loop",
+        )
+    } else if setup.noise.is_some() {
         Some(
             "[loop] noise_std is the simulator's measurement noise; a device's measurements carry their own",
         )

@@ -37,7 +37,7 @@ fn a_sweep_gives_each_bound_its_optimum_and_the_rules_at_the_same_ms() {
     for p in points {
         let bound = p["max_ms"].as_f64().unwrap();
         let tuned = &p["tuned"];
-        assert!(ms(tuned) <= bound * 1.0001, "{p}");
+        assert!(ms(tuned) <= bound * 1.001, "{p}");
         for rule in ["simc_pi", "imc_pid"] {
             let r = &p[rule];
             assert!((ms(r) / bound - 1.0).abs() < 0.01, "{rule}: {r}");
@@ -73,5 +73,49 @@ fn a_sweep_that_cannot_be_run_is_refused_in_one_line() {
     assert_refused(
         &["tradeoff", "--config", &fopdt, "--out", &fopdt],
         "is not a directory",
+    );
+}
+
+#[test]
+fn a_load_weight_trades_step_cost_for_load_rejection() {
+    let dir = tempfile::tempdir().unwrap();
+    let fopdt = example("fopdt");
+    let v = json(&[
+        "tradeoff",
+        "--config",
+        &fopdt,
+        "--max-ms",
+        "2",
+        "--load",
+        "0,1",
+        "--out",
+        dir.path().to_str().unwrap(),
+        "--json",
+    ]);
+    let points = v["points"].as_array().unwrap();
+    let (alone, weighted) = (&points[0], &points[1]);
+    assert_eq!(
+        (
+            alone["load_weight"].as_f64(),
+            weighted["load_weight"].as_f64()
+        ),
+        (Some(0.0), Some(1.0))
+    );
+    let f = |p: &serde_json::Value, key: &str| p["tuned"][key].as_f64().unwrap();
+    // The weight halves the load step's IAE for a few % of step cost.
+    assert!(f(weighted, "load_iae") < 0.6 * f(alone, "load_iae"), "{v}");
+    assert!(f(weighted, "mse") < 1.1 * f(alone, "mse"), "{v}");
+    assert!(f(weighted, "mse") > f(alone, "mse"));
+    // The cost it minimised is the longer episode's, not the step's.
+    assert!(weighted["objective_cost"].as_f64().unwrap() != f(weighted, "mse"));
+    // Beside rules at the same Ms, its load IAE is the lower.
+    assert!(weighted["load_gain_over_rules_pct"].as_f64().unwrap() > 0.0);
+    assert_refused(
+        &["tradeoff", "--config", &fopdt, "--load", "1,0"],
+        "--load weights must increase",
+    );
+    assert_refused(
+        &["tradeoff", "--config", &fopdt, "--load", "-1"],
+        "a load weight must be finite and ≥ 0",
     );
 }

@@ -825,3 +825,27 @@ fn a_diverging_seed_is_named_and_ends_the_run() {
     assert_refused(&args, "seed 1: episode 1: the actor's output is not finite");
     assert!(!out.join("summary.json").exists());
 }
+
+#[test]
+fn a_load_weight_is_refused_on_a_device_before_connecting() {
+    // A device runs no load step in protocol 2: the run is refused before
+    // it connects (nothing listens on port 1) and writes nothing.
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("load.toml");
+    let fopdt = std::fs::read_to_string(example("fopdt")).unwrap();
+    std::fs::write(&config, format!("{fopdt}\n[objective]\nload = 1.0\n")).unwrap();
+    let out = dir.path().join("run");
+    assert_refused(
+        &[
+            "tune",
+            "--config",
+            config.to_str().unwrap(),
+            "--loop",
+            "tcp:127.0.0.1:1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "[objective] load puts a load step in each episode",
+    );
+    assert!(!out.join("summary.json").exists());
+}

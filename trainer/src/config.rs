@@ -7,8 +7,8 @@
 
 use crate::error::{Error, Result};
 use loop_file::{
-    BaselineKeys, ControllerKeys, LoopDefinition, LoopFile, LoopKeys, ModelSetKeys, PlantSpec,
-    RangesKeys, SupervisorKeys, TuningKeys,
+    BaselineKeys, ControllerKeys, LoopDefinition, LoopFile, LoopKeys, ModelSetKeys, ObjectiveKeys,
+    PlantSpec, RangesKeys, SupervisorKeys, TuningKeys,
 };
 use serde::{Deserialize, Serialize};
 use sim::Case;
@@ -76,6 +76,9 @@ pub struct TrainConfig {
     /// `[controller]`: setpoint weight and derivative filter.
     #[serde(default, skip_serializing_if = "ControllerKeys::is_empty")]
     pub controller: ControllerKeys,
+    /// `[objective]`: the weights of the episode's setpoint and load steps.
+    #[serde(default, skip_serializing_if = "ObjectiveKeys::is_empty")]
+    pub objective: ObjectiveKeys,
     /// `[baseline]`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub baseline: Option<BaselineKeys>,
@@ -212,6 +215,7 @@ impl TrainConfig {
             plant_set: ModelSetKeys::default(),
             control: LoopKeys::default(),
             controller: ControllerKeys::default(),
+            objective: ObjectiveKeys::default(),
             baseline: None,
             ranges: None,
             supervisor: SupervisorKeys::default(),
@@ -320,6 +324,7 @@ impl TrainConfig {
             plant_set: self.plant_set.clone(),
             control: self.control.clone(),
             controller: self.controller,
+            objective: self.objective,
             baseline: self.baseline,
             ranges: self.ranges,
             supervisor: self.supervisor.clone(),

@@ -49,20 +49,30 @@ pub struct RuleAtMs {
     pub swept: SweptGains,
 }
 
-/// One bound of the sweep.
+/// One bound of the sweep, at one load weight.
 #[derive(Clone, Debug, Serialize)]
 pub struct TradeoffPoint {
+    /// The `[objective] load` weight the optimum minimised (0: the step
+    /// alone).
+    pub load_weight: f64,
     /// The bound on `Ms`.
     pub max_ms: f64,
-    /// The constrained optimum of the step cost within the loop's ranges;
-    /// `None` when no grid point meets the bound.
+    /// The constrained optimum of the loop's episode cost within its
+    /// ranges, scored on the step alone and the 10 % load step; `None` when
+    /// no grid point meets the bound.
     pub tuned: Option<SweptGains>,
+    /// The episode cost it minimised (the MSE of the step and, with a load
+    /// weight, the load step after it: docs/LOOP.md, `[objective]`).
+    pub objective_cost: Option<f32>,
     /// SIMC PI at the same `Ms`; `None` when no `τc` reaches it.
     pub simc_pi: Option<RuleAtMs>,
     /// IMC PID at the same `Ms` (first-order reductions only).
     pub imc_pid: Option<RuleAtMs>,
-    /// How much lower the tuned step cost is than the better rule's (%).
+    /// How much lower the tuned step cost is than the better rule's (%;
+    /// negative: higher).
     pub gain_over_rules_pct: Option<f64>,
+    /// How much lower the tuned load-step IAE is than the better rule's (%).
+    pub load_gain_over_rules_pct: Option<f64>,
 }
 
 /// What `tradeoff` writes to `tradeoff.json`.
@@ -76,7 +86,8 @@ pub struct TradeoffReport {
     pub load_step: f32,
     /// What the sweep chose and why, one line.
     pub choice: String,
-    /// One entry per bound, in increasing order.
+    /// One entry per load weight and bound, weights outer, bounds in
+    /// increasing order.
     pub points: Vec<TradeoffPoint>,
     /// Wall time (s).
     pub wall_s: f64,
@@ -101,64 +112,54 @@ pub fn check_sweep(sweep: &[f64]) -> Result<()> {
     Ok(())
 }
 
-/// Runs the sweep on `definition` and writes `tradeoff.json` and
-/// `tradeoff.png` into `out` (which exists); `progress` is called after each
-/// bound.
+/// Checks load weights: finite, ≥ 0, increasing, at most 8.
+///
+/// # Errors
+/// [`Error::Invalid`] naming `--load`.
+pub fn check_weights(weights: &[f64]) -> Result<()> {
+    if weights.is_empty() || weights.len() > 8 {
+        return Err(Error::invalid("--load takes 1 to 8 weights"));
+    }
+    if let Some(bad) = weights.iter().find(|w| !(w.is_finite() && **w >= 0.0)) {
+        return Err(Error::invalid(format!(
+            "--load {bad}: a load weight must be finite and ≥ 0"
+        )));
+    }
+    if weights.windows(2).any(|w| w[1] <= w[0]) {
+        return Err(Error::invalid("--load weights must increase"));
+    }
+    Ok(())
+}
+
+/// Runs the sweep for each `(load weight, loop)` of `weighted` (the same
+/// loop with `[objective] load` set to each weight) and writes
+/// `tradeoff.json` and `tradeoff.png` into `out` (which exists);
+/// `progress` is called after each bound.
 ///
 /// # Errors
 /// The loop cannot be simulated; a file cannot be written.
 pub fn tradeoff(
-    definition: &LoopDefinition,
+    weighted: &[(f64, LoopDefinition)],
     sweep: &[f64],
     out: &Path,
     mut progress: impl FnMut(),
 ) -> Result<TradeoffReport> {
     check_sweep(sweep)?;
+    let Some((_, first)) = weighted.first() else {
+        return Err(Error::invalid("--load takes 1 to 8 weights"));
+    };
     let started = Instant::now();
-    let sim = definition.evaluation().simulator()?;
-    let closed_loop = definition.closed_loop()?;
-    // One map without a bound: each point's step cost, and stability.
-    let map = StabilityMap::compute(
-        &sim,
-        definition.case,
-        &definition.grid,
-        &Robustness::default(),
-    );
-    let mut by_cost: Vec<(f32, Gains)> = map
-        .points
-        .iter()
-        .filter(|p| p.mse.is_finite() && !p.exact_unstable)
-        .map(|p| (p.mse, p.gains))
-        .collect();
-    by_cost.sort_by(|a, b| a.0.total_cmp(&b.0));
-    // `Ms` of each point looked at so far, in `by_cost`'s order: the walk for
-    // a larger bound starts where the smaller one found its starts.
-    let mut ms: Vec<f64> = Vec::new();
-    let reduction = Reduction::of(&definition.setup.model);
-    let mut scorer = Scorer::new(definition, &closed_loop)?;
-    let mut points = Vec::with_capacity(sweep.len());
+    // Every weight's gains are scored on the same loop: the step alone, and
+    // the load step of 10 % of the range after it.
+    let step = first.step_only();
+    let closed_loop = step.closed_loop()?;
+    let mut scorer = Scorer::new(&step, &closed_loop)?;
+    let reduction = Reduction::of(&step.setup.model);
+    let dt = step.setup.sample_time;
+    let mut rules = Vec::with_capacity(sweep.len());
     for &max_ms in sweep {
-        let bound = Robustness {
-            max_ms: Some(max_ms),
-            ..definition.robustness
-        };
-        let mut starts = Vec::new();
-        for (k, &(_, gains)) in by_cost.iter().enumerate() {
-            if k == ms.len() {
-                ms.push(closed_loop.margins(gains).max_sensitivity);
-            }
-            if ms[k] <= max_ms && bound.admits(&closed_loop, gains) {
-                starts.push(gains);
-                if starts.len() == STARTS {
-                    break;
-                }
-            }
-        }
-        let tuned = refine_optimum_from(&sim, definition.case, &map.grid, &bound, &starts)
-            .map(|o| scorer.score(o.gains))
-            .transpose()?;
         let at_ms = |rule: &dyn Fn(f64) -> Option<[f64; 3]>| -> Option<(f64, Gains)> {
-            rule_at_ms(&closed_loop, max_ms, definition, rule)
+            rule_at_ms(&closed_loop, max_ms, &step, rule)
         };
         let mut rule = |found: Option<(f64, Gains)>| -> Result<Option<RuleAtMs>> {
             found
@@ -170,28 +171,81 @@ pub fn tradeoff(
                 })
                 .transpose()
         };
-        let dt = definition.setup.sample_time;
         let simc_pi = rule(reduction.and_then(|r| at_ms(&|tc| Some(r.simc_pi_at(tc, dt)))))?;
         let imc_pid = rule(reduction.and_then(|r| at_ms(&|tc| r.imc_pid_at(tc, dt))))?;
-        let best_rule = [simc_pi, imc_pid]
-            .iter()
-            .flatten()
-            .map(|r| f64::from(r.swept.scored.mse))
-            .fold(f64::INFINITY, f64::min);
-        let gain_over_rules_pct = tuned
-            .filter(|_| best_rule.is_finite())
-            .map(|t| 100.0 * (1.0 - f64::from(t.scored.mse) / best_rule));
-        points.push(TradeoffPoint {
-            max_ms,
-            tuned,
-            simc_pi,
-            imc_pid,
-            gain_over_rules_pct,
-        });
-        progress();
+        rules.push((simc_pi, imc_pid));
     }
+    let mut points = Vec::with_capacity(sweep.len() * weighted.len());
+    for (weight, definition) in weighted {
+        let sim = definition.evaluation().simulator()?;
+        // One map without a bound: each point's episode cost, and stability.
+        let map = StabilityMap::compute(
+            &sim,
+            definition.case,
+            &definition.grid,
+            &Robustness::default(),
+        );
+        let mut by_cost: Vec<(f32, Gains)> = map
+            .points
+            .iter()
+            .filter(|p| p.mse.is_finite() && !p.exact_unstable)
+            .map(|p| (p.mse, p.gains))
+            .collect();
+        by_cost.sort_by(|a, b| a.0.total_cmp(&b.0));
+        // `Ms` of each point looked at so far, in `by_cost`'s order: the
+        // walk for a larger bound starts where the smaller one found its
+        // starts.
+        let mut ms: Vec<f64> = Vec::new();
+        for (&max_ms, (simc_pi, imc_pid)) in sweep.iter().zip(&rules) {
+            let bound = Robustness {
+                max_ms: Some(max_ms),
+                ..definition.robustness
+            };
+            let mut starts = Vec::new();
+            for (k, &(_, gains)) in by_cost.iter().enumerate() {
+                if k == ms.len() {
+                    ms.push(closed_loop.margins(gains).max_sensitivity);
+                }
+                if ms[k] <= max_ms && bound.admits(&closed_loop, gains) {
+                    starts.push(gains);
+                    if starts.len() == STARTS {
+                        break;
+                    }
+                }
+            }
+            let optimum = refine_optimum_from(&sim, definition.case, &map.grid, &bound, &starts);
+            let tuned = optimum.map(|o| scorer.score(o.gains)).transpose()?;
+            let best = |value: &dyn Fn(&SweptGains) -> Option<f64>| {
+                [simc_pi, imc_pid]
+                    .iter()
+                    .copied()
+                    .flatten()
+                    .filter_map(|r| value(&r.swept))
+                    .fold(f64::INFINITY, f64::min)
+            };
+            let step_cost = |s: &SweptGains| Some(f64::from(s.scored.mse));
+            let load_iae = |s: &SweptGains| s.scored.load_iae;
+            let below = |tuned: Option<f64>, rule: f64| {
+                tuned
+                    .filter(|_| rule.is_finite())
+                    .map(|t| 100.0 * (1.0 - t / rule))
+            };
+            points.push(TradeoffPoint {
+                load_weight: *weight,
+                max_ms,
+                tuned,
+                objective_cost: optimum.map(|o| o.mse),
+                simc_pi: *simc_pi,
+                imc_pid: *imc_pid,
+                gain_over_rules_pct: below(tuned.and_then(|t| step_cost(&t)), best(&step_cost)),
+                load_gain_over_rules_pct: below(tuned.and_then(|t| load_iae(&t)), best(&load_iae)),
+            });
+            progress();
+        }
+    }
+    let weights: Vec<String> = weighted.iter().map(|(w, _)| w.to_string()).collect();
     let choice = format!(
-        "swept max_ms over {} bound(s) {}…{}{}; each rule's τc chosen by bisection so that its Ms is the bound's",
+        "swept max_ms over {} bound(s) {}…{}{} at load weight(s) {}; each rule's τc chosen by bisection so that its Ms is the bound's; every gain set scored on the step alone and a load step of {} (10 % of the output range)",
         sweep.len(),
         sweep[0],
         sweep[sweep.len() - 1],
@@ -199,17 +253,19 @@ pub fn tradeoff(
             " (the default sweep)"
         } else {
             ""
-        }
+        },
+        weights.join(", "),
+        step.load_step()
     );
     let report = TradeoffReport {
-        case: definition.case.number(),
-        sample_time: definition.setup.sample_time,
-        load_step: definition.load_step(),
+        case: step.case.number(),
+        sample_time: step.setup.sample_time,
+        load_step: step.load_step(),
         choice,
         points,
         wall_s: started.elapsed().as_secs_f64(),
     };
-    draw(definition, &report, &out.join("tradeoff.png"))?;
+    draw(&step, &report, &out.join("tradeoff.png"))?;
     write_file(
         &out.join("tradeoff.json"),
         report::to_string(&report)?.as_bytes(),
@@ -302,46 +358,83 @@ fn with_load(definition: &LoopDefinition, gains: Gains) -> Result<Vec<f32>> {
 
 fn draw(definition: &LoopDefinition, report: &TradeoffReport, path: &Path) -> Result<()> {
     let series =
-        |name: &'static str, pick: &dyn Fn(&TradeoffPoint) -> Option<SweptGains>| TradeoffSeries {
-            name,
-            points: report
-                .points
-                .iter()
-                .filter_map(|p| pick(p).map(|s| (p.max_ms, s)))
-                .filter_map(|(_, s)| {
-                    let ms = s.scored.robustness?.margins.max_sensitivity;
-                    Some((ms, f64::from(s.scored.mse), s.scored.load_iae?))
-                })
-                .collect(),
+        |name: String, weight: f64, pick: &dyn Fn(&TradeoffPoint) -> Option<SweptGains>| {
+            TradeoffSeries {
+                name,
+                points: report
+                    .points
+                    .iter()
+                    .filter(|p| p.load_weight == weight)
+                    .filter_map(pick)
+                    .filter_map(|s| {
+                        let ms = s.scored.robustness?.margins.max_sensitivity;
+                        Some((ms, f64::from(s.scored.mse), s.scored.load_iae?))
+                    })
+                    .collect(),
+            }
         };
-    let tuned = series("tuned (constrained optimum)", &|p| p.tuned);
-    let simc = series("SIMC PI, τc for the same Ms", &|p| {
-        p.simc_pi.map(|r| r.swept)
-    });
-    let imc = series("IMC PID, τc for the same Ms", &|p| {
-        p.imc_pid.map(|r| r.swept)
-    });
-    // Three picks of the tuned sweep: its most robust, middle and least
-    // robust points.
-    let tuned_points: Vec<(f64, Gains)> = report
-        .points
+    let mut weights: Vec<f64> = report.points.iter().map(|p| p.load_weight).collect();
+    weights.dedup();
+    let first = weights.first().copied().unwrap_or(0.0);
+    let mut lines: Vec<TradeoffSeries> = weights
         .iter()
-        .filter_map(|p| p.tuned.map(|t| (p.max_ms, t.scored.gains)))
+        .map(|&w| {
+            let name = if w == 0.0 {
+                "tuned for the step (constrained optimum)".to_string()
+            } else {
+                format!("tuned for the step and load weight {w}")
+            };
+            series(name, w, &|p| p.tuned)
+        })
         .collect();
-    let picks: Vec<(f64, Gains)> = match tuned_points.len() {
-        0 => Vec::new(),
-        n => {
-            let mut k = vec![0, n / 2, n - 1];
-            k.dedup();
-            k.into_iter().map(|i| tuned_points[i]).collect()
+    lines.push(series("SIMC PI, τc for the same Ms".into(), first, &|p| {
+        p.simc_pi.map(|r| r.swept)
+    }));
+    lines.push(series("IMC PID, τc for the same Ms".into(), first, &|p| {
+        p.imc_pid.map(|r| r.swept)
+    }));
+    // One weight: the sweep's most robust, middle and least robust tuned
+    // points. Several: each weight's at the bound nearest Ms 2.
+    let picks: Vec<(String, Gains)> = if weights.len() == 1 {
+        let tuned: Vec<(f64, Gains)> = report
+            .points
+            .iter()
+            .filter_map(|p| p.tuned.map(|t| (p.max_ms, t.scored.gains)))
+            .collect();
+        match tuned.len() {
+            0 => Vec::new(),
+            n => {
+                let mut k = vec![0, n / 2, n - 1];
+                k.dedup();
+                k.into_iter()
+                    .map(|i| (format!("tuned, Ms ≤ {}", tuned[i].0), tuned[i].1))
+                    .collect()
+            }
         }
+    } else {
+        weights
+            .iter()
+            .filter_map(|&w| {
+                report
+                    .points
+                    .iter()
+                    .filter(|p| p.load_weight == w && p.tuned.is_some())
+                    .min_by(|a, b| (a.max_ms - 2.0).abs().total_cmp(&(b.max_ms - 2.0).abs()))
+                    .and_then(|p| {
+                        p.tuned.map(|t| {
+                            (
+                                format!("load weight {w}, Ms ≤ {}", p.max_ms),
+                                t.scored.gains,
+                            )
+                        })
+                    })
+            })
+            .take(4)
+            .collect()
     };
     let mut responses = Vec::new();
-    for (max_ms, gains) in picks {
-        responses.push((
-            format!("tuned, Ms ≤ {max_ms}"),
-            with_load(definition, gains)?,
-        ));
+    for (label, gains) in picks {
+        responses.push((label, with_load(definition, gains)?));
     }
     let figure = TradeoffFigure {
         title: format!(
@@ -349,7 +442,7 @@ fn draw(definition: &LoopDefinition, report: &TradeoffReport, path: &Path) -> Re
             report.load_step,
             f64::from(definition.setup.test.samples) * definition.setup.sample_time
         ),
-        series: vec![tuned, simc, imc],
+        series: lines,
         sample_time: definition.setup.sample_time,
         setpoint: definition.setup.test.setpoint,
         responses,

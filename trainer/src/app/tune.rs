@@ -252,6 +252,20 @@ pub struct LoopJson {
     pub baseline_spectral_radius: f64,
     /// `[[kp lo, hi], [ti lo, hi], [td lo, hi]]`.
     pub ranges: [[f32; 2]; 3],
+    /// `[objective]` with a load weight: its weights, the load step it
+    /// chose and why (`choice`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub objective: Option<ObjectiveJson>,
+}
+
+/// [`loop_file::Objective`] and the line that says what it chose.
+#[derive(Serialize, Clone, Debug)]
+pub struct ObjectiveJson {
+    /// The objective's weights and sizes.
+    #[serde(flatten)]
+    pub objective: loop_file::Objective,
+    /// What it chose and why, one line.
+    pub choice: String,
 }
 
 impl LoopJson {
@@ -268,6 +282,10 @@ impl LoopJson {
             },
             baseline_spectral_radius: definition.baseline_spectral_radius,
             ranges: [r.kp, r.ti, r.td].map(|a| [a.min, a.max]),
+            objective: definition.objective.map(|objective| ObjectiveJson {
+                objective,
+                choice: objective.describe(),
+            }),
         }
     }
 }

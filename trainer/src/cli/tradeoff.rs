@@ -2,7 +2,9 @@
 //! beside SIMC PI and IMC PID tuned to the same `Ms`.
 
 use super::LoopArgs;
-use crate::app::tradeoff::{DEFAULT_SWEEP, RuleAtMs, SweptGains, check_sweep, tradeoff};
+use crate::app::tradeoff::{
+    DEFAULT_SWEEP, RuleAtMs, SweptGains, check_sweep, check_weights, tradeoff,
+};
 use crate::error::Result;
 use crate::report;
 use sim::Case;
@@ -15,6 +17,10 @@ pub(super) struct Args {
     /// The Ms bounds to sweep, increasing, each above 1 (default 1.2,1.4,…,2.4).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     max_ms: Vec<f64>,
+    /// The [objective] load weights to tune for, increasing (default 0: the step alone); each
+    /// weight's optimum is scored on the step alone and a 10 % load step.
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    load: Vec<f64>,
     /// Directory for tradeoff.json and tradeoff.png (default: runs/tradeoff).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -30,8 +36,19 @@ pub(super) fn run(args: &Args) -> Result<()> {
         args.max_ms.clone()
     };
     check_sweep(&sweep)?;
+    let weights = if args.load.is_empty() {
+        vec![0.0]
+    } else {
+        args.load.clone()
+    };
+    check_weights(&weights)?;
     let config = args.lp.config("default", Case::Two)?;
-    let definition = args.lp.resolve(&config)?;
+    let mut weighted = Vec::with_capacity(weights.len());
+    for &weight in &weights {
+        let mut weighed = config.clone();
+        weighed.objective.load = Some(weight);
+        weighted.push((weight, args.lp.resolve(&weighed)?));
+    }
     let out = args
         .out
         .clone()
@@ -45,8 +62,8 @@ pub(super) fn run(args: &Args) -> Result<()> {
         ],
         &args.lp.inputs(),
     )?;
-    let progress = super::tune::progress_bar(sweep.len() as u64, "Ms bounds");
-    let report = tradeoff(&definition, &sweep, &out, || progress.inc(1))?;
+    let progress = super::tune::progress_bar((sweep.len() * weights.len()) as u64, "Ms bounds");
+    let report = tradeoff(&weighted, &sweep, &out, || progress.inc(1))?;
     progress.finish_and_clear();
     if args.json {
         out!("{}", report::to_string(&report)?);
@@ -76,7 +93,11 @@ pub(super) fn run(args: &Args) -> Result<()> {
         })
     };
     for p in &report.points {
-        out!("Ms ≤ {}:", p.max_ms);
+        if weights.len() > 1 || p.load_weight > 0.0 {
+            out!("load weight {}, Ms ≤ {}:", p.load_weight, p.max_ms);
+        } else {
+            out!("Ms ≤ {}:", p.max_ms);
+        }
         match &p.tuned {
             Some(t) => {
                 let g = t.scored.gains;
@@ -86,9 +107,13 @@ pub(super) fn run(args: &Args) -> Result<()> {
                     g.ti(),
                     g.td(),
                     show(t),
-                    p.gain_over_rules_pct.map_or(String::new(), |pct| format!(
-                        "; {pct:.1} % below the better rule"
-                    ))
+                    match (p.gain_over_rules_pct, p.load_gain_over_rules_pct) {
+                        (Some(step), Some(load)) => format!(
+                            "; against the better rule: step cost {:+.1} %, load IAE {:+.1} %",
+                            -step, -load
+                        ),
+                        _ => String::new(),
+                    }
                 );
             }
             None => out!("  tuned   no gain set of the ranges meets the bound"),

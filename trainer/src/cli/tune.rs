@@ -98,6 +98,9 @@ fn report(summary: &Summary, definition: &LoopDefinition, out: &Path, as_json: b
         out!("{}", report::to_string(summary)?);
     } else {
         out!("{}", definition.describe());
+        if let Some(objective) = definition.objective {
+            out!("{}", objective.describe());
+        }
         print_summary(summary, out)?;
     }
     Ok(())

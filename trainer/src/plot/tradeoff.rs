@@ -12,7 +12,7 @@ use std::path::Path;
 #[derive(Clone, Debug)]
 pub struct TradeoffSeries {
     /// Legend entry.
-    pub name: &'static str,
+    pub name: String,
     /// `(Ms, step MSE, load IAE)` per bound.
     pub points: Vec<(f64, f64, f64)>,
 }
@@ -32,7 +32,17 @@ pub struct TradeoffFigure {
     pub responses: Vec<(String, Vec<f32>)>,
 }
 
-const LINES: [RGBColor; 3] = [palette::BLUE, palette::RED, palette::GREEN];
+/// The tuned lines (one per load weight) in the series colours, then the
+/// rules in grey tones.
+fn line_color(k: usize, tuned: usize) -> RGBColor {
+    if k < tuned {
+        palette::SERIES[k % palette::SERIES.len()]
+    } else if k == tuned {
+        palette::ORANGE
+    } else {
+        palette::GREY
+    }
+}
 
 /// Draws the figure into `path`: three panels side by side.
 ///
@@ -86,12 +96,14 @@ pub fn tradeoff_figure(path: &Path, figure: &TradeoffFigure) -> Result<(), Figur
             .label_style((FONT, 13))
             .draw()
             .map_err(plot_error)?;
-        for (series, color) in figure.series.iter().zip(LINES) {
+        let tuned = figure.series.len().saturating_sub(2);
+        for (k, series) in figure.series.iter().enumerate() {
+            let color = line_color(k, tuned);
             let line: Vec<(f64, f64)> = series.points.iter().map(|p| (p.0, pick(p))).collect();
             chart
                 .draw_series(LineSeries::new(line.clone(), color.stroke_width(2)))
                 .map_err(plot_error)?
-                .label(series.name)
+                .label(series.name.as_str())
                 .legend(move |(x, y)| {
                     PathElement::new([(x, y), (x + 20, y)], color.stroke_width(2))
                 });
@@ -118,7 +130,7 @@ pub fn tradeoff_figure(path: &Path, figure: &TradeoffFigure) -> Result<(), Figur
             .chain([0.0, f64::from(figure.setpoint)]),
     );
     let mut chart = ChartBuilder::on(&panels[2])
-        .caption("step, then a load step: three tuned picks", (FONT, 18))
+        .caption("step, then a load step: tuned picks", (FONT, 18))
         .margin(12)
         .x_label_area_size(40)
         .y_label_area_size(70)

@@ -1,0 +1,71 @@
+//! `[objective] load`: on every process of the benchmark suite, with
+//! `load = 1` and `max_ms = 2`, the optimum of the episode that holds the
+//! load step against SIMC PI and IMC PID with their `τc` chosen for
+//! `Ms = 2` (so never at a smaller `Ms` than the tuned gains), and against
+//! the step-only optimum under the same bound (issue "Tune for what the loop
+//! does all day": ≥ 9 of 11 each). Every figure comes from `pidtune
+//! tradeoff`'s computation, whose numbers `scripts/check-tradeoff` scores
+//! again in NumPy in CI.
+
+use sim::Case;
+use trainer::app::suite::batch;
+use trainer::app::tradeoff::tradeoff;
+
+#[test]
+fn a_load_weight_buys_load_rejection_for_little_step_cost_on_the_suite() {
+    let mut beats_rules = 0;
+    let mut near_step_optimum = 0;
+    let mut rows = Vec::new();
+    let processes = batch();
+    for process in &processes {
+        let file = process.loop_file();
+        let step = file.resolve(Case::Two).unwrap();
+        let loaded = loop_file::LoopFile {
+            objective: loop_file::ObjectiveKeys {
+                setpoint: None,
+                load: Some(1.0),
+            },
+            ..file
+        }
+        .resolve(Case::Two)
+        .unwrap();
+        let objective = loaded.objective.expect("a load weight makes an objective");
+        assert_eq!(objective.step_samples * 2, loaded.setup.test.samples);
+        let dir = tempfile::tempdir().unwrap();
+        let report = tradeoff(&[(0.0, step), (1.0, loaded)], &[2.0], dir.path(), || {}).unwrap();
+        let [alone, weighted] = &report.points[..] else {
+            panic!("two points");
+        };
+        let (Some(alone_gains), Some(tuned)) = (alone.tuned, weighted.tuned) else {
+            panic!("{}: no optimum under Ms ≤ 2", process.name);
+        };
+        let ms = tuned.scored.robustness.unwrap().margins.max_sensitivity;
+        assert!(ms <= 2.0 * 1.001, "{}: Ms {ms}", process.name);
+        let load = tuned.scored.load_iae.unwrap();
+        let rules: Vec<f64> = [weighted.simc_pi, weighted.imc_pid]
+            .iter()
+            .flatten()
+            .filter_map(|r| r.swept.scored.load_iae)
+            .collect();
+        let best_rule = rules.iter().copied().fold(f64::INFINITY, f64::min);
+        let step_gap = f64::from(tuned.scored.mse) / f64::from(alone_gains.scored.mse) - 1.0;
+        beats_rules += usize::from(load <= best_rule);
+        near_step_optimum += usize::from(step_gap <= 0.10);
+        rows.push(format!(
+            "{:<18} load IAE {load:>8.3} (best rule at Ms 2: {best_rule:>8.3}), step cost {:+.1} % of the step-only optimum's, Ms {ms:.2}, load step {:.1} % of the range",
+            process.name,
+            100.0 * step_gap,
+            100.0 * objective.load_fraction
+        ));
+    }
+    let n = processes.len();
+    eprintln!("{}", rows.join("\n"));
+    eprintln!(
+        "load IAE ≤ the best rule's: {beats_rules}/{n}; step cost within 10 % of the step-only optimum: {near_step_optimum}/{n}"
+    );
+    assert!(beats_rules * 11 >= 9 * n, "load IAE: {beats_rules}/{n}");
+    assert!(
+        near_step_optimum * 11 >= 9 * n,
+        "step cost: {near_step_optimum}/{n}"
+    );
+}

@@ -970,7 +970,8 @@ fn objective(
         noise: None,
         ..setup.clone()
     };
-    let y = Simulator::new(loaded)?.episode(baseline).y;
+    let episode = Simulator::new(loaded)?.episode(baseline);
+    let y = episode.y;
     let r = f64::from(setup.test.setpoint);
     let load_mse = y[samples as usize..]
         .iter()
@@ -988,6 +989,31 @@ fn objective(
     }
     let scale = (w_load / w_setpoint * step_mse / load_mse).sqrt();
     let load_step = (f64::from(unit) * scale) as f32;
+    // The controller must be able to cancel the step: from the output that
+    // holds the setpoint (the baseline's, settled, before the load), the
+    // limit it moves towards must lie beyond `d`. A step it cannot cancel
+    // saturates the loop and no gain set rejects it: the weights would mean
+    // nothing.
+    let settled = episode
+        .u
+        .get((samples as usize).saturating_sub(1))
+        .copied()
+        .unwrap_or(0.0);
+    let headroom = if load_step < 0.0 {
+        setup.limits.max() - settled
+    } else {
+        settled - setup.limits.min()
+    };
+    if load_step.abs() >= 0.9 * headroom {
+        return Err(KeyError::at_odds(
+            "objective.load",
+            format!(
+                "= {w_load} asks for a load step of {load_step:.4}, but the output that holds the setpoint ({settled:.4}) is only {headroom:.4} from its limit: no gain set could reject it; lower objective.load (below {:.3}) or widen loop.u_limits",
+                w_load * f64::from(0.9 * headroom / load_step.abs()).powi(2)
+            ),
+        )
+        .into());
+    }
     Ok(Objective {
         setpoint: w_setpoint,
         load: w_load,

@@ -186,3 +186,38 @@ fn the_objective_episode_costs_the_weighted_sum_of_its_parts() {
         other => panic!("{other:?}"),
     }
 }
+
+/// A load step the actuator cannot cancel is refused, naming the weight
+/// that would fit: on a heater that needs 40 % of its 60 % to hold the
+/// setpoint, weight 1 asks for a step of 288 % (its step cost, a long
+/// saturated rise, dwarfs a 10 % load step's).
+#[test]
+fn a_load_weight_the_actuator_cannot_meet_is_refused() {
+    let heater = LoopFile {
+        plant: Some(PlantSpec::Fopdt {
+            gain: 1.2,
+            time_constant: 240.0,
+            dead_time: 20.0,
+        }),
+        control: LoopKeys {
+            sample_time: Some(2.0),
+            setpoint: Some(48.0),
+            u_limits: Some([0.0, 60.0]),
+            ..LoopKeys::default()
+        },
+        objective: loop_file::ObjectiveKeys {
+            setpoint: None,
+            load: Some(1.0),
+        },
+        ..LoopFile::default()
+    };
+    match heater.resolve(Case::Two) {
+        Err(loop_file::Error::Key(e)) => {
+            assert_eq!(e.key, "objective.load");
+            let text = e.to_string();
+            assert!(text.contains("no gain set could reject it"), "{text}");
+            assert!(text.contains("lower objective.load (below 0.004)"), "{text}");
+        }
+        other => panic!("{other:?}"),
+    }
+}

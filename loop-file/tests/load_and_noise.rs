@@ -216,7 +216,10 @@ fn a_load_weight_the_actuator_cannot_meet_is_refused() {
             assert_eq!(e.key, "objective.load");
             let text = e.to_string();
             assert!(text.contains("no gain set could reject it"), "{text}");
-            assert!(text.contains("lower objective.load (below 0.004)"), "{text}");
+            assert!(
+                text.contains("lower objective.load (below 0.004)"),
+                "{text}"
+            );
         }
         other => panic!("{other:?}"),
     }

@@ -27,8 +27,16 @@ fn a_load_weight_buys_load_rejection_for_little_step_cost_on_the_suite() {
             },
             ..file
         }
-        .resolve(Case::Two)
-        .unwrap();
+        .resolve(Case::Two);
+        // A weight whose load step the actuator cannot cancel is refused:
+        // that process meets neither criterion.
+        let loaded = match loaded {
+            Ok(loaded) => loaded,
+            Err(e) => {
+                rows.push(format!("{:<18} refused: {e}", process.name));
+                continue;
+            }
+        };
         let objective = loaded.objective.expect("a load weight makes an objective");
         assert_eq!(objective.step_samples * 2, loaded.setup.test.samples);
         let dir = tempfile::tempdir().unwrap();

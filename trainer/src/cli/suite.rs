@@ -22,6 +22,10 @@ pub(super) struct Args {
     /// The Markdown report (default: SUITE.md in --out; the repository's is docs/results/SUITE.md).
     #[arg(long)]
     report: Option<PathBuf>,
+    /// Tune every process for its setpoint step and a load step of this [objective] load
+    /// weight (docs/LOOP.md; default: the step alone).
+    #[arg(long)]
+    load: Option<f64>,
     /// Only these processes of the batch (comma-separated names; default: all).
     #[arg(long, value_delimiter = ',')]
     only: Vec<String>,
@@ -70,6 +74,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         preset,
         episodes: config.episodes,
         seed: args.seed,
+        load: args.load,
     };
     // Checked before the batch runs; the default, in --out, once that
     // exists (the lock creates it).

@@ -493,15 +493,15 @@ fn a_rule_block_out_of_range_is_refused() {
     );
 }
 
-#[test]
-fn every_single_byte_change_of_a_version_2_table_is_refused() {
-    let b = v2_bytes();
+/// Every single-byte change of `b` is refused: the CRC-32 catches every
+/// burst of up to 32 bits.
+fn every_single_byte_change_is_refused(b: &[u8]) {
     for at in 0..b.len() {
         for value in 0..=255u8 {
             if value == b[at] {
                 continue;
             }
-            let mut changed = b.clone();
+            let mut changed = b.to_vec();
             changed[at] = value;
             assert!(GainTableView::new(&changed).is_err(), "byte {at} = {value}");
         }
@@ -634,18 +634,13 @@ fn a_controller_block_out_of_range_is_refused() {
 }
 
 #[test]
+fn every_single_byte_change_of_a_version_2_table_is_refused() {
+    every_single_byte_change_is_refused(&v2_bytes());
+}
+
+#[test]
 fn every_single_byte_change_of_a_version_3_table_is_refused() {
-    let b = v3_bytes();
-    for at in 0..b.len() {
-        for value in 0..=255u8 {
-            if value == b[at] {
-                continue;
-            }
-            let mut changed = b.clone();
-            changed[at] = value;
-            assert!(GainTableView::new(&changed).is_err(), "byte {at} = {value}");
-        }
-    }
+    every_single_byte_change_is_refused(&v3_bytes());
 }
 
 #[test]

@@ -170,15 +170,9 @@ impl Reduction {
     /// `Kc = T/(K·2L)`, `τI = min(T, 8L)`; for the integrating reduction
     /// `Kc = 1/(k·2L)`, `τI = 8L`.
     pub fn simc_pi(&self, sample_time: f64) -> [f64; 3] {
-        let l = self.sampled_dead_time(sample_time);
-        match *self {
-            Self::FirstOrder {
-                gain,
-                time_constant: t,
-                ..
-            } => [t / (gain.abs() * 2.0 * l), t.min(8.0 * l), 0.0],
-            Self::Integrating { gain, .. } => [1.0 / (gain.abs() * 2.0 * l), 8.0 * l, 0.0],
-        }
+        // τc = L: the same bits as `T/(K·2L)`, `min(T, 8L)` (the factors
+        // of 2 are exact).
+        self.simc_pi_at(self.sampled_dead_time(sample_time), sample_time)
     }
 
     /// Skogestad's SIMC PI for a closed-loop time constant `tau_c`:

@@ -954,3 +954,88 @@ fn a_serial_port_carries_the_same_run() {
     assert_same_run(&device, &sim);
     assert_eq!(link(&device)["link"], serial);
 }
+
+/// The example device a user copies (`examples/device-tcp`): a nonlinear
+/// heater (convection and radiation, a lagging sensor, 0.32 °C steps,
+/// noise) served over TCP, its loop read from a table at start. Tuned with
+/// safe-bo through the link, the final gains are stable with `Ms ≤ 2.2` on
+/// the device's own small-signal plant at the setpoint (its energy balance
+/// linearised there: a second-order lag the host's first-order model is
+/// not), scored by `sim`'s exact loop.
+#[test]
+fn the_example_heater_device_is_tuned_over_tcp() {
+    use device_tcp::{Heater, HeaterSpec, serve};
+    let dir = tempfile::tempdir().unwrap();
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/device-tcp/heater.toml");
+    let config = config.to_str().unwrap();
+    // The device's table: the loop's own, as `tune` writes it.
+    let made = dir.path().join("made");
+    let out = pidtune(&[
+        "tune",
+        "--tuner",
+        "safe-bo",
+        "--config",
+        config,
+        "--episodes",
+        "1",
+        "--seed",
+        "1",
+        "--out",
+        made.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = std::fs::read(made.join("gains.bin")).unwrap();
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = format!("tcp:{}", listener.local_addr().unwrap());
+    let device = std::thread::spawn(move || {
+        serve(&listener, &table, Heater::new(HeaterSpec::LAB, 1), Some(1)).unwrap();
+    });
+    let run = dir.path().join("run");
+    let out = pidtune(&[
+        "tune",
+        "--tuner",
+        "safe-bo",
+        "--config",
+        config,
+        "--loop",
+        &address,
+        "--episodes",
+        "15",
+        "--seed",
+        "1",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    device.join().unwrap();
+    let s = summary(&run);
+    assert_eq!(s["switches"], 0, "{s}");
+    let g = &s["final"];
+    let gains = pid_core::Gains::new(
+        g["kp"].as_f64().unwrap() as f32,
+        g["ti"].as_f64().unwrap() as f32,
+        g["td"].as_f64().unwrap() as f32,
+    )
+    .unwrap();
+    let (k, lag, sensor) = HeaterSpec::LAB.linearised(20.0);
+    let truth = sim::PlantModel::sopdt(k, lag, sensor, 0.0)
+        .unwrap()
+        .discretize(HeaterSpec::LAB.sample_time)
+        .unwrap();
+    let closed_loop = sim::stability::ClosedLoop::new(&truth);
+    assert!(closed_loop.spectral_radius(gains) < 1.0, "{gains:?}");
+    let ms = closed_loop.margins(gains).max_sensitivity;
+    eprintln!("final {gains:?}: Ms {ms:.3} on the device's plant linearised at the setpoint");
+    assert!(ms <= 2.2, "Ms {ms} on the device's plant");
+    // It holds the setpoint with the output the heater's balance predicts.
+    let hold = HeaterSpec::LAB.holding_output(20.0);
+    assert!((40.0..45.0).contains(&hold), "{hold}");
+}

@@ -46,10 +46,11 @@ fn check_table(bytes: &[u8]) {
         (Err(a), Err(b)) => assert_eq!(a, b, "view and decode refuse differently"),
         _ => panic!("view {view:?} and decode {decoded:?} disagree"),
     }
-    // The paper-only reader: the same verdict on version 1, version 2 refused.
+    // The paper-only reader: the same verdict on version 1, versions 2 and
+    // 3 refused (which the full reader checks further).
     match GainTableView::paper(bytes) {
         Ok(paper) => assert_eq!((Ok(paper), paper.version()), (view, 1)),
-        Err(TableError::UnsupportedVersion(2)) => {}
+        Err(TableError::UnsupportedVersion(2 | 3)) => {}
         Err(e) => assert_eq!(view, Err(e), "the paper-only reader refuses differently"),
     }
     if let Ok(view) = view {

@@ -261,6 +261,22 @@ pub struct SuiteReport {
     pub processes: Vec<ProcessResult>,
 }
 
+impl SuiteReport {
+    /// The suite's result in one sentence, as stdout and SUITE.md both
+    /// give it: runs within 2 % of their optimum, and implemented gain sets
+    /// with `ρ ≥ 1`, with the `Ms` bound and without.
+    pub fn headline(&self) -> String {
+        let n = self.processes.len();
+        format!(
+            "within 2 % of the optimum {}/{n} with Ms ≤ 2, {}/{n} without; implemented ρ ≥ 1: {} with, {} without",
+            self.within_2pct_constrained,
+            self.within_2pct_unconstrained,
+            self.implemented_unstable_exact_constrained,
+            self.implemented_unstable_exact_unconstrained
+        )
+    }
+}
+
 /// What every run of a suite shares: the tuner's preset, the episodes,
 /// the seed.
 #[derive(Clone, Copy, Debug)]
@@ -477,21 +493,22 @@ pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
          process has unit gain, a unit setpoint, `u ∈ [−5, 5]`, and the baseline, ranges, `R_bmk` \
          and episode length derived from it (docs/LOOP.md). Margins are `Ms / GM (dB) / PM (°)` \
          on the exact sampled loop.\n\n\
-         Within 2 % of the same-settings optimum: **{}/{} with `Ms ≤ 2`, {}/{} without**. \
-         Episodes whose implemented gains had `ρ ≥ 1`: {} with the `Ms` bound, {} without \
-         (both refuse gains that are unstable on the model before they run).\n\n",
+         **{}** (the optimum under each run's own settings; both kinds of run refuse gains that \
+         are unstable on the model before they run).\n\n",
         r.tuner,
         r.episodes,
         r.seed,
         r.load_weight
             .map_or(String::new(), |w| format!(" --load {w}")),
         r.wall_s,
-        r.within_2pct_constrained,
-        r.processes.len(),
-        r.within_2pct_unconstrained,
-        r.processes.len(),
-        r.implemented_unstable_exact_constrained,
-        r.implemented_unstable_exact_unconstrained,
+        // The sentence stdout prints, opening a paragraph here.
+        {
+            let headline = r.headline();
+            let mut chars = headline.chars();
+            chars.next().map_or(String::new(), |first| {
+                first.to_uppercase().chain(chars).collect::<String>()
+            })
+        },
     );
     if let Some(w) = r.load_weight {
         out.push_str(&format!(

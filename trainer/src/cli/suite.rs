@@ -89,17 +89,11 @@ pub(super) fn run(args: &Args) -> Result<()> {
         return Ok(());
     }
     out!(
-        "{} processes, {} episodes each, in {:.1} s: within 2 % of the optimum {}/{} with Ms ≤ 2, {}/{} without; \
-         implemented ρ ≥ 1: {} with, {} without",
+        "{} processes, {} episodes each, in {:.1} s: {}",
         report.processes.len(),
         report.episodes,
         report.wall_s,
-        report.within_2pct_constrained,
-        report.processes.len(),
-        report.within_2pct_unconstrained,
-        report.processes.len(),
-        report.implemented_unstable_exact_constrained,
-        report.implemented_unstable_exact_unconstrained
+        report.headline()
     );
     for p in &report.processes {
         out!(

@@ -76,9 +76,7 @@ impl LoopTable {
     /// # Errors
     /// The core's checks.
     pub fn pid_config(&self) -> Result<pid_core::PidConfig, pid_core::ConfigError> {
-        pid_core::PidConfig::new(self.limits, self.sample_time)?
-            .with_derivative_filter(self.controller.derivative_filter)?
-            .with_setpoint_weight(self.controller.setpoint_weight)
+        self.controller.pid_config(self.limits, self.sample_time)
     }
 
     /// The one-entry table of `gains`.

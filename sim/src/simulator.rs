@@ -211,9 +211,9 @@ impl Simulator {
             })
             .collect::<Result<Vec<_>, ModelError>>()?
             .into();
-        let pid = PidConfig::new(setup.limits, setup.sample_time as f32)?
-            .with_derivative_filter(setup.controller.derivative_filter)?
-            .with_setpoint_weight(setup.controller.setpoint_weight)?;
+        let pid = setup
+            .controller
+            .pid_config(setup.limits, setup.sample_time as f32)?;
         let placeholder_benchmark = match setup.benchmark {
             Benchmark::Fixed(value) => value,
             Benchmark::BaselineTimes(_) => 1.0,

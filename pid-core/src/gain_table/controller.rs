@@ -1,5 +1,8 @@
 //! The controller's form beyond its gains, as a version 3 table carries it.
 
+#[cfg(feature = "controller-form")]
+use crate::{ConfigError, OutputLimits, PidConfig};
+
 /// How the law turns the gains into an output, beyond the gains themselves:
 /// the proportional setpoint weight `b` and the derivative filter's time
 /// constant `τf` (SEMANTICS §3). [`ControllerSettings::PLAIN`] — `b = 1`, no
@@ -27,16 +30,34 @@ impl ControllerSettings {
         *self == Self::PLAIN
     }
 
-    /// `0 ≤ b ≤ 1` and `τf ≥ 0`, both finite (false for NaN), and a filter
-    /// pole `τf/(τf+Δt)` that is finite at `sample_time`.
+    /// The controller configuration of this form at `limits` and
+    /// `sample_time` (feature `controller-form`): the one place a table's
+    /// form becomes a [`PidConfig`], and so the one check of it — the
+    /// builders' own (`0 ≤ b ≤ 1`, `τf ≥ 0`, both finite, a finite pole).
+    ///
+    /// ```
+    /// # use pid_core::{ControllerSettings, OutputLimits};
+    /// let form = ControllerSettings { setpoint_weight: 0.5, derivative_filter: 2.0 };
+    /// let config = form.pid_config(OutputLimits::new(0.0, 1.0)?, 1.0)?;
+    /// assert_eq!((config.setpoint_weight(), config.derivative_filter()), (0.5, 2.0));
+    /// # Ok::<(), pid_core::ConfigError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// The builders' [`ConfigError`].
     #[cfg(feature = "controller-form")]
-    pub(crate) fn is_valid(&self, sample_time: f32) -> bool {
-        let b = self.setpoint_weight;
-        let tf = self.derivative_filter;
-        (0.0..=1.0).contains(&b)
-            && tf >= 0.0
-            && tf.is_finite()
-            && (tf / (tf + sample_time)).is_finite()
+    pub const fn pid_config(
+        &self,
+        limits: OutputLimits,
+        sample_time: f32,
+    ) -> Result<PidConfig, ConfigError> {
+        match PidConfig::new(limits, sample_time) {
+            Ok(config) => match config.with_derivative_filter(self.derivative_filter) {
+                Ok(config) => config.with_setpoint_weight(self.setpoint_weight),
+                Err(e) => Err(e),
+            },
+            Err(e) => Err(e),
+        }
     }
 }
 

@@ -272,7 +272,10 @@ impl<const N: usize> GainTable<N> {
     /// or non-finite filter.
     #[cfg(feature = "controller-form")]
     pub fn with_controller(self, controller: ControllerSettings) -> Result<Self, TableError> {
-        if !controller.is_valid(self.sample_time) {
+        if controller
+            .pid_config(self.limits, self.sample_time)
+            .is_err()
+        {
             return Err(TableError::InvalidController);
         }
         Ok(Self { controller, ..self })
@@ -291,7 +294,7 @@ impl<const N: usize> GainTable<N> {
     /// The core's checks of each.
     #[cfg(feature = "controller-form")]
     pub fn pid_config(&self) -> Result<PidConfig, ConfigError> {
-        pid_config(self.limits, self.sample_time, self.controller)
+        self.controller.pid_config(self.limits, self.sample_time)
     }
 
     fn validate(&self) -> Result<(), TableError> {
@@ -356,18 +359,6 @@ impl<const N: usize> GainTable<N> {
     pub fn entries(&self) -> &[TableEntry] {
         &self.entries
     }
-}
-
-/// `PidConfig` of a table's limits, sample time and controller form.
-#[cfg(feature = "controller-form")]
-fn pid_config(
-    limits: OutputLimits,
-    sample_time: f32,
-    controller: ControllerSettings,
-) -> Result<PidConfig, ConfigError> {
-    PidConfig::new(limits, sample_time)?
-        .with_derivative_filter(controller.derivative_filter)?
-        .with_setpoint_weight(controller.setpoint_weight)
 }
 
 /// Every check of a table whose numbers are all finite (and whose limits

@@ -277,7 +277,12 @@ impl<'a> GainTableView<'a> {
         )?;
         // After the sample time's check: the filter's pole divides by it.
         #[cfg(feature = "controller-form")]
-        if view.controller.is_some() && !view.controller().is_valid(view.sample_time()) {
+        if view.controller.is_some()
+            && view
+                .controller()
+                .pid_config(view.limits, view.sample_time())
+                .is_err()
+        {
             return Err(TableError::InvalidController);
         }
         Ok(view)
@@ -330,7 +335,8 @@ impl<'a> GainTableView<'a> {
     /// The core's checks of each.
     #[cfg(feature = "controller-form")]
     pub fn pid_config(&self) -> Result<crate::PidConfig, crate::ConfigError> {
-        super::pid_config(self.limits, self.sample_time(), self.controller())
+        self.controller()
+            .pid_config(self.limits, self.sample_time())
     }
 
     /// The table's format version: 1 for the paper's rule and the plain

@@ -269,8 +269,19 @@ impl LoopDefinition {
     /// [`LOAD_FRACTION`] of the output range, against the output (a
     /// direct-acting loop must raise `u` to hold `y`).
     pub fn load_step(&self) -> f32 {
-        let range = self.setup.limits.max() - self.setup.limits.min();
-        -LOAD_FRACTION * range * self.setup.direction.sign()
+        unit_load_step(&self.setup)
+    }
+
+    /// The step alone, then [`Self::load_step`] at the plant input for
+    /// `T` samples more (supervisor off, no noise): the episode of
+    /// [`Self::load_response`], whose `y[T..]` it scores.
+    ///
+    /// # Errors
+    /// [`Error::Setup`].
+    pub fn load_episode(&self, gains: Gains) -> Result<sim::Episode> {
+        let step = self.step_only().evaluation();
+        let loaded = with_load_step(&step.setup, self.load_step());
+        Ok(Simulator::new(loaded)?.episode(gains))
     }
 
     /// How `gains` reject a load disturbance: after the setpoint step has
@@ -285,16 +296,9 @@ impl LoopDefinition {
     /// # Errors
     /// [`Error::Setup`].
     pub fn load_response(&self, gains: Gains) -> Result<LoadResponse> {
-        let step = self.step_only();
-        let samples = step.setup.test.samples;
+        let samples = self.step_only().setup.test.samples;
         let magnitude = self.load_step();
-        let mut with_load = step.evaluation();
-        with_load.setup.test.samples = samples.saturating_mul(2);
-        with_load.setup.disturbance = Some(sim::LoadDisturbance {
-            start: samples,
-            magnitude,
-        });
-        let episode = with_load.simulator()?.episode(gains);
+        let episode = self.load_episode(gains)?;
         let r = f64::from(self.setup.test.setpoint);
         let dt = self.setup.sample_time;
         let errors = episode.y[samples as usize..]
@@ -773,11 +777,7 @@ impl LoopFile {
             None => None,
             Some((w_setpoint, w_load)) => {
                 let objective = objective(&setup, &mut sim, w_setpoint, w_load)?;
-                setup.test.samples = objective.step_samples.saturating_mul(2);
-                setup.disturbance = Some(sim::LoadDisturbance {
-                    start: objective.step_samples,
-                    magnitude: objective.load_step,
-                });
+                setup = with_load_step(&setup, objective.load_step);
                 sim = Simulator::new(setup.clone())?;
                 Some(objective)
             }
@@ -956,19 +956,11 @@ fn objective(
     let baseline = setup.baseline;
     let step_mse = f64::from(sim.unsupervised_outcome(baseline).mse());
     let range = setup.limits.max() - setup.limits.min();
-    let unit = -LOAD_FRACTION * range * setup.direction.sign();
+    let unit = unit_load_step(setup);
     let loaded = LoopSetup {
-        test: StepTest {
-            samples: samples * 2,
-            ..setup.test
-        },
-        disturbance: Some(sim::LoadDisturbance {
-            start: samples,
-            magnitude: unit,
-        }),
         supervised: false,
         noise: None,
-        ..setup.clone()
+        ..with_load_step(setup, unit)
     };
     let episode = Simulator::new(loaded)?.episode(baseline);
     let y = episode.y;
@@ -1023,4 +1015,28 @@ fn objective(
         baseline_step_mse: step_mse,
         baseline_load_mse: load_mse,
     })
+}
+
+/// [`LOAD_FRACTION`] of `setup`'s output range, against its output: the
+/// load step every load IAE is of.
+fn unit_load_step(setup: &LoopSetup) -> f32 {
+    let range = setup.limits.max() - setup.limits.min();
+    -LOAD_FRACTION * range * setup.direction.sign()
+}
+
+/// `setup`'s step episode of `T` samples, then a step `magnitude` at the
+/// plant input from sample `T` on, for `T` samples more.
+fn with_load_step(setup: &LoopSetup, magnitude: f32) -> LoopSetup {
+    let samples = setup.test.samples;
+    LoopSetup {
+        test: StepTest {
+            samples: samples.saturating_mul(2),
+            ..setup.test
+        },
+        disturbance: Some(sim::LoadDisturbance {
+            start: samples,
+            magnitude,
+        }),
+        ..setup.clone()
+    }
 }

@@ -14,7 +14,8 @@ use loop_file::LoopDefinition;
 use pid_core::Gains;
 use serde::Serialize;
 use sim::stability::{ClosedLoop, Robustness, StabilityMap};
-use sim::{LoadDisturbance, Reduction, refine_optimum_from};
+use sim::{Reduction, refine_optimum_from};
+use std::collections::HashMap;
 use std::path::Path;
 use std::time::Instant;
 
@@ -158,9 +159,10 @@ pub fn tradeoff(
     let dt = step.setup.sample_time;
     let mut rules = Vec::with_capacity(sweep.len());
     for &max_ms in sweep {
-        let at_ms = |rule: &dyn Fn(f64) -> Option<[f64; 3]>| -> Option<(f64, Gains)> {
-            rule_at_ms(&closed_loop, max_ms, &step, rule)
-        };
+        let at_ms =
+            |r: &Reduction, rule: &dyn Fn(f64) -> Option<[f64; 3]>| -> Option<(f64, Gains)> {
+                rule_at_ms(&closed_loop, max_ms, r.time_scale(), rule)
+            };
         let mut rule = |found: Option<(f64, Gains)>| -> Result<Option<RuleAtMs>> {
             found
                 .map(|(tau_c, gains)| {
@@ -171,11 +173,15 @@ pub fn tradeoff(
                 })
                 .transpose()
         };
-        let simc_pi = rule(reduction.and_then(|r| at_ms(&|tc| Some(r.simc_pi_at(tc, dt)))))?;
-        let imc_pid = rule(reduction.and_then(|r| at_ms(&|tc| r.imc_pid_at(tc, dt))))?;
+        let simc_pi = rule(reduction.and_then(|r| at_ms(&r, &|tc| Some(r.simc_pi_at(tc, dt)))))?;
+        let imc_pid = rule(reduction.and_then(|r| at_ms(&r, &|tc| r.imc_pid_at(tc, dt))))?;
         rules.push((simc_pi, imc_pid));
     }
     let mut points = Vec::with_capacity(sweep.len() * weighted.len());
+    // `Ms` of each gain set looked at so far, by its bits: the same loop
+    // under every weight (the walk for a larger bound, or another weight,
+    // goes over points a smaller one has rated).
+    let mut ms: HashMap<[u32; 3], f64> = HashMap::new();
     for (weight, definition) in weighted {
         let sim = definition.evaluation().simulator()?;
         // One map without a bound: each point's episode cost, and stability.
@@ -192,21 +198,18 @@ pub fn tradeoff(
             .map(|p| (p.mse, p.gains))
             .collect();
         by_cost.sort_by(|a, b| a.0.total_cmp(&b.0));
-        // `Ms` of each point looked at so far, in `by_cost`'s order: the
-        // walk for a larger bound starts where the smaller one found its
-        // starts.
-        let mut ms: Vec<f64> = Vec::new();
         for (&max_ms, (simc_pi, imc_pid)) in sweep.iter().zip(&rules) {
             let bound = Robustness {
                 max_ms: Some(max_ms),
                 ..definition.robustness
             };
             let mut starts = Vec::new();
-            for (k, &(_, gains)) in by_cost.iter().enumerate() {
-                if k == ms.len() {
-                    ms.push(closed_loop.margins(gains).max_sensitivity);
-                }
-                if ms[k] <= max_ms && bound.admits(&closed_loop, gains) {
+            for &(_, gains) in &by_cost {
+                let key = [gains.kp(), gains.ti(), gains.td()].map(f32::to_bits);
+                let rated = *ms
+                    .entry(key)
+                    .or_insert_with(|| closed_loop.margins(gains).max_sensitivity);
+                if rated <= max_ms && bound.admits(&closed_loop, gains) {
                     starts.push(gains);
                     if starts.len() == STARTS {
                         break;
@@ -274,13 +277,13 @@ pub fn tradeoff(
 }
 
 /// The `τc` at which `rule`'s gains have `Ms = max_ms` on `closed_loop`, and
-/// those gains; `None` when no `τc` in `[L/100, 100·(T+L)]` reaches it (the
-/// rule is too robust at its fastest, or not robust enough at its slowest),
-/// or the rule gives no gains.
+/// those gains; `None` when no `τc` in `[scale/10⁴, 100·scale]` reaches it
+/// (`scale` the reduction's `T + L`: the rule is too robust at its fastest,
+/// or not robust enough at its slowest), or the rule gives no gains.
 fn rule_at_ms(
     closed_loop: &ClosedLoop,
     max_ms: f64,
-    definition: &LoopDefinition,
+    scale: f64,
     rule: &dyn Fn(f64) -> Option<[f64; 3]>,
 ) -> Option<(f64, Gains)> {
     let gains = |tau_c: f64| -> Option<Gains> {
@@ -297,7 +300,6 @@ fn rule_at_ms(
             }
         })
     };
-    let scale = Reduction::of(&definition.setup.model)?.time_scale();
     let (mut fast, mut slow) = ((scale / 1e4).ln(), (100.0 * scale).ln());
     // A faster loop (smaller τc) is less robust (larger Ms).
     if ms(fast.exp()) < max_ms || ms(slow.exp()) > max_ms {
@@ -341,19 +343,6 @@ impl<'a> Scorer<'a> {
             overshoot_pct: episode.metrics.overshoot_pct,
         })
     }
-}
-
-/// The step then the load step of `gains` (`2T` samples, the load at `T`),
-/// as `load_response` runs them.
-fn with_load(definition: &LoopDefinition, gains: Gains) -> Result<Vec<f32>> {
-    let samples = definition.setup.test.samples;
-    let mut loaded = definition.evaluation();
-    loaded.setup.test.samples = samples.saturating_mul(2);
-    loaded.setup.disturbance = Some(LoadDisturbance {
-        start: samples,
-        magnitude: definition.load_step(),
-    });
-    Ok(loaded.simulator()?.episode(gains).y)
 }
 
 fn draw(definition: &LoopDefinition, report: &TradeoffReport, path: &Path) -> Result<()> {
@@ -434,7 +423,7 @@ fn draw(definition: &LoopDefinition, report: &TradeoffReport, path: &Path) -> Re
     };
     let mut responses = Vec::new();
     for (label, gains) in picks {
-        responses.push((label, with_load(definition, gains)?));
+        responses.push((label, definition.load_episode(gains)?.y));
     }
     let figure = TradeoffFigure {
         title: format!(

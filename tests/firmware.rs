@@ -143,13 +143,7 @@ fn host_lines_with<S: RuleState>(
     let mut c = SupervisedPid::<S>::with_rule_state(pid, supervisor).unwrap();
     c.start_episode(baseline).unwrap();
     let mut lines = vec![host_run("baseline", &mut c, baseline, "")];
-    match c.load_table(table, 0.3) {
-        Ok(gains) => lines.push(host_run("table", &mut c, gains, "")),
-        Err(e) => {
-            let refused = format!(" refused=\"{e}\"");
-            lines.push(host_run("table", &mut c, baseline, &refused));
-        }
-    }
+    lines.push(table_run("table", &mut c, table));
     let unstable = Gains::new(9.0, 3.0, 1.0).unwrap();
     c.start_episode(unstable).unwrap();
     lines.push(host_run("unstable", &mut c, unstable, ""));
@@ -165,16 +159,18 @@ fn host_lines_with<S: RuleState>(
         &format!(" refused=\"{reason}\""),
     ));
     if let Some(rule_table) = rule_table {
-        // As the image's `table_test`: refused, the baseline runs.
-        match c.load_table(rule_table, 0.3) {
-            Ok(gains) => lines.push(host_run("rule-table", &mut c, gains, "")),
-            Err(e) => {
-                let refused = format!(" refused=\"{e}\"");
-                lines.push(host_run("rule-table", &mut c, baseline, &refused));
-            }
-        }
+        lines.push(table_run("rule-table", &mut c, rule_table));
     }
     lines
+}
+
+/// The image's `table_test`: the step test from `table`'s gains at
+/// schedule 0.3 or, refused, from the baseline, with the reason.
+fn table_run<S: RuleState>(name: &str, c: &mut SupervisedPid<'_, S>, table: &[u8]) -> String {
+    match c.load_table(table, 0.3) {
+        Ok(gains) => host_run(name, c, gains, ""),
+        Err(e) => host_run(name, c, sim::paper_baseline(), &format!(" refused=\"{e}\"")),
+    }
 }
 
 /// The any-rule image's constant rule.

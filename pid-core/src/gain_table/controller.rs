@@ -59,10 +59,73 @@ impl ControllerSettings {
             Err(e) => Err(e),
         }
     }
+
+    /// Whether [`ControllerSettings::pid_config`] accepts this form at
+    /// `sample_time`, as the table reader checks it in place. Hand-written,
+    /// not `pid_config(..).is_ok()`: that costs the `controller-form` image
+    /// 176 B more flash (3220 B against 3044 B, `scripts/firmware-footprint`).
+    /// The test below holds the two to the same verdict.
+    #[cfg(feature = "controller-form")]
+    pub(crate) fn is_valid(&self, sample_time: f32) -> bool {
+        let b = self.setpoint_weight;
+        let tf = self.derivative_filter;
+        (0.0..=1.0).contains(&b)
+            && tf >= 0.0
+            && tf.is_finite()
+            && (tf / (tf + sample_time)).is_finite()
+    }
 }
 
 impl Default for ControllerSettings {
     fn default() -> Self {
         Self::PLAIN
+    }
+}
+
+#[cfg(all(test, feature = "controller-form"))]
+mod tests {
+    use super::ControllerSettings;
+    use crate::OutputLimits;
+
+    #[test]
+    fn the_readers_check_is_the_builders_verdict() {
+        let limits = OutputLimits::new(-1.0, 1.0).unwrap();
+        let weights = [
+            -1.0,
+            -0.0,
+            0.0,
+            0.5,
+            1.0,
+            1.000_000_1,
+            2.0,
+            f32::NAN,
+            f32::INFINITY,
+        ];
+        let filters = [
+            -1.0,
+            -0.0,
+            0.0,
+            1e-30,
+            0.5,
+            1e30,
+            f32::MAX,
+            f32::NAN,
+            f32::INFINITY,
+        ];
+        for sample_time in [1e-30, 0.5, 1.0, f32::MAX] {
+            for setpoint_weight in weights {
+                for derivative_filter in filters {
+                    let form = ControllerSettings {
+                        setpoint_weight,
+                        derivative_filter,
+                    };
+                    assert_eq!(
+                        form.is_valid(sample_time),
+                        form.pid_config(limits, sample_time).is_ok(),
+                        "{form:?} at Δt = {sample_time}"
+                    );
+                }
+            }
+        }
     }
 }

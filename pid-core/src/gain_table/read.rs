@@ -277,12 +277,7 @@ impl<'a> GainTableView<'a> {
         )?;
         // After the sample time's check: the filter's pole divides by it.
         #[cfg(feature = "controller-form")]
-        if view.controller.is_some()
-            && view
-                .controller()
-                .pid_config(view.limits, view.sample_time())
-                .is_err()
-        {
+        if view.controller.is_some() && !view.controller().is_valid(view.sample_time()) {
             return Err(TableError::InvalidController);
         }
         Ok(view)

@@ -466,3 +466,89 @@ fn a_damaged_journal_record_is_named_and_cut_only_on_request() {
         std::fs::read(whole.join("episodes.csv")).unwrap()
     );
 }
+
+#[test]
+fn no_command_overwrites_a_file_it_did_not_write() {
+    // `tradeoff --out d` replaced d/tradeoff.json that the user had put
+    // there; so did map, suite and reproduce (which only locked their
+    // directory) and simulate's --record and --plot.
+    let dir = tempfile::tempdir().unwrap();
+    let mine = |p: &Path| {
+        std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+        std::fs::write(p, b"mine\n").unwrap();
+        p.to_path_buf()
+    };
+    let (map, tradeoff, suite, results) = (
+        dir.path().join("map"),
+        dir.path().join("tradeoff"),
+        dir.path().join("suite"),
+        dir.path().join("results"),
+    );
+    let notes = mine(&dir.path().join("notes.md"));
+    let record = mine(&dir.path().join("rec.csv"));
+    let cases: Vec<(Vec<&str>, PathBuf)> = vec![
+        (
+            vec!["map", "--out", path(&map)],
+            mine(&map.join("map.json")),
+        ),
+        (
+            vec!["tradeoff", "--out", path(&tradeoff)],
+            mine(&tradeoff.join("tradeoff.png")),
+        ),
+        (
+            vec!["suite", "--out", path(&suite)],
+            mine(&suite.join("suite.json")),
+        ),
+        (
+            vec!["suite", "--out", path(&suite), "--report", path(&notes)],
+            notes.clone(),
+        ),
+        (
+            vec!["reproduce", "--out", path(&results)],
+            mine(&results.join("case2").join("last_episodes.png")),
+        ),
+        (vec!["simulate", "--record", path(&record)], record.clone()),
+        (vec!["simulate", "--plot", path(&notes)], notes.clone()),
+    ];
+    let started = Instant::now();
+    for (args, file) in &cases {
+        assert_refused(args, "pidtune did not write it");
+        assert_eq!(std::fs::read(file).unwrap(), b"mine\n", "{args:?}");
+    }
+    assert!(
+        started.elapsed() < Duration::from_secs(10),
+        "refused before any work"
+    );
+    // A file pidtune wrote is replaced on a rerun; once changed by hand,
+    // it is the user's.
+    let sim = dir.path().join("sim.csv");
+    for _ in 0..2 {
+        assert!(
+            pidtune(&["simulate", "--record", path(&sim)])
+                .status
+                .success()
+        );
+    }
+    std::fs::write(&sim, b"edited\n").unwrap();
+    assert_refused(&["simulate", "--record", path(&sim)], "changed since");
+    assert_eq!(std::fs::read(&sim).unwrap(), b"edited\n");
+    // identify --replace replaces its own loop file, not the user's.
+    let fitted = dir.path().join("fitted.csv");
+    assert!(
+        pidtune(&["simulate", "--record", path(&fitted)])
+            .status
+            .success()
+    );
+    let loop_file = mine(&dir.path().join("loop.toml"));
+    assert_refused(
+        &[
+            "identify",
+            path(&fitted),
+            "--out",
+            path(&loop_file),
+            "--replace",
+        ],
+        "pidtune did not write it",
+    );
+    assert_eq!(std::fs::read(&loop_file).unwrap(), b"mine\n");
+}

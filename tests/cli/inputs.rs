@@ -154,7 +154,7 @@ fn a_full_disk_leaves_no_partial_output_under_a_final_name() {
             let path = entry.unwrap().path();
             let name = path.file_name().unwrap().to_string_lossy().into_owned();
             assert!(
-                !name.starts_with('.') || name == ".pidtune-lock",
+                !name.starts_with('.') || name == ".pidtune-lock" || name == trainer::fs::RECORD,
                 "{kib} KiB: {name} left"
             );
             let bytes = std::fs::read(&path).unwrap();

@@ -92,7 +92,8 @@ fn a_reduced_reproduce_writes_every_output() {
     let case1 = std::fs::read_to_string(out.join("case1/summary.json")).unwrap();
     assert!(!case1.contains("wall_s") && !case1.contains("tuner_ms"));
     let timing: Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("timing.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("timing/timing.json")).unwrap())
+            .unwrap();
     assert!(
         timing["case1"]["wall_s"].as_f64().unwrap() > 0.0,
         "{timing}"
@@ -107,9 +108,11 @@ fn a_reduced_reproduce_writes_every_output() {
         while let Some(dir) = stack.pop() {
             for entry in std::fs::read_dir(&dir).unwrap() {
                 let path = entry.unwrap().path();
-                if path.is_dir() {
+                if path == out.join("timing") {
+                    // The timing and its record change on every run.
+                } else if path.is_dir() {
                     stack.push(path);
-                } else if path.file_name().unwrap() != "timing.json" {
+                } else {
                     files.insert(path.clone(), std::fs::read(&path).unwrap());
                 }
             }
@@ -118,6 +121,32 @@ fn a_reduced_reproduce_writes_every_output() {
         files
     };
     let first = snapshot();
+    // What it wrote is what it checks before it starts (its outputs),
+    // each recorded in its folder's record, which vouches for it.
+    let settings = trainer::experiments::Settings {
+        out: out.clone(),
+        report: report.clone(),
+        seeds: 1,
+        episodes: 40,
+    };
+    let declared: std::collections::BTreeSet<_> = trainer::experiments::outputs(&settings)
+        .into_iter()
+        .filter(|p| !p.starts_with(out.join("timing")))
+        .collect();
+    let written: std::collections::BTreeSet<_> = first
+        .keys()
+        .filter(|p| p.file_name().unwrap() != trainer::fs::RECORD)
+        .cloned()
+        .collect();
+    assert_eq!(declared, written);
+    for path in &written {
+        assert_eq!(
+            trainer::fs::foreign(path).unwrap(),
+            None,
+            "{}",
+            path.display()
+        );
+    }
     let again = pidtune(&[
         "reproduce",
         "--out",

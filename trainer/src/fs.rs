@@ -1,7 +1,13 @@
 //! The file-system helpers below the application layer: reading inputs
 //! with a size cap, writing results atomically (a temporary file in the
 //! same directory, flushed, then renamed), and checking before any work
-//! that no output path is an input or unwritable.
+//! that no output path is an input or unwritable — or holds a file
+//! pidtune did not write ([`record`]: every output is recorded in its
+//! directory, and only a recorded, unchanged file is ever replaced).
+
+mod record;
+
+pub use record::{RECORD, foreign, forget};
 
 use crate::error::{Error, Result};
 use std::io::{Read as _, Write as _};
@@ -64,10 +70,13 @@ fn temporary(path: &Path) -> PathBuf {
 
 /// Produces `path` through `make`, which writes a temporary sibling; the
 /// sibling is renamed onto `path` only when `make` succeeded, so `path`
-/// holds a complete result or what it held before.
+/// holds a complete result or what it held before, and only when `path`
+/// is free or holds what pidtune wrote there ([`foreign`]); the directory's
+/// record then names the new file.
 ///
 /// # Errors
-/// `make`'s error, or [`Error::Io`] of the rename.
+/// `make`'s error, [`Error::Invalid`] for a file pidtune did not write, or
+/// [`Error::Io`] of the rename.
 pub fn atomically(path: &Path, make: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     // A missing directory named as the system names it, rather than by
     // whichever writer `make` runs (the figure backend's is a debug dump).
@@ -76,8 +85,7 @@ pub fn atomically(path: &Path, make: impl FnOnce(&Path) -> Result<()>) -> Result
         std::fs::metadata(dir).map_err(|e| Error::io(dir, e))?;
     }
     let temporary = temporary(path);
-    let outcome = make(&temporary)
-        .and_then(|()| std::fs::rename(&temporary, path).map_err(|e| Error::io(path, e)));
+    let outcome = make(&temporary).and_then(|()| record::rename_recorded(&temporary, path));
     if outcome.is_err() {
         // Best effort: the temporary name is the only trace left.
         let _ = std::fs::remove_file(&temporary);
@@ -106,6 +114,23 @@ pub fn write_file(path: &Path, contents: &[u8]) -> Result<()> {
     })
 }
 
+/// Writes `contents` to `path` atomically, outside the record: the
+/// record's own write.
+fn replace_with(path: &Path, contents: &[u8]) -> Result<()> {
+    let temporary = temporary(path);
+    let outcome = std::fs::File::create(&temporary)
+        .and_then(|mut file| {
+            file.write_all(contents)?;
+            file.sync_all()
+        })
+        .and_then(|()| std::fs::rename(&temporary, path))
+        .map_err(|e| Error::io(path, e));
+    if outcome.is_err() {
+        let _ = std::fs::remove_file(&temporary);
+    }
+    outcome
+}
+
 /// Whether `a` and `b` name one file (the same device and inode, so a
 /// hard link or another spelling of the path counts too).
 fn same_file(a: &Path, b: &Path) -> bool {
@@ -123,8 +148,9 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 /// Checks, before any work starts, that each of `outputs` (files a command
 /// will write, each named by the flag that gives it) can be written: its
-/// directory exists and takes a new file, it is not a directory, no two
-/// outputs are one file, and none is one of `inputs` — so a run never
+/// directory exists and takes a new file, it is not a directory, it holds
+/// no file pidtune did not write, no two outputs are one file, and none is
+/// one of `inputs` — so a run never
 /// fails at its end for a path it could have refused at its start, and an
 /// output never overwrites what the run reads.
 ///
@@ -143,6 +169,9 @@ pub fn check_outputs(outputs: &[(&str, &Path)], inputs: &[(&str, &Path)]) -> Res
         }
         if path.is_dir() {
             return refuse("is a directory: give a file's path".into());
+        }
+        if let Some(why) = foreign(path)? {
+            return refuse(why);
         }
         if path.file_name().is_none() {
             return refuse("names no file".into());
@@ -213,6 +242,16 @@ mod tests {
         });
         assert!(failed.is_err());
         assert_eq!(std::fs::read(&path).unwrap(), b"old");
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        let mut left: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        left.sort();
+        assert_eq!(left, [RECORD, "gains.h"], "no temporary left");
+        assert_eq!(
+            foreign(&path).unwrap(),
+            None,
+            "the record still vouches for it"
+        );
     }
 }

@@ -26,7 +26,7 @@ pub const RUN_ARGS: &str = "run.json";
 
 /// Every file a run writes into its directory (`tune`, one seed or many,
 /// and `compare`): what `--replace` may remove.
-pub const RUN_FILES: [&str; 16] = [
+pub const RUN_FILES: [&str; 17] = [
     "episodes.csv",
     "summary.json",
     RUN_ARGS,
@@ -43,6 +43,7 @@ pub const RUN_FILES: [&str; 16] = [
     "compare.csv",
     "tuners.png",
     LOCK,
+    crate::fs::RECORD,
 ];
 
 /// Whether `name` is one of [`RUN_FILES`] or the temporary name a write of
@@ -292,9 +293,12 @@ impl RunDir {
     /// this claim created it and nothing else is left, so that a run
     /// refused at its start leaves the directory as it found it.
     pub fn abandon(self, written: &[&str]) {
-        for name in written {
-            let _ = std::fs::remove_file(self.path.join(name));
+        let paths: Vec<PathBuf> = written.iter().map(|name| self.path.join(name)).collect();
+        for path in &paths {
+            let _ = std::fs::remove_file(path);
         }
+        // Their entries too: the record goes with its last one.
+        let _ = crate::fs::forget(&paths);
         let (path, created) = (self.path.clone(), self.created);
         drop(self);
         if created {

@@ -69,6 +69,11 @@ pub(super) fn run(args: &Args) -> Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/map-case{}", definition.case.number())));
     let _held = crate::app::RunDir::lock(&out)?;
+    let outputs = ["map.csv", "map.png", "map.json"].map(|name| out.join(name));
+    crate::fs::check_outputs(
+        &outputs.each_ref().map(|path| ("--out", path.as_path())),
+        &args.lp.inputs(),
+    )?;
     let report = map(&definition, grid, &out)?;
     if args.json {
         out!("{}", report::to_string(&report)?);

@@ -50,6 +50,18 @@ pub(super) fn run(args: &Args) -> Result<()> {
         crate::fs::check_outputs(&[("--report", report.as_path())], &[])?;
     }
     let _held = crate::app::RunDir::lock(&out)?;
+    // Every file it will write, where its folder exists: none may hold a
+    // file pidtune did not write. (A folder still to be made holds none.)
+    let outputs = crate::experiments::outputs(&settings);
+    let present: Vec<(&str, &std::path::Path)> = outputs
+        .iter()
+        .filter(|path| path.parent().is_some_and(std::path::Path::is_dir))
+        .map(|path| {
+            let flag = if *path == report { "--report" } else { "--out" };
+            (flag, path.as_path())
+        })
+        .collect();
+    crate::fs::check_outputs(&present, &[])?;
     let started = Instant::now();
     reproduce(&settings, |step| {
         eprintln!("[{:6.1} s] {step}", started.elapsed().as_secs_f64())

@@ -82,6 +82,15 @@ pub(super) fn run(args: &Args) -> Result<()> {
         crate::fs::check_outputs(&[("--report", report_path.as_path())], &[])?;
     }
     let _held = crate::app::RunDir::lock(&args.out)?;
+    let (json_path, png_path) = (args.out.join("suite.json"), args.out.join("responses.png"));
+    crate::fs::check_outputs(
+        &[
+            ("--out", json_path.as_path()),
+            ("--out", png_path.as_path()),
+            ("--report", report_path.as_path()),
+        ],
+        &[],
+    )?;
     let report = suite(&chosen, runs, &args.out, &report_path, |_| progress.inc(1))?;
     progress.finish_and_clear();
     if args.json {

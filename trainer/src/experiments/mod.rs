@@ -49,8 +49,60 @@ struct Runs {
 
 /// The file beside the results that holds what changes from one run to
 /// the next with the same numbers — wall times, the commit — so that a
-/// rerun leaves the tracked results as they were (not tracked itself).
-pub const TIMING: &str = "timing.json";
+/// rerun leaves the tracked results as they were (not tracked itself). In
+/// a folder of its own: the record of the files written beside it
+/// ([`crate::fs::RECORD`]) names each with its hash, so the record of its
+/// folder changes with it.
+pub const TIMING: &str = "timing/timing.json";
+
+/// The folders of one training experiment: each holds [`RUN_OUTPUTS`].
+const RUN_FOLDERS: [&str; 3] = ["case1", "case2-supervised", "case2-unsupervised"];
+
+/// What each of [`RUN_FOLDERS`] holds: a summary, the first seed's
+/// episodes and `tune`'s figures of it.
+const RUN_OUTPUTS: [&str; 6] = [
+    "summary.json",
+    "episodes-seed1.csv",
+    "learning_curve.png",
+    "gains.png",
+    "map.png",
+    "episodes.png",
+];
+
+/// The rest of what `reproduce` writes into its directory.
+const OTHER_OUTPUTS: [&str; 15] = [
+    TIMING,
+    "case2/learning_curves.png",
+    "case2/implemented_map.png",
+    "case2/worst_episodes.png",
+    "case2/last_episodes.png",
+    "rules/responses.png",
+    "rules/mse.png",
+    "rules/rules.json",
+    "adaptivity/adaptivity-seed1.csv",
+    "adaptivity/rewards.png",
+    "adaptivity/rewards_zoom.png",
+    "adaptivity/final_responses.png",
+    "adaptivity/evolution.png",
+    "adaptivity/adaptivity.json",
+    "rule-audit/rule_audit.json",
+];
+
+/// Every file [`reproduce`] writes, the report last: what is checked
+/// before it starts (none may hold a file pidtune did not write).
+pub fn outputs(settings: &Settings) -> Vec<PathBuf> {
+    RUN_FOLDERS
+        .iter()
+        .flat_map(|folder| {
+            RUN_OUTPUTS
+                .iter()
+                .map(move |file| Path::new(folder).join(file))
+        })
+        .chain(OTHER_OUTPUTS.iter().map(PathBuf::from))
+        .map(|relative| settings.out.join(relative))
+        .chain(std::iter::once(settings.report.clone()))
+        .collect()
+}
 
 /// Keys of a summary that are the machine's, not the method's.
 const TIMING_KEYS: [&str; 2] = ["wall_s", "tuner_ms"];
@@ -300,6 +352,7 @@ pub fn reproduce(settings: &Settings, progress: impl Fn(&str)) -> Result<()> {
         "adaptivity_wall_s": adapt_wall,
         "rule_audit_wall_s": rule_audit_wall,
     });
+    create_dir(out.join(TIMING).parent().unwrap_or(out))?;
     write_file(
         &out.join(TIMING),
         crate::report::to_string(&timing)?.as_bytes(),
@@ -332,26 +385,29 @@ fn case2_figures(dir: &Path, supervised: &Runs, free: &Runs, reference: &Referen
     };
     let rewards = |t: &Training| -> Vec<f64> { t.rows.iter().map(|r| -f64::from(r.mse)).collect() };
     let (rs, rf) = (rewards(s), rewards(f));
-    learning_curve(
-        &dir.join("learning_curves.png"),
-        "Case 2 learning curves, seed 1: with (red) and without (green) the supervisor",
-        "episode reward −MSE",
-        &[
-            Curve {
-                label: "without supervisor".into(),
-                rewards: &rf,
-                color: GREEN,
-            },
-            Curve {
-                label: "with supervisor".into(),
-                rewards: &rs,
-                color: RED,
-            },
-        ],
-        50,
-    )?;
-    map_figure(
-        &dir.join("implemented_map.png"),
+    atomically(&dir.join("learning_curves.png"), |path| {
+        Ok(learning_curve(
+            path,
+            "Case 2 learning curves, seed 1: with (red) and without (green) the supervisor",
+            "episode reward −MSE",
+            &[
+                Curve {
+                    label: "without supervisor".into(),
+                    rewards: &rf,
+                    color: GREEN,
+                },
+                Curve {
+                    label: "with supervisor".into(),
+                    rewards: &rs,
+                    color: RED,
+                },
+            ],
+            50,
+        )?)
+    })?;
+    atomically(&dir.join("implemented_map.png"), |path| {
+        Ok(map_figure(
+        path,
         &MapFigure {
             title:
                 "Case 2, seed 1: implemented gains with (purple) and without (green) the supervisor"
@@ -378,36 +434,39 @@ fn case2_figures(dir: &Path, supervised: &Runs, free: &Runs, reference: &Referen
                 ),
             ],
         },
-    )?;
+    )?)
+    })?;
     let pair = |a: &sim::Episode, b: &sim::Episode, path: &Path, what: &str| {
         let mut marks = Vec::new();
         if let Some(n) = a.record.switched_at {
             marks.push((n as usize, RED));
         }
-        response_figure(
-            path,
-            &format!(
-                "Case 2 {what} episodes, seed 1 (MSE {:.2} with, {:.2} without the supervisor)",
-                a.metrics.mse, b.metrics.mse
-            ),
-            &[
-                Trace {
-                    label: "with supervisor".into(),
-                    y: &a.y,
-                    u: &a.u,
-                    color: RED,
-                },
-                Trace {
-                    label: "without supervisor".into(),
-                    y: &b.y,
-                    u: &b.u,
-                    color: GREEN,
-                },
-            ],
-            Some(a.setpoint),
-            a.sample_time,
-            &marks,
-        )
+        atomically(path, |temporary| {
+            Ok(response_figure(
+                temporary,
+                &format!(
+                    "Case 2 {what} episodes, seed 1 (MSE {:.2} with, {:.2} without the supervisor)",
+                    a.metrics.mse, b.metrics.mse
+                ),
+                &[
+                    Trace {
+                        label: "with supervisor".into(),
+                        y: &a.y,
+                        u: &a.u,
+                        color: RED,
+                    },
+                    Trace {
+                        label: "without supervisor".into(),
+                        y: &b.y,
+                        u: &b.u,
+                        color: GREEN,
+                    },
+                ],
+                Some(a.setpoint),
+                a.sample_time,
+                &marks,
+            )?)
+        })
     };
     pair(
         &s.worst_episode,
@@ -415,12 +474,12 @@ fn case2_figures(dir: &Path, supervised: &Runs, free: &Runs, reference: &Referen
         &dir.join("worst_episodes.png"),
         "worst",
     )?;
-    Ok(pair(
+    pair(
         &s.last_episode,
         &f.last_episode,
         &dir.join("last_episodes.png"),
         "last",
-    )?)
+    )
 }
 
 /// MSE of the rules and of each seed's learned gains, Case 2 limits, no supervisor.
@@ -475,14 +534,16 @@ fn compare_rules(dir: &Path, supervised: &Runs) -> Result<RulesComparison> {
             color,
         });
     }
-    response_figure(
-        &dir.join("responses.png"),
-        "Step responses: RL-tuned PID against classical rules (case 2 limits)",
-        &traces,
-        Some(StepTest::PAPER.setpoint),
-        PAPER_SAMPLE_TIME,
-        &[],
-    )?;
+    atomically(&dir.join("responses.png"), |path| {
+        Ok(response_figure(
+            path,
+            "Step responses: RL-tuned PID against classical rules (case 2 limits)",
+            &traces,
+            Some(StepTest::PAPER.setpoint),
+            PAPER_SAMPLE_TIME,
+            &[],
+        )?)
+    })?;
     let mut bars = vec![(
         "RL (seed 1)".to_string(),
         f64::from(rl_episode.metrics.mse),
@@ -491,12 +552,14 @@ fn compare_rules(dir: &Path, supervised: &Runs) -> Result<RulesComparison> {
     for ((name, e), color) in episodes.iter().zip(colors) {
         bars.push((name.clone(), f64::from(e.metrics.mse), color));
     }
-    bar_chart(
-        &dir.join("mse.png"),
-        "Tracking MSE of the step test",
-        "MSE",
-        &bars,
-    )?;
+    atomically(&dir.join("mse.png"), |path| {
+        Ok(bar_chart(
+            path,
+            "Tracking MSE of the step test",
+            "MSE",
+            &bars,
+        )?)
+    })?;
     let rules: Vec<(String, f32)> = episodes
         .iter()
         .map(|(n, e)| (n.clone(), e.metrics.mse))
@@ -555,22 +618,26 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
         rewards: &baseline,
         color: GREEN,
     };
-    learning_curve(
-        &dir.join("rewards.png"),
-        &format!(
-            "Adaptivity, seed 1: plant gain ramps 0.3 → 0.5 from episode {start} (x: episodes after training)"
-        ),
-        "episode reward −MSE",
-        &[baseline_curve, scheduled_curve.clone(), agent_curve.clone()],
-        50,
-    )?;
-    learning_curve(
-        &dir.join("rewards_zoom.png"),
-        "Adaptivity, seed 1: the agent against gain scheduling (x: episodes after training)",
-        "episode reward −MSE",
-        &[scheduled_curve, agent_curve],
-        50,
-    )?;
+    atomically(&dir.join("rewards.png"), |path| {
+        Ok(learning_curve(
+            path,
+            &format!(
+                "Adaptivity, seed 1: plant gain ramps 0.3 → 0.5 from episode {start} (x: episodes after training)"
+            ),
+            "episode reward −MSE",
+            &[baseline_curve, scheduled_curve.clone(), agent_curve.clone()],
+            50,
+        )?)
+    })?;
+    atomically(&dir.join("rewards_zoom.png"), |path| {
+        Ok(learning_curve(
+            path,
+            "Adaptivity, seed 1: the agent against gain scheduling (x: episodes after training)",
+            "episode reward −MSE",
+            &[scheduled_curve, agent_curve],
+            50,
+        )?)
+    })?;
     let [(ga, ma, ya, ua), (gs, ms, ys, us), (gb, mb, yb, ub)] = &first.final_responses;
     let label = |name: &str, g: &Gains, m: f32| {
         format!(
@@ -580,33 +647,35 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
             g.td()
         )
     };
-    response_figure(
-        &dir.join("final_responses.png"),
-        "Final responses at plant gain 0.5, seed 1",
-        &[
-            Trace {
-                label: label("RL", ga, *ma),
-                y: ya,
-                u: ua,
-                color: BLUE,
-            },
-            Trace {
-                label: label("gain scheduled", gs, *ms),
-                y: ys,
-                u: us,
-                color: ORANGE,
-            },
-            Trace {
-                label: label("baseline", gb, *mb),
-                y: yb,
-                u: ub,
-                color: GREEN,
-            },
-        ],
-        Some(StepTest::PAPER.setpoint),
-        PAPER_SAMPLE_TIME,
-        &[],
-    )?;
+    atomically(&dir.join("final_responses.png"), |path| {
+        Ok(response_figure(
+            path,
+            "Final responses at plant gain 0.5, seed 1",
+            &[
+                Trace {
+                    label: label("RL", ga, *ma),
+                    y: ya,
+                    u: ua,
+                    color: BLUE,
+                },
+                Trace {
+                    label: label("gain scheduled", gs, *ms),
+                    y: ys,
+                    u: us,
+                    color: ORANGE,
+                },
+                Trace {
+                    label: label("baseline", gb, *mb),
+                    y: yb,
+                    u: ub,
+                    color: GREEN,
+                },
+            ],
+            Some(StepTest::PAPER.setpoint),
+            PAPER_SAMPLE_TIME,
+            &[],
+        )?)
+    })?;
     let colors = [GREY, PURPLE, RED, BLUE];
     let traces: Vec<Trace<'_>> = first
         .snapshots
@@ -619,14 +688,16 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
             color,
         })
         .collect();
-    response_figure(
-        &dir.join("evolution.png"),
-        "The agent's (deterministic) responses as the plant changes, seed 1",
-        &traces,
-        Some(StepTest::PAPER.setpoint),
-        PAPER_SAMPLE_TIME,
-        &[],
-    )?;
+    atomically(&dir.join("evolution.png"), |path| {
+        Ok(response_figure(
+            path,
+            "The agent's (deterministic) responses as the plant changes, seed 1",
+            &traces,
+            Some(StepTest::PAPER.setpoint),
+            PAPER_SAMPLE_TIME,
+            &[],
+        )?)
+    })?;
     #[derive(Serialize)]
     struct SeedJson {
         seed: usize,

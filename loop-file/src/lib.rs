@@ -643,7 +643,13 @@ impl LoopFile {
     ) -> Result<LoopDefinition> {
         let t = setup.test;
         if !(t.setpoint.is_finite() && t.setpoint != 0.0) {
-            return Err(KeyError::limit("loop.setpoint", "be finite and not 0").into());
+            // 1e300 reads as an infinite f32: the limit is named, not just
+            // finiteness.
+            return Err(KeyError::limit(
+                "loop.setpoint",
+                format!("be a number within ±{MAX_SETPOINT:e}, not 0"),
+            )
+            .into());
         }
         if t.setpoint.abs() > MAX_SETPOINT {
             return Err(KeyError::limit_because(

@@ -197,3 +197,91 @@ fn export_refuses_a_table_unstable_on_the_loops_plant() {
     );
     assert!(out.stdout.is_empty());
 }
+
+#[test]
+fn identify_never_writes_a_loop_file_the_other_commands_refuse() {
+    // Each of these wrote a loop file (one with `NaN`, not TOML) that
+    // every other command then refused.
+    let dir = tempfile::tempdir().unwrap();
+    let record = dir.path().join("rec.csv");
+    assert!(
+        super::pidtune(&["simulate", "--record", record.to_str().unwrap()])
+            .status
+            .success()
+    );
+    let out = dir.path().join("rec.loop.toml");
+    let identify = |flags: &[&str]| {
+        let mut args = vec![
+            "identify",
+            record.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(flags);
+        args.into_iter().map(str::to_owned).collect::<Vec<_>>()
+    };
+    for (flags, says) in [
+        (
+            &["--samples", "5"][..],
+            "--samples 5 must lie in 10..=10000000",
+        ),
+        (&["--samples", "4294967295"], "must lie in 10..=10000000"),
+        (
+            &["--setpoint", "1e300"],
+            "--setpoint 1e300 must be a number within ±1e15",
+        ),
+        (
+            &["--u-limits", "5,1"],
+            "the lower limit must be below the upper",
+        ),
+        (
+            &["--u-limits", "1,1"],
+            "the lower limit must be below the upper",
+        ),
+        (
+            &["--u-limits", "-1e300,1e300"],
+            "--u-limits -1e300,1e300: each must be a number within",
+        ),
+        (
+            &["--u-limits", "nan,1"],
+            "--u-limits NaN,1: each must be a number",
+        ),
+    ] {
+        let args = identify(flags);
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        assert_refused(&args, says);
+        assert!(!out.exists(), "{flags:?}: nothing written");
+    }
+    // A record whose time step no f32 holds: the file it gives is read
+    // back as the other commands read it, and refused.
+    let tiny = dir.path().join("tiny.csv");
+    let mut text = String::from("t,u,y\n");
+    for k in 0..200 {
+        let y = if k >= 10 {
+            1.0 - (-f64::from(k - 10) / 20.0).exp()
+        } else {
+            0.0
+        };
+        text += &format!("{:e},{},{y}\n", f64::from(k) * 1e-300, u8::from(k >= 10));
+    }
+    std::fs::write(&tiny, text).unwrap();
+    assert_refused(
+        &[
+            "identify",
+            tiny.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+        "the loop file it gives would be refused",
+    );
+    assert!(!out.exists());
+    // What it writes, every other command reads.
+    let args = identify(&["--setpoint", "2", "--u-limits", "-1e30,1e30"]);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    assert!(super::pidtune(&args).status.success());
+    assert!(
+        super::pidtune(&["simulate", "--config", out.to_str().unwrap()])
+            .status
+            .success()
+    );
+}

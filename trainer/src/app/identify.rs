@@ -1,5 +1,6 @@
 //! `identify`: a step-test record in, fitted models and a loop file out.
 
+use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::fs::{atomically, write_file};
 use crate::plot::palette;
@@ -620,6 +621,17 @@ pub fn identify(
         sample_time,
         record_path,
     ) + &set;
+    // Read back as every other command reads it: a file they would refuse
+    // (a flag or a record beyond the loop file's limits) is refused here,
+    // before anything is written.
+    TrainConfig::from_text(&text, out, "default", sim::Case::Two)
+        .and_then(|config| config.loop_definition())
+        .map_err(|e| {
+            Error::invalid(format!(
+                "{}: the loop file it gives would be refused ({e}); nothing written",
+                record_path.display()
+            ))
+        })?;
     write_file(out, text.as_bytes())?;
     if let Some(path) = plot {
         draw(path, &raw, &fits, sample_time, y_rest)?;

@@ -73,12 +73,55 @@ fn parse_limits(s: &str) -> std::result::Result<[f64; 2], String> {
     Ok([parse(lo)?, parse(hi)?])
 }
 
-pub(super) fn run(args: &Args) -> Result<()> {
-    if let Some(s) = args.setpoint.filter(|s| !(s.is_finite() && *s != 0.0)) {
+/// The flags' own limits, the loop file's (`loop-file`'s `MAX_SETPOINT`,
+/// `MIN_SAMPLES..=MAX_SAMPLES`, finite f32 limits): checked before the
+/// record is read, so no flag can make `identify` write a loop file the
+/// other commands refuse.
+fn check_flags(args: &Args) -> Result<()> {
+    let max_setpoint = f64::from(loop_file::MAX_SETPOINT);
+    if let Some(s) = args
+        .setpoint
+        .filter(|s| !(s.is_finite() && *s != 0.0 && s.abs() <= max_setpoint))
+    {
         return Err(Error::invalid(format!(
-            "--setpoint {s} must be finite and not 0"
+            "--setpoint {} must be a number within ±{:e}, not 0",
+            super::shown(s),
+            loop_file::MAX_SETPOINT
         )));
     }
+    if let Some(n) = args
+        .samples
+        .filter(|n| !(loop_file::MIN_SAMPLES..=loop_file::MAX_SAMPLES).contains(n))
+    {
+        return Err(Error::invalid(format!(
+            "--samples {n} must lie in {}..={}",
+            loop_file::MIN_SAMPLES,
+            loop_file::MAX_SAMPLES
+        )));
+    }
+    if let Some([lo, hi]) = args.u_limits {
+        let limit = f64::from(f32::MAX);
+        if !(lo.abs() <= limit && hi.abs() <= limit) {
+            return Err(Error::invalid(format!(
+                "--u-limits {},{}: each must be a number within ±{:e} (an f32, as the controller holds it)",
+                super::shown(lo),
+                super::shown(hi),
+                f32::MAX
+            )));
+        }
+        if lo >= hi {
+            return Err(Error::invalid(format!(
+                "--u-limits {},{}: the lower limit must be below the upper",
+                super::shown(lo),
+                super::shown(hi)
+            )));
+        }
+    }
+    Ok(())
+}
+
+pub(super) fn run(args: &Args) -> Result<()> {
+    check_flags(args)?;
     let out = args
         .out
         .clone()

@@ -42,8 +42,14 @@ impl LinkTiming {
             .ok()
             .filter(|t| !t.is_zero() && t.as_secs() < 86_400)
             .ok_or_else(|| {
+                // Short either way: neither -1.000e0 nor 1e308's 309 digits.
+                let shown = if (1e-4..1e6).contains(&timeout_s.abs()) {
+                    format!("{timeout_s}")
+                } else {
+                    format!("{timeout_s:e}")
+                };
                 Error::invalid(format!(
-                    "--link-timeout {timeout_s:.3e}: seconds, more than 0 and less than a day"
+                    "--link-timeout {shown}: seconds, more than 0 and less than a day"
                 ))
             })?;
         Ok(Self { timeout, attempts })

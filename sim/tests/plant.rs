@@ -241,7 +241,12 @@ fn plant_kinds_build_the_expected_polynomials() {
     );
     assert_eq!(
         PlantModel::sopdt(1.0, 0.0, 1.0, 0.0),
-        Err(ModelError::Negative("time constant"))
+        Err(ModelError::NotPositive("time constant"))
+    );
+    // Zero is not negative: the message says what is asked.
+    assert_eq!(
+        ModelError::NotPositive("time constant").to_string(),
+        "time constant must be positive"
     );
 }
 

@@ -285,3 +285,139 @@ fn identify_never_writes_a_loop_file_the_other_commands_refuse() {
             .success()
     );
 }
+
+#[test]
+fn refusals_name_what_is_wrong() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = |name: &str, text: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path.to_str().unwrap().to_owned()
+    };
+    // A negative number is a value, refused as one ("unexpected argument
+    // '-1' found" before).
+    assert_refused(&["tune", "--seed", "-1"], "invalid value '-1' for '--seed");
+    assert_refused(
+        &["tune", "--link-timeout", "-1", "--loop", "tcp:127.0.0.1:9"],
+        "--link-timeout -1: seconds, more than 0",
+    );
+    assert_refused(
+        &[
+            "tune",
+            "--link-timeout",
+            "1e308",
+            "--loop",
+            "tcp:127.0.0.1:9",
+        ],
+        "--link-timeout 1e308: seconds",
+    );
+    assert_refused(&["map", "--step", "-1"], "--step -1 must lie in");
+    // Zero is not negative.
+    let zero = file(
+        "zero.toml",
+        "[plant]\nkind = \"fopdt\"\ngain = 1.0\ntime_constant = 0\ndead_time = 1\n",
+    );
+    assert_refused(
+        &["simulate", "--config", &zero],
+        "time constant must be positive",
+    );
+    // A duplicate key: which, and where.
+    let twice = file(
+        "twice.toml",
+        "[plant]\nkind = \"fopdt\"\ngain = 1.0\ngain = 2.0\n",
+    );
+    assert_refused(
+        &["simulate", "--config", &twice],
+        "line 4: duplicate key (at `gain`)",
+    );
+    // A tuner the preset does not run: the clash, not the episode bound
+    // it then breaks.
+    let clash = file("clash.toml", "preset = \"paper\"\ntuner = \"safe-bo\"\n");
+    assert_refused(
+        &["tune", "--config", &clash, "--episodes", "3"],
+        "key 'tuner' = \"safe-bo\" clashes with preset \"paper\", whose tuner is ddpg",
+    );
+    // An unstable [baseline]: analysed, with the line tune refuses it by.
+    let unstable = file(
+        "unstable.toml",
+        "[plant]\nkind = \"fopdt\"\ngain = 1.0\ntime_constant = 10.0\ndead_time = 1.0\n\n\
+         [loop]\nsample_time = 0.1\nsetpoint = 1.0\nu_limits = [-50.0, 50.0]\n\n\
+         [baseline]\nkp = 40.0\nti = 1.0\ntd = 0.0\n",
+    );
+    for command in ["simulate", "rules", "map"] {
+        let mut args = vec![command, "--config", &unstable];
+        let out_dir = dir.path().join(format!("{command}-out"));
+        if command == "map" {
+            args.extend(["--out", out_dir.to_str().unwrap()]);
+        }
+        let run = super::pidtune(&args);
+        assert!(run.status.success(), "{command}");
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(
+            stderr.contains("warning: the baseline [40, 1, 0] is unstable on the model")
+                && stderr.contains("tune refuses this loop"),
+            "{command}: {stderr}"
+        );
+    }
+    assert_refused(
+        &["tune", "--config", &unstable, "--episodes", "3"],
+        "the baseline [40, 1, 0] is unstable",
+    );
+}
+
+#[test]
+fn the_largest_version_2_table_is_read() {
+    // The size cap was version 1's length for 65 535 entries: valid
+    // version 2 tables of more than 65 531 entries were refused unread.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    let run = super::pidtune(&[
+        "tune",
+        "--preset",
+        "safe-bo",
+        "--episodes",
+        "3",
+        "--rule",
+        "combined",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let small = std::fs::read(out.join("gains.bin")).unwrap();
+    assert_eq!(
+        u16::from_le_bytes([small[4], small[5]]),
+        2,
+        "a version 2 table"
+    );
+    // Its header and rule block, then 65 535 entries of its first gains.
+    let entries_at = 72 + pid_core::RULE_BLOCK_LEN;
+    let entry = &small[entries_at + 4..entries_at + 16];
+    let count = usize::from(u16::MAX);
+    let mut big = small[..entries_at].to_vec();
+    for k in 0..count {
+        big.extend_from_slice(&(k as f32).to_le_bytes());
+        big.extend_from_slice(entry);
+    }
+    let len = big.len() + 4;
+    big[6..8].copy_from_slice(&u16::MAX.to_le_bytes());
+    big[8..12].copy_from_slice(&(len as u32).to_le_bytes());
+    let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&big);
+    big.extend_from_slice(&crc.to_le_bytes());
+    assert!(big.len() > pid_core::encoded_len(count).unwrap());
+    let path = dir.path().join("big.bin");
+    std::fs::write(&path, &big).unwrap();
+    let inspect = super::pidtune(&["inspect", path.to_str().unwrap()]);
+    let text = String::from_utf8_lossy(&inspect.stdout);
+    assert!(
+        inspect.status.success() && text.contains("gain table v2"),
+        "{text}{}",
+        String::from_utf8_lossy(&inspect.stderr)
+    );
+    // One byte more is past every version's largest table.
+    std::fs::write(&path, [big.as_slice(), &[0; 65]].concat()).unwrap();
+    assert_refused(&["inspect", path.to_str().unwrap()], "larger than");
+}

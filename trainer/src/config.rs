@@ -251,7 +251,7 @@ impl TrainConfig {
         };
         let mut file: toml::Table = text
             .parse()
-            .map_err(|e: toml::de::Error| fail(e.message().to_string()))?;
+            .map_err(|e: toml::de::Error| fail(toml_message(text, &e)))?;
         // The model set is written inside [plant] and kept beside it: the
         // plant's own keys are one kind's, checked as such.
         if let Some(toml::Value::Table(plant)) = file.get_mut("plant") {
@@ -272,6 +272,24 @@ impl TrainConfig {
         let base =
             toml::Table::try_from(Self::preset(preset, case).map_err(|e| fail(e.to_string()))?)
                 .map_err(|e| fail(e.to_string()))?;
+        // A tuner other than the preset's would run on the preset's
+        // episodes and agent; refused here by name, not by the episode
+        // bound it then breaks.
+        if let (Some(asked), Some(own)) = (
+            file.get("tuner").and_then(|v| v.as_str()),
+            base.get("tuner").and_then(|v| v.as_str()),
+        ) && asked != own
+        {
+            let presets = if asked == TunerKind::SafeBo.name() {
+                "preset = \"safe-bo\""
+            } else {
+                "preset = \"default\", \"model-free\" or \"paper\""
+            };
+            return Err(fail(format!(
+                "key 'tuner' = \"{asked}\" clashes with preset \"{preset}\", whose tuner is {own}: \
+                 choose a preset of that tuner ({presets}) and drop the key"
+            )));
+        }
         let merged = overlay(base, file);
         // serde_path_to_error names the key of a type error, which toml's
         // own error loses once the file is merged into a value.
@@ -478,6 +496,24 @@ fn overlay(mut base: toml::Table, over: toml::Table) -> toml::Table {
         base.insert(key, merged);
     }
     base
+}
+
+/// A TOML syntax error in one line: where (`line N`) and what, with the
+/// text it points at (toml's own message of a duplicate key names neither).
+fn toml_message(text: &str, e: &toml::de::Error) -> String {
+    let Some(span) = e.span() else {
+        return e.message().to_string();
+    };
+    let start = span.start.min(text.len());
+    let line = text[..start].matches('\n').count() + 1;
+    let at = text
+        .get(span.clone())
+        .map(str::trim)
+        .filter(|t| !t.is_empty() && t.len() <= 60 && !t.contains('\n'));
+    match at {
+        Some(at) => format!("line {line}: {} (at `{at}`)", e.message().trim_end()),
+        None => format!("line {line}: {}", e.message().trim_end()),
+    }
 }
 
 #[cfg(test)]

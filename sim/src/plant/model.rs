@@ -18,8 +18,10 @@ pub enum ModelError {
     /// plant has a direct feedthrough, which sampled control with no delay
     /// turns into an algebraic loop.
     NotStrictlyProper,
-    /// A time constant or dead time is negative.
+    /// A damping, lag or dead time is negative.
     Negative(&'static str),
+    /// A time constant or natural frequency is zero or negative.
+    NotPositive(&'static str),
     /// `Δt ≤ 0`.
     NonPositiveSampleTime,
     /// More poles than the host discretises accurately.
@@ -54,6 +56,7 @@ impl fmt::Display for ModelError {
                 f.write_str("the model must be strictly proper (deg num < deg den)")
             }
             Self::Negative(what) => write!(f, "{what} must not be negative"),
+            Self::NotPositive(what) => write!(f, "{what} must be positive"),
             Self::NonPositiveSampleTime => f.write_str("sample time must be > 0"),
             Self::OrderTooHigh { order } => write!(
                 f,
@@ -80,7 +83,7 @@ fn positive(value: f64, what: &'static str) -> Result<(), ModelError> {
         return Err(ModelError::NonFinite(what));
     }
     if value <= 0.0 {
-        return Err(ModelError::Negative(what));
+        return Err(ModelError::NotPositive(what));
     }
     Ok(())
 }

@@ -36,7 +36,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         Case::One
     };
     let config = args.lp.config("default", default_case)?;
-    let definition = args.lp.resolve(&config)?;
+    let definition = args.lp.resolve_to_analyse(&config)?;
     let grid = match args.step {
         None => None,
         Some(step) => {

@@ -84,6 +84,18 @@ impl LoopArgs {
     fn resolve(&self, config: &TrainConfig) -> Result<LoopDefinition> {
         config.loop_definition_at(self.plant_gain)
     }
+
+    /// [`LoopArgs::resolve`] for a command that analyses the loop
+    /// (`simulate`, `rules`, `map`): a baseline unstable on the model is
+    /// analysed, not refused as `tune` refuses it, but said on stderr in
+    /// one line.
+    fn resolve_to_analyse(&self, config: &TrainConfig) -> Result<LoopDefinition> {
+        let definition = self.resolve(config)?;
+        if let Err(e) = crate::app::tune::check_trainable(&definition) {
+            eprintln!("warning: {e}; tune refuses this loop");
+        }
+        Ok(definition)
+    }
 }
 
 /// `v` as a refusal shows a flag's value: plain in `1e-4..1e6` (and 0),
@@ -180,7 +192,13 @@ enum Command {
 /// error, with one line on stderr, except a failed device link
 /// ([`crate::EXIT_LINK`], with a line naming `tune --resume`).
 pub fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    // A negative number is a flag's value (`--seed -1` is then refused as
+    // the number it is), not an unknown flag.
+    let parsed = <Cli as clap::CommandFactory>::command()
+        .mut_subcommands(|command| command.allow_negative_numbers(true))
+        .try_get_matches()
+        .and_then(|matches| <Cli as clap::FromArgMatches>::from_arg_matches(&matches));
+    let cli = match parsed {
         Ok(cli) => cli,
         Err(e) if e.use_stderr() => {
             // One clear line: clap's first line names the argument and the

@@ -97,7 +97,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
             })?);
         }
     }
-    let definition = args.lp.resolve(&config)?;
+    let definition = args.lp.resolve_to_analyse(&config)?;
     let baseline = definition.setup.baseline;
     let gains = Gains::new(
         args.kp.unwrap_or(baseline.kp()),

@@ -18,7 +18,7 @@ pub(super) struct Args {
 
 pub(super) fn run(args: &Args) -> Result<()> {
     let config = args.lp.config("default", Case::Two)?;
-    let definition = args.lp.resolve(&config)?;
+    let definition = args.lp.resolve_to_analyse(&config)?;
     let scored = rules(&definition)?;
     if args.json {
         let by_name: BTreeMap<&str, Rule> = scored.into_iter().map(|r| (r.name, r)).collect();

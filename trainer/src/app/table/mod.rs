@@ -14,15 +14,22 @@ use std::path::Path;
 /// Output formats of `export`.
 pub const FORMATS: [&str; 3] = ["rust", "c", "json"];
 
-/// Reads the table at `path`: a regular file no larger than the largest
-/// table the format allows (65 535 entries). [`check_table`] checks it.
+/// The largest table the format allows: 65 535 entries of the longest
+/// version (3, with its rule and controller blocks; a cap of version 1's
+/// length refused valid version 2 tables of more than 65 531 entries).
+pub const MAX_TABLE_BYTES: usize = match pid_core::encoded_len(u16::MAX as usize) {
+    Some(len) => len + pid_core::RULE_BLOCK_LEN + pid_core::CONTROLLER_BLOCK_LEN,
+    None => usize::MAX,
+};
+
+/// Reads the table at `path`: a regular file no larger than
+/// [`MAX_TABLE_BYTES`]. [`check_table`] checks it.
 ///
 /// # Errors
 /// [`Error::Io`], [`Error::Invalid`] for a file that is not a regular one or
 /// too large.
 pub fn read_table(path: &Path) -> Result<Vec<u8>> {
-    let limit = pid_core::encoded_len(usize::from(u16::MAX)).unwrap_or(usize::MAX);
-    crate::fs::read_capped(path, limit as u64, "a gain table")
+    crate::fs::read_capped(path, MAX_TABLE_BYTES as u64, "a gain table")
 }
 
 /// `bytes`, read from `path`, as the core checks them (its in-place reader,

@@ -421,3 +421,75 @@ fn the_largest_version_2_table_is_read() {
     std::fs::write(&path, [big.as_slice(), &[0; 65]].concat()).unwrap();
     assert_refused(&["inspect", path.to_str().unwrap()], "larger than");
 }
+
+#[test]
+fn a_run_of_minutes_beyond_its_bound_is_refused_up_front() {
+    // Each of these was accepted and then ran for minutes without a word.
+    let dir = tempfile::tempdir().unwrap();
+    let long = dir.path().join("long.toml");
+    std::fs::write(
+        &long,
+        "[plant]\nkind = \"fopdt\"\ngain = 2.0\ntime_constant = 10.0\ndead_time = 3.0\n\n\
+         [loop]\nsample_time = 0.5\nsetpoint = 1.0\nu_limits = [-50.0, 50.0]\nsamples = 1000000\n",
+    )
+    .unwrap();
+    let pretrain = dir.path().join("pretrain.toml");
+    std::fs::write(&pretrain, "[agent]\npretrain_episodes = 10000000\n").unwrap();
+    let record = dir.path().join("long.csv");
+    let mut text = String::from("t,u,y\n");
+    for k in 0..100_001u32 {
+        text += &format!(
+            "{},{},{}\n",
+            f64::from(k) * 0.01,
+            u8::from(k >= 100),
+            f64::from(k) * 1e-3
+        );
+    }
+    std::fs::write(&record, text).unwrap();
+    let out = dir.path().join("out");
+    let (long, pretrain, record, out) = (
+        long.to_str().unwrap(),
+        pretrain.to_str().unwrap(),
+        record.to_str().unwrap(),
+        out.to_str().unwrap(),
+    );
+    let started = Instant::now();
+    for (args, says) in [
+        (
+            &["tune", "--config", long, "--episodes", "1", "--out", out][..],
+            "× 1000000 samples = 6.9e10 steps, more than the 2e10 a run takes",
+        ),
+        (
+            &["map", "--config", long, "--out", out],
+            "more than the 2e10 a map runs",
+        ),
+        (
+            &[
+                "tune",
+                "--config",
+                pretrain,
+                "--episodes",
+                "3",
+                "--out",
+                out,
+            ],
+            "agent.pretrain_episodes' must lie in 0..=1000000",
+        ),
+        (
+            &["tune", "--episodes", "2000000", "--out", out],
+            "must lie in 1..=1000000",
+        ),
+        (
+            &["reproduce", "--episodes", "10000001", "--out", out],
+            "--episodes must lie in 8..=100000",
+        ),
+        (
+            &["identify", record, "--out", out],
+            "100001 rows, more than the 100000 identify fits",
+        ),
+    ] {
+        assert_refused(args, says);
+    }
+    assert!(started.elapsed() < Duration::from_secs(20));
+    assert!(!std::path::Path::new(out).exists(), "nothing written");
+}

@@ -114,8 +114,11 @@ mod case_number {
 /// Largest config file read.
 pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
 
-/// Most training episodes of one run.
-pub const MAX_EPISODES: usize = 10_000_000;
+/// Most training episodes of one run, and most pretraining episodes: a
+/// DDPG update takes about 0.05 ms (docs/BENCHMARKS.md), so a million
+/// episodes are about a minute of updates besides their simulation, which
+/// [`crate::app::tune::check_work`] bounds.
+pub const MAX_EPISODES: usize = 1_000_000;
 /// Largest replay buffer (transitions of 30-number states).
 pub const MAX_BUFFER: usize = 1_000_000;
 /// Largest minibatch.

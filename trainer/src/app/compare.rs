@@ -11,7 +11,6 @@ use crate::plot::palette;
 use crate::plot::{TunerRuns, tuner_comparison};
 use crate::report;
 use loop_file::LoopDefinition;
-use loop_file::Reference;
 use plotters::style::RGBColor;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -109,7 +108,7 @@ pub fn compare(
     tick: impl Fn() + Sync,
 ) -> Result<Comparison> {
     create_dir(out)?;
-    let reference = Reference::new(definition)?;
+    let reference = crate::app::tune::reference(definition)?;
     let optimum = f64::from(reference.optimum.mse);
     let mut results: Vec<PresetRuns> = Vec::new();
     for config in configs {

@@ -12,6 +12,12 @@ use std::path::Path;
 /// Largest record `identify` reads.
 pub const MAX_RECORD_BYTES: u64 = 64 << 20;
 
+/// Most rows a record may have: every fit simulates the whole record at
+/// each step of its search, and 10⁵ rows take about a minute for the four
+/// structures (10⁶ took 223 s, silently). The record's step is the loop
+/// file's sample time, so identify does not thin it itself.
+pub const MAX_ROWS: usize = 100_000;
+
 /// Which column of a record holds a signal: by its header's name or by
 /// its 1-based number (`--t Time`, `--u 2`).
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -306,6 +312,14 @@ pub fn parse_record_with(text: &str, path: &Path, columns: &Columns) -> Result<R
             "{}: {n} rows are too few to fit a model: give at least {}",
             path.display(),
             sim::identify::MIN_SAMPLES
+        )));
+    }
+    if n > MAX_ROWS {
+        return Err(Error::invalid(format!(
+            "{}: {n} rows, more than the {MAX_ROWS} identify fits (about a minute): \
+             log the step at the loop's own sample time, or keep one row in {}",
+            path.display(),
+            n.div_ceil(MAX_ROWS)
         )));
     }
     let mut steps: Vec<f64> = rows.windows(2).map(|p| p[1].1[0] - p[0].1[0]).collect();

@@ -6,12 +6,12 @@
 
 use super::RunDir;
 use super::tune::{
-    Distribution, JOURNAL, RunArgs, RunTarget, STARTED_FILES, Summary, check_trainable,
+    Distribution, JOURNAL, RunArgs, RunTarget, STARTED_FILES, Summary, check_trainable, check_work,
     journal_is_empty, run_one, run_seeds,
 };
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
-use loop_file::{LoopDefinition, Reference};
+use loop_file::LoopDefinition;
 use runners::link::RunnerSpec;
 use std::path::{Path, PathBuf};
 
@@ -65,6 +65,7 @@ pub fn start(
     progress: &dyn Progress,
 ) -> Result<Finished> {
     check_trainable(&definition)?;
+    check_work(&args.config, &definition, seed_count(&args))?;
     let spec = RunnerSpec::parse(&args.loop_spec)?;
     match &spec {
         RunnerSpec::Plant(file) => {
@@ -138,6 +139,7 @@ pub fn resume(dir: &Path, cut_damaged: bool, progress: &dyn Progress) -> Result<
     args.config.validate()?;
     let definition = args.config.loop_definition_at(args.plant_gain)?;
     check_trainable(&definition)?;
+    check_work(&args.config, &definition, seed_count(&args))?;
     let out = run_dir.path().to_path_buf();
     let outcome = if args.seeds.is_some() {
         Outcome::Seeds(seeds(
@@ -189,7 +191,7 @@ fn one(
     target: &RunTarget,
     progress: &dyn Progress,
 ) -> Result<Summary> {
-    let reference = Reference::new(definition)?;
+    let reference = crate::app::tune::reference(definition)?;
     progress.begin(args.config.episodes as u64, "episodes");
     let summary = run_one(
         &args.config,
@@ -220,4 +222,9 @@ fn seeds(
     });
     progress.end();
     d
+}
+
+/// How many seeds `args` runs.
+fn seed_count(args: &RunArgs) -> u64 {
+    args.seeds.map_or(1, |[a, b]| b.saturating_sub(a) + 1)
 }

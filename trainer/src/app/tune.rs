@@ -410,7 +410,7 @@ pub fn run_seeds(
     let [first, last] = args
         .seeds
         .ok_or_else(|| Error::invalid("a multi-seed run without seeds"))?;
-    let reference = Reference::new(definition)?;
+    let reference = reference(definition)?;
     let seeds: Vec<u64> = (first..=last).collect();
     let outcomes: Vec<(u64, Result<serde_json::Value>)> = seeds
         .par_iter()
@@ -467,6 +467,75 @@ pub fn run_seeds(
         report::to_string(&distribution)?.as_bytes(),
     )?;
     Ok(distribution)
+}
+
+/// Most sample steps simulated for a run's reference optimum (grid points
+/// × samples per episode) and for its episodes (pretraining and training,
+/// over every seed): about four minutes each at the 8·10⁷ steps per
+/// second a map runs (docs/OUTPUTS.md). `[loop] samples = 1000000` ran
+/// silently for 540 s before.
+pub const MAX_SAMPLE_STEPS: f64 = 2e10;
+
+/// The reference every run of `definition` is scored against (its
+/// optimum over the grid); a search of more than 10⁹ sample steps (tens
+/// of seconds) says so on stderr first, since no episode bar runs yet.
+///
+/// # Errors
+/// As [`Reference::new`].
+pub fn reference(definition: &LoopDefinition) -> Result<Reference> {
+    let points = definition.grid.count(definition.case);
+    let steps = points as f64 * f64::from(definition.setup.test.samples);
+    if steps > 1e9 {
+        eprintln!(
+            "searching the optimum first: {points} grid gain sets × {} samples ({steps:.1e} steps, up to minutes)",
+            definition.setup.test.samples
+        );
+    }
+    Ok(Reference::new(definition)?)
+}
+
+/// Checks, before any work, that a run of `config` on `definition` over
+/// `runs` seeds stays within [`MAX_SAMPLE_STEPS`] twice over: its reference
+/// optimum (the grid searched for the cost every run is scored against)
+/// and its episodes.
+///
+/// # Errors
+/// [`Error::Invalid`] naming the product and the keys that make it.
+pub fn check_work(config: &TrainConfig, definition: &LoopDefinition, runs: u64) -> Result<()> {
+    // The whole episode, a load step's second part included.
+    let samples = f64::from(definition.setup.test.samples);
+    let points = definition.grid.count(definition.case) as f64;
+    if points * samples > MAX_SAMPLE_STEPS {
+        return Err(Error::invalid(format!(
+            "the reference optimum would simulate {points} grid gain sets × {samples} samples = {:.1e} steps, \
+             more than the {MAX_SAMPLE_STEPS:e} a run takes (minutes): lower loop.samples or narrow [ranges]",
+            points * samples
+        )));
+    }
+    let pretrain = match config.tuner {
+        TunerKind::Ddpg => config.agent.pretrain_episodes,
+        TunerKind::SafeBo => 0,
+    };
+    let episodes = (config.episodes + pretrain) as f64 * runs.max(1) as f64;
+    if episodes * samples > MAX_SAMPLE_STEPS {
+        return Err(Error::invalid(format!(
+            "{} episodes{} × {samples} samples = {:.1e} steps, more than the {MAX_SAMPLE_STEPS:e} a run takes (minutes): \
+             lower episodes{}, loop.samples or the seeds",
+            config.episodes + pretrain,
+            if pretrain > 0 {
+                format!(" ({pretrain} of them agent.pretrain_episodes)")
+            } else {
+                String::new()
+            },
+            episodes * samples,
+            if pretrain > 0 {
+                ", agent.pretrain_episodes"
+            } else {
+                ""
+            },
+        )));
+    }
+    Ok(())
 }
 
 /// Checks that `definition` can be trained on: its baseline must be stable

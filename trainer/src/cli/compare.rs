@@ -84,6 +84,9 @@ pub(super) fn run(args: &Args) -> Result<()> {
     let definition = args.lp.resolve(first)?;
     crate::app::tune::check_trainable(&definition)?;
     let (a, b) = args.seeds;
+    for config in &configs {
+        crate::app::tune::check_work(config, &definition, b.saturating_sub(a) + 1)?;
+    }
     let seeds: Vec<u64> = (a..=b).collect();
     let run_dir = RunDir::claim_or_new(args.out.as_deref(), a, args.replace)?;
     let out = run_dir.path().to_path_buf();

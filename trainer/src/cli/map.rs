@@ -64,6 +64,14 @@ pub(super) fn run(args: &Args) -> Result<()> {
             "--step gives {points} grid points, more than the {MAX_POINTS} a map runs"
         )));
     }
+    let steps = points as f64 * f64::from(definition.setup.test.samples);
+    if steps > crate::app::tune::MAX_SAMPLE_STEPS {
+        return Err(Error::invalid(format!(
+            "{points} grid points × {} samples = {steps:.1e} steps, more than the {:e} a map runs (minutes): lower loop.samples or coarsen --step",
+            definition.setup.test.samples,
+            crate::app::tune::MAX_SAMPLE_STEPS
+        )));
+    }
     let out = args
         .out
         .clone()

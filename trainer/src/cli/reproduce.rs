@@ -21,12 +21,18 @@ pub(super) struct Args {
     episodes: usize,
 }
 
+/// Most `--episodes` a reproduction runs.
+const MAX_EPISODES: usize = 100_000;
+
 pub(super) fn run(args: &Args) -> Result<()> {
     if args.seeds == 0 || args.seeds > 100 {
         return Err(Error::invalid("--seeds must lie in 1..=100"));
     }
-    if args.episodes < 8 {
-        return Err(Error::invalid("--episodes must be at least 8"));
+    // 50× the paper's 2000: 10 seeds of four experiments stay minutes.
+    if !(8..=MAX_EPISODES).contains(&args.episodes) {
+        return Err(Error::invalid(format!(
+            "--episodes must lie in 8..={MAX_EPISODES} (50× the paper's 2000)"
+        )));
     }
     // The report lives with the results it reads (docs/results holds the
     // repository's), so a run elsewhere never rewrites the repository's.

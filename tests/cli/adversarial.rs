@@ -493,3 +493,80 @@ fn a_run_of_minutes_beyond_its_bound_is_refused_up_front() {
     assert!(started.elapsed() < Duration::from_secs(20));
     assert!(!std::path::Path::new(out).exists(), "nothing written");
 }
+
+#[test]
+fn identify_refuses_noise_and_an_output_ahead_of_its_input() {
+    use rand::SeedableRng as _;
+    use rand_distr::Distribution as _;
+    // Pure noise fitted at NRMSE 0.99 and an output moving before its
+    // input at 0.18: both were written, and tune exported tables from them.
+    let dir = tempfile::tempdir().unwrap();
+    let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(4);
+    let noise = rand_distr::Normal::new(0.0, 1.0).unwrap();
+    let write = |name: &str, rows: &mut dyn Iterator<Item = (f64, f64, f64)>| {
+        let path = dir.path().join(name);
+        let text: String = std::iter::once("t,u,y\n".to_owned())
+            .chain(rows.map(|(t, u, y)| format!("{t},{u},{y}\n")))
+            .collect();
+        std::fs::write(&path, text).unwrap();
+        path.to_str().unwrap().to_owned()
+    };
+    let samples: Vec<f64> = (0..400).map(|_| noise.sample(&mut rng)).collect();
+    let held = write(
+        "noise-held.csv",
+        &mut (0..400).map(|k| (f64::from(k) * 0.5, 1.0, samples[k as usize])),
+    );
+    let stepped = write(
+        "noise-step.csv",
+        &mut (0..400).map(|k| {
+            (
+                f64::from(k) * 0.5,
+                f64::from(u8::from(k >= 20)),
+                samples[k as usize],
+            )
+        }),
+    );
+    let response = |k: i32| {
+        if k >= 10 {
+            1.0 - (-f64::from(k - 10) / 30.0).exp()
+        } else {
+            0.0
+        }
+    };
+    let ahead = write(
+        "ahead.csv",
+        &mut (0..400).map(|k| {
+            (
+                f64::from(k) * 0.5,
+                f64::from(u8::from(k >= 60)),
+                response(k),
+            )
+        }),
+    );
+    let out = dir.path().join("out.toml");
+    let out = out.to_str().unwrap();
+    for (record, says) in [
+        (&held, "the best fit leaves NRMSE 0.9"),
+        (&stepped, "y moves before u does"),
+        (&ahead, "y moves before u does — by 80 %"),
+    ] {
+        assert_refused(&["identify", record, "--out", out], says);
+        assert!(!std::path::Path::new(out).exists());
+    }
+    // The same response with the input's step where it belongs is fitted.
+    let causal = write(
+        "causal.csv",
+        &mut (0..400).map(|k| {
+            (
+                f64::from(k) * 0.5,
+                f64::from(u8::from(k >= 10)),
+                response(k),
+            )
+        }),
+    );
+    assert!(
+        super::pidtune(&["identify", &causal, "--out", out])
+            .status
+            .success()
+    );
+}

@@ -586,8 +586,18 @@ pub fn identify(
         u: raw.u.iter().map(|u| u - u_rest).collect(),
         y: raw.y.iter().map(|y| y - y_rest).collect(),
     };
+    check_causal(&record, &raw, record_path)?;
     let fits =
         fit_all(&record).map_err(|e| Error::invalid(format!("{}: {e}", record_path.display())))?;
+    let best_nrmse = fits.iter().map(|f| f.nrmse).fold(f64::INFINITY, f64::min);
+    if best_nrmse.is_nan() || best_nrmse > MAX_NRMSE {
+        return Err(Error::invalid(format!(
+            "{}: the best fit leaves NRMSE {best_nrmse:.2} (above {MAX_NRMSE}: it explains {:.0} % of y's variation): \
+             y does not follow u closely enough to identify a model — is it the output this input drives?",
+            record_path.display(),
+            100.0 * (1.0 - best_nrmse.min(1.0).powi(2))
+        )));
+    }
     let (chosen, why) = choose(&fits, request.model)?;
     choices.push(why);
     let best = &fits[chosen];
@@ -661,6 +671,47 @@ pub fn identify(
         choices,
         loop_file: text,
     })
+}
+
+/// The largest NRMSE of a fit identify writes: above it the model
+/// explains less than three quarters of the output's variation (`1 −
+/// NRMSE²`), which is a record of noise or of an output the input does not
+/// drive (pure noise fitted at 0.99 and was written). The mismatch
+/// benchmark's noisy records fit at 0.02–0.1.
+pub const MAX_NRMSE: f64 = 0.5;
+
+/// Most of the output's change a record may show before its input's step
+/// (from rest, as a fraction of its largest change over the record).
+pub const MAX_CHANGE_BEFORE_STEP: f64 = 0.5;
+
+/// Refuses a record whose output moves before its input does: by more than
+/// [`MAX_CHANGE_BEFORE_STEP`] of its largest change before the first row
+/// where `u` leaves rest (shifted columns, or no step test from rest: an
+/// output moving ahead of the input fitted at NRMSE 0.18 and was written).
+/// A step at the first row leaves nothing before it to check.
+fn check_causal(record: &Record, raw: &RawRecord, path: &Path) -> Result<()> {
+    let Some(step) = record.u.iter().position(|&u| u != 0.0) else {
+        return Ok(());
+    };
+    let largest = record.y.iter().fold(0.0f64, |m, y| m.max(y.abs()));
+    let (row, before) = record.y[..step]
+        .iter()
+        .enumerate()
+        .fold(
+            (0, 0.0f64),
+            |(r, m), (k, y)| if y.abs() > m { (k, y.abs()) } else { (r, m) },
+        );
+    if step >= 2 && largest > 0.0 && before > MAX_CHANGE_BEFORE_STEP * largest {
+        return Err(Error::invalid(format!(
+            "{}: y moves before u does — by {:.0} % of its largest change at t = {} s, before u leaves rest at t = {} s: \
+             a step test starts from rest (are the columns shifted, or y not this input's output?)",
+            path.display(),
+            100.0 * before / largest,
+            raw.t[row],
+            raw.t[step]
+        )));
+    }
+    Ok(())
 }
 
 /// A tenth of the output's range in `record`, signed as the output moved

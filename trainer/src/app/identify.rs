@@ -4,7 +4,7 @@ use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::fs::{atomically, write_file};
 use crate::plot::palette;
-use crate::plot::{Trace, response_figure};
+use crate::plot::{FitCurve, IdentifyFigure, identify_figure};
 use serde::Serialize;
 use sim::identify::{Fit, Record, Structure, identify as fit_all};
 use std::path::Path;
@@ -658,7 +658,7 @@ pub fn identify(
         })?;
     write_file(out, text.as_bytes())?;
     if let Some(path) = plot {
-        draw(path, &raw, &fits, sample_time, y_rest)?;
+        draw(path, &raw, &fits, chosen, y_rest, u_rest)?;
     }
     Ok(IdentifyReport {
         samples: n,
@@ -913,41 +913,46 @@ fn loop_toml(
     )
 }
 
-fn draw(path: &Path, raw: &RawRecord, fits: &[Fit], dt: f64, y_rest: f64) -> Result<()> {
-    let as_f32 = |v: &[f64], offset: f64| v.iter().map(|x| (x + offset) as f32).collect::<Vec<_>>();
-    let (y, u) = (as_f32(&raw.y, 0.0), as_f32(&raw.u, 0.0));
-    let responses: Vec<(String, Vec<f32>)> = fits
+/// Draws the record against its fits (`--plot`).
+fn draw(
+    path: &Path,
+    raw: &RawRecord,
+    fits: &[Fit],
+    chosen: usize,
+    y_rest: f64,
+    u_rest: f64,
+) -> Result<()> {
+    let responses: Vec<Vec<f64>> = fits
         .iter()
-        .map(|f| {
-            (
-                format!("{} fit, NRMSE {:.4}", f.structure.name(), f.nrmse),
-                as_f32(&f.response, y_rest),
-            )
+        .map(|f| f.response.iter().map(|m| m + y_rest).collect())
+        .collect();
+    // The chosen fit first, in the colour of a fit; the others after it.
+    let order = std::iter::once(chosen).chain((0..fits.len()).filter(|&k| k != chosen));
+    let colors = [
+        palette::RED,
+        palette::GREEN,
+        palette::ORANGE,
+        palette::PURPLE,
+    ];
+    let curves = order
+        .zip(colors)
+        .map(|(k, color)| FitCurve {
+            label: format!(
+                "{} fit, NRMSE {:.4}{}",
+                fits[k].structure.name(),
+                fits[k].nrmse,
+                if k == chosen { " (chosen)" } else { "" }
+            ),
+            response: &responses[k],
+            color,
         })
         .collect();
-    let colors = [palette::RED, palette::GREEN, palette::ORANGE];
-    let mut traces = vec![Trace {
-        label: "record".into(),
-        y: &y,
-        u: &u,
-        color: palette::BLUE,
-    }];
-    for ((label, response), color) in responses.iter().zip(colors) {
-        traces.push(Trace {
-            label: label.clone(),
-            y: response,
-            u: &[],
-            color,
-        });
-    }
-    atomically(path, |temporary| {
-        Ok(response_figure(
-            temporary,
-            "The record against each fitted model's response to its input",
-            &traces,
-            None,
-            dt,
-            &[],
-        )?)
-    })
+    let figure = IdentifyFigure {
+        t: &raw.t,
+        y: &raw.y,
+        u: &raw.u,
+        u_rest,
+        fits: curves,
+    };
+    atomically(path, |temporary| Ok(identify_figure(temporary, &figure)?))
 }

@@ -3,7 +3,9 @@
 use crate::error::Result;
 use crate::fs::atomically;
 use crate::plot::palette;
-use crate::plot::{FrequencyFigure, Trace, frequency_figure, response_figure};
+use crate::plot::{
+    Annotations, FrequencyFigure, Trace, annotated_response_figure, frequency_figure,
+};
 use crate::report::Robustness;
 use loop_file::LoopDefinition;
 use pid_core::Gains;
@@ -72,6 +74,37 @@ pub struct SimulateReport {
     pub u: Vec<f32>,
 }
 
+/// The settling band `simulate --plot` draws: ±2 % of the setpoint.
+const SETTLING_BAND: f32 = 0.02;
+
+/// `v` to four significant digits, as a title shows a gain (3.822, not
+/// 3.822314).
+fn significant(v: f32) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
+    format!("{v:.digits$}")
+}
+
+/// How much of an episode the figure shows: two and a half times the time
+/// `y` takes to stay within [`SETTLING_BAND`] of `setpoint`, and past any
+/// switch; the whole episode when it never settles (a response over by
+/// 300 s was drawn to 1612 s).
+fn shown_time(y: &[f32], setpoint: f32, dt: f64, marks: &[(usize, RGBColor)]) -> f64 {
+    let whole = y.len() as f64 * dt;
+    let band = SETTLING_BAND * setpoint.abs();
+    let Some(last_out) = y.iter().rposition(|v| (v - setpoint).abs() > band) else {
+        return whole;
+    };
+    if last_out + 1 >= y.len() {
+        return whole;
+    }
+    let switched = marks.iter().map(|&(n, _)| n).max().unwrap_or(0);
+    let settle = (last_out.max(switched) + 1) as f64 * dt;
+    (2.5 * settle).clamp(10.0 * dt, whole)
+}
+
 /// Runs one episode of `definition` with `gains`; draws it into `plot`
 /// when given, and the loop's frequency response beside it
 /// ([`frequency_path`]).
@@ -102,11 +135,20 @@ pub fn simulate(
             .collect();
         let title = format!(
             "Step response, Kp = {}, τI = {} s, τD = {} s (MSE {:.3})",
-            gains.kp(),
-            gains.ti(),
-            gains.td(),
+            significant(gains.kp()),
+            significant(gains.ti()),
+            significant(gains.td()),
             m.mse
         );
+        let dt = definition.setup.sample_time;
+        let limits = definition.setup.limits;
+        let annotations = Annotations {
+            y_desc: "output y (from rest; the loop file's units)".into(),
+            u_desc: "controller output u (from rest)".into(),
+            t_end: shown_time(&episode.y, setpoint, dt, &marks),
+            band: SETTLING_BAND,
+            u_limits: (limits.min(), limits.max()),
+        };
         let trace = Trace {
             label: "PID".into(),
             y: &episode.y,
@@ -114,13 +156,14 @@ pub fn simulate(
             color: palette::BLUE,
         };
         atomically(path, |temporary| {
-            Ok(response_figure(
+            Ok(annotated_response_figure(
                 temporary,
                 &title,
                 &[trace],
-                Some(setpoint),
-                definition.setup.sample_time,
+                setpoint,
+                dt,
                 &marks,
+                &annotations,
             )?)
         })?;
         let nyquist = std::f64::consts::PI / definition.setup.sample_time;
@@ -134,9 +177,9 @@ pub fn simulate(
         let figure = FrequencyFigure {
             title: format!(
                 "Loop frequency response, Kp = {}, τI = {} s, τD = {} s: {}",
-                episode.explored.kp(),
-                episode.explored.ti(),
-                episode.explored.td(),
+                significant(episode.explored.kp()),
+                significant(episode.explored.ti()),
+                significant(episode.explored.td()),
                 margins.describe()
             ),
             omegas: &omegas,
@@ -221,4 +264,25 @@ pub fn write_trajectory(path: &Path, y: &[f32], u: &[f32], sample_time: f64) -> 
         }
         csv.flush().map_err(|e| fail(e.into()))
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_figure_shows_the_response_not_the_whole_episode() {
+        // Settled (within 2 % of r = 1) from sample 40 of 1000 at Δt = 0.5:
+        // shown to 2.5 × 20 s.
+        let y: Vec<f32> = (0..1000).map(|n| if n < 40 { 0.5 } else { 1.0 }).collect();
+        assert_eq!(shown_time(&y, 1.0, 0.5, &[]), 50.0);
+        // Past a switch.
+        assert_eq!(shown_time(&y, 1.0, 0.5, &[(99, palette::PURPLE)]), 125.0);
+        // Never settled: all of it.
+        let diverging: Vec<f32> = (0..1000).map(|n| n as f32).collect();
+        assert_eq!(shown_time(&diverging, 1.0, 0.5, &[]), 500.0);
+        assert_eq!(significant(3.822_314), "3.822");
+        assert_eq!(significant(98.658_93), "98.66");
+        assert_eq!(significant(0.001_234_5), "0.001234");
+    }
 }

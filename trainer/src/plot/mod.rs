@@ -3,6 +3,7 @@
 
 mod bars;
 mod frequency;
+mod identify;
 mod map;
 pub mod palette;
 mod response;
@@ -13,8 +14,9 @@ mod tuners;
 
 pub use bars::bar_chart;
 pub use frequency::{FrequencyFigure, frequency_figure};
+pub use identify::{FitCurve, IdentifyFigure, identify_figure};
 pub use map::{MapFigure, map_figure};
-pub use response::{Trace, response_figure};
+pub use response::{Annotations, Trace, annotated_response_figure, response_figure};
 pub use suite::{SuitePanel, suite_figure};
 pub use tradeoff::{TradeoffFigure, TradeoffSeries, tradeoff_figure};
 pub use training::{Curve, GainSeries, gains_over_episodes, learning_curve, moving_average};

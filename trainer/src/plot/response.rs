@@ -20,8 +20,27 @@ pub struct Trace<'a> {
 
 /// A horizontal or vertical reference line of a panel.
 enum Guide {
-    Level(f32, &'static str),
+    Level(f32, String),
+    /// A dashed level (a band's edge, an output limit) in grey.
+    Dashed(f32, String),
     Time(f64, String, RGBColor),
+}
+
+/// What a step response figure of one loop says beyond its traces
+/// (`simulate --plot`): the axes' meaning, the time that matters, the
+/// settling band and the output limits.
+#[derive(Clone, Debug)]
+pub struct Annotations {
+    /// The output axis' description (what `y` is measured from).
+    pub y_desc: String,
+    /// The input axis' description.
+    pub u_desc: String,
+    /// The time axis' end (s): the response, not the whole episode.
+    pub t_end: f64,
+    /// The settling band around the setpoint, as a fraction of it.
+    pub band: f32,
+    /// The controller's output limits, drawn on the input panel.
+    pub u_limits: (f32, f32),
 }
 
 /// Draws `traces` against `setpoint` (when there is one) with sample time
@@ -38,6 +57,42 @@ pub fn response_figure(
     dt: f64,
     switch_marks: &[(usize, RGBColor)],
 ) -> Result<(), FigureError> {
+    draw(path, title, traces, setpoint, dt, switch_marks, None)
+}
+
+/// [`response_figure`] of one loop's step with its [`Annotations`].
+///
+/// # Errors
+/// The file cannot be written.
+pub fn annotated_response_figure(
+    path: &Path,
+    title: &str,
+    traces: &[Trace<'_>],
+    setpoint: f32,
+    dt: f64,
+    switch_marks: &[(usize, RGBColor)],
+    annotations: &Annotations,
+) -> Result<(), FigureError> {
+    draw(
+        path,
+        title,
+        traces,
+        Some(setpoint),
+        dt,
+        switch_marks,
+        Some(annotations),
+    )
+}
+
+fn draw(
+    path: &Path,
+    title: &str,
+    traces: &[Trace<'_>],
+    setpoint: Option<f32>,
+    dt: f64,
+    switch_marks: &[(usize, RGBColor)],
+    annotations: Option<&Annotations>,
+) -> Result<(), FigureError> {
     register_font();
     let root = BitMapBackend::new(path, SIZE).into_drawing_area();
     root.fill(&WHITE).map_err(plot_error)?;
@@ -45,13 +100,35 @@ pub fn response_figure(
         .titled(title, (FONT, 26).into_font())
         .map_err(plot_error)?;
     let len = traces.iter().map(|t| t.y.len()).max().unwrap_or(1).max(1);
-    let t_end = len as f64 * dt;
+    let t_end = annotations.map_or(len as f64 * dt, |a| a.t_end);
 
     let mut guides: Vec<Guide> = setpoint
-        .map(|r| Guide::Level(r, "setpoint r"))
+        .map(|r| Guide::Level(r, "setpoint r".into()))
         .into_iter()
         .collect();
+    if let (Some(a), Some(r)) = (annotations, setpoint) {
+        let half = a.band * r.abs();
+        guides.push(Guide::Dashed(
+            r + half,
+            format!("±{:.0} % settling band", 100.0 * a.band),
+        ));
+        guides.push(Guide::Dashed(r - half, String::new()));
+    }
     let setpoint = setpoint.unwrap_or(0.0);
+    let (y_desc, u_desc) = annotations.map_or(("output y", "controller output u"), |a| {
+        (a.y_desc.as_str(), a.u_desc.as_str())
+    });
+    let limits: Vec<Guide> = annotations
+        .map(|a| {
+            vec![
+                Guide::Dashed(a.u_limits.0, "output limits".into()),
+                Guide::Dashed(a.u_limits.1, String::new()),
+            ]
+        })
+        .unwrap_or_default();
+    let limit_levels: Vec<f32> = annotations
+        .map(|a| vec![a.u_limits.0, a.u_limits.1])
+        .unwrap_or_default();
     guides.extend(switch_marks.iter().map(|&(at, color)| {
         let t = at as f64 * dt;
         Guide::Time(t, format!("switch to baseline at t = {t:.0} s"), color)
@@ -67,11 +144,11 @@ pub fn response_figure(
         .map(|t| (format!("u: {}", t.label), t.u, t.color))
         .collect();
     if inputs.is_empty() {
-        panel(&root, "output y", t_end, dt, &outputs, &guides, setpoint)?;
+        panel(&root, y_desc, t_end, dt, &outputs, &guides, &[setpoint])?;
     } else {
         let (top, bottom) = root.split_vertically(SIZE.1 * 55 / 100);
-        panel(&top, "output y", t_end, dt, &outputs, &guides, setpoint)?;
-        panel(&bottom, "controller output u", t_end, dt, &inputs, &[], 0.0)?;
+        panel(&top, y_desc, t_end, dt, &outputs, &guides, &[setpoint])?;
+        panel(&bottom, u_desc, t_end, dt, &inputs, &limits, &limit_levels)?;
     }
     root.present().map_err(plot_error)
 }
@@ -83,12 +160,14 @@ fn panel<DB: DrawingBackend>(
     dt: f64,
     series: &[(String, &[f32], RGBColor)],
     guides: &[Guide],
-    include: f32,
+    include: &[f32],
 ) -> Result<(), FigureError> {
+    let shown = (t_end / dt).ceil() as usize + 1;
     let (lo, hi) = series
         .iter()
-        .flat_map(|(_, values, _)| values.iter().copied())
-        .chain([0.0, include])
+        .flat_map(|(_, values, _)| values.iter().take(shown).copied())
+        .chain(include.iter().copied())
+        .chain([0.0])
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
             (lo.min(v), hi.max(v))
         });
@@ -96,6 +175,7 @@ fn panel<DB: DrawingBackend>(
     let (lo, hi) = (f64::from(lo - pad), f64::from(hi + pad));
     let mut chart = ChartBuilder::on(area)
         .margin(12)
+        .margin_right(30)
         .x_label_area_size(40)
         .y_label_area_size(60)
         .build_cartesian_2d(0.0..t_end, lo..hi)
@@ -117,8 +197,25 @@ fn panel<DB: DrawingBackend>(
                         BLACK.stroke_width(1),
                     ))
                     .map_err(plot_error)?
-                    .label(*label)
+                    .label(label.clone())
                     .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
+            }
+            Guide::Dashed(level, label) => {
+                let level = f64::from(*level);
+                let grey = RGBColor(110, 110, 110);
+                let drawn = chart
+                    .draw_series(DashedLineSeries::new(
+                        [(0.0, level), (t_end, level)],
+                        8,
+                        5,
+                        grey.stroke_width(1),
+                    ))
+                    .map_err(plot_error)?;
+                if !label.is_empty() {
+                    drawn
+                        .label(label.clone())
+                        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], grey));
+                }
             }
             Guide::Time(t, label, color) => {
                 let color = *color;
@@ -141,6 +238,7 @@ fn panel<DB: DrawingBackend>(
             .draw_series(LineSeries::new(
                 values
                     .iter()
+                    .take(shown)
                     .enumerate()
                     .map(|(n, &v)| (n as f64 * dt, f64::from(v))),
                 color.stroke_width(2),

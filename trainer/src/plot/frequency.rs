@@ -292,8 +292,14 @@ mod tests {
         let c = crossovers(&omegas, &response);
         let (wc, pm) = c.gain.unwrap();
         let (w180, gm) = c.phase.unwrap();
-        assert!((wc - (2f64.powf(2.0 / 3.0) - 1.0).sqrt()).abs() < 1e-3, "{wc}");
-        assert!((pm - (180.0 - 3.0 * wc.atan().to_degrees())).abs() < 0.05, "{pm}");
+        assert!(
+            (wc - (2f64.powf(2.0 / 3.0) - 1.0).sqrt()).abs() < 1e-3,
+            "{wc}"
+        );
+        assert!(
+            (pm - (180.0 - 3.0 * wc.atan().to_degrees())).abs() < 0.05,
+            "{pm}"
+        );
         assert!((pm - 67.60).abs() < 0.05, "{pm}");
         assert!((w180 - 3f64.sqrt()).abs() < 1e-3, "{w180}");
         assert!((gm - 20.0 * 4f64.log10()).abs() < 0.01, "{gm}");

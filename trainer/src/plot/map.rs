@@ -38,15 +38,97 @@ pub struct MapFigure<'a> {
 }
 
 /// Slices of τD drawn for Case 2: six, evenly over the range (the paper's
-/// 0, 2, …, 10), each on its nearest grid value.
-fn slices(grid: &GridSpec) -> [f32; 6] {
+/// 0, 2, …, 10), each on its nearest grid value — the one nearest the
+/// first marker (the optimum) moved onto the optimum's own grid value, so
+/// the optimum is drawn where it is, not on a neighbour.
+fn slices(figure: &MapFigure<'_>) -> [f32; 6] {
+    let grid = &figure.grid;
     let r = grid.ranges.td;
     let step = grid.steps[2];
-    core::array::from_fn(|k| {
-        let wanted = r.min + k as f32 * (r.max - r.min) / 5.0;
-        let i = ((wanted - r.min) / step).round();
+    let snap = |td: f32| {
+        let i = ((td - r.min) / step).round();
         (f64::from(r.min) + f64::from(i) * f64::from(step)) as f32
-    })
+    };
+    let mut slices: [f32; 6] =
+        core::array::from_fn(|k| snap(r.min + k as f32 * (r.max - r.min) / 5.0));
+    if let Some((_, optimum, _)) = figure.markers.first() {
+        let own = snap(optimum.td());
+        if let Some(nearest) = slices
+            .iter_mut()
+            .min_by(|a, b| (**a - own).abs().total_cmp(&(**b - own).abs()))
+        {
+            *nearest = own;
+        }
+    }
+    slices
+}
+
+/// Cost contours: these multiples of the least cost of a stable grid point.
+const CONTOURS: [f32; 4] = [1.1, 1.5, 2.0, 5.0];
+
+/// The contour segments of `level` over one slice's costs (`cost[i][j]` at
+/// `Kp` index `i`, `τI` index `j`; `NaN` where unstable), by marching
+/// squares with linear interpolation; a saddle cell is drawn as two
+/// segments the same way every time.
+fn contour(cost: &[Vec<f32>], level: f32, x: &[f64], y: &[f64]) -> Vec<[(f64, f64); 2]> {
+    let mut segments = Vec::new();
+    let at = |a: f32, b: f32| f64::from(((level - a) / (b - a)).clamp(0.0, 1.0));
+    for i in 0..cost.len().saturating_sub(1) {
+        for j in 0..cost[i].len().saturating_sub(1) {
+            let c = [
+                cost[i][j],
+                cost[i + 1][j],
+                cost[i + 1][j + 1],
+                cost[i][j + 1],
+            ];
+            if c.iter().any(|v| !v.is_finite()) {
+                continue;
+            }
+            let corners = [
+                (x[i], y[j]),
+                (x[i + 1], y[j]),
+                (x[i + 1], y[j + 1]),
+                (x[i], y[j + 1]),
+            ];
+            // The crossing on each edge k (corner k to k + 1) the level passes.
+            let crossings: Vec<(f64, f64)> = (0..4)
+                .filter_map(|k| {
+                    let (a, b) = (c[k], c[(k + 1) % 4]);
+                    ((a < level) != (b < level)).then(|| {
+                        let s = at(a, b);
+                        let (p, q) = (corners[k], corners[(k + 1) % 4]);
+                        (p.0 + s * (q.0 - p.0), p.1 + s * (q.1 - p.1))
+                    })
+                })
+                .collect();
+            for pair in crossings.chunks_exact(2) {
+                segments.push([pair[0], pair[1]]);
+            }
+        }
+    }
+    segments
+}
+
+/// Whether `v` lies on an end of `[min, max]` (within 0.5 % of its width).
+fn on_bound(v: f32, min: f32, max: f32) -> Option<&'static str> {
+    let tolerance = 0.005 * (max - min);
+    if v - min <= tolerance {
+        Some("min")
+    } else if max - v <= tolerance {
+        Some("max")
+    } else {
+        None
+    }
+}
+
+/// The least cost of a stable point of the map.
+fn least_cost(figure: &MapFigure<'_>) -> Option<f32> {
+    figure
+        .points
+        .iter()
+        .filter(|p| !p.exact_unstable && p.mse.is_finite())
+        .map(|p| p.mse)
+        .min_by(f32::total_cmp)
 }
 
 /// A slice's value as a caption: whole numbers without decimals.
@@ -73,11 +155,14 @@ pub fn map_figure(path: &Path, figure: &MapFigure<'_>) -> Result<(), FigureError
     let root = root
         .titled(&figure.title, (FONT, 26).into_font())
         .map_err(plot_error)?;
-    let (body, legend) = root.split_vertically(size.1 - 120);
+    // As tall as its rows need: the last row of tune's copy was cut.
+    let rows = u32::try_from(legend_entries(figure).len().div_ceil(2)).unwrap_or(8);
+    let height = root.dim_in_pixel().1;
+    let (body, legend) = root.split_vertically(height.saturating_sub(24 * rows + 16));
     match figure.case {
         Case::One => panel(&body, figure, None)?,
         Case::Two => {
-            for (area, &td) in body.split_evenly((2, 3)).iter().zip(&slices(&figure.grid)) {
+            for (area, &td) in body.split_evenly((2, 3)).iter().zip(&slices(figure)) {
                 panel(area, figure, Some(td))?;
             }
         }
@@ -96,7 +181,7 @@ fn panel<DB: DrawingBackend>(
     let (half_x, half_y) = (f64::from(kp_step) / 2.0, f64::from(ti_step) / 2.0);
     let on_slice = |g: &Gains| slice.is_none_or(|td| (g.td() - td).abs() < td_step / 2.0);
     let nearest = |td: f32| {
-        slices(grid)
+        slices(figure)
             .into_iter()
             .min_by(|a, b| (a - td).abs().total_cmp(&(b - td).abs()))
     };
@@ -110,9 +195,10 @@ fn panel<DB: DrawingBackend>(
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(50)
+        // Room above τI's bound for a marker drawn on it.
         .build_cartesian_2d(
             f64::from(kp.min) - half_x..f64::from(kp.max) + half_x,
-            f64::from(ti.min)..f64::from(ti.max) + half_y,
+            f64::from(ti.min)..f64::from(ti.max) + 0.04 * f64::from(ti.max - ti.min),
         )
         .map_err(plot_error)?;
     chart
@@ -145,6 +231,40 @@ fn panel<DB: DrawingBackend>(
                 }),
         )
         .map_err(plot_error)?;
+    // Cost contours over the stable points of the slice.
+    if let Some(least) = least_cost(figure) {
+        let index = |v: f32, min: f32, step: f32| ((v - min) / step).round() as usize;
+        let (nx, ny) = (
+            index(kp.max, kp.min, kp_step) + 1,
+            index(ti.max, ti.min, ti_step) + 1,
+        );
+        let mut cost = vec![vec![f32::NAN; ny]; nx];
+        for p in figure.points.iter().filter(|p| on_slice(&p.gains)) {
+            let (i, j) = (
+                index(p.gains.kp(), kp.min, kp_step),
+                index(p.gains.ti(), ti.min, ti_step),
+            );
+            if i < nx && j < ny && !p.exact_unstable {
+                cost[i][j] = p.mse;
+            }
+        }
+        let xs: Vec<f64> = (0..nx)
+            .map(|i| f64::from(kp.min) + i as f64 * f64::from(kp_step))
+            .collect();
+        let ys: Vec<f64> = (0..ny)
+            .map(|j| f64::from(ti.min) + j as f64 * f64::from(ti_step))
+            .collect();
+        for (k, multiple) in CONTOURS.iter().enumerate() {
+            let shade = RGBColor(40, 40, 40).mix(0.85 - 0.15 * k as f64);
+            chart
+                .draw_series(
+                    contour(&cost, least * multiple, &xs, &ys)
+                        .into_iter()
+                        .map(|segment| PathElement::new(segment.to_vec(), shade.stroke_width(1))),
+                )
+                .map_err(plot_error)?;
+        }
+    }
     for (_, cloud, color) in &figure.clouds {
         chart
             .draw_series(
@@ -166,6 +286,26 @@ fn panel<DB: DrawingBackend>(
             chart
                 .draw_series([Circle::new(at, 9, color.stroke_width(2))])
                 .map_err(plot_error)?;
+            // A marker on a range's end says so: the bound decides there.
+            let bounds: Vec<String> = [
+                on_bound(gains.kp(), kp.min, kp.max).map(|e| format!("Kp {e}")),
+                on_bound(gains.ti(), ti.min, ti.max).map(|e| format!("τI {e}")),
+            ]
+            .into_iter()
+            .flatten()
+            .collect();
+            if !bounds.is_empty() {
+                chart
+                    .draw_series([Text::new(
+                        format!("on the {} bound", bounds.join(", ")),
+                        (
+                            at.0 + 0.03 * f64::from(kp.max - kp.min),
+                            at.1 - 0.06 * f64::from(ti.max - ti.min),
+                        ),
+                        (FONT, 14).into_font().color(color),
+                    )])
+                    .map_err(plot_error)?;
+            }
         }
     }
     Ok(())
@@ -175,6 +315,31 @@ fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     figure: &MapFigure<'_>,
 ) -> Result<(), FigureError> {
+    let entries = legend_entries(figure);
+    let columns = 2;
+    let width = i32::try_from(area.dim_in_pixel().0).unwrap_or(1000) / columns;
+    for (i, (label, color, filled)) in entries.iter().enumerate() {
+        let i = i32::try_from(i).unwrap_or(0);
+        let (x, y) = (20 + (i % columns) * width, 10 + (i / columns) * 22);
+        let style = if *filled {
+            color.filled()
+        } else {
+            color.stroke_width(3)
+        };
+        area.draw(&Rectangle::new([(x, y), (x + 16, y + 14)], style))
+            .map_err(plot_error)?;
+        area.draw(&Text::new(
+            label.clone(),
+            (x + 24, y),
+            (FONT, 15).into_font(),
+        ))
+        .map_err(plot_error)?;
+    }
+    Ok(())
+}
+
+/// The legend's entries: label, colour, filled.
+fn legend_entries(figure: &MapFigure<'_>) -> Vec<(String, RGBColor, bool)> {
     let mut entries: Vec<(String, RGBColor, bool)> = vec![
         ("unstable: both criteria".into(), BOTH, true),
         (
@@ -199,35 +364,26 @@ fn draw_legend<DB: DrawingBackend>(
             true,
         ));
     }
-    for (label, _, color) in &figure.markers {
-        let where_ = if figure.case == Case::Two {
-            " (on nearest slice)"
-        } else {
-            ""
+    for (k, (label, _, color)) in figure.markers.iter().enumerate() {
+        let where_ = match (figure.case, k) {
+            (Case::One, _) => "",
+            (Case::Two, 0) => " (on its own slice)",
+            (Case::Two, _) => " (on nearest slice)",
         };
         entries.push((format!("{label}{where_}"), *color, false));
     }
     for (label, _, color) in &figure.clouds {
         entries.push((label.clone(), *color, true));
     }
-    let columns = 2;
-    let width = i32::try_from(area.dim_in_pixel().0).unwrap_or(1000) / columns;
-    for (i, (label, color, filled)) in entries.iter().enumerate() {
-        let i = i32::try_from(i).unwrap_or(0);
-        let (x, y) = (20 + (i % columns) * width, 10 + (i / columns) * 22);
-        let style = if *filled {
-            color.filled()
-        } else {
-            color.stroke_width(3)
-        };
-        area.draw(&Rectangle::new([(x, y), (x + 16, y + 14)], style))
-            .map_err(plot_error)?;
-        area.draw(&Text::new(
-            label.clone(),
-            (x + 24, y),
-            (FONT, 15).into_font(),
-        ))
-        .map_err(plot_error)?;
+    if let Some(least) = least_cost(figure) {
+        entries.push((
+            format!(
+                "cost contours: {} × the least (MSE {least:.4}), darkest nearest",
+                CONTOURS.map(|c| c.to_string()).join(", ")
+            ),
+            RGBColor(40, 40, 40),
+            false,
+        ));
     }
-    Ok(())
+    entries
 }

@@ -1077,7 +1077,7 @@ pub fn write_figures(
                 "Learning curve, case {case}, preset {}, seed {} ({label})",
                 config.preset, config.seed
             ),
-            "episode reward −MSE",
+            "episode reward −MSE (y's units²)",
             &[Curve {
                 label: label.into(),
                 rewards: &rewards,

@@ -61,11 +61,20 @@ pub fn learning_curve(
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
             (lo.min(v), hi.max(v))
         });
-    let (lo, hi) = if lo < hi {
+    // At least 2 % of the values' size tall: a run whose every episode is
+    // within 0.1 % of the others (a tuner that starts at the optimum) is
+    // drawn flat, not as a swing across the whole figure.
+    let floor = 0.02 * lo.abs().max(hi.abs());
+    let (lo, hi) = if lo < hi && hi - lo >= floor {
         (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo))
+    } else if floor > 0.0 {
+        let mid = 0.5 * (lo + hi);
+        (mid - 0.5 * floor, mid + 0.5 * floor)
     } else {
         (lo - 1.0, lo + 1.0)
     };
+    // A window longer than the run averages all of it.
+    let window = window.min(episodes).max(1);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, (FONT, 24))
         .margin(15)

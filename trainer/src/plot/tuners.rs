@@ -27,7 +27,13 @@ fn median_curve(runs: &[Vec<f64>]) -> Vec<f64> {
         .map(|k| {
             let mut at: Vec<f64> = runs.iter().filter_map(|r| r.get(k).copied()).collect();
             at.sort_by(f64::total_cmp);
-            at.get(at.len() / 2).copied().unwrap_or(f64::NAN)
+            // Of an even count, the mean of the middle two (of two seeds,
+            // the upper was drawn as the median).
+            match at.len() {
+                0 => f64::NAN,
+                n if n % 2 == 1 => at[n / 2],
+                n => 0.5 * (at[n / 2 - 1] + at[n / 2]),
+            }
         })
         .collect()
 }
@@ -52,10 +58,30 @@ pub fn tuner_comparison(
         .max()
         .unwrap_or(1)
         .max(2);
-    // The gap to the optimum in %, on a log scale from 0.01 % (the
-    // optimum itself, and anything within a hundredth of a percent of it)
-    // to 1000 % (beyond, a curve says only "far off").
-    let (floor, ceiling) = (0.01, 1000.0);
+    // The gap to the optimum in %, on a log scale from its floor (the
+    // optimum itself, and anything that close to it: 0.01 %, lower when a
+    // run comes closer) to the decade above the largest gap, at least 10 %
+    // and at most 1000 % (beyond, a curve says only "far off"): a run
+    // wholly inside the 2 % band was drawn on an axis to 1000 %.
+    let gaps: Vec<f64> = tuners
+        .iter()
+        .flat_map(|t| t.runs.iter().flatten())
+        .map(|&c| 100.0 * (c / optimum - 1.0))
+        .filter(|g| g.is_finite())
+        .collect();
+    let decade = |g: f64| 10f64.powf(g.log10().floor());
+    let largest = gaps.iter().copied().fold(0.0f64, f64::max);
+    let ceiling = (10.0 * decade(largest.max(1.0))).clamp(10.0, 1000.0);
+    let closest = gaps
+        .iter()
+        .copied()
+        .filter(|&g| g > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let floor = if closest.is_finite() {
+        decade(closest).clamp(1e-4, 0.01)
+    } else {
+        0.01
+    };
     let gap = |c: f64| (100.0 * (c / optimum - 1.0)).clamp(floor, ceiling);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, (FONT, 22))
@@ -70,8 +96,11 @@ pub fn tuner_comparison(
     chart
         .configure_mesh()
         .x_desc("episodes run (log)")
+        // Whole episodes: "9.0 10 10.0" ran together on the log axis.
+        .x_label_formatter(&|v| format!("{v:.0}"))
+        .y_label_formatter(&|v| format!("{v}"))
         .y_desc(format!(
-            "deployable gains' cost above the optimum MSE {optimum:.4} (%, log)"
+            "cost above the optimum MSE {optimum:.4} (%, log; ≤ {floor} % on the floor)"
         ))
         .label_style((FONT, 15))
         .draw()
@@ -135,5 +164,7 @@ mod tests {
     fn the_median_covers_the_longest_run() {
         let runs = vec![vec![3.0, 2.0], vec![1.0, 1.0, 1.0], vec![2.0, 3.0]];
         assert_eq!(median_curve(&runs), vec![2.0, 2.0, 1.0]);
+        // Two seeds: their mean, not the upper one.
+        assert_eq!(median_curve(&[vec![1.0], vec![3.0]]), vec![2.0]);
     }
 }

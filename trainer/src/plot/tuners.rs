@@ -82,7 +82,8 @@ pub fn tuner_comparison(
     } else {
         0.01
     };
-    let gap = |c: f64| (100.0 * (c / optimum - 1.0)).clamp(floor, ceiling);
+    // Strictly inside the axis: a point on its end was drawn past it.
+    let gap = |c: f64| (100.0 * (c / optimum - 1.0)).clamp(floor * 1.001, ceiling * 0.999);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, (FONT, 22))
         .margin(15)
@@ -134,16 +135,27 @@ pub fn tuner_comparison(
                 .map(|(k, &c)| ((k + 1) as f64, gap(c)))
                 .collect()
         };
+        // Each seed in the tuner's colour lightened towards white, opaque:
+        // translucent strokes were drawn past the plot's top edge.
+        let light = RGBColor(
+            (u16::from(color.0) * 3 / 10 + 255 * 7 / 10) as u8,
+            (u16::from(color.1) * 3 / 10 + 255 * 7 / 10) as u8,
+            (u16::from(color.2) * 3 / 10 + 255 * 7 / 10) as u8,
+        );
         for run in tuner.runs {
             chart
-                .draw_series(LineSeries::new(points(run), color.mix(0.3).stroke_width(1)))
+                .draw_series(LineSeries::new(points(run), light.stroke_width(1)))
                 .map_err(plot_error)?;
         }
+        // Segment by segment: a thick polyline's joins at the sharp turns
+        // of a jumping median were mitred into spikes past the plot's top.
+        let median = points(&median_curve(tuner.runs));
         chart
-            .draw_series(LineSeries::new(
-                points(&median_curve(tuner.runs)),
-                color.stroke_width(3),
-            ))
+            .draw_series(
+                median
+                    .windows(2)
+                    .map(|pair| PathElement::new(pair.to_vec(), color.stroke_width(3))),
+            )
             .map_err(plot_error)?
             .label(format!(
                 "{} (median of {} seeds)",

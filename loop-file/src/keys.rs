@@ -329,6 +329,12 @@ pub struct LoopKeys {
     /// 0 or absent: none. Evaluations, maps and optima stay noise-free.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub noise_std: Option<f32>,
+    /// `[u, y]` at rest in the plant's own units: what every signal of the
+    /// loop is a deviation from (`identify` writes the record's first
+    /// row). Only shown (figures in absolute units); the loop runs in
+    /// deviations either way.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rest: Option<[f64; 2]>,
 }
 
 /// `[controller]`: the law's form beyond the gains (SEMANTICS §3), fixed for

@@ -814,6 +814,13 @@ impl LoopFile {
             setup.benchmark = Benchmark::Fixed(factor * worst);
         }
         setup.noise = self.noise()?;
+        if self
+            .control
+            .rest
+            .is_some_and(|r| !r.iter().all(|v| v.is_finite()))
+        {
+            return Err(KeyError::limit("loop.rest", "hold two finite numbers, [u, y]").into());
+        }
         let robustness = self.robustness(paper, setup.test.samples, spectral_radius)?;
         Ok(LoopDefinition {
             paper,

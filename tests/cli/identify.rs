@@ -229,3 +229,57 @@ fn gains_certified_on_the_identified_model_set_hold_on_the_true_plant() {
         "on the true plant: {cost} vs its optimum {best}"
     );
 }
+
+#[test]
+fn the_loop_file_keeps_the_records_rest_and_simulate_draws_in_its_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = sim::PlantModel::fopdt(2.0, 10.0, 1.0).unwrap();
+    // The record in the plant's own units: u from 30, y from 21.5.
+    let text: String = open_loop_record(&model, 0.5, 200, 0.0)
+        .lines()
+        .enumerate()
+        .map(|(k, line)| {
+            if k == 0 {
+                return format!("{line}\n");
+            }
+            let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+            format!("{},{},{}\n", v[0], v[1] + 30.0, v[2] + 21.5)
+        })
+        .collect();
+    let record = dir.path().join("step.csv");
+    std::fs::write(&record, text).unwrap();
+    let out = dir.path().join("step.loop.toml");
+    let run = pidtune(&[
+        "identify",
+        record.to_str().unwrap(),
+        "--u-rest",
+        "30",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let written = std::fs::read_to_string(&out).unwrap();
+    assert!(written.contains("rest = [30.0, 21.5]"), "{written}");
+    let plot = dir.path().join("step.png");
+    let simulated = pidtune(&[
+        "simulate",
+        "--config",
+        out.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+    ]);
+    assert!(simulated.status.success());
+    assert!(super::is_png(&plot));
+    // Not a number is refused by key.
+    let bad = written.replace("rest = [30.0, 21.5]", "rest = [30.0, nan]");
+    let bad_file = dir.path().join("bad.toml");
+    std::fs::write(&bad_file, bad).unwrap();
+    super::assert_refused(
+        &["simulate", "--config", bad_file.to_str().unwrap()],
+        "key 'loop.rest' must hold two finite numbers",
+    );
+}

@@ -644,6 +644,7 @@ pub fn identify(
         [lo, hi],
         sample_time,
         record_path,
+        [u_rest, y_rest],
     ) + &set;
     // Read back as every other command reads it: a file they would refuse
     // (a flag or a record beyond the loop file's limits) is refused here,
@@ -898,14 +899,16 @@ fn loop_toml(
     [lo, hi]: [f64; 2],
     dt: f64,
     source: &Path,
+    [u_rest, y_rest]: [f64; 2],
 ) -> String {
     let plant = plant_keys(best);
     let samples = samples.map_or(String::new(), |n| format!("samples = {n}\n"));
     format!(
         "# Identified by `pidtune identify {}`: {} fit, NRMSE {:.4}.\n\
-         # Signals are deviations from the rest at the record's first row.\n\
+         # Signals are deviations from the rest at the record's first row (loop.rest).\n\
          [plant]\n{plant}dead_time = {:?}\n\n\
-         [loop]\nsample_time = {dt:?}\n{samples}setpoint = {setpoint:?}\nu_limits = [{lo:?}, {hi:?}]\n",
+         [loop]\nsample_time = {dt:?}\n{samples}setpoint = {setpoint:?}\nu_limits = [{lo:?}, {hi:?}]\n\
+         rest = [{u_rest:?}, {y_rest:?}]\n",
         source.display(),
         best.structure.name(),
         best.nrmse,

@@ -115,6 +115,7 @@ pub fn simulate(
     definition: &LoopDefinition,
     gains: Gains,
     plot: Option<&Path>,
+    rest: Option<[f64; 2]>,
 ) -> Result<SimulateReport> {
     // Gains the controller refuses would run the baseline instead, beside
     // the requested gains' margins.
@@ -142,17 +143,36 @@ pub fn simulate(
         );
         let dt = definition.setup.sample_time;
         let limits = definition.setup.limits;
+        // In the plant's own units when the loop file holds its rest
+        // (`loop.rest`, written by identify), as identify's figure draws
+        // the record; else in deviations from rest, said on the axes.
+        let [u0, y0] = rest.map_or([0.0, 0.0], |[u, y]| [u as f32, y as f32]);
+        let (y_desc, u_desc) = match rest {
+            Some(_) => (
+                format!("output y (rest {y0}, plant units)"),
+                format!("controller output u (rest {u0})"),
+            ),
+            None => (
+                "output y (from rest; the loop file's units)".into(),
+                "controller output u (from rest)".into(),
+            ),
+        };
+        let y: Vec<f32> = episode.y.iter().map(|v| v + y0).collect();
+        let u: Vec<f32> = episode.u.iter().map(|v| v + u0).collect();
         let annotations = Annotations {
-            y_desc: "output y (from rest; the loop file's units)".into(),
-            u_desc: "controller output u (from rest)".into(),
+            y_desc,
+            u_desc,
             t_end: shown_time(&episode.y, setpoint, dt, &marks),
-            band: SETTLING_BAND,
-            u_limits: (limits.min(), limits.max()),
+            band: (
+                SETTLING_BAND * setpoint.abs(),
+                format!("±{:.0} % settling band", 100.0 * SETTLING_BAND),
+            ),
+            u_limits: (limits.min() + u0, limits.max() + u0),
         };
         let trace = Trace {
             label: "PID".into(),
-            y: &episode.y,
-            u: &episode.u,
+            y: &y,
+            u: &u,
             color: palette::BLUE,
         };
         atomically(path, |temporary| {
@@ -160,7 +180,7 @@ pub fn simulate(
                 temporary,
                 &title,
                 &[trace],
-                setpoint,
+                setpoint + y0,
                 dt,
                 &marks,
                 &annotations,

@@ -104,7 +104,12 @@ pub(super) fn run(args: &Args) -> Result<()> {
         args.ti.unwrap_or(baseline.ti()),
         args.td.unwrap_or(baseline.td()),
     )?;
-    let report = simulate(&definition, gains, args.plot.as_deref())?;
+    let report = simulate(
+        &definition,
+        gains,
+        args.plot.as_deref(),
+        config.control.rest,
+    )?;
     if let Some(path) = &args.record {
         crate::app::simulate::write_record(path, &report, definition.setup.sample_time)?;
     }

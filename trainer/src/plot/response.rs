@@ -37,8 +37,9 @@ pub struct Annotations {
     pub u_desc: String,
     /// The time axis' end (s): the response, not the whole episode.
     pub t_end: f64,
-    /// The settling band around the setpoint, as a fraction of it.
-    pub band: f32,
+    /// The settling band's half width around the setpoint (y's units) and
+    /// its legend label.
+    pub band: (f32, String),
     /// The controller's output limits, drawn on the input panel.
     pub u_limits: (f32, f32),
 }
@@ -107,11 +108,8 @@ fn draw(
         .into_iter()
         .collect();
     if let (Some(a), Some(r)) = (annotations, setpoint) {
-        let half = a.band * r.abs();
-        guides.push(Guide::Dashed(
-            r + half,
-            format!("±{:.0} % settling band", 100.0 * a.band),
-        ));
+        let (half, label) = &a.band;
+        guides.push(Guide::Dashed(r + half, label.clone()));
         guides.push(Guide::Dashed(r - half, String::new()));
     }
     let setpoint = setpoint.unwrap_or(0.0);
@@ -126,9 +124,13 @@ fn draw(
             ]
         })
         .unwrap_or_default();
-    let limit_levels: Vec<f32> = annotations
-        .map(|a| vec![a.u_limits.0, a.u_limits.1])
-        .unwrap_or_default();
+    // The levels each panel's axis reaches: 0 (rest, in deviations) with
+    // the setpoint; with annotations, the setpoint and the output limits
+    // (the signals may be in the plant's units, far from 0).
+    let (output_levels, input_levels) = match annotations {
+        Some(a) => (vec![setpoint], vec![a.u_limits.0, a.u_limits.1]),
+        None => (vec![setpoint, 0.0], vec![0.0]),
+    };
     guides.extend(switch_marks.iter().map(|&(at, color)| {
         let t = at as f64 * dt;
         Guide::Time(t, format!("switch to baseline at t = {t:.0} s"), color)
@@ -144,11 +146,11 @@ fn draw(
         .map(|t| (format!("u: {}", t.label), t.u, t.color))
         .collect();
     if inputs.is_empty() {
-        panel(&root, y_desc, t_end, dt, &outputs, &guides, &[setpoint])?;
+        panel(&root, y_desc, t_end, dt, &outputs, &guides, &output_levels)?;
     } else {
         let (top, bottom) = root.split_vertically(SIZE.1 * 55 / 100);
-        panel(&top, y_desc, t_end, dt, &outputs, &guides, &[setpoint])?;
-        panel(&bottom, u_desc, t_end, dt, &inputs, &limits, &limit_levels)?;
+        panel(&top, y_desc, t_end, dt, &outputs, &guides, &output_levels)?;
+        panel(&bottom, u_desc, t_end, dt, &inputs, &limits, &input_levels)?;
     }
     root.present().map_err(plot_error)
 }
@@ -167,7 +169,6 @@ fn panel<DB: DrawingBackend>(
         .iter()
         .flat_map(|(_, values, _)| values.iter().take(shown).copied())
         .chain(include.iter().copied())
-        .chain([0.0])
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
             (lo.min(v), hi.max(v))
         });

@@ -649,14 +649,13 @@ pub fn identify(
     // Read back as every other command reads it: a file they would refuse
     // (a flag or a record beyond the loop file's limits) is refused here,
     // before anything is written.
-    TrainConfig::from_text(&text, out, "default", sim::Case::Two)
-        .and_then(|config| config.loop_definition())
-        .map_err(|e| {
-            Error::invalid(format!(
-                "{}: the loop file it gives would be refused ({e}); nothing written",
-                record_path.display()
-            ))
-        })?;
+    // (`from_text` derives the loop too, as `--config` does.)
+    TrainConfig::from_text(&text, out, "default", sim::Case::Two).map_err(|e| {
+        Error::invalid(format!(
+            "{}: the loop file it gives would be refused ({e}); nothing written",
+            record_path.display()
+        ))
+    })?;
     write_file(out, text.as_bytes())?;
     if let Some(path) = plot {
         draw(path, &raw, &fits, chosen, y_rest, u_rest)?;

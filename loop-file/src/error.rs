@@ -32,9 +32,9 @@ pub enum Error {
     /// ([`crate::check_gains_fit`]).
     #[error(
         "the controller cannot run Kp {} τI {} τD {} at Δt = {sample_time} s: {why}",
-        short(gains.kp()),
-        short(gains.ti()),
-        short(gains.td())
+        shown(gains.kp()),
+        shown(gains.ti()),
+        shown(gains.td())
     )]
     GainsDoNotFit {
         /// The gains.
@@ -79,10 +79,22 @@ pub enum Error {
     Gains(#[from] pid_core::ConfigError),
 }
 
-/// `v` as a message shows a gain: plain in `1e-4..1e6`, else in `e`
-/// notation.
-fn short(v: f32) -> String {
-    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) {
+/// `v` as a message shows a number (a gain, a flag's value): plain in
+/// `1e-4..1e6` and 0, else in `e` notation — never the 300 digits of
+/// `1e300` written out. Every refusal of the loop file, the CLI and the
+/// link formats its numbers so.
+///
+/// ```
+/// assert_eq!(loop_file::shown(2.5f32), "2.5");
+/// assert_eq!(loop_file::shown(1e300), "1e300");
+/// assert_eq!(loop_file::shown(-1.0), "-1");
+/// ```
+pub fn shown<T>(v: T) -> String
+where
+    T: Copy + Into<f64> + core::fmt::Display + core::fmt::LowerExp,
+{
+    let magnitude = v.into().abs();
+    if magnitude == 0.0 || (1e-4..1e6).contains(&magnitude) {
         format!("{v}")
     } else {
         format!("{v:e}")

@@ -36,7 +36,7 @@ pub use keys::{
 };
 
 use derived::{auto_direction, derived_ranges, derived_samples, shield_bound};
-pub use error::{Error, KeyError, Reason, Result};
+pub use error::{Error, KeyError, Reason, Result, shown};
 use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
 pub use reference::{Reference, optimum};
 use sim::stability::{ClosedLoop, GridSpec, Robustness};

@@ -42,14 +42,9 @@ impl LinkTiming {
             .ok()
             .filter(|t| !t.is_zero() && t.as_secs() < 86_400)
             .ok_or_else(|| {
-                // Short either way: neither -1.000e0 nor 1e308's 309 digits.
-                let shown = if (1e-4..1e6).contains(&timeout_s.abs()) {
-                    format!("{timeout_s}")
-                } else {
-                    format!("{timeout_s:e}")
-                };
                 Error::invalid(format!(
-                    "--link-timeout {shown}: seconds, more than 0 and less than a day"
+                    "--link-timeout {}: seconds, more than 0 and less than a day",
+                    loop_file::shown(timeout_s)
                 ))
             })?;
         Ok(Self { timeout, attempts })

@@ -85,7 +85,7 @@ fn check_flags(args: &Args) -> Result<()> {
     {
         return Err(Error::invalid(format!(
             "--setpoint {} must be a number within ±{:e}, not 0",
-            super::shown(s),
+            loop_file::shown(s),
             loop_file::MAX_SETPOINT
         )));
     }
@@ -104,16 +104,16 @@ fn check_flags(args: &Args) -> Result<()> {
         if !(lo.abs() <= limit && hi.abs() <= limit) {
             return Err(Error::invalid(format!(
                 "--u-limits {},{}: each must be a number within ±{:e} (an f32, as the controller holds it)",
-                super::shown(lo),
-                super::shown(hi),
+                loop_file::shown(lo),
+                loop_file::shown(hi),
                 f32::MAX
             )));
         }
         if lo >= hi {
             return Err(Error::invalid(format!(
                 "--u-limits {},{}: the lower limit must be below the upper",
-                super::shown(lo),
-                super::shown(hi)
+                loop_file::shown(lo),
+                loop_file::shown(hi)
             )));
         }
     }

@@ -98,16 +98,6 @@ impl LoopArgs {
     }
 }
 
-/// `v` as a refusal shows a flag's value: plain in `1e-4..1e6` (and 0),
-/// else in `e` notation — never the 300 digits of `1e300` written out.
-fn shown(v: f64) -> String {
-    if v == 0.0 || (1e-4..1e6).contains(&v.abs()) {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
-
 /// `1` or `2` from the command line.
 fn parse_case(s: &str) -> std::result::Result<Case, String> {
     s.parse::<u8>()

@@ -258,6 +258,21 @@ fn implemented(t: &Training) -> Vec<Gains> {
         .collect()
 }
 
+/// A figure of step responses of the paper's loop (its setpoint and
+/// sample time, no switch marked), written atomically.
+fn paper_step_figure(path: &Path, title: &str, traces: &[Trace<'_>]) -> Result<()> {
+    atomically(path, |temporary| {
+        Ok(response_figure(
+            temporary,
+            title,
+            traces,
+            Some(StepTest::PAPER.setpoint),
+            PAPER_SAMPLE_TIME,
+            &[],
+        )?)
+    })
+}
+
 fn no_seed() -> Error {
     Error::invalid("no seed ran")
 }
@@ -534,16 +549,11 @@ fn compare_rules(dir: &Path, supervised: &Runs) -> Result<RulesComparison> {
             color,
         });
     }
-    atomically(&dir.join("responses.png"), |path| {
-        Ok(response_figure(
-            path,
-            "Step responses: RL-tuned PID against classical rules (case 2 limits)",
-            &traces,
-            Some(StepTest::PAPER.setpoint),
-            PAPER_SAMPLE_TIME,
-            &[],
-        )?)
-    })?;
+    paper_step_figure(
+        &dir.join("responses.png"),
+        "Step responses: RL-tuned PID against classical rules (case 2 limits)",
+        &traces,
+    )?;
     let mut bars = vec![(
         "RL (seed 1)".to_string(),
         f64::from(rl_episode.metrics.mse),
@@ -647,35 +657,30 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
             g.td()
         )
     };
-    atomically(&dir.join("final_responses.png"), |path| {
-        Ok(response_figure(
-            path,
-            "Final responses at plant gain 0.5, seed 1",
-            &[
-                Trace {
-                    label: label("RL", ga, *ma),
-                    y: ya,
-                    u: ua,
-                    color: BLUE,
-                },
-                Trace {
-                    label: label("gain scheduled", gs, *ms),
-                    y: ys,
-                    u: us,
-                    color: ORANGE,
-                },
-                Trace {
-                    label: label("baseline", gb, *mb),
-                    y: yb,
-                    u: ub,
-                    color: GREEN,
-                },
-            ],
-            Some(StepTest::PAPER.setpoint),
-            PAPER_SAMPLE_TIME,
-            &[],
-        )?)
-    })?;
+    paper_step_figure(
+        &dir.join("final_responses.png"),
+        "Final responses at plant gain 0.5, seed 1",
+        &[
+            Trace {
+                label: label("RL", ga, *ma),
+                y: ya,
+                u: ua,
+                color: BLUE,
+            },
+            Trace {
+                label: label("gain scheduled", gs, *ms),
+                y: ys,
+                u: us,
+                color: ORANGE,
+            },
+            Trace {
+                label: label("baseline", gb, *mb),
+                y: yb,
+                u: ub,
+                color: GREEN,
+            },
+        ],
+    )?;
     let colors = [GREY, PURPLE, RED, BLUE];
     let traces: Vec<Trace<'_>> = first
         .snapshots
@@ -688,16 +693,11 @@ fn adaptivity_outputs(dir: &Path, adaptations: &[adaptivity::Adaptation]) -> Res
             color,
         })
         .collect();
-    atomically(&dir.join("evolution.png"), |path| {
-        Ok(response_figure(
-            path,
-            "The agent's (deterministic) responses as the plant changes, seed 1",
-            &traces,
-            Some(StepTest::PAPER.setpoint),
-            PAPER_SAMPLE_TIME,
-            &[],
-        )?)
-    })?;
+    paper_step_figure(
+        &dir.join("evolution.png"),
+        "The agent's (deterministic) responses as the plant changes, seed 1",
+        &traces,
+    )?;
     #[derive(Serialize)]
     struct SeedJson {
         seed: usize,

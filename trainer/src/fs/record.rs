@@ -71,16 +71,38 @@ fn entries(dir: &Path) -> Result<Vec<(String, String)>> {
     }
     let bytes = super::read_capped(&path, RECORD_LIMIT, "pidtune's record of its outputs")?;
     let text = String::from_utf8_lossy(&bytes);
-    Ok(text
-        .lines()
-        .filter_map(|line| {
-            let (digest, name) = line.split_once("  ")?;
-            (digest.len() == 64
-                && digest.bytes().all(|b| b.is_ascii_hexdigit())
-                && !name.is_empty())
-            .then(|| (digest.to_ascii_lowercase(), name.to_owned()))
+    Ok(text.lines().filter_map(entry).collect())
+}
+
+/// One line of a record, `(hash, name)`; `None` for a line that is not one.
+fn entry(line: &str) -> Option<(String, String)> {
+    let (digest, name) = line.split_once("  ")?;
+    (digest.len() == 64 && digest.bytes().all(|b| b.is_ascii_hexdigit()) && !name.is_empty())
+        .then(|| (digest.to_ascii_lowercase(), name.to_owned()))
+}
+
+/// [`entries`] of a record about to be rewritten: a file of that name
+/// holding any line that is not an entry is not one pidtune can rewrite
+/// (it is someone's file, or a record damaged past reading), so it is
+/// refused rather than replaced.
+fn entries_to_update(dir: &Path) -> Result<Vec<(String, String)>> {
+    let path = dir.join(RECORD);
+    if std::fs::symlink_metadata(&path).is_err() {
+        return Ok(Vec::new());
+    }
+    let bytes = super::read_capped(&path, RECORD_LIMIT, "pidtune's record of its outputs")?;
+    let text = String::from_utf8_lossy(&bytes);
+    text.lines()
+        .filter(|line| !line.is_empty())
+        .map(|line| {
+            entry(line).ok_or_else(|| {
+                Error::invalid(format!(
+                    "{} is not a record pidtune can update (a line is not `SHA-256  name`): move it",
+                    path.display()
+                ))
+            })
         })
-        .collect())
+        .collect()
 }
 
 /// Writes `dir`'s record (removes it when it holds nothing), sorted by
@@ -158,7 +180,7 @@ pub(super) fn rename_recorded(temporary: &Path, path: &Path) -> Result<()> {
     if let Some(why) = foreign(path)? {
         return Err(Error::invalid(format!("{}: {why}", path.display())));
     }
-    let mut entries = entries(&dir)?;
+    let mut entries = entries_to_update(&dir)?;
     entries.push((digest.clone(), name.clone()));
     store(&dir, entries.clone())?;
     std::fs::rename(temporary, path).map_err(|e| Error::io(path, e))?;
@@ -177,7 +199,7 @@ pub fn forget(paths: &[PathBuf]) -> Result<()> {
         .unwrap_or_else(std::sync::PoisonError::into_inner);
     for path in paths {
         let (dir, name) = split(path)?;
-        let mut entries = entries(&dir)?;
+        let mut entries = entries_to_update(&dir)?;
         let before = entries.len();
         entries.retain(|(_, n)| *n != name);
         if entries.len() != before {
@@ -234,6 +256,18 @@ mod tests {
         crate::fs::write_file(&path, b"1").unwrap();
         std::fs::write(dir.path().join(RECORD), b"not a record\n").unwrap();
         assert!(foreign(&path).unwrap().is_some());
+        // Nor is it rewritten: it may be someone's file of that name.
+        let other = dir.path().join("b.csv");
+        let refused = crate::fs::write_file(&other, b"2").unwrap_err().to_string();
+        assert!(
+            refused.contains("not a record pidtune can update"),
+            "{refused}"
+        );
+        assert!(!other.exists());
+        assert_eq!(
+            std::fs::read(dir.path().join(RECORD)).unwrap(),
+            b"not a record\n"
+        );
     }
 
     #[test]

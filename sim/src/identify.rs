@@ -1,14 +1,17 @@
 //! Plant models fitted to a record of `u` and `y`: FOPDT, SOPDT (real
-//! lags), an oscillating second order and integrating (with lag), dead
-//! time included and fractional, by least
-//! squares on the simulated response (the output-error method).
+//! lags), SOPDT with a zero (an inverse response or a lead), an
+//! oscillating second order and integrating (with lag), dead time included
+//! and fractional, by least squares on the simulated response (the
+//! output-error method). They are the process models of the usual
+//! identification toolboxes (MATLAB's `P1D`, `P2D`, `P2DZ`, `P2DU`, `P1DI`).
 //!
 //! For a candidate model the record's input drives the model's exact
 //! sampled response ([`PlantModel::discretize`], so a fractional dead time
 //! is exact and the cost is smooth in it); the gain and the output's rest
 //! level enter linearly and are solved for in closed form, and Nelder–Mead
 //! searches the time constants and the dead time on a logarithmic scale
-//! from a two-point start and a small grid.
+//! (the zero's signed time on an `asinh` one) from a two-point start and a
+//! small grid.
 
 use crate::PlantModel;
 use argmin::core::{CostFunction, Error, Executor};
@@ -54,6 +57,15 @@ pub enum Structure {
     /// overshoots and rings, which no lag model follows (the loop file's
     /// `kind = "sopdt"` with `omega` and `zeta`).
     Oscillatory,
+    /// `K (βs + 1) e^(−θs)/((τ1 s + 1)(τ2 s + 1))`, `β` of either sign: a
+    /// step response that first moves the wrong way (`β < 0`, a
+    /// right-half-plane zero) or overshoots without ringing (`β > τ`).
+    /// Dead time alone stands in for an inverse response at low frequency
+    /// only: a zero's gain keeps rising where a delay's stays flat, and
+    /// gains tuned on the SOPDT of such a plant measured `Ms` 2.41 on it
+    /// under a bound of 2 (docs/BENCHMARKS.md, "Mismatch"). The loop file's
+    /// `kind = "tf"`.
+    SopdtZero,
 }
 
 /// The least damping the oscillatory fit searches: below it a step
@@ -62,29 +74,51 @@ pub const MIN_DAMPING: f64 = 0.02;
 
 impl Structure {
     /// Every structure, in the order they are reported.
-    pub const ALL: [Self; 4] = [
+    pub const ALL: [Self; 5] = [
+        Self::Fopdt,
+        Self::Sopdt,
+        Self::Integrating,
+        Self::Oscillatory,
+        Self::SopdtZero,
+    ];
+
+    /// The structures a tuner's prior is fitted from (the baseline
+    /// episode: `DDPG default`'s pretraining, safe-bo's prior mean, the
+    /// identified shield): every one but [`Structure::SopdtZero`]. The
+    /// tuners' figures (docs/TUNERS.md, `pidtune suite`) were measured with
+    /// these four; the zero's fit would change the prior on every plant
+    /// with an inverse response, which those benchmarks have not measured.
+    pub const PRIOR: [Self; 4] = [
         Self::Fopdt,
         Self::Sopdt,
         Self::Integrating,
         Self::Oscillatory,
     ];
 
-    /// `fopdt`, `sopdt`, `integrating`, `oscillatory`: what `identify`
-    /// calls the fit (`--model`).
+    /// `fopdt`, `sopdt`, `integrating`, `oscillatory`, `sopdt-zero`: what
+    /// `identify` calls the fit (`--model`).
     pub fn name(self) -> &'static str {
         match self {
             Self::Fopdt => "fopdt",
             Self::Sopdt => "sopdt",
             Self::Integrating => "integrating",
             Self::Oscillatory => "oscillatory",
+            Self::SopdtZero => "sopdt-zero",
         }
     }
 
+    /// The structure `identify` calls `name` ([`Structure::name`]).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+
     /// The loop file's `kind` of the fit's model (`sopdt` for the
-    /// oscillatory one, written with `omega` and `zeta`).
+    /// oscillatory one, written with `omega` and `zeta`; `tf` for the one
+    /// with a zero).
     pub fn kind(self) -> &'static str {
         match self {
             Self::Oscillatory => "sopdt",
+            Self::SopdtZero => "tf",
             other => other.name(),
         }
     }
@@ -94,6 +128,34 @@ impl Structure {
         match self {
             Self::Fopdt | Self::Integrating => 3,
             Self::Sopdt | Self::Oscillatory => 4,
+            Self::SopdtZero => 5,
+        }
+    }
+
+    /// Whether shape parameter `index` (the dead time last) is the zero's
+    /// signed time `β`, searched as `asinh(β/Δt)` (linear near 0,
+    /// logarithmic in `|β|` beyond a sample): every other one is positive
+    /// and searched as its logarithm.
+    fn is_zero(self, index: usize) -> bool {
+        self == Self::SopdtZero && index == 2
+    }
+
+    /// The search coordinate of shape parameter `index` of value `value`.
+    fn to_search(self, index: usize, value: f64, record: &Record) -> f64 {
+        if self.is_zero(index) {
+            (value / record.sample_time).asinh()
+        } else {
+            value.ln()
+        }
+    }
+
+    /// Shape parameter `index` at search coordinate `v`, within its bounds.
+    fn from_search(self, index: usize, v: f64, record: &Record) -> f64 {
+        let (lo, hi) = self.log_bounds(index, record);
+        if self.is_zero(index) {
+            v.clamp(lo, hi).sinh() * record.sample_time
+        } else {
+            v.clamp(lo, hi).exp()
         }
     }
 
@@ -107,18 +169,26 @@ impl Structure {
             (Self::Oscillatory, &[period, zeta, theta]) => {
                 PlantModel::oscillatory(gain, 1.0 / period, zeta, theta).ok()
             }
+            (Self::SopdtZero, &[t1, t2, beta, theta]) => {
+                PlantModel::rational(&[gain * beta, gain], &[t1 * t2, t1 + t2, 1.0], theta).ok()
+            }
             _ => None,
         }
     }
 
-    /// The search's bounds on the natural logarithm of shape parameter
-    /// `index` (the dead time last): `[Δt/100, 10 × the record's span]`
-    /// for a time, `[MIN_DAMPING, 1]` for the damping.
+    /// The search's bounds on the coordinate of shape parameter `index`
+    /// (the dead time last): the logarithms of `[Δt/100, 10 × the record's
+    /// span]` for a time, of `[MIN_DAMPING, 1]` for the damping, and
+    /// `±asinh(10 × span/Δt)` for the zero's `β`.
     fn log_bounds(self, index: usize, record: &Record) -> (f64, f64) {
         if self == Self::Oscillatory && index == 1 {
             return (MIN_DAMPING.ln(), 0.0);
         }
         let span = record.sample_time * record.u.len() as f64;
+        if self.is_zero(index) {
+            let reach = (10.0 * span / record.sample_time).asinh();
+            return (-reach, reach);
+        }
         ((record.sample_time / 100.0).ln(), (10.0 * span).ln())
     }
 }
@@ -132,7 +202,7 @@ pub struct Fit {
     pub gain: f64,
     /// The shape parameters: time constants (s) `[τ]`, `[τ1, τ2]` (the
     /// larger first) or `[lag]`; for [`Structure::Oscillatory`] `[1/ω, ζ]`
-    /// (1/ω in s).
+    /// (1/ω in s); for [`Structure::SopdtZero`] `[τ1, τ2, β]` (s).
     pub time_constants: Vec<f64>,
     /// Dead time `θ` (s).
     pub dead_time: f64,
@@ -185,6 +255,13 @@ impl Fit {
             ],
             Structure::Integrating => &["gain", "lag", "dead_time"],
             Structure::Oscillatory => &["gain", "1/omega", "zeta", "dead_time"],
+            Structure::SopdtZero => &[
+                "gain",
+                "time_constants[0]",
+                "time_constants[1]",
+                "zero",
+                "dead_time",
+            ],
         }
     }
 
@@ -311,15 +388,12 @@ struct Problem<'a> {
     record: &'a Record,
 }
 
-/// Parameters from the search's logarithms, each within its bounds
+/// Parameters from the search's coordinates, each within its bounds
 /// ([`Structure::log_bounds`]).
 fn parameters(structure: Structure, log: &[f64], record: &Record) -> Vec<f64> {
     log.iter()
         .enumerate()
-        .map(|(i, v)| {
-            let (lo, hi) = structure.log_bounds(i, record);
-            v.clamp(lo, hi).exp()
-        })
+        .map(|(i, &v)| structure.from_search(i, v, record))
         .collect()
 }
 
@@ -329,7 +403,7 @@ fn parameters(structure: Structure, log: &[f64], record: &Record) -> Vec<f64> {
 /// then describe.
 fn on_bound(structure: Structure, index: usize, value: f64, record: &Record) -> bool {
     let (lo, hi) = structure.log_bounds(index, record);
-    let v = value.ln();
+    let v = structure.to_search(index, value, record);
     v - lo < 0.01 || (hi - v < 0.01 && !(structure == Structure::Oscillatory && index == 1))
 }
 
@@ -401,8 +475,16 @@ fn starts(structure: Structure, record: &Record) -> Vec<Vec<f64>> {
         Structure::Integrating => vec![floor(span / 10.0), floor(first_past(0.05))],
         // A lightly damped second order passes 63 % at about 1/ω.
         Structure::Oscillatory => vec![floor(t63 - first_past(0.05)), 0.3, floor(first_past(0.05))],
+        // An inverse response delays the 28 % and 63 % points as a dead
+        // time would: the lags as the SOPDT's, the zero of either sign.
+        Structure::SopdtZero => vec![floor(tau / 1.5), floor(tau / 4.0), -tau / 4.0, theta],
     };
-    let mut all = vec![two_point];
+    let mut all = vec![two_point.clone()];
+    if structure == Structure::SopdtZero {
+        let mut lead = two_point;
+        lead[2] = -lead[2];
+        all.push(lead);
+    }
     for scale in [span / 50.0, span / 15.0, span / 5.0] {
         for theta in [dt, span / 30.0] {
             match structure {
@@ -417,17 +499,30 @@ fn starts(structure: Structure, record: &Record) -> Vec<Vec<f64>> {
                         all.push(vec![scale / 3.0, zeta, theta]);
                     }
                 }
+                Structure::SopdtZero => {
+                    for beta in [-0.5 * scale, 0.5 * scale] {
+                        all.push(vec![scale, floor(0.5 * scale), beta, theta]);
+                    }
+                }
             }
         }
     }
     all
 }
 
-/// Fits `structure` to `record`.
-fn fit(structure: Structure, record: &Record) -> Option<Fit> {
+/// Fits `structure` to `record`, searching from [`starts`] and from
+/// `extra` (shape parameters, the dead time last).
+fn fit(structure: Structure, record: &Record, extra: &[Vec<f64>]) -> Option<Fit> {
     let mut best: Option<(f64, Vec<f64>)> = None;
-    for start in starts(structure, record) {
-        let origin: Vec<f64> = start.iter().map(|v| v.ln()).collect();
+    for start in starts(structure, record)
+        .into_iter()
+        .chain(extra.iter().cloned())
+    {
+        let origin: Vec<f64> = start
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| structure.to_search(i, v, record))
+            .collect();
         let mut simplex = vec![origin.clone()];
         for i in 0..origin.len() {
             let mut vertex = origin.clone();
@@ -454,7 +549,7 @@ fn fit(structure: Structure, record: &Record) -> Option<Fit> {
     let (_, log) = best?;
     let mut p = parameters(structure, &log, record);
     let (gain, offset, ssr, response) = solve(structure, &p, record)?;
-    if structure == Structure::Sopdt && p[1] > p[0] {
+    if matches!(structure, Structure::Sopdt | Structure::SopdtZero) && p[1] > p[0] {
         p.swap(0, 1);
     }
     let n = record.y.len() as f64;
@@ -514,7 +609,12 @@ fn covariance(
         let h = 1e-6 * all[j].abs().max(record.sample_time * 1e-3);
         let (mut up, mut down) = (all.to_vec(), all.to_vec());
         up[j] += h;
-        down[j] = (down[j] - h).max(0.0);
+        // The gain and the zero take either sign; the times stay ≥ 0.
+        down[j] = if j == 0 || structure.is_zero(j - 1) {
+            down[j] - h
+        } else {
+            (down[j] - h).max(0.0)
+        };
         let (a, b) = (respond_at(&up)?, respond_at(&down)?);
         let step = up[j] - down[j];
         for i in 0..n {
@@ -568,7 +668,7 @@ impl Fit {
                     .enumerate()
                     .map(|(i, &p)| {
                         let v = p + sign * spread * eigen.eigenvectors[(i, axis)];
-                        if i == 0 {
+                        if i == 0 || self.structure.is_zero(i - 1) {
                             v
                         } else if self.structure == Structure::Oscillatory && i == 2 {
                             v.max(MIN_DAMPING)
@@ -605,6 +705,15 @@ impl Fit {
 /// [`IdentifyError`]: too few samples, a constant input or output, or no
 /// structure fits.
 pub fn identify(record: &Record) -> Result<Vec<Fit>, IdentifyError> {
+    identify_among(record, &Structure::ALL)
+}
+
+/// [`identify`] with the structures `among` only (e.g.
+/// [`Structure::PRIOR`]), best (least AIC) first.
+///
+/// # Errors
+/// As [`identify`]; [`IdentifyError::NoFit`] when `among` is empty.
+pub fn identify_among(record: &Record, among: &[Structure]) -> Result<Vec<Fit>, IdentifyError> {
     if record.y.len() < MIN_SAMPLES || record.u.len() != record.y.len() {
         return Err(IdentifyError::TooShort {
             samples: record.y.len().min(record.u.len()),
@@ -616,10 +725,25 @@ pub fn identify(record: &Record) -> Result<Vec<Fit>, IdentifyError> {
     if record.y.iter().all(|&y| y == record.y[0]) {
         return Err(IdentifyError::ConstantOutput);
     }
-    let mut fits: Vec<Fit> = Structure::ALL
+    let mut fits: Vec<Fit> = among
         .iter()
-        .filter_map(|&s| fit(s, record))
+        .filter(|&&s| s != Structure::SopdtZero)
+        .filter_map(|&s| fit(s, record, &[]))
         .collect();
+    // The zero's fit also starts from the SOPDT's, with a small zero of
+    // each sign: a plant without one then fits at least as well as the
+    // SOPDT, and only a zero that pays for its parameter (AIC) wins.
+    let from_sopdt: Vec<Vec<f64>> = fits
+        .iter()
+        .filter(|f| f.structure == Structure::Sopdt)
+        .flat_map(|f| {
+            let (t1, t2, theta) = (f.time_constants[0], f.time_constants[1], f.dead_time);
+            [-0.1, 0.1].map(|r| vec![t1, t2, r * t1, theta])
+        })
+        .collect();
+    if among.contains(&Structure::SopdtZero) {
+        fits.extend(fit(Structure::SopdtZero, record, &from_sopdt));
+    }
     if fits.is_empty() {
         return Err(IdentifyError::NoFit);
     }

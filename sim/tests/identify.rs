@@ -69,7 +69,7 @@ fn within(fit: &Fit, gain: f64, taus: &[f64], dead_time: f64, tolerance: f64) {
 }
 
 /// The plants fitted: structure, model, and its gain, lags and dead time.
-fn truths() -> [(Structure, PlantModel, f64, Vec<f64>, f64); 4] {
+fn truths() -> [(Structure, PlantModel, f64, Vec<f64>, f64); 5] {
     [
         (
             Structure::Fopdt,
@@ -98,6 +98,14 @@ fn truths() -> [(Structure, PlantModel, f64, Vec<f64>, f64); 4] {
             PlantModel::oscillatory(1.2, 0.5, 0.25, 1.0).unwrap(),
             1.2,
             vec![2.0, 0.25],
+            1.0,
+        ),
+        // An inverse response: 1.5 (1 − 3s) e^(−s)/((6s + 1)(2s + 1)).
+        (
+            Structure::SopdtZero,
+            PlantModel::rational(&[-4.5, 1.5], &[12.0, 8.0, 1.0], 1.0).unwrap(),
+            1.5,
+            vec![6.0, 2.0, -3.0],
             1.0,
         ),
     ]
@@ -134,7 +142,7 @@ fn noisy_records_give_the_parameters_within_10_percent() {
         for (structure, model, gain, taus, theta) in &cases {
             let u = match structure {
                 Structure::Fopdt | Structure::Oscillatory => step(n),
-                Structure::Sopdt => steps(n, dt, seed),
+                Structure::Sopdt | Structure::SopdtZero => steps(n, dt, seed),
                 Structure::Integrating => {
                     steps(n, dt, seed).iter().map(|v| 2.0 * v - 1.0).collect()
                 }

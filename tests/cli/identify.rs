@@ -63,6 +63,86 @@ fn identify_recovers_a_plant_from_a_simulate_record() {
     }
 }
 
+/// A plant whose step first moves the wrong way, `1.5 (1 − 3s) e^(−s)/((6s
+/// + 1)(2s + 1))`, logged as a sensor would (σ 1 % of the step, quantised
+/// to 0.5 % of it): identify picks the SOPDT with a zero, says so, and
+/// writes it as a `tf` plant every command reads; `--model sopdt` still
+/// writes the SOPDT, whose dead time stands in for the inverse response.
+#[test]
+fn an_inverse_response_is_fitted_with_its_zero() {
+    let dir = tempfile::tempdir().unwrap();
+    let truth = sim::PlantModel::rational(&[-4.5, 1.5], &[12.0, 8.0, 1.0], 1.0).unwrap();
+    let quantum = 0.005 * 1.5;
+    let csv: String = open_loop_record(&truth, 0.5, 400, 0.01)
+        .lines()
+        .enumerate()
+        .map(|(k, line)| {
+            let mut cells: Vec<String> = line.split(',').map(str::to_string).collect();
+            if k > 0 {
+                let y: f64 = cells[2].parse().unwrap();
+                cells[2] = format!("{:.4}", (y / quantum).round() * quantum);
+            }
+            cells.join(",") + "\n"
+        })
+        .collect();
+    let record = dir.path().join("inverse.csv");
+    std::fs::write(&record, csv).unwrap();
+    let out = dir.path().join("inverse.loop.toml");
+    let v = json(&[
+        "identify",
+        record.to_str().unwrap(),
+        "--setpoint",
+        "1",
+        "--u-limits",
+        "-5,5",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["chosen"], "sopdt-zero", "{}", v["fits"]);
+    let said = v["choices"].as_array().unwrap();
+    assert!(
+        said.iter().any(|c| c
+            .as_str()
+            .unwrap()
+            .starts_with("model sopdt-zero: least AIC, every parameter identified")),
+        "{said:?}"
+    );
+    let fit = &v["fits"][0];
+    let beta = fit["time_constants"][2].as_f64().unwrap();
+    assert!((beta + 3.0).abs() < 0.6, "β {beta} against −3: {fit}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    let plant = text.split("[[plant.alternatives]]").next().unwrap();
+    assert!(plant.contains("kind = \"tf\""), "{plant}");
+    // The loop file it wrote is one every command reads, with the zero in
+    // the right half plane.
+    let sim = json(&["simulate", "--config", out.to_str().unwrap(), "--json"]);
+    assert!(sim["spectral_radius"].as_f64().unwrap() < 1.0, "{sim}");
+    let num = text
+        .lines()
+        .find(|l| l.starts_with("num = "))
+        .expect("a numerator");
+    assert!(num.starts_with("num = [-"), "{num}");
+
+    let sopdt = dir.path().join("sopdt.loop.toml");
+    let v = json(&[
+        "identify",
+        record.to_str().unwrap(),
+        "--setpoint",
+        "1",
+        "--u-limits",
+        "-5,5",
+        "--model",
+        "sopdt",
+        "--out",
+        sopdt.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(v["chosen"], "sopdt");
+    let text = std::fs::read_to_string(&sopdt).unwrap();
+    assert!(text.contains("kind = \"sopdt\""), "{text}");
+}
+
 #[test]
 fn identify_refuses_bad_records_in_one_line() {
     let dir = tempfile::tempdir().unwrap();

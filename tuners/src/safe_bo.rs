@@ -13,7 +13,7 @@ use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_pcg::Pcg64Mcg;
 use serde::{Deserialize, Serialize};
-use sim::identify::{Record, identify};
+use sim::identify::{Record, Structure, identify_among};
 use sim::stability::{ClosedLoop, Robustness};
 use sim::{Case, Episode, PlantModel, Simulator, refine_optimum_from};
 
@@ -120,7 +120,10 @@ impl ModelPrior {
     /// The best fit (by AIC) to the baseline episode's `u` and `y`;
     /// `None` when nothing fits or the model's loop cannot be built.
     fn identify(definition: &LoopDefinition, baseline: &Episode) -> Option<Self> {
-        let fit = identify(&Record::from(baseline)).ok()?.into_iter().next()?;
+        let fit = identify_among(&Record::from(baseline), &Structure::PRIOR)
+            .ok()?
+            .into_iter()
+            .next()?;
         Self::of(definition, fit.model().ok()?)
     }
 

@@ -461,11 +461,12 @@ pub struct IdentifyRequest {
 /// One fit as reported.
 #[derive(Serialize, Clone, Debug)]
 pub struct FitJson {
-    /// `fopdt`, `sopdt`, `integrating`, `oscillatory`.
+    /// `fopdt`, `sopdt`, `integrating`, `oscillatory`, `sopdt-zero`.
     pub kind: &'static str,
     /// Gain.
     pub gain: f64,
-    /// Time constants (s); for `oscillatory` `[1/ω (s), ζ]`.
+    /// Time constants (s); for `oscillatory` `[1/ω (s), ζ]`; for
+    /// `sopdt-zero` `[τ1, τ2, β]` (s).
     pub time_constants: Vec<f64>,
     /// Dead time (s).
     pub dead_time: f64,
@@ -839,6 +840,22 @@ fn plant_keys(fit: &Fit) -> String {
             1.0 / fit.time_constants[0],
             fit.time_constants[1]
         ),
+        Structure::SopdtZero => {
+            let (t1, t2, beta) = (
+                fit.time_constants[0],
+                fit.time_constants[1],
+                fit.time_constants[2],
+            );
+            format!(
+                "# {:?} (βs + 1)/((τ1 s + 1)(τ2 s + 1)), τ = [{t1:?}, {t2:?}] s, β = {beta:?} s\n\
+                 kind = \"tf\"\nnum = [{:?}, {:?}]\nden = [{:?}, {:?}, 1.0]\n",
+                fit.gain,
+                fit.gain * beta,
+                fit.gain,
+                t1 * t2,
+                t1 + t2
+            )
+        }
     }
 }
 
@@ -930,11 +947,13 @@ fn draw(
         .collect();
     // The chosen fit first, in the colour of a fit; the others after it.
     let order = std::iter::once(chosen).chain((0..fits.len()).filter(|&k| k != chosen));
-    let colors = [
+    // One colour per structure, so that every fit is drawn.
+    let colors: [_; sim::identify::Structure::ALL.len()] = [
         palette::RED,
         palette::GREEN,
         palette::ORANGE,
         palette::PURPLE,
+        palette::BROWN,
     ];
     let curves = order
         .zip(colors)

@@ -6,7 +6,7 @@ use crate::error::Result;
 use crate::session::{Pretraining, pretrain};
 use loop_file::LoopDefinition;
 use sim::Episode;
-use sim::identify::{Fit, Record, identify};
+use sim::identify::{Fit, Record, Structure, identify_among};
 use tuners::Tuner;
 
 /// The largest systematic error ([`systematic_nrmse`]) with which the
@@ -60,7 +60,7 @@ pub fn on_identified_model<T: Tuner>(
 /// The reason, in words.
 pub fn fit_baseline(baseline: &Episode) -> std::result::Result<(Fit, f64), String> {
     let record = Record::from(baseline);
-    let fit = match identify(&record).map(|fits| fits.into_iter().next()) {
+    let fit = match identify_among(&record, &Structure::PRIOR).map(|fits| fits.into_iter().next()) {
         Ok(Some(fit)) => fit,
         Ok(None) => return Err("no model fits the baseline episode".into()),
         Err(e) => return Err(format!("no model fits the baseline episode: {e}")),
@@ -107,6 +107,14 @@ fn describe_fit(fit: &Fit) -> String {
             fit.gain,
             1.0 / period,
             fit.dead_time
+        );
+    }
+    if let (sim::identify::Structure::SopdtZero, &[t1, t2, beta]) =
+        (fit.structure, fit.time_constants.as_slice())
+    {
+        return format!(
+            "sopdt-zero: K {:.4}, τ [{t1:.4}, {t2:.4}] s, β {beta:.4} s, θ {:.4} s",
+            fit.gain, fit.dead_time
         );
     }
     let taus: Vec<String> = fit

@@ -21,10 +21,10 @@ pub(super) struct Args {
     /// The output column: its header name or its number from 1.
     #[arg(long = "y", value_name = "COL", default_value = "y")]
     y_column: Column,
-    /// The model to write: fopdt, sopdt (real lags), integrating or oscillatory (an SOPDT
-    /// with ω and ζ < 1) (default: the least AIC among the fits whose every parameter the
-    /// record identifies).
-    #[arg(long, value_parser = ["fopdt", "sopdt", "integrating", "oscillatory"])]
+    /// The model to write: fopdt, sopdt (real lags), integrating, oscillatory (an SOPDT
+    /// with ω and ζ < 1) or sopdt-zero (an SOPDT with a zero: an inverse response) (default:
+    /// the least AIC among the fits whose every parameter the record identifies).
+    #[arg(long, value_parser = ["fopdt", "sopdt", "integrating", "oscillatory", "sopdt-zero"])]
     model: Option<String>,
     /// Write [plant] alone, without the model set (the fit's confidence region and the other
     /// plausible fits as [[plant.alternatives]]): gains tuned on the file then meet the
@@ -137,12 +137,8 @@ pub(super) fn run(args: &Args) -> Result<()> {
         outputs.push(("--plot", plot.as_path()));
     }
     crate::fs::check_outputs(&outputs, &[("the record", args.record.as_path())])?;
-    let model = args.model.as_deref().map(|m| match m {
-        "sopdt" => Structure::Sopdt,
-        "integrating" => Structure::Integrating,
-        "oscillatory" => Structure::Oscillatory,
-        _ => Structure::Fopdt,
-    });
+    // clap took only the structures' names.
+    let model = args.model.as_deref().and_then(Structure::from_name);
     let request = IdentifyRequest {
         columns: Columns {
             t: args.t_column.clone(),
@@ -174,7 +170,7 @@ fn print_report(r: &IdentifyReport, out: &std::path::Path) -> Result<()> {
         r.y_rest
     );
     out!(
-        "{:<12} {:>10} {:>22} {:>10} {:>8} {:>10}  ± (relative std errors of K, τ…, θ; not identified)",
+        "{:<12} {:>10} {:>30} {:>10} {:>8} {:>10}  ± (relative std errors of K, τ…, θ; not identified)",
         "model",
         "K",
         "τ (s)",
@@ -187,6 +183,13 @@ fn print_report(r: &IdentifyReport, out: &std::path::Path) -> Result<()> {
             &[period, zeta] if f.kind == "oscillatory" => {
                 vec![format!("1/ω {period:.4}"), format!("ζ {zeta:.3}")]
             }
+            &[t1, t2, beta] if f.kind == "sopdt-zero" => {
+                vec![
+                    format!("{t1:.4}"),
+                    format!("{t2:.4}"),
+                    format!("β {beta:.4}"),
+                ]
+            }
             taus => taus.iter().map(|t| format!("{t:.4}")).collect(),
         };
         let errors: Vec<String> = f
@@ -195,7 +198,7 @@ fn print_report(r: &IdentifyReport, out: &std::path::Path) -> Result<()> {
             .map(|e| format!("{:.1} %", 100.0 * e))
             .collect();
         out!(
-            "{:<12} {:>10.4} {:>22} {:>10.4} {:>8.4} {:>10.1}  {}{}",
+            "{:<12} {:>10.4} {:>30} {:>10.4} {:>8.4} {:>10.1}  {}{}",
             f.kind,
             f.gain,
             taus.join(", "),

@@ -14,6 +14,8 @@ pub const GREEN: RGBColor = RGBColor(44, 160, 44);
 pub const RED: RGBColor = RGBColor(214, 39, 40);
 /// Implemented gains, a fourth series.
 pub const PURPLE: RGBColor = RGBColor(148, 103, 189);
+/// A fifth fit (identify's figure draws one per structure).
+pub const BROWN: RGBColor = RGBColor(140, 86, 75);
 /// A reference (the baseline's response in the suite, a band).
 pub const GREY: RGBColor = RGBColor(127, 127, 127);
 /// The setpoint and the record itself.

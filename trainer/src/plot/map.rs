@@ -1,5 +1,6 @@
-//! Stability maps: the paper's Fig. 5 (top right) region plot for Case 1,
-//! slices at fixed `τD` for Case 2.
+//! Stability maps: the paper's Fig. 5 (top right) region plot for Case 1;
+//! for Case 2 the paper's six slices at fixed `τD` and a seventh panel that
+//! summarises every `τD` of the grid.
 
 use super::palette;
 use super::{FONT, FigureError, plot_error, register_font};
@@ -61,6 +62,31 @@ fn slices(figure: &MapFigure<'_>) -> [f32; 6] {
         }
     }
     slices
+}
+
+/// What one panel draws.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Panel {
+    /// Case 1's plane (`τD = 2τI/3`).
+    Coupled,
+    /// The grid points at this `τD`.
+    Slice(f32),
+    /// Every `τD` at once: each `(Kp, τI)` cell in the most stable class
+    /// any of its `τD` reaches, its cost the least over them (the six
+    /// slices show 6 of the grid's `τD` values; this shows the rest).
+    EveryTd,
+}
+
+/// How far a point is from stable and robust: its class's rank, 0 for a
+/// point drawn white, and its colour.
+fn class(p: &PointResult) -> (u8, Option<RGBColor>) {
+    match (p.heuristic_unstable, p.exact_unstable) {
+        (true, true) => (4, Some(BOTH)),
+        (false, true) => (3, Some(EXACT_ONLY)),
+        (true, false) => (2, Some(HEURISTIC_ONLY)),
+        (false, false) if p.violates_robustness => (1, Some(NOT_ROBUST)),
+        (false, false) => (0, None),
+    }
 }
 
 /// Cost contours: these multiples of the least cost of a stable grid point.
@@ -148,46 +174,71 @@ pub fn map_figure(path: &Path, figure: &MapFigure<'_>) -> Result<(), FigureError
     register_font();
     let size = match figure.case {
         Case::One => (1000, 800),
-        Case::Two => (1500, 1000),
+        Case::Two => (2000, 1000),
     };
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(plot_error)?;
     let root = root
         .titled(&figure.title, (FONT, 26).into_font())
         .map_err(plot_error)?;
-    // As tall as its rows need: the last row of tune's copy was cut.
-    let rows = u32::try_from(legend_entries(figure).len().div_ceil(2)).unwrap_or(8);
-    let height = root.dim_in_pixel().1;
-    let (body, legend) = root.split_vertically(height.saturating_sub(24 * rows + 16));
     match figure.case {
-        Case::One => panel(&body, figure, None)?,
+        Case::One => {
+            // As tall as its rows need: the last row of tune's copy was cut.
+            let rows = u32::try_from(legend_entries(figure).len().div_ceil(2)).unwrap_or(8);
+            let height = root.dim_in_pixel().1;
+            let (body, legend) = root.split_vertically(height.saturating_sub(24 * rows + 16));
+            panel(&body, figure, Panel::Coupled)?;
+            draw_legend(&legend, figure, 2)?;
+        }
         Case::Two => {
-            for (area, &td) in body.split_evenly((2, 3)).iter().zip(&slices(figure)) {
-                panel(area, figure, Some(td))?;
+            // Six slices, the panel of every τD, and the legend: 2 × 4.
+            let areas = root.split_evenly((2, 4));
+            let panels = slices(figure)
+                .map(Panel::Slice)
+                .into_iter()
+                .chain([Panel::EveryTd]);
+            for (area, which) in areas.iter().zip(panels) {
+                panel(area, figure, which)?;
+            }
+            if let Some(legend) = areas.last() {
+                draw_legend(legend, figure, 1)?;
             }
         }
     }
-    draw_legend(&legend, figure)?;
     root.present().map_err(plot_error)
 }
 
 fn panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     figure: &MapFigure<'_>,
-    slice: Option<f32>,
+    which: Panel,
 ) -> Result<(), FigureError> {
     let grid = &figure.grid;
     let [kp_step, ti_step, td_step] = grid.steps;
     let (half_x, half_y) = (f64::from(kp_step) / 2.0, f64::from(ti_step) / 2.0);
-    let on_slice = |g: &Gains| slice.is_none_or(|td| (g.td() - td).abs() < td_step / 2.0);
+    let on_slice = |g: &Gains| match which {
+        Panel::Slice(td) => (g.td() - td).abs() < td_step / 2.0,
+        Panel::Coupled | Panel::EveryTd => true,
+    };
     let nearest = |td: f32| {
         slices(figure)
             .into_iter()
             .min_by(|a, b| (a - td).abs().total_cmp(&(b - td).abs()))
     };
-    let caption = match slice {
-        None => "Kp, τI (τD = 2τI/3)".to_string(),
-        Some(td) => format!("τD = {} s", seconds(td)),
+    // A marker or cloud point is drawn on its nearest slice, and on the
+    // panels of every τD.
+    let shown = |td: f32| match which {
+        Panel::Slice(slice) => nearest(td) == Some(slice),
+        Panel::Coupled | Panel::EveryTd => true,
+    };
+    let td_values = {
+        let r = grid.ranges.td;
+        ((r.max - r.min) / td_step).round() as usize + 1
+    };
+    let caption = match which {
+        Panel::Coupled => "Kp, τI (τD = 2τI/3)".to_string(),
+        Panel::Slice(td) => format!("τD = {} s", seconds(td)),
+        Panel::EveryTd => format!("every τD ({td_values} values): each cell's best, every marker"),
     };
     let (kp, ti) = (grid.ranges.kp, grid.ranges.ti);
     let mut chart = ChartBuilder::on(area)
@@ -209,45 +260,53 @@ fn panel<DB: DrawingBackend>(
         .label_style((FONT, 14))
         .draw()
         .map_err(plot_error)?;
+    let index = |v: f32, min: f32, step: f32| ((v - min) / step).round() as usize;
+    let (nx, ny) = (
+        index(kp.max, kp.min, kp_step) + 1,
+        index(ti.max, ti.min, ti_step) + 1,
+    );
+    // Each (Kp, τI) cell: its class, its cost (NaN where unstable). On a
+    // slice one point per cell; over every τD the most stable class and
+    // the least stable cost of the cell's points.
+    let mut cells: Vec<Vec<(u8, Option<RGBColor>, f32)>> =
+        vec![vec![(u8::MAX, None, f32::NAN); ny]; nx];
+    for p in figure.points.iter().filter(|p| on_slice(&p.gains)) {
+        let (i, j) = (
+            index(p.gains.kp(), kp.min, kp_step),
+            index(p.gains.ti(), ti.min, ti_step),
+        );
+        let Some(cell) = cells.get_mut(i).and_then(|c| c.get_mut(j)) else {
+            continue;
+        };
+        let (rank, color) = class(p);
+        if rank < cell.0 {
+            (cell.0, cell.1) = (rank, color);
+        }
+        if !p.exact_unstable && !(p.mse >= cell.2) {
+            cell.2 = p.mse;
+        }
+    }
     chart
-        .draw_series(
-            figure
-                .points
+        .draw_series(cells.iter().enumerate().flat_map(|(i, column)| {
+            column
                 .iter()
-                .filter(|p| on_slice(&p.gains))
-                .filter_map(|p| {
-                    let color = match (p.heuristic_unstable, p.exact_unstable) {
-                        (true, true) => BOTH,
-                        (true, false) => HEURISTIC_ONLY,
-                        (false, true) => EXACT_ONLY,
-                        (false, false) if p.violates_robustness => NOT_ROBUST,
-                        (false, false) => return None,
-                    };
-                    let (x, y) = (f64::from(p.gains.kp()), f64::from(p.gains.ti()));
+                .enumerate()
+                .filter_map(move |(j, &(_, color, _))| {
+                    let x = f64::from(kp.min) + i as f64 * f64::from(kp_step);
+                    let y = f64::from(ti.min) + j as f64 * f64::from(ti_step);
                     Some(Rectangle::new(
                         [(x - half_x, y - half_y), (x + half_x, y + half_y)],
-                        color.filled(),
+                        color?.filled(),
                     ))
-                }),
-        )
+                })
+        }))
         .map_err(plot_error)?;
-    // Cost contours over the stable points of the slice.
+    // Cost contours over the stable points of the panel.
     if let Some(least) = least_cost(figure) {
-        let index = |v: f32, min: f32, step: f32| ((v - min) / step).round() as usize;
-        let (nx, ny) = (
-            index(kp.max, kp.min, kp_step) + 1,
-            index(ti.max, ti.min, ti_step) + 1,
-        );
-        let mut cost = vec![vec![f32::NAN; ny]; nx];
-        for p in figure.points.iter().filter(|p| on_slice(&p.gains)) {
-            let (i, j) = (
-                index(p.gains.kp(), kp.min, kp_step),
-                index(p.gains.ti(), ti.min, ti_step),
-            );
-            if i < nx && j < ny && !p.exact_unstable {
-                cost[i][j] = p.mse;
-            }
-        }
+        let cost: Vec<Vec<f32>> = cells
+            .iter()
+            .map(|column| column.iter().map(|c| c.2).collect())
+            .collect();
         let xs: Vec<f64> = (0..nx)
             .map(|i| f64::from(kp.min) + i as f64 * f64::from(kp_step))
             .collect();
@@ -268,17 +327,14 @@ fn panel<DB: DrawingBackend>(
     for (_, cloud, color) in &figure.clouds {
         chart
             .draw_series(
-                cloud
-                    .iter()
-                    .filter(|g| slice.is_none() || nearest(g.td()) == slice)
-                    .map(|g| {
-                        Circle::new((f64::from(g.kp()), f64::from(g.ti())), 2, color.filled())
-                    }),
+                cloud.iter().filter(|g| shown(g.td())).map(|g| {
+                    Circle::new((f64::from(g.kp()), f64::from(g.ti())), 2, color.filled())
+                }),
             )
             .map_err(plot_error)?;
     }
     for (_, gains, color) in &figure.markers {
-        if slice.is_none() || nearest(gains.td()) == slice {
+        if shown(gains.td()) {
             let at = (f64::from(gains.kp()), f64::from(gains.ti()));
             chart
                 .draw_series([Cross::new(at, 9, color.stroke_width(3))])
@@ -314,9 +370,9 @@ fn panel<DB: DrawingBackend>(
 fn draw_legend<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     figure: &MapFigure<'_>,
+    columns: i32,
 ) -> Result<(), FigureError> {
     let entries = legend_entries(figure);
-    let columns = 2;
     let width = i32::try_from(area.dim_in_pixel().0).unwrap_or(1000) / columns;
     for (i, (label, color, filled)) in entries.iter().enumerate() {
         let i = i32::try_from(i).unwrap_or(0);
@@ -331,7 +387,7 @@ fn draw_legend<DB: DrawingBackend>(
         area.draw(&Text::new(
             label.clone(),
             (x + 24, y),
-            (FONT, 15).into_font(),
+            (FONT, if columns == 1 { 14 } else { 15 }).into_font(),
         ))
         .map_err(plot_error)?;
     }
@@ -378,7 +434,7 @@ fn legend_entries(figure: &MapFigure<'_>) -> Vec<(String, RGBColor, bool)> {
     if let Some(least) = least_cost(figure) {
         entries.push((
             format!(
-                "cost contours: {} × the least (MSE {least:.4}), darkest nearest",
+                "contours: {} × the least MSE ({least:.4}), darkest nearest",
                 CONTOURS.map(|c| c.to_string()).join(", ")
             ),
             RGBColor(40, 40, 40),

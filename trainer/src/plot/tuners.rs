@@ -40,10 +40,11 @@ fn median_curve(runs: &[Vec<f64>]) -> Vec<f64> {
 
 /// Deployable gains' cost above the optimum (%, log) against episodes
 /// (log), thin per seed and thick for the median, the 2 % band shaded.
-/// When a run reaches the optimum (a gap under 0.0001 %, or below it: the
-/// optimum is a search's estimate, and a tuner can find less), a gap axis
-/// would pin it to the floor: the figure then draws the measured cost
-/// itself, with the optimum as a line.
+/// Each tuner's legend entry gives its median's last measured cost and gap
+/// (signed): a run at the optimum, or below it (the optimum is a search's
+/// estimate, and a tuner can find less), is drawn on the axis's floor,
+/// where no height tells 0 % from −0.1 %. (Drawing the measured cost
+/// instead squeezed every tuner near the optimum into one line.)
 ///
 /// # Errors
 /// The file cannot be written.
@@ -86,81 +87,34 @@ pub fn tuner_comparison(
     } else {
         0.01
     };
-    let at_optimum = gaps.iter().any(|&g| g < 1e-4);
-    // The y axis: the gap (%) from its floor, or the measured cost when a
-    // run reaches the optimum, from just under the least cost drawn.
-    let costs = tuners.iter().flat_map(|t| t.runs.iter().flatten());
-    let least = costs
-        .clone()
-        .copied()
-        .filter(|c| c.is_finite() && *c > 0.0)
-        .fold(optimum, f64::min);
-    let most = costs
-        .copied()
-        .filter(|c| c.is_finite())
-        .fold(optimum, f64::max)
-        .min(optimum * (1.0 + ceiling / 100.0));
-    let (low, high) = if at_optimum {
-        // A tenth below the least: the runs at the optimum clear of the edge.
-        (least * 0.9, (most * 1.05).max(optimum * 1.2))
-    } else {
-        (floor, ceiling)
-    };
     // Strictly inside the axis: a point on its end was drawn past it.
-    let value = |c: f64| {
-        let v = if at_optimum {
-            c
-        } else {
-            100.0 * (c / optimum - 1.0)
-        };
-        v.clamp(low * 1.0001, high * 0.9999)
-    };
-    let band_top = if at_optimum { optimum * 1.02 } else { 2.0 };
-    let band_bottom = if at_optimum { optimum } else { floor };
+    let gap = |c: f64| (100.0 * (c / optimum - 1.0)).clamp(floor * 1.001, ceiling * 0.999);
     let mut chart = ChartBuilder::on(&root)
         .caption(title, (FONT, 22))
         .margin(15)
         .x_label_area_size(45)
         .y_label_area_size(80)
-        .build_cartesian_2d((1.0..episodes as f64).log_scale(), (low..high).log_scale())
+        .build_cartesian_2d(
+            (1.0..episodes as f64).log_scale(),
+            (floor..ceiling).log_scale(),
+        )
         .map_err(plot_error)?;
-    let y_desc = if at_optimum {
-        format!("deployable gains' MSE (log; a run reaches the optimum {optimum:.4})")
-    } else {
-        format!("cost above the optimum MSE {optimum:.4} (%, log; ≤ {floor} % on the floor)")
-    };
     chart
         .configure_mesh()
         .x_desc("episodes run (log)")
         // Whole episodes: "9.0 10 10.0" ran together on the log axis.
         .x_label_formatter(&|v| format!("{v:.0}"))
-        .y_label_formatter(&|v| {
-            if at_optimum {
-                // Three significant digits: a cost, not a percentage.
-                let decimals = (2 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
-                format!("{v:.decimals$}")
-            } else {
-                format!("{v}")
-            }
-        })
-        .y_desc(y_desc)
+        .y_label_formatter(&|v| format!("{v}"))
+        .y_desc(format!(
+            "cost above the optimum MSE {optimum:.4} (%, log; ≤ {floor} % on the floor)"
+        ))
         .label_style((FONT, 15))
         .draw()
         .map_err(plot_error)?;
     let band = palette::MID_GREY;
-    if at_optimum {
-        chart
-            .draw_series(LineSeries::new(
-                [(1.0, optimum), (episodes as f64, optimum)],
-                BLACK.stroke_width(1),
-            ))
-            .map_err(plot_error)?
-            .label(format!("the optimum, MSE {optimum:.4}"))
-            .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK.stroke_width(1)));
-    }
     chart
         .draw_series(std::iter::once(Rectangle::new(
-            [(1.0, band_bottom), (episodes as f64, band_top)],
+            [(1.0, floor), (episodes as f64, 2.0)],
             band.mix(0.2).filled(),
         )))
         .map_err(plot_error)?
@@ -170,7 +124,7 @@ pub fn tuner_comparison(
         });
     chart
         .draw_series(DashedLineSeries::new(
-            [(1.0, band_top), (episodes as f64, band_top)],
+            [(1.0, 2.0), (episodes as f64, 2.0)],
             8,
             5,
             BLACK.stroke_width(2),
@@ -183,7 +137,7 @@ pub fn tuner_comparison(
             run.iter()
                 .enumerate()
                 .filter(|(_, c)| c.is_finite())
-                .map(|(k, &c)| ((k + 1) as f64, value(c)))
+                .map(|(k, &c)| ((k + 1) as f64, gap(c)))
                 .collect()
         };
         // Each seed in the tuner's colour lightened towards white, opaque:
@@ -208,11 +162,28 @@ pub fn tuner_comparison(
                     .map(|pair| PathElement::new(pair.to_vec(), color.stroke_width(3))),
             )
             .map_err(plot_error)?
-            .label(format!(
-                "{} (median of {} seeds)",
-                tuner.label,
-                tuner.runs.len()
-            ))
+            .label({
+                let last = median_curve(tuner.runs)
+                    .into_iter()
+                    .rfind(|c| c.is_finite());
+                let measured = last.map_or(String::new(), |c| {
+                    let gap = 100.0 * (c / optimum - 1.0);
+                    let on_floor = if gap < floor { ", on the floor" } else { "" };
+                    // Two significant digits of a small gap: −0.00 % read
+                    // as none.
+                    let decimals = if gap.abs() >= 0.01 || gap == 0.0 {
+                        2
+                    } else {
+                        (1 - gap.abs().log10().floor() as i32).clamp(2, 8) as usize
+                    };
+                    format!("; last MSE {c:.4}, {gap:+.decimals$} %{on_floor}")
+                });
+                format!(
+                    "{} (median of {} seeds{measured})",
+                    tuner.label,
+                    tuner.runs.len()
+                )
+            })
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], color.stroke_width(3)));
     }
     legend(&mut chart, SeriesLabelPosition::UpperRight, 15)?;

@@ -150,7 +150,7 @@ impl Structure {
     }
 
     /// Shape parameter `index` at search coordinate `v`, within its bounds.
-    fn from_search(self, index: usize, v: f64, record: &Record) -> f64 {
+    fn at_search(self, index: usize, v: f64, record: &Record) -> f64 {
         let (lo, hi) = self.log_bounds(index, record);
         if self.is_zero(index) {
             v.clamp(lo, hi).sinh() * record.sample_time
@@ -393,7 +393,7 @@ struct Problem<'a> {
 fn parameters(structure: Structure, log: &[f64], record: &Record) -> Vec<f64> {
     log.iter()
         .enumerate()
-        .map(|(i, &v)| structure.from_search(i, v, record))
+        .map(|(i, &v)| structure.at_search(i, v, record))
         .collect()
 }
 

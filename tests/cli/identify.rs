@@ -63,11 +63,12 @@ fn identify_recovers_a_plant_from_a_simulate_record() {
     }
 }
 
-/// A plant whose step first moves the wrong way, `1.5 (1 − 3s) e^(−s)/((6s
-/// + 1)(2s + 1))`, logged as a sensor would (σ 1 % of the step, quantised
-/// to 0.5 % of it): identify picks the SOPDT with a zero, says so, and
-/// writes it as a `tf` plant every command reads; `--model sopdt` still
-/// writes the SOPDT, whose dead time stands in for the inverse response.
+/// A plant whose step first moves the wrong way,
+/// `1.5 (1 − 3s) e^(−s)/((6s + 1)(2s + 1))`, logged as a sensor would (σ 1 %
+/// of the step, quantised to 0.5 % of it): identify picks the SOPDT with a
+/// zero, says so, and writes it as a `tf` plant every command reads;
+/// `--model sopdt` still writes the SOPDT, whose dead time stands in for
+/// the inverse response.
 #[test]
 fn an_inverse_response_is_fitted_with_its_zero() {
     let dir = tempfile::tempdir().unwrap();

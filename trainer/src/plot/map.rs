@@ -282,7 +282,7 @@ fn panel<DB: DrawingBackend>(
         if rank < cell.0 {
             (cell.0, cell.1) = (rank, color);
         }
-        if !p.exact_unstable && !(p.mse >= cell.2) {
+        if !p.exact_unstable && (cell.2.is_nan() || p.mse < cell.2) {
             cell.2 = p.mse;
         }
     }

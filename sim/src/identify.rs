@@ -733,15 +733,15 @@ pub fn identify_among(record: &Record, among: &[Structure]) -> Result<Vec<Fit>, 
     // The zero's fit also starts from the SOPDT's, with a small zero of
     // each sign: a plant without one then fits at least as well as the
     // SOPDT, and only a zero that pays for its parameter (AIC) wins.
-    let from_sopdt: Vec<Vec<f64>> = fits
-        .iter()
-        .filter(|f| f.structure == Structure::Sopdt)
-        .flat_map(|f| {
-            let (t1, t2, theta) = (f.time_constants[0], f.time_constants[1], f.dead_time);
-            [-0.1, 0.1].map(|r| vec![t1, t2, r * t1, theta])
-        })
-        .collect();
     if among.contains(&Structure::SopdtZero) {
+        let from_sopdt: Vec<Vec<f64>> = fits
+            .iter()
+            .filter(|f| f.structure == Structure::Sopdt)
+            .flat_map(|f| {
+                let (t1, t2, theta) = (f.time_constants[0], f.time_constants[1], f.dead_time);
+                [-0.1, 0.1].map(|r| vec![t1, t2, r * t1, theta])
+            })
+            .collect();
         fits.extend(fit(Structure::SopdtZero, record, &from_sopdt));
     }
     if fits.is_empty() {

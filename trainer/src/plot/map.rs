@@ -220,8 +220,9 @@ fn panel<DB: DrawingBackend>(
         Panel::Slice(td) => (g.td() - td).abs() < td_step / 2.0,
         Panel::Coupled | Panel::EveryTd => true,
     };
+    let drawn = slices(figure);
     let nearest = |td: f32| {
-        slices(figure)
+        drawn
             .into_iter()
             .min_by(|a, b| (a - td).abs().total_cmp(&(b - td).abs()))
     };

@@ -154,7 +154,8 @@ pub fn tuner_comparison(
         }
         // Segment by segment: a thick polyline's joins at the sharp turns
         // of a jumping median were mitred into spikes past the plot's top.
-        let median = points(&median_curve(tuner.runs));
+        let median_costs = median_curve(tuner.runs);
+        let median = points(&median_costs);
         chart
             .draw_series(
                 median
@@ -163,9 +164,7 @@ pub fn tuner_comparison(
             )
             .map_err(plot_error)?
             .label({
-                let last = median_curve(tuner.runs)
-                    .into_iter()
-                    .rfind(|c| c.is_finite());
+                let last = median_costs.iter().copied().rfind(|c| c.is_finite());
                 let measured = last.map_or(String::new(), |c| {
                     let gap = 100.0 * (c / optimum - 1.0);
                     let on_floor = if gap < floor { ", on the floor" } else { "" };

@@ -88,18 +88,24 @@ fn an_inverse_response_is_fitted_with_its_zero() {
         .collect();
     let record = dir.path().join("inverse.csv");
     std::fs::write(&record, csv).unwrap();
+    // identify on the record into `out`, with `extra` flags.
+    let identify = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "identify",
+            record.to_str().unwrap(),
+            "--setpoint",
+            "1",
+            "--u-limits",
+            "-5,5",
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        json(&args)
+    };
     let out = dir.path().join("inverse.loop.toml");
-    let v = json(&[
-        "identify",
-        record.to_str().unwrap(),
-        "--setpoint",
-        "1",
-        "--u-limits",
-        "-5,5",
-        "--out",
-        out.to_str().unwrap(),
-        "--json",
-    ]);
+    let v = identify(&out, &[]);
     assert_eq!(v["chosen"], "sopdt-zero", "{}", v["fits"]);
     let said = v["choices"].as_array().unwrap();
     assert!(
@@ -126,19 +132,7 @@ fn an_inverse_response_is_fitted_with_its_zero() {
     assert!(num.starts_with("num = [-"), "{num}");
 
     let sopdt = dir.path().join("sopdt.loop.toml");
-    let v = json(&[
-        "identify",
-        record.to_str().unwrap(),
-        "--setpoint",
-        "1",
-        "--u-limits",
-        "-5,5",
-        "--model",
-        "sopdt",
-        "--out",
-        sopdt.to_str().unwrap(),
-        "--json",
-    ]);
+    let v = identify(&sopdt, &["--model", "sopdt"]);
     assert_eq!(v["chosen"], "sopdt");
     let text = std::fs::read_to_string(&sopdt).unwrap();
     assert!(text.contains("kind = \"sopdt\""), "{text}");

@@ -613,7 +613,7 @@ fn the_board_refuses_every_malformed_frame_with_its_reason() {
             other => panic!("{other:?}"),
         }
     };
-    assert_eq!((done.id, done.samples, done.cached), (1, 200, false));
+    assert_eq!((done.id, done.record.samples, done.cached), (1, 200, false));
     board.serial.write_all(&frame(&Request::Hello)).unwrap();
     match next_response(&mut board.serial, &mut reader) {
         Response::Hello(hello) => assert_eq!(hello.boot_count, boot.boot_count, "no reset"),

@@ -186,32 +186,10 @@ pub struct EpisodeDone {
     /// The gains it started with: the table's, or the baseline's when they
     /// overflow the discrete law.
     pub explored: [f32; 3],
-    /// Sample of the switch to the baseline.
-    pub switched_at: Option<u32>,
-    /// `RR` that triggered it.
-    pub reward_at_switch: Option<f32>,
-    /// `RR` at the end: the episode's MSE.
-    pub running_reward: f32,
-    /// Samples run (and sent).
-    pub samples: u32,
-    /// Samples whose measurement was not finite.
-    pub faults: u16,
-    /// Switched or past the threshold at the end.
-    pub failed: bool,
-}
-
-impl EpisodeDone {
-    /// The supervisor's record as the core reported it.
-    pub fn record(&self) -> EpisodeRecord {
-        EpisodeRecord {
-            switched_at: self.switched_at,
-            reward_at_switch: self.reward_at_switch,
-            running_reward: self.running_reward,
-            samples: self.samples,
-            faults: self.faults,
-            failed: self.failed,
-        }
-    }
+    /// The supervisor's record as the core reported it. Postcard writes a
+    /// nested struct's fields in place, so the wire bytes are those of the
+    /// fields written flat (docs/WIRE.md lists them one by one).
+    pub record: EpisodeRecord,
 }
 
 /// A request the device did not run.

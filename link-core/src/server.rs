@@ -330,17 +330,11 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
         (*y_n, *u_n) = (y, u);
         process.actuate(u);
     }
-    let record = controller.record();
     cache.done = Some(EpisodeDone {
         id: run.id,
         cached: false,
         explored: [explored.kp(), explored.ti(), explored.td()],
-        switched_at: record.switched_at,
-        reward_at_switch: record.reward_at_switch,
-        running_reward: record.running_reward,
-        samples: record.samples,
-        faults: record.faults,
-        failed: record.failed,
+        record: controller.record(),
     });
     Ok(())
 }
@@ -355,7 +349,14 @@ fn send_episode<W: Write, const N: usize>(
     let Some(done) = cache.done else {
         return Ok(());
     };
-    send_samples(out, version, done.id, &cache.y, &cache.u, done.samples)?;
+    send_samples(
+        out,
+        version,
+        done.id,
+        &cache.y,
+        &cache.u,
+        done.record.samples,
+    )?;
     send(
         out,
         version,

@@ -14,7 +14,9 @@ use pid_core::{
 };
 use proptest::prelude::*;
 use sim::{DiscretePlant, PlantModel, StepTest, run_step_test};
-use supervisor_core::{AnyRule, PaperOnly, RuleState, SupervisedPid, SupervisorConfig};
+use supervisor_core::{
+    AnyRule, EpisodeRecord, PaperOnly, RuleState, SupervisedPid, SupervisorConfig,
+};
 
 const LEN: u32 = 200;
 
@@ -218,7 +220,7 @@ fn an_episode_over_the_link_is_the_simulators_bit_for_bit() {
         let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
         assert_eq!(bits(&y), bits(&sy));
         assert_eq!(bits(&u), bits(&su));
-        assert_eq!(done.record(), record);
+        assert_eq!(done.record, record);
         assert_eq!(done.explored, [gains.kp(), gains.ti(), gains.td()]);
         assert!(!done.cached);
     }
@@ -250,7 +252,7 @@ fn a_repeated_request_is_answered_from_the_cache_and_a_new_one_runs() {
     let (y0, u0, done0) = episode_of(&first);
     assert_eq!((y, u), (y0, u0));
     assert!(done.cached);
-    assert_eq!(done.record(), done0.record());
+    assert_eq!(done.record, done0.record);
     // A refused request leaves the cache: the repeat still comes from it.
     let mut broken = table(baseline());
     broken[20] ^= 1;
@@ -547,12 +549,14 @@ fn the_largest_frames_fit() {
             id: u32::MAX,
             cached: true,
             explored: [f32::MAX; 3],
-            switched_at: Some(u32::MAX),
-            reward_at_switch: Some(f32::MAX),
-            running_reward: f32::MAX,
-            samples: u32::MAX,
-            faults: u16::MAX,
-            failed: true,
+            record: EpisodeRecord {
+                switched_at: Some(u32::MAX),
+                reward_at_switch: Some(f32::MAX),
+                running_reward: f32::MAX,
+                samples: u32::MAX,
+                faults: u16::MAX,
+                failed: true,
+            },
         }),
     ];
     let mut wire = [0u8; MAX_FRAME + 1];

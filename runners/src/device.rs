@@ -512,7 +512,7 @@ impl DeviceRunner {
         u: Vec<f32>,
         done: &EpisodeDone,
     ) -> Result<Episode> {
-        let record = done.record();
+        let record = done.record;
         let [kp, ti, td] = done.explored;
         let explored = Gains::new(kp, ti, td)?;
         let implemented = if record.switched_at.is_some() {
@@ -548,7 +548,7 @@ impl DeviceRunner {
     /// output within the loop's limits. A device that answers otherwise is
     /// broken or is not running this loop: its episode is not learnt from.
     fn check_answer(&self, y: &[f32], u: &[f32], done: &EpisodeDone) -> Result<()> {
-        let r = done.record();
+        let r = done.record;
         let wrong = |what: String| {
             Err(Error::Link(format!(
                 "episode {}: the device answered {what}; its episode is not used",
@@ -637,7 +637,9 @@ impl EpisodeRunner for DeviceRunner {
             self.episode_timeout(),
             samples,
             |a| match a.end {
-                End::Episode(done) if done.samples as usize == samples && a.holds(samples) => {
+                End::Episode(done)
+                    if done.record.samples as usize == samples && a.holds(samples) =>
+                {
                     Some((a.y, a.u, done))
                 }
                 _ => None,
@@ -876,7 +878,7 @@ mod tests {
     use pid_core::PidConfig;
     use sim::StandIn;
     use std::io;
-    use supervisor_core::{AnyRule, SupervisorConfig};
+    use supervisor_core::{AnyRule, EpisodeRecord, SupervisorConfig};
 
     fn definition() -> LoopDefinition {
         // The paper's loop, Case 2, its noise seeded as `tune --seed 1`'s.
@@ -1324,12 +1326,14 @@ mod tests {
                             id: chunk.id,
                             cached: false,
                             explored: [0.0; 3],
-                            switched_at: None,
-                            reward_at_switch: None,
-                            running_reward: 0.0,
-                            samples: 0,
-                            faults: 0,
-                            failed: false,
+                            record: EpisodeRecord {
+                                switched_at: None,
+                                reward_at_switch: None,
+                                running_reward: 0.0,
+                                samples: 0,
+                                faults: 0,
+                                failed: false,
+                            },
                         };
                         (self.lie)(&mut done, &mut chunk.u);
                     }
@@ -1363,17 +1367,17 @@ mod tests {
     #[test]
     fn answers_no_controller_can_give_are_refused() {
         let asked = Gains::new(9.5, 2.0, 0.5).unwrap();
-        let e = lied(|d, _| d.running_reward = -5.0, asked);
+        let e = lied(|d, _| d.record.running_reward = -5.0, asked);
         assert!(
             e.contains("a running reward of -5, which is no mean square"),
             "{e}"
         );
-        let e = lied(|d, _| d.running_reward = f32::NAN, asked);
+        let e = lied(|d, _| d.record.running_reward = f32::NAN, asked);
         assert!(e.contains("running reward of NaN"), "{e}");
         let e = lied(
             |d, _| {
-                d.switched_at = Some(u32::MAX);
-                d.reward_at_switch = Some(20.0);
+                d.record.switched_at = Some(u32::MAX);
+                d.record.reward_at_switch = Some(20.0);
             },
             asked,
         );
@@ -1383,16 +1387,16 @@ mod tests {
         );
         let e = lied(
             |d, _| {
-                d.switched_at = Some(5);
-                d.reward_at_switch = None;
+                d.record.switched_at = Some(5);
+                d.record.reward_at_switch = None;
             },
             asked,
         );
         assert!(e.contains("a switch without the running reward"), "{e}");
         // A running reward that is not the samples' mean square.
-        let e = lied(|d, _| d.running_reward *= 0.5, asked);
+        let e = lied(|d, _| d.record.running_reward *= 0.5, asked);
         assert!(e.contains("where the samples it sent give"), "{e}");
-        let e = lied(|d, _| d.faults = u16::MAX, asked);
+        let e = lied(|d, _| d.record.faults = u16::MAX, asked);
         assert!(e.contains("65535 faulted samples of 200"), "{e}");
         let e = lied(
             |_, u| {

@@ -11,6 +11,7 @@ pub const STATE_LEN: usize = 3 * STATE_SAMPLES;
 /// Performance figures of one step test (SEMANTICS §4). Sums are plain sums over
 /// samples, as SEMANTICS §4 defines `ISE = T·MSE`; multiply by `Δt` for time integrals.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Metrics {
     /// Mean squared error `Σe²/T`: the running reward at the end; the RL
     /// reward is its negative.

@@ -371,17 +371,7 @@ fn the_largest_version_2_table_is_read() {
     // version 2 tables of more than 65 531 entries were refused unread.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let run = super::pidtune(&[
-        "tune",
-        "--preset",
-        "safe-bo",
-        "--episodes",
-        "3",
-        "--rule",
-        "combined",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let run = super::pidtune(&super::short_tune(&out, &["--rule", "combined"]));
     assert!(
         run.status.success(),
         "{}",

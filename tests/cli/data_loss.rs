@@ -4,14 +4,10 @@
 //! outputs are checked before the work (the data-loss items of the
 //! adversarial round).
 
-use super::{assert_refused, pidtune};
+use super::{arg, assert_refused, pidtune, short_tune};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn path(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
 
 /// Every file under `dir` with its bytes, for "nothing changed".
 fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
@@ -44,7 +40,7 @@ fn replace_refuses_a_directory_that_holds_anything_a_run_did_not_write() {
     let before = snapshot(&checkout);
     for extra in [&["--replace"][..], &[]] {
         let args = [
-            &["tune", "--episodes", "3", "--out", path(&checkout)][..],
+            &["tune", "--episodes", "3", "--out", arg(&checkout)][..],
             extra,
         ]
         .concat();
@@ -62,7 +58,7 @@ fn replace_refuses_a_directory_that_holds_anything_a_run_did_not_write() {
             "--episodes",
             "3",
             "--out",
-            path(&checkout),
+            arg(&checkout),
             "--replace",
         ],
         "which pidtune did not write",
@@ -70,36 +66,9 @@ fn replace_refuses_a_directory_that_holds_anything_a_run_did_not_write() {
     assert_eq!(snapshot(&checkout), before);
     // A run's own directory is emptied and reused.
     let run = dir.path().join("run");
-    let tune = |extra: &[&str]| {
-        pidtune(
-            &[
-                &[
-                    "tune",
-                    "--preset",
-                    "safe-bo",
-                    "--episodes",
-                    "3",
-                    "--out",
-                    path(&run),
-                ][..],
-                extra,
-            ]
-            .concat(),
-        )
-    };
+    let tune = |extra: &[&str]| pidtune(&short_tune(&run, extra));
     assert!(tune(&[]).status.success());
-    assert_refused(
-        &[
-            "tune",
-            "--preset",
-            "safe-bo",
-            "--episodes",
-            "3",
-            "--out",
-            path(&run),
-        ],
-        "earlier run",
-    );
+    assert_refused(&short_tune(&run, &[]), "earlier run");
     let again = tune(&["--replace"]);
     assert!(
         again.status.success(),
@@ -112,30 +81,24 @@ fn replace_refuses_a_directory_that_holds_anything_a_run_did_not_write() {
 fn an_output_is_never_an_input() {
     let dir = tempfile::tempdir().unwrap();
     let record = dir.path().join("rec.csv");
-    let out = pidtune(&["simulate", "--record", path(&record)]);
+    let out = pidtune(&["simulate", "--record", arg(&record)]);
     assert!(out.status.success());
     let record_bytes = std::fs::read(&record).unwrap();
     assert_refused(
-        &[
-            "identify",
-            path(&record),
-            "--out",
-            path(&record),
-            "--replace",
-        ],
+        &["identify", arg(&record), "--out", arg(&record), "--replace"],
         "is the input the record",
     );
     let spelled = dir.path().join(".").join("rec.csv");
     assert_refused(
-        &["identify", path(&record), "--plot", path(&spelled)],
+        &["identify", arg(&record), "--plot", arg(&spelled)],
         "is the input the record",
     );
     assert_eq!(std::fs::read(&record).unwrap(), record_bytes);
     let loop_file = dir.path().join("rec.loop.toml");
-    assert!(pidtune(&["identify", path(&record)]).status.success());
+    assert!(pidtune(&["identify", arg(&record)]).status.success());
     let loop_bytes = std::fs::read(&loop_file).unwrap();
     assert_refused(
-        &["identify", path(&record), "--out", path(&loop_file)],
+        &["identify", arg(&record), "--out", arg(&loop_file)],
         "exists",
     );
     for flag in ["--record", "--plot"] {
@@ -143,21 +106,15 @@ fn an_output_is_never_an_input() {
             &[
                 "simulate",
                 "--config",
-                path(&loop_file),
+                arg(&loop_file),
                 flag,
-                path(&loop_file),
+                arg(&loop_file),
             ],
             "is the input --config",
         );
     }
     assert_refused(
-        &[
-            "simulate",
-            "--record",
-            path(&record),
-            "--plot",
-            path(&record),
-        ],
+        &["simulate", "--record", arg(&record), "--plot", arg(&record)],
         "is also --record",
     );
     assert_eq!(std::fs::read(&loop_file).unwrap(), loop_bytes);
@@ -165,9 +122,9 @@ fn an_output_is_never_an_input() {
     // --replace overwrites a loop file it is asked to.
     let replaced = pidtune(&[
         "identify",
-        path(&record),
+        arg(&record),
         "--out",
-        path(&loop_file),
+        arg(&loop_file),
         "--replace",
     ]);
     assert!(replaced.status.success());
@@ -178,13 +135,13 @@ fn outputs_are_checked_before_the_work_starts() {
     let dir = tempfile::tempdir().unwrap();
     let record = dir.path().join("rec.csv");
     assert!(
-        pidtune(&["simulate", "--record", path(&record)])
+        pidtune(&["simulate", "--record", arg(&record)])
             .status
             .success()
     );
     let missing = dir.path().join("nowhere").join("x.png");
     assert_refused(
-        &["identify", path(&record), "--plot", path(&missing)],
+        &["identify", arg(&record), "--plot", arg(&missing)],
         "nowhere",
     );
     assert!(
@@ -197,9 +154,9 @@ fn outputs_are_checked_before_the_work_starts() {
         &[
             "simulate",
             "--record",
-            path(dir.path()),
+            arg(dir.path()),
             "--plot",
-            path(&plot),
+            arg(&plot),
         ],
         "is a directory",
     );
@@ -209,13 +166,7 @@ fn outputs_are_checked_before_the_work_starts() {
     let started = Instant::now();
     let suite_out = dir.path().join("suite");
     assert_refused(
-        &[
-            "suite",
-            "--out",
-            path(&suite_out),
-            "--report",
-            path(&missing),
-        ],
+        &["suite", "--out", arg(&suite_out), "--report", arg(&missing)],
         "nowhere",
     );
     assert!(!suite_out.exists());
@@ -225,9 +176,9 @@ fn outputs_are_checked_before_the_work_starts() {
         &[
             "reproduce",
             "--out",
-            path(&results),
+            arg(&results),
             "--report",
-            path(&under_file),
+            arg(&under_file),
         ],
         "is not a directory",
     );
@@ -242,19 +193,7 @@ fn outputs_are_checked_before_the_work_starts() {
 fn a_device_run_refused_at_its_start_leaves_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("board");
-    let tune = |link: &str| {
-        pidtune(&[
-            "tune",
-            "--preset",
-            "safe-bo",
-            "--episodes",
-            "3",
-            "--loop",
-            link,
-            "--out",
-            path(&out),
-        ])
-    };
+    let tune = |link: &str| pidtune(&short_tune(&out, &["--loop", link]));
     // A missing image is a wrong argument (2); a device that cannot be
     // reached is the link's failure (3), with nothing to resume.
     for (link, code) in [
@@ -289,24 +228,16 @@ fn a_device_run_refused_at_its_start_leaves_nothing() {
         &[
             "tune",
             "--config",
-            path(&noisy),
+            arg(&noisy),
             "--loop",
             "tcp:127.0.0.1:9",
             "--out",
-            path(&out),
+            arg(&out),
         ],
         "noise_std",
     );
     assert_eq!(std::fs::read_dir(&out).unwrap().count(), 0);
-    let ran = pidtune(&[
-        "tune",
-        "--preset",
-        "safe-bo",
-        "--episodes",
-        "3",
-        "--out",
-        path(&out),
-    ]);
+    let ran = pidtune(&short_tune(&out, &[]));
     assert!(
         ran.status.success(),
         "{}",
@@ -370,7 +301,7 @@ const SEEDS_RUN: [&str; 7] = [
 fn an_interrupted_multi_seed_run_resumes_to_the_uninterrupted_run() {
     let dir = tempfile::tempdir().unwrap();
     let whole = dir.path().join("whole");
-    let run = pidtune(&[&["tune"][..], &SEEDS_RUN, &[path(&whole)]].concat());
+    let run = pidtune(&[&["tune"][..], &SEEDS_RUN, &[arg(&whole)]].concat());
     assert!(
         run.status.success(),
         "{}",
@@ -378,23 +309,23 @@ fn an_interrupted_multi_seed_run_resumes_to_the_uninterrupted_run() {
     );
     let cut = dir.path().join("cut");
     kill_when_journaled(
-        &[&["tune"][..], &SEEDS_RUN, &[path(&cut)]].concat(),
+        &[&["tune"][..], &SEEDS_RUN, &[arg(&cut)]].concat(),
         &cut.join("seed-1/episodes.journal"),
         1 << 16,
     );
     assert!(!cut.join("summary.json").exists());
     assert_refused(
-        &["tune", "--preset", "model-free", "--out", path(&cut)],
+        &["tune", "--preset", "model-free", "--out", arg(&cut)],
         "earlier run",
     );
     // One seed alone, then the whole: each continues what it had.
-    let one = pidtune(&["tune", "--resume", path(&cut.join("seed-1")), "--json"]);
+    let one = pidtune(&["tune", "--resume", arg(&cut.join("seed-1")), "--json"]);
     assert!(
         one.status.success(),
         "{}",
         String::from_utf8_lossy(&one.stderr)
     );
-    let resumed = pidtune(&["tune", "--resume", path(&cut)]);
+    let resumed = pidtune(&["tune", "--resume", arg(&cut)]);
     assert!(
         resumed.status.success(),
         "{}",
@@ -409,7 +340,7 @@ fn an_interrupted_multi_seed_run_resumes_to_the_uninterrupted_run() {
         );
         assert!(!cut.join(seed).join("episodes.journal").exists());
     }
-    assert_refused(&["tune", "--resume", path(&cut)], "has finished");
+    assert_refused(&["tune", "--resume", arg(&cut)], "has finished");
 }
 
 #[test]
@@ -423,7 +354,7 @@ fn a_damaged_journal_record_is_named_and_cut_only_on_request() {
             "--episodes".into(),
             "600".into(),
             "--out".into(),
-            path(out).into(),
+            arg(out).into(),
         ]
     };
     let whole = dir.path().join("whole");
@@ -445,7 +376,7 @@ fn a_damaged_journal_record_is_named_and_cut_only_on_request() {
     let third = 8 + (8 + first) + (8 + second);
     bytes[third + 30] ^= 0x01;
     std::fs::write(&journal, &bytes).unwrap();
-    let out = pidtune(&["tune", "--resume", path(&cut)]);
+    let out = pidtune(&["tune", "--resume", arg(&cut)]);
     assert_eq!(out.status.code(), Some(2));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -455,7 +386,7 @@ fn a_damaged_journal_record_is_named_and_cut_only_on_request() {
     );
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
     assert_eq!(std::fs::read(&journal).unwrap(), bytes, "nothing changed");
-    let resumed = pidtune(&["tune", "--resume", path(&cut), "--cut-damaged"]);
+    let resumed = pidtune(&["tune", "--resume", arg(&cut), "--cut-damaged"]);
     assert!(
         resumed.status.success(),
         "{}",
@@ -487,28 +418,25 @@ fn no_command_overwrites_a_file_it_did_not_write() {
     let notes = mine(&dir.path().join("notes.md"));
     let record = mine(&dir.path().join("rec.csv"));
     let cases: Vec<(Vec<&str>, PathBuf)> = vec![
+        (vec!["map", "--out", arg(&map)], mine(&map.join("map.json"))),
         (
-            vec!["map", "--out", path(&map)],
-            mine(&map.join("map.json")),
-        ),
-        (
-            vec!["tradeoff", "--out", path(&tradeoff)],
+            vec!["tradeoff", "--out", arg(&tradeoff)],
             mine(&tradeoff.join("tradeoff.png")),
         ),
         (
-            vec!["suite", "--out", path(&suite)],
+            vec!["suite", "--out", arg(&suite)],
             mine(&suite.join("suite.json")),
         ),
         (
-            vec!["suite", "--out", path(&suite), "--report", path(&notes)],
+            vec!["suite", "--out", arg(&suite), "--report", arg(&notes)],
             notes.clone(),
         ),
         (
-            vec!["reproduce", "--out", path(&results)],
+            vec!["reproduce", "--out", arg(&results)],
             mine(&results.join("case2").join("last_episodes.png")),
         ),
-        (vec!["simulate", "--record", path(&record)], record.clone()),
-        (vec!["simulate", "--plot", path(&notes)], notes.clone()),
+        (vec!["simulate", "--record", arg(&record)], record.clone()),
+        (vec!["simulate", "--plot", arg(&notes)], notes.clone()),
     ];
     let started = Instant::now();
     for (args, file) in &cases {
@@ -524,18 +452,18 @@ fn no_command_overwrites_a_file_it_did_not_write() {
     let sim = dir.path().join("sim.csv");
     for _ in 0..2 {
         assert!(
-            pidtune(&["simulate", "--record", path(&sim)])
+            pidtune(&["simulate", "--record", arg(&sim)])
                 .status
                 .success()
         );
     }
     std::fs::write(&sim, b"edited\n").unwrap();
-    assert_refused(&["simulate", "--record", path(&sim)], "changed since");
+    assert_refused(&["simulate", "--record", arg(&sim)], "changed since");
     assert_eq!(std::fs::read(&sim).unwrap(), b"edited\n");
     // identify --replace replaces its own loop file, not the user's.
     let fitted = dir.path().join("fitted.csv");
     assert!(
-        pidtune(&["simulate", "--record", path(&fitted)])
+        pidtune(&["simulate", "--record", arg(&fitted)])
             .status
             .success()
     );
@@ -543,9 +471,9 @@ fn no_command_overwrites_a_file_it_did_not_write() {
     assert_refused(
         &[
             "identify",
-            path(&fitted),
+            arg(&fitted),
             "--out",
-            path(&loop_file),
+            arg(&loop_file),
             "--replace",
         ],
         "pidtune did not write it",

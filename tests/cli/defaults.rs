@@ -39,15 +39,7 @@ fn a_loop_file_with_three_ranges_is_case_2_everywhere() {
 fn inspect_names_the_tables_own_version() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
-    let run = super::pidtune(&[
-        "tune",
-        "--preset",
-        "safe-bo",
-        "--episodes",
-        "3",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let run = super::pidtune(&super::short_tune(&out, &[]));
     assert!(run.status.success());
     let table = out.join("gains.bin");
     let text =

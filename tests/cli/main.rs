@@ -24,4 +24,6 @@ mod tradeoff;
 mod tune;
 mod util;
 
-use util::{EXAMPLE_LOOPS, assert_refused, example, is_png, json, pidtune};
+use util::{
+    EXAMPLE_LOOPS, arg, assert_refused, example, identify_heater, is_png, json, pidtune, short_tune,
+};

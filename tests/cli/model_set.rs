@@ -2,7 +2,7 @@
 //! set of plants the record cannot tell apart: the robustness constraint,
 //! the shield and the export hold on every one of them.
 
-use super::{assert_refused, json, pidtune};
+use super::{assert_refused, identify_heater, json, pidtune};
 use std::path::Path;
 
 const NOMINAL: &str =
@@ -167,22 +167,7 @@ fn identify_writes_the_model_set_it_found() {
     let log = dir.path().join("heater.csv");
     std::fs::write(&log, super::real_logs::heater_log(800, 5)).unwrap();
     let out = dir.path().join("heater.loop.toml");
-    let run = pidtune(&[
-        "identify",
-        log.to_str().unwrap(),
-        "--t",
-        "Time",
-        "--u",
-        "Q1",
-        "--y",
-        "T1",
-        "--setpoint",
-        "10",
-        "--u-limits",
-        "0,100",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let run = pidtune(&identify_heater(&log, &out, &[]));
     assert!(run.status.success());
     assert!(String::from_utf8_lossy(&run.stdout).contains("chose: model set: "));
     let written = std::fs::read_to_string(&out).unwrap();
@@ -210,23 +195,7 @@ fn heater_gains_hold_on_both_fits_of_the_record() {
     let log = dir.path().join("heater.csv");
     std::fs::write(&log, super::real_logs::heater_log(800, 3)).unwrap();
     let out = dir.path().join("heater.loop.toml");
-    let identified = json(&[
-        "identify",
-        log.to_str().unwrap(),
-        "--t",
-        "Time",
-        "--u",
-        "Q1",
-        "--y",
-        "T1",
-        "--setpoint",
-        "10",
-        "--u-limits",
-        "0,100",
-        "--out",
-        out.to_str().unwrap(),
-        "--json",
-    ]);
+    let identified = json(&identify_heater(&log, &out, &["--json"]));
     assert!(
         std::fs::read_to_string(&out)
             .unwrap()

@@ -4,11 +4,10 @@
 //! row, a quantised and drifting sensor. Each fallback is said on stdout;
 //! what cannot be read is refused in one line naming the row and the fix.
 
-use super::{assert_refused, json, pidtune};
+use super::{arg, assert_refused, identify_heater, json, pidtune};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal, Uniform};
 use serde_json::Value;
-use std::path::Path;
 
 /// A lab heater's open-loop step as its logger writes it: `Time,Q1,Q2,T1,T2`,
 /// the heater `Q1` at 50 % from the first row, `T1` from 21 °C through
@@ -45,32 +44,13 @@ pub(super) fn heater_log(rows: usize, seed: u64) -> String {
     text
 }
 
-fn path(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
 #[test]
 fn a_heater_log_goes_in_as_the_logger_wrote_it() {
     let dir = tempfile::tempdir().unwrap();
     let log = dir.path().join("heater.csv");
     std::fs::write(&log, heater_log(800, 3)).unwrap();
     let out = dir.path().join("heater.loop.toml");
-    let args = [
-        "identify",
-        path(&log),
-        "--t",
-        "Time",
-        "--u",
-        "Q1",
-        "--y",
-        "T1",
-        "--setpoint",
-        "10",
-        "--u-limits",
-        "0,100",
-        "--out",
-        path(&out),
-    ];
+    let args = identify_heater(&log, &out, &[]);
     let run = pidtune(&args);
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(
@@ -119,7 +99,7 @@ fn a_heater_log_goes_in_as_the_logger_wrote_it() {
     let gain = chosen["gain"].as_f64().unwrap();
     assert!((gain - 0.6).abs() < 0.06, "{chosen}");
     // The loop file it wrote runs.
-    let sim = json(&["simulate", "--config", path(&out), "--json"]);
+    let sim = json(&["simulate", "--config", arg(&out), "--json"]);
     assert!(sim["spectral_radius"].as_f64().unwrap() < 1.0);
 }
 
@@ -155,7 +135,7 @@ fn separators_decimal_commas_and_column_numbers() {
     let semicolon = write("semicolon.csv", ";", true, "time;other;input;output");
     let v = json(&[
         "identify",
-        path(&semicolon),
+        arg(&semicolon),
         "--t",
         "1",
         "--u",
@@ -170,7 +150,7 @@ fn separators_decimal_commas_and_column_numbers() {
     assert_eq!(v["reading"]["decimal_comma"], true);
     expect_gain(&v);
     let tab = write("tab.csv", "\t", false, "T\tX\tU\tY");
-    let v = json(&["identify", path(&tab), "--setpoint", "1", "--json"]);
+    let v = json(&["identify", arg(&tab), "--setpoint", "1", "--json"]);
     assert_eq!(v["reading"]["separator"], "tab");
     assert_eq!(
         v["reading"]["columns"],
@@ -180,14 +160,14 @@ fn separators_decimal_commas_and_column_numbers() {
     expect_gain(&v);
     let fresh = dir.path().join("fresh.loop.toml");
     assert_refused(
-        &["identify", path(&tab), "--out", path(&fresh), "--u", "Q1"],
+        &["identify", arg(&tab), "--out", arg(&fresh), "--u", "Q1"],
         "no column 'Q1' (the header has T, X, U, Y): name one with --u NAME or --u NUMBER",
     );
     assert_refused(
-        &["identify", path(&tab), "--out", path(&fresh), "--y", "9"],
+        &["identify", arg(&tab), "--out", arg(&fresh), "--y", "9"],
         "no column number 9",
     );
-    assert_refused(&["identify", path(&tab), "--t", "0"], "numbered from 1");
+    assert_refused(&["identify", arg(&tab), "--t", "0"], "numbered from 1");
     assert!(!fresh.exists());
 }
 
@@ -226,7 +206,7 @@ fn what_cannot_be_resampled_is_refused_naming_the_row_and_the_fix() {
     for (name, text, says) in cases {
         let file = dir.path().join(format!("{name}.csv"));
         std::fs::write(&file, text).unwrap();
-        assert_refused(&["identify", path(&file)], says);
+        assert_refused(&["identify", arg(&file)], says);
         assert!(!dir.path().join(format!("{name}.loop.toml")).exists());
     }
     // Jitter within 10 % of the step is resampled, and said.
@@ -236,7 +216,7 @@ fn what_cannot_be_resampled_is_refused_naming_the_row_and_the_fix() {
         rows(&|n| n as f64 + if n % 4 == 1 { 0.05 } else { 0.0 }),
     )
     .unwrap();
-    let run = pidtune(&["identify", path(&file)]);
+    let run = pidtune(&["identify", arg(&file)]);
     assert!(
         run.status.success(),
         "{}",

@@ -7,8 +7,8 @@
 
 use crate::error::{Error, Result};
 use loop_file::{
-    BaselineKeys, ControllerKeys, LoopDefinition, LoopFile, LoopKeys, ModelSetKeys, ObjectiveKeys,
-    PlantSpec, RangesKeys, SupervisorKeys, TuningKeys,
+    BaselineKeys, ControllerKeys, KeyError, LoopDefinition, LoopFile, LoopKeys, ModelSetKeys,
+    ObjectiveKeys, PlantSpec, RangesKeys, SupervisorKeys, TuningKeys,
 };
 use serde::{Deserialize, Serialize};
 use sim::Case;
@@ -378,44 +378,50 @@ impl TrainConfig {
     /// key (the loop is checked by [`TrainConfig::loop_definition`]).
     ///
     /// # Errors
-    /// [`Error::Invalid`].
+    /// [`Error::Loop`], with a [`KeyError`] that names the key.
     pub fn validate(&self) -> Result<()> {
-        let bad = |key: &str, why: &str| Err(Error::invalid(format!("key '{key}' {why}")));
+        // Typed, as the loop file's keys are: a range the value must lie in,
+        // or what the value asks that a run cannot give.
+        let out_of_range = |key: &str, limit: &str| {
+            Err(loop_file::Error::from(KeyError::limit(key, limit)).into())
+        };
+        let at_odds =
+            |key: &str, why: &str| Err(loop_file::Error::from(KeyError::at_odds(key, why)).into());
         let a = &self.agent;
         // The networks learn in f32: a rate must be a positive f32.
         let rate = |v: f64| (f64::from(f32::MIN_POSITIVE)..=f64::from(f32::MAX)).contains(&v);
-        let rate_range = "must be > 0 and at most 3.4e38 (the networks are f32)";
+        let rate_range = "be > 0 and at most 3.4e38 (the networks are f32)";
         if !rate(a.actor_lr) {
-            return bad("agent.actor_lr", rate_range);
+            return out_of_range("agent.actor_lr", rate_range);
         }
         if !rate(a.critic_lr) {
-            return bad("agent.critic_lr", rate_range);
+            return out_of_range("agent.critic_lr", rate_range);
         }
         if !(1..=MAX_BUFFER).contains(&a.buffer) {
-            return bad("agent.buffer", &format!("must lie in 1..={MAX_BUFFER}"));
+            return out_of_range("agent.buffer", &format!("lie in 1..={MAX_BUFFER}"));
         }
         if !(1..=MAX_BATCH).contains(&a.batch) {
-            return bad("agent.batch", &format!("must lie in 1..={MAX_BATCH}"));
+            return out_of_range("agent.batch", &format!("lie in 1..={MAX_BATCH}"));
         }
         if !(1..=MAX_UPDATES).contains(&a.updates_per_episode) {
-            return bad(
+            return out_of_range(
                 "agent.updates_per_episode",
-                &format!("must lie in 1..={MAX_UPDATES} (0 would train nothing)"),
+                &format!("lie in 1..={MAX_UPDATES} (0 would train nothing)"),
             );
         }
         if !(0.0..=1.0).contains(&a.gamma) {
-            return bad("agent.gamma", "must lie in [0, 1]");
+            return out_of_range("agent.gamma", "lie in [0, 1]");
         }
         if !(0.0..=1.0).contains(&a.polyak) {
-            return bad("agent.polyak", "must lie in [0, 1]");
+            return out_of_range("agent.polyak", "lie in [0, 1]");
         }
         if a.hidden.is_empty()
             || a.hidden.len() > MAX_LAYERS
             || a.hidden.iter().any(|&h| h == 0 || h > 4096)
         {
-            return bad(
+            return out_of_range(
                 "agent.hidden",
-                &format!("must list 1 to {MAX_LAYERS} layers of 1 to 4096 units"),
+                &format!("list 1 to {MAX_LAYERS} layers of 1 to 4096 units"),
             );
         }
         // Dense weights and biases of the larger network, the critic.
@@ -425,14 +431,14 @@ impl TrainConfig {
             .collect();
         let parameters: usize = widths.windows(2).map(|w| w[0] * w[1] + w[1]).sum();
         if parameters > MAX_PARAMETERS {
-            return bad(
+            return at_odds(
                 "agent.hidden",
                 &format!("gives {parameters} parameters per network, more than {MAX_PARAMETERS}"),
             );
         }
         let memory = agent_memory(a, &widths, self.case.dims());
         if memory > MAX_AGENT_BYTES {
-            return bad(
+            return at_odds(
                 "agent",
                 &format!(
                     "asks for about {} MiB (buffer {}, batch {}, hidden {:?}), more than {} MiB",
@@ -445,43 +451,43 @@ impl TrainConfig {
             );
         }
         if !(a.noise_variance.is_finite() && a.noise_variance >= 0.0) {
-            return bad("agent.noise_variance", "must be ≥ 0");
+            return out_of_range("agent.noise_variance", "be ≥ 0");
         }
         if !(0.0..1.0).contains(&a.noise_decay) {
-            return bad("agent.noise_decay", "must lie in [0, 1)");
+            return out_of_range("agent.noise_decay", "lie in [0, 1)");
         }
         if a.pretrain_episodes > MAX_EPISODES {
-            return bad(
+            return out_of_range(
                 "agent.pretrain_episodes",
-                &format!("must lie in 0..={MAX_EPISODES}"),
+                &format!("lie in 0..={MAX_EPISODES}"),
             );
         }
         let b = &self.safe_bo;
         if !(b.beta.is_finite() && b.beta >= 0.0) {
-            return bad("safe_bo.beta", "must be ≥ 0");
+            return out_of_range("safe_bo.beta", "be ≥ 0");
         }
         if !(b.explore.is_finite() && b.explore >= 0.0) {
-            return bad("safe_bo.explore", "must be ≥ 0");
+            return out_of_range("safe_bo.explore", "be ≥ 0");
         }
         if !(b.safe_fraction.is_finite() && b.safe_fraction > 0.0 && b.safe_fraction <= 1.0) {
-            return bad("safe_bo.safe_fraction", "must lie in (0, 1]");
+            return out_of_range("safe_bo.safe_fraction", "lie in (0, 1]");
         }
         if !(1..=MAX_CANDIDATES).contains(&b.candidates) {
-            return bad(
+            return out_of_range(
                 "safe_bo.candidates",
-                &format!("must lie in 1..={MAX_CANDIDATES}"),
+                &format!("lie in 1..={MAX_CANDIDATES}"),
             );
         }
         if self.tuner == TunerKind::SafeBo && !(1..=MAX_SAFE_BO_EPISODES).contains(&self.episodes) {
-            return bad(
+            return out_of_range(
                 "episodes",
                 &format!(
-                    "must lie in 1..={MAX_SAFE_BO_EPISODES} for the safe-bo tuner (its Gaussian process grows with every episode)"
+                    "lie in 1..={MAX_SAFE_BO_EPISODES} for the safe-bo tuner (its Gaussian process grows with every episode)"
                 ),
             );
         }
         if !(1..=MAX_EPISODES).contains(&self.episodes) {
-            return bad("episodes", &format!("must lie in 1..={MAX_EPISODES}"));
+            return out_of_range("episodes", &format!("lie in 1..={MAX_EPISODES}"));
         }
         Ok(())
     }
@@ -550,6 +556,37 @@ mod tests {
         assert_ne!(paper.agent, default.agent);
         assert!(TrainConfig::preset("fast", Case::Two).is_err());
         assert!(default.loop_definition().unwrap().paper);
+    }
+
+    /// A bad training key is a typed error naming the key and its limit,
+    /// not a formatted string; the line printed is the loop file's form.
+    #[test]
+    fn a_bad_training_key_is_a_typed_key_error() {
+        let mut c = TrainConfig::preset("default", Case::Two).unwrap();
+        c.agent.gamma = 1.5;
+        match c.validate() {
+            Err(Error::Loop(loop_file::Error::Key(e))) => {
+                assert_eq!(e.key, "agent.gamma");
+                assert_eq!(
+                    e.reason,
+                    loop_file::Reason::OutOfRange {
+                        limit: "lie in [0, 1]".into(),
+                        why: None
+                    }
+                );
+                assert_eq!(e.to_string(), "key 'agent.gamma' must lie in [0, 1]");
+            }
+            other => panic!("{other:?}"),
+        }
+        let mut c = TrainConfig::preset("default", Case::Two).unwrap();
+        c.agent.hidden = vec![4096, 4096, 4096];
+        match c.validate() {
+            Err(Error::Loop(loop_file::Error::Key(e))) => {
+                assert_eq!(e.key, "agent.hidden");
+                assert!(matches!(e.reason, loop_file::Reason::AtOdds { .. }), "{e}");
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

@@ -11,30 +11,19 @@ use loop_file::LoopDefinition;
 use pid_core::Gains;
 use plotters::style::RGBColor;
 use serde::Serialize;
+use sim::Metrics;
 use std::path::Path;
 
 /// What `simulate` reports (and prints as JSON).
 #[derive(Serialize, Debug)]
 pub struct SimulateReport {
-    /// `Σe²/T`.
-    pub mse: f32,
+    /// The step test's figures (`mse` is the supervisor's f32 running
+    /// reward, as the device reports it), flattened into the report.
+    #[serde(flatten)]
+    pub metrics: Metrics,
     /// `Σe²/T` summed in f64 on the host: the exact figure beside the
     /// device's f32 `mse` (SEMANTICS §5 bounds their difference).
     pub mse_exact: f64,
-    /// `Σe²`.
-    pub ise: f64,
-    /// `Σ|e|`.
-    pub iae: f64,
-    /// Overshoot in % of the step.
-    pub overshoot_pct: f64,
-    /// Settling time (2 %), s.
-    pub settling_time: Option<f64>,
-    /// Rise time (10–90 %), s.
-    pub rise_time: Option<f64>,
-    /// `max |u|`.
-    pub peak_abs_u: f32,
-    /// `max y`.
-    pub max_y: f32,
     /// Whether the supervisor ran.
     pub supervised: bool,
     /// `R_bmk` in force.
@@ -211,15 +200,8 @@ pub fn simulate(
         })?;
     }
     Ok(SimulateReport {
-        mse: m.mse,
+        metrics: m,
         mse_exact: m.ise / f64::from(definition.setup.test.samples),
-        ise: m.ise,
-        iae: m.iae,
-        overshoot_pct: m.overshoot_pct,
-        settling_time: m.settling_time,
-        rise_time: m.rise_time,
-        peak_abs_u: m.peak_abs_u,
-        max_y: m.max_y,
         supervised: definition.setup.supervised,
         r_bmk: sim.benchmark_mse(),
         rule: definition.setup.rule.name(),

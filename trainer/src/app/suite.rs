@@ -13,7 +13,7 @@ use loop_file::Reference;
 use loop_file::{LoopFile, LoopKeys, PlantSpec, TuningKeys};
 use rayon::prelude::*;
 use serde::Serialize;
-use sim::Case;
+use sim::{Case, Metrics};
 use std::path::Path;
 use std::time::Instant;
 
@@ -189,12 +189,9 @@ pub struct Tuned {
     pub optimum: ScoredGains,
     /// `100 (final / optimum − 1)`.
     pub gap_to_optimum_pct: f64,
-    /// IAE of the final gains' episode.
-    pub iae: f64,
-    /// Overshoot (%).
-    pub overshoot_pct: f64,
-    /// Settling time (s).
-    pub settling_time: Option<f64>,
+    /// The step-test figures of the run's last episode (the final gains'
+    /// own episode: IAE, overshoot, settling time, …).
+    pub final_episode: Metrics,
     /// First episode from which every later deployable gain set is within
     /// 2 % of the optimum (`summary.json`'s `episodes_to_2pct`).
     pub episodes_to_2pct: Option<usize>,
@@ -326,7 +323,6 @@ fn tune(process: &Process, runs: SuiteRuns<'_>, max_ms: Option<f64>) -> Result<(
         None,
         &runners::link::RunnerSpec::Simulated,
     );
-    let m = training.final_episode.metrics;
     let mut sim = definition.evaluation().simulator()?;
     let response = sim.episode(training.final_gains).y;
     Ok((
@@ -335,9 +331,7 @@ fn tune(process: &Process, runs: SuiteRuns<'_>, max_ms: Option<f64>) -> Result<(
             final_: summary.final_,
             optimum: summary.optimum,
             gap_to_optimum_pct: summary.gap_to_optimum_pct,
-            iae: m.iae,
-            overshoot_pct: m.overshoot_pct,
-            settling_time: m.settling_time,
+            final_episode: training.final_episode.metrics,
             episodes_to_2pct: summary.episodes_to_2pct,
             switches: summary.switches,
             refused: summary.refused,
@@ -554,9 +548,9 @@ pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
             f.gap_to_optimum_pct,
             margins(f.final_.robustness),
             f.optimum.mse,
-            c.iae,
-            c.overshoot_pct,
-            c.settling_time.map_or("—".into(), |t| format!("{t:.1} s")),
+            c.final_episode.iae,
+            c.final_episode.overshoot_pct,
+            c.final_episode.settling_time.map_or("—".into(), |t| format!("{t:.1} s")),
             all_day(&c.final_),
             p.rules
                 .iter()

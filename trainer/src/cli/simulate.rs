@@ -127,6 +127,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
 const ROUNDING_NOTE: f64 = 1e-4;
 
 fn print_summary(r: &SimulateReport) -> Result<()> {
+    let m = &r.metrics;
     let opt = |v: Option<f64>| v.map_or("—".to_string(), |t| format!("{t:.1} s"));
     let verdict = |unstable: bool| if unstable { "unstable" } else { "stable" };
     out!(
@@ -134,12 +135,12 @@ fn print_summary(r: &SimulateReport) -> Result<()> {
         r.explored.kp(),
         r.explored.ti(),
         r.explored.td(),
-        r.mse,
-        -r.mse,
-        r.ise,
-        r.iae
+        m.mse,
+        -m.mse,
+        m.ise,
+        m.iae
     );
-    let device_error = (f64::from(r.mse) - r.mse_exact) / r.mse_exact;
+    let device_error = (f64::from(m.mse) - r.mse_exact) / r.mse_exact;
     if device_error.abs() > ROUNDING_NOTE {
         out!(
             "note: the device's f32 running reward is {:+.3} % off the exact MSE {:.6} \
@@ -150,10 +151,10 @@ fn print_summary(r: &SimulateReport) -> Result<()> {
     }
     out!(
         "overshoot {:.1} %, rise time {}, settling time (2 %) {}, peak |u| {:.2}",
-        r.overshoot_pct,
-        opt(r.rise_time),
-        opt(r.settling_time),
-        r.peak_abs_u
+        m.overshoot_pct,
+        opt(m.rise_time),
+        opt(m.settling_time),
+        m.peak_abs_u
     );
     out!(
         "spectral radius {:.4} ({}), paper's rule (MSE > {} with overshoot): {}",

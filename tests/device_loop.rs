@@ -201,22 +201,80 @@ fn a_run_on_the_emulated_board_is_the_simulated_run() {
     }
 }
 
+/// The board's own loop is the paper's; a host's loop on the same plant
+/// (another episode length, output limits and derived baseline) is
+/// adopted over the link (protocol 3) without a new image, and runs as
+/// the simulator runs it. One outside the board's envelope is refused,
+/// naming the bound and the envelope.
 #[test]
-fn a_device_for_another_loop_or_a_missing_image_is_named_plainly() {
+fn a_board_adopts_a_loop_inside_its_envelope_and_names_one_outside() {
     let Some(image) = image() else { return };
     let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("run");
     let qemu = format!("qemu:{}", image.display());
-    let run = Command::new(env!("CARGO_BIN_EXE_pidtune"))
-        .args(["tune", "--case", "1", "--loop", &qemu, "--episodes", "3"])
+    let loop_file = |name: &str, limits: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(
+            &path,
+            format!(
+                "[plant]\nkind = \"sopdt\"\ngain = 0.3\ntime_constants = [5.0, 5.0]\ndead_time = 10.0\n\
+                 [loop]\nsample_time = 1.0\nsamples = 150\nsetpoint = 7.5\nu_limits = {limits}\n"
+            ),
+        )
+        .unwrap();
+        path.to_str().unwrap().to_string()
+    };
+    let other = loop_file("other.toml", "[0.0, 80.0]");
+    let (device, local) = (dir.path().join("device"), dir.path().join("local"));
+    let run = |out: &Path, link: &[&str]| {
+        pidtune(
+            &[
+                &[
+                    "tune",
+                    "--config",
+                    &other,
+                    "--tuner",
+                    "safe-bo",
+                    "--seed",
+                    "3",
+                    "--episodes",
+                    "8",
+                    "--out",
+                    out.to_str().unwrap(),
+                ][..],
+                link,
+            ]
+            .concat(),
+        )
+    };
+    run(&device, &["--loop", &qemu]);
+    run(&local, &[]);
+    assert_same_run(&device, &local);
+    assert_eq!(
+        std::fs::read(device.join("gains.bin")).unwrap(),
+        std::fs::read(local.join("gains.bin")).unwrap()
+    );
+    assert_eq!(link(&device)["adoptions"], 1);
+
+    let wide = loop_file("wide.toml", "[-50.0, 100.0]");
+    let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args([
+            "tune",
+            "--config",
+            &wide,
+            "--loop",
+            &qemu,
+            "--episodes",
+            "3",
+        ])
         .arg("--out")
-        .arg(&out)
+        .arg(dir.path().join("wide"))
         .output()
         .unwrap();
-    let stderr = String::from_utf8_lossy(&run.stderr);
-    assert!(!run.status.success());
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success());
     assert!(
-        stderr.contains("another loop") && stderr.contains("output limits"),
+        stderr.contains("does not adopt this run's loop: the run's output limits [-50, 100]")
+            && stderr.contains("it takes Δt 1 s, outputs within [-20, 100], setpoints within [-100, 100], T ≤ 256 samples"),
         "{stderr}"
     );
     let run = Command::new(env!("CARGO_BIN_EXE_pidtune"))
@@ -653,6 +711,7 @@ fn board(episodes: usize, reboot: bool) -> (String, JoinHandle<()>) {
                 pid: &pid,
                 supervisor: &supervisor,
                 settings: LoopSettings::of_table(&view),
+                envelope: None,
                 build_id: 2,
                 boot_count,
                 idle_setpoint: 0.0,

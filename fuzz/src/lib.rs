@@ -262,6 +262,12 @@ fn serve(bytes: &[u8]) {
         pid: &pid,
         supervisor: &supervisor,
         settings: LoopSettings::of_table(&view),
+        // Adopting: the fuzzed frames reach the adoption's checks too.
+        envelope: Some(link_core::Envelope {
+            sample_time: view.sample_time(),
+            limits: [-20.0, 100.0],
+            setpoints: [-100.0, 100.0],
+        }),
         build_id: 1,
         boot_count: 1,
         idle_setpoint: 0.0,

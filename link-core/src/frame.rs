@@ -11,9 +11,10 @@ use serde::{Deserialize, Serialize};
 
 /// The newest protocol version this crate speaks: the first byte of every
 /// frame. Version 2 adds the commissioning experiments to version 1's
-/// messages; a frame of either is read, and a device answers in the
-/// version it was asked in (docs/WIRE.md, "Versions").
-pub const PROTOCOL_VERSION: u8 = 2;
+/// messages, version 3 a host's loop adopted inside the device's envelope;
+/// a frame of any is read, and a device answers in the version it was
+/// asked in (docs/WIRE.md, "Versions").
+pub const PROTOCOL_VERSION: u8 = 3;
 
 /// The oldest version still spoken.
 pub const OLDEST_PROTOCOL_VERSION: u8 = 1;

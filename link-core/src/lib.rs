@@ -28,7 +28,7 @@
 //!     ranges: [0.0, 10.0, 0.0, 15.0, 0.0, 10.0], baseline: [0.5, 4.0, 0.0],
 //!     benchmark_mse: 1.0, lambda: 1.0, episode_len: 50 };
 //! let config = ServerConfig { pid: &pid, supervisor: &supervisor, settings,
-//!     build_id: 7, boot_count: 1, idle_setpoint: 0.0, paced: false };
+//!     envelope: None, build_id: 7, boot_count: 1, idle_setpoint: 0.0, paced: false };
 //! let mut server = EpisodeServer::<PaperOnly, 64>::new(config)?;
 //!
 //! // The host asks who it is.
@@ -63,6 +63,7 @@
     )
 )]
 
+mod envelope;
 #[cfg(feature = "experiments")]
 mod experiment;
 #[cfg(feature = "experiments")]
@@ -72,6 +73,7 @@ mod message;
 mod process;
 mod server;
 
+pub use envelope::{Envelope, Unadmitted};
 #[cfg(feature = "experiments")]
 pub use experiment::{ExperimentDone, ExperimentOutcome, RelayEstimate, RunBump, RunRelay};
 pub use frame::{
@@ -79,8 +81,8 @@ pub use frame::{
     decode_versioned, encode, encode_as,
 };
 pub use message::{
-    CHUNK_SAMPLES, EpisodeDone, Hello, LoopSettings, Reason, Refusal, Request, Response,
-    RunEpisode, SampleChunk,
+    Adopt, Adoption, CHUNK_SAMPLES, EpisodeDone, Hello, LoopSettings, NotBuilt, Reason, Refusal,
+    Request, Response, RunEpisode, SampleChunk,
 };
 pub use process::Process;
 pub use server::{EpisodeServer, Served, ServerConfig, ServerError};

@@ -22,6 +22,47 @@ pub enum Request<'a> {
     /// Run the bump test (protocol 2).
     #[cfg(feature = "experiments")]
     RunBump(crate::RunBump),
+    /// Holds the relay's place in an image without the experiments, so
+    /// that later requests keep their numbers on the wire; never read.
+    #[cfg(not(feature = "experiments"))]
+    #[doc(hidden)]
+    RunRelay(NotBuilt),
+    /// Holds the bump test's place, as `RunRelay`.
+    #[cfg(not(feature = "experiments"))]
+    #[doc(hidden)]
+    RunBump(NotBuilt),
+    /// Run the host's loop from now on, when it lies inside the device's
+    /// [`crate::Envelope`] (protocol 3): answered with
+    /// [`Response::Adoption`].
+    Adopt(#[serde(borrow)] Adopt<'a>),
+}
+
+/// A message this image was built without: it keeps its variant's place in
+/// the enum and cannot be read (it has no values), so a device answers it
+/// as a request it does not know.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum NotBuilt {}
+
+/// The loop the host will tune, for the device to adopt.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Adopt<'a> {
+    /// A one-entry gain table of the loop (its baseline's, as `tune`
+    /// writes it): its header states the loop's settings and rule, checked
+    /// exactly as an episode's table is.
+    pub table: &'a [u8],
+}
+
+/// The answer to [`Request::Adopt`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Adoption {
+    /// Whether the device runs the host's loop from now on (until it
+    /// reboots, or adopts another).
+    pub adopted: bool,
+    /// The bound the loop breaks, when it lies outside the envelope.
+    pub outside: Option<crate::Unadmitted>,
+    /// The loops the device adopts; `None` for a device that runs only its
+    /// own.
+    pub envelope: Option<crate::Envelope>,
 }
 
 /// One episode to run: a step test from the process's start condition.
@@ -59,6 +100,12 @@ pub enum Response {
     /// An experiment's end (protocol 2), after its samples.
     #[cfg(feature = "experiments")]
     ExperimentDone(crate::ExperimentDone),
+    /// Holds the experiments' place in an image without them; never sent.
+    #[cfg(not(feature = "experiments"))]
+    #[doc(hidden)]
+    ExperimentDone(NotBuilt),
+    /// Whether the host's loop was adopted (protocol 3).
+    Adoption(Adoption),
 }
 
 /// The device's identity and the loop it controls.
@@ -143,21 +190,26 @@ impl LoopSettings {
     /// Whether `other` states the same loop, bit for bit (a `-0.0` limit is
     /// not a `0.0` one: the tables differ).
     pub fn same_as(&self, other: &Self) -> bool {
+        // Written out: an iterator chain over the fields costs the episode
+        // server 0.5 KB of flash at opt-level "s" (docs/BENCHMARKS.md).
         let bits = |s: &Self| {
-            let mut words = [0u32; 15];
-            let values = [s.sample_time]
-                .into_iter()
-                .chain(s.limits)
-                .chain(s.ranges)
-                .chain(s.baseline)
-                .chain([s.benchmark_mse, s.lambda]);
-            for (word, value) in words.iter_mut().zip(values) {
-                *word = value.to_bits();
-            }
-            if let Some(last) = words.last_mut() {
-                *last = s.episode_len;
-            }
-            words
+            [
+                s.sample_time.to_bits(),
+                s.limits[0].to_bits(),
+                s.limits[1].to_bits(),
+                s.ranges[0].to_bits(),
+                s.ranges[1].to_bits(),
+                s.ranges[2].to_bits(),
+                s.ranges[3].to_bits(),
+                s.ranges[4].to_bits(),
+                s.ranges[5].to_bits(),
+                s.baseline[0].to_bits(),
+                s.baseline[1].to_bits(),
+                s.baseline[2].to_bits(),
+                s.benchmark_mse.to_bits(),
+                s.lambda.to_bits(),
+                s.episode_len,
+            ]
         };
         bits(self) == bits(other)
     }
@@ -223,7 +275,8 @@ pub enum Reason {
     NotOneEntry,
     /// This image does not run the table's supervisor rule.
     Rule,
-    /// The setpoint is not finite.
+    /// The setpoint is not finite, or outside the device's
+    /// [`crate::Envelope`].
     Setpoint,
     /// An experiment the device cannot run as asked (outputs outside its
     /// limits, an empty band, a budget too small), or one it does not run.

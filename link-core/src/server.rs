@@ -1,9 +1,10 @@
 //! The device's episode server: frames in, episodes run on the
 //! [`Process`], samples and records out.
 
+use crate::envelope::{Envelope, Unadmitted};
 use crate::frame::{FrameReader, MAX_FRAME, OLDEST_PROTOCOL_VERSION, decode_versioned, encode_as};
 use crate::message::{
-    CHUNK_SAMPLES, EpisodeDone, Hello, LoopSettings, Reason, Refusal, Request, Response,
+    Adoption, CHUNK_SAMPLES, EpisodeDone, Hello, LoopSettings, Reason, Refusal, Request, Response,
     RunEpisode, SampleChunk,
 };
 use crate::process::Process;
@@ -11,15 +12,21 @@ use embedded_io::Write;
 use pid_core::{GainTableView, PidConfig};
 use supervisor_core::{RuleState, SupervisedPid, SupervisorConfig, SupervisorError};
 
-/// The device's side of the link, fixed at build or boot time.
+/// The device's side of the link, fixed at build or boot time (but for
+/// the loop in force, which a host may replace inside the envelope).
 #[derive(Clone, Copy, Debug)]
 pub struct ServerConfig<'a> {
     /// The loop's controller settings (`Δt`, limits).
     pub pid: &'a PidConfig,
     /// The loop's supervisor: its baseline runs between episodes.
     pub supervisor: &'a SupervisorConfig,
-    /// The loop every table must be made for.
+    /// The loop every table must be made for: the device's own at boot, a
+    /// host's once adopted ([`Request::Adopt`]).
     pub settings: LoopSettings,
+    /// The loops it adopts from a host besides its own; `None`: only its
+    /// own. Between episodes its own baseline (`pid`, `supervisor`) holds
+    /// the idle setpoint whichever loop is in force.
+    pub envelope: Option<Envelope>,
     /// The firmware's build number, reported in the hello.
     pub build_id: u32,
     /// Boots so far, reported in the hello.
@@ -49,6 +56,11 @@ pub enum Served {
         id: u32,
         /// Answered from the cache.
         cached: bool,
+    },
+    /// A host's loop was asked to be adopted, and the answer sent.
+    Adoption {
+        /// Whether it is in force now.
+        adopted: bool,
     },
     /// The frame or its request was refused, and said so.
     Refused(Refusal),
@@ -215,6 +227,22 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                 return Ok(Some(Served::Hello));
             }
             Request::RunEpisode(run) => run,
+            Request::Adopt(adopt) => {
+                if version < 3 {
+                    return refuse(out, version, None, Reason::Version);
+                }
+                return match adopt_loop::<N>(config, adopt.table) {
+                    Ok(adoption) => {
+                        send(out, version, &Response::Adoption(adoption))?;
+                        Ok(Some(Served::Adoption {
+                            adopted: adoption.adopted,
+                        }))
+                    }
+                    Err(reason) => refuse(out, version, None, reason),
+                };
+            }
+            #[cfg(not(feature = "experiments"))]
+            Request::RunRelay(never) | Request::RunBump(never) => match never {},
             #[cfg(feature = "experiments")]
             Request::RunRelay(_) | Request::RunBump(_) => {
                 let Some(asked) = crate::experiment_run::ExperimentRequest::of(&request) else {
@@ -266,6 +294,67 @@ fn hello<const N: usize>(config: &ServerConfig<'_>, version: u8) -> Hello {
     }
 }
 
+/// The controller and supervisor configuration of a table of the loop in
+/// force: the device's own law (`Δt`, filter, setpoint weight, fault
+/// output) within the loop's output limits.
+fn controller_of(
+    config: &ServerConfig<'_>,
+    table: &GainTableView<'_>,
+) -> Result<(PidConfig, SupervisorConfig), Reason> {
+    // The law's form too: a table trained with a filter or a setpoint
+    // weight is not run by a controller without them (nor the reverse).
+    // (With feature `controller-form`; without it the reader refuses
+    // version 3, and versions 1 and 2 state no form.)
+    let form = table.controller();
+    if cfg!(feature = "controller-form")
+        && (form.derivative_filter != config.pid.derivative_filter()
+            || form.setpoint_weight != config.pid.setpoint_weight())
+    {
+        return Err(Reason::Settings);
+    }
+    let pid = config
+        .pid
+        .with_limits(table.limits())
+        .map_err(|_| Reason::Settings)?;
+    let supervisor = SupervisorConfig::from_table(table).map_err(|_| Reason::Table)?;
+    Ok((pid, supervisor))
+}
+
+/// Adopts the loop of `table` when it is the device's own or lies inside
+/// its envelope, and its law is this device's; the answer says whether it
+/// is in force.
+fn adopt_loop<const N: usize>(
+    config: &mut ServerConfig<'_>,
+    table: &[u8],
+) -> Result<Adoption, Reason> {
+    let view = GainTableView::new(table).map_err(|_| Reason::Table)?;
+    let settings = LoopSettings::of_table(&view);
+    let outside = match config.envelope {
+        _ if settings.same_as(&config.settings) => None,
+        None => Some(None),
+        Some(envelope) => match envelope.admits(&settings, N) {
+            Err(bound) => Some(Some(bound)),
+            // The device's safe output must be one the loop may give.
+            Ok(()) if config.pid.with_limits(view.limits()).is_err() => {
+                Some(Some(Unadmitted::FaultOutput))
+            }
+            Ok(()) => None,
+        },
+    };
+    if outside.is_none() {
+        // Its law and supervisor, as an episode's are checked (a rule this
+        // image does not run is refused at the first episode, as a flashed
+        // table's is).
+        controller_of(config, &view)?;
+        config.settings = settings;
+    }
+    Ok(Adoption {
+        adopted: outside.is_none(),
+        outside: outside.flatten(),
+        envelope: config.envelope,
+    })
+}
+
 /// Checks `run` against the loop and runs it into `cache`; a refused
 /// request leaves the cache as it was.
 fn run_episode<S: RuleState, P: Process, const N: usize>(
@@ -275,30 +364,24 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
     cache: &mut Cache<N>,
 ) -> Result<(), Reason> {
     let table = GainTableView::new(run.table).map_err(|_| Reason::Table)?;
-    // The law's form too: a table trained with a filter or a setpoint
-    // weight is not run by a controller without them (nor the reverse).
-    // (With feature `controller-form`; without it the reader refuses
-    // version 3, and versions 1 and 2 state no form.)
-    let form = table.controller();
-    if !LoopSettings::of_table(&table).same_as(&config.settings)
-        || (cfg!(feature = "controller-form")
-            && (form.derivative_filter != config.pid.derivative_filter()
-                || form.setpoint_weight != config.pid.setpoint_weight()))
-    {
+    if !LoopSettings::of_table(&table).same_as(&config.settings) {
         return Err(Reason::Settings);
     }
     let mut entries = table.entries();
     let (Some(entry), None) = (entries.next(), entries.next()) else {
         return Err(Reason::NotOneEntry);
     };
-    if !run.setpoint.is_finite() {
+    if !run.setpoint.is_finite()
+        || config
+            .envelope
+            .is_some_and(|envelope| !envelope.holds_setpoint(run.setpoint))
+    {
         return Err(Reason::Setpoint);
     }
-    let supervisor = SupervisorConfig::from_table(&table)
-        .map_err(|_| Reason::Table)?
-        .with_bumpless_switch(run.bumpless_switch);
+    let (pid, supervisor) = controller_of(config, &table)?;
+    let supervisor = supervisor.with_bumpless_switch(run.bumpless_switch);
     let mut controller =
-        SupervisedPid::<S>::with_rule_state(config.pid, &supervisor).map_err(|e| match e {
+        SupervisedPid::<S>::with_rule_state(&pid, &supervisor).map_err(|e| match e {
             SupervisorError::UnsupportedRule => Reason::Rule,
             _ => Reason::Table,
         })?;

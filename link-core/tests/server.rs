@@ -4,9 +4,9 @@
 //! control.
 
 use link_core::{
-    EpisodeDone, EpisodeServer, FrameReader, LoopSettings, MAX_FRAME, PROTOCOL_VERSION, Process,
-    Reason, Request, Response, RunEpisode, SampleChunk, Served, ServerConfig, decode,
-    decode_versioned, encode, encode_as,
+    Adopt, Adoption, Envelope, EpisodeDone, EpisodeServer, FrameReader, LoopSettings, MAX_FRAME,
+    PROTOCOL_VERSION, Process, Reason, Request, Response, RunEpisode, SampleChunk, Served,
+    ServerConfig, Unadmitted, decode, decode_versioned, encode, encode_as,
 };
 use pid_core::{
     GainTable, GainTableView, Gains, OutputLimits, ParamRanges, PidConfig, RuleKind, RuleSettings,
@@ -113,6 +113,7 @@ fn server<S: RuleState>() -> EpisodeServer<'static, S, 256> {
         pid: pid(),
         supervisor: supervisor(),
         settings: settings(),
+        envelope: None,
         build_id: 0xB0_1D,
         boot_count: 3,
         idle_setpoint: 0.0,
@@ -301,7 +302,7 @@ fn a_host_of_version_1_is_answered_in_version_1() {
     // hello says 1: a host of version 1 runs its episodes as before.
     let mut server = server::<PaperOnly>();
     let mut process = StandIn::new();
-    for (version, expected) in [(1, 1), (2, 2)] {
+    for (version, expected) in [(1, 1), (2, 2), (3, 3)] {
         let mut wire = [0u8; MAX_FRAME + 1];
         let hello_len = encode_as(version, &Request::Hello, &mut wire).unwrap();
         let mut bytes = wire[..hello_len].to_vec();
@@ -335,7 +336,7 @@ fn a_host_of_version_1_is_answered_in_version_1() {
     }
     // A version the server does not speak is refused in version 1.
     let mut wire = [0u8; MAX_FRAME + 1];
-    let len = encode_as(3, &Request::Hello, &mut wire).unwrap();
+    let len = encode_as(PROTOCOL_VERSION + 1, &Request::Hello, &mut wire).unwrap();
     let mut sent = Vec::new();
     for &b in &wire[..len] {
         server.receive(b, &mut process, &mut sent).unwrap();
@@ -606,5 +607,266 @@ proptest! {
         let (served, _) = feed(&mut server, &mut process, &[&[0u8][..], &run(77, &table(baseline()))].concat());
         let ran = Served::Episode { id: 77, cached: false };
         prop_assert!(served.contains(&ran));
+    }
+}
+
+// A host's loop, adopted inside the device's envelope (protocol 3).
+
+/// The board's envelope: the plant's `Δt`, its actuator's range, setpoints
+/// within ±50.
+const ENVELOPE: Envelope = Envelope {
+    sample_time: 1.0,
+    limits: [-20.0, 100.0],
+    setpoints: [-50.0, 50.0],
+};
+
+/// A server of the paper's loop that adopts loops inside [`ENVELOPE`],
+/// its controller's fault output `fault`.
+fn adopting(fault: Option<f32>) -> EpisodeServer<'static, AnyRule, 256> {
+    let pid: &'static PidConfig = Box::leak(Box::new(pid().with_fault_output(fault).unwrap()));
+    EpisodeServer::new(ServerConfig {
+        pid,
+        supervisor: supervisor(),
+        settings: settings(),
+        envelope: Some(ENVELOPE),
+        build_id: 0xB0_1D,
+        boot_count: 3,
+        idle_setpoint: 0.0,
+        paced: false,
+    })
+    .unwrap()
+}
+
+/// Another loop on the same plant: its own limits, baseline, `R_bmk`, `T`
+/// and `Δt`, with `gains` as its one entry.
+fn other_loop(gains: Gains, limits: [f32; 2], sample_time: f32, len: u32) -> Vec<u8> {
+    let table = GainTable::<1>::new(
+        sample_time,
+        OutputLimits::new(limits[0], limits[1]).unwrap(),
+        ParamRanges::PAPER,
+        Gains::new(2.0, 12.0, 1.0).unwrap(),
+        SupervisorSettings {
+            benchmark_mse: 22.0,
+            lambda: 1.0,
+            episode_len: len,
+        },
+        &[TableEntry {
+            schedule: 0.3,
+            gains,
+        }],
+    )
+    .unwrap();
+    let mut bytes = vec![0; table.encoded_len()];
+    table.encode(&mut bytes).unwrap();
+    bytes
+}
+
+fn adopt(table: &[u8]) -> Vec<u8> {
+    frame(&Request::Adopt(Adopt { table }))
+}
+
+fn hello_settings<S: RuleState>(server: &mut EpisodeServer<'_, S, 256>) -> LoopSettings {
+    match &feed(server, &mut StandIn::new(), &frame(&Request::Hello)).1[..] {
+        [Response::Hello(h)] => h.settings,
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn a_loop_inside_the_envelope_is_adopted_and_runs_as_the_simulator_runs_it() {
+    let mut server = adopting(None);
+    let mut process = StandIn::new();
+    let gains = Gains::new(3.0, 9.0, 2.0).unwrap();
+    let other = other_loop(gains, [-10.0, 20.0], 1.0, 150);
+    let other_settings = LoopSettings::of_table(&GainTableView::new(&other).unwrap());
+    let (served, responses) = feed(&mut server, &mut process, &adopt(&other));
+    assert_eq!(served, [Served::Adoption { adopted: true }]);
+    assert_eq!(
+        responses,
+        [Response::Adoption(Adoption {
+            adopted: true,
+            outside: None,
+            envelope: Some(ENVELOPE),
+        })]
+    );
+    assert!(hello_settings(&mut server).same_as(&other_settings));
+
+    // Its episode: the adopted limits, baseline, R_bmk and T, bit for bit
+    // the simulator's loop of that table.
+    let (served, responses) = feed(&mut server, &mut process, &run(9, &other));
+    assert_eq!(
+        served,
+        [Served::Episode {
+            id: 9,
+            cached: false
+        }]
+    );
+    let (y, u, done) = episode_of(&responses);
+    let view = GainTableView::new(&other).unwrap();
+    let pid = PidConfig::new(view.limits(), 1.0).unwrap();
+    let supervisor = SupervisorConfig::from_table(&view).unwrap();
+    let mut c = SupervisedPid::<AnyRule>::with_rule_state(&pid, &supervisor).unwrap();
+    c.start_episode(gains).unwrap();
+    let (mut sy, mut su) = (Vec::new(), Vec::new());
+    let record = run_step_test(
+        &mut paper_plant(),
+        &mut c,
+        StepTest {
+            setpoint: 7.5,
+            samples: 150,
+        },
+        None,
+        || 0.0,
+        |_, yn, un| {
+            sy.push(yn);
+            su.push(un);
+        },
+    );
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!((bits(&y), bits(&u)), (bits(&sy), bits(&su)));
+    assert_eq!(done.record, record);
+    assert!(u.iter().all(|&u| (-10.0..=20.0).contains(&u)));
+    assert!(
+        u.contains(&20.0),
+        "the adopted upper limit binds, not the device's 100"
+    );
+
+    // The boot loop's tables are now another loop's; adopting it back
+    // restores them.
+    let (served, _) = feed(&mut server, &mut process, &run(10, &table(baseline())));
+    assert!(matches!(served[..], [Served::Refused(r)] if r.reason == Reason::Settings));
+    let (served, _) = feed(&mut server, &mut process, &adopt(&table(baseline())));
+    assert_eq!(served, [Served::Adoption { adopted: true }]);
+    assert!(hello_settings(&mut server).same_as(&settings()));
+}
+
+#[test]
+fn a_loop_outside_the_envelope_is_not_adopted_and_says_which_bound() {
+    let gains = baseline();
+    for (fault, table, bound) in [
+        (
+            None,
+            other_loop(gains, [-10.0, 80.0], 0.5, 150),
+            Unadmitted::SampleTime,
+        ),
+        (
+            None,
+            other_loop(gains, [-30.0, 80.0], 1.0, 150),
+            Unadmitted::Limits,
+        ),
+        (
+            None,
+            other_loop(gains, [-10.0, 120.0], 1.0, 150),
+            Unadmitted::Limits,
+        ),
+        (
+            None,
+            other_loop(gains, [-10.0, 80.0], 1.0, 257),
+            Unadmitted::EpisodeTooLong,
+        ),
+        (
+            Some(-15.0),
+            other_loop(gains, [-10.0, 80.0], 1.0, 150),
+            Unadmitted::FaultOutput,
+        ),
+    ] {
+        let mut server = adopting(fault);
+        let (served, responses) = feed(&mut server, &mut StandIn::new(), &adopt(&table));
+        assert_eq!(served, [Served::Adoption { adopted: false }], "{bound:?}");
+        assert_eq!(
+            responses,
+            [Response::Adoption(Adoption {
+                adopted: false,
+                outside: Some(bound),
+                envelope: Some(ENVELOPE),
+            })]
+        );
+        // Its own loop stays in force.
+        assert!(hello_settings(&mut server).same_as(&settings()));
+    }
+    // A device without an envelope adopts only its own loop.
+    let mut server = server::<AnyRule>();
+    let other = other_loop(gains, [-10.0, 80.0], 1.0, 150);
+    let (_, responses) = feed(&mut server, &mut StandIn::new(), &adopt(&other));
+    assert_eq!(
+        responses,
+        [Response::Adoption(Adoption {
+            adopted: false,
+            outside: None,
+            envelope: None,
+        })]
+    );
+    let (served, _) = feed(&mut server, &mut StandIn::new(), &adopt(&table(baseline())));
+    assert_eq!(served, [Served::Adoption { adopted: true }]);
+    // A table that fails its checks is refused as an episode's is.
+    let mut broken = other.clone();
+    broken[20] ^= 1;
+    let (served, _) = feed(&mut adopting(None), &mut StandIn::new(), &adopt(&broken));
+    assert!(matches!(served[..], [Served::Refused(r)] if r.reason == Reason::Table));
+}
+
+#[test]
+fn adopting_needs_protocol_3_and_setpoints_stay_in_the_band() {
+    let mut server = adopting(None);
+    let mut process = StandIn::new();
+    let other = other_loop(baseline(), [-10.0, 80.0], 1.0, 150);
+    let mut wire = [0u8; MAX_FRAME + 1];
+    let len = encode_as(2, &Request::Adopt(Adopt { table: &other }), &mut wire).unwrap();
+    let (served, _) = feed(&mut server, &mut process, &wire[..len]);
+    assert!(matches!(served[..], [Served::Refused(r)] if r.reason == Reason::Version));
+    assert!(hello_settings(&mut server).same_as(&settings()));
+    // An episode's setpoint outside the device's band is refused; inside,
+    // it runs.
+    for (setpoint, runs) in [(50.0, true), (50.5, false), (-60.0, false)] {
+        let request = frame(&Request::RunEpisode(RunEpisode {
+            id: 3,
+            setpoint,
+            supervised: true,
+            bumpless_switch: false,
+            table: &table(baseline()),
+        }));
+        let (served, _) = feed(&mut server, &mut process, &request);
+        match served[..] {
+            [Served::Episode { .. }] => assert!(runs, "{setpoint}"),
+            [Served::Refused(r)] => {
+                assert!(!runs, "{setpoint}");
+                assert_eq!(r.reason, Reason::Setpoint);
+            }
+            ref other => panic!("{other:?}"),
+        }
+    }
+}
+
+/// The experiments' variants hold their places in an image without them,
+/// so `Adopt` and `Adoption` have one number on every device (checked
+/// with and without feature `experiments`).
+#[test]
+fn adopt_and_adoption_keep_their_numbers_with_or_without_the_experiments() {
+    let body = |wire: &[u8]| {
+        let mut raw = wire[..wire.len() - 1].to_vec();
+        let n = cobs::decode_in_place(&mut raw).unwrap();
+        raw.truncate(n);
+        raw
+    };
+    let mut wire = [0u8; MAX_FRAME + 1];
+    let len = encode(&Request::Adopt(Adopt { table: &[7] }), &mut wire).unwrap();
+    assert_eq!(body(&wire[..len])[..2], [PROTOCOL_VERSION, 4]);
+    let adoption = Response::Adoption(Adoption {
+        adopted: true,
+        outside: None,
+        envelope: None,
+    });
+    let len = encode(&adoption, &mut wire).unwrap();
+    assert_eq!(body(&wire[..len])[..2], [PROTOCOL_VERSION, 5]);
+    // A relay request to an image without the experiments is a request it
+    // does not know.
+    if !cfg!(feature = "experiments") {
+        let mut raw = vec![PROTOCOL_VERSION, 2, 0, 0];
+        let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&raw);
+        raw.extend(crc.to_le_bytes());
+        let mut framed = cobs::encode_vec(&raw);
+        framed.push(0);
+        let (served, _) = feed(&mut server::<AnyRule>(), &mut StandIn::new(), &framed);
+        assert!(matches!(served[..], [Served::Refused(r)] if r.reason == Reason::Malformed));
     }
 }

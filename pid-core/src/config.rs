@@ -170,6 +170,32 @@ impl PidConfig {
         Ok(self)
     }
 
+    /// The same configuration within other output limits: a device that
+    /// runs a host's loop inside its own range (`link-core`'s adopted loop).
+    ///
+    /// # Errors
+    /// [`ConfigError::OutsideLimits`] when the fault output lies outside
+    /// `limits`.
+    ///
+    /// ```
+    /// # use pid_core::{OutputLimits, PidConfig};
+    /// let c = PidConfig::new(OutputLimits::new(0.0, 100.0)?, 1.0)?.with_fault_output(Some(0.0))?;
+    /// let narrow = c.with_limits(OutputLimits::new(0.0, 60.0)?)?;
+    /// assert_eq!((narrow.limits().max(), narrow.fault_output()), (60.0, Some(0.0)));
+    /// assert!(c.with_limits(OutputLimits::new(10.0, 60.0)?).is_err());
+    /// # Ok::<(), pid_core::ConfigError>(())
+    /// ```
+    pub const fn with_limits(mut self, limits: OutputLimits) -> Result<Self, ConfigError> {
+        if let Some(value) = self.fault_output
+            && !limits.contains(value)
+        {
+            return Err(ConfigError::OutsideLimits(Param::Output));
+        }
+        self.limits = limits;
+        self.rest_output = limits.saturate(0.0);
+        Ok(self)
+    }
+
     /// The output limits.
     pub const fn limits(&self) -> OutputLimits {
         self.limits

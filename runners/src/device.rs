@@ -6,9 +6,9 @@ use crate::EpisodeRunner;
 use crate::error::{Error, Result};
 use crate::link::Transport;
 use link_core::{
-    EpisodeDone, ExperimentDone, FrameReader, Hello, LoopSettings, MAX_FRAME,
+    Adopt, Adoption, EpisodeDone, ExperimentDone, FrameReader, Hello, LoopSettings, MAX_FRAME,
     OLDEST_PROTOCOL_VERSION, PROTOCOL_VERSION, Reason, Request, Response, RunBump, RunEpisode,
-    RunRelay, decode, encode_as,
+    RunRelay, Unadmitted, decode, encode_as,
 };
 use loop_file::LoopDefinition;
 use loop_file::table::{self, LoopTable};
@@ -83,6 +83,11 @@ pub struct LinkStats {
     pub resets: u64,
     /// Times the link was lost and opened again within a part.
     pub reconnects: u64,
+    /// Times the device adopted the run's loop (protocol 3): once per boot
+    /// of a device whose own loop is another (absent from a `link.json` of
+    /// an older pidtune: 0).
+    #[serde(default)]
+    pub adoptions: u64,
     /// Parts of the run: 1, and one more for each `--resume` on the link.
     pub parts: u64,
     /// Why each earlier part stopped.
@@ -116,6 +121,7 @@ impl LinkStats {
             cached: self.cached + later.cached,
             resets: self.resets + later.resets + rebooted,
             reconnects: self.reconnects + later.reconnects,
+            adoptions: self.adoptions + later.adoptions,
             parts: self.parts + later.parts,
             earlier_stops,
             wall_s: self.wall_s + later.wall_s,
@@ -160,6 +166,8 @@ pub struct DeviceRunner {
     reopen: Option<Reopen>,
     frames: FrameStream,
     tables: LoopTable,
+    /// The baseline's one-entry table: the loop a device adopts.
+    baseline_table: Vec<u8>,
     settings: LoopSettings,
     setpoint: f32,
     supervised: bool,
@@ -232,6 +240,7 @@ impl DeviceRunner {
             reopen: None,
             frames: FrameStream::default(),
             tables,
+            baseline_table,
             settings,
             setpoint: definition.setup.test.setpoint,
             supervised: definition.setup.supervised,
@@ -272,11 +281,14 @@ impl DeviceRunner {
         update(&mut self.stats.lock().unwrap_or_else(PoisonError::into_inner));
     }
 
-    /// Says hello in the newest version, and again in the oldest when the
-    /// device refuses that version (a firmware of protocol 1).
+    /// Says hello in the newest version, and again one version older each
+    /// time the device refuses the version (an older firmware).
     fn handshake(&mut self) -> Result<()> {
         self.version = PROTOCOL_VERSION;
-        for _ in 0..self.timing.attempts {
+        let mut attempts = 0;
+        // A refused version is an answer, not a lost attempt.
+        while attempts < self.timing.attempts {
+            attempts += 1;
             let request = frame(self.version, &Request::Hello)?;
             self.send(&request)?;
             let deadline = deadline_after(self.timing.timeout);
@@ -285,7 +297,8 @@ impl DeviceRunner {
                     && refusal.reason == Reason::Version
                     && self.version > OLDEST_PROTOCOL_VERSION
                 {
-                    self.version = OLDEST_PROTOCOL_VERSION;
+                    self.version -= 1;
+                    attempts -= 1;
                     break;
                 }
                 if let Ok(Response::Hello(hello)) = received {
@@ -312,11 +325,18 @@ impl DeviceRunner {
                 hello.protocol
             )));
         }
+        let mut hello = *hello;
         if !hello.settings.same_as(&self.settings) {
-            return Err(Error::Link(format!(
-                "the device controls another loop than this run's config: {}",
-                settings_difference(&hello.settings, &self.settings)
-            )));
+            if self.version < 3 {
+                return Err(Error::Link(format!(
+                    "the device controls another loop than this run's config: {} (it speaks \
+                     protocol {}; a device of protocol 3 with an envelope adopts the run's loop)",
+                    settings_difference(&hello.settings, &self.settings),
+                    self.version
+                )));
+            }
+            hello.settings = self.adopt(&hello)?;
+            self.count(|s| s.adoptions += 1);
         }
         if (hello.max_samples as usize) < self.samples {
             return Err(Error::Link(format!(
@@ -324,7 +344,7 @@ impl DeviceRunner {
                 hello.max_samples, self.samples
             )));
         }
-        self.hello = *hello;
+        self.hello = hello;
         self.count(|s| {
             if s.last_hello
                 .as_ref()
@@ -332,9 +352,94 @@ impl DeviceRunner {
             {
                 s.resets += 1;
             }
-            s.last_hello = Some(HelloJson::from(hello));
+            s.last_hello = Some(HelloJson::from(&hello));
         });
         Ok(())
+    }
+
+    /// Asks a device that said `hello` (for another loop) to adopt the
+    /// run's loop (protocol 3); returns the settings then in force.
+    fn adopt(&mut self, hello: &Hello) -> Result<LoopSettings> {
+        let request = frame(
+            self.version,
+            &Request::Adopt(Adopt {
+                table: &self.baseline_table,
+            }),
+        )?;
+        for _ in 0..self.timing.attempts {
+            self.send(&request)?;
+            let deadline = deadline_after(self.timing.timeout);
+            while let Some(received) = self.frames.next(&mut *self.transport, deadline)? {
+                match received {
+                    Ok(Response::Adoption(adoption)) => {
+                        return self.adopted(hello, &adoption);
+                    }
+                    Ok(Response::Refused(refusal)) if refusal.id.is_none() => {
+                        return Err(Error::Link(format!(
+                            "the device refused to adopt this run's loop: {}",
+                            describe(refusal.reason)
+                        )));
+                    }
+                    _ => {}
+                }
+            }
+        }
+        Err(Error::Link(format!(
+            "the device did not answer the run's loop in {} attempts of {:?}",
+            self.timing.attempts, self.timing.timeout
+        )))
+    }
+
+    /// The settings an adoption put in force, or why the run cannot use it.
+    fn adopted(&self, hello: &Hello, adoption: &Adoption) -> Result<LoopSettings> {
+        let Some(envelope) = adoption.envelope else {
+            return Err(Error::Link(format!(
+                "the device controls another loop than this run's config, and adopts none: {}",
+                settings_difference(&hello.settings, &self.settings)
+            )));
+        };
+        let bounds = format!(
+            "Δt {} s, outputs within [{}, {}], setpoints within [{}, {}], T ≤ {} samples",
+            envelope.sample_time,
+            envelope.limits[0],
+            envelope.limits[1],
+            envelope.setpoints[0],
+            envelope.setpoints[1],
+            hello.max_samples
+        );
+        if let Some(outside) = adoption.outside {
+            let what = match outside {
+                Unadmitted::SampleTime => {
+                    format!("the run's Δt is {} s", self.settings.sample_time)
+                }
+                Unadmitted::Limits => format!(
+                    "the run's output limits [{}, {}] leave the device's range",
+                    self.settings.limits[0], self.settings.limits[1]
+                ),
+                Unadmitted::EpisodeTooLong => {
+                    format!("the run's episodes have {} samples", self.samples)
+                }
+                Unadmitted::FaultOutput => format!(
+                    "the device's fault output lies outside the run's output limits [{}, {}]",
+                    self.settings.limits[0], self.settings.limits[1]
+                ),
+            };
+            return Err(Error::Link(format!(
+                "the device does not adopt this run's loop: {what}; it takes {bounds}"
+            )));
+        }
+        if !adoption.adopted {
+            return Err(Error::Link(
+                "the device neither adopted this run's loop nor said why".into(),
+            ));
+        }
+        if !envelope.holds_setpoint(self.setpoint) {
+            return Err(Error::Link(format!(
+                "the device does not adopt this run's loop: the run's setpoint is {}; it takes {bounds}",
+                self.setpoint
+            )));
+        }
+        Ok(self.settings)
     }
 
     fn send(&mut self, bytes: &[u8]) -> Result<()> {
@@ -863,7 +968,7 @@ fn describe(reason: Reason) -> &'static str {
         Reason::Settings => "the table was made for another loop",
         Reason::NotOneEntry => "the table has more than one entry",
         Reason::Rule => "its firmware does not run this supervisor rule",
-        Reason::Setpoint => "the setpoint is not finite",
+        Reason::Setpoint => "the setpoint is not finite, or outside the device's band",
         Reason::Experiment => {
             "it cannot run the experiment as asked (outputs outside its limits, a budget too small) or does not run experiments"
         }
@@ -905,6 +1010,16 @@ mod tests {
 
         /// The device after `boot_count` boots: its cache empty.
         fn booted(definition: &LoopDefinition, boot_count: u32) -> Self {
+            Self::with_envelope(definition, boot_count, None)
+        }
+
+        /// A device of `definition`'s loop that adopts a host's inside
+        /// `envelope`.
+        fn with_envelope(
+            definition: &LoopDefinition,
+            boot_count: u32,
+            envelope: Option<link_core::Envelope>,
+        ) -> Self {
             let tables = loop_table(definition).unwrap();
             let table: &'static [u8] = table_bytes(&tables, definition.setup.baseline)
                 .unwrap()
@@ -919,6 +1034,7 @@ mod tests {
                 pid,
                 supervisor,
                 settings: LoopSettings::of_table(&view),
+                envelope,
                 build_id: 7,
                 boot_count,
                 idle_setpoint: 0.0,
@@ -1204,6 +1320,16 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("protocol version 1"), "{e}");
+        // Another loop than the device's: one of protocol 1 adopts none.
+        let device = Version1(InProcess::with_envelope(&definition, 1, Some(ENVELOPE)));
+        let e = DeviceRunner::connect(Box::new(device), &other_loop(), 0, quick())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("another loop than this run's config: output limits")
+                && e.contains("it speaks protocol 1"),
+            "{e}"
+        );
     }
 
     /// Answers every request with `answer`.
@@ -1228,6 +1354,89 @@ mod tests {
             timeout: Duration::from_millis(20),
             attempts: 3,
         }
+    }
+
+    /// The paper plant's board envelope: its `Δt`, the paper's actuator,
+    /// setpoints within ±50.
+    const ENVELOPE: link_core::Envelope = link_core::Envelope {
+        sample_time: 1.0,
+        limits: [-20.0, 100.0],
+        setpoints: [-50.0, 50.0],
+    };
+
+    /// Another loop on the paper's plant: a shorter episode, narrower
+    /// output limits, another baseline (and so another `R_bmk`).
+    fn other_loop() -> LoopDefinition {
+        let mut other = definition();
+        other.setup.test.samples = 150;
+        other.setup.limits = pid_core::OutputLimits::new(-10.0, 60.0).unwrap();
+        other.setup.baseline = Gains::new(2.0, 12.0, 1.0).unwrap();
+        other
+    }
+
+    #[test]
+    fn a_device_with_an_envelope_adopts_the_runs_loop_and_again_after_a_reboot() {
+        let own = definition();
+        let other = other_loop();
+        // The hello, the adoption and two episodes, then the link is gone;
+        // the device comes back rebooted into its own loop.
+        let dying = Dies {
+            device: InProcess::with_envelope(&own, 1, Some(ENVELOPE)),
+            sends: 4,
+        };
+        let mut boots = 1;
+        let mut link = DeviceRunner::connect(Box::new(dying), &other, 0, quick())
+            .unwrap()
+            .reconnecting(Box::new(move || {
+                boots += 1;
+                Ok(
+                    Box::new(InProcess::with_envelope(&own, boots, Some(ENVELOPE)))
+                        as Box<dyn Transport>,
+                )
+            }));
+        let mut simulated = SimulatedRunner::new(&other).unwrap();
+        for kp in [2.0, 3.0, 4.0, 5.0] {
+            let gains = Gains::new(kp, 10.0, 1.0).unwrap();
+            let episode = link.run_episode(gains).unwrap();
+            assert_eq!(episode.y.len(), 150);
+            assert_eq!(episode, simulated.run_episode(gains).unwrap());
+        }
+        let stats = link.stats();
+        let stats = stats.lock().unwrap();
+        assert_eq!((stats.episodes, stats.reconnects, stats.resets), (4, 1, 1));
+        assert_eq!(stats.adoptions, 2, "at the start and after the reboot");
+    }
+
+    #[test]
+    fn a_loop_outside_the_devices_envelope_is_refused_naming_the_bound() {
+        let own = definition();
+        let connect = |run: &LoopDefinition, envelope| {
+            let device = InProcess::with_envelope(&own, 1, envelope);
+            DeviceRunner::connect(Box::new(device), run, 0, quick())
+                .unwrap_err()
+                .to_string()
+        };
+        let mut wide = other_loop();
+        wide.setup.limits = pid_core::OutputLimits::new(-30.0, 60.0).unwrap();
+        let e = connect(&wide, Some(ENVELOPE));
+        assert!(
+            e.contains("does not adopt this run's loop: the run's output limits [-30, 60]")
+                && e.contains("outputs within [-20, 100], setpoints within [-50, 50], T ≤ 256"),
+            "{e}"
+        );
+        let mut long = other_loop();
+        long.setup.test.samples = 300;
+        let e = connect(&long, Some(ENVELOPE));
+        assert!(e.contains("the run's episodes have 300 samples"), "{e}");
+        let mut high = other_loop();
+        high.setup.test.setpoint = 70.0;
+        let e = connect(&high, Some(ENVELOPE));
+        assert!(e.contains("the run's setpoint is 70"), "{e}");
+        let e = connect(&other_loop(), None);
+        assert!(
+            e.contains("adopts none") && e.contains("output limits [-20.0, 100.0] on the device"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -1278,14 +1487,17 @@ mod tests {
         let tables = loop_table(&definition).unwrap();
         let table = table_bytes(&tables, definition.setup.baseline).unwrap();
         let settings = LoopSettings::of_table(&GainTableView::new(&table).unwrap());
-        let e = connect_error(Scripted(hello_frame(3, settings, 256), false));
-        assert!(e.contains("protocol version 3"), "{e}");
+        let e = connect_error(Scripted(
+            hello_frame(PROTOCOL_VERSION + 1, settings, 256),
+            false,
+        ));
+        assert!(e.contains("protocol version 4"), "{e}");
         let other = LoopSettings {
             lambda: 2.0,
             ..settings
         };
-        let e = connect_error(Scripted(hello_frame(1, other, 256), false));
-        assert!(e.contains("another loop") && e.contains("λ [2.0]"), "{e}");
+        let e = connect_error(Scripted(hello_frame(3, other, 256), false));
+        assert!(e.contains("did not answer the run's loop"), "{e}");
         let e = connect_error(Scripted(hello_frame(1, settings, 100), false));
         assert!(e.contains("episodes of 100 samples"), "{e}");
         let e = connect_error(Scripted(Vec::new(), false));

@@ -50,6 +50,17 @@ impl HeaterSpec {
         sample_time: 2.0,
     };
 
+    /// The loops this heater adopts from a host (link-core's
+    /// [`link_core::Envelope`]): its own sample time, outputs within 0–100 %
+    /// of its power, setpoints up to 80 °C above ambient.
+    pub fn envelope(&self) -> link_core::Envelope {
+        link_core::Envelope {
+            sample_time: self.sample_time as f32,
+            limits: [0.0, 100.0],
+            setpoints: [0.0, 80.0],
+        }
+    }
+
     /// Heat lost at block temperature `t` (°C), in W.
     fn loss(&self, t: f64) -> f64 {
         let (tk, ak) = (t + KELVIN, self.ambient + KELVIN);
@@ -113,6 +124,11 @@ impl Heater {
             rng: Pcg64Mcg::seed_from_u64(seed),
             seed,
         }
+    }
+
+    /// What the heater is.
+    pub fn spec(&self) -> &HeaterSpec {
+        &self.spec
     }
 
     /// The block's temperature now (°C), which the sensor only lags behind.

@@ -4,9 +4,11 @@
 //! serial port (docs/WIRE.md, "What a device must do").
 //!
 //! What it shows:
-//! - the loop's settings come from a gain table the device reads at start
-//!   (`--table`), so one build serves any loop whose episodes fit its buffer
-//!   ([`MAX_SAMPLES`]);
+//! - the device's own loop comes from a gain table it reads at start
+//!   (`--table`); a host's other loop is adopted over the link (protocol 3)
+//!   when it lies inside the heater's envelope ([`HeaterSpec::envelope`]:
+//!   its sample time, 0–100 % power, setpoints up to 80 °C) and its
+//!   episodes fit the buffer ([`MAX_SAMPLES`]), so one build serves them all;
 //! - `y` is reported as the deviation from rest in the loop file's units
 //!   (°C above ambient), the output `u` in % of heater power;
 //! - the server answers into a `Vec<u8>` (embedded-io's `alloc` feature)
@@ -77,6 +79,7 @@ pub fn serve(
         pid: &pid,
         supervisor: &supervisor,
         settings: LoopSettings::of_table(&view),
+        envelope: Some(heater.spec().envelope()),
         build_id: BUILD_ID,
         boot_count: 1,
         idle_setpoint: 0.0,

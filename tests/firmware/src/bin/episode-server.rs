@@ -12,21 +12,31 @@ mod plant;
 mod uart;
 
 use cortex_m_rt::entry;
-use link_core::{EpisodeServer, LoopSettings, ServerConfig};
+use link_core::{Envelope, EpisodeServer, LoopSettings, ServerConfig};
 use panic_semihosting as _;
 use pid_core::{GainTableView, PidConfig};
 use sim::StandIn;
 use supervisor_core::{AnyRule, SupervisorConfig};
 
-/// The loop this device controls, as a gain table states it: the table
-/// `pidtune tune --seed 1` wrote for the paper's Case 2 loop. Every table
-/// the host sends must state the same settings.
+/// The loop this device controls at boot, as a gain table states it: the
+/// table `pidtune tune --seed 1` wrote for the paper's Case 2 loop. Every
+/// table the host sends must state the same settings, or those of a loop
+/// the host had it adopt inside its [`ENVELOPE`].
 static LOOP_TABLE: &[u8] = include_bytes!("../../table.bin");
 
 /// The firmware's build, from its sources (`build.rs`).
 const BUILD_ID: u32 = match u32::from_str_radix(env!("FIRMWARE_BUILD_ID"), 16) {
     Ok(id) => id,
     Err(_) => panic!("build.rs writes a hexadecimal build id"),
+};
+
+/// The loops a host may have this board run instead of its own (protocol
+/// 3): the stand-in plant's sample time, outputs within the paper's
+/// actuator range, setpoints within ±100.
+const ENVELOPE: Envelope = Envelope {
+    sample_time: 1.0,
+    limits: [-20.0, 100.0],
+    setpoints: [-100.0, 100.0],
 };
 
 /// The longest episode the server holds.
@@ -48,6 +58,7 @@ fn main() -> ! {
         pid: &pid,
         supervisor: &supervisor,
         settings: LoopSettings::of_table(&table),
+        envelope: Some(ENVELOPE),
         build_id: BUILD_ID,
         boot_count,
         idle_setpoint: 0.0,

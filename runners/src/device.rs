@@ -302,7 +302,12 @@ impl DeviceRunner {
                     break;
                 }
                 if let Ok(Response::Hello(hello)) = received {
-                    self.accept_hello(&hello)?;
+                    // A device of protocol 3 checks the run's table, its
+                    // controller's form included, before the first episode:
+                    // by adopting the loop it already has, when it has it.
+                    if !self.accept_hello(&hello)? && self.version >= 3 {
+                        self.adopt(&hello)?;
+                    }
                     self.count(|s| {
                         s.first_hello.get_or_insert_with(|| HelloJson::from(&hello));
                     });
@@ -316,8 +321,9 @@ impl DeviceRunner {
         )))
     }
 
-    /// Checks a hello against the run; counts a reset.
-    fn accept_hello(&mut self, hello: &Hello) -> Result<()> {
+    /// Checks a hello against the run, has the device adopt the run's loop
+    /// when it states another (and says so: `true`); counts a reset.
+    fn accept_hello(&mut self, hello: &Hello) -> Result<bool> {
         if !(OLDEST_PROTOCOL_VERSION..=PROTOCOL_VERSION).contains(&hello.protocol) {
             return Err(Error::Link(format!(
                 "the device speaks protocol version {}, this pidtune \
@@ -326,7 +332,14 @@ impl DeviceRunner {
             )));
         }
         let mut hello = *hello;
-        if !hello.settings.same_as(&self.settings) {
+        if (hello.max_samples as usize) < self.samples {
+            return Err(Error::Link(format!(
+                "the device holds episodes of {} samples, the run's have {}",
+                hello.max_samples, self.samples
+            )));
+        }
+        let adopted = !hello.settings.same_as(&self.settings);
+        if adopted {
             if self.version < 3 {
                 return Err(Error::Link(format!(
                     "the device controls another loop than this run's config: {} (it speaks \
@@ -338,12 +351,6 @@ impl DeviceRunner {
             hello.settings = self.adopt(&hello)?;
             self.count(|s| s.adoptions += 1);
         }
-        if (hello.max_samples as usize) < self.samples {
-            return Err(Error::Link(format!(
-                "the device holds episodes of {} samples, the run's have {}",
-                hello.max_samples, self.samples
-            )));
-        }
         self.hello = hello;
         self.count(|s| {
             if s.last_hello
@@ -354,11 +361,12 @@ impl DeviceRunner {
             }
             s.last_hello = Some(HelloJson::from(&hello));
         });
-        Ok(())
+        Ok(adopted)
     }
 
-    /// Asks a device that said `hello` (for another loop) to adopt the
-    /// run's loop (protocol 3); returns the settings then in force.
+    /// Asks a device that said `hello` to adopt the run's loop (protocol
+    /// 3): another loop than its own, or its own to check the run's table;
+    /// returns the settings then in force.
     fn adopt(&mut self, hello: &Hello) -> Result<LoopSettings> {
         let request = frame(
             self.version,
@@ -375,9 +383,18 @@ impl DeviceRunner {
                         return self.adopted(hello, &adoption);
                     }
                     Ok(Response::Refused(refusal)) if refusal.id.is_none() => {
+                        let why = match refusal.reason {
+                            // What the hello cannot say: the law's form.
+                            Reason::Table | Reason::Settings => {
+                                "its checks refuse the run's gain table: a table with \
+                                 [controller] setpoint_weight or derivative_filter (version 3) \
+                                 needs a device built with pid-core's `controller-form` and the \
+                                 same law, and a device of that law refuses a table without it"
+                            }
+                            other => describe(other),
+                        };
                         return Err(Error::Link(format!(
-                            "the device refused to adopt this run's loop: {}",
-                            describe(refusal.reason)
+                            "the device refuses this run's loop before its first episode: {why}"
                         )));
                     }
                     _ => {}
@@ -393,10 +410,15 @@ impl DeviceRunner {
     /// The settings an adoption put in force, or why the run cannot use it.
     fn adopted(&self, hello: &Hello, adoption: &Adoption) -> Result<LoopSettings> {
         let Some(envelope) = adoption.envelope else {
-            return Err(Error::Link(format!(
-                "the device controls another loop than this run's config, and adopts none: {}",
-                settings_difference(&hello.settings, &self.settings)
-            )));
+            // A device without an envelope runs its own loop only.
+            return if adoption.adopted {
+                Ok(self.settings)
+            } else {
+                Err(Error::Link(format!(
+                    "the device controls another loop than this run's config, and adopts none: {}",
+                    settings_difference(&hello.settings, &self.settings)
+                )))
+            };
         };
         let bounds = format!(
             "Δt {} s, outputs within [{}, {}], setpoints within [{}, {}], T ≤ {} samples",
@@ -1099,11 +1121,12 @@ mod tests {
     #[test]
     fn a_lost_link_is_opened_again_and_the_episode_sent_again() {
         let definition = definition();
-        // The hello and two episodes, then the link is gone; the device
-        // comes back rebooted (boot 2, its cache empty).
+        // The hello, the check of the run's table and two episodes, then the
+        // link is gone; the device comes back rebooted (boot 2, its cache
+        // empty).
         let dying = Dies {
             device: InProcess::new(&definition),
-            sends: 3,
+            sends: 4,
         };
         let reopened = definition.clone();
         let mut boots = 1;
@@ -1130,9 +1153,11 @@ mod tests {
     #[test]
     fn a_link_that_stays_lost_stops_the_run_as_a_link_error() {
         let definition = definition();
+        // The hello and the check of the run's table are answered, then
+        // nothing.
         let dying = || Dies {
             device: InProcess::new(&definition),
-            sends: 1,
+            sends: 2,
         };
         let gains = definition.setup.baseline;
         let e = DeviceRunner::connect(Box::new(dying()), &definition, 0, quick())
@@ -1427,7 +1452,10 @@ mod tests {
         let mut long = other_loop();
         long.setup.test.samples = 300;
         let e = connect(&long, Some(ENVELOPE));
-        assert!(e.contains("the run's episodes have 300 samples"), "{e}");
+        assert!(
+            e.contains("the device holds episodes of 256 samples, the run's have 300"),
+            "{e}"
+        );
         let mut high = other_loop();
         high.setup.test.setpoint = 70.0;
         let e = connect(&high, Some(ENVELOPE));
@@ -1437,6 +1465,34 @@ mod tests {
             e.contains("adopts none") && e.contains("output limits [-20.0, 100.0] on the device"),
             "{e}"
         );
+    }
+
+    /// What a hello cannot say, the law's form, is checked at the
+    /// connection by a device of protocol 3: a run with a setpoint weight
+    /// on a device of the plain law is refused before its first episode.
+    #[test]
+    fn a_device_of_another_law_is_refused_before_the_first_episode() {
+        let device = definition();
+        let mut weighted = definition();
+        weighted.setup.controller = pid_core::ControllerSettings {
+            setpoint_weight: 0.6,
+            derivative_filter: 0.0,
+        };
+        for envelope in [None, Some(ENVELOPE)] {
+            let e = DeviceRunner::connect(
+                Box::new(InProcess::with_envelope(&device, 1, envelope)),
+                &weighted,
+                0,
+                quick(),
+            )
+            .unwrap_err()
+            .to_string();
+            assert!(
+                e.contains("refuses this run's loop before its first episode")
+                    && e.contains("controller-form"),
+                "{e}"
+            );
+        }
     }
 
     #[test]

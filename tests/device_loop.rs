@@ -1016,7 +1016,8 @@ fn a_serial_port_carries_the_same_run() {
 
 /// The example device a user copies (`examples/device-tcp`): a nonlinear
 /// heater (convection and radiation, a lagging sensor, 0.32 °C steps,
-/// noise) served over TCP, its loop read from a table at start. Tuned with
+/// noise) served over TCP, starting on its own built-in loop and adopting
+/// the host's over the link. Tuned with
 /// safe-bo through the link, the final gains are stable with `Ms ≤ 2.2` on
 /// the device's own small-signal plant at the setpoint (its energy balance
 /// linearised there: a second-order lag the host's first-order model is
@@ -1027,27 +1028,9 @@ fn the_example_heater_device_is_tuned_over_tcp() {
     let dir = tempfile::tempdir().unwrap();
     let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/device-tcp/heater.toml");
     let config = config.to_str().unwrap();
-    // The device's table: the loop's own, as `tune` writes it.
-    let made = dir.path().join("made");
-    let out = pidtune(&[
-        "tune",
-        "--tuner",
-        "safe-bo",
-        "--config",
-        config,
-        "--episodes",
-        "1",
-        "--seed",
-        "1",
-        "--out",
-        made.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let table = std::fs::read(made.join("gains.bin")).unwrap();
+    // From nothing: the device starts on its own built-in loop and adopts
+    // the host's (no table made for it first).
+    let table = HeaterSpec::LAB.own_table(device_tcp::MAX_SAMPLES as u32);
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let address = format!("tcp:{}", listener.local_addr().unwrap());
     let device = std::thread::spawn(move || {
@@ -1075,6 +1058,7 @@ fn the_example_heater_device_is_tuned_over_tcp() {
         String::from_utf8_lossy(&out.stderr)
     );
     device.join().unwrap();
+    assert_eq!(link(&run)["adoptions"], 1, "the host's loop adopted");
     let s = summary(&run);
     assert_eq!(s["switches"], 0, "{s}");
     let g = &s["final"];

@@ -3,6 +3,9 @@
 //! and reads in steps of 0.32 °C with some noise.
 
 use link_core::Process;
+use pid_core::{
+    GainTable, Gains, OutputLimits, ParamRange, ParamRanges, SupervisorSettings, TableEntry,
+};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
@@ -59,6 +62,45 @@ impl HeaterSpec {
             limits: [0.0, 100.0],
             setpoints: [0.0, 80.0],
         }
+    }
+
+    /// The heater's own loop, as a one-entry gain table: what it runs
+    /// from its first boot, before any host has it adopt another. A
+    /// cautious PI (`Kp` 2 %/°C, `τI` 250 s, the block's own time constant)
+    /// over its whole range, episodes as long as its buffer; a host's loop
+    /// inside [`HeaterSpec::envelope`] replaces it over the link.
+    ///
+    /// # Panics
+    /// A sample time the core refuses in `self` (not `LAB`'s).
+    pub fn own_table(&self, episode_len: u32) -> Vec<u8> {
+        let range = |min, max| ParamRange { min, max };
+        let gains = Gains::new(2.0, 250.0, 0.0).expect("a valid PI");
+        let table = GainTable::<1>::new(
+            self.sample_time as f32,
+            OutputLimits::new(0.0, 100.0).expect("valid limits"),
+            ParamRanges {
+                kp: range(0.0, 50.0),
+                ti: range(0.0, 2000.0),
+                td: range(0.0, 200.0),
+            },
+            gains,
+            SupervisorSettings {
+                // A 40 °C step that this PI takes about 600 s to follow,
+                // over 1024 samples: its cost is near 150 °C²; far above it,
+                // the supervisor switches.
+                benchmark_mse: 600.0,
+                lambda: 1.0,
+                episode_len,
+            },
+            &[TableEntry {
+                schedule: 0.0,
+                gains,
+            }],
+        )
+        .expect("a valid table");
+        let mut bytes = vec![0; table.encoded_len()];
+        table.encode(&mut bytes).expect("the table's own length");
+        bytes
     }
 
     /// Heat lost at block temperature `t` (°C), in W.

@@ -4,9 +4,10 @@
 //! serial port (docs/WIRE.md, "What a device must do").
 //!
 //! What it shows:
-//! - the device's own loop comes from a gain table it reads at start
-//!   (`--table`); a host's other loop is adopted over the link (protocol 3)
-//!   when it lies inside the heater's envelope ([`HeaterSpec::envelope`]:
+//! - the device's own loop comes from a gain table it is given at start
+//!   (`--table`, or the built-in [`HeaterSpec::own_table`]); a host's
+//!   other loop is adopted over the link (protocol 3) when it lies inside
+//!   the heater's envelope ([`HeaterSpec::envelope`]:
 //!   its sample time, 0–100 % power, setpoints up to 80 °C) and its
 //!   episodes fit the buffer ([`MAX_SAMPLES`]), so one build serves them all;
 //! - `y` is reported as the deviation from rest in the loop file's units

@@ -1,7 +1,8 @@
-//! `device-tcp --table gains.bin [--listen 127.0.0.1:4000] [--seed 1]`: the
-//! example heater, served over TCP for `pidtune tune --loop tcp:…`.
+//! `device-tcp [--listen 127.0.0.1:4000] [--seed 1] [--table gains.bin]`:
+//! the example heater, served over TCP for `pidtune tune --loop tcp:…`;
+//! its own loop is a built-in cautious PI, or `--table`'s.
 
-use device_tcp::{Heater, HeaterSpec, serve};
+use device_tcp::{Heater, HeaterSpec, MAX_SAMPLES, serve};
 use std::net::TcpListener;
 use std::process::ExitCode;
 
@@ -13,21 +14,24 @@ fn main() -> ExitCode {
             .and_then(|i| args.get(i + 1))
             .cloned()
     };
-    let Some(table) = value("--table") else {
-        eprintln!("usage: device-tcp --table gains.bin [--listen 127.0.0.1:4000] [--seed 1]");
-        return ExitCode::from(2);
-    };
     let listen = value("--listen").unwrap_or_else(|| "127.0.0.1:4000".into());
     let Ok(seed) = value("--seed").unwrap_or_else(|| "1".into()).parse::<u64>() else {
         eprintln!("error: --seed takes a whole number");
         return ExitCode::from(2);
     };
-    let bytes = match std::fs::read(&table) {
-        Ok(b) => b,
-        Err(e) => {
-            eprintln!("error: {table}: {e}");
-            return ExitCode::from(2);
-        }
+    // Its own loop: a table given, or the heater's built-in one.
+    let (bytes, own) = match value("--table") {
+        Some(table) => match std::fs::read(&table) {
+            Ok(b) => (b, table),
+            Err(e) => {
+                eprintln!("error: {table}: {e}");
+                return ExitCode::from(2);
+            }
+        },
+        None => (
+            HeaterSpec::LAB.own_table(MAX_SAMPLES as u32),
+            "its built-in cautious PI".into(),
+        ),
     };
     let listener = match TcpListener::bind(&listen) {
         Ok(l) => l,
@@ -36,7 +40,9 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    eprintln!("heater on tcp:{listen}, the loop of {table}");
+    eprintln!(
+        "heater on tcp:{listen}, its own loop: {own}; a host's inside Δt 2 s, 0–100 %, setpoints 0–80 °C is adopted"
+    );
     match serve(&listener, &bytes, Heater::new(HeaterSpec::LAB, seed), None) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

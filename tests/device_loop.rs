@@ -1068,7 +1068,19 @@ fn the_example_heater_device_is_tuned_over_tcp() {
         g["td"].as_f64().unwrap() as f32,
     )
     .unwrap();
-    let (k, lag, sensor) = HeaterSpec::LAB.linearised(20.0);
+    assert_holds_on_the_heater(gains, 20.0);
+    // It holds the setpoint with the output the heater's balance predicts.
+    let hold = HeaterSpec::LAB.holding_output(20.0);
+    assert!((40.0..45.0).contains(&hold), "{hold}");
+}
+
+/// `gains` are stable with `Ms ≤ 2.2` on the example heater's own
+/// small-signal plant `rise` °C above ambient: its energy balance
+/// linearised there (a second-order lag, which no model of the host's
+/// was), scored by `sim`'s exact loop.
+fn assert_holds_on_the_heater(gains: pid_core::Gains, rise: f64) {
+    use device_tcp::HeaterSpec;
+    let (k, lag, sensor) = HeaterSpec::LAB.linearised(rise);
     let truth = sim::PlantModel::sopdt(k, lag, sensor, 0.0)
         .unwrap()
         .discretize(HeaterSpec::LAB.sample_time)
@@ -1078,7 +1090,118 @@ fn the_example_heater_device_is_tuned_over_tcp() {
     let ms = closed_loop.margins(gains).max_sensitivity;
     eprintln!("final {gains:?}: Ms {ms:.3} on the device's plant linearised at the setpoint");
     assert!(ms <= 2.2, "Ms {ms} on the device's plant");
-    // It holds the setpoint with the output the heater's balance predicts.
-    let hold = HeaterSpec::LAB.holding_output(20.0);
-    assert!((40.0..45.0).contains(&hold), "{hold}");
+}
+
+/// From nothing but the device: `commission` runs a bump test on the
+/// example heater (its own built-in loop), identifies the record, and
+/// verifies the certified baseline with one episode on it; `tune` then
+/// runs on the loop file it wrote. The final gains hold on the heater's
+/// own plant, no episode after the baseline's switched, and the device's
+/// best episode is within 5 % of the model's constrained optimum.
+#[test]
+fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
+    use device_tcp::{Heater, HeaterSpec, MAX_SAMPLES, serve};
+    let dir = tempfile::tempdir().unwrap();
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = format!("tcp:{}", listener.local_addr().unwrap());
+    // Two connections for commission (the bump, the verification), one
+    // for tune.
+    let device = std::thread::spawn(move || {
+        let own = HeaterSpec::LAB.own_table(MAX_SAMPLES as u32);
+        serve(&listener, &own, Heater::new(HeaterSpec::LAB, 1), Some(3)).unwrap();
+    });
+    let loop_file = dir.path().join("heater.loop.toml");
+    let commissioned: serde_json::Value = serde_json::from_slice(
+        &pidtune(&[
+            "commission",
+            "--loop",
+            &address,
+            "--step",
+            "40",
+            "--setpoint",
+            "20",
+            "--out",
+            loop_file.to_str().unwrap(),
+            "--json",
+        ])
+        .stdout,
+    )
+    .unwrap();
+    let v = &commissioned["verification"];
+    let ratio = v["mse_device"].as_f64().unwrap() / v["mse_model"].as_f64().unwrap();
+    assert!((0.5..2.0).contains(&ratio), "{v}");
+    assert!(dir.path().join("heater.loop.bump.csv").exists());
+    let run = dir.path().join("run");
+    pidtune(&[
+        "tune",
+        "--tuner",
+        "safe-bo",
+        "--config",
+        loop_file.to_str().unwrap(),
+        "--loop",
+        &address,
+        "--episodes",
+        "15",
+        "--seed",
+        "1",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    device.join().unwrap();
+    let s = summary(&run);
+    assert_eq!(s["switches"], 0, "{s}");
+    let g = &s["final"];
+    let gains = pid_core::Gains::new(
+        g["kp"].as_f64().unwrap() as f32,
+        g["ti"].as_f64().unwrap() as f32,
+        g["td"].as_f64().unwrap() as f32,
+    )
+    .unwrap();
+    assert_holds_on_the_heater(gains, 20.0);
+    let (best, optimum) = (
+        s["best"]["mse"].as_f64().unwrap(),
+        s["optimum"]["mse"].as_f64().unwrap(),
+    );
+    eprintln!("best measured {best}, optimum on the model {optimum}");
+    assert!(best <= 1.05 * optimum, "best {best}, optimum {optimum}");
+}
+
+/// A device that reports absolute °C where the loop is in deviations from
+/// rest is refused at commissioning, in one line that says so, and no
+/// loop file is written.
+#[test]
+fn a_device_in_the_wrong_units_is_refused_at_commissioning() {
+    use device_tcp::{Heater, HeaterSpec, MAX_SAMPLES, serve};
+    let dir = tempfile::tempdir().unwrap();
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = format!("tcp:{}", listener.local_addr().unwrap());
+    let device = std::thread::spawn(move || {
+        let own = HeaterSpec::LAB.own_table(MAX_SAMPLES as u32);
+        let heater = Heater::new(HeaterSpec::LAB, 1).reporting_absolute();
+        serve(&listener, &own, heater, Some(2)).unwrap();
+    });
+    let loop_file = dir.path().join("heater.loop.toml");
+    let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args([
+            "commission",
+            "--loop",
+            &address,
+            "--step",
+            "40",
+            "--setpoint",
+            "20",
+            "--out",
+        ])
+        .arg(&loop_file)
+        .output()
+        .unwrap();
+    device.join().unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("must report y as the deviation from rest in the loop's units"),
+        "{stderr}"
+    );
+    assert!(!loop_file.exists());
 }

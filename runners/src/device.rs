@@ -165,7 +165,9 @@ pub struct DeviceRunner {
     transport: Box<dyn Transport>,
     reopen: Option<Reopen>,
     frames: FrameStream,
-    tables: LoopTable,
+    /// The run's loop; `None` on a commissioning link, which runs the
+    /// device's own loop's experiments and no episode.
+    tables: Option<LoopTable>,
     /// The baseline's one-entry table: the loop a device adopts.
     baseline_table: Vec<u8>,
     settings: LoopSettings,
@@ -239,7 +241,7 @@ impl DeviceRunner {
             transport,
             reopen: None,
             frames: FrameStream::default(),
-            tables,
+            tables: Some(tables),
             baseline_table,
             settings,
             setpoint: definition.setup.test.setpoint,
@@ -258,6 +260,67 @@ impl DeviceRunner {
         };
         device.handshake()?;
         Ok(device)
+    }
+
+    /// Connects to a device for its commissioning experiments, on the loop
+    /// it controls now (its own, as its hello states it): the link of
+    /// `pidtune commission`, before there is a loop file. It runs
+    /// experiments ([`DeviceRunner::run_experiment`]), not episodes.
+    ///
+    /// # Errors
+    /// [`Error::Link`] for no answer or another protocol.
+    pub fn commissioning(transport: Box<dyn Transport>, timing: LinkTiming) -> Result<Self> {
+        let settings = LoopSettings {
+            sample_time: 0.0,
+            limits: [0.0; 2],
+            ranges: [0.0; 6],
+            baseline: [0.0; 3],
+            benchmark_mse: 0.0,
+            lambda: 0.0,
+            episode_len: 0,
+        };
+        let mut device = Self {
+            transport,
+            reopen: None,
+            frames: FrameStream::default(),
+            tables: None,
+            baseline_table: Vec::new(),
+            settings,
+            setpoint: 0.0,
+            supervised: false,
+            bumpless_switch: false,
+            sample_time: 0.0,
+            samples: 0,
+            next_id: 0,
+            timing,
+            hello: Hello {
+                protocol: PROTOCOL_VERSION,
+                build_id: 0,
+                boot_count: 0,
+                max_samples: 0,
+                paced: false,
+                settings,
+            },
+            version: PROTOCOL_VERSION,
+            stats: Arc::new(Mutex::new(LinkStats {
+                parts: 1,
+                ..LinkStats::default()
+            })),
+        };
+        device.handshake()?;
+        Ok(device)
+    }
+
+    /// The device's hello: the loop in force, its buffer, its pacing.
+    pub fn hello(&self) -> &Hello {
+        &self.hello
+    }
+
+    /// The run's loop; an error on a commissioning link.
+    fn tables(&self) -> Result<&LoopTable> {
+        self.tables.as_ref().ok_or_else(|| {
+            Error::Link("a commissioning link runs experiments, not episodes".into())
+        })
     }
 
     /// Opens the link again with `reopen` when it is lost, up to the
@@ -305,7 +368,7 @@ impl DeviceRunner {
                     // A device of protocol 3 checks the run's table, its
                     // controller's form included, before the first episode:
                     // by adopting the loop it already has, when it has it.
-                    if !self.accept_hello(&hello)? && self.version >= 3 {
+                    if !self.accept_hello(&hello)? && self.version >= 3 && self.tables.is_some() {
                         self.adopt(&hello)?;
                     }
                     self.count(|s| {
@@ -337,6 +400,11 @@ impl DeviceRunner {
                 "the device holds episodes of {} samples, the run's have {}",
                 hello.max_samples, self.samples
             )));
+        }
+        // A commissioning link takes the device's own loop.
+        if self.tables.is_none() {
+            self.settings = hello.settings;
+            self.sample_time = f64::from(hello.settings.sample_time);
         }
         let adopted = !hello.settings.same_as(&self.settings);
         if adopted {
@@ -643,13 +711,14 @@ impl DeviceRunner {
         let [kp, ti, td] = done.explored;
         let explored = Gains::new(kp, ti, td)?;
         let implemented = if record.switched_at.is_some() {
-            self.tables.baseline()
+            self.tables()?.baseline()
         } else {
             explored
         };
         // The baseline runs in place of gains the controller cannot run,
         // and only then.
-        if explored != gains && (explored != self.tables.baseline() || self.tables.runs(gains)) {
+        let tables = self.tables()?;
+        if explored != gains && (explored != tables.baseline() || tables.runs(gains)) {
             return Err(Error::Link(format!(
                 "the device ran other gains than asked for in episode {}",
                 done.id
@@ -726,7 +795,7 @@ impl DeviceRunner {
                 "a running reward of {reported}, where the samples it sent give {recomputed:.6e}"
             ));
         }
-        let limits = self.tables.limits();
+        let limits = self.tables()?.limits();
         if let Some((k, v)) = u
             .iter()
             .enumerate()
@@ -745,7 +814,7 @@ impl DeviceRunner {
 impl EpisodeRunner for DeviceRunner {
     fn run_episode(&mut self, gains: Gains) -> Result<Episode> {
         let started = Instant::now();
-        let table = table_bytes(&self.tables, gains)?;
+        let table = table_bytes(self.tables()?, gains)?;
         let id = self.next_id;
         let request = frame(
             self.version,

@@ -4,6 +4,7 @@
 
 mod adversarial;
 mod audit;
+mod commission;
 mod compare;
 mod data_loss;
 mod defaults;

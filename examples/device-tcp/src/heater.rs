@@ -143,6 +143,9 @@ pub struct Heater {
     noise: Normal<f64>,
     rng: Pcg64Mcg,
     seed: u64,
+    /// The reading reported as 0: ambient (deviations from rest, as a loop
+    /// file has them), or 0 °C for a device that reports absolute °C.
+    zero: f64,
 }
 
 /// Integration steps per sample: explicit Euler at `Δt/20` is far inside
@@ -165,7 +168,17 @@ impl Heater {
             noise: Normal::new(0.0, spec.noise_std).expect("a finite noise level ≥ 0"),
             rng: Pcg64Mcg::seed_from_u64(seed),
             seed,
+            zero: spec.ambient,
         }
+    }
+
+    /// The same heater reporting absolute °C rather than the deviation
+    /// from rest: the mistake `pidtune commission` refuses (docs/WIRE.md,
+    /// "What a device must do").
+    #[must_use]
+    pub fn reporting_absolute(mut self) -> Self {
+        self.zero = 0.0;
+        self
     }
 
     /// What the heater is.
@@ -195,7 +208,7 @@ impl Process for Heater {
     fn measure(&mut self) -> f32 {
         let raw = self.sensor + self.noise.sample(&mut self.rng);
         let quantised = (raw / self.spec.quantum).round() * self.spec.quantum;
-        (quantised - self.spec.ambient) as f32
+        (quantised - self.zero) as f32
     }
 
     /// Holds `output` (%, clamped to 0–100) for one sample: the block's

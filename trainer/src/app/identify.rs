@@ -450,6 +450,9 @@ pub struct IdentifyRequest {
     pub u_limits: Option<[f64; 2]>,
     /// `[loop] samples`; `None`: left out, so that it is derived.
     pub samples: Option<u32>,
+    /// The longest episode the loop may have (a device's buffer): a
+    /// derived `T` beyond it is written as this.
+    pub max_samples: Option<u32>,
     /// The model to write; `None`: the least AIC among the fits whose
     /// every parameter the record identifies.
     pub model: Option<Structure>,
@@ -534,6 +537,22 @@ pub fn identify(
     request: &IdentifyRequest,
     out: &Path,
     plot: Option<&Path>,
+) -> Result<IdentifyReport> {
+    identify_checked(record_path, request, out, plot, |_| Ok(Vec::new()))
+}
+
+/// [`identify`], with `check` run on the loop file's text before it is
+/// written: its error writes nothing; the lines it returns join the
+/// report's choices (`commission` verifies the loop on the device here).
+///
+/// # Errors
+/// As [`identify`], and `check`'s.
+pub fn identify_checked(
+    record_path: &Path,
+    request: &IdentifyRequest,
+    out: &Path,
+    plot: Option<&Path>,
+    check: impl FnOnce(&str) -> Result<Vec<String>>,
 ) -> Result<IdentifyReport> {
     let raw = read_record(record_path, &request.columns)?;
     let n = raw.t.len();
@@ -638,25 +657,41 @@ pub fn identify(
         ));
         model_set_toml(best, &alternatives, sample_time)
     };
-    let text = loop_toml(
-        best,
-        request.samples,
-        setpoint,
-        [lo, hi],
-        sample_time,
-        record_path,
-        [u_rest, y_rest],
-    ) + &set;
+    let text_with = |samples| {
+        loop_toml(
+            best,
+            samples,
+            setpoint,
+            [lo, hi],
+            sample_time,
+            record_path,
+            [u_rest, y_rest],
+        ) + &set
+    };
     // Read back as every other command reads it: a file they would refuse
     // (a flag or a record beyond the loop file's limits) is refused here,
     // before anything is written.
     // (`from_text` derives the loop too, as `--config` does.)
-    TrainConfig::from_text(&text, out, "default", sim::Case::Two).map_err(|e| {
-        Error::invalid(format!(
-            "{}: the loop file it gives would be refused ({e}); nothing written",
-            record_path.display()
-        ))
-    })?;
+    let read_back = |text: &str| {
+        TrainConfig::from_text(text, out, "default", sim::Case::Two).map_err(|e| {
+            Error::invalid(format!(
+                "{}: the loop file it gives would be refused ({e}); nothing written",
+                record_path.display()
+            ))
+        })
+    };
+    let mut text = text_with(request.samples);
+    let derived = read_back(&text)?.loop_definition()?.setup.test.samples;
+    if let (None, Some(cap)) = (request.samples, request.max_samples)
+        && derived > cap
+    {
+        choices.push(format!(
+            "samples {cap}: the derived episode of {derived} samples is longer than the device holds; T is its buffer"
+        ));
+        text = text_with(Some(cap));
+        read_back(&text)?;
+    }
+    choices.extend(check(&text)?);
     write_file(out, text.as_bytes())?;
     if let Some(path) = plot {
         draw(path, &raw, &fits, chosen, y_rest, u_rest)?;

@@ -5,6 +5,7 @@
 pub mod run_dir;
 
 pub mod active;
+pub mod commission;
 pub mod compare;
 pub mod identify;
 pub mod launch;

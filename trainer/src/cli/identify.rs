@@ -150,6 +150,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         u_rest: args.u_rest,
         setpoint: args.setpoint,
         u_limits: args.u_limits,
+        max_samples: None,
         samples: args.samples,
     };
     let report = identify(&args.record, &request, &out, args.plot.as_deref())?;
@@ -161,7 +162,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
     Ok(())
 }
 
-fn print_report(r: &IdentifyReport, out: &std::path::Path) -> Result<()> {
+pub(super) fn print_report(r: &IdentifyReport, out: &std::path::Path) -> Result<()> {
     out!(
         "{} samples at Δt = {} s, from rest at u = {}, y = {}",
         r.samples,

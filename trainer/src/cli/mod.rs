@@ -12,6 +12,7 @@ macro_rules! out {
     }};
 }
 
+mod commission;
 mod compare;
 mod identify;
 mod map;
@@ -170,6 +171,10 @@ enum Command {
     /// and IMC PID tuned to the same Ms, each with its step cost, load-step IAE, margins,
     /// overshoot and noise gain: tradeoff.json, tradeoff.png.
     Tradeoff(tradeoff::Args),
+    /// Commission a device from nothing: a bump test on it, the model set identified from
+    /// its record, the derived baseline certified and verified with one episode on the
+    /// device, the loop file written.
+    Commission(commission::Args),
     /// Run the device's relay experiment (commission-core) on the loop's simulated plant,
     /// with noise, and print Ku and Pu beside the sampled loop's exact values.
     Relay(relay::Args),
@@ -218,6 +223,7 @@ pub fn main() -> ExitCode {
         Command::Identify(args) => identify::run(&args),
         Command::Suite(args) => suite::run(&args),
         Command::Relay(args) => relay::run(&args),
+        Command::Commission(args) => commission::run(&args),
         Command::Tradeoff(args) => tradeoff::run(&args),
         Command::Reproduce(args) => reproduce::run(&args),
     };

@@ -1,0 +1,232 @@
+//! `pidtune commission`: a loop file from nothing but a device. A bump test
+//! on the device's own loop, the model set identified from its record, the
+//! derived baseline certified on the set (all as `identify` does), then one
+//! supervised episode of that baseline on the device, against the model's
+//! prediction, before the loop file is written.
+
+use super::identify::{IdentifyReport, IdentifyRequest, identify_checked};
+use crate::config::TrainConfig;
+use crate::error::{Error, Result};
+use crate::fs::{check_outputs, write_file};
+use link_core::{ExperimentOutcome, RunBump};
+use runners::link::RunnerSpec;
+use runners::{DeviceRunner, EpisodeRunner, Experiment, LinkTiming, SimulatedRunner};
+use serde::Serialize;
+use std::path::Path;
+
+/// What `commission` is asked for.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CommissionRequest {
+    /// The bump's size, in output units (from `rest`).
+    pub size: f32,
+    /// The output before the bump, held by the device at rest.
+    pub rest: f32,
+    /// Samples of the bump; `None`: as many as the device holds.
+    pub samples: Option<u32>,
+    /// `y` must stay within this band during the bump (the device aborts,
+    /// its output back to `rest`, when it leaves); `None`: no band.
+    pub band: Option<[f32; 2]>,
+    /// `[loop] setpoint` of the loop written; `None`: `identify`'s.
+    pub setpoint: Option<f64>,
+}
+
+/// How the device's own episode of the certified baseline compares with
+/// the model's.
+#[derive(Serialize, Clone, Debug)]
+pub struct Verification {
+    /// The episode's MSE on the device.
+    pub mse_device: f64,
+    /// The same episode on the identified model.
+    pub mse_model: f64,
+    /// `y` at the episode's first sample on the device (0 for a device
+    /// that reports deviations from rest).
+    pub y0_device: f64,
+    /// Whether the device switched to the baseline (it runs the baseline).
+    pub switched: bool,
+}
+
+/// What `commission` reports.
+#[derive(Serialize, Clone, Debug)]
+pub struct CommissionReport {
+    /// `--loop`.
+    pub link: String,
+    /// The device's sample time and output limits, from its hello.
+    pub sample_time: f64,
+    /// Its output limits.
+    pub u_limits: [f64; 2],
+    /// Samples the bump ran, and recorded.
+    pub bump_samples: u32,
+    /// The identification of the bump's record.
+    pub identify: IdentifyReport,
+    /// The baseline's episode on the device against the model.
+    pub verification: Verification,
+}
+
+/// The largest relative difference between the device's and the model's
+/// episode cost that `commission` accepts: the fit's error and the noise
+/// move it by tens of per cent on a plant the model does not match
+/// exactly; a device on another scale or in absolute units is off by
+/// factors (its `y` does not start at 0).
+pub const MAX_COST_RATIO: f64 = 2.0;
+
+/// The largest `|y|` at the episode's first sample, as a fraction of the
+/// setpoint, of a device at rest that reports deviations.
+pub const MAX_REST_FRACTION: f64 = 0.1;
+
+/// Runs the bump on the device at `link`, identifies the record (written
+/// to `record`, as `t,u,y`), verifies the baseline with one episode on the
+/// device, and writes the loop file to `out`.
+///
+/// # Errors
+/// A refused or lost link, an aborted bump, a record identify refuses, a
+/// device whose episode disagrees with the model (nothing is written
+/// then but the record).
+pub fn commission(
+    link: &RunnerSpec,
+    timing: LinkTiming,
+    request: &CommissionRequest,
+    out: &Path,
+    record: &Path,
+    plot: Option<&Path>,
+) -> Result<CommissionReport> {
+    let mut outputs = vec![("--out", out), ("--record", record)];
+    outputs.extend(plot.map(|p| ("--plot", p)));
+    check_outputs(&outputs, &[])?;
+    if !(request.size.is_finite() && request.size != 0.0 && request.rest.is_finite()) {
+        return Err(Error::invalid(
+            "--step must be a finite non-zero size, --rest a finite output",
+        ));
+    }
+    let reopen = link.clone();
+    let mut device = DeviceRunner::commissioning(link.open()?, timing)?
+        .reconnecting(Box::new(move || reopen.open()));
+    let hello = *device.hello();
+    let own = hello.settings;
+    let dt = f64::from(own.sample_time);
+    let [lo, hi] = own.limits;
+    let bumped = request.rest + request.size;
+    if !(lo..=hi).contains(&request.rest) || !(lo..=hi).contains(&bumped) {
+        return Err(Error::invalid(format!(
+            "--rest {} and --rest + --step {bumped} must lie within the device's output limits [{lo}, {hi}]",
+            request.rest
+        )));
+    }
+    let samples = request.samples.unwrap_or(hello.max_samples);
+    if samples < 16 || samples > hello.max_samples {
+        return Err(Error::invalid(format!(
+            "--samples {samples}: the device holds 16 to {} samples of a bump",
+            hello.max_samples
+        )));
+    }
+    let band = request.band.unwrap_or([f32::NEG_INFINITY, f32::INFINITY]);
+    let ran = device.run_experiment(Experiment::Bump(RunBump {
+        id: 0,
+        rest: request.rest,
+        size: request.size,
+        samples,
+        band,
+    }))?;
+    match ran.done.outcome {
+        ExperimentOutcome::Bump => {}
+        ExperimentOutcome::Aborted(code) => {
+            let why = commission_core::Abort::from_code(code)
+                .map_or("an unknown reason", super::relay::describe);
+            return Err(Error::invalid(format!(
+                "the bump test stopped after {} samples: {why}; its output is back at --rest {}",
+                ran.done.ran, request.rest
+            )));
+        }
+        ExperimentOutcome::Relay(_) => {
+            return Err(Error::invalid(
+                "the device answered the bump test with a relay",
+            ));
+        }
+    }
+    let mut csv = String::from("t,u,y\n");
+    for (k, (y, u)) in ran.y.iter().zip(&ran.u).enumerate() {
+        csv.push_str(&format!("{},{u},{y}\n", k as f64 * dt));
+    }
+    write_file(record, csv.as_bytes())?;
+    drop(device);
+
+    let identify_request = IdentifyRequest {
+        u_rest: Some(f64::from(request.rest)),
+        setpoint: request.setpoint,
+        u_limits: Some([
+            f64::from(lo) - f64::from(request.rest),
+            f64::from(hi) - f64::from(request.rest),
+        ]),
+        max_samples: Some(hello.max_samples),
+        ..IdentifyRequest::default()
+    };
+    let mut verification = None;
+    let identified = identify_checked(record, &identify_request, out, plot, |text| {
+        let (checked, lines) = verify(link, timing, text, out)?;
+        verification = Some(checked);
+        Ok(lines)
+    })?;
+    let verification = verification
+        .ok_or_else(|| Error::invalid("the loop was written without its verification"))?;
+    Ok(CommissionReport {
+        link: link.to_string(),
+        sample_time: dt,
+        u_limits: [f64::from(lo), f64::from(hi)],
+        bump_samples: ran.done.ran,
+        identify: identified,
+        verification,
+    })
+}
+
+/// The certified baseline of the loop file `text` for one supervised
+/// episode on the device (which adopts the loop) and on the model; an
+/// error when they disagree beyond what the fit and the noise explain.
+fn verify(
+    link: &RunnerSpec,
+    timing: LinkTiming,
+    text: &str,
+    out: &Path,
+) -> Result<(Verification, Vec<String>)> {
+    let config = TrainConfig::from_text(text, out, "default", sim::Case::Two)?;
+    let definition = config.loop_definition()?;
+    let baseline = definition.setup.baseline;
+    let mut device = DeviceRunner::connect(link.open()?, &definition, 0, timing)?;
+    let on_device = device.run_episode(baseline)?;
+    let on_model = SimulatedRunner::new(&definition.noise_free())?.run_episode(baseline)?;
+    let checked = Verification {
+        mse_device: f64::from(on_device.metrics.mse),
+        mse_model: f64::from(on_model.metrics.mse),
+        y0_device: on_device.y.first().map_or(0.0, |&y| f64::from(y)),
+        switched: on_device.record.switched_at.is_some(),
+    };
+    let setpoint = f64::from(definition.setup.test.setpoint);
+    if checked.y0_device.abs() > MAX_REST_FRACTION * setpoint.abs() {
+        return Err(Error::invalid(format!(
+            "the device's y is {:.4} at rest, where the loop's setpoint is {setpoint}: it must \
+             report y as the deviation from rest in the loop's units (docs/WIRE.md, \"What a \
+             device must do\"); nothing written but --record",
+            checked.y0_device
+        )));
+    }
+    let ratio = checked.mse_device / checked.mse_model;
+    if !(1.0 / MAX_COST_RATIO..=MAX_COST_RATIO).contains(&ratio) {
+        return Err(Error::invalid(format!(
+            "the baseline's episode costs {:.4} on the device and {:.4} on the identified model \
+             ({ratio:.2}×, beyond {MAX_COST_RATIO}× either way): the device's scale or units are \
+             not the bump test's, or the plant is not what its record showed; nothing written \
+             but --record",
+            checked.mse_device, checked.mse_model
+        )));
+    }
+    let line = format!(
+        "verified on the device: the certified baseline's episode costs {:.4} there and {:.4} on \
+         the model ({ratio:.2}×, within {MAX_COST_RATIO}×){}",
+        checked.mse_device,
+        checked.mse_model,
+        if checked.switched {
+            "; the device's supervisor switched"
+        } else {
+            ""
+        }
+    );
+    Ok((checked, vec![line]))
+}

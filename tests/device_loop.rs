@@ -290,6 +290,95 @@ fn a_board_adopts_a_loop_inside_its_envelope_and_names_one_outside() {
     );
 }
 
+/// The episode-server image with the commissioning experiments (feature
+/// `experiments`), built once into its own target directory so that the
+/// tests running the plain image are not raced; `None` without QEMU.
+fn experiments_image() -> Option<&'static Path> {
+    static IMAGE: OnceLock<Option<PathBuf>> = OnceLock::new();
+    IMAGE
+        .get_or_init(|| {
+            image()?;
+            let target =
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/firmware-experiments");
+            let build = Command::new(env!("CARGO"))
+                .args(["build", "--release", "--quiet", "--bin", "episode-server"])
+                .args(["--features", "experiments"])
+                .current_dir(firmware_dir())
+                .env_remove("RUSTFLAGS")
+                .env("CARGO_TARGET_DIR", &target)
+                .env_remove("CARGO_BUILD_TARGET")
+                .output()
+                .expect("cargo runs");
+            assert!(
+                build.status.success(),
+                "episode-server build failed:\n{}",
+                String::from_utf8_lossy(&build.stderr)
+            );
+            Some(target.join("thumbv7em-none-eabihf/release/episode-server"))
+        })
+        .as_deref()
+}
+
+/// From nothing but the board (its image built once, for its own loop):
+/// `commission` on the Cortex-M4 image under QEMU writes a loop file of its
+/// plant other than the paper's loop, which the board adopts; `tune` on it
+/// ends with gains stable with `Ms ≤ 2.2` on the board's true plant (the
+/// paper's, which the stand-in steps), near the constrained optimum, and
+/// no episode switched.
+#[test]
+fn the_board_is_commissioned_from_nothing_and_tuned() {
+    let Some(image) = experiments_image() else {
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let qemu = format!("qemu:{}", image.display());
+    let loop_file = dir.path().join("board.loop.toml");
+    pidtune(&[
+        "commission",
+        "--loop",
+        &qemu,
+        "--step",
+        "10",
+        "--setpoint",
+        "5",
+        "--out",
+        loop_file.to_str().unwrap(),
+    ]);
+    let run = dir.path().join("run");
+    pidtune(&[
+        "tune",
+        "--loop",
+        &qemu,
+        "--config",
+        loop_file.to_str().unwrap(),
+        "--tuner",
+        "safe-bo",
+        "--episodes",
+        "15",
+        "--seed",
+        "1",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert_eq!(link(&run)["adoptions"], 1, "not the board's own loop");
+    let s = summary(&run);
+    assert_eq!(s["switches"], 0, "{s}");
+    let g = &s["final"];
+    let gains = pid_core::Gains::new(
+        g["kp"].as_f64().unwrap() as f32,
+        g["ti"].as_f64().unwrap() as f32,
+        g["td"].as_f64().unwrap() as f32,
+    )
+    .unwrap();
+    let truth = sim::PlantModel::paper().discretize(1.0).unwrap();
+    let closed_loop = sim::stability::ClosedLoop::new(&truth);
+    assert!(closed_loop.spectral_radius(gains) < 1.0, "{gains:?}");
+    let ms = closed_loop.margins(gains).max_sensitivity;
+    assert!(ms <= 2.2, "Ms {ms} on the board's plant");
+    let gap = s["gap_to_optimum_pct"].as_f64().unwrap();
+    assert!(gap <= 5.0, "{gap} %");
+}
+
 /// The emulated board, started by the test: UART0 and the QEMU monitor on
 /// sockets the test accepted.
 struct Board {

@@ -277,6 +277,18 @@ fn a_board_adopts_a_loop_inside_its_envelope_and_names_one_outside() {
             && stderr.contains("it takes Δt 1 s, outputs within [-20, 100], setpoints within [-100, 100], T ≤ 256 samples"),
         "{stderr}"
     );
+    // The plain image has no experiments: commission says what to build.
+    let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(["commission", "--loop", &qemu, "--step", "10", "--out"])
+        .arg(dir.path().join("board.toml"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(
+        stderr.contains("does not run the commissioning experiments (build its image with link-core's `experiments` feature)"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("board.toml").exists());
     let run = Command::new(env!("CARGO_BIN_EXE_pidtune"))
         .args(["tune", "--loop", "qemu:/no/such/image", "--episodes", "3"])
         .arg("--out")

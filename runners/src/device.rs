@@ -685,9 +685,15 @@ impl DeviceRunner {
                     // The link's faults: the request is sent again.
                     Reason::Framing | Reason::Checksum | Reason::Oversized => return Ok(None),
                     reason if refusal.id.is_none_or(|r| r == id) => {
-                        return Err(Error::Link(format!(
-                            "the device refused {what} {id}: {}",
+                        // An image without the experiments cannot read them.
+                        let why = if what == "experiment" && reason == Reason::Malformed {
+                            "it does not run the commissioning experiments (build its image with \
+                             link-core's `experiments` feature)"
+                        } else {
                             describe(reason)
+                        };
+                        return Err(Error::Link(format!(
+                            "the device refused {what} {id}: {why}"
                         )));
                     }
                     _ => continue,

@@ -30,10 +30,20 @@ fn firmware_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/firmware")
 }
 
-/// The episode-server image, built once; `None` without QEMU.
-fn image() -> Option<&'static Path> {
-    static IMAGE: OnceLock<Option<PathBuf>> = OnceLock::new();
-    IMAGE
+/// The episode-server images: the plain one, and one with the
+/// commissioning experiments (feature `experiments`).
+struct Images {
+    plain: PathBuf,
+    experiments: PathBuf,
+}
+
+/// Both images, built once, one after the other in the firmware's own
+/// target directory (so the second reuses the first's dependencies); the
+/// experiments image is copied aside before the plain one is built, so the
+/// tests that run them at once are not raced. `None` without QEMU.
+fn images() -> Option<&'static Images> {
+    static IMAGES: OnceLock<Option<Images>> = OnceLock::new();
+    IMAGES
         .get_or_init(|| {
             let have_qemu = Command::new("qemu-system-arm")
                 .arg("--version")
@@ -45,22 +55,41 @@ fn image() -> Option<&'static Path> {
                 );
                 return None;
             }
-            let build = Command::new(env!("CARGO"))
-                .args(["build", "--release", "--quiet", "--bin", "episode-server"])
-                .current_dir(firmware_dir())
-                .env_remove("RUSTFLAGS")
-                .env_remove("CARGO_TARGET_DIR")
-                .env_remove("CARGO_BUILD_TARGET")
-                .output()
-                .expect("cargo runs");
-            assert!(
-                build.status.success(),
-                "episode-server build failed:\n{}",
-                String::from_utf8_lossy(&build.stderr)
-            );
-            Some(firmware_dir().join("target/thumbv7em-none-eabihf/release/episode-server"))
+            let built = firmware_dir().join("target/thumbv7em-none-eabihf/release/episode-server");
+            let build = |features: &[&str]| {
+                let build = Command::new(env!("CARGO"))
+                    .args(["build", "--release", "--quiet", "--bin", "episode-server"])
+                    .args(features)
+                    .current_dir(firmware_dir())
+                    .env_remove("RUSTFLAGS")
+                    .env_remove("CARGO_TARGET_DIR")
+                    .env_remove("CARGO_BUILD_TARGET")
+                    .output()
+                    .expect("cargo runs");
+                assert!(
+                    build.status.success(),
+                    "episode-server build failed:\n{}",
+                    String::from_utf8_lossy(&build.stderr)
+                );
+            };
+            build(&["--features", "experiments"]);
+            let aside =
+                Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/firmware-experiments");
+            std::fs::create_dir_all(&aside).unwrap();
+            let experiments = aside.join("episode-server");
+            std::fs::copy(&built, &experiments).unwrap();
+            build(&[]);
+            Some(Images {
+                plain: built,
+                experiments,
+            })
         })
-        .as_deref()
+        .as_ref()
+}
+
+/// The plain episode-server image; `None` without QEMU.
+fn image() -> Option<&'static Path> {
+    images().map(|i| i.plain.as_path())
 }
 
 fn pidtune(args: &[&str]) -> Output {
@@ -302,33 +331,10 @@ fn a_board_adopts_a_loop_inside_its_envelope_and_names_one_outside() {
     );
 }
 
-/// The episode-server image with the commissioning experiments (feature
-/// `experiments`), built once into its own target directory so that the
-/// tests running the plain image are not raced; `None` without QEMU.
+/// The episode-server image with the commissioning experiments; `None`
+/// without QEMU.
 fn experiments_image() -> Option<&'static Path> {
-    static IMAGE: OnceLock<Option<PathBuf>> = OnceLock::new();
-    IMAGE
-        .get_or_init(|| {
-            image()?;
-            let target =
-                Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/firmware-experiments");
-            let build = Command::new(env!("CARGO"))
-                .args(["build", "--release", "--quiet", "--bin", "episode-server"])
-                .args(["--features", "experiments"])
-                .current_dir(firmware_dir())
-                .env_remove("RUSTFLAGS")
-                .env("CARGO_TARGET_DIR", &target)
-                .env_remove("CARGO_BUILD_TARGET")
-                .output()
-                .expect("cargo runs");
-            assert!(
-                build.status.success(),
-                "episode-server build failed:\n{}",
-                String::from_utf8_lossy(&build.stderr)
-            );
-            Some(target.join("thumbv7em-none-eabihf/release/episode-server"))
-        })
-        .as_deref()
+    images().map(|i| i.experiments.as_path())
 }
 
 /// From nothing but the board (its image built once, for its own loop):

@@ -62,11 +62,12 @@ pub struct CommissionReport {
     pub verification: Verification,
 }
 
-/// The largest relative difference between the device's and the model's
-/// episode cost that `commission` accepts: the fit's error and the noise
+/// The largest ratio between the device's and the model's episode cost
+/// that `commission` accepts, either way: the fit's error and the noise
 /// move it by tens of per cent on a plant the model does not match
-/// exactly; a device on another scale or in absolute units is off by
-/// factors (its `y` does not start at 0).
+/// exactly. (A scale factor in `y` is absorbed by the bump's fit; what
+/// this catches is a device that behaves otherwise in closed loop than in
+/// its bump.)
 pub const MAX_COST_RATIO: f64 = 2.0;
 
 /// The largest `|y|` at the episode's first sample, as a fraction of the

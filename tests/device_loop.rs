@@ -151,6 +151,12 @@ fn simulated(dir: &Path, seed: &str, episodes: &str, extra: &[&str]) {
     );
 }
 
+/// The final gains of a run's `summary.json`.
+fn final_gains(summary: &serde_json::Value) -> pid_core::Gains {
+    let g = |k: &str| summary["final"][k].as_f64().unwrap() as f32;
+    pid_core::Gains::new(g("kp"), g("ti"), g("td")).unwrap()
+}
+
 fn link(dir: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("link.json")).unwrap()).unwrap()
 }
@@ -381,13 +387,7 @@ fn the_board_is_commissioned_from_nothing_and_tuned() {
     assert_eq!(link(&run)["adoptions"], 1, "not the board's own loop");
     let s = summary(&run);
     assert_eq!(s["switches"], 0, "{s}");
-    let g = &s["final"];
-    let gains = pid_core::Gains::new(
-        g["kp"].as_f64().unwrap() as f32,
-        g["ti"].as_f64().unwrap() as f32,
-        g["td"].as_f64().unwrap() as f32,
-    )
-    .unwrap();
+    let gains = final_gains(&s);
     let truth = sim::PlantModel::paper().discretize(1.0).unwrap();
     let closed_loop = sim::stability::ClosedLoop::new(&truth);
     assert!(closed_loop.spectral_radius(gains) < 1.0, "{gains:?}");
@@ -1168,13 +1168,7 @@ fn the_example_heater_device_is_tuned_over_tcp() {
     assert_eq!(link(&run)["adoptions"], 1, "the host's loop adopted");
     let s = summary(&run);
     assert_eq!(s["switches"], 0, "{s}");
-    let g = &s["final"];
-    let gains = pid_core::Gains::new(
-        g["kp"].as_f64().unwrap() as f32,
-        g["ti"].as_f64().unwrap() as f32,
-        g["td"].as_f64().unwrap() as f32,
-    )
-    .unwrap();
+    let gains = final_gains(&s);
     assert_holds_on_the_heater(gains, 20.0);
     // It holds the setpoint with the output the heater's balance predicts.
     let hold = HeaterSpec::LAB.holding_output(20.0);
@@ -1257,13 +1251,7 @@ fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
     device.join().unwrap();
     let s = summary(&run);
     assert_eq!(s["switches"], 0, "{s}");
-    let g = &s["final"];
-    let gains = pid_core::Gains::new(
-        g["kp"].as_f64().unwrap() as f32,
-        g["ti"].as_f64().unwrap() as f32,
-        g["td"].as_f64().unwrap() as f32,
-    )
-    .unwrap();
+    let gains = final_gains(&s);
     assert_holds_on_the_heater(gains, 20.0);
     let (best, optimum) = (
         s["best"]["mse"].as_f64().unwrap(),

@@ -229,57 +229,29 @@ impl DeviceRunner {
         let tables = loop_table(definition)?;
         let baseline_table = table_bytes(&tables, definition.setup.baseline)?;
         let settings = LoopSettings::of_table(&GainTableView::new(&baseline_table)?);
-        let placeholder = Hello {
-            protocol: PROTOCOL_VERSION,
-            build_id: 0,
-            boot_count: 0,
-            max_samples: 0,
-            paced: false,
-            settings,
-        };
         let mut device = Self {
-            transport,
-            reopen: None,
-            frames: FrameStream::default(),
             tables: Some(tables),
             baseline_table,
-            settings,
             setpoint: definition.setup.test.setpoint,
             supervised: definition.setup.supervised,
             bumpless_switch: definition.setup.bumpless_switch,
             sample_time: definition.setup.sample_time,
             samples: definition.setup.test.samples as usize,
             next_id: first_id,
-            timing,
-            hello: placeholder,
-            version: PROTOCOL_VERSION,
-            stats: Arc::new(Mutex::new(LinkStats {
-                parts: 1,
-                ..LinkStats::default()
-            })),
+            ..Self::unconnected(transport, timing, settings)
         };
         device.handshake()?;
         Ok(device)
     }
 
-    /// Connects to a device for its commissioning experiments, on the loop
-    /// it controls now (its own, as its hello states it): the link of
-    /// `pidtune commission`, before there is a loop file. It runs
-    /// experiments ([`DeviceRunner::run_experiment`]), not episodes.
-    ///
-    /// # Errors
-    /// [`Error::Link`] for no answer or another protocol.
-    pub fn commissioning(transport: Box<dyn Transport>, timing: LinkTiming) -> Result<Self> {
-        let settings = LoopSettings {
-            sample_time: 0.0,
-            limits: [0.0; 2],
-            ranges: [0.0; 6],
-            baseline: [0.0; 3],
-            benchmark_mse: 0.0,
-            lambda: 0.0,
-            episode_len: 0,
-        };
-        let mut device = Self {
+    /// A runner over `transport` for `settings`, before its hello: no loop
+    /// to run episodes of (a commissioning link's state), numbering from 0.
+    fn unconnected(
+        transport: Box<dyn Transport>,
+        timing: LinkTiming,
+        settings: LoopSettings,
+    ) -> Self {
+        Self {
             transport,
             reopen: None,
             frames: FrameStream::default(),
@@ -306,7 +278,28 @@ impl DeviceRunner {
                 parts: 1,
                 ..LinkStats::default()
             })),
+        }
+    }
+
+    /// Connects to a device for its commissioning experiments, on the loop
+    /// it controls now (its own, as its hello states it): the link of
+    /// `pidtune commission`, before there is a loop file. It runs
+    /// experiments ([`DeviceRunner::run_experiment`]), not episodes.
+    ///
+    /// # Errors
+    /// [`Error::Link`] for no answer or another protocol.
+    pub fn commissioning(transport: Box<dyn Transport>, timing: LinkTiming) -> Result<Self> {
+        // The device's own loop replaces these at its hello.
+        let settings = LoopSettings {
+            sample_time: 0.0,
+            limits: [0.0; 2],
+            ranges: [0.0; 6],
+            baseline: [0.0; 3],
+            benchmark_mse: 0.0,
+            lambda: 0.0,
+            episode_len: 0,
         };
+        let mut device = Self::unconnected(transport, timing, settings);
         device.handshake()?;
         Ok(device)
     }

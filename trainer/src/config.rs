@@ -248,6 +248,20 @@ impl TrainConfig {
     /// # Errors
     /// [`Error::Config`] naming `path` and the key.
     pub fn from_text(text: &str, path: &Path, preset: &str, case: Case) -> Result<Self> {
+        Self::resolved_from_text(text, path, preset, case).map(|(config, _)| config)
+    }
+
+    /// [`TrainConfig::from_text`], with the loop it derived on the way
+    /// (the check of every key derives it), for a caller that needs it.
+    ///
+    /// # Errors
+    /// As [`TrainConfig::from_text`].
+    pub fn resolved_from_text(
+        text: &str,
+        path: &Path,
+        preset: &str,
+        case: Case,
+    ) -> Result<(Self, LoopDefinition)> {
         let fail = |message: String| Error::Config {
             path: path.to_path_buf(),
             message,
@@ -307,8 +321,8 @@ impl TrainConfig {
                 }
             })?;
         config.validate().map_err(|e| fail(e.to_string()))?;
-        config.loop_definition().map_err(|e| fail(e.to_string()))?;
-        Ok(config)
+        let definition = config.loop_definition().map_err(|e| fail(e.to_string()))?;
+        Ok((config, definition))
     }
 
     /// The DDPG tuner's settings of the config: `[agent]`, `reward` and

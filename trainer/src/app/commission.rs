@@ -187,8 +187,7 @@ fn verify(
     text: &str,
     out: &Path,
 ) -> Result<(Verification, Vec<String>)> {
-    let config = TrainConfig::from_text(text, out, "default", sim::Case::Two)?;
-    let definition = config.loop_definition()?;
+    let (_, definition) = TrainConfig::resolved_from_text(text, out, "default", sim::Case::Two)?;
     let baseline = definition.setup.baseline;
     let mut device = DeviceRunner::connect(link.open()?, &definition, 0, timing)?;
     let on_device = device.run_episode(baseline)?;

@@ -673,7 +673,7 @@ pub fn identify_checked(
     // before anything is written.
     // (`from_text` derives the loop too, as `--config` does.)
     let read_back = |text: &str| {
-        TrainConfig::from_text(text, out, "default", sim::Case::Two).map_err(|e| {
+        TrainConfig::resolved_from_text(text, out, "default", sim::Case::Two).map_err(|e| {
             Error::invalid(format!(
                 "{}: the loop file it gives would be refused ({e}); nothing written",
                 record_path.display()
@@ -681,7 +681,7 @@ pub fn identify_checked(
         })
     };
     let mut text = text_with(request.samples);
-    let derived = read_back(&text)?.loop_definition()?.setup.test.samples;
+    let derived = read_back(&text)?.1.setup.test.samples;
     if let (None, Some(cap)) = (request.samples, request.max_samples)
         && derived > cap
     {

@@ -1194,8 +1194,10 @@ fn assert_holds_on_the_heater(gains: pid_core::Gains, rise: f64) {
 }
 
 /// From nothing but the device: `commission` runs a bump test on the
-/// example heater (its own built-in loop), identifies the record, and
-/// verifies the certified baseline with one episode on it; `tune` then
+/// example heater (its own built-in loop), reporting absolute °C as most
+/// firmware does, identifies the record at the rest it measured, and
+/// verifies the certified baseline with one episode on it, which the
+/// device runs in deviations from that rest (protocol 4); `tune` then
 /// runs on the loop file it wrote. The final gains hold on the heater's
 /// own plant, no episode after the baseline's switched, and the device's
 /// best episode is within 5 % of the model's constrained optimum.
@@ -1209,7 +1211,8 @@ fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
     // for tune.
     let device = std::thread::spawn(move || {
         let own = HeaterSpec::LAB.own_table(MAX_SAMPLES as u32);
-        serve(&listener, &own, Heater::new(HeaterSpec::LAB, 1), Some(3)).unwrap();
+        let heater = Heater::new(HeaterSpec::LAB, 1).reporting_absolute();
+        serve(&listener, &own, heater, Some(3)).unwrap();
     });
     let loop_file = dir.path().join("heater.loop.toml");
     let commissioned: serde_json::Value = serde_json::from_slice(
@@ -1231,6 +1234,27 @@ fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
     let v = &commissioned["verification"];
     let ratio = v["mse_device"].as_f64().unwrap() / v["mse_model"].as_f64().unwrap();
     assert!((0.5..2.0).contains(&ratio), "{v}");
+    // The rest it measured: the room's 20 °C, within a sensor step; the
+    // episode started there, so at 0 in the loop's deviations.
+    let identified = &commissioned["identify"];
+    let (u_rest, y_rest) = (
+        identified["u_rest"].as_f64().unwrap(),
+        identified["y_rest"].as_f64().unwrap(),
+    );
+    assert_eq!(u_rest, 0.0);
+    let text = std::fs::read_to_string(&loop_file).unwrap();
+    assert!(
+        text.contains(&format!("rest = [0.0, {y_rest:?}]")),
+        "{text}"
+    );
+    assert!(
+        (y_rest - HeaterSpec::LAB.ambient).abs() <= HeaterSpec::LAB.quantum,
+        "{y_rest}"
+    );
+    assert!(
+        v["y0_device"].as_f64().unwrap().abs() <= HeaterSpec::LAB.quantum,
+        "{v}"
+    );
     assert!(dir.path().join("heater.loop.bump.csv").exists());
     let run = dir.path().join("run");
     pidtune(&[
@@ -1261,18 +1285,21 @@ fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
     assert!(best <= 1.05 * optimum, "best {best}, optimum {optimum}");
 }
 
-/// A device that reports absolute °C where the loop is in deviations from
-/// rest is refused at commissioning, in one line that says so, and no
-/// loop file is written.
+/// A device that is not at the rest its bump measured when an episode
+/// starts (the room warmed by 5 °C: the episode starts a quarter of the
+/// setpoint away) is refused at commissioning, in one line that says so,
+/// and no loop file is written.
 #[test]
-fn a_device_in_the_wrong_units_is_refused_at_commissioning() {
+fn a_device_away_from_its_rest_is_refused_at_commissioning() {
     use device_tcp::{Heater, HeaterSpec, MAX_SAMPLES, serve};
     let dir = tempfile::tempdir().unwrap();
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();
     let address = format!("tcp:{}", listener.local_addr().unwrap());
     let device = std::thread::spawn(move || {
         let own = HeaterSpec::LAB.own_table(MAX_SAMPLES as u32);
-        let heater = Heater::new(HeaterSpec::LAB, 1).reporting_absolute();
+        let heater = Heater::new(HeaterSpec::LAB, 1)
+            .reporting_absolute()
+            .drifting(5.0);
         serve(&listener, &own, heater, Some(2)).unwrap();
     });
     let loop_file = dir.path().join("heater.loop.toml");
@@ -1295,7 +1322,7 @@ fn a_device_in_the_wrong_units_is_refused_at_commissioning() {
     assert_eq!(refused.status.code(), Some(2), "{stderr}");
     assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
     assert!(
-        stderr.contains("must report y as the deviation from rest in the loop's units"),
+        stderr.contains("the device is not at that rest when an episode starts"),
         "{stderr}"
     );
     assert!(!loop_file.exists());

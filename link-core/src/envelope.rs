@@ -1,6 +1,7 @@
 //! The loops a device runs besides its own: what it checks a host's loop
 //! against before it adopts it (protocol 3).
 
+use crate::OperatingPoint;
 use crate::message::LoopSettings;
 use serde::{Deserialize, Serialize};
 
@@ -9,7 +10,7 @@ use serde::{Deserialize, Serialize};
 /// was built with.
 ///
 /// ```
-/// use link_core::{Envelope, LoopSettings, Unadmitted};
+/// use link_core::{Envelope, LoopSettings, OperatingPoint, Unadmitted};
 /// let envelope = Envelope { sample_time: 1.0, limits: [0.0, 100.0], setpoints: [0.0, 60.0] };
 /// let settings = LoopSettings {
 ///     sample_time: 1.0,
@@ -20,10 +21,15 @@ use serde::{Deserialize, Serialize};
 ///     lambda: 1.0,
 ///     episode_len: 200,
 /// };
-/// assert_eq!(envelope.admits(&settings, 256), Ok(()));
-/// assert_eq!(envelope.admits(&settings, 100), Err(Unadmitted::EpisodeTooLong));
+/// let zero = OperatingPoint::ZERO;
+/// assert_eq!(envelope.admits(&settings, zero, 256), Ok(()));
+/// assert_eq!(envelope.admits(&settings, zero, 100), Err(Unadmitted::EpisodeTooLong));
 /// let wide = LoopSettings { limits: [-20.0, 100.0], ..settings };
-/// assert_eq!(envelope.admits(&wide, 256), Err(Unadmitted::Limits));
+/// assert_eq!(envelope.admits(&wide, zero, 256), Err(Unadmitted::Limits));
+/// // In deviations from an output of 20 at rest: −20 … 80 of the actuator's 0 … 100.
+/// let rest = OperatingPoint { u: 20.0, y: 0.0 };
+/// let around = LoopSettings { limits: [-20.0, 80.0], ..settings };
+/// assert_eq!(envelope.admits(&around, rest, 256), Ok(()));
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Envelope {
@@ -31,7 +37,8 @@ pub struct Envelope {
     /// this `Δt` (the device samples at one rate).
     pub sample_time: f32,
     /// The range the actuator takes, `[min, max]`: an adopted loop's output
-    /// limits lie inside it.
+    /// limits, moved to the actuator's units by its operating point, lie
+    /// inside it.
     pub limits: [f32; 2],
     /// The setpoints an episode may ask for, `[min, max]`, in the units the
     /// device reports `y` in.
@@ -52,15 +59,21 @@ pub enum Unadmitted {
 }
 
 impl Envelope {
-    /// Whether `settings`, with episodes of up to `max_samples`, lie inside.
+    /// Whether `settings` at the operating point `at`, with episodes of up
+    /// to `max_samples`, lie inside.
     ///
     /// # Errors
     /// The first bound `settings` break.
-    pub fn admits(&self, settings: &LoopSettings, max_samples: usize) -> Result<(), Unadmitted> {
+    pub fn admits(
+        &self,
+        settings: &LoopSettings,
+        at: OperatingPoint,
+        max_samples: usize,
+    ) -> Result<(), Unadmitted> {
         if settings.sample_time.to_bits() != self.sample_time.to_bits() {
             return Err(Unadmitted::SampleTime);
         }
-        let [min, max] = settings.limits;
+        let [min, max] = at.output_limits(settings.limits);
         if !(min >= self.limits[0] && max <= self.limits[1]) {
             return Err(Unadmitted::Limits);
         }
@@ -70,7 +83,8 @@ impl Envelope {
         Ok(())
     }
 
-    /// Whether an episode may step to `setpoint`.
+    /// Whether an episode may step to `setpoint`, in the units the device
+    /// reports (an adopted loop's setpoint plus its `y_rest`).
     pub fn holds_setpoint(&self, setpoint: f32) -> bool {
         setpoint >= self.setpoints[0] && setpoint <= self.setpoints[1]
     }

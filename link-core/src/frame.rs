@@ -11,10 +11,11 @@ use serde::{Deserialize, Serialize};
 
 /// The newest protocol version this crate speaks: the first byte of every
 /// frame. Version 2 adds the commissioning experiments to version 1's
-/// messages, version 3 a host's loop adopted inside the device's envelope;
-/// a frame of any is read, and a device answers in the version it was
+/// messages, version 3 a host's loop adopted inside the device's envelope,
+/// version 4 that loop at an operating point (a device that reports
+/// absolute measurements); a frame of any is read, and a device answers in the version it was
 /// asked in (docs/WIRE.md, "Versions").
-pub const PROTOCOL_VERSION: u8 = 3;
+pub const PROTOCOL_VERSION: u8 = 4;
 
 /// The oldest version still spoken.
 pub const OLDEST_PROTOCOL_VERSION: u8 = 1;

@@ -70,6 +70,7 @@ mod experiment;
 mod experiment_run;
 mod frame;
 mod message;
+mod operating_point;
 mod process;
 mod server;
 
@@ -81,8 +82,9 @@ pub use frame::{
     decode_versioned, encode, encode_as,
 };
 pub use message::{
-    Adopt, Adoption, CHUNK_SAMPLES, EpisodeDone, Hello, LoopSettings, NotBuilt, Reason, Refusal,
-    Request, Response, RunEpisode, SampleChunk,
+    Adopt, AdoptAt, Adoption, CHUNK_SAMPLES, EpisodeDone, Hello, LoopSettings, NotBuilt, Reason,
+    Refusal, Request, Response, RunEpisode, SampleChunk,
 };
+pub use operating_point::OperatingPoint;
 pub use process::Process;
 pub use server::{EpisodeServer, Served, ServerConfig, ServerError};

@@ -35,6 +35,10 @@ pub enum Request<'a> {
     /// [`crate::Envelope`] (protocol 3): answered with
     /// [`Response::Adoption`].
     Adopt(#[serde(borrow)] Adopt<'a>),
+    /// [`Request::Adopt`] at an operating point (protocol 4): the loop's
+    /// signals are deviations from `rest`, in the device's units. Answered
+    /// with [`Response::Adoption`].
+    AdoptAt(#[serde(borrow)] AdoptAt<'a>),
 }
 
 /// A message this image was built without: it keeps its variant's place in
@@ -52,7 +56,18 @@ pub struct Adopt<'a> {
     pub table: &'a [u8],
 }
 
-/// The answer to [`Request::Adopt`].
+/// The loop the host will tune and the operating point its deviations are
+/// measured from (protocol 4).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AdoptAt<'a> {
+    /// As [`Adopt::table`].
+    pub table: &'a [u8],
+    /// `[loop] rest`: the device runs the loop on `y − rest.y` and applies
+    /// `rest.u + u`.
+    pub rest: crate::OperatingPoint,
+}
+
+/// The answer to [`Request::Adopt`] and [`Request::AdoptAt`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Adoption {
     /// Whether the device runs the host's loop from now on (until it

@@ -1,6 +1,7 @@
 //! The device's episode server: frames in, episodes run on the
 //! [`Process`], samples and records out.
 
+use crate::OperatingPoint;
 use crate::envelope::{Envelope, Unadmitted};
 use crate::frame::{FrameReader, MAX_FRAME, OLDEST_PROTOCOL_VERSION, decode_versioned, encode_as};
 use crate::message::{
@@ -21,7 +22,8 @@ pub struct ServerConfig<'a> {
     /// The loop's supervisor: its baseline runs between episodes.
     pub supervisor: &'a SupervisorConfig,
     /// The loop every table must be made for: the device's own at boot, a
-    /// host's once adopted ([`Request::Adopt`]).
+    /// host's once adopted ([`Request::Adopt`], [`Request::AdoptAt`]; its
+    /// operating point is the server's, zero for the device's own loop).
     pub settings: LoopSettings,
     /// The loops it adopts from a host besides its own; `None`: only its
     /// own. Between episodes its own baseline (`pid`, `supervisor`) holds
@@ -131,6 +133,9 @@ pub struct EpisodeServer<'a, S: RuleState, const N: usize> {
     reader: FrameReader<MAX_FRAME>,
     idle: SupervisedPid<'a, S>,
     cache: Cache<N>,
+    /// The operating point of the loop in force: zero for the device's own
+    /// (which runs in the units it reports), an adopted loop's `rest`.
+    rest: OperatingPoint,
 }
 
 /// Why a server cannot be built.
@@ -166,6 +171,7 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                 #[cfg(feature = "experiments")]
                 experiment: None,
             },
+            rest: OperatingPoint::ZERO,
         })
     }
 
@@ -211,6 +217,7 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
             reader,
             idle,
             cache,
+            rest,
         } = self;
         let Some(frame) = reader.push(byte) else {
             return Ok(None);
@@ -227,12 +234,19 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                 return Ok(Some(Served::Hello));
             }
             Request::RunEpisode(run) => run,
-            Request::Adopt(adopt) => {
-                if version < 3 {
+            Request::Adopt(_) | Request::AdoptAt(_) => {
+                let (table, at, oldest) = match request {
+                    Request::AdoptAt(adopt) => (adopt.table, adopt.rest, 4),
+                    Request::Adopt(adopt) => (adopt.table, OperatingPoint::ZERO, 3),
+                    _ => return Ok(None),
+                };
+                if version < oldest {
                     return refuse(out, version, None, Reason::Version);
                 }
-                return match adopt_loop::<N>(config, adopt.table) {
+                return match adopt_loop::<N>(config, rest, table, at) {
                     Ok(adoption) => {
+                        // A cached episode ran on the loop before.
+                        cache.key = None;
                         send(out, version, &Response::Adoption(adoption))?;
                         Ok(Some(Served::Adoption {
                             adopted: adoption.adopted,
@@ -270,7 +284,7 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
         let key = RequestKey::of(&run);
         let cached = key.is_some() && cache.key == key;
         if !cached {
-            if let Err(reason) = run_episode::<S, P, N>(config, &run, process, cache) {
+            if let Err(reason) = run_episode::<S, P, N>(config, *rest, &run, process, cache) {
                 return refuse(out, version, Some(run.id), reason);
             }
             cache.key = key;
@@ -295,10 +309,12 @@ fn hello<const N: usize>(config: &ServerConfig<'_>, version: u8) -> Hello {
 }
 
 /// The controller and supervisor configuration of a table of the loop in
-/// force: the device's own law (`Δt`, filter, setpoint weight, fault
-/// output) within the loop's output limits.
+/// force at `rest`: the device's own law (`Δt`, filter, setpoint weight,
+/// fault output) within the loop's output limits, in deviations (the
+/// device's fault output, in its own units, moved by `rest`).
 fn controller_of(
     config: &ServerConfig<'_>,
+    rest: OperatingPoint,
     table: &GainTableView<'_>,
 ) -> Result<(PidConfig, SupervisorConfig), Reason> {
     // The law's form too: a table trained with a filter or a setpoint
@@ -312,32 +328,42 @@ fn controller_of(
     {
         return Err(Reason::Settings);
     }
-    let pid = config
-        .pid
-        .with_limits(table.limits())
-        .map_err(|_| Reason::Settings)?;
+    let pid = pid_at(config.pid, rest, table).map_err(|_| Reason::Settings)?;
     let supervisor = SupervisorConfig::from_table(table).map_err(|_| Reason::Table)?;
     Ok((pid, supervisor))
 }
 
-/// Adopts the loop of `table` when it is the device's own or lies inside
-/// its envelope, and its law is this device's; the answer says whether it
-/// is in force.
+/// The device's law for a table's loop at `rest`: its output limits, and
+/// the device's fault output (in its own units) as a deviation from rest.
+fn pid_at(
+    pid: &PidConfig,
+    rest: OperatingPoint,
+    table: &GainTableView<'_>,
+) -> Result<PidConfig, pid_core::ConfigError> {
+    let fault = pid.fault_output().map(|f| rest.deviation_of_output(f));
+    pid.with_fault_output(None)?
+        .with_limits(table.limits())?
+        .with_fault_output(fault)
+}
+
+/// Adopts the loop of `table` at the operating point `at` when it is the
+/// device's own or lies inside its envelope, and its law is this device's;
+/// the answer says whether it is in force (and `rest` is then `at`).
 fn adopt_loop<const N: usize>(
     config: &mut ServerConfig<'_>,
+    rest: &mut OperatingPoint,
     table: &[u8],
+    at: OperatingPoint,
 ) -> Result<Adoption, Reason> {
     let view = GainTableView::new(table).map_err(|_| Reason::Table)?;
     let settings = LoopSettings::of_table(&view);
     let outside = match config.envelope {
-        _ if settings.same_as(&config.settings) => None,
+        _ if settings.same_as(&config.settings) && at.is_zero() => None,
         None => Some(None),
-        Some(envelope) => match envelope.admits(&settings, N) {
+        Some(envelope) => match envelope.admits(&settings, at, N) {
             Err(bound) => Some(Some(bound)),
             // The device's safe output must be one the loop may give.
-            Ok(()) if config.pid.with_limits(view.limits()).is_err() => {
-                Some(Some(Unadmitted::FaultOutput))
-            }
+            Ok(()) if pid_at(config.pid, at, &view).is_err() => Some(Some(Unadmitted::FaultOutput)),
             Ok(()) => None,
         },
     };
@@ -345,8 +371,9 @@ fn adopt_loop<const N: usize>(
         // Its law and supervisor, as an episode's are checked (a rule this
         // image does not run is refused at the first episode, as a flashed
         // table's is).
-        controller_of(config, &view)?;
+        controller_of(config, at, &view)?;
         config.settings = settings;
+        *rest = at;
     }
     Ok(Adoption {
         adopted: outside.is_none(),
@@ -359,6 +386,7 @@ fn adopt_loop<const N: usize>(
 /// request leaves the cache as it was.
 fn run_episode<S: RuleState, P: Process, const N: usize>(
     config: &ServerConfig<'_>,
+    rest: OperatingPoint,
     run: &RunEpisode<'_>,
     process: &mut P,
     cache: &mut Cache<N>,
@@ -374,11 +402,11 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
     if !run.setpoint.is_finite()
         || config
             .envelope
-            .is_some_and(|envelope| !envelope.holds_setpoint(run.setpoint))
+            .is_some_and(|envelope| !envelope.holds_setpoint(run.setpoint + rest.y))
     {
         return Err(Reason::Setpoint);
     }
-    let (pid, supervisor) = controller_of(config, &table)?;
+    let (pid, supervisor) = controller_of(config, rest, &table)?;
     let supervisor = supervisor.with_bumpless_switch(run.bumpless_switch);
     let mut controller =
         SupervisedPid::<S>::with_rule_state(&pid, &supervisor).map_err(|e| match e {
@@ -406,12 +434,13 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
         .zip(cache.u.iter_mut())
         .take(samples as usize)
     {
-        let y = process.measure();
+        // In deviations from rest, as the host's loop runs.
+        let y = rest.deviation(process.measure());
         let u = controller
             .update(run.setpoint, y)
             .unwrap_or_else(|fault| fault.output);
         (*y_n, *u_n) = (y, u);
-        process.actuate(u);
+        process.actuate(rest.applied(u));
     }
     cache.done = Some(EpisodeDone {
         id: run.id,

@@ -4,9 +4,9 @@
 //! control.
 
 use link_core::{
-    Adopt, Adoption, Envelope, EpisodeDone, EpisodeServer, FrameReader, LoopSettings, MAX_FRAME,
-    PROTOCOL_VERSION, Process, Reason, Request, Response, RunEpisode, SampleChunk, Served,
-    ServerConfig, Unadmitted, decode, decode_versioned, encode, encode_as,
+    Adopt, AdoptAt, Adoption, Envelope, EpisodeDone, EpisodeServer, FrameReader, LoopSettings,
+    MAX_FRAME, OperatingPoint, PROTOCOL_VERSION, Process, Reason, Request, Response, RunEpisode,
+    SampleChunk, Served, ServerConfig, Unadmitted, decode, decode_versioned, encode, encode_as,
 };
 use pid_core::{
     GainTable, GainTableView, Gains, OutputLimits, ParamRanges, PidConfig, RuleKind, RuleSettings,
@@ -76,6 +76,8 @@ fn settings() -> LoopSettings {
 struct StandIn {
     process: sim::StandIn<DiscretePlant<2, 16>>,
     starts: usize,
+    /// What it reports and takes at rest: a device in absolute units.
+    rest: OperatingPoint,
 }
 
 impl StandIn {
@@ -83,6 +85,7 @@ impl StandIn {
         Self {
             process: sim::StandIn(paper_plant()),
             starts: 0,
+            rest: OperatingPoint::ZERO,
         }
     }
 }
@@ -101,10 +104,10 @@ impl Process for StandIn {
         self.starts += 1;
     }
     fn measure(&mut self) -> f32 {
-        self.process.measure()
+        self.process.measure() + self.rest.y
     }
     fn actuate(&mut self, output: f32) {
-        self.process.actuate(output);
+        self.process.actuate(output - self.rest.u);
     }
 }
 
@@ -665,6 +668,10 @@ fn adopt(table: &[u8]) -> Vec<u8> {
     frame(&Request::Adopt(Adopt { table }))
 }
 
+fn adopt_at(table: &[u8], rest: OperatingPoint) -> Vec<u8> {
+    frame(&Request::AdoptAt(AdoptAt { table, rest }))
+}
+
 fn hello_settings<S: RuleState>(server: &mut EpisodeServer<'_, S, 256>) -> LoopSettings {
     match &feed(server, &mut StandIn::new(), &frame(&Request::Hello)).1[..] {
         [Response::Hello(h)] => h.settings,
@@ -837,6 +844,118 @@ fn adopting_needs_protocol_3_and_setpoints_stay_in_the_band() {
     }
 }
 
+/// A device that reports absolute units runs an adopted loop at its
+/// operating point (protocol 4): in deviations from `y_rest`, applying
+/// `u_rest + u`, so its episode is the simulator's deviation loop (to f32
+/// rounding of the offsets); the envelope's limits and setpoints and the
+/// fault output are judged in the device's own units.
+#[test]
+fn a_loop_at_an_operating_point_runs_in_deviations_from_it() {
+    let rest = OperatingPoint { u: 10.0, y: 21.5 };
+    let gains = Gains::new(3.0, 9.0, 2.0).unwrap();
+    // −10 … 80 from an output of 10 at rest: 0 … 90 of the device's −20 … 100.
+    let other = other_loop(gains, [-10.0, 80.0], 1.0, 150);
+    let mut server = adopting(Some(0.0));
+    let mut process = StandIn {
+        rest,
+        ..StandIn::new()
+    };
+    let (served, _) = feed(&mut server, &mut process, &adopt_at(&other, rest));
+    assert_eq!(served, [Served::Adoption { adopted: true }]);
+    let (y, u, done) = episode_of(&feed(&mut server, &mut process, &run(4, &other)).1);
+    // The same loop on the plant in deviations.
+    let view = GainTableView::new(&other).unwrap();
+    let pid = PidConfig::new(view.limits(), 1.0).unwrap();
+    let supervisor = SupervisorConfig::from_table(&view).unwrap();
+    let mut c = SupervisedPid::<AnyRule>::with_rule_state(&pid, &supervisor).unwrap();
+    c.start_episode(gains).unwrap();
+    let (mut sy, mut su) = (Vec::new(), Vec::new());
+    let record = run_step_test(
+        &mut paper_plant(),
+        &mut c,
+        StepTest {
+            setpoint: 7.5,
+            samples: 150,
+        },
+        None,
+        || 0.0,
+        |_, yn, un| {
+            sy.push(yn);
+            su.push(un);
+        },
+    );
+    assert_eq!(y[0], 0.0, "the episode starts at rest: y = y_rest");
+    let apart = |a: &[f32], b: &[f32]| {
+        a.iter()
+            .zip(b)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f32::max)
+    };
+    assert!(
+        apart(&y, &sy) < 1e-4 && apart(&u, &su) < 1e-3,
+        "{} {}",
+        apart(&y, &sy),
+        apart(&u, &su)
+    );
+    assert_eq!(done.record.switched_at, record.switched_at);
+    assert!(u.iter().all(|&u| (-10.0..=80.0).contains(&u)));
+    // Adopted at zero again, the same table runs on the absolute values:
+    // another episode, not the cached one.
+    let (served, _) = feed(&mut server, &mut process, &adopt(&other));
+    assert_eq!(served, [Served::Adoption { adopted: true }]);
+    let (y_abs, ..) = episode_of(&feed(&mut server, &mut process, &run(4, &other)).1);
+    assert_eq!(y_abs[0], rest.y);
+
+    // Judged in the device's units: the limits from an output of 30 at
+    // rest reach 110; the fault output 0 is −15 from a rest of 15, below
+    // the loop's −10; a setpoint of 7.5 from 45 is 52.5, outside ±50.
+    for (at, bound) in [
+        (OperatingPoint { u: 30.0, y: 0.0 }, Some(Unadmitted::Limits)),
+        (
+            OperatingPoint { u: 15.0, y: 0.0 },
+            Some(Unadmitted::FaultOutput),
+        ),
+        (OperatingPoint { u: 0.0, y: 45.0 }, None),
+    ] {
+        let mut server = adopting(Some(0.0));
+        let mut process = StandIn {
+            rest: at,
+            ..StandIn::new()
+        };
+        let (_, responses) = feed(&mut server, &mut process, &adopt_at(&other, at));
+        let adopted = bound.is_none();
+        assert_eq!(
+            responses,
+            [Response::Adoption(Adoption {
+                adopted,
+                outside: bound,
+                envelope: Some(ENVELOPE),
+            })],
+            "{at:?}"
+        );
+        if adopted {
+            let (served, _) = feed(&mut server, &mut process, &run(5, &other));
+            assert!(
+                matches!(served[..], [Served::Refused(r)] if r.reason == Reason::Setpoint),
+                "{served:?}"
+            );
+        }
+    }
+    // An operating point needs protocol 4.
+    let mut wire = [0u8; MAX_FRAME + 1];
+    let len = encode_as(
+        3,
+        &Request::AdoptAt(AdoptAt {
+            table: &other,
+            rest,
+        }),
+        &mut wire,
+    )
+    .unwrap();
+    let (served, _) = feed(&mut adopting(None), &mut StandIn::new(), &wire[..len]);
+    assert!(matches!(served[..], [Served::Refused(r)] if r.reason == Reason::Version));
+}
+
 /// The experiments' variants hold their places in an image without them,
 /// so `Adopt` and `Adoption` have one number on every device (checked
 /// with and without feature `experiments`).
@@ -851,6 +970,9 @@ fn adopt_and_adoption_keep_their_numbers_with_or_without_the_experiments() {
     let mut wire = [0u8; MAX_FRAME + 1];
     let len = encode(&Request::Adopt(Adopt { table: &[7] }), &mut wire).unwrap();
     assert_eq!(body(&wire[..len])[..2], [PROTOCOL_VERSION, 4]);
+    let rest = OperatingPoint::ZERO;
+    let len = encode(&Request::AdoptAt(AdoptAt { table: &[7], rest }), &mut wire).unwrap();
+    assert_eq!(body(&wire[..len])[..2], [PROTOCOL_VERSION, 5]);
     let adoption = Response::Adoption(Adoption {
         adopted: true,
         outside: None,

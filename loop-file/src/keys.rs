@@ -331,8 +331,9 @@ pub struct LoopKeys {
     pub noise_std: Option<f32>,
     /// `[u, y]` at rest in the plant's own units: what every signal of the
     /// loop is a deviation from (`identify` writes the record's first
-    /// row). Only shown (figures in absolute units); the loop runs in
-    /// deviations either way.
+    /// row). The loop runs in deviations either way; figures show absolute
+    /// units, and a device that reports absolute measurements is sent it
+    /// (protocol 4) to convert them on its side.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rest: Option<[f64; 2]>,
 }

@@ -145,6 +145,11 @@ pub struct LoopDefinition {
     /// and then a load step, and its cost weighs both; `None`: the
     /// setpoint step alone.
     pub objective: Option<Objective>,
+    /// `[loop] rest`, `[u, y]` at rest in the device's own units (zero when
+    /// absent): a device of protocol 4 that reports absolute measurements
+    /// runs the loop on `y − y_rest` and applies `u_rest + u` (docs/WIRE.md,
+    /// "The operating point"). The loop itself runs in deviations.
+    pub rest: [f64; 2],
 }
 
 /// An episode that holds a load step beside the setpoint step
@@ -834,6 +839,7 @@ impl LoopFile {
             baseline_mse,
             shield_on_identified: self.shield_on_identified()?,
             objective,
+            rest: self.control.rest.unwrap_or([0.0, 0.0]),
         })
     }
 

@@ -6,9 +6,9 @@ use crate::EpisodeRunner;
 use crate::error::{Error, Result};
 use crate::link::Transport;
 use link_core::{
-    Adopt, Adoption, EpisodeDone, ExperimentDone, FrameReader, Hello, LoopSettings, MAX_FRAME,
-    OLDEST_PROTOCOL_VERSION, PROTOCOL_VERSION, Reason, Request, Response, RunBump, RunEpisode,
-    RunRelay, Unadmitted, decode, encode_as,
+    Adopt, AdoptAt, Adoption, EpisodeDone, ExperimentDone, FrameReader, Hello, LoopSettings,
+    MAX_FRAME, OLDEST_PROTOCOL_VERSION, OperatingPoint, PROTOCOL_VERSION, Reason, Request,
+    Response, RunBump, RunEpisode, RunRelay, Unadmitted, decode, encode_as,
 };
 use loop_file::LoopDefinition;
 use loop_file::table::{self, LoopTable};
@@ -170,6 +170,9 @@ pub struct DeviceRunner {
     tables: Option<LoopTable>,
     /// The baseline's one-entry table: the loop a device adopts.
     baseline_table: Vec<u8>,
+    /// `[loop] rest`: the operating point a device that reports absolute
+    /// measurements converts them at (protocol 4); zero for deviations.
+    rest: OperatingPoint,
     settings: LoopSettings,
     setpoint: f32,
     supervised: bool,
@@ -232,6 +235,10 @@ impl DeviceRunner {
         let mut device = Self {
             tables: Some(tables),
             baseline_table,
+            rest: OperatingPoint {
+                u: definition.rest[0] as f32,
+                y: definition.rest[1] as f32,
+            },
             setpoint: definition.setup.test.setpoint,
             supervised: definition.setup.supervised,
             bumpless_switch: definition.setup.bumpless_switch,
@@ -257,6 +264,7 @@ impl DeviceRunner {
             frames: FrameStream::default(),
             tables: None,
             baseline_table: Vec::new(),
+            rest: OperatingPoint::ZERO,
             settings,
             setpoint: 0.0,
             supervised: false,
@@ -388,6 +396,16 @@ impl DeviceRunner {
             )));
         }
         let mut hello = *hello;
+        if !self.rest.is_zero() && self.version.min(hello.protocol) < 4 {
+            return Err(Error::Link(format!(
+                "the run's loop is at the operating point u = {}, y = {} (loop.rest), which a \
+                 device of protocol {} cannot take: flash a firmware of protocol 4, or give a loop \
+                 whose signals are the device's own (rest [0, 0])",
+                self.rest.u,
+                self.rest.y,
+                self.version.min(hello.protocol)
+            )));
+        }
         if (hello.max_samples as usize) < self.samples {
             return Err(Error::Link(format!(
                 "the device holds episodes of {} samples, the run's have {}",
@@ -399,7 +417,7 @@ impl DeviceRunner {
             self.settings = hello.settings;
             self.sample_time = f64::from(hello.settings.sample_time);
         }
-        let adopted = !hello.settings.same_as(&self.settings);
+        let adopted = !hello.settings.same_as(&self.settings) || !self.rest.is_zero();
         if adopted {
             if self.version < 3 {
                 return Err(Error::Link(format!(
@@ -426,15 +444,21 @@ impl DeviceRunner {
     }
 
     /// Asks a device that said `hello` to adopt the run's loop (protocol
-    /// 3): another loop than its own, or its own to check the run's table;
-    /// returns the settings then in force.
+    /// 3, at its operating point from 4): another loop than its own, or its
+    /// own to check the run's table; returns the settings then in force.
     fn adopt(&mut self, hello: &Hello) -> Result<LoopSettings> {
-        let request = frame(
-            self.version,
-            &Request::Adopt(Adopt {
-                table: &self.baseline_table,
-            }),
-        )?;
+        let table = &self.baseline_table;
+        let request = if self.version >= 4 {
+            frame(
+                self.version,
+                &Request::AdoptAt(AdoptAt {
+                    table,
+                    rest: self.rest,
+                }),
+            )?
+        } else {
+            frame(self.version, &Request::Adopt(Adopt { table }))?
+        };
         for _ in 0..self.timing.attempts {
             self.send(&request)?;
             let deadline = deadline_after(self.timing.timeout);
@@ -495,10 +519,19 @@ impl DeviceRunner {
                 Unadmitted::SampleTime => {
                     format!("the run's Δt is {} s", self.settings.sample_time)
                 }
-                Unadmitted::Limits => format!(
-                    "the run's output limits [{}, {}] leave the device's range",
-                    self.settings.limits[0], self.settings.limits[1]
-                ),
+                Unadmitted::Limits => {
+                    let [lo, hi] = self.rest.output_limits(self.settings.limits);
+                    format!(
+                        "the run's output limits [{}, {}]{} leave the device's range",
+                        self.settings.limits[0],
+                        self.settings.limits[1],
+                        if self.rest.u == 0.0 {
+                            String::new()
+                        } else {
+                            format!(" (from its rest u = {}: [{lo}, {hi}])", self.rest.u)
+                        }
+                    )
+                }
                 Unadmitted::EpisodeTooLong => {
                     format!("the run's episodes have {} samples", self.samples)
                 }
@@ -516,10 +549,19 @@ impl DeviceRunner {
                 "the device neither adopted this run's loop nor said why".into(),
             ));
         }
-        if !envelope.holds_setpoint(self.setpoint) {
+        if !envelope.holds_setpoint(self.setpoint + self.rest.y) {
             return Err(Error::Link(format!(
-                "the device does not adopt this run's loop: the run's setpoint is {}; it takes {bounds}",
-                self.setpoint
+                "the device does not adopt this run's loop: the run's setpoint is {}{}; it takes {bounds}",
+                self.setpoint,
+                if self.rest.y == 0.0 {
+                    String::new()
+                } else {
+                    format!(
+                        " (from its rest y = {}: {})",
+                        self.rest.y,
+                        self.setpoint + self.rest.y
+                    )
+                }
             )));
         }
         Ok(self.settings)
@@ -1615,13 +1657,33 @@ mod tests {
             hello_frame(PROTOCOL_VERSION + 1, settings, 256),
             false,
         ));
-        assert!(e.contains("protocol version 4"), "{e}");
+        assert!(
+            e.contains(&format!("protocol version {}", PROTOCOL_VERSION + 1)),
+            "{e}"
+        );
         let other = LoopSettings {
             lambda: 2.0,
             ..settings
         };
         let e = connect_error(Scripted(hello_frame(3, other, 256), false));
         assert!(e.contains("did not answer the run's loop"), "{e}");
+        // A loop at an operating point on a device that cannot take one.
+        let mut at_rest = definition.clone();
+        at_rest.rest = [10.0, 21.5];
+        let e = DeviceRunner::connect(
+            Box::new(Scripted(hello_frame(3, settings, 256), false)),
+            &at_rest,
+            0,
+            quick(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains(
+                "operating point u = 10, y = 21.5 (loop.rest), which a device of protocol 3"
+            ),
+            "{e}"
+        );
         let e = connect_error(Scripted(hello_frame(1, settings, 100), false));
         assert!(e.contains("episodes of 100 samples"), "{e}");
         let e = connect_error(Scripted(Vec::new(), false));

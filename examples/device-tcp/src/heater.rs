@@ -146,6 +146,9 @@ pub struct Heater {
     /// The reading reported as 0: ambient (deviations from rest, as a loop
     /// file has them), or 0 °C for a device that reports absolute °C.
     zero: f64,
+    /// How far ambient rises at each episode's start (°C): a room warming
+    /// through the day.
+    drift: f64,
 }
 
 /// Integration steps per sample: explicit Euler at `Δt/20` is far inside
@@ -169,16 +172,37 @@ impl Heater {
             rng: Pcg64Mcg::seed_from_u64(seed),
             seed,
             zero: spec.ambient,
+            drift: 0.0,
         }
     }
 
     /// The same heater reporting absolute °C rather than the deviation
-    /// from rest: the mistake `pidtune commission` refuses (docs/WIRE.md,
-    /// "What a device must do").
+    /// from rest, as most firmware does: `pidtune commission` writes the
+    /// rest it measured into the loop file (`[loop] rest`), and the device
+    /// runs the adopted loop on the deviation from it (protocol 4;
+    /// docs/WIRE.md, "The operating point").
     #[must_use]
     pub fn reporting_absolute(mut self) -> Self {
         self.zero = 0.0;
         self
+    }
+
+    /// The same heater in a room whose air warms by `per_episode` °C at
+    /// each episode's start, so that an episode no longer starts at the
+    /// rest an earlier experiment measured.
+    #[must_use]
+    pub fn drifting(mut self, per_episode: f64) -> Self {
+        self.drift = per_episode;
+        self
+    }
+
+    /// The loops it adopts ([`HeaterSpec::envelope`]) in the units it
+    /// reports: setpoints up to 80 °C above ambient either way.
+    pub fn envelope(&self) -> link_core::Envelope {
+        let mut envelope = self.spec.envelope();
+        let offset = (self.spec.ambient - self.zero) as f32;
+        envelope.setpoints = envelope.setpoints.map(|s| s + offset);
+        envelope
     }
 
     /// What the heater is.
@@ -197,6 +221,7 @@ impl Process for Heater {
     /// episode starts from the same state, as a bench heater left to cool
     /// would (an unpaced device does so at once).
     fn start_episode(&mut self) {
+        self.spec.ambient += self.drift;
         self.block = self.spec.ambient;
         self.sensor = self.spec.ambient;
         self.output = 0.0;

@@ -80,7 +80,7 @@ pub fn serve(
         pid: &pid,
         supervisor: &supervisor,
         settings: LoopSettings::of_table(&view),
-        envelope: Some(heater.spec().envelope()),
+        envelope: Some(heater.envelope()),
         build_id: BUILD_ID,
         boot_count: 1,
         idle_setpoint: 0.0,

@@ -1,6 +1,7 @@
-//! `device-tcp [--listen 127.0.0.1:4000] [--seed 1] [--table gains.bin]`:
-//! the example heater, served over TCP for `pidtune tune --loop tcp:…`;
-//! its own loop is a built-in cautious PI, or `--table`'s.
+//! `device-tcp [--listen 127.0.0.1:4000] [--seed 1] [--table gains.bin]
+//! [--absolute]`: the example heater, served over TCP for `pidtune tune
+//! --loop tcp:…`; its own loop is a built-in cautious PI, or `--table`'s;
+//! it reports °C above ambient, or absolute °C with `--absolute`.
 
 use device_tcp::{Heater, HeaterSpec, MAX_SAMPLES, serve};
 use std::net::TcpListener;
@@ -41,9 +42,15 @@ fn main() -> ExitCode {
         }
     };
     eprintln!(
-        "heater on tcp:{listen}, its own loop: {own}; a host's inside Δt 2 s, 0–100 %, setpoints 0–80 °C is adopted"
+        "heater on tcp:{listen}, its own loop: {own}; a host's inside Δt 2 s, 0–100 %, setpoints 0–80 °C above ambient is adopted"
     );
-    match serve(&listener, &bytes, Heater::new(HeaterSpec::LAB, seed), None) {
+    let heater = Heater::new(HeaterSpec::LAB, seed);
+    let heater = if args.iter().any(|a| a == "--absolute") {
+        heater.reporting_absolute()
+    } else {
+        heater
+    };
+    match serve(&listener, &bytes, heater, None) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");

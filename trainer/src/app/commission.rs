@@ -38,8 +38,9 @@ pub struct Verification {
     pub mse_device: f64,
     /// The same episode on the identified model.
     pub mse_model: f64,
-    /// `y` at the episode's first sample on the device (0 for a device
-    /// that reports deviations from rest).
+    /// `y` at the episode's first sample on the device, as a deviation
+    /// from the loop's rest (the device converts at `[loop] rest`): near 0
+    /// for a device at the rest its bump started from.
     pub y0_device: f64,
     /// Whether the device switched to the baseline (it runs the baseline).
     pub switched: bool,
@@ -71,7 +72,8 @@ pub struct CommissionReport {
 pub const MAX_COST_RATIO: f64 = 2.0;
 
 /// The largest `|y|` at the episode's first sample, as a fraction of the
-/// setpoint, of a device at rest that reports deviations.
+/// setpoint: a device at the rest its bump started from (in deviations,
+/// converted at `[loop] rest`).
 pub const MAX_REST_FRACTION: f64 = 0.1;
 
 /// Runs the bump on the device at `link`, identifies the record (written
@@ -201,10 +203,12 @@ fn verify(
     let setpoint = f64::from(definition.setup.test.setpoint);
     if checked.y0_device.abs() > MAX_REST_FRACTION * setpoint.abs() {
         return Err(Error::invalid(format!(
-            "the device's y is {:.4} at rest, where the loop's setpoint is {setpoint}: it must \
-             report y as the deviation from rest in the loop's units (docs/WIRE.md, \"What a \
-             device must do\"); nothing written but --record",
-            checked.y0_device
+            "the baseline's episode started {:.4} from the rest y = {} its bump started from, \
+             where the loop's setpoint is {setpoint}: the device is not at that rest when an \
+             episode starts (a drifting or unsettled process), or reports y otherwise in an \
+             episode than in its bump (docs/WIRE.md, \"What a device must do\"); nothing \
+             written but --record",
+            checked.y0_device, definition.rest[1]
         )));
     }
     let ratio = checked.mse_device / checked.mse_model;
@@ -217,11 +221,20 @@ fn verify(
             checked.mse_device, checked.mse_model
         )));
     }
+    let [u_rest, y_rest] = definition.rest;
     let line = format!(
         "verified on the device: the certified baseline's episode costs {:.4} there and {:.4} on \
-         the model ({ratio:.2}×, within {MAX_COST_RATIO}×){}",
+         the model ({ratio:.2}×, within {MAX_COST_RATIO}×){}{}",
         checked.mse_device,
         checked.mse_model,
+        if u_rest == 0.0 && y_rest == 0.0 {
+            String::new()
+        } else {
+            format!(
+                ", run by the device in deviations from its rest u = {u_rest}, y = {y_rest} \
+                 (loop.rest)"
+            )
+        },
         if checked.switched {
             "; the device's supervisor switched"
         } else {

@@ -1285,6 +1285,59 @@ fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
     assert!(best <= 1.05 * optimum, "best {best}, optimum {optimum}");
 }
 
+/// `tune` on a device whose readings are not in the loop file's units
+/// stops at the baseline's episode, before anything is tuned, in one line
+/// that says what disagrees with the model: a heater reporting absolute °C
+/// for a loop in deviations from ambient (it starts 20 °C from rest), and
+/// one reporting tenths of a degree (its baseline's cost is the model's
+/// many times over).
+#[test]
+fn tune_refuses_a_device_in_other_units_than_its_loop_file() {
+    use device_tcp::{Heater, HeaterSpec, MAX_SAMPLES, serve};
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/device-tcp/heater.toml");
+    for (heater, said) in [
+        (
+            Heater::new(HeaterSpec::LAB, 1).reporting_absolute(),
+            "the device reports y in other units or from another rest than the loop file's",
+        ),
+        (
+            Heater::new(HeaterSpec::LAB, 1).reporting_in(10.0),
+            "the device's y is not in the loop file's units or scale",
+        ),
+    ] {
+        let dir = tempfile::tempdir().unwrap();
+        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+        let address = format!("tcp:{}", listener.local_addr().unwrap());
+        let device = std::thread::spawn(move || {
+            let own = HeaterSpec::LAB.own_table(MAX_SAMPLES as u32);
+            serve(&listener, &own, heater, Some(1)).unwrap();
+        });
+        let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+            .args([
+                "tune",
+                "--tuner",
+                "safe-bo",
+                "--episodes",
+                "3",
+                "--loop",
+                &address,
+            ])
+            .arg("--config")
+            .arg(&config)
+            .arg("--out")
+            .arg(dir.path().join("run"))
+            .output()
+            .unwrap();
+        device.join().unwrap();
+        let stderr = String::from_utf8_lossy(&refused.stderr);
+        assert_eq!(refused.status.code(), Some(2), "{stderr}");
+        let error: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error")).collect();
+        assert_eq!(error.len(), 1, "{stderr}");
+        assert!(error[0].contains(said), "{stderr}");
+        assert!(!dir.path().join("run/gains.bin").exists());
+    }
+}
+
 /// A device that is not at the rest its bump measured when an episode
 /// starts (the room warmed by 5 °C: the episode starts a quarter of the
 /// setpoint away) is refused at commissioning, in one line that says so,

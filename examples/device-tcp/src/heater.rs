@@ -149,6 +149,9 @@ pub struct Heater {
     /// How far ambient rises at each episode's start (°C): a room warming
     /// through the day.
     drift: f64,
+    /// Units of the reading per °C (1: °C; 10: tenths of a degree, as
+    /// many sensors' registers hold it).
+    scale: f64,
 }
 
 /// Integration steps per sample: explicit Euler at `Δt/20` is far inside
@@ -173,6 +176,7 @@ impl Heater {
             seed,
             zero: spec.ambient,
             drift: 0.0,
+            scale: 1.0,
         }
     }
 
@@ -196,12 +200,22 @@ impl Heater {
         self
     }
 
+    /// The same heater reporting `per_degree` units per °C (10: tenths of a
+    /// degree).
+    #[must_use]
+    pub fn reporting_in(mut self, per_degree: f64) -> Self {
+        self.scale = per_degree;
+        self
+    }
+
     /// The loops it adopts ([`HeaterSpec::envelope`]) in the units it
     /// reports: setpoints up to 80 °C above ambient either way.
     pub fn envelope(&self) -> link_core::Envelope {
         let mut envelope = self.spec.envelope();
-        let offset = (self.spec.ambient - self.zero) as f32;
-        envelope.setpoints = envelope.setpoints.map(|s| s + offset);
+        let (offset, scale) = (self.spec.ambient - self.zero, self.scale);
+        envelope.setpoints = envelope
+            .setpoints
+            .map(|s| ((f64::from(s) + offset) * scale) as f32);
         envelope
     }
 
@@ -233,7 +247,7 @@ impl Process for Heater {
     fn measure(&mut self) -> f32 {
         let raw = self.sensor + self.noise.sample(&mut self.rng);
         let quantised = (raw / self.spec.quantum).round() * self.spec.quantum;
-        (quantised - self.zero) as f32
+        ((quantised - self.zero) * self.scale) as f32
     }
 
     /// Holds `output` (%, clamped to 0–100) for one sample: the block's

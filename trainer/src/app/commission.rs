@@ -9,6 +9,7 @@ use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::fs::{check_outputs, write_file};
 use link_core::{ExperimentOutcome, RunBump};
+use loop_file::LoopDefinition;
 use runners::link::RunnerSpec;
 use runners::{DeviceRunner, EpisodeRunner, Experiment, LinkTiming, SimulatedRunner};
 use serde::Serialize;
@@ -44,6 +45,10 @@ pub struct Verification {
     pub y0_device: f64,
     /// Whether the device switched to the baseline (it runs the baseline).
     pub switched: bool,
+    /// The RMS of the device's `y` less the model's over the episode, as a
+    /// fraction of the setpoint: how far the response's shape departs
+    /// from the prediction.
+    pub y_departure: f64,
 }
 
 /// What `commission` reports.
@@ -70,6 +75,14 @@ pub struct CommissionReport {
 /// this catches is a device that behaves otherwise in closed loop than in
 /// its bump.)
 pub const MAX_COST_RATIO: f64 = 2.0;
+
+/// The largest RMS of the device's `y` less the model's over the baseline's
+/// episode, as a fraction of the setpoint. A fitted model follows its
+/// device within about 1 % (the example heater: 0.35–0.8 %); a heater
+/// reporting tenths of a degree to a loop in degrees departs by 29 %, at a
+/// cost only 1.3× the model's (its loop gain is ten times the model's, so
+/// it rises faster, not more dearly).
+pub const MAX_DEPARTURE: f64 = 0.1;
 
 /// The largest `|y|` at the episode's first sample, as a fraction of the
 /// setpoint: a device at the rest its bump started from (in deviations,
@@ -190,43 +203,36 @@ fn verify(
     out: &Path,
 ) -> Result<(Verification, Vec<String>)> {
     let (_, definition) = TrainConfig::resolved_from_text(text, out, "default", sim::Case::Two)?;
-    let baseline = definition.setup.baseline;
     let mut device = DeviceRunner::connect(link.open()?, &definition, 0, timing)?;
-    let on_device = device.run_episode(baseline)?;
-    let on_model = SimulatedRunner::new(&definition.noise_free())?.run_episode(baseline)?;
-    let checked = Verification {
-        mse_device: f64::from(on_device.metrics.mse),
-        mse_model: f64::from(on_model.metrics.mse),
-        y0_device: on_device.y.first().map_or(0.0, |&y| f64::from(y)),
-        switched: on_device.record.switched_at.is_some(),
-    };
-    let setpoint = f64::from(definition.setup.test.setpoint);
-    if checked.y0_device.abs() > MAX_REST_FRACTION * setpoint.abs() {
-        return Err(Error::invalid(format!(
-            "the baseline's episode started {:.4} from the rest y = {} its bump started from, \
-             where the loop's setpoint is {setpoint}: the device is not at that rest when an \
-             episode starts (a drifting or unsettled process), or reports y otherwise in an \
-             episode than in its bump (docs/WIRE.md, \"What a device must do\"); nothing \
-             written but --record",
-            checked.y0_device, definition.rest[1]
-        )));
-    }
-    let ratio = checked.mse_device / checked.mse_model;
-    if !(1.0 / MAX_COST_RATIO..=MAX_COST_RATIO).contains(&ratio) {
-        return Err(Error::invalid(format!(
-            "the baseline's episode costs {:.4} on the device and {:.4} on the identified model \
-             ({ratio:.2}×, beyond {MAX_COST_RATIO}× either way): the device's scale or units are \
-             not the bump test's, or the plant is not what its record showed; nothing written \
-             but --record",
-            checked.mse_device, checked.mse_model
-        )));
-    }
+    let on_device = device.run_episode(definition.setup.baseline)?;
+    let checked = agreement(&definition, &on_device).map_err(|disagreement| {
+        Error::invalid(match disagreement {
+            Disagreement::AwayFromRest(y0) => format!(
+                "the baseline's episode started {y0:.4} from the rest y = {} its bump started \
+                 from, where the loop's setpoint is {}: the device is not at that rest when an \
+                 episode starts (a drifting or unsettled process), or reports y otherwise in an \
+                 episode than in its bump (docs/WIRE.md, \"What a device must do\"); nothing \
+                 written but --record",
+                definition.rest[1], definition.setup.test.setpoint
+            ),
+            Disagreement::Departs(c) => format!(
+                "the baseline's episode on the device departs from the identified model's: {}; \
+                 the device's scale or units are not the bump test's, or the plant is not what \
+                 its record showed; nothing written but --record",
+                c.departure()
+            ),
+        })
+    })?;
     let [u_rest, y_rest] = definition.rest;
     let line = format!(
         "verified on the device: the certified baseline's episode costs {:.4} there and {:.4} on \
-         the model ({ratio:.2}×, within {MAX_COST_RATIO}×){}{}",
+         the model ({:.2}×, within {MAX_COST_RATIO}×), its y {:.1} % of the setpoint from the \
+         model's (RMS, within {:.0} %){}{}",
         checked.mse_device,
         checked.mse_model,
+        checked.mse_device / checked.mse_model,
+        100.0 * checked.y_departure,
+        100.0 * MAX_DEPARTURE,
         if u_rest == 0.0 && y_rest == 0.0 {
             String::new()
         } else {
@@ -242,4 +248,73 @@ fn verify(
         }
     );
     Ok((checked, vec![line]))
+}
+
+impl Verification {
+    /// The cost and the shape against their bounds, in words.
+    pub fn departure(&self) -> String {
+        format!(
+            "its cost {:.4} against {:.4} ({:.2}×; within {MAX_COST_RATIO}× either way), its y \
+             {:.1} % of the setpoint from the model's (RMS; within {:.0} %)",
+            self.mse_device,
+            self.mse_model,
+            self.mse_device / self.mse_model,
+            100.0 * self.y_departure,
+            100.0 * MAX_DEPARTURE
+        )
+    }
+}
+
+/// How a device's baseline episode disagrees with the model's.
+#[derive(Clone, Debug)]
+pub enum Disagreement {
+    /// `y` at its first sample (a deviation from `[loop] rest`) lies
+    /// beyond [`MAX_REST_FRACTION`] of the setpoint from 0.
+    AwayFromRest(f64),
+    /// Its cost lies beyond [`MAX_COST_RATIO`] of the model's either way,
+    /// or its `y` departs from the model's by more than [`MAX_DEPARTURE`].
+    Departs(Verification),
+}
+
+/// The device's episode of `definition`'s baseline, `on_device`, against
+/// the same episode on the loop's model (noise-free): it starts at rest,
+/// costs within [`MAX_COST_RATIO`] of the prediction either way, and its
+/// `y` follows the model's within [`MAX_DEPARTURE`].
+/// `commission` checks its loop file with it before writing, and `tune`
+/// every device run's first episode before it tunes.
+///
+/// # Errors
+/// [`Disagreement`], and a model that cannot be simulated.
+pub fn agreement(
+    definition: &LoopDefinition,
+    on_device: &sim::Episode,
+) -> std::result::Result<Verification, Disagreement> {
+    let on_model = SimulatedRunner::new(&definition.noise_free())
+        .and_then(|mut model| model.run_episode(definition.setup.baseline))
+        .ok();
+    let setpoint = f64::from(definition.setup.test.setpoint);
+    let y_departure = on_model.as_ref().map_or(f64::NAN, |m| {
+        let n = m.y.len().min(on_device.y.len()).max(1);
+        let squares: f64 = (m.y.iter().zip(&on_device.y))
+            .map(|(a, b)| (f64::from(*a) - f64::from(*b)).powi(2))
+            .sum();
+        (squares / n as f64).sqrt() / setpoint.abs()
+    });
+    let checked = Verification {
+        mse_device: f64::from(on_device.metrics.mse),
+        mse_model: on_model.map_or(f64::NAN, |e| f64::from(e.metrics.mse)),
+        y0_device: on_device.y.first().map_or(0.0, |&y| f64::from(y)),
+        switched: on_device.record.switched_at.is_some(),
+        y_departure,
+    };
+    if checked.y0_device.abs() > MAX_REST_FRACTION * setpoint.abs() {
+        return Err(Disagreement::AwayFromRest(checked.y0_device));
+    }
+    let ratio = checked.mse_device / checked.mse_model;
+    if !(1.0 / MAX_COST_RATIO..=MAX_COST_RATIO).contains(&ratio)
+        || !(0.0..=MAX_DEPARTURE).contains(&checked.y_departure)
+    {
+        return Err(Disagreement::Departs(checked));
+    }
+    Ok(checked)
 }

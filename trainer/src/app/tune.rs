@@ -2,6 +2,7 @@
 //! streamed to `episodes.csv`, then the summary, the gain table (only for
 //! gains that are safe to deploy) and the figures.
 
+use super::commission::{Disagreement, agreement};
 use super::pretrain;
 use crate::app::table;
 use crate::config::{TrainConfig, TunerKind};
@@ -596,11 +597,30 @@ pub fn train_simulated(
 pub fn train_on<R: EpisodeRunner>(
     config: &TrainConfig,
     definition: &LoopDefinition,
+    runner: R,
+    on_episode: impl FnMut(&EpisodeRow),
+) -> Result<Training> {
+    train_checked(config, definition, runner, false, on_episode)
+}
+
+/// [`train_on`]; with `on_a_device`, the baseline's episode is first held
+/// against the model's prediction ([`agreement`]): a device that reports
+/// in other units or from another rest than the loop file's, or is
+/// another plant than its model, is refused before anything is tuned on
+/// it (its benchmark and its model-based safety would be another
+/// loop's).
+fn train_checked<R: EpisodeRunner>(
+    config: &TrainConfig,
+    definition: &LoopDefinition,
     mut runner: R,
+    on_a_device: bool,
     on_episode: impl FnMut(&EpisodeRow),
 ) -> Result<Training> {
     check_trainable(definition)?;
     let baseline = runner.run_episode(definition.setup.baseline)?;
+    if on_a_device {
+        device_agrees(definition, &baseline)?;
+    }
     let shield = if definition.shield_on_identified {
         Some(pretrain::shield_model(definition, &baseline)?)
     } else {
@@ -643,6 +663,30 @@ pub fn train_on<R: EpisodeRunner>(
     training.shield_model = shield.map(|(_, fit)| fit);
     training.measured_baseline_mse = Some(baseline.record.running_reward);
     Ok(training)
+}
+
+/// The device's baseline episode against the loop's model, as
+/// `commission` checks it: an error naming what disagrees.
+fn device_agrees(definition: &LoopDefinition, baseline: &sim::Episode) -> Result<()> {
+    let [u_rest, y_rest] = definition.rest;
+    let stop = "nothing tuned: give a loop file of this device (`pidtune commission` writes one \
+                from it)";
+    match agreement(definition, baseline) {
+        Ok(_) => Ok(()),
+        Err(Disagreement::AwayFromRest(y0)) => Err(Error::invalid(format!(
+            "the baseline's episode on the device starts at y = {y0:.4} (a deviation from the \
+             loop's rest y = {y_rest}), where the loop starts at rest and steps to {}: the \
+             device reports y in other units or from another rest than the loop file's \
+             ([loop] rest = [{u_rest}, {y_rest}]; docs/WIRE.md, \"What a device must do\"); {stop}",
+            definition.setup.test.setpoint
+        ))),
+        Err(Disagreement::Departs(c)) => Err(Error::invalid(format!(
+            "the baseline's episode on the device departs from the loop model's: {}; the \
+             device's y is not in the loop file's units or scale, or its plant is not the \
+             file's model; {stop}",
+            c.departure()
+        ))),
+    }
 }
 
 /// `session` with its shield on the identified model, when there is one.
@@ -728,10 +772,11 @@ fn train_journaled(
     let device = DeviceRunner::connect(target.spec.open()?, definition, first_id, target.timing)?
         .reconnecting(Box::new(move || spec.open()));
     let stats = device.stats();
-    let outcome = train_on(
+    let outcome = train_checked(
         config,
         definition,
         Journaled::new(device, journal, recorded),
+        true,
         on_episode,
     );
     let part = stats.lock().map(|s| s.clone()).unwrap_or_default();

@@ -344,7 +344,9 @@ fn experiments_image() -> Option<&'static Path> {
 }
 
 /// From nothing but the board (its image built once, for its own loop):
-/// `commission` on the Cortex-M4 image under QEMU writes a loop file of its
+/// `commission --relay` on the Cortex-M4 image under QEMU (a bump, then a
+/// relay whose `Ku` and `Pu` are the board's within 5 % and hold the
+/// fits) writes a loop file of its
 /// plant other than the paper's loop, which the board adopts; `tune` on it
 /// ends with gains stable with `Ms ≤ 2.2` on the board's true plant (the
 /// paper's, which the stand-in steps), near the constrained optimum, and
@@ -357,17 +359,40 @@ fn the_board_is_commissioned_from_nothing_and_tuned() {
     let dir = tempfile::tempdir().unwrap();
     let qemu = format!("qemu:{}", image.display());
     let loop_file = dir.path().join("board.loop.toml");
-    pidtune(&[
-        "commission",
-        "--loop",
-        &qemu,
-        "--step",
-        "10",
-        "--setpoint",
-        "5",
-        "--out",
-        loop_file.to_str().unwrap(),
-    ]);
+    // With the relay after the bump: its ultimate point is the board's
+    // own, and the fits written predict it.
+    let commissioned: serde_json::Value = serde_json::from_slice(
+        &pidtune(&[
+            "commission",
+            "--loop",
+            &qemu,
+            "--step",
+            "10",
+            "--setpoint",
+            "5",
+            "--relay",
+            "--out",
+            loop_file.to_str().unwrap(),
+            "--json",
+        ])
+        .stdout,
+    )
+    .unwrap();
+    let truth = sim::PlantModel::paper().discretize(1.0).unwrap();
+    let closed_loop = sim::stability::ClosedLoop::new(&truth);
+    let exact = closed_loop.margins(pid_core::Gains::new(1.0, 0.0, 0.0).unwrap());
+    let measured = &commissioned["relay"]["measured"];
+    let ku = measured["ku"].as_f64().unwrap();
+    let pu = measured["pu"].as_f64().unwrap();
+    let exact_pu = std::f64::consts::TAU / exact.phase_crossover.unwrap();
+    assert!(
+        (ku / exact.gain_margin.unwrap() - 1.0).abs() < 0.05,
+        "{measured}"
+    );
+    assert!((pu / exact_pu - 1.0).abs() < 0.05, "{measured}");
+    let choices = commissioned["identify"]["choices"].to_string();
+    assert!(choices.contains("relay: Ku"), "{choices}");
+    assert!(dir.path().join("board.loop.relay.csv").exists());
     let run = dir.path().join("run");
     pidtune(&[
         "tune",
@@ -388,8 +413,6 @@ fn the_board_is_commissioned_from_nothing_and_tuned() {
     let s = summary(&run);
     assert_eq!(s["switches"], 0, "{s}");
     let gains = final_gains(&s);
-    let truth = sim::PlantModel::paper().discretize(1.0).unwrap();
-    let closed_loop = sim::stability::ClosedLoop::new(&truth);
     assert!(closed_loop.spectral_radius(gains) < 1.0, "{gains:?}");
     let ms = closed_loop.margins(gains).max_sensitivity;
     assert!(ms <= 2.2, "Ms {ms} on the board's plant");
@@ -1283,6 +1306,37 @@ fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
     );
     eprintln!("best measured {best}, optimum on the model {optimum}");
     assert!(best <= 1.05 * optimum, "best {best}, optimum {optimum}");
+}
+
+/// A relay on the example heater, whose ±20 % of power moves its
+/// 0.32 °C sensor by one step, measures the quantiser, not the plant:
+/// `commission --relay` refuses it in one line, with the records written
+/// and no loop file.
+#[test]
+fn a_relay_lost_in_the_sensors_steps_is_refused_at_commissioning() {
+    use device_tcp::{Heater, HeaterSpec, MAX_SAMPLES, serve};
+    let dir = tempfile::tempdir().unwrap();
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = format!("tcp:{}", listener.local_addr().unwrap());
+    let device = std::thread::spawn(move || {
+        let own = HeaterSpec::LAB.own_table(MAX_SAMPLES as u32);
+        serve(&listener, &own, Heater::new(HeaterSpec::LAB, 1), Some(1)).unwrap();
+    });
+    let loop_file = dir.path().join("heater.loop.toml");
+    let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(["commission", "--loop", &address, "--step", "40", "--relay"])
+        .arg("--out")
+        .arg(&loop_file)
+        .output()
+        .unwrap();
+    device.join().unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("is lost in the measurement"), "{stderr}");
+    assert!(stderr.contains("y's steps of 0.32"), "{stderr}");
+    assert!(dir.path().join("heater.loop.relay.csv").exists());
+    assert!(!loop_file.exists());
 }
 
 /// `tune` on a device whose readings are not in the loop file's units

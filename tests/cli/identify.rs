@@ -358,3 +358,72 @@ fn the_loop_file_keeps_the_records_rest_and_simulate_draws_in_its_units() {
         "key 'loop.rest' must hold two finite numbers",
     );
 }
+
+/// A relay's ultimate point (`--ultimate KU,PU`, which `commission
+/// --relay` measures on the device) keeps the fits and the model-set
+/// members that predict it: the true one is kept and chosen, and a point
+/// no fit predicts is refused in one line with nothing written.
+#[test]
+fn a_relays_ultimate_point_keeps_the_fits_that_predict_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let truth = sim::PlantModel::sopdt(1.0, 8.0, 3.0, 2.0).unwrap();
+    let dt = 0.5;
+    let record = dir.path().join("sopdt.csv");
+    std::fs::write(&record, open_loop_record(&truth, dt, 400, 0.01)).unwrap();
+    // The true plant's sampled ultimate point, as the relay measures it.
+    let margins = sim::stability::ClosedLoop::new(&truth.discretize(dt).unwrap())
+        .margins(pid_core::Gains::new(1.0, 0.0, 0.0).unwrap());
+    let (ku, pu) = (
+        margins.gain_margin.unwrap(),
+        std::f64::consts::TAU / margins.phase_crossover.unwrap(),
+    );
+    let identify = |ultimate: Option<String>, out: &str| {
+        let out = dir.path().join(out);
+        let mut args = vec![
+            "identify".to_string(),
+            record.to_str().unwrap().into(),
+            "--out".into(),
+            out.to_str().unwrap().into(),
+            "--json".into(),
+        ];
+        if let Some(point) = ultimate {
+            args.extend(["--ultimate".into(), point]);
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        (pidtune(&args), out)
+    };
+    let members = |text: &str| text.matches("[[plant.alternatives]]").count();
+    let (free, free_out) = identify(None, "free.loop.toml");
+    assert!(free.status.success());
+    let (held, held_out) = identify(Some(format!("{ku},{pu}")), "held.loop.toml");
+    assert!(
+        held.status.success(),
+        "{}",
+        String::from_utf8_lossy(&held.stderr)
+    );
+    let v: Value = serde_json::from_slice(&held.stdout).unwrap();
+    assert_eq!(v["chosen"], "sopdt", "{v}");
+    let line = v["choices"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find_map(|c| c.as_str().filter(|c| c.starts_with("relay: Ku")))
+        .unwrap_or_else(|| panic!("{v}"))
+        .to_string();
+    assert!(line.contains("sopdt Ku"), "{line}");
+    let (free_text, held_text) = (
+        std::fs::read_to_string(free_out).unwrap(),
+        std::fs::read_to_string(held_out).unwrap(),
+    );
+    assert!(members(&held_text) <= members(&free_text));
+    // Twice the gain margin: no fit predicts it.
+    let (refused, refused_out) = identify(Some(format!("{},{pu}", 2.0 * ku)), "none.loop.toml");
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.contains("no fit of the record predicts the relay's ultimate point"),
+        "{stderr}"
+    );
+    assert!(!refused_out.exists());
+}

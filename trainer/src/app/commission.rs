@@ -8,7 +8,7 @@ use super::identify::{IdentifyReport, IdentifyRequest, identify_checked};
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::fs::{check_outputs, write_file};
-use link_core::{ExperimentOutcome, RunBump};
+use link_core::{ExperimentOutcome, RunBump, RunRelay};
 use loop_file::LoopDefinition;
 use runners::link::RunnerSpec;
 use runners::{DeviceRunner, EpisodeRunner, Experiment, LinkTiming, SimulatedRunner};
@@ -29,6 +29,23 @@ pub struct CommissionRequest {
     pub band: Option<[f32; 2]>,
     /// `[loop] setpoint` of the loop written; `None`: `identify`'s.
     pub setpoint: Option<f64>,
+    /// Run a relay after the bump, whose ultimate point the fits must
+    /// predict: `Some(None)` around the middle of the bump's range with
+    /// half its size as amplitude, `Some(Some(a))` with amplitude `a`.
+    pub relay: Option<Option<f32>>,
+}
+
+/// The relay `commission` ran, and what it measured.
+#[derive(Serialize, Clone, Debug)]
+pub struct RelayRun {
+    /// The output it switched around.
+    pub bias: f32,
+    /// Its amplitude.
+    pub amplitude: f32,
+    /// Samples it ran (settling and listening included).
+    pub samples: u32,
+    /// The ultimate point it measured.
+    pub measured: super::identify::UltimatePoint,
 }
 
 /// How the device's own episode of the certified baseline compares with
@@ -62,6 +79,8 @@ pub struct CommissionReport {
     pub u_limits: [f64; 2],
     /// Samples the bump ran, and recorded.
     pub bump_samples: u32,
+    /// The relay, when `--relay` ran one.
+    pub relay: Option<RelayRun>,
     /// The identification of the bump's record.
     pub identify: IdentifyReport,
     /// The baseline's episode on the device against the model.
@@ -89,9 +108,11 @@ pub const MAX_DEPARTURE: f64 = 0.1;
 /// converted at `[loop] rest`).
 pub const MAX_REST_FRACTION: f64 = 0.1;
 
-/// Runs the bump on the device at `link`, identifies the record (written
-/// to `record`, as `t,u,y`), verifies the baseline with one episode on the
-/// device, and writes the loop file to `out`.
+/// Runs the bump on the device at `link` (and the relay, with
+/// `request.relay`: its record to `relay_record`), identifies the record
+/// (written to `record`, as `t,u,y`; the fits held to the relay's
+/// ultimate point), verifies the baseline with one episode on the device,
+/// and writes the loop file to `out`.
 ///
 /// # Errors
 /// A refused or lost link, an aborted bump, a record identify refuses, a
@@ -103,9 +124,13 @@ pub fn commission(
     request: &CommissionRequest,
     out: &Path,
     record: &Path,
+    relay_record: &Path,
     plot: Option<&Path>,
 ) -> Result<CommissionReport> {
     let mut outputs = vec![("--out", out), ("--record", record)];
+    if request.relay.is_some() {
+        outputs.push(("the relay's record", relay_record));
+    }
     outputs.extend(plot.map(|p| ("--plot", p)));
     check_outputs(&outputs, &[])?;
     if !(request.size.is_finite() && request.size != 0.0 && request.rest.is_finite()) {
@@ -158,11 +183,17 @@ pub fn commission(
             ));
         }
     }
-    let mut csv = String::from("t,u,y\n");
-    for (k, (y, u)) in ran.y.iter().zip(&ran.u).enumerate() {
-        csv.push_str(&format!("{},{u},{y}\n", k as f64 * dt));
-    }
-    write_file(record, csv.as_bytes())?;
+    write_file(record, csv_of(&ran.y, &ran.u, dt).as_bytes())?;
+    let relay = match request.relay {
+        Some(amplitude) => Some(run_relay(
+            &mut device,
+            request,
+            amplitude,
+            &ran.y,
+            relay_record,
+        )?),
+        None => None,
+    };
     drop(device);
 
     let identify_request = IdentifyRequest {
@@ -173,6 +204,7 @@ pub fn commission(
             f64::from(hi) - f64::from(request.rest),
         ]),
         max_samples: Some(hello.max_samples),
+        ultimate: relay.as_ref().map(|r| r.measured),
         ..IdentifyRequest::default()
     };
     let mut verification = None;
@@ -188,9 +220,127 @@ pub fn commission(
         sample_time: dt,
         u_limits: [f64::from(lo), f64::from(hi)],
         bump_samples: ran.done.ran,
+        relay,
         identify: identified,
         verification,
     })
+}
+
+/// The fewest steps of a quantised `y` a relay's oscillation must span
+/// peak to peak to be measured: the example heater's 0.32 °C sensor at
+/// ±20 % of power spans one, and its "Pu" of 16 s is the quantiser's, not
+/// the plant's (whose models put it at 22–29 s).
+pub const MIN_RELAY_STEPS: f32 = 4.0;
+
+/// A record as `t,u,y` CSV.
+fn csv_of(y: &[f32], u: &[f32], dt: f64) -> String {
+    let mut csv = String::from("t,u,y\n");
+    for (k, (y, u)) in y.iter().zip(u).enumerate() {
+        csv.push_str(&format!("{},{u},{y}\n", k as f64 * dt));
+    }
+    csv
+}
+
+/// The relay on the device after the bump (whose record is `bump_y`):
+/// around the middle of the bump's range, `amplitude` (default half the
+/// bump's size) either way, so that it drives the actuator only where the
+/// bump already did; settled at its bias for as long as the bump ran,
+/// reverse acting when the bump's `y` moved against its step. Its record
+/// is written to `path`.
+fn run_relay(
+    device: &mut DeviceRunner,
+    request: &CommissionRequest,
+    amplitude: Option<f32>,
+    bump_y: &[f32],
+    path: &Path,
+) -> Result<RelayRun> {
+    let hello = *device.hello();
+    let dt = f64::from(hello.settings.sample_time);
+    let bias = request.rest + 0.5 * request.size;
+    let amplitude = amplitude.unwrap_or(0.5 * request.size.abs());
+    let tail = &bump_y[bump_y.len() - bump_y.len() / 10..];
+    let end = tail.iter().map(|&y| f64::from(y)).sum::<f64>() / tail.len().max(1) as f64;
+    let moved = end - bump_y.first().map_or(0.0, |&y| f64::from(y));
+    let samples = u32::try_from(bump_y.len()).unwrap_or(u32::MAX);
+    let asked = RunRelay {
+        id: 1,
+        bias,
+        amplitude,
+        hysteresis: None,
+        settle: samples,
+        listen: commission_core::DEFAULT_LISTEN,
+        budget: samples
+            .saturating_add(commission_core::DEFAULT_LISTEN)
+            .saturating_add(samples.saturating_mul(10).max(4096)),
+        band: request.band.unwrap_or([f32::NEG_INFINITY, f32::INFINITY]),
+        rest: request.rest,
+        reverse: moved * f64::from(request.size) < 0.0,
+    };
+    let [lo, hi] = hello.settings.limits;
+    asked
+        .config(pid_core::OutputLimits::new(lo, hi)?)
+        .map_err(|e| {
+            Error::invalid(format!(
+                "--relay around {bias} ± {amplitude} on outputs [{lo}, {hi}]: {e}"
+            ))
+        })?;
+    let ran = device.run_experiment(Experiment::Relay(asked))?;
+    write_file(path, csv_of(&ran.y, &ran.u, dt).as_bytes())?;
+    match ran.done.outcome {
+        ExperimentOutcome::Relay(estimate) => {
+            // The smallest step y takes in the record: a quantised sensor's
+            // resolution (0 for a clean one).
+            let resolution = ran
+                .y
+                .windows(2)
+                .map(|w| (w[1] - w[0]).abs())
+                .filter(|&d| d > 0.0)
+                .fold(f32::INFINITY, f32::min);
+            let span = 2.0 * estimate.amplitude;
+            let lost = if span < MIN_RELAY_STEPS * resolution {
+                Some(format!(
+                    "its peak-to-peak {span:.4} spans under {MIN_RELAY_STEPS} of y's steps of \
+                     {resolution:.4}"
+                ))
+            } else if estimate.amplitude < 2.0 * estimate.hysteresis {
+                Some(format!(
+                    "its amplitude is under twice the noise band's hysteresis {:.4}",
+                    estimate.hysteresis
+                ))
+            } else {
+                None
+            };
+            if let Some(why) = lost {
+                return Err(Error::invalid(format!(
+                    "the relay's oscillation, y ±{:.4}, is lost in the measurement ({why}), so \
+                     its Ku and Pu are not measured: a larger --relay-amplitude, or commission \
+                     without --relay; nothing written but the records",
+                    estimate.amplitude
+                )));
+            }
+            Ok(RelayRun {
+                bias,
+                amplitude,
+                samples: ran.done.ran,
+                measured: super::identify::UltimatePoint {
+                    ku: f64::from(estimate.ultimate_gain),
+                    pu: f64::from(estimate.period_samples) * dt,
+                },
+            })
+        }
+        ExperimentOutcome::Aborted(code) => {
+            let why = commission_core::Abort::from_code(code)
+                .map_or("an unknown reason", super::relay::describe);
+            Err(Error::invalid(format!(
+                "the relay stopped after {} samples: {why}; its output is back at --rest {}; \
+                 nothing written but the records",
+                ran.done.ran, request.rest
+            )))
+        }
+        ExperimentOutcome::Bump => Err(Error::invalid(
+            "the device answered the relay with a bump test",
+        )),
+    }
 }
 
 /// The certified baseline of the loop file `text` for one supervised

@@ -459,6 +459,75 @@ pub struct IdentifyRequest {
     /// Write `[plant]` alone, without the model set: gains tuned on it
     /// then meet the constraint on that one model only.
     pub no_model_set: bool,
+    /// A relay's ultimate point, measured on the same plant: only fits
+    /// (and model-set members) that predict it within
+    /// [`KU_TOLERANCE`] and [`PU_TOLERANCE`] are written (`commission
+    /// --relay`).
+    pub ultimate: Option<UltimatePoint>,
+}
+
+/// The ultimate point of a plant under proportional control: the gain
+/// at the stability limit and the period of the oscillation there.
+#[derive(Serialize, Clone, Copy, Debug, PartialEq)]
+pub struct UltimatePoint {
+    /// `Ku`.
+    pub ku: f64,
+    /// `Pu` (s).
+    pub pu: f64,
+}
+
+/// How far a model's `Ku` may lie from the relay's, as a fraction: the
+/// relay's own error (within 10 % at a noise of 2 % of its amplitude,
+/// `tests/relay.rs`) and a linear model's of a plant whose gain moves
+/// with the operating point, the relay's being another than the bump's.
+pub const KU_TOLERANCE: f64 = 0.25;
+
+/// How far a model's `Pu` may lie from the relay's: the period is the
+/// better measured of the two (whole samples, no amplitude).
+pub const PU_TOLERANCE: f64 = 0.15;
+
+/// The sampled loop's ultimate point of `fit` at `sample_time` (the
+/// plant's own sign taken as the controller's direction); `None` without a
+/// phase crossover.
+pub fn predicted_ultimate(fit: &Fit, sample_time: f64) -> Option<UltimatePoint> {
+    let mut fit = fit.clone();
+    fit.gain = fit.gain.abs();
+    let plant = fit.model().ok()?.discretize(sample_time).ok()?;
+    let margins =
+        sim::stability::ClosedLoop::new(&plant).margins(pid_core::Gains::new(1.0, 0.0, 0.0).ok()?);
+    match (margins.gain_margin, margins.phase_crossover) {
+        (Some(ku), Some(omega)) if omega > 0.0 && ku.is_finite() => Some(UltimatePoint {
+            ku,
+            pu: std::f64::consts::TAU / omega,
+        }),
+        _ => None,
+    }
+}
+
+impl UltimatePoint {
+    /// Whether `predicted` lies within the tolerances of this measured
+    /// point.
+    pub fn admits(&self, predicted: Option<UltimatePoint>) -> bool {
+        predicted.is_some_and(|p| {
+            (p.ku / self.ku - 1.0).abs() <= KU_TOLERANCE
+                && (p.pu / self.pu - 1.0).abs() <= PU_TOLERANCE
+        })
+    }
+}
+
+/// `fit`'s predicted ultimate point in words, against `measured`.
+fn ultimate_words(fit: &Fit, sample_time: f64, measured: &UltimatePoint) -> String {
+    match predicted_ultimate(fit, sample_time) {
+        Some(p) => format!(
+            "{} Ku {:.4} ({:+.1} %), Pu {:.3} s ({:+.1} %)",
+            fit.structure.name(),
+            p.ku,
+            100.0 * (p.ku / measured.ku - 1.0),
+            p.pu,
+            100.0 * (p.pu / measured.pu - 1.0)
+        ),
+        None => format!("{} no phase crossover", fit.structure.name()),
+    }
 }
 
 /// One fit as reported.
@@ -618,6 +687,49 @@ pub fn identify_checked(
             100.0 * (1.0 - best_nrmse.min(1.0).powi(2))
         )));
     }
+    // A relay's ultimate point rules out the fits that do not predict it:
+    // the choice and the model set are made among the others.
+    let all_fits = fits;
+    let fits: Vec<Fit> = match &request.ultimate {
+        None => all_fits.clone(),
+        Some(measured) => {
+            let kept: Vec<Fit> = all_fits
+                .iter()
+                .filter(|f| measured.admits(predicted_ultimate(f, sample_time)))
+                .cloned()
+                .collect();
+            let words: Vec<String> = all_fits
+                .iter()
+                .map(|f| ultimate_words(f, sample_time, measured))
+                .collect();
+            if kept.is_empty() {
+                return Err(Error::invalid(format!(
+                    "{}: no fit of the record predicts the relay's ultimate point, Ku {:.4} and \
+                     Pu {:.3} s, within {:.0} % and {:.0} % ({}): the plant is not linear over \
+                     the bump's and the relay's range, or the two ran on other plants; nothing \
+                     written",
+                    record_path.display(),
+                    measured.ku,
+                    measured.pu,
+                    100.0 * KU_TOLERANCE,
+                    100.0 * PU_TOLERANCE,
+                    words.join("; ")
+                )));
+            }
+            choices.push(format!(
+                "relay: Ku {:.4}, Pu {:.3} s measured; {} of {} fits predict them within {:.0} % \
+                 and {:.0} % and are the ones chosen from ({})",
+                measured.ku,
+                measured.pu,
+                kept.len(),
+                all_fits.len(),
+                100.0 * KU_TOLERANCE,
+                100.0 * PU_TOLERANCE,
+                words.join("; ")
+            ));
+            kept
+        }
+    };
     let (chosen, why) = choose(&fits, request.model)?;
     choices.push(why);
     let best = &fits[chosen];
@@ -655,7 +767,19 @@ pub fn identify_checked(
                 format!(", with {} as [[plant.alternatives]]", names.join(", "))
             },
         ));
-        model_set_toml(best, &alternatives, sample_time)
+        let admitted = |fit: &Fit| {
+            request
+                .ultimate
+                .is_none_or(|m| m.admits(predicted_ultimate(fit, sample_time)))
+        };
+        let (set, dropped) = model_set_toml(best, &alternatives, sample_time, admitted);
+        if dropped > 0 {
+            choices.push(format!(
+                "model set: {dropped} of the confidence region's points left out, their \
+                 ultimate point beyond the relay's tolerances"
+            ));
+        }
+        set
     };
     let text_with = |samples| {
         loop_toml(
@@ -702,7 +826,7 @@ pub fn identify_checked(
         u_rest,
         y_rest,
         reading: raw.reading.clone(),
-        fits: fits.iter().map(FitJson::from).collect(),
+        fits: all_fits.iter().map(FitJson::from).collect(),
         chosen: best.structure.name(),
         choices,
         loop_file: text,
@@ -904,7 +1028,15 @@ pub const PRINCIPAL_DISTANCE: f64 = 2.0;
 /// and its dead time trade against each other, and a box of each one's
 /// error would hold corners the record rules out), and every plausible
 /// other fit, each as `[[plant.alternatives]]`.
-fn model_set_toml(best: &Fit, alternatives: &[&Fit], sample_time: f64) -> String {
+/// Points for which `admitted` is false are left out; returns the text
+/// and how many were.
+fn model_set_toml(
+    best: &Fit,
+    alternatives: &[&Fit],
+    sample_time: f64,
+    admitted: impl Fn(&Fit) -> bool,
+) -> (String, usize) {
+    let mut dropped = 0;
     let mut text = String::from(
         "\n# The model set: tune certifies gains on every plant of it (docs/LOOP.md).\n",
     );
@@ -921,6 +1053,10 @@ fn model_set_toml(best: &Fit, alternatives: &[&Fit], sample_time: f64) -> String
         .enumerate()
     {
         let fit = with(point);
+        if !admitted(&fit) {
+            dropped += 1;
+            continue;
+        }
         text.push_str(&format!(
             "\n# The {} fit {}{PRINCIPAL_DISTANCE}σ along principal axis {} of its confidence region.\n\
              [[plant.alternatives]]\n{}dead_time = {:?}\n",
@@ -940,7 +1076,7 @@ fn model_set_toml(best: &Fit, alternatives: &[&Fit], sample_time: f64) -> String
             fit.dead_time
         ));
     }
-    text
+    (text, dropped)
 }
 
 fn loop_toml(

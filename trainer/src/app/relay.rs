@@ -91,15 +91,7 @@ pub struct Measured {
     pub trials: u8,
 }
 
-/// An ultimate point: the proportional gain at the stability limit and the
-/// period of the oscillation there.
-#[derive(Clone, Copy, Debug, Serialize, PartialEq)]
-pub struct UltimatePoint {
-    /// `Ku`.
-    pub ku: f64,
-    /// `Pu` (s).
-    pub pu: f64,
-}
+pub use super::identify::UltimatePoint;
 
 /// The exact ultimate point of `definition`'s sampled loop: the gain margin
 /// of `Kp = 1` and its phase crossover.

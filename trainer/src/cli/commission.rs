@@ -29,6 +29,14 @@ pub(super) struct Args {
     /// `[loop] setpoint` of the loop written [default: a tenth of y's range in the record].
     #[arg(long, allow_hyphen_values = true)]
     setpoint: Option<f64>,
+    /// After the bump, a relay around the middle of its range (its record beside --out,
+    /// NAME.relay.csv): only the fits, and model-set members, that predict its Ku and Pu are
+    /// written.
+    #[arg(long)]
+    relay: bool,
+    /// The relay's amplitude [default: half the bump's size].
+    #[arg(long, value_name = "A", requires = "relay")]
+    relay_amplitude: Option<f32>,
     /// The loop file to write.
     #[arg(long)]
     out: PathBuf,
@@ -70,24 +78,27 @@ fn parse_band(text: &str) -> std::result::Result<[f32; 2], String> {
 }
 
 pub(super) fn run(args: &Args) -> Result<()> {
+    let beside = |kind: &str| -> Result<PathBuf> {
+        let stem = args
+            .out
+            .file_stem()
+            .ok_or_else(|| Error::invalid("--out names no file"))?
+            .to_string_lossy()
+            .into_owned();
+        Ok(args.out.with_file_name(format!("{stem}.{kind}.csv")))
+    };
     let record = match &args.record {
         Some(path) => path.clone(),
-        None => {
-            let stem = args
-                .out
-                .file_stem()
-                .ok_or_else(|| Error::invalid("--out names no file"))?
-                .to_string_lossy()
-                .into_owned();
-            args.out.with_file_name(format!("{stem}.bump.csv"))
-        }
+        None => beside("bump")?,
     };
+    let relay_record = beside("relay")?;
     let request = CommissionRequest {
         size: args.size,
         rest: args.rest,
         samples: args.samples,
         band: args.band,
         setpoint: args.setpoint,
+        relay: args.relay.then_some(args.relay_amplitude),
     };
     let timing = LinkTiming::from_flags(args.link_timeout, args.link_attempts)?;
     let r = commission(
@@ -96,6 +107,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         &request,
         &args.out,
         &record,
+        &relay_record,
         args.plot.as_deref(),
     )?;
     if args.json {
@@ -113,6 +125,17 @@ pub(super) fn run(args: &Args) -> Result<()> {
         r.bump_samples,
         record.display()
     );
+    if let Some(relay) = &r.relay {
+        out!(
+            "a relay around u = {} ± {} for {} samples, recorded in {}: Ku {:.4}, Pu {:.3} s",
+            relay.bias,
+            relay.amplitude,
+            relay.samples,
+            relay_record.display(),
+            relay.measured.ku,
+            relay.measured.pu
+        );
+    }
     super::identify::print_report(&r.identify, &args.out)?;
     out!(
         "next: pidtune tune --loop {} --config {} --tuner safe-bo",

@@ -1,7 +1,9 @@
 //! `pidtune identify`: fit plant models to a step-test record and write the
 //! loop file of the best.
 
-use crate::app::identify::{Column, Columns, IdentifyReport, IdentifyRequest, identify};
+use crate::app::identify::{
+    Column, Columns, IdentifyReport, IdentifyRequest, UltimatePoint, identify,
+};
 use crate::error::{Error, Result};
 use crate::report;
 use sim::identify::Structure;
@@ -53,12 +55,30 @@ pub(super) struct Args {
     /// covered in the record, its rest included).
     #[arg(long, value_parser = parse_limits, allow_hyphen_values = true)]
     u_limits: Option<[f64; 2]>,
+    /// A relay's ultimate point on the same plant, KU,PU (PU in s; `pidtune relay --loop …`
+    /// measures it): only the fits, and model-set members, that predict it within 25 % and
+    /// 15 % are written.
+    #[arg(long, value_name = "KU,PU", value_parser = parse_ultimate)]
+    ultimate: Option<UltimatePoint>,
     /// [loop] samples of the written file (default: derived from the fitted plant).
     #[arg(long)]
     samples: Option<u32>,
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
+}
+
+fn parse_ultimate(s: &str) -> std::result::Result<UltimatePoint, String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    match parts[..] {
+        [ku, pu] => match (ku.trim().parse::<f64>(), pu.trim().parse::<f64>()) {
+            (Ok(ku), Ok(pu)) if ku.is_finite() && pu.is_finite() && ku > 0.0 && pu > 0.0 => {
+                Ok(UltimatePoint { ku, pu })
+            }
+            _ => Err("KU,PU: two numbers above 0".into()),
+        },
+        _ => Err("KU,PU: two numbers above 0".into()),
+    }
 }
 
 fn parse_limits(s: &str) -> std::result::Result<[f64; 2], String> {
@@ -152,6 +172,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
         u_limits: args.u_limits,
         max_samples: None,
         samples: args.samples,
+        ultimate: args.ultimate,
     };
     let report = identify(&args.record, &request, &out, args.plot.as_deref())?;
     if args.json {

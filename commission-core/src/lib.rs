@@ -57,6 +57,7 @@
 mod abort;
 mod bump;
 mod error;
+mod math;
 mod progress;
 mod relay;
 mod relay_config;

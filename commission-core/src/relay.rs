@@ -1,5 +1,6 @@
 //! The relay experiment, one call per sample.
 
+use crate::math;
 use crate::relay_config::HYSTERESIS_SIGMAS;
 use crate::{Abort, Progress, RelayConfig, RelayResult, Ring, Sample};
 
@@ -25,12 +26,13 @@ const FIRST_LEAD_STEP: f32 = 0.5;
 const MAX_LEAD: f32 = 2.0;
 
 /// One settled oscillation: its frequency (rad/sample), the phase of
-/// `Y₁/U₁` (rad, in `(−2π, 0]`) and `ln |Y₁/U₁|`, and the lead it ran with.
+/// `Y₁/U₁` (rad, in `(−2π, 0]`) and `|U₁/Y₁|` (the proportional gain that
+/// would close the loop there), and the lead it ran with.
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Trial {
     omega: f32,
     phase: f32,
-    log_gain: f32,
+    gain: f32,
     lead: f32,
 }
 
@@ -171,7 +173,7 @@ impl<'a> Relay<'a> {
         }
         self.centre = self.mean;
         let spread = if heard > 1 {
-            libm::sqrtf(self.squares / (n - 1.0))
+            math::sqrt(self.squares / (n - 1.0))
         } else {
             0.0
         };
@@ -241,15 +243,13 @@ impl<'a> Relay<'a> {
     /// span, and says whether the last periods agree.
     fn period_ended(&mut self) -> Option<Progress<RelayResult>> {
         let now = self.samples;
-        self.ups.rotate_left(1);
-        if let Some(last) = self.ups.last_mut() {
-            *last = now;
-        }
+        // Shifted by hand: `rotate_left` on these small arrays costs the
+        // image a generic rotation and `memmove` (1.8 KB).
+        let [_, a, b, c] = self.ups;
+        self.ups = [a, b, c, now];
         self.up_count = self.up_count.saturating_add(1);
-        self.spans.rotate_left(1);
-        if let Some(last) = self.spans.last_mut() {
-            *last = self.period_max - self.period_min;
-        }
+        let [_, a, b] = self.spans;
+        self.spans = [a, b, self.period_max - self.period_min];
         self.period_max = f32::NEG_INFINITY;
         self.period_min = f32::INFINITY;
         // Up switches: the first starts period 1; the transient's periods
@@ -303,7 +303,17 @@ impl<'a> Relay<'a> {
         let (y1, u1) = self.harmonic(len);
         let pi = core::f32::consts::PI;
         let tau = core::f32::consts::TAU;
-        let mut phase = libm::atan2f(y1[1], y1[0]) - libm::atan2f(u1[1], u1[0]);
+        // The phase of Y₁/U₁ is that of Y₁·conj(U₁); the gain |U₁|/|Y₁| is
+        // read with the four parts scaled to at most 1, so that their
+        // squares neither overflow nor vanish.
+        let mut phase = math::atan2(y1[1] * u1[0] - y1[0] * u1[1], y1[0] * u1[0] + y1[1] * u1[1]);
+        let scale = y1[0]
+            .abs()
+            .max(y1[1].abs())
+            .max(u1[0].abs())
+            .max(u1[1].abs());
+        let squared =
+            |z: [f32; 2]| (z[0] / scale) * (z[0] / scale) + (z[1] / scale) * (z[1] / scale);
         if self.config.is_reverse_acting() {
             // The relay sees −G.
             phase -= pi;
@@ -311,7 +321,7 @@ impl<'a> Relay<'a> {
         let trial = Trial {
             omega: tau * MEASURED_PERIODS as f32 / len as f32,
             phase: wrap_below(phase, 0.0, tau),
-            log_gain: libm::logf(libm::hypotf(y1[0], y1[1]) / libm::hypotf(u1[0], u1[1])),
+            gain: math::sqrt(squared(u1) / squared(y1)),
             lead: self.lead,
         };
         let [_, previous] = self.trials;
@@ -333,7 +343,7 @@ impl<'a> Relay<'a> {
         self.trial_count = self.trial_count.saturating_add(1);
         let miss = trial.phase + pi;
         let done = miss.abs() <= PHASE_TOLERANCE || self.trial_count >= MAX_TRIALS;
-        if done || !trial.log_gain.is_finite() {
+        if done || !trial.gain.is_finite() {
             return Some(Progress::Done(self.result(start, len, trial)));
         }
         // The next lead: a first step towards the crossover (a phase above
@@ -361,18 +371,20 @@ impl<'a> Relay<'a> {
                 let t = ((-pi - a.phase) / (b.phase - a.phase)).clamp(clamp.0, clamp.1);
                 (
                     a.omega + t * (b.omega - a.omega),
-                    a.log_gain + t * (b.log_gain - a.log_gain),
+                    a.gain + t * (b.gain - a.gain),
                 )
             } else {
-                (b.omega, b.log_gain)
+                (b.omega, b.gain)
             }
         };
-        let (omega, log_gain) = match (self.above, self.below, self.trials) {
-            _ if (last.phase + pi).abs() <= PHASE_TOLERANCE => (last.omega, last.log_gain),
+        // Trials lie a few degrees either side of the crossover, where the
+        // gain moves by a few per cent: read linearly between them.
+        let (omega, gain) = match (self.above, self.below, self.trials) {
+            _ if (last.phase + pi).abs() <= PHASE_TOLERANCE => (last.omega, last.gain),
             (Some(a), Some(b), _) => between(a, b, (0.0, 1.0)),
             // Read a little beyond the nearer of the last two at most.
             (_, _, [Some(a), Some(b)]) => between(a, b, (-0.5, 1.5)),
-            _ => (last.omega, last.log_gain),
+            _ => (last.omega, last.gain),
         };
         let (mut max, mut min) = (f32::NEG_INFINITY, f32::INFINITY);
         let written = self.record.written();
@@ -384,10 +396,10 @@ impl<'a> Relay<'a> {
         }
         let tau = core::f32::consts::TAU;
         RelayResult {
-            ultimate_gain: libm::expf(-log_gain),
+            ultimate_gain: gain,
             period_samples: tau / omega,
             oscillation_period_samples: len as f32 / MEASURED_PERIODS as f32,
-            oscillation_gain: libm::expf(-last.log_gain),
+            oscillation_gain: last.gain,
             phase_deg: last.phase.to_degrees(),
             lead: last.lead,
             trials: self.trial_count,
@@ -405,17 +417,26 @@ impl<'a> Relay<'a> {
         let written = self.record.written();
         let first = written.saturating_sub(len as usize);
         let omega = core::f32::consts::TAU * MEASURED_PERIODS as f32 / len as f32;
+        // `e^{−iωk}` by rotation, one sine and cosine in all (ω ≤ π: a
+        // period lasts two samples at least); pulled back onto the unit
+        // circle at each step, so that its length stays 1 to an ulp.
+        let (step_sin, step_cos) = math::sin_cos(omega);
+        let (mut cos, mut sin) = (1.0f32, 0.0f32);
         let (mut y_sum, mut u_sum) = ([0.0f32; 2], [0.0f32; 2]);
-        for (k, i) in (first..written).enumerate() {
-            let Some((y, u)) = self.record.get(i) else {
-                continue;
-            };
-            // A whole number of periods: the means fall out of the sums.
-            let (sin, cos) = libm::sincosf(omega * k as f32);
-            y_sum[0] += y * cos;
-            y_sum[1] -= y * sin;
-            u_sum[0] += u * cos;
-            u_sum[1] -= u * sin;
+        for i in first..written {
+            if let Some((y, u)) = self.record.get(i) {
+                // A whole number of periods: the means fall out of the sums.
+                y_sum[0] += y * cos;
+                y_sum[1] -= y * sin;
+                u_sum[0] += u * cos;
+                u_sum[1] -= u * sin;
+            }
+            (cos, sin) = (
+                cos * step_cos - sin * step_sin,
+                sin * step_cos + cos * step_sin,
+            );
+            let pull = 1.5 - 0.5 * (cos * cos + sin * sin);
+            (cos, sin) = (cos * pull, sin * pull);
         }
         (y_sum, u_sum)
     }

@@ -147,9 +147,20 @@ fn in_order(y: &mut [f32], u: &mut [f32], written: usize) -> usize {
     let capacity = y.len().min(u.len());
     if written > capacity {
         let oldest = written.checked_rem(capacity).unwrap_or(0);
-        if let (Some(y), Some(u)) = (y.get_mut(..capacity), u.get_mut(..capacity)) {
-            y.rotate_left(oldest);
-            u.rotate_left(oldest);
+        for buffer in [y, u] {
+            // Rotated by three reversals: `rotate_left` brings a generic
+            // rotation and `memmove` into the image (1.8 KB of the
+            // Cortex-M4 episode server's flash), `reverse` a swap loop.
+            if let Some((older, newer)) = buffer
+                .get_mut(..capacity)
+                .and_then(|b| b.split_at_mut_checked(oldest))
+            {
+                older.reverse();
+                newer.reverse();
+            }
+            if let Some(held) = buffer.get_mut(..capacity) {
+                held.reverse();
+            }
         }
         capacity
     } else {

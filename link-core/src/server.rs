@@ -243,10 +243,16 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                 if version < oldest {
                     return refuse(out, version, None, Reason::Version);
                 }
+                let before = (config.settings, *rest);
                 return match adopt_loop::<N>(config, rest, table, at) {
                     Ok(adoption) => {
-                        // A cached episode ran on the loop before.
-                        cache.key = None;
+                        // A cached episode ran on another loop or from
+                        // another rest: not an answer any more. (The same
+                        // loop adopted again, as a host does at every
+                        // connection, keeps it.)
+                        if !(config.settings.same_as(&before.0) && *rest == before.1) {
+                            cache.key = None;
+                        }
                         send(out, version, &Response::Adoption(adoption))?;
                         Ok(Some(Served::Adoption {
                             adopted: adoption.adopted,

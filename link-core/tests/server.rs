@@ -899,6 +899,18 @@ fn a_loop_at_an_operating_point_runs_in_deviations_from_it() {
     );
     assert_eq!(done.record.switched_at, record.switched_at);
     assert!(u.iter().all(|&u| (-10.0..=80.0).contains(&u)));
+    // The same loop at the same rest adopted again (a host does so at
+    // every connection) keeps the cache: a repeat is answered from it.
+    let (served, _) = feed(&mut server, &mut process, &adopt_at(&other, rest));
+    assert_eq!(served, [Served::Adoption { adopted: true }]);
+    let (served, _) = feed(&mut server, &mut process, &run(4, &other));
+    assert_eq!(
+        served,
+        [Served::Episode {
+            id: 4,
+            cached: true
+        }]
+    );
     // Adopted at zero again, the same table runs on the absolute values:
     // another episode, not the cached one.
     let (served, _) = feed(&mut server, &mut process, &adopt(&other));

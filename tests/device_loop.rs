@@ -1198,6 +1198,41 @@ fn the_example_heater_device_is_tuned_over_tcp() {
     assert!((40.0..45.0).contains(&hold), "{hold}");
 }
 
+/// The example heater served on a free local port, on its own built-in
+/// loop, for `connections` connections: its `tcp:` address and its thread.
+fn heater_device(heater: device_tcp::Heater, connections: usize) -> (String, JoinHandle<()>) {
+    use device_tcp::{HeaterSpec, MAX_SAMPLES, serve};
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let address = format!("tcp:{}", listener.local_addr().unwrap());
+    let device = std::thread::spawn(move || {
+        let own = HeaterSpec::LAB.own_table(MAX_SAMPLES as u32);
+        serve(&listener, &own, heater, Some(connections)).unwrap();
+    });
+    (address, device)
+}
+
+/// `pidtune commission --loop ADDRESS ARGS --out LOOP_FILE`, which must be
+/// refused in one line with exit 2 after `device` has served it: that line.
+fn refused_commission(
+    address: &str,
+    args: &[&str],
+    loop_file: &Path,
+    device: JoinHandle<()>,
+) -> String {
+    let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(["commission", "--loop", address])
+        .args(args)
+        .arg("--out")
+        .arg(loop_file)
+        .output()
+        .unwrap();
+    device.join().unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr).into_owned();
+    assert_eq!(refused.status.code(), Some(2), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    stderr
+}
+
 /// `gains` are stable with `Ms ≤ 2.2` on the example heater's own
 /// small-signal plant `rise` °C above ambient: its energy balance
 /// linearised there (a second-order lag, which no model of the host's
@@ -1226,17 +1261,9 @@ fn assert_holds_on_the_heater(gains: pid_core::Gains, rise: f64) {
 /// best episode is within 5 % of the model's constrained optimum.
 #[test]
 fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
-    use device_tcp::{Heater, HeaterSpec, MAX_SAMPLES, serve};
+    use device_tcp::{Heater, HeaterSpec};
     let dir = tempfile::tempdir().unwrap();
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let address = format!("tcp:{}", listener.local_addr().unwrap());
-    // Two connections for commission (the bump, the verification), one
-    // for tune.
-    let device = std::thread::spawn(move || {
-        let own = HeaterSpec::LAB.own_table(MAX_SAMPLES as u32);
-        let heater = Heater::new(HeaterSpec::LAB, 1).reporting_absolute();
-        serve(&listener, &own, heater, Some(3)).unwrap();
-    });
+    let (address, device) = heater_device(Heater::new(HeaterSpec::LAB, 1).reporting_absolute(), 3);
     let loop_file = dir.path().join("heater.loop.toml");
     let commissioned: serde_json::Value = serde_json::from_slice(
         &pidtune(&[
@@ -1314,25 +1341,11 @@ fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
 /// and no loop file.
 #[test]
 fn a_relay_lost_in_the_sensors_steps_is_refused_at_commissioning() {
-    use device_tcp::{Heater, HeaterSpec, MAX_SAMPLES, serve};
+    use device_tcp::{Heater, HeaterSpec};
     let dir = tempfile::tempdir().unwrap();
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let address = format!("tcp:{}", listener.local_addr().unwrap());
-    let device = std::thread::spawn(move || {
-        let own = HeaterSpec::LAB.own_table(MAX_SAMPLES as u32);
-        serve(&listener, &own, Heater::new(HeaterSpec::LAB, 1), Some(1)).unwrap();
-    });
+    let (address, device) = heater_device(Heater::new(HeaterSpec::LAB, 1), 1);
     let loop_file = dir.path().join("heater.loop.toml");
-    let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
-        .args(["commission", "--loop", &address, "--step", "40", "--relay"])
-        .arg("--out")
-        .arg(&loop_file)
-        .output()
-        .unwrap();
-    device.join().unwrap();
-    let stderr = String::from_utf8_lossy(&refused.stderr);
-    assert_eq!(refused.status.code(), Some(2), "{stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    let stderr = refused_commission(&address, &["--step", "40", "--relay"], &loop_file, device);
     assert!(stderr.contains("is lost in the measurement"), "{stderr}");
     assert!(stderr.contains("y's steps of 0.32"), "{stderr}");
     assert!(dir.path().join("heater.loop.relay.csv").exists());
@@ -1347,7 +1360,7 @@ fn a_relay_lost_in_the_sensors_steps_is_refused_at_commissioning() {
 /// many times over).
 #[test]
 fn tune_refuses_a_device_in_other_units_than_its_loop_file() {
-    use device_tcp::{Heater, HeaterSpec, MAX_SAMPLES, serve};
+    use device_tcp::{Heater, HeaterSpec};
     let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/device-tcp/heater.toml");
     for (heater, said) in [
         (
@@ -1360,12 +1373,7 @@ fn tune_refuses_a_device_in_other_units_than_its_loop_file() {
         ),
     ] {
         let dir = tempfile::tempdir().unwrap();
-        let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-        let address = format!("tcp:{}", listener.local_addr().unwrap());
-        let device = std::thread::spawn(move || {
-            let own = HeaterSpec::LAB.own_table(MAX_SAMPLES as u32);
-            serve(&listener, &own, heater, Some(1)).unwrap();
-        });
+        let (address, device) = heater_device(heater, 1);
         let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
             .args([
                 "tune",
@@ -1398,36 +1406,21 @@ fn tune_refuses_a_device_in_other_units_than_its_loop_file() {
 /// and no loop file is written.
 #[test]
 fn a_device_away_from_its_rest_is_refused_at_commissioning() {
-    use device_tcp::{Heater, HeaterSpec, MAX_SAMPLES, serve};
+    use device_tcp::{Heater, HeaterSpec};
     let dir = tempfile::tempdir().unwrap();
-    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
-    let address = format!("tcp:{}", listener.local_addr().unwrap());
-    let device = std::thread::spawn(move || {
-        let own = HeaterSpec::LAB.own_table(MAX_SAMPLES as u32);
-        let heater = Heater::new(HeaterSpec::LAB, 1)
+    let (address, device) = heater_device(
+        Heater::new(HeaterSpec::LAB, 1)
             .reporting_absolute()
-            .drifting(5.0);
-        serve(&listener, &own, heater, Some(2)).unwrap();
-    });
+            .drifting(5.0),
+        2,
+    );
     let loop_file = dir.path().join("heater.loop.toml");
-    let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
-        .args([
-            "commission",
-            "--loop",
-            &address,
-            "--step",
-            "40",
-            "--setpoint",
-            "20",
-            "--out",
-        ])
-        .arg(&loop_file)
-        .output()
-        .unwrap();
-    device.join().unwrap();
-    let stderr = String::from_utf8_lossy(&refused.stderr);
-    assert_eq!(refused.status.code(), Some(2), "{stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    let stderr = refused_commission(
+        &address,
+        &["--step", "40", "--setpoint", "20"],
+        &loop_file,
+        device,
+    );
     assert!(
         stderr.contains("the device is not at that rest when an episode starts"),
         "{stderr}"

@@ -185,16 +185,26 @@ fn episode_of(responses: &[Response]) -> (Vec<f32>, Vec<f32>, EpisodeDone) {
 }
 
 fn simulated(gains: Gains) -> (Vec<f32>, Vec<f32>, supervisor_core::EpisodeRecord) {
-    let mut c = SupervisedPid::<AnyRule>::with_rule_state(pid(), supervisor()).unwrap();
+    episode_with(pid(), supervisor(), gains, LEN)
+}
+
+/// The simulator's step test of `samples` on the paper's plant under
+/// `pid` and `supervisor`, starting with `gains`.
+fn episode_with(
+    pid: &PidConfig,
+    supervisor: &SupervisorConfig,
+    gains: Gains,
+    samples: u32,
+) -> (Vec<f32>, Vec<f32>, supervisor_core::EpisodeRecord) {
+    let mut c = SupervisedPid::<AnyRule>::with_rule_state(pid, supervisor).unwrap();
     c.start_episode(gains).unwrap();
-    let mut plant = paper_plant();
     let (mut y, mut u) = (Vec::new(), Vec::new());
     let record = run_step_test(
-        &mut plant,
+        &mut paper_plant(),
         &mut c,
         StepTest {
             setpoint: 7.5,
-            samples: LEN,
+            samples,
         },
         None,
         || 0.0,
@@ -664,6 +674,20 @@ fn other_loop(gains: Gains, limits: [f32; 2], sample_time: f32, len: u32) -> Vec
     bytes
 }
 
+/// The simulator's episode of `table`'s loop (its limits, supervisor and
+/// `T` = `samples`) with `gains`, on the paper's plant in deviations: what a
+/// device that adopted it must run.
+fn simulated_loop(
+    table: &[u8],
+    gains: Gains,
+    samples: u32,
+) -> (Vec<f32>, Vec<f32>, supervisor_core::EpisodeRecord) {
+    let view = GainTableView::new(table).unwrap();
+    let pid = PidConfig::new(view.limits(), 1.0).unwrap();
+    let supervisor = SupervisorConfig::from_table(&view).unwrap();
+    episode_with(&pid, &supervisor, gains, samples)
+}
+
 fn adopt(table: &[u8]) -> Vec<u8> {
     frame(&Request::Adopt(Adopt { table }))
 }
@@ -709,26 +733,7 @@ fn a_loop_inside_the_envelope_is_adopted_and_runs_as_the_simulator_runs_it() {
         }]
     );
     let (y, u, done) = episode_of(&responses);
-    let view = GainTableView::new(&other).unwrap();
-    let pid = PidConfig::new(view.limits(), 1.0).unwrap();
-    let supervisor = SupervisorConfig::from_table(&view).unwrap();
-    let mut c = SupervisedPid::<AnyRule>::with_rule_state(&pid, &supervisor).unwrap();
-    c.start_episode(gains).unwrap();
-    let (mut sy, mut su) = (Vec::new(), Vec::new());
-    let record = run_step_test(
-        &mut paper_plant(),
-        &mut c,
-        StepTest {
-            setpoint: 7.5,
-            samples: 150,
-        },
-        None,
-        || 0.0,
-        |_, yn, un| {
-            sy.push(yn);
-            su.push(un);
-        },
-    );
+    let (sy, su, record) = simulated_loop(&other, gains, 150);
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     assert_eq!((bits(&y), bits(&u)), (bits(&sy), bits(&su)));
     assert_eq!(done.record, record);
@@ -864,26 +869,7 @@ fn a_loop_at_an_operating_point_runs_in_deviations_from_it() {
     assert_eq!(served, [Served::Adoption { adopted: true }]);
     let (y, u, done) = episode_of(&feed(&mut server, &mut process, &run(4, &other)).1);
     // The same loop on the plant in deviations.
-    let view = GainTableView::new(&other).unwrap();
-    let pid = PidConfig::new(view.limits(), 1.0).unwrap();
-    let supervisor = SupervisorConfig::from_table(&view).unwrap();
-    let mut c = SupervisedPid::<AnyRule>::with_rule_state(&pid, &supervisor).unwrap();
-    c.start_episode(gains).unwrap();
-    let (mut sy, mut su) = (Vec::new(), Vec::new());
-    let record = run_step_test(
-        &mut paper_plant(),
-        &mut c,
-        StepTest {
-            setpoint: 7.5,
-            samples: 150,
-        },
-        None,
-        || 0.0,
-        |_, yn, un| {
-            sy.push(yn);
-            su.push(un);
-        },
-    );
+    let (sy, su, record) = simulated_loop(&other, gains, 150);
     assert_eq!(y[0], 0.0, "the episode starts at rest: y = y_rest");
     let apart = |a: &[f32], b: &[f32]| {
         a.iter()

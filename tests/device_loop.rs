@@ -1338,13 +1338,21 @@ fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
 /// A relay on the example heater, whose ±20 % of power moves its
 /// 0.32 °C sensor by one step, measures the quantiser, not the plant:
 /// `commission --relay` refuses it in one line, with the records written
-/// and no loop file.
+/// and no loop file. A relay outside the heater's outputs is refused
+/// before anything runs.
 #[test]
 fn a_relay_lost_in_the_sensors_steps_is_refused_at_commissioning() {
     use device_tcp::{Heater, HeaterSpec};
     let dir = tempfile::tempdir().unwrap();
     let (address, device) = heater_device(Heater::new(HeaterSpec::LAB, 1), 1);
     let loop_file = dir.path().join("heater.loop.toml");
+    // A relay the heater's outputs cannot give (20 ± 30 % of power) is
+    // refused before the bump runs: no record is written.
+    let (early, first) = heater_device(Heater::new(HeaterSpec::LAB, 1), 1);
+    let args = ["--step", "40", "--relay", "--relay-amplitude", "30"];
+    let stderr = refused_commission(&early, &args, &loop_file, first);
+    assert!(stderr.contains("--relay around 20 ± 30"), "{stderr}");
+    assert!(!dir.path().join("heater.loop.bump.csv").exists());
     let stderr = refused_commission(&address, &["--step", "40", "--relay"], &loop_file, device);
     assert!(stderr.contains("is lost in the measurement"), "{stderr}");
     assert!(stderr.contains("y's steps of 0.32"), "{stderr}");

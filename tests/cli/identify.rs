@@ -416,6 +416,26 @@ fn a_relays_ultimate_point_keeps_the_fits_that_predict_it() {
         std::fs::read_to_string(held_out).unwrap(),
     );
     assert!(members(&held_text) <= members(&free_text));
+    // A structure asked for whose fit the relay rules out is named.
+    let out = dir.path().join("asked.loop.toml");
+    let point = format!("{ku},{pu}");
+    let asked = pidtune(&[
+        "identify",
+        record.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--model",
+        "integrating",
+        "--ultimate",
+        &point,
+    ]);
+    let stderr = String::from_utf8_lossy(&asked.stderr);
+    assert_eq!(asked.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--model integrating: its fit does not predict the relay's"),
+        "{stderr}"
+    );
+    assert!(!out.exists());
     // Twice the gain margin: no fit predicts it.
     let (refused, refused_out) = identify(Some(format!("{},{pu}", 2.0 * ku)), "none.loop.toml");
     let stderr = String::from_utf8_lossy(&refused.stderr);

@@ -160,6 +160,11 @@ pub fn commission(
         )));
     }
     let band = request.band.unwrap_or([f32::NEG_INFINITY, f32::INFINITY]);
+    // The relay is checked before anything runs on the device.
+    let relay = request
+        .relay
+        .map(|amplitude| relay_request(request, amplitude, own.limits, samples))
+        .transpose()?;
     let ran = device.run_experiment(Experiment::Bump(RunBump {
         id: 0,
         rest: request.rest,
@@ -184,11 +189,11 @@ pub fn commission(
         }
     }
     write_file(record, csv_of(&ran.y, &ran.u, dt).as_bytes())?;
-    let relay = match request.relay {
-        Some(amplitude) => Some(run_relay(
+    let relay = match relay {
+        Some(asked) => Some(run_relay(
             &mut device,
             request,
-            amplitude,
+            asked,
             &ran.y,
             relay_record,
         )?),
@@ -241,27 +246,22 @@ fn csv_of(y: &[f32], u: &[f32], dt: f64) -> String {
     csv
 }
 
-/// The relay on the device after the bump (whose record is `bump_y`):
-/// around the middle of the bump's range, `amplitude` (default half the
-/// bump's size) either way, so that it drives the actuator only where the
-/// bump already did; settled at its bias for as long as the bump ran,
-/// reverse acting when the bump's `y` moved against its step. Its record
-/// is written to `path`.
-fn run_relay(
-    device: &mut DeviceRunner,
+/// The relay after a bump of `samples`: around the middle of the bump's
+/// range, `amplitude` (default half the bump's size) either way, so that it
+/// drives the actuator only where the bump already did; settled at its
+/// bias for as long as the bump runs; checked against the device's
+/// output `limits`.
+///
+/// # Errors
+/// A relay the device would refuse, named before the bump runs.
+fn relay_request(
     request: &CommissionRequest,
     amplitude: Option<f32>,
-    bump_y: &[f32],
-    path: &Path,
-) -> Result<RelayRun> {
-    let hello = *device.hello();
-    let dt = f64::from(hello.settings.sample_time);
+    [lo, hi]: [f32; 2],
+    samples: u32,
+) -> Result<RunRelay> {
     let bias = request.rest + 0.5 * request.size;
     let amplitude = amplitude.unwrap_or(0.5 * request.size.abs());
-    let tail = &bump_y[bump_y.len() - bump_y.len() / 10..];
-    let end = tail.iter().map(|&y| f64::from(y)).sum::<f64>() / tail.len().max(1) as f64;
-    let moved = end - bump_y.first().map_or(0.0, |&y| f64::from(y));
-    let samples = u32::try_from(bump_y.len()).unwrap_or(u32::MAX);
     let asked = RunRelay {
         id: 1,
         bias,
@@ -274,16 +274,34 @@ fn run_relay(
             .saturating_add(samples.saturating_mul(10).max(4096)),
         band: request.band.unwrap_or([f32::NEG_INFINITY, f32::INFINITY]),
         rest: request.rest,
-        reverse: moved * f64::from(request.size) < 0.0,
+        reverse: false,
     };
-    let [lo, hi] = hello.settings.limits;
     asked
         .config(pid_core::OutputLimits::new(lo, hi)?)
         .map_err(|e| {
             Error::invalid(format!(
-                "--relay around {bias} ± {amplitude} on outputs [{lo}, {hi}]: {e}"
+                "--relay around {bias} ± {amplitude} on the device's outputs [{lo}, {hi}]: {e}"
             ))
         })?;
+    Ok(asked)
+}
+
+/// Runs `asked` on the device after the bump (whose record is `bump_y`),
+/// reverse acting when the bump's `y` moved against its step, and writes
+/// its record to `path`.
+fn run_relay(
+    device: &mut DeviceRunner,
+    request: &CommissionRequest,
+    mut asked: RunRelay,
+    bump_y: &[f32],
+    path: &Path,
+) -> Result<RelayRun> {
+    let dt = f64::from(device.hello().settings.sample_time);
+    let tail = &bump_y[bump_y.len() - bump_y.len() / 10..];
+    let end = tail.iter().map(|&y| f64::from(y)).sum::<f64>() / tail.len().max(1) as f64;
+    let moved = end - bump_y.first().map_or(0.0, |&y| f64::from(y));
+    asked.reverse = moved * f64::from(request.size) < 0.0;
+    let (bias, amplitude) = (asked.bias, asked.amplitude);
     let ran = device.run_experiment(Experiment::Relay(asked))?;
     write_file(path, csv_of(&ran.y, &ran.u, dt).as_bytes())?;
     match ran.done.outcome {

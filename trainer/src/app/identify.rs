@@ -730,6 +730,21 @@ pub fn identify_checked(
             kept
         }
     };
+    if let (Some(structure), Some(measured)) = (request.model, &request.ultimate)
+        && let Some(fit) = all_fits.iter().find(|f| f.structure == structure)
+        && !fits.iter().any(|f| f.structure == structure)
+    {
+        return Err(Error::invalid(format!(
+            "--model {}: its fit does not predict the relay's ultimate point, Ku {:.4} and Pu \
+             {:.3} s, within {:.0} % and {:.0} % ({}); nothing written",
+            structure.name(),
+            measured.ku,
+            measured.pu,
+            100.0 * KU_TOLERANCE,
+            100.0 * PU_TOLERANCE,
+            ultimate_words(fit, sample_time, measured)
+        )));
+    }
     let (chosen, why) = choose(&fits, request.model)?;
     choices.push(why);
     let best = &fits[chosen];

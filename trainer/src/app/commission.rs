@@ -5,9 +5,10 @@
 //! prediction, before the loop file is written.
 
 use super::identify::{IdentifyReport, IdentifyRequest, identify_checked};
+use super::simulate::write_trajectory;
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
-use crate::fs::{check_outputs, write_file};
+use crate::fs::check_outputs;
 use link_core::{ExperimentOutcome, RunBump, RunRelay};
 use loop_file::LoopDefinition;
 use runners::link::RunnerSpec;
@@ -188,7 +189,7 @@ pub fn commission(
             ));
         }
     }
-    write_file(record, csv_of(&ran.y, &ran.u, dt).as_bytes())?;
+    write_trajectory(record, &ran.y, &ran.u, dt)?;
     let relay = match relay {
         Some(asked) => Some(run_relay(
             &mut device,
@@ -236,15 +237,6 @@ pub fn commission(
 /// ±20 % of power spans one, and its "Pu" of 16 s is the quantiser's, not
 /// the plant's (whose models put it at 22–29 s).
 pub const MIN_RELAY_STEPS: f32 = 4.0;
-
-/// A record as `t,u,y` CSV.
-fn csv_of(y: &[f32], u: &[f32], dt: f64) -> String {
-    let mut csv = String::from("t,u,y\n");
-    for (k, (y, u)) in y.iter().zip(u).enumerate() {
-        csv.push_str(&format!("{},{u},{y}\n", k as f64 * dt));
-    }
-    csv
-}
 
 /// The relay after a bump of `samples`: around the middle of the bump's
 /// range, `amplitude` (default half the bump's size) either way, so that it
@@ -303,7 +295,7 @@ fn run_relay(
     asked.reverse = moved * f64::from(request.size) < 0.0;
     let (bias, amplitude) = (asked.bias, asked.amplitude);
     let ran = device.run_experiment(Experiment::Relay(asked))?;
-    write_file(path, csv_of(&ran.y, &ran.u, dt).as_bytes())?;
+    write_trajectory(path, &ran.y, &ran.u, dt)?;
     match ran.done.outcome {
         ExperimentOutcome::Relay(estimate) => {
             // The smallest step y takes in the record: a quantised sensor's

@@ -28,8 +28,8 @@ fn a_load_weight_buys_load_rejection_for_little_step_cost_on_the_suite() {
             ..file
         }
         .resolve(Case::Two);
-        // A weight whose load step the actuator cannot cancel is refused:
-        // that process meets neither criterion.
+        // A load step the actuator cannot cancel is refused: that process
+        // would meet neither criterion.
         let loaded = match loaded {
             Ok(loaded) => loaded,
             Err(e) => {
@@ -60,10 +60,10 @@ fn a_load_weight_buys_load_rejection_for_little_step_cost_on_the_suite() {
         beats_rules += usize::from(load <= best_rule);
         near_step_optimum += usize::from(step_gap <= 0.10);
         rows.push(format!(
-            "{:<18} load IAE {load:>8.3} (best rule at Ms 2: {best_rule:>8.3}), step cost {:+.1} % of the step-only optimum's, Ms {ms:.2}, load step {:.1} % of the range",
+            "{:<18} load IAE {load:>8.3} (best rule at Ms 2: {best_rule:>8.3}), step cost {:+.1} % of the step-only optimum's, Ms {ms:.2}, load part weighed {:.3}",
             process.name,
             100.0 * step_gap,
-            100.0 * objective.load_fraction
+            objective.load_part_weight
         ));
     }
     let n = processes.len();

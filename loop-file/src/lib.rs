@@ -154,14 +154,14 @@ pub struct LoopDefinition {
 
 /// An episode that holds a load step beside the setpoint step
 /// (`[objective] load`): `T` samples of the step from rest, then a step `d`
-/// at the plant input, `T` samples more — the episode every tuner, the
-/// supervisor, the shield and the optimum see. `d` is chosen so that the
-/// episode's own MSE is the weighted sum of the two parts' costs, each
-/// normalised by the baseline's: the baseline's load part costs
-/// `load/setpoint` times its step part. For a loop that does not saturate,
-/// the load part's MSE scales with `d²`, so for every gain set the episode's
-/// MSE is `½·MSE_b·(MSE_step/MSE_b + w·MSE_load/MSE_load,b)`: the weights
-/// mean the same on every plant, and nothing downstream changes.
+/// of [`LOAD_FRACTION`] of the output range at the plant input, `T` samples
+/// more — the episode every tuner, the supervisor, the shield and the
+/// optimum see. Its cost weighs the load part's squared errors by `β =
+/// (load/setpoint)·MSE_step,b/MSE_load,b`, the baseline's two parts' own
+/// costs, so that for every gain set it is
+/// `½·MSE_step,b·(MSE_step/MSE_step,b + (load/setpoint)·MSE_load/MSE_load,b)`:
+/// each part normalised by the baseline's, the weights meaning the same on
+/// every plant, saturating or not (SEMANTICS §4).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Objective {
     /// Weight of the setpoint step's cost.
@@ -174,10 +174,12 @@ pub struct Objective {
     pub load_step: f32,
     /// `d` as a fraction of the output range.
     pub load_fraction: f64,
+    /// `β`, the weight of each squared error of the load part in the
+    /// episode's cost.
+    pub load_part_weight: f32,
     /// The baseline's MSE of the step alone.
     pub baseline_step_mse: f64,
-    /// The baseline's MSE over the load part, for a load step of
-    /// [`LOAD_FRACTION`] of the output range.
+    /// The baseline's MSE over the load part.
     pub baseline_load_mse: f64,
 }
 
@@ -185,13 +187,14 @@ impl Objective {
     /// What the objective chose, one line.
     pub fn describe(&self) -> String {
         format!(
-            "objective: setpoint {} and load {}: a load step of {:.4} ({:.1} % of the output range) at sample {} of a {}-sample episode, sized so that the baseline's load part costs {} times its step part",
+            "objective: setpoint {} and load {}: a load step of {:.4} ({:.1} % of the output range) at sample {} of a {}-sample episode, its squared errors weighed {:.4} so that the baseline's load part costs {} times its step part",
             self.setpoint,
             self.load,
             self.load_step,
             100.0 * self.load_fraction,
             self.step_samples,
             2 * u64::from(self.step_samples),
+            self.load_part_weight,
             self.load / self.setpoint
         )
     }
@@ -285,7 +288,7 @@ impl LoopDefinition {
     /// [`Error::Setup`].
     pub fn load_episode(&self, gains: Gains) -> Result<sim::Episode> {
         let step = self.step_only().evaluation();
-        let loaded = with_load_step(&step.setup, self.load_step());
+        let loaded = with_load_step(&step.setup, self.load_step(), 1.0);
         Ok(Simulator::new(loaded)?.episode(gains))
     }
 
@@ -788,7 +791,7 @@ impl LoopFile {
             None => None,
             Some((w_setpoint, w_load)) => {
                 let objective = objective(&setup, &mut sim, w_setpoint, w_load)?;
-                setup = with_load_step(&setup, objective.load_step);
+                setup = with_load_step(&setup, objective.load_step, objective.load_part_weight);
                 sim = Simulator::new(setup.clone())?;
                 Some(objective)
             }
@@ -952,9 +955,10 @@ fn ranges_from(r: RangesKeys) -> Result<ParamRanges> {
 }
 
 /// The [`Objective`] of `setup`'s step loop (`sim` runs it) with weights
-/// `w_setpoint` and `w_load`: the baseline's cost of the step alone, of a
-/// load step of [`LOAD_FRACTION`] of the range after it, and the load step
-/// that makes the two parts weigh `w_load : w_setpoint`.
+/// `w_setpoint` and `w_load`: the baseline's cost of the step alone and of
+/// a load step of [`LOAD_FRACTION`] of the range after it, and the weight
+/// `β` of the load part's squared errors that makes the two parts weigh
+/// `w_load : w_setpoint`.
 fn objective(
     setup: &LoopSetup,
     sim: &mut Simulator,
@@ -975,11 +979,11 @@ fn objective(
     let baseline = setup.baseline;
     let step_mse = f64::from(sim.unsupervised_outcome(baseline).mse());
     let range = setup.limits.max() - setup.limits.min();
-    let unit = unit_load_step(setup);
+    let load_step = unit_load_step(setup);
     let loaded = LoopSetup {
         supervised: false,
         noise: None,
-        ..with_load_step(setup, unit)
+        ..with_load_step(setup, load_step, 1.0)
     };
     let episode = Simulator::new(loaded)?.episode(baseline);
     let y = episode.y;
@@ -998,12 +1002,20 @@ fn objective(
         )
         .into());
     }
-    let scale = (w_load / w_setpoint * step_mse / load_mse).sqrt();
-    let load_step = (f64::from(unit) * scale) as f32;
+    let weight = (w_load / w_setpoint * step_mse / load_mse) as f32;
+    if !(weight.is_finite() && weight > 0.0) {
+        return Err(KeyError::at_odds(
+            "objective.load",
+            format!(
+                "= {w_load} weighs the load part's squared errors by {weight:.3e} (the baseline's step costs {step_mse:.3e}, its load part {load_mse:.3e}): not a finite weight above 0"
+            ),
+        )
+        .into());
+    }
     // The controller must be able to cancel the step: from the output that
     // holds the setpoint (the baseline's, settled, before the load), the
     // limit it moves towards must lie beyond `d`. A step it cannot cancel
-    // saturates the loop and no gain set rejects it: the weights would mean
+    // saturates the loop and no gain set rejects it: the weight would mean
     // nothing.
     let settled = episode
         .u
@@ -1019,8 +1031,8 @@ fn objective(
         return Err(KeyError::at_odds(
             "objective.load",
             format!(
-                "= {w_load} asks for a load step of {load_step:.4}, but the output that holds the setpoint ({settled:.4}) is only {headroom:.4} from its limit: no gain set could reject it; lower objective.load (below {:.3}) or widen loop.u_limits",
-                w_load * f64::from(0.9 * headroom / load_step.abs()).powi(2)
+                "needs a load step of {load_step:.4} ({:.0} % of the output range), but the output that holds the setpoint ({settled:.4}) is only {headroom:.4} from its limit: no gain set could reject it; widen loop.u_limits",
+                100.0 * LOAD_FRACTION
             ),
         )
         .into());
@@ -1031,6 +1043,7 @@ fn objective(
         step_samples: samples,
         load_step,
         load_fraction: f64::from(load_step.abs() / range),
+        load_part_weight: weight,
         baseline_step_mse: step_mse,
         baseline_load_mse: load_mse,
     })
@@ -1044,8 +1057,9 @@ fn unit_load_step(setup: &LoopSetup) -> f32 {
 }
 
 /// `setup`'s step episode of `T` samples, then a step `magnitude` at the
-/// plant input from sample `T` on, for `T` samples more.
-fn with_load_step(setup: &LoopSetup, magnitude: f32) -> LoopSetup {
+/// plant input from sample `T` on, for `T` samples more, the squared errors
+/// from then on weighed `weight` in its cost.
+fn with_load_step(setup: &LoopSetup, magnitude: f32, weight: f32) -> LoopSetup {
     let samples = setup.test.samples;
     LoopSetup {
         test: StepTest {
@@ -1055,6 +1069,7 @@ fn with_load_step(setup: &LoopSetup, magnitude: f32) -> LoopSetup {
         disturbance: Some(sim::LoadDisturbance {
             start: samples,
             magnitude,
+            weight,
         }),
         ..setup.clone()
     }

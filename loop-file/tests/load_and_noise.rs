@@ -87,64 +87,55 @@ fn the_noise_gain_is_the_rms_of_u_per_unit_rms_of_measurement_noise() {
     }
 }
 
-/// `[objective] load = w`: the episode is the step and then a load step,
-/// sized so that its MSE is `½·MSE_b·(MSE_step/MSE_b + w·MSE_load/MSE_load,b)`
-/// for a loop that does not saturate. Checked against the two parts run on
-/// their own (the step alone, and `load_response`'s 10 % step scaled by
-/// `d²`), which share the simulator but not the objective's arithmetic.
-#[test]
-fn the_objective_episode_costs_the_weighted_sum_of_its_parts() {
-    let step = fopdt_loop();
+/// `[objective] load = w`: the episode is the step and then a 10 % load
+/// step whose squared errors are weighed so that its cost is
+/// `½·MSE_b·(MSE_step/MSE_b + w·MSE_load/MSE_load,b)` for every gain set,
+/// saturating or not. Checked against the two parts run on their own (the
+/// step alone, and `load_response`'s 10 % step scored here in f64), which
+/// share the simulator but not the objective's arithmetic.
+fn assert_the_episode_costs_the_weighted_sum_of_its_parts(file: LoopFile, w: f64, gains: &[Gains]) {
+    let step = file.clone().resolve(Case::Two).unwrap();
     let weighted = LoopFile {
         objective: loop_file::ObjectiveKeys {
             setpoint: None,
-            load: Some(2.0),
+            load: Some(w),
         },
-        ..fopdt_file()
+        ..file
     }
     .resolve(Case::Two)
     .unwrap();
     let o = weighted.objective.unwrap();
     assert_eq!(
         (o.setpoint, o.load, o.step_samples),
-        (1.0, 2.0, step.setup.test.samples)
+        (1.0, w, step.setup.test.samples)
     );
+    assert_eq!(o.load_step, step.load_step());
+    assert!((o.load_fraction - 0.1).abs() < 1e-6);
     assert_eq!(weighted.setup.test.samples, 2 * step.setup.test.samples);
     let t = step.setup.test.samples as usize;
     let r = f64::from(step.setup.test.setpoint);
-    let load_mse = |definition: &loop_file::LoopDefinition, gains: Gains, d: f32| {
-        let mut loaded = definition.step_only().evaluation();
-        loaded.setup.test.samples *= 2;
-        loaded.setup.disturbance = Some(sim::LoadDisturbance {
-            start: t as u32,
-            magnitude: d,
-        });
-        let y = loaded.simulator().unwrap().episode(gains).y;
+    let load_mse = |gains: Gains| {
+        let y = step.load_episode(gains).unwrap().y;
         y[t..]
             .iter()
             .map(|&v| (r - f64::from(v)).powi(2))
             .sum::<f64>()
             / t as f64
     };
-    let unit = step.load_step();
-    let b = step.setup.baseline;
-    let (step_b, load_b) = (
+    let step_mse = |gains: Gains| {
         f64::from(
             step.evaluation()
                 .simulator()
                 .unwrap()
-                .unsupervised_outcome(b)
+                .unsupervised_outcome(gains)
                 .mse(),
-        ),
-        load_mse(&step, b, unit),
-    );
+        )
+    };
+    let b = step.setup.baseline;
+    let (step_b, load_b) = (step_mse(b), load_mse(b));
     assert!((o.baseline_step_mse / step_b - 1.0).abs() < 1e-9);
     assert!((o.baseline_load_mse / load_b - 1.0).abs() < 1e-9);
-    for gains in [
-        b,
-        Gains::new(0.5, 30.0, 0.0).unwrap(),
-        Gains::new(1.2, 20.0, 3.0).unwrap(),
-    ] {
+    for &gains in [b].iter().chain(gains) {
         let episode = f64::from(
             weighted
                 .evaluation()
@@ -153,18 +144,10 @@ fn the_objective_episode_costs_the_weighted_sum_of_its_parts() {
                 .unsupervised_outcome(gains)
                 .mse(),
         );
-        let step_part = f64::from(
-            step.evaluation()
-                .simulator()
-                .unwrap()
-                .unsupervised_outcome(gains)
-                .mse(),
-        );
-        let load_part = load_mse(&step, gains, unit);
-        let expected = 0.5 * step_b * (step_part / step_b + 2.0 * load_part / load_b);
+        let expected = 0.5 * step_b * (step_mse(gains) / step_b + w * load_mse(gains) / load_b);
         assert!(
             (episode / expected - 1.0).abs() < 1e-3,
-            "{gains:?}: episode MSE {episode} vs the weighted parts {expected}"
+            "{gains:?}: episode cost {episode} vs the weighted parts {expected}"
         );
     }
     // The step-only view is the loop without the load part.
@@ -173,6 +156,18 @@ fn the_objective_episode_costs_the_weighted_sum_of_its_parts() {
         step.setup.test.samples
     );
     assert!(weighted.step_only().setup.disturbance.is_none());
+}
+
+#[test]
+fn the_objective_episode_costs_the_weighted_sum_of_its_parts() {
+    assert_the_episode_costs_the_weighted_sum_of_its_parts(
+        fopdt_file(),
+        2.0,
+        &[
+            Gains::new(0.5, 30.0, 0.0).unwrap(),
+            Gains::new(1.2, 20.0, 3.0).unwrap(),
+        ],
+    );
     // A weight out of range is named.
     let bad = LoopFile {
         objective: loop_file::ObjectiveKeys {
@@ -187,13 +182,13 @@ fn the_objective_episode_costs_the_weighted_sum_of_its_parts() {
     }
 }
 
-/// A load step the actuator cannot cancel is refused, naming the weight
-/// that would fit: on a heater that needs 40 % of its 60 % to hold the
-/// setpoint, weight 1 asks for a step of 288 % (its step cost, a long
-/// saturated rise, dwarfs a 10 % load step's).
-#[test]
-fn a_load_weight_the_actuator_cannot_meet_is_refused() {
-    let heater = LoopFile {
+/// A heater that needs 40 of its 60 to hold the setpoint, whose step cost
+/// is a long saturated rise: 300 times a 10 % load step's. Sizing the load
+/// step by the weight asked for a step of 288 % of the range there; the
+/// weighed load part holds it at 10 % with the parts' costs still summed
+/// as weighed, the saturated rise and all.
+fn heater_file(u_max: f32) -> LoopFile {
+    LoopFile {
         plant: Some(PlantSpec::Fopdt {
             gain: 1.2,
             time_constant: 240.0,
@@ -202,24 +197,42 @@ fn a_load_weight_the_actuator_cannot_meet_is_refused() {
         control: LoopKeys {
             sample_time: Some(2.0),
             setpoint: Some(48.0),
-            u_limits: Some([0.0, 60.0]),
+            u_limits: Some([0.0, u_max]),
             ..LoopKeys::default()
         },
+        ..LoopFile::default()
+    }
+}
+
+#[test]
+fn a_saturating_loops_episode_costs_the_weighted_sum_of_its_parts() {
+    assert_the_episode_costs_the_weighted_sum_of_its_parts(
+        heater_file(60.0),
+        1.0,
+        &[
+            Gains::new(0.5, 300.0, 0.0).unwrap(),
+            Gains::new(3.0, 60.0, 5.0).unwrap(),
+        ],
+    );
+}
+
+/// A load step the actuator cannot cancel is refused: the heater's 10 %
+/// step (4.4) against the 4 left above the 40 that hold its setpoint.
+#[test]
+fn a_load_step_the_actuator_cannot_meet_is_refused() {
+    let heater = LoopFile {
         objective: loop_file::ObjectiveKeys {
             setpoint: None,
             load: Some(1.0),
         },
-        ..LoopFile::default()
+        ..heater_file(44.0)
     };
     match heater.resolve(Case::Two) {
         Err(loop_file::Error::Key(e)) => {
             assert_eq!(e.key, "objective.load");
             let text = e.to_string();
             assert!(text.contains("no gain set could reject it"), "{text}");
-            assert!(
-                text.contains("lower objective.load (below 0.004)"),
-                "{text}"
-            );
+            assert!(text.contains("widen loop.u_limits"), "{text}");
         }
         other => panic!("{other:?}"),
     }

@@ -116,7 +116,8 @@ pub(crate) fn run_step_tests<L: Lane, P: Plant<L>>(
     disturbance: Option<LoadDisturbance>,
 ) -> (L, L) {
     plant.reset();
-    let (load_from, load) = disturbance.map_or((u32::MAX, 0.0), |d| (d.start, d.magnitude));
+    let (load_from, load, late_weight) =
+        disturbance.map_or((u32::MAX, 0.0, 1.0), |d| (d.start, d.magnitude, d.weight));
     let setpoint = L::splat(test.setpoint);
     #[allow(clippy::cast_precision_loss)] // T ≤ 2^24 in any real episode
     let inverse_len = L::splat(1.0 / test.samples as f32);
@@ -129,10 +130,13 @@ pub(crate) fn run_step_tests<L: Lane, P: Plant<L>>(
         let measured = plant.output() + L::splat(0.0);
         let update = controller.update(setpoint, measured);
         let error = setpoint - measured;
+        // As the supervisor weighs it: `(e²·w)·(1/T)`, `w = 1` to the bit
+        // before the load.
+        let weight = L::splat(if n >= load_from { late_weight } else { 1.0 });
         running_reward = L::select(
             update.faulted,
             running_reward,
-            running_reward + error * error * inverse_len,
+            running_reward + error * error * weight * inverse_len,
         );
         let toward_y = toward * measured;
         peak = L::select(toward_y.gt(peak), toward_y, peak);

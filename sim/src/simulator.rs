@@ -225,6 +225,10 @@ impl Simulator {
             setup.test.samples,
         )?
         .with_bumpless_switch(setup.bumpless_switch);
+        let supervisor = match setup.disturbance {
+            Some(d) if d.weight != 1.0 => supervisor.with_cost_weight(d.start, d.weight)?,
+            _ => supervisor,
+        };
         let noise = match setup.noise {
             None => None,
             Some(n) => {
@@ -281,9 +285,10 @@ impl Simulator {
         let (mut running, mut segment) = (0.0f32, 0usize);
         let end = |k: usize| ((k as u64 + 1) * u64::from(len) / u64::from(SEGMENTS)) as u32;
         let noise = self.noise.take();
+        let config = self.supervisor;
         self.run(self.setup.baseline, false, |n, y, _| {
             let e = setpoint - y;
-            running += e * e * inverse_len;
+            running += e * e * config.cost_weight(n) * inverse_len;
             while segment < cost.len() && n + 1 == end(segment) {
                 cost[segment] = running;
                 segment += 1;

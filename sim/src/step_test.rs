@@ -13,13 +13,31 @@ pub struct StepTest {
     pub samples: u32,
 }
 
-/// A step of `magnitude` added to the plant input from sample `start` on.
+/// A step of `magnitude` added to the plant input from sample `start` on,
+/// and the weight of the episode's squared errors from then on.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LoadDisturbance {
     /// First sample with the disturbance.
     pub start: u32,
     /// Size, in the units of `u`.
     pub magnitude: f32,
+    /// Weight of each squared error from `start` on in the episode's cost
+    /// (1: the plain MSE): an `[objective]` episode weighs its load part
+    /// against its setpoint part (SEMANTICS §4). The simulator's
+    /// supervisor accumulates it (`SupervisorConfig::with_cost_weight`);
+    /// [`run_step_test`] applies only the step.
+    pub weight: f32,
+}
+
+impl LoadDisturbance {
+    /// A step of `magnitude` from sample `start` on, the cost unweighted.
+    pub const fn step(start: u32, magnitude: f32) -> Self {
+        Self {
+            start,
+            magnitude,
+            weight: 1.0,
+        }
+    }
 }
 
 /// Runs one step test from rest. The controller must be at the start of its

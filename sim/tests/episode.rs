@@ -133,10 +133,7 @@ fn noise_is_seeded() {
 #[test]
 fn load_disturbance_is_rejected_by_the_integral() {
     let disturbed = LoopSetup {
-        disturbance: Some(LoadDisturbance {
-            start: 100,
-            magnitude: -5.0,
-        }),
+        disturbance: Some(LoadDisturbance::step(100, -5.0)),
         ..LoopSetup::paper(Case::Two)
     };
     let gains = Gains::new(2.87, 12.92, 3.99).unwrap();

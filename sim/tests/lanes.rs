@@ -37,9 +37,11 @@ fn case_two_grid_batches_give_the_scalar_bits() {
 #[test]
 fn a_load_disturbance_batches_too() {
     let mut setup = LoopSetup::paper(Case::Two);
+    // The load part's squared errors weighed as an `[objective]` episode's.
     setup.disturbance = Some(LoadDisturbance {
         start: 120,
         magnitude: -5.0,
+        weight: 3.7,
     });
     let mut sim = Simulator::new(setup).unwrap();
     let points: Vec<Gains> = GridSpec::paper()

@@ -28,6 +28,10 @@ pub enum SupervisorError {
     /// A forgetting cost's time constant is 0 or above 2^24 samples, or
     /// the rule follows a trajectory (which needs episodes).
     InvalidForgetting,
+    /// A cost weight is not finite and above zero (feature
+    /// `weighted-cost`).
+    #[cfg(feature = "weighted-cost")]
+    InvalidCostWeight,
 }
 
 impl fmt::Display for SupervisorError {
@@ -54,6 +58,8 @@ impl fmt::Display for SupervisorError {
             Self::InvalidForgetting => f.write_str(
                 "forgetting: time constant must lie in 1..=2^24 samples, with no trajectory rule",
             ),
+            #[cfg(feature = "weighted-cost")]
+            Self::InvalidCostWeight => f.write_str("a cost weight must be finite and > 0"),
         }
     }
 }

@@ -37,6 +37,13 @@ pub struct SupervisorConfig {
     /// detector reads them without matching it (flash: docs/BENCHMARKS.md).
     divergence_decay: f32,
     divergence_rises: u8,
+    /// First sample whose squared error is weighed by `late_weight`
+    /// ([`SupervisorConfig::with_cost_weight`]); `u32::MAX`: none.
+    #[cfg(feature = "weighted-cost")]
+    weighted_from: u32,
+    /// The weight of the squared errors from `weighted_from` on.
+    #[cfg(feature = "weighted-cost")]
+    late_weight: f32,
 }
 
 impl SupervisorConfig {
@@ -79,7 +86,59 @@ impl SupervisorConfig {
             divergence_level: f32::INFINITY,
             divergence_decay: Divergence::DEFAULT.decay(),
             divergence_rises: Divergence::DEFAULT.rises(),
+            #[cfg(feature = "weighted-cost")]
+            weighted_from: u32::MAX,
+            #[cfg(feature = "weighted-cost")]
+            late_weight: 1.0,
         })
+    }
+
+    /// The same settings with the squared errors from sample `from` on
+    /// weighed by `weight` in the running cost: `RR_n = RR_{n−1} +
+    /// w_n·e_n²/T` with `w_n = 1` before `from` and `weight` from it. An
+    /// episode of a setpoint step and then a load step weighs its two
+    /// parts as the loop's `[objective]` says (SEMANTICS §4), and the
+    /// supervisor watches the cost the tuner learns from. Feature
+    /// `weighted-cost`; without it an image carries no code for it.
+    ///
+    /// ```
+    /// use pid_core::Gains;
+    /// use supervisor_core::{Supervisor, SupervisorConfig};
+    /// let c = SupervisorConfig::new(Gains::new(1.0, 0.0, 0.0)?, 10.0, 1.0, 4)?
+    ///     .with_cost_weight(2, 3.0)?;
+    /// let mut s: Supervisor = Supervisor::new(&c)?;
+    /// for _ in 0..4 {
+    ///     s.record_error(2.0); // e²/T = 1, weighed 1, 1, 3, 3
+    /// }
+    /// assert_eq!(s.running_reward(), 8.0);
+    /// # Ok::<(), Box<dyn core::error::Error>>(())
+    /// ```
+    ///
+    /// # Errors
+    /// [`SupervisorError::InvalidCostWeight`]: `weight` is not finite and
+    /// above zero.
+    #[cfg(feature = "weighted-cost")]
+    pub const fn with_cost_weight(self, from: u32, weight: f32) -> Result<Self, SupervisorError> {
+        if !(weight.is_finite() && weight > 0.0) {
+            return Err(SupervisorError::InvalidCostWeight);
+        }
+        Ok(Self {
+            weighted_from: from,
+            late_weight: weight,
+            ..self
+        })
+    }
+
+    /// The weight of sample `sample`'s squared error in the running cost
+    /// ([`Self::with_cost_weight`]).
+    #[cfg(feature = "weighted-cost")]
+    #[inline(always)]
+    pub const fn cost_weight(&self, sample: u32) -> f32 {
+        if sample >= self.weighted_from {
+            self.late_weight
+        } else {
+            1.0
+        }
     }
 
     /// The same settings under another switch rule (the paper's by
@@ -232,6 +291,10 @@ impl SupervisorConfig {
                 Ok(config) => Ok(Self {
                     bumpless_switch: self.bumpless_switch,
                     forgetting: self.forgetting,
+                    #[cfg(feature = "weighted-cost")]
+                    weighted_from: self.weighted_from,
+                    #[cfg(feature = "weighted-cost")]
+                    late_weight: self.late_weight,
                     ..config
                 }),
                 Err(e) => Err(e),
@@ -369,7 +432,8 @@ impl<'a, S: RuleState> Supervisor<'a, S> {
         self.active_threshold = f32::INFINITY;
     }
 
-    /// Step 4 of SEMANTICS §4: `RR_n = RR_{n−1} + e_n²/T`, and the sample count
+    /// Step 4 of SEMANTICS §4: `RR_n = RR_{n−1} + e_n²/T` (`w_n·e_n²/T` with a
+    /// cost weight, feature `weighted-cost`), and the sample count
     /// moves on.
     // Always inlined: a few operations on every sample, where a call would
     // cost as much again (instructions per update: docs/BENCHMARKS.md).
@@ -383,6 +447,10 @@ impl<'a, S: RuleState> Supervisor<'a, S> {
             self.config,
             &mut self.active_threshold,
         );
+        // The rule sees the error itself (a weight is no divergence); the
+        // cost sees it weighed. `e²·1` is `e²` to the bit.
+        #[cfg(feature = "weighted-cost")]
+        let squared = squared * self.config.cost_weight(self.sample);
         self.running_reward = self
             .rule
             .accumulate(self.running_reward, squared, self.config);

@@ -42,7 +42,7 @@ fn the_suite_writes_its_table_data_and_figure() {
 }
 
 #[test]
-fn the_suite_tunes_for_a_load_weight_and_names_a_process_whose_weight_cannot_be_met() {
+fn the_suite_tunes_for_a_load_weight() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("suite");
     let v = json(&[
@@ -65,22 +65,26 @@ fn the_suite_tunes_for_a_load_weight_and_names_a_process_whose_weight_cannot_be_
     let markdown = std::fs::read_to_string(out.join("SUITE.md")).unwrap();
     assert!(markdown.contains("--load 0.5`"), "{markdown}");
     assert!(markdown.contains("`[objective] load = 0.5`"));
-    // fopdt-lag cannot cancel the load step weight 1 asks for: refused,
-    // naming the process and the largest weight that fits.
-    let refused = pidtune(&[
+    // fopdt-lag takes weight 1 with its load step at 10 % of the range
+    // (when the weight sized the step it asked for more than the actuator
+    // had, and was refused): its load part's squared errors are weighed.
+    let lag = json(&[
         "suite",
         "--only",
         "fopdt-lag",
+        "--episodes",
+        "5",
         "--load",
         "1",
         "--out",
         dir.path().join("lag").to_str().unwrap(),
+        "--json",
     ]);
-    assert_eq!(refused.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&refused.stderr);
+    assert_eq!(lag["load_weight"], 1.0);
     assert!(
-        err.contains("process fopdt-lag: key 'objective.load'"),
-        "{err}"
+        lag["processes"][0]["constrained"]["final"]["load_iae"]
+            .as_f64()
+            .unwrap()
+            > 0.0
     );
-    assert!(err.contains("below 0.784"), "{err}");
 }

@@ -2,6 +2,7 @@
 //! Hägglund's test batch), each tuned with and without the robustness
 //! constraint and compared with the derived baseline, AMIGO and SIMC.
 
+use super::tradeoff::{RulesAtMs, rules_at_ms};
 use super::tune::{summarise, train_simulated};
 use super::tuning_rules::rules;
 use crate::config::TrainConfig;
@@ -201,6 +202,21 @@ pub struct Tuned {
     pub refused: usize,
     /// Episodes whose implemented gains had `ρ ≥ 1`.
     pub implemented_unstable_exact: usize,
+    /// SIMC PI and IMC PID with their `τc` chosen so that their `Ms` is the
+    /// final gains' own (so never more robust than the tuned gains): what
+    /// the final gains' load IAE is set against. `None` for final gains
+    /// without margins.
+    pub rules_at_same_ms: Option<RulesAtMs>,
+    /// Whether the final gains' load IAE is at or below the better of
+    /// [`Self::rules_at_same_ms`]'s; `None` when neither rule reaches the
+    /// `Ms`.
+    pub load_iae_at_or_below_rules: Option<bool>,
+    /// With a load weight (`suite --load`): the final gains' cost on the
+    /// setpoint step alone against the step-only optimum under the same
+    /// bound, `100 (step / step optimum − 1)`: what the load weight costs
+    /// the step.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step_cost_over_step_optimum_pct: Option<f64>,
     /// Wall time of the training (s).
     pub wall_s: f64,
 }
@@ -212,6 +228,9 @@ pub struct ProcessResult {
     pub name: &'static str,
     /// Model.
     pub description: &'static str,
+    /// The plant, as a loop file's `[plant]` gives it (what an independent
+    /// scorer rebuilds: `scripts/check-suite`).
+    pub plant: PlantSpec,
     /// Episode length of its loop.
     pub samples: u32,
     /// `Δt`.
@@ -252,6 +271,15 @@ pub struct SuiteReport {
     pub implemented_unstable_exact_constrained: usize,
     /// Sum over the unconstrained runs.
     pub implemented_unstable_exact_unconstrained: usize,
+    /// Constrained runs whose final load IAE is at or below the better of
+    /// SIMC PI and IMC PID at the same `Ms`.
+    pub load_at_or_below_rules_constrained: usize,
+    /// ... and unconstrained.
+    pub load_at_or_below_rules_unconstrained: usize,
+    /// With a load weight: constrained runs whose final step cost is within
+    /// 10 % of the step-only optimum under the same bound.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub step_cost_within_10pct_constrained: Option<usize>,
     /// Wall time of the whole suite (s).
     pub wall_s: f64,
     /// Every process.
@@ -260,16 +288,24 @@ pub struct SuiteReport {
 
 impl SuiteReport {
     /// The suite's result in one sentence, as stdout and SUITE.md both
-    /// give it: runs within 2 % of their optimum, and implemented gain sets
-    /// with `ρ ≥ 1`, with the `Ms` bound and without.
+    /// give it: runs within 2 % of their optimum, implemented gain sets
+    /// with `ρ ≥ 1`, and final load IAEs at or below the rules' at the same
+    /// `Ms`, with the `Ms` bound and without.
     pub fn headline(&self) -> String {
         let n = self.processes.len();
+        let step_cost = self
+            .step_cost_within_10pct_constrained
+            .map_or(String::new(), |k| {
+                format!("; step cost within 10 % of the step-only optimum: {k}/{n} with Ms ≤ 2")
+            });
         format!(
-            "within 2 % of the optimum {}/{n} with Ms ≤ 2, {}/{n} without; implemented ρ ≥ 1: {} with, {} without",
+            "within 2 % of the optimum {}/{n} with Ms ≤ 2, {}/{n} without; implemented ρ ≥ 1: {} with, {} without; load IAE ≤ the better of SIMC PI and IMC PID at the same Ms: {}/{n} with Ms ≤ 2, {}/{n} without{step_cost}",
             self.within_2pct_constrained,
             self.within_2pct_unconstrained,
             self.implemented_unstable_exact_constrained,
-            self.implemented_unstable_exact_unconstrained
+            self.implemented_unstable_exact_unconstrained,
+            self.load_at_or_below_rules_constrained,
+            self.load_at_or_below_rules_unconstrained
         )
     }
 }
@@ -325,6 +361,31 @@ fn tune(process: &Process, runs: SuiteRuns<'_>, max_ms: Option<f64>) -> Result<(
     );
     let mut sim = definition.evaluation().simulator()?;
     let response = sim.episode(training.final_gains).y;
+    let rules_at_same_ms = summary
+        .final_
+        .robustness
+        .map(|r| rules_at_ms(&definition.step_only(), r.margins.max_sensitivity))
+        .transpose()?;
+    let step_cost_over_step_optimum_pct = match definition.objective {
+        None => None,
+        Some(_) => {
+            let step = definition.step_only();
+            let optimum = Reference::new(&step)?.optimum;
+            let own = step
+                .evaluation()
+                .simulator()?
+                .unsupervised_outcome(training.final_gains)
+                .mse();
+            Some(100.0 * (f64::from(own) / f64::from(optimum.mse) - 1.0))
+        }
+    };
+    let load_iae_at_or_below_rules = match (
+        summary.final_.load_iae,
+        rules_at_same_ms.and_then(|r| r.best_load_iae()),
+    ) {
+        (Some(tuned), Some(rule)) => Some(tuned <= rule),
+        _ => None,
+    };
     Ok((
         Tuned {
             max_ms,
@@ -336,6 +397,9 @@ fn tune(process: &Process, runs: SuiteRuns<'_>, max_ms: Option<f64>) -> Result<(
             switches: summary.switches,
             refused: summary.refused,
             implemented_unstable_exact: summary.implemented_unstable_exact,
+            rules_at_same_ms,
+            load_iae_at_or_below_rules,
+            step_cost_over_step_optimum_pct,
             wall_s: summary.wall_s,
         },
         response,
@@ -359,6 +423,7 @@ fn run_process(process: &Process, runs: SuiteRuns<'_>) -> Result<ProcessResult> 
     Ok(ProcessResult {
         name: process.name,
         description: process.description,
+        plant: process.plant.clone(),
         samples: definition.setup.test.samples,
         sample_time: process.sample_time,
         rules,
@@ -403,6 +468,12 @@ pub fn suite(
             .map(|p| f(p).implemented_unstable_exact)
             .sum()
     };
+    let load_at_or_below = |f: fn(&ProcessResult) -> &Tuned| {
+        processes
+            .iter()
+            .filter(|p| f(p).load_iae_at_or_below_rules == Some(true))
+            .count()
+    };
     let report = SuiteReport {
         tuner: TrainConfig::preset(runs.preset, Case::Two)?.tuner.name(),
         preset: runs.preset.to_string(),
@@ -413,6 +484,18 @@ pub fn suite(
         within_2pct_unconstrained: within(|p| &p.unconstrained),
         implemented_unstable_exact_constrained: unstable(|p| &p.constrained),
         implemented_unstable_exact_unconstrained: unstable(|p| &p.unconstrained),
+        load_at_or_below_rules_constrained: load_at_or_below(|p| &p.constrained),
+        load_at_or_below_rules_unconstrained: load_at_or_below(|p| &p.unconstrained),
+        step_cost_within_10pct_constrained: runs.load.map(|_| {
+            processes
+                .iter()
+                .filter(|p| {
+                    p.constrained
+                        .step_cost_over_step_optimum_pct
+                        .is_some_and(|pct| pct <= 10.0)
+                })
+                .count()
+        }),
         wall_s: started.elapsed().as_secs_f64(),
         processes,
     };
@@ -468,6 +551,24 @@ fn all_day(g: &ScoredGains) -> String {
     }
 }
 
+/// `SIMC PI / IMC PID` load IAE at a run's final `Ms`, marked `(lower)`
+/// when the better of them is below the tuned gains'.
+fn rules_at(t: &Tuned) -> String {
+    let Some(rules) = t.rules_at_same_ms else {
+        return "—".into();
+    };
+    let iae = |r: Option<super::tradeoff::RuleAtMs>| {
+        r.and_then(|r| r.swept.scored.load_iae)
+            .map_or("—".into(), |v| format!("{v:.2}"))
+    };
+    let mark = match t.load_iae_at_or_below_rules {
+        Some(true) => "",
+        Some(false) => " (lower)",
+        None => "",
+    };
+    format!("{} / {}{mark}", iae(rules.simc_pi), iae(rules.imc_pid))
+}
+
 fn gains(g: &ScoredGains) -> String {
     format!(
         "[{:.3}, {:.3}, {:.3}]",
@@ -512,8 +613,8 @@ pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
         ));
     }
     out.push_str(
-        "| process | Δt, T | baseline MSE (margins) | AMIGO MSE | SIMC PI MSE | tuned, Ms ≤ 2: gains, MSE, gap, margins | optimum, Ms ≤ 2 | tuned, free: MSE, gap, margins | optimum, free | IAE, overshoot, settling (Ms ≤ 2) | load IAE, noise gain (Ms ≤ 2; SIMC PI) | episodes to 2 %, switches, refused | ρ ≥ 1 implemented (Ms ≤ 2 / free) | wall |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|---|---|---:|\n",
+        "| process | Δt, T | baseline MSE (margins) | AMIGO MSE | SIMC PI MSE | tuned, Ms ≤ 2: gains, MSE, gap, margins | optimum, Ms ≤ 2 | tuned, free: MSE, gap, margins | optimum, free | IAE, overshoot, settling (Ms ≤ 2) | load IAE, noise gain (Ms ≤ 2; SIMC PI) | SIMC PI / IMC PID load IAE at the tuned Ms (Ms ≤ 2) | step cost over the step-only optimum (Ms ≤ 2) | episodes to 2 %, switches, refused | ρ ≥ 1 implemented (Ms ≤ 2 / free) | wall |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---:|\n",
     );
     for p in &r.processes {
         let rule = |name: &str| {
@@ -531,7 +632,7 @@ pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
             });
         let (c, f) = (&p.constrained, &p.unconstrained);
         out.push_str(&format!(
-            "| {} — {} | {} s, {} | {} | {} | {} | {} {:.4}, {:.2} %, {} | {:.4} | {:.4}, {:.2} %, {} | {:.4} | {:.3}, {:.1} %, {} | {} ({}) | {}, {}, {} | {} / {} | {:.1} s |\n",
+            "| {} — {} | {} s, {} | {} | {} | {} | {} {:.4}, {:.2} %, {} | {:.4} | {:.4}, {:.2} %, {} | {:.4} | {:.3}, {:.1} %, {} | {} ({}) | {} | {} | {}, {}, {} | {} / {} | {:.1} s |\n",
             p.name,
             p.description,
             p.sample_time,
@@ -556,6 +657,9 @@ pub fn markdown(r: &SuiteReport, folder: &Path) -> String {
                 .iter()
                 .find(|(n, _)| *n == "simc_pi")
                 .map_or("—".into(), |(_, s)| all_day(s)),
+            rules_at(c),
+            c.step_cost_over_step_optimum_pct
+                .map_or("—".into(), |pct| format!("{pct:+.1} %")),
             c.episodes_to_2pct.map_or("—".into(), |e| e.to_string()),
             c.switches,
             c.refused,

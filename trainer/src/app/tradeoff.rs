@@ -155,27 +155,9 @@ pub fn tradeoff(
     let step = first.step_only();
     let closed_loop = step.closed_loop()?;
     let mut scorer = Scorer::new(&step, &closed_loop)?;
-    let reduction = Reduction::of(&step.setup.model);
-    let dt = step.setup.sample_time;
     let mut rules = Vec::with_capacity(sweep.len());
     for &max_ms in sweep {
-        let at_ms =
-            |r: &Reduction, rule: &dyn Fn(f64) -> Option<[f64; 3]>| -> Option<(f64, Gains)> {
-                rule_at_ms(&closed_loop, max_ms, r.time_scale(), rule)
-            };
-        let mut rule = |found: Option<(f64, Gains)>| -> Result<Option<RuleAtMs>> {
-            found
-                .map(|(tau_c, gains)| {
-                    Ok(RuleAtMs {
-                        tau_c,
-                        swept: scorer.score(gains)?,
-                    })
-                })
-                .transpose()
-        };
-        let simc_pi = rule(reduction.and_then(|r| at_ms(&r, &|tc| Some(r.simc_pi_at(tc, dt)))))?;
-        let imc_pid = rule(reduction.and_then(|r| at_ms(&r, &|tc| r.imc_pid_at(tc, dt))))?;
-        rules.push((simc_pi, imc_pid));
+        rules.push(rules_with(&step, &closed_loop, &mut scorer, max_ms)?);
     }
     let mut points = Vec::with_capacity(sweep.len() * weighted.len());
     // `Ms` of each gain set looked at so far, by its bits: the same loop
@@ -198,7 +180,7 @@ pub fn tradeoff(
             .map(|p| (p.mse, p.gains))
             .collect();
         by_cost.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (&max_ms, (simc_pi, imc_pid)) in sweep.iter().zip(&rules) {
+        for (&max_ms, RulesAtMs { simc_pi, imc_pid }) in sweep.iter().zip(&rules) {
             let bound = Robustness {
                 max_ms: Some(max_ms),
                 ..definition.robustness
@@ -274,6 +256,67 @@ pub fn tradeoff(
         report::to_string(&report)?.as_bytes(),
     )?;
     Ok(report)
+}
+
+/// SIMC PI and IMC PID at one `Ms`.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct RulesAtMs {
+    /// SIMC PI at the `Ms`; `None` when no `τc` reaches it.
+    pub simc_pi: Option<RuleAtMs>,
+    /// IMC PID at the `Ms` (first-order reductions only).
+    pub imc_pid: Option<RuleAtMs>,
+}
+
+impl RulesAtMs {
+    /// The lower load-step IAE of the two; `None` when neither reaches the
+    /// `Ms`.
+    pub fn best_load_iae(&self) -> Option<f64> {
+        [self.simc_pi, self.imc_pid]
+            .iter()
+            .flatten()
+            .filter_map(|r| r.swept.scored.load_iae)
+            .min_by(f64::total_cmp)
+    }
+}
+
+/// SIMC PI and IMC PID on `step`'s loop (the setpoint step alone) with
+/// their `τc` chosen by bisection so that their `Ms` is `max_ms`, each
+/// scored on the step and the 10 % load step: what `suite` sets beside a
+/// tuned gain set at its own `Ms`.
+///
+/// # Errors
+/// [`Error::Setup`] when the loop cannot be simulated.
+pub fn rules_at_ms(step: &LoopDefinition, max_ms: f64) -> Result<RulesAtMs> {
+    let closed_loop = step.closed_loop()?;
+    let mut scorer = Scorer::new(step, &closed_loop)?;
+    rules_with(step, &closed_loop, &mut scorer, max_ms)
+}
+
+fn rules_with(
+    step: &LoopDefinition,
+    closed_loop: &ClosedLoop,
+    scorer: &mut Scorer<'_>,
+    max_ms: f64,
+) -> Result<RulesAtMs> {
+    let reduction = Reduction::of(&step.setup.model);
+    let dt = step.setup.sample_time;
+    let at_ms = |r: &Reduction, rule: &dyn Fn(f64) -> Option<[f64; 3]>| -> Option<(f64, Gains)> {
+        rule_at_ms(closed_loop, max_ms, r.time_scale(), rule)
+    };
+    let mut rule = |found: Option<(f64, Gains)>| -> Result<Option<RuleAtMs>> {
+        found
+            .map(|(tau_c, gains)| {
+                Ok(RuleAtMs {
+                    tau_c,
+                    swept: scorer.score(gains)?,
+                })
+            })
+            .transpose()
+    };
+    Ok(RulesAtMs {
+        simc_pi: rule(reduction.and_then(|r| at_ms(&r, &|tc| Some(r.simc_pi_at(tc, dt)))))?,
+        imc_pid: rule(reduction.and_then(|r| at_ms(&r, &|tc| r.imc_pid_at(tc, dt))))?,
+    })
 }
 
 /// The `τc` at which `rule`'s gains have `Ms = max_ms` on `closed_loop`, and

@@ -77,3 +77,53 @@ fn a_load_weight_buys_load_rejection_for_little_step_cost_on_the_suite() {
         "step cost: {near_step_optimum}/{n}"
     );
 }
+
+/// The saturating heater of `examples/loops/saturating-heater.toml`: its
+/// step cost is nearly flat in `τI` (the rise is the actuator's), so on the
+/// step alone DDPG's final `τI` over seeds 1–5 spread 43.8–139 s. With
+/// `load = 1` the load step pins it: each tuner's final `τI` over the five
+/// seeds spreads by at most 25 % (`(max − min)/min`; issue "Tune for what
+/// the loop does all day"). Measured: DDPG 50.5–60.2 s (19 %), safe-bo
+/// 32.8–39.8 s (21 %).
+#[test]
+fn a_load_weight_pins_the_saturating_heaters_integral_time() {
+    use rayon::prelude::*;
+    use trainer::app::tune::train_simulated;
+    use trainer::config::TrainConfig;
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../examples/loops/saturating-heater.toml");
+    let runs: Vec<(&str, u64)> = ["default", "safe-bo"]
+        .into_iter()
+        .flat_map(|preset| (1..=5).map(move |seed| (preset, seed)))
+        .collect();
+    let finals: Vec<(&str, f64)> = runs
+        .par_iter()
+        .map(|&(preset, seed)| {
+            let mut config = TrainConfig::from_file(&file, preset, Case::Two).unwrap();
+            config.seed = seed;
+            let definition = config.loop_definition().unwrap();
+            assert!(
+                definition.objective.is_some(),
+                "the example holds a load weight"
+            );
+            let training = train_simulated(&config, &definition, |_| {}).unwrap();
+            (preset, f64::from(training.final_gains.ti()))
+        })
+        .collect();
+    for preset in ["default", "safe-bo"] {
+        let ti: Vec<f64> = finals
+            .iter()
+            .filter(|(p, _)| *p == preset)
+            .map(|&(_, ti)| ti)
+            .collect();
+        let (low, high) = ti
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(l, h), &t| (l.min(t), h.max(t)));
+        let spread = (high - low) / low;
+        eprintln!(
+            "{preset}: final τI over seeds 1–5 {ti:.1?}: spread {:.0} %",
+            100.0 * spread
+        );
+        assert!(spread <= 0.25, "{preset}: τI {ti:?} spreads {spread:.3}");
+    }
+}

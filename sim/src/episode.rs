@@ -14,9 +14,10 @@ pub const STATE_LEN: usize = 3 * STATE_SAMPLES;
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct Metrics {
     /// Mean squared error `Σe²/T`: the running reward at the end; the RL
-    /// reward is its negative.
+    /// reward is its negative. An `[objective]` episode's weighs its load
+    /// part (`LoadDisturbance::weight`, SEMANTICS §4).
     pub mse: f32,
-    /// `Σe²` (`= T·MSE`).
+    /// `Σe²` (`= T·MSE` without a load part's weight).
     pub ise: f64,
     /// `Σ|e|`.
     pub iae: f64,

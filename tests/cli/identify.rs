@@ -305,25 +305,25 @@ fn gains_certified_on_the_identified_model_set_hold_on_the_true_plant() {
     );
 }
 
-#[test]
-fn the_loop_file_keeps_the_records_rest_and_simulate_draws_in_its_units() {
-    let dir = tempfile::tempdir().unwrap();
-    let model = sim::PlantModel::fopdt(2.0, 10.0, 1.0).unwrap();
-    // The record in the plant's own units: u from 30, y from 21.5.
-    let text: String = open_loop_record(&model, 0.5, 200, 0.0)
+/// `[loop] rest = [u, y]` of an identified loop file, as written.
+fn written_rest(loop_file: &str) -> [f64; 2] {
+    let line = loop_file
         .lines()
-        .enumerate()
-        .map(|(k, line)| {
-            if k == 0 {
-                return format!("{line}\n");
-            }
-            let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
-            format!("{},{},{}\n", v[0], v[1] + 30.0, v[2] + 21.5)
-        })
+        .find(|l| l.starts_with("rest = ["))
+        .expect("a rest line");
+    let inner = line.trim_start_matches("rest = [").trim_end_matches(']');
+    let v: Vec<f64> = inner
+        .split(',')
+        .map(|x| x.trim().parse().unwrap())
         .collect();
-    let record = dir.path().join("step.csv");
+    [v[0], v[1]]
+}
+
+/// `identify` on `text` (a record) with `--u-rest 30`: the loop file.
+fn identified_at_u_rest_30(dir: &std::path::Path, name: &str, text: &str) -> String {
+    let record = dir.join(format!("{name}.csv"));
     std::fs::write(&record, text).unwrap();
-    let out = dir.path().join("step.loop.toml");
+    let out = dir.join(format!("{name}.loop.toml"));
     let run = pidtune(&[
         "identify",
         record.to_str().unwrap(),
@@ -337,8 +337,33 @@ fn the_loop_file_keeps_the_records_rest_and_simulate_draws_in_its_units() {
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
-    let written = std::fs::read_to_string(&out).unwrap();
-    assert!(written.contains("rest = [30.0, 21.5]"), "{written}");
+    std::fs::read_to_string(&out).unwrap()
+}
+
+#[test]
+fn the_loop_file_keeps_the_records_rest_and_simulate_draws_in_its_units() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = sim::PlantModel::fopdt(2.0, 10.0, 1.0).unwrap();
+    // The record in the plant's own units: u from 30, y from 21.5, each
+    // row's y through `sensor`.
+    let in_units = |noise: f64, sensor: &dyn Fn(f64) -> f64| -> String {
+        open_loop_record(&model, 0.5, 200, noise)
+            .lines()
+            .enumerate()
+            .map(|(k, line)| {
+                if k == 0 {
+                    return format!("{line}\n");
+                }
+                let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+                format!("{},{},{}\n", v[0], v[1] + 30.0, sensor(v[2] + 21.5))
+            })
+            .collect()
+    };
+    let written = identified_at_u_rest_30(dir.path(), "step", &in_units(0.0, &|y| y));
+    let [u_rest, y_rest] = written_rest(&written);
+    assert_eq!(u_rest, 30.0, "{written}");
+    assert!((y_rest - 21.5).abs() < 1e-6, "{written}");
+    let out = dir.path().join("step.loop.toml");
     let plot = dir.path().join("step.png");
     let simulated = pidtune(&[
         "simulate",
@@ -349,8 +374,30 @@ fn the_loop_file_keeps_the_records_rest_and_simulate_draws_in_its_units() {
     ]);
     assert!(simulated.status.success());
     assert!(super::is_png(&plot));
+    // Through a sensor of 0.32 steps with noise (σ 5 % of the change), the
+    // first row reads 21.44 or 21.76 (here 21.76); the rest written is the
+    // fit's, from the whole record: within a tenth of a step of the true
+    // 21.5 (here 21.4933).
+    let quantum = 0.32;
+    let noisy = in_units(0.05, &|y| (y / quantum).round() * quantum);
+    let first_row: f64 = noisy
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .nth(2)
+        .unwrap()
+        .parse()
+        .unwrap();
+    let written_noisy = identified_at_u_rest_30(dir.path(), "noisy", &noisy);
+    let [_, fitted] = written_rest(&written_noisy);
+    assert!(
+        (fitted - 21.5).abs() < 0.1 * quantum && (fitted - 21.5).abs() < (first_row - 21.5).abs(),
+        "rest y {fitted} (first row {first_row}), true 21.5"
+    );
     // Not a number is refused by key.
-    let bad = written.replace("rest = [30.0, 21.5]", "rest = [30.0, nan]");
+    let rest_line = written.lines().find(|l| l.starts_with("rest = [")).unwrap();
+    let bad = written.replace(rest_line, "rest = [30.0, nan]");
     let bad_file = dir.path().join("bad.toml");
     std::fs::write(&bad_file, bad).unwrap();
     super::assert_refused(

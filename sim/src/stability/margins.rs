@@ -183,7 +183,7 @@ impl Robustness {
         if !bounded {
             return 0.0;
         }
-        let m = closed_loop.margins_on(gains, COARSE_GRID);
+        let m = closed_loop.margins_on(gains, &closed_loop.grids.1);
         let ms = self.max_ms.map_or(0.0, |limit| m.max_sensitivity / limit);
         let pm = self.min_phase_margin_deg.map_or(0.0, |limit| {
             m.phase_margin_deg
@@ -288,6 +288,51 @@ fn evaluate(coefficients: &[f64], z: Complex<f64>) -> Complex<f64> {
         .fold(Complex::new(0.0, 0.0), |acc, &c| acc * z + c)
 }
 
+/// The margins' logarithmic frequency grid with what does not depend on
+/// the gains computed once per loop: each frequency's `z = e^{jωΔt}` and the
+/// plant's numerator and denominator there. A gain set then costs its
+/// controller's `C(z)` per point; the sines and the polynomials were 60 %
+/// of `tradeoff`'s time (perf, the FOPDT example). The values are the ones
+/// [`ClosedLoop::loop_response`] computes, to the bit.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct FrequencyGrid {
+    omegas: Vec<f64>,
+    z: Vec<Complex<f64>>,
+    num: Vec<Complex<f64>>,
+    den: Vec<Complex<f64>>,
+}
+
+impl FrequencyGrid {
+    /// `points` frequencies from `LOWEST·π/Δt` to `π/Δt` for the plant
+    /// `num/den` (ascending powers of `z`).
+    pub(crate) fn new(points: usize, sample_time: f64, num: &[f64], den: &[f64]) -> Self {
+        let nyquist = std::f64::consts::PI / sample_time;
+        let omegas: Vec<f64> = (0..points)
+            .map(|i| nyquist * LOWEST.powf(1.0 - i as f64 / (points - 1) as f64))
+            .collect();
+        let z: Vec<Complex<f64>> = omegas
+            .iter()
+            .map(|&w| Complex::from_polar(1.0, w * sample_time))
+            .collect();
+        Self {
+            num: z.iter().map(|&z| evaluate(num, z)).collect(),
+            den: z.iter().map(|&z| evaluate(den, z)).collect(),
+            omegas,
+            z,
+        }
+    }
+
+    /// The margins' fine grid ([`ClosedLoop::margins`]).
+    pub(crate) fn fine(sample_time: f64, num: &[f64], den: &[f64]) -> Self {
+        Self::new(GRID, sample_time, num, den)
+    }
+
+    /// The coarse grid of [`Robustness::admits`].
+    pub(crate) fn coarse(sample_time: f64, num: &[f64], den: &[f64]) -> Self {
+        Self::new(COARSE_GRID, sample_time, num, den)
+    }
+}
+
 impl ClosedLoop {
     /// `L(e^{jωΔt})` with `gains`.
     ///
@@ -306,8 +351,12 @@ impl ClosedLoop {
 
     /// `C(e^{jωΔt})`: the law's own controller with `gains`.
     pub fn controller_response(&self, gains: Gains, omega: f64) -> Complex<f64> {
-        let (kp, ki, kd) = self.coefficients(gains);
         let z = Complex::from_polar(1.0, omega * self.sample_time);
+        self.controller_at(self.coefficients(gains), z)
+    }
+
+    /// `C(z)` of the law's coefficients `(kp, ki, kd)`.
+    fn controller_at(&self, (kp, ki, kd): (f64, f64, f64), z: Complex<f64>) -> Complex<f64> {
         let one = Complex::new(1.0, 0.0);
         kp + ki * z / (z - one) + kd * (z - one) / (z - self.filter_pole())
     }
@@ -359,17 +408,22 @@ impl ClosedLoop {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn margins(&self, gains: Gains) -> Margins {
-        self.margins_on(gains, GRID)
+        self.margins_on(gains, &self.grids.0)
     }
 
-    /// [`ClosedLoop::margins`] from a grid of `points` frequencies.
-    fn margins_on(&self, gains: Gains, points: usize) -> Margins {
+    /// [`ClosedLoop::margins`] from the frequencies of `grid`.
+    fn margins_on(&self, gains: Gains, grid: &FrequencyGrid) -> Margins {
         let nyquist = std::f64::consts::PI / self.sample_time;
-        let omegas: Vec<f64> = (0..points)
-            .map(|i| nyquist * LOWEST.powf(1.0 - i as f64 / (points - 1) as f64))
-            .collect();
+        let omegas = &grid.omegas;
+        let points = omegas.len();
         let response = |w: f64| self.loop_response(gains, w);
-        let values: Vec<Complex<f64>> = omegas.iter().map(|&w| response(w)).collect();
+        let coefficients = self.coefficients(gains);
+        let values: Vec<Complex<f64>> = grid
+            .z
+            .iter()
+            .zip(grid.num.iter().zip(&grid.den))
+            .map(|(&z, (&num, &den))| self.controller_at(coefficients, z) * num / den)
+            .collect();
 
         let mut phase_crossover: Option<(f64, f64)> = None; // (ω, |L|)
         let mut gain_crossover: Option<(f64, f64, f64)> = None; // (ω, PM°, delay)

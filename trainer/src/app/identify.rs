@@ -580,8 +580,13 @@ pub struct IdentifyReport {
     pub sample_time: f64,
     /// The rest the deviations are taken from.
     pub u_rest: f64,
-    /// `y` of the first row.
+    /// The output's rest, as the loop file's `rest` gives it: `y` of the
+    /// first row plus the chosen fit's offset where that is beyond twice
+    /// its standard error.
     pub y_rest: f64,
+    /// `y` of the first row, which the record's deviations (and every
+    /// fit's offset) are taken from.
+    pub y_first_row: f64,
     /// What reading the record did: separator, columns, repeated time
     /// stamps kept, resampling.
     pub reading: Reading,
@@ -748,6 +753,40 @@ pub fn identify_checked(
     let (chosen, why) = choose(&fits, request.model)?;
     choices.push(why);
     let best = &fits[chosen];
+    // The rest the loop file gives a device: the level the chosen fit puts
+    // the output at before the step, from the whole record, rather than the
+    // first row's one sample of noise and quantisation — where the record
+    // tells it: an offset within twice its standard error (the residuals'
+    // RMS over √N_eff) is the fit's noise, and one below a millionth of the
+    // output's change is the precision of an f32 device's values (6.6e-8 on
+    // the QEMU board's exact record); the first row is kept.
+    let residual_rms = (record
+        .y
+        .iter()
+        .zip(&best.response)
+        .map(|(y, fitted)| (y - fitted).powi(2))
+        .sum::<f64>()
+        / record.y.len() as f64)
+        .sqrt();
+    let change = record.y.iter().fold(0.0f64, |m, y| m.max(y.abs()));
+    let offset_bound =
+        (2.0 * residual_rms / best.effective_samples.max(1.0).sqrt()).max(1e-6 * change);
+    let rest_level = if best.offset.abs() > offset_bound {
+        choices.push(format!(
+            "rest y = {:.6}: y at the first row ({y_rest}) plus the {} fit's offset ({:+.6}, beyond twice its standard error and the values' precision, {offset_bound:.2e}), the rest level the whole record tells",
+            y_rest + best.offset,
+            best.structure.name(),
+            best.offset
+        ));
+        y_rest + best.offset
+    } else {
+        choices.push(format!(
+            "rest y = {y_rest}: y at the first row; the {} fit's offset ({:+.2e}) is within twice its standard error or the values' precision ({offset_bound:.2e})",
+            best.structure.name(),
+            best.offset
+        ));
+        y_rest
+    };
     let setpoint = request.setpoint.unwrap_or_else(|| {
         let setpoint = default_setpoint(&record);
         choices.push(format!(
@@ -804,7 +843,7 @@ pub fn identify_checked(
             [lo, hi],
             sample_time,
             record_path,
-            [u_rest, y_rest],
+            [u_rest, rest_level],
         ) + &set
     };
     // Read back as every other command reads it: a file they would refuse
@@ -839,7 +878,8 @@ pub fn identify_checked(
         samples: n,
         sample_time,
         u_rest,
-        y_rest,
+        y_rest: rest_level,
+        y_first_row: y_rest,
         reading: raw.reading.clone(),
         fits: all_fits.iter().map(FitJson::from).collect(),
         chosen: best.structure.name(),
@@ -1107,7 +1147,7 @@ fn loop_toml(
     let samples = samples.map_or(String::new(), |n| format!("samples = {n}\n"));
     format!(
         "# Identified by `pidtune identify {}`: {} fit, NRMSE {:.4}.\n\
-         # Signals are deviations from the rest at the record's first row (loop.rest).\n\
+         # Signals are deviations from the rest the fit found before the step (loop.rest).\n\
          [plant]\n{plant}dead_time = {:?}\n\n\
          [loop]\nsample_time = {dt:?}\n{samples}setpoint = {setpoint:?}\nu_limits = [{lo:?}, {hi:?}]\n\
          rest = [{u_rest:?}, {y_rest:?}]\n",

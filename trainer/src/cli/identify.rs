@@ -185,11 +185,12 @@ pub(super) fn run(args: &Args) -> Result<()> {
 
 pub(super) fn print_report(r: &IdentifyReport, out: &std::path::Path) -> Result<()> {
     out!(
-        "{} samples at Δt = {} s, from rest at u = {}, y = {}",
+        "{} samples at Δt = {} s, from rest at u = {}, y = {} (the first row's y: {})",
         r.samples,
         r.sample_time,
         r.u_rest,
-        r.y_rest
+        r.y_rest,
+        r.y_first_row
     );
     out!(
         "{:<12} {:>10} {:>30} {:>10} {:>8} {:>10}  ± (relative std errors of K, τ…, θ; not identified)",

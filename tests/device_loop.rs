@@ -26,9 +26,9 @@ use std::sync::{Arc, OnceLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-fn firmware_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/firmware")
-}
+#[path = "support/firmware.rs"]
+mod support;
+use support::{build_firmware, firmware_dir, have_qemu};
 
 /// The episode-server images: the plain one, and one with the
 /// commissioning experiments (feature `experiments`).
@@ -45,11 +45,7 @@ fn images() -> Option<&'static Images> {
     static IMAGES: OnceLock<Option<Images>> = OnceLock::new();
     IMAGES
         .get_or_init(|| {
-            let have_qemu = Command::new("qemu-system-arm")
-                .arg("--version")
-                .output()
-                .is_ok_and(|o| o.status.success());
-            if !have_qemu {
+            if !have_qemu() {
                 eprintln!(
                     "\n!!! SKIPPED the device-loop test: qemu-system-arm is not installed !!!\n"
                 );
@@ -57,20 +53,7 @@ fn images() -> Option<&'static Images> {
             }
             let built = firmware_dir().join("target/thumbv7em-none-eabihf/release/episode-server");
             let build = |features: &[&str]| {
-                let build = Command::new(env!("CARGO"))
-                    .args(["build", "--release", "--quiet", "--bin", "episode-server"])
-                    .args(features)
-                    .current_dir(firmware_dir())
-                    .env_remove("RUSTFLAGS")
-                    .env_remove("CARGO_TARGET_DIR")
-                    .env_remove("CARGO_BUILD_TARGET")
-                    .output()
-                    .expect("cargo runs");
-                assert!(
-                    build.status.success(),
-                    "episode-server build failed:\n{}",
-                    String::from_utf8_lossy(&build.stderr)
-                );
+                build_firmware(&[&["--bin", "episode-server"], features].concat());
             };
             build(&["--features", "experiments"]);
             let aside =

@@ -14,15 +14,14 @@
 use pid_core::{GainTable, Gains, OutputLimits, PidConfig};
 use sim::{DiscretePlant, PlantModel, StepTest, run_step_test};
 use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
 use std::process::Command;
 use supervisor_core::{
     AnyRule, Divergence, PaperOnly, Rule, RuleState, SupervisedPid, SupervisorConfig, Trajectory,
 };
 
-fn firmware_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/firmware")
-}
+#[path = "support/firmware.rs"]
+mod support;
+use support::{build_firmware, firmware_dir, have_qemu};
 
 fn plant() -> DiscretePlant<2, 16> {
     PlantModel::paper()
@@ -200,35 +199,15 @@ fn embedded_table_is_valid() {
     assert_eq!(decoded.sample_time(), 1.0);
 }
 
-fn have(tool: &str) -> bool {
-    Command::new(tool)
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
 /// Builds the image with `features` into its own target directory, runs it
 /// on QEMU, and returns what it printed.
 fn run_image(features: &[&str], target: &str) -> Option<String> {
-    if !have("qemu-system-arm") {
+    if !have_qemu() {
         eprintln!("\n!!! SKIPPED the firmware test: qemu-system-arm is not installed !!!\n");
         return None;
     }
     let dir = firmware_dir();
-    let build = Command::new(env!("CARGO"))
-        .args(["build", "--release", "--quiet", "--target-dir", target])
-        .args(features)
-        .current_dir(&dir)
-        .env_remove("RUSTFLAGS")
-        .env_remove("CARGO_TARGET_DIR")
-        .env_remove("CARGO_BUILD_TARGET")
-        .output()
-        .expect("cargo runs");
-    assert!(
-        build.status.success(),
-        "firmware build failed:\n{}",
-        String::from_utf8_lossy(&build.stderr)
-    );
+    build_firmware(&[&["--target-dir", target], features].concat());
     let elf = dir
         .join(target)
         .join("thumbv7em-none-eabihf/release/firmware");

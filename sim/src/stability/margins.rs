@@ -183,7 +183,7 @@ impl Robustness {
         if !bounded {
             return 0.0;
         }
-        let m = closed_loop.margins_on(gains, &closed_loop.grids.1);
+        let m = closed_loop.margins_on(gains, &closed_loop.grids().1);
         let ms = self.max_ms.map_or(0.0, |limit| m.max_sensitivity / limit);
         let pm = self.min_phase_margin_deg.map_or(0.0, |limit| {
             m.phase_margin_deg
@@ -295,7 +295,7 @@ fn evaluate(coefficients: &[f64], z: Complex<f64>) -> Complex<f64> {
 /// of `tradeoff`'s time (perf, the FOPDT example). The values are the ones
 /// [`ClosedLoop::loop_response`] computes, to the bit.
 #[derive(Clone, Debug, PartialEq)]
-pub(crate) struct FrequencyGrid {
+struct FrequencyGrid {
     omegas: Vec<f64>,
     z: Vec<Complex<f64>>,
     num: Vec<Complex<f64>>,
@@ -305,7 +305,7 @@ pub(crate) struct FrequencyGrid {
 impl FrequencyGrid {
     /// `points` frequencies from `LOWEST·π/Δt` to `π/Δt` for the plant
     /// `num/den` (ascending powers of `z`).
-    pub(crate) fn new(points: usize, sample_time: f64, num: &[f64], den: &[f64]) -> Self {
+    fn new(points: usize, sample_time: f64, num: &[f64], den: &[f64]) -> Self {
         let nyquist = std::f64::consts::PI / sample_time;
         let omegas: Vec<f64> = (0..points)
             .map(|i| nyquist * LOWEST.powf(1.0 - i as f64 / (points - 1) as f64))
@@ -323,13 +323,29 @@ impl FrequencyGrid {
     }
 
     /// The margins' fine grid ([`ClosedLoop::margins`]).
-    pub(crate) fn fine(sample_time: f64, num: &[f64], den: &[f64]) -> Self {
+    fn fine(sample_time: f64, num: &[f64], den: &[f64]) -> Self {
         Self::new(GRID, sample_time, num, den)
     }
 
     /// The coarse grid of [`Robustness::admits`].
-    pub(crate) fn coarse(sample_time: f64, num: &[f64], den: &[f64]) -> Self {
+    fn coarse(sample_time: f64, num: &[f64], den: &[f64]) -> Self {
         Self::new(COARSE_GRID, sample_time, num, den)
+    }
+}
+
+/// A loop's fine and coarse [`FrequencyGrid`]s, built on the first margins
+/// asked of it (a loop built only for its spectral radius, or one of a
+/// long delay whose polynomials cost most to evaluate, pays nothing), and
+/// shared by its clones.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Grids(std::sync::OnceLock<std::sync::Arc<(FrequencyGrid, FrequencyGrid)>>);
+
+/// The grids are a function of the loop's plant and sample time, which the
+/// loop's other fields compare: whether they have been built yet is no
+/// difference between two loops.
+impl PartialEq for Grids {
+    fn eq(&self, _: &Self) -> bool {
+        true
     }
 }
 
@@ -408,7 +424,17 @@ impl ClosedLoop {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn margins(&self, gains: Gains) -> Margins {
-        self.margins_on(gains, &self.grids.0)
+        self.margins_on(gains, &self.grids().0)
+    }
+
+    /// The margins' grids, built on first use.
+    fn grids(&self) -> &(FrequencyGrid, FrequencyGrid) {
+        self.grids.0.get_or_init(|| {
+            std::sync::Arc::new((
+                FrequencyGrid::fine(self.sample_time, &self.plant_num, &self.plant_den),
+                FrequencyGrid::coarse(self.sample_time, &self.plant_num, &self.plant_den),
+            ))
+        })
     }
 
     /// [`ClosedLoop::margins`] from the frequencies of `grid`.

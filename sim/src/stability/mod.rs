@@ -81,8 +81,8 @@ pub struct ClosedLoop {
     /// The derivative filter's pole `τf/(τf+Δt)` (0: no filter).
     filter_pole: f64,
     /// The margins' fine and coarse frequency grids, with the plant's
-    /// response on them (shared by the clones).
-    grids: std::sync::Arc<(margins::FrequencyGrid, margins::FrequencyGrid)>,
+    /// response on them: built on first use, shared by the clones.
+    grids: margins::Grids,
     /// The loops around the other plants of the model set (docs/LOOP.md):
     /// the robustness constraint holds on every one ([`Robustness::excess`]);
     /// the spectral radius and margins of this loop stay the nominal
@@ -141,10 +141,7 @@ impl ClosedLoop {
             base_no_integral: padded(multiply(&delayed_den, &[-p, 1.0]), degree),
             proportional_no_integral: padded(multiply(&num, &[-p, 1.0]), degree),
             derivative_no_integral: padded(multiply(&num, &[-1.0, 1.0]), degree),
-            grids: std::sync::Arc::new((
-                margins::FrequencyGrid::fine(dt, &num, &delayed_den),
-                margins::FrequencyGrid::coarse(dt, &num, &delayed_den),
-            )),
+            grids: margins::Grids::default(),
             plant_num: num,
             plant_den: delayed_den,
             sample_time: dt,

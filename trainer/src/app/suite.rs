@@ -361,15 +361,16 @@ fn tune(process: &Process, runs: SuiteRuns<'_>, max_ms: Option<f64>) -> Result<(
     );
     let mut sim = definition.evaluation().simulator()?;
     let response = sim.episode(training.final_gains).y;
+    // The rules and the step-only optimum are scored on the step alone.
+    let step = definition.step_only();
     let rules_at_same_ms = summary
         .final_
         .robustness
-        .map(|r| rules_at_ms(&definition.step_only(), r.margins.max_sensitivity))
+        .map(|r| rules_at_ms(&step, r.margins.max_sensitivity))
         .transpose()?;
     let step_cost_over_step_optimum_pct = match definition.objective {
         None => None,
         Some(_) => {
-            let step = definition.step_only();
             let optimum = Reference::new(&step)?.optimum;
             let own = step
                 .evaluation()

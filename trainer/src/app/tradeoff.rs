@@ -180,7 +180,7 @@ pub fn tradeoff(
             .map(|p| (p.mse, p.gains))
             .collect();
         by_cost.sort_by(|a, b| a.0.total_cmp(&b.0));
-        for (&max_ms, RulesAtMs { simc_pi, imc_pid }) in sweep.iter().zip(&rules) {
+        for (&max_ms, rules) in sweep.iter().zip(&rules) {
             let bound = Robustness {
                 max_ms: Some(max_ms),
                 ..definition.robustness
@@ -200,30 +200,25 @@ pub fn tradeoff(
             }
             let optimum = refine_optimum_from(&sim, definition.case, &map.grid, &bound, &starts);
             let tuned = optimum.map(|o| scorer.score(o.gains)).transpose()?;
-            let best = |value: &dyn Fn(&SweptGains) -> Option<f64>| {
-                [simc_pi, imc_pid]
-                    .iter()
-                    .copied()
-                    .flatten()
-                    .filter_map(|r| value(&r.swept))
-                    .fold(f64::INFINITY, f64::min)
-            };
             let step_cost = |s: &SweptGains| Some(f64::from(s.scored.mse));
-            let load_iae = |s: &SweptGains| s.scored.load_iae;
-            let below = |tuned: Option<f64>, rule: f64| {
-                tuned
-                    .filter(|_| rule.is_finite())
-                    .map(|t| 100.0 * (1.0 - t / rule))
+            let below = |tuned: Option<f64>, rule: Option<f64>| {
+                tuned.zip(rule).map(|(t, rule)| 100.0 * (1.0 - t / rule))
             };
             points.push(TradeoffPoint {
                 load_weight: *weight,
                 max_ms,
                 tuned,
                 objective_cost: optimum.map(|o| o.mse),
-                simc_pi: *simc_pi,
-                imc_pid: *imc_pid,
-                gain_over_rules_pct: below(tuned.and_then(|t| step_cost(&t)), best(&step_cost)),
-                load_gain_over_rules_pct: below(tuned.and_then(|t| load_iae(&t)), best(&load_iae)),
+                simc_pi: rules.simc_pi,
+                imc_pid: rules.imc_pid,
+                gain_over_rules_pct: below(
+                    tuned.and_then(|t| step_cost(&t)),
+                    rules.best(step_cost),
+                ),
+                load_gain_over_rules_pct: below(
+                    tuned.and_then(|t| t.scored.load_iae),
+                    rules.best_load_iae(),
+                ),
             });
             progress();
         }
@@ -268,14 +263,20 @@ pub struct RulesAtMs {
 }
 
 impl RulesAtMs {
-    /// The lower load-step IAE of the two; `None` when neither reaches the
-    /// `Ms`.
-    pub fn best_load_iae(&self) -> Option<f64> {
-        [self.simc_pi, self.imc_pid]
+    /// The lower of the two rules' `value`; `None` when neither reaches the
+    /// `Ms` or has a finite one.
+    pub fn best(&self, value: impl Fn(&SweptGains) -> Option<f64>) -> Option<f64> {
+        let least = [self.simc_pi, self.imc_pid]
             .iter()
             .flatten()
-            .filter_map(|r| r.swept.scored.load_iae)
-            .min_by(f64::total_cmp)
+            .filter_map(|r| value(&r.swept))
+            .fold(f64::INFINITY, f64::min);
+        least.is_finite().then_some(least)
+    }
+
+    /// The lower load-step IAE of the two ([`Self::best`]).
+    pub fn best_load_iae(&self) -> Option<f64> {
+        self.best(|s| s.scored.load_iae)
     }
 }
 

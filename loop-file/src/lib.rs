@@ -259,7 +259,12 @@ impl LoopDefinition {
 
     /// The loop with the setpoint step alone: `self` without
     /// [`Objective`]'s load part (what [`Self::load_response`] and the
-    /// reports of a gain set's step cost run).
+    /// reports of a gain set's step cost run, and the episode an exported
+    /// table's supervisor watches in firmware, which applies no load step
+    /// and weighs no error). Its `R_bmk` is the loop's scaled by the
+    /// baseline's step cost over its weighted episode's, so that the
+    /// baseline sits at the same fraction of `R_bmk` in both episodes;
+    /// `T` is the step's.
     pub fn step_only(&self) -> Self {
         match self.objective {
             None => self.clone(),
@@ -267,6 +272,10 @@ impl LoopDefinition {
                 let mut step = self.clone();
                 step.setup.test.samples = o.step_samples;
                 step.setup.disturbance = None;
+                let scale = o.baseline_step_mse / f64::from(self.baseline_mse);
+                step.setup.benchmark =
+                    Benchmark::Fixed((f64::from(self.benchmark_mse()) * scale) as f32);
+                step.baseline_mse = o.baseline_step_mse as f32;
                 step.objective = None;
                 step
             }

@@ -849,3 +849,55 @@ fn a_load_weight_is_refused_on_a_device_before_connecting() {
     );
     assert!(!out.join("summary.json").exists());
 }
+
+#[test]
+fn a_load_weighted_runs_table_states_the_step_episode_firmware_watches() {
+    // Firmware applies no load step and weighs no error: the table of a
+    // loop trained on the weighted step-and-load episode must state the
+    // setpoint step alone — its T, and an R_bmk on its unweighted scale —
+    // or a firmware supervisor would compare an unweighted running reward
+    // over T samples with a benchmark for 2T weighted ones.
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("load.toml");
+    let fopdt = std::fs::read_to_string(example("fopdt")).unwrap();
+    std::fs::write(&config, format!("{fopdt}\n[objective]\nload = 3.0\n")).unwrap();
+    let out = dir.path().join("run");
+    let summary = json(&[
+        "tune",
+        "--config",
+        config.to_str().unwrap(),
+        "--preset",
+        "safe-bo",
+        "--episodes",
+        "5",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(summary["exported"], true, "{summary}");
+    let objective = &summary["loop"]["objective"];
+    let step_samples = objective["step_samples"].as_u64().unwrap();
+    let bytes = std::fs::read(out.join("gains.bin")).unwrap();
+    let view = pid_core::GainTableView::new(&bytes).unwrap();
+    let stated = view.supervisor();
+    assert_eq!(u64::from(stated.episode_len), step_samples);
+    // The baseline's weighted episode costs ½(MSE_step + 3·MSE_step) by the
+    // objective's normalisation: 2 MSE_step, so the step's R_bmk is half
+    // the training episode's.
+    let trained = summary["r_bmk"].as_f64().unwrap();
+    let ratio = f64::from(stated.benchmark_mse) / trained;
+    assert!((ratio - 0.5).abs() < 1e-4, "{ratio}");
+    assert_eq!(
+        summary["table"]["r_bmk"].as_f64().unwrap() as f32,
+        stated.benchmark_mse
+    );
+    assert!(
+        summary["table"]["chose"]
+            .as_str()
+            .unwrap()
+            .contains("the setpoint step alone"),
+        "{summary}"
+    );
+    // The firmware's own reader builds a supervisor from it.
+    supervisor_core::SupervisorConfig::from_table(&view).unwrap();
+}

@@ -54,6 +54,9 @@ pub struct Summary {
     /// this holds (also a comment at the top of `gains.rs` and `gains.h`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub forced: Option<String>,
+    /// The supervisor settings `gains.bin` states, when written.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub table: Option<TableSupervisor>,
     /// The episode of highest reward: the gains it ran.
     pub best: ScoredGains,
     /// The optimum within the ranges under the same settings.
@@ -955,7 +958,7 @@ pub fn run_one(
         (refusal, None)
     };
     if refusal.is_none() {
-        write_table(definition, &training, out, forced.as_deref())?;
+        summary.table = Some(write_table(definition, &training, out, forced.as_deref())?);
     } else {
         // A table from an earlier run in this directory must not pass as
         // this run's.
@@ -1023,6 +1026,7 @@ pub fn summarise(
         final_switched: t.final_episode.record.switched_at.is_some(),
         final_spectral_radius: t.final_spectral_radius,
         exported: not_exported.is_none(),
+        table: None,
         not_exported,
         forced: None,
         best: all_day(ScoredGains::rated(
@@ -1066,8 +1070,67 @@ pub fn summarise(
     }
 }
 
+/// The supervisor settings an exported table states: what its supervisor
+/// watches in firmware.
+#[derive(Serialize, Clone, Debug, PartialEq)]
+pub struct TableSupervisor {
+    /// `T`, the samples of the episode the table's `R_bmk` is for.
+    pub episode_len: u32,
+    /// `R_bmk` of that episode.
+    pub r_bmk: f32,
+    /// What was chosen and why, one line.
+    pub chose: String,
+}
+
+impl TableSupervisor {
+    /// The settings of a table for `definition`'s loop trained under
+    /// `r_bmk` and `rule`: the training episode's, unless the loop's
+    /// episode holds a load step ([`loop_file::Objective`]). A firmware
+    /// supervisor applies no load step and weighs no squared error, so the
+    /// table states the setpoint step alone
+    /// ([`LoopDefinition::step_only`]): its `T`, its `R_bmk`, and the rule
+    /// derived on it.
+    ///
+    /// # Errors
+    /// [`crate::Error`] from the step loop's simulator.
+    pub fn of(
+        definition: &LoopDefinition,
+        r_bmk: f32,
+        rule: pid_core::RuleSettings,
+    ) -> Result<(Self, table::LoopTable)> {
+        let Some(objective) = definition.objective else {
+            let samples = definition.setup.test.samples;
+            return Ok((
+                Self {
+                    episode_len: samples,
+                    r_bmk,
+                    chose: format!(
+                        "table: its supervisor watches the training episode, {samples} samples, R_bmk {r_bmk:.6}"
+                    ),
+                },
+                table::LoopTable::new(definition, r_bmk, rule),
+            ));
+        };
+        let step = definition.step_only();
+        let sim = step.noise_free().simulator()?;
+        let (samples, step_r_bmk) = (step.setup.test.samples, sim.benchmark_mse());
+        Ok((
+            Self {
+                episode_len: samples,
+                r_bmk: step_r_bmk,
+                chose: format!(
+                    "table: its supervisor watches the setpoint step alone, {samples} samples, R_bmk {step_r_bmk:.6} (the training episode's {r_bmk:.6} × the baseline's step cost {:.6} over its weighted cost {:.6}): firmware applies no load step and weighs no error",
+                    objective.baseline_step_mse, definition.baseline_mse
+                ),
+            },
+            table::LoopTable::new(&step, step_r_bmk, sim.rule().settings()),
+        ))
+    }
+}
+
 /// `gains.bin`, `gains.rs` and `gains.h` of the final gains; `forced`,
-/// the refusal `--force` overrode, heads both sources.
+/// the refusal `--force` overrode, heads both sources. Returns the
+/// supervisor settings the table states ([`TableSupervisor::of`]).
 ///
 /// # Errors
 /// The table cannot be built (gains outside the ranges) or written.
@@ -1076,9 +1139,9 @@ pub fn write_table(
     t: &Training,
     out: &Path,
     forced: Option<&str>,
-) -> Result<()> {
-    let gains_table =
-        table::LoopTable::new(definition, t.benchmark_mse, t.rule).with_gains(t.final_gains)?;
+) -> Result<TableSupervisor> {
+    let (settings, tables) = TableSupervisor::of(definition, t.benchmark_mse, t.rule)?;
+    let gains_table = tables.with_gains(t.final_gains)?;
     let bytes = table::encode(&gains_table)?;
     let checked = table::CheckedTable::new(&bytes)?;
     let (mut rust, mut c) = (table::to_rust(&checked), table::to_c(&checked));
@@ -1089,7 +1152,8 @@ pub fn write_table(
     }
     write_file(&out.join("gains.bin"), &bytes)?;
     write_file(&out.join("gains.rs"), rust.as_bytes())?;
-    write_file(&out.join("gains.h"), c.as_bytes())
+    write_file(&out.join("gains.h"), c.as_bytes())?;
+    Ok(settings)
 }
 
 fn as_array(g: Gains) -> [f32; 3] {

@@ -398,6 +398,9 @@ fn print_summary(s: &Summary, out: &Path) -> Result<()> {
     if let Some(why) = &s.forced {
         out!("FORCED: the table was written by --force although {why}");
     }
+    if let Some(table) = s.table.as_ref().filter(|_| s.control.objective.is_some()) {
+        out!("{}", table.chose);
+    }
     match &s.not_exported {
         None => out!(
             "wrote {}: episodes.csv summary.json gains.bin gains.rs gains.h and figures",

@@ -22,8 +22,8 @@ fn a_load_weight_buys_load_rejection_for_little_step_cost_on_the_suite() {
         let step = file.resolve(Case::Two).unwrap();
         let loaded = loop_file::LoopFile {
             objective: loop_file::ObjectiveKeys {
-                setpoint: None,
                 load: Some(1.0),
+                ..Default::default()
             },
             ..file
         }
@@ -126,4 +126,62 @@ fn a_load_weight_pins_the_saturating_heaters_integral_time() {
         );
         assert!(spread <= 0.25, "{preset}: τI {ti:?} spreads {spread:.3}");
     }
+}
+
+/// `[objective] effort` trades the load rejection for less noise on the
+/// actuator: on the saturating heater (`load = 1`, `Ms ≤ 2`), the optimum
+/// with `effort = 1` amplifies the measurement noise a third as much or
+/// less, rejects the load worse, and its gains cost less on that objective
+/// than the load-only optimum's: the optimiser sees the effort part.
+#[test]
+fn an_effort_weight_cuts_the_heaters_noise_gain() {
+    use trainer::config::TrainConfig;
+    let file = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../examples/loops/saturating-heater.toml");
+    let loaded = TrainConfig::from_file(&file, "default", Case::Two)
+        .unwrap()
+        .loop_file();
+    let with_effort = loop_file::LoopFile {
+        objective: loop_file::ObjectiveKeys {
+            effort: Some(1.0),
+            ..loaded.objective
+        },
+        ..loaded.clone()
+    };
+    let (loaded, with_effort) = (
+        loaded.resolve(Case::Two).unwrap(),
+        with_effort.resolve(Case::Two).unwrap(),
+    );
+    assert!(with_effort.effort.is_some());
+    let dir = tempfile::tempdir().unwrap();
+    let report = tradeoff(
+        &[(1.0, loaded), (1.0, with_effort.clone())],
+        &[2.0],
+        dir.path(),
+        || {},
+    )
+    .unwrap();
+    let [plain, effort] = &report.points[..] else {
+        panic!("two points");
+    };
+    let (Some(plain), Some(effort)) = (plain.tuned, effort.tuned) else {
+        panic!("no optimum under Ms ≤ 2");
+    };
+    let noise = |s: &trainer::report::ScoredGains| s.noise_gain.unwrap();
+    let load = |s: &trainer::report::ScoredGains| s.load_iae.unwrap();
+    eprintln!(
+        "load only: {:?} noise gain {:.2}, load IAE {:.2}; effort 1: {:?} noise gain {:.2}, load IAE {:.2}",
+        plain.scored.gains,
+        noise(&plain.scored),
+        load(&plain.scored),
+        effort.scored.gains,
+        noise(&effort.scored),
+        load(&effort.scored)
+    );
+    assert!(noise(&effort.scored) * 3.0 <= noise(&plain.scored));
+    assert!(load(&effort.scored) > load(&plain.scored));
+    let mut sim = with_effort.evaluation().simulator().unwrap();
+    let mut cost = |g| sim.unsupervised_outcome(g).mse();
+    let (at_effort, at_plain) = (cost(effort.scored.gains), cost(plain.scored.gains));
+    assert!(at_effort < at_plain, "{at_effort} against {at_plain}");
 }

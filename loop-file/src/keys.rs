@@ -403,12 +403,34 @@ pub struct ObjectiveKeys {
     /// (default 0: no load step in the episode).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub load: Option<f64>,
+    /// Weight of the controller's noise amplification (its noise gain
+    /// squared, normalised by the baseline's), against the setpoint step's
+    /// cost (default 0: not weighed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effort: Option<f64>,
 }
 
 impl ObjectiveKeys {
     /// Whether no key is given.
     pub fn is_empty(&self) -> bool {
-        self.setpoint.is_none() && self.load.is_none()
+        self.setpoint.is_none() && self.load.is_none() && self.effort.is_none()
+    }
+
+    /// The setpoint weight (1 when absent); [`Self::weights`] checks it.
+    pub fn weights_setpoint(&self) -> f64 {
+        self.setpoint.unwrap_or(1.0)
+    }
+
+    /// The effort weight, checked; `None`: not weighed (absent or 0).
+    ///
+    /// # Errors
+    /// [`Error::Key`]: a weight not finite or negative.
+    pub fn effort_weight(&self) -> Result<Option<f64>> {
+        let effort = self.effort.unwrap_or(0.0);
+        if !(effort.is_finite() && effort >= 0.0) {
+            return Err(KeyError::limit("objective.effort", "be finite and ≥ 0").into());
+        }
+        Ok((effort > 0.0).then_some(effort))
     }
 
     /// `(setpoint, load)` weights, checked; `None`: the paper's cost (no

@@ -145,6 +145,9 @@ pub struct LoopDefinition {
     /// and then a load step, and its cost weighs both; `None`: the
     /// setpoint step alone.
     pub objective: Option<Objective>,
+    /// `[objective] effort`: the controller's noise amplification in every
+    /// episode's cost; `None`: not weighed.
+    pub effort: Option<EffortObjective>,
     /// `[loop] rest`, `[u, y]` at rest in the device's own units (zero when
     /// absent): a device of protocol 4 that reports absolute measurements
     /// runs the loop on `y − y_rest` and applies `u_rest + u` (docs/WIRE.md,
@@ -200,7 +203,60 @@ impl Objective {
     }
 }
 
+/// The effort part of every episode's cost (`[objective] effort`): the
+/// explored gains' noise gain `NG` (the RMS of `u` per unit RMS of white
+/// measurement noise on `y`, on the loop's model) squared, weighed by `γ =
+/// (effort/setpoint)·c_b/NG_b²`, `c_b` the baseline's step part of the
+/// episode's cost (`MSE_step,b`, or `½·MSE_step,b` in an episode that holds
+/// the load step too) and `NG_b` its noise gain, so that the baseline's
+/// effort part costs `effort/setpoint` times its step part on every plant
+/// (SEMANTICS §4). `NG²` is counted up to [`EFFORT_CAP`] times the
+/// baseline's: an unstable loop costs that much.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct EffortObjective {
+    /// Weight of the setpoint step's cost.
+    pub setpoint: f64,
+    /// Weight of the effort part.
+    pub effort: f64,
+    /// The baseline's noise gain `NG_b`.
+    pub baseline_noise_gain: f64,
+    /// The baseline's step part of the cost, `c_b`.
+    pub baseline_step_part: f64,
+    /// `γ`, the weight of `NG²` in the cost.
+    pub noise_power_weight: f32,
+    /// The largest `NG²` counted.
+    pub noise_power_cap: f32,
+}
+
+/// The largest noise power (`NG²`) the effort part counts, as a multiple
+/// of the baseline's.
+pub const EFFORT_CAP: f64 = 100.0;
+
+impl EffortObjective {
+    /// What the objective chose, one line.
+    pub fn describe(&self) -> String {
+        format!(
+            "objective: effort {}: the explored gains' noise gain squared weighed {:.4e} so that the baseline's (noise gain {:.4}) costs {} times its step part ({:.4}), counted up to {} times the baseline's",
+            self.effort,
+            self.noise_power_weight,
+            self.baseline_noise_gain,
+            self.effort / self.setpoint,
+            self.baseline_step_part,
+            EFFORT_CAP
+        )
+    }
+}
+
 impl LoopDefinition {
+    /// The loop without its effort part: the episode's own cost, what the
+    /// supervisor watches.
+    pub fn without_effort(&self) -> Self {
+        let mut plain = self.clone();
+        plain.setup.effort = None;
+        plain.effort = None;
+        plain
+    }
+
     /// `R_bmk` in force.
     pub fn benchmark_mse(&self) -> f32 {
         match self.setup.benchmark {
@@ -258,7 +314,7 @@ impl LoopDefinition {
     }
 
     /// The loop with the setpoint step alone: `self` without
-    /// [`Objective`]'s load part (what [`Self::load_response`] and the
+    /// [`Objective`]'s load part and without the effort part (what [`Self::load_response`] and the
     /// reports of a gain set's step cost run, and the episode an exported
     /// table's supervisor watches in firmware, which applies no load step
     /// and weighs no error). Its `R_bmk` is the loop's scaled by the
@@ -267,9 +323,9 @@ impl LoopDefinition {
     /// `T` is the step's.
     pub fn step_only(&self) -> Self {
         match self.objective {
-            None => self.clone(),
+            None => self.without_effort(),
             Some(o) => {
-                let mut step = self.clone();
+                let mut step = self.without_effort();
                 step.setup.test.samples = o.step_samples;
                 step.setup.disturbance = None;
                 let scale = o.baseline_step_mse / f64::from(self.baseline_mse);
@@ -606,6 +662,7 @@ impl LoopFile {
             rule: SwitchRule::Paper,
             bumpless_switch: false,
             controller: pid_core::ControllerSettings::PLAIN,
+            effort: None,
         };
         let grid = GridSpec::divided(ranges, GRID_DIVISIONS);
         self.finish(case, setup, ranges, grid, origin, false)
@@ -830,6 +887,21 @@ impl LoopFile {
             }
             setup.benchmark = Benchmark::Fixed(factor * worst);
         }
+        let effort = match self.objective.effort_weight()? {
+            None => None,
+            Some(w_effort) => {
+                let w_setpoint = self.objective.weights_setpoint();
+                let step_part =
+                    objective.map_or(f64::from(baseline_mse), |o| 0.5 * o.baseline_step_mse);
+                let effort =
+                    effort_objective(&sim, setup.baseline, w_setpoint, w_effort, step_part)?;
+                setup.effort = Some(sim::Effort {
+                    weight: effort.noise_power_weight,
+                    cap: effort.noise_power_cap,
+                });
+                Some(effort)
+            }
+        };
         setup.noise = self.noise()?;
         if self
             .control
@@ -851,6 +923,7 @@ impl LoopFile {
             baseline_mse,
             shield_on_identified: self.shield_on_identified()?,
             objective,
+            effort,
             rest: self.control.rest.unwrap_or([0.0, 0.0]),
         })
     }
@@ -1055,6 +1128,47 @@ fn objective(
         load_part_weight: weight,
         baseline_step_mse: step_mse,
         baseline_load_mse: load_mse,
+    })
+}
+
+/// The [`EffortObjective`] of the loop `sim` runs, whose baseline
+/// `baseline` has the step part `step_part` of its episode's cost.
+fn effort_objective(
+    sim: &Simulator,
+    baseline: Gains,
+    w_setpoint: f64,
+    w_effort: f64,
+    step_part: f64,
+) -> Result<EffortObjective> {
+    let noise_gain = sim.closed_loop().noise_gain(baseline);
+    if !(noise_gain.is_finite() && noise_gain > 0.0 && step_part.is_finite() && step_part > 0.0) {
+        return Err(KeyError::at_odds(
+            "objective.effort",
+            format!(
+                "needs a baseline whose noise gain ({noise_gain:.3e}) and step cost ({step_part:.3e}) are finite and above 0"
+            ),
+        )
+        .into());
+    }
+    let power = noise_gain * noise_gain;
+    let weight = (w_effort / w_setpoint * step_part / power) as f32;
+    let cap = (EFFORT_CAP * power) as f32;
+    if !(weight.is_finite() && weight > 0.0 && cap.is_finite() && (weight * cap).is_finite()) {
+        return Err(KeyError::at_odds(
+            "objective.effort",
+            format!(
+                "= {w_effort} weighs the noise gain squared by {weight:.3e} (the baseline's noise gain {noise_gain:.3e}, its step cost {step_part:.3e}): not a finite weight above 0"
+            ),
+        )
+        .into());
+    }
+    Ok(EffortObjective {
+        setpoint: w_setpoint,
+        effort: w_effort,
+        baseline_noise_gain: noise_gain,
+        baseline_step_part: step_part,
+        noise_power_weight: weight,
+        noise_power_cap: cap,
     })
 }
 

@@ -58,28 +58,7 @@ fn the_noise_gain_is_the_rms_of_u_per_unit_rms_of_measurement_noise() {
         Gains::new(1.0, 25.0, 4.0).unwrap(),
     ] {
         let predicted = closed_loop.noise_gain(gains);
-        // The same loop, long, with and without small noise: the outputs'
-        // difference is the loop's answer to the noise alone (nothing
-        // saturates at this size).
-        let sigma = 1e-3f32;
-        let mut quiet = definition.evaluation();
-        quiet.setup.test.samples = 40_000;
-        let mut noisy = quiet.clone();
-        noisy.setup.noise = Some(Noise {
-            std_dev: sigma,
-            seed: 7,
-        });
-        let u0 = quiet.simulator().unwrap().episode(gains).u;
-        let u1 = noisy.simulator().unwrap().episode(gains).u;
-        let skip = 2_000; // the start's transient of the filter
-        let n = (u0.len() - skip) as f64;
-        let power: f64 = u0[skip..]
-            .iter()
-            .zip(&u1[skip..])
-            .map(|(a, b)| (f64::from(*b) - f64::from(*a)).powi(2))
-            .sum::<f64>()
-            / n;
-        let measured = power.sqrt() / f64::from(sigma);
+        let measured = measured_noise_gain(&definition, gains, 7);
         assert!(
             (measured / predicted - 1.0).abs() < 0.05,
             "{gains:?}: predicted {predicted:.4}, measured {measured:.4}"
@@ -99,6 +78,7 @@ fn assert_the_episode_costs_the_weighted_sum_of_its_parts(file: LoopFile, w: f64
         objective: loop_file::ObjectiveKeys {
             setpoint: None,
             load: Some(w),
+            effort: None,
         },
         ..file
     }
@@ -173,6 +153,7 @@ fn the_objective_episode_costs_the_weighted_sum_of_its_parts() {
         objective: loop_file::ObjectiveKeys {
             setpoint: Some(0.0),
             load: Some(1.0),
+            effort: None,
         },
         ..fopdt_file()
     };
@@ -224,6 +205,7 @@ fn a_load_step_the_actuator_cannot_meet_is_refused() {
         objective: loop_file::ObjectiveKeys {
             setpoint: None,
             load: Some(1.0),
+            effort: None,
         },
         ..heater_file(44.0)
     };
@@ -234,6 +216,117 @@ fn a_load_step_the_actuator_cannot_meet_is_refused() {
             assert!(text.contains("no gain set could reject it"), "{text}");
             assert!(text.contains("widen loop.u_limits"), "{text}");
         }
+        other => panic!("{other:?}"),
+    }
+}
+
+/// `u`'s RMS per unit RMS of white measurement noise, measured in the time
+/// domain: the same loop, long, with and without small noise (nothing
+/// saturates at this size), the outputs' difference its answer to the
+/// noise alone. Shares only the simulator with `ClosedLoop::noise_gain`.
+fn measured_noise_gain(definition: &loop_file::LoopDefinition, gains: Gains, seed: u64) -> f64 {
+    let sigma = 1e-3f32;
+    let mut quiet = definition.evaluation().without_effort();
+    quiet.setup.test.samples = 40_000;
+    quiet.setup.disturbance = None;
+    let mut noisy = quiet.clone();
+    noisy.setup.noise = Some(Noise {
+        std_dev: sigma,
+        seed,
+    });
+    let u0 = quiet.simulator().unwrap().episode(gains).u;
+    let u1 = noisy.simulator().unwrap().episode(gains).u;
+    let skip = 2_000; // the start's transient of the filter
+    let n = (u0.len() - skip) as f64;
+    let power: f64 = u0[skip..]
+        .iter()
+        .zip(&u1[skip..])
+        .map(|(a, b)| (f64::from(*b) - f64::from(*a)).powi(2))
+        .sum::<f64>()
+        / n;
+    power.sqrt() / f64::from(sigma)
+}
+
+/// `[objective] effort = w`: every episode costs its MSE plus `γ·NG²`, `γ`
+/// chosen so that the baseline's effort part is `w` times its step part.
+/// The noise gains are measured here in the time domain, not taken from
+/// the sum on the unit circle the objective uses.
+#[test]
+fn the_effort_part_is_the_noise_gain_squared_weighed_against_the_step() {
+    let effort_file = |load: Option<f64>| LoopFile {
+        objective: loop_file::ObjectiveKeys {
+            load,
+            effort: Some(0.5),
+            ..Default::default()
+        },
+        ..fopdt_file()
+    };
+    for load in [None, Some(1.0)] {
+        let with = effort_file(load).resolve(Case::Two).unwrap();
+        let effort = with.effort.expect("an effort objective");
+        let without = with.without_effort();
+        let baseline = with.setup.baseline;
+        // The baseline: its effort part is half its step part (the step part
+        // of a 2T episode with the load step is half its step MSE).
+        let step_part = match with.objective {
+            None => f64::from(with.baseline_mse),
+            Some(o) => 0.5 * o.baseline_step_mse,
+        };
+        let cost = |d: &loop_file::LoopDefinition, g: Gains| {
+            f64::from(d.simulator().unwrap().unsupervised_outcome(g).mse())
+        };
+        let extra = cost(&with, baseline) - cost(&without, baseline);
+        assert!(
+            (extra / (0.5 * step_part) - 1.0).abs() < 1e-4,
+            "{load:?}: the baseline's effort part {extra}, half its step part {step_part}"
+        );
+        let ng_b = measured_noise_gain(&with, baseline, 11);
+        assert!(
+            (ng_b / effort.baseline_noise_gain - 1.0).abs() < 0.05,
+            "{ng_b} against {}",
+            effort.baseline_noise_gain
+        );
+        for gains in [
+            Gains::new(0.5, 30.0, 0.0).unwrap(),
+            Gains::new(1.0, 25.0, 4.0).unwrap(),
+        ] {
+            let extra = cost(&with, gains) - cost(&without, gains);
+            let ng = measured_noise_gain(&with, gains, 11);
+            // γ·NG² = (w·c_b)·(NG/NG_b)²: the ratio of the parts is the
+            // ratio of the measured noise powers.
+            let expected = 0.5 * step_part * (ng / ng_b).powi(2);
+            assert!(
+                (extra / expected - 1.0).abs() < 0.1,
+                "{load:?} {gains:?}: effort part {extra}, expected {expected}"
+            );
+            // A tuner learns from the same cost.
+            let episode = with.simulator().unwrap().episode(gains);
+            assert_eq!(
+                episode.cost(),
+                episode.record.running_reward + episode.effort
+            );
+            assert!((f64::from(episode.effort) - extra).abs() < 1e-3 * extra.max(1e-9));
+        }
+        // An unstable loop costs the cap: finite, above every stable gain
+        // set's the cap admits.
+        let unstable = Gains::new(9.0, 2.0, 0.0).unwrap();
+        assert!(with.closed_loop().unwrap().spectral_radius(unstable) >= 1.0);
+        let sim = with.simulator().unwrap();
+        assert_eq!(
+            sim.effort(unstable),
+            effort.noise_power_weight * effort.noise_power_cap
+        );
+    }
+    // A negative weight is named.
+    let bad = LoopFile {
+        objective: loop_file::ObjectiveKeys {
+            effort: Some(-1.0),
+            ..Default::default()
+        },
+        ..fopdt_file()
+    };
+    match bad.resolve(Case::Two) {
+        Err(loop_file::Error::Key(e)) => assert_eq!(e.key, "objective.effort"),
         other => panic!("{other:?}"),
     }
 }

@@ -1050,6 +1050,10 @@ pub fn refuse_simulator_only(definition: &LoopDefinition) -> Result<()> {
         Some(
             "[objective] load puts a load step in each episode, which a device does not apply in protocol 2 (docs/WIRE.md): tune it on the simulator or a plant: loop",
         )
+    } else if definition.effort.is_some() {
+        Some(
+            "[objective] effort adds the gains' noise amplification on the model to each episode's cost, which a device's episode does not measure: tune it on the simulator or a plant: loop",
+        )
     } else if setup.noise.is_some() {
         Some(
             "[loop] noise_std is the simulator's measurement noise; a device's measurements carry their own",

@@ -148,6 +148,9 @@ pub struct Episode {
     pub implemented: Gains,
     /// SEMANTICS §4 metrics.
     pub metrics: Metrics,
+    /// The effort part of its cost ([`crate::Effort`]; 0 without):
+    /// the explored gains' noise amplification on the loop's model.
+    pub effort: f32,
 }
 
 impl Episode {
@@ -186,7 +189,21 @@ impl Episode {
             explored,
             implemented,
             metrics,
+            effort: 0.0,
         }
+    }
+
+    /// The episode with `effort` as the effort part of its cost.
+    #[must_use]
+    pub fn with_effort(self, effort: f32) -> Self {
+        Self { effort, ..self }
+    }
+
+    /// What a tuner learns from: the supervisor's running reward (the
+    /// episode's MSE, its load part weighed where the objective weighs it)
+    /// plus the effort part.
+    pub fn cost(&self) -> f32 {
+        self.record.running_reward + self.effort
     }
 
     /// The RL state (SEMANTICS §4): `y`, `u` and `r` at samples `0, i, 2i, …`

@@ -35,6 +35,8 @@ mod baseline;
 #[cfg(feature = "std")]
 mod case;
 #[cfg(feature = "std")]
+mod effort;
+#[cfg(feature = "std")]
 mod episode;
 #[cfg(feature = "std")]
 pub mod identify;
@@ -55,6 +57,8 @@ mod tuning_rules;
 pub use baseline::{Derivation, DesignError, Reduction, derive_baseline};
 #[cfg(feature = "std")]
 pub use case::Case;
+#[cfg(feature = "std")]
+pub use effort::Effort;
 #[cfg(feature = "std")]
 pub use episode::{Episode, Metrics, STATE_LEN, STATE_SAMPLES};
 #[cfg(feature = "std")]

@@ -111,6 +111,7 @@ impl LoopSetup {
             bumpless_switch: false,
             model_set: Vec::new(),
             controller: pid_core::ControllerSettings::PLAIN,
+            effort: None,
         }
     }
 }

@@ -1,13 +1,13 @@
 //! The host-side closed loop: a discretised model, the real `SupervisedPid`,
 //! and the step test, with measurement noise and load disturbances.
 
-use crate::SwitchRule;
 use crate::lanes::{LaneOutcome, run_step_tests};
 use crate::stability::ClosedLoop;
 use crate::{
     DiscreteModel, DiscretePlant, DynamicPlant, Episode, LoadDisturbance, ModelError, Plant,
     PlantModel, StepTest, run_step_test,
 };
+use crate::{Effort, SwitchRule};
 use pid_core::{ConfigError, ControllerSettings, Gains, Lane, OutputLimits, PidConfig, PidLanes};
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -93,6 +93,11 @@ pub struct LoopSetup {
     /// The controller's form: setpoint weight and derivative filter
     /// (SEMANTICS §3); the episodes run it, the exact loop holds the filter.
     pub controller: ControllerSettings,
+    /// The effort part of every episode's cost, if any: the explored
+    /// gains' noise amplification on `model` ([`Effort`]), added to the
+    /// running reward in [`Outcome::mse`] and [`Episode::cost`]; the
+    /// supervisor, which watches the episode's errors, does not see it.
+    pub effort: Option<Effort>,
 }
 
 /// A loop that cannot be built.
@@ -151,12 +156,16 @@ pub struct Outcome {
     /// The peak of `y` in the step's direction: `max y` for a positive
     /// setpoint, `−min y` for a negative one.
     pub peak: f32,
+    /// The effort part of the cost ([`LoopSetup::effort`]; 0 without).
+    pub effort: f32,
 }
 
 impl Outcome {
-    /// The episode's MSE.
+    /// The episode's cost: its MSE (the supervisor's running reward, its
+    /// load part weighed where the objective weighs it) plus the effort
+    /// part, if any.
     pub fn mse(&self) -> f32 {
-        self.record.running_reward
+        self.record.running_reward + self.effort
     }
 }
 
@@ -184,6 +193,8 @@ pub struct Simulator {
     noise: Option<(Pcg64Mcg, Normal<f32>)>,
     /// The loops around `setup.model_set`, as the controller sees them.
     members: std::sync::Arc<[ClosedLoop]>,
+    /// The exact loop the effort part is computed on, with `setup.effort`.
+    effort: Option<(Effort, ClosedLoop)>,
 }
 
 impl Simulator {
@@ -242,6 +253,15 @@ impl Simulator {
             setpoint: setup.direction.sign() * setup.test.setpoint,
             ..setup.test
         };
+        let effort = setup.effort.map(|e| {
+            (
+                e,
+                ClosedLoop::with_derivative_filter(
+                    &discrete,
+                    f64::from(setup.controller.derivative_filter),
+                ),
+            )
+        });
         let mut sim = Self {
             pid,
             supervisor,
@@ -252,6 +272,7 @@ impl Simulator {
             test,
             noise,
             members,
+            effort,
         };
         if let Benchmark::BaselineTimes(factor) = sim.setup.benchmark {
             let mse = sim
@@ -357,7 +378,16 @@ impl Simulator {
             explored,
             implemented,
             peak,
+            effort: self.effort(explored),
         }
+    }
+
+    /// The effort part of the cost of an episode that explored `gains`
+    /// ([`LoopSetup::effort`]): 0 without one.
+    pub fn effort(&self, gains: Gains) -> f32 {
+        self.effort.as_ref().map_or(0.0, |(effort, closed_loop)| {
+            effort.cost(closed_loop.noise_power(gains))
+        })
     }
 
     /// One episode with `gains`, trajectories and metrics recorded.
@@ -377,6 +407,7 @@ impl Simulator {
             outcome.explored,
             outcome.implemented,
         )
+        .with_effort(outcome.effort)
     }
 
     /// One episode without recording trajectories.
@@ -418,7 +449,7 @@ impl Simulator {
         Some(
             (0..gains.len())
                 .map(|i| LaneOutcome {
-                    mse: mse.lane(i),
+                    mse: mse.lane(i) + self.effort(gains[i]),
                     peak: peak.lane(i),
                 })
                 .collect(),
@@ -437,6 +468,12 @@ impl Simulator {
         };
         self.discrete = seen_model(&scaled)?;
         self.plant = HostPlant::new(&self.discrete)?;
+        if let Some((_, closed_loop)) = &mut self.effort {
+            *closed_loop = ClosedLoop::with_derivative_filter(
+                &self.discrete,
+                f64::from(self.setup.controller.derivative_filter),
+            );
+        }
         Ok(())
     }
 

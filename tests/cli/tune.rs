@@ -827,27 +827,36 @@ fn a_diverging_seed_is_named_and_ends_the_run() {
 }
 
 #[test]
-fn a_load_weight_is_refused_on_a_device_before_connecting() {
-    // A device runs no load step in protocol 2: the run is refused before
+fn a_load_or_effort_weight_is_refused_on_a_device_before_connecting() {
+    // A device runs no load step in protocol 2, and its episode does not
+    // measure the model's noise amplification: the run is refused before
     // it connects (nothing listens on port 1) and writes nothing.
     let dir = tempfile::tempdir().unwrap();
-    let config = dir.path().join("load.toml");
     let fopdt = std::fs::read_to_string(example("fopdt")).unwrap();
-    std::fs::write(&config, format!("{fopdt}\n[objective]\nload = 1.0\n")).unwrap();
-    let out = dir.path().join("run");
-    assert_refused(
-        &[
-            "tune",
-            "--config",
-            config.to_str().unwrap(),
-            "--loop",
-            "tcp:127.0.0.1:1",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-        "[objective] load puts a load step in each episode",
-    );
-    assert!(!out.join("summary.json").exists());
+    for (key, says) in [
+        ("load", "[objective] load puts a load step in each episode"),
+        (
+            "effort",
+            "[objective] effort adds the gains' noise amplification",
+        ),
+    ] {
+        let config = dir.path().join(format!("{key}.toml"));
+        std::fs::write(&config, format!("{fopdt}\n[objective]\n{key} = 1.0\n")).unwrap();
+        let out = dir.path().join(key);
+        assert_refused(
+            &[
+                "tune",
+                "--config",
+                config.to_str().unwrap(),
+                "--loop",
+                "tcp:127.0.0.1:1",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            says,
+        );
+        assert!(!out.join("summary.json").exists());
+    }
 }
 
 #[test]

@@ -42,7 +42,7 @@ pub struct EpisodeRow {
     pub implemented_td: f32,
     /// The score the tuner learnt from (DDPG: its reward).
     pub reward: f64,
-    /// The episode's MSE.
+    /// The episode's cost: its MSE, plus the effort part with `[objective] effort`.
     pub mse: f32,
     /// Whether the supervisor switched.
     pub switched: bool,
@@ -281,7 +281,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
         let thinking = Instant::now();
         let reward = if refused {
             self.tuner
-                .refused(record.running_reward * excess as f32, &episode)?
+                .refused(episode.cost() * excess as f32, &episode)?
         } else {
             self.tuner.observe(&episode)?
         };
@@ -313,7 +313,7 @@ impl<R: EpisodeRunner, T: Tuner> Session<R, T> {
             implemented_ti: implemented.ti(),
             implemented_td: implemented.td(),
             reward,
-            mse: record.running_reward,
+            mse: episode.cost(),
             switched: record.switched_at.is_some(),
             switch_sample: record.switched_at,
             noise_std: proposal.exploration,
@@ -503,7 +503,8 @@ fn predicted_failure(model: &mut Simulator, gains: Gains) -> Option<f64> {
     if record.switched_at.is_none() && !record.failed && record.running_reward <= bound {
         return None;
     }
-    let own = model.unsupervised_outcome(gains).mse();
+    // On the supervisor's scale, as the bound: the running reward alone.
+    let own = model.unsupervised_outcome(gains).record.running_reward;
     Some(f64::from(own / bound).clamp(1.0, 2.0))
 }
 

@@ -200,13 +200,19 @@ impl SafeBoTuner {
         baseline: &Episode,
     ) -> Result<Self> {
         let case = definition.case;
-        let cost = f64::from(baseline.record.running_reward);
+        let cost = f64::from(baseline.cost());
         if !(cost.is_finite() && cost > 0.0) {
             return Err(Error::BaselineCost(cost));
         }
         let benchmark_mse = definition.benchmark_mse();
-        let safe_cost =
-            settings.safe_fraction * f64::from(definition.setup.lambda) * f64::from(benchmark_mse);
+        // The safe level is on the supervisor's scale, the running reward;
+        // an effort part ([`sim::Effort`]) scales it as it scales the
+        // baseline's cost.
+        let effort_scale = cost / f64::from(baseline.record.running_reward);
+        let safe_cost = settings.safe_fraction
+            * f64::from(definition.setup.lambda)
+            * f64::from(benchmark_mse)
+            * effort_scale;
         let prior = match settings.model {
             PriorModel::Identified => ModelPrior::identify(definition, baseline),
             PriorModel::Given => ModelPrior::of(definition, definition.setup.model.clone()),
@@ -505,7 +511,7 @@ impl Tuner for SafeBoTuner {
 
     fn observe(&mut self, episode: &Episode) -> Result<f64> {
         let x = self.take_pending()?;
-        let target = self.log_cost(episode.record.running_reward);
+        let target = self.log_cost(episode.cost());
         // A failed episode (switched, or past the threshold at its end) is
         // learnt from but never recommended.
         self.push(x, target, !episode.record.failed)?;
@@ -518,7 +524,7 @@ impl Tuner for SafeBoTuner {
         let x = self.take_pending()?;
         // The episode that ran in the proposal's place is an observation
         // too; the proposal itself is learnt at its penalty.
-        let ran = self.log_cost(episode.record.running_reward);
+        let ran = self.log_cost(episode.cost());
         self.push(self.unit(episode.explored), ran, !episode.record.failed)?;
         let target = self.log_cost(penalty);
         self.push(x, target, false)?;

@@ -310,6 +310,11 @@ impl FrequencyGrid {
         let omegas: Vec<f64> = (0..points)
             .map(|i| nyquist * LOWEST.powf(1.0 - i as f64 / (points - 1) as f64))
             .collect();
+        Self::at(omegas, sample_time, num, den)
+    }
+
+    /// The grid of the frequencies `omegas`.
+    fn at(omegas: Vec<f64>, sample_time: f64, num: &[f64], den: &[f64]) -> Self {
         let z: Vec<Complex<f64>> = omegas
             .iter()
             .map(|&w| Complex::from_polar(1.0, w * sample_time))
@@ -331,14 +336,24 @@ impl FrequencyGrid {
     fn coarse(sample_time: f64, num: &[f64], den: &[f64]) -> Self {
         Self::new(COARSE_GRID, sample_time, num, den)
     }
+
+    /// The noise gain's uniform grid: [`NOISE_GRID`] midpoints of
+    /// `(0, π/Δt)`.
+    fn uniform(sample_time: f64, num: &[f64], den: &[f64]) -> Self {
+        let step = std::f64::consts::PI / sample_time / NOISE_GRID as f64;
+        let omegas: Vec<f64> = (0..NOISE_GRID).map(|k| (k as f64 + 0.5) * step).collect();
+        Self::at(omegas, sample_time, num, den)
+    }
 }
 
-/// A loop's fine and coarse [`FrequencyGrid`]s, built on the first margins
+/// A loop's fine, coarse and uniform (noise) [`FrequencyGrid`]s, built on the first margins
 /// asked of it (a loop built only for its spectral radius, or one of a
 /// long delay whose polynomials cost most to evaluate, pays nothing), and
 /// shared by its clones.
 #[derive(Clone, Debug, Default)]
-pub(crate) struct Grids(std::sync::OnceLock<std::sync::Arc<(FrequencyGrid, FrequencyGrid)>>);
+pub(crate) struct Grids(
+    std::sync::OnceLock<std::sync::Arc<(FrequencyGrid, FrequencyGrid, FrequencyGrid)>>,
+);
 
 /// The grids are a function of the loop's plant and sample time, which the
 /// loop's other fields compare: whether they have been built yet is no
@@ -396,18 +411,34 @@ impl ClosedLoop {
         if self.spectral_radius(gains) >= 1.0 {
             return f64::INFINITY;
         }
-        let nyquist = std::f64::consts::PI / self.sample_time;
-        let step = nyquist / NOISE_GRID as f64;
-        let power: f64 = (0..NOISE_GRID)
-            .map(|k| {
-                let omega = (k as f64 + 0.5) * step;
-                let c = self.controller_response(gains, omega);
-                let l = self.loop_response(gains, omega);
-                (c / (Complex::new(1.0, 0.0) + l)).norm_sqr()
+        self.noise_power_on_grid(gains).sqrt()
+    }
+
+    /// The square of [`Self::noise_gain`] for a loop that the Schur–Cohn
+    /// test finds stable (`O(n²)` where the eigenvalues of `noise_gain`'s
+    /// check are `O(n³)`: this is an `[objective] effort` episode's
+    /// part of the cost, paid per episode); `None` for an unstable one.
+    pub fn noise_power(&self, gains: Gains) -> Option<f64> {
+        (!self.is_unstable(gains)).then(|| self.noise_power_on_grid(gains))
+    }
+
+    /// `(1/π) ∫₀^π |C S|² dθ` on the uniform grid of [`NOISE_GRID`]
+    /// midpoints, whose `z` and plant polynomials are computed once per
+    /// loop; the same values as `controller_response`/`loop_response`
+    /// point by point, to the bit.
+    fn noise_power_on_grid(&self, gains: Gains) -> f64 {
+        let grid = &self.grids().2;
+        let coefficients = self.coefficients(gains);
+        let one = Complex::new(1.0, 0.0);
+        grid.z
+            .iter()
+            .zip(grid.num.iter().zip(&grid.den))
+            .map(|(&z, (&num, &den))| {
+                let c = self.controller_at(coefficients, z);
+                (c / (one + c * num / den)).norm_sqr()
             })
             .sum::<f64>()
-            / NOISE_GRID as f64;
-        power.sqrt()
+            / NOISE_GRID as f64
     }
 
     /// Gain, phase and delay margins and `Ms` of `gains`, from a
@@ -428,11 +459,12 @@ impl ClosedLoop {
     }
 
     /// The margins' grids, built on first use.
-    fn grids(&self) -> &(FrequencyGrid, FrequencyGrid) {
+    fn grids(&self) -> &(FrequencyGrid, FrequencyGrid, FrequencyGrid) {
         self.grids.0.get_or_init(|| {
             std::sync::Arc::new((
                 FrequencyGrid::fine(self.sample_time, &self.plant_num, &self.plant_den),
                 FrequencyGrid::coarse(self.sample_time, &self.plant_num, &self.plant_den),
+                FrequencyGrid::uniform(self.sample_time, &self.plant_num, &self.plant_den),
             ))
         })
     }

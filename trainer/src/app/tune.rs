@@ -160,7 +160,7 @@ pub const MEASURED: [&str; 9] = [
 ];
 
 /// The [`Summary`] fields predicted on the loop's model.
-pub const PREDICTED: [&str; 15] = [
+pub const PREDICTED: [&str; 16] = [
     "robust",
     "active_constraints",
     "final",
@@ -175,6 +175,7 @@ pub const PREDICTED: [&str; 15] = [
     "implemented_unstable_exact",
     "baseline_mse",
     "r_bmk",
+    "table",
     "episodes.csv: deploy_*",
 ];
 
@@ -260,6 +261,20 @@ pub struct LoopJson {
     /// chose and why (`choice`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub objective: Option<ObjectiveJson>,
+    /// `[objective] effort`: its weight, the baseline's noise gain, and
+    /// what it chose (`choice`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub effort: Option<EffortJson>,
+}
+
+/// [`loop_file::EffortObjective`] and the line that says what it chose.
+#[derive(Serialize, Clone, Debug)]
+pub struct EffortJson {
+    /// The effort part's weights.
+    #[serde(flatten)]
+    pub effort: loop_file::EffortObjective,
+    /// What it chose and why, one line.
+    pub choice: String,
 }
 
 /// [`loop_file::Objective`] and the line that says what it chose.
@@ -289,6 +304,10 @@ impl LoopJson {
             objective: definition.objective.map(|objective| ObjectiveJson {
                 objective,
                 choice: objective.describe(),
+            }),
+            effort: definition.effort.map(|effort| EffortJson {
+                effort,
+                choice: effort.describe(),
             }),
         }
     }

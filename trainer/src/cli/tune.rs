@@ -101,6 +101,9 @@ fn report(summary: &Summary, definition: &LoopDefinition, out: &Path, as_json: b
         if let Some(objective) = definition.objective {
             out!("{}", objective.describe());
         }
+        if let Some(effort) = definition.effort {
+            out!("{}", effort.describe());
+        }
         print_summary(summary, out)?;
     }
     Ok(())

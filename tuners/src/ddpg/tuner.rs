@@ -141,7 +141,7 @@ impl Tuner for DdpgTuner {
     }
 
     fn observe(&mut self, episode: &Episode) -> Result<f64> {
-        self.learn(episode.record.running_reward, episode)
+        self.learn(episode.cost(), episode)
     }
 
     fn refused(&mut self, penalty: f32, episode: &Episode) -> Result<f64> {

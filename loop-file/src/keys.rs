@@ -338,9 +338,80 @@ pub struct LoopKeys {
     pub rest: Option<[f64; 2]>,
 }
 
-/// `[controller]`: the law's form beyond the gains (SEMANTICS §3), fixed for
-/// the loop: every gain set a tuner proposes runs with it, the exact loop
-/// and the margins hold the filter, and the gain table carries both.
+/// A `[controller]` value: a number, fixed for the loop, or `"tuned"`:
+/// chosen on the model for the final gains once the tuner has found them
+/// (docs/LOOP.md, `[controller]`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum FormValue {
+    /// The value every episode runs.
+    Fixed(f32),
+    /// `"tuned"`.
+    Tuned(Tuned),
+}
+
+/// Written by hand rather than derived (`untagged`): a value that is
+/// neither gets a line that says what is accepted, not serde's "did not
+/// match any variant".
+impl<'de> Deserialize<'de> for FormValue {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl serde::de::Visitor<'_> for Visitor {
+            type Value = FormValue;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a number or \"tuned\"")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<FormValue, E> {
+                Ok(FormValue::Fixed(v as f32))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<FormValue, E> {
+                Ok(FormValue::Fixed(v as f32))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<FormValue, E> {
+                Ok(FormValue::Fixed(v as f32))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<FormValue, E> {
+                if v == "tuned" {
+                    Ok(FormValue::Tuned(Tuned::Tuned))
+                } else {
+                    Err(E::invalid_value(serde::de::Unexpected::Str(v), &self))
+                }
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
+}
+
+/// The word `"tuned"` of a [`FormValue`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Tuned {
+    /// Chosen for the final gains.
+    Tuned,
+}
+
+/// Which parts of the controller's form are tuned (`"tuned"` in
+/// `[controller]`) rather than fixed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct TunedForm {
+    /// `setpoint_weight = "tuned"`.
+    pub setpoint_weight: bool,
+    /// `derivative_filter = "tuned"`.
+    pub derivative_filter: bool,
+}
+
+impl TunedForm {
+    /// Whether either is tuned.
+    pub fn any(&self) -> bool {
+        self.setpoint_weight || self.derivative_filter
+    }
+}
+
+/// `[controller]`: the law's form beyond the gains (SEMANTICS §3). A fixed
+/// value holds for the loop: every gain set a tuner proposes runs with it,
+/// the exact loop and the margins hold the filter, and the gain table
+/// carries both. A tuned one runs its plain value (`b = 1`, no filter)
+/// while the tuner searches and is then chosen for the final gains.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ControllerKeys {
@@ -348,12 +419,12 @@ pub struct ControllerKeys {
     /// (default 1, the paper's law). Less overshoot on a setpoint step;
     /// no change to stability or to load rejection.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub setpoint_weight: Option<f32>,
+    pub setpoint_weight: Option<FormValue>,
     /// Time constant `τf` (s) of the first-order filter on the derivative
     /// term (default 0: none). It cuts the derivative's amplification of
     /// measurement noise, at a cost in phase margin.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub derivative_filter: Option<f32>,
+    pub derivative_filter: Option<FormValue>,
 }
 
 impl ControllerKeys {
@@ -362,14 +433,37 @@ impl ControllerKeys {
         self.setpoint_weight.is_none() && self.derivative_filter.is_none()
     }
 
-    /// The settings, checked.
+    /// Fixed `settings`, as keys: the loop as deployed once a tuned form
+    /// has been chosen.
+    pub fn fixed(settings: pid_core::ControllerSettings) -> Self {
+        Self {
+            setpoint_weight: Some(FormValue::Fixed(settings.setpoint_weight)),
+            derivative_filter: Some(FormValue::Fixed(settings.derivative_filter)),
+        }
+    }
+
+    /// Which parts are `"tuned"`.
+    pub fn tuned(&self) -> TunedForm {
+        let tuned = |v: Option<FormValue>| matches!(v, Some(FormValue::Tuned(_)));
+        TunedForm {
+            setpoint_weight: tuned(self.setpoint_weight),
+            derivative_filter: tuned(self.derivative_filter),
+        }
+    }
+
+    /// The settings the episodes run, checked: a tuned part runs its plain
+    /// value.
     ///
     /// # Errors
     /// [`Error::Key`] naming the key: `b` outside `[0, 1]`, a negative or
     /// non-finite filter.
     pub fn settings(&self) -> Result<pid_core::ControllerSettings> {
         let plain = pid_core::ControllerSettings::PLAIN;
-        let setpoint_weight = self.setpoint_weight.unwrap_or(plain.setpoint_weight);
+        let value = |v: Option<FormValue>, plain: f32| match v {
+            Some(FormValue::Fixed(x)) => x,
+            None | Some(FormValue::Tuned(_)) => plain,
+        };
+        let setpoint_weight = value(self.setpoint_weight, plain.setpoint_weight);
         if !(0.0..=1.0).contains(&setpoint_weight) {
             return Err(KeyError::limit_because(
                 "controller.setpoint_weight",
@@ -378,7 +472,7 @@ impl ControllerKeys {
             )
             .into());
         }
-        let derivative_filter = self.derivative_filter.unwrap_or(plain.derivative_filter);
+        let derivative_filter = value(self.derivative_filter, plain.derivative_filter);
         if !(derivative_filter.is_finite() && derivative_filter >= 0.0) {
             return Err(
                 KeyError::limit("controller.derivative_filter", "be finite and ≥ 0").into(),

@@ -22,6 +22,7 @@
 
 mod derived;
 mod error;
+mod form;
 mod keys;
 mod reference;
 pub mod table;
@@ -31,12 +32,13 @@ pub use derived::{
     MAX_DERIVED_SAMPLES, MIN_DERIVED_SAMPLES, RANGE_FACTOR,
 };
 pub use keys::{
-    BaselineKeys, ControllerKeys, DirectionSpec, LoopKeys, ModelSetKeys, ObjectiveKeys, PlantSpec,
-    RangesKeys, SupervisorKeys, TuningKeys, UncertaintyKeys,
+    BaselineKeys, ControllerKeys, DirectionSpec, FormValue, LoopKeys, ModelSetKeys, ObjectiveKeys,
+    PlantSpec, RangesKeys, SupervisorKeys, Tuned, TunedForm, TuningKeys, UncertaintyKeys,
 };
 
 use derived::{auto_direction, derived_ranges, derived_samples, shield_bound};
 pub use error::{Error, KeyError, Reason, Result, shown};
+pub use form::FormChoice;
 use pid_core::{Gains, OutputLimits, ParamRange, ParamRanges};
 pub use reference::{Reference, optimum};
 use sim::stability::{ClosedLoop, GridSpec, Robustness};
@@ -148,6 +150,13 @@ pub struct LoopDefinition {
     /// `[objective] effort`: the controller's noise amplification in every
     /// episode's cost; `None`: not weighed.
     pub effort: Option<EffortObjective>,
+    /// The parts of `[controller]` that are `"tuned"`: the episodes run
+    /// their plain values, [`Self::tune_form`] chooses them for the final
+    /// gains.
+    pub tuned_form: TunedForm,
+    /// Whether `R_bmk` was given (`[supervisor] r_bmk`) rather than a
+    /// multiple of the baseline's cost.
+    pub benchmark_given: bool,
     /// `[loop] rest`, `[u, y]` at rest in the device's own units (zero when
     /// absent): a device of protocol 4 that reports absolute measurements
     /// runs the loop on `y − y_rest` and applies `u_rest + u` (docs/WIRE.md,
@@ -255,6 +264,60 @@ impl LoopDefinition {
         plain.setup.effort = None;
         plain.effort = None;
         plain
+    }
+
+    /// The loop with the controller's form fixed at `settings` (the form
+    /// [`Self::tune_form`] chose): the same loop and objective — its
+    /// weights keep their normalisation, so that a gain set costs what the
+    /// choice saw — with the baseline's cost, `R_bmk` (a multiple of it
+    /// keeps its ratio; a given one stays) and the rule under that form.
+    ///
+    /// # Errors
+    /// [`Error::Key`] when the baseline, the supervisor's fallback, is
+    /// unstable under the form; [`Error::Setup`].
+    pub fn with_form(&self, settings: pid_core::ControllerSettings) -> Result<Self> {
+        let mut deployed = self.clone();
+        deployed.setup.controller = settings;
+        deployed.tuned_form = TunedForm::default();
+        let baseline = self.setup.baseline;
+        let rho = deployed
+            .simulator()?
+            .closed_loop()
+            .worst_spectral_radius(baseline);
+        if rho >= 1.0 {
+            return Err(KeyError::at_odds(
+                "controller.derivative_filter",
+                format!(
+                    "= {} s makes the baseline unstable (spectral radius {rho:.4})",
+                    settings.derivative_filter
+                ),
+            )
+            .into());
+        }
+        deployed.baseline_spectral_radius = rho;
+        let cost = |d: &Self| -> Result<f64> {
+            let plain = d.without_effort().evaluation();
+            Ok(f64::from(
+                Simulator::new(plain.setup)?
+                    .unsupervised_outcome(baseline)
+                    .record
+                    .running_reward,
+            ))
+        };
+        let baseline_mse = cost(&deployed)?;
+        if !self.benchmark_given {
+            let scale = baseline_mse / f64::from(self.baseline_mse);
+            deployed.setup.benchmark =
+                Benchmark::Fixed((f64::from(self.benchmark_mse()) * scale) as f32);
+        }
+        deployed.baseline_mse = baseline_mse as f32;
+        if deployed.objective.is_some() {
+            let step_mse = cost(&deployed.step_only())?;
+            if let Some(o) = &mut deployed.objective {
+                o.baseline_step_mse = step_mse;
+            }
+        }
+        Ok(deployed)
     }
 
     /// `R_bmk` in force.
@@ -924,6 +987,8 @@ impl LoopFile {
             shield_on_identified: self.shield_on_identified()?,
             objective,
             effort,
+            tuned_form: self.controller.tuned(),
+            benchmark_given: self.supervisor.r_bmk.is_some(),
             rest: self.control.rest.unwrap_or([0.0, 0.0]),
         })
     }

@@ -26,7 +26,7 @@ fn fopdt(controller: ControllerKeys) -> LoopFile {
 
 fn weight(b: f32) -> ControllerKeys {
     ControllerKeys {
-        setpoint_weight: Some(b),
+        setpoint_weight: Some(loop_file::FormValue::Fixed(b)),
         derivative_filter: None,
     }
 }
@@ -34,7 +34,7 @@ fn weight(b: f32) -> ControllerKeys {
 fn filter(tf: f32) -> ControllerKeys {
     ControllerKeys {
         setpoint_weight: None,
-        derivative_filter: Some(tf),
+        derivative_filter: Some(loop_file::FormValue::Fixed(tf)),
     }
 }
 
@@ -125,4 +125,91 @@ fn the_filter_is_in_the_loop_the_episodes_and_the_table() {
         .with_gains(gains)
         .unwrap();
     assert_eq!(plain_table.version(), 1);
+}
+
+/// `[controller] … = "tuned"`: the episodes run the plain form, and
+/// `tune_form` chooses for given gains the form of least cost, the filter
+/// within the robustness constraint. Checked against a scan finer than the
+/// choice's own grid: no `b` of 0, 0.025 … 1 and no `τf` of a fine log grid
+/// costs less.
+#[test]
+fn a_tuned_form_is_the_least_cost_one_for_the_gains() {
+    use loop_file::{FormValue, ObjectiveKeys, Tuned};
+    let tuned = ControllerKeys {
+        setpoint_weight: Some(FormValue::Tuned(Tuned::Tuned)),
+        derivative_filter: Some(FormValue::Tuned(Tuned::Tuned)),
+    };
+    let file = LoopFile {
+        objective: ObjectiveKeys {
+            load: Some(3.0),
+            effort: Some(0.2),
+            ..Default::default()
+        },
+        ..fopdt(tuned)
+    };
+    let definition = file.resolve(Case::Two).unwrap();
+    assert!(definition.tuned_form.any());
+    assert_eq!(
+        definition.setup.controller,
+        pid_core::ControllerSettings::PLAIN,
+        "episodes run the plain form while the tuner searches"
+    );
+    let gains = Gains::new(1.2, 20.0, 2.5).unwrap();
+    let choice = definition.tune_form(gains).unwrap().expect("a tuned form");
+    let cost = |settings: pid_core::ControllerSettings| {
+        let mut d = definition.evaluation();
+        d.setup.controller = settings;
+        let mut sim = d.simulator().unwrap();
+        let closed_loop = sim.closed_loop();
+        (definition.robustness.admits(&closed_loop, gains)
+            && closed_loop.worst_spectral_radius(definition.setup.baseline) < 1.0)
+            .then(|| f64::from(sim.unsupervised_outcome(gains).mse()))
+    };
+    let chosen = cost(choice.settings).expect("the chosen form meets the constraint");
+    assert!((chosen / choice.cost - 1.0).abs() < 1e-6);
+    assert!(choice.cost <= choice.cost_tuned_with);
+    let mut scanned = 0;
+    for i in 0..=40 {
+        let b = i as f32 / 40.0;
+        for j in 0..=24 {
+            // τf from 0 to 2τD on a log grid (and none).
+            let tf = if j == 0 {
+                0.0
+            } else {
+                2.0 * gains.td() * 10f32.powf(-2.0 * (24 - j) as f32 / 23.0)
+            };
+            let settings = pid_core::ControllerSettings {
+                setpoint_weight: b,
+                derivative_filter: tf,
+            };
+            if let Some(c) = cost(settings) {
+                scanned += 1;
+                assert!(
+                    chosen <= c * (1.0 + 2e-3),
+                    "b {b}, τf {tf}: {c} below the chosen {chosen} ({:?})",
+                    choice.settings
+                );
+            }
+        }
+    }
+    assert!(scanned > 100, "{scanned}");
+    // The loop with the chosen form costs the gains what the choice saw.
+    let deployed = definition.with_form(choice.settings).unwrap();
+    let again = f64::from(
+        deployed
+            .evaluation()
+            .simulator()
+            .unwrap()
+            .unsupervised_outcome(gains)
+            .mse(),
+    );
+    assert!(
+        (again / choice.cost - 1.0).abs() < 1e-6,
+        "{again} {}",
+        choice.cost
+    );
+    assert!(!deployed.tuned_form.any());
+    // Nothing tuned: nothing chosen.
+    let fixed = fopdt(weight(0.7)).resolve(Case::Two).unwrap();
+    assert_eq!(fixed.tune_form(gains).unwrap(), None);
 }

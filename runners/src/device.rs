@@ -1054,6 +1054,10 @@ pub fn refuse_simulator_only(definition: &LoopDefinition) -> Result<()> {
         Some(
             "[objective] effort adds the gains' noise amplification on the model to each episode's cost, which a device's episode does not measure: tune it on the simulator or a plant: loop",
         )
+    } else if definition.tuned_form.any() {
+        Some(
+            "[controller] \"tuned\" chooses the form on the model after the run, a form the device never ran: fix setpoint_weight and derivative_filter for a device run",
+        )
     } else if setup.noise.is_some() {
         Some(
             "[loop] noise_std is the simulator's measurement noise; a device's measurements carry their own",

@@ -827,21 +827,32 @@ fn a_diverging_seed_is_named_and_ends_the_run() {
 }
 
 #[test]
-fn a_load_or_effort_weight_is_refused_on_a_device_before_connecting() {
-    // A device runs no load step in protocol 2, and its episode does not
-    // measure the model's noise amplification: the run is refused before
-    // it connects (nothing listens on port 1) and writes nothing.
+fn a_load_effort_or_tuned_form_is_refused_on_a_device_before_connecting() {
+    // A device runs no load step in protocol 2, its episode does not
+    // measure the model's noise amplification, and it never runs a form
+    // chosen after the run: the run is refused before it connects (nothing
+    // listens on port 1) and writes nothing.
     let dir = tempfile::tempdir().unwrap();
     let fopdt = std::fs::read_to_string(example("fopdt")).unwrap();
-    for (key, says) in [
-        ("load", "[objective] load puts a load step in each episode"),
+    for (key, table, says) in [
+        (
+            "load",
+            "[objective]\nload = 1.0",
+            "[objective] load puts a load step in each episode",
+        ),
         (
             "effort",
+            "[objective]\neffort = 1.0",
             "[objective] effort adds the gains' noise amplification",
+        ),
+        (
+            "form",
+            "[controller]\nderivative_filter = \"tuned\"",
+            "[controller] \"tuned\" chooses the form on the model after the run",
         ),
     ] {
         let config = dir.path().join(format!("{key}.toml"));
-        std::fs::write(&config, format!("{fopdt}\n[objective]\n{key} = 1.0\n")).unwrap();
+        std::fs::write(&config, format!("{fopdt}\n{table}\n")).unwrap();
         let out = dir.path().join(key);
         assert_refused(
             &[
@@ -871,18 +882,7 @@ fn a_load_weighted_runs_table_states_the_step_episode_firmware_watches() {
     let fopdt = std::fs::read_to_string(example("fopdt")).unwrap();
     std::fs::write(&config, format!("{fopdt}\n[objective]\nload = 3.0\n")).unwrap();
     let out = dir.path().join("run");
-    let summary = json(&[
-        "tune",
-        "--config",
-        config.to_str().unwrap(),
-        "--preset",
-        "safe-bo",
-        "--episodes",
-        "5",
-        "--json",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let summary = safe_bo_json(&config, "5", &out);
     assert_eq!(summary["exported"], true, "{summary}");
     let objective = &summary["loop"]["objective"];
     let step_samples = objective["step_samples"].as_u64().unwrap();
@@ -909,4 +909,54 @@ fn a_load_weighted_runs_table_states_the_step_episode_firmware_watches() {
     );
     // The firmware's own reader builds a supervisor from it.
     supervisor_core::SupervisorConfig::from_table(&view).unwrap();
+}
+
+#[test]
+fn a_tuned_controller_form_is_chosen_for_the_final_gains_and_exported() {
+    // `[controller] … = "tuned"`: the run's episodes run b = 1 and no
+    // filter; the form is then chosen for the final gains, and the summary,
+    // the table and its controller block are of the loop with it.
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("tuned.toml");
+    let fopdt = std::fs::read_to_string(example("fopdt")).unwrap();
+    std::fs::write(
+        &config,
+        format!(
+            "{fopdt}\n[objective]\nload = 3.0\neffort = 0.2\n\n[controller]\nsetpoint_weight = \"tuned\"\nderivative_filter = \"tuned\"\n"
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("run");
+    let summary = safe_bo_json(&config, "12", &out);
+    assert_eq!(summary["exported"], true, "{summary}");
+    let form = &summary["controller_form"];
+    let chosen = |k: &str| form["settings"][k].as_f64().unwrap() as f32;
+    assert!(form["chose"].as_str().unwrap().starts_with("controller: "));
+    assert!(form["cost"].as_f64().unwrap() <= form["cost_tuned_with"].as_f64().unwrap());
+    // The summary's final cost is the chosen form's.
+    let final_mse = summary["final"]["mse"].as_f64().unwrap();
+    assert!((final_mse / form["cost"].as_f64().unwrap() - 1.0).abs() < 1e-5);
+    let bytes = std::fs::read(out.join("gains.bin")).unwrap();
+    let view = pid_core::GainTableView::new(&bytes).unwrap();
+    let stated = view.controller();
+    assert_eq!(
+        (stated.setpoint_weight, stated.derivative_filter),
+        (chosen("setpoint_weight"), chosen("derivative_filter"))
+    );
+}
+
+/// `tune --config CONFIG --preset safe-bo --episodes N --json --out OUT`.
+fn safe_bo_json(config: &std::path::Path, episodes: &str, out: &std::path::Path) -> Value {
+    json(&[
+        "tune",
+        "--config",
+        config.to_str().unwrap(),
+        "--preset",
+        "safe-bo",
+        "--episodes",
+        episodes,
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ])
 }

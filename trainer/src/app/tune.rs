@@ -57,6 +57,10 @@ pub struct Summary {
     /// The supervisor settings `gains.bin` states, when written.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub table: Option<TableSupervisor>,
+    /// `[controller]`'s tuned parts as chosen for the final gains; every
+    /// figure of the summary is then of the loop with that form.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub controller_form: Option<FormJson>,
     /// The episode of highest reward: the gains it ran.
     pub best: ScoredGains,
     /// The optimum within the ranges under the same settings.
@@ -160,8 +164,9 @@ pub const MEASURED: [&str; 9] = [
 ];
 
 /// The [`Summary`] fields predicted on the loop's model.
-pub const PREDICTED: [&str; 16] = [
+pub const PREDICTED: [&str; 17] = [
     "robust",
+    "controller_form",
     "active_constraints",
     "final",
     "final_switched",
@@ -907,6 +912,38 @@ impl RobustJson {
     }
 }
 
+/// The final figures of `t` again on `deployed`, its loop with the
+/// controller's tuned form chosen ([`LoopDefinition::with_form`]): the
+/// final gains' episode, cost, spectral radius and constraint, and the
+/// supervisor settings the table states. The episodes' rows stay as they
+/// ran.
+///
+/// # Errors
+/// The deployed loop cannot be simulated.
+fn redeploy(t: &mut Training, deployed: &LoopDefinition) -> Result<()> {
+    let mut model = deployed.noise_free().simulator()?;
+    let closed_loop = model.closed_loop();
+    let g = t.final_gains;
+    t.final_episode = model.episode(g);
+    t.final_mse = model.unsupervised_outcome(g).mse();
+    t.final_spectral_radius = closed_loop.spectral_radius(g);
+    t.final_robust = deployed.robustness.admits(&closed_loop, g);
+    t.benchmark_mse = model.benchmark_mse();
+    t.rule = model.rule().settings();
+    t.baseline_mse = deployed.baseline_mse;
+    Ok(())
+}
+
+/// `[controller]`'s tuned form as chosen for a run's final gains.
+#[derive(Serialize, Clone, Debug)]
+pub struct FormJson {
+    /// The form chosen, the form tuned with, and the costs with each.
+    #[serde(flatten)]
+    pub choice: loop_file::FormChoice,
+    /// What was chosen and why, one line.
+    pub chose: String,
+}
+
 /// Whether a run's final gains may be written as a gain table.
 fn export_refusal(t: &Training, robust: Option<&RobustJson>) -> Option<String> {
     if let Some(r) =
@@ -967,7 +1004,29 @@ pub fn run_one(
     if let Some(e) = failure {
         return Err(csv_error(e));
     }
+    let mut training = training;
+    // `[controller] … = "tuned"`: the form chosen for the final gains, and
+    // the loop as deployed with it, which the summary, the table and the
+    // figures are of, against its own optimum.
+    let form = definition.tune_form(training.final_gains)?;
+    let deployed = match form {
+        Some(choice) => {
+            let deployed = definition.with_form(choice.settings)?;
+            redeploy(&mut training, &deployed)?;
+            let reference = self::reference(&deployed)?;
+            Some((deployed, reference, choice))
+        }
+        None => None,
+    };
+    let (definition, reference) = match &deployed {
+        Some((d, r, _)) => (d, r),
+        None => (definition, reference),
+    };
     let mut summary = summarise(config, definition, &training, reference, None, &target.spec);
+    summary.controller_form = deployed.as_ref().map(|(_, _, choice)| FormJson {
+        choice: *choice,
+        chose: choice.describe(config.controller.tuned()),
+    });
     // The worst case over the model set, computed once by summarise,
     // decides the export with the rest.
     let refusal = export_refusal(&training, summary.robust.as_ref());
@@ -1046,6 +1105,7 @@ pub fn summarise(
         final_spectral_radius: t.final_spectral_radius,
         exported: not_exported.is_none(),
         table: None,
+        controller_form: None,
         not_exported,
         forced: None,
         best: all_day(ScoredGains::rated(

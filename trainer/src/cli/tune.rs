@@ -401,6 +401,9 @@ fn print_summary(s: &Summary, out: &Path) -> Result<()> {
     if let Some(why) = &s.forced {
         out!("FORCED: the table was written by --force although {why}");
     }
+    if let Some(form) = &s.controller_form {
+        out!("predicted: {}", form.chose);
+    }
     if let Some(table) = s.table.as_ref().filter(|_| s.control.objective.is_some()) {
         out!("{}", table.chose);
     }

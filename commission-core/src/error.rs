@@ -16,8 +16,8 @@ pub enum ExperimentError {
     Hysteresis,
     /// The safety band is empty.
     Band,
-    /// A sample count is 0, too small to settle, or larger than the
-    /// record holds.
+    /// A sample count is 0, too small to settle, larger than the record
+    /// holds, or a relay's budget beyond [`crate::MAX_BUDGET`].
     Samples,
 }
 
@@ -39,7 +39,7 @@ impl fmt::Display for ExperimentError {
             Self::OutsideLimits => "an output of the experiment lies outside the output limits",
             Self::Hysteresis => "the hysteresis must be ≥ 0",
             Self::Band => "the safety band must be [low, high] with low < high",
-            Self::Samples => "a sample count is 0, too small, or more than the record holds",
+            Self::Samples => "a sample count is 0, too small, or more than the record or the relay's budget (2^22) holds",
         })
     }
 }

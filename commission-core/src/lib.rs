@@ -69,6 +69,8 @@ pub use bump::{Bump, BumpConfig};
 pub use error::ExperimentError;
 pub use progress::{Progress, Sample};
 pub use relay::{MAX_TRIALS, Relay};
-pub use relay_config::{DEFAULT_BUDGET, DEFAULT_LISTEN, HYSTERESIS_SIGMAS, RelayConfig};
+pub use relay_config::{
+    DEFAULT_BUDGET, DEFAULT_LISTEN, HYSTERESIS_SIGMAS, MAX_BUDGET, RelayConfig,
+};
 pub use relay_result::RelayResult;
 pub use ring::Ring;

@@ -39,6 +39,12 @@ pub const DEFAULT_LISTEN: u32 = 32;
 /// Samples in all, by default.
 pub const DEFAULT_BUDGET: u32 = 4096;
 
+/// The most samples in all a relay may be given: 2²² (70 minutes at 1 kHz,
+/// 48 days at 1 Hz; an oscillation settles within ten of its periods). A
+/// request of `u32::MAX` samples kept a device, and the fuzzed wire server,
+/// in the experiment for good: one fuzz input ran 10⁸ samples in 104 s.
+pub const MAX_BUDGET: u32 = 1 << 22;
+
 /// The hysteresis in noise standard deviations, when it is measured:
 /// three keep a Gaussian measurement from switching the relay back within
 /// a sample more than once in ~700.
@@ -130,9 +136,10 @@ impl RelayConfig {
     /// oscillation that has not settled stops the experiment.
     ///
     /// # Errors
-    /// [`ExperimentError::Samples`] for fewer than 16.
+    /// [`ExperimentError::Samples`] for fewer than 16 or more than
+    /// [`MAX_BUDGET`].
     pub const fn with_budget(mut self, samples: u32) -> Result<Self, ExperimentError> {
-        if samples < 16 {
+        if samples < 16 || samples > MAX_BUDGET {
             return Err(ExperimentError::Samples);
         }
         self.budget = samples;

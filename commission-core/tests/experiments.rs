@@ -240,6 +240,12 @@ fn configurations_that_cannot_run_are_refused() {
         Some(ExperimentError::Band)
     );
     assert_eq!(ok.with_budget(3).err(), Some(ExperimentError::Samples));
+    // A budget that would keep the device in the experiment for good.
+    assert_eq!(
+        ok.with_budget(commission_core::MAX_BUDGET + 1).err(),
+        Some(ExperimentError::Samples)
+    );
+    assert!(ok.with_budget(commission_core::MAX_BUDGET).is_ok());
     assert_eq!(
         ok.with_rest_output(2.0).err(),
         Some(ExperimentError::OutsideLimits)

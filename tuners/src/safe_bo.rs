@@ -208,7 +208,8 @@ impl SafeBoTuner {
         // The safe level is on the supervisor's scale, the running reward;
         // an effort part ([`sim::Effort`]) scales it as it scales the
         // baseline's cost.
-        let effort_scale = cost / f64::from(baseline.record.running_reward);
+        let running = f64::from(baseline.record.running_reward);
+        let effort_scale = if running > 0.0 { cost / running } else { 1.0 };
         let safe_cost = settings.safe_fraction
             * f64::from(definition.setup.lambda)
             * f64::from(benchmark_mse)

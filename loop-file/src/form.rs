@@ -16,7 +16,8 @@ pub struct FormChoice {
     pub tuned_with: ControllerSettings,
     /// The gains' cost (supervisor off, no noise) with the chosen form.
     pub cost: f64,
-    /// ... with the form they were tuned with.
+    /// ... with the form they were tuned with (`null` in JSON where the
+    /// gains fail the constraint under it).
     pub cost_tuned_with: f64,
 }
 
@@ -77,7 +78,7 @@ impl LoopDefinition {
     /// `b = 0, 0.1 … 1`, refined by golden section). Each cost is the
     /// gains' episode on the model, supervisor off, no noise, the
     /// objective's load and effort parts included. `None` when nothing is
-    /// tuned.
+    /// tuned, or when no form tried lets the gains meet the constraint.
     ///
     /// # Errors
     /// [`crate::Error::Setup`].
@@ -178,6 +179,11 @@ impl LoopDefinition {
             };
             golden((centre - step).max(0.0), (centre + step).min(1.0), score)?;
             best = (with_weight(best_b.0), best_b.1);
+        }
+        // Gains outside the constraint under every form tried (a refused
+        // export) get no form: there is no admissible cost to compare.
+        if !best.1.is_finite() {
+            return Ok(None);
         }
         Ok(Some(FormChoice {
             settings: best.0,

@@ -112,31 +112,25 @@ impl LoopDefinition {
                 derivative_filter: tf,
                 ..best.0
             };
+            // In ascending τf: none, then τD/32 … 4τD, so that the best
+            // one's neighbours bracket the refinement.
             let mut tried = vec![(0.0f32, cost(with_filter(0.0))?)];
-            for n in FILTER_DIVISORS {
+            for n in FILTER_DIVISORS.iter().rev() {
                 let tf = gains.td() / n;
                 tried.push((tf, cost(with_filter(tf))?));
             }
-            if let Some((i, &(_, Some(_)))) = tried
+            let admissible = tried
                 .iter()
                 .enumerate()
-                .filter(|(_, (_, c))| c.is_some())
-                .min_by(|a, b| {
-                    a.1.1
-                        .partial_cmp(&b.1.1)
-                        .unwrap_or(std::cmp::Ordering::Equal)
-                })
-            {
-                // Neighbours in τf: the list runs 0, 4τD, 2τD, τD, …, τD/32.
-                let mut by_tf: Vec<(f32, Option<f64>)> = tried.clone();
-                by_tf.sort_by(|a, b| a.0.total_cmp(&b.0));
-                let chosen = tried[i].0;
-                let k = by_tf.iter().position(|&(tf, _)| tf == chosen).unwrap_or(0);
+                .filter_map(|(k, &(_, c))| c.map(|c| (k, c)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            if let Some((k, lowest)) = admissible {
+                let chosen = tried[k].0;
                 let (lo, hi) = (
-                    by_tf[k.saturating_sub(1)].0,
-                    by_tf[(k + 1).min(by_tf.len() - 1)].0,
+                    tried[k.saturating_sub(1)].0,
+                    tried[(k + 1).min(tried.len() - 1)].0,
                 );
-                let mut best_tf = (chosen, tried[i].1.unwrap_or(f64::INFINITY));
+                let mut best_tf = (chosen, lowest);
                 if lo > 0.0 && hi > lo {
                     let score = |x: f64| -> Result<f64> {
                         let tf = x.exp() as f32;

@@ -991,7 +991,7 @@ pub fn run_one(
     };
     let mut csv = csv::Writer::from_path(&csv_path).map_err(csv_error)?;
     let mut failure = None;
-    let training = train_journaled(config, definition, out, target, |row| {
+    let mut training = train_journaled(config, definition, out, target, |row| {
         // Flushed row by row: an interrupted run leaves what it finished.
         if let Err(e) = csv
             .serialize(row)
@@ -1004,7 +1004,6 @@ pub fn run_one(
     if let Some(e) = failure {
         return Err(csv_error(e));
     }
-    let mut training = training;
     // `[controller] … = "tuned"`: the form chosen for the final gains, and
     // the loop as deployed with it, which the summary, the table and the
     // figures are of, against its own optimum.
@@ -1014,7 +1013,11 @@ pub fn run_one(
             let deployed = definition.with_form(choice.settings)?;
             redeploy(&mut training, &deployed)?;
             let reference = self::reference(&deployed)?;
-            Some((deployed, reference, choice))
+            let json = FormJson {
+                choice,
+                chose: choice.describe(definition.tuned_form),
+            };
+            Some((deployed, reference, json))
         }
         None => None,
     };
@@ -1023,10 +1026,7 @@ pub fn run_one(
         None => (definition, reference),
     };
     let mut summary = summarise(config, definition, &training, reference, None, &target.spec);
-    summary.controller_form = deployed.as_ref().map(|(_, _, choice)| FormJson {
-        choice: *choice,
-        chose: choice.describe(config.controller.tuned()),
-    });
+    summary.controller_form = deployed.as_ref().map(|(_, _, json)| json.clone());
     // The worst case over the model set, computed once by summarise,
     // decides the export with the rest.
     let refusal = export_refusal(&training, summary.robust.as_ref());

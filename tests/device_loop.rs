@@ -30,8 +30,9 @@ use std::time::{Duration, Instant};
 mod support;
 use support::{build_firmware, firmware_dir, have_qemu};
 
-/// The episode-server images: the plain one, and one with the
-/// commissioning experiments (feature `experiments`).
+/// The episode-server images: the plain one, and one with link-core's
+/// optional messages (features `experiments`, the commissioning
+/// experiments, and `load-step`, the load step of protocol 5).
 struct Images {
     plain: PathBuf,
     experiments: PathBuf,
@@ -39,8 +40,8 @@ struct Images {
 
 /// Both images, built once, one after the other in the firmware's own
 /// target directory (so the second reuses the first's dependencies); the
-/// experiments image is copied aside before the plain one is built, so the
-/// tests that run them at once are not raced. `None` without QEMU.
+/// image with the options is copied aside before the plain one is built, so
+/// the tests that run them at once are not raced. `None` without QEMU.
 fn images() -> Option<&'static Images> {
     static IMAGES: OnceLock<Option<Images>> = OnceLock::new();
     IMAGES
@@ -55,7 +56,7 @@ fn images() -> Option<&'static Images> {
             let build = |features: &[&str]| {
                 build_firmware(&[&["--bin", "episode-server"], features].concat());
             };
-            build(&["--features", "experiments"]);
+            build(&["--features", "experiments,load-step"]);
             let aside =
                 Path::new(env!("CARGO_MANIFEST_DIR")).join("../target/firmware-experiments");
             std::fs::create_dir_all(&aside).unwrap();
@@ -214,7 +215,9 @@ fn a_run_on_the_emulated_board_is_the_simulated_run() {
         }
         let link = link(&device);
         assert_eq!(link["episodes"], 51, "the baseline's and 50 more");
-        assert_eq!(link["first_hello"]["protocol"], 1);
+        // The board announces itself at boot in protocol 1; the answer to the
+        // host's hello is in the newest.
+        assert_eq!(link["first_hello"]["protocol"], 5);
         assert_eq!(link["error"], serde_json::Value::Null);
     }
 }
@@ -320,8 +323,90 @@ fn a_board_adopts_a_loop_inside_its_envelope_and_names_one_outside() {
     );
 }
 
-/// The episode-server image with the commissioning experiments; `None`
-/// without QEMU.
+/// A loop with `[objective] load` on the board (protocol 5): each episode
+/// the setpoint step, then the load step at the plant input, its errors
+/// weighed in the board's running reward, as the simulator runs it — the
+/// same episodes, summary and table. An image without link-core's
+/// `load-step` refuses it before anything is tuned, naming the feature.
+#[test]
+fn a_load_weighted_loop_runs_on_the_board_as_in_the_simulator() {
+    let Some(images) = images() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let config = dir.path().join("load.toml");
+    std::fs::write(
+        &config,
+        "[plant]\nkind = \"sopdt\"\ngain = 0.3\ntime_constants = [5.0, 5.0]\ndead_time = 10.0\n\
+         [loop]\nsample_time = 1.0\nsamples = 110\nsetpoint = 7.5\nu_limits = [0.0, 80.0]\n\
+         [objective]\nload = 1.0\n",
+    )
+    .unwrap();
+    let config = config.to_str().unwrap();
+    let (device, local) = (dir.path().join("device"), dir.path().join("local"));
+    let run = |out: &Path, link: &[&str]| {
+        pidtune(
+            &[
+                &[
+                    "tune",
+                    "--config",
+                    config,
+                    "--tuner",
+                    "safe-bo",
+                    "--seed",
+                    "4",
+                    "--episodes",
+                    "8",
+                    "--out",
+                    out.to_str().unwrap(),
+                ][..],
+                link,
+            ]
+            .concat(),
+        )
+    };
+    let qemu = format!("qemu:{}", images.experiments.display());
+    let stdout = String::from_utf8(run(&device, &["--loop", &qemu]).stdout).unwrap();
+    run(&local, &[]);
+    assert_same_run(&device, &local);
+    assert_eq!(
+        std::fs::read(device.join("gains.bin")).unwrap(),
+        std::fs::read(local.join("gains.bin")).unwrap()
+    );
+    assert!(
+        stdout.contains("objective: setpoint 1 and load 1"),
+        "{stdout}"
+    );
+    let s = summary(&device);
+    assert_eq!(s["loop"]["objective"]["step_samples"], 110);
+    let link = link(&device);
+    assert_eq!(link["episodes"], 9);
+    assert_eq!(link["last_hello"]["protocol"], 5);
+
+    let plain = format!("qemu:{}", images.plain.display());
+    let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args([
+            "tune",
+            "--config",
+            config,
+            "--loop",
+            &plain,
+            "--episodes",
+            "3",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("plain"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success());
+    assert!(
+        stderr.contains("it does not apply a load step ([objective] load; build its image with link-core's `load-step` feature)"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("plain/summary.json").exists());
+}
+
+/// The episode-server image with the commissioning experiments and the
+/// load step; `None` without QEMU.
 fn experiments_image() -> Option<&'static Path> {
     images().map(|i| i.experiments.as_path())
 }
@@ -1183,6 +1268,126 @@ fn the_example_heater_device_is_tuned_over_tcp() {
 
 /// The example heater served on a free local port, on its own built-in
 /// loop, for `connections` connections: its `tcp:` address and its thread.
+/// `[objective] load` on the example heater over TCP (protocol 5): the
+/// device applies the load step at its actuator and weighs its errors.
+///
+/// - With the derived baseline (`Kp` 37 %/°C) the model's load response is
+///   a few hundredths of a degree, under the sensor's 0.32 °C steps: the
+///   device's noise after the load step, weighed as the model's tiny load
+///   part, puts the baseline's own episode past `R_bmk`, and the run is
+///   refused before it tunes, saying so.
+/// - From a cautious baseline whose load response stands above the noise,
+///   the run completes without a switch, and its gains are stable with
+///   `Ms ≤ 2.2` on the heater's plant and reject a load on the heater itself
+///   with under half the baseline's IAE. Scored on the device's own
+///   nonlinear heater by a PID law written here from SEMANTICS §3 in f64,
+///   sharing no code with pidtune: a 20 °C step, then 10 % of the heater's
+///   power lost, its IAE. (Against gains tuned on the step alone the load
+///   weight does not win on every seed here: docs/LOOP.md.)
+#[test]
+fn the_example_heater_is_tuned_with_a_load_step_unless_its_noise_hides_it() {
+    use device_tcp::{Heater, HeaterSpec};
+    let dir = tempfile::tempdir().unwrap();
+    let heater = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/device-tcp/heater.toml");
+    // 500 samples of the step and 500 of the load fit its 1024.
+    let text = std::fs::read_to_string(&heater)
+        .unwrap()
+        .replace("samples = 600", "samples = 500");
+    let tune = |name: &str, loop_file: &str| {
+        let config = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&config, loop_file).unwrap();
+        let (address, device) = heater_device(Heater::new(HeaterSpec::LAB, 1), 1);
+        let run = dir.path().join(name);
+        let out = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+            .args(["tune", "--tuner", "safe-bo", "--config"])
+            .arg(&config)
+            .args([
+                "--loop",
+                &address,
+                "--episodes",
+                "15",
+                "--seed",
+                "1",
+                "--out",
+            ])
+            .arg(&run)
+            .output()
+            .unwrap();
+        device.join().unwrap();
+        (out, run)
+    };
+    let (refused, run) = tune("derived", &format!("{text}\n[objective]\nload = 1.0\n"));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    assert!(!refused.status.success());
+    assert!(
+        stderr.contains("past the supervisor's threshold λ·R_bmk")
+            && stderr.contains("so the device's noise there outweighs the load's response"),
+        "{stderr}"
+    );
+    assert!(!run.join("summary.json").exists());
+
+    // examples/device-tcp/heater-load.toml: a cautious baseline.
+    let cautious = std::fs::read_to_string(heater.with_file_name("heater-load.toml")).unwrap();
+    let tuned = |name: &str, loop_file: &str| {
+        let (out, run) = tune(name, loop_file);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let s = summary(&run);
+        assert_eq!(s["switches"], 0, "{s}");
+        (
+            final_gains(&s),
+            String::from_utf8(out.stdout).unwrap(),
+            link(&run),
+        )
+    };
+    let (weighted, stdout, link) = tuned("load", &cautious);
+    assert!(
+        stdout.contains("a load step of -10.0000 (10.0 % of the output range) at sample 500"),
+        "{stdout}"
+    );
+    assert_eq!(link["last_hello"]["protocol"], 5);
+    assert_holds_on_the_heater(weighted, 20.0);
+
+    let load_iae = |g: pid_core::Gains| {
+        let (kp, ti, td) = (f64::from(g.kp()), f64::from(g.ti()), f64::from(g.td()));
+        let dt = HeaterSpec::LAB.sample_time;
+        let mut heater = Heater::new(HeaterSpec::LAB, 1);
+        link_core::Process::start_episode(&mut heater);
+        let (mut integral, mut last_y, mut iae) = (0.0f64, None, 0.0);
+        for n in 0..1000 {
+            let y = f64::from(link_core::Process::measure(&mut heater));
+            let e = 20.0 - y;
+            let p = kp * e;
+            let d = kp * td * (last_y.unwrap_or(y) - y) / dt;
+            let inc = if ti > 0.0 { kp * dt / ti * e } else { 0.0 };
+            let v = p + integral + inc + d;
+            let u = if (v > 100.0 && inc > 0.0) || (v < 0.0 && inc < 0.0) {
+                p + integral + d
+            } else {
+                integral += inc;
+                v
+            }
+            .clamp(0.0, 100.0);
+            last_y = Some(y);
+            if n >= 500 {
+                iae += e.abs() * dt;
+            }
+            let lost = if n >= 500 { 10.0 } else { 0.0 };
+            link_core::Process::actuate(&mut heater, (u - lost) as f32);
+        }
+        iae
+    };
+    let baseline = pid_core::Gains::new(4.0, 200.0, 0.0).unwrap();
+    let (a, b) = (load_iae(baseline), load_iae(weighted));
+    eprintln!(
+        "load IAE on the heater: {a:.1} °C·s under the baseline, {b:.1} tuned with load 1 ({weighted:?})"
+    );
+    assert!(b < 0.5 * a, "{b} against {a}");
+}
+
 fn heater_device(heater: device_tcp::Heater, connections: usize) -> (String, JoinHandle<()>) {
     use device_tcp::{HeaterSpec, MAX_SAMPLES, serve};
     let listener = TcpListener::bind("127.0.0.1:0").unwrap();

@@ -13,9 +13,10 @@ use serde::{Deserialize, Serialize};
 /// frame. Version 2 adds the commissioning experiments to version 1's
 /// messages, version 3 a host's loop adopted inside the device's envelope,
 /// version 4 that loop at an operating point (a device that reports
-/// absolute measurements); a frame of any is read, and a device answers in the version it was
-/// asked in (docs/WIRE.md, "Versions").
-pub const PROTOCOL_VERSION: u8 = 4;
+/// absolute measurements), version 5 an episode with a load step after the
+/// setpoint step; a frame of any is read, and a device answers in the
+/// version it was asked in (docs/WIRE.md, "Versions").
+pub const PROTOCOL_VERSION: u8 = 5;
 
 /// The oldest version still spoken.
 pub const OLDEST_PROTOCOL_VERSION: u8 = 1;

@@ -69,6 +69,7 @@ mod experiment;
 #[cfg(feature = "experiments")]
 mod experiment_run;
 mod frame;
+mod load_step;
 mod message;
 mod operating_point;
 mod process;
@@ -81,6 +82,7 @@ pub use frame::{
     FrameReader, MAX_FRAME, OLDEST_PROTOCOL_VERSION, PROTOCOL_VERSION, TooLong, decode,
     decode_versioned, encode, encode_as,
 };
+pub use load_step::{LoadStep, RunLoadEpisode};
 pub use message::{
     Adopt, AdoptAt, Adoption, CHUNK_SAMPLES, EpisodeDone, Hello, LoopSettings, NotBuilt, Reason,
     Refusal, Request, Response, RunEpisode, SampleChunk,

@@ -39,6 +39,14 @@ pub enum Request<'a> {
     /// signals are deviations from `rest`, in the device's units. Answered
     /// with [`Response::Adoption`].
     AdoptAt(#[serde(borrow)] AdoptAt<'a>),
+    /// [`Request::RunEpisode`] with a load step after the setpoint step
+    /// (protocol 5): the host's `[objective] load`.
+    #[cfg(feature = "load-step")]
+    RunLoadEpisode(#[serde(borrow)] crate::RunLoadEpisode<'a>),
+    /// Holds the load episode's place in an image without it; never read.
+    #[cfg(not(feature = "load-step"))]
+    #[doc(hidden)]
+    RunLoadEpisode(NotBuilt),
 }
 
 /// A message this image was built without: it keeps its variant's place in
@@ -296,4 +304,8 @@ pub enum Reason {
     /// An experiment the device cannot run as asked (outputs outside its
     /// limits, an empty band, a budget too small), or one it does not run.
     Experiment,
+    /// A load step that does not start inside the episode, is not finite,
+    /// or weighs the errors after it by no finite positive weight
+    /// (protocol 5).
+    Load,
 }

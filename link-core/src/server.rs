@@ -4,6 +4,7 @@
 use crate::OperatingPoint;
 use crate::envelope::{Envelope, Unadmitted};
 use crate::frame::{FrameReader, MAX_FRAME, OLDEST_PROTOCOL_VERSION, decode_versioned, encode_as};
+use crate::load_step::LoadStep;
 use crate::message::{
     Adoption, CHUNK_SAMPLES, EpisodeDone, Hello, LoopSettings, Reason, Refusal, Request, Response,
     RunEpisode, SampleChunk,
@@ -91,16 +92,19 @@ pub(crate) struct RequestKey {
     setpoint: u32,
     flags: [bool; 2],
     table: heapless::Vec<u8, MAX_TABLE>,
+    /// The load step's `from`, `size` and `weight` (their bits).
+    load: Option<[u32; 3]>,
 }
 
 impl RequestKey {
     /// `None` for a table too long to be a one-entry table (refused anyway).
-    fn of(request: &RunEpisode<'_>) -> Option<Self> {
+    fn of(request: &RunEpisode<'_>, load: Option<LoadStep>) -> Option<Self> {
         Some(Self {
             id: request.id,
             setpoint: request.setpoint.to_bits(),
             flags: [request.supervised, request.bumpless_switch],
             table: heapless::Vec::from_slice(request.table).ok()?,
+            load: load.map(|l| [l.from, l.size.to_bits(), l.weight.to_bits()]),
         })
     }
 }
@@ -233,7 +237,15 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                 send(out, version, &Response::Hello(hello::<N>(config, version)))?;
                 return Ok(Some(Served::Hello));
             }
-            Request::RunEpisode(run) => run,
+            Request::RunEpisode(run) => (run, None),
+            #[cfg(feature = "load-step")]
+            Request::RunLoadEpisode(run) if version < 5 => {
+                return refuse(out, version, Some(run.episode.id), Reason::Version);
+            }
+            #[cfg(feature = "load-step")]
+            Request::RunLoadEpisode(run) => (run.episode, Some(run.load)),
+            #[cfg(not(feature = "load-step"))]
+            Request::RunLoadEpisode(never) => match never {},
             Request::Adopt(_) | Request::AdoptAt(_) => {
                 let (table, at, oldest) = match request {
                     Request::AdoptAt(adopt) => (adopt.table, adopt.rest, 4),
@@ -287,10 +299,11 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                 });
             }
         };
-        let key = RequestKey::of(&run);
+        let (run, load) = run;
+        let key = RequestKey::of(&run, load);
         let cached = key.is_some() && cache.key == key;
         if !cached {
-            if let Err(reason) = run_episode::<S, P, N>(config, *rest, &run, process, cache) {
+            if let Err(reason) = run_episode::<S, P, N>(config, *rest, &run, load, process, cache) {
                 return refuse(out, version, Some(run.id), reason);
             }
             cache.key = key;
@@ -388,12 +401,15 @@ fn adopt_loop<const N: usize>(
     })
 }
 
-/// Checks `run` against the loop and runs it into `cache`; a refused
-/// request leaves the cache as it was.
+/// Checks `run` (and its load step) against the loop and runs it into
+/// `cache`; a refused request leaves the cache as it was. (`load` is
+/// `None` in an image without the feature `load-step`, which reads no
+/// request that has one.)
 fn run_episode<S: RuleState, P: Process, const N: usize>(
     config: &ServerConfig<'_>,
     rest: OperatingPoint,
     run: &RunEpisode<'_>,
+    load: Option<LoadStep>,
     process: &mut P,
     cache: &mut Cache<N>,
 ) -> Result<(), Reason> {
@@ -414,6 +430,31 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
     }
     let (pid, supervisor) = controller_of(config, rest, &table)?;
     let supervisor = supervisor.with_bumpless_switch(run.bumpless_switch);
+    let samples = config.settings.episode_len;
+    // The step at the process input from `from` on, held within the
+    // actuator's range, and its errors weighed as the simulator weighs
+    // them (`sim::Simulator` applies the weight only when it is not 1).
+    #[cfg(feature = "load-step")]
+    let (supervisor, load) = match load {
+        None => (supervisor, None),
+        Some(step) if !step.fits(samples) => return Err(Reason::Load),
+        Some(step) => {
+            let weighted = if step.weight == 1.0 {
+                supervisor
+            } else {
+                supervisor
+                    .with_cost_weight(step.from, step.weight)
+                    .map_err(|_| Reason::Load)?
+            };
+            let [low, high] = config.envelope.map_or(
+                [config.pid.limits().min(), config.pid.limits().max()],
+                |e| e.limits,
+            );
+            (weighted, Some((step, low, high)))
+        }
+    };
+    #[cfg(not(feature = "load-step"))]
+    let _ = load;
     let mut controller =
         SupervisedPid::<S>::with_rule_state(&pid, &supervisor).map_err(|e| match e {
             SupervisorError::UnsupportedRule => Reason::Rule,
@@ -433,7 +474,8 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
         cache.experiment = None;
     }
     process.start_episode();
-    let samples = config.settings.episode_len;
+    #[cfg(feature = "load-step")]
+    let mut n = 0u32;
     for (y_n, u_n) in cache
         .y
         .iter_mut()
@@ -446,7 +488,23 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
             .update(run.setpoint, y)
             .unwrap_or_else(|fault| fault.output);
         (*y_n, *u_n) = (y, u);
-        process.actuate(rest.applied(u));
+        #[cfg(feature = "load-step")]
+        let applied = match load {
+            // The load enters in deviation, as the simulator's plant input
+            // `u + d`, then at rest; only these samples can leave the
+            // actuator's range (`u` is within the loop's limits).
+            Some((step, low, high)) if n >= step.from => {
+                rest.applied(u + step.size).max(low).min(high)
+            }
+            _ => rest.applied(u),
+        };
+        #[cfg(feature = "load-step")]
+        {
+            n = n.saturating_add(1);
+        }
+        #[cfg(not(feature = "load-step"))]
+        let applied = rest.applied(u);
+        process.actuate(applied);
     }
     cache.done = Some(EpisodeDone {
         id: run.id,

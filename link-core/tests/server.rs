@@ -989,4 +989,310 @@ fn adopt_and_adoption_keep_their_numbers_with_or_without_the_experiments() {
         let (served, _) = feed(&mut server::<AnyRule>(), &mut StandIn::new(), &framed);
         assert!(matches!(served[..], [Served::Refused(r)] if r.reason == Reason::Malformed));
     }
+    // So is a load episode (variant 6) to an image without `load-step`.
+    if !cfg!(feature = "load-step") {
+        let mut raw = vec![PROTOCOL_VERSION, 6, 0, 0];
+        let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&raw);
+        raw.extend(crc.to_le_bytes());
+        let mut framed = cobs::encode_vec(&raw);
+        framed.push(0);
+        let (served, _) = feed(&mut server::<AnyRule>(), &mut StandIn::new(), &framed);
+        assert!(matches!(served[..], [Served::Refused(r)] if r.reason == Reason::Malformed));
+    }
+}
+
+// An episode with a load step after the setpoint step (protocol 5).
+
+#[cfg(feature = "load-step")]
+mod load_step {
+    use super::*;
+    use link_core::{LoadStep, RunLoadEpisode};
+    use sim::LoadDisturbance;
+
+    const STEP: LoadStep = LoadStep {
+        from: 100,
+        size: -12.0,
+        weight: 2.5,
+    };
+
+    fn run_load(id: u32, table: &[u8], load: LoadStep) -> Vec<u8> {
+        frame(&Request::RunLoadEpisode(RunLoadEpisode {
+            episode: RunEpisode {
+                id,
+                setpoint: 7.5,
+                supervised: true,
+                bumpless_switch: false,
+                table,
+            },
+            load,
+        }))
+    }
+
+    /// The simulator's episode with the load step, its errors from `from`
+    /// on weighed in the supervisor's running reward.
+    fn simulated_load(gains: Gains, load: LoadStep) -> (Vec<f32>, Vec<f32>, EpisodeRecord) {
+        let supervisor = supervisor()
+            .with_cost_weight(load.from, load.weight)
+            .unwrap();
+        let mut c = SupervisedPid::<AnyRule>::with_rule_state(pid(), &supervisor).unwrap();
+        c.start_episode(gains).unwrap();
+        let (mut y, mut u) = (Vec::new(), Vec::new());
+        let record = run_step_test(
+            &mut paper_plant(),
+            &mut c,
+            StepTest {
+                setpoint: 7.5,
+                samples: LEN,
+            },
+            Some(LoadDisturbance {
+                start: load.from,
+                magnitude: load.size,
+                weight: load.weight,
+            }),
+            || 0.0,
+            |_, yn, un| {
+                y.push(yn);
+                u.push(un);
+            },
+        );
+        (y, u, record)
+    }
+
+    #[test]
+    fn the_largest_load_episode_fits() {
+        let v2 = settings_table(
+            &[TableEntry {
+                schedule: 0.3,
+                gains: baseline(),
+            }],
+            RuleSettings {
+                kind: RuleKind::Combined,
+                ..RuleSettings::PAPER
+            },
+        );
+        let request = Request::RunLoadEpisode(RunLoadEpisode {
+            episode: RunEpisode {
+                id: u32::MAX,
+                setpoint: f32::MAX,
+                supervised: true,
+                bumpless_switch: true,
+                table: &v2,
+            },
+            load: LoadStep {
+                from: u32::MAX,
+                size: f32::MAX,
+                weight: f32::MAX,
+            },
+        });
+        let mut wire = frame(&request);
+        assert!(wire.len() <= MAX_FRAME + 1);
+        let len = wire.len();
+        assert_eq!(decode::<Request>(&mut wire[..len - 1]).unwrap(), request);
+    }
+
+    fn bits(v: &[f32]) -> Vec<u32> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    #[test]
+    fn a_load_episode_is_the_simulators_bit_for_bit() {
+        for gains in [baseline(), Gains::new(3.0, 9.0, 2.0).unwrap()] {
+            let mut server = server::<AnyRule>();
+            let mut process = StandIn::new();
+            let (served, responses) =
+                feed(&mut server, &mut process, &run_load(3, &table(gains), STEP));
+            assert_eq!(
+                served,
+                [Served::Episode {
+                    id: 3,
+                    cached: false
+                }]
+            );
+            let (y, u, done) = episode_of(&responses);
+            let (sy, su, record) = simulated_load(gains, STEP);
+            assert_eq!((bits(&y), bits(&u)), (bits(&sy), bits(&su)));
+            assert_eq!(done.record, record);
+            // The step moved the loop, and its part weighs 2.5 times.
+            let (_, _, plain) = simulated(gains);
+            assert!(y[110] > sy[99] + 0.1 || y[110] < sy[99] - 0.1);
+            let (mut before, mut after) = (0.0f64, 0.0f64);
+            for (n, &v) in y.iter().enumerate() {
+                let e2 = f64::from(7.5 - v).powi(2) / f64::from(LEN);
+                if n < 100 { before += e2 } else { after += e2 }
+            }
+            let expected = before + 2.5 * after;
+            assert!(
+                (f64::from(done.record.running_reward) - expected).abs() < 1e-4 * expected,
+                "{} against {expected}",
+                done.record.running_reward
+            );
+            assert_ne!(done.record.running_reward, plain.running_reward);
+        }
+    }
+
+    #[test]
+    fn a_load_step_is_checked_and_keys_the_cache() {
+        let mut server = server::<AnyRule>();
+        let mut process = StandIn::new();
+        let refused = |server: &mut EpisodeServer<'static, AnyRule, 256>, bytes: &[u8]| match &feed(
+            server,
+            &mut StandIn::new(),
+            bytes,
+        )
+        .0[..]
+        {
+            [Served::Refused(r)] => r.reason,
+            other => panic!("{other:?}"),
+        };
+        let t = table(baseline());
+        for bad in [
+            LoadStep { from: LEN, ..STEP },
+            LoadStep {
+                size: f32::NAN,
+                ..STEP
+            },
+            LoadStep {
+                size: f32::INFINITY,
+                ..STEP
+            },
+            LoadStep {
+                weight: 0.0,
+                ..STEP
+            },
+            LoadStep {
+                weight: -1.0,
+                ..STEP
+            },
+            LoadStep {
+                weight: f32::NAN,
+                ..STEP
+            },
+        ] {
+            assert_eq!(
+                refused(&mut server, &run_load(1, &t, bad)),
+                Reason::Load,
+                "{bad:?}"
+            );
+        }
+        // Protocol 5's message in version 4 is not one.
+        let mut wire = [0u8; MAX_FRAME + 1];
+        let request = Request::RunLoadEpisode(RunLoadEpisode {
+            episode: RunEpisode {
+                id: 1,
+                setpoint: 7.5,
+                supervised: true,
+                bumpless_switch: false,
+                table: &t,
+            },
+            load: STEP,
+        });
+        let len = encode_as(4, &request, &mut wire).unwrap();
+        assert_eq!(refused(&mut server, &wire[..len]), Reason::Version);
+        // The cache: the same request again is answered from it; the same
+        // id with another step, or without one, runs again.
+        let request = run_load(8, &t, STEP);
+        feed(&mut server, &mut process, &request);
+        let (served, _) = feed(&mut server, &mut process, &request);
+        assert_eq!(
+            served,
+            [Served::Episode {
+                id: 8,
+                cached: true
+            }]
+        );
+        let other = run_load(8, &t, LoadStep { size: -6.0, ..STEP });
+        let (served, _) = feed(&mut server, &mut process, &other);
+        assert_eq!(
+            served,
+            [Served::Episode {
+                id: 8,
+                cached: false
+            }]
+        );
+        let (served, _) = feed(&mut server, &mut process, &run(8, &t));
+        assert_eq!(
+            served,
+            [Served::Episode {
+                id: 8,
+                cached: false
+            }]
+        );
+        assert_eq!(process.starts, 3);
+    }
+
+    /// Records what the process is given.
+    struct Recording(StandIn, Vec<f32>);
+
+    impl Process for Recording {
+        fn start_episode(&mut self) {
+            self.0.start_episode();
+        }
+        fn measure(&mut self) -> f32 {
+            self.0.measure()
+        }
+        fn actuate(&mut self, output: f32) {
+            self.1.push(output);
+            self.0.actuate(output);
+        }
+    }
+
+    #[test]
+    fn the_process_input_with_the_step_stays_within_the_actuators_range() {
+        // The device's own loop (limits [-20, 100]) and an adopted one
+        // inside the envelope at an operating point: a step of +150 holds
+        // the actuator at its top, of −150 at its bottom; the controller's
+        // own outputs stay those of the loop.
+        for size in [150.0, -150.0] {
+            let load = LoadStep { size, ..STEP };
+            let mut server = server::<AnyRule>();
+            let mut process = Recording(StandIn::new(), Vec::new());
+            let mut sent = Vec::new();
+            for &b in &run_load(1, &table(baseline()), load) {
+                server.receive(b, &mut process, &mut sent).unwrap();
+            }
+            let applied = &process.1;
+            assert_eq!(applied.len(), LEN as usize);
+            assert!(applied.iter().all(|u| (-20.0..=100.0).contains(u)));
+            let bound = if size > 0.0 { 100.0 } else { -20.0 };
+            assert!(
+                applied[100..].contains(&bound),
+                "{size}: {:?}",
+                &applied[100..110]
+            );
+
+            let rest = OperatingPoint { u: 30.0, y: 21.0 };
+            let gains = Gains::new(3.0, 9.0, 2.0).unwrap();
+            let other = other_loop(gains, [-30.0, 40.0], 1.0, 200);
+            let mut server = adopting(None);
+            let mut process = Recording(
+                StandIn {
+                    rest,
+                    ..StandIn::new()
+                },
+                Vec::new(),
+            );
+            let (served, _) = {
+                let mut sent = Vec::new();
+                let served: Vec<_> = adopt_at(&other, rest)
+                    .iter()
+                    .filter_map(|&b| server.receive(b, &mut process, &mut sent).unwrap())
+                    .collect();
+                (served, sent)
+            };
+            assert_eq!(served, [Served::Adoption { adopted: true }]);
+            let mut sent = Vec::new();
+            for &b in &run_load(2, &other, load) {
+                server.receive(b, &mut process, &mut sent).unwrap();
+            }
+            let applied = &process.1;
+            let [low, high] = ENVELOPE.limits;
+            assert!(
+                applied.iter().all(|u| (low..=high).contains(u)),
+                "{applied:?}"
+            );
+            assert!(applied[100..].contains(&if size > 0.0 { high } else { low }));
+            // Before the step, the loop's own outputs at rest.
+            assert!(applied[..100].iter().all(|u| (0.0..=70.0).contains(u)));
+        }
+    }
 }

@@ -6,9 +6,10 @@ use crate::EpisodeRunner;
 use crate::error::{Error, Result};
 use crate::link::Transport;
 use link_core::{
-    Adopt, AdoptAt, Adoption, EpisodeDone, ExperimentDone, FrameReader, Hello, LoopSettings,
-    MAX_FRAME, OLDEST_PROTOCOL_VERSION, OperatingPoint, PROTOCOL_VERSION, Reason, Request,
-    Response, RunBump, RunEpisode, RunRelay, Unadmitted, decode, encode_as,
+    Adopt, AdoptAt, Adoption, EpisodeDone, ExperimentDone, FrameReader, Hello, LoadStep,
+    LoopSettings, MAX_FRAME, OLDEST_PROTOCOL_VERSION, OperatingPoint, PROTOCOL_VERSION, Reason,
+    Request, Response, RunBump, RunEpisode, RunLoadEpisode, RunRelay, Unadmitted, decode,
+    encode_as,
 };
 use loop_file::LoopDefinition;
 use loop_file::table::{self, LoopTable};
@@ -177,6 +178,9 @@ pub struct DeviceRunner {
     setpoint: f32,
     supervised: bool,
     bumpless_switch: bool,
+    /// `[objective] load`'s step after the setpoint step, and the weight of
+    /// the errors after it (protocol 5); `None`: the setpoint step alone.
+    load: Option<LoadStep>,
     sample_time: f64,
     samples: usize,
     next_id: u32,
@@ -242,6 +246,14 @@ impl DeviceRunner {
             setpoint: definition.setup.test.setpoint,
             supervised: definition.setup.supervised,
             bumpless_switch: definition.setup.bumpless_switch,
+            load: definition
+                .objective
+                .and(definition.setup.disturbance)
+                .map(|d| LoadStep {
+                    from: d.start,
+                    size: d.magnitude,
+                    weight: d.weight,
+                }),
             sample_time: definition.setup.sample_time,
             samples: definition.setup.test.samples as usize,
             next_id: first_id,
@@ -269,6 +281,7 @@ impl DeviceRunner {
             setpoint: 0.0,
             supervised: false,
             bumpless_switch: false,
+            load: None,
             sample_time: 0.0,
             samples: 0,
             next_id: 0,
@@ -350,8 +363,13 @@ impl DeviceRunner {
     fn handshake(&mut self) -> Result<()> {
         self.version = PROTOCOL_VERSION;
         let mut attempts = 0;
+        // A hello in an older version than asked is not the answer to this
+        // one: a board's announcement at boot, which every board makes in
+        // the oldest version whatever it speaks. It is taken (in its
+        // version) only when no answer in the asked one comes.
+        let mut announced = None;
         // A refused version is an answer, not a lost attempt.
-        while attempts < self.timing.attempts {
+        'attempts: while attempts < self.timing.attempts {
             attempts += 1;
             let request = frame(self.version, &Request::Hello)?;
             self.send(&request)?;
@@ -363,26 +381,40 @@ impl DeviceRunner {
                 {
                     self.version -= 1;
                     attempts -= 1;
-                    break;
+                    continue 'attempts;
                 }
                 if let Ok(Response::Hello(hello)) = received {
-                    // A device of protocol 3 checks the run's table, its
-                    // controller's form included, before the first episode:
-                    // by adopting the loop it already has, when it has it.
-                    if !self.accept_hello(&hello)? && self.version >= 3 && self.tables.is_some() {
-                        self.adopt(&hello)?;
+                    if hello.protocol < self.version {
+                        announced = Some(hello);
+                        continue;
                     }
-                    self.count(|s| {
-                        s.first_hello.get_or_insert_with(|| HelloJson::from(&hello));
-                    });
-                    return Ok(());
+                    return self.take_hello(&hello);
                 }
+            }
+            if let Some(hello) = announced.take() {
+                self.version = hello.protocol;
+                return self.take_hello(&hello);
             }
         }
         Err(Error::Link(format!(
             "the device did not answer a hello in {} attempts of {:?}",
             self.timing.attempts, self.timing.timeout
         )))
+    }
+
+    /// The handshake's hello: checked, the run's loop adopted or its table
+    /// checked, and counted.
+    fn take_hello(&mut self, hello: &Hello) -> Result<()> {
+        // A device of protocol 3 checks the run's table, its controller's
+        // form included, before the first episode: by adopting the loop it
+        // already has, when it has it.
+        if !self.accept_hello(hello)? && self.version >= 3 && self.tables.is_some() {
+            self.adopt(hello)?;
+        }
+        self.count(|s| {
+            s.first_hello.get_or_insert_with(|| HelloJson::from(hello));
+        });
+        Ok(())
     }
 
     /// Checks a hello against the run, has the device adopt the run's loop
@@ -396,14 +428,22 @@ impl DeviceRunner {
             )));
         }
         let mut hello = *hello;
-        if !self.rest.is_zero() && self.version.min(hello.protocol) < 4 {
+        // The link's version is the one the handshake agreed on; a hello
+        // may be in an older one (a board's announcement after a reset).
+        if !self.rest.is_zero() && self.version < 4 {
             return Err(Error::Link(format!(
                 "the run's loop is at the operating point u = {}, y = {} (loop.rest), which a \
                  device of protocol {} cannot take: flash a firmware of protocol 4, or give a loop \
                  whose signals are the device's own (rest [0, 0])",
-                self.rest.u,
-                self.rest.y,
-                self.version.min(hello.protocol)
+                self.rest.u, self.rest.y, self.version
+            )));
+        }
+        if self.load.is_some() && self.version < 5 {
+            return Err(Error::Link(format!(
+                "the run's loop puts a load step in each episode ([objective] load), which a \
+                 device of protocol {} does not apply: flash a firmware of protocol 5 built with \
+                 link-core's `load-step` feature",
+                self.version
             )));
         }
         if (hello.max_samples as usize) < self.samples {
@@ -720,10 +760,14 @@ impl DeviceRunner {
                     // The link's faults: the request is sent again.
                     Reason::Framing | Reason::Checksum | Reason::Oversized => return Ok(None),
                     reason if refusal.id.is_none_or(|r| r == id) => {
-                        // An image without the experiments cannot read them.
+                        // An image without the experiments, or without
+                        // the load step, cannot read them.
                         let why = if what == "experiment" && reason == Reason::Malformed {
                             "it does not run the commissioning experiments (build its image with \
                              link-core's `experiments` feature)"
+                        } else if self.load.is_some() && reason == Reason::Malformed {
+                            "it does not apply a load step ([objective] load; build its image \
+                             with link-core's `load-step` feature)"
                         } else {
                             describe(reason)
                         };
@@ -820,14 +864,20 @@ impl DeviceRunner {
             return wrong(format!("{} faulted samples of {}", r.faults, r.samples));
         }
         // The running reward is the mean square of the errors the device
-        // sent: summed again here in f64 over the finite samples, it may
-        // differ only by the f32 sum's rounding (SEMANTICS §5: under 1 % up
-        // to 2²⁰ samples; 2 % allowed, and what an error below 1e-30 is).
+        // sent (those after a load step weighed as asked): summed again
+        // here in f64 over the finite samples, it may differ only by the
+        // f32 sum's rounding (SEMANTICS §5: under 1 % up to 2²⁰ samples; 2 %
+        // allowed, and what an error below 1e-30 is).
         let setpoint = f64::from(self.setpoint);
+        let weight = |n: usize| match self.load {
+            Some(load) if n >= load.from as usize => f64::from(load.weight),
+            _ => 1.0,
+        };
         let squares: f64 = y
             .iter()
-            .filter(|v| v.is_finite())
-            .map(|&v| (setpoint - f64::from(v)).powi(2))
+            .enumerate()
+            .filter(|(_, v)| v.is_finite())
+            .map(|(n, &v)| weight(n) * (setpoint - f64::from(v)).powi(2))
             .sum();
         let recomputed = squares / self.samples as f64;
         let reported = f64::from(r.running_reward);
@@ -857,15 +907,19 @@ impl EpisodeRunner for DeviceRunner {
         let started = Instant::now();
         let table = table_bytes(self.tables()?, gains)?;
         let id = self.next_id;
+        let episode = RunEpisode {
+            id,
+            setpoint: self.setpoint,
+            supervised: self.supervised,
+            bumpless_switch: self.bumpless_switch,
+            table: &table,
+        };
         let request = frame(
             self.version,
-            &Request::RunEpisode(RunEpisode {
-                id,
-                setpoint: self.setpoint,
-                supervised: self.supervised,
-                bumpless_switch: self.bumpless_switch,
-                table: &table,
-            }),
+            &match self.load {
+                None => Request::RunEpisode(episode),
+                Some(load) => Request::RunLoadEpisode(RunLoadEpisode { episode, load }),
+            },
         )?;
         let samples = self.samples;
         let (y, u, done) = self.exchange(
@@ -1046,11 +1100,9 @@ impl FrameStream {
 /// [`Error::Invalid`] naming the key.
 pub fn refuse_simulator_only(definition: &LoopDefinition) -> Result<()> {
     let setup = &definition.setup;
-    let why = if definition.objective.is_some() {
-        Some(
-            "[objective] load puts a load step in each episode, which a device does not apply in protocol 2 (docs/WIRE.md): tune it on the simulator or a plant: loop",
-        )
-    } else if definition.effort.is_some() {
+    // `[objective] load` is the one load step a device applies (protocol
+    // 5); any other disturbance is the simulator's.
+    let why = if definition.effort.is_some() {
         Some(
             "[objective] effort adds the gains' noise amplification on the model to each episode's cost, which a device's episode does not measure: tune it on the simulator or a plant: loop",
         )
@@ -1062,7 +1114,7 @@ pub fn refuse_simulator_only(definition: &LoopDefinition) -> Result<()> {
         Some(
             "[loop] noise_std is the simulator's measurement noise; a device's measurements carry their own",
         )
-    } else if setup.disturbance.is_some() {
+    } else if setup.disturbance.is_some() && definition.objective.is_none() {
         Some("a load disturbance is the simulator's; a device's process has its own")
     } else if setup.direction.sign() < 0.0 {
         Some("a reverse-acting loop: invert the measurement on the device")
@@ -1111,6 +1163,9 @@ fn describe(reason: Reason) -> &'static str {
         Reason::Setpoint => "the setpoint is not finite, or outside the device's band",
         Reason::Experiment => {
             "it cannot run the experiment as asked (outputs outside its limits, a budget too small) or does not run experiments"
+        }
+        Reason::Load => {
+            "the load step does not start inside the episode, is not finite, or weighs the errors after it by no positive weight"
         }
     }
 }
@@ -1633,6 +1688,71 @@ mod tests {
         let stats = stats.lock().unwrap();
         assert_eq!((stats.episodes, stats.repeats, stats.bad_frames), (3, 0, 0));
         assert_eq!(stats.first_hello.as_ref().unwrap().build_id, "00000007");
+    }
+
+    /// The paper's loop with `[objective] load = 1`: a 120-sample step,
+    /// then the load step, 240 samples in all.
+    fn load_weighted() -> LoopDefinition {
+        let mut file = loop_file::LoopFile {
+            noise_seed: 1,
+            ..loop_file::LoopFile::default()
+        };
+        file.control.samples = Some(120);
+        file.objective.load = Some(1.0);
+        file.resolve(sim::Case::Two).unwrap()
+    }
+
+    #[test]
+    fn a_load_weighted_loops_episodes_over_the_link_are_the_simulators() {
+        let definition = load_weighted();
+        let load = definition.setup.disturbance.unwrap();
+        assert_eq!((load.start, definition.setup.test.samples), (120, 240));
+        assert!(load.weight != 1.0 && load.magnitude != 0.0);
+        let device = InProcess::new(&definition);
+        let mut link = DeviceRunner::connect(Box::new(device), &definition, 0, quick()).unwrap();
+        assert_eq!(link.version(), PROTOCOL_VERSION);
+        let mut simulated = SimulatedRunner::new(&definition).unwrap();
+        for gains in [
+            definition.setup.baseline,
+            Gains::new(9.5, 2.0, 0.5).unwrap(),
+            Gains::new(2.0, 12.0, 1.0).unwrap(),
+        ] {
+            let (on_device, on_model) = (
+                link.run_episode(gains).unwrap(),
+                simulated.run_episode(gains).unwrap(),
+            );
+            assert_eq!(on_device, on_model);
+            assert_eq!(on_device.y.len(), 240);
+        }
+        // The plain loop's episode is another: the step and its weight are
+        // in the device's.
+        let mut plain = SimulatedRunner::new(&super::tests::definition()).unwrap();
+        let baseline = definition.setup.baseline;
+        assert_ne!(
+            link.run_episode(baseline).unwrap().record.running_reward,
+            plain.run_episode(baseline).unwrap().record.running_reward
+        );
+    }
+
+    #[test]
+    fn a_load_weighted_loop_needs_a_device_of_protocol_5() {
+        let definition = load_weighted();
+        let tables = loop_table(&definition).unwrap();
+        let table = table_bytes(&tables, definition.setup.baseline).unwrap();
+        let settings = LoopSettings::of_table(&GainTableView::new(&table).unwrap());
+        let e = DeviceRunner::connect(
+            Box::new(Scripted(hello_frame(4, settings, 256), false)),
+            &definition,
+            0,
+            quick(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("a load step in each episode ([objective] load), which a device of protocol 4 does not apply")
+                && e.contains("`load-step` feature"),
+            "{e}"
+        );
     }
 
     fn hello_frame(protocol: u8, settings: LoopSettings, max_samples: u32) -> Vec<u8> {

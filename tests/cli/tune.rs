@@ -827,19 +827,14 @@ fn a_diverging_seed_is_named_and_ends_the_run() {
 }
 
 #[test]
-fn a_load_effort_or_tuned_form_is_refused_on_a_device_before_connecting() {
-    // A device runs no load step in protocol 2, its episode does not
-    // measure the model's noise amplification, and it never runs a form
-    // chosen after the run: the run is refused before it connects (nothing
-    // listens on port 1) and writes nothing.
+fn an_effort_or_tuned_form_is_refused_on_a_device_before_connecting() {
+    // A device's episode does not measure the model's noise amplification,
+    // and it never runs a form chosen after the run: the run is refused
+    // before it connects (nothing listens on port 1) and writes nothing.
+    // (A load step it applies: tests/device_loop.rs.)
     let dir = tempfile::tempdir().unwrap();
     let fopdt = std::fs::read_to_string(example("fopdt")).unwrap();
     for (key, table, says) in [
-        (
-            "load",
-            "[objective]\nload = 1.0",
-            "[objective] load puts a load step in each episode",
-        ),
         (
             "effort",
             "[objective]\neffort = 1.0",

@@ -53,7 +53,9 @@ pub struct RelayRun {
 /// the model's.
 #[derive(Serialize, Clone, Debug)]
 pub struct Verification {
-    /// The episode's MSE on the device.
+    /// The episode's MSE on the device: its cost, or in a load-weighted
+    /// episode (`[objective] load`) the plain mean of the squared errors,
+    /// whose noise the load part's weight would count `β` times.
     pub mse_device: f64,
     /// The same episode on the identified model.
     pub mse_model: f64,
@@ -453,6 +455,19 @@ pub fn agreement(
         .and_then(|mut model| model.run_episode(definition.setup.baseline))
         .ok();
     let setpoint = f64::from(definition.setup.test.setpoint);
+    // A units or scale check: in a load-weighted episode the weight `β` of
+    // the load part (the baseline's step cost over its small load cost)
+    // would count a real sensor's noise after the load step `β` times
+    // against a noise-free model, so the plain MSE of the errors is
+    // compared there (the example heater's 0.32 °C steps cost 2.01× under
+    // `load = 1`, for a `y` 0.3 % of the setpoint from the model's).
+    let mse = |e: &sim::Episode| match definition.objective {
+        None => f64::from(e.metrics.mse),
+        Some(_) => {
+            let squares: f64 = e.y.iter().map(|&y| (setpoint - f64::from(y)).powi(2)).sum();
+            squares / e.y.len().max(1) as f64
+        }
+    };
     let y_departure = on_model.as_ref().map_or(f64::NAN, |m| {
         let n = m.y.len().min(on_device.y.len()).max(1);
         let squares: f64 = (m.y.iter().zip(&on_device.y))
@@ -461,8 +476,8 @@ pub fn agreement(
         (squares / n as f64).sqrt() / setpoint.abs()
     });
     let checked = Verification {
-        mse_device: f64::from(on_device.metrics.mse),
-        mse_model: on_model.map_or(f64::NAN, |e| f64::from(e.metrics.mse)),
+        mse_device: mse(on_device),
+        mse_model: on_model.as_ref().map_or(f64::NAN, mse),
         y0_device: on_device.y.first().map_or(0.0, |&y| f64::from(y)),
         switched: on_device.record.switched_at.is_some(),
         y_departure,

@@ -699,7 +699,7 @@ fn device_agrees(definition: &LoopDefinition, baseline: &sim::Episode) -> Result
     let stop = "nothing tuned: give a loop file of this device (`pidtune commission` writes one \
                 from it)";
     match agreement(definition, baseline) {
-        Ok(_) => Ok(()),
+        Ok(_) => supervisor_lets_the_baseline_run(definition, baseline),
         Err(Disagreement::AwayFromRest(y0)) => Err(Error::invalid(format!(
             "the baseline's episode on the device starts at y = {y0:.4} (a deviation from the \
              loop's rest y = {y_rest}), where the loop starts at rest and steps to {}: the \
@@ -714,6 +714,52 @@ fn device_agrees(definition: &LoopDefinition, baseline: &sim::Episode) -> Result
             c.departure()
         ))),
     }
+}
+
+/// The device's baseline episode within the supervisor's threshold: one
+/// past `λ·R_bmk` (which is on the model's cost) means that the supervisor
+/// would switch nearly every episode to the baseline, so nothing would be
+/// tuned. A load-weighted episode gets there on a device whose noise after
+/// the load step is comparable to the model's load response: its errors
+/// there are weighed `β` (the baseline's step cost over its small load
+/// cost on the noise-free model), and the line says so.
+fn supervisor_lets_the_baseline_run(
+    definition: &LoopDefinition,
+    baseline: &sim::Episode,
+) -> Result<()> {
+    let setup = &definition.setup;
+    let threshold = setup.lambda * definition.benchmark_mse();
+    let cost = baseline.record.running_reward;
+    if !setup.supervised || cost <= threshold {
+        return Ok(());
+    }
+    let load = definition.objective.map_or(String::new(), |o| {
+        let rms = |y: &[f32]| {
+            let part = y.get(o.step_samples as usize..).unwrap_or_default();
+            let r = f64::from(setup.test.setpoint);
+            let squares: f64 = part.iter().map(|&y| (r - f64::from(y)).powi(2)).sum();
+            (squares / part.len().max(1) as f64).sqrt()
+        };
+        let on_model = SimulatedRunner::new(&definition.noise_free())
+            .and_then(|mut model| model.run_episode(setup.baseline))
+            .map_or(f64::NAN, |m| rms(&m.y));
+        format!(
+            ": after the load step its errors have RMS {:.4} on the device against {on_model:.4} \
+             on the model, each squared error weighed {:.1} ([objective] load's β, from the \
+             model's noise-free load part), so the device's noise there outweighs the load's \
+             response; a baseline whose load response stands above the noise ([baseline]), or \
+             the setpoint step alone, tunes this device",
+            rms(&baseline.y),
+            o.load_part_weight
+        )
+    });
+    Err(Error::invalid(format!(
+        "the baseline's episode on the device costs {cost:.4} (the model's {:.4}), past the \
+         supervisor's threshold λ·R_bmk = {threshold:.4}, so it would switch nearly every episode \
+         to the baseline{load}; nothing tuned (or give [supervisor] r_bmk above the device's \
+         cost)",
+        definition.baseline_mse
+    )))
 }
 
 /// `session` with its shield on the identified model, when there is one.

@@ -1268,6 +1268,109 @@ fn the_example_heater_device_is_tuned_over_tcp() {
 
 /// The example heater served on a free local port, on its own built-in
 /// loop, for `connections` connections: its `tcp:` address and its thread.
+/// safe-bo on the example heater over TCP with `loop_file` (written to
+/// `dir/name.toml`): its output and its directory.
+fn tune_the_heater(
+    dir: &Path,
+    name: &str,
+    loop_file: &str,
+    episodes: usize,
+    seed: u64,
+) -> (Output, PathBuf) {
+    use device_tcp::{Heater, HeaterSpec};
+    let config = dir.join(format!("{name}.toml"));
+    std::fs::write(&config, loop_file).unwrap();
+    let (address, device) = heater_device(Heater::new(HeaterSpec::LAB, 1), 1);
+    let run = dir.join(name);
+    let out = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(["tune", "--tuner", "safe-bo", "--config"])
+        .arg(&config)
+        .args(["--loop", &address, "--episodes", &episodes.to_string()])
+        .args(["--seed", &seed.to_string(), "--out"])
+        .arg(&run)
+        .output()
+        .unwrap();
+    device.join().unwrap();
+    (out, run)
+}
+
+/// [`tune_the_heater`], which must end with no episode switched: its final
+/// gains and stdout.
+fn tuned_on_the_heater(
+    dir: &Path,
+    name: &str,
+    loop_file: &str,
+    episodes: usize,
+    seed: u64,
+) -> (pid_core::Gains, String, serde_json::Value) {
+    let (out, run) = tune_the_heater(dir, name, loop_file, episodes, seed);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s = summary(&run);
+    assert_eq!(s["switches"], 0, "{s}");
+    (
+        final_gains(&s),
+        String::from_utf8(out.stdout).unwrap(),
+        link(&run),
+    )
+}
+
+/// The example heater's loop files: `heater.toml` with 500 samples (500 of
+/// the step and 500 of a load fit its 1024), and `heater-load.toml`.
+fn heater_loops() -> (String, String) {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/device-tcp");
+    let text = std::fs::read_to_string(dir.join("heater.toml"))
+        .unwrap()
+        .replace("samples = 600", "samples = 500");
+    (
+        text,
+        std::fs::read_to_string(dir.join("heater-load.toml")).unwrap(),
+    )
+}
+
+/// `gains`' IAE after a load on the device's own nonlinear heater (its
+/// noise seed 1): a 20 °C step for 500 samples, then 10 % of its power
+/// lost for 500, under a PID law written here from SEMANTICS §3 in f64,
+/// sharing no code with pidtune.
+fn heater_load_iae(gains: pid_core::Gains) -> f64 {
+    use device_tcp::{Heater, HeaterSpec};
+    use link_core::Process;
+    let (kp, ti, td) = (
+        f64::from(gains.kp()),
+        f64::from(gains.ti()),
+        f64::from(gains.td()),
+    );
+    let dt = HeaterSpec::LAB.sample_time;
+    let mut heater = Heater::new(HeaterSpec::LAB, 1);
+    heater.start_episode();
+    let (mut integral, mut last_y, mut iae) = (0.0f64, None, 0.0);
+    for n in 0..1000 {
+        let y = f64::from(heater.measure());
+        let e = 20.0 - y;
+        let p = kp * e;
+        let d = kp * td * (last_y.unwrap_or(y) - y) / dt;
+        let inc = if ti > 0.0 { kp * dt / ti * e } else { 0.0 };
+        let v = p + integral + inc + d;
+        let u = if (v > 100.0 && inc > 0.0) || (v < 0.0 && inc < 0.0) {
+            p + integral + d
+        } else {
+            integral += inc;
+            v
+        }
+        .clamp(0.0, 100.0);
+        last_y = Some(y);
+        if n >= 500 {
+            iae += e.abs() * dt;
+        }
+        let lost = if n >= 500 { 10.0 } else { 0.0 };
+        heater.actuate((u - lost) as f32);
+    }
+    iae
+}
+
 /// `[objective] load` on the example heater over TCP (protocol 5): the
 /// device applies the load step at its actuator and weighs its errors.
 ///
@@ -1276,47 +1379,19 @@ fn the_example_heater_device_is_tuned_over_tcp() {
 ///   device's noise after the load step, weighed as the model's tiny load
 ///   part, puts the baseline's own episode past `R_bmk`, and the run is
 ///   refused before it tunes, saying so.
-/// - From a cautious baseline whose load response stands above the noise,
-///   the run completes without a switch, and its gains are stable with
-///   `Ms ≤ 2.2` on the heater's plant and reject a load on the heater itself
-///   with under half the baseline's IAE. Scored on the device's own
-///   nonlinear heater by a PID law written here from SEMANTICS §3 in f64,
-///   sharing no code with pidtune: a 20 °C step, then 10 % of the heater's
-///   power lost, its IAE. (Against gains tuned on the step alone the load
-///   weight does not win on every seed here: docs/LOOP.md.)
+/// - From a cautious baseline whose load response stands above the noise
+///   (`heater-load.toml`), the run completes without a switch, and its gains
+///   are stable with `Ms ≤ 2.2` on the heater's plant and reject a load on
+///   the heater itself ([`heater_load_iae`]) with under half the baseline's
+///   IAE. (Against gains tuned on the step alone the load weight does not
+///   win on every seed here: `the_load_weight_against_the_step_alone_on_the_heater`,
+///   docs/LOOP.md.)
 #[test]
 fn the_example_heater_is_tuned_with_a_load_step_unless_its_noise_hides_it() {
-    use device_tcp::{Heater, HeaterSpec};
     let dir = tempfile::tempdir().unwrap();
-    let heater = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/device-tcp/heater.toml");
-    // 500 samples of the step and 500 of the load fit its 1024.
-    let text = std::fs::read_to_string(&heater)
-        .unwrap()
-        .replace("samples = 600", "samples = 500");
-    let tune = |name: &str, loop_file: &str| {
-        let config = dir.path().join(format!("{name}.toml"));
-        std::fs::write(&config, loop_file).unwrap();
-        let (address, device) = heater_device(Heater::new(HeaterSpec::LAB, 1), 1);
-        let run = dir.path().join(name);
-        let out = Command::new(env!("CARGO_BIN_EXE_pidtune"))
-            .args(["tune", "--tuner", "safe-bo", "--config"])
-            .arg(&config)
-            .args([
-                "--loop",
-                &address,
-                "--episodes",
-                "15",
-                "--seed",
-                "1",
-                "--out",
-            ])
-            .arg(&run)
-            .output()
-            .unwrap();
-        device.join().unwrap();
-        (out, run)
-    };
-    let (refused, run) = tune("derived", &format!("{text}\n[objective]\nload = 1.0\n"));
+    let (text, cautious) = heater_loops();
+    let derived = format!("{text}\n[objective]\nload = 1.0\n");
+    let (refused, run) = tune_the_heater(dir.path(), "derived", &derived, 15, 1);
     let stderr = String::from_utf8_lossy(&refused.stderr);
     assert!(!refused.status.success());
     assert!(
@@ -1326,66 +1401,52 @@ fn the_example_heater_is_tuned_with_a_load_step_unless_its_noise_hides_it() {
     );
     assert!(!run.join("summary.json").exists());
 
-    // examples/device-tcp/heater-load.toml: a cautious baseline.
-    let cautious = std::fs::read_to_string(heater.with_file_name("heater-load.toml")).unwrap();
-    let tuned = |name: &str, loop_file: &str| {
-        let (out, run) = tune(name, loop_file);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let s = summary(&run);
-        assert_eq!(s["switches"], 0, "{s}");
-        (
-            final_gains(&s),
-            String::from_utf8(out.stdout).unwrap(),
-            link(&run),
-        )
-    };
-    let (weighted, stdout, link) = tuned("load", &cautious);
+    let (weighted, stdout, link) = tuned_on_the_heater(dir.path(), "load", &cautious, 15, 1);
     assert!(
         stdout.contains("a load step of -10.0000 (10.0 % of the output range) at sample 500"),
         "{stdout}"
     );
     assert_eq!(link["last_hello"]["protocol"], 5);
     assert_holds_on_the_heater(weighted, 20.0);
-
-    let load_iae = |g: pid_core::Gains| {
-        let (kp, ti, td) = (f64::from(g.kp()), f64::from(g.ti()), f64::from(g.td()));
-        let dt = HeaterSpec::LAB.sample_time;
-        let mut heater = Heater::new(HeaterSpec::LAB, 1);
-        link_core::Process::start_episode(&mut heater);
-        let (mut integral, mut last_y, mut iae) = (0.0f64, None, 0.0);
-        for n in 0..1000 {
-            let y = f64::from(link_core::Process::measure(&mut heater));
-            let e = 20.0 - y;
-            let p = kp * e;
-            let d = kp * td * (last_y.unwrap_or(y) - y) / dt;
-            let inc = if ti > 0.0 { kp * dt / ti * e } else { 0.0 };
-            let v = p + integral + inc + d;
-            let u = if (v > 100.0 && inc > 0.0) || (v < 0.0 && inc < 0.0) {
-                p + integral + d
-            } else {
-                integral += inc;
-                v
-            }
-            .clamp(0.0, 100.0);
-            last_y = Some(y);
-            if n >= 500 {
-                iae += e.abs() * dt;
-            }
-            let lost = if n >= 500 { 10.0 } else { 0.0 };
-            link_core::Process::actuate(&mut heater, (u - lost) as f32);
-        }
-        iae
-    };
     let baseline = pid_core::Gains::new(4.0, 200.0, 0.0).unwrap();
-    let (a, b) = (load_iae(baseline), load_iae(weighted));
+    let (a, b) = (heater_load_iae(baseline), heater_load_iae(weighted));
     eprintln!(
         "load IAE on the heater: {a:.1} °C·s under the baseline, {b:.1} tuned with load 1 ({weighted:?})"
     );
     assert!(b < 0.5 * a, "{b} against {a}");
+}
+
+/// The figures of docs/LOOP.md's table: seeds 1–5 of safe-bo on the
+/// example heater, 15 and 40 episodes, from `heater-load.toml`'s baseline
+/// with and without the load weight, each final gain set's load IAE on the
+/// heater itself. A measurement, run on request: `cargo test --release -p
+/// trainer --test device_loop -- --ignored --nocapture
+/// the_load_weight_against_the_step_alone_on_the_heater`.
+#[test]
+#[ignore = "a measurement (20 runs): docs/LOOP.md's table"]
+fn the_load_weight_against_the_step_alone_on_the_heater() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, weighted) = heater_loops();
+    let step_only = weighted.replace("[objective]\nload = 1.0", "");
+    assert_ne!(step_only, weighted);
+    for episodes in [15, 40] {
+        for seed in 1..=5 {
+            let mut row = format!("episodes {episodes}, seed {seed}:");
+            for (name, loop_file) in [("step alone", &step_only), ("load 1", &weighted)] {
+                let tag = format!("{}-{episodes}-{seed}", name.replace(' ', "-"));
+                let (gains, _, _) =
+                    tuned_on_the_heater(dir.path(), &tag, loop_file, episodes, seed);
+                row += &format!(
+                    " {name} load IAE {:.1} (Kp {:.2}, τI {:.1}, τD {:.2});",
+                    heater_load_iae(gains),
+                    gains.kp(),
+                    gains.ti(),
+                    gains.td()
+                );
+            }
+            println!("{row}");
+        }
+    }
 }
 
 fn heater_device(heater: device_tcp::Heater, connections: usize) -> (String, JoinHandle<()>) {

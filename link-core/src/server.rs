@@ -92,18 +92,23 @@ pub(crate) struct RequestKey {
     setpoint: u32,
     flags: [bool; 2],
     table: heapless::Vec<u8, MAX_TABLE>,
-    /// The load step's `from`, `size` and `weight` (their bits).
+    /// The load step's `from`, `size` and `weight` (their bits); not in an
+    /// image without `load-step`, whose requests have none.
+    #[cfg(feature = "load-step")]
     load: Option<[u32; 3]>,
 }
 
 impl RequestKey {
     /// `None` for a table too long to be a one-entry table (refused anyway).
     fn of(request: &RunEpisode<'_>, load: Option<LoadStep>) -> Option<Self> {
+        #[cfg(not(feature = "load-step"))]
+        let _ = load;
         Some(Self {
             id: request.id,
             setpoint: request.setpoint.to_bits(),
             flags: [request.supervised, request.bumpless_switch],
             table: heapless::Vec::from_slice(request.table).ok()?,
+            #[cfg(feature = "load-step")]
             load: load.map(|l| [l.from, l.size.to_bits(), l.weight.to_bits()]),
         })
     }

@@ -1331,11 +1331,18 @@ fn heater_loops() -> (String, String) {
     )
 }
 
-/// `gains`' IAE after a load on the device's own nonlinear heater (its
-/// noise seed 1): a 20 °C step for 500 samples, then 10 % of its power
-/// lost for 500, under a PID law written here from SEMANTICS §3 in f64,
-/// sharing no code with pidtune.
-fn heater_load_iae(gains: pid_core::Gains) -> f64 {
+/// The errors `r − y` of an episode of `gains` on the device's own
+/// nonlinear heater (its noise seed 1), from rest, the setpoint 20 °C
+/// above it, for `samples`: from `load_from` on, 10 % of its power lost. A
+/// heater that reports absolute °C is read as a deviation from `y_rest`, as
+/// the device's server reads it at `[loop] rest`. The law is SEMANTICS §3
+/// written here in f64, sharing no code with pidtune.
+fn heater_errors(
+    gains: pid_core::Gains,
+    samples: usize,
+    load_from: usize,
+    reading: Option<f64>,
+) -> Vec<f64> {
     use device_tcp::{Heater, HeaterSpec};
     use link_core::Process;
     let (kp, ti, td) = (
@@ -1345,10 +1352,13 @@ fn heater_load_iae(gains: pid_core::Gains) -> f64 {
     );
     let dt = HeaterSpec::LAB.sample_time;
     let mut heater = Heater::new(HeaterSpec::LAB, 1);
+    if reading.is_some() {
+        heater = heater.reporting_absolute();
+    }
     heater.start_episode();
-    let (mut integral, mut last_y, mut iae) = (0.0f64, None, 0.0);
-    for n in 0..1000 {
-        let y = f64::from(heater.measure());
+    let (mut integral, mut last_y, mut errors) = (0.0f64, None, Vec::with_capacity(samples));
+    for n in 0..samples {
+        let y = f64::from(heater.measure()) - reading.unwrap_or(0.0);
         let e = 20.0 - y;
         let p = kp * e;
         let d = kp * td * (last_y.unwrap_or(y) - y) / dt;
@@ -1362,13 +1372,22 @@ fn heater_load_iae(gains: pid_core::Gains) -> f64 {
         }
         .clamp(0.0, 100.0);
         last_y = Some(y);
-        if n >= 500 {
-            iae += e.abs() * dt;
-        }
-        let lost = if n >= 500 { 10.0 } else { 0.0 };
+        errors.push(e);
+        let lost = if n >= load_from { 10.0 } else { 0.0 };
         heater.actuate((u - lost) as f32);
     }
-    iae
+    errors
+}
+
+/// `gains`' IAE after a load on the device's own heater
+/// ([`heater_errors`]): a 20 °C step for 500 samples, then 10 % of its
+/// power lost for 500.
+fn heater_load_iae(gains: pid_core::Gains) -> f64 {
+    let dt = device_tcp::HeaterSpec::LAB.sample_time;
+    heater_errors(gains, 1000, 500, None)[500..]
+        .iter()
+        .map(|e| e.abs() * dt)
+        .sum()
 }
 
 /// `[objective] load` on the example heater over TCP (protocol 5): the
@@ -1576,12 +1595,94 @@ fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
     assert_eq!(s["switches"], 0, "{s}");
     let gains = final_gains(&s);
     assert_holds_on_the_heater(gains, 20.0);
-    let (best, optimum) = (
-        s["best"]["mse"].as_f64().unwrap(),
-        s["optimum"]["mse"].as_f64().unwrap(),
+    // Within 5 % of the heater's own constrained optimum: the episode's
+    // MSE on the heater itself ([`heater_errors`], read at the rest the
+    // loop file holds), least over the loop's ranges among gains stable
+    // with `Ms` within the run's bound on the heater's plant linearised at
+    // the setpoint, found by a grid and a pattern search here.
+    let samples = s["config"]["loop"]["samples"].as_u64().unwrap() as usize;
+    let mse = |g: pid_core::Gains| {
+        let e = heater_errors(g, samples, usize::MAX, Some(y_rest));
+        e.iter().map(|e| e * e).sum::<f64>() / samples as f64
+    };
+    let ranges: Vec<[f64; 2]> = s["loop"]["ranges"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| [r[0].as_f64().unwrap(), r[1].as_f64().unwrap()])
+        .collect();
+    let optimum = heater_optimum(&ranges, s["max_ms"].as_f64().unwrap(), mse);
+    let (tuned, best) = (mse(gains), mse(optimum));
+    eprintln!(
+        "on the heater: the final gains' MSE {tuned:.4}, its constrained optimum's {best:.4} \
+         ({optimum:?}); the model's optimum {}",
+        s["optimum"]["mse"]
     );
-    eprintln!("best measured {best}, optimum on the model {optimum}");
-    assert!(best <= 1.05 * optimum, "best {best}, optimum {optimum}");
+    assert!(tuned <= 1.05 * best, "{tuned} against {best}");
+}
+
+/// The least `cost` over `ranges` (Kp, τI, τD) among gains stable with
+/// `Ms ≤ max_ms` on the example heater's plant linearised 20 °C up: a 9³
+/// grid, then a pattern search from its best point.
+fn heater_optimum(
+    ranges: &[[f64; 2]],
+    max_ms: f64,
+    cost: impl Fn(pid_core::Gains) -> f64,
+) -> pid_core::Gains {
+    use device_tcp::HeaterSpec;
+    let (k, lag, sensor) = HeaterSpec::LAB.linearised(20.0);
+    let truth = sim::PlantModel::sopdt(k, lag, sensor, 0.0)
+        .unwrap()
+        .discretize(HeaterSpec::LAB.sample_time)
+        .unwrap();
+    let closed_loop = sim::stability::ClosedLoop::new(&truth);
+    let score = |x: [f64; 3]| -> Option<(f64, pid_core::Gains)> {
+        let inside = x.iter().zip(ranges).all(|(v, r)| (r[0]..=r[1]).contains(v));
+        let g = pid_core::Gains::new(x[0] as f32, x[1] as f32, x[2] as f32).ok()?;
+        let admissible = inside
+            && x[0] > 0.0
+            && closed_loop.spectral_radius(g) < 1.0
+            && closed_loop.margins(g).max_sensitivity <= max_ms;
+        admissible.then(|| (cost(g), g))
+    };
+    let mut best: Option<([f64; 3], f64)> = None;
+    let at = |r: [f64; 2], i: usize| r[0] + (r[1] - r[0]) * i as f64 / 8.0;
+    for i in 0..9 {
+        for j in 0..9 {
+            for l in 0..9 {
+                let x = [at(ranges[0], i), at(ranges[1], j), at(ranges[2], l)];
+                if let Some((c, _)) = score(x)
+                    && best.is_none_or(|(_, b)| c < b)
+                {
+                    best = Some((x, c));
+                }
+            }
+        }
+    }
+    let (mut x, mut c) = best.expect("an admissible gain set on the grid");
+    let mut step: Vec<f64> = ranges.iter().map(|r| (r[1] - r[0]) / 16.0).collect();
+    while step
+        .iter()
+        .zip(ranges)
+        .any(|(s, r)| *s > 1e-3 * (r[1] - r[0]))
+    {
+        let mut moved = false;
+        for d in 0..3 {
+            for sign in [1.0, -1.0] {
+                let mut y = x;
+                y[d] += sign * step[d];
+                if let Some((cy, _)) = score(y)
+                    && cy < c
+                {
+                    (x, c, moved) = (y, cy, true);
+                }
+            }
+        }
+        if !moved {
+            step.iter_mut().for_each(|s| *s /= 2.0);
+        }
+    }
+    score(x).expect("the search stays admissible").1
 }
 
 /// A relay on the example heater, whose ±20 % of power moves its

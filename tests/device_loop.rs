@@ -485,7 +485,48 @@ fn the_board_is_commissioned_from_nothing_and_tuned() {
     let ms = closed_loop.margins(gains).max_sensitivity;
     assert!(ms <= 2.2, "Ms {ms} on the board's plant");
     let gap = s["gap_to_optimum_pct"].as_f64().unwrap();
-    assert!(gap <= 5.0, "{gap} %");
+    assert!(gap <= 5.0, "{gap} % on the model");
+    // Within 5 % of the board's own constrained optimum: the episode's MSE
+    // on the board's plant (the paper's, as its stand-in process steps it)
+    // under a law written here ([`errors_on`]), least over the loop's
+    // ranges among gains stable with `Ms` within the run's bound on it.
+    let y_rest = commissioned["identify"]["y_rest"].as_f64().unwrap();
+    // The derived T (the loop file leaves it out), as the table states it.
+    let samples = s["table"]["episode_len"].as_u64().unwrap() as usize;
+    let limits = s["config"]["loop"]["u_limits"].as_array().unwrap();
+    let limits = [limits[0].as_f64().unwrap(), limits[1].as_f64().unwrap()];
+    let setpoint = s["config"]["loop"]["setpoint"].as_f64().unwrap();
+    let mse = |g: pid_core::Gains| {
+        let plant: sim::DiscretePlant<2, 16> = sim::PlantModel::paper()
+            .discretize(1.0)
+            .unwrap()
+            .plant()
+            .unwrap();
+        let e = errors_on(
+            &mut sim::StandIn(plant),
+            g,
+            (setpoint, limits),
+            1.0,
+            samples,
+            (usize::MAX, 0.0),
+            y_rest,
+        );
+        e.iter().map(|e| e * e).sum::<f64>() / samples as f64
+    };
+    let ranges: Vec<[f64; 2]> = s["loop"]["ranges"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| [r[0].as_f64().unwrap(), r[1].as_f64().unwrap()])
+        .collect();
+    let optimum = constrained_optimum(&ranges, s["max_ms"].as_f64().unwrap(), &closed_loop, mse);
+    let (tuned, best) = (mse(gains), mse(optimum));
+    eprintln!(
+        "on the board: the final gains' MSE {tuned:.4}, its constrained optimum's {best:.4} \
+         ({optimum:?}); the model's optimum {}",
+        s["optimum"]["mse"]
+    );
+    assert!(tuned <= 1.05 * best, "{tuned} against {best}");
 }
 
 /// The emulated board, started by the test: UART0 and the QEMU monitor on
@@ -1331,12 +1372,54 @@ fn heater_loops() -> (String, String) {
     )
 }
 
-/// The errors `r − y` of an episode of `gains` on the device's own
-/// nonlinear heater (its noise seed 1), from rest, the setpoint 20 °C
-/// above it, for `samples`: from `load_from` on, 10 % of its power lost. A
-/// heater that reports absolute °C is read as a deviation from `y_rest`, as
-/// the device's server reads it at `[loop] rest`. The law is SEMANTICS §3
-/// written here in f64, sharing no code with pidtune.
+/// The errors `r − y` of an episode of `gains` on `process` from rest, the
+/// setpoint `r`, for `samples`: from `load_from` on, `load` added to its
+/// input. Its reading is a deviation from `y_rest`, as the device's server
+/// reads it at `[loop] rest`. The law is SEMANTICS §3 written here in f64
+/// (outputs within `limits`), sharing no code with pidtune.
+#[allow(clippy::too_many_arguments)]
+fn errors_on(
+    process: &mut impl link_core::Process,
+    gains: pid_core::Gains,
+    (r, limits): (f64, [f64; 2]),
+    dt: f64,
+    samples: usize,
+    (load_from, load): (usize, f64),
+    y_rest: f64,
+) -> Vec<f64> {
+    let (kp, ti, td) = (
+        f64::from(gains.kp()),
+        f64::from(gains.ti()),
+        f64::from(gains.td()),
+    );
+    process.start_episode();
+    let (mut integral, mut last_y, mut errors) = (0.0f64, None, Vec::with_capacity(samples));
+    for n in 0..samples {
+        let y = f64::from(process.measure()) - y_rest;
+        let e = r - y;
+        let p = kp * e;
+        let d = kp * td * (last_y.unwrap_or(y) - y) / dt;
+        let inc = if ti > 0.0 { kp * dt / ti * e } else { 0.0 };
+        let v = p + integral + inc + d;
+        let u = if (v > limits[1] && inc > 0.0) || (v < limits[0] && inc < 0.0) {
+            p + integral + d
+        } else {
+            integral += inc;
+            v
+        }
+        .clamp(limits[0], limits[1]);
+        last_y = Some(y);
+        errors.push(e);
+        let added = if n >= load_from { load } else { 0.0 };
+        process.actuate((u + added) as f32);
+    }
+    errors
+}
+
+/// [`errors_on`] the device's own nonlinear heater (its noise seed 1), the
+/// setpoint 20 °C above rest, from `load_from` on 10 % of its power lost;
+/// read in absolute °C less `reading` when given (a heater that reports
+/// absolute units), else as it reports deviations.
 fn heater_errors(
     gains: pid_core::Gains,
     samples: usize,
@@ -1344,39 +1427,19 @@ fn heater_errors(
     reading: Option<f64>,
 ) -> Vec<f64> {
     use device_tcp::{Heater, HeaterSpec};
-    use link_core::Process;
-    let (kp, ti, td) = (
-        f64::from(gains.kp()),
-        f64::from(gains.ti()),
-        f64::from(gains.td()),
-    );
-    let dt = HeaterSpec::LAB.sample_time;
     let mut heater = Heater::new(HeaterSpec::LAB, 1);
     if reading.is_some() {
         heater = heater.reporting_absolute();
     }
-    heater.start_episode();
-    let (mut integral, mut last_y, mut errors) = (0.0f64, None, Vec::with_capacity(samples));
-    for n in 0..samples {
-        let y = f64::from(heater.measure()) - reading.unwrap_or(0.0);
-        let e = 20.0 - y;
-        let p = kp * e;
-        let d = kp * td * (last_y.unwrap_or(y) - y) / dt;
-        let inc = if ti > 0.0 { kp * dt / ti * e } else { 0.0 };
-        let v = p + integral + inc + d;
-        let u = if (v > 100.0 && inc > 0.0) || (v < 0.0 && inc < 0.0) {
-            p + integral + d
-        } else {
-            integral += inc;
-            v
-        }
-        .clamp(0.0, 100.0);
-        last_y = Some(y);
-        errors.push(e);
-        let lost = if n >= load_from { 10.0 } else { 0.0 };
-        heater.actuate((u - lost) as f32);
-    }
-    errors
+    errors_on(
+        &mut heater,
+        gains,
+        (20.0, [0.0, 100.0]),
+        HeaterSpec::LAB.sample_time,
+        samples,
+        (load_from, -10.0),
+        reading.unwrap_or(0.0),
+    )
 }
 
 /// `gains`' IAE after a load on the device's own heater
@@ -1611,7 +1674,13 @@ fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
         .iter()
         .map(|r| [r[0].as_f64().unwrap(), r[1].as_f64().unwrap()])
         .collect();
-    let optimum = heater_optimum(&ranges, s["max_ms"].as_f64().unwrap(), mse);
+    let (k, lag, sensor) = HeaterSpec::LAB.linearised(20.0);
+    let truth = sim::PlantModel::sopdt(k, lag, sensor, 0.0)
+        .unwrap()
+        .discretize(HeaterSpec::LAB.sample_time)
+        .unwrap();
+    let closed_loop = sim::stability::ClosedLoop::new(&truth);
+    let optimum = constrained_optimum(&ranges, s["max_ms"].as_f64().unwrap(), &closed_loop, mse);
     let (tuned, best) = (mse(gains), mse(optimum));
     eprintln!(
         "on the heater: the final gains' MSE {tuned:.4}, its constrained optimum's {best:.4} \
@@ -1622,20 +1691,14 @@ fn the_example_heater_is_commissioned_from_nothing_and_tuned() {
 }
 
 /// The least `cost` over `ranges` (Kp, τI, τD) among gains stable with
-/// `Ms ≤ max_ms` on the example heater's plant linearised 20 °C up: a 9³
-/// grid, then a pattern search from its best point.
-fn heater_optimum(
+/// `Ms ≤ max_ms` in `closed_loop` (the device's plant): a 9³ grid, then a
+/// pattern search from its best point.
+fn constrained_optimum(
     ranges: &[[f64; 2]],
     max_ms: f64,
+    closed_loop: &sim::stability::ClosedLoop,
     cost: impl Fn(pid_core::Gains) -> f64,
 ) -> pid_core::Gains {
-    use device_tcp::HeaterSpec;
-    let (k, lag, sensor) = HeaterSpec::LAB.linearised(20.0);
-    let truth = sim::PlantModel::sopdt(k, lag, sensor, 0.0)
-        .unwrap()
-        .discretize(HeaterSpec::LAB.sample_time)
-        .unwrap();
-    let closed_loop = sim::stability::ClosedLoop::new(&truth);
     let score = |x: [f64; 3]| -> Option<(f64, pid_core::Gains)> {
         let inside = x.iter().zip(ranges).all(|(v, r)| (r[0]..=r[1]).contains(v));
         let g = pid_core::Gains::new(x[0] as f32, x[1] as f32, x[2] as f32).ok()?;

@@ -89,6 +89,16 @@ fn pidtune(args: &[&str]) -> Output {
     out
 }
 
+/// The stderr of a `pidtune` run that must fail.
+fn refused_tune(args: &[&str]) -> String {
+    let out = Command::new(env!("CARGO_BIN_EXE_pidtune"))
+        .args(args)
+        .output()
+        .expect("pidtune runs");
+    assert!(!out.status.success(), "pidtune {args:?} succeeded");
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
 /// `summary.json` without the wall times, which no two runs share.
 fn summary(dir: &Path) -> serde_json::Value {
     let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
@@ -277,22 +287,18 @@ fn a_board_adopts_a_loop_inside_its_envelope_and_names_one_outside() {
     assert_eq!(link(&device)["adoptions"], 1);
 
     let wide = loop_file("wide.toml", "[-50.0, 100.0]");
-    let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
-        .args([
-            "tune",
-            "--config",
-            &wide,
-            "--loop",
-            &qemu,
-            "--episodes",
-            "3",
-        ])
-        .arg("--out")
-        .arg(dir.path().join("wide"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&refused.stderr);
-    assert!(!refused.status.success());
+    let out = dir.path().join("wide");
+    let stderr = refused_tune(&[
+        "tune",
+        "--config",
+        &wide,
+        "--loop",
+        &qemu,
+        "--episodes",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(
         stderr.contains("does not adopt this run's loop: the run's output limits [-50, 100]")
             && stderr.contains("it takes Δt 1 s, outputs within [-20, 100], setpoints within [-100, 100], T ≤ 256 samples"),
@@ -382,22 +388,18 @@ fn a_load_weighted_loop_runs_on_the_board_as_in_the_simulator() {
     assert_eq!(link["last_hello"]["protocol"], 5);
 
     let plain = format!("qemu:{}", images.plain.display());
-    let refused = Command::new(env!("CARGO_BIN_EXE_pidtune"))
-        .args([
-            "tune",
-            "--config",
-            config,
-            "--loop",
-            &plain,
-            "--episodes",
-            "3",
-        ])
-        .arg("--out")
-        .arg(dir.path().join("plain"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&refused.stderr);
-    assert!(!refused.status.success());
+    let out = dir.path().join("plain");
+    let stderr = refused_tune(&[
+        "tune",
+        "--config",
+        config,
+        "--loop",
+        &plain,
+        "--episodes",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert!(
         stderr.contains("it does not apply a load step ([objective] load; build its image with link-core's `load-step` feature)"),
         "{stderr}"

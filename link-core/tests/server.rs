@@ -196,6 +196,17 @@ fn episode_with(
     gains: Gains,
     samples: u32,
 ) -> (Vec<f32>, Vec<f32>, supervisor_core::EpisodeRecord) {
+    episode_with_load(pid, supervisor, gains, samples, None)
+}
+
+/// [`episode_with`] with a load step at the plant input.
+fn episode_with_load(
+    pid: &PidConfig,
+    supervisor: &SupervisorConfig,
+    gains: Gains,
+    samples: u32,
+    load: Option<sim::LoadDisturbance>,
+) -> (Vec<f32>, Vec<f32>, supervisor_core::EpisodeRecord) {
     let mut c = SupervisedPid::<AnyRule>::with_rule_state(pid, supervisor).unwrap();
     c.start_episode(gains).unwrap();
     let (mut y, mut u) = (Vec::new(), Vec::new());
@@ -206,7 +217,7 @@ fn episode_with(
             setpoint: 7.5,
             samples,
         },
-        None,
+        load,
         || 0.0,
         |_, yn, un| {
             y.push(yn);
@@ -1034,28 +1045,12 @@ mod load_step {
         let supervisor = supervisor()
             .with_cost_weight(load.from, load.weight)
             .unwrap();
-        let mut c = SupervisedPid::<AnyRule>::with_rule_state(pid(), &supervisor).unwrap();
-        c.start_episode(gains).unwrap();
-        let (mut y, mut u) = (Vec::new(), Vec::new());
-        let record = run_step_test(
-            &mut paper_plant(),
-            &mut c,
-            StepTest {
-                setpoint: 7.5,
-                samples: LEN,
-            },
-            Some(LoadDisturbance {
-                start: load.from,
-                magnitude: load.size,
-                weight: load.weight,
-            }),
-            || 0.0,
-            |_, yn, un| {
-                y.push(yn);
-                u.push(un);
-            },
-        );
-        (y, u, record)
+        let disturbance = LoadDisturbance {
+            start: load.from,
+            magnitude: load.size,
+            weight: load.weight,
+        };
+        episode_with_load(pid(), &supervisor, gains, LEN, Some(disturbance))
     }
 
     #[test]

@@ -1480,7 +1480,7 @@ fn the_example_heater_is_tuned_with_a_load_step_unless_its_noise_hides_it() {
     assert!(!refused.status.success());
     assert!(
         stderr.contains("past the supervisor's threshold λ·R_bmk")
-            && stderr.contains("so the device's noise there outweighs the load's response"),
+            && stderr.contains("so what the device adds there that the model has not (a sensor's noise and steps) counts as much as the load's response"),
         "{stderr}"
     );
     assert!(!run.join("summary.json").exists());

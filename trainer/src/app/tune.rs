@@ -745,8 +745,9 @@ fn supervisor_lets_the_baseline_run(
             .map_or(f64::NAN, |m| rms(&m.y));
         format!(
             ": after the load step its errors have RMS {:.4} on the device against {on_model:.4} \
-             on the model, each squared error weighed {:.1} ([objective] load's β, from the \
-             model's noise-free load part), so the device's noise there outweighs the load's \
+             on the model, and each squared error there counts {:.1} times ([objective] load's \
+             β, set from the model's noise-free load part), so what the device adds there that \
+             the model has not (a sensor's noise and steps) counts as much as the load's \
              response; a baseline whose load response stands above the noise ([baseline]), or \
              the setpoint step alone, tunes this device",
             rms(&baseline.y),

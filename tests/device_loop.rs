@@ -1468,7 +1468,7 @@ fn heater_load_iae(gains: pid_core::Gains) -> f64 {
 ///   are stable with `Ms ≤ 2.2` on the heater's plant and reject a load on
 ///   the heater itself ([`heater_load_iae`]) with under half the baseline's
 ///   IAE. (Against gains tuned on the step alone the load weight does not
-///   win on every seed here: `the_load_weight_against_the_step_alone_on_the_heater`,
+///   reliably win here, after 15 episodes on no seed of five: `the_load_weight_against_the_step_alone_on_the_heater`,
 ///   docs/LOOP.md.)
 #[test]
 fn the_example_heater_is_tuned_with_a_load_step_unless_its_noise_hides_it() {

@@ -232,6 +232,43 @@ fn a_run_on_the_emulated_board_is_the_simulated_run() {
     }
 }
 
+/// Eight safe-bo episodes of `config` (seeded `seed`) on the board at
+/// `qemu` and in the simulator, into `dir/device` and `dir/local`: the same
+/// run file for file, `gains.bin` included. The device run's directory and
+/// stdout.
+fn on_the_board_as_in_the_simulator(
+    dir: &Path,
+    config: &str,
+    qemu: &str,
+    seed: &str,
+) -> (PathBuf, String) {
+    let (device, local) = (dir.join("device"), dir.join("local"));
+    let run = |out: &Path, link: &[&str]| {
+        let args = [
+            "tune",
+            "--config",
+            config,
+            "--tuner",
+            "safe-bo",
+            "--seed",
+            seed,
+            "--episodes",
+            "8",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        pidtune(&[&args[..], link].concat())
+    };
+    let stdout = String::from_utf8(run(&device, &["--loop", qemu]).stdout).unwrap();
+    run(&local, &[]);
+    assert_same_run(&device, &local);
+    assert_eq!(
+        std::fs::read(device.join("gains.bin")).unwrap(),
+        std::fs::read(local.join("gains.bin")).unwrap()
+    );
+    (device, stdout)
+}
+
 /// The board's own loop is the paper's; a host's loop on the same plant
 /// (another episode length, output limits and derived baseline) is
 /// adopted over the link (protocol 3) without a new image, and runs as
@@ -255,35 +292,7 @@ fn a_board_adopts_a_loop_inside_its_envelope_and_names_one_outside() {
         path.to_str().unwrap().to_string()
     };
     let other = loop_file("other.toml", "[0.0, 80.0]");
-    let (device, local) = (dir.path().join("device"), dir.path().join("local"));
-    let run = |out: &Path, link: &[&str]| {
-        pidtune(
-            &[
-                &[
-                    "tune",
-                    "--config",
-                    &other,
-                    "--tuner",
-                    "safe-bo",
-                    "--seed",
-                    "3",
-                    "--episodes",
-                    "8",
-                    "--out",
-                    out.to_str().unwrap(),
-                ][..],
-                link,
-            ]
-            .concat(),
-        )
-    };
-    run(&device, &["--loop", &qemu]);
-    run(&local, &[]);
-    assert_same_run(&device, &local);
-    assert_eq!(
-        std::fs::read(device.join("gains.bin")).unwrap(),
-        std::fs::read(local.join("gains.bin")).unwrap()
-    );
+    let (device, _) = on_the_board_as_in_the_simulator(dir.path(), &other, &qemu, "3");
     assert_eq!(link(&device)["adoptions"], 1);
 
     let wide = loop_file("wide.toml", "[-50.0, 100.0]");
@@ -347,36 +356,8 @@ fn a_load_weighted_loop_runs_on_the_board_as_in_the_simulator() {
     )
     .unwrap();
     let config = config.to_str().unwrap();
-    let (device, local) = (dir.path().join("device"), dir.path().join("local"));
-    let run = |out: &Path, link: &[&str]| {
-        pidtune(
-            &[
-                &[
-                    "tune",
-                    "--config",
-                    config,
-                    "--tuner",
-                    "safe-bo",
-                    "--seed",
-                    "4",
-                    "--episodes",
-                    "8",
-                    "--out",
-                    out.to_str().unwrap(),
-                ][..],
-                link,
-            ]
-            .concat(),
-        )
-    };
     let qemu = format!("qemu:{}", images.experiments.display());
-    let stdout = String::from_utf8(run(&device, &["--loop", &qemu]).stdout).unwrap();
-    run(&local, &[]);
-    assert_same_run(&device, &local);
-    assert_eq!(
-        std::fs::read(device.join("gains.bin")).unwrap(),
-        std::fs::read(local.join("gains.bin")).unwrap()
-    );
+    let (device, stdout) = on_the_board_as_in_the_simulator(dir.path(), config, &qemu, "4");
     assert!(
         stdout.contains("objective: setpoint 1 and load 1"),
         "{stdout}"

@@ -989,26 +989,24 @@ fn adopt_and_adoption_keep_their_numbers_with_or_without_the_experiments() {
     });
     let len = encode(&adoption, &mut wire).unwrap();
     assert_eq!(body(&wire[..len])[..2], [PROTOCOL_VERSION, 5]);
-    // A relay request to an image without the experiments is a request it
-    // does not know.
+    // A request of variant `code` with a little body, to an image built
+    // without it, is a request it does not know.
+    let unknown_is_malformed = |code: u8| {
+        let mut raw = vec![PROTOCOL_VERSION, code, 0, 0];
+        let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&raw);
+        raw.extend(crc.to_le_bytes());
+        let mut framed = cobs::encode_vec(&raw);
+        framed.push(0);
+        let (served, _) = feed(&mut server::<AnyRule>(), &mut StandIn::new(), &framed);
+        assert!(matches!(served[..], [Served::Refused(r)] if r.reason == Reason::Malformed));
+    };
+    // A relay request without the experiments.
     if !cfg!(feature = "experiments") {
-        let mut raw = vec![PROTOCOL_VERSION, 2, 0, 0];
-        let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&raw);
-        raw.extend(crc.to_le_bytes());
-        let mut framed = cobs::encode_vec(&raw);
-        framed.push(0);
-        let (served, _) = feed(&mut server::<AnyRule>(), &mut StandIn::new(), &framed);
-        assert!(matches!(served[..], [Served::Refused(r)] if r.reason == Reason::Malformed));
+        unknown_is_malformed(2);
     }
-    // So is a load episode (variant 6) to an image without `load-step`.
+    // A load episode (variant 6) without `load-step`.
     if !cfg!(feature = "load-step") {
-        let mut raw = vec![PROTOCOL_VERSION, 6, 0, 0];
-        let crc = crc::Crc::<u32>::new(&crc::CRC_32_ISO_HDLC).checksum(&raw);
-        raw.extend(crc.to_le_bytes());
-        let mut framed = cobs::encode_vec(&raw);
-        framed.push(0);
-        let (served, _) = feed(&mut server::<AnyRule>(), &mut StandIn::new(), &framed);
-        assert!(matches!(served[..], [Served::Refused(r)] if r.reason == Reason::Malformed));
+        unknown_is_malformed(6);
     }
 }
 

@@ -463,10 +463,8 @@ pub fn agreement(
     // `load = 1`, for a `y` 0.3 % of the setpoint from the model's).
     let mse = |e: &sim::Episode| match definition.objective {
         None => f64::from(e.metrics.mse),
-        Some(_) => {
-            let squares: f64 = e.y.iter().map(|&y| (setpoint - f64::from(y)).powi(2)).sum();
-            squares / e.y.len().max(1) as f64
-        }
+        // ISE is the unweighted Σe² (SEMANTICS §4), summed as here.
+        Some(_) => e.metrics.ise / e.y.len().max(1) as f64,
     };
     let y_departure = on_model.as_ref().map_or(f64::NAN, |m| {
         let n = m.y.len().min(on_device.y.len()).max(1);

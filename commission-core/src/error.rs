@@ -7,7 +7,7 @@ use core::fmt;
 pub enum ExperimentError {
     /// A value is NaN or infinite.
     NonFinite,
-    /// The relay's amplitude is not positive, or the bump's size is 0.
+    /// The relay's amplitude is negative.
     Amplitude,
     /// An output the experiment would give (bias ± amplitude, rest +
     /// size, or the rest value) lies outside the output limits.
@@ -16,8 +16,10 @@ pub enum ExperimentError {
     Hysteresis,
     /// The safety band is empty.
     Band,
-    /// A sample count is 0, too small to settle, larger than the record
-    /// holds, or a relay's budget beyond [`crate::MAX_BUDGET`].
+    /// The lead lies beyond [`crate::MAX_LEAD`] samples either way.
+    Lead,
+    /// The relay runs 0 samples or more than [`crate::MAX_BUDGET`], or
+    /// records none.
     Samples,
 }
 
@@ -35,11 +37,12 @@ impl fmt::Display for ExperimentError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {
             Self::NonFinite => "a value is not finite",
-            Self::Amplitude => "the relay amplitude must be > 0 and the bump size not 0",
+            Self::Amplitude => "the relay amplitude must be ≥ 0",
             Self::OutsideLimits => "an output of the experiment lies outside the output limits",
             Self::Hysteresis => "the hysteresis must be ≥ 0",
             Self::Band => "the safety band must be [low, high] with low < high",
-            Self::Samples => "a sample count is 0, too small, or more than the record or the relay's budget (2^22) holds",
+            Self::Lead => "the relay's lead must lie within ±2 samples",
+            Self::Samples => "the relay must run 1 to 2^22 samples and record from a sample it runs",
         })
     }
 }

@@ -1,7 +1,7 @@
 //! What a settled relay oscillation says about the process.
 
-/// The ultimate point, from the fundamental and third harmonic of the last
-/// two periods of a settled relay oscillation.
+/// The ultimate point, from the fundamentals of the last two periods of the
+/// settled relay oscillations [`crate::PhaseLock`] measured.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RelayResult {
     /// `Ku = 1/|G|` at the phase crossover: `|U₁|/|Y₁|`, the output's
@@ -15,7 +15,7 @@ pub struct RelayResult {
     pub period_samples: f32,
     /// The lead (samples) the last oscillation's switch ran with.
     pub lead: f32,
-    /// Settled oscillations measured.
+    /// Runs measured.
     pub trials: u8,
     /// The oscillation's own period, in samples: the mean of the two.
     pub oscillation_period_samples: f32,
@@ -31,8 +31,8 @@ pub struct RelayResult {
     pub hysteresis: f32,
     /// The measurement's peak-to-peak half amplitude over the two periods.
     pub amplitude: f32,
-    /// The sample at which the measured window begins (counted from the
-    /// experiment's first sample).
+    /// The sample at which the last oscillation's measured window begins
+    /// in its record.
     pub window_start: u32,
     /// The window's length in samples (two periods).
     pub window_len: u32,

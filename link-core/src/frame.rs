@@ -14,9 +14,10 @@ use serde::{Deserialize, Serialize};
 /// messages, version 3 a host's loop adopted inside the device's envelope,
 /// version 4 that loop at an operating point (a device that reports
 /// absolute measurements), version 5 an episode with a load step after the
-/// setpoint step; a frame of any is read, and a device answers in the
+/// setpoint step, version 6 a relay that only switches and records (the
+/// host reads its record; version 2's experiments are retired); a frame of any is read, and a device answers in the
 /// version it was asked in (docs/WIRE.md, "Versions").
-pub const PROTOCOL_VERSION: u8 = 5;
+pub const PROTOCOL_VERSION: u8 = 6;
 
 /// The oldest version still spoken.
 pub const OLDEST_PROTOCOL_VERSION: u8 = 1;

@@ -77,7 +77,7 @@ mod server;
 
 pub use envelope::{Envelope, Unadmitted};
 #[cfg(feature = "experiments")]
-pub use experiment::{ExperimentDone, ExperimentOutcome, RelayEstimate, RunBump, RunRelay};
+pub use experiment::{ExperimentDone, ExperimentOutcome, RunRelay};
 pub use frame::{
     FrameReader, MAX_FRAME, OLDEST_PROTOCOL_VERSION, PROTOCOL_VERSION, TooLong, decode,
     decode_versioned, encode, encode_as,

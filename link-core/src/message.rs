@@ -16,21 +16,21 @@ pub enum Request<'a> {
     Hello,
     /// Run one episode, or resend it when `id` and everything else repeat.
     RunEpisode(#[serde(borrow)] RunEpisode<'a>),
-    /// Run the relay experiment (protocol 2).
+    /// Run the relay (protocol 6; protocols 2 to 5 had another relay in
+    /// this place, which the host ran on the device whole): a relay test,
+    /// or of amplitude 0 a bump test.
     #[cfg(feature = "experiments")]
-    RunRelay(crate::RunRelay),
-    /// Run the bump test (protocol 2).
-    #[cfg(feature = "experiments")]
-    RunBump(crate::RunBump),
+    RunRelay(#[serde(borrow)] crate::RunRelay<'a>),
     /// Holds the relay's place in an image without the experiments, so
     /// that later requests keep their numbers on the wire; never read.
     #[cfg(not(feature = "experiments"))]
     #[doc(hidden)]
     RunRelay(NotBuilt),
-    /// Holds the bump test's place, as `RunRelay`.
-    #[cfg(not(feature = "experiments"))]
+    /// Holds the place of protocols 2 to 5's bump test (a relay of
+    /// amplitude 0 now), so that later requests keep their numbers; never
+    /// read.
     #[doc(hidden)]
-    RunBump(NotBuilt),
+    RetiredBump(NotBuilt),
     /// Run the host's loop from now on, when it lies inside the device's
     /// [`crate::Envelope`] (protocol 3): answered with
     /// [`Response::Adoption`].
@@ -120,7 +120,7 @@ pub enum Response {
     Done(EpisodeDone),
     /// A request that was not run, and why; the baseline stays in force.
     Refused(Refusal),
-    /// An experiment's end (protocol 2), after its samples.
+    /// A relay's end (protocol 6), after its samples.
     #[cfg(feature = "experiments")]
     ExperimentDone(crate::ExperimentDone),
     /// Holds the experiments' place in an image without them; never sent.

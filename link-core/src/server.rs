@@ -114,20 +114,25 @@ impl RequestKey {
     }
 }
 
-/// The last episode, kept to answer a repeated request without running
-/// the process again.
+/// What the buffers hold: the request that filled them.
+#[derive(Clone, Debug, PartialEq)]
+enum Held {
+    /// An episode's (its end is [`Cache::done`]).
+    Episode(RequestKey),
+    /// A relay's, and its end: in the episode's slot, so that it costs no
+    /// RAM of its own.
+    #[cfg(feature = "experiments")]
+    Relay(u32, commission_core::RelayConfig, crate::ExperimentDone),
+}
+
+/// The last episode or relay, kept to answer a repeated request without
+/// running the process again.
 #[derive(Debug)]
 struct Cache<const N: usize> {
-    key: Option<RequestKey>,
+    key: Option<Held>,
     y: [f32; N],
     u: [f32; N],
     done: Option<EpisodeDone>,
-    /// The last experiment, whose record the buffers hold instead.
-    #[cfg(feature = "experiments")]
-    experiment: Option<(
-        crate::experiment_run::ExperimentRequest,
-        crate::ExperimentDone,
-    )>,
 }
 
 /// Serves episodes over a byte stream: feed it every received byte
@@ -177,8 +182,6 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                 y: [0.0; N],
                 u: [0.0; N],
                 done: None,
-                #[cfg(feature = "experiments")]
-                experiment: None,
             },
             rest: OperatingPoint::ZERO,
         })
@@ -278,34 +281,45 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                     Err(reason) => refuse(out, version, None, reason),
                 };
             }
+            Request::RetiredBump(never) => match never {},
             #[cfg(not(feature = "experiments"))]
-            Request::RunRelay(never) | Request::RunBump(never) => match never {},
+            Request::RunRelay(never) => match never {},
             #[cfg(feature = "experiments")]
-            Request::RunRelay(_) | Request::RunBump(_) => {
-                let Some(asked) = crate::experiment_run::ExperimentRequest::of(&request) else {
-                    return Ok(None);
+            Request::RunRelay(asked) => {
+                let relay = asked.config();
+                // A configuration that does not run is never cached, so
+                // comparing the values (NaN unequal to itself) suffices.
+                let cached = match (&cache.key, relay) {
+                    (Some(Held::Relay(id, held, done)), Some(relay))
+                        if *id == asked.id && *held == relay =>
+                    {
+                        Some(*done)
+                    }
+                    _ => None,
                 };
-                return crate::experiment_run::serve(
+                let (served, done) = crate::experiment_run::serve(
                     config.pid,
                     version,
-                    asked,
+                    asked.id,
+                    relay,
+                    cached,
                     process,
                     &mut cache.y,
                     &mut cache.u,
-                    &mut cache.experiment,
-                    &mut cache.key,
                     out,
-                )
-                .map(|served| {
-                    // The baseline takes over from where the experiment
-                    // left the process.
-                    let _ = idle.start_episode(config.supervisor.baseline());
-                    Some(served)
-                });
+                )?;
+                if let (Some(done), Some(relay)) = (done, relay) {
+                    // The buffers hold the relay's record now.
+                    cache.key = Some(Held::Relay(asked.id, relay, done));
+                }
+                // The baseline takes over from where the relay left the
+                // process.
+                let _ = idle.start_episode(config.supervisor.baseline());
+                return Ok(Some(served));
             }
         };
         let (run, load) = run;
-        let key = RequestKey::of(&run, load);
+        let key = RequestKey::of(&run, load).map(Held::Episode);
         let cached = key.is_some() && cache.key == key;
         if !cached {
             if let Err(reason) = run_episode::<S, P, N>(config, *rest, &run, load, process, cache) {
@@ -474,10 +488,6 @@ fn run_episode<S: RuleState, P: Process, const N: usize>(
     };
     // Checked: from here on the cache holds this episode, not the last.
     cache.key = None;
-    #[cfg(feature = "experiments")]
-    {
-        cache.experiment = None;
-    }
     process.start_episode();
     #[cfg(feature = "load-step")]
     let mut n = 0u32;

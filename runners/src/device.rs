@@ -8,9 +8,10 @@ use crate::link::Transport;
 use link_core::{
     Adopt, AdoptAt, Adoption, EpisodeDone, ExperimentDone, FrameReader, Hello, LoadStep,
     LoopSettings, MAX_FRAME, OLDEST_PROTOCOL_VERSION, OperatingPoint, PROTOCOL_VERSION, Reason,
-    Request, Response, RunBump, RunEpisode, RunLoadEpisode, RunRelay, Unadmitted, decode,
+    Request, Response, RunEpisode, RunLoadEpisode, RunRelay, Unadmitted, decode,
     encode_as,
 };
+use commission_core::RelayConfig;
 use loop_file::LoopDefinition;
 use loop_file::table::{self, LoopTable};
 use pid_core::{GainTableView, Gains};
@@ -947,15 +948,6 @@ impl EpisodeRunner for DeviceRunner {
     }
 }
 
-/// A commissioning experiment to run on the device (protocol 2).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Experiment {
-    /// The relay.
-    Relay(RunRelay),
-    /// The bump test.
-    Bump(RunBump),
-}
-
 /// A device's answer to an experiment: its end and its record.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ExperimentRecord {
@@ -973,27 +965,29 @@ impl DeviceRunner {
         self.version
     }
 
-    /// Runs `experiment` on the device (its `id` is set from the link's
-    /// numbering) and waits for its record and end, sending it again as an
-    /// episode request is (a repeat is answered from the device's cache).
+    /// Runs `relay` on the device (a relay test, or of amplitude 0 a bump;
+    /// numbered by the link) and waits for its record and end, sending it
+    /// again as an episode request is (a repeat is answered from the
+    /// device's cache).
     ///
     /// # Errors
-    /// [`Error::Link`] for a device of protocol 1, a refusal, no complete
+    /// [`Error::Link`] for a device of protocol < 6, a refusal, no complete
     /// answer; [`Error::LinkLost`] as for an episode.
-    pub fn run_experiment(&mut self, experiment: Experiment) -> Result<ExperimentRecord> {
-        if self.version < 2 {
+    pub fn run_experiment(&mut self, relay: RelayConfig) -> Result<ExperimentRecord> {
+        if self.version < 6 {
             return Err(Error::Link(format!(
-                "the device speaks protocol version {}: the commissioning experiments need 2 \
-                 (flash a firmware built with link-core's `experiments` feature)",
+                "the device speaks protocol version {}: the commissioning relay needs 6 \
+                 (flash a firmware built with link-core's `experiments` feature of protocol 6)",
                 self.version
             )));
         }
         let id = self.next_id;
-        let (request, budget) = match experiment {
-            Experiment::Relay(r) => (Request::RunRelay(RunRelay { id, ..r }), r.budget),
-            Experiment::Bump(b) => (Request::RunBump(RunBump { id, ..b }), b.samples),
-        };
-        let request = frame(self.version, &request)?;
+        let budget = relay.samples();
+        let bytes = relay.to_bytes();
+        let request = frame(
+            self.version,
+            &Request::RunRelay(RunRelay { id, relay: &bytes }),
+        )?;
         let paced = if self.hello.paced {
             Duration::try_from_secs_f64(f64::from(budget) * self.sample_time)
                 .unwrap_or(Duration::MAX)
@@ -1387,18 +1381,17 @@ mod tests {
         assert_eq!(first.then(&first, None).resets, 0);
     }
 
-    fn relay_request(definition: &LoopDefinition) -> RunRelay {
-        RunRelay {
-            id: 0,
-            bias: 25.0,
-            amplitude: 10.0,
-            hysteresis: None,
-            settle: 200,
-            listen: 32,
-            budget: 4000,
-            band: [f32::NEG_INFINITY, f32::INFINITY],
-            rest: 25.0,
-            reverse: definition.setup.direction.sign() < 0.0,
+    fn relay_request(definition: &LoopDefinition) -> RelayConfig {
+        // Around the operating point at the bias (the paper's plant holds
+        // y = 7.5 at u = 25).
+        let relay = RelayConfig::new(25.0, 10.0, 4000)
+            .around(7.5, 0.05)
+            .with_lead(0.3)
+            .recording_from(4000 - 256);
+        if definition.setup.direction.sign() < 0.0 {
+            relay.reverse_acting()
+        } else {
+            relay
         }
     }
 
@@ -1414,57 +1407,39 @@ mod tests {
         )
         .unwrap();
         assert_eq!(link.version(), PROTOCOL_VERSION);
-        let record = link.run_experiment(Experiment::Relay(asked)).unwrap();
-        // The same experiment, run here on the same stand-in plant.
-        let config = asked.config(definition.setup.limits).unwrap();
+        let record = link.run_experiment(asked).unwrap();
+        // The same relay, run here on the same stand-in plant from its
+        // start.
         let mut plant = InProcess::new(&definition).process;
+        link_core::Process::start_episode(&mut plant);
         let (mut ys, mut us) = (vec![0.0; 256], vec![0.0; 256]);
-        let mut relay = commission_core::Relay::new(&config, &mut ys, &mut us);
-        let (estimate, ran) = {
-            let mut ran = 0;
-            loop {
-                let sample = relay.update(link_core::Process::measure(&mut plant));
-                link_core::Process::actuate(&mut plant, sample.output);
-                ran += 1;
-                match sample.progress {
-                    commission_core::Progress::Running => {}
-                    commission_core::Progress::Done(r) => break (r, ran),
-                    other => panic!("{other:?}"),
-                }
+        let mut relay =
+            commission_core::Relay::new(&asked, definition.setup.limits, &mut ys, &mut us).unwrap();
+        let recorded = loop {
+            let sample = relay.update(link_core::Process::measure(&mut plant));
+            link_core::Process::actuate(&mut plant, sample.output);
+            match sample.progress {
+                commission_core::Progress::Running => {}
+                commission_core::Progress::Done(n) => break n,
+                other => panic!("{other:?}"),
             }
         };
-        let held: Vec<(f32, f32)> = relay.record().iter().collect();
-        assert_eq!(record.done.ran, ran);
-        assert_eq!(
-            record.done.outcome,
-            link_core::ExperimentOutcome::Relay(estimate.into())
-        );
-        assert_eq!(record.y.len(), held.len());
-        assert!(
-            record
-                .y
-                .iter()
-                .zip(&held)
-                .all(|(a, (b, _))| a.to_bits() == b.to_bits())
-        );
-        assert!(
-            record
-                .u
-                .iter()
-                .zip(&held)
-                .all(|(a, (_, b))| a.to_bits() == b.to_bits())
-        );
+        assert_eq!((record.done.ran, record.done.samples), (4000, recorded));
+        assert_eq!(record.done.outcome, link_core::ExperimentOutcome::Ran);
+        assert_eq!(record.y.len(), 256);
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&record.y), bits(&ys));
+        assert_eq!(bits(&record.u), bits(&us));
+        // It switched: both outputs in the record.
+        assert!(record.u.contains(&35.0) && record.u.contains(&15.0), "{:?}", record.u);
         // A repeat of the same request is the cache's.
         link.next_id = 0;
-        let again = link.run_experiment(Experiment::Relay(asked)).unwrap();
+        let again = link.run_experiment(asked).unwrap();
         assert!(again.done.cached);
         assert_eq!(again.y, record.y);
         // An amplitude the limits do not hold is refused, with the reason.
         let e = link
-            .run_experiment(Experiment::Relay(RunRelay {
-                amplitude: 1000.0,
-                ..asked
-            }))
+            .run_experiment(RelayConfig::new(25.0, 1000.0, 4000))
             .unwrap_err()
             .to_string();
         assert!(e.contains("cannot run the experiment"), "{e}");
@@ -1514,7 +1489,7 @@ mod tests {
             simulated.run_episode(gains).unwrap()
         );
         let e = link
-            .run_experiment(Experiment::Relay(relay_request(&definition)))
+            .run_experiment(relay_request(&definition))
             .unwrap_err()
             .to_string();
         assert!(e.contains("protocol version 1"), "{e}");

@@ -13,7 +13,7 @@ pub mod link;
 mod simulated;
 
 pub use device::{
-    DeviceRunner, Experiment, ExperimentRecord, HelloJson, LinkStats, LinkTiming, Reopen,
+    DeviceRunner, ExperimentRecord, HelloJson, LinkStats, LinkTiming, Reopen,
     refuse_simulator_only,
 };
 pub use journal::{Journal, Journaled};

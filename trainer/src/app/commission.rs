@@ -1,26 +1,30 @@
 //! `pidtune commission`: a loop file from nothing but a device. A bump test
-//! on the device's own loop, the model set identified from its record, the
-//! derived baseline certified on the set (all as `identify` does), then one
-//! supervised episode of that baseline on the device, against the model's
-//! prediction, before the loop file is written.
+//! or a relay on the device's own loop (the relay's hold at its bias is a
+//! bump too), the model set identified from the bump's record (held to the
+//! relay's ultimate point), the derived baseline certified on the set (all
+//! as `identify` does), then one supervised episode of that baseline on
+//! the device, against the model's prediction, before the loop file is
+//! written.
 
 use super::identify::{IdentifyReport, IdentifyRequest, identify_checked};
 use super::simulate::write_trajectory;
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::fs::check_outputs;
-use link_core::{ExperimentOutcome, RunBump, RunRelay};
+use super::relay::{RelayPlan, RunsRelay, lock_ultimate};
+use commission_core::{DEFAULT_LISTEN, RelayConfig};
 use loop_file::LoopDefinition;
 use runners::link::RunnerSpec;
-use runners::{DeviceRunner, EpisodeRunner, Experiment, LinkTiming, SimulatedRunner};
+use runners::{DeviceRunner, EpisodeRunner, LinkTiming, SimulatedRunner};
 use serde::Serialize;
 use std::path::Path;
 
 /// What `commission` is asked for.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CommissionRequest {
-    /// The bump's size, in output units (from `rest`).
-    pub size: f32,
+    /// The bump's size, in output units (from `rest`); `None`: no bump
+    /// but the relay's hold at its bias.
+    pub size: Option<f32>,
     /// The output before the bump, held by the device at rest.
     pub rest: f32,
     /// Samples of the bump; `None`: as many as the device holds.
@@ -30,9 +34,12 @@ pub struct CommissionRequest {
     pub band: Option<[f32; 2]>,
     /// `[loop] setpoint` of the loop written; `None`: `identify`'s.
     pub setpoint: Option<f64>,
-    /// Run a relay after the bump, whose ultimate point the fits must
-    /// predict: `Some(None)` around the middle of the bump's range with
-    /// half its size as amplitude, `Some(Some(a))` with amplitude `a`.
+    /// Run a relay (after the bump), whose ultimate point the fits must
+    /// predict: around the middle of the bump's range with half its size
+    /// as amplitude, or `Some(a)` as amplitude; without a bump, around
+    /// `rest + a`, its amplitude `a` (by default [`RELAY_FRACTION`] of the
+    /// output range), so that its hold at the bias is a bump of `a` from
+    /// rest.
     pub relay: Option<Option<f32>>,
 }
 
@@ -43,8 +50,10 @@ pub struct RelayRun {
     pub bias: f32,
     /// Its amplitude.
     pub amplitude: f32,
-    /// Samples it ran (settling and listening included).
+    /// Samples it ran in all: its hold at the bias and every run.
     pub samples: u32,
+    /// Its runs (each with its own lead).
+    pub runs: u8,
     /// The ultimate point it measured.
     pub measured: super::identify::UltimatePoint,
 }
@@ -80,8 +89,11 @@ pub struct CommissionReport {
     pub sample_time: f64,
     /// Its output limits.
     pub u_limits: [f64; 2],
-    /// Samples the bump ran, and recorded.
+    /// Samples the bump ran, and recorded (the relay's hold without a
+    /// bump).
     pub bump_samples: u32,
+    /// The record identified: the bump's, or the relay's hold.
+    pub identified_from: &'static str,
     /// The relay, when `--relay` ran one.
     pub relay: Option<RelayRun>,
     /// The identification of the bump's record.
@@ -136,10 +148,14 @@ pub fn commission(
     }
     outputs.extend(plot.map(|p| ("--plot", p)));
     check_outputs(&outputs, &[])?;
-    if !(request.size.is_finite() && request.size != 0.0 && request.rest.is_finite()) {
-        return Err(Error::invalid(
-            "--step must be a finite non-zero size, --rest a finite output",
-        ));
+    let step = match (request.size, request.relay) {
+        (Some(size), _) if size.is_finite() && size != 0.0 => Some(size),
+        (Some(_), _) => return Err(Error::invalid("--step must be a finite non-zero size")),
+        (None, Some(_)) => None,
+        (None, None) => return Err(Error::invalid("commission needs --step SIZE, --relay, or both")),
+    };
+    if !request.rest.is_finite() {
+        return Err(Error::invalid("--rest must be a finite output"));
     }
     let reopen = link.clone();
     let mut device = DeviceRunner::commissioning(link.open()?, timing)?
@@ -148,17 +164,21 @@ pub fn commission(
     let own = hello.settings;
     let dt = f64::from(own.sample_time);
     let [lo, hi] = own.limits;
-    let bumped = request.rest + request.size;
-    if !(lo..=hi).contains(&request.rest) || !(lo..=hi).contains(&bumped) {
-        return Err(Error::invalid(format!(
-            "--rest {} and --rest + --step {bumped} must lie within the device's output limits [{lo}, {hi}]",
-            request.rest
-        )));
+    let limits = pid_core::OutputLimits::new(lo, hi)?;
+    if let Some(size) = step {
+        let bumped = request.rest + size;
+        if !(lo..=hi).contains(&request.rest) || !(lo..=hi).contains(&bumped) {
+            return Err(Error::invalid(format!(
+                "--rest {} and --rest + --step {bumped} must lie within the device's output limits [{lo}, {hi}]",
+                request.rest
+            )));
+        }
     }
     let samples = request.samples.unwrap_or(hello.max_samples);
-    if samples < 16 || samples > hello.max_samples {
+    if samples < 2 * DEFAULT_LISTEN || samples > hello.max_samples {
         return Err(Error::invalid(format!(
-            "--samples {samples}: the device holds 16 to {} samples of a bump",
+            "--samples {samples}: the device holds {} to {} samples of a bump",
+            2 * DEFAULT_LISTEN,
             hello.max_samples
         )));
     }
@@ -166,42 +186,39 @@ pub fn commission(
     // The relay is checked before anything runs on the device.
     let relay = request
         .relay
-        .map(|amplitude| relay_request(request, amplitude, own.limits, samples))
+        .map(|amplitude| relay_plan(request, step, amplitude, limits, samples))
         .transpose()?;
-    let ran = device.run_experiment(Experiment::Bump(RunBump {
-        id: 0,
-        rest: request.rest,
-        size: request.size,
-        samples,
-        band,
-    }))?;
-    match ran.done.outcome {
-        ExperimentOutcome::Bump => {}
-        ExperimentOutcome::Aborted(code) => {
-            let why = commission_core::Abort::from_code(code)
-                .map_or("an unknown reason", super::relay::describe);
-            return Err(Error::invalid(format!(
-                "the bump test stopped after {} samples: {why}; its output is back at --rest {}",
-                ran.done.ran, request.rest
-            )));
+    let bump = match step {
+        Some(size) => {
+            let ran = device.run(
+                RelayConfig::bump(request.rest, size, samples).with_safety_band(band[0], band[1]),
+            )?;
+            if let Err(why) = ran.ended {
+                return Err(Error::invalid(format!(
+                    "the bump test stopped after {} samples: {}; its output is back at --rest {}",
+                    ran.ran,
+                    super::relay::describe(why),
+                    request.rest
+                )));
+            }
+            write_trajectory(record, &ran.y, &ran.u, dt)?;
+            Some(ran)
         }
-        ExperimentOutcome::Relay(_) => {
-            return Err(Error::invalid(
-                "the device answered the bump test with a relay",
-            ));
-        }
-    }
-    write_trajectory(record, &ran.y, &ran.u, dt)?;
-    let relay = match relay {
-        Some(asked) => Some(run_relay(
-            &mut device,
-            request,
-            asked,
-            &ran.y,
-            relay_record,
-        )?),
         None => None,
     };
+    let relay = match relay {
+        Some(plan) => Some(run_relay(&mut device, request, &plan, relay_record)?),
+        None => None,
+    };
+    let (bump_samples, identified_from) = match (&bump, &relay) {
+        (Some(b), _) => (b.ran, "the bump test"),
+        (None, Some((_, hold))) => {
+            write_trajectory(record, &hold.y, &hold.u, dt)?;
+            (hold.ran, "the relay's hold at its bias (a bump from rest)")
+        }
+        (None, None) => return Err(Error::invalid("commission needs --step SIZE, --relay, or both")),
+    };
+    let relay = relay.map(|(run, _)| run);
     drop(device);
 
     let identify_request = IdentifyRequest {
@@ -227,7 +244,8 @@ pub fn commission(
         link: link.to_string(),
         sample_time: dt,
         u_limits: [f64::from(lo), f64::from(hi)],
-        bump_samples: ran.done.ran,
+        bump_samples,
+        identified_from,
         relay,
         identify: identified,
         verification,
@@ -240,119 +258,123 @@ pub fn commission(
 /// the plant's (whose models put it at 22–29 s).
 pub const MIN_RELAY_STEPS: f32 = 4.0;
 
-/// The relay after a bump of `samples`: around the middle of the bump's
-/// range, `amplitude` (default half the bump's size) either way, so that it
-/// drives the actuator only where the bump already did; settled at its
-/// bias for as long as the bump runs; checked against the device's
-/// output `limits`.
+/// A relay's amplitude without a bump, as a fraction of the device's
+/// output range, by default.
+pub const RELAY_FRACTION: f32 = 0.1;
+
+/// The relay of `request`: after a bump of `step`, around the middle of
+/// the bump's range, `amplitude` (default half the bump's size) either
+/// way, so that it drives the actuator only where the bump already did;
+/// without one, around `rest + amplitude` (default [`RELAY_FRACTION`] of
+/// the range), so that it switches between the rest output and twice the
+/// amplitude above it. It holds the bias for `samples` (from rest: the
+/// device's whole record), the last [`DEFAULT_LISTEN`] listened to; each
+/// run from rest lasts ten holds (4096 samples at least). Checked against
+/// the device's output `limits`.
 ///
 /// # Errors
-/// A relay the device would refuse, named before the bump runs.
-fn relay_request(
+/// A relay the device would refuse, named before anything runs.
+fn relay_plan(
     request: &CommissionRequest,
+    step: Option<f32>,
     amplitude: Option<f32>,
-    [lo, hi]: [f32; 2],
+    limits: pid_core::OutputLimits,
     samples: u32,
-) -> Result<RunRelay> {
-    let bias = request.rest + 0.5 * request.size;
-    let amplitude = amplitude.unwrap_or(0.5 * request.size.abs());
-    let asked = RunRelay {
-        id: 1,
+) -> Result<RelayPlan> {
+    let (bias, amplitude) = match step {
+        Some(size) => (
+            request.rest + 0.5 * size,
+            amplitude.unwrap_or(0.5 * size.abs()),
+        ),
+        None => {
+            let a = amplitude.unwrap_or(RELAY_FRACTION * (limits.max() - limits.min()));
+            (request.rest + a, a)
+        }
+    };
+    if !(amplitude.is_finite() && amplitude > 0.0) {
+        return Err(Error::invalid("--relay-amplitude must be > 0"));
+    }
+    let plan = RelayPlan {
         bias,
         amplitude,
         hysteresis: None,
-        settle: samples,
-        listen: commission_core::DEFAULT_LISTEN,
-        budget: samples
-            .saturating_add(commission_core::DEFAULT_LISTEN)
-            .saturating_add(samples.saturating_mul(10).max(4096)),
+        settle: samples - DEFAULT_LISTEN,
+        listen: DEFAULT_LISTEN,
+        budget: samples.saturating_mul(10).max(4096),
         band: request.band.unwrap_or([f32::NEG_INFINITY, f32::INFINITY]),
         rest: request.rest,
-        reverse: false,
+        reverse: None,
     };
-    asked
-        .config(pid_core::OutputLimits::new(lo, hi)?)
-        .map_err(|e| {
-            Error::invalid(format!(
-                "--relay around {bias} ± {amplitude} on the device's outputs [{lo}, {hi}]: {e}"
-            ))
-        })?;
-    Ok(asked)
+    plan.check(limits)
+        .map_err(|e| Error::invalid(format!("--relay: {e}")))?;
+    Ok(plan)
 }
 
-/// Runs `asked` on the device after the bump (whose record is `bump_y`),
-/// reverse acting when the bump's `y` moved against its step, and writes
-/// its record to `path`.
+/// Runs the relay `plan` on the device and writes its last run's record to
+/// `path`; what it measured, and its hold's record.
 fn run_relay(
     device: &mut DeviceRunner,
     request: &CommissionRequest,
-    mut asked: RunRelay,
-    bump_y: &[f32],
+    plan: &RelayPlan,
     path: &Path,
-) -> Result<RelayRun> {
+) -> Result<(RelayRun, super::relay::RelayRecord)> {
     let dt = f64::from(device.hello().settings.sample_time);
-    let tail = &bump_y[bump_y.len() - bump_y.len() / 10..];
-    let end = tail.iter().map(|&y| f64::from(y)).sum::<f64>() / tail.len().max(1) as f64;
-    let moved = end - bump_y.first().map_or(0.0, |&y| f64::from(y));
-    asked.reverse = moved * f64::from(request.size) < 0.0;
-    let (bias, amplitude) = (asked.bias, asked.amplitude);
-    let ran = device.run_experiment(Experiment::Relay(asked))?;
-    write_trajectory(path, &ran.y, &ran.u, dt)?;
-    match ran.done.outcome {
-        ExperimentOutcome::Relay(estimate) => {
-            // The smallest step y takes in the record: a quantised sensor's
-            // resolution (0 for a clean one).
-            let resolution = ran
-                .y
-                .windows(2)
-                .map(|w| (w[1] - w[0]).abs())
-                .filter(|&d| d > 0.0)
-                .fold(f32::INFINITY, f32::min);
-            let span = 2.0 * estimate.amplitude;
-            let lost = if span < MIN_RELAY_STEPS * resolution {
-                Some(format!(
-                    "its peak-to-peak {span:.4} spans under {MIN_RELAY_STEPS} of y's steps of \
-                     {resolution:.4}"
-                ))
-            } else if estimate.amplitude < 2.0 * estimate.hysteresis {
-                Some(format!(
-                    "its amplitude is under twice the noise band's hysteresis {:.4}",
-                    estimate.hysteresis
-                ))
-            } else {
-                None
-            };
-            if let Some(why) = lost {
-                return Err(Error::invalid(format!(
-                    "the relay's oscillation, y ±{:.4}, is lost in the measurement ({why}), so \
-                     its Ku and Pu are not measured: a larger --relay-amplitude, or commission \
-                     without --relay; nothing written but the records",
-                    estimate.amplitude
-                )));
-            }
-            Ok(RelayRun {
-                bias,
-                amplitude,
-                samples: ran.done.ran,
-                measured: super::identify::UltimatePoint {
-                    ku: f64::from(estimate.ultimate_gain),
-                    pu: f64::from(estimate.period_samples) * dt,
-                },
-            })
-        }
-        ExperimentOutcome::Aborted(code) => {
-            let why = commission_core::Abort::from_code(code)
-                .map_or("an unknown reason", super::relay::describe);
-            Err(Error::invalid(format!(
-                "the relay stopped after {} samples: {why}; its output is back at --rest {}; \
+    let locked = lock_ultimate(device, plan)?;
+    let last = locked.last.as_ref().unwrap_or(&locked.hold);
+    write_trajectory(path, &last.y, &last.u, dt)?;
+    let estimate = match locked.outcome {
+        Ok(estimate) => estimate,
+        Err(why) => {
+            return Err(Error::invalid(format!(
+                "the relay stopped after {} samples: {}; its output is back at --rest {}; \
                  nothing written but the records",
-                ran.done.ran, request.rest
-            )))
+                locked.samples,
+                super::relay::describe(why),
+                request.rest
+            )));
         }
-        ExperimentOutcome::Bump => Err(Error::invalid(
-            "the device answered the relay with a bump test",
-        )),
+    };
+    // The smallest step y takes in the record: a quantised sensor's
+    // resolution (0 for a clean one).
+    let resolution = last
+        .y
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .filter(|&d| d > 0.0)
+        .fold(f32::INFINITY, f32::min);
+    let span = 2.0 * estimate.amplitude;
+    let lost = if span < MIN_RELAY_STEPS * resolution {
+        Some(format!(
+            "its peak-to-peak {span:.4} spans under {MIN_RELAY_STEPS} of y's steps of \
+             {resolution:.4}"
+        ))
+    } else if estimate.amplitude < 2.0 * estimate.hysteresis {
+        Some(format!(
+            "its amplitude is under twice the noise band's hysteresis {:.4}",
+            estimate.hysteresis
+        ))
+    } else {
+        None
+    };
+    if let Some(why) = lost {
+        return Err(Error::invalid(format!(
+            "the relay's oscillation, y ±{:.4}, is lost in the measurement ({why}), so its Ku \
+             and Pu are not measured: a larger --relay-amplitude, or commission with --step \
+             and without --relay; nothing written but the records",
+            estimate.amplitude
+        )));
     }
+    let run = RelayRun {
+        bias: plan.bias,
+        amplitude: plan.amplitude,
+        samples: locked.samples,
+        runs: estimate.trials,
+        measured: super::identify::UltimatePoint {
+            ku: f64::from(estimate.ultimate_gain),
+            pu: f64::from(estimate.period_samples) * dt,
+        },
+    };
+    Ok((run, locked.hold))
 }
 
 /// The certified baseline of the loop file `text` for one supervised

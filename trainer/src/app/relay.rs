@@ -1,17 +1,22 @@
-//! `pidtune relay`: the device's relay experiment (`commission-core`) run on
-//! the loop's simulated plant, with measurement noise, and its `Ku`, `Pu`
-//! set beside the exact values of the sampled loop.
+//! `pidtune relay`: the relay experiment (`commission-core`) run on the
+//! loop's simulated plant, with measurement noise, or on a device, and its
+//! `Ku`, `Pu` set beside the exact values of the sampled loop; and the
+//! host's side of every relay ([`lock_ultimate`]): the device switches and
+//! records, the host reads the records and chooses the next run.
 
 use crate::error::{Error, Result};
-use commission_core::{Abort, Progress, Relay};
-use link_core::{ExperimentOutcome, RelayEstimate, RunRelay};
+use commission_core::{
+    Abort, DEFAULT_LISTEN, Listened, Oscillation, PhaseLock, Progress, Relay, RelayConfig,
+    RelayResult,
+};
+use link_core::ExperimentOutcome;
 use loop_file::LoopDefinition;
 use pid_core::Gains;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64Mcg;
 use runners::link::RunnerSpec;
-use runners::{DeviceRunner, Experiment, LinkTiming};
+use runners::{DeviceRunner, LinkTiming};
 use serde::Serialize;
 use sim::{Direction, Plant};
 
@@ -173,48 +178,283 @@ fn bias_and_amplitude(
 pub enum RelayOn {
     /// On the loop's model, with `RelaySettings`' noise.
     Model,
-    /// On a device over a link (docs/WIRE.md, protocol 2).
+    /// On a device over a link (docs/WIRE.md, protocol 6).
     Device(RunnerSpec, LinkTiming),
 }
 
-/// What the relay ran and saw.
-struct Ran {
-    outcome: std::result::Result<RelayEstimate, Abort>,
-    samples: u32,
-    y: Vec<f32>,
-    u: Vec<f32>,
+/// One run of a relay configuration: how it ended, the samples it ran, and
+/// its record.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RelayRecord {
+    /// `Err` with the reason when it stopped early.
+    pub ended: std::result::Result<(), Abort>,
+    /// Samples it ran.
+    pub ran: u32,
+    /// The recorded measurements, oldest first.
+    pub y: Vec<f32>,
+    /// The recorded outputs.
+    pub u: Vec<f32>,
 }
 
-/// The relay request for `definition`: the same on the model and on a
-/// device.
-fn request(definition: &LoopDefinition, settings: &RelaySettings) -> Result<(RunRelay, String)> {
+/// What runs a relay configuration: the loop's model, or a device.
+pub trait RunsRelay {
+    /// The samples it can record of one run.
+    fn capacity(&self) -> u32;
+    /// Runs `relay` from the process's start condition.
+    ///
+    /// # Errors
+    /// The link's, or a configuration the device refuses.
+    fn run(&mut self, relay: RelayConfig) -> Result<RelayRecord>;
+}
+
+impl RunsRelay for runners::DeviceRunner {
+    fn capacity(&self) -> u32 {
+        self.hello().max_samples
+    }
+
+    fn run(&mut self, relay: RelayConfig) -> Result<RelayRecord> {
+        let record = self.run_experiment(relay)?;
+        let ended = match record.done.outcome {
+            ExperimentOutcome::Ran => Ok(()),
+            ExperimentOutcome::Aborted(code) => Err(Abort::from_code(code).ok_or_else(|| {
+                Error::invalid(format!("the device answered an unknown abort code {code}"))
+            })?),
+        };
+        Ok(RelayRecord {
+            ended,
+            ran: record.done.ran,
+            y: record.y,
+            u: record.u,
+        })
+    }
+}
+
+/// The loop's model as a device: each run from rest (state 0), the
+/// measurement with Gaussian noise from one seeded stream.
+struct OnModel<'a> {
+    definition: &'a LoopDefinition,
+    normal: Normal<f32>,
+    rng: Pcg64Mcg,
+}
+
+impl RunsRelay for OnModel<'_> {
+    fn capacity(&self) -> u32 {
+        RECORD as u32
+    }
+
+    fn run(&mut self, relay: RelayConfig) -> Result<RelayRecord> {
+        let setup = &self.definition.setup;
+        let mut plant = setup
+            .model
+            .discretize(setup.sample_time)?
+            .dynamic_plant()
+            .map_err(|e| Error::invalid(format!("plant: {e}")))?;
+        let (mut ys, mut us) = (vec![0.0; RECORD], vec![0.0; RECORD]);
+        let mut experiment = Relay::new(&relay, setup.limits, &mut ys, &mut us)
+            .map_err(|e| Error::invalid(format!("relay: {e}")))?;
+        let ended = loop {
+            let y = plant.output() + self.normal.sample(&mut self.rng);
+            let sample = experiment.update(y);
+            plant.step(sample.output);
+            match sample.progress {
+                Progress::Running => {}
+                Progress::Done(_) => break Ok(()),
+                Progress::Aborted(why) => break Err(why),
+            }
+        };
+        let (ran, n) = (experiment.ran(), experiment.recorded());
+        ys.truncate(n);
+        us.truncate(n);
+        Ok(RelayRecord {
+            ended,
+            ran,
+            y: ys,
+            u: us,
+        })
+    }
+}
+
+/// The relay a host asks for: around `bias ± amplitude`, after holding the
+/// bias `settle` samples and listening to the last `listen` of them (the
+/// operating point and, without `hysteresis`, the noise band), each run
+/// `budget` samples long from rest, the output at `rest` after each.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RelayPlan {
+    /// The output switched around.
+    pub bias: f32,
+    /// How far.
+    pub amplitude: f32,
+    /// A fixed hysteresis; `None`: three noise deviations, listened to.
+    pub hysteresis: Option<f32>,
+    /// Samples of the hold at the bias, from rest.
+    pub settle: u32,
+    /// Its last samples listened to.
+    pub listen: u32,
+    /// Samples of each relay run.
+    pub budget: u32,
+    /// The measurement must stay within it.
+    pub band: [f32; 2],
+    /// The output after each run and on an abort.
+    pub rest: f32,
+    /// A reverse-acting process; `None`: judged from the hold, by whether
+    /// `y` moved against the output's step from rest to the bias.
+    pub reverse: Option<bool>,
+}
+
+impl RelayPlan {
+    /// The hold at the bias: its last samples recorded, as many as `capacity`.
+    pub fn hold(&self, capacity: u32) -> RelayConfig {
+        let total = self.settle.saturating_add(self.listen);
+        RelayConfig::new(self.bias, 0.0, total)
+            .recording_from(total.saturating_sub(capacity))
+            .with_safety_band(self.band[0], self.band[1])
+            .with_rest_output(self.rest)
+    }
+
+    /// A relay run with `lead` around `centre ± hysteresis`: its last
+    /// samples recorded, as many as `capacity`.
+    pub fn run(
+        &self,
+        centre: f32,
+        hysteresis: f32,
+        lead: f32,
+        reverse: bool,
+        capacity: u32,
+    ) -> RelayConfig {
+        let relay = RelayConfig::new(self.bias, self.amplitude, self.budget)
+            .around(centre, hysteresis)
+            .with_lead(lead)
+            .recording_from(self.budget.saturating_sub(capacity))
+            .with_safety_band(self.band[0], self.band[1])
+            .with_rest_output(self.rest);
+        if reverse {
+            relay.reverse_acting()
+        } else {
+            relay
+        }
+    }
+
+    /// Whether a device with output `limits` runs both, checked before
+    /// anything runs.
+    ///
+    /// # Errors
+    /// What [`RelayConfig::check`] refuses, in words.
+    pub fn check(&self, limits: pid_core::OutputLimits) -> Result<()> {
+        let run = self.run(0.0, self.hysteresis.unwrap_or(0.0), 0.0, false, 1);
+        self.hold(1)
+            .check(limits)
+            .and_then(|()| run.check(limits))
+            .map_err(|e| {
+                Error::invalid(format!(
+                    "the relay around {} ± {} within the outputs [{}, {}]: {e}",
+                    self.bias,
+                    self.amplitude,
+                    limits.min(),
+                    limits.max()
+                ))
+            })
+    }
+}
+
+/// What a relay found: the ultimate point or why not, with its records.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Locked {
+    /// The ultimate point, or why the relay stopped.
+    pub outcome: std::result::Result<RelayResult, Abort>,
+    /// Samples run in all (the hold and every relay run).
+    pub samples: u32,
+    /// The hold's record (from rest when it fits: a bump to the bias).
+    pub hold: RelayRecord,
+    /// The last relay run's record.
+    pub last: Option<RelayRecord>,
+}
+
+/// The host's relay on `device`: the hold at the bias (the operating point
+/// and noise band from its last `listen` samples), then relay runs from
+/// rest, each with the lead [`PhaseLock`] chooses, until the oscillation's
+/// phase is locked to −180°.
+///
+/// # Errors
+/// The device's (the link, a refused configuration).
+pub fn lock_ultimate(device: &mut dyn RunsRelay, plan: &RelayPlan) -> Result<Locked> {
+    let capacity = device.capacity();
+    let hold = device.run(plan.hold(capacity))?;
+    let mut samples = hold.ran;
+    let stopped = |why, samples, hold, last| Locked {
+        outcome: Err(why),
+        samples,
+        hold,
+        last,
+    };
+    if let Err(why) = hold.ended {
+        return Ok(stopped(why, samples, hold, None));
+    }
+    let heard = &hold.y[hold.y.len().saturating_sub(plan.listen as usize)..];
+    let Some(listened) = Listened::of(heard) else {
+        return Ok(stopped(Abort::NonFinite, samples, hold, None));
+    };
+    let hysteresis = plan.hysteresis.unwrap_or(listened.hysteresis());
+    let reverse = plan.reverse.unwrap_or_else(|| moved_against(&hold.y, plan.bias - plan.rest));
+    let mut lock = PhaseLock::new(listened.centre, hysteresis);
+    loop {
+        let lead = lock.lead();
+        let run = device.run(plan.run(listened.centre, hysteresis, lead, reverse, capacity))?;
+        samples = samples.saturating_add(run.ran);
+        let seen = run
+            .ended
+            .and_then(|()| Oscillation::measure(&run.y, &run.u, lead, reverse));
+        match seen {
+            Err(why) => return Ok(stopped(why, samples, hold, Some(run))),
+            Ok(seen) => {
+                if let Some(result) = lock.add(seen) {
+                    return Ok(Locked {
+                        outcome: Ok(result),
+                        samples,
+                        hold,
+                        last: Some(run),
+                    });
+                }
+            }
+        }
+    }
+}
+
+/// Whether `y`, a record from rest of a step of `step`, moved against it:
+/// the mean of its last tenth less its first sample, of the other sign.
+pub fn moved_against(y: &[f32], step: f32) -> bool {
+    let tail = &y[y.len() - y.len() / 10..];
+    let end = tail.iter().map(|&v| f64::from(v)).sum::<f64>() / tail.len().max(1) as f64;
+    let moved = end - y.first().map_or(0.0, |&v| f64::from(v));
+    moved * f64::from(step) < 0.0
+}
+
+/// The relay plan for `definition`: the same on the model and on a device.
+fn plan(definition: &LoopDefinition, settings: &RelaySettings) -> Result<(RelayPlan, String)> {
     let setup = &definition.setup;
     let (bias, amplitude, chosen) = bias_and_amplitude(definition, settings.amplitude)?;
     let samples = setup.test.samples;
-    let request = RunRelay {
-        id: 0,
+    let plan = RelayPlan {
         bias,
         amplitude,
         hysteresis: settings.hysteresis,
         // Settle at the bias first for one episode's length, several
         // residence times, as an engineer waits for the process to come to
-        // rest; then ten episodes' worth for the relay.
+        // rest; each run from rest then takes ten episodes' worth.
         settle: samples,
-        listen: commission_core::DEFAULT_LISTEN,
-        budget: samples.saturating_mul(11).max(4096),
+        listen: DEFAULT_LISTEN,
+        budget: samples.saturating_mul(10).max(4096),
         band: [f32::NEG_INFINITY, f32::INFINITY],
         rest: bias,
-        reverse: setup.direction == Direction::Reverse,
+        reverse: Some(setup.direction == Direction::Reverse),
     };
     // Checked here, before anything runs, as the device checks it.
-    request
-        .config(setup.limits)
-        .map_err(|e| Error::invalid(format!("relay: {e}")))?;
-    Ok((request, chosen))
+    plan.check(setup.limits)?;
+    Ok((plan, chosen))
 }
 
 /// Runs the relay on `definition`'s model (with `settings`' noise) or on a
-/// device, and sets its estimate beside the sampled loop's exact point.
+/// device, and sets its estimate beside the sampled loop's exact point; the
+/// last run's record.
 ///
 /// # Errors
 /// Bad settings, a plant that cannot be stepped, the device link.
@@ -226,17 +466,29 @@ pub fn relay(
     if !(settings.noise_std.is_finite() && settings.noise_std >= 0.0) {
         return Err(Error::invalid("--noise-std must be finite and ≥ 0"));
     }
-    let (asked, chosen) = request(definition, settings)?;
-    let ran = match on {
-        RelayOn::Model => on_model(definition, settings, &asked)?,
-        RelayOn::Device(spec, timing) => on_device(definition, spec, *timing, asked)?,
+    let (plan, chosen) = plan(definition, settings)?;
+    let locked = match on {
+        RelayOn::Model => {
+            let normal = Normal::new(0.0, settings.noise_std)
+                .map_err(|_| Error::invalid("--noise-std must be finite and ≥ 0"))?;
+            let mut model = OnModel {
+                definition,
+                normal,
+                rng: Pcg64Mcg::seed_from_u64(settings.seed),
+            };
+            lock_ultimate(&mut model, &plan)?
+        }
+        RelayOn::Device(spec, timing) => {
+            let reopen = spec.clone();
+            let mut device = DeviceRunner::connect(spec.open()?, definition, 0, *timing)?
+                .reconnecting(Box::new(move || reopen.open()));
+            lock_ultimate(&mut device, &plan)?
+        }
     };
     let setup = &definition.setup;
-    let (bias, amplitude) = (asked.bias, asked.amplitude);
-    let outcome = ran.outcome;
     let exact = exact_ultimate_point(definition)?;
     let dt = setup.sample_time;
-    let measured = outcome.ok().map(|r| Measured {
+    let measured = locked.outcome.ok().map(|r| Measured {
         ku: f64::from(r.ultimate_gain),
         pu: f64::from(r.period_samples) * dt,
         phase_deg: f64::from(r.phase_deg),
@@ -256,91 +508,23 @@ pub fn relay(
             RelayOn::Model => "the loop's model (simulated)".into(),
             RelayOn::Device(spec, _) => format!("the device at {spec}"),
         },
-        bias,
-        amplitude,
+        bias: plan.bias,
+        amplitude: plan.amplitude,
         chosen,
         noise_std: match on {
             RelayOn::Model => settings.noise_std,
             RelayOn::Device(..) => 0.0,
         },
         seed: settings.seed,
-        samples: ran.samples,
-        aborted: outcome.err().map(describe),
+        samples: locked.samples,
+        aborted: locked.outcome.err().map(describe),
         measured,
         exact,
         ku_error_pct,
         pu_error_pct,
     };
-    Ok((report, ran.y, ran.u))
-}
-
-fn on_model(
-    definition: &LoopDefinition,
-    settings: &RelaySettings,
-    asked: &RunRelay,
-) -> Result<Ran> {
-    let setup = &definition.setup;
-    let config = asked
-        .config(setup.limits)
-        .map_err(|e| Error::invalid(format!("relay: {e}")))?;
-    let mut plant = setup
-        .model
-        .discretize(setup.sample_time)?
-        .dynamic_plant()
-        .map_err(|e| Error::invalid(format!("plant: {e}")))?;
-    let normal = Normal::new(0.0, settings.noise_std)
-        .map_err(|_| Error::invalid("--noise-std must be finite and ≥ 0"))?;
-    let mut rng = Pcg64Mcg::seed_from_u64(settings.seed);
-    let (mut ys, mut us) = (vec![0.0; RECORD], vec![0.0; RECORD]);
-    let mut experiment = Relay::new(&config, &mut ys, &mut us);
-    let mut samples = 0u32;
-    let outcome = loop {
-        let y = plant.output() + normal.sample(&mut rng);
-        let sample = experiment.update(y);
-        samples += 1;
-        plant.step(sample.output);
-        match sample.progress {
-            Progress::Running => {}
-            Progress::Done(result) => break Ok(RelayEstimate::from(result)),
-            Progress::Aborted(why) => break Err(why),
-        }
-    };
-    let (y, u) = experiment.record().iter().unzip();
-    Ok(Ran {
-        outcome,
-        samples,
-        y,
-        u,
-    })
-}
-
-fn on_device(
-    definition: &LoopDefinition,
-    spec: &RunnerSpec,
-    timing: LinkTiming,
-    asked: RunRelay,
-) -> Result<Ran> {
-    let reopen = spec.clone();
-    let mut device = DeviceRunner::connect(spec.open()?, definition, 0, timing)?
-        .reconnecting(Box::new(move || reopen.open()));
-    let record = device.run_experiment(Experiment::Relay(asked))?;
-    let outcome = match record.done.outcome {
-        ExperimentOutcome::Relay(estimate) => Ok(estimate),
-        ExperimentOutcome::Aborted(code) => Err(Abort::from_code(code).ok_or_else(|| {
-            Error::invalid(format!("the device answered an unknown abort code {code}"))
-        })?),
-        ExperimentOutcome::Bump => {
-            return Err(Error::invalid(
-                "the device answered the relay with a bump test",
-            ));
-        }
-    };
-    Ok(Ran {
-        outcome,
-        samples: record.done.ran,
-        y: record.y,
-        u: record.u,
-    })
+    let last = locked.last.unwrap_or(locked.hold);
+    Ok((report, last.y, last.u))
 }
 
 /// An abort as the report says it.
@@ -348,7 +532,9 @@ pub fn describe(abort: Abort) -> &'static str {
     match abort {
         Abort::NonFinite => "a measurement was not finite",
         Abort::OutOfBand => "the measurement left the safety band",
-        Abort::NotSettled => "the oscillation did not settle within the sample budget",
-        Abort::RecordTooShort => "two periods of the oscillation do not fit the record",
+        Abort::NotSettled => {
+            "the oscillation did not settle within the sample budget (its last periods differ)"
+        }
+        Abort::RecordTooShort => "four periods of the oscillation do not fit the record",
     }
 }

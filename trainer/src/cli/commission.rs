@@ -1,5 +1,6 @@
 //! `pidtune commission`: a loop file from nothing but a device (a bump
-//! test on it, identified, its baseline verified with one episode on it).
+//! test or a relay on it, identified, its baseline verified with one
+//! episode on it).
 
 use crate::app::commission::{CommissionRequest, commission};
 use crate::error::{Error, Result};
@@ -14,9 +15,9 @@ pub(super) struct Args {
     /// envelope that takes the loop it identifies: docs/WIRE.md).
     #[arg(long = "loop", value_name = "LOOP", value_parser = parse_loop)]
     loop_spec: RunnerSpec,
-    /// The bump's size, in the device's output units (from --rest).
-    #[arg(long = "step", value_name = "SIZE", allow_hyphen_values = true)]
-    size: f32,
+    /// The bump's size, in the device's output units (from --rest) [needed without --relay].
+    #[arg(long = "step", value_name = "SIZE", allow_hyphen_values = true, required_unless_present = "relay")]
+    size: Option<f32>,
     /// The output at rest, before and after the bump.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     rest: f32,
@@ -29,12 +30,13 @@ pub(super) struct Args {
     /// `[loop] setpoint` of the loop written [default: a tenth of y's range in the record].
     #[arg(long, allow_hyphen_values = true)]
     setpoint: Option<f64>,
-    /// After the bump, a relay around the middle of its range (its record beside --out,
-    /// NAME.relay.csv): only the fits, and model-set members, that predict its Ku and Pu are
-    /// written.
+    /// A relay (its last run's record beside --out, NAME.relay.csv): only the fits, and
+    /// model-set members, that predict its Ku and Pu are written. After a --step, around the
+    /// middle of its range; without one, around --rest + A, its hold there the bump identified.
     #[arg(long)]
     relay: bool,
-    /// The relay's amplitude [default: half the bump's size].
+    /// The relay's amplitude [default: half the bump's size; without --step, 10 % of the
+    /// device's output range].
     #[arg(long, value_name = "A", requires = "relay")]
     relay_amplitude: Option<f32>,
     /// The loop file to write.
@@ -114,22 +116,31 @@ pub(super) fn run(args: &Args) -> Result<()> {
         out!("{}", report::to_string(&r)?);
         return Ok(());
     }
+    let bump = match (args.size, &r.relay) {
+        (Some(size), _) => format!("a bump of {size} from {}", args.rest),
+        (None, Some(relay)) => format!(
+            "the relay's hold at u = {} from {} (a bump of {})",
+            relay.bias,
+            args.rest,
+            relay.bias - args.rest
+        ),
+        (None, None) => String::new(),
+    };
     out!(
-        "the device at {}: Δt = {} s, u ∈ [{}, {}]; a bump of {} from {} for {} samples, recorded in {}",
+        "the device at {}: Δt = {} s, u ∈ [{}, {}]; {bump} for {} samples, recorded in {} and identified",
         r.link,
         r.sample_time,
         r.u_limits[0],
         r.u_limits[1],
-        args.size,
-        args.rest,
         r.bump_samples,
         record.display()
     );
     if let Some(relay) = &r.relay {
         out!(
-            "a relay around u = {} ± {} for {} samples, recorded in {}: Ku {:.4}, Pu {:.3} s",
+            "a relay around u = {} ± {}, {} runs from rest with the switch's lead locking the phase to −180°, {} samples in all, the last run recorded in {}: Ku {:.4}, Pu {:.3} s",
             relay.bias,
             relay.amplitude,
+            relay.runs,
             relay.samples,
             relay_record.display(),
             relay.measured.ku,

@@ -227,7 +227,7 @@ fn a_run_on_the_emulated_board_is_the_simulated_run() {
         assert_eq!(link["episodes"], 51, "the baseline's and 50 more");
         // The board announces itself at boot in protocol 1; the answer to the
         // host's hello is in the newest.
-        assert_eq!(link["first_hello"]["protocol"], 5);
+        assert_eq!(link["first_hello"]["protocol"], 6);
         assert_eq!(link["error"], serde_json::Value::Null);
     }
 }
@@ -366,7 +366,7 @@ fn a_load_weighted_loop_runs_on_the_board_as_in_the_simulator() {
     assert_eq!(s["loop"]["objective"]["step_samples"], 110);
     let link = link(&device);
     assert_eq!(link["episodes"], 9);
-    assert_eq!(link["last_hello"]["protocol"], 5);
+    assert_eq!(link["last_hello"]["protocol"], 6);
 
     let plain = format!("qemu:{}", images.plain.display());
     let out = dir.path().join("plain");
@@ -395,9 +395,9 @@ fn experiments_image() -> Option<&'static Path> {
 }
 
 /// From nothing but the board (its image built once, for its own loop):
-/// `commission --relay` on the Cortex-M4 image under QEMU (a bump, then a
-/// relay whose `Ku` and `Pu` are the board's within 5 % and hold the
-/// fits) writes a loop file of its
+/// `commission --relay` on the Cortex-M4 image under QEMU (the relay
+/// alone: its hold at the bias is the bump identified, its `Ku` and `Pu`
+/// are the board's within 5 % and hold the fits) writes a loop file of its
 /// plant other than the paper's loop, which the board adopts; `tune` on it
 /// ends with gains stable with `Ms ≤ 2.2` on the board's true plant (the
 /// paper's, which the stand-in steps), near the constrained optimum, and
@@ -410,15 +410,14 @@ fn the_board_is_commissioned_from_nothing_and_tuned() {
     let dir = tempfile::tempdir().unwrap();
     let qemu = format!("qemu:{}", image.display());
     let loop_file = dir.path().join("board.loop.toml");
-    // With the relay after the bump: its ultimate point is the board's
-    // own, and the fits written predict it.
+    // The relay alone: its hold at its bias (12, a tenth of the board's
+    // output range, from rest) is the bump identified, its ultimate point
+    // the board's own, and the fits written predict it.
     let commissioned: serde_json::Value = serde_json::from_slice(
         &pidtune(&[
             "commission",
             "--loop",
             &qemu,
-            "--step",
-            "10",
             "--setpoint",
             "5",
             "--relay",
@@ -443,7 +442,16 @@ fn the_board_is_commissioned_from_nothing_and_tuned() {
     assert!((pu / exact_pu - 1.0).abs() < 0.05, "{measured}");
     let choices = commissioned["identify"]["choices"].to_string();
     assert!(choices.contains("relay: Ku"), "{choices}");
+    assert!(
+        commissioned["identified_from"]
+            .as_str()
+            .unwrap()
+            .contains("the relay's hold"),
+        "{commissioned}"
+    );
+    assert_eq!(commissioned["relay"]["bias"], 12.0);
     assert!(dir.path().join("board.loop.relay.csv").exists());
+    assert!(dir.path().join("board.loop.bump.csv").exists());
     let run = dir.path().join("run");
     pidtune(&[
         "tune",
@@ -1471,7 +1479,7 @@ fn the_example_heater_is_tuned_with_a_load_step_unless_its_noise_hides_it() {
         stdout.contains("a load step of -10.0000 (10.0 % of the output range) at sample 500"),
         "{stdout}"
     );
-    assert_eq!(link["last_hello"]["protocol"], 5);
+    assert_eq!(link["last_hello"]["protocol"], 6);
     assert_holds_on_the_heater(weighted, 20.0);
     let baseline = pid_core::Gains::new(4.0, 200.0, 0.0).unwrap();
     let (a, b) = (heater_load_iae(baseline), heater_load_iae(weighted));
@@ -1747,7 +1755,7 @@ fn a_relay_lost_in_the_sensors_steps_is_refused_at_commissioning() {
     let (early, first) = heater_device(Heater::new(HeaterSpec::LAB, 1), 1);
     let args = ["--step", "40", "--relay", "--relay-amplitude", "30"];
     let stderr = refused_commission(&early, &args, &loop_file, first);
-    assert!(stderr.contains("--relay around 20 ± 30"), "{stderr}");
+    assert!(stderr.contains("the relay around 20 ± 30"), "{stderr}");
     assert!(!dir.path().join("heater.loop.bump.csv").exists());
     let stderr = refused_commission(&address, &["--step", "40", "--relay"], &loop_file, device);
     assert!(stderr.contains("is lost in the measurement"), "{stderr}");

@@ -146,9 +146,11 @@ pub struct Heater {
     /// The reading reported as 0: ambient (deviations from rest, as a loop
     /// file has them), or 0 °C for a device that reports absolute °C.
     zero: f64,
-    /// How far ambient rises at each episode's start (°C): a room warming
-    /// through the day.
+    /// How far ambient rises at each start but the first (°C): a room
+    /// warming through the day.
     drift: f64,
+    /// Whether the heater has started a run since it was built.
+    started: bool,
     /// Units of the reading per °C (1: °C; 10: tenths of a degree, as
     /// many sensors' registers hold it).
     scale: f64,
@@ -176,6 +178,7 @@ impl Heater {
             seed,
             zero: spec.ambient,
             drift: 0.0,
+            started: false,
             scale: 1.0,
         }
     }
@@ -192,8 +195,9 @@ impl Heater {
     }
 
     /// The same heater in a room whose air warms by `per_episode` °C at
-    /// each episode's start, so that an episode no longer starts at the
-    /// rest an earlier experiment measured.
+    /// each start of a run (an episode, or an experiment) after the first,
+    /// so that an episode no longer starts at the rest an earlier
+    /// experiment measured.
     #[must_use]
     pub fn drifting(mut self, per_episode: f64) -> Self {
         self.drift = per_episode;
@@ -235,7 +239,10 @@ impl Process for Heater {
     /// episode starts from the same state, as a bench heater left to cool
     /// would (an unpaced device does so at once).
     fn start_episode(&mut self) {
-        self.spec.ambient += self.drift;
+        if self.started {
+            self.spec.ambient += self.drift;
+        }
+        self.started = true;
         self.block = self.spec.ambient;
         self.sensor = self.spec.ambient;
         self.output = 0.0;

@@ -42,7 +42,9 @@ impl fmt::Display for ExperimentError {
             Self::Hysteresis => "the hysteresis must be ≥ 0",
             Self::Band => "the safety band must be [low, high] with low < high",
             Self::Lead => "the relay's lead must lie within ±2 samples",
-            Self::Samples => "the relay must run 1 to 2^22 samples and record from a sample it runs",
+            Self::Samples => {
+                "the relay must run 1 to 2^22 samples and record from a sample it runs"
+            }
         })
     }
 }

@@ -111,20 +111,24 @@ impl Oscillation {
             // could not have shown four, however settled.
             let [.., last_but_one, last] = ups;
             let period = last.saturating_sub(last_but_one);
-            return Err(if (2..ups.len()).contains(&found) && period.saturating_mul(4) > len {
-                Abort::RecordTooShort
-            } else {
-                Abort::NotSettled
-            });
+            return Err(
+                if (2..ups.len()).contains(&found) && period.saturating_mul(4) > len {
+                    Abort::RecordTooShort
+                } else {
+                    Abort::NotSettled
+                },
+            );
         };
         // The window: the samples after u1 up to u3's.
         let window = u3.saturating_sub(u1);
         let start = u1.saturating_add(1);
         let ys = y.get(start..=u3).unwrap_or(&[]);
         let us = u.get(start..=u3).unwrap_or(&[]);
-        let (high, low) = ys.iter().fold((f32::NEG_INFINITY, f32::INFINITY), |(h, l), &v| {
-            (h.max(v), l.min(v))
-        });
+        let (high, low) = ys
+            .iter()
+            .fold((f32::NEG_INFINITY, f32::INFINITY), |(h, l), &v| {
+                (h.max(v), l.min(v))
+            });
         let omega = core::f32::consts::TAU * MEASURED_PERIODS as f32 / window as f32;
         let (y1, u1h) = harmonic(ys, us, omega);
         let pi = core::f32::consts::PI;

@@ -1,8 +1,8 @@
 //! The host's side of the relay: which lead the next run takes, and the
 //! ultimate point once the oscillations straddle −180°.
 
-use crate::{Oscillation, RelayResult};
 use crate::relay_config::MAX_LEAD;
+use crate::{Oscillation, RelayResult};
 
 /// Runs measured at most, each with its own lead.
 pub const MAX_TRIALS: u8 = 6;

@@ -149,7 +149,11 @@ impl RelayConfig {
         if self.amplitude < 0.0 {
             return Err(ExperimentError::Amplitude);
         }
-        let outputs = [self.bias + self.amplitude, self.bias - self.amplitude, self.rest];
+        let outputs = [
+            self.bias + self.amplitude,
+            self.bias - self.amplitude,
+            self.rest,
+        ];
         if !outputs.iter().all(|&u| limits.contains(u)) {
             return Err(ExperimentError::OutsideLimits);
         }
@@ -212,8 +216,18 @@ impl RelayConfig {
         for (word, chunk) in words.iter_mut().zip(body.chunks_exact(4)) {
             *word = u32::from_le_bytes(chunk.try_into().ok()?);
         }
-        let [bias, amplitude, centre, hysteresis, lead, samples, record_from, low, high, rest] =
-            words;
+        let [
+            bias,
+            amplitude,
+            centre,
+            hysteresis,
+            lead,
+            samples,
+            record_from,
+            low,
+            high,
+            rest,
+        ] = words;
         Some(Self {
             bias: f32::from_bits(bias),
             amplitude: f32::from_bits(amplitude),

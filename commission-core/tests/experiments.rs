@@ -64,7 +64,12 @@ fn run<const N: usize>(
 /// The host's relay on a fresh `Lag::new(a, delay)` for each run, the
 /// process's sign `sign`: listened to at rest, then runs of `samples`
 /// recording their last `N`, locked by [`PhaseLock`].
-fn lock<const N: usize>(a: f32, delay: usize, sign: f32, samples: u32) -> Result<RelayResult, Abort> {
+fn lock<const N: usize>(
+    a: f32,
+    delay: usize,
+    sign: f32,
+    samples: u32,
+) -> Result<RelayResult, Abort> {
     let listened = Listened::of(&[0.0; 32]).unwrap();
     let mut lock = PhaseLock::new(listened.centre, listened.hysteresis());
     loop {
@@ -257,9 +262,15 @@ fn configurations_that_cannot_run_are_refused() {
     let ok = RelayConfig::new(0.0, 0.5, 100);
     assert_eq!(ok.check(l), Ok(()));
     let refused = [
-        (RelayConfig::new(0.8, 0.5, 100), ExperimentError::OutsideLimits),
+        (
+            RelayConfig::new(0.8, 0.5, 100),
+            ExperimentError::OutsideLimits,
+        ),
         (RelayConfig::new(0.0, -0.1, 100), ExperimentError::Amplitude),
-        (RelayConfig::new(f32::NAN, 0.1, 100), ExperimentError::NonFinite),
+        (
+            RelayConfig::new(f32::NAN, 0.1, 100),
+            ExperimentError::NonFinite,
+        ),
         (ok.around(f32::INFINITY, 0.0), ExperimentError::NonFinite),
         (ok.around(0.0, -0.1), ExperimentError::Hysteresis),
         (ok.with_lead(2.5), ExperimentError::Lead),
@@ -268,10 +279,16 @@ fn configurations_that_cannot_run_are_refused() {
         (ok.with_safety_band(f32::NAN, 1.0), ExperimentError::Band),
         (RelayConfig::new(0.0, 0.5, 0), ExperimentError::Samples),
         // A run that would keep the device in the experiment for good.
-        (RelayConfig::new(0.0, 0.5, MAX_BUDGET + 1), ExperimentError::Samples),
+        (
+            RelayConfig::new(0.0, 0.5, MAX_BUDGET + 1),
+            ExperimentError::Samples,
+        ),
         (ok.recording_from(100), ExperimentError::Samples),
         (ok.with_rest_output(2.0), ExperimentError::OutsideLimits),
-        (RelayConfig::bump(0.5, 0.6, 10), ExperimentError::OutsideLimits),
+        (
+            RelayConfig::bump(0.5, 0.6, 10),
+            ExperimentError::OutsideLimits,
+        ),
     ];
     for (config, why) in refused {
         assert_eq!(config.check(l), Err(why), "{config:?}");
@@ -289,7 +306,10 @@ fn a_bump_records_the_step_response_and_stops_at_the_band() {
     assert_eq!((progress, updates), (Progress::Done(50), 51));
     assert!(u.iter().all(|&u| u == 0.5));
     assert_eq!(y.len(), 50);
-    assert!(y.windows(2).all(|w| w[1] >= w[0]), "a monotone step response");
+    assert!(
+        y.windows(2).all(|w| w[1] >= w[0]),
+        "a monotone step response"
+    );
     // With a band at 0.4 (80 % of the bump's final value): stopped there.
     let banded = config.with_safety_band(-0.1, 0.4);
     let (mut y, mut u) = ([0.0; 64], [0.0; 64]);

@@ -1289,3 +1289,174 @@ mod load_step {
         }
     }
 }
+
+// The commissioning relay (protocol 6): the device switches and records.
+
+#[cfg(feature = "experiments")]
+mod relay {
+    use super::*;
+    use commission_core::{Progress, Relay, RelayConfig};
+    use link_core::{ExperimentDone, ExperimentOutcome, RunRelay};
+
+    /// The paper's plant holds y = 7.5 at u = 25.
+    fn config() -> RelayConfig {
+        RelayConfig::new(25.0, 10.0, 1000)
+            .around(7.5, 0.05)
+            .with_lead(0.4)
+            .recording_from(1000 - 256)
+            .with_safety_band(-50.0, 50.0)
+            .with_rest_output(0.0)
+    }
+
+    fn relay_frame(version: u8, id: u32, bytes: &[u8]) -> Vec<u8> {
+        let mut wire = [0u8; MAX_FRAME + 1];
+        let request = Request::RunRelay(RunRelay { id, relay: bytes });
+        let len = encode_as(version, &request, &mut wire).unwrap();
+        wire[..len].to_vec()
+    }
+
+    /// The samples and the end of a relay's answer.
+    fn record_of(responses: &[Response]) -> (Vec<f32>, Vec<f32>, ExperimentDone) {
+        let (mut y, mut u, mut done) = (Vec::new(), Vec::new(), None);
+        for response in responses {
+            match response {
+                Response::Samples(chunk) => {
+                    assert_eq!(chunk.first as usize, y.len());
+                    y.extend(&chunk.y);
+                    u.extend(&chunk.u);
+                }
+                Response::ExperimentDone(d) => done = Some(*d),
+                other => panic!("{other:?}"),
+            }
+        }
+        (y, u, done.unwrap())
+    }
+
+    #[test]
+    fn a_relay_over_the_link_is_the_relay_on_the_process_bit_for_bit() {
+        let asked = config();
+        let (mut server, mut process) = (server::<AnyRule>(), StandIn::new());
+        let (served, responses) = feed(
+            &mut server,
+            &mut process,
+            &relay_frame(6, 9, &asked.to_bytes()),
+        );
+        assert_eq!(
+            served,
+            [Served::Experiment {
+                id: 9,
+                cached: false
+            }]
+        );
+        assert_eq!(process.starts, 1, "from the process's start condition");
+        let (y, u, done) = record_of(&responses);
+        // The same relay here, from rest on the same plant.
+        let mut here = StandIn::new();
+        here.start_episode();
+        let (mut ys, mut us) = ([0.0f32; 256], [0.0f32; 256]);
+        let limits = OutputLimits::new(-20.0, 100.0).unwrap();
+        let mut relay = Relay::new(&asked, limits, &mut ys, &mut us).unwrap();
+        let recorded = loop {
+            let sample = relay.update(here.measure());
+            here.actuate(sample.output);
+            match sample.progress {
+                Progress::Running => {}
+                Progress::Done(n) => break n,
+                other => panic!("{other:?}"),
+            }
+        };
+        assert_eq!(
+            done,
+            ExperimentDone {
+                id: 9,
+                cached: false,
+                ran: 1000,
+                samples: recorded,
+                outcome: ExperimentOutcome::Ran,
+            }
+        );
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!((bits(&y), bits(&u)), (bits(&ys), bits(&us)));
+        assert!(u.contains(&35.0) && u.contains(&15.0), "it switched");
+        // Sent again: from the cache, the process not run.
+        let (served, responses) = feed(
+            &mut server,
+            &mut process,
+            &relay_frame(6, 9, &asked.to_bytes()),
+        );
+        assert_eq!(
+            served,
+            [Served::Experiment {
+                id: 9,
+                cached: true
+            }]
+        );
+        assert_eq!(process.starts, 1);
+        let (again, _, done) = record_of(&responses);
+        assert!(done.cached && bits(&again) == bits(&y));
+        // An episode in between: the buffers hold it, so the relay runs again.
+        feed(&mut server, &mut process, &run(10, &table(baseline())));
+        let (served, _) = feed(
+            &mut server,
+            &mut process,
+            &relay_frame(6, 9, &asked.to_bytes()),
+        );
+        assert_eq!(
+            served,
+            [Served::Experiment {
+                id: 9,
+                cached: false
+            }]
+        );
+    }
+
+    #[test]
+    fn a_relay_stops_where_y_leaves_the_band_and_says_so() {
+        // y rises to 7.5 at u = 25 and beyond under 35: a band at 5 stops it.
+        let asked = config().with_safety_band(-1.0, 5.0);
+        let (mut server, mut process) = (server::<AnyRule>(), StandIn::new());
+        let (_, responses) = feed(
+            &mut server,
+            &mut process,
+            &relay_frame(6, 1, &asked.to_bytes()),
+        );
+        let (_, _, done) = record_of(&responses);
+        assert_eq!(done.outcome, ExperimentOutcome::Aborted(2), "{done:?}");
+        assert!(done.ran < 1000 && done.samples == 0, "{done:?}");
+    }
+
+    #[test]
+    fn a_relay_the_device_cannot_run_is_refused_with_its_reason() {
+        let refused = |bytes: &[u8], version: u8| {
+            let (served, _) = feed(
+                &mut server::<AnyRule>(),
+                &mut StandIn::new(),
+                &relay_frame(version, 3, bytes),
+            );
+            match served[..] {
+                [Served::Refused(r)] => r.reason,
+                ref other => panic!("{other:?}"),
+            }
+        };
+        let ok = config().to_bytes();
+        // In a version before 6, whose relay this is not.
+        assert_eq!(refused(&ok, 5), Reason::Version);
+        // Bytes that are not a relay: too short, a `reverse` of 2.
+        assert_eq!(refused(&ok[..40], 6), Reason::Experiment);
+        let mut two = ok;
+        two[40] = 2;
+        assert_eq!(refused(&two, 6), Reason::Experiment);
+        // Outputs beyond the device's limits [-20, 100], a run past 2^22.
+        let wide = RelayConfig::new(90.0, 20.0, 100).to_bytes();
+        assert_eq!(refused(&wide, 6), Reason::Experiment);
+        let long = RelayConfig::new(25.0, 10.0, (1 << 22) + 1).to_bytes();
+        assert_eq!(refused(&long, 6), Reason::Experiment);
+    }
+
+    #[test]
+    fn the_relays_bytes_read_back() {
+        let asked = config().reverse_acting();
+        assert_eq!(RelayConfig::from_bytes(&asked.to_bytes()), Some(asked));
+        assert_eq!(RelayConfig::from_bytes(&[0; 42]), None);
+    }
+}

@@ -5,13 +5,12 @@
 use crate::EpisodeRunner;
 use crate::error::{Error, Result};
 use crate::link::Transport;
+use commission_core::RelayConfig;
 use link_core::{
     Adopt, AdoptAt, Adoption, EpisodeDone, ExperimentDone, FrameReader, Hello, LoadStep,
     LoopSettings, MAX_FRAME, OLDEST_PROTOCOL_VERSION, OperatingPoint, PROTOCOL_VERSION, Reason,
-    Request, Response, RunEpisode, RunLoadEpisode, RunRelay, Unadmitted, decode,
-    encode_as,
+    Request, Response, RunEpisode, RunLoadEpisode, RunRelay, Unadmitted, decode, encode_as,
 };
-use commission_core::RelayConfig;
 use loop_file::LoopDefinition;
 use loop_file::table::{self, LoopTable};
 use pid_core::{GainTableView, Gains};
@@ -1431,7 +1430,11 @@ mod tests {
         assert_eq!(bits(&record.y), bits(&ys));
         assert_eq!(bits(&record.u), bits(&us));
         // It switched: both outputs in the record.
-        assert!(record.u.contains(&35.0) && record.u.contains(&15.0), "{:?}", record.u);
+        assert!(
+            record.u.contains(&35.0) && record.u.contains(&15.0),
+            "{:?}",
+            record.u
+        );
         // A repeat of the same request is the cache's.
         link.next_id = 0;
         let again = link.run_experiment(asked).unwrap();

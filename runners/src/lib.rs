@@ -13,8 +13,7 @@ pub mod link;
 mod simulated;
 
 pub use device::{
-    DeviceRunner, ExperimentRecord, HelloJson, LinkStats, LinkTiming, Reopen,
-    refuse_simulator_only,
+    DeviceRunner, ExperimentRecord, HelloJson, LinkStats, LinkTiming, Reopen, refuse_simulator_only,
 };
 pub use journal::{Journal, Journaled};
 pub use simulated::SimulatedRunner;

@@ -7,11 +7,11 @@
 //! written.
 
 use super::identify::{IdentifyReport, IdentifyRequest, identify_checked};
+use super::relay::{RelayPlan, RunsRelay, lock_ultimate};
 use super::simulate::write_trajectory;
 use crate::config::TrainConfig;
 use crate::error::{Error, Result};
 use crate::fs::check_outputs;
-use super::relay::{RelayPlan, RunsRelay, lock_ultimate};
 use commission_core::{DEFAULT_LISTEN, RelayConfig};
 use loop_file::LoopDefinition;
 use runners::link::RunnerSpec;
@@ -152,7 +152,11 @@ pub fn commission(
         (Some(size), _) if size.is_finite() && size != 0.0 => Some(size),
         (Some(_), _) => return Err(Error::invalid("--step must be a finite non-zero size")),
         (None, Some(_)) => None,
-        (None, None) => return Err(Error::invalid("commission needs --step SIZE, --relay, or both")),
+        (None, None) => {
+            return Err(Error::invalid(
+                "commission needs --step SIZE, --relay, or both",
+            ));
+        }
     };
     if !request.rest.is_finite() {
         return Err(Error::invalid("--rest must be a finite output"));
@@ -216,7 +220,11 @@ pub fn commission(
             write_trajectory(record, &hold.y, &hold.u, dt)?;
             (hold.ran, "the relay's hold at its bias (a bump from rest)")
         }
-        (None, None) => return Err(Error::invalid("commission needs --step SIZE, --relay, or both")),
+        (None, None) => {
+            return Err(Error::invalid(
+                "commission needs --step SIZE, --relay, or both",
+            ));
+        }
     };
     let relay = relay.map(|(run, _)| run);
     drop(device);

@@ -394,7 +394,9 @@ pub fn lock_ultimate(device: &mut dyn RunsRelay, plan: &RelayPlan) -> Result<Loc
         return Ok(stopped(Abort::NonFinite, samples, hold, None));
     };
     let hysteresis = plan.hysteresis.unwrap_or(listened.hysteresis());
-    let reverse = plan.reverse.unwrap_or_else(|| moved_against(&hold.y, plan.bias - plan.rest));
+    let reverse = plan
+        .reverse
+        .unwrap_or_else(|| moved_against(&hold.y, plan.bias - plan.rest));
     let mut lock = PhaseLock::new(listened.centre, hysteresis);
     loop {
         let lead = lock.lead();

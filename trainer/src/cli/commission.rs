@@ -16,7 +16,12 @@ pub(super) struct Args {
     #[arg(long = "loop", value_name = "LOOP", value_parser = parse_loop)]
     loop_spec: RunnerSpec,
     /// The bump's size, in the device's output units (from --rest) [needed without --relay].
-    #[arg(long = "step", value_name = "SIZE", allow_hyphen_values = true, required_unless_present = "relay")]
+    #[arg(
+        long = "step",
+        value_name = "SIZE",
+        allow_hyphen_values = true,
+        required_unless_present = "relay"
+    )]
     size: Option<f32>,
     /// The output at rest, before and after the bump.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]

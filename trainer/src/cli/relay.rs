@@ -1,4 +1,4 @@
-//! `pidtune relay`: the device's relay experiment on the loop's simulated
+//! `pidtune relay`: the relay experiment on the loop's simulated
 //! plant, its `Ku` and `Pu` beside the sampled loop's exact ones.
 
 use super::LoopArgs;
@@ -31,7 +31,7 @@ pub(super) struct Args {
     #[arg(long, allow_hyphen_values = true)]
     hysteresis: Option<f32>,
     /// Where the relay runs: on the loop's model (sim, the default), or on a device at
-    /// tcp:HOST:PORT, serial:PATH[@BAUD] or qemu[:IMAGE] (protocol 2; docs/WIRE.md), whose
+    /// tcp:HOST:PORT, serial:PATH[@BAUD] or qemu[:IMAGE] (protocol 6; docs/WIRE.md), whose
     /// loop must be the config's.
     #[arg(long = "loop", value_name = "LOOP", value_parser = parse_loop)]
     loop_spec: Option<RunnerSpec>,
@@ -41,7 +41,7 @@ pub(super) struct Args {
     /// Sends of the request (and reconnections) before giving up.
     #[arg(long, default_value_t = 20, value_name = "N")]
     link_attempts: u32,
-    /// Write the relay's record (its last samples: the settled oscillation) as CSV t,u,y.
+    /// Write the last relay run's record (its last samples: the settled oscillation) as CSV t,u,y.
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
     /// Print one JSON object instead of the summary.

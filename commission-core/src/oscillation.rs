@@ -34,6 +34,10 @@ pub struct Oscillation {
     pub window_start: u32,
     /// Their length in samples.
     pub window_len: u32,
+    /// The sample of the record by which the oscillation had first
+    /// settled (the end of the earliest agreeing periods): how long a run
+    /// from rest needs, which the host sizes the next run by.
+    pub settled_by: u32,
 }
 
 /// `phase` moved by whole turns into `(top − turn, top]`.
@@ -69,7 +73,7 @@ impl Oscillation {
         let mut ups = [0usize; AGREEING_PERIODS + 2];
         let mut spans = [0.0f32; AGREEING_PERIODS];
         let (mut found, mut max, mut min) = (0usize, f32::NEG_INFINITY, f32::INFINITY);
-        let mut settled = None;
+        let (mut settled, mut first_settled) = (None, None);
         for (k, pair) in u.get(..len).unwrap_or(&[]).windows(2).enumerate() {
             // The sample `pair` ends at.
             let k = k.saturating_add(1);
@@ -104,6 +108,7 @@ impl Oscillation {
             let spans_agree = (span_a - span_b).abs() <= AMPLITUDE_TOLERANCE * span_a.max(span_b);
             if periods_agree && spans_agree {
                 settled = Some((u1, u3));
+                first_settled.get_or_insert(u3);
             }
         }
         let Some((u1, u3)) = settled else {
@@ -150,6 +155,9 @@ impl Oscillation {
             amplitude: 0.5 * (high - low),
             window_start: u32::try_from(start).unwrap_or(u32::MAX),
             window_len: u32::try_from(window).unwrap_or(u32::MAX),
+            settled_by: first_settled
+                .and_then(|k| u32::try_from(k).ok())
+                .unwrap_or(u32::MAX),
         })
     }
 }

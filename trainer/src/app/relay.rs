@@ -58,7 +58,8 @@ pub struct RelayReport {
     pub noise_std: f32,
     /// The noise's seed.
     pub seed: u64,
-    /// Samples the experiment ran (listening included).
+    /// Samples the experiment ran in all: the hold at the bias and every
+    /// relay run.
     pub samples: u32,
     /// Why it stopped early, if it did.
     pub aborted: Option<&'static str>,
@@ -92,7 +93,7 @@ pub struct Measured {
     /// How far ahead (samples) the last oscillation's switch judged the
     /// measurement, locking its phase to −180°.
     pub lead: f32,
-    /// Settled oscillations measured.
+    /// Relay runs measured, each from rest with its own lead.
     pub trials: u8,
 }
 
@@ -311,20 +312,25 @@ impl RelayPlan {
             .with_rest_output(self.rest)
     }
 
-    /// A relay run with `lead` around `centre ± hysteresis`: its last
-    /// samples recorded, as many as `capacity`.
-    pub fn run(
+    /// A relay run of the budget with `lead` around `centre ± hysteresis`
+    /// (`around`): its last samples recorded, as many as `capacity`.
+    pub fn run(&self, around: [f32; 2], lead: f32, reverse: bool, capacity: u32) -> RelayConfig {
+        self.run_for(self.budget, around, lead, reverse, capacity)
+    }
+
+    /// [`run`](Self::run) of `samples` samples rather than the budget.
+    pub fn run_for(
         &self,
-        centre: f32,
-        hysteresis: f32,
+        samples: u32,
+        [centre, hysteresis]: [f32; 2],
         lead: f32,
         reverse: bool,
         capacity: u32,
     ) -> RelayConfig {
-        let relay = RelayConfig::new(self.bias, self.amplitude, self.budget)
+        let relay = RelayConfig::new(self.bias, self.amplitude, samples)
             .around(centre, hysteresis)
             .with_lead(lead)
-            .recording_from(self.budget.saturating_sub(capacity))
+            .recording_from(samples.saturating_sub(capacity))
             .with_safety_band(self.band[0], self.band[1])
             .with_rest_output(self.rest);
         if reverse {
@@ -340,7 +346,7 @@ impl RelayPlan {
     /// # Errors
     /// What [`RelayConfig::check`] refuses, in words.
     pub fn check(&self, limits: pid_core::OutputLimits) -> Result<()> {
-        let run = self.run(0.0, self.hysteresis.unwrap_or(0.0), 0.0, false, 1);
+        let run = self.run([0.0, self.hysteresis.unwrap_or(0.0)], 0.0, false, 1);
         self.hold(1)
             .check(limits)
             .and_then(|()| run.check(limits))
@@ -372,7 +378,10 @@ pub struct Locked {
 /// The host's relay on `device`: the hold at the bias (the operating point
 /// and noise band from its last `listen` samples), then relay runs from
 /// rest, each with the lead [`PhaseLock`] chooses, until the oscillation's
-/// phase is locked to −180°.
+/// phase is locked to −180°. The first run lasts twice the hold, the
+/// next ones as long as the last took to settle and [`RUN_MARGIN_PERIODS`]
+/// periods more; one that does not settle so runs again for the plan's
+/// budget.
 ///
 /// # Errors
 /// The device's (the link, a refused configuration).
@@ -398,13 +407,30 @@ pub fn lock_ultimate(device: &mut dyn RunsRelay, plan: &RelayPlan) -> Result<Loc
         .reverse
         .unwrap_or_else(|| moved_against(&hold.y, plan.bias - plan.rest));
     let mut lock = PhaseLock::new(listened.centre, hysteresis);
+    let around = [listened.centre, hysteresis];
+    // A real process runs in real time: the first run lasts twice the
+    // hold (which settled the process at the bias), the next ones as long
+    // as the last took to settle and RUN_MARGIN_PERIODS periods more, and
+    // a run that did not settle so is run again for the whole budget.
+    let mut length = plan
+        .settle
+        .saturating_add(plan.listen)
+        .saturating_mul(2)
+        .min(plan.budget);
     loop {
         let lead = lock.lead();
-        let run = device.run(plan.run(listened.centre, hysteresis, lead, reverse, capacity))?;
+        let mut run = device.run(plan.run_for(length, around, lead, reverse, capacity))?;
         samples = samples.saturating_add(run.ran);
-        let seen = run
+        let mut seen = run
             .ended
             .and_then(|()| Oscillation::measure(&run.y, &run.u, lead, reverse));
+        if seen == Err(Abort::NotSettled) && length < plan.budget {
+            run = device.run(plan.run(around, lead, reverse, capacity))?;
+            samples = samples.saturating_add(run.ran);
+            seen = run
+                .ended
+                .and_then(|()| Oscillation::measure(&run.y, &run.u, lead, reverse));
+        }
         match seen {
             Err(why) => return Ok(stopped(why, samples, hold, Some(run))),
             Ok(seen) => {
@@ -416,10 +442,19 @@ pub fn lock_ultimate(device: &mut dyn RunsRelay, plan: &RelayPlan) -> Result<Loc
                         last: Some(run),
                     });
                 }
+                let recorded_from = run.ran.saturating_sub(run.y.len() as u32);
+                let margin = RUN_MARGIN_PERIODS * (seen.window_len / 2);
+                length = recorded_from
+                    .saturating_add(seen.settled_by)
+                    .saturating_add(margin)
+                    .min(plan.budget);
             }
         }
     }
 }
+
+/// Periods a relay run lasts after the first run's settling time.
+pub const RUN_MARGIN_PERIODS: u32 = 4;
 
 /// Whether `y`, a record from rest of a step of `step`, moved against it:
 /// the mean of its last tenth less its first sample, of the other sign.

@@ -121,7 +121,7 @@ fn print(r: &RelayReport, definition: &loop_file::LoopDefinition) -> Result<()> 
                 r.samples
             );
             out!(
-                "its last oscillation: phase {:.1}° with the switch {:.2} samples ahead, {} oscillations measured; y ±{:.4} around {:.4}, hysteresis {:.4}",
+                "its last oscillation: phase {:.1}° with the switch {:.2} samples ahead, {} runs from rest measured; y ±{:.4} around {:.4}, hysteresis {:.4}",
                 m.phase_deg,
                 m.lead,
                 m.trials,

@@ -5,9 +5,9 @@
 /// board paces them (e.g. `measure` waits for the sample timer), a
 /// stand-in model simply steps.
 pub trait Process {
-    /// Brings the process to an episode's start condition: the stand-in
-    /// model resets to rest; a real process might wait until the baseline
-    /// has settled it.
+    /// Brings the process to an episode's start condition, before every
+    /// episode and every relay run: the stand-in model resets to rest; a
+    /// real process might wait until the baseline has settled it.
     fn start_episode(&mut self);
 
     /// The measurement `y_n` of this sample.

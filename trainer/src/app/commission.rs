@@ -210,16 +210,22 @@ pub fn commission(
         }
         None => None,
     };
+    // Without a bump, the relay's hold is the record identified: written
+    // as soon as it has run, whatever the relay does next.
+    let hold_record = bump.is_none().then_some(record);
     let relay = match relay {
-        Some(plan) => Some(run_relay(&mut device, request, &plan, relay_record)?),
+        Some(plan) => Some(run_relay(
+            &mut device,
+            request,
+            &plan,
+            relay_record,
+            hold_record,
+        )?),
         None => None,
     };
     let (bump_samples, identified_from) = match (&bump, &relay) {
         (Some(b), _) => (b.ran, "the bump test"),
-        (None, Some((_, hold))) => {
-            write_trajectory(record, &hold.y, &hold.u, dt)?;
-            (hold.ran, "the relay's hold at its bias (a bump from rest)")
-        }
+        (None, Some((_, hold))) => (hold.ran, "the relay's hold at its bias (a bump from rest)"),
         (None, None) => {
             return Err(Error::invalid(
                 "commission needs --step SIZE, --relay, or both",
@@ -276,9 +282,10 @@ pub const RELAY_FRACTION: f32 = 0.1;
 /// without one, around `rest + amplitude` (default [`RELAY_FRACTION`] of
 /// the range), so that it switches between the rest output and twice the
 /// amplitude above it. It holds the bias for `samples` (from rest: the
-/// device's whole record), the last [`DEFAULT_LISTEN`] listened to; each
-/// run from rest lasts ten holds (4096 samples at least). Checked against
-/// the device's output `limits`.
+/// device's whole record), the last [`DEFAULT_LISTEN`] listened to; its
+/// runs from rest last as [`lock_ultimate`] sizes them, within a budget of
+/// ten holds (4096 samples at least). Checked against the device's output
+/// `limits`.
 ///
 /// # Errors
 /// A relay the device would refuse, named before anything runs.
@@ -319,15 +326,20 @@ fn relay_plan(
 }
 
 /// Runs the relay `plan` on the device and writes its last run's record to
-/// `path`; what it measured, and its hold's record.
+/// `path` (and its hold's to `hold_path`); what it measured, and its
+/// hold's record.
 fn run_relay(
     device: &mut DeviceRunner,
     request: &CommissionRequest,
     plan: &RelayPlan,
     path: &Path,
+    hold_path: Option<&Path>,
 ) -> Result<(RelayRun, super::relay::RelayRecord)> {
     let dt = f64::from(device.hello().settings.sample_time);
     let locked = lock_ultimate(device, plan)?;
+    if let Some(hold_path) = hold_path {
+        write_trajectory(hold_path, &locked.hold.y, &locked.hold.u, dt)?;
+    }
     let last = locked.last.as_ref().unwrap_or(&locked.hold);
     write_trajectory(path, &last.y, &last.u, dt)?;
     let estimate = match locked.outcome {

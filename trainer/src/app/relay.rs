@@ -278,7 +278,7 @@ impl RunsRelay for OnModel<'_> {
 /// The relay a host asks for: around `bias ± amplitude`, after holding the
 /// bias `settle` samples and listening to the last `listen` of them (the
 /// operating point and, without `hysteresis`, the noise band), each run
-/// `budget` samples long from rest, the output at `rest` after each.
+/// from rest within `budget` samples, the output at `rest` after each.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RelayPlan {
     /// The output switched around.
@@ -291,7 +291,7 @@ pub struct RelayPlan {
     pub settle: u32,
     /// Its last samples listened to.
     pub listen: u32,
-    /// Samples of each relay run.
+    /// The most samples of a relay run.
     pub budget: u32,
     /// The measurement must stay within it.
     pub band: [f32; 2],

@@ -23,6 +23,7 @@ fn errors(fraction: f32, seed: u64) -> Vec<(&'static str, f64, f64)> {
             noise_std: 0.0,
             seed,
             hysteresis: None,
+            asymmetry: 0.0,
         };
         let amplitude = relay(&definition, &noise_free, &RelayOn::Model)
             .unwrap()

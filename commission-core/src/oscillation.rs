@@ -34,6 +34,12 @@ pub struct Oscillation {
     pub window_start: u32,
     /// Their length in samples.
     pub window_len: u32,
+    /// The apparent dead time, in samples: the mean over the window's
+    /// switches of the samples from the switch to the measurement's turn
+    /// (before it, `y` still moves the old way). A first-order lag with a
+    /// dead time of `d` samples turns `d` samples after; higher orders
+    /// later, so it bounds their dead time from above.
+    pub dead_time_samples: f32,
     /// The sample of the record by which the oscillation had first
     /// settled (the end of the earliest agreeing periods): how long a run
     /// from rest needs, which the host sizes the next run by.
@@ -147,6 +153,7 @@ impl Oscillation {
             phase -= pi;
         }
         let gain = (libm::hypot(u1h[0], u1h[1]) / libm::hypot(y1[0], y1[1])) as f32;
+        let dead_time_samples = dead_time(ys, us, reverse);
         Ok(Self {
             omega,
             phase: wrap_below(phase, 0.0, core::f32::consts::TAU),
@@ -155,11 +162,51 @@ impl Oscillation {
             amplitude: 0.5 * (high - low),
             window_start: u32::try_from(start).unwrap_or(u32::MAX),
             window_len: u32::try_from(window).unwrap_or(u32::MAX),
+            dead_time_samples,
             settled_by: first_settled
                 .and_then(|k| u32::try_from(k).ok())
                 .unwrap_or(u32::MAX),
         })
     }
+}
+
+/// The mean over the switches in `u` of the samples from each to the turn
+/// of `y` before the next: after a switch up `y` of a direct-acting
+/// process falls until the new output reaches it, then rises, so the turn
+/// is its least sample (its greatest after a switch down, the other way
+/// round for a reverse-acting one). NaN without a switch followed by
+/// another.
+fn dead_time(y: &[f32], u: &[f32], reverse: bool) -> f32 {
+    let switches = u.windows(2).enumerate().filter_map(|(k, w)| match w {
+        [before, after] if after != before => Some((k.saturating_add(1), after > before)),
+        _ => None,
+    });
+    let (mut sum, mut count) = (0.0f32, 0.0f32);
+    let mut previous: Option<(usize, bool)> = None;
+    for (k, up) in switches {
+        if let Some((from, rose)) = previous
+            && let Some(span) = y.get(from..k)
+        {
+            // The direction y ends up moving in: up after a switch up of a
+            // direct-acting process.
+            let sign = if rose != reverse { 1.0 } else { -1.0 };
+            let turn = span
+                .iter()
+                .enumerate()
+                .fold((0usize, f32::INFINITY), |(at, least), (i, &v)| {
+                    if sign * v < least {
+                        (i, sign * v)
+                    } else {
+                        (at, least)
+                    }
+                })
+                .0;
+            sum += turn as f32;
+            count += 1.0;
+        }
+        previous = Some((k, up));
+    }
+    if count > 0.0 { sum / count } else { f32::NAN }
 }
 
 /// The fundamental of `y` and `u` at `omega`: `(Y₁, U₁)` as complex sums

@@ -29,7 +29,7 @@ const FIRST_LEAD_STEP: f32 = 0.5;
 /// assert_eq!(lock.lead(), 0.0);
 /// // An oscillation 0.2° from −180°: locked.
 /// let phase = -core::f32::consts::PI + 0.2f32.to_radians();
-/// let seen = Oscillation { omega: 0.3, phase, gain: 2.0, lead: 0.0, amplitude: 0.1, window_start: 0, window_len: 42, settled_by: 100 };
+/// let seen = Oscillation { omega: 0.3, phase, gain: 2.0, lead: 0.0, amplitude: 0.1, window_start: 0, window_len: 42, dead_time_samples: 3.0, settled_by: 100 };
 /// let result = lock.add(seen).expect("locked");
 /// assert_eq!((result.ultimate_gain, result.trials), (2.0, 1));
 /// ```
@@ -138,6 +138,7 @@ impl PhaseLock {
             centre: self.centre,
             hysteresis: self.hysteresis,
             amplitude: last.amplitude,
+            dead_time_samples: last.dead_time_samples,
             window_start: last.window_start,
             window_len: last.window_len,
         }

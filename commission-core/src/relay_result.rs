@@ -31,6 +31,9 @@ pub struct RelayResult {
     pub hysteresis: f32,
     /// The measurement's peak-to-peak half amplitude over the two periods.
     pub amplitude: f32,
+    /// The last oscillation's apparent dead time, in samples
+    /// ([`crate::Oscillation::dead_time_samples`]).
+    pub dead_time_samples: f32,
     /// The sample at which the last oscillation's measured window begins
     /// in its record.
     pub window_start: u32,

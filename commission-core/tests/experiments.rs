@@ -128,6 +128,13 @@ fn a_settled_relay_gives_the_ultimate_point() {
             result.trials
         );
         assert!(result.trials <= MAX_TRIALS);
+        // A first-order lag turns as many samples after each switch as the
+        // input takes to reach y: the line's delay + 1, whatever the lead.
+        assert_eq!(
+            result.dead_time_samples,
+            (delay + 1) as f32,
+            "a = {a}, delay {delay}"
+        );
     }
 }
 

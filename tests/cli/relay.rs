@@ -82,3 +82,35 @@ fn the_summary_names_the_estimate_the_exact_point_and_the_choice() {
     assert!(text.contains("relay around u = "), "{text}");
     assert!(text.contains("Ku ") && text.contains("(exact "), "{text}");
 }
+
+#[test]
+fn an_asymmetric_relay_gives_the_same_point_and_the_dead_time() {
+    // The FOPDT example: a first-order lag with a dead time of 3 s, six
+    // samples of 0.5 s, turns exactly that long after each switch.
+    let config = example("fopdt");
+    for asymmetry in ["0", "0.5", "-0.4"] {
+        let v = json(&[
+            "relay",
+            "--config",
+            &config,
+            "--asymmetry",
+            asymmetry,
+            "--json",
+        ]);
+        assert!(v["aborted"].is_null(), "{asymmetry}: {v}");
+        for key in ["ku_error_pct", "pu_error_pct"] {
+            let error = v[key].as_f64().unwrap();
+            assert!(error.abs() <= 5.0, "{asymmetry}: {key} {error:+.2} %");
+        }
+        let dead_time = v["measured"]["dead_time"].as_f64().unwrap();
+        assert_eq!(
+            dead_time,
+            v["model_dead_time"].as_f64().unwrap(),
+            "{asymmetry}: {v}"
+        );
+    }
+    assert_refused(
+        &["relay", "--config", &config, "--asymmetry", "1"],
+        "asymmetry 1 must lie within (-1, 1)",
+    );
+}

@@ -54,6 +54,9 @@ pub struct RelayRun {
     pub samples: u32,
     /// Its runs (each with its own lead).
     pub runs: u8,
+    /// The apparent dead time of its last oscillation (s): from each
+    /// switch to the measurement's turn (`commission_core::Oscillation`).
+    pub dead_time: f64,
     /// The ultimate point it measured.
     pub measured: super::identify::UltimatePoint,
 }
@@ -313,6 +316,7 @@ fn relay_plan(
         bias,
         amplitude,
         hysteresis: None,
+        asymmetry: 0.0,
         settle: samples - DEFAULT_LISTEN,
         listen: DEFAULT_LISTEN,
         budget: samples.saturating_mul(10).max(4096),
@@ -389,6 +393,7 @@ fn run_relay(
         amplitude: plan.amplitude,
         samples: locked.samples,
         runs: estimate.trials,
+        dead_time: f64::from(estimate.dead_time_samples) * dt,
         measured: super::identify::UltimatePoint {
             ku: f64::from(estimate.ultimate_gain),
             pu: f64::from(estimate.period_samples) * dt,

@@ -39,6 +39,9 @@ pub struct RelaySettings {
     pub seed: u64,
     /// A fixed hysteresis; `None`: measured from the noise while listening.
     pub hysteresis: Option<f32>,
+    /// The relay's asymmetry: its runs switch between `bias + (α ± 1)·a`
+    /// rather than `bias ± a` (`|α| < 1`; 0: symmetric).
+    pub asymmetry: f32,
 }
 
 /// What `relay` reports.
@@ -69,6 +72,8 @@ pub struct RelayReport {
     /// its exact frequency response (SEMANTICS §7); `None` without a phase
     /// crossover.
     pub exact: Option<UltimatePoint>,
+    /// The model's dead time (s), beside the measured apparent one.
+    pub model_dead_time: f64,
     /// `100 (measured / exact − 1)` for `Ku` and `Pu`.
     pub ku_error_pct: Option<f64>,
     /// See `ku_error_pct`.
@@ -95,6 +100,10 @@ pub struct Measured {
     pub lead: f32,
     /// Relay runs measured, each from rest with its own lead.
     pub trials: u8,
+    /// The apparent dead time (s): the mean time from a switch of the last
+    /// oscillation to the measurement's turn ([`Oscillation`]). A
+    /// first-order lag's own; an upper bound on a higher order's.
+    pub dead_time: f64,
 }
 
 pub use super::identify::UltimatePoint;
@@ -297,6 +306,9 @@ pub struct RelayPlan {
     pub band: [f32; 2],
     /// The output after each run and on an abort.
     pub rest: f32,
+    /// The runs switch between `bias + (asymmetry ± 1)·amplitude`: an
+    /// asymmetric relay (the hold stays at `bias`).
+    pub asymmetry: f32,
     /// A reverse-acting process; `None`: judged from the hold, by whether
     /// `y` moved against the output's step from rest to the bias.
     pub reverse: Option<bool>,
@@ -327,7 +339,8 @@ impl RelayPlan {
         reverse: bool,
         capacity: u32,
     ) -> RelayConfig {
-        let relay = RelayConfig::new(self.bias, self.amplitude, samples)
+        let bias = self.bias + self.asymmetry * self.amplitude;
+        let relay = RelayConfig::new(bias, self.amplitude, samples)
             .around(centre, hysteresis)
             .with_lead(lead)
             .recording_from(samples.saturating_sub(capacity))
@@ -346,6 +359,12 @@ impl RelayPlan {
     /// # Errors
     /// What [`RelayConfig::check`] refuses, in words.
     pub fn check(&self, limits: pid_core::OutputLimits) -> Result<()> {
+        if !(self.asymmetry.abs() < 1.0) {
+            return Err(Error::invalid(format!(
+                "the relay's asymmetry {} must lie within (-1, 1): its two outputs either side of the bias",
+                self.asymmetry
+            )));
+        }
         let run = self.run([0.0, self.hysteresis.unwrap_or(0.0)], 0.0, false, 1);
         self.hold(1)
             .check(limits)
@@ -474,6 +493,7 @@ fn plan(definition: &LoopDefinition, settings: &RelaySettings) -> Result<(RelayP
         bias,
         amplitude,
         hysteresis: settings.hysteresis,
+        asymmetry: settings.asymmetry,
         // Settle at the bias first for one episode's length, several
         // residence times, as an engineer waits for the process to come to
         // rest; each run from rest then takes ten episodes' worth.
@@ -486,6 +506,17 @@ fn plan(definition: &LoopDefinition, settings: &RelaySettings) -> Result<(RelayP
     };
     // Checked here, before anything runs, as the device checks it.
     plan.check(setup.limits)?;
+    let chosen = if plan.asymmetry == 0.0 {
+        chosen
+    } else {
+        let centre = bias + plan.asymmetry * amplitude;
+        format!(
+            "{chosen}; asymmetric ({}): its runs switch between {} and {}",
+            plan.asymmetry,
+            centre - amplitude,
+            centre + amplitude
+        )
+    };
     Ok((plan, chosen))
 }
 
@@ -534,6 +565,7 @@ pub fn relay(
         amplitude: r.amplitude,
         lead: r.lead,
         trials: r.trials,
+        dead_time: f64::from(r.dead_time_samples) * dt,
     });
     let error = |m: f64, e: f64| 100.0 * (m / e - 1.0);
     let (ku_error_pct, pu_error_pct) = match (measured, exact) {
@@ -557,6 +589,7 @@ pub fn relay(
         aborted: locked.outcome.err().map(describe),
         measured,
         exact,
+        model_dead_time: setup.model.dead_time(),
         ku_error_pct,
         pu_error_pct,
     };

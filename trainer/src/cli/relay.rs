@@ -30,6 +30,15 @@ pub(super) struct Args {
     /// the relay starts].
     #[arg(long, allow_hyphen_values = true)]
     hysteresis: Option<f32>,
+    /// An asymmetric relay: its runs switch between bias + (F ± 1)·amplitude, F within (-1, 1),
+    /// around the operating point the bias holds.
+    #[arg(
+        long,
+        value_name = "F",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    asymmetry: f32,
     /// Where the relay runs: on the loop's model (sim, the default), or on a device at
     /// tcp:HOST:PORT, serial:PATH[@BAUD] or qemu[:IMAGE] (protocol 6; docs/WIRE.md), whose
     /// loop must be the config's.
@@ -74,6 +83,7 @@ pub(super) fn run(args: &Args) -> Result<()> {
             .unwrap_or(0.0),
         seed: args.seed,
         hysteresis: args.hysteresis,
+        asymmetry: args.asymmetry,
     };
     let on = match &args.loop_spec {
         None | Some(RunnerSpec::Simulated) => RelayOn::Model,
@@ -128,6 +138,11 @@ fn print(r: &RelayReport, definition: &loop_file::LoopDefinition) -> Result<()> 
                 m.amplitude,
                 m.centre,
                 m.hysteresis
+            );
+            out!(
+                "apparent dead time {:.3} s: from each switch of the last oscillation to y's turn (the model's dead time: {:.3} s; a higher order turns later)",
+                m.dead_time,
+                r.model_dead_time
             );
         }
         (None, Some(why)) => out!("relay stopped after {} samples: {why}", r.samples),

@@ -359,7 +359,7 @@ impl RelayPlan {
     /// # Errors
     /// What [`RelayConfig::check`] refuses, in words.
     pub fn check(&self, limits: pid_core::OutputLimits) -> Result<()> {
-        if !(self.asymmetry.abs() < 1.0) {
+        if self.asymmetry.is_nan() || self.asymmetry.abs() >= 1.0 {
             return Err(Error::invalid(format!(
                 "the relay's asymmetry {} must lie within (-1, 1): its two outputs either side of the bias",
                 self.asymmetry

@@ -1336,18 +1336,13 @@ mod relay {
     fn a_relay_over_the_link_is_the_relay_on_the_process_bit_for_bit() {
         let asked = config();
         let (mut server, mut process) = (server::<AnyRule>(), StandIn::new());
-        let (served, responses) = feed(
-            &mut server,
-            &mut process,
-            &relay_frame(6, 9, &asked.to_bytes()),
-        );
-        assert_eq!(
-            served,
-            [Served::Experiment {
-                id: 9,
-                cached: false
-            }]
-        );
+        // Relay 9 sent to the server: what it served, and its answer.
+        let send = |server: &mut EpisodeServer<'static, AnyRule, 256>, process: &mut StandIn| {
+            feed(server, process, &relay_frame(6, 9, &asked.to_bytes()))
+        };
+        let ran = |cached| [Served::Experiment { id: 9, cached }];
+        let (served, responses) = send(&mut server, &mut process);
+        assert_eq!(served, ran(false));
         assert_eq!(process.starts, 1, "from the process's start condition");
         let (y, u, done) = record_of(&responses);
         // The same relay here, from rest on the same plant.
@@ -1379,35 +1374,15 @@ mod relay {
         assert_eq!((bits(&y), bits(&u)), (bits(&ys), bits(&us)));
         assert!(u.contains(&35.0) && u.contains(&15.0), "it switched");
         // Sent again: from the cache, the process not run.
-        let (served, responses) = feed(
-            &mut server,
-            &mut process,
-            &relay_frame(6, 9, &asked.to_bytes()),
-        );
-        assert_eq!(
-            served,
-            [Served::Experiment {
-                id: 9,
-                cached: true
-            }]
-        );
+        let (served, responses) = send(&mut server, &mut process);
+        assert_eq!(served, ran(true));
         assert_eq!(process.starts, 1);
         let (again, _, done) = record_of(&responses);
         assert!(done.cached && bits(&again) == bits(&y));
         // An episode in between: the buffers hold it, so the relay runs again.
         feed(&mut server, &mut process, &run(10, &table(baseline())));
-        let (served, _) = feed(
-            &mut server,
-            &mut process,
-            &relay_frame(6, 9, &asked.to_bytes()),
-        );
-        assert_eq!(
-            served,
-            [Served::Experiment {
-                id: 9,
-                cached: false
-            }]
-        );
+        let (served, _) = send(&mut server, &mut process);
+        assert_eq!(served, ran(false));
     }
 
     #[test]

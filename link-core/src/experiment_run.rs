@@ -5,7 +5,7 @@
 use crate::experiment::{ExperimentDone, ExperimentOutcome};
 use crate::message::{Reason, Response};
 use crate::process::Process;
-use crate::server::{Served, refuse, send, send_samples};
+use crate::server::{Held, Served, refuse, send, send_samples};
 use commission_core::{Progress, Relay, RelayConfig};
 use embedded_io::Write;
 use pid_core::PidConfig;
@@ -13,7 +13,9 @@ use pid_core::PidConfig;
 /// Runs relay `id`, `asked` (`None`: bytes that are not a relay), on
 /// `process` into `y` and `u` from its start condition (or resends the
 /// record of `cached`, the same request's end), and answers with the
-/// record and its end; the end, for the cache.
+/// record and its end. `held` says what the buffers hold: the relay, as
+/// soon as it has run (before anything is sent, so that a failed send
+/// leaves no stale episode key over its record).
 // The server's parts, borrowed apart: a struct of them would be built for
 // this one call.
 #[allow(clippy::too_many_arguments)]
@@ -26,8 +28,9 @@ pub(crate) fn serve<P: Process, W: Write>(
     process: &mut P,
     y: &mut [f32],
     u: &mut [f32],
+    held: &mut Option<Held>,
     out: &mut W,
-) -> Result<(Served, Option<ExperimentDone>), W::Error> {
+) -> Result<Served, W::Error> {
     let refused = |reason| {
         Served::Refused(crate::Refusal {
             id: Some(id),
@@ -36,7 +39,7 @@ pub(crate) fn serve<P: Process, W: Write>(
     };
     if version < 6 {
         refuse(out, version, Some(id), Reason::Version)?;
-        return Ok((refused(Reason::Version), None));
+        return Ok(refused(Reason::Version));
     }
     let done = match cached {
         Some(done) => ExperimentDone {
@@ -44,12 +47,13 @@ pub(crate) fn serve<P: Process, W: Write>(
             ..done
         },
         None => {
-            let relay = asked
-                .as_ref()
-                .and_then(|c| Relay::new(c, pid.limits(), y, u).ok());
-            let Some(mut relay) = relay else {
+            let relay = asked.as_ref().and_then(|c| {
+                let relay = Relay::new(c, pid.limits(), y, u).ok()?;
+                Some((*c, relay))
+            });
+            let Some((config, mut relay)) = relay else {
                 refuse(out, version, Some(id), Reason::Experiment)?;
-                return Ok((refused(Reason::Experiment), None));
+                return Ok(refused(Reason::Experiment));
             };
             process.start_episode();
             let (outcome, samples) = loop {
@@ -64,22 +68,22 @@ pub(crate) fn serve<P: Process, W: Write>(
                     }
                 }
             };
-            ExperimentDone {
+            let done = ExperimentDone {
                 id,
                 cached: false,
                 ran: relay.ran(),
                 samples,
                 outcome,
-            }
+            };
+            // The buffers hold the relay's record now.
+            *held = Some(Held::Relay(id, config, done));
+            done
         }
     };
     send_samples(out, version, id, y, u, done.samples)?;
     send(out, version, &Response::ExperimentDone(done))?;
-    Ok((
-        Served::Experiment {
-            id,
-            cached: done.cached,
-        },
-        Some(done),
-    ))
+    Ok(Served::Experiment {
+        id,
+        cached: done.cached,
+    })
 }

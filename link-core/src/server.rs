@@ -116,7 +116,7 @@ impl RequestKey {
 
 /// What the buffers hold: the request that filled them.
 #[derive(Clone, Debug, PartialEq)]
-enum Held {
+pub(crate) enum Held {
     /// An episode's (its end is [`Cache::done`]).
     Episode(RequestKey),
     /// A relay's, and its end: in the episode's slot, so that it costs no
@@ -297,7 +297,7 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                     }
                     _ => None,
                 };
-                let (served, done) = crate::experiment_run::serve(
+                let served = crate::experiment_run::serve(
                     config.pid,
                     version,
                     asked.id,
@@ -306,12 +306,9 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                     process,
                     &mut cache.y,
                     &mut cache.u,
+                    &mut cache.key,
                     out,
                 )?;
-                if let (Some(done), Some(relay)) = (done, relay) {
-                    // The buffers hold the relay's record now.
-                    cache.key = Some(Held::Relay(asked.id, relay, done));
-                }
                 // The baseline takes over from where the relay left the
                 // process.
                 let _ = idle.start_episode(config.supervisor.baseline());

@@ -227,7 +227,7 @@ fn sealed_frame(contents: &[u8]) -> Vec<u8> {
 }
 
 /// The paper's plant, stepping as the firmware's stand-in does, counting
-/// the episodes it starts.
+/// the runs it starts (episodes and relay runs).
 struct StandIn {
     process: sim::StandIn<sim::DiscretePlant<2, 16>>,
     episodes: usize,
@@ -291,7 +291,9 @@ fn serve(bytes: &[u8]) {
     for &byte in bytes {
         let before = process.episodes;
         match server.receive(byte, &mut process, &mut sent) {
-            Ok(Some(Served::Episode { cached: false, .. })) => {
+            Ok(Some(
+                Served::Episode { cached: false, .. } | Served::Experiment { cached: false, .. },
+            )) => {
                 assert_eq!(process.episodes, before + 1);
                 ran += 1;
             }

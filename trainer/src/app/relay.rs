@@ -436,19 +436,21 @@ pub fn lock_ultimate(device: &mut dyn RunsRelay, plan: &RelayPlan) -> Result<Loc
         .saturating_add(plan.listen)
         .saturating_mul(2)
         .min(plan.budget);
-    loop {
-        let lead = lock.lead();
-        let mut run = device.run(plan.run_for(length, around, lead, reverse, capacity))?;
-        samples = samples.saturating_add(run.ran);
-        let mut seen = run
+    // A run of `length` samples with `lead`: its record, and its
+    // oscillation or why there is none.
+    let mut measured = |length: u32, lead: f32, samples: &mut u32| -> Result<_> {
+        let run = device.run(plan.run_for(length, around, lead, reverse, capacity))?;
+        *samples = samples.saturating_add(run.ran);
+        let seen = run
             .ended
             .and_then(|()| Oscillation::measure(&run.y, &run.u, lead, reverse));
+        Ok((run, seen))
+    };
+    loop {
+        let lead = lock.lead();
+        let (mut run, mut seen) = measured(length, lead, &mut samples)?;
         if seen == Err(Abort::NotSettled) && length < plan.budget {
-            run = device.run(plan.run(around, lead, reverse, capacity))?;
-            samples = samples.saturating_add(run.ran);
-            seen = run
-                .ended
-                .and_then(|()| Oscillation::measure(&run.y, &run.u, lead, reverse));
+            (run, seen) = measured(plan.budget, lead, &mut samples)?;
         }
         match seen {
             Err(why) => return Ok(stopped(why, samples, hold, Some(run))),

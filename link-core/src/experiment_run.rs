@@ -11,9 +11,9 @@ use embedded_io::Write;
 use pid_core::PidConfig;
 
 /// Runs relay `id`, `asked` (`None`: bytes that are not a relay), on
-/// `process` into `y` and `u` from its start condition (or resends the
-/// record of `cached`, the same request's end), and answers with the
-/// record and its end. `held` says what the buffers hold: the relay, as
+/// `process` into `y` and `u` from its start condition (or resends their
+/// record when `held` says they hold this request's), and answers with the
+/// record and its end. `held` then says the buffers hold the relay, as
 /// soon as it has run (before anything is sent, so that a failed send
 /// leaves no stale episode key over its record).
 // The server's parts, borrowed apart: a struct of them would be built for
@@ -24,7 +24,6 @@ pub(crate) fn serve<P: Process, W: Write>(
     version: u8,
     id: u32,
     asked: Option<RelayConfig>,
-    cached: Option<ExperimentDone>,
     process: &mut P,
     y: &mut [f32],
     u: &mut [f32],
@@ -41,6 +40,16 @@ pub(crate) fn serve<P: Process, W: Write>(
         refuse(out, version, Some(id), Reason::Version)?;
         return Ok(refused(Reason::Version));
     }
+    // A configuration that does not run is never held, so comparing the
+    // values (NaN unequal to itself) suffices.
+    let cached = match (&*held, asked) {
+        (Some(Held::Relay(held_id, config, done)), Some(asked))
+            if *held_id == id && *config == asked =>
+        {
+            Some(*done)
+        }
+        _ => None,
+    };
     let done = match cached {
         Some(done) => ExperimentDone {
             cached: true,

@@ -286,23 +286,11 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
             Request::RunRelay(never) => match never {},
             #[cfg(feature = "experiments")]
             Request::RunRelay(asked) => {
-                let relay = asked.config();
-                // A configuration that does not run is never cached, so
-                // comparing the values (NaN unequal to itself) suffices.
-                let cached = match (&cache.key, relay) {
-                    (Some(Held::Relay(id, held, done)), Some(relay))
-                        if *id == asked.id && *held == relay =>
-                    {
-                        Some(*done)
-                    }
-                    _ => None,
-                };
                 let served = crate::experiment_run::serve(
                     config.pid,
                     version,
                     asked.id,
-                    relay,
-                    cached,
+                    asked.config(),
                     process,
                     &mut cache.y,
                     &mut cache.u,

@@ -6,7 +6,7 @@ use crate::experiment::{ExperimentDone, ExperimentOutcome};
 use crate::message::{Reason, Response};
 use crate::process::Process;
 use crate::server::{Held, Served, refuse, send, send_samples};
-use commission_core::{Progress, Relay, RelayConfig};
+use commission_core::{Progress, RELAY_CONFIG_LEN, Relay, RelayConfig};
 use embedded_io::Write;
 use pid_core::PidConfig;
 
@@ -19,11 +19,13 @@ use pid_core::PidConfig;
 // The server's parts, borrowed apart: a struct of them would be built for
 // this one call.
 #[allow(clippy::too_many_arguments)]
+// Kept out of line: inlined into `receive` the image is 252 B larger.
+#[inline(never)]
 pub(crate) fn serve<P: Process, W: Write>(
     pid: &PidConfig,
     version: u8,
     id: u32,
-    asked: Option<RelayConfig>,
+    asked: &[u8],
     process: &mut P,
     y: &mut [f32],
     u: &mut [f32],
@@ -40,12 +42,10 @@ pub(crate) fn serve<P: Process, W: Write>(
         refuse(out, version, Some(id), Reason::Version)?;
         return Ok(refused(Reason::Version));
     }
-    // A configuration that does not run is never held, so comparing the
-    // values (NaN unequal to itself) suffices.
-    let cached = match (&*held, asked) {
-        (Some(Held::Relay(held_id, config, done)), Some(asked))
-            if *held_id == id && *config == asked =>
-        {
+    // Compared as the bytes asked for: a configuration that does not run is
+    // never held.
+    let cached = match &*held {
+        Some(Held::Relay(held_id, bytes, done)) if *held_id == id && bytes[..] == *asked => {
             Some(*done)
         }
         _ => None,
@@ -56,11 +56,12 @@ pub(crate) fn serve<P: Process, W: Write>(
             ..done
         },
         None => {
-            let relay = asked.as_ref().and_then(|c| {
-                let relay = Relay::new(c, pid.limits(), y, u).ok()?;
-                Some((*c, relay))
-            });
-            let Some((config, mut relay)) = relay else {
+            let config = RelayConfig::from_bytes(asked);
+            let relay = config
+                .as_ref()
+                .and_then(|c| Relay::new(c, pid.limits(), y, u).ok());
+            let (Some(mut relay), Ok(bytes)) = (relay, <[u8; RELAY_CONFIG_LEN]>::try_from(asked))
+            else {
                 refuse(out, version, Some(id), Reason::Experiment)?;
                 return Ok(refused(Reason::Experiment));
             };
@@ -85,7 +86,7 @@ pub(crate) fn serve<P: Process, W: Write>(
                 outcome,
             };
             // The buffers hold the relay's record now.
-            *held = Some(Held::Relay(id, config, done));
+            *held = Some(Held::Relay(id, bytes, done));
             done
         }
     };

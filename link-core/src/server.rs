@@ -122,7 +122,11 @@ pub(crate) enum Held {
     /// A relay's, and its end: in the episode's slot, so that it costs no
     /// RAM of its own.
     #[cfg(feature = "experiments")]
-    Relay(u32, commission_core::RelayConfig, crate::ExperimentDone),
+    Relay(
+        u32,
+        [u8; commission_core::RELAY_CONFIG_LEN],
+        crate::ExperimentDone,
+    ),
 }
 
 /// The last episode or relay, kept to answer a repeated request without
@@ -290,16 +294,21 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                     config.pid,
                     version,
                     asked.id,
-                    asked.config(),
+                    asked.relay,
                     process,
                     &mut cache.y,
                     &mut cache.u,
                     &mut cache.key,
                     out,
                 )?;
-                // The baseline takes over from where the relay left the
-                // process.
-                let _ = idle.start_episode(config.supervisor.baseline());
+                if served
+                    == (Served::Experiment {
+                        id: asked.id,
+                        cached: false,
+                    })
+                {
+                    resume_baseline(idle, config);
+                }
                 return Ok(Some(served));
             }
         };
@@ -311,12 +320,20 @@ impl<'a, S: RuleState, const N: usize> EpisodeServer<'a, S, N> {
                 return refuse(out, version, Some(run.id), reason);
             }
             cache.key = key;
-            // The baseline takes over from where the episode left the process.
-            let _ = idle.start_episode(config.supervisor.baseline());
+            resume_baseline(idle, config);
         }
         send_episode(out, version, cache, cached)?;
         Ok(Some(Served::Episode { id: run.id, cached }))
     }
+}
+
+/// The baseline takes over from where an episode or a relay left the
+/// process.
+// Kept out of line where the relay calls it too: 36 B less than inlined at
+// both calls (one call alone is 24 B smaller inlined).
+#[cfg_attr(feature = "experiments", inline(never))]
+fn resume_baseline<S: RuleState>(idle: &mut SupervisedPid<'_, S>, config: &ServerConfig<'_>) {
+    let _ = idle.start_episode(config.supervisor.baseline());
 }
 
 /// The hello of an exchange in `version`: a host checks that it speaks it.

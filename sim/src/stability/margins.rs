@@ -170,15 +170,26 @@ impl Robustness {
         let bounded = self.max_ms.is_some()
             || self.min_phase_margin_deg.is_some()
             || self.min_gain_margin_db.is_some();
-        let rho = closed_loop.spectral_radius(gains);
         let rho_max = self.max_spectral_radius.unwrap_or(1.0);
-        // NaN (a degenerate polynomial) counts as unstable. The score starts
-        // where the stable side ends — 2, the cap of the bounds' ratios
-        // (which grow without limit towards instability), or 1 for the
-        // spectral-radius bound alone — so it is continuous at the edge.
-        if rho.is_nan() || rho >= rho_max {
+        // Decided by the O(n²) Schur–Cohn test; the eigenvalues, O(n³), only
+        // for how far outside an unadmitted one lies (on the identified
+        // heater's set of 11 models with dead times up to 34 samples, the
+        // eigenvalues of every admitted candidate were most of `tune`'s
+        // time). A degenerate polynomial (NaN) counts as unstable. The
+        // score starts where the stable side ends — 2, the cap of the
+        // bounds' ratios (which grow without limit towards instability),
+        // or 1 for the spectral-radius bound alone — so it is continuous at
+        // the edge.
+        if !closed_loop.spectral_radius_below(gains, rho_max) {
             let edge = if bounded { 2.0 } else { 1.0 };
-            return edge + 10.0 * (rho - rho_max).min(10.0);
+            let rho = closed_loop.spectral_radius(gains);
+            // Never below the edge, where the two tests differ by rounding.
+            let outside = if rho.is_nan() {
+                10.0
+            } else {
+                (rho - rho_max).clamp(0.0, 10.0)
+            };
+            return edge + 10.0 * outside;
         }
         if !bounded {
             return 0.0;

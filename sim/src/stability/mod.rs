@@ -283,6 +283,37 @@ impl ClosedLoop {
         !schur_stable_in_place(&mut scratch.poly, &mut scratch.next)
     }
 
+    /// Whether the spectral radius with `gains` is below `radius`: the
+    /// Schur–Cohn test ([`is_schur_stable`]) on the characteristic
+    /// polynomial with `z` scaled by `radius`, `O(n²)` where
+    /// [`ClosedLoop::spectral_radius`]'s eigenvalues are `O(n³)` (a dead
+    /// time of 30 samples is a polynomial of degree ~35). Not below for a
+    /// radius that is not positive and finite, or a degenerate polynomial.
+    ///
+    /// ```
+    /// use sim::{PlantModel, stability::ClosedLoop};
+    /// let lp = ClosedLoop::new(&PlantModel::paper().discretize(1.0)?);
+    /// let gains = sim::paper_baseline();
+    /// let rho = lp.spectral_radius(gains);
+    /// assert!(lp.spectral_radius_below(gains, rho + 1e-6));
+    /// assert!(!lp.spectral_radius_below(gains, rho - 1e-6));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn spectral_radius_below(&self, gains: Gains, radius: f64) -> bool {
+        if !(radius > 0.0 && radius.is_finite()) {
+            return false;
+        }
+        let mut poly = Vec::new();
+        self.characteristic_into(gains, &mut poly);
+        // The roots of p(radius·z) are those of p divided by radius.
+        let mut scale = 1.0;
+        for c in &mut poly {
+            *c *= scale;
+            scale *= radius;
+        }
+        schur_stable_in_place(&mut poly, &mut Vec::new())
+    }
+
     /// Spectral radius of the closed-loop matrix with `gains`.
     pub fn spectral_radius(&self, gains: Gains) -> f64 {
         spectral_radius(&self.characteristic_polynomial(gains))

@@ -344,11 +344,17 @@ pub fn response(model: &PlantModel, sample_time: f64, u: &[f64]) -> Option<Vec<f
     let (a, b, c) = (discrete.a(), discrete.b(), discrete.c());
     let delay = discrete.delay();
     let mut x = DVector::<f64>::zeros(b.len());
+    let mut next = x.clone();
     let mut y = Vec::with_capacity(u.len());
     for n in 0..u.len() {
         y.push(c.dot(&x));
         let input = n.checked_sub(delay).map_or(0.0, |k| u[k]);
-        x = a * &x + b * input;
+        // x ← A·x + b·input in place: the same operations as
+        // `a * &x + b * input` (so the same bits), without its three
+        // allocations per sample, which were most of a fit's time.
+        a.mul_to(&x, &mut next);
+        next.axpy(input, b, 1.0);
+        std::mem::swap(&mut x, &mut next);
     }
     y.iter().all(|v| v.is_finite()).then_some(y)
 }

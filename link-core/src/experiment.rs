@@ -1,26 +1,19 @@
 //! The relay a host asks a device to run on its process to commission a
 //! loop (protocol version 6; `commission-core` runs it), and its end.
 
-use commission_core::RelayConfig;
 use serde::{Deserialize, Serialize};
 
 /// Run the relay on the process: a relay test, or of amplitude 0 a bump
-/// test or a record at the operating point ([`RelayConfig`]). The record
-/// comes back in sample chunks, then [`ExperimentDone`].
+/// test or a record at the operating point
+/// ([`commission_core::RelayConfig`]). The record comes back in sample
+/// chunks, then [`ExperimentDone`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunRelay<'a> {
     /// The host's number for it; a repeat is answered from the cache.
     pub id: u32,
     /// What to run, in the device's own units (its output limits):
-    /// [`RelayConfig::to_bytes`].
+    /// [`commission_core::RelayConfig::to_bytes`].
     pub relay: &'a [u8],
-}
-
-impl RunRelay<'_> {
-    /// The relay asked for; `None` for bytes that are not one.
-    pub fn config(&self) -> Option<RelayConfig> {
-        RelayConfig::from_bytes(self.relay)
-    }
 }
 
 /// How an experiment ended.
